@@ -1,0 +1,85 @@
+//! The error type of the library: every failure a user can cause names what was wrong.
+
+use thiserror::Error;
+
+/// All recoverable failures of resetshape. User input never panics; it ends here.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// A configuration or argument value is out of its domain.
+    /// `field` is the dotted path of the offending key (`linear[0].fi_hz`).
+    #[error("invalid value for `{field}`: {reason}")]
+    InvalidParameter { field: String, reason: String },
+
+    /// The TOML could not be parsed (syntax, unknown key, wrong type).
+    #[error("config {path}: {message}")]
+    Config { path: String, message: String },
+
+    /// A model is not usable for the requested analysis (unstable, improper, …).
+    #[error("model `{block}`: {reason}")]
+    Model { block: String, reason: String },
+
+    /// A frequency response was requested outside the range of measured data.
+    #[error("frequency {f_hz} Hz is outside the data range [{min_hz}, {max_hz}] Hz of `{block}`")]
+    OutOfRange {
+        block: String,
+        f_hz: f64,
+        min_hz: f64,
+        max_hz: f64,
+    },
+
+    /// A design method's preconditions fail (e.g. Assumption 1 of the paper).
+    #[error("design: {0}")]
+    Design(String),
+
+    /// A numerical procedure did not reach its tolerance.
+    #[error("numerics: {0}")]
+    Numerics(String),
+
+    /// A data file (CSV) is malformed.
+    #[error("{path}: {reason}")]
+    Data { path: String, reason: String },
+
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Shorthand for an [`Error::InvalidParameter`].
+pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Error {
+    Error::InvalidParameter {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+/// `Ok(x)` when `x` is finite and strictly positive, else an error naming `field`.
+pub fn positive(field: &str, x: f64) -> Result<f64> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(invalid(field, format!("must be a finite number > 0, got {x}")))
+    }
+}
+
+/// `Ok(x)` when `x` is finite and ≥ 0.
+pub fn non_negative(field: &str, x: f64) -> Result<f64> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(invalid(field, format!("must be a finite number >= 0, got {x}")))
+    }
+}
+
+/// `Ok(x)` when `x` is finite.
+pub fn finite(field: &str, x: f64) -> Result<f64> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(invalid(field, format!("must be a finite number, got {x}")))
+    }
+}

@@ -1,0 +1,192 @@
+//! Single-input single-output state-space realisations `ẋ = A x + B u, y = C x + D u`.
+//!
+//! Every rational block realises itself here (SPEC §7 needs the whole loop as one
+//! state-space system); a chain of blocks realises as their series connection.
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+use num_complex::Complex64;
+
+use crate::error::{Error, Result};
+
+/// A SISO continuous-time LTI system. Dimensions: `a` n×n, `b` n, `c` n (row), `d` scalar.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSpace {
+    pub a: DMatrix<f64>,
+    pub b: DVector<f64>,
+    pub c: RowDVector<f64>,
+    pub d: f64,
+}
+
+impl StateSpace {
+    /// Checks dimensions and finiteness.
+    pub fn new(a: DMatrix<f64>, b: DVector<f64>, c: RowDVector<f64>, d: f64) -> Result<Self> {
+        let n = a.nrows();
+        if a.ncols() != n || b.len() != n || c.len() != n {
+            return Err(Error::Model {
+                block: "state-space".into(),
+                reason: format!(
+                    "dimension mismatch: A {}x{}, B {}, C {}",
+                    a.nrows(),
+                    a.ncols(),
+                    b.len(),
+                    c.len()
+                ),
+            });
+        }
+        let all_finite = a.iter().chain(b.iter()).chain(c.iter()).all(|x| x.is_finite());
+        if !all_finite || !d.is_finite() {
+            return Err(Error::Model {
+                block: "state-space".into(),
+                reason: "non-finite entry".into(),
+            });
+        }
+        Ok(Self { a, b, c, d })
+    }
+
+    /// A static gain (no states).
+    pub fn gain(k: f64) -> Self {
+        Self {
+            a: DMatrix::zeros(0, 0),
+            b: DVector::zeros(0),
+            c: RowDVector::zeros(0),
+            d: k,
+        }
+    }
+
+    pub fn order(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Frequency response `C (jωI − A)⁻¹ B + D` at `omega` (rad/s), by complex LU.
+    /// Returns `None` if `jω` is an eigenvalue of `A`.
+    pub fn response(&self, omega: f64) -> Option<Complex64> {
+        let n = self.order();
+        if n == 0 {
+            return Some(Complex64::new(self.d, 0.0));
+        }
+        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let diag = if i == j { Complex64::new(0.0, omega) } else { Complex64::new(0.0, 0.0) };
+            diag - self.a[(i, j)]
+        });
+        let rhs = DVector::<Complex64>::from_fn(n, |i, _| Complex64::new(self.b[i], 0.0));
+        let x = m.lu().solve(&rhs)?;
+        let y: Complex64 = (0..n).map(|i| x[i] * self.c[i]).sum();
+        Some(y + self.d)
+    }
+
+    /// Series connection: the output of `self` drives `next` (`y = next(self(u))`).
+    pub fn series(&self, next: &StateSpace) -> StateSpace {
+        let (n1, n2) = (self.order(), next.order());
+        let n = n1 + n2;
+        let mut a = DMatrix::zeros(n, n);
+        a.view_mut((0, 0), (n1, n1)).copy_from(&self.a);
+        a.view_mut((n1, n1), (n2, n2)).copy_from(&next.a);
+        a.view_mut((n1, 0), (n2, n1)).copy_from(&(&next.b * &self.c));
+        let mut b = DVector::zeros(n);
+        b.rows_mut(0, n1).copy_from(&self.b);
+        b.rows_mut(n1, n2).copy_from(&(&next.b * self.d));
+        let mut c = RowDVector::zeros(n);
+        c.columns_mut(0, n1).copy_from(&(&self.c * next.d));
+        c.columns_mut(n1, n2).copy_from(&next.c);
+        StateSpace {
+            a,
+            b,
+            c,
+            d: next.d * self.d,
+        }
+    }
+
+    /// Multiplies the output by `k`.
+    pub fn scaled(&self, k: f64) -> StateSpace {
+        StateSpace {
+            a: self.a.clone(),
+            b: self.b.clone(),
+            c: &self.c * k,
+            d: self.d * k,
+        }
+    }
+
+    /// Unity negative feedback around `self` taken as the open loop `L`:
+    /// the closed loop from reference `r` to output `y`, `T = L/(1+L)`.
+    /// Fails when `1 + D = 0` (algebraic loop without solution).
+    pub fn unity_feedback(&self) -> Result<StateSpace> {
+        let den = 1.0 + self.d;
+        if den.abs() < 1e-12 {
+            return Err(Error::Model {
+                block: "closed loop".into(),
+                reason: "1 + D = 0: ill-posed feedback".into(),
+            });
+        }
+        // u = r − y, y = Cx + D u  ⇒  u = (r − Cx)/(1+D)
+        let a = &self.a - &self.b * &self.c / den;
+        let b = &self.b / den;
+        let c = &self.c / den;
+        Ok(StateSpace {
+            a,
+            b,
+            c,
+            d: self.d / den,
+        })
+    }
+
+    /// Eigenvalues of `A` (the poles, before any cancellation).
+    pub fn poles(&self) -> Vec<Complex64> {
+        if self.order() == 0 {
+            return Vec::new();
+        }
+        self.a.complex_eigenvalues().iter().copied().collect()
+    }
+
+    /// Largest real part of the poles (`−∞` for a static gain).
+    pub fn spectral_abscissa(&self) -> f64 {
+        self.poles()
+            .iter()
+            .map(|p| p.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn first_order(w: f64) -> StateSpace {
+        // w/(s+w)
+        StateSpace::new(
+            DMatrix::from_element(1, 1, -w),
+            DVector::from_element(1, w),
+            RowDVector::from_element(1, 1.0),
+            0.0,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn series_response_is_product_of_responses() {
+        // Reference: the product of two first-order closed forms w/(jω+w).
+        let g = first_order(10.0).series(&first_order(100.0).scaled(3.0));
+        for &w in &[0.1, 10.0, 55.0, 1e3] {
+            let expect = Complex64::new(10.0, 0.0) / Complex64::new(10.0, w) * 300.0
+                / Complex64::new(100.0, w);
+            let got = g.response(w).unwrap();
+            assert!((got - expect).norm() < 1e-12 * expect.norm());
+        }
+    }
+
+    #[test]
+    fn unity_feedback_of_integrator_is_first_order() {
+        // L = k/s ⇒ T = k/(s+k): pole at −k.
+        let k = 7.0;
+        let l = StateSpace::new(
+            DMatrix::zeros(1, 1),
+            DVector::from_element(1, 1.0),
+            RowDVector::from_element(1, k),
+            0.0,
+        )
+        .unwrap();
+        let t = l.unity_feedback().unwrap();
+        let p = t.poles();
+        assert_eq!(p.len(), 1);
+        assert!((p[0].re + k).abs() < 1e-12 && p[0].im.abs() < 1e-12);
+    }
+}
