@@ -83,3 +83,21 @@ pub fn finite(field: &str, x: f64) -> Result<f64> {
         Err(invalid(field, format!("must be a finite number, got {x}")))
     }
 }
+
+impl Error {
+    /// Prefixes the field path of an [`Error::InvalidParameter`] (`fi_hz` → `linear[0].fi_hz`)
+    /// and the block name of an [`Error::Model`]; other errors pass through.
+    pub fn within(self, prefix: &str) -> Error {
+        match self {
+            Error::InvalidParameter { field, reason } => Error::InvalidParameter {
+                field: format!("{prefix}.{field}"),
+                reason,
+            },
+            Error::Model { block, reason } => Error::Model {
+                block: format!("{prefix} ({block})"),
+                reason,
+            },
+            other => other,
+        }
+    }
+}

@@ -4,7 +4,17 @@
 //! piezo-actuated nano-positioner in presence of hysteresis nonlinearity*, as restated in
 //! `SPEC.md`. The binary `resetshape` is a thin shell over this library.
 
+pub mod block;
+pub mod complex_order;
+pub mod config;
+pub mod design;
+pub mod elements;
 pub mod error;
+pub mod frf;
+pub mod margins;
+pub mod robust_design;
+pub mod root_finding;
 pub mod statespace;
+pub mod transfer_function;
 
 pub use error::{Error, Result};

@@ -1,0 +1,308 @@
+//! The TOML configuration: schema, validation, and assembly into a [`Problem`].
+//!
+//! Unknown keys are errors (`deny_unknown_fields`), so are non-finite numbers (TOML has
+//! `nan` and `inf` literals), zero or negative frequencies, reversed bounds, and unstable
+//! or improper models. Every message names the field (`linear[1].f_hz`).
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use crate::block::{Block, Chain};
+use crate::elements;
+use crate::error::{finite, invalid, Error, Result};
+use crate::frf::Frf;
+use crate::robust_design::{self, Analysis, Requirements};
+use crate::transfer_function::TransferFunction;
+
+/// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
+pub const P621_TOML: &str = include_str!("../configs/p621.toml");
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub plant: BlockSpec,
+    pub uncertainty: UncertaintySpec,
+    pub requirements: RequirementsSpec,
+    #[serde(default)]
+    pub linear: Vec<BlockSpec>,
+    #[serde(default)]
+    pub analysis: AnalysisSpec,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySpec {
+    pub kappa_max: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RequirementsSpec {
+    pub pm_min_deg: f64,
+    pub pm_max_deg: f64,
+}
+
+/// Numerical settings; every field has a default.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisSpec {
+    #[serde(default = "d_fmin")]
+    pub f_min_hz: f64,
+    #[serde(default = "d_fmax")]
+    pub f_max_hz: f64,
+    #[serde(default = "d_points")]
+    pub points: usize,
+    #[serde(default = "d_kpoints")]
+    pub kappa_points: usize,
+}
+
+fn d_fmin() -> f64 {
+    robust_design::DEFAULT_F_MIN_HZ
+}
+fn d_fmax() -> f64 {
+    robust_design::DEFAULT_F_MAX_HZ
+}
+fn d_points() -> usize {
+    robust_design::DEFAULT_POINTS
+}
+fn d_kpoints() -> usize {
+    robust_design::DEFAULT_KAPPA_POINTS
+}
+
+impl Default for AnalysisSpec {
+    fn default() -> Self {
+        Self {
+            f_min_hz: d_fmin(),
+            f_max_hz: d_fmax(),
+            points: d_points(),
+            kappa_points: d_kpoints(),
+        }
+    }
+}
+
+/// One block of the plant or of the linear controller.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum BlockSpec {
+    /// Pe·Pm of eq. (1).
+    Piezo(PiezoSpec),
+    /// A rational function, coefficients highest power first.
+    Tf(TfSpec),
+    /// Measured FRF from a CSV file with columns f_hz,re,im.
+    Frf(FrfSpec),
+    Pi2(Pi2Spec),
+    Pi(PiSpec),
+    Notch(NotchSpec),
+    Lead(LeadSpec),
+    Lowpass(LowpassSpec),
+    Gain(GainSpec),
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PiezoSpec {
+    pub ke: f64,
+    pub fe_hz: f64,
+    pub km: f64,
+    pub fm_hz: f64,
+    pub zeta_m: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TfSpec {
+    pub num: Vec<f64>,
+    pub den: Vec<f64>,
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrfSpec {
+    /// Path of the CSV, relative to the config file's folder.
+    pub csv: PathBuf,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pi2Spec {
+    pub fi_hz: f64,
+    pub fi2_hz: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PiSpec {
+    pub fi_hz: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NotchSpec {
+    pub f_hz: f64,
+    pub zeta_num: f64,
+    pub zeta_den: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeadSpec {
+    pub f_zero_hz: f64,
+    pub f_pole_hz: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LowpassSpec {
+    pub f_hz: f64,
+    #[serde(default)]
+    pub zeta: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainSpec {
+    pub k: f64,
+}
+
+/// A validated design problem.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub plant: Chain,
+    pub linear: Chain,
+    pub requirements: Requirements,
+    pub analysis: Analysis,
+}
+
+impl Problem {
+    /// `L̂ = C·P`: the loop shape without `KP` and `κ`.
+    pub fn linear_shape(&self) -> Chain {
+        self.linear.then(&self.plant)
+    }
+}
+
+impl Config {
+    /// Parses TOML text; `origin` names the source in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        if text.trim().is_empty() {
+            return Err(Error::Config {
+                path: origin.to_string(),
+                message: "the file is empty".into(),
+            });
+        }
+        toml::from_str(text).map_err(|e| Error::Config {
+            path: origin.to_string(),
+            message: e.to_string().trim_end().to_string(),
+        })
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    pub fn p621() -> Self {
+        Self::from_toml(P621_TOML, "built-in p621").expect("the built-in config parses")
+    }
+
+    /// Validates every value and builds the problem. `base_dir` resolves relative paths.
+    pub fn problem(&self, base_dir: &Path) -> Result<Problem> {
+        let plant = Chain::new(self.plant.blocks(base_dir).map_err(|e| e.within("plant"))?);
+        for b in &plant.blocks {
+            if let Block::Rational { tf, .. } = b {
+                reject_unstable(tf, "plant")?;
+            }
+        }
+        let mut linear = Vec::new();
+        for (i, spec) in self.linear.iter().enumerate() {
+            let at = format!("linear[{i}]");
+            let blocks = spec.blocks(base_dir).map_err(|e| e.within(&at))?;
+            for b in &blocks {
+                if let Block::Rational { tf, .. } = b {
+                    reject_unstable(tf, &at)?;
+                }
+            }
+            linear.extend(blocks);
+        }
+        let requirements = Requirements::new(
+            self.uncertainty.kappa_max,
+            self.requirements.pm_min_deg,
+            self.requirements.pm_max_deg,
+        )?;
+        let a = &self.analysis;
+        let analysis = Analysis::new(a.f_min_hz, a.f_max_hz, a.points, a.kappa_points)?;
+        Ok(Problem {
+            plant,
+            linear: Chain::new(linear),
+            requirements,
+            analysis,
+        })
+    }
+}
+
+fn reject_unstable(tf: &TransferFunction, at: &str) -> Result<()> {
+    let bad = tf.unstable_poles();
+    if bad.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Model {
+            block: at.to_string(),
+            reason: format!(
+                "unstable: pole(s) in the right half-plane at {:?} rad/s; the design method \
+                 needs a stable model",
+                bad.iter().map(|p| format!("{:.4}{:+.4}j", p.re, p.im)).collect::<Vec<_>>()
+            ),
+        })
+    }
+}
+
+fn rational(name: &str, tf: Result<TransferFunction>) -> Result<Block> {
+    Ok(Block::rational(name, tf?))
+}
+
+impl BlockSpec {
+    /// The blocks this spec stands for (the piezo plant is two: Pe and Pm).
+    pub fn blocks(&self, base_dir: &Path) -> Result<Vec<Block>> {
+        Ok(match self {
+            BlockSpec::Piezo(p) => vec![
+                rational("Pe", elements::piezo_electrical(p.ke, p.fe_hz))?,
+                rational("Pm", elements::piezo_mechanical(p.km, p.fm_hz, p.zeta_m))?,
+            ],
+            BlockSpec::Tf(t) => {
+                for (f, c) in [("num", &t.num), ("den", &t.den)] {
+                    if c.is_empty() {
+                        return Err(invalid(f, "must list at least one coefficient"));
+                    }
+                    for (i, &x) in c.iter().enumerate() {
+                        finite(&format!("{f}[{i}]"), x)?;
+                    }
+                }
+                let name = t.name.clone().unwrap_or_else(|| "tf".into());
+                vec![rational(&name, TransferFunction::new(&name, &t.num, &t.den))?]
+            }
+            BlockSpec::Frf(f) => {
+                let path = base_dir.join(&f.csv);
+                vec![Block::Measured(Frf::from_csv(&path)?)]
+            }
+            BlockSpec::Pi2(p) => vec![rational("C_PI", elements::pi2(p.fi_hz, p.fi2_hz))?],
+            BlockSpec::Pi(p) => vec![rational("PI", elements::pi(p.fi_hz))?],
+            BlockSpec::Notch(n) => vec![rational(
+                "C_N",
+                elements::notch(n.f_hz, n.zeta_num, n.zeta_den),
+            )?],
+            BlockSpec::Lead(l) => vec![rational("lead", elements::lead(l.f_zero_hz, l.f_pole_hz))?],
+            BlockSpec::Lowpass(l) => vec![rational("lowpass", elements::lowpass(l.f_hz, l.zeta))?],
+            BlockSpec::Gain(g) => {
+                finite("k", g.k)?;
+                if g.k == 0.0 {
+                    return Err(invalid("k", "must be non-zero"));
+                }
+                vec![rational("gain", TransferFunction::gain("gain", g.k))?]
+            }
+        })
+    }
+}

@@ -1,0 +1,272 @@
+//! Gain cross-overs and phase margins of a loop (SPEC §2; issue "Margins and cross-overs").
+//!
+//! Method: the loop is sampled on a log-spaced grid; the phase is unwrapped along the grid
+//! and anchored on the continuous low-frequency branch of its blocks; every sign change of
+//! `ln|k·L|` between grid points brackets a cross-over, which is refined by Brent's method
+//! in `ln ω` to [`ROOT_TOL`](crate::root_finding::ROOT_TOL). The phase at a refined point
+//! is the principal value shifted to the branch of the interpolated grid phase.
+
+use num_complex::Complex64;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+use crate::block::Chain;
+use crate::error::{invalid, positive, Error, Result};
+use crate::frf::unwrap_near;
+use crate::root_finding::brent;
+
+pub fn hz(omega: f64) -> f64 {
+    omega / (2.0 * PI)
+}
+
+pub fn rad_s(f_hz: f64) -> f64 {
+    2.0 * PI * f_hz
+}
+
+/// A log-spaced frequency grid `f_min·(f_max/f_min)^(i/(n−1))`, stored in rad/s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrequencyGrid {
+    pub omega: Vec<f64>,
+}
+
+impl FrequencyGrid {
+    pub fn log_hz(f_min_hz: f64, f_max_hz: f64, points: usize) -> Result<Self> {
+        positive("f_min_hz", f_min_hz)?;
+        positive("f_max_hz", f_max_hz)?;
+        if f_max_hz <= f_min_hz {
+            return Err(invalid(
+                "f_max_hz",
+                format!("must exceed f_min_hz = {f_min_hz}, got {f_max_hz}"),
+            ));
+        }
+        if points < 2 {
+            return Err(invalid("points", format!("must be at least 2, got {points}")));
+        }
+        let r = (f_max_hz / f_min_hz).ln();
+        let omega = (0..points)
+            .map(|i| rad_s(f_min_hz * (r * i as f64 / (points - 1) as f64).exp()))
+            .collect();
+        Ok(Self { omega })
+    }
+
+    pub fn f_hz(&self) -> Vec<f64> {
+        self.omega.iter().map(|&w| hz(w)).collect()
+    }
+}
+
+/// A chain evaluated on a grid, with the phase unwrapped (rad).
+#[derive(Debug, Clone)]
+pub struct SampledResponse {
+    pub omega: Vec<f64>,
+    pub value: Vec<Complex64>,
+    pub ln_mag: Vec<f64>,
+    pub phase: Vec<f64>,
+    runs: Vec<(usize, usize)>,
+}
+
+fn monotone_runs(y: &[f64]) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut start = 0;
+    let mut dir = 0.0f64;
+    for i in 1..y.len() {
+        let d = (y[i] - y[i - 1]).signum();
+        if y[i] == y[i - 1] {
+            continue;
+        }
+        if dir != 0.0 && d != dir {
+            runs.push((start, i - 1));
+            start = i - 1;
+        }
+        dir = d;
+    }
+    runs.push((start, y.len() - 1));
+    runs
+}
+
+impl SampledResponse {
+    /// Evaluates `chain` on `grid`. Fails outside measured data ranges or where the
+    /// response is not finite and non-zero (a pole or zero on the imaginary axis).
+    pub fn new(chain: &Chain, grid: &FrequencyGrid) -> Result<Self> {
+        let w = &grid.omega;
+        chain.check_range(w[0], w[w.len() - 1])?;
+        let value: Vec<Complex64> = w.iter().map(|&w| chain.response(w)).collect();
+        if let Some(i) = value.iter().position(|v| !(v.norm().is_finite() && v.norm() > 0.0)) {
+            return Err(Error::Numerics(format!(
+                "loop response is {} at {:.6} Hz (a pole or zero on the imaginary axis?)",
+                value[i],
+                hz(w[i])
+            )));
+        }
+        let mut phase = Vec::with_capacity(w.len());
+        let mut prev = chain.continuous_phase(w[0]);
+        for v in &value {
+            let p = unwrap_near(v.arg(), prev);
+            phase.push(p);
+            prev = p;
+        }
+        let ln_mag: Vec<f64> = value.iter().map(|v| v.norm().ln()).collect();
+        let runs = monotone_runs(&ln_mag);
+        Ok(Self {
+            omega: w.clone(),
+            value,
+            ln_mag,
+            phase,
+            runs,
+        })
+    }
+
+    /// Index `i` with `omega[i] ≤ ω ≤ omega[i+1]`.
+    fn segment(&self, omega: f64) -> usize {
+        let k = self.omega.partition_point(|&w| w <= omega);
+        k.saturating_sub(1).min(self.omega.len() - 2)
+    }
+
+    /// Unwrapped phase (rad) at any `omega` in the grid range: the exact principal value
+    /// of `chain` placed on the branch of the log-interpolated grid phase.
+    pub fn phase_at(&self, chain: &Chain, omega: f64) -> f64 {
+        let i = self.segment(omega);
+        let (u0, u1) = (self.omega[i].ln(), self.omega[i + 1].ln());
+        let t = ((omega.ln() - u0) / (u1 - u0)).clamp(0.0, 1.0);
+        let guess = self.phase[i] + t * (self.phase[i + 1] - self.phase[i]);
+        unwrap_near(chain.response(omega).arg(), guess)
+    }
+
+    /// Every ω where `gain·|L(jω)| = 1`, bracketed on the grid and refined.
+    ///
+    /// The grid is split once into runs where `ln|L|` is monotone ([`Self::monotone_runs`]);
+    /// each run holds at most one bracket, found by bisection on the grid, so a cross-over
+    /// search costs O(runs · log N) instead of a scan of the grid.
+    pub fn gain_crossovers(&self, chain: &Chain, gain: f64) -> Result<Vec<Crossover>> {
+        let lg = gain.ln();
+        let g = |u: f64| chain.response(u.exp()).norm().ln() + lg;
+        let mut out = Vec::new();
+        for &(s, e) in &self.runs {
+            let (a, b) = (self.ln_mag[s] + lg, self.ln_mag[e] + lg);
+            // A root on a run's first point belongs to that run; on its last, to the next
+            // run (or to this one when it is the last run).
+            let last_run = e == self.omega.len() - 1;
+            let brackets = a == 0.0 || (a.signum() != b.signum() && (b != 0.0 || last_run));
+            if !brackets {
+                continue;
+            }
+            let decreasing = b < a;
+            // Bisection on the grid for the segment [i, i+1] containing the sign change.
+            let (mut lo, mut hi) = (s, e);
+            while hi - lo > 1 {
+                let mid = (lo + hi) / 2;
+                let v = self.ln_mag[mid] + lg;
+                if (v > 0.0) == decreasing || (v == 0.0 && !decreasing) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let u = brent(&g, self.omega[lo].ln(), self.omega[hi].ln())?;
+            let omega = u.exp();
+            out.push(Crossover::new(omega, self.phase_at(chain, omega), decreasing));
+        }
+        Ok(out)
+    }
+
+    /// Maximal index runs `(start, end)` on which `ln|L|` is monotone; consecutive runs
+    /// share their end point.
+    pub fn monotone_runs(&self) -> &[(usize, usize)] {
+        &self.runs
+    }
+
+    /// Every ω where the unwrapped phase crosses `level` (rad), refined; `rising` tells
+    /// the direction.
+    pub fn phase_crossings(&self, chain: &Chain, level: f64) -> Result<Vec<PhaseCrossing>> {
+        let mut out = Vec::new();
+        for i in 0..self.omega.len() - 1 {
+            let (a, b) = (self.phase[i] - level, self.phase[i + 1] - level);
+            if a == 0.0 || (a.signum() != b.signum() && b != 0.0) {
+                let f = |u: f64| self.phase_at(chain, u.exp()) - level;
+                let u = brent(&f, self.omega[i].ln(), self.omega[i + 1].ln())?;
+                out.push(PhaseCrossing {
+                    omega: u.exp(),
+                    rising: b > a,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseCrossing {
+    pub omega: f64,
+    pub rising: bool,
+}
+
+/// A gain cross-over: frequency, unwrapped loop phase there, and phase margin
+/// `∠L + 180°` wrapped into (−180°, 180°].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Crossover {
+    pub f_hz: f64,
+    #[serde(skip)]
+    pub omega: f64,
+    pub phase_deg: f64,
+    pub pm_deg: f64,
+    /// `true` when |L| decreases through 1 (the usual cross-over).
+    pub decreasing: bool,
+}
+
+impl Crossover {
+    fn new(omega: f64, phase_rad: f64, decreasing: bool) -> Self {
+        let phase_deg = phase_rad.to_degrees();
+        let mut pm = (phase_deg + 180.0).rem_euclid(360.0);
+        if pm > 180.0 {
+            pm -= 360.0;
+        }
+        Self {
+            f_hz: hz(omega),
+            omega,
+            phase_deg,
+            pm_deg: pm,
+            decreasing,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::block::Block;
+    use crate::transfer_function::TransferFunction;
+
+    fn chain(num: &[f64], den: &[f64]) -> Chain {
+        Chain::new(vec![Block::rational(
+            "g",
+            TransferFunction::new("g", num, den).unwrap(),
+        )])
+    }
+
+    #[test]
+    fn integrator_crosses_at_k_over_two_pi() {
+        // Reference: closed form — |K/(jω)| = 1 at ω = K, so fc = K/2π Hz, PM = 90°.
+        let k = 1234.5;
+        let c = chain(&[1.0], &[1.0, 0.0]);
+        let grid = FrequencyGrid::log_hz(1.0, 1e5, 300).unwrap();
+        let r = SampledResponse::new(&c, &grid).unwrap();
+        let x = r.gain_crossovers(&c, k).unwrap();
+        assert_eq!(x.len(), 1);
+        assert!((x[0].f_hz / (k / (2.0 * PI)) - 1.0).abs() < 1e-9);
+        assert!((x[0].pm_deg - 90.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn first_order_lag_with_integrator_closed_form() {
+        // Reference: L = K/(s(s+1)): ωc² sqrt(ωc²+1)... solved as ωc⁴+ωc² = K², PM = 90°−atan(ωc).
+        let k = 10.0;
+        let c = chain(&[k], &[1.0, 1.0, 0.0]);
+        let grid = FrequencyGrid::log_hz(1e-3, 1e3, 500).unwrap();
+        let r = SampledResponse::new(&c, &grid).unwrap();
+        let x = r.gain_crossovers(&c, 1.0).unwrap();
+        let wc2 = (-1.0 + (1.0f64 + 4.0 * k * k).sqrt()) / 2.0;
+        let wc = wc2.sqrt();
+        assert_eq!(x.len(), 1);
+        assert!((x[0].omega / wc - 1.0).abs() < 1e-9);
+        assert!((x[0].pm_deg - (90.0 - wc.atan().to_degrees())).abs() < 1e-8);
+    }
+}

@@ -1,0 +1,356 @@
+//! The robust linear design of Proposition 1 (SPEC §3, paper eq. 6–9), for any loop shape.
+//!
+//! Given the loop shape `L̂ = Ĉ·P` (controller blocks and plant, without `KP`), the DC-gain
+//! interval `κ ∈ [1, κ̄]` and the phase-margin band `[φm, φM]`:
+//! 1. the phase band `[fb, fB]` where `∠L̂ ≥ −180° + φm` (edges refined by Brent);
+//! 2. the κ bound `|L̂(jωb)| / |L̂(jωB)|` (eq. 7) and `KP* = 1/(κ̄ |L̂(jωB)|)` (eq. 8);
+//! 3. `fc(κ)` and the phase margin on a dense κ grid (eq. 9) — not only at the ends —
+//!    and the mean bandwidth `f̄c = 1/(κ̄−1) ∫ fc dκ` by composite Simpson on that grid.
+//!
+//! The same routine designs the SIDF loop of a CgLp controller (its describing function is
+//! amplitude independent, SPEC §6) and the loop with the ideal complex-order element (§4).
+
+use serde::Serialize;
+use std::f64::consts::PI;
+
+use crate::block::Chain;
+use crate::error::{invalid, Error, Result};
+use crate::margins::{hz, Crossover, FrequencyGrid, SampledResponse};
+
+/// Robustness requirements: `κ ∈ [1, κ̄]`, phase margin in `[φm, φM]` (degrees).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Requirements {
+    pub kappa_max: f64,
+    pub pm_min_deg: f64,
+    pub pm_max_deg: f64,
+}
+
+impl Requirements {
+    pub fn new(kappa_max: f64, pm_min_deg: f64, pm_max_deg: f64) -> Result<Self> {
+        if !(kappa_max.is_finite() && kappa_max >= 1.0) {
+            return Err(invalid(
+                "uncertainty.kappa_max",
+                format!("must be a finite number >= 1 (κ ∈ [1, κ̄]), got {kappa_max}"),
+            ));
+        }
+        for (f, v) in [
+            ("requirements.pm_min_deg", pm_min_deg),
+            ("requirements.pm_max_deg", pm_max_deg),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v < 180.0) {
+                return Err(invalid(f, format!("must lie in (0, 180) degrees, got {v}")));
+            }
+        }
+        if pm_min_deg >= pm_max_deg {
+            return Err(invalid(
+                "requirements.pm_max_deg",
+                format!("must exceed pm_min_deg = {pm_min_deg}, got {pm_max_deg} (bounds reversed?)"),
+            ));
+        }
+        Ok(Self {
+            kappa_max,
+            pm_min_deg,
+            pm_max_deg,
+        })
+    }
+
+    pub fn pm_ok(&self, pm_deg: f64, tol_deg: f64) -> bool {
+        pm_deg >= self.pm_min_deg - tol_deg && pm_deg <= self.pm_max_deg + tol_deg
+    }
+}
+
+/// Numerical settings shared by every frequency-domain analysis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Analysis {
+    pub grid: FrequencyGrid,
+    /// Points of the κ grid on `[1, κ̄]` (odd, for Simpson's rule).
+    pub kappa_points: usize,
+}
+
+/// Defaults: 20 000 log-spaced points from 1 Hz to 100 kHz, 201 κ points.
+pub const DEFAULT_F_MIN_HZ: f64 = 1.0;
+pub const DEFAULT_F_MAX_HZ: f64 = 1e5;
+pub const DEFAULT_POINTS: usize = 20_000;
+pub const DEFAULT_KAPPA_POINTS: usize = 201;
+
+impl Default for Analysis {
+    fn default() -> Self {
+        Self {
+            grid: FrequencyGrid::log_hz(DEFAULT_F_MIN_HZ, DEFAULT_F_MAX_HZ, DEFAULT_POINTS)
+                .expect("default grid is valid"),
+            kappa_points: DEFAULT_KAPPA_POINTS,
+        }
+    }
+}
+
+impl Analysis {
+    pub fn new(f_min_hz: f64, f_max_hz: f64, points: usize, kappa_points: usize) -> Result<Self> {
+        let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, points)
+            .map_err(|e| e.within("analysis"))?;
+        if kappa_points < 3 || kappa_points % 2 == 0 {
+            return Err(invalid(
+                "analysis.kappa_points",
+                format!("must be odd and >= 3 (Simpson's rule), got {kappa_points}"),
+            ));
+        }
+        Ok(Self { grid, kappa_points })
+    }
+
+    /// `n` equally spaced κ values on `[1, κ̄]`.
+    pub fn kappa_grid(&self, kappa_max: f64) -> Vec<f64> {
+        let n = self.kappa_points;
+        (0..n)
+            .map(|i| 1.0 + (kappa_max - 1.0) * i as f64 / (n - 1) as f64)
+            .collect()
+    }
+}
+
+/// A value at the nominal (κ = 1) and worst (κ = κ̄) ends of the interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ends {
+    pub nominal: f64,
+    pub worst: f64,
+}
+
+/// Cross-over and phase margin at one κ.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KappaPoint {
+    pub kappa: f64,
+    /// The highest decreasing cross-over (the loop's bandwidth).
+    pub fc_hz: f64,
+    /// Phase margin at that cross-over.
+    pub pm_deg: f64,
+    /// Every cross-over found (usually one).
+    pub crossovers: Vec<Crossover>,
+}
+
+/// Cross-overs and margins of `KP·κ·L̂` over the κ grid, and their summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KappaSweep {
+    pub kp: f64,
+    pub fc_hz: Ends,
+    pub pm_deg: Ends,
+    pub pm_deg_min_over_kappa: f64,
+    pub pm_deg_max_over_kappa: f64,
+    /// `1/(κ̄−1) ∫₁^κ̄ fc(κ) dκ` (Hz) — the mean over the interval, not eq. (4)'s
+    /// division by `fc(κ̄)−fc(1)`, which is not a frequency (SPEC §2). Composite Simpson.
+    pub fc_mean_hz: f64,
+    /// Every PM over κ within the requirements (0.01° tolerance for the refined edges).
+    pub robust: bool,
+    #[serde(skip)]
+    pub points: Vec<KappaPoint>,
+}
+
+/// Phase margins in this tolerance (degrees) of a bound count as meeting it: the bounds
+/// are reached exactly by construction at the band edges, up to root-finding error.
+pub const PM_TOL_DEG: f64 = 1e-6;
+
+/// Sweeps `KP·κ·L̂` over the κ grid of `analysis`.
+pub fn sweep_kappa(
+    shape: &Chain,
+    response: &SampledResponse,
+    kp: f64,
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<KappaSweep> {
+    let kappas = analysis.kappa_grid(req.kappa_max);
+    let mut points = Vec::with_capacity(kappas.len());
+    for &kappa in &kappas {
+        let crossovers = response.gain_crossovers(shape, kp * kappa)?;
+        let Some(main) = crossovers.iter().rev().find(|c| c.decreasing).copied() else {
+            return Err(Error::Design(format!(
+                "no gain cross-over of the loop at κ = {kappa:.4} with KP = {kp:.6} inside \
+                 {:.3}–{:.3} Hz; widen the analysis grid",
+                hz(response.omega[0]),
+                hz(response.omega[response.omega.len() - 1])
+            )));
+        };
+        points.push(KappaPoint {
+            kappa,
+            fc_hz: main.f_hz,
+            pm_deg: crossovers.iter().map(|c| c.pm_deg).fold(f64::INFINITY, f64::min),
+            crossovers,
+        });
+    }
+    let first = &points[0];
+    let last = &points[points.len() - 1];
+    let pm_min = points.iter().map(|p| p.pm_deg).fold(f64::INFINITY, f64::min);
+    let pm_max = points.iter().map(|p| p.pm_deg).fold(f64::NEG_INFINITY, f64::max);
+    let fc: Vec<f64> = points.iter().map(|p| p.fc_hz).collect();
+    let fc_mean_hz = if req.kappa_max > 1.0 {
+        simpson(&fc, (req.kappa_max - 1.0) / (fc.len() - 1) as f64) / (req.kappa_max - 1.0)
+    } else {
+        fc[0]
+    };
+    Ok(KappaSweep {
+        kp,
+        fc_hz: Ends {
+            nominal: first.fc_hz,
+            worst: last.fc_hz,
+        },
+        pm_deg: Ends {
+            nominal: first.pm_deg,
+            worst: last.pm_deg,
+        },
+        pm_deg_min_over_kappa: pm_min,
+        pm_deg_max_over_kappa: pm_max,
+        fc_mean_hz,
+        robust: points.iter().all(|p| req.pm_ok(p.pm_deg, PM_TOL_DEG)),
+        points,
+    })
+}
+
+/// Composite Simpson's rule for equally spaced samples (odd count).
+pub fn simpson(y: &[f64], h: f64) -> f64 {
+    let n = y.len();
+    debug_assert!(n >= 3 && n % 2 == 1);
+    let inner: f64 = (1..n - 1)
+        .map(|i| if i % 2 == 1 { 4.0 * y[i] } else { 2.0 * y[i] })
+        .sum();
+    h / 3.0 * (y[0] + inner + y[n - 1])
+}
+
+/// Which conditions of Assumption 1 (eq. 6) hold on the analysis grid.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Assumption1 {
+    /// `∠L̂ < −180° + φM` throughout the chosen band.
+    pub phase_below_upper_bound_in_band: bool,
+    /// Largest phase margin `∠L̂ + 180°` inside the band (deg).
+    pub max_phase_margin_in_band_deg: f64,
+    /// `|L̂|` decreases over the whole grid.
+    pub magnitude_decreasing: bool,
+    /// Number of disjoint bands where `∠L̂ ≥ −180° + φm` (Assumption 1 wants one).
+    pub bands: usize,
+    /// Plain-language notes on every condition that fails.
+    pub violations: Vec<String>,
+}
+
+/// Result of Proposition 1.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobustDesign {
+    pub f_b_hz: f64,
+    #[serde(rename = "f_B_hz")]
+    pub f_upper_hz: f64,
+    /// Largest κ̄ for which a robust KP exists, eq. (7).
+    pub kappa_bound: f64,
+    #[serde(flatten)]
+    pub sweep: KappaSweep,
+    pub assumption1: Assumption1,
+}
+
+/// Proposition 1 for the loop shape `L̂ = shape` on `analysis.grid`.
+pub fn proposition1(shape: &Chain, req: &Requirements, analysis: &Analysis) -> Result<RobustDesign> {
+    let resp = SampledResponse::new(shape, &analysis.grid)?;
+    proposition1_sampled(shape, &resp, req, analysis)
+}
+
+/// [`proposition1`] on an already sampled loop shape (the tuner reuses the samples).
+pub fn proposition1_sampled(
+    shape: &Chain,
+    resp: &SampledResponse,
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<RobustDesign> {
+    let level = -PI + req.pm_min_deg.to_radians();
+    let n = resp.omega.len();
+    let crossings = resp.phase_crossings(shape, level)?;
+    // Bands where ∠L̂ ≥ level: [rising crossing, next falling crossing].
+    let mut bands: Vec<(Option<f64>, Option<f64>)> = Vec::new();
+    if resp.phase[0] >= level {
+        bands.push((None, None));
+    }
+    for c in &crossings {
+        if c.rising {
+            bands.push((Some(c.omega), None));
+        } else if let Some(last) = bands.last_mut().filter(|b| b.1.is_none()) {
+            last.1 = Some(c.omega);
+        }
+    }
+    let grid_span = format!(
+        "{:.4}–{:.4} Hz",
+        hz(resp.omega[0]),
+        hz(resp.omega[n - 1])
+    );
+    let closed: Vec<(f64, f64)> = bands
+        .iter()
+        .filter_map(|b| match b {
+            (Some(lo), Some(hi)) => Some((*lo, *hi)),
+            _ => None,
+        })
+        .collect();
+    if closed.is_empty() {
+        return Err(Error::Design(if bands.is_empty() {
+            format!(
+                "Assumption 1 fails: the loop phase never reaches −180° + φm = {:.2}° on \
+                 {grid_span}; no KP gives the minimum phase margin",
+                level.to_degrees()
+            )
+        } else {
+            format!(
+                "Assumption 1 fails: the band where the phase is above −180° + φm is not \
+                 closed inside {grid_span} (phase above the bound at a grid edge); widen the \
+                 analysis grid"
+            )
+        }));
+    }
+    let mag = |w: f64| shape.response(w).norm();
+    // Proposition 1 on each band; prefer the highest band whose κ bound admits κ̄.
+    let (wb, wbu) = closed
+        .iter()
+        .rev()
+        .find(|(lo, hi)| mag(*lo) / mag(*hi) >= req.kappa_max)
+        .or(closed.last())
+        .copied()
+        .expect("closed is non-empty");
+    let kappa_bound = mag(wb) / mag(wbu);
+    let kp = 1.0 / (req.kappa_max * mag(wbu));
+
+    let mut violations = Vec::new();
+    if closed.len() > 1 || bands.len() > closed.len() {
+        violations.push(format!(
+            "{} separate bands have ∠L̂ ≥ −180° + φm; the band {:.3}–{:.3} Hz is used",
+            bands.len(),
+            hz(wb),
+            hz(wbu)
+        ));
+    }
+    let in_band = (0..n).filter(|&i| resp.omega[i] >= wb && resp.omega[i] <= wbu);
+    let max_pm = in_band
+        .map(|i| resp.phase[i].to_degrees() + 180.0)
+        .fold(f64::NEG_INFINITY, f64::max)
+        .max(req.pm_min_deg);
+    let below_upper = max_pm < req.pm_max_deg;
+    if !below_upper {
+        violations.push(format!(
+            "the phase margin reaches {max_pm:.2}° inside the band, above φM = {}°",
+            req.pm_max_deg
+        ));
+    }
+    let rising = (1..n).find(|&i| resp.ln_mag[i] >= resp.ln_mag[i - 1]);
+    if let Some(i) = rising {
+        violations.push(format!(
+            "|L̂| does not decrease everywhere (it rises at {:.3} Hz)",
+            hz(resp.omega[i])
+        ));
+    }
+    if kappa_bound < req.kappa_max {
+        violations.push(format!(
+            "eq. (7) fails: κ̄ = {} exceeds the bound {kappa_bound:.4}; no robust KP exists",
+            req.kappa_max
+        ));
+    }
+    let sweep = sweep_kappa(shape, resp, kp, req, analysis)?;
+    Ok(RobustDesign {
+        f_b_hz: hz(wb),
+        f_upper_hz: hz(wbu),
+        kappa_bound,
+        sweep,
+        assumption1: Assumption1 {
+            phase_below_upper_bound_in_band: below_upper,
+            max_phase_margin_in_band_deg: max_pm,
+            magnitude_decreasing: rising.is_none(),
+            bands: bands.len(),
+            violations,
+        },
+    })
+}
