@@ -123,7 +123,9 @@ impl Chain {
         self.blocks
             .iter()
             .map(Block::omega_range)
-            .fold((0.0, f64::INFINITY), |(lo, hi), (a, b)| (lo.max(a), hi.min(b)))
+            .fold((0.0, f64::INFINITY), |(lo, hi), (a, b)| {
+                (lo.max(a), hi.min(b))
+            })
     }
 
     /// Checks that `[omega_min, omega_max]` lies where every block has data.

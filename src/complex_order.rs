@@ -18,7 +18,10 @@ pub struct ComplexOrder {
 impl ComplexOrder {
     pub fn new(gamma: f64, fr_hz: f64) -> Result<Self> {
         if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
-            return Err(invalid("gamma", format!("must lie in [-1, 1], got {gamma}")));
+            return Err(invalid(
+                "gamma",
+                format!("must lie in [-1, 1], got {gamma}"),
+            ));
         }
         let wr = 2.0 * PI * positive("fr_hz", fr_hz)?;
         Ok(Self { gamma, omega_r: wr })

@@ -254,7 +254,9 @@ fn reject_unstable(tf: &TransferFunction, at: &str) -> Result<()> {
             reason: format!(
                 "unstable: pole(s) in the right half-plane at {:?} rad/s; the design method \
                  needs a stable model",
-                bad.iter().map(|p| format!("{:.4}{:+.4}j", p.re, p.im)).collect::<Vec<_>>()
+                bad.iter()
+                    .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
+                    .collect::<Vec<_>>()
             ),
         })
     }
@@ -282,7 +284,10 @@ impl BlockSpec {
                     }
                 }
                 let name = t.name.clone().unwrap_or_else(|| "tf".into());
-                vec![rational(&name, TransferFunction::new(&name, &t.num, &t.den))?]
+                vec![rational(
+                    &name,
+                    TransferFunction::new(&name, &t.num, &t.den),
+                )?]
             }
             BlockSpec::Frf(f) => {
                 let path = base_dir.join(&f.csv);

@@ -14,6 +14,10 @@ pub struct DesignReport {
 }
 
 pub fn design(problem: &Problem) -> Result<DesignReport> {
-    let linear = proposition1(&problem.linear_shape(), &problem.requirements, &problem.analysis)?;
+    let linear = proposition1(
+        &problem.linear_shape(),
+        &problem.requirements,
+        &problem.analysis,
+    )?;
     Ok(DesignReport { linear })
 }

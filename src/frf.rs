@@ -36,13 +36,22 @@ impl Frf {
         }
         for (i, (&f, v)) in f_hz.iter().zip(values).enumerate() {
             if !(f.is_finite() && f > 0.0) {
-                return Err(data_err(format!("sample {}: f_hz must be finite and > 0, got {f}", i + 1)));
+                return Err(data_err(format!(
+                    "sample {}: f_hz must be finite and > 0, got {f}",
+                    i + 1
+                )));
             }
             if !(v.re.is_finite() && v.im.is_finite()) {
-                return Err(data_err(format!("sample {}: response must be finite, got {v}", i + 1)));
+                return Err(data_err(format!(
+                    "sample {}: response must be finite, got {v}",
+                    i + 1
+                )));
             }
             if v.norm() == 0.0 {
-                return Err(data_err(format!("sample {}: response is exactly zero", i + 1)));
+                return Err(data_err(format!(
+                    "sample {}: response is exactly zero",
+                    i + 1
+                )));
             }
             if i > 0 && f <= f_hz[i - 1] {
                 return Err(data_err(format!(
@@ -90,7 +99,10 @@ impl Frf {
             )));
         };
         if headers.len() != 3 {
-            return Err(data_err(format!("expected 3 columns, header has {}", headers.len())));
+            return Err(data_err(format!(
+                "expected 3 columns, header has {}",
+                headers.len()
+            )));
         }
         let (mut f, mut v) = (Vec::new(), Vec::new());
         for (i, rec) in rdr.records().enumerate() {
@@ -104,7 +116,9 @@ impl Frf {
                 if x.is_finite() {
                     Ok(x)
                 } else {
-                    Err(data_err(format!("line {line}: {what} must be finite, got {s}")))
+                    Err(data_err(format!(
+                        "line {line}: {what} must be finite, got {s}"
+                    )))
                 }
             };
             f.push(num(cf, "f_hz")?);

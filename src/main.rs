@@ -10,7 +10,11 @@ use resetshape::design::{design, DesignReport};
 use resetshape::error::{Error, Result};
 
 #[derive(Parser)]
-#[command(name = "resetshape", version, about = "Robust reset (CgLp) control design for piezo nano-positioners")]
+#[command(
+    name = "resetshape",
+    version,
+    about = "Robust reset (CgLp) control design for piezo nano-positioners"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -113,7 +117,10 @@ fn run_design(config: Option<&Path>, json: Option<&str>) -> Result<()> {
 fn print_report(r: &DesignReport) {
     let l = &r.linear;
     println!("Robust linear design (Proposition 1)");
-    println!("  phase band [fb, fB]        {:9.3} .. {:.3} Hz", l.f_b_hz, l.f_upper_hz);
+    println!(
+        "  phase band [fb, fB]        {:9.3} .. {:.3} Hz",
+        l.f_b_hz, l.f_upper_hz
+    );
     println!("  κ bound, eq. (7)           {:9.4}", l.kappa_bound);
     println!("  KP*, eq. (8)               {:9.5}", l.sweep.kp);
     println!(
@@ -134,7 +141,10 @@ fn print_report(r: &DesignReport) {
         "  mean bandwidth f̄c          {:9.2} Hz  (mean of fc over κ, not eq. 4's ratio)",
         l.sweep.fc_mean_hz
     );
-    println!("  robust over the κ grid     {}", if l.sweep.robust { "yes" } else { "NO" });
+    println!(
+        "  robust over the κ grid     {}",
+        if l.sweep.robust { "yes" } else { "NO" }
+    );
     for v in &l.assumption1.violations {
         println!("  warning: Assumption 1: {v}");
     }

@@ -40,7 +40,10 @@ impl FrequencyGrid {
             ));
         }
         if points < 2 {
-            return Err(invalid("points", format!("must be at least 2, got {points}")));
+            return Err(invalid(
+                "points",
+                format!("must be at least 2, got {points}"),
+            ));
         }
         let r = (f_max_hz / f_min_hz).ln();
         let omega = (0..points)
@@ -90,7 +93,10 @@ impl SampledResponse {
         let w = &grid.omega;
         chain.check_range(w[0], w[w.len() - 1])?;
         let value: Vec<Complex64> = w.iter().map(|&w| chain.response(w)).collect();
-        if let Some(i) = value.iter().position(|v| !(v.norm().is_finite() && v.norm() > 0.0)) {
+        if let Some(i) = value
+            .iter()
+            .position(|v| !(v.norm().is_finite() && v.norm() > 0.0))
+        {
             return Err(Error::Numerics(format!(
                 "loop response is {} at {:.6} Hz (a pole or zero on the imaginary axis?)",
                 value[i],
@@ -163,7 +169,11 @@ impl SampledResponse {
             }
             let u = brent(&g, self.omega[lo].ln(), self.omega[hi].ln())?;
             let omega = u.exp();
-            out.push(Crossover::new(omega, self.phase_at(chain, omega), decreasing));
+            out.push(Crossover::new(
+                omega,
+                self.phase_at(chain, omega),
+                decreasing,
+            ));
         }
         Ok(out)
     }

@@ -44,7 +44,9 @@ impl Requirements {
         if pm_min_deg >= pm_max_deg {
             return Err(invalid(
                 "requirements.pm_max_deg",
-                format!("must exceed pm_min_deg = {pm_min_deg}, got {pm_max_deg} (bounds reversed?)"),
+                format!(
+                    "must exceed pm_min_deg = {pm_min_deg}, got {pm_max_deg} (bounds reversed?)"
+                ),
             ));
         }
         Ok(Self {
@@ -85,8 +87,8 @@ impl Default for Analysis {
 
 impl Analysis {
     pub fn new(f_min_hz: f64, f_max_hz: f64, points: usize, kappa_points: usize) -> Result<Self> {
-        let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, points)
-            .map_err(|e| e.within("analysis"))?;
+        let grid =
+            FrequencyGrid::log_hz(f_min_hz, f_max_hz, points).map_err(|e| e.within("analysis"))?;
         if kappa_points < 3 || kappa_points % 2 == 0 {
             return Err(invalid(
                 "analysis.kappa_points",
@@ -168,14 +170,23 @@ pub fn sweep_kappa(
         points.push(KappaPoint {
             kappa,
             fc_hz: main.f_hz,
-            pm_deg: crossovers.iter().map(|c| c.pm_deg).fold(f64::INFINITY, f64::min),
+            pm_deg: crossovers
+                .iter()
+                .map(|c| c.pm_deg)
+                .fold(f64::INFINITY, f64::min),
             crossovers,
         });
     }
     let first = &points[0];
     let last = &points[points.len() - 1];
-    let pm_min = points.iter().map(|p| p.pm_deg).fold(f64::INFINITY, f64::min);
-    let pm_max = points.iter().map(|p| p.pm_deg).fold(f64::NEG_INFINITY, f64::max);
+    let pm_min = points
+        .iter()
+        .map(|p| p.pm_deg)
+        .fold(f64::INFINITY, f64::min);
+    let pm_max = points
+        .iter()
+        .map(|p| p.pm_deg)
+        .fold(f64::NEG_INFINITY, f64::max);
     let fc: Vec<f64> = points.iter().map(|p| p.fc_hz).collect();
     let fc_mean_hz = if req.kappa_max > 1.0 {
         simpson(&fc, (req.kappa_max - 1.0) / (fc.len() - 1) as f64) / (req.kappa_max - 1.0)
@@ -239,7 +250,11 @@ pub struct RobustDesign {
 }
 
 /// Proposition 1 for the loop shape `L̂ = shape` on `analysis.grid`.
-pub fn proposition1(shape: &Chain, req: &Requirements, analysis: &Analysis) -> Result<RobustDesign> {
+pub fn proposition1(
+    shape: &Chain,
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<RobustDesign> {
     let resp = SampledResponse::new(shape, &analysis.grid)?;
     proposition1_sampled(shape, &resp, req, analysis)
 }
@@ -266,11 +281,7 @@ pub fn proposition1_sampled(
             last.1 = Some(c.omega);
         }
     }
-    let grid_span = format!(
-        "{:.4}–{:.4} Hz",
-        hz(resp.omega[0]),
-        hz(resp.omega[n - 1])
-    );
+    let grid_span = format!("{:.4}–{:.4} Hz", hz(resp.omega[0]), hz(resp.omega[n - 1]));
     let closed: Vec<(f64, f64)> = bands
         .iter()
         .filter_map(|b| match b {

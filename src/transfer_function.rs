@@ -201,7 +201,10 @@ mod tests {
             assert!((a - b).norm() < 1e-12 * a.norm(), "{a} vs {b}");
         }
         let biproper = TransferFunction::new("h", &[3.0, 1.0], &[1.0, 2.0]).unwrap();
-        let (a, b) = (biproper.response(1.3), biproper.realize().response(1.3).unwrap());
+        let (a, b) = (
+            biproper.response(1.3),
+            biproper.realize().response(1.3).unwrap(),
+        );
         assert!((a - b).norm() < 1e-12);
     }
 

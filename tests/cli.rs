@@ -1,0 +1,188 @@
+//! The command line as a user meets it: the default run, examples, and every class of bad
+//! input, which must exit non-zero with a message naming the field — never a panic — and
+//! must leave already written files untouched.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn resetshape(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("binary runs")
+}
+
+fn p621_with(edit: impl Fn(String) -> String) -> String {
+    edit(resetshape::config::P621_TOML.to_string())
+}
+
+/// Runs `design` on `toml`; asserts failure, no panic, and that stderr names `needle`.
+fn rejects(toml: &str, needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("c.toml"), toml).unwrap();
+    std::fs::write(dir.path().join("out.json"), "previous").unwrap();
+    let out = resetshape(&["design", "c.toml", "--json", "out.json"], dir.path());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "accepted a bad config ({needle})");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert!(
+        err.contains(needle),
+        "message `{err}` does not name `{needle}`"
+    );
+    let kept = std::fs::read_to_string(dir.path().join("out.json")).unwrap();
+    assert_eq!(kept, "previous", "a failed run overwrote its output");
+}
+
+#[test]
+fn default_run_reproduces_the_paper_design_as_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(&["design", "--json", "-"], dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let l = &v["linear"];
+    for key in [
+        "f_b_hz",
+        "f_B_hz",
+        "kappa_bound",
+        "kp",
+        "pm_deg_min_over_kappa",
+        "fc_mean_hz",
+    ] {
+        assert!(l[key].is_number(), "missing linear.{key}");
+    }
+    // Paper Table 2: KP* = 0.1303, fc 220 / 376 Hz.
+    assert!((l["kp"].as_f64().unwrap() - 0.1303).abs() < 5e-5);
+    assert!((l["fc_hz"]["nominal"].as_f64().unwrap() - 220.0).abs() < 0.5);
+    assert!((l["fc_hz"]["worst"].as_f64().unwrap() - 376.0).abs() < 0.5);
+    assert!((l["pm_deg"]["worst"].as_f64().unwrap() - 60.0).abs() < 0.01);
+}
+
+#[test]
+fn example_config_round_trips_through_design() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(&["example", "p621"], dir.path());
+    assert!(out.status.success());
+    std::fs::write(dir.path().join("p621.toml"), &out.stdout).unwrap();
+    let out = resetshape(&["design", "p621.toml"], dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("KP*"));
+}
+
+#[test]
+fn unknown_key_is_named() {
+    rejects(
+        &p621_with(|s| s.replace("ke = 10.0", "ke = 10.0\nkee = 3")),
+        "kee",
+    );
+    rejects(&p621_with(|s| s + "\n[bogus]\nx = 1\n"), "bogus");
+}
+
+#[test]
+fn non_positive_frequencies_are_named() {
+    rejects(
+        &p621_with(|s| s.replace("fi_hz = 300.0", "fi_hz = -300.0")),
+        "linear[0].fi_hz",
+    );
+    rejects(
+        &p621_with(|s| s.replace("fe_hz = 935.0", "fe_hz = 0.0")),
+        "plant.fe_hz",
+    );
+    rejects(
+        &p621_with(|s| s.replace("f_hz = 747.0", "f_hz = 0")),
+        "linear[1].f_hz",
+    );
+}
+
+#[test]
+fn non_finite_numbers_are_named() {
+    rejects(
+        &p621_with(|s| s.replace("km = 0.4986", "km = nan")),
+        "plant.km",
+    );
+    rejects(
+        &p621_with(|s| s.replace("fm_hz = 747.0", "fm_hz = inf")),
+        "plant.fm_hz",
+    );
+    rejects(
+        &p621_with(|s| s.replace("kappa_max = 1.6165", "kappa_max = nan")),
+        "kappa_max",
+    );
+}
+
+#[test]
+fn kappa_below_one_and_reversed_pm_bounds_are_named() {
+    rejects(
+        &p621_with(|s| s.replace("kappa_max = 1.6165", "kappa_max = 0.9")),
+        "uncertainty.kappa_max",
+    );
+    rejects(
+        &p621_with(|s| s.replace("pm_min_deg = 60.0", "pm_min_deg = 75.0")),
+        "requirements.pm_max_deg",
+    );
+    rejects(
+        &p621_with(|s| s.replace("zeta_m = 0.0089", "zeta_m = -0.01")),
+        "plant.zeta_m",
+    );
+}
+
+#[test]
+fn unstable_and_improper_models_are_rejected() {
+    let tf = |num: &str, den: &str| {
+        p621_with(|s| {
+            let start = s.find("[plant]").unwrap();
+            let end = s.find("[uncertainty]").unwrap();
+            format!(
+                "{}[plant]\nkind = \"tf\"\nnum = {num}\nden = {den}\n\n{}",
+                &s[..start],
+                &s[end..]
+            )
+        })
+    };
+    rejects(&tf("[1.0]", "[1.0, -2.0]"), "unstable");
+    rejects(&tf("[1.0, 0.0, 0.0]", "[1.0, 1.0]"), "improper");
+    rejects(&tf("[1.0, nan]", "[1.0, 1.0]"), "plant.num[1]");
+    rejects(&tf("[]", "[1.0, 1.0]"), "plant.num");
+}
+
+#[test]
+fn empty_and_malformed_files_are_rejected() {
+    rejects("", "empty");
+    rejects("[plant\nkind=", "TOML parse error");
+    let frf = |csv: &str, needle: &str| {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("frf.csv"), csv).unwrap();
+        let toml = p621_with(|s| {
+            let start = s.find("[plant]").unwrap();
+            let end = s.find("[uncertainty]").unwrap();
+            format!(
+                "{}[plant]\nkind = \"frf\"\ncsv = \"frf.csv\"\n\n{}",
+                &s[..start],
+                &s[end..]
+            )
+        });
+        std::fs::write(dir.path().join("c.toml"), toml).unwrap();
+        let out = resetshape(&["design", "c.toml"], dir.path());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && !err.contains("panicked"), "{err}");
+        assert!(err.contains(needle), "`{err}` lacks `{needle}`");
+    };
+    frf("", "f_hz,re,im");
+    frf("f_hz,re,im\n", "no data rows");
+    frf("f_hz,re,im\n1,NaN,0\n2,1,0\n", "line 2");
+    frf("f_hz,re,im\n1,1,0\n2,inf,0\n", "must be finite");
+    frf("f_hz,re\n1,1\n2,1\n", "f_hz,re,im");
+    frf("f_hz,re,im\n2,1,0\n1,1,0\n", "increase strictly");
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(&["design", "missing.toml"], dir.path());
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing.toml"));
+}

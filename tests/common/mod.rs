@@ -1,0 +1,54 @@
+//! Shared test helpers: the test-only reference Python (python-control, scipy).
+#![allow(dead_code)]
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+/// The reference interpreter: `RESETSHAPE_PYTHON`, else `<crate>/.venv/bin/python`
+/// (made by `.ci/run`). `None` outside CI when neither exists; under CI (`CI` set) a
+/// missing interpreter is a test failure, not a skip.
+pub fn reference_python() -> Option<PathBuf> {
+    let p = std::env::var_os("RESETSHAPE_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
+    if p.exists() {
+        return Some(p);
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!(
+            "reference python not found at {} (CI must set it up)",
+            p.display()
+        );
+    }
+    eprintln!("skipped: no reference python at {}", p.display());
+    None
+}
+
+/// Runs `tests/reference/<script>` with `input` (JSON) on stdin; returns parsed stdout.
+pub fn run_reference(script: &str, input: &serde_json::Value) -> Option<serde_json::Value> {
+    let py = reference_python()?;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/reference")
+        .join(script);
+    let mut child = Command::new(py)
+        .arg(path)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("reference python starts");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.to_string().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "reference script {script} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Some(serde_json::from_slice(&out.stdout).expect("reference output is JSON"))
+}
