@@ -5,6 +5,8 @@
 //! `SPEC.md`. The binary `resetshape` is a thin shell over this library.
 
 pub mod error;
+pub mod hosidf;
+pub mod reset;
 pub mod statespace;
 
 pub use error::{Error, Result};
