@@ -35,6 +35,9 @@ pub struct HosidfAt<'a> {
     eig_a_r: Vec<Complex64>,
 }
 
+/// `(Λ, Δ, Δr, eigenvalues of A_R)` at one frequency.
+type ThetaFactors = (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, Vec<Complex64>);
+
 /// Reusable storage for the complex solve `(sI − A_R) y = r`, so that evaluating many
 /// harmonics does not allocate per harmonic.
 #[derive(Debug, Clone, Default)]
@@ -54,7 +57,7 @@ impl ResetElement {
     /// gives `Θ_D = 0` exactly for `A_ρ = I`. Fails (naming the frequency in Hz) when the
     /// steady state does not exist, see [`ResetElement::check_steady_state`].
     pub fn theta_d(&self, omega: f64) -> Result<DMatrix<f64>> {
-        let (lambda, delta, delta_r) = self.theta_factors(omega)?;
+        let (lambda, delta, delta_r, _) = self.theta_factors(omega)?;
         let n = self.order();
         let lambda_inv = lambda
             .lu()
@@ -70,7 +73,7 @@ impl ResetElement {
 
     /// Precomputes `Θ_D(ω) B_R` for all harmonics at `omega` (rad/s, > 0); see [`HosidfAt`].
     pub fn hosidf_at(&self, omega: f64) -> Result<HosidfAt<'_>> {
-        let (lambda, delta, delta_r) = self.theta_factors(omega)?;
+        let (lambda, delta, delta_r, eig_a_r) = self.theta_factors(omega)?;
         let v = lambda
             .lu()
             .solve(&self.b_r)
@@ -85,7 +88,7 @@ impl ResetElement {
             element: self,
             omega,
             theta_b,
-            eig_a_r: self.a_r.complex_eigenvalues().iter().copied().collect(),
+            eig_a_r,
         })
     }
 
@@ -115,17 +118,19 @@ impl ResetElement {
         (1..=n_max).map(|n| at.harmonic_with(n, &mut ws)).collect()
     }
 
-    /// Λ, Δ, Δr of Thm 3.1 after the existence conditions have been checked.
-    fn theta_factors(&self, omega: f64) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
+    /// Λ, Δ, Δr of Thm 3.1 (and the eigenvalues of A_R) after the existence conditions
+    /// have been checked.
+    fn theta_factors(&self, omega: f64) -> Result<ThetaFactors> {
         positive("omega", omega)?;
         let n = self.order();
         let eye = DMatrix::<f64>::identity(n, n);
         let lambda = &eye * (omega * omega) + &self.a_r * &self.a_r;
         let e_half = (&self.a_r * (PI / omega)).exp();
-        self.steady_state_conditions(omega, &lambda, &e_half)?;
+        let eig_a_r: Vec<Complex64> = self.a_r.complex_eigenvalues().iter().copied().collect();
+        self.steady_state_conditions(omega, &lambda, &e_half, &eig_a_r)?;
         let delta_r = &eye + &self.a_rho * &e_half;
         let delta = eye + e_half;
-        Ok((lambda, delta, delta_r))
+        Ok((lambda, delta, delta_r, eig_a_r))
     }
 
     fn singular(&self, omega: f64, what: &str) -> Error {
@@ -149,7 +154,7 @@ impl HosidfAt<'_> {
         if n == 0 {
             return Err(invalid("n", "harmonic number must be >= 1, got 0"));
         }
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             return Ok(Complex64::new(0.0, 0.0));
         }
         let s = Complex64::new(0.0, n as f64 * self.omega);
@@ -253,7 +258,7 @@ pub fn fore_sidf_closed_form(omega: f64, omega_r: f64, gamma: f64) -> Complex64 
 pub fn fore_hosidf_closed_form(omega: f64, omega_r: f64, gamma: f64, n: usize) -> Complex64 {
     match n {
         1 => fore_sidf_closed_form(omega, omega_r, gamma),
-        n if n % 2 == 0 => Complex64::new(0.0, 0.0),
+        n if n.is_multiple_of(2) => Complex64::new(0.0, 0.0),
         n => {
             let theta = fore_theta(omega, omega_r, gamma);
             Complex64::new(0.0, theta) / Complex64::new(1.0, n as f64 * omega / omega_r)

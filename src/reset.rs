@@ -269,16 +269,19 @@ impl ResetElement {
         let n = self.order();
         let lambda = DMatrix::identity(n, n) * (omega * omega) + &self.a_r * &self.a_r;
         let e_half = (&self.a_r * (std::f64::consts::PI / omega)).exp();
-        self.steady_state_conditions(omega, &lambda, &e_half)
+        let eig_a_r: Vec<Complex64> = self.a_r.complex_eigenvalues().iter().copied().collect();
+        self.steady_state_conditions(omega, &lambda, &e_half, &eig_a_r)
     }
 
-    /// The two conditions of [`ResetElement::check_steady_state`], given `Λ(ω)` and
-    /// `e^{πA_R/ω}` already computed (the HOSIDF needs both anyway).
+    /// The two conditions of [`ResetElement::check_steady_state`], given `Λ(ω)`,
+    /// `e^{πA_R/ω}` and the eigenvalues of `A_R` already computed (the HOSIDF needs them
+    /// anyway).
     pub(crate) fn steady_state_conditions(
         &self,
         omega: f64,
         lambda: &DMatrix<f64>,
         e_half: &DMatrix<f64>,
+        eig_a_r: &[Complex64],
     ) -> Result<()> {
         let fail = |reason: String| Error::Model {
             block: self.name.clone(),
@@ -286,9 +289,7 @@ impl ResetElement {
         };
         // Λ = (A_R − jωI)(A_R + jωI): singular iff ±jω is an eigenvalue of A_R. Judge by
         // the eigenvalues rather than by a pivot so the test is scale-free.
-        let near_jw = self
-            .a_r
-            .complex_eigenvalues()
+        let near_jw = eig_a_r
             .iter()
             .any(|l| (l - Complex64::new(0.0, omega)).norm() <= 1e-12 * omega.max(l.norm()));
         if near_jw || lambda.clone().lu().try_inverse().is_none() {
@@ -307,7 +308,7 @@ impl ResetElement {
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max);
-        if !(rho < 1.0) {
+        if rho.is_nan() || rho >= 1.0 {
             return Err(fail(format!(
                 "spectral radius of A_ρ·e^{{πA_R/ω}} is {rho} >= 1 (the reset-to-reset map \
                  does not contract)"

@@ -21,12 +21,13 @@ const STEPS: usize = 4000;
 /// `ẋ = A_R x + B_R sin(ωt)` into `dx`.
 fn rhs(el: &ResetElement, w: f64, t: f64, x: &[f64], dx: &mut [f64]) {
     let e = (w * t).sin();
-    for i in 0..x.len() {
-        dx[i] = el.b_r[i] * e + (0..x.len()).map(|j| el.a_r[(i, j)] * x[j]).sum::<f64>();
+    for (i, d) in dx.iter_mut().enumerate() {
+        *d = el.b_r[i] * e + (0..x.len()).map(|j| el.a_r[(i, j)] * x[j]).sum::<f64>();
     }
 }
 
 /// One RK4 step of length `h` from time `t`.
+#[allow(clippy::needless_range_loop)] // five index-parallel stage vectors
 fn rk4_step(el: &ResetElement, w: f64, t: f64, h: f64, x: &mut [f64]) {
     let n = x.len();
     let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
