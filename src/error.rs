@@ -62,10 +62,7 @@ pub fn positive(field: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(invalid(
-            field,
-            format!("must be a finite number > 0, got {x}"),
-        ))
+        Err(invalid(field, format!("must be a finite number > 0, got {x}")))
     }
 }
 
@@ -74,10 +71,7 @@ pub fn non_negative(field: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x >= 0.0 {
         Ok(x)
     } else {
-        Err(invalid(
-            field,
-            format!("must be a finite number >= 0, got {x}"),
-        ))
+        Err(invalid(field, format!("must be a finite number >= 0, got {x}")))
     }
 }
 

@@ -33,11 +33,7 @@ impl StateSpace {
                 ),
             });
         }
-        let all_finite = a
-            .iter()
-            .chain(b.iter())
-            .chain(c.iter())
-            .all(|x| x.is_finite());
+        let all_finite = a.iter().chain(b.iter()).chain(c.iter()).all(|x| x.is_finite());
         if !all_finite || !d.is_finite() {
             return Err(Error::Model {
                 block: "state-space".into(),
@@ -69,11 +65,7 @@ impl StateSpace {
             return Some(Complex64::new(self.d, 0.0));
         }
         let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
-            let diag = if i == j {
-                Complex64::new(0.0, omega)
-            } else {
-                Complex64::new(0.0, 0.0)
-            };
+            let diag = if i == j { Complex64::new(0.0, omega) } else { Complex64::new(0.0, 0.0) };
             diag - self.a[(i, j)]
         });
         let rhs = DVector::<Complex64>::from_fn(n, |i, _| Complex64::new(self.b[i], 0.0));
@@ -89,8 +81,7 @@ impl StateSpace {
         let mut a = DMatrix::zeros(n, n);
         a.view_mut((0, 0), (n1, n1)).copy_from(&self.a);
         a.view_mut((n1, n1), (n2, n2)).copy_from(&next.a);
-        a.view_mut((n1, 0), (n2, n1))
-            .copy_from(&(&next.b * &self.c));
+        a.view_mut((n1, 0), (n2, n1)).copy_from(&(&next.b * &self.c));
         let mut b = DVector::zeros(n);
         b.rows_mut(0, n1).copy_from(&self.b);
         b.rows_mut(n1, n2).copy_from(&(&next.b * self.d));
