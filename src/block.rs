@@ -10,6 +10,7 @@ use num_complex::Complex64;
 use crate::complex_order::ComplexOrder;
 use crate::error::{Error, Result};
 use crate::frf::Frf;
+use crate::reset::ResetElement;
 use crate::statespace::StateSpace;
 use crate::transfer_function::TransferFunction;
 
@@ -21,6 +22,10 @@ pub enum Block {
     Measured(Frf),
     /// The ideal complex-order element of eq. (10).
     ComplexOrder(ComplexOrder),
+    /// A reset element. In frequency-domain analysis it stands for its SIDF `H1(ω)`
+    /// (amplitude independent); the higher harmonics are taken into account by
+    /// [`crate::pseudo_sensitivity`], and simulation uses its state-space form.
+    Reset(ResetElement),
 }
 
 impl Block {
@@ -36,6 +41,7 @@ impl Block {
             Block::Rational { name, .. } => name,
             Block::Measured(f) => &f.name,
             Block::ComplexOrder(_) => "complex-order",
+            Block::Reset(r) => &r.name,
         }
     }
 
@@ -45,6 +51,20 @@ impl Block {
             Block::Rational { tf, .. } => tf.response(omega),
             Block::Measured(f) => f.response(omega),
             Block::ComplexOrder(c) => c.response(omega),
+            // A frequency without periodic steady state has no SIDF: NaN, which every
+            // sampled analysis rejects with the frequency named.
+            Block::Reset(r) => r.sidf(omega).unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
+        }
+    }
+
+    /// Response of the base-linear system (reset removed); equal to
+    /// [`Self::response`] for linear blocks.
+    pub fn base_linear_response(&self, omega: f64) -> Complex64 {
+        match self {
+            Block::Reset(r) => r
+                .base_linear_response(omega)
+                .unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
+            other => other.response(omega),
         }
     }
 
@@ -54,6 +74,8 @@ impl Block {
             Block::Rational { tf, .. } => tf.continuous_phase(omega),
             Block::Measured(f) => f.phase(omega),
             Block::ComplexOrder(c) => c.phase(omega),
+            // Reset elements of practical use have |phase| < 180° at low frequency.
+            Block::Reset(r) => r.sidf(omega).map(|h| h.arg()).unwrap_or(f64::NAN),
         }
     }
 
@@ -79,6 +101,10 @@ impl Block {
                 block: "complex-order".into(),
                 reason: "the ideal complex-order element is not causal and has no realisation"
                     .into(),
+            }),
+            Block::Reset(r) => Err(Error::Model {
+                block: r.name.clone(),
+                reason: "a reset element is not linear; simulate it as a hybrid system".into(),
             }),
         }
     }
@@ -145,6 +171,42 @@ impl Chain {
             }
         }
         Ok(())
+    }
+
+    /// Product of the base-linear responses (reset elements replaced by their base linear
+    /// systems).
+    pub fn base_linear_response(&self, omega: f64) -> Complex64 {
+        self.blocks
+            .iter()
+            .fold(Complex64::new(1.0, 0.0), |acc, b| acc * b.base_linear_response(omega))
+    }
+
+    /// Splits the chain at its reset element: `(before, element, after)`.
+    /// `None` when the chain has no reset element; an error when it has more than one.
+    pub fn split_at_reset(&self) -> Result<Option<(Chain, &ResetElement, Chain)>> {
+        let idx: Vec<usize> = (0..self.blocks.len())
+            .filter(|&i| matches!(self.blocks[i], Block::Reset(_)))
+            .collect();
+        match idx.as_slice() {
+            [] => Ok(None),
+            [i] => {
+                let Block::Reset(r) = &self.blocks[*i] else {
+                    unreachable!()
+                };
+                Ok(Some((
+                    Chain::new(self.blocks[..*i].to_vec()),
+                    r,
+                    Chain::new(self.blocks[i + 1..].to_vec()),
+                )))
+            }
+            _ => Err(Error::Model {
+                block: "loop".into(),
+                reason: format!(
+                    "{} reset elements in one loop; the HOSIDF analysis supports one",
+                    idx.len()
+                ),
+            }),
+        }
     }
 
     /// Series realisation of every block, in chain order.

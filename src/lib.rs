@@ -5,6 +5,7 @@
 //! `SPEC.md`. The binary `resetshape` is a thin shell over this library.
 
 pub mod block;
+pub mod cglp;
 pub mod complex_order;
 pub mod config;
 pub mod design;
@@ -13,6 +14,7 @@ pub mod error;
 pub mod frf;
 pub mod hosidf;
 pub mod margins;
+pub mod pseudo_sensitivity;
 pub mod reset;
 pub mod robust_design;
 pub mod root_finding;

@@ -89,7 +89,7 @@ impl Analysis {
     pub fn new(f_min_hz: f64, f_max_hz: f64, points: usize, kappa_points: usize) -> Result<Self> {
         let grid =
             FrequencyGrid::log_hz(f_min_hz, f_max_hz, points).map_err(|e| e.within("analysis"))?;
-        if kappa_points < 3 || kappa_points % 2 == 0 {
+        if kappa_points < 3 || kappa_points.is_multiple_of(2) {
             return Err(invalid(
                 "analysis.kappa_points",
                 format!("must be odd and >= 3 (Simpson's rule), got {kappa_points}"),
@@ -214,7 +214,7 @@ pub fn sweep_kappa(
 /// Composite Simpson's rule for equally spaced samples (odd count).
 pub fn simpson(y: &[f64], h: f64) -> f64 {
     let n = y.len();
-    debug_assert!(n >= 3 && n % 2 == 1);
+    debug_assert!(n >= 3 && !n.is_multiple_of(2));
     let inner: f64 = (1..n - 1)
         .map(|i| if i % 2 == 1 { 4.0 * y[i] } else { 2.0 * y[i] })
         .sum();

@@ -1,0 +1,80 @@
+//! Constant-gain lead-phase (CgLp) reset control (SPEC §5, paper eq. 15–16): a FORE
+//! `1/(s/ωr + 1)` with reset factor γ, followed by the lead `C_L = (s/(α ωr) + 1)/(s/ωf + 1)`.
+//! The lead comes after the FORE so that measurement noise is not amplified into the
+//! reset trigger. `α` corrects the FORE's high-frequency SIDF gain so that the CgLp gain
+//! stays near 1: by default `α = sqrt(1 + θ∞²)`, `θ∞ = 4(1−γ)/(π(1+γ))`.
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::block::{Block, Chain};
+use crate::elements;
+use crate::error::{invalid, positive, Result};
+use crate::hosidf::cglp_alpha;
+use crate::reset::ResetElement;
+
+/// CgLp parameters. Frequencies in Hz.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Cglp {
+    pub fr_hz: f64,
+    pub ff_hz: f64,
+    pub gamma: f64,
+    pub alpha: f64,
+}
+
+impl Cglp {
+    /// `alpha = None` selects the default correction `α(γ)`.
+    pub fn new(fr_hz: f64, ff_hz: f64, gamma: f64, alpha: Option<f64>) -> Result<Self> {
+        positive("fr_hz", fr_hz)?;
+        positive("ff_hz", ff_hz)?;
+        if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
+            return Err(invalid("gamma", format!("must lie in [-1, 1], got {gamma}")));
+        }
+        let alpha = match alpha {
+            Some(a) => {
+                if !(a.is_finite() && a >= 1.0) {
+                    return Err(invalid("alpha", format!("must be a finite number >= 1, got {a}")));
+                }
+                a
+            }
+            None => {
+                let a = cglp_alpha(gamma);
+                if !a.is_finite() {
+                    return Err(invalid(
+                        "gamma",
+                        "γ = −1 makes the default α infinite; give `alpha` explicitly",
+                    ));
+                }
+                a
+            }
+        };
+        Ok(Self {
+            fr_hz,
+            ff_hz,
+            gamma,
+            alpha,
+        })
+    }
+
+    pub fn fore(&self) -> Result<ResetElement> {
+        ResetElement::fore(self.fr_hz, self.gamma)
+    }
+
+    /// The lead `C_L`, zero at α·fr, pole at ff.
+    pub fn lead(&self) -> Result<Block> {
+        Ok(Block::rational(
+            "C_L",
+            elements::lead(self.alpha * self.fr_hz, self.ff_hz)?,
+        ))
+    }
+
+    /// `[FORE, C_L]`, to be placed in a loop chain.
+    pub fn chain(&self) -> Result<Chain> {
+        Ok(Chain::new(vec![Block::Reset(self.fore()?), self.lead()?]))
+    }
+
+    /// SIDF of the whole CgLp, `𝒞1 = R1·C_L` (eq. 16).
+    pub fn sidf(&self, omega: f64) -> Result<Complex64> {
+        Ok(self.chain()?.response(omega))
+    }
+}

@@ -1,0 +1,208 @@
+//! Closed-loop higher-order sensitivities and the pseudo-sensitivities (SPEC §5, eq. 17–18).
+//!
+//! The loop is `k · pre · R · post` with the reset element `R` anywhere in the chain
+//! (`pre` maps the error to the reset input, `post` the reset output to the plant
+//! output; `k = KP·κ`). For a reference `r = sin ωt`:
+//! - first harmonic: `𝓛1 = k·pre·H1·post`, `𝒮1 = 1/(1+𝓛1)`, `𝒯1 = 𝓛1/(1+𝓛1)`;
+//! - the reset input is `v ≈ |pre 𝒮1| sin(ωt + ∠(pre 𝒮1))`, so by homogeneity the reset
+//!   output's n-th harmonic is `Hn(ω)·|v| e^{jn∠v}`; it travels through `post` at `nω`
+//!   and around the loop with the base-linear sensitivity `S_bl(jnω)`:
+//!   `𝒯n = S_bl(jnω)·k·post(jnω)·Hn(ω)·(pre 𝒮1)ⁿ/|pre 𝒮1|ⁿ⁻¹`, `𝒮n = −𝒯n` (n odd).
+//!
+//! With the reset element first (`pre` = 1) this is the paper's eq. (17) (Saikumar,
+//! Heinen, HosseinNia 2021); the factor `(pre/|pre|)ⁿ⁻¹` is the paper's `(R/|R|)ⁿ⁻¹`.
+//! This is the HOSIDF closed-loop *approximation*: the higher harmonics fed back into the
+//! reset input are assumed not to move its zero crossings. The pseudo-sensitivity is
+//! `|𝒮∞(ω)| = max_t |Σn |𝒮n| sin(nωt + ∠𝒮n)|` over one period (eq. 18), found on
+//! `samples_per_period` points and refined by a parabola through the best three.
+
+use num_complex::Complex64;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+use crate::block::Chain;
+use crate::error::{invalid, Error, Result};
+use crate::hosidf::Workspace;
+use crate::margins::hz;
+
+/// Harmonics and time resolution of the pseudo-sensitivity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HarmonicSettings {
+    /// Highest harmonic used (odd): 21 by default.
+    pub max_harmonic: usize,
+    /// Time samples per period for the maximum over t: 256 by default.
+    pub samples_per_period: usize,
+}
+
+impl Default for HarmonicSettings {
+    fn default() -> Self {
+        Self {
+            max_harmonic: 21,
+            samples_per_period: 256,
+        }
+    }
+}
+
+impl HarmonicSettings {
+    pub fn new(max_harmonic: usize, samples_per_period: usize) -> Result<Self> {
+        if max_harmonic == 0 || max_harmonic.is_multiple_of(2) {
+            return Err(invalid(
+                "harmonics",
+                format!("must be odd and >= 1, got {max_harmonic}"),
+            ));
+        }
+        if samples_per_period < 16 {
+            return Err(invalid(
+                "samples_per_period",
+                format!("must be at least 16, got {samples_per_period}"),
+            ));
+        }
+        Ok(Self {
+            max_harmonic,
+            samples_per_period,
+        })
+    }
+}
+
+/// Closed-loop describing functions at one frequency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoopPoint {
+    pub omega: f64,
+    /// `𝓛1`, `𝒮1`, `𝒯1`.
+    pub l1: Complex64,
+    pub s1: Complex64,
+    pub t1: Complex64,
+    /// `𝒮n` for n = 1, 3, 5, … up to the harmonics used (index i ↔ n = 2i+1).
+    pub s_odd: Vec<Complex64>,
+    pub sinf_abs: f64,
+    pub tinf_abs: f64,
+    /// Highest harmonic actually used (lower than requested where `nω` leaves the
+    /// frequency range of measured data).
+    pub harmonics_used: usize,
+}
+
+/// `max_t |Σ c_i sin(n_i θ) terms|` with `c_i` complex amplitudes of odd harmonics:
+/// the signal is `Im Σ c_i e^{j n_i θ}`.
+fn peak_of_odd_harmonics(c: &[Complex64], samples: usize) -> f64 {
+    let eval = |theta: f64| -> f64 {
+        let w = Complex64::from_polar(1.0, theta);
+        let w2 = w * w;
+        let mut z = w;
+        let mut acc = Complex64::new(0.0, 0.0);
+        for ci in c {
+            acc += ci * z;
+            z *= w2;
+        }
+        acc.im
+    };
+    let h = 2.0 * PI / samples as f64;
+    let vals: Vec<f64> = (0..samples).map(|i| eval(i as f64 * h).abs()).collect();
+    let (imax, &vmax) = vals
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .expect("samples > 0");
+    // Parabolic refinement through the neighbours of the best sample.
+    let (a, b) = (
+        vals[(imax + samples - 1) % samples],
+        vals[(imax + 1) % samples],
+    );
+    let denom = a - 2.0 * vmax + b;
+    if denom < 0.0 {
+        let dt = 0.5 * (a - b) / denom;
+        let refined = eval((imax as f64 + dt.clamp(-1.0, 1.0)) * h).abs();
+        refined.max(vmax)
+    } else {
+        vmax
+    }
+}
+
+/// The closed loop of `chain` (which holds one reset element) with loop gain `k`, at
+/// `omega` (rad/s). Without a reset element the loop is linear and `𝒮∞ = 𝒮1`.
+pub fn closed_loop(
+    chain: &Chain,
+    k: f64,
+    omega: f64,
+    settings: &HarmonicSettings,
+    ws: &mut Workspace,
+) -> Result<ClosedLoopPoint> {
+    let l1 = chain.response(omega) * k;
+    if !(l1.re.is_finite() && l1.im.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "open loop not finite at {:.6} Hz",
+            hz(omega)
+        )));
+    }
+    let s1 = 1.0 / (1.0 + l1);
+    let t1 = l1 * s1;
+    let (_, omega_max) = chain.omega_range();
+    let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        return Ok(ClosedLoopPoint {
+            omega,
+            l1,
+            s1,
+            t1,
+            s_odd: vec![s1],
+            sinf_abs: s1.norm(),
+            tinf_abs: t1.norm(),
+            harmonics_used: 1,
+        });
+    };
+    let at = reset.hosidf_at(omega)?;
+    let v = pre.response(omega) * s1;
+    let (v_abs, v_unit) = (v.norm(), v / v.norm());
+    let mut s_odd = vec![s1];
+    let mut t_odd = vec![t1];
+    let mut used = 1;
+    let mut n = 3;
+    while n <= settings.max_harmonic && n as f64 * omega <= omega_max {
+        let wn = n as f64 * omega;
+        let hn = at.harmonic_with(n, ws)?;
+        let s_bl = 1.0 / (1.0 + k * chain.base_linear_response(wn));
+        let tn = s_bl * k * post.response(wn) * hn * v_abs * v_unit.powi(n as i32);
+        s_odd.push(-tn);
+        t_odd.push(tn);
+        used = n;
+        n += 2;
+    }
+    let sinf_abs = peak_of_odd_harmonics(&s_odd, settings.samples_per_period);
+    let tinf_abs = peak_of_odd_harmonics(&t_odd, settings.samples_per_period);
+    Ok(ClosedLoopPoint {
+        omega,
+        l1,
+        s1,
+        t1,
+        s_odd,
+        sinf_abs,
+        tinf_abs,
+        harmonics_used: used,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peak_of_single_harmonic_is_its_amplitude() {
+        // Reference: max |a sin(θ+φ)| = |a|.
+        let c = [Complex64::from_polar(0.7, 0.3)];
+        assert!((peak_of_odd_harmonics(&c, 64) - 0.7).abs() < 1e-4);
+    }
+
+    #[test]
+    fn peak_of_square_wave_partial_sum() {
+        // Reference: Σ_{n odd ≤ 3} (4/πn) sin nθ peaks at θ = π/2 with value
+        // (4/π)(1 − 1/3), since its derivative cos θ + cos 3θ vanishes there.
+        let c = [
+            Complex64::new(4.0 / PI, 0.0),
+            Complex64::new(4.0 / (3.0 * PI), 0.0),
+        ];
+        let expect = 4.0 / PI * (1.0 - 1.0 / 3.0);
+        // θ = π/2 is a sample point for 256 samples; the maximum of |·| may lie elsewhere:
+        // cos θ + cos 3θ = 0 also at θ = π/4, where the value is (4/π)(√2/2)(1 + 1/3).
+        let alt = 4.0 / PI * (2f64.sqrt() / 2.0) * (1.0 + 1.0 / 3.0);
+        let got = peak_of_odd_harmonics(&c, 256);
+        assert!((got - expect.max(alt)).abs() < 1e-6, "{got}");
+    }
+}
