@@ -1,16 +1,19 @@
 //! The Bouc–Wen hysteresis operator, integrated in the input (rate-independent form).
 //!
 //! ```text
-//! y  = y_off + a·(u − u_off) + z
+//! y  = y_off + a·(u − u_off) − z
 //! dz = A·du − β·|du|·|z|^{n−1}·z − γ·du·|z|^n          (n ≥ 1),   z = 0 at reset
 //! ```
 //!
-//! This is the model of Ismail, Ikhouane & Rodellar, "The hysteresis Bouc–Wen model, a
-//! survey", Arch. Comput. Methods Eng. 16 (2009) 161–188, eq. (1)–(2), with `αk = a`, `D = 1`
-//! and the hysteretic part rescaled, `z_here = (1 − α)k·z_there` (the survey's §3 notes this
-//! redundancy of the original parameters); for piezo actuators it is the form of Low & Guo,
-//! IEEE/ASME J. MEMS 4(4), 1995, with `n = 1`. Dividing the survey's `ż` equation by `u̇`
-//! removes time, so the operator is rate independent: only the input path matters.
+//! This is the piezo-actuator form of Low & Guo, IEEE/ASME J. MEMS 4(4), 1995, and
+//! Rakotondrabe, IEEE Trans. Autom. Sci. Eng. 8(2), 2011, eq. (1) (there `n = 1`), with the
+//! general exponent of Ismail, Ikhouane & Rodellar, "The hysteresis Bouc–Wen model, a
+//! survey", Arch. Comput. Methods Eng. 16 (2009) 161–188, eq. (1)–(2). The survey writes the
+//! structural form `y = αk·u + (1 − α)Dk·z`; the hysteretic part enters with `+` there and
+//! the output then leads the input (a dissipative force). A piezo's displacement lags its
+//! voltage, hence `− z` here; equivalently the survey's form with `A` and `γ` negated.
+//! Dividing the `ż` equation by `u̇` removes time, so the operator is rate independent: only
+//! the input path matters.
 //!
 //! Units for a model fitted to loops: `a`, `A` in µm/V, `β`, `γ` in (1/V)·µm^{1−n}.
 //! Bounded loops need `A > 0`, `β + γ > 0` and `β ≥ 0` (the survey's classes I and II);
@@ -31,7 +34,7 @@ const MAX_SUBSTEPS: usize = 20_000;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoucWenParameters {
-    /// `a`: linear (anhysteretic) gain.
+    /// `a`: linear gain; the small-signal gain right after a reversal is `a − A`.
     pub linear_gain: f64,
     /// `A`: initial slope of the hysteretic part.
     pub hysteretic_gain: f64,
@@ -219,7 +222,7 @@ impl Hysteresis for BoucWenModel {
             self.u_previous = u;
         }
         let p = &self.params;
-        p.output_offset + p.linear_gain * (u - p.input_offset) + self.z
+        p.output_offset + p.linear_gain * (u - p.input_offset) - self.z
     }
 
     fn reset(&mut self) {
@@ -281,14 +284,14 @@ mod tests {
         let y1 = m.step(8.0);
         let z1 = z_exact(2.0, beta, gamma, 0.0, 8.0);
         assert!(
-            (y1 - (0.5 * 8.0 + z1)).abs() < 1e-9,
+            (y1 - (0.5 * 8.0 - z1)).abs() < 1e-9,
             "{y1} vs {}",
             0.5 * 8.0 + z1
         );
         let y2 = m.step(-3.0);
         let z2 = z_exact(2.0, beta, gamma, z1, -11.0);
         assert!(z2 < 0.0 && z1 > 0.0);
-        assert!((y2 - (-1.5 + z2)).abs() < 1e-9, "{y2} vs {}", -1.5 + z2);
+        assert!((y2 - (-1.5 - z2)).abs() < 1e-9, "{y2} vs {}", -1.5 + z2);
     }
 
     // Reference: the same path sampled finely (1e-3 V steps) — rate independence means the

@@ -140,7 +140,7 @@ pub fn equivalent_gain(
     let phase_lag_deg = responses.iter().map(|n| -n.arg().to_degrees()).collect();
     let g_max = gain.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let g_min = gain.iter().cloned().fold(f64::INFINITY, f64::min);
-    if !(g_min > 0.0) {
+    if g_min.is_nan() || g_min <= 0.0 {
         return Err(Error::Model {
             block: "hysteresis".into(),
             reason: "equivalent gain is zero at some amplitude (output does not move); κ̄ undefined"

@@ -144,7 +144,7 @@ fn check_loops(loops: &[MeasuredLoop], unknowns: usize) -> Result<(f64, f64)> {
         ));
     }
     let half_span = loops.iter().map(|l| l.input_span_v()).fold(0.0, f64::max) / 2.0;
-    if !(half_span > 0.0) {
+    if half_span.is_nan() || half_span <= 0.0 {
         return Err(invalid(
             "loops.u_v",
             "the input is constant; there is no loop to fit",
@@ -196,7 +196,7 @@ pub fn fit_pi(loops: &[MeasuredLoop], options: &PiFitOptions) -> Result<(PiModel
     let y_centred = y.add_scalar(-y_mean);
     let w = nnls(&phi, &y_centred)?;
     let output_offset = y_mean - column_means.transpose().dot(&w);
-    if !(w[0] > 0.0) {
+    if w[0].is_nan() || w[0] <= 0.0 {
         return Err(Error::Numerics(
             "Prandtl-Ishlinskii fit gave linear weight w0 = 0, so the model has no inverse; \
              use fewer or smaller thresholds (max_threshold_v)"
@@ -332,7 +332,7 @@ pub fn fit_bouc_wen(
     }
     let g = (count * suy - su * sy) / (count * suu - su * su);
     let c = (sy - g * su) / count;
-    let z_scale = (0.5 * g * half_span).abs().max(1e-12);
+    let z_scale = (0.3 * g * half_span).abs().max(1e-12);
 
     let build = |p: &DVector<f64>| -> Result<BoucWenModel> {
         BoucWenModel::new(BoucWenParameters {
@@ -363,7 +363,7 @@ pub fn fit_bouc_wen(
     let mut best: Option<(DVector<f64>, f64)> = None;
     for (b_share, g_share) in [(0.5, 0.5), (0.2, 0.8), (0.8, 0.2)] {
         let k = 1.0 / (half_span * z_scale.powf(exponent - 1.0));
-        let p0 = DVector::from_vec(vec![c, 0.5 * g, 0.5 * g, b_share * k, g_share * k]);
+        let p0 = DVector::from_vec(vec![c, g, 0.3 * g, b_share * k, g_share * k]);
         let (p, cost) = levenberg_marquardt(&residual, p0, options.max_iterations);
         if cost.is_finite() && best.as_ref().is_none_or(|(_, c)| cost < *c) {
             best = Some((p, cost));

@@ -156,7 +156,7 @@ impl PiModel {
     pub fn inverse(&self) -> Result<PiModel> {
         let p = &self.params;
         let slopes = self.loading_slopes();
-        if let Some(i) = slopes.iter().position(|&s| !(s > 0.0)) {
+        if let Some(i) = slopes.iter().position(|&s| s.is_nan() || s <= 0.0) {
             return Err(Error::Model {
                 block: "prandtl_ishlinskii".into(),
                 reason: format!(
