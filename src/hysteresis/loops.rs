@@ -7,7 +7,7 @@
 //! label form one loop; every loop starts the model from its demagnetised state. Without
 //! the `range` column the whole file is one loop. Rows of one range must be contiguous and
 //! their time strictly increasing; time may restart when the range changes. Blank lines are
-//! ignored; every value must be a finite number.
+//! ignored; every value must be a finite number. Plain comma-separated values (no quoting).
 
 use std::path::Path;
 

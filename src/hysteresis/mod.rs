@@ -8,7 +8,7 @@
 //! - [`bouc_wen`]: the Bouc–Wen operator, the usual alternative model family;
 //! - [`loops`]: measured loops (`t_s,u_v,y_um` CSV) and travel-range test inputs;
 //! - [`identification`]: fitting both models to measured loops, with a [`FitReport`];
-//! - [`equivalent_gain`]: first-harmonic gain versus amplitude, with or without inverse
+//! - [`equivalent_gain`](mod@equivalent_gain): first-harmonic gain versus amplitude, with or without inverse
 //!   compensation, which gives the κ interval of SPEC §1.
 //!
 //! # Units of a model

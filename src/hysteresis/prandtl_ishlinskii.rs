@@ -27,13 +27,13 @@ pub fn play(v: f64, r: f64, previous: f64) -> f64 {
 
 /// A Prandtl–Ishlinskii operator: linear term plus a weighted sum of play operators.
 ///
-/// Fields (units for a model fitted to loops in brackets):
-/// - `thresholds`: `r_1 < … < r_n`, all > 0 [V, input unit];
-/// - `weights`: `w_1 … w_n` [µm/V, output unit per input unit]; any sign, but the model is
+/// Fields (units for a model fitted to loops in parentheses):
+/// - `thresholds`: `r_1 < … < r_n`, all > 0 (V, input unit);
+/// - `weights`: `w_1 … w_n` (µm/V, output unit per input unit); any sign, but the model is
 ///   invertible only when every partial sum `w0 + w_1 + … + w_i` is > 0;
-/// - `linear_weight`: `w0` (the play of threshold 0) [µm/V];
-/// - `input_offset`: `u_off`, where the plays are demagnetised [V];
-/// - `output_offset`: `y_off` [µm].
+/// - `linear_weight`: `w0` (the play of threshold 0) (µm/V);
+/// - `input_offset`: `u_off`, where the plays are demagnetised (V);
+/// - `output_offset`: `y_off` (µm).
 ///
 /// Serialises to JSON as its parameters only; deserialising validates them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
