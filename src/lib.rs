@@ -13,6 +13,7 @@ pub mod elements;
 pub mod error;
 pub mod frf;
 pub mod hosidf;
+pub mod hysteresis;
 pub mod margins;
 pub mod pseudo_sensitivity;
 pub mod reset;
