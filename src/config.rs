@@ -8,14 +8,19 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::block::{Block, Chain};
+use crate::cglp::Cglp;
 use crate::elements;
-use crate::error::{finite, invalid, Error, Result};
+use crate::error::{finite, invalid, positive, Error, Result};
 use crate::frf::Frf;
 use crate::robust_design::{self, Analysis, Requirements};
 use crate::transfer_function::TransferFunction;
+use crate::tuning::{Method, Objective, TuningSettings};
 
 /// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
 pub const P621_TOML: &str = include_str!("../configs/p621.toml");
+
+/// The same stage with the CgLp tuned instead of fixed (`resetshape example p621-tuned`).
+pub const P621_TUNED_TOML: &str = include_str!("../configs/p621_tuned.toml");
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -27,6 +32,108 @@ pub struct Config {
     pub linear: Vec<BlockSpec>,
     #[serde(default)]
     pub analysis: AnalysisSpec,
+    #[serde(default)]
+    pub cglp: Option<CglpSpec>,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CglpMode {
+    /// Parameters given (`fr_hz`, `ff_hz`, `gamma`, optional `alpha`, `kp`).
+    #[default]
+    Fixed,
+    /// Tuned by eq. (18) or the exact method (`gamma_min`, `nu`, `ff_max_hz`, `method`).
+    Optimize,
+}
+
+/// The `[cglp]` section.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CglpSpec {
+    #[serde(default)]
+    pub mode: CglpMode,
+    pub fr_hz: Option<f64>,
+    pub ff_hz: Option<f64>,
+    pub gamma: Option<f64>,
+    pub alpha: Option<f64>,
+    pub kp: Option<f64>,
+    pub gamma_min: Option<f64>,
+    pub nu: Option<f64>,
+    pub ff_max_hz: Option<f64>,
+    pub ff_min_hz: Option<f64>,
+    pub method: Option<Method>,
+    pub objective: Option<Objective>,
+}
+
+/// What the `[cglp]` section asks for, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CglpRequest {
+    Fixed { cglp: Cglp, kp: Option<f64> },
+    Optimize(TuningSettings),
+}
+
+impl CglpSpec {
+    pub fn request(&self) -> Result<CglpRequest> {
+        let only = |name: &str, given: bool, mode: &str| -> Result<()> {
+            if given {
+                Err(invalid(
+                    format!("cglp.{name}"),
+                    format!("is not used with mode = \"{mode}\""),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        match self.mode {
+            CglpMode::Fixed => {
+                for (n, g) in [
+                    ("gamma_min", self.gamma_min.is_some()),
+                    ("nu", self.nu.is_some()),
+                    ("ff_max_hz", self.ff_max_hz.is_some()),
+                    ("ff_min_hz", self.ff_min_hz.is_some()),
+                    ("method", self.method.is_some()),
+                    ("objective", self.objective.is_some()),
+                ] {
+                    only(n, g, "fixed")?;
+                }
+                let need = |name: &str, v: Option<f64>| {
+                    v.ok_or_else(|| {
+                        invalid(format!("cglp.{name}"), "is required with mode = \"fixed\"")
+                    })
+                };
+                let cglp = Cglp::new(
+                    need("fr_hz", self.fr_hz)?,
+                    need("ff_hz", self.ff_hz)?,
+                    need("gamma", self.gamma)?,
+                    self.alpha,
+                )
+                .map_err(|e| e.within("cglp"))?;
+                if let Some(k) = self.kp {
+                    positive("cglp.kp", k)?;
+                }
+                Ok(CglpRequest::Fixed { cglp, kp: self.kp })
+            }
+            CglpMode::Optimize => {
+                for (n, g) in [
+                    ("fr_hz", self.fr_hz.is_some()),
+                    ("ff_hz", self.ff_hz.is_some()),
+                    ("gamma", self.gamma.is_some()),
+                    ("alpha", self.alpha.is_some()),
+                    ("kp", self.kp.is_some()),
+                ] {
+                    only(n, g, "optimize")?;
+                }
+                Ok(CglpRequest::Optimize(TuningSettings::new(
+                    self.gamma_min.unwrap_or(0.3),
+                    self.nu.unwrap_or(1.0 / 13.0),
+                    self.ff_max_hz.unwrap_or(7000.0),
+                    self.ff_min_hz,
+                    self.method.unwrap_or(Method::Exact),
+                    self.objective.unwrap_or(Objective::FcNominal),
+                )?))
+            }
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -173,6 +280,7 @@ pub struct Problem {
     pub linear: Chain,
     pub requirements: Requirements,
     pub analysis: Analysis,
+    pub cglp: Option<CglpRequest>,
 }
 
 impl Problem {
@@ -235,11 +343,13 @@ impl Config {
         )?;
         let a = &self.analysis;
         let analysis = Analysis::new(a.f_min_hz, a.f_max_hz, a.points, a.kappa_points)?;
+        let cglp = self.cglp.as_ref().map(CglpSpec::request).transpose()?;
         Ok(Problem {
             plant,
             linear: Chain::new(linear),
             requirements,
             analysis,
+            cglp,
         })
     }
 }

@@ -15,11 +15,13 @@ pub mod frf;
 pub mod hosidf;
 pub mod hysteresis;
 pub mod margins;
+pub mod pattern_search;
 pub mod pseudo_sensitivity;
 pub mod reset;
 pub mod robust_design;
 pub mod root_finding;
 pub mod statespace;
 pub mod transfer_function;
+pub mod tuning;
 
 pub use error::{Error, Result};

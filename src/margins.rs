@@ -93,6 +93,13 @@ impl SampledResponse {
         let w = &grid.omega;
         chain.check_range(w[0], w[w.len() - 1])?;
         let value: Vec<Complex64> = w.iter().map(|&w| chain.response(w)).collect();
+        Self::from_values(chain, grid, value)
+    }
+
+    /// As [`Self::new`] with the chain's values on the grid already computed (a tuner
+    /// multiplies cached samples of the fixed blocks by those of the tuned ones).
+    pub fn from_values(chain: &Chain, grid: &FrequencyGrid, value: Vec<Complex64>) -> Result<Self> {
+        let w = &grid.omega;
         if let Some(i) = value
             .iter()
             .position(|v| !(v.norm().is_finite() && v.norm() > 0.0))

@@ -1,0 +1,66 @@
+//! Compass (pattern) search for bounded derivative-free maximisation — Kolda, Lewis &
+//! Torczon, "Optimization by direct search", SIAM Review 45 (2003), §3: poll ±step along
+//! each coordinate, move to the first improvement, halve the step when none improves.
+//! Infeasible points are `None` and never accepted.
+
+/// Maximises `f` in the box `[lo, hi]` from `(x0, f0)`; stops when the step has shrunk to
+/// `min_step_fraction` of `step0`. `evals` counts the evaluations.
+#[allow(clippy::too_many_arguments)]
+pub fn compass<const N: usize>(
+    f: &dyn Fn(&[f64; N]) -> Option<f64>,
+    x0: [f64; N],
+    f0: f64,
+    lo: [f64; N],
+    hi: [f64; N],
+    step0: [f64; N],
+    min_step_fraction: f64,
+    evals: &mut usize,
+) -> ([f64; N], f64) {
+    let (mut x, mut fx) = (x0, f0);
+    let mut scale = 1.0;
+    while scale > min_step_fraction {
+        let mut improved = false;
+        for d in 0..N {
+            for sign in [1.0, -1.0] {
+                let mut y = x;
+                y[d] = (y[d] + sign * scale * step0[d]).clamp(lo[d], hi[d]);
+                if y == x {
+                    continue;
+                }
+                *evals += 1;
+                if let Some(fy) = f(&y) {
+                    if fy > fx * (1.0 + 1e-12) {
+                        x = y;
+                        fx = fy;
+                        improved = true;
+                    }
+                }
+            }
+        }
+        if !improved {
+            scale *= 0.5;
+        }
+    }
+    (x, fx)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn finds_the_maximum_of_a_concave_quadratic_on_the_boundary() {
+        // Reference: max of −(x−2)² − (y+1)² on [0,1]×[0,1] is at (1, 0), value −2.
+        let f = |x: &[f64; 2]| Some(-(x[0] - 2.0).powi(2) - (x[1] + 1.0).powi(2));
+        let mut n = 0;
+        let (x, v) = super::compass(
+            &f,
+            [0.5, 0.5],
+            f(&[0.5, 0.5]).unwrap(),
+            [0.0; 2],
+            [1.0; 2],
+            [0.25; 2],
+            1e-6,
+            &mut n,
+        );
+        assert!((x[0] - 1.0).abs() < 1e-9 && x[1].abs() < 1e-9 && (v + 2.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,355 @@
+//! Constrained CgLp tuning, eq. (18)–(19) and an exact alternative (SPEC §6).
+//!
+//! Variables `(γ, fr, ff)` with `γ ∈ [γm, 1]`, `fr > ν·ff`, `ff < 𝒻M`. The search runs in
+//! `(γ, ln ff, ln(fr/(ν ff)))`, where the coupled constraint becomes a box:
+//! 1. a coarse full-factorial grid over the box (parallel over candidates with rayon);
+//! 2. compass (pattern) search — Kolda, Lewis & Torczon, SIAM Review 45 (2003) — from the
+//!    best distinct grid points, halving the step down to a tolerance;
+//! 3. the winner is re-evaluated on the full analysis grid and κ grid.
+//!
+//! Every step is deterministic: the result depends on no random seed.
+//!
+//! Methods:
+//! - [`Method::Exact`]: Proposition 1 on the SIDF loop `𝒞1·C·P` (the SIDF does not depend
+//!   on the gain, so `𝒦P = 1/(κ̄ |𝓛̂1(j𝓌B)|)`), feasible when eq. (7) holds and every phase
+//!   margin over the κ grid lies in `[φm, φM]`. Objective `𝒻c(1)` or the mean `f̄c`.
+//! - [`Method::Paper`]: the paper's eq. (18): maximise `𝒻c(1)` subject to the SIDF phase
+//!   at `𝓌c(1)` and `β𝓌c(1)` in the band, `β = fc*(κ̄)/fc*(1)` from the linear design, then
+//!   `𝒦P` by eq. (19) at `𝓌c(κ̄) ≈ β𝓌c(1)`. The κ-grid margins are reported, not imposed.
+
+use indicatif::ProgressBar;
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+use crate::block::Chain;
+use crate::cglp::Cglp;
+use crate::error::{invalid, positive, Error, Result};
+use crate::margins::{hz, FrequencyGrid, SampledResponse};
+use crate::pattern_search::compass;
+use crate::robust_design::{
+    proposition1, proposition1_sampled, sweep_kappa, Analysis, KappaSweep, Requirements,
+};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Paper,
+    Exact,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// `𝒻c(1)`, the paper's.
+    FcNominal,
+    /// The mean bandwidth `f̄c` over `[1, κ̄]`.
+    FcMean,
+}
+
+/// The settings of eq. (18) and of the search.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TuningSettings {
+    pub gamma_min: f64,
+    pub nu: f64,
+    pub ff_max_hz: f64,
+    /// Lower end of the ff search range (Hz); default `ff_max_hz / 100`.
+    pub ff_min_hz: f64,
+    pub method: Method,
+    pub objective: Objective,
+}
+
+impl TuningSettings {
+    pub fn new(
+        gamma_min: f64,
+        nu: f64,
+        ff_max_hz: f64,
+        ff_min_hz: Option<f64>,
+        method: Method,
+        objective: Objective,
+    ) -> Result<Self> {
+        if !(gamma_min.is_finite() && (-1.0..1.0).contains(&gamma_min)) {
+            return Err(invalid(
+                "cglp.gamma_min",
+                format!("must lie in [-1, 1), got {gamma_min}"),
+            ));
+        }
+        if !(nu.is_finite() && nu > 0.0 && nu < 1.0) {
+            return Err(invalid("cglp.nu", format!("must lie in (0, 1), got {nu}")));
+        }
+        positive("cglp.ff_max_hz", ff_max_hz)?;
+        let ff_min_hz = ff_min_hz.unwrap_or(ff_max_hz / 100.0);
+        positive("cglp.ff_min_hz", ff_min_hz)?;
+        if ff_min_hz >= ff_max_hz {
+            return Err(invalid(
+                "cglp.ff_min_hz",
+                format!("must be below ff_max_hz = {ff_max_hz}, got {ff_min_hz}"),
+            ));
+        }
+        if method == Method::Paper && objective != Objective::FcNominal {
+            return Err(invalid(
+                "cglp.objective",
+                "the paper's method maximises fc(1) only; use method = \"exact\" for the mean",
+            ));
+        }
+        Ok(Self {
+            gamma_min,
+            nu,
+            ff_max_hz,
+            ff_min_hz,
+            method,
+            objective,
+        })
+    }
+}
+
+/// A tuned CgLp.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Tuned {
+    pub cglp: Cglp,
+    pub sweep: KappaSweep,
+    pub method: Method,
+    pub objective: Objective,
+    /// Constraints at their bounds at the optimum (within a relative 1e-3).
+    pub active_constraints: Vec<String>,
+    /// Objective evaluations (each one a full SIDF-loop analysis).
+    pub evaluations: usize,
+    /// `β` of the paper's method (`None` for the exact method).
+    pub beta: Option<f64>,
+}
+
+/// Everything fixed during the search: the linear part sampled once on a coarse grid.
+struct Context<'a> {
+    linear_shape: &'a Chain,
+    req: &'a Requirements,
+    coarse: Analysis,
+    linear_samples: Vec<Complex64>,
+    settings: TuningSettings,
+    beta: f64,
+}
+
+/// Maps the search box point `x = (γ, ln ff, ln(fr/(ν ff)))` to CgLp parameters.
+fn params(x: &[f64; 3], nu: f64) -> (f64, f64, f64) {
+    let ff = x[1].exp();
+    (x[0], nu * ff * x[2].exp(), ff)
+}
+
+impl Context<'_> {
+    fn chain(&self, x: &[f64; 3]) -> Option<(Cglp, Chain)> {
+        let (gamma, fr, ff) = params(x, self.settings.nu);
+        let c = Cglp::new(fr, ff, gamma, None).ok()?;
+        let chain = c.chain().ok()?.then(self.linear_shape);
+        Some((c, chain))
+    }
+
+    fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
+        let cglp = Chain::new(chain.blocks[..2].to_vec());
+        let values: Vec<Complex64> = self
+            .coarse
+            .grid
+            .omega
+            .iter()
+            .zip(&self.linear_samples)
+            .map(|(&w, l)| cglp.response(w) * l)
+            .collect();
+        SampledResponse::from_values(chain, &self.coarse.grid, values).ok()
+    }
+
+    /// Objective value (Hz) or `None` when infeasible.
+    fn score(&self, x: &[f64; 3]) -> Option<f64> {
+        let (_, chain) = self.chain(x)?;
+        let resp = self.sampled(&chain)?;
+        match self.settings.method {
+            Method::Exact => {
+                let d = proposition1_sampled(&chain, &resp, self.req, &self.coarse).ok()?;
+                if d.kappa_bound < self.req.kappa_max || !d.sweep.robust {
+                    return None;
+                }
+                Some(match self.settings.objective {
+                    Objective::FcNominal => d.sweep.fc_hz.nominal,
+                    Objective::FcMean => d.sweep.fc_mean_hz,
+                })
+            }
+            Method::Paper => paper_fc1(&chain, &resp, self.req, self.beta).map(hz),
+        }
+    }
+}
+
+/// The paper's eq. (18) for fixed `(γ, fr, ff)`: the largest `𝓌c(1)` with the SIDF phase
+/// at `𝓌c(1)` and `β𝓌c(1)` inside `[−180+φm, −180+φM]`. The grid brackets the edge of
+/// the feasible set; bisection refines it to 1e-12 relative.
+fn paper_fc1(chain: &Chain, resp: &SampledResponse, req: &Requirements, beta: f64) -> Option<f64> {
+    let (lo, hi) = (
+        -PI + req.pm_min_deg.to_radians(),
+        -PI + req.pm_max_deg.to_radians(),
+    );
+    let w_last = resp.omega[resp.omega.len() - 1];
+    let ok = |w: f64| {
+        if beta * w > w_last {
+            return false;
+        }
+        let (p1, p2) = (resp.phase_at(chain, w), resp.phase_at(chain, beta * w));
+        (lo..=hi).contains(&p1) && (lo..=hi).contains(&p2)
+    };
+    let i = (0..resp.omega.len() - 1)
+        .rev()
+        .find(|&i| ok(resp.omega[i]) && !ok(resp.omega[i + 1]))?;
+    let (mut a, mut b) = (resp.omega[i], resp.omega[i + 1]);
+    while (b / a - 1.0) > 1e-12 {
+        let m = (a * b).sqrt();
+        if ok(m) {
+            a = m
+        } else {
+            b = m
+        }
+    }
+    Some(a)
+}
+
+/// Coarse analysis used during the search: the problem's frequency range at
+/// `SEARCH_POINTS` points, `SEARCH_KAPPA_POINTS` κ points.
+pub const SEARCH_POINTS: usize = 600;
+pub const SEARCH_KAPPA_POINTS: usize = 21;
+
+/// Tunes a CgLp in front of `linear_shape` (`C·P`). `linear_fc` are the linear design's
+/// cross-overs `(fc*(1), fc*(κ̄))`, which give the paper's `β`.
+pub fn tune(
+    linear_shape: &Chain,
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    linear_fc: (f64, f64),
+    progress: &ProgressBar,
+) -> Result<Tuned> {
+    let w = &analysis.grid.omega;
+    let coarse = Analysis {
+        grid: FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), SEARCH_POINTS.min(w.len()))?,
+        kappa_points: SEARCH_KAPPA_POINTS,
+    };
+    linear_shape.check_range(w[0], w[w.len() - 1])?;
+    let linear_samples = coarse
+        .grid
+        .omega
+        .iter()
+        .map(|&w| linear_shape.response(w))
+        .collect();
+    let ctx = Context {
+        linear_shape,
+        req,
+        coarse,
+        linear_samples,
+        settings: *settings,
+        beta: linear_fc.1 / linear_fc.0,
+    };
+    let eps = 1e-9;
+    let lo = [settings.gamma_min, settings.ff_min_hz.ln(), eps];
+    let hi = [1.0, settings.ff_max_hz.ln() - eps, (1.0 / settings.nu).ln()];
+    let (ng, nf, nr) = (6usize, 16usize, 12usize);
+    let lin = |i: usize, n: usize, d: usize| lo[d] + (hi[d] - lo[d]) * i as f64 / (n - 1) as f64;
+    let mut candidates = Vec::with_capacity(ng * nf * nr);
+    for i in 0..ng {
+        for j in 0..nf {
+            for k in 0..nr {
+                candidates.push([lin(i, ng, 0), lin(j, nf, 1), lin(k, nr, 2)]);
+            }
+        }
+    }
+    progress.set_length(candidates.len() as u64 + 600);
+    progress.set_message("grid search");
+    let mut scored: Vec<([f64; 3], f64)> = candidates
+        .par_iter()
+        .filter_map(|x| {
+            let s = ctx.score(x);
+            progress.inc(1);
+            s.map(|s| (*x, s))
+        })
+        .collect();
+    let mut evaluations = candidates.len();
+    if scored.is_empty() {
+        return Err(Error::Design(
+            "no CgLp on the search grid meets the constraints (phase-margin band over κ, \
+             γ ≥ γm, fr > ν·ff, ff < ff_max_hz); relax them or change the linear part"
+                .into(),
+        ));
+    }
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    // Distinct starts: the best grid points at least one grid step apart.
+    let step = [
+        (hi[0] - lo[0]) / (ng - 1) as f64,
+        (hi[1] - lo[1]) / (nf - 1) as f64,
+        (hi[2] - lo[2]) / (nr - 1) as f64,
+    ];
+    let mut starts: Vec<([f64; 3], f64)> = Vec::new();
+    for s in &scored {
+        let far = starts
+            .iter()
+            .all(|t| (0..3).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * step[d]));
+        if far {
+            starts.push(*s);
+        }
+        if starts.len() == 3 {
+            break;
+        }
+    }
+    progress.set_message("local refinement");
+    let f = |x: &[f64; 3]| ctx.score(x);
+    let refined: Vec<(([f64; 3], f64), usize)> = starts
+        .par_iter()
+        .map(|(x0, f0)| {
+            let mut n = 0;
+            let r = compass(&f, *x0, *f0, lo, hi, step, 1e-4, &mut n);
+            progress.inc(200.min(n as u64));
+            (r, n)
+        })
+        .collect();
+    evaluations += refined.iter().map(|r| r.1).sum::<usize>();
+    let ((xbest, _), _) = refined
+        .iter()
+        .copied()
+        .max_by(|a, b| a.0 .1.total_cmp(&b.0 .1))
+        .expect("at least one start");
+    let (cglp, chain) = ctx.chain(&xbest).expect("the optimum is a valid CgLp");
+    progress.set_message("final analysis");
+    let (sweep, beta) = match settings.method {
+        Method::Exact => (proposition1(&chain, req, analysis)?.sweep, None),
+        Method::Paper => {
+            let resp = SampledResponse::new(&chain, &analysis.grid)?;
+            let wc1 = paper_fc1(&chain, &resp, req, ctx.beta).ok_or_else(|| {
+                Error::Design("the paper's phase constraint fails on the full grid".into())
+            })?;
+            let kp = 1.0 / (req.kappa_max * chain.response(ctx.beta * wc1).norm());
+            (
+                sweep_kappa(&chain, &resp, kp, req, analysis)?,
+                Some(ctx.beta),
+            )
+        }
+    };
+    let mut active = Vec::new();
+    let near = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b.abs().max(1e-3);
+    if near(cglp.gamma, settings.gamma_min) {
+        active.push("gamma >= gamma_min".to_string());
+    }
+    if near(cglp.fr_hz, settings.nu * cglp.ff_hz) {
+        active.push("fr > nu*ff".to_string());
+    }
+    if near(cglp.ff_hz, settings.ff_max_hz) {
+        active.push("ff < ff_max_hz".to_string());
+    }
+    if near(sweep.pm_deg_max_over_kappa, req.pm_max_deg) {
+        active.push("pm <= pm_max_deg".to_string());
+    }
+    if near(sweep.pm_deg_min_over_kappa, req.pm_min_deg) {
+        active.push("pm >= pm_min_deg".to_string());
+    }
+    progress.finish_and_clear();
+    Ok(Tuned {
+        cglp,
+        sweep,
+        method: settings.method,
+        objective: settings.objective,
+        active_constraints: active,
+        evaluations,
+        beta,
+    })
+}
