@@ -1,0 +1,621 @@
+//! Lyapunov–LMI stability certificates for zero-crossing reset control systems.
+//!
+//! # The system
+//! The closed loop in reset form ([`super::base_linear::ResetForm`], `r = 0`):
+//! `ẋ = A x` while the reset element's input `v = C_v x ≠ 0`, `x⁺ = A_ρ̄ x` when `v = 0`,
+//! `x = [x_nr; x_r]`, `A_ρ̄ = diag(I, A_ρ)`.
+//!
+//! # The condition solved (reset-surface LMI)
+//! Baños & Barreiro, *Reset Control Systems*, Springer 2012, Ch. 3 (quadratic Lyapunov
+//! function `V = xᵀPx` decreasing along the flow and not increasing across resets, which
+//! only happen on the reset surface `{x : C_v x = 0}`); also Guo, Wang & Xie (2009),
+//! *Frequency-domain and LMI-based stability conditions for reset systems*, Automatica 45.
+//! The reset system is globally asymptotically stable (for well-posed, non-Zeno
+//! solutions) if ∃ `P = Pᵀ`:
+//!
+//! ```text
+//!   P ≻ 0,   AᵀP + PA ≺ 0,   Θᵀ(A_ρ̄ᵀ P A_ρ̄ − P)Θ ⪯ 0,   Θ: orthonormal basis of ker C_v.
+//! ```
+//!
+//! # The H_β condition (Beker, Hollot, Chait & Han 2004, Automatica 40, Thm. 1)
+//! Base linear stable, and ∃ `β ∈ R^{n_r}`, `P_ρ = P_ρᵀ ≻ 0` such that
+//! `H_β(s) = C_0 (sI − A)⁻¹ B_0` is strictly positive real, with `B_0 = [0; I_{n_r}]`,
+//! `C_0 = [β C_{v,nr}, P_ρ]`, and `A_ρᵀ P_ρ A_ρ − P_ρ ⪯ 0`. (Beker writes
+//! `C_0 = [β C_p, 0, P_ρ]` with `e = −C_p x_p`; here the trigger row is the reset
+//! element's input `C_v = [C_{v,nr}, 0]`, so `β_here = −β_Beker` when `v = e`.) By the
+//! Kalman–Yakubovich–Popov lemma, SPR of `H_β` ⇔ ∃ `P ≻ 0`: `AᵀP + PA ≺ 0`,
+//! `P B_0 = C_0ᵀ`, i.e. `P = [[P_11, (β C_{v,nr})ᵀ], [β C_{v,nr}, P_ρ]]`. That is the
+//! reset-surface LMI above restricted to this block structure: with `P_21 = β C_{v,nr}`
+//! the jump term on `ker C_v` is exactly `x_rᵀ(A_ρᵀP_ρA_ρ − P_ρ)x_r`. When `A_ρ − I` is
+//! invertible (every reset state is actually reset) the structure is also *necessary*
+//! for the jump condition, so both forms are equivalent; otherwise the structured form
+//! is a (conservative) special case.
+//!
+//! [`HBetaMethod::Structured`] solves the KYP form (exact block structure in the decision
+//! variables, so its certificate verifies exactly); [`HBetaMethod::ResetSurface`] solves the
+//! general form (needed when `C_v` depends on the reset states, i.e. direct feedthrough
+//! from the reset element to its own input). `Auto` picks Structured when applicable.
+//!
+//! # Numerics
+//! Both are solved as one SDP with Clarabel's PSD cone: maximise `t` subject to
+//! `P − tI ⪰ 0`, `−(ÂᵀP + PÂ) − tI ⪰ 0`, the jump LMI `⪰ 0` (not strict) and
+//! `trace P = n` (normalisation; the LMIs are homogeneous in `P`). The problem is always
+//! feasible; the LMI system is feasible iff `t* > 0`. Before solving, time is scaled by a
+//! power of two `ω_s` near the spectral radius of `A` (`Â = A/ω_s`, the LMIs are invariant
+//! to positive scaling of `A`) and the states by a power-of-two diagonal balancing `D`
+//! (Osborne/Parlett–Reinsch; `Â = D⁻¹(A/ω_s)D`, `P = D⁻¹ P̂ D⁻¹`). Powers of two make
+//! both transformations exact in floating point, so the independent verification
+//! (nalgebra symmetric eigenvalues of the three LMI expressions, computed from `P̂`) holds
+//! for the original system exactly as computed.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::{DMatrix, DVector, RowDVector};
+
+use crate::error::{invalid, positive, Error, Result};
+use crate::reset::ResetElement;
+use crate::statespace::StateSpace;
+
+use super::base_linear::{hurwitz_report, reset_form, ResetForm};
+
+// Clarabel's `sdp` feature calls BLAS/LAPACK (dsyevr, dpotrf, dgemm, …); the provider is
+// the system OpenBLAS (Debian `libopenblas-dev`, which bundles LAPACK), linked dynamically
+// through `blas-src`/`lapack-src`/`openblas-src` with the `system` feature (Cargo.toml).
+
+/// Which LMI is solved (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HBetaMethod {
+    /// Structured when `C_v` has no reset-state component, else ResetSurface.
+    Auto,
+    /// KYP form of the H_β condition (Beker et al. 2004): `P_21 = β C_{v,nr}`.
+    Structured,
+    /// General reset-surface LMI (Baños & Barreiro 2012).
+    ResetSurface,
+}
+
+/// Options of [`h_beta`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct HBetaOptions {
+    pub method: HBetaMethod,
+    /// Time scale `ω_s` (rad/s) used before solving, rounded to the nearest power of two;
+    /// `None`: the spectral radius of the closed-loop matrix.
+    pub omega_scale: Option<f64>,
+    /// Diagonal state balancing before solving.
+    pub balance: bool,
+    /// A certificate counts only if both strict margins (normalised, see
+    /// [`HBetaReport::min_eig_margin`]) exceed this. Default `1e-7`.
+    pub margin_threshold: f64,
+    /// Allowed `λ_max` of the (non-strict) jump LMI, relative to `‖P̂‖₂`. Default `1e-9`.
+    pub jump_tolerance: f64,
+}
+
+impl Default for HBetaOptions {
+    fn default() -> Self {
+        Self {
+            method: HBetaMethod::Auto,
+            omega_scale: None,
+            balance: true,
+            margin_threshold: 1e-7,
+            jump_tolerance: 1e-9,
+        }
+    }
+}
+
+/// Outcome of an H_β / reset-surface LMI test.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HBetaReport {
+    /// `true` only when the base linear system is stable, the solver finished, and the
+    /// returned `P` passed the independent eigenvalue verification.
+    pub feasible: bool,
+    /// Clarabel's termination status, or why the solver was not run / the certificate
+    /// was rejected.
+    pub solver_status: String,
+    /// Method actually used.
+    pub method: HBetaMethod,
+    pub base_linear_stable: bool,
+    /// Lyapunov matrix in the reset-form coordinates `x = [x_nr; x_r]`, original units.
+    pub p: Option<DMatrix<f64>>,
+    /// `β` (Structured method only): `P_21 = β C_{v,nr}`.
+    pub beta: Option<DVector<f64>>,
+    /// `P_ρ = P_22` block (reset states).
+    pub p_rho: Option<DMatrix<f64>>,
+    /// `min(λ_min(P̂), −λ_max(ÂᵀP̂ + P̂Â))` in the scaled coordinates with `trace P̂ = n`
+    /// (dimensionless); positive with a margin ⇔ certificate. `NaN` if not solved.
+    pub min_eig_margin: f64,
+    /// `λ_max(Θ̂ᵀ(Â_ρ̄ᵀP̂Â_ρ̄ − P̂)Θ̂)` in the scaled coordinates (≤ 0 required).
+    pub jump_max_eig: f64,
+    /// The power-of-two time scale used (rad/s).
+    pub omega_scale: f64,
+}
+
+/// H_β / reset-surface stability test of the reset loop `pre → reset → post → plant`
+/// (unity negative feedback, reset when the reset element's input crosses zero).
+pub fn h_beta(
+    pre: &StateSpace,
+    reset: &ResetElement,
+    post: &StateSpace,
+    plant: &StateSpace,
+    opts: &HBetaOptions,
+) -> Result<HBetaReport> {
+    let form = reset_form(pre, reset, post, plant)?;
+    reset_form_lmi(&form, opts)
+}
+
+fn pow2_round(x: f64) -> f64 {
+    2f64.powi(x.log2().round() as i32)
+}
+
+/// Power-of-two diagonal balancing (Parlett & Reinsch 1969): returns `d` with
+/// `D⁻¹ A D` having comparable row and column norms.
+fn balance(a: &DMatrix<f64>) -> DVector<f64> {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let mut d = DVector::from_element(n, 1.0);
+    for _ in 0..200 {
+        let mut done = true;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&j| j != i).map(|j| m[(j, i)].abs()).sum();
+            let r: f64 = (0..n).filter(|&j| j != i).map(|j| m[(i, j)].abs()).sum();
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let (mut cc, s) = (c, c + r);
+            let mut f = 1.0;
+            while cc < r / 2.0 {
+                f *= 2.0;
+                cc *= 4.0;
+            }
+            while cc > r * 2.0 {
+                f /= 2.0;
+                cc /= 4.0;
+            }
+            if (c * f + r / f) < 0.95 * s {
+                done = false;
+                d[i] *= f;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    d
+}
+
+/// Orthonormal basis of `ker c` (Householder reflector); `I` when `c = 0`.
+fn kernel_basis(c: &RowDVector<f64>) -> DMatrix<f64> {
+    let n = c.len();
+    let norm = c.norm();
+    if norm == 0.0 {
+        return DMatrix::identity(n, n);
+    }
+    let u: DVector<f64> = c.transpose() / norm;
+    let k = u.iamax();
+    let mut w = u.clone();
+    w[k] += u[k].signum();
+    let h = DMatrix::identity(n, n) - &w * w.transpose() * (2.0 / w.norm_squared());
+    let cols: Vec<usize> = (0..n).filter(|&j| j != k).collect();
+    DMatrix::from_fn(n, n - 1, |i, j| h[(i, cols[j])])
+}
+
+/// Symmetric-matrix `svec` in Clarabel's PSD-triangle order (upper triangle by columns,
+/// off-diagonals × √2).
+fn svec(m: &DMatrix<f64>) -> Vec<f64> {
+    let k = m.nrows();
+    let mut v = Vec::with_capacity(k * (k + 1) / 2);
+    for col in 0..k {
+        for row in 0..=col {
+            let x = 0.5 * (m[(row, col)] + m[(col, row)]);
+            v.push(if row == col { x } else { x * std::f64::consts::SQRT_2 });
+        }
+    }
+    v
+}
+
+fn sym_eig_extremes(m: &DMatrix<f64>) -> (f64, f64) {
+    if m.nrows() == 0 {
+        return (f64::INFINITY, f64::NEG_INFINITY);
+    }
+    let s = 0.5 * (m + m.transpose());
+    let e = s.symmetric_eigenvalues();
+    (e.min(), e.max())
+}
+
+/// One LMI block `F0 + Σ x_k F_k ⪰ 0` (the `t` coefficient is `ft`).
+struct Lmi {
+    f0: DMatrix<f64>,
+    fk: Vec<DMatrix<f64>>,
+    ft: DMatrix<f64>,
+}
+
+/// Solves the LMI of the module documentation for a closed loop in reset form.
+pub fn reset_form_lmi(form: &ResetForm, opts: &HBetaOptions) -> Result<HBetaReport> {
+    positive("h_beta.margin_threshold", opts.margin_threshold)?;
+    positive("h_beta.jump_tolerance", opts.jump_tolerance)?;
+    let n = form.a.nrows();
+    let (n_nr, n_r) = (form.n_nr, form.n_r);
+    let base = hurwitz_report(&form.a)?;
+    let c_v_r_zero = form.c_v.columns(n_nr, n_r).iter().all(|&x| x == 0.0)
+        || form.c_v.columns(n_nr, n_r).norm() <= 1e-14 * form.c_v.norm();
+    let method = match opts.method {
+        HBetaMethod::Auto if c_v_r_zero => HBetaMethod::Structured,
+        HBetaMethod::Auto => HBetaMethod::ResetSurface,
+        HBetaMethod::Structured if !c_v_r_zero => {
+            return Err(invalid(
+                "h_beta.method",
+                "Structured (KYP) form needs a reset trigger that does not depend on the reset \
+                 states (no feedthrough from the reset element to its own input); use \
+                 ResetSurface",
+            ))
+        }
+        m => m,
+    };
+    let omega_scale = match opts.omega_scale {
+        Some(w) => pow2_round(positive("h_beta.omega_scale", w)?),
+        None => {
+            let rho = base.poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+            if rho > 0.0 && rho.is_finite() {
+                pow2_round(rho)
+            } else {
+                1.0
+            }
+        }
+    };
+    let mut report = HBetaReport {
+        feasible: false,
+        solver_status: String::new(),
+        method,
+        base_linear_stable: base.stable,
+        p: None,
+        beta: None,
+        p_rho: None,
+        min_eig_margin: f64::NAN,
+        jump_max_eig: f64::NAN,
+        omega_scale,
+    };
+    if !base.stable {
+        report.solver_status = format!(
+            "not solved: base-linear system unstable (spectral abscissa {:.4e} rad/s)",
+            base.spectral_abscissa
+        );
+        return Ok(report);
+    }
+    if n == 0 {
+        report.feasible = true;
+        report.solver_status = "trivial: no states".into();
+        return Ok(report);
+    }
+
+    // Scaled, balanced coordinates (exact: powers of two).
+    let a1 = &form.a / omega_scale;
+    let d = if opts.balance {
+        balance(&a1)
+    } else {
+        DVector::from_element(n, 1.0)
+    };
+    let dinv = d.map(|x| 1.0 / x);
+    let dm = DMatrix::from_diagonal(&d);
+    let dinvm = DMatrix::from_diagonal(&dinv);
+    let ah = &dinvm * &a1 * &dm;
+    let arh = &dinvm * &form.a_rho_bar * &dm;
+    let cvh = &form.c_v * &dm;
+
+    // Decision-variable basis G_k.
+    let mut basis: Vec<DMatrix<f64>> = Vec::new();
+    let mut beta_index: Vec<Option<usize>> = vec![None; n_r];
+    let sym_e = |i: usize, j: usize| {
+        let mut g = DMatrix::zeros(n, n);
+        g[(i, j)] = 1.0;
+        g[(j, i)] = 1.0;
+        g
+    };
+    match method {
+        HBetaMethod::Structured => {
+            for j in 0..n_nr {
+                for i in 0..=j {
+                    basis.push(sym_e(i, j));
+                }
+            }
+            for j in n_nr..n {
+                for i in n_nr..=j {
+                    basis.push(sym_e(i, j));
+                }
+            }
+            let cnr = cvh.columns(0, n_nr).into_owned();
+            if cnr.norm() > 0.0 {
+                for (q, slot) in beta_index.iter_mut().enumerate() {
+                    let mut g = DMatrix::zeros(n, n);
+                    for j in 0..n_nr {
+                        g[(n_nr + q, j)] = cnr[j];
+                        g[(j, n_nr + q)] = cnr[j];
+                    }
+                    *slot = Some(basis.len());
+                    basis.push(g);
+                }
+            }
+        }
+        _ => {
+            for j in 0..n {
+                for i in 0..=j {
+                    basis.push(sym_e(i, j));
+                }
+            }
+        }
+    }
+    let nx = basis.len();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let mut lmis = vec![
+        Lmi {
+            f0: DMatrix::zeros(n, n),
+            fk: basis.clone(),
+            ft: -&eye,
+        },
+        Lmi {
+            f0: DMatrix::zeros(n, n),
+            fk: basis
+                .iter()
+                .map(|g| -(ah.transpose() * g + g * &ah))
+                .collect(),
+            ft: -&eye,
+        },
+    ];
+    let theta = kernel_basis(&cvh);
+    if n_r > 0 {
+        match method {
+            HBetaMethod::Structured => {
+                let ar = arh.view((n_nr, n_nr), (n_r, n_r)).into_owned();
+                lmis.push(Lmi {
+                    f0: DMatrix::zeros(n_r, n_r),
+                    fk: basis
+                        .iter()
+                        .map(|g| {
+                            let g22 = g.view((n_nr, n_nr), (n_r, n_r)).into_owned();
+                            &g22 - ar.transpose() * &g22 * &ar
+                        })
+                        .collect(),
+                    ft: DMatrix::zeros(n_r, n_r),
+                });
+            }
+            _ => {
+                let k = theta.ncols();
+                if k > 0 {
+                    lmis.push(Lmi {
+                        f0: DMatrix::zeros(k, k),
+                        fk: basis
+                            .iter()
+                            .map(|g| theta.transpose() * (g - arh.transpose() * g * &arh) * &theta)
+                            .collect(),
+                        ft: DMatrix::zeros(k, k),
+                    });
+                }
+            }
+        }
+    }
+
+    // Assemble s = b − A x ∈ K, x = [x_1..x_nx, t].
+    let ncol = nx + 1;
+    let mut rows: Vec<Vec<f64>> = Vec::new(); // row-major dense constraint matrix
+    let mut b: Vec<f64> = Vec::new();
+    let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
+    // trace P = n (zero cone)
+    let mut tr = vec![0.0; ncol];
+    for (k, g) in basis.iter().enumerate() {
+        tr[k] = g.trace();
+    }
+    rows.push(tr);
+    b.push(n as f64);
+    cones.push(SupportedConeT::ZeroConeT(1));
+    for l in &lmis {
+        let cols: Vec<Vec<f64>> = l.fk.iter().map(svec).chain([svec(&l.ft)]).collect();
+        let b0 = svec(&l.f0);
+        for (r, b0r) in b0.iter().enumerate() {
+            rows.push(cols.iter().map(|c| -c[r]).collect());
+            b.push(*b0r);
+        }
+        cones.push(SupportedConeT::PSDTriangleConeT(l.f0.nrows()));
+    }
+    let m = rows.len();
+    let (mut colptr, mut rowval, mut nzval) = (vec![0usize], Vec::new(), Vec::new());
+    for j in 0..ncol {
+        for (i, row) in rows.iter().enumerate() {
+            if row[j] != 0.0 {
+                rowval.push(i);
+                nzval.push(row[j]);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    let a_mat = CscMatrix::new(m, ncol, colptr, rowval, nzval);
+    let p_mat = CscMatrix::<f64>::zeros((ncol, ncol));
+    let mut q = vec![0.0; ncol];
+    q[nx] = -1.0;
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(300)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .build()
+        .map_err(|e| Error::Numerics(format!("clarabel settings: {e:?}")))?;
+    let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings)
+        .map_err(|e| Error::Numerics(format!("clarabel setup: {e:?}")))?;
+    solver.solve();
+    let sol = &solver.solution;
+    report.solver_status = format!("{:?}", sol.status);
+    if !matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Ok(report);
+    }
+    let mut ph = DMatrix::zeros(n, n);
+    for (k, g) in basis.iter().enumerate() {
+        ph += g * sol.x[k];
+    }
+
+    // Independent verification (scaled coordinates; exact congruence of the original).
+    let (p_min, p_max) = sym_eig_extremes(&ph);
+    let (_, flow_max) = sym_eig_extremes(&(ah.transpose() * &ph + &ph * &ah));
+    let jump_max = if n_r > 0 && theta.ncols() > 0 {
+        sym_eig_extremes(&(theta.transpose() * (arh.transpose() * &ph * &arh - &ph) * &theta)).1
+    } else {
+        f64::NEG_INFINITY
+    };
+    let margin = p_min.min(-flow_max);
+    report.min_eig_margin = margin;
+    report.jump_max_eig = jump_max;
+    let ok = margin > opts.margin_threshold && jump_max <= opts.jump_tolerance * p_max.abs();
+    if !ok {
+        report.solver_status = format!(
+            "{:?}; no certificate: margin {margin:.3e}, jump λmax {jump_max:.3e} (t* = {:.3e})",
+            sol.status, sol.x[nx]
+        );
+        return Ok(report);
+    }
+    report.feasible = true;
+    let p = &dinvm * &ph * &dinvm;
+    report.p_rho = Some(p.view((n_nr, n_nr), (n_r, n_r)).into_owned());
+    if method == HBetaMethod::Structured {
+        report.beta = Some(DVector::from_fn(n_r, |qi, _| {
+            beta_index[qi].map_or(0.0, |k| sol.x[k] / d[n_nr + qi])
+        }));
+    }
+    report.p = Some(p);
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stability::testutil::{clegg, conv, fore, tf};
+
+    fn unit() -> StateSpace {
+        StateSpace::gain(1.0)
+    }
+
+    fn opts(method: HBetaMethod) -> HBetaOptions {
+        HBetaOptions {
+            method,
+            ..HBetaOptions::default()
+        }
+    }
+
+    /// Second, independent check of a returned certificate in the ORIGINAL reset-form
+    /// coordinates: P ≻ 0, AᵀP + PA ≺ 0, jump LMI on ker C_v (relative tolerances).
+    fn check_certificate(form: &ResetForm, p: &DMatrix<f64>) {
+        let pn = p.norm();
+        let (pmin, _) = sym_eig_extremes(p);
+        assert!(pmin > 0.0, "P not positive definite: {pmin}");
+        let (_, fmax) = sym_eig_extremes(&(form.a.transpose() * p + p * &form.a));
+        assert!(fmax < 0.0, "flow LMI fails: {fmax}");
+        let th = kernel_basis(&form.c_v);
+        let j = th.transpose() * (form.a_rho_bar.transpose() * p * &form.a_rho_bar - p) * &th;
+        let (_, jmax) = sym_eig_extremes(&j);
+        assert!(jmax <= 1e-8 * pn, "jump LMI fails: {jmax} (‖P‖ {pn})");
+    }
+
+    #[test]
+    fn clegg_with_first_order_plant_is_certified_for_all_gains() {
+        // Reference: closed form (Beker et al. 2004, Clegg + first-order plant). The reset
+        // surface is {x_p = 0}, so the jump term is −P_ρ x_r² ≤ 0 for any P; the base
+        // loop s² + s + k is stable for every k > 0 ⇒ H_β holds for every k > 0.
+        for k in [0.5, 5.0, 50.0] {
+            let plant = tf(&[k], &[1.0, 1.0]);
+            let form = reset_form(&unit(), &clegg(), &unit(), &plant).unwrap();
+            for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
+                let r = reset_form_lmi(&form, &opts(m)).unwrap();
+                assert!(r.feasible, "k = {k}, {m:?}: {}", r.solver_status);
+                assert!(r.min_eig_margin > 1e-3);
+                check_certificate(&form, r.p.as_ref().unwrap());
+            }
+        }
+    }
+
+    #[test]
+    fn clegg_with_relative_degree_two_plant_is_not_certified() {
+        // Reference: closed form. With P = k/(s+1)² the KYP equality P B_0 = C_0ᵀ forces
+        // B_0ᵀ(AᵀP+PA)B_0 = 2 C_0 A B_0 = 2 β C_p B_p = 0 (C_p B_p = 0 for relative
+        // degree 2, A_R = 0 for Clegg), so AᵀP + PA ≺ 0 is impossible although the base
+        // loop s³ + 2s² + s + k is stable for k < 2 (Routh).
+        let plant = tf(&[1.0], &[1.0, 2.0, 1.0]);
+        let form = reset_form(&unit(), &clegg(), &unit(), &plant).unwrap();
+        for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
+            let r = reset_form_lmi(&form, &opts(m)).unwrap();
+            assert!(r.base_linear_stable);
+            assert!(!r.feasible, "{m:?}: {}", r.solver_status);
+            assert!(r.min_eig_margin < 1e-6, "{m:?}: margin {}", r.min_eig_margin);
+        }
+    }
+
+    #[test]
+    fn fore_with_second_order_plant_matches_spr_closed_form() {
+        // Reference: closed form. FORE ωr/(s+ωr), plant k/(s+1)², ωr = 10:
+        // H_β(s) = (P_ρ (s+1)² + b)/((s+ωr)(s+1)² + ωr k) (b ∝ β). Re H_β(jω) > 0 ∀ω
+        // reduces to ωr w² + (2 + 3ωr − ωr k − c(2+ωr)) w + c ωr (1+k) > 0 on w = ω² ≥ 0,
+        // c = 1 + b/P_ρ; a c > 0 exists iff 80k < 1936, i.e. k < 24.2 — the same bound as
+        // Routh–Hurwitz for the base loop. So: certified for k < 24.2, base-unstable above.
+        for gamma in [0.0, 0.3] {
+            for (k, expect) in [(1.0, true), (10.0, true), (20.0, true), (30.0, false)] {
+                let plant = tf(&[k], &[1.0, 2.0, 1.0]);
+                let form = reset_form(&unit(), &fore(10.0, gamma), &unit(), &plant).unwrap();
+                for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
+                    let r = reset_form_lmi(&form, &opts(m)).unwrap();
+                    assert_eq!(r.feasible, expect, "γ {gamma} k {k} {m:?}: {}", r.solver_status);
+                    assert_eq!(r.base_linear_stable, expect);
+                    if expect {
+                        check_certificate(&form, r.p.as_ref().unwrap());
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn energy_increasing_jump_is_infeasible() {
+        // Reference: closed form. FORE with A_ρ = γ = 1.5 and plant 1/(s+1): on the reset
+        // surface {x_p = 0} the jump term is (γ² − 1) P_ρ x_r² > 0 for every P ≻ 0.
+        // γ = −1 gives (γ² − 1) = 0: still certified (base loop stable).
+        let plant = tf(&[1.0], &[1.0, 1.0]);
+        for (gamma, expect) in [(1.5, false), (-1.0, true), (0.3, true)] {
+            let form = reset_form(&unit(), &fore(3.0, gamma), &unit(), &plant).unwrap();
+            for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
+                let r = reset_form_lmi(&form, &opts(m)).unwrap();
+                assert_eq!(r.feasible, expect, "γ {gamma} {m:?}: {}", r.solver_status);
+            }
+        }
+    }
+
+    #[test]
+    fn unstable_base_linear_is_not_certified() {
+        // Reference: Routh–Hurwitz. PI² (1 + 1/s)² with gain 20 (pre) + FORE (ωr = 5)
+        // + plant 1/(s+1)³: the base loop's characteristic polynomial
+        // s²(s+5)(s+1)³ + 100 (s+1)² has a sign change in its Routh column (checked via the
+        // eigenvalues: its largest real part is > 0).
+        let pre = tf(&[20.0, 40.0, 20.0], &[1.0, 0.0, 0.0]);
+        let plant = tf(&[1.0], &conv(&conv(&[1.0, 1.0], &[1.0, 1.0]), &[1.0, 1.0]));
+        let base = super::super::base_linear_stability(&pre, &fore(5.0, 0.3), &unit(), &plant)
+            .unwrap();
+        assert!(!base.stable && base.spectral_abscissa > 0.0);
+        let r = h_beta(&pre, &fore(5.0, 0.3), &unit(), &plant, &HBetaOptions::default()).unwrap();
+        assert!(!r.feasible && !r.base_linear_stable && r.p.is_none());
+        assert!(r.solver_status.contains("base-linear"));
+    }
+
+    #[test]
+    fn structured_beta_reproduces_p21() {
+        // Reference: definition of the KYP structure P_21 = β C_{v,nr}.
+        let plant = tf(&[10.0], &[1.0, 2.0, 1.0]);
+        let form = reset_form(&unit(), &fore(10.0, 0.3), &unit(), &plant).unwrap();
+        let r = reset_form_lmi(&form, &opts(HBetaMethod::Structured)).unwrap();
+        let p = r.p.unwrap();
+        let beta = r.beta.unwrap();
+        let n_nr = form.n_nr;
+        for j in 0..n_nr {
+            let expect = beta[0] * form.c_v[j];
+            assert!((p[(n_nr, j)] - expect).abs() <= 1e-12 * p.norm());
+        }
+        assert!((r.p_rho.unwrap()[(0, 0)] - p[(n_nr, n_nr)]).abs() < 1e-15);
+    }
+}

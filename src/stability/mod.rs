@@ -1,0 +1,111 @@
+//! Stability certificates for reset control systems.
+//!
+//! * [`base_linear`]: closed-loop matrices of the loop `pre → reset → post → plant` with
+//!   unity negative feedback, the base-linear (reset removed) pole test, and the closed loop
+//!   in reset form `x = [x_nr; x_r]`, `A_ρ̄ = diag(I, A_ρ)`.
+//! * [`h_beta`]: Lyapunov/LMI certificates for the reset system (the H_β condition of
+//!   Beker, Hollot, Chait & Han 2004 and the reset-surface LMI of Baños & Barreiro 2012),
+//!   solved with the conic solver Clarabel and verified independently.
+//! * [`nyquist`]: Nyquist stability test from frequency-response samples (FRF loops).
+
+pub mod base_linear;
+pub mod h_beta;
+pub mod nyquist;
+
+pub use base_linear::{
+    base_linear_closed_loop, base_linear_stability, hurwitz_report, linear_closed_loop,
+    linear_stability, reset_form, BaseLinearReport, ClosedLoop, ResetForm,
+};
+pub use h_beta::{h_beta, reset_form_lmi, HBetaMethod, HBetaOptions, HBetaReport};
+pub use nyquist::{nyquist_stable, NyquistReport};
+
+#[cfg(test)]
+pub(crate) mod testutil {
+    //! Small realisation helpers for the tests of this module only.
+    use crate::reset::ResetElement;
+    use crate::statespace::StateSpace;
+    use nalgebra::{DMatrix, DVector, RowDVector};
+    use num_complex::Complex64;
+
+    /// Controllable canonical realisation of `num(s)/den(s)`, coefficients in descending
+    /// powers, `deg num ≤ deg den`.
+    pub fn tf(num: &[f64], den: &[f64]) -> StateSpace {
+        let n = den.len() - 1;
+        assert!(num.len() <= den.len());
+        let a0 = den[0];
+        let den: Vec<f64> = den.iter().map(|x| x / a0).collect();
+        let mut nm = vec![0.0; n + 1 - num.len()];
+        nm.extend(num.iter().map(|x| x / a0));
+        let d = nm[0];
+        // strictly proper remainder: nm − d·den
+        let rem: Vec<f64> = (0..=n).map(|i| nm[i] - d * den[i]).collect();
+        let mut a = DMatrix::zeros(n, n);
+        for j in 0..n {
+            a[(0, j)] = -den[j + 1];
+        }
+        for i in 1..n {
+            a[(i, i - 1)] = 1.0;
+        }
+        let mut b = DVector::zeros(n);
+        if n > 0 {
+            b[0] = 1.0;
+        }
+        let c = RowDVector::from_fn(n, |_, j| rem[j + 1]);
+        StateSpace::new(a, b, c, d).unwrap()
+    }
+
+    /// Polynomial product (descending coefficients).
+    pub fn conv(p: &[f64], q: &[f64]) -> Vec<f64> {
+        let mut r = vec![0.0; p.len() + q.len() - 1];
+        for (i, a) in p.iter().enumerate() {
+            for (j, b) in q.iter().enumerate() {
+                r[i + j] += a * b;
+            }
+        }
+        r
+    }
+
+    /// Evaluates a polynomial (descending coefficients) at `s`.
+    pub fn polyval(p: &[f64], s: Complex64) -> Complex64 {
+        p.iter().fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
+    }
+
+    pub fn fore(omega_r: f64, gamma: f64) -> ResetElement {
+        ResetElement {
+            name: "fore".into(),
+            a_r: DMatrix::from_element(1, 1, -omega_r),
+            b_r: DVector::from_element(1, omega_r),
+            c_r: RowDVector::from_element(1, 1.0),
+            d_r: 0.0,
+            a_rho: DMatrix::from_element(1, 1, gamma),
+        }
+    }
+
+    pub fn clegg() -> ResetElement {
+        ResetElement {
+            name: "clegg".into(),
+            a_r: DMatrix::zeros(1, 1),
+            b_r: DVector::from_element(1, 1.0),
+            c_r: RowDVector::from_element(1, 1.0),
+            d_r: 0.0,
+            a_rho: DMatrix::zeros(1, 1),
+        }
+    }
+
+    #[test]
+    fn tf_realisation_matches_rational_function() {
+        // Reference: direct polynomial evaluation of (2s² + 3)/(s³ + 4s² + 5s + 6) and of
+        // the biproper (s + 3)/(2s + 1).
+        for (num, den) in [
+            (vec![2.0, 0.0, 3.0], vec![1.0, 4.0, 5.0, 6.0]),
+            (vec![1.0, 3.0], vec![2.0, 1.0]),
+        ] {
+            let g = tf(&num, &den);
+            for w in [0.1, 1.0, 7.0] {
+                let s = Complex64::new(0.0, w);
+                let expect = polyval(&num, s) / polyval(&den, s);
+                assert!((g.response(w).unwrap() - expect).norm() < 1e-12);
+            }
+        }
+    }
+}
