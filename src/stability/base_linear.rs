@@ -83,9 +83,7 @@ fn closed_loop_of_chain(
     let den = 1.0 + ol.d;
     let n = ol.order();
     let mut c_pre_ext = RowDVector::zeros(n);
-    c_pre_ext
-        .columns_mut(0, pre.order())
-        .copy_from(&pre.c);
+    c_pre_ext.columns_mut(0, pre.order()).copy_from(&pre.c);
     let c_v = c_pre_ext - &ol.c * (pre.d / den);
     Ok(ClosedLoop {
         a: cl.a,
@@ -145,17 +143,16 @@ pub fn hurwitz_report(a: &DMatrix<f64>) -> Result<BaseLinearReport> {
         return Err(invalid("a", "closed-loop matrix must be square"));
     }
     if !a.iter().all(|x| x.is_finite()) {
-        return Err(Error::Numerics("closed-loop matrix has non-finite entries".into()));
+        return Err(Error::Numerics(
+            "closed-loop matrix has non-finite entries".into(),
+        ));
     }
     let poles: Vec<Complex64> = if a.nrows() == 0 {
         Vec::new()
     } else {
         a.complex_eigenvalues().iter().copied().collect()
     };
-    let worst_pole = poles
-        .iter()
-        .copied()
-        .max_by(|p, q| p.re.total_cmp(&q.re));
+    let worst_pole = poles.iter().copied().max_by(|p, q| p.re.total_cmp(&q.re));
     let spectral_abscissa = worst_pole.map_or(f64::NEG_INFINITY, |p| p.re);
     let scale = 1.0 + poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
     let stable = spectral_abscissa < -1e-10 * scale;

@@ -67,7 +67,8 @@ pub(crate) mod testutil {
 
     /// Evaluates a polynomial (descending coefficients) at `s`.
     pub fn polyval(p: &[f64], s: Complex64) -> Complex64 {
-        p.iter().fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
+        p.iter()
+            .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
     }
 
     pub fn fore(omega_r: f64, gamma: f64) -> ResetElement {
@@ -90,6 +91,58 @@ pub(crate) mod testutil {
             d_r: 0.0,
             a_rho: DMatrix::zeros(1, 1),
         }
+    }
+
+    /// Event-located simulation of the autonomous reset system `ẋ = A x`, `x⁺ = A_ρ̄ x` at
+    /// sign changes of `v = C_v x`: exact flow by the matrix exponential over steps `h`,
+    /// crossing instant by bisection (60 halvings). Returns `‖x(t)‖` at every step end.
+    /// An independent (time-domain) reference for the LMI verdicts.
+    pub fn simulate_reset(
+        form: &crate::stability::ResetForm,
+        x0: &DVector<f64>,
+        h: f64,
+        steps: usize,
+    ) -> Vec<f64> {
+        let e_h = (&form.a * h).exp();
+        let v_of = |x: &DVector<f64>| (&form.c_v * x)[0];
+        let mut x = x0.clone();
+        let mut norms = Vec::with_capacity(steps);
+        let tol = 1e-13;
+        let mut last_sign = v_of(&x).signum();
+        for _ in 0..steps {
+            let xn = &e_h * &x;
+            let vn = v_of(&xn);
+            let scale = x.norm().max(xn.norm()) * form.c_v.norm();
+            if vn.abs() > tol * scale && vn.signum() != last_sign && last_sign != 0.0 {
+                // bisection for the crossing time τ ∈ (0, h)
+                let (mut lo, mut hi) = (0.0, h);
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    let vm = v_of(&((&form.a * mid).exp() * &x));
+                    if vm.signum() == last_sign {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                let xc = (&form.a * hi).exp() * &x;
+                let xr = &form.a_rho_bar * xc;
+                x = (&form.a * (h - hi)).exp() * xr;
+                let v_after = v_of(&x);
+                last_sign = if v_after.abs() > tol * scale {
+                    v_after.signum()
+                } else {
+                    vn.signum()
+                };
+            } else {
+                x = xn;
+                if vn.abs() > tol * scale {
+                    last_sign = vn.signum();
+                }
+            }
+            norms.push(x.norm());
+        }
+        norms
     }
 
     #[test]

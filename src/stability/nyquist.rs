@@ -97,7 +97,10 @@ pub fn nyquist_stable(
     let mut prev: Option<f64> = None;
     for (i, l) in l_values.iter().enumerate() {
         if !(l.re.is_finite() && l.im.is_finite()) {
-            return Err(invalid(format!("nyquist.l_values[{i}]"), "non-finite value"));
+            return Err(invalid(
+                format!("nyquist.l_values[{i}]"),
+                "non-finite value",
+            ));
         }
         let g = Complex64::new(1.0, 0.0) + l;
         let dist = g.norm();
@@ -140,8 +143,8 @@ pub fn nyquist_stable(
         }
         prev = Some(ph);
     }
-    let z_raw = n_unstable_open as f64 + n_integrators as f64 / 2.0
-        - phase_change / std::f64::consts::PI;
+    let z_raw =
+        n_unstable_open as f64 + n_integrators as f64 / 2.0 - phase_change / std::f64::consts::PI;
     let z = z_raw.round();
     let residual = (z_raw - z).abs();
     if residual > 0.25 {
@@ -199,7 +202,11 @@ mod tests {
     fn check(num: &[f64], den: &[f64], p_open: usize, m: usize) -> NyquistReport {
         let w = grid(1e-4, 1e4, 4000);
         let r = nyquist_stable(&w, &frf(num, den, &w), p_open, m).unwrap();
-        assert_eq!(r.closed_loop_rhp_poles, rhp_poles(num, den), "{num:?}/{den:?}");
+        assert_eq!(
+            r.closed_loop_rhp_poles,
+            rhp_poles(num, den),
+            "{num:?}/{den:?}"
+        );
         assert_eq!(r.stable, rhp_poles(num, den) == 0);
         r
     }
@@ -243,7 +250,10 @@ mod tests {
             verdicts.push(check(&nk, &den, 0, 3).stable);
         }
         // Both verdicts must occur for the test to exercise both branches.
-        assert!(verdicts.contains(&true) && verdicts.contains(&false), "{verdicts:?}");
+        assert!(
+            verdicts.contains(&true) && verdicts.contains(&false),
+            "{verdicts:?}"
+        );
     }
 
     #[test]
