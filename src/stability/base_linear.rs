@@ -113,7 +113,8 @@ pub fn base_linear_closed_loop(
 }
 
 /// Closed loop of the purely linear loop `pre → post → plant` (no reset element);
-/// `n_reset = 0` and `c_v` is the input of `post`'s predecessor, i.e. of `pre`'s output.
+/// `n_reset = 0`, and `c_v`/`d_v` give `pre`'s output (the signal a reset element would
+/// receive), so the reset trigger of a design can be inspected on its linear counterpart.
 pub fn linear_closed_loop(
     pre: &StateSpace,
     post: &StateSpace,

@@ -59,6 +59,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use nalgebra::{DMatrix, DVector, RowDVector};
+use num_complex::Complex64;
 
 use crate::error::{invalid, positive, Error, Result};
 use crate::reset::ResetElement;
@@ -245,6 +246,47 @@ struct Lmi {
     f0: DMatrix<f64>,
     fk: Vec<DMatrix<f64>>,
     ft: DMatrix<f64>,
+}
+
+/// `H_β(jω) = C_0 (jωI − A)⁻¹ B_0` (n_r × n_r) of Beker et al. (2004), with
+/// `C_0 = [β C_{v,nr}, P_ρ]`, `B_0 = [0; I]`, for the reset form `form` at `omega` (rad/s).
+/// A Structured certificate makes `H_β` strictly positive real (KYP lemma), which can be
+/// checked on a frequency grid: `H_β(jω) + H_β(jω)ᴴ ≻ 0`. Returns `None` if `jω` is a pole.
+pub fn h_beta_response(
+    form: &ResetForm,
+    beta: &DVector<f64>,
+    p_rho: &DMatrix<f64>,
+    omega: f64,
+) -> Result<Option<DMatrix<Complex64>>> {
+    let (n, n_nr, n_r) = (form.a.nrows(), form.n_nr, form.n_r);
+    if beta.len() != n_r || p_rho.nrows() != n_r || p_rho.ncols() != n_r {
+        return Err(invalid(
+            "h_beta.beta",
+            format!("β must have {n_r} entries and P_ρ be {n_r}x{n_r}"),
+        ));
+    }
+    let mut c0 = DMatrix::<f64>::zeros(n_r, n);
+    for q in 0..n_r {
+        for j in 0..n_nr {
+            c0[(q, j)] = beta[q] * form.c_v[j];
+        }
+    }
+    c0.view_mut((0, n_nr), (n_r, n_r)).copy_from(p_rho);
+    let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+        let diag = if i == j {
+            Complex64::new(0.0, omega)
+        } else {
+            Complex64::new(0.0, 0.0)
+        };
+        diag - form.a[(i, j)]
+    });
+    let b0 = DMatrix::<Complex64>::from_fn(n, n_r, |i, j| {
+        Complex64::new(if i == n_nr + j { 1.0 } else { 0.0 }, 0.0)
+    });
+    let Some(x) = m.lu().solve(&b0) else {
+        return Ok(None);
+    };
+    Ok(Some(c0.map(|v| Complex64::new(v, 0.0)) * x))
 }
 
 /// Solves the LMI of the module documentation for a closed loop in reset form.
@@ -644,6 +686,50 @@ mod tests {
     }
 
     #[test]
+    fn structured_certificate_makes_h_beta_spr_on_a_grid() {
+        // Reference: KYP lemma, checked in the frequency domain (a second method). With the
+        // returned β, P_ρ, H_β(jω) = C_0(jωI − A)⁻¹B_0 must have Re H_β > 0 on a dense grid
+        // and ω² Re H_β(jω) → −C_0 A B_0 > 0 (Tao–Ioannou SPR limit condition).
+        for (plant, r) in [
+            (tf(&[10.0], &[1.0, 2.0, 1.0]), fore(10.0, 0.3)),
+            (tf(&[5.0], &[1.0, 1.0]), clegg()),
+            (tf(&[2.0, 1.0], &[1.0, 3.0, 3.0, 1.0]), fore(2.0, 0.0)),
+        ] {
+            let form = reset_form(&unit(), &r, &unit(), &plant).unwrap();
+            let rep = reset_form_lmi(&form, &opts(HBetaMethod::Structured)).unwrap();
+            assert!(rep.feasible, "{}", rep.solver_status);
+            let (beta, p_rho) = (rep.beta.unwrap(), rep.p_rho.unwrap());
+            let mut min_re = f64::INFINITY;
+            for i in 0..=600 {
+                let w = 10f64.powf(-3.0 + 7.0 * i as f64 / 600.0);
+                let h = h_beta_response(&form, &beta, &p_rho, w).unwrap().unwrap();
+                min_re = min_re.min(h[(0, 0)].re * (1.0 + w * w));
+            }
+            assert!(min_re > 0.0, "Re H_β(jω)(1+ω²) reaches {min_re}");
+        }
+    }
+
+    #[test]
+    fn reset_trigger_with_feedthrough_uses_reset_surface_form() {
+        // Reference: definitions + simulation. Biproper plant (s+2)/(s+1) makes the reset
+        // input v = −y depend on the FORE state directly, so the KYP structure does not
+        // apply (Structured is refused) and Auto solves the general reset-surface LMI. Base
+        // loop: (s+ωr)(s+1) + ωr(s+2) Hurwitz. The certified loop must decay in an
+        // event-located simulation.
+        let plant = tf(&[1.0, 2.0], &[1.0, 1.0]);
+        let form = reset_form(&unit(), &fore(3.0, 0.2), &unit(), &plant).unwrap();
+        assert!(form.c_v[form.n_nr] != 0.0);
+        assert!(reset_form_lmi(&form, &opts(HBetaMethod::Structured)).is_err());
+        let r = reset_form_lmi(&form, &HBetaOptions::default()).unwrap();
+        assert_eq!(r.method, HBetaMethod::ResetSurface);
+        assert!(r.feasible, "{}", r.solver_status);
+        check_certificate(&form, r.p.as_ref().unwrap());
+        let x0 = DVector::from_vec(vec![1.0, -0.5]);
+        let norms = crate::stability::testutil::simulate_reset(&form, &x0, 0.01, 2000);
+        assert!(norms[1999] < 1e-3 * x0.norm());
+    }
+
+    #[test]
     fn structured_beta_reproduces_p21() {
         // Reference: definition of the KYP structure P_21 = β C_{v,nr}.
         let plant = tf(&[10.0], &[1.0, 2.0, 1.0]);
@@ -752,6 +838,48 @@ mod paper_tests {
             assert!(verdicts.iter().all(|&v| v), "κ {kappa}: {verdicts:?}");
         }
     }
+
+    #[test]
+    fn paper_cglp_certificate_decreases_along_simulated_trajectories() {
+        // Reference: event-located time-domain simulation. The Lyapunov function
+        // V = xᵀPx = zᵀP̂z (z = D⁻¹x) of the certificate must not increase between
+        // consecutive samples (flow: strictly decreasing; resets: non-increasing), and the
+        // state must decay over 0.4 s (slowest closed-loop mode: the notch-cancelled plant
+        // mode, Re λ = −ξm ωm ≈ −41.8 rad/s).
+        for kappa in [1.0, 1.6165] {
+            let (pre, r, post, plant) = paper_loop(kappa);
+            let form = reset_form(&pre, &r, &post, &plant).unwrap();
+            let rep = reset_form_lmi(&form, &HBetaOptions::default()).unwrap();
+            assert!(rep.feasible);
+            let d = &rep.state_scaling;
+            let dm = DMatrix::from_diagonal(d);
+            let ph = &dm * rep.p.as_ref().unwrap() * &dm;
+            let v = |x: &DVector<f64>| {
+                let z = x.component_div(d);
+                (z.transpose() * &ph * &z)[0]
+            };
+            let n = form.a.nrows();
+            for trial in 0..3 {
+                let x0 = DVector::from_fn(n, |i, _| ((i + 1 + 5 * trial) as f64 * 1.3).sin());
+                let xs = crate::stability::testutil::simulate_reset_states(&form, &x0, 1e-5, 40000);
+                let mut prev = v(&x0);
+                let v0 = prev;
+                for (k, x) in xs.iter().enumerate() {
+                    let vk = v(x);
+                    assert!(vk <= prev * (1.0 + 1e-9), "κ {kappa}: V rises at step {k}");
+                    prev = vk;
+                }
+                // resets really happen along these trajectories (sign changes of v)
+                let vs: Vec<f64> = xs.iter().map(|x| (&form.c_v * x)[0]).collect();
+                let crossings = vs.windows(2).filter(|w| w[0] * w[1] < 0.0).count();
+                println!(
+                    "κ {kappa} trial {trial}: V(0.4 s)/V(0) = {:.3e}, {crossings} resets",
+                    prev / v0
+                );
+                assert!(prev / v0 < 1e-6 && crossings > 10);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -808,8 +936,8 @@ mod simulation_tests {
     fn certified_loops_decay_in_simulation() {
         // Reference: time-domain simulation. Soundness over a pseudo-random family of
         // third-order plants with Clegg / FORE: every loop the LMI certifies must decay.
-        // (Measured when written: 153 base-stable loops out of 400, 124 certified, 2
-        // simulated unstable — both uncertified.)
+        // (An exploratory run of the same family over 400 draws gave 153 base-stable loops,
+        // 124 certified, 2 simulated unstable — both uncertified; one is the test above.)
         let g = StateSpace::gain(1.0);
         let mut seed: u64 = 12345;
         let mut rnd = || {

@@ -16,7 +16,7 @@ pub use base_linear::{
     base_linear_closed_loop, base_linear_stability, hurwitz_report, linear_closed_loop,
     linear_stability, reset_form, BaseLinearReport, ClosedLoop, ResetForm,
 };
-pub use h_beta::{h_beta, reset_form_lmi, HBetaMethod, HBetaOptions, HBetaReport};
+pub use h_beta::{h_beta, h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions, HBetaReport};
 pub use nyquist::{nyquist_stable, NyquistReport};
 
 #[cfg(test)]
@@ -103,6 +103,19 @@ pub(crate) mod testutil {
         h: f64,
         steps: usize,
     ) -> Vec<f64> {
+        simulate_reset_states(form, x0, h, steps)
+            .iter()
+            .map(|x| x.norm())
+            .collect()
+    }
+
+    /// As [`simulate_reset`], returning the states at every step end.
+    pub fn simulate_reset_states(
+        form: &crate::stability::ResetForm,
+        x0: &DVector<f64>,
+        h: f64,
+        steps: usize,
+    ) -> Vec<DVector<f64>> {
         let e_h = (&form.a * h).exp();
         let v_of = |x: &DVector<f64>| (&form.c_v * x)[0];
         let mut x = x0.clone();
@@ -140,7 +153,7 @@ pub(crate) mod testutil {
                     last_sign = vn.signum();
                 }
             }
-            norms.push(x.norm());
+            norms.push(x.clone());
         }
         norms
     }
