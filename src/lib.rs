@@ -20,6 +20,7 @@ pub mod pseudo_sensitivity;
 pub mod reset;
 pub mod robust_design;
 pub mod root_finding;
+pub mod stability;
 pub mod statespace;
 pub mod transfer_function;
 pub mod tuning;
