@@ -8,6 +8,7 @@ pub mod block;
 pub mod cglp;
 pub mod complex_order;
 pub mod config;
+pub mod curves;
 pub mod design;
 pub mod elements;
 pub mod error;

@@ -35,6 +35,51 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Describing functions (SIDF/HOSIDF) of a reset element on a log grid, as JSON.
+    Hosidf {
+        /// Corner frequency of the element (Hz); not used by `clegg`.
+        #[arg(long, default_value_t = 324.0)]
+        fr_hz: f64,
+        /// Reset factor γ ∈ [−1, 1].
+        #[arg(long, default_value_t = 0.3)]
+        gamma: f64,
+        /// fore (= gfore), clegg, sore.
+        #[arg(long, default_value = "fore")]
+        element: String,
+        /// Damping of the SORE.
+        #[arg(long, default_value_t = 0.7)]
+        zeta: f64,
+        /// Highest harmonic (odd ones are listed; even ones are zero).
+        #[arg(long, default_value_t = 7)]
+        harmonics: usize,
+        #[arg(long, default_value_t = 1.0)]
+        f_min_hz: f64,
+        #[arg(long, default_value_t = 10000.0)]
+        f_max_hz: f64,
+        #[arg(long, default_value_t = 200)]
+        points: usize,
+        /// Output path, or `-` for standard output.
+        #[arg(long, value_name = "PATH|-", default_value = "-")]
+        json: String,
+    },
+    /// Frequency-domain curves (open loop, 𝒮1/𝒮∞/𝒯1/𝒯∞, HOSIDF) as CSV files in DIR.
+    Analyze {
+        config: Option<PathBuf>,
+        #[arg(long, value_name = "DIR")]
+        csv: PathBuf,
+        #[arg(long, default_value_t = 1.0)]
+        f_min_hz: f64,
+        #[arg(long, default_value_t = 10000.0)]
+        f_max_hz: f64,
+        #[arg(long, default_value_t = 1000)]
+        points: usize,
+        /// Highest harmonic in the pseudo-sensitivity (odd).
+        #[arg(long, default_value_t = 21)]
+        harmonics: usize,
+        /// Time samples per period for the maximum of 𝒮∞.
+        #[arg(long, default_value_t = 256)]
+        samples_per_period: usize,
+    },
     /// Print a built-in configuration as TOML.
     Example {
         /// Name of the example: p621.
@@ -55,6 +100,34 @@ fn main() -> ExitCode {
             quiet,
         } => run_design(config.as_deref(), json.as_deref(), quiet),
         Command::Example { name } => run_example(&name),
+        Command::Hosidf {
+            fr_hz,
+            gamma,
+            element,
+            zeta,
+            harmonics,
+            f_min_hz,
+            f_max_hz,
+            points,
+            json,
+        } => run_hosidf(
+            &element, fr_hz, gamma, zeta, harmonics, f_min_hz, f_max_hz, points, &json,
+        ),
+        Command::Analyze {
+            config,
+            csv,
+            f_min_hz,
+            f_max_hz,
+            points,
+            harmonics,
+            samples_per_period,
+        } => run_analyze(
+            config.as_deref(),
+            &csv,
+            (f_min_hz, f_max_hz, points),
+            harmonics,
+            samples_per_period,
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -258,4 +331,122 @@ fn print_report(r: &DesignReport) {
             );
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_hosidf(
+    element: &str,
+    fr_hz: f64,
+    gamma: f64,
+    zeta: f64,
+    harmonics: usize,
+    f_min_hz: f64,
+    f_max_hz: f64,
+    points: usize,
+    json: &str,
+) -> Result<()> {
+    use resetshape::reset::ResetElement;
+    let el = match element {
+        "fore" | "gfore" => ResetElement::fore(fr_hz, gamma)?,
+        "clegg" => ResetElement::clegg(),
+        "sore" => ResetElement::sore(fr_hz, zeta, gamma)?,
+        other => {
+            return Err(Error::InvalidParameter {
+                field: "element".into(),
+                reason: format!("unknown element `{other}`; available: fore, gfore, clegg, sore"),
+            })
+        }
+    };
+    if harmonics == 0 {
+        return Err(Error::InvalidParameter {
+            field: "harmonics".into(),
+            reason: "must be >= 1".into(),
+        });
+    }
+    let grid = resetshape::margins::FrequencyGrid::log_hz(f_min_hz, f_max_hz, points)?;
+    let mut re = vec![Vec::new(); harmonics];
+    let mut im = vec![Vec::new(); harmonics];
+    for &w in &grid.omega {
+        for (i, h) in el.harmonics(w, harmonics)?.iter().enumerate() {
+            re[i].push(h.re);
+            im[i].push(h.im);
+        }
+    }
+    let list: Vec<serde_json::Value> = (0..harmonics)
+        .step_by(2)
+        .map(|i| serde_json::json!({"n": i + 1, "re": re[i], "im": im[i]}))
+        .collect();
+    let out = serde_json::json!({
+        "element": el.name,
+        "f_hz": grid.f_hz(),
+        "harmonics": list,
+        "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",
+    });
+    write_output(json, &serde_json::to_string(&out).expect("serialises"))
+}
+
+fn run_analyze(
+    config: Option<&Path>,
+    dir: &Path,
+    (f_min_hz, f_max_hz, points): (f64, f64, usize),
+    harmonics: usize,
+    samples_per_period: usize,
+) -> Result<()> {
+    use resetshape::curves::{closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop};
+    let (cfg, base) = load(config)?;
+    let problem = cfg.problem(&base)?;
+    let report = design(&problem, &ProgressBar::hidden())?;
+    let grid = resetshape::margins::FrequencyGrid::log_hz(f_min_hz, f_max_hz, points)?;
+    let settings =
+        resetshape::pseudo_sensitivity::HarmonicSettings::new(harmonics, samples_per_period)?;
+    let shape = problem.linear_shape();
+    let mut loops = vec![NamedLoop {
+        name: "robust_linear",
+        chain: shape.clone(),
+        kp: report.linear.sweep.kp,
+    }];
+    let mut files: Vec<(&str, String)> = Vec::new();
+    if let Some(c) = &report.cglp {
+        loops.push(NamedLoop {
+            name: "cglp",
+            chain: c.chain(&shape)?,
+            kp: c.sweep.kp,
+        });
+        files.push((
+            "hosidf.csv",
+            hosidf_csv(&c.params.fore()?, &grid, harmonics)?,
+        ));
+    }
+    if let Some(n) = &report.nonrobust_linear {
+        loops.push(NamedLoop {
+            name: "nonrobust_linear",
+            chain: shape.clone(),
+            kp: n.kp,
+        });
+    }
+    let kappas = [1.0, problem.requirements.kappa_max];
+    files.push(("open_loop.csv", open_loop_csv(&loops, &kappas, &grid)?));
+    let cl = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
+    files.push(("sensitivity.csv", cl.clone()));
+    files.push(("pseudo_sensitivity.csv", cl));
+    // Everything is computed before anything is written.
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    for (name, text) in &files {
+        write_output(&dir.join(name).display().to_string(), text)?;
+    }
+    println!(
+        "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
+        files.len(),
+        dir.display(),
+        points,
+        f_min_hz,
+        f_max_hz,
+        problem.requirements.kappa_max,
+        harmonics,
+        samples_per_period
+    );
+    Ok(())
 }

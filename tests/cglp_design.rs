@@ -29,7 +29,11 @@ fn papers_cglp_with_papers_gain_reproduces_table2() {
     // SPEC §6: 269.2 / 441.7 Hz, PM 69.3° / 60.0° (paper: 269 / 441, 69 / 60).
     assert!((s.fc_hz.nominal - 269.2).abs() < 0.3, "{}", s.fc_hz.nominal);
     assert!((s.fc_hz.worst - 441.7).abs() < 0.5, "{}", s.fc_hz.worst);
-    assert!((s.pm_deg.nominal - 69.3).abs() < 0.15, "{}", s.pm_deg.nominal);
+    assert!(
+        (s.pm_deg.nominal - 69.3).abs() < 0.15,
+        "{}",
+        s.pm_deg.nominal
+    );
     assert!((s.pm_deg.worst - 60.0).abs() < 0.1, "{}", s.pm_deg.worst);
 }
 
@@ -99,7 +103,10 @@ kappa_points = 41
 
 #[test]
 fn tuner_is_not_beaten_by_brute_force_on_another_stage() {
-    let p = Config::from_toml(OTHER_STAGE, "other").unwrap().problem(Path::new(".")).unwrap();
+    let p = Config::from_toml(OTHER_STAGE, "other")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
     let shape = p.linear_shape();
     let lin = proposition1(&shape, &p.requirements, &p.analysis).unwrap();
     let settings =
@@ -126,9 +133,13 @@ fn tuner_is_not_beaten_by_brute_force_on_another_stage() {
             let ff = 90.0 * (9000.0f64 / 90.0).powf(j as f64 / 29.0) * (1.0 - 1e-9);
             for k in 0..24 {
                 let fr = 0.1 * ff * (10.0f64).powf(k as f64 / 23.0) * (1.0 + 1e-9);
-                let Ok(c) = Cglp::new(fr, ff, gamma, None) else { continue };
+                let Ok(c) = Cglp::new(fr, ff, gamma, None) else {
+                    continue;
+                };
                 let chain = c.chain().unwrap().then(&shape);
-                let Ok(d) = proposition1(&chain, req, &an) else { continue };
+                let Ok(d) = proposition1(&chain, req, &an) else {
+                    continue;
+                };
                 if d.sweep.robust && d.kappa_bound >= req.kappa_max {
                     brute_best = brute_best.max(d.sweep.fc_hz.nominal);
                 }
@@ -137,7 +148,10 @@ fn tuner_is_not_beaten_by_brute_force_on_another_stage() {
     }
     eprintln!("other stage: tuner {best:.2} Hz, brute force {brute_best:.2} Hz");
     assert!(brute_best > 0.0, "brute force found no feasible point");
-    assert!(brute_best <= best * 1.005, "brute force {brute_best} beats tuner {best}");
+    assert!(
+        brute_best <= best * 1.005,
+        "brute force {brute_best} beats tuner {best}"
+    );
 }
 
 #[test]
@@ -146,9 +160,14 @@ fn pseudo_sensitivity_stays_near_the_sidf_sensitivity_below_fm() {
     // 1.18 dB (κ̄, 194 Hz) — above the issue's 1 dB target, reported in the issue note;
     // asserted at 1.5 dB for 1 Hz … 747 Hz at κ = 1 and κ̄ so that a regression shows.
     let p = p621();
-    let Some(CglpRequest::Fixed { cglp, .. }) = p.cglp else { panic!() };
+    let Some(CglpRequest::Fixed { cglp, .. }) = p.cglp else {
+        panic!()
+    };
     let chain = cglp.chain().unwrap().then(&p.linear_shape());
-    let kp = proposition1(&chain, &p.requirements, &p.analysis).unwrap().sweep.kp;
+    let kp = proposition1(&chain, &p.requirements, &p.analysis)
+        .unwrap()
+        .sweep
+        .kp;
     let settings = HarmonicSettings::default();
     let mut ws = Workspace::default();
     let mut worst = (0.0f64, 0.0, 0.0);
@@ -162,6 +181,9 @@ fn pseudo_sensitivity_stays_near_the_sidf_sensitivity_below_fm() {
             }
         }
     }
-    eprintln!("largest |S∞|/|S1| below fm: {:.3} dB at {:.1} Hz, κ = {}", worst.0, worst.1, worst.2);
+    eprintln!(
+        "largest |S∞|/|S1| below fm: {:.3} dB at {:.1} Hz, κ = {}",
+        worst.0, worst.1, worst.2
+    );
     assert!(worst.0.abs() < 1.5, "{worst:?}");
 }

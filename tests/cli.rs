@@ -186,3 +186,88 @@ fn empty_and_malformed_files_are_rejected() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.toml"));
 }
+
+#[test]
+fn hosidf_json_has_the_documented_grid_and_harmonics() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(
+        &[
+            "hosidf",
+            "--fr-hz",
+            "324",
+            "--gamma",
+            "0.3",
+            "--harmonics",
+            "5",
+            "--f-min-hz",
+            "10",
+            "--f-max-hz",
+            "1000",
+            "--points",
+            "3",
+            "--json",
+            "-",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // Grid A·(B/A)^(i/(K−1)): 10, 100, 1000 Hz.
+    let f: Vec<f64> = v["f_hz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    for (a, b) in f.iter().zip([10.0, 100.0, 1000.0]) {
+        assert!((a / b - 1.0).abs() < 1e-12);
+    }
+    let h = v["harmonics"].as_array().unwrap();
+    assert_eq!(
+        h.iter()
+            .map(|x| x["n"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        [1, 3, 5]
+    );
+    // Independent reference: eq. (16) closed form of the FORE SIDF at 100 Hz.
+    let r1 = resetshape::hosidf::fore_sidf_closed_form(
+        2.0 * std::f64::consts::PI * 100.0,
+        2.0 * std::f64::consts::PI * 324.0,
+        0.3,
+    );
+    assert!((h[0]["re"][1].as_f64().unwrap() - r1.re).abs() < 1e-12);
+    assert!((h[0]["im"][1].as_f64().unwrap() - r1.im).abs() < 1e-12);
+    let bad = resetshape(&["hosidf", "--gamma", "1.5"], dir.path());
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("gamma"));
+}
+
+#[test]
+fn analyze_writes_the_four_csv_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(
+        &["analyze", "--csv", "curves", "--points", "50"],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "open_loop.csv",
+        "sensitivity.csv",
+        "hosidf.csv",
+        "pseudo_sensitivity.csv",
+    ] {
+        let text = std::fs::read_to_string(dir.path().join("curves").join(f)).unwrap();
+        assert!(text.lines().count() > 50, "{f}");
+    }
+    let ps = std::fs::read_to_string(dir.path().join("curves/pseudo_sensitivity.csv")).unwrap();
+    assert!(ps.starts_with("controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs"));
+    assert!(ps.contains("cglp,1.6165,"));
+}

@@ -1,0 +1,106 @@
+//! The frequency-domain curves a designer plots (`resetshape analyze`, the report):
+//! open loops, sensitivities, CgLp harmonics and pseudo-sensitivities, each as CSV text.
+//! Columns name their units; complex values are given as re, im.
+
+use std::fmt::Write;
+
+use crate::block::Chain;
+use crate::error::Result;
+use crate::hosidf::Workspace;
+use crate::margins::{hz, FrequencyGrid};
+use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::reset::ResetElement;
+
+/// One loop to tabulate: its name, chain (possibly with a reset element) and gain KP.
+pub struct NamedLoop<'a> {
+    pub name: &'a str,
+    pub chain: Chain,
+    pub kp: f64,
+}
+
+fn db(x: f64) -> f64 {
+    20.0 * x.log10()
+}
+
+/// `open_loop.csv`: `controller,kappa,f_hz,mag_db,phase_deg` (SIDF for reset loops).
+pub fn open_loop_csv(loops: &[NamedLoop], kappas: &[f64], grid: &FrequencyGrid) -> Result<String> {
+    let mut s = String::from("controller,kappa,f_hz,mag_db,phase_deg\n");
+    for l in loops {
+        let resp = crate::margins::SampledResponse::new(&l.chain, grid)?;
+        for &k in kappas {
+            for i in 0..grid.omega.len() {
+                let m = resp.value[i].norm() * l.kp * k;
+                writeln!(
+                    s,
+                    "{},{k},{:.10e},{:.10e},{:.10e}",
+                    l.name,
+                    hz(grid.omega[i]),
+                    db(m),
+                    resp.phase[i].to_degrees()
+                )
+                .unwrap();
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// `sensitivity.csv` and `pseudo_sensitivity.csv` together: one row per controller, κ and
+/// frequency: `controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs,harmonics_used`.
+pub fn closed_loop_csv(
+    loops: &[NamedLoop],
+    kappas: &[f64],
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+) -> Result<String> {
+    let mut s =
+        String::from("controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs,harmonics_used\n");
+    let mut ws = Workspace::default();
+    for l in loops {
+        for &k in kappas {
+            for &w in &grid.omega {
+                let p = closed_loop(&l.chain, l.kp * k, w, settings, &mut ws)?;
+                writeln!(
+                    s,
+                    "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{}",
+                    l.name,
+                    hz(w),
+                    p.s1.norm(),
+                    p.sinf_abs,
+                    p.t1.norm(),
+                    p.tinf_abs,
+                    p.harmonics_used
+                )
+                .unwrap();
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// `hosidf.csv`: `f_hz,n,re,im,mag_db,phase_deg` of a reset element's harmonics (odd n;
+/// even harmonics are zero).
+pub fn hosidf_csv(
+    element: &ResetElement,
+    grid: &FrequencyGrid,
+    max_harmonic: usize,
+) -> Result<String> {
+    let mut s = String::from("f_hz,n,re,im,mag_db,phase_deg\n");
+    for &w in &grid.omega {
+        let h = element.harmonics(w, max_harmonic)?;
+        for (i, v) in h.iter().enumerate().step_by(2) {
+            writeln!(
+                s,
+                "{:.10e},{},{:.10e},{:.10e},{:.10e},{:.10e}",
+                hz(w),
+                i + 1,
+                v.re,
+                v.im,
+                db(v.norm()),
+                v.arg().to_degrees()
+            )
+            .unwrap();
+        }
+    }
+    Ok(s)
+}
