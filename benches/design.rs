@@ -1,9 +1,18 @@
-//! Benchmark: the full Proposition-1 design of the paper's P-621 problem on the default
-//! 20 000-point grid with 201 κ points (issue target: under 5 ms on one core).
+//! Benchmarks of the frequency-domain design jobs on the paper's P-621 problem.
+//! - Proposition 1 on the default 20 000-point grid with 201 κ points (target < 5 ms);
+//! - pseudo-sensitivity of the paper's CgLp loop on 2 500 frequencies, 21 harmonics
+//!   (target < 100 ms);
+//! - the full exact CgLp tuning (target < 1 s on 2 cores).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use resetshape::config::Config;
+use indicatif::ProgressBar;
+use resetshape::cglp::Cglp;
+use resetshape::config::{CglpRequest, Config, P621_TUNED_TOML};
+use resetshape::hosidf::Workspace;
+use resetshape::margins::FrequencyGrid;
+use resetshape::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::robust_design::proposition1;
+use resetshape::tuning::tune;
 use std::path::Path;
 
 fn bench_proposition1(c: &mut Criterion) {
@@ -14,5 +23,63 @@ fn bench_proposition1(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_proposition1);
+fn bench_pseudo_sensitivity(c: &mut Criterion) {
+    let p = Config::p621().problem(Path::new(".")).unwrap();
+    let chain = Cglp::new(324.0, 4206.0, 0.3, None)
+        .unwrap()
+        .chain()
+        .unwrap()
+        .then(&p.linear_shape());
+    let grid = FrequencyGrid::log_hz(1.0, 1e4, 2500).unwrap();
+    let settings = HarmonicSettings::default();
+    c.bench_function("pseudo_sensitivity_2500f_21h", |b| {
+        let mut ws = Workspace::default();
+        b.iter(|| {
+            grid.omega
+                .iter()
+                .map(|&w| {
+                    closed_loop(&chain, 0.1645, w, &settings, &mut ws)
+                        .unwrap()
+                        .sinf_abs
+                })
+                .sum::<f64>()
+        })
+    });
+}
+
+fn bench_tuning(c: &mut Criterion) {
+    let p = Config::from_toml(P621_TUNED_TOML, "tuned")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let Some(CglpRequest::Optimize(settings)) = p.cglp else {
+        unreachable!()
+    };
+    let shape = p.linear_shape();
+    let lin = proposition1(&shape, &p.requirements, &p.analysis).unwrap();
+    let fc = (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst);
+    let mut g = c.benchmark_group("tuning");
+    g.sample_size(10);
+    g.bench_function("cglp_exact_tuning_p621", |b| {
+        b.iter(|| {
+            tune(
+                &shape,
+                &p.requirements,
+                &p.analysis,
+                &settings,
+                fc,
+                &ProgressBar::hidden(),
+            )
+            .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_proposition1,
+    bench_pseudo_sensitivity,
+    bench_tuning
+);
 criterion_main!(benches);
