@@ -176,9 +176,9 @@ impl Chain {
     /// Product of the base-linear responses (reset elements replaced by their base linear
     /// systems).
     pub fn base_linear_response(&self, omega: f64) -> Complex64 {
-        self.blocks
-            .iter()
-            .fold(Complex64::new(1.0, 0.0), |acc, b| acc * b.base_linear_response(omega))
+        self.blocks.iter().fold(Complex64::new(1.0, 0.0), |acc, b| {
+            acc * b.base_linear_response(omega)
+        })
     }
 
     /// Splits the chain at its reset element: `(before, element, after)`.

@@ -28,12 +28,18 @@ impl Cglp {
         positive("fr_hz", fr_hz)?;
         positive("ff_hz", ff_hz)?;
         if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
-            return Err(invalid("gamma", format!("must lie in [-1, 1], got {gamma}")));
+            return Err(invalid(
+                "gamma",
+                format!("must lie in [-1, 1], got {gamma}"),
+            ));
         }
         let alpha = match alpha {
             Some(a) => {
                 if !(a.is_finite() && a >= 1.0) {
-                    return Err(invalid("alpha", format!("must be a finite number >= 1, got {a}")));
+                    return Err(invalid(
+                        "alpha",
+                        format!("must be a finite number >= 1, got {a}"),
+                    ));
                 }
                 a
             }

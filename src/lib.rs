@@ -16,6 +16,7 @@ pub mod hosidf;
 pub mod hysteresis;
 pub mod margins;
 pub mod pseudo_sensitivity;
+pub mod report;
 pub mod reset;
 pub mod robust_design;
 pub mod root_finding;

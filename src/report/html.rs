@@ -1,0 +1,258 @@
+//! A self-contained HTML report: headings, paragraphs, tables and figures (issue
+//! "design --report").
+//!
+//! [`write_report`] writes `dir/index.html` (CSS inline, every figure inlined as SVG, no
+//! network access needed to view it) and, per figure, `dir/<id>.svg`, `<id>.png` and
+//! `<id>.csv` (see [`csv_out`](crate::report::csv_out)). Each figure is a
+//! `<figure id="fig-<id>">`, each table a `<table id="tab-<n>">` numbered from 1 through
+//! the whole report.
+//!
+//! The write is all-or-nothing for the caller: everything is rendered into a fresh
+//! temporary directory beside `dir`, and only when that succeeded is it renamed into place
+//! (an old report is first renamed aside, then removed). A failure leaves an existing
+//! report untouched. To avoid replacing a directory that is not a report (`--report .`),
+//! an existing `dir` is replaced only when it is empty or holds the marker file
+//! [`MARKER`] that every report carries.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::error::{invalid, Error, Result};
+use crate::report::csv_out::write_figure_csv;
+use crate::report::figure::{render_svg, svg_to_png, Figure, PNG_SCALE};
+
+/// A table of text cells; `rows` should have `header.len()` cells each.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    pub caption: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Section {
+    pub heading: String,
+    pub paragraphs: Vec<String>,
+    pub tables: Vec<Table>,
+    pub figures: Vec<Figure>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    pub title: String,
+    pub sections: Vec<Section>,
+}
+
+/// Name of the marker file that identifies a directory written by [`write_report`].
+pub const MARKER: &str = ".resetshape-report";
+
+const CSS: &str = "body{font-family:'DejaVu Sans',Arial,sans-serif;max-width:1100px;\
+margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
+h1{border-bottom:2px solid #1f77b4;padding-bottom:.2em}h2{margin-top:2em;color:#1f3f6f}\
+table{border-collapse:collapse;margin:1em 0}caption{caption-side:top;text-align:left;\
+font-weight:bold;padding:.3em 0}th,td{border:1px solid #bbb;padding:.25em .6em;\
+text-align:right;font-variant-numeric:tabular-nums}th{background:#eef3f8}\
+td:first-child,th:first-child{text-align:left}figure{margin:1.5em 0}\
+figure svg{max-width:100%;height:auto}figcaption{font-size:.9em;color:#555}\
+figcaption a{margin-left:.6em}";
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// Checks figure ids are unique and tables rectangular; figures validate themselves.
+pub fn validate(report: &Report) -> Result<()> {
+    let mut ids = std::collections::HashSet::new();
+    for (si, sec) in report.sections.iter().enumerate() {
+        for fig in &sec.figures {
+            fig.validate()?;
+            if !ids.insert(fig.id.as_str()) {
+                return Err(invalid(
+                    format!("report.sections[{si}].figures"),
+                    format!("figure id `{}` is used twice (it names files)", fig.id),
+                ));
+            }
+        }
+        for (ti, t) in sec.tables.iter().enumerate() {
+            if let Some((ri, r)) = t
+                .rows
+                .iter()
+                .enumerate()
+                .find(|(_, r)| r.len() != t.header.len())
+            {
+                return Err(invalid(
+                    format!("report.sections[{si}].tables[{ti}].rows[{ri}]"),
+                    format!(
+                        "has {} cells but the header has {}",
+                        r.len(),
+                        t.header.len()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The `index.html` text, with each figure's SVG (as rendered by `svg_of`) inlined.
+fn html(report: &Report, svgs: &[(String, String)]) -> String {
+    let svg_of = |id: &str| {
+        svgs.iter()
+            .find(|(i, _)| i == id)
+            .map(|(_, s)| s.as_str())
+            .unwrap_or("")
+    };
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\
+         <style>{CSS}</style></head><body><h1>{}</h1>\n",
+        esc(&report.title),
+        esc(&report.title)
+    );
+    let mut table_no = 0;
+    for sec in &report.sections {
+        let _ = writeln!(h, "<section><h2>{}</h2>", esc(&sec.heading));
+        for p in &sec.paragraphs {
+            let _ = writeln!(h, "<p>{}</p>", esc(p));
+        }
+        for t in &sec.tables {
+            table_no += 1;
+            let _ = write!(
+                h,
+                "<table id=\"tab-{table_no}\"><caption>Table {table_no}. {}</caption><thead><tr>",
+                esc(&t.caption)
+            );
+            for c in &t.header {
+                let _ = write!(h, "<th>{}</th>", esc(c));
+            }
+            h.push_str("</tr></thead><tbody>");
+            for r in &t.rows {
+                h.push_str("<tr>");
+                for c in r {
+                    let _ = write!(h, "<td>{}</td>", esc(c));
+                }
+                h.push_str("</tr>");
+            }
+            h.push_str("</tbody></table>\n");
+        }
+        for f in &sec.figures {
+            let id = esc(&f.id);
+            let _ = writeln!(
+                h,
+                "<figure id=\"fig-{id}\">{}<figcaption>{}<a href=\"{id}.svg\">SVG</a>\
+                 <a href=\"{id}.png\">PNG</a><a href=\"{id}.csv\">data (CSV)</a></figcaption>\
+                 </figure>",
+                svg_of(&f.id),
+                esc(&f.title)
+            );
+        }
+        h.push_str("</section>\n");
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn write_contents(report: &Report, tmp: &Path) -> Result<()> {
+    let mut svgs = Vec::new();
+    for fig in report.sections.iter().flat_map(|s| &s.figures) {
+        let svg = render_svg(fig)?;
+        let p = tmp.join(format!("{}.svg", fig.id));
+        std::fs::write(
+            &p,
+            format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{svg}\n"),
+        )
+        .map_err(io(&p))?;
+        let p = tmp.join(format!("{}.png", fig.id));
+        std::fs::write(&p, svg_to_png(&svg, PNG_SCALE)?).map_err(io(&p))?;
+        write_figure_csv(fig, &tmp.join(format!("{}.csv", fig.id)))?;
+        svgs.push((fig.id.clone(), svg));
+    }
+    let p = tmp.join("index.html");
+    std::fs::write(&p, html(report, &svgs)).map_err(io(&p))?;
+    let p = tmp.join(MARKER);
+    std::fs::write(&p, "written by resetshape design --report\n").map_err(io(&p))
+}
+
+/// Writes the report into `dir` (created, or replaced as a whole; see the module doc)
+/// and returns the path of `dir/index.html`.
+pub fn write_report(report: &Report, dir: &Path) -> Result<PathBuf> {
+    validate(report)?;
+    let name = dir
+        .file_name()
+        .filter(|n| *n != "." && *n != "..")
+        .ok_or_else(|| {
+            invalid(
+                "report",
+                format!(
+                    "`{}` must name a directory (not `.` or `..`)",
+                    dir.display()
+                ),
+            )
+        })?
+        .to_string_lossy()
+        .into_owned();
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(io(&parent))?;
+    if dir.exists() {
+        let is_report = dir.join(MARKER).is_file();
+        let is_empty = std::fs::read_dir(dir).map_err(io(dir))?.next().is_none();
+        if !(dir.is_dir() && (is_report || is_empty)) {
+            return Err(invalid(
+                "report",
+                format!(
+                    "`{}` exists and is not a resetshape report (no {MARKER} file); refusing \
+                     to replace it — choose a new or empty directory",
+                    dir.display()
+                ),
+            ));
+        }
+    }
+    let stamp = format!(
+        "{}-{}",
+        std::process::id(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0)
+    );
+    let tmp = parent.join(format!(".{name}.tmp-{stamp}"));
+    std::fs::create_dir(&tmp).map_err(io(&tmp))?;
+    if let Err(e) = write_contents(report, &tmp) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    let old = parent.join(format!(".{name}.old-{stamp}"));
+    let had_old = dir.exists();
+    if had_old {
+        if let Err(e) = std::fs::rename(dir, &old) {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(io(dir)(e));
+        }
+    }
+    if let Err(e) = std::fs::rename(&tmp, dir) {
+        if had_old {
+            let _ = std::fs::rename(&old, dir);
+        }
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(io(dir)(e));
+    }
+    if had_old {
+        // The new report is in place; a leftover old copy is only clutter.
+        let _ = std::fs::remove_dir_all(&old);
+    }
+    Ok(dir.join("index.html"))
+}

@@ -1,0 +1,181 @@
+//! End-to-end check of `design --report`'s output layer: a report with the real P-621
+//! Bode figure is written to a temp dir and rendered by headless Chromium.
+//! Reference: an independent renderer (Chromium) and an independent PNG decoder (`png`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use resetshape::config::Config;
+use resetshape::margins::FrequencyGrid;
+use resetshape::report::figures::bode_open_loop_figure;
+use resetshape::report::{write_report, Figure, Panel, Quantity, Report, Section, Series, Table};
+use resetshape::robust_design::proposition1;
+
+fn p621_bode() -> Figure {
+    let problem = Config::p621().problem(Path::new(".")).unwrap();
+    let shape = problem.linear_shape();
+    let design = proposition1(&shape, &problem.requirements, &problem.analysis).unwrap();
+    let grid = FrequencyGrid::log_hz(1.0, 1e5, 600).unwrap();
+    bode_open_loop_figure(&shape, &design, &problem.requirements, &grid).unwrap()
+}
+
+fn report(figs: Vec<Figure>) -> Report {
+    Report {
+        title: "P-621 robust design".into(),
+        sections: vec![Section {
+            heading: "Linear design (Proposition 1)".into(),
+            paragraphs: vec!["KP from eq. (8); band from eq. (6).".into()],
+            tables: vec![Table {
+                caption: "Cross-overs".into(),
+                header: vec!["κ".into(), "fc (Hz)".into()],
+                rows: vec![vec!["1".into(), "—".into()]],
+            }],
+            figures: figs,
+        }],
+    }
+}
+
+fn target_dir() -> PathBuf {
+    option_env!("CARGO_TARGET_TMPDIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
+}
+
+fn find_chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+}
+
+#[test]
+fn report_renders_in_headless_chromium() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("report");
+    let index = write_report(&report(vec![p621_bode()]), &dir).unwrap();
+    let html = std::fs::read_to_string(&index).unwrap();
+    assert!(html.contains(r#"id="fig-bode-open-loop""#));
+    assert!(html.contains(r#"id="tab-1""#));
+    for ext in ["svg", "png", "csv"] {
+        assert!(
+            dir.join(format!("bode-open-loop.{ext}")).is_file(),
+            "{ext} missing"
+        );
+    }
+    // Self-contained: no network reference anywhere in the page.
+    assert!(
+        !html.contains("http://")
+            || !html
+                .replace("http://www.w3.org/2000/svg", "")
+                .contains("http://")
+    );
+    assert!(!html.contains("https://"));
+
+    let Some(browser) = find_chromium() else {
+        if std::env::var_os("CI").is_some() {
+            panic!("chromium is not installed (apt-get install -y chromium) and CI is set");
+        }
+        println!("skipped: chromium not installed");
+        return;
+    };
+    let shot = tmp.path().join("shot.png");
+    let profile = tmp.path().join("profile");
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--hide-scrollbars",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg("--window-size=1280,2000")
+        .arg(format!("file://{}", index.display()))
+        .output()
+        .expect("chromium runs");
+    assert!(
+        shot.is_file(),
+        "no screenshot; chromium said: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = &buf[..info.buffer_size()];
+    assert_eq!((info.width, info.height), (1280, 2000));
+    let bpp = info.line_size / info.width as usize;
+    let first = &px[..bpp];
+    let differing = px.chunks(bpp).filter(|p| p != &first).count();
+    // A blank page has every pixel equal; the plot has lines, text and fills.
+    assert!(differing > 10_000, "only {differing} non-background pixels");
+    let keep = target_dir().join("report-screenshot.png");
+    std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
+    std::fs::copy(&shot, &keep).unwrap();
+    println!(
+        "screenshot: {} ({differing} non-background pixels)",
+        keep.display()
+    );
+}
+
+#[test]
+fn failed_write_keeps_the_existing_report() {
+    // Reference: the previous report's bytes; a figure whose x and y lengths differ must
+    // fail validation and leave them as they were.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("report");
+    write_report(&report(vec![p621_bode()]), &dir).unwrap();
+    let before = std::fs::read(dir.join("index.html")).unwrap();
+    let mut bad = Figure::new("bad", "bad", "x", false);
+    let mut p = Panel::new("y", Quantity::Generic);
+    p.series
+        .push(Series::new("s", vec![1.0, 2.0, 3.0], vec![1.0, 2.0]));
+    bad.panels.push(p);
+    let err = write_report(&report(vec![p621_bode(), bad]), &dir).unwrap_err();
+    assert!(err.to_string().contains("3 points but y has 2"), "{err}");
+    assert_eq!(std::fs::read(dir.join("index.html")).unwrap(), before);
+    assert!(dir.join("bode-open-loop.png").is_file());
+    // No temp or old directories are left beside it.
+    let names: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(names, vec!["report".to_string()]);
+}
+
+#[test]
+fn refuses_to_replace_a_directory_that_is_not_a_report() {
+    // Reference: the user's file must survive `--report <some existing dir>`.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("docs");
+    std::fs::create_dir(&dir).unwrap();
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let err = write_report(&report(vec![p621_bode()]), &dir).unwrap_err();
+    assert!(err.to_string().contains("not a resetshape report"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+        "mine"
+    );
+}
+
+#[test]
+fn rewriting_a_report_replaces_it() {
+    // Reference: the second write's title must be what index.html holds afterwards.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    write_report(&report(vec![p621_bode()]), &dir).unwrap();
+    let mut r = report(vec![]);
+    r.title = "second".into();
+    write_report(&r, &dir).unwrap();
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert!(html.contains("<title>second</title>"));
+    assert!(!dir.join("bode-open-loop.svg").exists());
+}
