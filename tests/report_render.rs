@@ -120,6 +120,12 @@ fn report_renders_in_headless_chromium() {
     let keep = target_dir().join("report-screenshot.png");
     std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
     std::fs::copy(&shot, &keep).unwrap();
+    // The resvg rendering too, for a person to compare with Chromium's.
+    std::fs::copy(
+        dir.join("bode-open-loop.png"),
+        target_dir().join("report-bode-open-loop.png"),
+    )
+    .unwrap();
     println!(
         "screenshot: {} ({differing} non-background pixels)",
         keep.display()

@@ -62,3 +62,78 @@ pub fn write_figure_csv(fig: &Figure, path: &Path) -> Result<()> {
         source,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::figure::{Band, LineStyle, Panel, Quantity, RefLine, Series};
+
+    #[test]
+    fn csv_re_reads_to_the_same_bits() {
+        // Reference: an independent CSV reader (the csv crate) and `str::parse::<f64>`,
+        // compared bit for bit with values that stress shortest round-trip formatting.
+        let tricky = vec![
+            1.0 / 3.0,
+            0.1 + 0.2,
+            5e-324,
+            -1e-300,
+            f64::MAX,
+            -0.0,
+            123456789.12345679,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        let x: Vec<f64> = (1..=tricky.len()).map(|i| i as f64 * 1.1).collect();
+        let mut p = Panel::new("y", Quantity::Generic);
+        p.series.push(Series::new(
+            "a, \"quoted\" label",
+            x.clone(),
+            tricky.clone(),
+        ));
+        p.bands.push(Band {
+            label: "band".into(),
+            x: x.clone(),
+            y_lo: tricky.iter().map(|v| v * 0.5).collect(),
+            y_hi: tricky.iter().map(|v| v * 2.0).collect(),
+            color: 0,
+        });
+        p.hlines
+            .push(RefLine::new("h", -180.0 + 60.0, LineStyle::Dashed, 1));
+        let mut f = Figure::new("csv", "csv", "x", false);
+        f.panels.push(p);
+        f.vlines
+            .push(RefLine::new("v", 2.0f64.sqrt(), LineStyle::Dotted, 2));
+        let text = figure_csv(&f).unwrap();
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        assert_eq!(r.headers().unwrap(), HEADER.as_slice());
+        let rows: Vec<csv::StringRecord> = r.records().map(|r| r.unwrap()).collect();
+        assert_eq!(rows.len(), 3 * tricky.len() + 2);
+        let parse = |s: &str| s.parse::<f64>().unwrap();
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        let expect: Vec<(&str, &Vec<f64>)> = vec![
+            ("series", &f.panels[0].series[0].y),
+            ("band_lower", &f.panels[0].bands[0].y_lo),
+            ("band_upper", &f.panels[0].bands[0].y_hi),
+        ];
+        for (k, (kind, ys)) in expect.iter().enumerate() {
+            for i in 0..tricky.len() {
+                let row = &rows[k * tricky.len() + i];
+                assert_eq!(&row[0], "0");
+                assert_eq!(&row[1], *kind);
+                assert!(same(parse(&row[3]), x[i]), "x {}", &row[3]);
+                assert!(
+                    same(parse(&row[4]), ys[i]),
+                    "{kind}[{i}]: {} vs {}",
+                    &row[4],
+                    ys[i]
+                );
+            }
+        }
+        assert_eq!(&rows[0][2], "a, \"quoted\" label");
+        let h = &rows[3 * tricky.len()];
+        assert_eq!((&h[1], &h[3], parse(&h[4])), ("hline", "", -120.0));
+        let v = &rows[3 * tricky.len() + 1];
+        assert_eq!((&v[0], &v[1], &v[4]), ("", "vline", ""));
+        assert!(same(parse(&v[3]), 2.0f64.sqrt()));
+    }
+}

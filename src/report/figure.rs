@@ -286,11 +286,11 @@ pub fn log_ticks(lo: f64, hi: f64) -> Vec<Tick> {
     ticks
 }
 
-/// `m·10ᵏ` as `1`, `10`, `100`, `1k`, `10k`, `100k`, `1M`, … for 10⁻³ ≤ v < 10¹⁰, plain
-/// decimals below 1, and `m·10ᵏ` with superscripts outside that range.
+/// `m·10ᵏ` as `1`, `10`, `100`, `1k`, `10k`, `100k`, `1M`, … for 1 ≤ v < 10¹², plain
+/// decimals for 10⁻³ ≤ v < 1, and `m·10ᵏ` with superscripts outside that range.
 fn log_label(m: u32, k: i32) -> String {
     const SI: [(i32, &str); 3] = [(9, "G"), (6, "M"), (3, "k")];
-    if (0..10).contains(&k) {
+    if (0..12).contains(&k) {
         for (e, p) in SI {
             if k >= e {
                 return format!("{}{p}", m as u64 * 10u64.pow((k - e) as u32));
@@ -837,4 +837,218 @@ pub fn render_png(fig: &Figure, path: &Path) -> Result<()> {
         path: path.display().to_string(),
         source,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn labels(t: &[Tick]) -> Vec<&str> {
+        t.iter().filter_map(|t| t.label.as_deref()).collect()
+    }
+
+    fn two_panel() -> Figure {
+        let x: Vec<f64> = (0..=50).map(|i| 10f64.powf(i as f64 / 10.0)).collect();
+        let mut y: Vec<f64> = x.iter().map(|f| -20.0 * f.log10()).collect();
+        y[20] = f64::NAN; // a gap
+        let mut top = Panel::new("magnitude (dB)", Quantity::Decibel);
+        top.series
+            .push(Series::new("plant & <ctrl>", x.clone(), y.clone()));
+        top.bands.push(Band {
+            label: "uncertainty".into(),
+            x: x.clone(),
+            y_lo: y.iter().map(|v| v - 3.0).collect(),
+            y_hi: y.iter().map(|v| v + 3.0).collect(),
+            color: 1,
+        });
+        top.hlines
+            .push(RefLine::new("0 dB", 0.0, LineStyle::Solid, 7));
+        let mut bottom = Panel::new("phase (deg)", Quantity::Degree);
+        bottom.series.push(
+            Series::new("phase", x.clone(), x.iter().map(|_| -90.0).collect())
+                .style(LineStyle::Dotted),
+        );
+        let mut f = Figure::new("test-fig", "Test figure", "frequency (Hz)", true);
+        f.vlines
+            .push(RefLine::new("fb", 30.0, LineStyle::Dashed, 2));
+        f.panels = vec![top, bottom];
+        f
+    }
+
+    #[test]
+    fn decade_ticks_are_labelled_and_minor_ticks_are_not() {
+        // Reference: definition of a log axis — labels at 10^k, unlabelled 2..9·10^k.
+        let t = log_ticks(1.0, 1e5);
+        assert_eq!(labels(&t), ["1", "10", "100", "1k", "10k", "100k"]);
+        assert_eq!(t.iter().filter(|t| t.label.is_none()).count(), 5 * 8);
+        assert_eq!(labels(&log_ticks(0.01, 0.1)), ["0.01", "0.1"]);
+        assert_eq!(labels(&log_ticks(1e-6, 1e-4)), ["10⁻⁶", "10⁻⁵", "10⁻⁴"]);
+        assert_eq!(labels(&log_ticks(1e11, 1e13)), ["100G", "10¹²", "10¹³"]);
+        assert_eq!(labels(&log_ticks(1e9, 1e11)), ["1G", "10G", "100G"]);
+    }
+
+    #[test]
+    fn short_log_ranges_label_the_minor_ticks() {
+        // Reference: 20–80 Hz holds no decade; the 2..8·10¹ ticks must carry numbers.
+        assert_eq!(
+            labels(&log_ticks(20.0, 80.0)),
+            ["20", "30", "40", "50", "60", "70", "80"]
+        );
+    }
+
+    #[test]
+    fn degree_and_decibel_axes_use_their_steps() {
+        // Reference: the step lists of `Quantity` and at most 8 intervals.
+        let ((lo, hi), t) = linear_ticks(-265.0, -95.0, Quantity::Degree, true);
+        assert_eq!((lo, hi), (-270.0, -90.0));
+        assert_eq!(
+            labels(&t),
+            ["−270", "−240", "−210", "−180", "−150", "−120", "−90"]
+        );
+        let ((lo, hi), t) = linear_ticks(-130.0, 80.0, Quantity::Decibel, true);
+        assert_eq!((lo, hi), (-160.0, 120.0));
+        assert_eq!(t.len(), 8);
+        let ((lo, hi), t) = linear_ticks(0.013, 0.049, Quantity::Generic, true);
+        assert!(
+            (lo - 0.01).abs() < 1e-12 && (hi - 0.05).abs() < 1e-12,
+            "{lo} {hi}"
+        );
+        assert_eq!(
+            labels(&t),
+            ["0.010", "0.015", "0.020", "0.025", "0.030", "0.035", "0.040", "0.045", "0.050"]
+        );
+    }
+
+    #[test]
+    fn svg_is_xml_with_axis_and_legend_labels() {
+        // Reference: an independent XML parser (roxmltree); labels are the figure's own.
+        let svg = render_svg(&two_panel()).unwrap();
+        let doc = roxmltree::Document::parse(&svg).expect("valid XML");
+        let texts: Vec<String> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("text"))
+            .map(|n| n.text().unwrap_or("").to_string())
+            .collect();
+        for want in [
+            "Test figure",
+            "frequency (Hz)",
+            "magnitude (dB)",
+            "phase (deg)",
+            "plant & <ctrl>",
+            "uncertainty",
+            "0 dB",
+            "fb",
+            "1",
+            "10",
+            "100",
+            "1k",
+            "10k",
+            "100k",
+        ] {
+            assert!(
+                texts.iter().any(|t| t == want),
+                "no text `{want}` in {texts:?}"
+            );
+        }
+        // x tick labels only under the bottom panel: each decade label appears once.
+        assert_eq!(texts.iter().filter(|t| *t == "1k").count(), 1);
+        // The NaN at index 20 splits the first series into two sub-paths.
+        let series: Vec<_> = doc
+            .descendants()
+            .filter(|n| n.attribute("class") == Some("series"))
+            .collect();
+        assert_eq!(series.len(), 2);
+        assert_eq!(series[0].attribute("d").unwrap().matches('M').count(), 2);
+        assert_eq!(series[1].attribute("d").unwrap().matches('M').count(), 1);
+        // The vertical reference line crosses both panels.
+        let vl = doc
+            .descendants()
+            .filter(|n| n.attribute("class") == Some("vline"))
+            .count();
+        assert_eq!(vl, 2);
+    }
+
+    #[test]
+    fn undrawable_points_do_not_panic() {
+        // Reference: NaN, ±∞ and x ≤ 0 on a log axis are gaps by the module's contract.
+        let mut f = Figure::new("gaps", "gaps", "f (Hz)", true);
+        let mut p = Panel::new("y", Quantity::Generic);
+        p.series.push(Series::new(
+            "s",
+            vec![-1.0, 0.0, 1.0, 2.0, f64::NAN, 4.0, 5.0],
+            vec![1.0, 2.0, f64::INFINITY, 3.0, 4.0, 1e300, -1e300],
+        ));
+        p.series
+            .push(Series::new("all nan", vec![f64::NAN; 3], vec![f64::NAN; 3]));
+        f.panels.push(p);
+        let svg = render_svg(&f).unwrap();
+        roxmltree::Document::parse(&svg).unwrap();
+        assert!(!svg.contains("NaN") && !svg.contains("inf"));
+    }
+
+    #[test]
+    fn invalid_figures_are_rejected_with_the_field_named() {
+        // Reference: the validation rules of `Figure::validate`.
+        let mut f = two_panel();
+        f.panels[0].series[0].y.pop();
+        let e = render_svg(&f).unwrap_err().to_string();
+        assert!(
+            e.contains("plant & <ctrl>") && e.contains("51 points but y has 50"),
+            "{e}"
+        );
+        let mut f = two_panel();
+        f.id = "../evil".into();
+        assert!(render_svg(&f).unwrap_err().to_string().contains(".id"));
+        let mut f = two_panel();
+        f.panels.clear();
+        assert!(render_svg(&f).is_err());
+        let mut f = two_panel();
+        f.panels = vec![f.panels[0].clone(); 4];
+        assert!(render_svg(&f).is_err());
+        let mut f = two_panel();
+        f.x_range = Some((0.0, 10.0));
+        assert!(render_svg(&f).unwrap_err().to_string().contains("log axis"));
+    }
+
+    fn decode(png_bytes: &[u8]) -> (u32, u32, Vec<u8>) {
+        let mut r = png::Decoder::new(std::io::Cursor::new(png_bytes))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; r.output_buffer_size().unwrap()];
+        let info = r.next_frame(&mut buf).unwrap();
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    #[test]
+    fn png_has_the_svg_size_and_renders_text() {
+        // Reference: an independent PNG decoder; if the embedded font failed to load,
+        // figures differing only in their title would rasterise identically.
+        let f = two_panel();
+        let svg = render_svg(&f).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let w: f64 = doc
+            .root_element()
+            .attribute("width")
+            .unwrap()
+            .parse()
+            .unwrap();
+        let h: f64 = doc
+            .root_element()
+            .attribute("height")
+            .unwrap()
+            .parse()
+            .unwrap();
+        let (pw, ph, a) = decode(&svg_to_png(&svg, 2.0).unwrap());
+        assert_eq!((pw, ph), ((2.0 * w) as u32, (2.0 * h) as u32));
+        assert!(a.chunks(4).any(|p| p != &a[..4]), "blank image");
+        let mut g = f.clone();
+        g.title = "Another title".into();
+        let (_, _, b) = decode(&svg_to_png(&render_svg(&g).unwrap(), 2.0).unwrap());
+        let differing = a.chunks(4).zip(b.chunks(4)).filter(|(p, q)| p != q).count();
+        assert!(
+            differing > 500,
+            "title text not rendered ({differing} px differ)"
+        );
+    }
 }

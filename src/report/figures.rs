@@ -115,3 +115,67 @@ pub fn bode_open_loop_figure(
     fig.panels = vec![mag, ph];
     Ok(fig)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::robust_design::proposition1;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn p621_bode_matches_the_closed_form_loop() {
+        // Reference: closed form of the P-621 loop (SPEC §1, §3, configs/p621.toml). The
+        // notch (ζn = ζm, f = fm) cancels the resonance, so
+        // L̂ = Ke·Km/(1+s/ωe) · (1+ωi/s)(1+ωi'/s) / ((s/ωm)² + 2s/ωm + 1),
+        // whose continuous phase is the sum of the factors' arguments.
+        let problem = Config::p621().problem(std::path::Path::new(".")).unwrap();
+        let shape = problem.linear_shape();
+        let req = problem.requirements;
+        let design = proposition1(&shape, &req, &problem.analysis).unwrap();
+        let grid = FrequencyGrid::log_hz(1.0, 1e5, 301).unwrap();
+        let fig = bode_open_loop_figure(&shape, &design, &req, &grid).unwrap();
+        let (we, wm, wi, wi2) = (
+            2.0 * PI * 935.0,
+            2.0 * PI * 747.0,
+            2.0 * PI * 300.0,
+            2.0 * PI * 40.0,
+        );
+        let kp = design.sweep.kp;
+        let mag = &fig.panels[0].series;
+        let ph = &fig.panels[1].series[0];
+        assert_eq!(mag[0].x.len(), 301);
+        for i in (0..301).step_by(10) {
+            let w = 2.0 * PI * mag[0].x[i];
+            let s = num_complex::Complex64::new(0.0, w);
+            let l = 10.0 * 0.4986 / (1.0 + s / we) * (1.0 + wi / s) * (1.0 + wi2 / s)
+                / ((s / wm).powi(2) + 2.0 * s / wm + 1.0);
+            let db = 20.0 * (kp * l.norm()).log10();
+            assert!(
+                (mag[0].y[i] - db).abs() < 1e-9,
+                "f = {}: {} vs {db}",
+                mag[0].x[i],
+                mag[0].y[i]
+            );
+            let db_worst = db + 20.0 * 1.6165f64.log10();
+            assert!((mag[1].y[i] - db_worst).abs() < 1e-9);
+            let phase = -(w / we).atan()
+                - (wi / w).atan()
+                - (wi2 / w).atan()
+                - (2.0 * w / wm).atan2(1.0 - (w / wm).powi(2));
+            assert!(
+                (ph.y[i] - phase.to_degrees()).abs() < 1e-7,
+                "{} vs {}",
+                ph.y[i],
+                phase.to_degrees()
+            );
+        }
+        // The κ = 1 magnitude changes sign across the marked fc(1) (|KP·L̂| = 1 there).
+        let fc1 = fig.vlines[2].value;
+        let k = mag[0].x.partition_point(|&f| f < fc1);
+        assert!(mag[0].y[k - 1] > 0.0 && mag[0].y[k] < 0.0);
+        // Reference lines at −180° + φm and −180° + φM (60°, 71° in p621.toml).
+        let h: Vec<f64> = fig.panels[1].hlines.iter().map(|l| l.value).collect();
+        assert_eq!(h, [-120.0, -109.0]);
+    }
+}
