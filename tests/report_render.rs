@@ -67,13 +67,10 @@ fn report_renders_in_headless_chromium() {
         );
     }
     // Self-contained: no network reference anywhere in the page.
-    assert!(
-        !html.contains("http://")
-            || !html
-                .replace("http://www.w3.org/2000/svg", "")
-                .contains("http://")
-    );
-    assert!(!html.contains("https://"));
+    // (The SVG namespace URI is an identifier, not a fetch.)
+    let without_ns = html.replace("http://www.w3.org/2000/svg", "");
+    assert!(!without_ns.contains("http:") && !without_ns.contains("https:"));
+    assert!(!html.contains("<link") && !html.contains("<script"));
 
     let Some(browser) = find_chromium() else {
         if std::env::var_os("CI").is_some() {
