@@ -18,6 +18,7 @@ pub mod hysteresis;
 pub mod margins;
 pub mod pattern_search;
 pub mod pseudo_sensitivity;
+pub mod report;
 pub mod reset;
 pub mod robust_design;
 pub mod root_finding;
