@@ -42,7 +42,7 @@ pub struct CglpDesign {
 }
 
 impl CglpDesign {
-    fn from_tuned(t: Tuned) -> Self {
+    pub fn from_tuned(t: Tuned) -> Self {
         Self {
             params: t.cglp,
             sweep: t.sweep,

@@ -2,7 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -34,6 +34,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Write the HTML report (figures as SVG/PNG, data as CSV) into DIR.
+        /// Default without CONFIG: ./resetshape-report
+        #[arg(long, value_name = "DIR")]
+        report: Option<PathBuf>,
     },
     /// Describing functions (SIDF/HOSIDF) of a reset element on a log grid, as JSON.
     Hosidf {
@@ -93,12 +97,17 @@ fn main() -> ExitCode {
         config: None,
         json: None,
         quiet: false,
+        report: None,
     }) {
         Command::Design {
             config,
             json,
             quiet,
-        } => run_design(config.as_deref(), json.as_deref(), quiet),
+            report,
+        } => {
+            let report = report.or_else(|| config.is_none().then(|| "resetshape-report".into()));
+            run_design(config.as_deref(), json.as_deref(), quiet, report.as_deref())
+        }
         Command::Example { name } => run_example(&name),
         Command::Hosidf {
             fr_hz,
@@ -187,7 +196,6 @@ fn write_output(path: &str, text: &str) -> Result<()> {
 
 /// A progress bar on a terminal (stderr), hidden when quiet or not a terminal.
 fn progress_bar(quiet: bool) -> ProgressBar {
-    use std::io::IsTerminal;
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -200,10 +208,54 @@ fn progress_bar(quiet: bool) -> ProgressBar {
     pb
 }
 
-fn run_design(config: Option<&Path>, json: Option<&str>, quiet: bool) -> Result<()> {
+fn run_design(
+    config: Option<&Path>,
+    json: Option<&str>,
+    quiet: bool,
+    report_dir: Option<&Path>,
+) -> Result<()> {
     let (cfg, base) = load(config)?;
     let problem = cfg.problem(&base)?;
+    let stage = |s: &str| {
+        if !quiet && std::io::stderr().is_terminal() {
+            eprintln!("resetshape: {s}");
+        }
+    };
+    stage("designing");
     let report = design(&problem, &progress_bar(quiet))?;
+    if let Some(dir) = report_dir {
+        // Beside a fixed CgLp, the report shows the tool's own tuned design (paper settings).
+        let tuned = match &problem.cglp {
+            Some(resetshape::config::CglpRequest::Fixed { .. }) => {
+                stage("tuning a CgLp for comparison");
+                let settings = resetshape::tuning::TuningSettings::new(
+                    0.3,
+                    1.0 / 13.0,
+                    7000.0,
+                    None,
+                    resetshape::tuning::Method::Exact,
+                    resetshape::tuning::Objective::FcNominal,
+                )?;
+                let l = &report.linear.sweep;
+                let t = resetshape::tuning::tune(
+                    &problem.linear_shape(),
+                    &problem.requirements,
+                    &problem.analysis,
+                    &settings,
+                    (l.fc_hz.nominal, l.fc_hz.worst),
+                    &progress_bar(quiet),
+                )
+                .ok();
+                t.map(resetshape::design::CglpDesign::from_tuned)
+            }
+            _ => None,
+        };
+        stage("writing the report");
+        let rep =
+            resetshape::report::design_report::build(&cfg, &problem, &report, tuned.as_ref())?;
+        let index = resetshape::report::html::write_report(&rep, dir)?;
+        println!("report: {}", index.display());
+    }
     if let Some(path) = json {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
         write_output(path, &text)?;

@@ -8,6 +8,7 @@
 //! - [`figures`]: the design figures built from the library's results (Bode of the loop).
 
 pub mod csv_out;
+pub mod design_report;
 pub mod figure;
 pub mod figures;
 pub mod html;

@@ -1,0 +1,274 @@
+//! The design report of `resetshape design --report DIR`: the paper's Table 1 and 2 for the
+//! user's configuration, the tool's tuned CgLp beside the configured one, and the figures
+//! (open-loop Bode, SIDF sensitivities, pseudo-sensitivity, robustness over κ).
+
+use crate::config::{BlockSpec, Config, Problem};
+use crate::design::{CglpDesign, DesignReport};
+use crate::error::Result;
+use crate::hosidf::Workspace;
+use crate::margins::FrequencyGrid;
+use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::report::figure::{Figure, LineStyle, Panel, Quantity, RefLine, Series};
+use crate::report::figures::bode_open_loop_figure;
+use crate::report::html::{Report, Section, Table};
+use crate::robust_design::KappaSweep;
+
+/// Frequency grid of the report's figures: 600 points, 1 Hz … 10 kHz.
+pub fn plot_grid() -> FrequencyGrid {
+    FrequencyGrid::log_hz(1.0, 1e4, 600).expect("valid grid")
+}
+
+fn f2(x: f64) -> String {
+    format!("{x:.2}")
+}
+
+fn pct(a: f64, b: f64) -> String {
+    format!("{:+.1} %", 100.0 * (a / b - 1.0))
+}
+
+/// Builds the report. `tuned` is the tool's own tuned CgLp shown beside the configured one.
+pub fn build(
+    cfg: &Config,
+    problem: &Problem,
+    r: &DesignReport,
+    tuned: Option<&CglpDesign>,
+) -> Result<Report> {
+    let req = &problem.requirements;
+    let shape = problem.linear_shape();
+    let grid = plot_grid();
+
+    // Table 1.
+    let mut t1 = Table {
+        caption: "Table 1 — plant and requirements".into(),
+        header: vec!["parameter".into(), "value".into(), "unit".into()],
+        rows: Vec::new(),
+    };
+    if let BlockSpec::Piezo(p) = &cfg.plant {
+        for (n, v, u) in [
+            ("Ke", p.ke, ""),
+            ("fe", p.fe_hz, "Hz"),
+            ("Km", p.km, "µm/V"),
+            ("fm", p.fm_hz, "Hz"),
+            ("ξm", p.zeta_m, ""),
+        ] {
+            t1.rows.push(vec![n.into(), format!("{v}"), u.into()]);
+        }
+    } else {
+        t1.rows.push(vec![
+            "plant".into(),
+            format!("{} block(s)", problem.plant.blocks.len()),
+            "".into(),
+        ]);
+    }
+    t1.rows
+        .push(vec!["κ̄".into(), format!("{}", req.kappa_max), "".into()]);
+    t1.rows.push(vec![
+        "φm".into(),
+        format!("{}", req.pm_min_deg),
+        "deg".into(),
+    ]);
+    t1.rows.push(vec![
+        "φM".into(),
+        format!("{}", req.pm_max_deg),
+        "deg".into(),
+    ]);
+
+    // Table 2.
+    let lin = &r.linear.sweep;
+    let mut designs: Vec<(String, &KappaSweep, Option<&CglpDesign>)> =
+        vec![("robust linear (Prop. 1)".into(), lin, None)];
+    if let Some(c) = &r.cglp {
+        designs.push(("CgLp (configured)".into(), &c.sweep, Some(c)));
+    }
+    if let Some(t) = tuned {
+        designs.push(("CgLp tuned by resetshape (exact)".into(), &t.sweep, Some(t)));
+    }
+    if let Some(n) = &r.nonrobust_linear {
+        designs.push(("non-robust linear, same fc(1)".into(), n, None));
+    }
+    let mut t2 = Table {
+        caption: "Table 2 — control parameters and outcomes (PM over the whole κ grid)".into(),
+        header: std::iter::once("".to_string())
+            .chain(designs.iter().map(|d| d.0.clone()))
+            .collect(),
+        rows: Vec::new(),
+    };
+    let lin_fc = lin.fc_hz;
+    type Cell = fn(&KappaSweep, Option<&CglpDesign>, &crate::robust_design::Ends) -> String;
+    let rows: Vec<(&str, Cell)> = vec![
+        ("fr (Hz)", |_, c, _| {
+            c.map_or("–".into(), |c| format!("{:.1}", c.params.fr_hz))
+        }),
+        ("ff (Hz)", |_, c, _| {
+            c.map_or("–".into(), |c| format!("{:.1}", c.params.ff_hz))
+        }),
+        ("γ, α", |_, c, _| {
+            c.map_or("–".into(), |c| {
+                format!("{:.3}, {:.4}", c.params.gamma, c.params.alpha)
+            })
+        }),
+        ("KP (V/µm)", |s, _, _| format!("{:.4}", s.kp)),
+        ("fc(1) (Hz)", |s, _, _| f2(s.fc_hz.nominal)),
+        ("fc(κ̄) (Hz)", |s, _, _| f2(s.fc_hz.worst)),
+        ("PM(1) (deg)", |s, _, _| f2(s.pm_deg.nominal)),
+        ("PM(κ̄) (deg)", |s, _, _| f2(s.pm_deg.worst)),
+        ("PM over κ (deg)", |s, _, _| {
+            format!(
+                "{:.2} … {:.2}",
+                s.pm_deg_min_over_kappa, s.pm_deg_max_over_kappa
+            )
+        }),
+        ("mean f̄c (Hz)", |s, _, _| f2(s.fc_mean_hz)),
+        ("fc(1) vs linear", |s, _, l| pct(s.fc_hz.nominal, l.nominal)),
+        ("fc(κ̄) vs linear", |s, _, l| pct(s.fc_hz.worst, l.worst)),
+        (
+            "robust",
+            |s, _, _| if s.robust { "yes".into() } else { "no".into() },
+        ),
+    ];
+    for (name, cell) in rows {
+        t2.rows.push(
+            std::iter::once(name.to_string())
+                .chain(designs.iter().map(|d| cell(d.1, d.2, &lin_fc)))
+                .collect(),
+        );
+    }
+
+    let bode = bode_open_loop_figure(&shape, &r.linear, req, &grid)?;
+
+    // Sensitivities (SIDF) and pseudo-sensitivity.
+    let settings = HarmonicSettings::default();
+    let mut ws = Workspace::default();
+    let f = grid.f_hz();
+    let db = |x: f64| 20.0 * x.log10();
+    let mut s_panel = Panel::new("|𝒮1| (dB)", Quantity::Decibel);
+    let mut t_panel = Panel::new("|𝒯1| (dB)", Quantity::Decibel);
+    t_panel.hlines = vec![
+        RefLine::new("+1 dB", 1.0, LineStyle::Dotted, 7),
+        RefLine::new("−1 dB", -1.0, LineStyle::Dotted, 7),
+    ];
+    let mut p_panel = Panel::new("CgLp |𝒮| (dB)", Quantity::Decibel);
+    let mut loops: Vec<(String, crate::block::Chain, f64, usize)> =
+        vec![("robust linear".into(), shape.clone(), lin.kp, 0)];
+    if let Some(c) = &r.cglp {
+        loops.push(("CgLp".into(), c.chain(&shape)?, c.sweep.kp, 1));
+    }
+    if let Some(t) = tuned {
+        loops.push(("CgLp tuned".into(), t.chain(&shape)?, t.sweep.kp, 2));
+    }
+    if let Some(n) = &r.nonrobust_linear {
+        loops.push(("non-robust linear".into(), shape.clone(), n.kp, 3));
+    }
+    for (name, chain, kp, color) in &loops {
+        for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
+            let mut s1 = Vec::new();
+            let mut t1v = Vec::new();
+            let mut sinf = Vec::new();
+            for &w in &grid.omega {
+                let p = closed_loop(chain, kp * kappa, w, &settings, &mut ws)?;
+                s1.push(db(p.s1.norm()));
+                t1v.push(db(p.t1.norm()));
+                sinf.push(db(p.sinf_abs));
+            }
+            let label = format!("{name}, κ = {kappa}");
+            s_panel.series.push(
+                Series::new(&label, f.clone(), s1.clone())
+                    .style(style)
+                    .color(*color),
+            );
+            t_panel.series.push(
+                Series::new(&label, f.clone(), t1v)
+                    .style(style)
+                    .color(*color),
+            );
+            if name == "CgLp" {
+                p_panel.series.push(
+                    Series::new(format!("|𝒮1|, κ = {kappa}"), f.clone(), s1)
+                        .style(style)
+                        .color(1),
+                );
+                p_panel.series.push(
+                    Series::new(format!("|𝒮∞|, κ = {kappa}"), f.clone(), sinf)
+                        .style(style)
+                        .color(4),
+                );
+            }
+        }
+    }
+    let mut sens = Figure::new(
+        "sensitivity",
+        "SIDF sensitivity and complementary sensitivity",
+        "frequency (Hz)",
+        true,
+    );
+    sens.panels = vec![s_panel, t_panel];
+    let mut figures = vec![bode, sens];
+    if !p_panel.series.is_empty() {
+        let mut ps = Figure::new(
+            "pseudo-sensitivity",
+            format!(
+                "CgLp: pseudo-sensitivity |𝒮∞| ({} harmonics) vs SIDF |𝒮1|",
+                settings.max_harmonic
+            ),
+            "frequency (Hz)",
+            true,
+        );
+        ps.panels = vec![p_panel];
+        figures.push(ps);
+    }
+
+    // Robustness over κ.
+    let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
+    pm.hlines = vec![
+        RefLine::new("φm", req.pm_min_deg, LineStyle::Dotted, 7),
+        RefLine::new("φM", req.pm_max_deg, LineStyle::Dotted, 7),
+    ];
+    let mut fc = Panel::new("cross-over fc (Hz)", Quantity::Generic);
+    for (i, (name, s, _)) in designs.iter().enumerate() {
+        let k: Vec<f64> = s.points.iter().map(|p| p.kappa).collect();
+        pm.series.push(
+            Series::new(name, k.clone(), s.points.iter().map(|p| p.pm_deg).collect()).color(i),
+        );
+        fc.series
+            .push(Series::new(name, k, s.points.iter().map(|p| p.fc_hz).collect()).color(i));
+    }
+    let mut rob = Figure::new(
+        "robustness",
+        "Phase margin and cross-over over the κ interval",
+        "κ",
+        false,
+    );
+    rob.panels = vec![pm, fc];
+    figures.push(rob);
+
+    let mut notes = vec![
+        "Phase margins are checked on a dense κ grid, not only at κ = 1 and κ̄. \
+         The mean bandwidth f̄c is the mean of fc(κ) over [1, κ̄] (the paper's eq. 4 \
+         divides by fc(κ̄) − fc(1), which is not a frequency)."
+            .to_string(),
+    ];
+    if let Some(c) = &r.complex_order {
+        notes.push(format!(
+            "Theorem 1: the ideal complex-order element (best γ̃ = {:.3}, f̃r = {:.1} Hz) \
+             allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz.",
+            c.best.gamma, c.best.fr_hz, c.best.fc_hz.nominal, c.best.fc_hz.worst, c.best.fc_mean_hz
+        ));
+    }
+    Ok(Report {
+        title: "resetshape — robust reset control design".into(),
+        sections: vec![
+            Section {
+                heading: "Plant and requirements".into(),
+                paragraphs: vec![],
+                tables: vec![t1],
+                figures: vec![],
+            },
+            Section {
+                heading: "Designs".into(),
+                paragraphs: notes,
+                tables: vec![t2],
+                figures,
+            },
+        ],
+    })
+}
