@@ -5,6 +5,7 @@
 //! `SPEC.md`. The binary `resetshape` is a thin shell over this library.
 
 pub mod error;
+pub mod reset;
 pub mod statespace;
 
 pub use error::{Error, Result};
