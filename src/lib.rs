@@ -6,6 +6,7 @@
 
 pub mod error;
 pub mod reset;
+pub mod simulation;
 pub mod statespace;
 
 pub use error::{Error, Result};

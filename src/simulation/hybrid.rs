@@ -1,0 +1,457 @@
+//! Exact continuous-time simulation of the reset loop with event location (SPEC §7).
+//!
+//! Method. The closed loop `ẋ = A x + B r` ([`ResetLoop::closed_loop`]) and the reference
+//! generator `ż = A_g z, r = c_g z` ([`Reference::generator`]) form one autonomous linear
+//! flow `Ẋ = A_aug X`, propagated exactly by `exp(A_aug h)` (nalgebra's Padé
+//! scaling-and-squaring, cached for the fixed internal step `h`). `A_aug` is first
+//! balanced by a diagonal power-of-two similarity (Parlett–Reinsch, as LAPACK `gebal`),
+//! which changes no value but keeps the exponential accurate for badly scaled
+//! realisations (controllable canonical forms with ω² ≈ 10⁷ entries).
+//!
+//! Event location. The reset input `v(τ) = c_v exp(A τ) X` is checked at both ends of
+//! every step. A sign change brackets a crossing; two crossings inside one step (v dips
+//! through zero and back) are caught by the derivative test — `v` heading towards zero
+//! at the start and away from it at the end — followed by locating the extremum
+//! (root of `v̇`) and testing the sign of `v` there. The internal step is at most
+//! `0.2/ρ(A_aug)` (ρ: spectral radius), so `v` has at most one extremum per step in
+//! practice. Crossings are refined by a bracket-safeguarded Newton iteration
+//! (Numerical Recipes `rtsafe`) on the exact trajectory, `v̇ = c_v A exp(Aτ) X` being
+//! exact too, to |Δτ| ≤ 1e-14 s; the jump `x_R⁺ = A_ρ x_R` is applied at that instant
+//! and the flow continues from it.
+//!
+//! Anti-chattering rule. A reset happens only on a *strict* sign change of `v`: the sign
+//! of the last non-zero value of `v` is remembered, and a reset occurs when `v` takes the
+//! opposite non-zero sign. Touching zero (or staying exactly at 0) resets nothing; a
+//! crossing exactly on a step boundary (`v = 0` there) is reset once, at that boundary.
+//! After a reset the crossing test is suspended for a dwell time `ε`
+//! (default `1e-9 · t_end`), which excludes Zeno sequences of resets.
+//!
+//! Divergence: when `|e|`, `|u|` or `|y|` exceeds `divergence_factor ·` [`Reference::scale`]
+//! (or a state becomes non-finite), the run stops with [`Outcome::Unstable`].
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+
+use crate::error::{positive, Error, Result};
+
+use super::reference::Reference;
+use super::{sgn, Outcome, ResetLoop, Trajectory};
+
+/// Options of [`simulate_exact`]. Times in seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExactOptions {
+    /// Simulated horizon `[0, t_end_s]`.
+    pub t_end_s: f64,
+    /// Output grid step (the trajectory is recorded at `k · dt_s`).
+    pub dt_s: f64,
+    /// Upper bound on the internal step; default `0.2/ρ(A_aug)`.
+    pub max_step_s: Option<f64>,
+    /// Minimum time between two resets; default `1e-9 · t_end_s`.
+    pub min_dwell_s: Option<f64>,
+    /// Divergence bound relative to the reference scale (default 1e6).
+    pub divergence_factor: f64,
+    /// Maximum number of resets before giving up with an error (default 10⁶).
+    pub max_resets: usize,
+}
+
+impl ExactOptions {
+    /// Defaults for a horizon `t_end_s` and output step `dt_s`.
+    pub fn new(t_end_s: f64, dt_s: f64) -> Self {
+        Self {
+            t_end_s,
+            dt_s,
+            max_step_s: None,
+            min_dwell_s: None,
+            divergence_factor: 1e6,
+            max_resets: 1_000_000,
+        }
+    }
+}
+
+/// Parlett–Reinsch balancing: returns `d` such that `diag(d)⁻¹ A diag(d)` has rows and
+/// columns of comparable norm (powers of two, so the similarity is exact).
+fn balance(a: &DMatrix<f64>) -> DVector<f64> {
+    let n = a.nrows();
+    let mut a = a.clone();
+    let mut d = DVector::from_element(n, 1.0);
+    for _ in 0..200 {
+        let mut done = true;
+        for i in 0..n {
+            let (mut c, mut r) = (0.0, 0.0);
+            for j in 0..n {
+                if j != i {
+                    c += a[(j, i)].abs();
+                    r += a[(i, j)].abs();
+                }
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0;
+            while c < r / 2.0 {
+                f *= 2.0;
+                c *= 4.0;
+            }
+            while c > r * 2.0 {
+                f /= 2.0;
+                c /= 4.0;
+            }
+            if (c + r) / f < 0.95 * s {
+                done = false;
+                for j in 0..n {
+                    a[(i, j)] /= f;
+                    a[(j, i)] *= f;
+                }
+                d[i] *= f;
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    d
+}
+
+/// The augmented, balanced flow and the rows of its signals.
+struct Flow {
+    a: DMatrix<f64>,
+    /// `X_physical = diag(scale) · X`.
+    scale: DVector<f64>,
+    v: RowDVector<f64>,
+    v_dot: RowDVector<f64>,
+    v_ddot: RowDVector<f64>,
+    r: RowDVector<f64>,
+    e: RowDVector<f64>,
+    u: RowDVector<f64>,
+    y: RowDVector<f64>,
+    reset: std::ops::Range<usize>,
+    jump: DMatrix<f64>,
+    gen_start: usize,
+}
+
+impl Flow {
+    fn exp(&self, tau: f64) -> DMatrix<f64> {
+        (&self.a * tau).exp()
+    }
+}
+
+/// Mutable state of one run.
+struct Run<'a> {
+    flow: &'a Flow,
+    x: DVector<f64>,
+    /// Sign of the last non-zero `v` (0 while `v` has been exactly 0 so far).
+    sign_prev: i8,
+    dwell: f64,
+    max_resets: usize,
+    resets: Vec<f64>,
+}
+
+impl Run<'_> {
+    fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
+        row.dot(&x.transpose())
+    }
+
+    /// Root of `τ ↦ row·exp(Aτ)x0` in `[lo, hi]` (values `f_lo`, `f_hi` of opposite sign
+    /// or zero), by bracket-safeguarded Newton with the exact derivative `drow`.
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &self,
+        x0: &DVector<f64>,
+        lo: f64,
+        hi: f64,
+        f_lo: f64,
+        f_hi: f64,
+        row: &RowDVector<f64>,
+        drow: &RowDVector<f64>,
+    ) -> f64 {
+        if f_lo == 0.0 {
+            return lo;
+        }
+        if f_hi == 0.0 {
+            return hi;
+        }
+        // `neg` is the end where f < 0.
+        let (mut neg, mut pos) = if f_lo < 0.0 { (lo, hi) } else { (hi, lo) };
+        let mut tau = lo - f_lo * (hi - lo) / (f_hi - f_lo);
+        const TOL: f64 = 1e-14;
+        for _ in 0..200 {
+            let xt = self.flow.exp(tau) * x0;
+            let f = Self::dot(row, &xt);
+            let df = Self::dot(drow, &xt);
+            if f == 0.0 {
+                return tau;
+            }
+            if f < 0.0 {
+                neg = tau;
+            } else {
+                pos = tau;
+            }
+            let (a, b) = (neg.min(pos), neg.max(pos));
+            let newton = tau - f / df;
+            let next = if df != 0.0 && newton > a && newton < b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
+            if (next - tau).abs() <= TOL || b - a <= TOL {
+                return next;
+            }
+            tau = next;
+        }
+        tau
+    }
+
+    /// First reset crossing of `v` in `(0, len]` on the flow from `xa` to `xb`, if any.
+    fn crossing(&self, xa: &DVector<f64>, xb: &DVector<f64>, len: f64) -> Option<f64> {
+        let f = self.flow;
+        if self.sign_prev == 0 {
+            return None;
+        }
+        let (va, vb) = (Self::dot(&f.v, xa), Self::dot(&f.v, xb));
+        let sb = sgn(vb);
+        if sb != 0 && sb != self.sign_prev {
+            if sgn(va) != self.sign_prev {
+                // v is zero at the start (crossing on the boundary) or jumped there.
+                return Some(0.0);
+            }
+            return Some(self.solve(xa, 0.0, len, va, vb, &f.v, &f.v_dot));
+        }
+        if sb == self.sign_prev && sgn(va) == self.sign_prev {
+            // Even number of crossings? v heads to zero at the start, away at the end.
+            let (da, db) = (Self::dot(&f.v_dot, xa), Self::dot(&f.v_dot, xb));
+            if sgn(da) == -self.sign_prev && sgn(db) == self.sign_prev {
+                let te = self.solve(xa, 0.0, len, da, db, &f.v_dot, &f.v_ddot);
+                let ve = Self::dot(&f.v, &(f.exp(te) * xa));
+                if sgn(ve) == -self.sign_prev {
+                    return Some(self.solve(xa, 0.0, te, va, ve, &f.v, &f.v_dot));
+                }
+            }
+        }
+        None
+    }
+
+    /// Flows for `len` seconds from absolute time `t0`, applying every reset on the way.
+    /// `phi` is `exp(A·len)` when cached.
+    fn flow_for(&mut self, t0: f64, len: f64, phi: Option<&DMatrix<f64>>) -> Result<()> {
+        let f = self.flow;
+        let mut tau = 0.0;
+        let mut first = true;
+        while tau < len {
+            let rem = len - tau;
+            let x_end = match (first, phi) {
+                (true, Some(p)) => p * &self.x,
+                _ => f.exp(rem) * &self.x,
+            };
+            first = false;
+            match self.crossing(&self.x, &x_end, rem) {
+                None => {
+                    self.x = x_end;
+                    if self.sign_prev == 0 {
+                        self.sign_prev = sgn(Self::dot(&f.v, &self.x));
+                    }
+                    return Ok(());
+                }
+                Some(tc) => {
+                    let mut xc = if tc > 0.0 {
+                        f.exp(tc) * &self.x
+                    } else {
+                        self.x.clone()
+                    };
+                    let r = f.reset.clone();
+                    let xr = &f.jump * xc.rows(r.start, r.len());
+                    xc.rows_mut(r.start, r.len()).copy_from(&xr);
+                    self.resets.push(t0 + tau + tc);
+                    if self.resets.len() > self.max_resets {
+                        return Err(Error::Numerics(format!(
+                            "more than {} resets by t = {} s (Zeno behaviour?)",
+                            self.max_resets,
+                            t0 + tau + tc
+                        )));
+                    }
+                    self.sign_prev = -self.sign_prev;
+                    let skip = self.dwell.min(rem - tc);
+                    self.x = if skip > 0.0 { f.exp(skip) * xc } else { xc };
+                    tau += tc + skip;
+                    let vn = sgn(Self::dot(&f.v, &self.x));
+                    if vn != 0 {
+                        self.sign_prev = vn;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Exact hybrid simulation of `system` driven by `reference` from a zero initial state,
+/// recorded at `k · dt_s`, `k = 0 … round(t_end_s/dt_s)` (see the module doc for the
+/// method and the reset rule). Returns the trajectory (with [`Outcome::Unstable`] if the
+/// loop diverged) or an error for invalid options / models / a Zeno run.
+pub fn simulate_exact(
+    system: &ResetLoop,
+    reference: &Reference,
+    opts: &ExactOptions,
+) -> Result<Trajectory> {
+    reference.validate()?;
+    positive("t_end_s", opts.t_end_s)?;
+    positive("dt_s", opts.dt_s)?;
+    positive("divergence_factor", opts.divergence_factor)?;
+    if let Some(h) = opts.max_step_s {
+        positive("max_step_s", h)?;
+    }
+    let dwell = match opts.min_dwell_s {
+        Some(d) => positive("min_dwell_s", d)?,
+        None => 1e-9 * opts.t_end_s,
+    };
+    let cl = system.closed_loop()?;
+    let g = reference.generator();
+    let (n, nz) = (cl.a.nrows(), g.a.nrows());
+    let nn = n + nz;
+    let mut a = DMatrix::zeros(nn, nn);
+    a.view_mut((0, 0), (n, n)).copy_from(&cl.a);
+    a.view_mut((0, n), (n, nz)).copy_from(&(&cl.b * &g.c));
+    a.view_mut((n, n), (nz, nz)).copy_from(&g.a);
+    let aug = |m: &super::OutputMap| {
+        let mut row = RowDVector::zeros(nn);
+        row.columns_mut(0, n).copy_from(&m.c);
+        row.columns_mut(n, nz).copy_from(&(&g.c * m.d));
+        row
+    };
+    let (mut v, mut e, mut u, mut y) = (aug(&cl.v), aug(&cl.e), aug(&cl.u), aug(&cl.y));
+    let mut r = RowDVector::zeros(nn);
+    r.columns_mut(n, nz).copy_from(&g.c);
+
+    let scale = balance(&a);
+    for i in 0..nn {
+        for j in 0..nn {
+            a[(i, j)] *= scale[j] / scale[i];
+        }
+    }
+    for row in [&mut v, &mut e, &mut u, &mut y, &mut r] {
+        row.component_mul_assign(&scale.transpose());
+    }
+    let rs = cl.reset_states.clone();
+    let mut jump = cl.a_rho.clone();
+    for i in 0..rs.len() {
+        for j in 0..rs.len() {
+            jump[(i, j)] *= scale[rs.start + j] / scale[rs.start + i];
+        }
+    }
+    let v_dot = &v * &a;
+    let v_ddot = &v_dot * &a;
+    let flow = Flow {
+        a,
+        scale,
+        v,
+        v_dot,
+        v_ddot,
+        r,
+        e,
+        u,
+        y,
+        reset: rs,
+        jump,
+        gen_start: n,
+    };
+
+    let n_out = (opts.t_end_s / opts.dt_s).round().max(1.0) as usize;
+    let rho = flow
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .fold(0.0_f64, |m, l| m.max(l.norm()));
+    let h_max = opts
+        .max_step_s
+        .unwrap_or(if rho > 0.0 { 0.2 / rho } else { opts.dt_s });
+    let m = (opts.dt_s / h_max).ceil().max(1.0) as usize;
+    let h = opts.dt_s / m as f64;
+    let phi_h = flow.exp(h);
+
+    let mut x0 = DVector::zeros(nn);
+    x0.rows_mut(n, nz).copy_from(&g.z0);
+    let set_generator = |x: &mut DVector<f64>, z: &DVector<f64>| {
+        for k in 0..nz {
+            x[flow.gen_start + k] = z[k] / flow.scale[flow.gen_start + k];
+        }
+    };
+    let mut xb = DVector::zeros(nn);
+    set_generator(&mut xb, &x0.rows(n, nz).into_owned());
+    let mut run = Run {
+        flow: &flow,
+        x: xb,
+        sign_prev: 0,
+        dwell,
+        max_resets: opts.max_resets,
+        resets: Vec::new(),
+    };
+    run.sign_prev = sgn(Run::dot(&flow.v, &run.x));
+
+    let bound = opts.divergence_factor * reference.scale();
+    let mut traj = Trajectory::with_capacity(n_out + 1);
+    let record = |traj: &mut Trajectory, t: f64, x: &DVector<f64>| -> bool {
+        let d = |row: &RowDVector<f64>| Run::dot(row, x);
+        let (ev, uv, yv) = (d(&flow.e), d(&flow.u), d(&flow.y));
+        traj.push(t, d(&flow.r), ev, d(&flow.v), uv, yv);
+        [ev, uv, yv].iter().all(|s| s.is_finite() && s.abs() <= bound)
+            && x.iter().all(|s| s.is_finite())
+    };
+    record(&mut traj, 0.0, &run.x);
+
+    let mut knot = 0;
+    let knots = &g.knots;
+    let mut t = 0.0;
+    'outer: for k in 1..=n_out {
+        for s in 0..m {
+            let t_next = ((k - 1) * m + s + 1) as f64 * h;
+            while knot < knots.len() && knots[knot].0 <= t_next + 1e-9 * h {
+                let tk = knots[knot].0.max(t);
+                if tk > t {
+                    let len = tk - t;
+                    let cached = (len - h).abs() <= 1e-9 * h;
+                    run.flow_for(t, len, cached.then_some(&phi_h))?;
+                    t = tk;
+                }
+                set_generator(&mut run.x, &knots[knot].1);
+                knot += 1;
+            }
+            if t_next > t {
+                let len = t_next - t;
+                let cached = (len - h).abs() <= 1e-9 * h;
+                run.flow_for(t, len, cached.then_some(&phi_h))?;
+            }
+            t = t_next;
+        }
+        if !record(&mut traj, k as f64 * opts.dt_s, &run.x) {
+            traj.outcome = Outcome::Unstable {
+                t_s: k as f64 * opts.dt_s,
+            };
+            break 'outer;
+        }
+    }
+    traj.reset_times_s = run.resets;
+    Ok(traj)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balancing_is_an_exact_similarity() {
+        // Reference: trace and determinant are similarity invariants; powers of two are exact.
+        let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -2e10, -3e7, -4e3]);
+        let d = balance(&a);
+        let mut b = a.clone();
+        for i in 0..3 {
+            for j in 0..3 {
+                b[(i, j)] *= d[j] / d[i];
+            }
+            assert_eq!(d[i].log2().fract(), 0.0);
+        }
+        // Invariants of a similarity: trace and determinant.
+        assert_eq!(a.trace(), b.trace());
+        let (da, db) = (a.determinant(), b.determinant());
+        assert!((da - db).abs() < 1e-12 * da.abs(), "{da} vs {db}");
+        assert!(b.amax() < a.amax() / 100.0);
+    }
+}

@@ -1,0 +1,287 @@
+//! Time-domain simulation of the reset (hybrid) control loop of SPEC §7.
+//!
+//! The loop is the chain
+//!
+//! ```text
+//! r ─(+)─ e → [pre] → v → [reset element] → w → [post] → u → [plant] → y ─┐
+//!     └(−)──────────────────────────────────────────────────────────────┘
+//! ```
+//!
+//! (paper Section 5: `pre = KP`, reset element = FORE, `post = C_L·C_PI·C_N`,
+//! `plant = κ·Pe·Pm`). The reset element resets when its input `v` crosses zero,
+//! `x_R⁺ = A_ρ x_R` (SPEC §5).
+//!
+//! Two simulators are provided:
+//! - [`hybrid`]: exact continuous-time simulation — the closed loop and the reference
+//!   generator are one autonomous linear flow propagated with the matrix exponential,
+//!   zero crossings of `v` are located on the exact trajectory (event location, not
+//!   "the sample after");
+//! - [`sampled`]: the controller as a digital controller at `fs_hz` (ZOH or Tustin),
+//!   actuator ZOH, plant exact between samples — how it is deployed on the E712.
+//!
+//! [`reference`] holds the reference signals, [`metrics`] the step / error metrics,
+//! [`harmonics`] the steady-state Fourier analysis (for comparison with SIDF/HOSIDF),
+//! [`sweep`] runs many independent cases in parallel.
+
+pub mod harmonics;
+pub mod hybrid;
+pub mod metrics;
+pub mod reference;
+pub mod sampled;
+pub mod sweep;
+
+use std::ops::Range;
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::reset::ResetElement;
+use crate::statespace::StateSpace;
+
+pub use harmonics::{harmonics, Harmonic, SteadyStateHarmonics};
+pub use hybrid::{simulate_exact, ExactOptions};
+pub use metrics::Metrics;
+pub use reference::{Reference, SineComponent};
+pub use sampled::{simulate_sampled, Discretisation, InputOperator, SampledOptions, Saturation};
+pub use sweep::{grid, sweep, Case, CaseResult, Method};
+
+/// The reset control loop of SPEC §7: `e = r − y → pre → reset → post → plant → y`.
+///
+/// `reset = None` gives the purely linear loop `pre·post·plant` (the reset element is
+/// replaced by a unit gain). All blocks are SISO; `pre` maps the error to the reset
+/// input `v`, `post` maps the reset output to the actuator command `u` (V), `plant`
+/// maps `u` to the position `y` (µm in the paper).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResetLoop {
+    pub pre: StateSpace,
+    pub reset: Option<ResetElement>,
+    pub post: StateSpace,
+    pub plant: StateSpace,
+}
+
+/// A linear output of the closed loop: `value = c·x + d·r` (x: closed-loop state,
+/// r: reference value at the same instant).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutputMap {
+    pub c: RowDVector<f64>,
+    pub d: f64,
+}
+
+/// The closed loop of a [`ResetLoop`] as one state-space flow `ẋ = A x + B r`
+/// (between resets), with the signals `e, v, u, y` as [`OutputMap`]s and the reset map
+/// `x_R⁺ = A_ρ x_R` acting on the states `reset_states` (SPEC §7).
+///
+/// State order: pre, reset element, post, plant (as in [`StateSpace::series`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoop {
+    pub a: DMatrix<f64>,
+    pub b: DVector<f64>,
+    pub e: OutputMap,
+    pub v: OutputMap,
+    pub u: OutputMap,
+    pub y: OutputMap,
+    pub reset_states: Range<usize>,
+    /// `A_ρ` (square, `reset_states.len()`); empty for a linear loop.
+    pub a_rho: DMatrix<f64>,
+}
+
+/// How a simulation ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Outcome {
+    /// The whole horizon was simulated.
+    Completed,
+    /// A signal exceeded the divergence bound (or became non-finite) at `t_s` seconds;
+    /// the trajectory stops there.
+    Unstable { t_s: f64 },
+}
+
+/// A simulated trajectory on the output grid. Signals: reference `r`, error `e`,
+/// reset input `v`, actuator command `u` (V), output `y`; times in seconds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Trajectory {
+    pub t_s: Vec<f64>,
+    pub r: Vec<f64>,
+    pub e: Vec<f64>,
+    pub v: Vec<f64>,
+    pub u: Vec<f64>,
+    pub y: Vec<f64>,
+    /// The instants (s) at which the reset map was applied.
+    pub reset_times_s: Vec<f64>,
+    pub outcome: Outcome,
+}
+
+impl Trajectory {
+    pub(crate) fn with_capacity(n: usize) -> Self {
+        Self {
+            t_s: Vec::with_capacity(n),
+            r: Vec::with_capacity(n),
+            e: Vec::with_capacity(n),
+            v: Vec::with_capacity(n),
+            u: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            reset_times_s: Vec::new(),
+            outcome: Outcome::Completed,
+        }
+    }
+
+    pub(crate) fn push(&mut self, t: f64, r: f64, e: f64, v: f64, u: f64, y: f64) {
+        self.t_s.push(t);
+        self.r.push(r);
+        self.e.push(e);
+        self.v.push(v);
+        self.u.push(u);
+        self.y.push(y);
+    }
+}
+
+fn model_error(reason: impl Into<String>) -> Error {
+    Error::Model {
+        block: "reset loop".into(),
+        reason: reason.into(),
+    }
+}
+
+impl ResetLoop {
+    /// Builds and validates a loop (see [`ResetLoop::validate`]).
+    pub fn new(
+        pre: StateSpace,
+        reset: Option<ResetElement>,
+        post: StateSpace,
+        plant: StateSpace,
+    ) -> Result<Self> {
+        let l = Self {
+            pre,
+            reset,
+            post,
+            plant,
+        };
+        l.validate()?;
+        Ok(l)
+    }
+
+    /// Checks the reset element's dimensions and finiteness, and well-posedness of the
+    /// feedback: the loop's direct feedthrough `D = D_pre·D_R·D_post·D_plant` must satisfy
+    /// `1 + D ≠ 0` (otherwise `e = r − y` has no unique solution).
+    pub fn validate(&self) -> Result<()> {
+        if let Some(r) = &self.reset {
+            let n = r.a_r.nrows();
+            if r.a_r.ncols() != n || r.b_r.len() != n || r.c_r.len() != n {
+                return Err(model_error(format!(
+                    "reset element `{}`: dimension mismatch A_R {}x{}, B_R {}, C_R {}",
+                    r.name,
+                    r.a_r.nrows(),
+                    r.a_r.ncols(),
+                    r.b_r.len(),
+                    r.c_r.len()
+                )));
+            }
+            if r.a_rho.nrows() != n || r.a_rho.ncols() != n {
+                return Err(model_error(format!(
+                    "reset element `{}`: A_rho is {}x{}, expected {n}x{n}",
+                    r.name,
+                    r.a_rho.nrows(),
+                    r.a_rho.ncols()
+                )));
+            }
+            let finite = r
+                .a_r
+                .iter()
+                .chain(r.b_r.iter())
+                .chain(r.c_r.iter())
+                .chain(r.a_rho.iter())
+                .all(|x| x.is_finite())
+                && r.d_r.is_finite();
+            if !finite {
+                return Err(model_error(format!(
+                    "reset element `{}`: non-finite entry",
+                    r.name
+                )));
+            }
+        }
+        let d = self.pre.d * self.reset_base().d * self.post.d * self.plant.d;
+        if (1.0 + d).abs() < 1e-12 {
+            return Err(model_error(format!(
+                "ill-posed feedback: 1 + D = {} with loop feedthrough D = {d}",
+                1.0 + d
+            )));
+        }
+        Ok(())
+    }
+
+    /// The reset element's base-linear system (A_R, B_R, C_R, D_R), or a unit gain for a
+    /// linear loop.
+    pub fn reset_base(&self) -> StateSpace {
+        match &self.reset {
+            Some(r) => StateSpace {
+                a: r.a_r.clone(),
+                b: r.b_r.clone(),
+                c: r.c_r.clone(),
+                d: r.d_r,
+            },
+            None => StateSpace::gain(1.0),
+        }
+    }
+
+    /// The same loop with the plant output multiplied by `kappa` (𝒫 = κ·P, SPEC §1).
+    pub fn with_plant_gain(&self, kappa: f64) -> ResetLoop {
+        ResetLoop {
+            plant: self.plant.scaled(kappa),
+            ..self.clone()
+        }
+    }
+
+    /// The closed loop as one flow plus reset map (see [`ClosedLoop`]).
+    ///
+    /// With `L = pre·R·post·plant` (base-linear R) and `e = (r − C_L x)/(1 + D_L)`:
+    /// `A = A_L − B_L C_L/(1+D_L)`, `B = B_L/(1+D_L)`, and every block output
+    /// `z = C_z x + D_z e` becomes `(C_z − D_z C_L/(1+D_L)) x + D_z/(1+D_L) r`.
+    pub fn closed_loop(&self) -> Result<ClosedLoop> {
+        self.validate()?;
+        let k1 = self.pre.clone();
+        let k2 = k1.series(&self.reset_base());
+        let k3 = k2.series(&self.post);
+        let l = k3.series(&self.plant);
+        let n = l.order();
+        let den = 1.0 + l.d;
+        let c_e = -&l.c / den;
+        let d_e = 1.0 / den;
+        let pad = |c: &RowDVector<f64>| {
+            let mut p = RowDVector::zeros(n);
+            p.columns_mut(0, c.len()).copy_from(c);
+            p
+        };
+        let map = |c: RowDVector<f64>, d: f64| OutputMap {
+            c: &c + &c_e * d,
+            d: d * d_e,
+        };
+        let a = &l.a + &l.b * &c_e;
+        let b = &l.b * d_e;
+        let nr = self.reset.as_ref().map_or(0, |r| r.a_r.nrows());
+        let n1 = self.pre.order();
+        Ok(ClosedLoop {
+            a,
+            b,
+            e: OutputMap { c: c_e.clone(), d: d_e },
+            v: map(pad(&k1.c), k1.d),
+            u: map(pad(&k3.c), k3.d),
+            y: map(l.c.clone(), l.d),
+            reset_states: n1..n1 + nr,
+            a_rho: self
+                .reset
+                .as_ref()
+                .map_or(DMatrix::zeros(0, 0), |r| r.a_rho.clone()),
+        })
+    }
+}
+
+/// `sign(x)` as −1, 0 or +1 (0 only for an exact zero).
+pub(crate) fn sgn(x: f64) -> i8 {
+    if x > 0.0 {
+        1
+    } else if x < 0.0 {
+        -1
+    } else {
+        0
+    }
+}

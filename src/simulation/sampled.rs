@@ -1,0 +1,275 @@
+//! The reset controller as a sampled digital controller (SPEC §7: how it is deployed on
+//! the E712 module), with the plant simulated exactly between samples.
+//!
+//! At every sample `t_k = k/fs`:
+//! 1. the output is sampled, `y_k = C_P x_P(t_k) + D_P u_held` (ADC before DAC update:
+//!    `u_held` is the plant input of the interval just ended, so a plant with direct
+//!    feedthrough creates no algebraic loop);
+//! 2. `e_k = r(t_k) − y_k`; `v_k`, `w_k`, `u_k` through the discretised `pre`, reset
+//!    element and `post`;
+//! 3. `u_k` is saturated (optional), delayed by one sample (optional), passed through the
+//!    plant-input operator (optional) and held (ZOH) until `t_{k+1}`;
+//! 4. the plant advances by its ZOH discretisation, exact for a piecewise-constant input.
+//!
+//! Discrete blocks (pre, reset element, post) all use the form
+//! `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k`, whose state is
+//! the continuous state itself (approximately, for Tustin):
+//! - ZOH: `Φ = e^{AT}`, `Γ₀ = ∫₀ᵀ e^{Aτ}dτ B`, `Γ₁ = 0`;
+//! - Tustin (trapezoidal rule on `ẋ = Ax + B in`): `Φ = (I − AT'/2)⁻¹(I + AT'/2)`,
+//!   `Γ₀ = Γ₁ = (I − AT'/2)⁻¹ B T'/2`, with `T' = T` or, pre-warped at `f_p`,
+//!   `T' = 2 tan(ω_p T/2)/ω_p` (exact match of the response at `ω_p`).
+//!
+//! Discrete reset element: after its state update at sample `k`, if the sampled reset
+//! input `v_k` has the strict opposite sign of the last non-zero sample of `v`, the state
+//! is reset, `x_R,k ← A_ρ x_R,k`, before the output `w_k = C_R x_R,k + D_R v_k` is formed
+//! ("reset at the first sample after the crossing"; resetting the physical state, not a
+//! transformed one, keeps `A_ρ` meaningful).
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+
+use crate::error::{invalid, positive, Error, Result};
+use crate::statespace::StateSpace;
+
+use super::reference::Reference;
+use super::{sgn, Outcome, ResetLoop, Trajectory};
+
+/// How the controller blocks are discretised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Discretisation {
+    /// Zero-order hold on the block inputs.
+    Zoh,
+    /// Bilinear (Tustin), optionally pre-warped at `prewarp_hz` (< fs/2).
+    Tustin { prewarp_hz: Option<f64> },
+}
+
+/// Actuator saturation `[u_min, u_max]` in volts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Saturation {
+    pub u_min: f64,
+    pub u_max: f64,
+}
+
+impl Saturation {
+    /// The E712 amplifier range, −3 … 13.5 V.
+    pub const E712: Saturation = Saturation {
+        u_min: -3.0,
+        u_max: 13.5,
+    };
+}
+
+/// Options of [`simulate_sampled`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledOptions {
+    /// Controller sampling rate (Hz).
+    pub fs_hz: f64,
+    /// Horizon (s); samples `k = 0 … round(t_end_s · fs_hz)`.
+    pub t_end_s: f64,
+    pub discretisation: Discretisation,
+    /// One-sample computational delay of the actuator command (default off).
+    pub computational_delay: bool,
+    /// Actuator saturation (default none).
+    pub saturation: Option<Saturation>,
+    /// Divergence bound relative to the reference scale (default 1e6).
+    pub divergence_factor: f64,
+}
+
+impl SampledOptions {
+    /// Tustin without pre-warping, no delay, no saturation.
+    pub fn new(fs_hz: f64, t_end_s: f64) -> Self {
+        Self {
+            fs_hz,
+            t_end_s,
+            discretisation: Discretisation::Tustin { prewarp_hz: None },
+            computational_delay: false,
+            saturation: None,
+            divergence_factor: 1e6,
+        }
+    }
+}
+
+/// A memory operator on the plant input, e.g. a hysteresis model between the amplifier
+/// voltage and the stage's linear dynamics (SPEC §8). Applied once per sample to the
+/// held command. Only the sampled simulator supports it: there the plant input is
+/// piecewise constant, so a rate-independent operator's output is piecewise constant
+/// too and the plant stays exact between samples; in the exact simulator the input is a
+/// continuous signal inside a linear flow, which a nonlinear operator would break.
+pub trait InputOperator: Send {
+    /// The operator's output for the new input `u` (updates its memory).
+    fn apply(&mut self, u: f64) -> f64;
+    /// Back to the initial (virgin) state.
+    fn reset(&mut self);
+}
+
+/// `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k` (module doc).
+struct DiscreteBlock {
+    phi: DMatrix<f64>,
+    g0: DVector<f64>,
+    g1: DVector<f64>,
+    c: RowDVector<f64>,
+    d: f64,
+    x: DVector<f64>,
+    last_in: f64,
+    started: bool,
+}
+
+impl DiscreteBlock {
+    fn new(ss: &StateSpace, t: f64, disc: Discretisation, block: &str) -> Result<Self> {
+        let n = ss.order();
+        let (phi, g0, g1) = match disc {
+            Discretisation::Zoh => {
+                let (phi, g) = zoh(ss, t);
+                (phi, g, DVector::zeros(n))
+            }
+            Discretisation::Tustin { prewarp_hz } => {
+                let te = match prewarp_hz {
+                    None => t,
+                    Some(fp) => {
+                        let wp = 2.0 * std::f64::consts::PI * fp;
+                        2.0 * (wp * t / 2.0).tan() / wp
+                    }
+                };
+                let half = &ss.a * (te / 2.0);
+                let ima = DMatrix::identity(n, n) - &half;
+                let inv = ima.try_inverse().ok_or_else(|| Error::Model {
+                    block: block.into(),
+                    reason: "Tustin discretisation singular (pole at 2/T)".into(),
+                })?;
+                let phi = &inv * (DMatrix::identity(n, n) + &half);
+                let g = &inv * &ss.b * (te / 2.0);
+                (phi, g.clone(), g)
+            }
+        };
+        Ok(Self {
+            phi,
+            g0,
+            g1,
+            c: ss.c.clone(),
+            d: ss.d,
+            x: DVector::zeros(n),
+            last_in: 0.0,
+            started: false,
+        })
+    }
+
+    /// State update to sample k with input `input` (none at k = 0).
+    fn advance(&mut self, input: f64) {
+        if self.started {
+            self.x = &self.phi * &self.x + &self.g0 * self.last_in + &self.g1 * input;
+        }
+        self.started = true;
+        self.last_in = input;
+    }
+
+    fn output(&self, input: f64) -> f64 {
+        self.c.dot(&self.x.transpose()) + self.d * input
+    }
+}
+
+/// ZOH discretisation `(e^{AT}, ∫₀ᵀ e^{Aτ}dτ B)` via the exponential of `[[A, B], [0, 0]]T`.
+fn zoh(ss: &StateSpace, t: f64) -> (DMatrix<f64>, DVector<f64>) {
+    let n = ss.order();
+    let mut m = DMatrix::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&ss.a);
+    m.view_mut((0, n), (n, 1)).copy_from(&ss.b);
+    let e = (m * t).exp();
+    (
+        e.view((0, 0), (n, n)).into_owned(),
+        e.view((0, n), (n, 1)).column(0).into_owned(),
+    )
+}
+
+/// Sampled-data simulation of `system` (controller discretised, plant exact) driven by
+/// `reference`, from zero initial states. `operator`, if given, acts on the plant input
+/// ([`InputOperator`]); it is reset first. Recorded at the sampling instants; `u` is the
+/// (saturated) controller command at each sample, `reset_times_s` the samples at which
+/// the reset element was reset.
+pub fn simulate_sampled(
+    system: &ResetLoop,
+    reference: &Reference,
+    opts: &SampledOptions,
+    mut operator: Option<&mut dyn InputOperator>,
+) -> Result<Trajectory> {
+    system.validate()?;
+    reference.validate()?;
+    positive("fs_hz", opts.fs_hz)?;
+    positive("t_end_s", opts.t_end_s)?;
+    positive("divergence_factor", opts.divergence_factor)?;
+    if let Discretisation::Tustin {
+        prewarp_hz: Some(fp),
+    } = opts.discretisation
+    {
+        positive("prewarp_hz", fp)?;
+        if fp >= opts.fs_hz / 2.0 {
+            return Err(invalid(
+                "prewarp_hz",
+                format!("must be below the Nyquist frequency {} Hz, got {fp}", opts.fs_hz / 2.0),
+            ));
+        }
+    }
+    if let Some(s) = opts.saturation {
+        if !(s.u_min.is_finite() && s.u_max.is_finite() && s.u_min < s.u_max) {
+            return Err(invalid(
+                "saturation",
+                format!("need finite u_min < u_max, got [{}, {}]", s.u_min, s.u_max),
+            ));
+        }
+    }
+    let t = 1.0 / opts.fs_hz;
+    let mut pre = DiscreteBlock::new(&system.pre, t, opts.discretisation, "pre")?;
+    let mut rel = DiscreteBlock::new(&system.reset_base(), t, opts.discretisation, "reset")?;
+    let mut post = DiscreteBlock::new(&system.post, t, opts.discretisation, "post")?;
+    let (phi_p, gam_p) = zoh(&system.plant, t);
+    let a_rho = system.reset.as_ref().map(|r| r.a_rho.clone());
+    if let Some(op) = operator.as_deref_mut() {
+        op.reset();
+    }
+
+    let n = (opts.t_end_s * opts.fs_hz).round().max(1.0) as usize;
+    let bound = opts.divergence_factor * reference.scale();
+    let mut traj = Trajectory::with_capacity(n + 1);
+    let mut xp = DVector::zeros(system.plant.order());
+    let (mut u_held, mut u_pending) = (0.0, 0.0);
+    let mut sign_prev = 0i8;
+    for k in 0..=n {
+        let tk = k as f64 * t;
+        let y = system.plant.c.dot(&xp.transpose()) + system.plant.d * u_held;
+        let r = reference.value(tk);
+        let e = r - y;
+        pre.advance(e);
+        let v = pre.output(e);
+        rel.advance(v);
+        let sv = sgn(v);
+        if sv != 0 {
+            if sign_prev != 0 && sv != sign_prev {
+                if let Some(ar) = &a_rho {
+                    rel.x = ar * &rel.x;
+                    traj.reset_times_s.push(tk);
+                }
+            }
+            sign_prev = sv;
+        }
+        let w = rel.output(v);
+        post.advance(w);
+        let mut u = post.output(w);
+        if let Some(s) = opts.saturation {
+            u = u.clamp(s.u_min, s.u_max);
+        }
+        traj.push(tk, r, e, v, u, y);
+        let finite_state = xp.iter().all(|s| s.is_finite());
+        if !finite_state || [e, u, y].iter().any(|s| !s.is_finite() || s.abs() > bound) {
+            traj.outcome = Outcome::Unstable { t_s: tk };
+            break;
+        }
+        let command = if opts.computational_delay {
+            std::mem::replace(&mut u_pending, u)
+        } else {
+            u
+        };
+        u_held = match operator.as_deref_mut() {
+            Some(op) => op.apply(command),
+            None => command,
+        };
+        xp = &phi_p * &xp + &gam_p * u_held;
+    }
+    Ok(traj)
+}
