@@ -74,7 +74,10 @@ pub fn harmonics(
         return Err(invalid("periods / n_harmonics", "must be at least 1"));
     }
     if t.len() < 2 || t.len() != x.len() {
-        return Err(invalid("trajectory", "needs at least two samples of t and x"));
+        return Err(invalid(
+            "trajectory",
+            "needs at least two samples of t and x",
+        ));
     }
     let t_end = t[t.len() - 1];
     let tw = periods as f64 / f_hz;
@@ -82,7 +85,10 @@ pub fn harmonics(
     if t0 < t[0] {
         return Err(invalid(
             "periods",
-            format!("{periods} periods of {f_hz} Hz ({tw} s) exceed the record length {} s", t_end - t[0]),
+            format!(
+                "{periods} periods of {f_hz} Hz ({tw} s) exceed the record length {} s",
+                t_end - t[0]
+            ),
         ));
     }
     // Samples of the window, the first one interpolated at t0.
@@ -123,8 +129,10 @@ mod tests {
         let f = 123.0;
         let w = 2.0 * std::f64::consts::PI * f;
         let t: Vec<f64> = (0..=33333).map(|k| k as f64 * 0.7e-6).collect();
-        let x: Vec<f64> =
-            t.iter().map(|&t| 2.0 * (w * t + 0.3).sin() + 0.5 * (3.0 * w * t - 1.0).sin()).collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|&t| 2.0 * (w * t + 0.3).sin() + 0.5 * (3.0 * w * t - 1.0).sin())
+            .collect();
         let h = harmonics(&t, &x, f, 3, 2).unwrap();
         assert!((h[0] - Complex64::from_polar(2.0, 0.3)).norm() < 1e-5);
         assert!(h[1].norm() < 1e-5);

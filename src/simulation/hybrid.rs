@@ -142,6 +142,8 @@ struct Run<'a> {
     /// Sign of the last non-zero `v` (0 while `v` has been exactly 0 so far).
     sign_prev: i8,
     dwell: f64,
+    /// No crossing test before this absolute time (s).
+    dwell_until: f64,
     max_resets: usize,
     resets: Vec<f64>,
 }
@@ -210,9 +212,26 @@ impl Run<'_> {
         let (va, vb) = (Self::dot(&f.v, xa), Self::dot(&f.v, xb));
         let sb = sgn(vb);
         if sb != 0 && sb != self.sign_prev {
-            if sgn(va) != self.sign_prev {
-                // v is zero at the start (crossing on the boundary) or jumped there.
+            if sgn(va) == sb {
+                // v jumped to the other side at the segment start (a knot).
                 return Some(0.0);
+            }
+            if va == 0.0 {
+                // v starts exactly at 0 (a crossing on the boundary, or t = 0): the
+                // crossing is at 0 unless v first returns to the old side; bracket it on
+                // a uniform sub-grid.
+                let (mut lo, mut f_lo) = (0.0, 0.0);
+                for j in 1..=16 {
+                    let tj = len * j as f64 / 16.0;
+                    let vj = Self::dot(&f.v, &(f.exp(tj) * xa));
+                    if sgn(vj) == sb {
+                        return Some(self.solve(xa, lo, tj, f_lo, vj, &f.v, &f.v_dot));
+                    }
+                    if sgn(vj) == self.sign_prev {
+                        (lo, f_lo) = (tj, vj);
+                    }
+                }
+                return Some(self.solve(xa, lo, len, f_lo, vb, &f.v, &f.v_dot));
             }
             return Some(self.solve(xa, 0.0, len, va, vb, &f.v, &f.v_dot));
         }
@@ -238,6 +257,26 @@ impl Run<'_> {
         let mut first = true;
         while tau < len {
             let rem = len - tau;
+            if t0 + tau < self.dwell_until {
+                // Inside the dwell time after a reset: flow without crossing checks.
+                let to_dwell = self.dwell_until - (t0 + tau);
+                let skip = to_dwell.min(rem);
+                self.x = match (first && skip == len, phi) {
+                    (true, Some(p)) => p * &self.x,
+                    _ => f.exp(skip) * &self.x,
+                };
+                first = false;
+                tau += skip;
+                if to_dwell <= rem {
+                    self.dwell_until = f64::NEG_INFINITY;
+                    // v may have jumped at the reset (direct feedthrough): its side now.
+                    let vn = sgn(Self::dot(&f.v, &self.x));
+                    if vn != 0 {
+                        self.sign_prev = vn;
+                    }
+                }
+                continue;
+            }
             let x_end = match (first, phi) {
                 (true, Some(p)) => p * &self.x,
                 _ => f.exp(rem) * &self.x,
@@ -260,22 +299,18 @@ impl Run<'_> {
                     let r = f.reset.clone();
                     let xr = &f.jump * xc.rows(r.start, r.len());
                     xc.rows_mut(r.start, r.len()).copy_from(&xr);
-                    self.resets.push(t0 + tau + tc);
+                    let t_reset = t0 + tau + tc;
+                    self.resets.push(t_reset);
                     if self.resets.len() > self.max_resets {
                         return Err(Error::Numerics(format!(
-                            "more than {} resets by t = {} s (Zeno behaviour?)",
-                            self.max_resets,
-                            t0 + tau + tc
+                            "more than {} resets by t = {t_reset} s (Zeno behaviour?)",
+                            self.max_resets
                         )));
                     }
                     self.sign_prev = -self.sign_prev;
-                    let skip = self.dwell.min(rem - tc);
-                    self.x = if skip > 0.0 { f.exp(skip) * xc } else { xc };
-                    tau += tc + skip;
-                    let vn = sgn(Self::dot(&f.v, &self.x));
-                    if vn != 0 {
-                        self.sign_prev = vn;
-                    }
+                    self.dwell_until = t_reset + self.dwell;
+                    self.x = xc;
+                    tau += tc;
                 }
             }
         }
@@ -367,24 +402,27 @@ pub fn simulate_exact(
     let h = opts.dt_s / m as f64;
     let phi_h = flow.exp(h);
 
-    let mut x0 = DVector::zeros(nn);
-    x0.rows_mut(n, nz).copy_from(&g.z0);
     let set_generator = |x: &mut DVector<f64>, z: &DVector<f64>| {
         for k in 0..nz {
             x[flow.gen_start + k] = z[k] / flow.scale[flow.gen_start + k];
         }
     };
     let mut xb = DVector::zeros(nn);
-    set_generator(&mut xb, &x0.rows(n, nz).into_owned());
+    set_generator(&mut xb, &g.z0);
     let mut run = Run {
         flow: &flow,
         x: xb,
         sign_prev: 0,
         dwell,
+        dwell_until: f64::NEG_INFINITY,
         max_resets: opts.max_resets,
         resets: Vec::new(),
     };
-    run.sign_prev = sgn(Run::dot(&flow.v, &run.x));
+    // Starting exactly at v = 0, the side v is heading to counts as its sign.
+    run.sign_prev = match sgn(Run::dot(&flow.v, &run.x)) {
+        0 => sgn(Run::dot(&flow.v_dot, &run.x)),
+        s => s,
+    };
 
     let bound = opts.divergence_factor * reference.scale();
     let mut traj = Trajectory::with_capacity(n_out + 1);
@@ -392,7 +430,9 @@ pub fn simulate_exact(
         let d = |row: &RowDVector<f64>| Run::dot(row, x);
         let (ev, uv, yv) = (d(&flow.e), d(&flow.u), d(&flow.y));
         traj.push(t, d(&flow.r), ev, d(&flow.v), uv, yv);
-        [ev, uv, yv].iter().all(|s| s.is_finite() && s.abs() <= bound)
+        [ev, uv, yv]
+            .iter()
+            .all(|s| s.is_finite() && s.abs() <= bound)
             && x.iter().all(|s| s.is_finite())
     };
     record(&mut traj, 0.0, &run.x);

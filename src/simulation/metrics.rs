@@ -105,7 +105,13 @@ fn clip(t: &[f64], x: &[f64], t0: f64, t1: f64) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// First time the linear interpolant of `y/target` reaches `level`, searching from `from`.
-fn first_crossing(t: &[f64], y: &[f64], target: f64, level: f64, from: usize) -> Option<(f64, usize)> {
+fn first_crossing(
+    t: &[f64],
+    y: &[f64],
+    target: f64,
+    level: f64,
+    from: usize,
+) -> Option<(f64, usize)> {
     for i in from.max(1)..t.len() {
         let (a, b) = (y[i - 1] / target, y[i] / target);
         if a < level && b >= level {
@@ -124,7 +130,10 @@ pub fn rise_time(t: &[f64], y: &[f64], target: f64) -> Option<f64> {
 
 /// Percentage overshoot of `y` over `target`.
 pub fn overshoot_pct(y: &[f64], target: f64) -> Option<f64> {
-    let peak = y.iter().map(|v| v / target).fold(f64::NEG_INFINITY, f64::max);
+    let peak = y
+        .iter()
+        .map(|v| v / target)
+        .fold(f64::NEG_INFINITY, f64::max);
     peak.is_finite().then(|| (peak - 1.0) * 100.0)
 }
 

@@ -262,7 +262,10 @@ impl ResetLoop {
         Ok(ClosedLoop {
             a,
             b,
-            e: OutputMap { c: c_e.clone(), d: d_e },
+            e: OutputMap {
+                c: c_e.clone(),
+                d: d_e,
+            },
             v: map(pad(&k1.c), k1.d),
             u: map(pad(&k3.c), k3.d),
             y: map(l.c.clone(), l.d),

@@ -78,8 +78,7 @@ impl Reference {
                 .iter()
                 .map(|c| {
                     c.amplitude
-                        * (2.0 * std::f64::consts::PI * c.f_hz * t + c.phase_deg.to_radians())
-                            .sin()
+                        * (2.0 * std::f64::consts::PI * c.f_hz * t + c.phase_deg.to_radians()).sin()
                 })
                 .sum(),
             Reference::Table { t_s, r } => {
@@ -140,12 +139,13 @@ impl Reference {
                         0.0
                     }
                 };
-                let z0 = if t_s[0] >= 0.0 {
-                    DVector::from_vec(vec![r[0], 0.0])
+                // The segment active just after t = 0 (none before the first time).
+                let s0 = if t_s[0] > 0.0 {
+                    0.0
                 } else {
-                    let i = (t_s.partition_point(|&ti| ti <= 0.0) - 1).min(t_s.len() - 1);
-                    DVector::from_vec(vec![self.value(0.0), slope(i)])
+                    slope(t_s.partition_point(|&ti| ti <= 0.0) - 1)
                 };
+                let z0 = DVector::from_vec(vec![self.value(0.0), s0]);
                 let knots = (0..t_s.len())
                     .filter(|&i| t_s[i] > 0.0)
                     .map(|i| (t_s[i], DVector::from_vec(vec![r[i], slope(i)])))
@@ -293,7 +293,9 @@ mod tests {
     #[test]
     fn csv_errors_are_clear() {
         // Reference: the error cases named in the task (empty, NaN, non-monotonic).
-        let e = Reference::table_from_csv_str("", "x.csv").unwrap_err().to_string();
+        let e = Reference::table_from_csv_str("", "x.csv")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("x.csv") && e.contains("empty"), "{e}");
         let e = Reference::table_from_csv_str("t,r\n0,1\n1,NaN\n", "x.csv")
             .unwrap_err()
@@ -302,7 +304,10 @@ mod tests {
         let e = Reference::table_from_csv_str("0,1\n1,2\n1,3\n", "x.csv")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("line 3") && e.contains("strictly increasing"), "{e}");
+        assert!(
+            e.contains("line 3") && e.contains("strictly increasing"),
+            "{e}"
+        );
         let e = Reference::table_from_csv_str("0,1\n1,a\n", "x.csv")
             .unwrap_err()
             .to_string();
@@ -319,11 +324,30 @@ mod tests {
         let refs = [
             Reference::MultiSine {
                 components: vec![
-                    SineComponent { amplitude: 1.0, f_hz: 50.0, phase_deg: 30.0 },
-                    SineComponent { amplitude: 0.3, f_hz: 170.0, phase_deg: 0.0 },
+                    SineComponent {
+                        amplitude: 1.0,
+                        f_hz: 50.0,
+                        phase_deg: 30.0,
+                    },
+                    SineComponent {
+                        amplitude: 0.3,
+                        f_hz: 170.0,
+                        phase_deg: 0.0,
+                    },
                 ],
             },
-            Reference::Table { t_s: vec![1e-3, 2e-3, 4e-3], r: vec![1.0, -1.0, 0.5] },
+            Reference::Table {
+                t_s: vec![1e-3, 2e-3, 4e-3],
+                r: vec![1.0, -1.0, 0.5],
+            },
+            Reference::Table {
+                t_s: vec![0.0, 2e-3, 4e-3],
+                r: vec![1.0, -1.0, 0.5],
+            },
+            Reference::Table {
+                t_s: vec![-1e-3, 2e-3, 4e-3],
+                r: vec![1.0, -1.0, 0.5],
+            },
         ];
         for r in &refs {
             let g = r.generator();

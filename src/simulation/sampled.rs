@@ -109,7 +109,6 @@ struct DiscreteBlock {
     d: f64,
     x: DVector<f64>,
     last_in: f64,
-    started: bool,
 }
 
 impl DiscreteBlock {
@@ -147,16 +146,12 @@ impl DiscreteBlock {
             d: ss.d,
             x: DVector::zeros(n),
             last_in: 0.0,
-            started: false,
         })
     }
 
-    /// State update to sample k with input `input` (none at k = 0).
+    /// State update to sample k with input `input` (state and input are 0 before k = 0).
     fn advance(&mut self, input: f64) {
-        if self.started {
-            self.x = &self.phi * &self.x + &self.g0 * self.last_in + &self.g1 * input;
-        }
-        self.started = true;
+        self.x = &self.phi * &self.x + &self.g0 * self.last_in + &self.g1 * input;
         self.last_in = input;
     }
 
@@ -202,7 +197,10 @@ pub fn simulate_sampled(
         if fp >= opts.fs_hz / 2.0 {
             return Err(invalid(
                 "prewarp_hz",
-                format!("must be below the Nyquist frequency {} Hz, got {fp}", opts.fs_hz / 2.0),
+                format!(
+                    "must be below the Nyquist frequency {} Hz, got {fp}",
+                    opts.fs_hz / 2.0
+                ),
             ));
         }
     }
@@ -272,4 +270,33 @@ pub fn simulate_sampled(
         xp = &phi_p * &xp + &gam_p * u_held;
     }
     Ok(traj)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tustin_block_is_the_bilinear_difference_equation() {
+        // Reference: (s+2)/(s+3) with s = (2/T)(z−1)/(z+1), T = 0.1, gives
+        // y_k = (17/23) y_{k−1} + (22/23) u_k − (18/23) u_{k−1} (hand-derived).
+        let ss = StateSpace::new(
+            DMatrix::from_element(1, 1, -3.0),
+            DVector::from_element(1, 1.0),
+            RowDVector::from_element(1, -1.0),
+            1.0,
+        )
+        .unwrap();
+        let mut b =
+            DiscreteBlock::new(&ss, 0.1, Discretisation::Tustin { prewarp_hz: None }, "t").unwrap();
+        let (mut y_prev, mut u_prev) = (0.0, 0.0);
+        for k in 0..20 {
+            let u = (k as f64 * 0.7).cos();
+            b.advance(u);
+            let y = b.output(u);
+            let expect = 17.0 / 23.0 * y_prev + 22.0 / 23.0 * u - 18.0 / 23.0 * u_prev;
+            assert!((y - expect).abs() < 1e-12, "k={k}: {y} vs {expect}");
+            (y_prev, u_prev) = (y, u);
+        }
+    }
 }
