@@ -135,6 +135,34 @@ impl Flow {
     }
 }
 
+/// `out = a · x` with `a_t = aᵀ` (so that each output is a contiguous dot product):
+/// allocation-free and several times faster than nalgebra's generic product at n ≈ 10.
+fn matvec(a_t: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64>) {
+    let n = a_t.nrows();
+    let xs = x.as_slice();
+    for (oi, row) in out
+        .as_mut_slice()
+        .iter_mut()
+        .zip(a_t.as_slice().chunks_exact(n))
+    {
+        let mut acc = [0.0; 4];
+        let mut chunks = row.chunks_exact(4);
+        let mut xc = xs.chunks_exact(4);
+        for (r4, x4) in (&mut chunks).zip(&mut xc) {
+            for k in 0..4 {
+                acc[k] += r4[k] * x4[k];
+            }
+        }
+        let tail: f64 = chunks
+            .remainder()
+            .iter()
+            .zip(xc.remainder())
+            .map(|(a, b)| a * b)
+            .sum();
+        *oi = acc[0] + acc[1] + acc[2] + acc[3] + tail;
+    }
+}
+
 /// Mutable state of one run.
 struct Run<'a> {
     flow: &'a Flow,
@@ -146,11 +174,25 @@ struct Run<'a> {
     dwell_until: f64,
     max_resets: usize,
     resets: Vec<f64>,
+    /// Scratch state (avoids an allocation per step).
+    buf: DVector<f64>,
+    /// `(v, v̇)` at `x` when known.
+    v_now: Option<(f64, f64)>,
 }
 
 impl Run<'_> {
+    /// `(v, v̇)` at `x`.
+    fn v_and_rate(&self, x: &DVector<f64>) -> (f64, f64) {
+        (Self::dot(&self.flow.v, x), Self::dot(&self.flow.v_dot, x))
+    }
+
+    /// `row · x` without a temporary.
     fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
-        row.dot(&x.transpose())
+        row.as_slice()
+            .iter()
+            .zip(x.as_slice())
+            .map(|(a, b)| a * b)
+            .sum()
     }
 
     /// Root of `τ ↦ row·exp(Aτ)x0` in `[lo, hi]` (values `f_lo`, `f_hi` of opposite sign
@@ -204,12 +246,18 @@ impl Run<'_> {
     }
 
     /// First reset crossing of `v` in `(0, len]` on the flow from `xa` to `xb`, if any.
-    fn crossing(&self, xa: &DVector<f64>, xb: &DVector<f64>, len: f64) -> Option<f64> {
+    /// `(va, da)` are `(v, v̇)` at `xa`, `(vb, db)` at the end of the segment.
+    fn crossing(
+        &self,
+        xa: &DVector<f64>,
+        (va, da): (f64, f64),
+        (vb, db): (f64, f64),
+        len: f64,
+    ) -> Option<f64> {
         let f = self.flow;
         if self.sign_prev == 0 {
             return None;
         }
-        let (va, vb) = (Self::dot(&f.v, xa), Self::dot(&f.v, xb));
         let sb = sgn(vb);
         if sb != 0 && sb != self.sign_prev {
             if sgn(va) == sb {
@@ -237,7 +285,6 @@ impl Run<'_> {
         }
         if sb == self.sign_prev && sgn(va) == self.sign_prev {
             // Even number of crossings? v heads to zero at the start, away at the end.
-            let (da, db) = (Self::dot(&f.v_dot, xa), Self::dot(&f.v_dot, xb));
             if sgn(da) == -self.sign_prev && sgn(db) == self.sign_prev {
                 let te = self.solve(xa, 0.0, len, da, db, &f.v_dot, &f.v_ddot);
                 let ve = Self::dot(&f.v, &(f.exp(te) * xa));
@@ -250,8 +297,8 @@ impl Run<'_> {
     }
 
     /// Flows for `len` seconds from absolute time `t0`, applying every reset on the way.
-    /// `phi` is `exp(A·len)` when cached.
-    fn flow_for(&mut self, t0: f64, len: f64, phi: Option<&DMatrix<f64>>) -> Result<()> {
+    /// `phi_t` is `exp(A·len)ᵀ` when cached.
+    fn flow_for(&mut self, t0: f64, len: f64, phi_t: Option<&DMatrix<f64>>) -> Result<()> {
         let f = self.flow;
         let mut tau = 0.0;
         let mut first = true;
@@ -261,8 +308,9 @@ impl Run<'_> {
                 // Inside the dwell time after a reset: flow without crossing checks.
                 let to_dwell = self.dwell_until - (t0 + tau);
                 let skip = to_dwell.min(rem);
-                self.x = match (first && skip == len, phi) {
-                    (true, Some(p)) => p * &self.x,
+                self.v_now = None;
+                self.x = match (first && skip == len, phi_t) {
+                    (true, Some(p)) => p.tr_mul(&self.x),
                     _ => f.exp(skip) * &self.x,
                 };
                 first = false;
@@ -277,20 +325,26 @@ impl Run<'_> {
                 }
                 continue;
             }
-            let x_end = match (first, phi) {
-                (true, Some(p)) => p * &self.x,
-                _ => f.exp(rem) * &self.x,
+            let mut x_end = std::mem::take(&mut self.buf);
+            match (first, phi_t) {
+                (true, Some(p)) => matvec(p, &self.x, &mut x_end),
+                _ => f.exp(rem).mul_to(&self.x, &mut x_end),
             };
             first = false;
-            match self.crossing(&self.x, &x_end, rem) {
+            let at_start = self.v_now.unwrap_or_else(|| self.v_and_rate(&self.x));
+            let at_end = self.v_and_rate(&x_end);
+            let hit = self.crossing(&self.x, at_start, at_end, rem);
+            match hit {
                 None => {
-                    self.x = x_end;
+                    self.buf = std::mem::replace(&mut self.x, x_end);
+                    self.v_now = Some(at_end);
                     if self.sign_prev == 0 {
                         self.sign_prev = sgn(Self::dot(&f.v, &self.x));
                     }
                     return Ok(());
                 }
                 Some(tc) => {
+                    self.buf = x_end;
                     let mut xc = if tc > 0.0 {
                         f.exp(tc) * &self.x
                     } else {
@@ -310,6 +364,7 @@ impl Run<'_> {
                     self.sign_prev = -self.sign_prev;
                     self.dwell_until = t_reset + self.dwell;
                     self.x = xc;
+                    self.v_now = None;
                     tau += tc;
                 }
             }
@@ -400,7 +455,7 @@ pub fn simulate_exact(
         .unwrap_or(if rho > 0.0 { 0.2 / rho } else { opts.dt_s });
     let m = (opts.dt_s / h_max).ceil().max(1.0) as usize;
     let h = opts.dt_s / m as f64;
-    let phi_h = flow.exp(h);
+    let phi_h_t = flow.exp(h).transpose();
 
     let set_generator = |x: &mut DVector<f64>, z: &DVector<f64>| {
         for k in 0..nz {
@@ -417,6 +472,8 @@ pub fn simulate_exact(
         dwell_until: f64::NEG_INFINITY,
         max_resets: opts.max_resets,
         resets: Vec::new(),
+        buf: DVector::zeros(nn),
+        v_now: None,
     };
     // Starting exactly at v = 0, the side v is heading to counts as its sign.
     run.sign_prev = match sgn(Run::dot(&flow.v, &run.x)) {
@@ -426,13 +483,21 @@ pub fn simulate_exact(
 
     let bound = opts.divergence_factor * reference.scale();
     let mut traj = Trajectory::with_capacity(n_out + 1);
-    let record = |traj: &mut Trajectory, t: f64, x: &DVector<f64>| -> bool {
-        let d = |row: &RowDVector<f64>| Run::dot(row, x);
-        let (ev, uv, yv) = (d(&flow.e), d(&flow.u), d(&flow.y));
-        traj.push(t, d(&flow.r), ev, d(&flow.v), uv, yv);
-        [ev, uv, yv]
-            .iter()
-            .all(|s| s.is_finite() && s.abs() <= bound)
+    // Rows r, e, v, u, y stacked (transposed for `matvec`).
+    let outputs_t = DMatrix::from_rows(&[
+        flow.r.clone(),
+        flow.e.clone(),
+        flow.v.clone(),
+        flow.u.clone(),
+        flow.y.clone(),
+    ])
+    .transpose();
+    let mut sig = DVector::zeros(5);
+    let mut record = |traj: &mut Trajectory, t: f64, x: &DVector<f64>| -> bool {
+        matvec(&outputs_t, x, &mut sig);
+        let (r, e, v, u, y) = (sig[0], sig[1], sig[2], sig[3], sig[4]);
+        traj.push(t, r, e, v, u, y);
+        [e, u, y].iter().all(|s| s.is_finite() && s.abs() <= bound)
             && x.iter().all(|s| s.is_finite())
     };
     record(&mut traj, 0.0, &run.x);
@@ -448,16 +513,17 @@ pub fn simulate_exact(
                 if tk > t {
                     let len = tk - t;
                     let cached = (len - h).abs() <= 1e-9 * h;
-                    run.flow_for(t, len, cached.then_some(&phi_h))?;
+                    run.flow_for(t, len, cached.then_some(&phi_h_t))?;
                     t = tk;
                 }
                 set_generator(&mut run.x, &knots[knot].1);
+                run.v_now = None;
                 knot += 1;
             }
             if t_next > t {
                 let len = t_next - t;
                 let cached = (len - h).abs() <= 1e-9 * h;
-                run.flow_for(t, len, cached.then_some(&phi_h))?;
+                run.flow_for(t, len, cached.then_some(&phi_h_t))?;
             }
             t = t_next;
         }

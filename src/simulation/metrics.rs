@@ -134,7 +134,7 @@ pub fn overshoot_pct(y: &[f64], target: f64) -> Option<f64> {
         .iter()
         .map(|v| v / target)
         .fold(f64::NEG_INFINITY, f64::max);
-    peak.is_finite().then(|| (peak - 1.0) * 100.0)
+    peak.is_finite().then_some((peak - 1.0) * 100.0)
 }
 
 /// Time of the last exit of `y` from the band `|y/target − 1| ≤ band` (interpolated);
