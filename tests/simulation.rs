@@ -627,3 +627,72 @@ fn multisine_and_operator_hook_run() {
     assert_eq!(a, b);
     assert_eq!(op.0, a.t_s.len());
 }
+
+#[test]
+fn fore_harmonics_match_sidf_and_hosidf() {
+    // Reference: the FORE's SIDF, paper eq. (16), and its third-order HOSIDF (SPEC §5,
+    // Saikumar et al. 2021 Thm 3.1, scalar case) — closed forms in ω, ωr, γ. The FORE
+    // output jumps at resets, which the piecewise-linear record resolves to O(dt): with
+    // 20000 samples a period the tolerance is 1e-4 of the amplitude (the jump is ~0.5 a).
+    use num_complex::Complex64;
+    let lp = open_loop_fore();
+    let wr = w(FR);
+    for f in [100.0, 324.0, 1000.0] {
+        let om = w(f);
+        let a = 1.0;
+        let tr = simulate_exact(
+            &lp,
+            &Reference::Sine { amplitude: a, f_hz: f },
+            &ExactOptions::new(24.0 / f, 1.0 / (f * 20000.0)),
+        )
+        .unwrap();
+        let h = resetshape::simulation::harmonics(&tr.t_s, &tr.u, f, 3, 4).unwrap();
+        let j = Complex64::new(0.0, 1.0);
+        let ex = (-PI * wr / om).exp();
+        let theta = 2.0 * om * om * (1.0 - GAMMA) * (1.0 + ex)
+            / (PI * (1.0 + GAMMA * ex) * (om * om + wr * wr));
+        let r1 = (1.0 + j * theta) / (j * om / wr + 1.0);
+        let lam = om * om + wr * wr;
+        let (delta, delta_r) = (1.0 + ex, 1.0 + GAMMA * ex);
+        let theta_d = -(2.0 * om * om / PI) * delta * (GAMMA * delta / (delta_r * lam) - 1.0 / lam);
+        let r3 = wr / (j * 3.0 * om + wr) * j * theta_d;
+        println!("f = {f} Hz: H1 {:.6} (SIDF {:.6}), H3 {:.6} (HOSIDF {:.6})", h[0], r1, h[2], r3);
+        assert!((h[0] - r1 * a).norm() < 1e-4 * a);
+        assert!((h[2] - r3 * a).norm() < 1e-4 * a);
+        assert!(h[1].norm() < 1e-6);
+    }
+}
+
+#[test]
+fn cglp_loop_first_harmonic_near_sidf_sensitivity() {
+    // Reference: the SIDF closed loop of paper eq. (17), 𝒮1 = 1/(1 + KP·R1·C_L·C·P) with
+    // R1 from eq. (16). 𝒮1 neglects the higher harmonics fed back through the loop, so it
+    // is an approximation of the simulated first harmonic; the paper (Fig. 4) finds
+    // |𝒮∞| ≈ |𝒮1|. Asserted: agreement within 2.5 % of |𝒮1| (printed for the record).
+    use num_complex::Complex64;
+    let lp = cglp_loop();
+    let wr = w(FR);
+    let j = Complex64::new(0.0, 1.0);
+    for f in [50.0, 150.0, 400.0] {
+        let om = w(f);
+        let tr = simulate_exact(
+            &lp,
+            &Reference::Sine { amplitude: 1.0, f_hz: f },
+            &ExactOptions::new(40e-3 + 10.0 / f, 1.0 / (f * 4000.0)),
+        )
+        .unwrap();
+        let h = resetshape::simulation::SteadyStateHarmonics::of(&tr, f, 5, 5).unwrap();
+        let ex = (-PI * wr / om).exp();
+        let theta = 2.0 * om * om * (1.0 - GAMMA) * (1.0 + ex)
+            / (PI * (1.0 + GAMMA * ex) * (om * om + wr * wr));
+        let r1 = (1.0 + j * theta) / (j * om / wr + 1.0);
+        let lin = lp.post.series(&lp.plant).response(om).unwrap() * KP_CGLP;
+        let s1 = 1.0 / (1.0 + r1 * lin);
+        let e1 = h.e[0].phasor();
+        println!(
+            "f = {f} Hz: simulated e1 = {:.4} (|{:.4}|), SIDF 𝒮1 = {:.4} (|{:.4}|), |e3| = {:.2e}, |e5| = {:.2e}",
+            e1, e1.norm(), s1, s1.norm(), h.e[2].amplitude, h.e[4].amplitude
+        );
+        assert!((e1 - s1).norm() < 0.025 * s1.norm());
+    }
+}

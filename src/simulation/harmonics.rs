@@ -5,6 +5,9 @@
 //! `Xₙ = (2j/T_w) ∫ x(t) e^{−jnωt} dt` over a window `T_w` of an integer number of
 //! periods ending at the last sample. The integral is exact for the piecewise-linear
 //! interpolant of the samples, so the window need not align with the sampling grid.
+//! A continuous signal (e, y with a strictly proper plant) is resolved to O(dt²); a signal
+//! that jumps at resets (the reset element's output, u with direct feedthrough) to O(dt),
+//! the jump being smeared over one sample interval.
 
 use num_complex::Complex64;
 use serde::Serialize;
