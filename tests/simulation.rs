@@ -642,7 +642,10 @@ fn fore_harmonics_match_sidf_and_hosidf() {
         let a = 1.0;
         let tr = simulate_exact(
             &lp,
-            &Reference::Sine { amplitude: a, f_hz: f },
+            &Reference::Sine {
+                amplitude: a,
+                f_hz: f,
+            },
             &ExactOptions::new(24.0 / f, 1.0 / (f * 20000.0)),
         )
         .unwrap();
@@ -656,7 +659,10 @@ fn fore_harmonics_match_sidf_and_hosidf() {
         let (delta, delta_r) = (1.0 + ex, 1.0 + GAMMA * ex);
         let theta_d = -(2.0 * om * om / PI) * delta * (GAMMA * delta / (delta_r * lam) - 1.0 / lam);
         let r3 = wr / (j * 3.0 * om + wr) * j * theta_d;
-        println!("f = {f} Hz: H1 {:.6} (SIDF {:.6}), H3 {:.6} (HOSIDF {:.6})", h[0], r1, h[2], r3);
+        println!(
+            "f = {f} Hz: H1 {:.6} (SIDF {:.6}), H3 {:.6} (HOSIDF {:.6})",
+            h[0], r1, h[2], r3
+        );
         assert!((h[0] - r1 * a).norm() < 1e-4 * a);
         assert!((h[2] - r3 * a).norm() < 1e-4 * a);
         assert!(h[1].norm() < 1e-6);
@@ -677,7 +683,10 @@ fn cglp_loop_first_harmonic_near_sidf_sensitivity() {
         let om = w(f);
         let tr = simulate_exact(
             &lp,
-            &Reference::Sine { amplitude: 1.0, f_hz: f },
+            &Reference::Sine {
+                amplitude: 1.0,
+                f_hz: f,
+            },
             &ExactOptions::new(40e-3 + 10.0 / f, 1.0 / (f * 4000.0)),
         )
         .unwrap();
@@ -695,4 +704,36 @@ fn cglp_loop_first_harmonic_near_sidf_sensitivity() {
         );
         assert!((e1 - s1).norm() < 0.025 * s1.norm());
     }
+}
+
+#[test]
+fn touching_zero_is_not_a_crossing() {
+    // Reference: the documented reset rule (strict sign change only). A tent reference
+    // that touches zero at a knot, r = |1 − t/1 ms| on [0, 1 ms] then rising, and a zero
+    // reference, give no reset; a tent dipping below zero gives exactly two.
+    let lp = open_loop_fore();
+    let o = ExactOptions::new(3e-3, 1e-5);
+    let touch = Reference::Table {
+        t_s: vec![0.0, 1e-3, 2e-3],
+        r: vec![1.0, 0.0, 1.0],
+    };
+    assert!(simulate_exact(&lp, &touch, &o)
+        .unwrap()
+        .reset_times_s
+        .is_empty());
+    let zero = Reference::Step { amplitude: 0.0 };
+    let tr = simulate_exact(&lp, &zero, &o).unwrap();
+    assert!(tr.reset_times_s.is_empty() && tr.u.iter().all(|u| *u == 0.0));
+    let dip = Reference::Table {
+        t_s: vec![0.0, 1e-3, 2e-3],
+        r: vec![1.0, -1.0, 1.0],
+    };
+    let tr = simulate_exact(&lp, &dip, &o).unwrap();
+    assert_eq!(tr.reset_times_s.len(), 2);
+    assert!(
+        (tr.reset_times_s[0] - 0.5e-3).abs() < 1e-12
+            && (tr.reset_times_s[1] - 1.5e-3).abs() < 1e-12
+    );
+    let s = simulate_sampled(&lp, &touch, &SampledOptions::new(100e3, 3e-3), None).unwrap();
+    assert!(s.reset_times_s.is_empty());
 }

@@ -21,8 +21,10 @@
 //!
 //! Anti-chattering rule. A reset happens only on a *strict* sign change of `v`: the sign
 //! of the last non-zero value of `v` is remembered, and a reset occurs when `v` takes the
-//! opposite non-zero sign. Touching zero (or staying exactly at 0) resets nothing; a
-//! crossing exactly on a step boundary (`v = 0` there) is reset once, at that boundary.
+//! opposite non-zero sign. "Zero" is the band `|v| ≤ zero_band` (default
+//! `1e-12 ·` reference scale), so that round-off at a tangency is not a crossing.
+//! Touching zero (or staying at 0) resets nothing; a crossing exactly on a step boundary
+//! (`v = 0` there) is reset once, at that boundary.
 //! After a reset the crossing test is suspended for a dwell time `ε`
 //! (default `1e-9 · t_end`), which excludes Zeno sequences of resets.
 //!
@@ -51,6 +53,10 @@ pub struct ExactOptions {
     pub divergence_factor: f64,
     /// Maximum number of resets before giving up with an error (default 10⁶).
     pub max_resets: usize,
+    /// `|v|` at or below this counts as zero for the reset rule (units of `v`);
+    /// default `1e-12 ·` [`Reference::scale`]. Keeps round-off at a tangency from
+    /// registering as a crossing.
+    pub zero_band: Option<f64>,
 }
 
 impl ExactOptions {
@@ -63,6 +69,7 @@ impl ExactOptions {
             min_dwell_s: None,
             divergence_factor: 1e6,
             max_resets: 1_000_000,
+            zero_band: None,
         }
     }
 }
@@ -170,6 +177,8 @@ struct Run<'a> {
     /// Sign of the last non-zero `v` (0 while `v` has been exactly 0 so far).
     sign_prev: i8,
     dwell: f64,
+    /// `|v|` at or below this counts as zero.
+    band: f64,
     /// No crossing test before this absolute time (s).
     dwell_until: f64,
     max_resets: usize,
@@ -181,6 +190,15 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
+    /// The side of zero `v` is on: 0 inside the zero band `|v| ≤ band`.
+    fn side(&self, v: f64) -> i8 {
+        if v.abs() <= self.band {
+            0
+        } else {
+            sgn(v)
+        }
+    }
+
     /// `(v, v̇)` at `x`.
     fn v_and_rate(&self, x: &DVector<f64>) -> (f64, f64) {
         (Self::dot(&self.flow.v, x), Self::dot(&self.flow.v_dot, x))
@@ -258,24 +276,24 @@ impl Run<'_> {
         if self.sign_prev == 0 {
             return None;
         }
-        let sb = sgn(vb);
+        let sb = self.side(vb);
         if sb != 0 && sb != self.sign_prev {
-            if sgn(va) == sb {
+            if self.side(va) == sb {
                 // v jumped to the other side at the segment start (a knot).
                 return Some(0.0);
             }
-            if va == 0.0 {
-                // v starts exactly at 0 (a crossing on the boundary, or t = 0): the
+            if self.side(va) == 0 {
+                // v starts at 0 (a crossing on the boundary, or t = 0): the
                 // crossing is at 0 unless v first returns to the old side; bracket it on
                 // a uniform sub-grid.
                 let (mut lo, mut f_lo) = (0.0, 0.0);
                 for j in 1..=16 {
                     let tj = len * j as f64 / 16.0;
                     let vj = Self::dot(&f.v, &(f.exp(tj) * xa));
-                    if sgn(vj) == sb {
+                    if self.side(vj) == sb {
                         return Some(self.solve(xa, lo, tj, f_lo, vj, &f.v, &f.v_dot));
                     }
-                    if sgn(vj) == self.sign_prev {
+                    if self.side(vj) == self.sign_prev {
                         (lo, f_lo) = (tj, vj);
                     }
                 }
@@ -283,12 +301,12 @@ impl Run<'_> {
             }
             return Some(self.solve(xa, 0.0, len, va, vb, &f.v, &f.v_dot));
         }
-        if sb == self.sign_prev && sgn(va) == self.sign_prev {
+        if sb == self.sign_prev && self.side(va) == self.sign_prev {
             // Even number of crossings? v heads to zero at the start, away at the end.
             if sgn(da) == -self.sign_prev && sgn(db) == self.sign_prev {
                 let te = self.solve(xa, 0.0, len, da, db, &f.v_dot, &f.v_ddot);
                 let ve = Self::dot(&f.v, &(f.exp(te) * xa));
-                if sgn(ve) == -self.sign_prev {
+                if self.side(ve) == -self.sign_prev {
                     return Some(self.solve(xa, 0.0, te, va, ve, &f.v, &f.v_dot));
                 }
             }
@@ -318,7 +336,7 @@ impl Run<'_> {
                 if to_dwell <= rem {
                     self.dwell_until = f64::NEG_INFINITY;
                     // v may have jumped at the reset (direct feedthrough): its side now.
-                    let vn = sgn(Self::dot(&f.v, &self.x));
+                    let vn = self.side(Self::dot(&f.v, &self.x));
                     if vn != 0 {
                         self.sign_prev = vn;
                     }
@@ -339,7 +357,7 @@ impl Run<'_> {
                     self.buf = std::mem::replace(&mut self.x, x_end);
                     self.v_now = Some(at_end);
                     if self.sign_prev == 0 {
-                        self.sign_prev = sgn(Self::dot(&f.v, &self.x));
+                        self.sign_prev = self.side(Self::dot(&f.v, &self.x));
                     }
                     return Ok(());
                 }
@@ -392,6 +410,10 @@ pub fn simulate_exact(
     let dwell = match opts.min_dwell_s {
         Some(d) => positive("min_dwell_s", d)?,
         None => 1e-9 * opts.t_end_s,
+    };
+    let band = match opts.zero_band {
+        Some(b) => crate::error::non_negative("zero_band", b)?,
+        None => 1e-12 * reference.scale(),
     };
     let cl = system.closed_loop()?;
     let g = reference.generator();
@@ -469,6 +491,7 @@ pub fn simulate_exact(
         x: xb,
         sign_prev: 0,
         dwell,
+        band,
         dwell_until: f64::NEG_INFINITY,
         max_resets: opts.max_resets,
         resets: Vec::new(),
@@ -476,7 +499,7 @@ pub fn simulate_exact(
         v_now: None,
     };
     // Starting exactly at v = 0, the side v is heading to counts as its sign.
-    run.sign_prev = match sgn(Run::dot(&flow.v, &run.x)) {
+    run.sign_prev = match run.side(Run::dot(&flow.v, &run.x)) {
         0 => sgn(Run::dot(&flow.v_dot, &run.x)),
         s => s,
     };

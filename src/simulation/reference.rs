@@ -318,6 +318,23 @@ mod tests {
     }
 
     #[test]
+    fn csv_from_path() {
+        // Reference: a file written here; a missing file is an I/O error naming the path.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("r.csv");
+        std::fs::write(&p, "# demo\n0,0\n0.001,1\n").unwrap();
+        assert_eq!(
+            Reference::table_from_csv(&p).unwrap(),
+            Reference::Table {
+                t_s: vec![0.0, 0.001],
+                r: vec![0.0, 1.0]
+            }
+        );
+        let e = Reference::table_from_csv(dir.path().join("none.csv")).unwrap_err();
+        assert!(e.to_string().contains("none.csv"), "{e}");
+    }
+
+    #[test]
     fn generator_reproduces_value() {
         // Reference: the closed-form `value` (sine, table interpolation) against the
         // generator flow exp(A t) z0 with knot re-initialisation.

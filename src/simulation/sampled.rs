@@ -20,7 +20,8 @@
 //!   `T' = 2 tan(ω_p T/2)/ω_p` (exact match of the response at `ω_p`).
 //!
 //! Discrete reset element: after its state update at sample `k`, if the sampled reset
-//! input `v_k` has the strict opposite sign of the last non-zero sample of `v`, the state
+//! input `v_k` has the strict opposite sign of the last non-zero sample of `v` (non-zero:
+//! outside the band `|v| ≤ zero_band`), the state
 //! is reset, `x_R,k ← A_ρ x_R,k`, before the output `w_k = C_R x_R,k + D_R v_k` is formed
 //! ("reset at the first sample after the crossing"; resetting the physical state, not a
 //! transformed one, keeps `A_ρ` meaningful).
@@ -71,6 +72,9 @@ pub struct SampledOptions {
     pub saturation: Option<Saturation>,
     /// Divergence bound relative to the reference scale (default 1e6).
     pub divergence_factor: f64,
+    /// `|v_k|` at or below this counts as zero for the reset rule (units of `v`);
+    /// default `1e-12 ·` [`Reference::scale`].
+    pub zero_band: Option<f64>,
 }
 
 impl SampledOptions {
@@ -83,6 +87,7 @@ impl SampledOptions {
             computational_delay: false,
             saturation: None,
             divergence_factor: 1e6,
+            zero_band: None,
         }
     }
 }
@@ -212,6 +217,10 @@ pub fn simulate_sampled(
             ));
         }
     }
+    let band = match opts.zero_band {
+        Some(b) => crate::error::non_negative("zero_band", b)?,
+        None => 1e-12 * reference.scale(),
+    };
     let t = 1.0 / opts.fs_hz;
     let mut pre = DiscreteBlock::new(&system.pre, t, opts.discretisation, "pre")?;
     let mut rel = DiscreteBlock::new(&system.reset_base(), t, opts.discretisation, "reset")?;
@@ -236,7 +245,7 @@ pub fn simulate_sampled(
         pre.advance(e);
         let v = pre.output(e);
         rel.advance(v);
-        let sv = sgn(v);
+        let sv = if v.abs() <= band { 0 } else { sgn(v) };
         if sv != 0 {
             if sign_prev != 0 && sv != sign_prev {
                 if let Some(ar) = &a_rho {
