@@ -36,7 +36,7 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use crate::error::{positive, Error, Result};
 
 use super::reference::Reference;
-use super::{sgn, Outcome, ResetLoop, Trajectory};
+use super::{matvec, sgn, Outcome, ResetLoop, Trajectory};
 
 /// Options of [`simulate_exact`]. Times in seconds.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,34 +139,6 @@ struct Flow {
 impl Flow {
     fn exp(&self, tau: f64) -> DMatrix<f64> {
         (&self.a * tau).exp()
-    }
-}
-
-/// `out = a · x` with `a_t = aᵀ` (so that each output is a contiguous dot product):
-/// allocation-free and several times faster than nalgebra's generic product at n ≈ 10.
-fn matvec(a_t: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64>) {
-    let n = a_t.nrows();
-    let xs = x.as_slice();
-    for (oi, row) in out
-        .as_mut_slice()
-        .iter_mut()
-        .zip(a_t.as_slice().chunks_exact(n))
-    {
-        let mut acc = [0.0; 4];
-        let mut chunks = row.chunks_exact(4);
-        let mut xc = xs.chunks_exact(4);
-        for (r4, x4) in (&mut chunks).zip(&mut xc) {
-            for k in 0..4 {
-                acc[k] += r4[k] * x4[k];
-            }
-        }
-        let tail: f64 = chunks
-            .remainder()
-            .iter()
-            .zip(xc.remainder())
-            .map(|(a, b)| a * b)
-            .sum();
-        *oi = acc[0] + acc[1] + acc[2] + acc[3] + tail;
     }
 }
 

@@ -32,7 +32,7 @@ use crate::error::{invalid, positive, Error, Result};
 use crate::statespace::StateSpace;
 
 use super::reference::Reference;
-use super::{sgn, Outcome, ResetLoop, Trajectory};
+use super::{matvec, sgn, Outcome, ResetLoop, Trajectory};
 
 /// How the controller blocks are discretised.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -107,12 +107,14 @@ pub trait InputOperator: Send {
 
 /// `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k` (module doc).
 struct DiscreteBlock {
-    phi: DMatrix<f64>,
+    /// `Φᵀ` (for [`matvec`]).
+    phi_t: DMatrix<f64>,
     g0: DVector<f64>,
     g1: DVector<f64>,
     c: RowDVector<f64>,
     d: f64,
     x: DVector<f64>,
+    scratch: DVector<f64>,
     last_in: f64,
 }
 
@@ -144,25 +146,37 @@ impl DiscreteBlock {
             }
         };
         Ok(Self {
-            phi,
+            phi_t: phi.transpose(),
             g0,
             g1,
             c: ss.c.clone(),
             d: ss.d,
             x: DVector::zeros(n),
+            scratch: DVector::zeros(n),
             last_in: 0.0,
         })
     }
 
     /// State update to sample k with input `input` (state and input are 0 before k = 0).
     fn advance(&mut self, input: f64) {
-        self.x = &self.phi * &self.x + &self.g0 * self.last_in + &self.g1 * input;
+        matvec(&self.phi_t, &self.x, &mut self.scratch);
+        self.scratch.axpy(self.last_in, &self.g0, 1.0);
+        self.scratch.axpy(input, &self.g1, 1.0);
+        std::mem::swap(&mut self.x, &mut self.scratch);
         self.last_in = input;
     }
 
     fn output(&self, input: f64) -> f64 {
-        self.c.dot(&self.x.transpose()) + self.d * input
+        dot(&self.c, &self.x) + self.d * input
     }
+}
+
+fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
+    row.as_slice()
+        .iter()
+        .zip(x.as_slice())
+        .map(|(a, b)| a * b)
+        .sum()
 }
 
 /// ZOH discretisation `(e^{AT}, ∫₀ᵀ e^{Aτ}dτ B)` via the exponential of `[[A, B], [0, 0]]T`.
@@ -226,6 +240,7 @@ pub fn simulate_sampled(
     let mut rel = DiscreteBlock::new(&system.reset_base(), t, opts.discretisation, "reset")?;
     let mut post = DiscreteBlock::new(&system.post, t, opts.discretisation, "post")?;
     let (phi_p, gam_p) = zoh(&system.plant, t);
+    let phi_p_t = phi_p.transpose();
     let a_rho = system.reset.as_ref().map(|r| r.a_rho.clone());
     if let Some(op) = operator.as_deref_mut() {
         op.reset();
@@ -235,11 +250,12 @@ pub fn simulate_sampled(
     let bound = opts.divergence_factor * reference.scale();
     let mut traj = Trajectory::with_capacity(n + 1);
     let mut xp = DVector::zeros(system.plant.order());
+    let mut xp_next = xp.clone();
     let (mut u_held, mut u_pending) = (0.0, 0.0);
     let mut sign_prev = 0i8;
     for k in 0..=n {
         let tk = k as f64 * t;
-        let y = system.plant.c.dot(&xp.transpose()) + system.plant.d * u_held;
+        let y = dot(&system.plant.c, &xp) + system.plant.d * u_held;
         let r = reference.value(tk);
         let e = r - y;
         pre.advance(e);
@@ -276,7 +292,9 @@ pub fn simulate_sampled(
             Some(op) => op.apply(command),
             None => command,
         };
-        xp = &phi_p * &xp + &gam_p * u_held;
+        matvec(&phi_p_t, &xp, &mut xp_next);
+        xp_next.axpy(u_held, &gam_p, 1.0);
+        std::mem::swap(&mut xp, &mut xp_next);
     }
     Ok(traj)
 }
