@@ -19,6 +19,10 @@
 //!   `Γ₀ = Γ₁ = (I − AT'/2)⁻¹ B T'/2`, with `T' = T` or, pre-warped at `f_p`,
 //!   `T' = 2 tan(ω_p T/2)/ω_p` (exact match of the response at `ω_p`).
 //!
+//! Each block is discretised on its own. For Tustin this equals discretising the whole
+//! chain (it is a substitution `s → (2/T')(z−1)/(z+1)`); for ZOH it does not (ZOH of a
+//! product is not the product of ZOHs) — ZOH here means a held input to every block.
+//!
 //! Discrete reset element: after its state update at sample `k`, if the sampled reset
 //! input `v_k` has the strict opposite sign of the last non-zero sample of `v` (non-zero:
 //! outside the band `|v| ≤ zero_band`), the state
