@@ -19,9 +19,9 @@
 //! - [`sampled`]: the controller as a digital controller at `fs_hz` (ZOH or Tustin),
 //!   actuator ZOH, plant exact between samples — how it is deployed on the E712.
 //!
-//! [`reference`] holds the reference signals, [`metrics`] the step / error metrics,
-//! [`harmonics`] the steady-state Fourier analysis (for comparison with SIDF/HOSIDF),
-//! [`sweep`] runs many independent cases in parallel.
+//! [`mod@reference`] holds the reference signals, [`metrics`] the step / error metrics,
+//! [`mod@harmonics`] the steady-state Fourier analysis (for comparison with SIDF/HOSIDF),
+//! [`mod@sweep`] runs many independent cases in parallel.
 
 pub mod harmonics;
 pub mod hybrid;
