@@ -22,6 +22,7 @@ pub mod report;
 pub mod reset;
 pub mod robust_design;
 pub mod root_finding;
+pub mod simulation;
 pub mod stability;
 pub mod statespace;
 pub mod transfer_function;

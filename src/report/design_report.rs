@@ -141,13 +141,13 @@ pub fn build(
     let mut ws = Workspace::default();
     let f = grid.f_hz();
     let db = |x: f64| 20.0 * x.log10();
-    let mut s_panel = Panel::new("|𝒮1| (dB)", Quantity::Decibel);
-    let mut t_panel = Panel::new("|𝒯1| (dB)", Quantity::Decibel);
+    let mut s_panel = Panel::new("|S1| (dB)", Quantity::Decibel);
+    let mut t_panel = Panel::new("|T1| (dB)", Quantity::Decibel);
     t_panel.hlines = vec![
         RefLine::new("+1 dB", 1.0, LineStyle::Dotted, 7),
         RefLine::new("−1 dB", -1.0, LineStyle::Dotted, 7),
     ];
-    let mut p_panel = Panel::new("CgLp |𝒮| (dB)", Quantity::Decibel);
+    let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
     let mut loops: Vec<(String, crate::block::Chain, f64, usize)> =
         vec![("robust linear".into(), shape.clone(), lin.kp, 0)];
     if let Some(c) = &r.cglp {
@@ -183,12 +183,12 @@ pub fn build(
             );
             if name == "CgLp" {
                 p_panel.series.push(
-                    Series::new(format!("|𝒮1|, κ = {kappa}"), f.clone(), s1)
+                    Series::new(format!("|S1|, κ = {kappa}"), f.clone(), s1)
                         .style(style)
                         .color(1),
                 );
                 p_panel.series.push(
-                    Series::new(format!("|𝒮∞|, κ = {kappa}"), f.clone(), sinf)
+                    Series::new(format!("|S∞|, κ = {kappa}"), f.clone(), sinf)
                         .style(style)
                         .color(4),
                 );
@@ -207,7 +207,7 @@ pub fn build(
         let mut ps = Figure::new(
             "pseudo-sensitivity",
             format!(
-                "CgLp: pseudo-sensitivity |𝒮∞| ({} harmonics) vs SIDF |𝒮1|",
+                "CgLp: pseudo-sensitivity |S∞| ({} harmonics) vs SIDF |S1|",
                 settings.max_harmonic
             ),
             "frequency (Hz)",
