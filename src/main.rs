@@ -254,7 +254,11 @@ fn run_design(
         let rep =
             resetshape::report::design_report::build(&cfg, &problem, &report, tuned.as_ref())?;
         let index = resetshape::report::html::write_report(&rep, dir)?;
-        println!("report: {}", index.display());
+        if json == Some("-") {
+            eprintln!("report: {}", index.display());
+        } else {
+            println!("report: {}", index.display());
+        }
     }
     if let Some(path) = json {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
