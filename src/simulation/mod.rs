@@ -37,6 +37,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::reset::ResetElement;
+use crate::block::Chain;
 use crate::statespace::StateSpace;
 
 pub use harmonics::{harmonics, Harmonic, SteadyStateHarmonics};
@@ -317,5 +318,29 @@ pub(crate) fn matvec(a_t: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64
             .map(|(a, b)| a * b)
             .sum();
         *oi = acc[0] + acc[1] + acc[2] + acc[3] + tail;
+    }
+}
+
+impl ResetLoop {
+    /// The loop `e → KP → controller → plant` realised from block chains (SPEC §7 order):
+    /// `pre` = KP · (controller blocks before the reset element), the reset element, `post`
+    /// = the controller blocks after it, `plant` = the plant chain (at κ = 1). A controller
+    /// without a reset element gives a linear loop (`pre` = KP · controller, `post` = 1).
+    pub fn from_chains(kp: f64, controller: &Chain, plant: &Chain) -> Result<Self> {
+        let plant = plant.realize()?;
+        match controller.split_at_reset()? {
+            Some((before, reset, after)) => Self::new(
+                before.realize()?.scaled(kp),
+                Some(reset.clone()),
+                after.realize()?,
+                plant,
+            ),
+            None => Self::new(
+                controller.realize()?.scaled(kp),
+                None,
+                StateSpace::gain(1.0),
+                plant,
+            ),
+        }
     }
 }
