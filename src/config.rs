@@ -34,6 +34,175 @@ pub struct Config {
     pub analysis: AnalysisSpec,
     #[serde(default)]
     pub cglp: Option<CglpSpec>,
+    #[serde(default)]
+    pub simulation: Option<SimulationSpec>,
+}
+
+/// The `[simulation]` section (SPEC §7). Every field has a default: 30 ms at a 1 µs output
+/// step, κ ∈ {1, 1.3, κ̄}, a unit step and a unit 100 Hz sine, the exact simulator.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    #[serde(default = "d_duration")]
+    pub duration_s: f64,
+    #[serde(default = "d_dt")]
+    pub dt_s: f64,
+    #[serde(default)]
+    pub kappas: Option<Vec<f64>>,
+    #[serde(default)]
+    pub references: Option<Vec<ReferenceSpec>>,
+    /// Sample rate of the digital controller; absent: the exact continuous simulator.
+    #[serde(default)]
+    pub fs_hz: Option<f64>,
+    /// `tustin` (default) or `zoh`.
+    #[serde(default)]
+    pub discretisation: Option<String>,
+    #[serde(default)]
+    pub prewarp_hz: Option<f64>,
+    #[serde(default)]
+    pub computational_delay: bool,
+    /// Clip the actuator to the E712 range −3 … 13.5 V.
+    #[serde(default)]
+    pub saturation_e712: bool,
+}
+
+fn d_duration() -> f64 {
+    0.03
+}
+fn d_dt() -> f64 {
+    1e-6
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self {
+            duration_s: d_duration(),
+            dt_s: d_dt(),
+            kappas: None,
+            references: None,
+            fs_hz: None,
+            discretisation: None,
+            prewarp_hz: None,
+            computational_delay: false,
+            saturation_e712: false,
+        }
+    }
+}
+
+/// One reference of `[simulation]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    Step {
+        amplitude: f64,
+    },
+    Sine {
+        amplitude: f64,
+        f_hz: f64,
+    },
+    /// A CSV with columns `t_s,r` (relative to the config's folder).
+    Csv {
+        path: PathBuf,
+    },
+}
+
+impl SimulationSpec {
+    /// Checks every field; `base_dir` resolves reference CSV paths.
+    pub fn validate(&self, base_dir: &Path) -> Result<()> {
+        positive("simulation.duration_s", self.duration_s)?;
+        positive("simulation.dt_s", self.dt_s)?;
+        if self.dt_s >= self.duration_s {
+            return Err(invalid(
+                "simulation.dt_s",
+                format!("must be below duration_s = {}", self.duration_s),
+            ));
+        }
+        if self.duration_s / self.dt_s > 5e7 {
+            return Err(invalid(
+                "simulation.dt_s",
+                "more than 5·10⁷ output samples per run; use a larger step",
+            ));
+        }
+        if let Some(k) = &self.kappas {
+            if k.is_empty() {
+                return Err(invalid("simulation.kappas", "must list at least one κ"));
+            }
+            for (i, &x) in k.iter().enumerate() {
+                positive(&format!("simulation.kappas[{i}]"), x)?;
+            }
+        }
+        if let Some(fs) = self.fs_hz {
+            positive("simulation.fs_hz", fs)?;
+        }
+        if let Some(p) = self.prewarp_hz {
+            positive("simulation.prewarp_hz", p)?;
+        }
+        self.discretisation()?;
+        self.references_in(base_dir)?;
+        Ok(())
+    }
+
+    pub fn discretisation(&self) -> Result<crate::simulation::sampled::Discretisation> {
+        use crate::simulation::sampled::Discretisation;
+        match self.discretisation.as_deref() {
+            None | Some("tustin") => Ok(Discretisation::Tustin {
+                prewarp_hz: self.prewarp_hz,
+            }),
+            Some("zoh") => Ok(Discretisation::Zoh),
+            Some(o) => Err(invalid(
+                "simulation.discretisation",
+                format!("`{o}`: use \"tustin\" or \"zoh\""),
+            )),
+        }
+    }
+
+    pub fn kappas(&self, problem: &Problem) -> Vec<f64> {
+        self.kappas
+            .clone()
+            .unwrap_or_else(|| vec![1.0, 1.3, problem.requirements.kappa_max])
+    }
+
+    pub fn references(
+        &self,
+        problem: &Problem,
+    ) -> Result<Vec<crate::simulation::reference::Reference>> {
+        self.references_in(&problem.base_dir)
+    }
+
+    fn references_in(
+        &self,
+        base_dir: &Path,
+    ) -> Result<Vec<crate::simulation::reference::Reference>> {
+        use crate::simulation::reference::Reference;
+        let specs = self.references.clone().unwrap_or_else(|| {
+            vec![
+                ReferenceSpec::Step { amplitude: 1.0 },
+                ReferenceSpec::Sine {
+                    amplitude: 1.0,
+                    f_hz: 100.0,
+                },
+            ]
+        });
+        specs
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let r = match s {
+                    ReferenceSpec::Step { amplitude } => Reference::Step {
+                        amplitude: *amplitude,
+                    },
+                    ReferenceSpec::Sine { amplitude, f_hz } => Reference::Sine {
+                        amplitude: *amplitude,
+                        f_hz: *f_hz,
+                    },
+                    ReferenceSpec::Csv { path } => Reference::table_from_csv(base_dir.join(path))?,
+                };
+                r.validate()
+                    .map_err(|e| e.within(&format!("simulation.references[{i}]")))?;
+                Ok(r)
+            })
+            .collect()
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -281,6 +450,10 @@ pub struct Problem {
     pub requirements: Requirements,
     pub analysis: Analysis,
     pub cglp: Option<CglpRequest>,
+    /// The `[simulation]` section (defaults when absent).
+    pub simulation: SimulationSpec,
+    /// Folder that relative paths of the config refer to.
+    pub base_dir: PathBuf,
 }
 
 impl Problem {
@@ -344,12 +517,16 @@ impl Config {
         let a = &self.analysis;
         let analysis = Analysis::new(a.f_min_hz, a.f_max_hz, a.points, a.kappa_points)?;
         let cglp = self.cglp.as_ref().map(CglpSpec::request).transpose()?;
+        let simulation = self.simulation.clone().unwrap_or_default();
+        simulation.validate(base_dir)?;
         Ok(Problem {
             plant,
             linear: Chain::new(linear),
             requirements,
             analysis,
             cglp,
+            simulation,
+            base_dir: base_dir.to_path_buf(),
         })
     }
 }

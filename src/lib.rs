@@ -25,6 +25,7 @@ pub mod root_finding;
 pub mod simulation;
 pub mod stability;
 pub mod statespace;
+pub mod time_response;
 pub mod transfer_function;
 pub mod tuning;
 

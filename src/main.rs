@@ -84,6 +84,20 @@ enum Command {
         #[arg(long, default_value_t = 256)]
         samples_per_period: usize,
     },
+    /// Time-domain comparison (SPEC §7): robust linear, CgLp and non-robust linear loops over
+    /// κ and the references of `[simulation]` (default: unit step and 100 Hz sine,
+    /// κ ∈ {1, 1.3, κ̄}, exact event-located simulation).
+    Simulate {
+        config: Option<PathBuf>,
+        #[arg(long, value_name = "PATH|-")]
+        json: Option<String>,
+        /// Write the traces (t_s, r, y, e, u) of every case as CSV files into DIR.
+        #[arg(long, value_name = "DIR")]
+        csv: Option<PathBuf>,
+        /// Override `[simulation] fs_hz`: run the sampled digital controller at this rate.
+        #[arg(long)]
+        fs_hz: Option<f64>,
+    },
     /// Print a built-in configuration as TOML.
     Example {
         /// Name of the example: p621.
@@ -92,6 +106,12 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Die quietly on a closed pipe (`resetshape simulate | head`) instead of panicking.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::Design {
         config: None,
@@ -109,6 +129,12 @@ fn main() -> ExitCode {
             run_design(config.as_deref(), json.as_deref(), quiet, report.as_deref())
         }
         Command::Example { name } => run_example(&name),
+        Command::Simulate {
+            config,
+            json,
+            csv,
+            fs_hz,
+        } => run_simulate(config.as_deref(), json.as_deref(), csv.as_deref(), fs_hz),
         Command::Hosidf {
             fr_hz,
             gamma,
@@ -504,5 +530,92 @@ fn run_analyze(
         harmonics,
         samples_per_period
     );
+    Ok(())
+}
+
+fn run_simulate(
+    config: Option<&Path>,
+    json: Option<&str>,
+    csv: Option<&Path>,
+    fs_hz: Option<f64>,
+) -> Result<()> {
+    let (cfg, base) = load(config)?;
+    let mut problem = cfg.problem(&base)?;
+    if let Some(fs) = fs_hz {
+        problem.simulation.fs_hz = Some(fs);
+        problem.simulation.validate(&base)?;
+    }
+    let report = design(&problem, &ProgressBar::hidden())?;
+    let cmp = resetshape::time_response::compare(&problem, &report, &problem.simulation)?;
+    if let Some(dir) = csv {
+        std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+            path: dir.display().to_string(),
+            source,
+        })?;
+        for c in &cmp.cases {
+            let name: String = format!("{}_k{}_{}", c.controller, c.kappa, c.reference)
+                .chars()
+                .map(|ch| {
+                    if ch.is_ascii_alphanumeric() || ch == '.' || ch == '_' {
+                        ch
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let path = dir.join(format!("{name}.csv"));
+            write_output(
+                &path.display().to_string(),
+                &resetshape::time_response::trace_csv(&c.trajectory),
+            )?;
+        }
+    }
+    if let Some(path) = json {
+        write_output(
+            path,
+            &serde_json::to_string_pretty(&cmp).expect("serialises"),
+        )?;
+        if path == "-" {
+            return Ok(());
+        }
+    }
+    println!(
+        "Time-domain comparison ({} simulation{}, {} s)",
+        cmp.method,
+        cmp.fs_hz.map(|f| format!(" at {f} Hz")).unwrap_or_default(),
+        cmp.duration_s
+    );
+    println!(
+        "{:<17} {:>7} {:<22} {:>9} {:>9} {:>9} {:>10} {:>6}",
+        "controller", "κ", "reference", "OS %", "rise ms", "settle ms", "IAE", "resets"
+    );
+    let opt = |x: Option<f64>, k: f64| x.map(|v| format!("{:.3}", v * k)).unwrap_or("–".into());
+    for c in &cmp.cases {
+        println!(
+            "{:<17} {:>7.4} {:<22} {:>9} {:>9} {:>9} {:>10} {:>6}{}",
+            c.controller,
+            c.kappa,
+            c.reference,
+            opt(c.overshoot_pct, 1.0),
+            opt(c.rise_time_s, 1e3),
+            opt(c.settling_time_s, 1e3),
+            c.iae.map(|v| format!("{v:.3e}")).unwrap_or("–".into()),
+            c.resets,
+            match c.outcome {
+                resetshape::simulation::Outcome::Completed => String::new(),
+                resetshape::simulation::Outcome::Unstable { t_s } =>
+                    format!("  UNSTABLE at {t_s:.4} s"),
+            }
+        );
+        if let Some(d) = c.df_check {
+            println!(
+                "{:>49} DF check: |e1| vs |S1|·A {:+.2} %, peak |e| vs |S∞|·A {:+.2} % ({} periods)",
+                "",
+                100.0 * d.first_harmonic_rel_dev,
+                100.0 * d.peak_rel_dev,
+                d.periods
+            );
+        }
+    }
     Ok(())
 }

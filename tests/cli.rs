@@ -271,3 +271,52 @@ fn analyze_writes_the_four_csv_files() {
     assert!(ps.starts_with("controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs"));
     assert!(ps.contains("cglp,1.6165,"));
 }
+
+#[test]
+fn simulate_json_lists_the_three_controllers() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(&["simulate", "--json", "-", "--csv", "traces"], dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 3 * 3 * 2);
+    for c in cases {
+        for key in [
+            "controller",
+            "kappa",
+            "reference",
+            "overshoot_pct",
+            "rise_time_s",
+            "settling_time_s",
+            "iae",
+            "resets",
+        ] {
+            assert!(c.get(key).is_some(), "missing {key}");
+        }
+    }
+    let names: std::collections::BTreeSet<&str> = cases
+        .iter()
+        .map(|c| c["controller"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names.into_iter().collect::<Vec<_>>(),
+        ["cglp", "nonrobust_linear", "robust_linear"]
+    );
+    let traces = std::fs::read_dir(dir.path().join("traces"))
+        .unwrap()
+        .count();
+    assert_eq!(traces, 18);
+    // Bad [simulation] values are named.
+    rejects(
+        &p621_with(|s| s.replace("dt_s = 1e-6", "dt_s = -1e-6")),
+        "simulation.dt_s",
+    );
+    rejects(
+        &p621_with(|s| s.replace("f_hz = 100.0", "f_hz = 0.0")),
+        "simulation.references[1].reference.f_hz",
+    );
+}

@@ -344,7 +344,10 @@ impl Run<'_> {
                     let xr = &f.jump * xc.rows(r.start, r.len());
                     xc.rows_mut(r.start, r.len()).copy_from(&xr);
                     let t_reset = t0 + tau + tc;
-                    self.resets.push(t_reset);
+                    // A linear loop (no reset states) has crossings but no resets.
+                    if !r.is_empty() {
+                        self.resets.push(t_reset);
+                    }
                     if self.resets.len() > self.max_resets {
                         return Err(Error::Numerics(format!(
                             "more than {} resets by t = {t_reset} s (Zeno behaviour?)",

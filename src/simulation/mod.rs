@@ -35,9 +35,9 @@ use std::ops::Range;
 use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Serialize;
 
+use crate::block::Chain;
 use crate::error::{Error, Result};
 use crate::reset::ResetElement;
-use crate::block::Chain;
 use crate::statespace::StateSpace;
 
 pub use harmonics::{harmonics, Harmonic, SteadyStateHarmonics};

@@ -1,0 +1,238 @@
+//! The time-domain comparison of SPEC §7 (`resetshape simulate`): the robust linear loop,
+//! the CgLp and the non-robust linear loop, over a κ grid and a set of references, by the
+//! exact event-located simulator or the sampled digital controller. For sine references
+//! the steady state is compared with the describing-function predictions: the first
+//! harmonic of the error against `|𝒮1|·A`, and the peak error against `|𝒮∞|·A`.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::block::Chain;
+use crate::config::{Problem, SimulationSpec};
+use crate::design::DesignReport;
+use crate::error::{Error, Result};
+use crate::hosidf::Workspace;
+use crate::margins::rad_s;
+use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::simulation::hybrid::{simulate_exact, ExactOptions};
+use crate::simulation::metrics::Metrics;
+use crate::simulation::reference::Reference;
+use crate::simulation::sampled::{simulate_sampled, SampledOptions};
+use crate::simulation::{Outcome, ResetLoop, SteadyStateHarmonics, Trajectory};
+
+/// A controller of the comparison: name, controller chain (with its reset element) and KP.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    pub name: &'static str,
+    pub chain: Chain,
+    pub kp: f64,
+}
+
+/// The controllers a design report defines, in the order of SPEC §7.
+pub fn controllers(problem: &Problem, report: &DesignReport) -> Result<Vec<Controller>> {
+    let mut v = vec![Controller {
+        name: "robust_linear",
+        chain: problem.linear.clone(),
+        kp: report.linear.sweep.kp,
+    }];
+    if let Some(c) = &report.cglp {
+        v.push(Controller {
+            name: "cglp",
+            chain: c.params.chain()?.then(&problem.linear),
+            kp: c.sweep.kp,
+        });
+    }
+    if let Some(n) = &report.nonrobust_linear {
+        v.push(Controller {
+            name: "nonrobust_linear",
+            chain: problem.linear.clone(),
+            kp: n.kp,
+        });
+    }
+    Ok(v)
+}
+
+/// Describing-function check of one sine case.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DfCheck {
+    /// `|e1| / (|𝒮1| A) − 1` (simulated first harmonic against the SIDF prediction).
+    pub first_harmonic_rel_dev: f64,
+    /// `max|e| / (|𝒮∞| A) − 1` over the steady-state window.
+    pub peak_rel_dev: f64,
+    pub periods: usize,
+}
+
+/// One simulated case and its metrics.
+#[derive(Debug, Clone, Serialize)]
+pub struct Case {
+    pub controller: &'static str,
+    pub kappa: f64,
+    pub reference: String,
+    pub outcome: Outcome,
+    pub overshoot_pct: Option<f64>,
+    pub rise_time_s: Option<f64>,
+    pub settling_time_s: Option<f64>,
+    pub iae: Option<f64>,
+    pub ise: Option<f64>,
+    pub steady_state_error: Option<f64>,
+    pub peak_abs_u: Option<f64>,
+    pub resets: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub df_check: Option<DfCheck>,
+    #[serde(skip)]
+    pub trajectory: Trajectory,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// `exact` (event-located, continuous controller) or `sampled`.
+    pub method: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fs_hz: Option<f64>,
+    pub duration_s: f64,
+    pub cases: Vec<Case>,
+}
+
+fn label(r: &Reference) -> String {
+    match r {
+        Reference::Step { amplitude } => format!("step {amplitude}"),
+        Reference::Sine { amplitude, f_hz } => format!("sine {amplitude} @ {f_hz} Hz"),
+        Reference::MultiSine { components } => {
+            format!("multisine ({} components)", components.len())
+        }
+        Reference::Table { t_s, .. } => format!("table ({} samples)", t_s.len()),
+    }
+}
+
+fn df_check(
+    c: &Controller,
+    problem: &Problem,
+    kappa: f64,
+    amp: f64,
+    f_hz: f64,
+    traj: &Trajectory,
+    dur: f64,
+) -> Option<DfCheck> {
+    // Steady state: the last half of the run, whole periods only.
+    let periods = ((0.5 * dur * f_hz).floor() as usize).max(1);
+    if (periods as f64) / f_hz > dur {
+        return None;
+    }
+    let h = SteadyStateHarmonics::of(traj, f_hz, 1, periods).ok()?;
+    let chain = c.chain.then(&problem.plant);
+    let p = closed_loop(
+        &chain,
+        c.kp * kappa,
+        rad_s(f_hz),
+        &HarmonicSettings::default(),
+        &mut Workspace::default(),
+    )
+    .ok()?;
+    let t0 = traj.t_s[traj.t_s.len() - 1] - periods as f64 / f_hz;
+    let peak = traj
+        .t_s
+        .iter()
+        .zip(&traj.e)
+        .filter(|(t, _)| **t >= t0)
+        .fold(0.0f64, |m, (_, e)| m.max(e.abs()));
+    Some(DfCheck {
+        first_harmonic_rel_dev: h.e[0].amplitude / (p.s1.norm() * amp.abs()) - 1.0,
+        peak_rel_dev: peak / (p.sinf_abs * amp.abs()) - 1.0,
+        periods,
+    })
+}
+
+/// Runs every controller × κ × reference case of `spec`, in parallel.
+pub fn compare(
+    problem: &Problem,
+    report: &DesignReport,
+    spec: &SimulationSpec,
+) -> Result<Comparison> {
+    let ctrls = controllers(problem, report)?;
+    let refs = spec.references(problem)?;
+    let kappas = spec.kappas(problem);
+    let mut jobs = Vec::new();
+    for c in &ctrls {
+        let sys = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
+        for &k in &kappas {
+            for r in &refs {
+                jobs.push((c, sys.with_plant_gain(k), k, r));
+            }
+        }
+    }
+    let cases: Vec<Result<Case>> = jobs
+        .par_iter()
+        .map(|(c, sys, kappa, r)| {
+            let traj = match spec.fs_hz {
+                None => simulate_exact(sys, r, &ExactOptions::new(spec.duration_s, spec.dt_s))?,
+                Some(fs) => {
+                    let mut o = SampledOptions::new(fs, spec.duration_s);
+                    o.discretisation = spec.discretisation()?;
+                    o.computational_delay = spec.computational_delay;
+                    if spec.saturation_e712 {
+                        o.saturation = Some(crate::simulation::sampled::Saturation::E712);
+                    }
+                    simulate_sampled(sys, r, &o, None)?
+                }
+            };
+            let m: Option<Metrics> = Metrics::of(&traj, r, None).ok();
+            let df = match r {
+                Reference::Sine { amplitude, f_hz } if traj.outcome == Outcome::Completed => {
+                    df_check(
+                        c,
+                        problem,
+                        *kappa,
+                        *amplitude,
+                        *f_hz,
+                        &traj,
+                        spec.duration_s,
+                    )
+                }
+                _ => None,
+            };
+            Ok(Case {
+                controller: c.name,
+                kappa: *kappa,
+                reference: label(r),
+                outcome: traj.outcome,
+                overshoot_pct: m.as_ref().and_then(|m| m.overshoot_pct),
+                rise_time_s: m.as_ref().and_then(|m| m.rise_time_s),
+                settling_time_s: m.as_ref().and_then(|m| m.settling_time_s),
+                iae: m.as_ref().map(|m| m.iae),
+                ise: m.as_ref().map(|m| m.ise),
+                steady_state_error: m.as_ref().map(|m| m.steady_state_error),
+                peak_abs_u: m.as_ref().map(|m| m.peak_abs_u),
+                resets: traj.reset_times_s.len(),
+                df_check: df,
+                trajectory: traj,
+            })
+        })
+        .collect();
+    let cases = cases.into_iter().collect::<Result<Vec<_>>>()?;
+    if cases.is_empty() {
+        return Err(Error::Design("nothing to simulate".into()));
+    }
+    Ok(Comparison {
+        method: if spec.fs_hz.is_some() {
+            "sampled"
+        } else {
+            "exact"
+        },
+        fs_hz: spec.fs_hz,
+        duration_s: spec.duration_s,
+        cases,
+    })
+}
+
+/// The traces of a case as CSV: `t_s,r,y,e,u`.
+pub fn trace_csv(traj: &Trajectory) -> String {
+    let mut s = String::from("t_s,r,y,e,u\n");
+    for i in 0..traj.t_s.len() {
+        s.push_str(&format!(
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
+            traj.t_s[i], traj.r[i], traj.y[i], traj.e[i], traj.u[i]
+        ));
+    }
+    s
+}

@@ -1,0 +1,114 @@
+//! The paper's time-domain claims (Section 5, SPEC §7) from the tool's own comparison.
+//! References: the paper's qualitative claims and SPEC §7's independently simulated
+//! numbers (CgLp overshoot 10.2 / 8.7 / 12.6 %, robust linear 11.5 / 9.3 / 12.4 %,
+//! non-robust 10.0 / 11.1 / 18.6 %).
+
+use indicatif::ProgressBar;
+use resetshape::config::{Config, ReferenceSpec, SimulationSpec};
+use resetshape::design::design;
+use resetshape::time_response::{compare, Case};
+use std::path::Path;
+
+fn run(spec: SimulationSpec) -> Vec<Case> {
+    let p = Config::p621().problem(Path::new(".")).unwrap();
+    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    compare(&p, &r, &spec).unwrap().cases
+}
+
+fn pick<'a>(cases: &'a [Case], ctrl: &str, kappa: f64, reference: &str) -> &'a Case {
+    cases
+        .iter()
+        .find(|c| {
+            c.controller == ctrl
+                && (c.kappa - kappa).abs() < 1e-9
+                && c.reference.starts_with(reference)
+        })
+        .unwrap()
+}
+
+#[test]
+fn step_and_sine_claims_of_the_paper_hold_over_a_kappa_grid() {
+    let kappas: Vec<f64> = (0..8)
+        .map(|i| 1.0 + 0.6165 * i as f64 / 7.0)
+        .chain([1.3])
+        .collect();
+    let cases = run(SimulationSpec {
+        duration_s: 0.03,
+        kappas: Some(kappas.clone()),
+        ..SimulationSpec::default()
+    });
+    let os = |ctrl: &str, k: f64| pick(&cases, ctrl, k, "step").overshoot_pct.unwrap();
+    let rise = |ctrl: &str, k: f64| pick(&cases, ctrl, k, "step").rise_time_s.unwrap();
+    // CgLp overshoot 10–13 % at the ends, ≤ 13.5 % on the grid; SPEC values to ±0.3 %.
+    for (k, spec) in [(1.0, 10.2), (1.3, 8.7), (1.6165, 12.6)] {
+        assert!(
+            (os("cglp", k) - spec).abs() < 0.3,
+            "κ {k}: {}",
+            os("cglp", k)
+        );
+    }
+    assert!(
+        (10.0..=13.0).contains(&os("cglp", 1.0)) && (10.0..=13.0).contains(&os("cglp", 1.6165))
+    );
+    let range = |ctrl: &str| {
+        let v: Vec<f64> = kappas.iter().map(|&k| os(ctrl, k)).collect();
+        (
+            v.iter().cloned().fold(f64::INFINITY, f64::min),
+            v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        )
+    };
+    let (cmin, cmax) = range("cglp");
+    let (nmin, nmax) = range("nonrobust_linear");
+    assert!(cmax <= 13.5, "CgLp overshoot up to {cmax}");
+    // Non-robust linear: wider overshoot range (paper: 10–18 %).
+    assert!(
+        nmax - nmin > cmax - cmin,
+        "non-robust {nmin}–{nmax} vs CgLp {cmin}–{cmax}"
+    );
+    assert!((os("nonrobust_linear", 1.6165) - 18.6).abs() < 0.3);
+    for &k in &kappas {
+        assert!(rise("cglp", k) < rise("robust_linear", k), "rise at κ {k}");
+    }
+    // Sine: CgLp IAE below the robust linear loop's at every κ.
+    for &k in &kappas {
+        let (c, l) = (
+            pick(&cases, "cglp", k, "sine").iae.unwrap(),
+            pick(&cases, "robust_linear", k, "sine").iae.unwrap(),
+        );
+        assert!(c < l, "sine IAE at κ {k}: CgLp {c} vs linear {l}");
+    }
+}
+
+#[test]
+fn sampled_controller_converges_to_the_exact_simulation() {
+    let spec = |fs: Option<f64>| SimulationSpec {
+        duration_s: 0.02,
+        kappas: Some(vec![1.0, 1.6165]),
+        references: Some(vec![ReferenceSpec::Step { amplitude: 1.0 }]),
+        fs_hz: fs,
+        ..SimulationSpec::default()
+    };
+    let exact = run(spec(None));
+    let fast = run(spec(Some(1e6)));
+    let slow = run(spec(Some(5e4)));
+    for k in [1.0, 1.6165] {
+        let (e, f, s) = (
+            pick(&exact, "cglp", k, "step"),
+            pick(&fast, "cglp", k, "step"),
+            pick(&slow, "cglp", k, "step"),
+        );
+        // At 1 MHz: rise and settling within 1 %, overshoot within 0.15 points (1.2 %).
+        assert!((f.rise_time_s.unwrap() / e.rise_time_s.unwrap() - 1.0).abs() < 0.01);
+        assert!((f.settling_time_s.unwrap() / e.settling_time_s.unwrap() - 1.0).abs() < 0.01);
+        assert!((f.overshoot_pct.unwrap() - e.overshoot_pct.unwrap()).abs() < 0.15);
+        eprintln!(
+            "κ {k}: overshoot exact {:.3} %, 1 MHz {:.3} %, 50 kHz {:.3} %; resets {} / {} / {}",
+            e.overshoot_pct.unwrap(),
+            f.overshoot_pct.unwrap(),
+            s.overshoot_pct.unwrap(),
+            e.resets,
+            f.resets,
+            s.resets
+        );
+    }
+}
