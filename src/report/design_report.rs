@@ -39,7 +39,7 @@ pub fn build(
 
     // Table 1.
     let mut t1 = Table {
-        caption: "Table 1 — plant and requirements".into(),
+        caption: "plant and requirements (paper Table 1)".into(),
         header: vec!["parameter".into(), "value".into(), "unit".into()],
         rows: Vec::new(),
     };
@@ -87,7 +87,7 @@ pub fn build(
         designs.push(("non-robust linear, same fc(1)".into(), n, None));
     }
     let mut t2 = Table {
-        caption: "Table 2 — control parameters and outcomes (PM over the whole κ grid)".into(),
+        caption: "control parameters and outcomes, PM over the whole κ grid (paper Table 2)".into(),
         header: std::iter::once("".to_string())
             .chain(designs.iter().map(|d| d.0.clone()))
             .collect(),
@@ -241,6 +241,100 @@ pub fn build(
     rob.panels = vec![pm, fc];
     figures.push(rob);
 
+    // Time domain (SPEC §7, the paper's Fig. 6).
+    let cmp = crate::time_response::compare(problem, r, &problem.simulation)?;
+    let mut td = Table {
+        caption: format!(
+            "Time domain ({} simulation, {} s): step overshoot, 10–90 % rise time, sine IAE",
+            cmp.method, cmp.duration_s
+        ),
+        header: vec![
+            "controller".into(),
+            "κ".into(),
+            "reference".into(),
+            "overshoot (%)".into(),
+            "rise (ms)".into(),
+            "IAE".into(),
+            "resets".into(),
+        ],
+        rows: Vec::new(),
+    };
+    let opt = |x: Option<f64>, k: f64| x.map_or("–".to_string(), |v| format!("{:.3}", v * k));
+    let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
+    let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
+    let color_of = |name: &str| match name {
+        "robust_linear" => 0,
+        "cglp" => 1,
+        _ => 3,
+    };
+    let kappas = problem.simulation.kappas(problem);
+    for c in &cmp.cases {
+        td.rows.push(vec![
+            c.controller.to_string(),
+            format!("{}", c.kappa),
+            c.reference.clone(),
+            opt(c.overshoot_pct, 1.0),
+            opt(c.rise_time_s, 1e3),
+            c.iae.map_or("–".into(), |v| format!("{v:.3e}")),
+            c.resets.to_string(),
+        ]);
+        let style = match kappas.iter().position(|&k| (k - c.kappa).abs() < 1e-12) {
+            Some(0) => LineStyle::Solid,
+            Some(i) if i + 1 == kappas.len() => LineStyle::Dashed,
+            _ => LineStyle::Dotted,
+        };
+        let tr = &c.trajectory;
+        let stride = (tr.t_s.len() / 800).max(1);
+        let t_ms: Vec<f64> = tr.t_s.iter().step_by(stride).map(|t| t * 1e3).collect();
+        let label = format!(
+            "{}, κ = {} (IAE {})",
+            c.controller,
+            c.kappa,
+            c.iae.map_or("–".into(), |v| format!("{v:.2e}"))
+        );
+        if c.reference.starts_with("step") {
+            // The first 10 ms hold the transient; the CSV keeps what is plotted.
+            let n = tr.t_s.partition_point(|&t| t <= 0.01);
+            let stride = (n / 800).max(1);
+            let t_ms: Vec<f64> = tr.t_s[..n]
+                .iter()
+                .step_by(stride)
+                .map(|t| t * 1e3)
+                .collect();
+            let y: Vec<f64> = tr.y[..n].iter().step_by(stride).copied().collect();
+            step_panel.series.push(
+                Series::new(label, t_ms, y)
+                    .style(style)
+                    .color(color_of(c.controller)),
+            );
+        } else if c.reference.starts_with("sine") {
+            let e: Vec<f64> = tr.e.iter().step_by(stride).copied().collect();
+            sine_panel.series.push(
+                Series::new(label, t_ms, e)
+                    .style(style)
+                    .color(color_of(c.controller)),
+            );
+        }
+    }
+    for (id, title, panel) in [
+        (
+            "step-response",
+            "Step responses over κ (solid κ = 1, dashed κ̄)",
+            step_panel,
+        ),
+        (
+            "sine-error",
+            "Tracking error for the sine reference over κ",
+            sine_panel,
+        ),
+    ] {
+        if !panel.series.is_empty() {
+            let mut fig = Figure::new(id, title, "time (ms)", false);
+            fig.panels = vec![panel];
+            figures.push(fig);
+        }
+    }
+
     let mut notes = vec![
         "Phase margins are checked on a dense κ grid, not only at κ = 1 and κ̄. \
          The mean bandwidth f̄c is the mean of fc(κ) over [1, κ̄] (the paper's eq. 4 \
@@ -249,8 +343,9 @@ pub fn build(
     ];
     if let Some(c) = &r.complex_order {
         notes.push(format!(
-            "Theorem 1: the ideal complex-order element (best γ̃ = {:.3}, f̃r = {:.1} Hz) \
-             allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz.",
+            "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
+             (γ̃ = {:.3}, f̃r = {:.1} Hz) allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz. Without \
+             the CgLp's lead it shapes only the phase, so it is not an upper bound for a CgLp.",
             c.best.gamma, c.best.fr_hz, c.best.fc_hz.nominal, c.best.fc_hz.worst, c.best.fc_mean_hz
         ));
     }
@@ -266,7 +361,7 @@ pub fn build(
             Section {
                 heading: "Designs".into(),
                 paragraphs: notes,
-                tables: vec![t2],
+                tables: vec![t2, td],
                 figures,
             },
         ],

@@ -52,3 +52,49 @@ pub fn run_reference(script: &str, input: &serde_json::Value) -> Option<serde_js
     );
     Some(serde_json::from_slice(&out.stdout).expect("reference output is JSON"))
 }
+
+/// Headless Chromium, if installed; under CI its absence is a failure.
+pub fn chromium() -> Option<&'static str> {
+    let found = ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        });
+    if found.is_none() {
+        if std::env::var_os("CI").is_some() {
+            panic!("chromium is not installed (apt-get install -y chromium) and CI is set");
+        }
+        eprintln!("skipped: chromium not installed");
+    }
+    found
+}
+
+/// Screenshot of `page` (an HTML file) by headless Chromium into `png`.
+pub fn screenshot(browser: &str, page: &std::path::Path, png: &std::path::Path, size: (u32, u32)) {
+    let profile = png.with_extension("profile");
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--hide-scrollbars",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--screenshot={}", png.display()))
+        .arg(format!("--window-size={},{}", size.0, size.1))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("chromium runs");
+    assert!(
+        png.is_file(),
+        "no screenshot: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

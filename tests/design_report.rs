@@ -1,0 +1,96 @@
+//! The report of `resetshape design` (no arguments) as a user gets it: every figure and
+//! table present, SVGs valid XML with axis labels and legends, the CSV behind a figure
+//! equal to the JSON numbers, and a non-blank page in headless Chromium (screenshot kept
+//! in the target directory as `design-report-screenshot.png`).
+
+mod common;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+const FIGURES: [&str; 6] = [
+    "bode-open-loop",
+    "sensitivity",
+    "pseudo-sensitivity",
+    "robustness",
+    "step-response",
+    "sine-error",
+];
+
+#[test]
+fn default_design_writes_a_complete_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(["design", "--json", "out.json"])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = tmp.path().join("resetshape-report");
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    for id in FIGURES {
+        assert!(
+            html.contains(&format!(r#"id="fig-{id}""#)),
+            "figure {id} missing"
+        );
+        let svg = std::fs::read_to_string(dir.join(format!("{id}.svg"))).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{id}.svg: {e}"));
+        let text: String = doc.descendants().filter_map(|n| n.text()).collect();
+        assert!(
+            text.contains("(Hz)") || text.contains("(ms)") || text.contains('κ'),
+            "{id}: no x label"
+        );
+        assert!(dir.join(format!("{id}.png")).is_file() && dir.join(format!("{id}.csv")).is_file());
+    }
+    for t in ["tab-1", "tab-2", "tab-3"] {
+        assert!(html.contains(&format!(r#"id="{t}""#)), "table {t} missing");
+    }
+    // The robustness CSV re-reads to the JSON's phase margins (κ = 1 and κ̄).
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("out.json")).unwrap())
+            .unwrap();
+    let csv = std::fs::read_to_string(dir.join("robustness.csv")).unwrap();
+    let pm: Vec<(f64, f64)> = csv
+        .lines()
+        .filter(|l| l.starts_with("0,series,robust linear"))
+        .map(|l| {
+            let f: Vec<&str> = l.rsplitn(3, ',').collect();
+            (f[1].parse().unwrap(), f[0].parse().unwrap())
+        })
+        .collect();
+    let nominal = json["linear"]["pm_deg"]["nominal"].as_f64().unwrap();
+    let worst = json["linear"]["pm_deg"]["worst"].as_f64().unwrap();
+    assert_eq!(pm.first().unwrap().1, nominal);
+    assert_eq!(pm.last().unwrap().1, worst);
+
+    let Some(browser) = common::chromium() else {
+        return;
+    };
+    let shot = tmp.path().join("shot.png");
+    common::screenshot(browser, &dir.join("index.html"), &shot, (1280, 4000));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let bpp = info.line_size / info.width as usize;
+    let px = &buf[..info.buffer_size()];
+    let differing = px.chunks(bpp).filter(|p| p != &&px[..bpp]).count();
+    assert!(
+        differing > 50_000,
+        "page looks blank: {differing} pixels differ"
+    );
+    let keep = option_env!("CARGO_TARGET_TMPDIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"))
+        .join("design-report-screenshot.png");
+    std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
+    std::fs::copy(&shot, &keep).unwrap();
+    eprintln!(
+        "screenshot: {} ({differing} non-background pixels)",
+        keep.display()
+    );
+}
