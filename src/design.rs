@@ -17,7 +17,7 @@ use crate::complex_order::{theorem1_at, theorem1_best, ComplexOrderBound};
 use crate::config::{CglpRequest, Problem};
 use crate::error::Result;
 use crate::margins::{rad_s, SampledResponse};
-use crate::robust_design::{proposition1, sweep_kappa, KappaSweep, RobustDesign};
+use crate::robust_design::{proposition1, sweep_kappa, Ends, KappaSweep, RobustDesign};
 use crate::tuning::{tune, Method, Objective, Tuned, TuningSettings};
 
 /// A CgLp design and how its gain was chosen.
@@ -39,6 +39,56 @@ pub struct CglpDesign {
     pub evaluations: Option<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
+    /// What the CgLp's SIDF adds to the loop (phase lead, gain flatness).
+    pub sidf: Option<SidfSummary>,
+}
+
+/// The CgLp's SIDF `𝒞1 = R1·C_L` over the analysis grid: how much phase it leads and how
+/// flat its gain stays (SPEC §5: ideally a phase lead at unit gain).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SidfSummary {
+    pub max_phase_lead_deg: f64,
+    pub max_phase_lead_f_hz: f64,
+    /// Smallest and largest `20 log10 |𝒞1|` over the grid below `ff` (dB); above the lead
+    /// pole the gain rolls off by design.
+    pub gain_db_min: f64,
+    pub gain_db_max: f64,
+    /// The same at the cross-over band `[fc(1), fc(κ̄)]`.
+    pub phase_lead_at_fc_deg: Ends,
+}
+
+/// Phase lead and gain range of `cglp`'s SIDF on `grid`.
+pub fn sidf_summary(
+    cglp: &Cglp,
+    grid: &crate::margins::FrequencyGrid,
+    fc_hz: Ends,
+) -> Result<SidfSummary> {
+    let chain = cglp.chain()?;
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    let (mut gmin, mut gmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &w in &grid.omega {
+        let v = chain.response(w);
+        let lead = v.arg().to_degrees();
+        if lead > best.0 {
+            best = (lead, crate::margins::hz(w));
+        }
+        if w <= rad_s(cglp.ff_hz) {
+            let g = 20.0 * v.norm().log10();
+            gmin = gmin.min(g);
+            gmax = gmax.max(g);
+        }
+    }
+    let lead_at = |f: f64| chain.response(rad_s(f)).arg().to_degrees();
+    Ok(SidfSummary {
+        max_phase_lead_deg: best.0,
+        max_phase_lead_f_hz: best.1,
+        gain_db_min: gmin,
+        gain_db_max: gmax,
+        phase_lead_at_fc_deg: Ends {
+            nominal: lead_at(fc_hz.nominal),
+            worst: lead_at(fc_hz.worst),
+        },
+    })
 }
 
 impl CglpDesign {
@@ -52,6 +102,7 @@ impl CglpDesign {
             active_constraints: Some(t.active_constraints),
             evaluations: Some(t.evaluations),
             beta: t.beta,
+            sidf: None,
         }
     }
 
@@ -112,6 +163,7 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
                 active_constraints: None,
                 evaluations: None,
                 beta: None,
+                sidf: None,
             };
             (Some(d), None)
         }
@@ -132,6 +184,10 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
             (Some(CglpDesign::from_tuned(main)), paper)
         }
     };
+    let (mut cglp, mut cglp_paper_method) = (cglp, cglp_paper_method);
+    for c in [&mut cglp, &mut cglp_paper_method].into_iter().flatten() {
+        c.sidf = Some(sidf_summary(&c.params, &an.grid, c.sweep.fc_hz)?);
+    }
     let gamma_min = match &problem.cglp {
         Some(CglpRequest::Optimize(s)) => s.gamma_min,
         _ => 0.3,

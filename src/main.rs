@@ -376,6 +376,17 @@ fn print_report(r: &DesignReport) {
                 ),
                 &c.sweep,
             );
+            if let Some(sd) = &c.sidf {
+                println!(
+                    "  SIDF of the CgLp            lead ≤ {:.2}° (at {:.0} Hz), {:.2}° / {:.2}° at fc(1) / fc(κ̄); gain {:.2} … {:.2} dB below ff",
+                    sd.max_phase_lead_deg,
+                    sd.max_phase_lead_f_hz,
+                    sd.phase_lead_at_fc_deg.nominal,
+                    sd.phase_lead_at_fc_deg.worst,
+                    sd.gain_db_min,
+                    sd.gain_db_max
+                );
+            }
             if let (Some(a), Some(n)) = (&c.active_constraints, c.evaluations) {
                 println!(
                     "  active constraints         {}",

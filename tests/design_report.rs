@@ -8,7 +8,8 @@ mod common;
 use std::path::PathBuf;
 use std::process::Command;
 
-const FIGURES: [&str; 6] = [
+const FIGURES: [&str; 7] = [
+    "hosidf",
     "bode-open-loop",
     "sensitivity",
     "pseudo-sensitivity",

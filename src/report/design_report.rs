@@ -217,6 +217,55 @@ pub fn build(
         figures.push(ps);
     }
 
+    // HOSIDF validation (the paper's Fig. 5): open-loop harmonics 𝓛n(ω) = KP·κ·Hn(ω)·post(jnω)
+    // and the complementary pseudo-sensitivity.
+    if let Some(c) = &r.cglp {
+        let chain = c.chain(&shape)?;
+        if let Some((pre, reset, post)) = chain.split_at_reset()? {
+            let mut ln_panel = Panel::new("|𝓛n| (dB), κ = 1".replace('𝓛', "L"), Quantity::Decibel);
+            let mut tp = Panel::new("CgLp |T| (dB)", Quantity::Decibel);
+            for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
+                let mut v = Vec::new();
+                for &w in &grid.omega {
+                    let h = reset.hosidf(w, *n)?;
+                    v.push(db((c.sweep.kp
+                        * pre.response(w).norm()
+                        * (h * post.response(*n as f64 * w)).norm())
+                    .max(1e-300)));
+                }
+                ln_panel
+                    .series
+                    .push(Series::new(format!("n = {n}"), f.clone(), v).color(k));
+            }
+            for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
+                let (mut t1v, mut tinf) = (Vec::new(), Vec::new());
+                for &w in &grid.omega {
+                    let p = closed_loop(&chain, c.sweep.kp * kappa, w, &settings, &mut ws)?;
+                    t1v.push(db(p.t1.norm()));
+                    tinf.push(db(p.tinf_abs));
+                }
+                tp.series.push(
+                    Series::new(format!("|T1|, κ = {kappa}"), f.clone(), t1v)
+                        .style(style)
+                        .color(1),
+                );
+                tp.series.push(
+                    Series::new(format!("|T∞|, κ = {kappa}"), f.clone(), tinf)
+                        .style(style)
+                        .color(4),
+                );
+            }
+            let mut fig = Figure::new(
+                "hosidf",
+                "CgLp HOSIDF: open-loop harmonics and complementary pseudo-sensitivity",
+                "frequency (Hz)",
+                true,
+            );
+            fig.panels = vec![ln_panel, tp];
+            figures.push(fig);
+        }
+    }
+
     // Robustness over κ.
     let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
     pm.hlines = vec![
