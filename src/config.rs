@@ -232,6 +232,10 @@ pub struct CglpSpec {
     pub ff_min_hz: Option<f64>,
     pub method: Option<Method>,
     pub objective: Option<Objective>,
+    /// Optimize mode: `|𝓛3|/|𝓛1| ≤ this` (dB) below `nonlinearity_below_hz`.
+    pub max_h3_to_h1_db: Option<f64>,
+    /// Default: the candidate's own fc(κ̄).
+    pub nonlinearity_below_hz: Option<f64>,
 }
 
 /// What the `[cglp]` section asks for, validated.
@@ -262,6 +266,11 @@ impl CglpSpec {
                     ("ff_min_hz", self.ff_min_hz.is_some()),
                     ("method", self.method.is_some()),
                     ("objective", self.objective.is_some()),
+                    ("max_h3_to_h1_db", self.max_h3_to_h1_db.is_some()),
+                    (
+                        "nonlinearity_below_hz",
+                        self.nonlinearity_below_hz.is_some(),
+                    ),
                 ] {
                     only(n, g, "fixed")?;
                 }
@@ -292,14 +301,25 @@ impl CglpSpec {
                 ] {
                     only(n, g, "optimize")?;
                 }
-                Ok(CglpRequest::Optimize(TuningSettings::new(
+                let mut t = TuningSettings::new(
                     self.gamma_min.unwrap_or(0.3),
                     self.nu.unwrap_or(1.0 / 13.0),
                     self.ff_max_hz.unwrap_or(7000.0),
                     self.ff_min_hz,
                     self.method.unwrap_or(Method::Exact),
                     self.objective.unwrap_or(Objective::FcNominal),
-                )?))
+                )?;
+                match (self.max_h3_to_h1_db, self.nonlinearity_below_hz) {
+                    (Some(db), below) => t = t.with_nonlinearity_limit(db, below)?,
+                    (None, Some(_)) => {
+                        return Err(invalid(
+                            "cglp.nonlinearity_below_hz",
+                            "needs max_h3_to_h1_db (the limit it applies to)",
+                        ))
+                    }
+                    (None, None) => {}
+                }
+                Ok(CglpRequest::Optimize(t))
             }
         }
     }

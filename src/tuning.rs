@@ -26,7 +26,7 @@ use std::f64::consts::PI;
 use crate::block::Chain;
 use crate::cglp::Cglp;
 use crate::error::{invalid, positive, Error, Result};
-use crate::margins::{hz, FrequencyGrid, SampledResponse};
+use crate::margins::{hz, rad_s, FrequencyGrid, SampledResponse};
 use crate::pattern_search::compass;
 use crate::robust_design::{
     proposition1, proposition1_sampled, sweep_kappa, Analysis, KappaSweep, Requirements,
@@ -58,9 +58,54 @@ pub struct TuningSettings {
     pub ff_min_hz: f64,
     pub method: Method,
     pub objective: Objective,
+    /// Optional limit on the nonlinearity (see [`NonlinearityLimit`]).
+    pub nonlinearity: Option<NonlinearityLimit>,
+}
+
+/// Keeps the SIDF-based design valid: the third harmonic of the open loop stays below the
+/// first by `max_h3_to_h1_db` (a negative number of dB) at every frequency up to
+/// `below_hz` (default: the candidate's own `𝒻c(κ̄)`), i.e.
+/// `max_{f ≤ below} |𝓛3(jω)|/|𝓛1(jω)| ≤ 10^(max_h3_to_h1_db/20)` with
+/// `𝓛n = Hn(ω)·(blocks after the reset element)(jnω)` (KP and κ cancel in the ratio).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NonlinearityLimit {
+    pub max_h3_to_h1_db: f64,
+    pub below_hz: Option<f64>,
+}
+
+/// Largest `|𝓛3|/|𝓛1|` (dB) of a chain with a reset element on `omega` up to `omega_max`.
+pub fn max_h3_to_h1_db(chain: &Chain, omega: &[f64], omega_max: f64) -> Result<f64> {
+    let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        return Ok(f64::NEG_INFINITY);
+    };
+    let mut worst = f64::NEG_INFINITY;
+    for &w in omega.iter().take_while(|&&w| w <= omega_max) {
+        let at = reset.hosidf_at(w)?;
+        let l1 = (at.harmonic(1)? * post.response(w) * pre.response(w)).norm();
+        let l3 = (at.harmonic(3)? * post.response(3.0 * w) * pre.response(w)).norm();
+        worst = worst.max(20.0 * (l3 / l1).log10());
+    }
+    Ok(worst)
 }
 
 impl TuningSettings {
+    /// Adds a nonlinearity limit (validated: a finite dB value, a positive frequency).
+    pub fn with_nonlinearity_limit(
+        mut self,
+        max_h3_to_h1_db: f64,
+        below_hz: Option<f64>,
+    ) -> Result<Self> {
+        crate::error::finite("cglp.max_h3_to_h1_db", max_h3_to_h1_db)?;
+        if let Some(f) = below_hz {
+            positive("cglp.nonlinearity_below_hz", f)?;
+        }
+        self.nonlinearity = Some(NonlinearityLimit {
+            max_h3_to_h1_db,
+            below_hz,
+        });
+        Ok(self)
+    }
+
     pub fn new(
         gamma_min: f64,
         nu: f64,
@@ -100,6 +145,7 @@ impl TuningSettings {
             ff_min_hz,
             method,
             objective,
+            nonlinearity: None,
         })
     }
 }
@@ -166,13 +212,28 @@ impl Context<'_> {
                 if d.kappa_bound < self.req.kappa_max || !d.sweep.robust {
                     return None;
                 }
+                self.nonlinearity_ok(&chain, d.sweep.fc_hz.worst)?;
                 Some(match self.settings.objective {
                     Objective::FcNominal => d.sweep.fc_hz.nominal,
                     Objective::FcMean => d.sweep.fc_mean_hz,
                 })
             }
-            Method::Paper => paper_fc1(&chain, &resp, self.req, self.beta).map(hz),
+            Method::Paper => {
+                let wc1 = paper_fc1(&chain, &resp, self.req, self.beta)?;
+                self.nonlinearity_ok(&chain, hz(self.beta * wc1))?;
+                Some(hz(wc1))
+            }
         }
+    }
+
+    /// `Some(())` when the nonlinearity limit (if any) holds up to `default_below_hz`.
+    fn nonlinearity_ok(&self, chain: &Chain, default_below_hz: f64) -> Option<()> {
+        let Some(lim) = self.settings.nonlinearity else {
+            return Some(());
+        };
+        let w_max = rad_s(lim.below_hz.unwrap_or(default_below_hz));
+        let worst = max_h3_to_h1_db(chain, &self.coarse.grid.omega, w_max).ok()?;
+        (worst <= lim.max_h3_to_h1_db).then_some(())
     }
 }
 
@@ -341,6 +402,13 @@ pub fn tune(
     }
     if near(sweep.pm_deg_min_over_kappa, req.pm_min_deg) {
         active.push("pm >= pm_min_deg".to_string());
+    }
+    if let Some(lim) = settings.nonlinearity {
+        let w_max = rad_s(lim.below_hz.unwrap_or(sweep.fc_hz.worst));
+        let worst = max_h3_to_h1_db(&chain, &analysis.grid.omega, w_max)?;
+        if (worst - lim.max_h3_to_h1_db).abs() < 0.05 {
+            active.push("h3/h1 <= max_h3_to_h1_db".to_string());
+        }
     }
     progress.finish_and_clear();
     Ok(Tuned {

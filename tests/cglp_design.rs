@@ -187,3 +187,47 @@ fn pseudo_sensitivity_stays_near_the_sidf_sensitivity_below_fm() {
     );
     assert!(worst.0.abs() < 1.5, "{worst:?}");
 }
+
+#[test]
+fn nonlinearity_limit_is_respected_and_costs_bandwidth() {
+    let text = P621_TUNED_TOML.replace(
+        "ff_max_hz = 7000.0",
+        "ff_max_hz = 7000.0\nmax_h3_to_h1_db = -30.0",
+    );
+    let p = Config::from_toml(&text, "nl")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let c = r.cglp.unwrap();
+    assert!(c.sweep.robust);
+    // Independent check with the FORE closed forms of eq. 16–17 (not the general HOSIDF):
+    // |R3(ω) C_L C P(3jω)| / |R1(ω) C_L C P(jω)| ≤ −30 dB up to fc(κ̄).
+    let (wr, g) = (rad_s(c.params.fr_hz), c.params.gamma);
+    let lead = c.params.lead().unwrap();
+    let rest = p.linear_shape();
+    let mut worst = f64::NEG_INFINITY;
+    for i in 0..400 {
+        let f = 1.0 * c.sweep.fc_hz.worst.powf(i as f64 / 399.0);
+        let w = rad_s(f);
+        let r1 = resetshape::hosidf::fore_sidf_closed_form(w, wr, g)
+            * lead.response(w)
+            * rest.response(w);
+        let r3 = resetshape::hosidf::fore_hosidf_closed_form(w, wr, g, 3)
+            * lead.response(3.0 * w)
+            * rest.response(3.0 * w);
+        worst = worst.max(20.0 * (r3.norm() / r1.norm()).log10());
+    }
+    eprintln!(
+        "h3/h1 limit −30 dB: worst {worst:.2} dB, fc(1) {:.2} Hz",
+        c.sweep.fc_hz.nominal
+    );
+    assert!(worst <= -30.0 + 0.05, "{worst}");
+    // The limit is active here: the unconstrained optimum (285 Hz) is not reachable.
+    assert!(c.sweep.fc_hz.nominal < 280.0);
+    assert!(c
+        .active_constraints
+        .unwrap()
+        .iter()
+        .any(|a| a.starts_with("h3/h1")));
+}
