@@ -100,10 +100,23 @@ pub enum ReferenceSpec {
         amplitude: f64,
         f_hz: f64,
     },
+    /// A sum of sines: `components = [{amplitude, f_hz, phase_deg}, …]`.
+    MultiSine {
+        components: Vec<SineSpec>,
+    },
     /// A CSV with columns `t_s,r` (relative to the config's folder).
     Csv {
         path: PathBuf,
     },
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineSpec {
+    pub amplitude: f64,
+    pub f_hz: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
 }
 
 impl SimulationSpec {
@@ -194,6 +207,16 @@ impl SimulationSpec {
                     ReferenceSpec::Sine { amplitude, f_hz } => Reference::Sine {
                         amplitude: *amplitude,
                         f_hz: *f_hz,
+                    },
+                    ReferenceSpec::MultiSine { components } => Reference::MultiSine {
+                        components: components
+                            .iter()
+                            .map(|c| crate::simulation::reference::SineComponent {
+                                amplitude: c.amplitude,
+                                f_hz: c.f_hz,
+                                phase_deg: c.phase_deg,
+                            })
+                            .collect(),
                     },
                     ReferenceSpec::Csv { path } => Reference::table_from_csv(base_dir.join(path))?,
                 };

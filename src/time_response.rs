@@ -143,17 +143,25 @@ fn df_check(
     })
 }
 
-/// Runs every controller × κ × reference case of `spec`, in parallel.
+/// Runs every controller × κ × reference case of `spec` for the report's controllers.
 pub fn compare(
     problem: &Problem,
     report: &DesignReport,
     spec: &SimulationSpec,
 ) -> Result<Comparison> {
-    let ctrls = controllers(problem, report)?;
+    compare_controllers(problem, &controllers(problem, report)?, spec)
+}
+
+/// Runs every controller × κ × reference case of `spec`, in parallel (rayon).
+pub fn compare_controllers(
+    problem: &Problem,
+    ctrls: &[Controller],
+    spec: &SimulationSpec,
+) -> Result<Comparison> {
     let refs = spec.references(problem)?;
     let kappas = spec.kappas(problem);
     let mut jobs = Vec::new();
-    for c in &ctrls {
+    for c in ctrls {
         let sys = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
         for &k in &kappas {
             for r in &refs {

@@ -291,7 +291,41 @@ pub fn build(
     figures.push(rob);
 
     // Time domain (SPEC §7, the paper's Fig. 6).
-    let cmp = crate::time_response::compare(problem, r, &problem.simulation)?;
+    let mut ctrls = crate::time_response::controllers(problem, r)?;
+    if let Some(t) = tuned {
+        ctrls.push(crate::time_response::Controller {
+            name: "cglp_tuned",
+            chain: t.params.chain()?.then(&problem.linear),
+            kp: t.sweep.kp,
+        });
+    }
+    let cmp = crate::time_response::compare_controllers(problem, &ctrls, &problem.simulation)?;
+    // Step-overshoot range over κ per controller, for Table 2.
+    let os_range = |name: &str| -> String {
+        let v: Vec<f64> = cmp
+            .cases
+            .iter()
+            .filter(|c| c.controller == name)
+            .filter_map(|c| c.overshoot_pct)
+            .collect();
+        if v.is_empty() {
+            return "–".into();
+        }
+        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        format!("{lo:.1} … {hi:.1}")
+    };
+    let mut os_row = vec!["step overshoot over simulated κ (%)".to_string()];
+    for (i, _) in designs.iter().enumerate() {
+        let name = match i {
+            0 => "robust_linear",
+            _ if i == designs.len() - 1 && r.nonrobust_linear.is_some() => "nonrobust_linear",
+            1 if r.cglp.is_some() => "cglp",
+            _ => "cglp_tuned",
+        };
+        os_row.push(os_range(name));
+    }
+    t2.rows.push(os_row);
     let mut td = Table {
         caption: format!(
             "Time domain ({} simulation, {} s): step overshoot, 10–90 % rise time, sine IAE",
@@ -314,6 +348,7 @@ pub fn build(
     let color_of = |name: &str| match name {
         "robust_linear" => 0,
         "cglp" => 1,
+        "cglp_tuned" => 2,
         _ => 3,
     };
     let kappas = problem.simulation.kappas(problem);
