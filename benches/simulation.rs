@@ -15,24 +15,11 @@ fn w(f: f64) -> f64 {
     2.0 * PI * f
 }
 
-/// Controllable canonical form of num/den (highest power first, proper).
+/// The library's own realisation of `num(s)/den(s)` (highest power first).
 fn tf(num: &[f64], den: &[f64]) -> StateSpace {
-    let n = den.len() - 1;
-    let den: Vec<f64> = den.iter().map(|x| x / den[0]).collect();
-    let mut nv = vec![0.0; n + 1 - num.len()];
-    nv.extend(num.iter().copied());
-    let d = nv[0];
-    let mut a = DMatrix::zeros(n, n);
-    for j in 0..n {
-        a[(0, j)] = -den[j + 1];
-    }
-    for i in 1..n {
-        a[(i, i - 1)] = 1.0;
-    }
-    let mut b = DVector::zeros(n);
-    b[0] = 1.0;
-    let c = RowDVector::from_fn(n, |_, j| nv[j + 1] - d * den[j + 1]);
-    StateSpace::new(a, b, c, d).unwrap()
+    resetshape::transfer_function::TransferFunction::new("tf", num, den)
+        .unwrap()
+        .realize()
 }
 
 fn cglp_loop() -> ResetLoop {

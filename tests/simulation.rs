@@ -36,28 +36,11 @@ fn w(f_hz: f64) -> f64 {
     2.0 * PI * f_hz
 }
 
-/// Controllable canonical form of `num(s)/den(s)` (coefficients highest power first,
-/// proper): the textbook realisation (python-control `tf2ss` / Matlab convention).
+/// The library's own realisation of `num(s)/den(s)` (highest power first).
 fn tf(num: &[f64], den: &[f64]) -> StateSpace {
-    let n = den.len() - 1;
-    let a0 = den[0];
-    let den: Vec<f64> = den.iter().map(|x| x / a0).collect();
-    let mut numv = vec![0.0; n + 1 - num.len()];
-    numv.extend(num.iter().map(|x| x / a0));
-    let d = numv[0];
-    let mut a = DMatrix::zeros(n, n);
-    for j in 0..n {
-        a[(0, j)] = -den[j + 1];
-    }
-    for i in 1..n {
-        a[(i, i - 1)] = 1.0;
-    }
-    let mut b = DVector::zeros(n);
-    if n > 0 {
-        b[0] = 1.0;
-    }
-    let c = RowDVector::from_fn(n, |_, j| numv[j + 1] - d * den[j + 1]);
-    StateSpace::new(a, b, c, d).unwrap()
+    resetshape::transfer_function::TransferFunction::new("tf", num, den)
+        .unwrap()
+        .realize()
 }
 
 fn c_pi() -> StateSpace {
