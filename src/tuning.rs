@@ -189,8 +189,10 @@ impl Context<'_> {
         Some((c, chain))
     }
 
-    fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
-        let cglp = Chain::new(chain.blocks[..2].to_vec());
+    /// The loop `cglp · C·P` on the coarse grid: the cached samples of `C·P` times the
+    /// CgLp's SIDF.
+    fn sampled(&self, cglp: &Cglp, chain: &Chain) -> Option<SampledResponse> {
+        let cglp = cglp.chain().ok()?;
         let values: Vec<Complex64> = self
             .coarse
             .grid
@@ -204,8 +206,8 @@ impl Context<'_> {
 
     /// Objective value (Hz) or `None` when infeasible.
     fn score(&self, x: &[f64; 3]) -> Option<f64> {
-        let (_, chain) = self.chain(x)?;
-        let resp = self.sampled(&chain)?;
+        let (cglp, chain) = self.chain(x)?;
+        let resp = self.sampled(&cglp, &chain)?;
         match self.settings.method {
             Method::Exact => {
                 let d = proposition1_sampled(&chain, &resp, self.req, &self.coarse).ok()?;
