@@ -231,3 +231,43 @@ fn nonlinearity_limit_is_respected_and_costs_bandwidth() {
         .iter()
         .any(|a| a.starts_with("h3/h1")));
 }
+
+#[test]
+fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
+    // The 1.18 dB gap between |𝒮∞| and |𝒮1| at κ̄ near 194 Hz (previous test) is not an
+    // artefact of the pseudo-sensitivity: the exact hybrid simulation's steady-state peak
+    // error agrees with |𝒮∞|·A within 3 % and exceeds |𝒮1|·A by more than 0.8 dB.
+    use resetshape::config::{ReferenceSpec, SimulationSpec};
+    let p = p621();
+    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let spec = SimulationSpec {
+        duration_s: 0.06,
+        kappas: Some(vec![p.requirements.kappa_max]),
+        references: Some(vec![ReferenceSpec::Sine {
+            amplitude: 1.0,
+            f_hz: 194.0,
+        }]),
+        ..SimulationSpec::default()
+    };
+    let cmp = resetshape::time_response::compare(&p, &r, &spec).unwrap();
+    let c = cmp.cases.iter().find(|c| c.controller == "cglp").unwrap();
+    let d = c.df_check.unwrap();
+    let chain = r.cglp.as_ref().unwrap().chain(&p.linear_shape()).unwrap();
+    let kp = r.cglp.as_ref().unwrap().sweep.kp;
+    let pt = closed_loop(
+        &chain,
+        kp * p.requirements.kappa_max,
+        rad_s(194.0),
+        &HarmonicSettings::default(),
+        &mut Workspace::default(),
+    )
+    .unwrap();
+    let peak = (1.0 + d.peak_rel_dev) * pt.sinf_abs;
+    let gap_db = 20.0 * (peak / pt.s1.norm()).log10();
+    eprintln!(
+        "194 Hz, κ̄: simulated peak vs |S∞| {:+.2} %, vs |S1| {gap_db:.2} dB",
+        100.0 * d.peak_rel_dev
+    );
+    assert!(d.peak_rel_dev.abs() < 0.03, "{}", d.peak_rel_dev);
+    assert!(gap_db > 0.8, "{gap_db}");
+}
