@@ -45,14 +45,16 @@ pub fn open_loop_csv(loops: &[NamedLoop], kappas: &[f64], grid: &FrequencyGrid) 
     Ok(s)
 }
 
-/// `sensitivity.csv` and `pseudo_sensitivity.csv` together: one row per controller, κ and
-/// frequency: `controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs,harmonics_used`.
+/// `sensitivity.csv` (`controller,kappa,f_hz,s1_re,s1_im,t1_re,t1_im`: the SIDF closed loop
+/// as complex numbers) and `pseudo_sensitivity.csv`
+/// (`controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs,harmonics_used`), from one pass.
 pub fn closed_loop_csv(
     loops: &[NamedLoop],
     kappas: &[f64],
     grid: &FrequencyGrid,
     settings: &HarmonicSettings,
-) -> Result<String> {
+) -> Result<(String, String)> {
+    let mut sens = String::from("controller,kappa,f_hz,s1_re,s1_im,t1_re,t1_im\n");
     let mut s =
         String::from("controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs,harmonics_used\n");
     let mut ws = Workspace::default();
@@ -60,6 +62,17 @@ pub fn closed_loop_csv(
         for &k in kappas {
             for &w in &grid.omega {
                 let p = closed_loop(&l.chain, l.kp * k, w, settings, &mut ws)?;
+                writeln!(
+                    sens,
+                    "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
+                    l.name,
+                    hz(w),
+                    p.s1.re,
+                    p.s1.im,
+                    p.t1.re,
+                    p.t1.im
+                )
+                .unwrap();
                 writeln!(
                     s,
                     "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{}",
@@ -75,7 +88,7 @@ pub fn closed_loop_csv(
             }
         }
     }
-    Ok(s)
+    Ok((sens, s))
 }
 
 /// `hosidf.csv`: `f_hz,n,re,im,mag_db,phase_deg` of a reset element's harmonics (odd n;

@@ -519,9 +519,9 @@ fn run_analyze(
     }
     let kappas = [1.0, problem.requirements.kappa_max];
     files.push(("open_loop.csv", open_loop_csv(&loops, &kappas, &grid)?));
-    let cl = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
-    files.push(("sensitivity.csv", cl.clone()));
-    files.push(("pseudo_sensitivity.csv", cl));
+    let (sens, pseudo) = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
+    files.push(("sensitivity.csv", sens));
+    files.push(("pseudo_sensitivity.csv", pseudo));
     // Everything is computed before anything is written.
     std::fs::create_dir_all(dir).map_err(|source| Error::Io {
         path: dir.display().to_string(),
