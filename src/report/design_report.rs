@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::hosidf::Workspace;
 use crate::margins::FrequencyGrid;
 use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use crate::report::figure::{Figure, LineStyle, Panel, Quantity, RefLine, Series};
+use crate::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
 use crate::report::figures::bode_open_loop_figure;
 use crate::report::html::{Report, Section, Table};
 use crate::robust_design::KappaSweep;
@@ -148,6 +148,8 @@ pub fn build(
         RefLine::new("−1 dB", -1.0, LineStyle::Dotted, 7),
     ];
     let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
+    let mut l_panel = Panel::new("|L1| (dB)", Quantity::Decibel);
+    l_panel.hlines = vec![RefLine::new("0 dB", 0.0, LineStyle::Solid, 7)];
     let mut loops: Vec<(String, crate::block::Chain, f64, usize)> =
         vec![("robust linear".into(), shape.clone(), lin.kp, 0)];
     if let Some(c) = &r.cglp {
@@ -160,16 +162,25 @@ pub fn build(
         loops.push(("non-robust linear".into(), shape.clone(), n.kp, 3));
     }
     for (name, chain, kp, color) in &loops {
+        let mut ends: Vec<[Vec<f64>; 3]> = Vec::new();
         for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
             let mut s1 = Vec::new();
             let mut t1v = Vec::new();
             let mut sinf = Vec::new();
+            let mut l1 = Vec::new();
             for &w in &grid.omega {
                 let p = closed_loop(chain, kp * kappa, w, &settings, &mut ws)?;
                 s1.push(db(p.s1.norm()));
                 t1v.push(db(p.t1.norm()));
                 sinf.push(db(p.sinf_abs));
+                l1.push(db(p.l1.norm()));
             }
+            ends.push([l1.clone(), s1.clone(), t1v.clone()]);
+            l_panel.series.push(
+                Series::new(format!("{name}, κ = {kappa}"), f.clone(), l1)
+                    .style(style)
+                    .color(*color),
+            );
             let label = format!("{name}, κ = {kappa}");
             s_panel.series.push(
                 Series::new(&label, f.clone(), s1.clone())
@@ -181,6 +192,18 @@ pub fn build(
                     .style(style)
                     .color(*color),
             );
+            if ends.len() == 2 {
+                let band = |i: usize| Band {
+                    label: format!("{name}: κ ∈ [1, {}]", req.kappa_max),
+                    x: f.clone(),
+                    y_lo: ends[0][i].clone(),
+                    y_hi: ends[1][i].clone(),
+                    color: *color,
+                };
+                l_panel.bands.push(band(0));
+                s_panel.bands.push(band(1));
+                t_panel.bands.push(band(2));
+            }
             if name == "CgLp" {
                 p_panel.series.push(
                     Series::new(format!("|S1|, κ = {kappa}"), f.clone(), s1)
@@ -197,11 +220,11 @@ pub fn build(
     }
     let mut sens = Figure::new(
         "sensitivity",
-        "SIDF sensitivity and complementary sensitivity",
+        "SIDF open loop, sensitivity and complementary sensitivity (band: κ ∈ [1, κ̄])",
         "frequency (Hz)",
         true,
     );
-    sens.panels = vec![s_panel, t_panel];
+    sens.panels = vec![l_panel, s_panel, t_panel];
     let mut figures = vec![bode, sens];
     if !p_panel.series.is_empty() {
         let mut ps = Figure::new(
