@@ -213,3 +213,35 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
         nonrobust_linear,
     })
 }
+
+/// The tool's own CgLp for `problem`, tuned by the exact method with the paper's settings
+/// (γm 0.3, ν 1/13, 𝒻M 7 kHz): shown in the report beside a fixed (configured) CgLp.
+/// `None` when no feasible CgLp exists.
+pub fn tuned_for_comparison(
+    problem: &Problem,
+    report: &DesignReport,
+    progress: &ProgressBar,
+) -> Option<CglpDesign> {
+    let settings = TuningSettings::new(
+        0.3,
+        1.0 / 13.0,
+        7000.0,
+        None,
+        Method::Exact,
+        Objective::FcNominal,
+    )
+    .ok()?;
+    let l = &report.linear.sweep;
+    let t = tune(
+        &problem.linear_shape(),
+        &problem.requirements,
+        &problem.analysis,
+        &settings,
+        (l.fc_hz.nominal, l.fc_hz.worst),
+        progress,
+    )
+    .ok()?;
+    let mut d = CglpDesign::from_tuned(t);
+    d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
+    Some(d)
+}

@@ -250,31 +250,14 @@ fn run_design(
     stage("designing");
     let report = design(&problem, &progress_bar(quiet))?;
     if let Some(dir) = report_dir {
-        // Beside a fixed CgLp, the report shows the tool's own tuned design (paper settings).
-        let tuned = match &problem.cglp {
-            Some(resetshape::config::CglpRequest::Fixed { .. }) => {
-                stage("tuning a CgLp for comparison");
-                let settings = resetshape::tuning::TuningSettings::new(
-                    0.3,
-                    1.0 / 13.0,
-                    7000.0,
-                    None,
-                    resetshape::tuning::Method::Exact,
-                    resetshape::tuning::Objective::FcNominal,
-                )?;
-                let l = &report.linear.sweep;
-                let t = resetshape::tuning::tune(
-                    &problem.linear_shape(),
-                    &problem.requirements,
-                    &problem.analysis,
-                    &settings,
-                    (l.fc_hz.nominal, l.fc_hz.worst),
-                    &progress_bar(quiet),
-                )
-                .ok();
-                t.map(resetshape::design::CglpDesign::from_tuned)
-            }
-            _ => None,
+        let tuned = if matches!(
+            problem.cglp,
+            Some(resetshape::config::CglpRequest::Fixed { .. })
+        ) {
+            stage("tuning a CgLp for comparison");
+            resetshape::design::tuned_for_comparison(&problem, &report, &progress_bar(quiet))
+        } else {
+            None
         };
         stage("writing the report");
         let rep =
