@@ -6,6 +6,7 @@
 
 pub mod block;
 pub mod cglp;
+pub mod closed_loop_hosidf;
 pub mod complex_order;
 pub mod config;
 pub mod curves;

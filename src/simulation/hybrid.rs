@@ -76,7 +76,7 @@ impl ExactOptions {
 
 /// Parlett–Reinsch balancing: returns `d` such that `diag(d)⁻¹ A diag(d)` has rows and
 /// columns of comparable norm (powers of two, so the similarity is exact).
-fn balance(a: &DMatrix<f64>) -> DVector<f64> {
+pub(crate) fn balance(a: &DMatrix<f64>) -> DVector<f64> {
     let n = a.nrows();
     let mut a = a.clone();
     let mut d = DVector::from_element(n, 1.0);

@@ -1,0 +1,473 @@
+//! Exact closed-loop harmonics of a reset loop under `r = sin ωt`: the periodic steady
+//! state with two resets per period (SPEC §5, alternative to eq. 17–18).
+//!
+//! # What the literature method is, and why this module is different
+//! The Lur'e-form method of van Eijk, Kostić & HosseinNia (*Frequency response analysis of
+//! Lure-type reset control systems*, IEEE L-CSS 2025; reference code `computePseudoSens.m`,
+//! v00 of 15/03/2025) writes the loop as an LTI plant `G` with inputs (w, u) and outputs
+//! (z, y), `y` the reset input and `u` the reset output, and computes
+//! `S¹_wy = G_wy/(1 − G_uy H1)`, `S¹_wz = G_wz + G_uz H1 S¹_wy`,
+//! `Sⁿ_wz = G_uz(jnω) Hn |S¹_wy| e^{jn∠S¹_wy} / (1 − G_uy(jnω) R_bl(jnω))` (n ≥ 2) and
+//! `|𝒮∞| = max_t |Σ |Sⁿ_wz| sin(nωt + ∠Sⁿ_wz)|`. For the series loop of this crate
+//! (`w = r, z = e, G_wz = 1, G_wy = pre, G_uz = −post, G_uy = −pre·post`) those are
+//! exactly the formulas of [`crate::pseudo_sensitivity::closed_loop`]: it is still an
+//! HOSIDF *approximation* — the reset element's HOSIDFs are evaluated for the first
+//! harmonic of its input only, so the higher harmonics fed back into the reset input are
+//! assumed not to move its zero crossings.
+//!
+//! This module removes that assumption. The predecessor line of work (X. Zhang,
+//! M. B. Kaczmarek, S. H. HosseinNia, *Frequency response analysis for reset control
+//! systems: application to predict precision of motion systems*, arXiv:2206.00523) does
+//! the same under the same hypothesis of two resets per period; the derivation below is
+//! independent (closed-form linear algebra, no series truncation) and named for what it
+//! is: **exact periodic steady state, two resets per period**.
+//!
+//! # Method
+//! Closed loop between resets `ẋ = A x + b r` ([`ResetLoop::closed_loop`]), reset map
+//! `x⁺ = J x` (`J` = identity with `A_ρ` on the reset states), `r = sin ωt`, `h = π/ω`.
+//! Hypothesis: the steady state is half-wave antisymmetric, `x(t + h) = −x(t)`, with
+//! exactly one reset in each half period, at `t0` and `t0 + h`.
+//! - Forced sinusoid `x_p(t) = Im(X e^{jωt})`, `X = (jωI − A)⁻¹ b`; on `[t0, t0 + h)`
+//!   `x(t) = x_p(t) + e^{A(t−t0)} z0`, `z0 = x0 − x_p(t0)`, `x0 = x(t0⁺)`.
+//! - Antisymmetry after the reset at `t0 + h`: `J(−x_p(t0) + Φ z0) = −x0`, `Φ = e^{Ah}`, so
+//!   `(I + JΦ) x0 = J(I + Φ) x_p(t0)`: `x0 = K x_p(t0)`, `K` independent of `t0`.
+//! - Reset condition `v(t0⁻) = 0` with `x(t0⁻) = −x(t0 + h⁻) = (I + Φ − ΦK) x_p(t0)`:
+//!   `v(t0⁻) = α cos θ0 + β sin θ0` (θ0 = ωt0) is a first harmonic in θ0, so the reset
+//!   phase is `θ0 = atan2(−α, β) mod π` in closed form — unique in `[0, π)`.
+//! - Consistency is then checked: `v` must keep one sign on the open half period
+//!   (sampled on `samples_per_period/2` points); otherwise the true steady state has more
+//!   resets and an error is returned.
+//! - Harmonics, exact (odd n; even ones vanish by antisymmetry), for a signal
+//!   `s = c x + d r`: `S1 = c X + d + Δ1`, `Sn = Δn`, with
+//!   `Δn = (2j/h) e^{−jnθ0} c (jnωI − A)⁻¹ (I + Φ) z0` — the Fourier integral of
+//!   `c e^{Aτ} z0` over the half period in closed form. Phasor convention as
+//!   [`crate::simulation::harmonics`]: `s(t) = Σ |Sn| sin(nωt + ∠Sn)`.
+//! - `|𝒮∞| = max_t |e(t)|`, `|𝒯∞| = max_t |y(t)|` on the true trajectory: sampled on the
+//!   half period, the best local maxima refined by golden-section search on the exact
+//!   `e^{Aτ}` flow (relative accuracy ≈ 1e-12).
+//!
+//! `A` is balanced (Parlett–Reinsch, as in the simulator) before the exponentials.
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+use crate::block::Chain;
+use crate::error::{positive, Error, Result};
+use crate::pseudo_sensitivity::{ClosedLoopPoint, HarmonicSettings};
+use crate::simulation::hybrid::balance;
+use crate::simulation::{OutputMap, ResetLoop};
+
+/// The periodic steady state of a reset loop under `r = sin ωt` (module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodicSteadyState {
+    /// Input frequency (rad/s).
+    pub omega: f64,
+    /// Reset phase `θ0 = ω t0` in `[0, π)` (rad); the resets are at `θ0 + kπ`.
+    /// `None` for a linear loop.
+    pub reset_phase: Option<f64>,
+    /// Closed-loop state just after the reset at `t0` (physical coordinates).
+    pub x0: DVector<f64>,
+    /// Phasors of `e` at n = 1, 3, 5, … (index i ↔ n = 2i+1), reference amplitude 1.
+    pub e_odd: Vec<Complex64>,
+    /// Phasors of `y`, same indexing.
+    pub y_odd: Vec<Complex64>,
+    /// `max_t |e(t)|` and `max_t |y(t)|` over the period.
+    pub e_peak: f64,
+    pub y_peak: f64,
+}
+
+fn numerics(msg: String) -> Error {
+    Error::Numerics(msg)
+}
+
+fn cplx(m: &DMatrix<f64>) -> DMatrix<Complex64> {
+    m.map(|x| Complex64::new(x, 0.0))
+}
+
+/// `(jw I − A)⁻¹ rhs` for a complex right-hand side.
+fn resolvent_solve(
+    a: &DMatrix<f64>,
+    w: f64,
+    rhs: &DVector<Complex64>,
+    what: &str,
+) -> Result<DVector<Complex64>> {
+    let n = a.nrows();
+    let m = DMatrix::<Complex64>::identity(n, n) * Complex64::new(0.0, w) - cplx(a);
+    m.lu().solve(rhs).ok_or_else(|| {
+        numerics(format!(
+            "{what}: jω = {w:.6} rad/s is an eigenvalue of the closed loop"
+        ))
+    })
+}
+
+/// Signal row and feedthrough in balanced coordinates.
+struct Signal {
+    c: RowDVector<f64>,
+    d: f64,
+}
+
+impl Signal {
+    fn of(m: &OutputMap, scale: &DVector<f64>) -> Self {
+        Self {
+            c: m.c.component_mul(&scale.transpose()),
+            d: m.d,
+        }
+    }
+}
+
+/// The exact periodic steady state of `lp` for `r = sin ωt` (module doc), with the odd
+/// harmonics up to `settings.max_harmonic` and the peaks sampled on
+/// `settings.samples_per_period` points per period before refinement.
+///
+/// Errors: `omega` not positive, an unstable or ill-posed loop, `I + JΦ` singular, or a
+/// steady state that does not have exactly two resets per period (`v` changes sign
+/// inside a half period).
+pub fn periodic_steady_state(
+    lp: &ResetLoop,
+    omega: f64,
+    settings: &HarmonicSettings,
+) -> Result<PeriodicSteadyState> {
+    positive("omega", omega)?;
+    let cl = lp.closed_loop()?;
+    let n = cl.a.nrows();
+    if cl
+        .a
+        .complex_eigenvalues()
+        .iter()
+        .any(|l| !(l.re < 0.0) || !l.re.is_finite())
+    {
+        return Err(numerics(
+            "the base-linear closed loop is not Hurwitz: no periodic steady state is \
+             guaranteed (check stability first)"
+                .into(),
+        ));
+    }
+    // Balanced coordinates: x = diag(s) x̃.
+    let s = balance(&cl.a);
+    let a = DMatrix::from_fn(n, n, |i, j| cl.a[(i, j)] * s[j] / s[i]);
+    let b = DVector::from_fn(n, |i, _| cl.b[i] / s[i]);
+    let mut jump = DMatrix::<f64>::identity(n, n);
+    let rs = cl.reset_states.clone();
+    for i in 0..rs.len() {
+        for j in 0..rs.len() {
+            jump[(rs.start + i, rs.start + j)] =
+                cl.a_rho[(i, j)] * s[rs.start + j] / s[rs.start + i];
+        }
+    }
+    let (sig_e, sig_v, sig_y) = (
+        Signal::of(&cl.e, &s),
+        Signal::of(&cl.v, &s),
+        Signal::of(&cl.y, &s),
+    );
+    let h = PI / omega;
+    let phi = (&a * h).exp();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let x_forced = resolvent_solve(
+        &a,
+        omega,
+        &b.map(|x| Complex64::new(x, 0.0)),
+        "forced response",
+    )?;
+    let x_re = x_forced.map(|z| z.re);
+    let x_im = x_forced.map(|z| z.im);
+    // x_p(θ) = Im(X e^{jθ}) = X_im cos θ + X_re sin θ.
+    let xp = |theta: f64| &x_im * theta.cos() + &x_re * theta.sin();
+
+    let linear = lp.reset.is_none() || rs.is_empty();
+    let (theta0, z0) = if linear {
+        (0.0, DVector::zeros(n))
+    } else {
+        let m = &eye + &jump * &phi;
+        let rhs = &jump * (&eye + &phi);
+        let k = m.lu().solve(&rhs).ok_or_else(|| {
+            numerics(format!(
+                "I + JΦ is singular at {:.6} Hz: no two-reset periodic solution",
+                omega / (2.0 * PI)
+            ))
+        })?;
+        let pre = &eye + &phi - &phi * &k;
+        let p = &sig_v.c * &pre;
+        let alpha = (&p * &x_im)[0];
+        let beta = (&p * &x_re)[0] + sig_v.d;
+        if alpha == 0.0 && beta == 0.0 {
+            return Err(numerics(
+                "the reset input has no first harmonic: the reset instants are undefined".into(),
+            ));
+        }
+        let mut theta0 = (-alpha).atan2(beta).rem_euclid(PI);
+        if theta0 >= PI {
+            theta0 -= PI;
+        }
+        let x0 = &k * xp(theta0);
+        (theta0, x0 - xp(theta0))
+    };
+
+    // Trajectory on the half period [t0, t0 + h]: x(τ) = x_p(θ0 + ωτ) + e^{Aτ} z0.
+    let half = (settings.samples_per_period / 2).max(8);
+    let dtau = h / half as f64;
+    let step = (&a * dtau).exp();
+    let mut zs = Vec::with_capacity(half + 1);
+    let mut z = z0.clone();
+    for _ in 0..=half {
+        zs.push(z.clone());
+        z = &step * z;
+    }
+    let value = |sig: &Signal, tau: f64, zt: &DVector<f64>| -> f64 {
+        let th = theta0 + omega * tau;
+        (&sig.c * (xp(th) + zt))[0] + sig.d * th.sin()
+    };
+    if !linear {
+        // Consistency: v keeps one sign strictly inside the half period.
+        let vs: Vec<f64> = (1..half)
+            .map(|i| value(&sig_v, i as f64 * dtau, &zs[i]))
+            .collect();
+        let vmax = vs.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let tol = 1e-9 * vmax;
+        let pos = vs.iter().any(|&x| x > tol);
+        let neg = vs.iter().any(|&x| x < -tol);
+        if pos && neg {
+            return Err(numerics(format!(
+                "at {:.6} Hz the reset input changes sign inside a half period: the steady \
+                 state has more than two resets per period (outside this method)",
+                omega / (2.0 * PI)
+            )));
+        }
+    }
+    let exact_at = |sig: &Signal, tau: f64| -> f64 {
+        let zt = (&a * tau).exp() * &z0;
+        value(sig, tau, &zt)
+    };
+    let peak = |sig: &Signal| -> f64 {
+        let vals: Vec<f64> = (0..=half)
+            .map(|i| value(sig, i as f64 * dtau, &zs[i]).abs())
+            .collect();
+        let mut best = vals.iter().fold(0.0_f64, |m, &x| m.max(x));
+        // Local maxima within 20 % of the best sample, refined by golden section.
+        let mut cands: Vec<usize> = (0..=half)
+            .filter(|&i| {
+                let l = if i == 0 {
+                    f64::NEG_INFINITY
+                } else {
+                    vals[i - 1]
+                };
+                let r = if i == half {
+                    f64::NEG_INFINITY
+                } else {
+                    vals[i + 1]
+                };
+                vals[i] >= l && vals[i] >= r && vals[i] >= 0.8 * best
+            })
+            .collect();
+        cands.truncate(6);
+        for i in cands {
+            let (mut lo, mut hi) = (
+                (i as f64 - 1.0).max(0.0) * dtau,
+                (i as f64 + 1.0).min(half as f64) * dtau,
+            );
+            let g = 0.5 * (5f64.sqrt() - 1.0);
+            let f = |t: f64| exact_at(sig, t).abs();
+            let (mut c, mut d) = (hi - g * (hi - lo), lo + g * (hi - lo));
+            let (mut fc, mut fd) = (f(c), f(d));
+            for _ in 0..60 {
+                if fc > fd {
+                    hi = d;
+                    (d, fd) = (c, fc);
+                    c = hi - g * (hi - lo);
+                    fc = f(c);
+                } else {
+                    lo = c;
+                    (c, fc) = (d, fd);
+                    d = lo + g * (hi - lo);
+                    fd = f(d);
+                }
+            }
+            best = best.max(fc).max(fd);
+        }
+        best
+    };
+    let harmonics = |sig: &Signal| -> Result<Vec<Complex64>> {
+        let base = (&sig.c.map(|x| Complex64::new(x, 0.0)) * &x_forced)[0] + sig.d;
+        let w = ((&eye + &phi) * &z0).map(|x| Complex64::new(x, 0.0));
+        let mut out = Vec::new();
+        let mut nh = 1;
+        while nh <= settings.max_harmonic {
+            let nw = nh as f64 * omega;
+            let sol = resolvent_solve(&a, nw, &w, "harmonic")?;
+            let cz = (&sig.c.map(|x| Complex64::new(x, 0.0)) * sol)[0];
+            let delta = Complex64::new(0.0, 2.0 / h)
+                * Complex64::from_polar(1.0, -(nh as f64) * theta0)
+                * cz;
+            out.push(if nh == 1 { base + delta } else { delta });
+            nh += 2;
+        }
+        Ok(out)
+    };
+    let e_odd = harmonics(&sig_e)?;
+    let y_odd = harmonics(&sig_y)?;
+    let e_peak = peak(&sig_e);
+    let y_peak = peak(&sig_y);
+    let x0 = (z0 + xp(theta0)).component_mul(&s);
+    Ok(PeriodicSteadyState {
+        omega,
+        reset_phase: (!linear).then_some(theta0),
+        x0,
+        e_odd,
+        y_odd,
+        e_peak,
+        y_peak,
+    })
+}
+
+/// [`periodic_steady_state`] as a [`ClosedLoopPoint`], so that callers can switch from the
+/// HOSIDF approximation ([`crate::pseudo_sensitivity::closed_loop`]) to the exact method:
+/// `s1`/`t1` are the exact first harmonics of `e`/`y`, `s_odd` the exact odd harmonics of
+/// `e`, `sinf_abs`/`tinf_abs` the true peaks `max_t |e|`, `max_t |y|` (reference
+/// amplitude 1), and `l1 = 𝒯1/𝒮1` the equivalent first-harmonic loop gain (for the SIDF
+/// loop gain use `chain.response(ω)·k`).
+pub fn closed_loop_exact(
+    lp: &ResetLoop,
+    omega: f64,
+    settings: &HarmonicSettings,
+) -> Result<ClosedLoopPoint> {
+    let p = periodic_steady_state(lp, omega, settings)?;
+    let (s1, t1) = (p.e_odd[0], p.y_odd[0]);
+    Ok(ClosedLoopPoint {
+        omega,
+        l1: t1 / s1,
+        s1,
+        t1,
+        harmonics_used: 2 * p.e_odd.len() - 1,
+        s_odd: p.e_odd,
+        sinf_abs: p.e_peak,
+        tinf_abs: p.y_peak,
+    })
+}
+
+/// [`closed_loop_exact`] with the arguments of [`crate::pseudo_sensitivity::closed_loop`]:
+/// the whole loop `chain` (controller then plant, one reset element, every block
+/// realisable) with loop gain `k` (KP·κ) in front, at `omega` (rad/s).
+pub fn closed_loop_exact_chain(
+    chain: &Chain,
+    k: f64,
+    omega: f64,
+    settings: &HarmonicSettings,
+) -> Result<ClosedLoopPoint> {
+    let lp = ResetLoop::from_chains(k, chain, &Chain::default())?;
+    closed_loop_exact(&lp, omega, settings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reset::ResetElement;
+    use crate::simulation::{simulate_exact, ExactOptions, Reference, SteadyStateHarmonics};
+    use crate::statespace::StateSpace;
+
+    fn first_order(w: f64, k: f64) -> StateSpace {
+        StateSpace::new(
+            DMatrix::from_element(1, 1, -w),
+            DVector::from_element(1, w),
+            RowDVector::from_element(1, k),
+            0.0,
+        )
+        .unwrap()
+    }
+
+    /// e → 2·FORE(50 Hz, γ = 0.2) → integrator-like plant 300/(s+10).
+    fn small_loop() -> ResetLoop {
+        ResetLoop::new(
+            StateSpace::gain(2.0),
+            Some(ResetElement::fore(50.0, 0.2).unwrap()),
+            StateSpace::gain(1.0),
+            first_order(10.0, 30.0),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn linear_loop_gives_linear_sensitivity() {
+        // Reference: without reset the steady state is the linear one, e = S(jω)·r with
+        // S = 1/(1 + L), and no higher harmonics.
+        let p = first_order(10.0, 30.0);
+        let lp = ResetLoop::new(
+            StateSpace::gain(2.0),
+            None,
+            StateSpace::gain(1.0),
+            p.clone(),
+        )
+        .unwrap();
+        let w = 25.0;
+        let ss = periodic_steady_state(&lp, w, &HarmonicSettings::default()).unwrap();
+        let s = 1.0 / (1.0 + 2.0 * p.response(w).unwrap());
+        assert!((ss.e_odd[0] - s).norm() < 1e-12);
+        assert!(ss.e_odd[1..].iter().all(|z| z.norm() < 1e-12));
+        assert!((ss.e_peak - s.norm()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn small_reset_loop_matches_exact_simulation() {
+        // Reference: the event-located hybrid simulator (a second, time-stepping
+        // algorithm) after the transients have died out. Where the simulated steady state
+        // has more than two resets per period (this loop at low frequency: pairs of
+        // close resets), the method must refuse; elsewhere harmonics, peak and reset
+        // phase must agree.
+        let lp = small_loop();
+        let (mut compared, mut refused) = (0, 0);
+        for f in [3.0, 20.0, 40.0, 80.0, 200.0] {
+            let w = 2.0 * PI * f;
+            let ss = periodic_steady_state(&lp, w, &HarmonicSettings::new(7, 512).unwrap());
+            let periods = 4;
+            let t_end = 3.0 + periods as f64 / f;
+            let tr = simulate_exact(
+                &lp,
+                &Reference::Sine {
+                    amplitude: 1.0,
+                    f_hz: f,
+                },
+                &ExactOptions::new(t_end, 1.0 / (f * 20000.0)),
+            )
+            .unwrap();
+            let per_period = tr
+                .reset_times_s
+                .iter()
+                .filter(|&&t| t > t_end - 1.0 / f)
+                .count();
+            if per_period != 2 {
+                assert!(
+                    ss.is_err(),
+                    "f={f}: {per_period} resets per period simulated"
+                );
+                refused += 1;
+                continue;
+            }
+            let ss = ss.unwrap();
+            let h = SteadyStateHarmonics::of(&tr, f, 7, periods).unwrap();
+            for (i, z) in ss.e_odd.iter().enumerate() {
+                let sim = h.e[2 * i].phasor();
+                assert!(
+                    (sim - z).norm() < 2e-6,
+                    "f={f} n={} {sim} vs {z}",
+                    2 * i + 1
+                );
+            }
+            let i0 = tr.t_s.partition_point(|&t| t < t_end - 1.0 / f);
+            let peak = tr.e[i0..].iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+            assert!(
+                (peak - ss.e_peak).abs() < 1e-6,
+                "f={f} {peak} vs {}",
+                ss.e_peak
+            );
+            // Reset instants: the last simulated reset is at θ0 mod π.
+            let t_last = *tr.reset_times_s.last().unwrap();
+            let ph = (w * t_last).rem_euclid(PI);
+            let d = (ph - ss.reset_phase.unwrap()).abs();
+            assert!(d.min(PI - d) < 1e-6, "f={f} reset phase {ph}");
+            compared += 1;
+        }
+        assert!(
+            compared >= 2 && refused >= 1,
+            "{compared} compared, {refused} refused"
+        );
+    }
+}
