@@ -54,7 +54,9 @@ use std::f64::consts::PI;
 
 use crate::block::Chain;
 use crate::error::{positive, Error, Result};
-use crate::pseudo_sensitivity::{ClosedLoopPoint, HarmonicSettings};
+use crate::hosidf::Workspace;
+use crate::pseudo_sensitivity::{peak_of_odd_harmonics, ClosedLoopPoint, HarmonicSettings};
+use crate::reset::ResetElement;
 use crate::simulation::hybrid::balance;
 use crate::simulation::{OutputMap, ResetLoop};
 
@@ -355,6 +357,108 @@ pub fn closed_loop_exact_chain(
 ) -> Result<ClosedLoopPoint> {
     let lp = ResetLoop::from_chains(k, chain, &Chain::default())?;
     closed_loop_exact(&lp, omega, settings)
+}
+
+/// Frequency responses of the LTI part `G` of a Lur'e-type reset loop at one frequency
+/// (van Eijk, Kostić, HosseinNia 2025, Fig. 4): inputs `w` (exogenous) and `u` (reset
+/// output), outputs `z` (performance) and `y` (reset input).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LureFrf {
+    pub wz: Complex64,
+    pub uz: Complex64,
+    pub wy: Complex64,
+    pub uy: Complex64,
+}
+
+/// HOSIDF closed loop of a Lur'e-type reset system (van Eijk, Kostić, HosseinNia,
+/// *Frequency response analysis of Lure-type reset control systems*, IEEE L-CSS 2025,
+/// eq. 15–20 and 33–35 as implemented in their `computePseudoSens.m`):
+///
+/// ```text
+/// S¹_wy = G_wy/(1 − G_uy H1),   S¹_wz = G_wz + G_uz H1 S¹_wy,
+/// Dn = Hn |S¹_wy| e^{jn∠S¹_wy} / (1 − G_uy(jnω) R_bl(jnω)),   Sⁿ_wz = G_uz(jnω) Dn,
+/// |𝒮∞| = max_t |Σn |Sⁿ_wz| sin(nωt + ∠Sⁿ_wz)|
+/// ```
+///
+/// for odd n ≤ `settings.max_harmonic` with `nω ≤ omega_max` (even HOSIDFs vanish). `g`
+/// gives [`LureFrf`] at a frequency (rad/s); `H1`, `Hn`, `R_bl` include the element's
+/// `D_R`. Returned as a [`ClosedLoopPoint`] with `s_odd = Sⁿ_wz`; `t1 = 1 − S¹_wz`,
+/// `𝒯n = −Sⁿ_wz` and `l1 = t1/s1`, i.e. `z` is read as the tracking error `r − y_out` of
+/// a unity-feedback loop. Same approximation as
+/// [`crate::pseudo_sensitivity::closed_loop`] (the reset instants are those of the first
+/// harmonic of the reset input), which it equals for a series loop.
+pub fn closed_loop_lure(
+    reset: &ResetElement,
+    g: &dyn Fn(f64) -> LureFrf,
+    omega: f64,
+    omega_max: f64,
+    settings: &HarmonicSettings,
+    ws: &mut Workspace,
+) -> Result<ClosedLoopPoint> {
+    positive("omega", omega)?;
+    let at = reset.hosidf_at(omega)?;
+    let g1 = g(omega);
+    let h1 = at.harmonic_with(1, ws)?;
+    let s_wy = g1.wy / (1.0 - g1.uy * h1);
+    let s1 = g1.wz + g1.uz * h1 * s_wy;
+    if !(s1.re.is_finite() && s1.im.is_finite()) {
+        return Err(numerics(format!(
+            "Lur'e closed loop not finite at {:.6} Hz",
+            omega / (2.0 * PI)
+        )));
+    }
+    let (v_abs, v_unit) = (s_wy.norm(), s_wy / s_wy.norm());
+    let mut s_odd = vec![s1];
+    let mut nh = 3;
+    while nh <= settings.max_harmonic && nh as f64 * omega <= omega_max {
+        let wn = nh as f64 * omega;
+        let gn = g(wn);
+        let hn = at.harmonic_with(nh, ws)?;
+        let rbl = reset.base_linear_response(wn)?;
+        let dn = hn * v_abs * v_unit.powi(nh as i32) / (1.0 - gn.uy * rbl);
+        s_odd.push(gn.uz * dn);
+        nh += 2;
+    }
+    let t1 = 1.0 - s1;
+    let t_odd: Vec<Complex64> = std::iter::once(t1)
+        .chain(s_odd[1..].iter().map(|z| -z))
+        .collect();
+    Ok(ClosedLoopPoint {
+        omega,
+        l1: t1 / s1,
+        s1,
+        t1,
+        sinf_abs: peak_of_odd_harmonics(&s_odd, settings.samples_per_period),
+        tinf_abs: peak_of_odd_harmonics(&t_odd, settings.samples_per_period),
+        harmonics_used: 2 * s_odd.len() - 1,
+        s_odd,
+    })
+}
+
+/// The series loop `r − y → k·pre → R → post → y` of `chain` (controller then plant, one
+/// reset element) in Lur'e form: `w = r`, `z = e`, `G_wz = 1`, `G_wy = k·pre`,
+/// `G_uz = −post`, `G_uy = −k·pre·post`. Returns the reset element, the map and the
+/// highest ω (rad/s) with data.
+pub fn lure_of_chain(
+    chain: &Chain,
+    k: f64,
+) -> Result<(ResetElement, impl Fn(f64) -> LureFrf, f64)> {
+    let (pre, reset, post) = chain.split_at_reset()?.ok_or_else(|| Error::Model {
+        block: "loop".into(),
+        reason: "no reset element in the chain: the Lur'e form needs one".into(),
+    })?;
+    let reset = reset.clone();
+    let (_, omega_max) = chain.omega_range();
+    let g = move |w: f64| {
+        let (a, b) = (pre.response(w) * k, post.response(w));
+        LureFrf {
+            wz: Complex64::new(1.0, 0.0),
+            uz: -b,
+            wy: a,
+            uy: -a * b,
+        }
+    };
+    Ok((reset, g, omega_max))
 }
 
 #[cfg(test)]

@@ -83,7 +83,7 @@ pub struct ClosedLoopPoint {
 
 /// `max_t |Σ c_i sin(n_i θ) terms|` with `c_i` complex amplitudes of odd harmonics:
 /// the signal is `Im Σ c_i e^{j n_i θ}`.
-fn peak_of_odd_harmonics(c: &[Complex64], samples: usize) -> f64 {
+pub(crate) fn peak_of_odd_harmonics(c: &[Complex64], samples: usize) -> f64 {
     let eval = |theta: f64| -> f64 {
         let w = Complex64::from_polar(1.0, theta);
         let w2 = w * w;

@@ -248,3 +248,168 @@ fn cglp_closed_loop_against_simulation() {
         }
     }
 }
+
+/// The paper's loop pieces: (controller chain, plant chain, KP, κ̄).
+fn p621_loop() -> (resetshape::block::Chain, resetshape::block::Chain, f64, f64) {
+    let p = Config::p621().problem(Path::new(".")).unwrap();
+    let Some(CglpRequest::Fixed { cglp, .. }) = &p.cglp else {
+        panic!("p621 has a fixed CgLp")
+    };
+    let controller = cglp.chain().unwrap().then(&p.linear);
+    let kp = proposition1(&controller.then(&p.plant), &p.requirements, &p.analysis)
+        .unwrap()
+        .sweep
+        .kp;
+    (controller, p.plant.clone(), kp, p.requirements.kappa_max)
+}
+
+#[test]
+fn lure_form_reproduces_the_series_hosidf_closed_loop() {
+    // Reference: van Eijk, Kostić, HosseinNia (L-CSS 2025) Lur'e-form formulas, as
+    // transcribed in `closed_loop_lure`, against the crate's series-loop implementation
+    // `pseudo_sensitivity::closed_loop` (written from the paper's eq. 17 independently):
+    // the two must coincide for the CgLp loop, and for a loop with the lead moved in front
+    // of the FORE (reset element not first: exercises the (pre/|pre|)ⁿ⁻¹ factor).
+    use resetshape::block::{Block, Chain};
+    use resetshape::closed_loop_hosidf::{closed_loop_lure, lure_of_chain};
+    let p = Config::p621().problem(Path::new(".")).unwrap();
+    let Some(CglpRequest::Fixed { cglp, .. }) = &p.cglp else {
+        panic!()
+    };
+    let (controller, plant, kp, kappa_max) = p621_loop();
+    let lead_first = Chain::new(vec![
+        cglp.lead().unwrap(),
+        Block::Reset(cglp.fore().unwrap()),
+    ])
+    .then(&p.linear);
+    let settings = HarmonicSettings::default();
+    let mut ws = Workspace::default();
+    let mut worst = 0.0f64;
+    for ctrl in [&controller, &lead_first] {
+        let chain = ctrl.then(&plant);
+        for kappa in [1.0, kappa_max] {
+            let (reset, g, wmax) = lure_of_chain(&chain, kp * kappa).unwrap();
+            for i in 0..60 {
+                let f = 5.0 * 1000.0f64.powf(i as f64 / 59.0);
+                let w = 2.0 * PI * f;
+                let a = closed_loop(&chain, kp * kappa, w, &settings, &mut ws).unwrap();
+                let b = closed_loop_lure(&reset, &g, w, wmax, &settings, &mut ws).unwrap();
+                assert_eq!(a.s_odd.len(), b.s_odd.len());
+                for (x, y) in a.s_odd.iter().zip(&b.s_odd) {
+                    worst = worst.max((x - y).norm() / a.s1.norm());
+                }
+                worst = worst.max((a.sinf_abs - b.sinf_abs).abs() / a.sinf_abs);
+                worst = worst.max((a.tinf_abs - b.tinf_abs).abs() / a.tinf_abs);
+            }
+        }
+    }
+    println!("Lur'e form vs series closed_loop: largest relative difference {worst:.2e}");
+    assert!(worst < 1e-10, "{worst}");
+}
+
+#[test]
+fn exact_against_hosidf_pseudo_sensitivity_scan() {
+    // Reference for the refusals: `simulate_exact` shows more than two resets per period
+    // where the exact method refuses. Reported: the largest |𝒮∞| and 𝒮1 differences
+    // (dB) between the HOSIDF approximation and the exact periodic steady state,
+    // 1 Hz … 3 kHz, κ = 1 and κ̄. Asserted: HOSIDF |𝒮∞| within 0.5 dB of the exact one
+    // (the order of the deviations found against the simulation above).
+    let (controller, plant, kp, kappa_max) = p621_loop();
+    let chain = controller.then(&plant);
+    let base = ResetLoop::from_chains(kp, &controller, &plant).unwrap();
+    let settings = HarmonicSettings::default();
+    let mut ws = Workspace::default();
+    let db = |x: f64| 20.0 * x.log10();
+    let mut worst_inf = (0.0f64, 0.0, 0.0);
+    let mut worst_s1 = (0.0f64, 0.0, 0.0);
+    let mut refused = Vec::new();
+    // Peak over frequency of |𝒮∞| (HOSIDF, exact) per κ, and the exact max |𝒮∞|/|𝒮1|
+    // below fm = 747 Hz (paper §5: "almost the same up to about fm").
+    let mut peaks = Vec::new();
+    let mut ratio_below_fm = (0.0f64, 0.0, 0.0);
+    let t0 = std::time::Instant::now();
+    let mut count = 0;
+    for kappa in [1.0, kappa_max] {
+        let lp = base.with_plant_gain(kappa);
+        let mut peak = (0.0f64, 0.0, 0.0f64, 0.0);
+        for i in 0..150 {
+            let f = 3000.0f64.powf(i as f64 / 149.0);
+            let w = 2.0 * PI * f;
+            let h = closed_loop(&chain, kp * kappa, w, &settings, &mut ws).unwrap();
+            match closed_loop_exact(&lp, w, &settings) {
+                Ok(x) => {
+                    count += 1;
+                    let d = db(h.sinf_abs) - db(x.sinf_abs);
+                    if d.abs() > worst_inf.0.abs() {
+                        worst_inf = (d, f, kappa);
+                    }
+                    let d1 = db(h.s1.norm()) - db(x.s1.norm());
+                    if d1.abs() > worst_s1.0.abs() {
+                        worst_s1 = (d1, f, kappa);
+                    }
+                    if h.sinf_abs > peak.0 {
+                        (peak.0, peak.1) = (h.sinf_abs, f);
+                    }
+                    if x.sinf_abs > peak.2 {
+                        (peak.2, peak.3) = (x.sinf_abs, f);
+                    }
+                    let r = db(x.sinf_abs) - db(x.s1.norm());
+                    if f <= 747.0 && r.abs() > ratio_below_fm.0.abs() {
+                        ratio_below_fm = (r, f, kappa);
+                    }
+                }
+                Err(_) => refused.push((f, kappa)),
+            }
+        }
+        peaks.push((kappa, peak));
+    }
+    for (kappa, p) in &peaks {
+        println!(
+            "κ = {kappa}: max_f |𝒮∞| HOSIDF {:.3} dB at {:.1} Hz, exact {:.3} dB at {:.1} Hz",
+            db(p.0),
+            p.1,
+            db(p.2),
+            p.3
+        );
+    }
+    println!(
+        "exact |𝒮∞|/|𝒮1| below fm: largest {:.3} dB at {:.1} Hz (κ = {})",
+        ratio_below_fm.0, ratio_below_fm.1, ratio_below_fm.2
+    );
+    let per_point = t0.elapsed().as_secs_f64() / 300.0;
+    println!(
+        "HOSIDF − exact: |𝒮∞| {:.3} dB at {:.1} Hz (κ = {}), |𝒮1| {:.3} dB at {:.1} Hz (κ = {}); \
+         {count} points solved, refused (more than two resets per period): {refused:?}; \
+         {:.2} ms per point (HOSIDF + exact)",
+        worst_inf.0,
+        worst_inf.1,
+        worst_inf.2,
+        worst_s1.0,
+        worst_s1.1,
+        worst_s1.2,
+        per_point * 1e3
+    );
+    for &(f, kappa) in refused.iter().take(2) {
+        let t_end = SETTLE_S + PERIODS as f64 / f;
+        let tr = simulate_exact(
+            &base.with_plant_gain(kappa),
+            &Reference::Sine {
+                amplitude: 1.0,
+                f_hz: f,
+            },
+            &ExactOptions::new(t_end, 1.0 / (f * 2000.0)),
+        )
+        .unwrap();
+        let n = tr
+            .reset_times_s
+            .iter()
+            .filter(|&&t| t > t_end - 1.0 / f)
+            .count();
+        println!("refused {f:.1} Hz κ = {kappa}: simulation has {n} resets in the last period");
+        assert!(
+            n > 2,
+            "{f} Hz κ = {kappa}: refused but simulation has {n} resets"
+        );
+    }
+    assert!(worst_inf.0.abs() < 0.5, "{worst_inf:?}");
+}
