@@ -1,26 +1,32 @@
-//! Exact closed-loop harmonics of a reset loop under `r = sin ωt`: the periodic steady
-//! state with two resets per period (SPEC §5, alternative to eq. 17–18).
+//! Closed-loop frequency analysis of a reset loop under `r = sin ωt` beyond the series
+//! eq. (17) (SPEC §5): the Lur'e-form HOSIDF closed loop of the literature, and an exact
+//! alternative — the periodic steady state with two resets per period.
 //!
-//! # What the literature method is, and why this module is different
-//! The Lur'e-form method of van Eijk, Kostić & HosseinNia (*Frequency response analysis of
-//! Lure-type reset control systems*, IEEE L-CSS 2025; reference code `computePseudoSens.m`,
-//! v00 of 15/03/2025) writes the loop as an LTI plant `G` with inputs (w, u) and outputs
-//! (z, y), `y` the reset input and `u` the reset output, and computes
+//! # The literature method: [`closed_loop_lure`]
+//! SPEC §5 prefers van Eijk, Kostić & HosseinNia (IEEE L-CSS 2025). The authors' reference
+//! code (`computePseudoSens.m` / `computeResetHOSIDF.m`, L. van Eijk, v00 15/03/2025,
+//! citing "*Frequency Response Analysis of Lure-Type Reset Control Systems*, submitted to
+//! IEEE Control Systems Letters") writes the loop as an LTI plant `G` with inputs (w, u)
+//! and outputs (z, y), `y` the reset input and `u` the reset output, and computes
 //! `S¹_wy = G_wy/(1 − G_uy H1)`, `S¹_wz = G_wz + G_uz H1 S¹_wy`,
 //! `Sⁿ_wz = G_uz(jnω) Hn |S¹_wy| e^{jn∠S¹_wy} / (1 − G_uy(jnω) R_bl(jnω))` (n ≥ 2) and
 //! `|𝒮∞| = max_t |Σ |Sⁿ_wz| sin(nωt + ∠Sⁿ_wz)|`. For the series loop of this crate
 //! (`w = r, z = e, G_wz = 1, G_wy = pre, G_uz = −post, G_uy = −pre·post`) those are
-//! exactly the formulas of [`crate::pseudo_sensitivity::closed_loop`]: it is still an
-//! HOSIDF *approximation* — the reset element's HOSIDFs are evaluated for the first
-//! harmonic of its input only, so the higher harmonics fed back into the reset input are
-//! assumed not to move its zero crossings.
+//! exactly the formulas of [`crate::pseudo_sensitivity::closed_loop`] (checked to 1e-13
+//! in `tests/closed_loop_validation.rs`). It is therefore still an HOSIDF
+//! *approximation*: the reset element's HOSIDFs are evaluated for the first harmonic of
+//! its input only, so the higher harmonics fed back into the reset input are assumed not
+//! to move its zero crossings. Its gain over `closed_loop` is generality (parallel paths,
+//! any `G` given by its four responses), not accuracy.
 //!
-//! This module removes that assumption. The predecessor line of work (X. Zhang,
-//! M. B. Kaczmarek, S. H. HosseinNia, *Frequency response analysis for reset control
-//! systems: application to predict precision of motion systems*, arXiv:2206.00523) does
-//! the same under the same hypothesis of two resets per period; the derivation below is
-//! independent (closed-form linear algebra, no series truncation) and named for what it
-//! is: **exact periodic steady state, two resets per period**.
+//! # The exact alternative: [`periodic_steady_state`], [`closed_loop_exact`]
+//! This removes the assumption. Zhang, Kaczmarek & HosseinNia (*Frequency response
+//! analysis for reset control systems: application to predict precision of motion
+//! systems*, arXiv:2206.00523) address the same problem (closed-loop steady state with
+//! the actual reset instants); only its abstract was consulted here, so no equivalence is
+//! claimed. The derivation below is independent (closed-form linear algebra, no series
+//! truncation) and named for what it is: **exact periodic steady state, two resets per
+//! period**. It needs a state-space realisation of every block (no measured FRFs).
 //!
 //! # Method
 //! Closed loop between resets `ẋ = A x + b r` ([`ResetLoop::closed_loop`]), reset map
@@ -37,6 +43,11 @@
 //! - Consistency is then checked: `v` must keep one sign on the open half period
 //!   (sampled on `samples_per_period/2` points); otherwise the true steady state has more
 //!   resets and an error is returned.
+//! - Attractivity is checked too: the half-period map linearised about the orbit is
+//!   `S Φ`, with the saltation matrix `S = J − (J f⁻ − f⁺) c_v / v̇⁻` of the reset (f∓ the
+//!   flow just before / after it — the reset instant moves with a perturbation); its
+//!   spectral radius [`PeriodicSteadyState::multiplier`] must be below 1, otherwise the
+//!   loop does not settle on the orbit and an error is returned.
 //! - Harmonics, exact (odd n; even ones vanish by antisymmetry), for a signal
 //!   `s = c x + d r`: `S1 = c X + d + Δ1`, `Sn = Δn`, with
 //!   `Δn = (2j/h) e^{−jnθ0} c (jnωI − A)⁻¹ (I + Φ) z0` — the Fourier integral of
@@ -77,6 +88,10 @@ pub struct PeriodicSteadyState {
     /// `max_t |e(t)|` and `max_t |y(t)|` over the period.
     pub e_peak: f64,
     pub y_peak: f64,
+    /// Largest modulus of the eigenvalues of the half-period map linearised about the
+    /// orbit, reset-instant sensitivity included (saltation matrix): < 1 means the loop
+    /// converges to this orbit, at a rate of `multiplier` per half period.
+    pub multiplier: f64,
 }
 
 fn numerics(msg: String) -> Error {
@@ -137,7 +152,7 @@ pub fn periodic_steady_state(
         .a
         .complex_eigenvalues()
         .iter()
-        .any(|l| !(l.re < 0.0) || !l.re.is_finite())
+        .any(|l| l.re >= 0.0 || !l.re.is_finite())
     {
         return Err(numerics(
             "the base-linear closed loop is not Hurwitz: no periodic steady state is \
@@ -177,8 +192,12 @@ pub fn periodic_steady_state(
     let xp = |theta: f64| &x_im * theta.cos() + &x_re * theta.sin();
 
     let linear = lp.reset.is_none() || rs.is_empty();
-    let (theta0, z0) = if linear {
-        (0.0, DVector::zeros(n))
+    let (theta0, z0, multiplier) = if linear {
+        let rho = phi
+            .complex_eigenvalues()
+            .iter()
+            .fold(0.0_f64, |m, l| m.max(l.norm()));
+        (0.0, DVector::zeros(n), rho)
     } else {
         let m = &eye + &jump * &phi;
         let rhs = &jump * (&eye + &phi);
@@ -202,8 +221,37 @@ pub fn periodic_steady_state(
             theta0 -= PI;
         }
         let x0 = &k * xp(theta0);
-        (theta0, x0 - xp(theta0))
+        // Stability of the orbit: half-period map δx(t0⁺) ↦ δx(t0 + h⁺) = S Φ δx with
+        // the saltation matrix S = J − (J f⁻ − f⁺) c_v / v̇⁻ of the reset at t0 + h
+        // (the reset instant moves with the perturbation).
+        let x_minus = -(&pre * xp(theta0));
+        let r = -theta0.sin();
+        let r_dot = -omega * theta0.cos();
+        let f_minus = &a * &x_minus + &b * r;
+        let f_plus = &a * (&jump * &x_minus) + &b * r;
+        let v_dot = (&sig_v.c * &f_minus)[0] + sig_v.d * r_dot;
+        let v_scale = (alpha * alpha + beta * beta).sqrt() * omega;
+        if v_dot.abs() <= 1e-9 * v_scale {
+            return Err(numerics(format!(
+                "at {:.6} Hz the reset input only touches zero at the reset instant \
+                 (tangential crossing)",
+                omega / (2.0 * PI)
+            )));
+        }
+        let salt = &jump - (&jump * &f_minus - &f_plus) * &sig_v.c / v_dot;
+        let rho = (&salt * &phi)
+            .complex_eigenvalues()
+            .iter()
+            .fold(0.0_f64, |m, l| m.max(l.norm()));
+        (theta0, x0 - xp(theta0), rho)
     };
+    if multiplier >= 1.0 || multiplier.is_nan() {
+        return Err(numerics(format!(
+            "at {:.6} Hz the two-reset periodic solution is not attracting (largest \
+             half-period multiplier {multiplier:.6}): the loop does not settle on it",
+            omega / (2.0 * PI)
+        )));
+    }
 
     // Trajectory on the half period [t0, t0 + h]: x(τ) = x_p(θ0 + ωτ) + e^{Aτ} z0.
     let half = (settings.samples_per_period / 2).max(8);
@@ -318,6 +366,7 @@ pub fn periodic_steady_state(
         y_odd,
         e_peak,
         y_peak,
+        multiplier,
     })
 }
 
@@ -522,14 +571,14 @@ mod tests {
             let w = 2.0 * PI * f;
             let ss = periodic_steady_state(&lp, w, &HarmonicSettings::new(7, 512).unwrap());
             let periods = 4;
-            let t_end = 3.0 + periods as f64 / f;
+            let t_end = 1.0 + periods as f64 / f;
             let tr = simulate_exact(
                 &lp,
                 &Reference::Sine {
                     amplitude: 1.0,
                     f_hz: f,
                 },
-                &ExactOptions::new(t_end, 1.0 / (f * 20000.0)),
+                &ExactOptions::new(t_end, 1.0 / (f * 10000.0)),
             )
             .unwrap();
             let per_period = tr
@@ -537,6 +586,10 @@ mod tests {
                 .iter()
                 .filter(|&&t| t > t_end - 1.0 / f)
                 .count();
+            println!(
+                "f = {f} Hz: {per_period} resets per period, exact method ok: {}",
+                ss.is_ok()
+            );
             if per_period != 2 {
                 assert!(
                     ss.is_err(),
@@ -573,5 +626,58 @@ mod tests {
             compared >= 2 && refused >= 1,
             "{compared} compared, {refused} refused"
         );
+    }
+
+    #[test]
+    fn orbit_multiplier_matches_simulated_decay() {
+        // Reference: the simulated convergence to the orbit. The antisymmetry residual
+        // d_k = |e(t_k) + e(t_k + h)| at mid-half-period times t_k = t0 + (k + ½)h decays
+        // like multiplierᵏ; its log-linear fit (values above 1e-9) must match within 10 %.
+        // Without the reset-instant (saltation) term, ρ(JΦ) = 0.059 / 0.162 at 40 / 80 Hz
+        // would miss by 160 % / 30 %.
+        let lp = small_loop();
+        for f in [40.0, 80.0, 200.0] {
+            let w = 2.0 * PI * f;
+            let ss =
+                periodic_steady_state(&lp, w, &HarmonicSettings::new(7, 512).unwrap()).unwrap();
+            let (th0, h) = (ss.reset_phase.unwrap(), PI / w);
+            let t_end = 0.3;
+            let tr = simulate_exact(
+                &lp,
+                &Reference::Sine {
+                    amplitude: 1.0,
+                    f_hz: f,
+                },
+                &ExactOptions::new(t_end, 1.0 / (f * 10000.0)),
+            )
+            .unwrap();
+            let at = |t: f64| {
+                let i = tr.t_s.partition_point(|&x| x <= t) - 1;
+                let a = (t - tr.t_s[i]) / (tr.t_s[i + 1] - tr.t_s[i]);
+                tr.e[i] + a * (tr.e[i + 1] - tr.e[i])
+            };
+            let pts: Vec<(f64, f64)> = (1..)
+                .map(|k| (k, th0 / w + (k as f64 + 0.5) * h))
+                .take_while(|&(_, t)| t + h < t_end)
+                .map(|(k, t)| (k as f64, (at(t) + at(t + h)).abs()))
+                .filter(|&(_, d)| d > 1e-9)
+                .map(|(k, d)| (k, d.ln()))
+                .collect();
+            let n = pts.len() as f64;
+            let (sx, sy, sxx, sxy) = pts.iter().fold((0.0, 0.0, 0.0, 0.0), |a, &(x, y)| {
+                (a.0 + x, a.1 + y, a.2 + x * x, a.3 + x * y)
+            });
+            let rate = ((n * sxy - sx * sy) / (n * sxx - sx * sx)).exp();
+            println!(
+                "f = {f} Hz: multiplier {:.4}, simulated decay {rate:.4}",
+                ss.multiplier
+            );
+            assert!(n >= 4.0, "{f} Hz: too few points above the noise floor");
+            assert!(
+                (rate - ss.multiplier).abs() < 0.1 * ss.multiplier,
+                "{f} Hz: {rate} vs {}",
+                ss.multiplier
+            );
+        }
     }
 }

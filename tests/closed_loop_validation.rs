@@ -13,7 +13,9 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use resetshape::closed_loop_hosidf::{closed_loop_exact, periodic_steady_state};
+use resetshape::closed_loop_hosidf::{
+    closed_loop_exact, closed_loop_exact_chain, periodic_steady_state,
+};
 use resetshape::config::{CglpRequest, Config};
 use resetshape::hosidf::Workspace;
 use resetshape::pseudo_sensitivity::{closed_loop, ClosedLoopPoint, HarmonicSettings};
@@ -326,6 +328,7 @@ fn exact_against_hosidf_pseudo_sensitivity_scan() {
     // Peak over frequency of |𝒮∞| (HOSIDF, exact) per κ, and the exact max |𝒮∞|/|𝒮1|
     // below fm = 747 Hz (paper §5: "almost the same up to about fm").
     let mut peaks = Vec::new();
+    let mut slowest = (0.0f64, 0.0, 0.0);
     let mut ratio_below_fm = (0.0f64, 0.0, 0.0);
     let t0 = std::time::Instant::now();
     let mut count = 0;
@@ -339,6 +342,20 @@ fn exact_against_hosidf_pseudo_sensitivity_scan() {
             match closed_loop_exact(&lp, w, &settings) {
                 Ok(x) => {
                     count += 1;
+                    let m = periodic_steady_state(&lp, w, &settings).unwrap().multiplier;
+                    if m > slowest.0 {
+                        slowest = (m, f, kappa);
+                    }
+                    if i % 30 == 0 {
+                        // The chain entry point (plant folded into `post`, another
+                        // realisation of the same loop) must give the same steady state.
+                        let c = closed_loop_exact_chain(&chain, kp * kappa, w, &settings).unwrap();
+                        assert!((c.s1 - x.s1).norm() < 1e-9 * x.s1.norm(), "{f} Hz");
+                        assert!(
+                            (c.sinf_abs - x.sinf_abs).abs() < 1e-9 * x.sinf_abs,
+                            "{f} Hz"
+                        );
+                    }
                     let d = db(h.sinf_abs) - db(x.sinf_abs);
                     if d.abs() > worst_inf.0.abs() {
                         worst_inf = (d, f, kappa);
@@ -372,6 +389,10 @@ fn exact_against_hosidf_pseudo_sensitivity_scan() {
             p.3
         );
     }
+    println!(
+        "largest orbit multiplier (per half period): {:.4} at {:.1} Hz (κ = {})",
+        slowest.0, slowest.1, slowest.2
+    );
     println!(
         "exact |𝒮∞|/|𝒮1| below fm: largest {:.3} dB at {:.1} Hz (κ = {})",
         ratio_below_fm.0, ratio_below_fm.1, ratio_below_fm.2
