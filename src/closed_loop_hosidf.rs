@@ -52,7 +52,7 @@
 //!   `s = c x + d r`: `S1 = c X + d + Δ1`, `Sn = Δn`, with
 //!   `Δn = (2j/h) e^{−jnθ0} c (jnωI − A)⁻¹ (I + Φ) z0` — the Fourier integral of
 //!   `c e^{Aτ} z0` over the half period in closed form. Phasor convention as
-//!   [`crate::simulation::harmonics`]: `s(t) = Σ |Sn| sin(nωt + ∠Sn)`.
+//!   [`mod@crate::simulation::harmonics`]: `s(t) = Σ |Sn| sin(nωt + ∠Sn)`.
 //! - `|𝒮∞| = max_t |e(t)|`, `|𝒯∞| = max_t |y(t)|` on the true trajectory: sampled on the
 //!   half period, the best local maxima refined by golden-section search on the exact
 //!   `e^{Aτ}` flow (relative accuracy ≈ 1e-12).
