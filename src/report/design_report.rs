@@ -226,17 +226,84 @@ pub fn build(
     );
     sens.panels = vec![l_panel, s_panel, t_panel];
     let mut figures = vec![bode, sens];
+    // The exact periodic steady state (two resets per period), on a coarser grid in
+    // parallel: the reference the HOSIDF approximation is judged against. The second panel
+    // shows both relative to the SIDF |𝒮1| (the paper's "almost the same" claim).
+    let mut ratio_panel = Panel::new("relative to |S1| (dB)", Quantity::Decibel);
+    if let Some(c) = &r.cglp {
+        use rayon::prelude::*;
+        let chain = c.chain(&shape)?;
+        let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
+        for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
+            let k = c.sweep.kp * kappa;
+            let pts: Vec<(f64, f64, f64)> = coarse
+                .omega
+                .par_iter()
+                .map(|&w| {
+                    let approx =
+                        closed_loop(&chain, k, w, &settings, &mut Workspace::default()).ok();
+                    let exact =
+                        crate::closed_loop_hosidf::closed_loop_exact_chain(&chain, k, w, &settings)
+                            .ok();
+                    match (approx, exact) {
+                        (Some(a), Some(e)) => (
+                            db(e.sinf_abs),
+                            db(a.sinf_abs / a.s1.norm()),
+                            db(e.sinf_abs / a.s1.norm()),
+                        ),
+                        _ => (f64::NAN, f64::NAN, f64::NAN),
+                    }
+                })
+                .collect();
+            let fc = coarse.f_hz();
+            p_panel.series.push(
+                Series::new(
+                    format!("exact peak |e|/A, κ = {kappa}"),
+                    fc.clone(),
+                    pts.iter().map(|p| p.0).collect(),
+                )
+                .style(style)
+                .color(2),
+            );
+            ratio_panel.series.push(
+                Series::new(
+                    format!("|S∞|/|S1|, κ = {kappa}"),
+                    fc.clone(),
+                    pts.iter().map(|p| p.1).collect(),
+                )
+                .style(style)
+                .color(4),
+            );
+            ratio_panel.series.push(
+                Series::new(
+                    format!("exact/|S1|, κ = {kappa}"),
+                    fc,
+                    pts.iter().map(|p| p.2).collect(),
+                )
+                .style(style)
+                .color(2),
+            );
+        }
+        ratio_panel.hlines = vec![
+            RefLine::new("±1 dB", 1.0, LineStyle::Dotted, 7),
+            RefLine::new("", -1.0, LineStyle::Dotted, 7),
+        ];
+    }
     if !p_panel.series.is_empty() {
         let mut ps = Figure::new(
             "pseudo-sensitivity",
             format!(
-                "CgLp: pseudo-sensitivity |S∞| ({} harmonics) vs SIDF |S1|",
+                "CgLp: |S∞| ({} harmonics), SIDF |S1|, exact peak error",
                 settings.max_harmonic
             ),
             "frequency (Hz)",
             true,
         );
-        ps.panels = vec![p_panel];
+        ps.panels = if ratio_panel.series.is_empty() {
+            vec![p_panel]
+        } else {
+            vec![p_panel, ratio_panel]
+        };
         figures.push(ps);
     }
 
