@@ -117,3 +117,52 @@ pub fn hosidf_csv(
     }
     Ok(s)
 }
+
+/// `exact_closed_loop.csv`: the exact periodic steady state of every loop with a reset
+/// element ([`crate::closed_loop_hosidf::closed_loop_exact_chain`]), in parallel:
+/// `controller,kappa,f_hz,s1_abs,peak_e_over_a,t1_abs,peak_y_over_a`; empty fields where the
+/// steady state has more than two resets per period (the method refuses those).
+pub fn exact_closed_loop_csv(
+    loops: &[NamedLoop],
+    kappas: &[f64],
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+) -> Result<String> {
+    use rayon::prelude::*;
+    let mut s = String::from("controller,kappa,f_hz,s1_abs,peak_e_over_a,t1_abs,peak_y_over_a\n");
+    for l in loops
+        .iter()
+        .filter(|l| matches!(l.chain.split_at_reset(), Ok(Some(_))))
+    {
+        for &k in kappas {
+            let rows: Vec<String> = grid
+                .omega
+                .par_iter()
+                .map(|&w| {
+                    match crate::closed_loop_hosidf::closed_loop_exact_chain(
+                        &l.chain,
+                        l.kp * k,
+                        w,
+                        settings,
+                    ) {
+                        Ok(p) => format!(
+                            "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
+                            l.name,
+                            hz(w),
+                            p.s1.norm(),
+                            p.sinf_abs,
+                            p.t1.norm(),
+                            p.tinf_abs
+                        ),
+                        Err(_) => format!("{},{k},{:.10e},,,,", l.name, hz(w)),
+                    }
+                })
+                .collect();
+            for r in rows {
+                s.push_str(&r);
+                s.push('\n');
+            }
+        }
+    }
+    Ok(s)
+}

@@ -83,6 +83,10 @@ enum Command {
         /// Time samples per period for the maximum of 𝒮∞.
         #[arg(long, default_value_t = 256)]
         samples_per_period: usize,
+        /// Also write `exact_closed_loop.csv`: the CgLp loop's exact periodic steady state
+        /// (two resets per period) at every frequency — slower (a few ms per point).
+        #[arg(long)]
+        exact: bool,
     },
     /// Time-domain comparison (SPEC §7): robust linear, CgLp and non-robust linear loops over
     /// κ and the references of `[simulation]` (default: unit step and 100 Hz sine,
@@ -156,12 +160,14 @@ fn main() -> ExitCode {
             points,
             harmonics,
             samples_per_period,
+            exact,
         } => run_analyze(
             config.as_deref(),
             &csv,
             (f_min_hz, f_max_hz, points),
             harmonics,
             samples_per_period,
+            exact,
         ),
     };
     match result {
@@ -467,8 +473,11 @@ fn run_analyze(
     (f_min_hz, f_max_hz, points): (f64, f64, usize),
     harmonics: usize,
     samples_per_period: usize,
+    exact: bool,
 ) -> Result<()> {
-    use resetshape::curves::{closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop};
+    use resetshape::curves::{
+        closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop,
+    };
     let (cfg, base) = load(config)?;
     let problem = cfg.problem(&base)?;
     let report = design(&problem, &ProgressBar::hidden())?;
@@ -503,6 +512,12 @@ fn run_analyze(
     let kappas = [1.0, problem.requirements.kappa_max];
     files.push(("open_loop.csv", open_loop_csv(&loops, &kappas, &grid)?));
     let (sens, pseudo) = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
+    if exact {
+        files.push((
+            "exact_closed_loop.csv",
+            exact_closed_loop_csv(&loops, &kappas, &grid, &settings)?,
+        ));
+    }
     files.push(("sensitivity.csv", sens));
     files.push(("pseudo_sensitivity.csv", pseudo));
     // Everything is computed before anything is written.
