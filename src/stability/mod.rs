@@ -9,8 +9,11 @@
 //! * [`nyquist`]: Nyquist stability test from frequency-response samples (FRF loops).
 
 pub mod base_linear;
+pub mod frequency_domain;
 pub mod h_beta;
+pub mod nonlinearity;
 pub mod nyquist;
+pub mod summary;
 
 pub use base_linear::{
     base_linear_closed_loop, base_linear_stability, hurwitz_report, linear_closed_loop,
