@@ -7,6 +7,11 @@
 //!   Beker, Hollot, Chait & Han 2004 and the reset-surface LMI of Baños & Barreiro 2012),
 //!   solved with the conic solver Clarabel and verified independently.
 //! * [`nyquist`]: Nyquist stability test from frequency-response samples (FRF loops).
+//! * [`frequency_domain`]: the H_β condition from frequency responses (θ_N half-plane
+//!   test) for first-order reset elements — works on measured FRF plants.
+//! * [`nonlinearity`]: σ₂ (higher-harmonic share of the closed-loop error) and the
+//!   reset-instant shift of the HOSIDF closed loop, over frequency.
+//! * [`summary`]: all verdicts of one controller over the κ grid ([`stability_summary`]).
 
 pub mod base_linear;
 pub mod frequency_domain;
@@ -19,8 +24,11 @@ pub use base_linear::{
     base_linear_closed_loop, base_linear_stability, hurwitz_report, linear_closed_loop,
     linear_stability, reset_form, BaseLinearReport, ClosedLoop, ResetForm,
 };
+pub use frequency_domain::{h_beta_from_loop, theta_n, ThetaNReport};
 pub use h_beta::{h_beta, h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions, HBetaReport};
+pub use nonlinearity::{nonlinearity, sigma2_pct, NonlinearityPoint};
 pub use nyquist::{nyquist_stable, NyquistReport};
+pub use summary::{stability_summary, KappaStability, PoleAt, StabilitySummary};
 
 #[cfg(test)]
 pub(crate) mod testutil {

@@ -1,0 +1,254 @@
+//! Stability and nonlinearity summary of one designed controller over the κ interval
+//! (SPEC §1, §5), for the design report.
+//!
+//! Per κ of the given grid:
+//! * base-linear stability: closed-loop poles of the realised loop
+//!   ([`crate::simulation::ResetLoop::from_chains`] with [`ResetLoop::with_plant_gain`]);
+//!   for a plant that cannot be realised (measured FRF) the Nyquist test of
+//!   [`super::nyquist_stable`] on `KP·κ·C_bl(jω)·P(jω)` over the frequency grid, assuming
+//!   an open-loop stable plant and counting the loop's integrators from the low-frequency
+//!   slope of `|L|`;
+//! * the frequency-domain H_β test [`super::frequency_domain::theta_n`] (first-order reset
+//!   elements; model or FRF alike);
+//! * the H_β / reset-surface LMI [`super::h_beta`] (models only) at three κ values only —
+//!   the first, middle and last of the grid (1, mid, κ̄ for the usual grid) — to keep the
+//!   design report fast (each LMI is one Clarabel SDP of the closed-loop order).
+//!
+//! `σ₂` and the reset-timing shift ([`super::nonlinearity`]) are evaluated at κ = 1 on the
+//! grid frequencies below the first-harmonic cross-over `fc(1)`.
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::block::Chain;
+use crate::config::Problem;
+use crate::error::{invalid, positive, Result};
+use crate::margins::{hz, FrequencyGrid, SampledResponse};
+use crate::pseudo_sensitivity::HarmonicSettings;
+use crate::simulation::ResetLoop;
+
+use super::base_linear::hurwitz_report;
+use super::frequency_domain::theta_n;
+use super::h_beta::{h_beta, HBetaOptions};
+use super::nonlinearity::nonlinearity;
+use super::nyquist::nyquist_stable;
+
+/// A closed-loop pole (rad/s) and the κ at which it occurs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PoleAt {
+    pub kappa: f64,
+    pub re_rad_s: f64,
+    pub im_rad_s: f64,
+}
+
+/// Verdicts at one κ.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KappaStability {
+    pub kappa: f64,
+    pub base_linear_stable: bool,
+    /// `"poles"` (realised model) or `"nyquist"` (frequency response).
+    pub base_linear_method: &'static str,
+    /// `max Re λ` of the base-linear closed loop (rad/s); `None` with Nyquist.
+    pub spectral_abscissa_rad_s: Option<f64>,
+    /// Why the base-linear verdict could not be established (Nyquist grid problems).
+    pub base_linear_note: Option<String>,
+    /// `None`: linear controller, no model, or κ not among the three LMI points.
+    pub h_beta_feasible: Option<bool>,
+    pub h_beta_status: Option<String>,
+    /// `None`: linear controller or reset element of order > 1.
+    pub theta_n_certified: Option<bool>,
+    pub theta_n_spread_deg: Option<f64>,
+    pub theta_n_margin: Option<f64>,
+}
+
+/// Summary of [`stability_summary`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StabilitySummary {
+    /// Base-linear loop stable at every κ.
+    pub base_linear_stable: bool,
+    /// The base-linear pole with the largest real part over the κ grid (models only).
+    pub worst_pole: Option<PoleAt>,
+    /// H_β LMI feasible at every κ where it was solved (`h_beta_kappas`); `None` for a
+    /// linear controller or a loop without a state-space model.
+    pub h_beta_feasible: Option<bool>,
+    pub h_beta_kappas: Vec<f64>,
+    /// Frequency-domain H_β (θ_N) certificate, base-linear stability included, at every κ;
+    /// `None` where it does not apply (linear controller, reset element of order > 1).
+    pub theta_n_certified: Option<bool>,
+    /// `fc(1)` (Hz): first cross-over of the first-harmonic loop at κ = 1.
+    pub fc1_hz: Option<f64>,
+    /// Largest `σ₂` (%) on the grid below `fc(1)`, and where; `None` for a linear loop.
+    pub sigma2_max_pct: Option<f64>,
+    pub sigma2_max_f_hz: Option<f64>,
+    /// Largest reset-instant shift (degrees) below `fc(1)`; `None` for a linear loop.
+    pub reset_shift_max_deg: Option<f64>,
+    pub per_kappa: Vec<KappaStability>,
+}
+
+/// Number of open-loop integrators from the low-frequency slope of `|L|`:
+/// `round(−d ln|L| / d ln ω)` over the first two samples, at least 0.
+fn integrators_from_slope(omega: &[f64], l: &[Complex64]) -> usize {
+    let s = (l[1].norm().ln() - l[0].norm().ln()) / (omega[1].ln() - omega[0].ln());
+    (-s).round().max(0.0) as usize
+}
+
+/// Stability summary of `controller` with gain `kp` on `problem.plant` over `kappas`
+/// (module doc). `f_grid` is used for the Nyquist and θ_N tests and for `σ₂`; it must lie
+/// inside the frequency range of measured data. Errors: empty or non-positive κ grid,
+/// invalid chains (more than one reset element), frequency responses that cannot be
+/// evaluated on the grid.
+pub fn stability_summary(
+    problem: &Problem,
+    controller: &Chain,
+    kp: f64,
+    kappas: &[f64],
+    f_grid: &FrequencyGrid,
+) -> Result<StabilitySummary> {
+    positive("kp", kp)?;
+    if kappas.is_empty() {
+        return Err(invalid("kappas", "needs at least one κ"));
+    }
+    for (i, &k) in kappas.iter().enumerate() {
+        positive(&format!("kappas[{i}]"), k)?;
+    }
+    let w = &f_grid.omega;
+    let plant = &problem.plant;
+    let loop_chain = controller.then(plant);
+    loop_chain.check_range(w[0], w[w.len() - 1])?;
+    let split = controller.split_at_reset()?;
+    let model = ResetLoop::from_chains(kp, controller, plant).ok();
+    let lmi_idx = {
+        let mut v = vec![0, kappas.len() / 2, kappas.len() - 1];
+        v.dedup();
+        v
+    };
+    // G(jω) = KP·pre·post·P (reset element removed), at κ = 1; base-linear L(jω).
+    let plant_w: Vec<Complex64> = w.iter().map(|&w| plant.response(w)).collect();
+    let g1: Option<Vec<Complex64>> = split.as_ref().map(|(pre, _, post)| {
+        w.iter()
+            .zip(&plant_w)
+            .map(|(&w, p)| kp * pre.response(w) * post.response(w) * p)
+            .collect()
+    });
+    let l1: Vec<Complex64> = w
+        .iter()
+        .zip(&plant_w)
+        .map(|(&w, p)| kp * controller.base_linear_response(w) * p)
+        .collect();
+    let mut per_kappa = Vec::with_capacity(kappas.len());
+    let mut worst: Option<PoleAt> = None;
+    for (i, &kappa) in kappas.iter().enumerate() {
+        let (stable, method, abscissa, note) = match &model {
+            Some(m) => {
+                let cl = m.with_plant_gain(kappa).closed_loop()?;
+                let rep = hurwitz_report(&cl.a)?;
+                if let Some(p) = rep.worst_pole {
+                    if worst.is_none_or(|q| p.re > q.re_rad_s) {
+                        worst = Some(PoleAt {
+                            kappa,
+                            re_rad_s: p.re,
+                            im_rad_s: p.im.abs(),
+                        });
+                    }
+                }
+                (rep.stable, "poles", Some(rep.spectral_abscissa), None)
+            }
+            None => {
+                let l: Vec<Complex64> = l1.iter().map(|x| x * kappa).collect();
+                let m = integrators_from_slope(w, &l);
+                match nyquist_stable(w, &l, 0, m) {
+                    Ok(r) => (r.stable, "nyquist", None, None),
+                    Err(e) => (false, "nyquist", None, Some(e.to_string())),
+                }
+            }
+        };
+        let (h_ok, h_status) = match (&model, lmi_idx.contains(&i)) {
+            (Some(m), true) if m.reset.is_some() => {
+                let mk = m.with_plant_gain(kappa);
+                let r = h_beta(
+                    &mk.pre,
+                    mk.reset.as_ref().expect("checked"),
+                    &mk.post,
+                    &mk.plant,
+                    &HBetaOptions::default(),
+                )?;
+                (Some(r.feasible), Some(r.solver_status))
+            }
+            _ => (None, None),
+        };
+        let theta = match (&split, &g1) {
+            (Some((_, reset, _)), Some(g1)) if reset.order() == 1 => {
+                let g: Vec<Complex64> = g1.iter().map(|x| x * kappa).collect();
+                Some(theta_n(reset, w, &g)?)
+            }
+            _ => None,
+        };
+        per_kappa.push(KappaStability {
+            kappa,
+            base_linear_stable: stable,
+            base_linear_method: method,
+            spectral_abscissa_rad_s: abscissa,
+            base_linear_note: note,
+            h_beta_feasible: h_ok,
+            h_beta_status: h_status,
+            theta_n_certified: theta.as_ref().map(|t| t.certified && stable),
+            theta_n_spread_deg: theta.as_ref().map(|t| t.spread_deg),
+            theta_n_margin: theta.as_ref().map(|t| t.margin),
+        });
+    }
+    let all = |f: &dyn Fn(&KappaStability) -> Option<bool>| -> Option<bool> {
+        let v: Vec<bool> = per_kappa.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| v.iter().all(|&b| b))
+    };
+    let h_beta_feasible = all(&|k| k.h_beta_feasible);
+    let theta_n_certified = if per_kappa.iter().all(|k| k.theta_n_certified.is_some()) {
+        all(&|k| k.theta_n_certified)
+    } else {
+        None
+    };
+    let h_beta_kappas = if h_beta_feasible.is_some() {
+        lmi_idx.iter().map(|&i| kappas[i]).collect()
+    } else {
+        Vec::new()
+    };
+    // Bandwidth fc(1) of the first-harmonic loop and σ₂ below it.
+    let sampled = SampledResponse::new(&loop_chain, f_grid)?;
+    let fc1 = sampled
+        .gain_crossovers(&loop_chain, kp)?
+        .first()
+        .map(|c| hz(c.omega));
+    let (mut s2, mut s2_f, mut shift) = (None, None, None);
+    if let (Some(_), Some(fc)) = (&split, fc1) {
+        let below: Vec<f64> = w.iter().copied().filter(|&w| hz(w) < fc).collect();
+        if !below.is_empty() {
+            let pts = nonlinearity(
+                &loop_chain,
+                kp,
+                &FrequencyGrid { omega: below },
+                &HarmonicSettings::default(),
+            )?;
+            let best = pts
+                .iter()
+                .max_by(|a, b| a.sigma2_pct.total_cmp(&b.sigma2_pct))
+                .expect("non-empty");
+            s2 = Some(best.sigma2_pct);
+            s2_f = Some(best.f_hz);
+            shift = pts
+                .iter()
+                .filter_map(|p| p.reset_shift_deg)
+                .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
+        }
+    }
+    Ok(StabilitySummary {
+        base_linear_stable: per_kappa.iter().all(|k| k.base_linear_stable),
+        worst_pole: worst,
+        h_beta_feasible,
+        h_beta_kappas,
+        theta_n_certified,
+        fc1_hz: fc1,
+        sigma2_max_pct: s2,
+        sigma2_max_f_hz: s2_f,
+        reset_shift_max_deg: shift,
+        per_kappa,
+    })
+}
