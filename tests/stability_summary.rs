@@ -13,8 +13,8 @@ use resetshape::frf::Frf;
 use resetshape::margins::FrequencyGrid;
 use resetshape::pseudo_sensitivity::HarmonicSettings;
 use resetshape::simulation::{
-    simulate_exact, simulate_sampled, ExactOptions, Outcome, Reference, ResetLoop, SampledOptions,
-    SteadyStateHarmonics,
+    harmonics, simulate_exact, simulate_sampled, ExactOptions, Outcome, Reference, ResetLoop,
+    SampledOptions, SteadyStateHarmonics,
 };
 use resetshape::stability::{nonlinearity, stability_summary};
 
@@ -222,9 +222,12 @@ fn certified_design_stays_bounded_with_random_steps() {
     }
 }
 
-/// `100·sqrt(Σ_n |E_n − δ_{n1} 𝒮1|²)/|𝒮1|`: how far the simulated steady-state error
-/// (harmonics 1…9 of a unit sine reference) is from the first-harmonic prediction.
-fn departure_pct(p: &Problem, c: &Chain, f_hz: f64) -> f64 {
+/// From an exact simulation with a unit sine reference at `f_hz`:
+/// `100·sqrt(Σ_n |E_n − δ_{n1} 𝒮1|²)/|𝒮1|` (how far the steady-state error, harmonics
+/// 1…9, is from the first-harmonic prediction), and the largest shift (degrees) of the
+/// simulated reset instants of the last `periods` periods from the zero crossings of the
+/// first harmonic of the simulated reset input `v`.
+fn departure_pct(p: &Problem, c: &Chain, f_hz: f64) -> (f64, f64) {
     let system = ResetLoop::from_chains(KP_CGLP, c, &p.plant).unwrap();
     let periods = 4;
     let t_end = 0.06 + periods as f64 / f_hz;
@@ -245,7 +248,20 @@ fn departure_pct(p: &Problem, c: &Chain, f_hz: f64) -> f64 {
     for e in &h.e[1..] {
         acc += e.amplitude * e.amplitude;
     }
-    100.0 * acc.sqrt() / s1.norm()
+    let v1 = harmonics(&traj.t_s, &traj.v, f_hz, 1, periods).unwrap()[0];
+    let t0 = t_end - periods as f64 / f_hz;
+    let w = 2.0 * std::f64::consts::PI * f_hz;
+    let shift = traj
+        .reset_times_s
+        .iter()
+        .filter(|&&t| t > t0)
+        .map(|&t| {
+            // v1 ∝ sin(ωt + ∠V1) is zero at ωt + ∠V1 = kπ
+            let x = w * t + v1.arg();
+            (x - (x / std::f64::consts::PI).round() * std::f64::consts::PI).abs()
+        })
+        .fold(0.0f64, f64::max);
+    (100.0 * acc.sqrt() / s1.norm(), shift.to_degrees())
 }
 
 #[test]
@@ -261,18 +277,35 @@ fn sigma2_predicts_departure_from_first_harmonic() {
     let g = FrequencyGrid {
         omega: fs.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect(),
     };
-    let pts = nonlinearity(&chain, KP_CGLP, &g, &HarmonicSettings::default()).unwrap();
+    // σ₂ over harmonics 3…9, as analysed in the simulation (at 10 Hz the harmonics grow
+    // with n up to the bandwidth, so the truncation must be the same on both sides).
+    let pts = nonlinearity(&chain, KP_CGLP, &g, &HarmonicSettings::new(9, 256).unwrap()).unwrap();
     let mut departures = Vec::new();
     for (q, &f) in pts.iter().zip(&fs) {
-        let d = departure_pct(&p, &c, f);
+        let (d, sim_shift) = departure_pct(&p, &c, f);
         println!(
-            "{:.1} Hz: σ₂ {:.3} %, simulated departure {d:.3} %, reset shift {:?}°",
+            "{:.1} Hz: σ₂ {:.3} %, simulated departure {d:.3} %, reset shift predicted {:?}°, \
+             simulated {sim_shift:.3}°",
             q.f_hz, q.sigma2_pct, q.reset_shift_deg
         );
+        // The reset-timing metric against the simulated reset instants: close where the
+        // nonlinearity is large (200 Hz: 5.14° predicted with 9 harmonics, 5.75° simulated);
+        // where it is small both are a fraction of a degree (10 Hz: 0.11° vs 0.025° — the
+        // metric is an upper-side indicator there, not a precise prediction).
+        let ps = q.reset_shift_deg.unwrap();
+        if q.sigma2_pct > 4.0 {
+            assert!(
+                (ps - sim_shift).abs() < 0.25 * sim_shift,
+                "{f} Hz: {ps} vs {sim_shift}"
+            );
+        } else {
+            assert!(ps < 0.5 && sim_shift < 0.5, "{f} Hz: {ps} vs {sim_shift}");
+        }
         // σ₂ is the HOSIDF estimate of exactly this departure (higher harmonics only; the
-        // first-harmonic error adds to the simulated one): within 25 % + 0.1 points.
+        // first-harmonic error adds to the simulated one): within 15 % + 0.02 points
+        // (measured: 0.0942 vs 0.094 % at 10 Hz, 8.03 vs 8.83 % at 200 Hz).
         assert!(
-            (d - q.sigma2_pct).abs() < 0.25 * q.sigma2_pct + 0.1,
+            (d - q.sigma2_pct).abs() < 0.15 * q.sigma2_pct + 0.02,
             "{f} Hz: σ₂ {} vs {d}",
             q.sigma2_pct
         );

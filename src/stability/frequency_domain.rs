@@ -317,6 +317,26 @@ mod tests {
     }
 
     #[test]
+    fn reset_destabilised_loop_is_not_certified() {
+        // Reference: event-located time-domain simulation (testutil::simulate_reset). The
+        // Clegg loop with (0.28s² + 2.26s + 0.1)/(s³ + 1.77s² + 1.57s − 0.39) has a stable
+        // base linear loop but grows by orders of magnitude with resets: no H_β
+        // certificate can exist, so the frequency-domain test must refuse it.
+        let plant = tf(&[0.28, 2.26, 0.1], &[1.0, 1.77, 1.57, -0.39]);
+        let g1 = StateSpace::gain(1.0);
+        let form = reset_form(&g1, &clegg(), &g1, &plant).unwrap();
+        assert!(hurwitz_report(&form.a).unwrap().stable);
+        let x0 = nalgebra::DVector::from_fn(form.a.nrows(), |i, _| (i as f64 + 1.0).sin());
+        let norms = crate::stability::testutil::simulate_reset(&form, &x0, 0.02, 10000);
+        assert!(norms[norms.len() - 1] / x0.norm() > 1e2);
+        let w = grid(1e-4, 1e5, 3000);
+        let g: Vec<Complex64> = w.iter().map(|&w| plant.response(w).unwrap()).collect();
+        let r = theta_n(&clegg(), &w, &g).unwrap();
+        assert!(!r.certified && r.spread_deg > 180.0, "{r:?}");
+        println!("spread {:.2}°, {}", r.spread_deg, r.reason);
+    }
+
+    #[test]
     fn clegg_first_order_plant_closed_form() {
         // Reference: closed form. Clegg 1/s with k/(s+1): H_β = (1 − β g)/(s(1+L)) with
         // L = k/(s(s+1)); β = 0 gives H = (s+1)/(s² + s + k), Re H(jω) = k/|·|² > 0: SPR
