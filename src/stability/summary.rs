@@ -52,13 +52,17 @@ pub struct KappaStability {
     pub spectral_abscissa_rad_s: Option<f64>,
     /// Why the base-linear verdict could not be established (Nyquist grid problems).
     pub base_linear_note: Option<String>,
-    /// `None`: linear controller, no model, or κ not among the three LMI points.
+    /// `None`: linear controller, no model, κ not among the three LMI points, or the LMI
+    /// could not be set up (`h_beta_status` says why).
     pub h_beta_feasible: Option<bool>,
+    /// Clarabel's status or why the LMI was not solved.
     pub h_beta_status: Option<String>,
     /// `None`: linear controller or reset element of order > 1.
     pub theta_n_certified: Option<bool>,
     pub theta_n_spread_deg: Option<f64>,
     pub theta_n_margin: Option<f64>,
+    /// Why θ_N did not certify (its reason, or the error that stopped the test).
+    pub theta_n_note: Option<String>,
 }
 
 /// Summary of [`stability_summary`].
@@ -165,24 +169,32 @@ pub fn stability_summary(
         let (h_ok, h_status) = match (&model, lmi_idx.contains(&i)) {
             (Some(m), true) if m.reset.is_some() => {
                 let mk = m.with_plant_gain(kappa);
-                let r = h_beta(
+                match h_beta(
                     &mk.pre,
                     mk.reset.as_ref().expect("checked"),
                     &mk.post,
                     &mk.plant,
                     &HBetaOptions::default(),
-                )?;
-                (Some(r.feasible), Some(r.solver_status))
+                ) {
+                    Ok(r) => (Some(r.feasible), Some(r.solver_status)),
+                    Err(e) => (None, Some(format!("not evaluated: {e}"))),
+                }
             }
             _ => (None, None),
         };
         let theta = match (&split, &g1) {
             (Some((_, reset, _)), Some(g1)) if reset.order() == 1 => {
                 let g: Vec<Complex64> = g1.iter().map(|x| x * kappa).collect();
-                Some(theta_n(reset, w, &g)?)
+                Some(theta_n(reset, w, &g).map_err(|e| e.to_string()))
             }
             _ => None,
         };
+        let theta_note = match &theta {
+            Some(Ok(t)) if !t.certified => Some(t.reason.clone()),
+            Some(Err(e)) => Some(e.clone()),
+            _ => None,
+        };
+        let theta = theta.map(|t| t.ok());
         per_kappa.push(KappaStability {
             kappa,
             base_linear_stable: stable,
@@ -191,9 +203,14 @@ pub fn stability_summary(
             base_linear_note: note,
             h_beta_feasible: h_ok,
             h_beta_status: h_status,
-            theta_n_certified: theta.as_ref().map(|t| t.certified && stable),
-            theta_n_spread_deg: theta.as_ref().map(|t| t.spread_deg),
-            theta_n_margin: theta.as_ref().map(|t| t.margin),
+            theta_n_certified: theta
+                .as_ref()
+                .map(|t| t.as_ref().is_some_and(|t| t.certified) && stable),
+            theta_n_spread_deg: theta
+                .as_ref()
+                .and_then(|t| t.as_ref().map(|t| t.spread_deg)),
+            theta_n_margin: theta.as_ref().and_then(|t| t.as_ref().map(|t| t.margin)),
+            theta_n_note: theta_note,
         });
     }
     let all = |f: &dyn Fn(&KappaStability) -> Option<bool>| -> Option<bool> {
