@@ -7,7 +7,11 @@
 //!   applied to the closed-loop higher-order sensitivities `𝒮n` of Saikumar, Heinen &
 //!   HosseinNia (2021) / SPEC eq. (17). Where `σ₂` is small, `𝒮1` alone predicts the
 //!   steady-state error; where it is large it does not (checked against simulation in
-//!   `tests/stability_summary.rs`).
+//!   `tests/stability_summary.rs`). Truncation: well below the bandwidth `|𝒮n|` grows
+//!   with `n` until `nω` nears the cross-over (the base-linear `S(jnω)` rises), so σ₂
+//!   depends on [`HarmonicSettings::max_harmonic`] there (paper CgLp at 10 Hz: 0.094 % with
+//!   9, 0.148 % with 21, 0.220 % with 61 harmonics); near its maximum below `fc` it does
+//!   not (8.03 / 8.04 / 8.04 % at 200 Hz).
 //! * Reset-timing reliability: the HOSIDF closed loop assumes the reset input `v` crosses
 //!   zero where its first harmonic does. From the harmonics `v_n = pre(jnω)·𝒮n(ω)` the
 //!   periodic signal `v(θ) = Σ_n |v_n| sin(nθ + ∠v_n)` is rebuilt over one period
