@@ -13,7 +13,7 @@
 //! in scaling from the published one. The verdict is that of the H_β condition itself.
 //!
 //! # Derivation
-//! H_β (Beker, Hollot, Chait & Han 2004, Thm 1; [`super::h_beta`]) with one reset state:
+//! H_β (Beker, Hollot, Chait & Han 2004, Thm 1; [`super::h_beta()`]) with one reset state:
 //! `H_β(s) = C_0 (sI − A)⁻¹ B_0`, `B_0` injecting `w` into `ẋ_r`, output
 //! `z = β v + P_ρ x_r` (`v` the reset element's input). Let `G(s)` be the loop without
 //! the reset element (`v = −G u_R`, `G = KP·κ·pre·post·plant`) and `g = G/(1 + G D_R)`.
@@ -42,7 +42,7 @@
 //! asymptotic SPR condition `lim ω² Re H_β(jω) > 0` beyond the last sample are not
 //! certified (the grid must extend to where `|L| ≪ 1`). Only first-order reset elements
 //! (FORE, GFORE, Clegg): with `n_r > 1`, β is a vector and the test is an LMI per
-//! frequency (not implemented here; use [`super::h_beta`] on a model).
+//! frequency (not implemented here; use [`super::h_beta()`] on a model).
 
 use num_complex::Complex64;
 use serde::Serialize;
@@ -62,7 +62,7 @@ pub struct ThetaNReport {
     pub theta_max_deg: f64,
     /// `θ_max − θ_min`; below 180° is necessary.
     pub spread_deg: f64,
-    /// A β (with `P_ρ = 1`, in the units of [`super::h_beta`]'s β) meeting the condition on
+    /// A β (with `P_ρ = 1`, in the units of [`super::h_beta()`]'s β) meeting the condition on
     /// the grid, at the centre of the admissible normals; `None` if not certified.
     pub beta: Option<f64>,
     /// `min_ω cos(θ_N − φ*)` for the chosen normal `φ*` (> 0 ⇔ certified; a robustness

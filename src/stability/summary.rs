@@ -10,11 +10,11 @@
 //!   slope of `|L|`;
 //! * the frequency-domain H_β test [`super::frequency_domain::theta_n`] (first-order reset
 //!   elements; model or FRF alike);
-//! * the H_β / reset-surface LMI [`super::h_beta`] (models only) at three κ values only —
+//! * the H_β / reset-surface LMI [`super::h_beta()`] (models only) at three κ values only —
 //!   the first, middle and last of the grid (1, mid, κ̄ for the usual grid) — to keep the
 //!   design report fast (each LMI is one Clarabel SDP of the closed-loop order).
 //!
-//! `σ₂` and the reset-timing shift ([`super::nonlinearity`]) are evaluated at κ = 1 on the
+//! `σ₂` and the reset-timing shift ([`mod@super::nonlinearity`]) are evaluated at κ = 1 on the
 //! grid frequencies below the first-harmonic cross-over `fc(1)`.
 
 use num_complex::Complex64;
