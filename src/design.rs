@@ -205,13 +205,15 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
         }
         None => None,
     };
-    Ok(DesignReport {
+    let mut report = DesignReport {
         linear,
         cglp,
         cglp_paper_method,
         complex_order,
         nonrobust_linear,
-    })
+    };
+    attach_stability(problem, &mut report)?;
+    Ok(report)
 }
 
 /// The tool's own CgLp for `problem`, tuned by the exact method with the paper's settings
@@ -244,4 +246,41 @@ pub fn tuned_for_comparison(
     let mut d = CglpDesign::from_tuned(t);
     d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
     Some(d)
+}
+
+/// Points of the κ grid of the stability verdicts (H_β runs at 3 of them).
+pub const STABILITY_KAPPA_POINTS: usize = 21;
+
+/// Fills `stability` of every designed loop: base-linear poles (or Nyquist for FRF
+/// plants), the H_β LMI, the frequency-domain H_β (θ_N) test, σ₂ and the reset-timing
+/// shift ([`crate::stability::summary::stability_summary`]) over 21 κ values and
+/// 800 frequencies from the analysis grid's lower end to its upper end. A test that cannot
+/// run leaves `stability` empty rather than failing the design.
+fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> {
+    use crate::stability::summary::stability_summary;
+    let w = &problem.analysis.grid.omega;
+    let grid = crate::margins::FrequencyGrid::log_hz(
+        crate::margins::hz(w[0]),
+        crate::margins::hz(w[w.len() - 1]),
+        800,
+    )?;
+    let kmax = problem.requirements.kappa_max;
+    let n = STABILITY_KAPPA_POINTS;
+    let kappas: Vec<f64> = (0..n)
+        .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
+        .collect();
+    let lin = &problem.linear;
+    report.linear.sweep.stability =
+        stability_summary(problem, lin, report.linear.sweep.kp, &kappas, &grid).ok();
+    if let Some(nr) = report.nonrobust_linear.as_mut() {
+        nr.stability = stability_summary(problem, lin, nr.kp, &kappas, &grid).ok();
+    }
+    for c in [report.cglp.as_mut(), report.cglp_paper_method.as_mut()]
+        .into_iter()
+        .flatten()
+    {
+        let chain = c.params.chain()?.then(lin);
+        c.sweep.stability = stability_summary(problem, &chain, c.sweep.kp, &kappas, &grid).ok();
+    }
+    Ok(())
 }

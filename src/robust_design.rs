@@ -141,6 +141,9 @@ pub struct KappaSweep {
     pub robust: bool,
     #[serde(skip)]
     pub points: Vec<KappaPoint>,
+    /// Stability verdicts of this loop over κ (filled by [`crate::design::design`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stability: Option<crate::stability::summary::StabilitySummary>,
 }
 
 /// Phase margins in this tolerance (degrees) of a bound count as meeting it: the bounds
@@ -208,6 +211,7 @@ pub fn sweep_kappa(
         fc_mean_hz,
         robust: points.iter().all(|p| req.pm_ok(p.pm_deg, PM_TOL_DEG)),
         points,
+        stability: None,
     })
 }
 
