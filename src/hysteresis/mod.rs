@@ -9,7 +9,11 @@
 //! - [`loops`]: measured loops (`t_s,u_v,y_um` CSV) and travel-range test inputs;
 //! - [`identification`]: fitting both models to measured loops, with a [`FitReport`];
 //! - [`equivalent_gain`](mod@equivalent_gain): first-harmonic gain versus amplitude, with or without inverse
-//!   compensation, which gives the κ interval of SPEC §1.
+//!   compensation, which gives the κ interval of SPEC §1;
+//! - [`uncertainty`]: that κ interval from measured loops (for `[uncertainty]` configs);
+//! - [`commands`]: the `hysteresis fit` / `hysteresis gain` commands and the saved model;
+//! - [`actuator`]: the hysteresis as the plant-input operator of the sampled closed-loop
+//!   simulation, with the inverse compensator, and step responses over travel ranges.
 //!
 //! # Units of a model
 //! Every model maps its input (V) to an output whose unit is recorded in the model
@@ -18,19 +22,28 @@
 //! with `to_voltage_equivalent(km_um_per_v)`: the output is then a "hysteretic voltage" in V
 //! whose static map is the fitted one divided by `Km`.
 
+pub mod actuator;
 pub mod bouc_wen;
+pub mod commands;
 pub mod equivalent_gain;
 pub mod identification;
 pub mod loops;
 pub mod prandtl_ishlinskii;
+pub mod uncertainty;
 
+pub use actuator::{
+    p621_cglp_loop, pi_with_kappa_max, travel_range_steps, HystereticActuator, InverseCompensator,
+    TravelRangeOptions, TravelRangeStep,
+};
 pub use bouc_wen::BoucWenModel;
+pub use commands::{fit_command, gain_command, FittedModel, ModelKind};
 pub use equivalent_gain::{equivalent_gain, Compensation, EquivalentGain};
 pub use identification::{
     fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, LoopFit, PiFitOptions,
 };
 pub use loops::{load_loops, parse_loops, travel_range_input, MeasuredLoop};
 pub use prandtl_ishlinskii::PiModel;
+pub use uncertainty::{kappa_from_hysteresis, kappa_from_loops, KappaFromHysteresis};
 
 use serde::{Deserialize, Serialize};
 

@@ -1,0 +1,350 @@
+//! The hysteretic actuator in the closed loop (SPEC §8: "the time-domain plant can then
+//! contain the hysteresis itself instead of a fixed κ"), as a plant-input operator of the
+//! sampled simulator ([`InputOperator`]), and step responses over travel ranges.
+//!
+//! # Composition and its approximation
+//! The paper's plant is `P = Pe·Pm` (SPEC §1): amplifier `Pe` (Ke = 10, 935 Hz), then the
+//! piezo whose hysteresis acts on the amplifier's output, then the mechanics `Pm`. The
+//! sampled simulator applies its operator to the held command *before the whole plant*, so
+//! here the hysteresis acts before `Pe`: `y = Pe·Pm·H_n(u)` instead of `Pm·H(Pe u)`. The
+//! two agree for a static (DC) input, and at the loop's frequencies `Pe` is nearly a gain
+//! (|Pe| ≥ 0.9·Ke and ≤ 25° lag below 440 Hz, the CgLp's worst-case crossover); what
+//! differs is that `H` sees the unfiltered command, whose fast wiggles (above ~1 kHz) open
+//! extra small minor loops. An exact split would need the simulator to apply the operator
+//! between two plant blocks; it does not offer that.
+//!
+//! # Normalisation (how κ = 1 is mapped)
+//! The operator's output is a V-equivalent input of the *linear* plant:
+//! `H_n(u) = (H(c(u)) − H(c(0))) / G`, with `H` the stage hysteresis (µm per amplifier V),
+//! `c` the optional inverse compensator and `G` the smallest equivalent gain of `H∘c`
+//! over the normalisation amplitudes. So `H_n` has equivalent gain `κ(A) ∈ [1, κ̄]`, and
+//! the loop sees `κ(A)·P(s)` at κ = 1 for the configured plant (`Ke·Km` = 4.986 µm/V for
+//! the paper's): the gain the design calls κ = 1 is the smallest-travel gain, as in
+//! [`uncertainty`](super::uncertainty).
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::commands::{check_amplitudes, FittedModel};
+use super::equivalent_gain::{equivalent_gain, first_harmonic, Compensation};
+use super::prandtl_ishlinskii::PiModel;
+use super::Hysteresis;
+use crate::error::{finite, invalid, Error, Result};
+use crate::simulation::{
+    simulate_sampled, InputOperator, Metrics, Outcome, Reference, ResetLoop, SampledOptions,
+};
+
+/// Inverse-model feed-forward `u ↦ Ĥ⁻¹(y_off + g_n·(u − u_off))` (Kuhnen 2003): the
+/// commanded V is turned into the desired displacement `g_n·u` and the PI inverse gives
+/// the voltage that produces it. `g_n` (µm/V) is the model's equivalent gain at the
+/// smallest amplitude, as in [`Compensation::InversePi`].
+#[derive(Debug, Clone)]
+pub struct InverseCompensator {
+    inverse: PiModel,
+    gain_um_per_v: f64,
+    output_offset: f64,
+    input_offset: f64,
+}
+
+impl InverseCompensator {
+    /// Compensator for `model` (V → µm, invertible) with nominal gain `g_n`
+    /// (µm/V, > 0). Errors if `model` is not invertible.
+    pub fn new(model: &PiModel, gain_um_per_v: f64) -> Result<Self> {
+        crate::error::positive("gain_um_per_v", gain_um_per_v)?;
+        Ok(Self {
+            inverse: model.inverse()?,
+            gain_um_per_v,
+            output_offset: model.parameters().output_offset,
+            input_offset: model.parameters().input_offset,
+        })
+    }
+
+    /// Compensator with `g_n` = the model's own equivalent gain at amplitude
+    /// `min_amplitude_v` about `offset_v` (the normalisation of [`Compensation::InversePi`]).
+    pub fn with_nominal_gain(model: &PiModel, min_amplitude_v: f64, offset_v: f64) -> Result<Self> {
+        crate::error::positive("min_amplitude_v", min_amplitude_v)?;
+        let mut own = model.clone();
+        own.reset();
+        let g_n = first_harmonic(&mut |u| own.step(u), min_amplitude_v, offset_v)?.norm();
+        Self::new(model, g_n)
+    }
+
+    /// `g_n` (µm/V).
+    pub fn gain_um_per_v(&self) -> f64 {
+        self.gain_um_per_v
+    }
+}
+
+impl Hysteresis for InverseCompensator {
+    fn step(&mut self, u: f64) -> f64 {
+        self.inverse
+            .step(self.output_offset + self.gain_um_per_v * (u - self.input_offset))
+    }
+    fn reset(&mut self) {
+        self.inverse.reset();
+    }
+}
+
+/// The stage hysteresis, optionally behind an inverse compensator, normalised to a
+/// V-equivalent input of the linear plant (module doc): `u ↦ (H(c(u)) − H(c(0)))/G`.
+#[derive(Debug, Clone)]
+pub struct HystereticActuator {
+    stage: FittedModel,
+    compensator: Option<InverseCompensator>,
+    scale: f64,
+    rest: f64,
+    kappas: Vec<f64>,
+    amplitudes_v: Vec<f64>,
+}
+
+impl HystereticActuator {
+    /// `stage`: the stage hysteresis (V → µm). `compensator`: inverse feed-forward in
+    /// front, if any. `G` is the smallest equivalent gain of the chain over
+    /// `normalise_amplitudes_v` (V, > 0) about `offset_v`.
+    pub fn new(
+        stage: FittedModel,
+        compensator: Option<InverseCompensator>,
+        normalise_amplitudes_v: &[f64],
+        offset_v: f64,
+    ) -> Result<Self> {
+        check_amplitudes(normalise_amplitudes_v)?;
+        finite("offset_v", offset_v)?;
+        let mut a = Self {
+            stage,
+            compensator,
+            scale: 1.0,
+            rest: 0.0,
+            kappas: Vec::new(),
+            amplitudes_v: normalise_amplitudes_v.to_vec(),
+        };
+        Hysteresis::reset(&mut a);
+        a.rest = a.raw(0.0);
+        Hysteresis::reset(&mut a);
+        let g = equivalent_gain(&mut a, normalise_amplitudes_v, offset_v, Compensation::None)?;
+        let g_min = g
+            .gain_um_per_v
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        a.scale = 1.0 / g_min;
+        a.kappas = g.gain_um_per_v.iter().map(|x| x / g_min).collect();
+        Hysteresis::reset(&mut a);
+        Ok(a)
+    }
+
+    fn raw(&mut self, u: f64) -> f64 {
+        let v = match &mut self.compensator {
+            Some(c) => c.step(u),
+            None => u,
+        };
+        self.stage.operator_mut().step(v)
+    }
+
+    /// `κ(A)` = normalised equivalent gain at each normalisation amplitude (min = 1).
+    pub fn kappas(&self) -> &[f64] {
+        &self.kappas
+    }
+
+    /// The normalisation amplitudes (V).
+    pub fn amplitudes_v(&self) -> &[f64] {
+        &self.amplitudes_v
+    }
+
+    /// `G` (µm/V): the smallest equivalent gain of `H∘c`.
+    pub fn normalising_gain_um_per_v(&self) -> f64 {
+        1.0 / self.scale
+    }
+}
+
+impl Hysteresis for HystereticActuator {
+    fn step(&mut self, u: f64) -> f64 {
+        (self.raw(u) - self.rest) * self.scale
+    }
+    fn reset(&mut self) {
+        self.stage.operator_mut().reset();
+        if let Some(c) = &mut self.compensator {
+            c.reset();
+        }
+    }
+}
+
+impl InputOperator for HystereticActuator {
+    fn apply(&mut self, u: f64) -> f64 {
+        self.step(u)
+    }
+    fn reset(&mut self) {
+        Hysteresis::reset(self);
+    }
+}
+
+/// The paper's CgLp loop (SPEC §7): `Config::p621()`, KP from [`crate::design::design`],
+/// controller `FORE → lead → C_PI → C_N`, plant `Pe·Pm` at κ = 1.
+pub fn p621_cglp_loop() -> Result<ResetLoop> {
+    let problem = crate::config::Config::p621().problem(Path::new("."))?;
+    let report = crate::design::design(&problem, &indicatif::ProgressBar::hidden())?;
+    let Some(crate::config::CglpRequest::Fixed { cglp, .. }) = &problem.cglp else {
+        return Err(Error::Design(
+            "the built-in p621 config has no fixed CgLp".into(),
+        ));
+    };
+    let kp = report
+        .cglp
+        .ok_or_else(|| Error::Design("the p621 design gave no CgLp".into()))?
+        .sweep
+        .kp;
+    let controller = cglp.chain()?.then(&problem.linear);
+    ResetLoop::from_chains(kp, &controller, &problem.plant)
+}
+
+/// Options of [`travel_range_steps`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TravelRangeOptions {
+    /// Sampled simulation (default 1 MHz Tustin, 20 ms): at 1 MHz the sampled simulator
+    /// matches the exact one within 0.15 overshoot points (tests/simulation.rs).
+    pub sampled: SampledOptions,
+    /// Amplitudes (V) over which `G` is the smallest gain (κ = 1); default: half of each
+    /// travel of the call.
+    pub normalise_amplitudes_v: Option<Vec<f64>>,
+    /// Sine offset of the normalisation (V); immaterial for PI stages. Default 0.
+    pub offset_v: f64,
+}
+
+impl Default for TravelRangeOptions {
+    fn default() -> Self {
+        Self {
+            sampled: SampledOptions::new(1e6, 20e-3),
+            normalise_amplitudes_v: None,
+            offset_v: 0.0,
+        }
+    }
+}
+
+/// One step response of [`travel_range_steps`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TravelRangeStep {
+    /// The step's size at the hysteresis input, V (amplifier-input equivalent).
+    pub travel_v: f64,
+    pub compensated: bool,
+    /// Step reference `P(0)·H_n(travel)` on the initial loading curve (µm): the position a
+    /// steady command `travel_v` reaches from rest.
+    pub reference_um: f64,
+    /// `H_n(travel)/travel`: the loading-curve secant gain (κ units).
+    pub secant_kappa: f64,
+    /// κ̄ of the normalised chain over the normalisation amplitudes.
+    pub kappa_max: f64,
+    pub metrics: Metrics,
+}
+
+/// Step responses of `lp` (e.g. [`p621_cglp_loop`]) with the hysteretic `stage` (V → µm)
+/// at the plant input, for each travel in `travels_v` (V, > 0), without and — if
+/// `compensator_model` is given — with its PI inverse in front. The reference of each
+/// step is the position the travel reaches from rest (µm). Errors on invalid inputs, a
+/// non-invertible compensator, or a diverged run.
+pub fn travel_range_steps(
+    lp: &ResetLoop,
+    stage: &FittedModel,
+    compensator_model: Option<&PiModel>,
+    travels_v: &[f64],
+    opts: &TravelRangeOptions,
+) -> Result<Vec<TravelRangeStep>> {
+    check_amplitudes(travels_v).map_err(|_| {
+        invalid(
+            "travels_v",
+            "needs at least one travel, each finite and > 0 (V)",
+        )
+    })?;
+    let norm: Vec<f64> = opts
+        .normalise_amplitudes_v
+        .clone()
+        .unwrap_or_else(|| travels_v.iter().map(|t| t / 2.0).collect());
+    let dc = lp
+        .plant
+        .response(0.0)
+        .ok_or_else(|| Error::Model {
+            block: "plant".into(),
+            reason: "no DC gain (pole at s = 0)".into(),
+        })?
+        .re;
+    let a_min = norm.iter().cloned().fold(f64::INFINITY, f64::min);
+    let mut out = Vec::new();
+    let mut variants = vec![None];
+    if let Some(m) = compensator_model {
+        variants.push(Some(InverseCompensator::with_nominal_gain(
+            m,
+            a_min,
+            opts.offset_v,
+        )?));
+    }
+    for comp in variants {
+        let compensated = comp.is_some();
+        let mut act = HystereticActuator::new(stage.clone(), comp, &norm, opts.offset_v)?;
+        let kappa_max = act
+            .kappas()
+            .iter()
+            .cloned()
+            .fold(f64::NEG_INFINITY, f64::max);
+        for &travel in travels_v {
+            Hysteresis::reset(&mut act);
+            let h = act.step(travel);
+            let reference = Reference::Step { amplitude: dc * h };
+            let traj = simulate_sampled(lp, &reference, &opts.sampled, Some(&mut act))?;
+            if let Outcome::Unstable { t_s } = traj.outcome {
+                return Err(Error::Numerics(format!(
+                    "travel {travel} V (compensated: {compensated}): the loop diverged at t = {t_s} s"
+                )));
+            }
+            out.push(TravelRangeStep {
+                travel_v: travel,
+                compensated,
+                reference_um: dc * h,
+                secant_kappa: h / travel,
+                kappa_max,
+                metrics: Metrics::of(&traj, &reference, None)?,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// A PI stage with the same thresholds and linear weight as `model` but its play weights
+/// scaled by `α ∈ (0, 1]`, chosen by bisection so that its κ̄ (max/min equivalent gain over
+/// `amplitudes_v` about `offset_v`) equals `kappa_max` — e.g. the design's κ̄ = 1.6165 as
+/// "the hysteresis left after compensation" (SPEC §1). Needs `1 < kappa_max ≤` the model's
+/// own κ̄ (κ̄ grows monotonically with α for non-negative weights).
+pub fn pi_with_kappa_max(
+    model: &PiModel,
+    amplitudes_v: &[f64],
+    offset_v: f64,
+    kappa_max: f64,
+) -> Result<PiModel> {
+    check_amplitudes(amplitudes_v)?;
+    let kappa_of = |alpha: f64| -> Result<(PiModel, f64)> {
+        let mut p = model.parameters().clone();
+        p.weights.iter_mut().for_each(|w| *w *= alpha);
+        let mut m = PiModel::new(p)?;
+        let g = equivalent_gain(&mut m, amplitudes_v, offset_v, Compensation::None)?;
+        m.reset();
+        Ok((m, g.kappa_max))
+    };
+    let (full, k_full) = kappa_of(1.0)?;
+    if !(kappa_max.is_finite() && kappa_max > 1.0 && kappa_max <= k_full) {
+        return Err(invalid(
+            "kappa_max",
+            format!("must lie in (1, {k_full:.4}] (the model's own κ̄), got {kappa_max}"),
+        ));
+    }
+    if kappa_max == k_full {
+        return Ok(full);
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if kappa_of(mid)?.1 < kappa_max {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(kappa_of(0.5 * (lo + hi))?.0)
+}

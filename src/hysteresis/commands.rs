@@ -1,0 +1,212 @@
+//! Library side of the `hysteresis fit` and `hysteresis gain` commands (SPEC §8): fit a
+//! model family to measured loops and save it, and tabulate a saved model's equivalent
+//! gain over amplitudes. Both return the JSON report the CLI prints.
+//!
+//! # Saved model format
+//! A [`FittedModel`] is JSON tagged with its family:
+//! ```text
+//! {"family": "prandtl_ishlinskii", "parameters": { thresholds, weights, ... }}
+//! {"family": "bouc_wen",           "parameters": { linear_gain, hysteretic_gain, ... }}
+//! ```
+//! `parameters` is exactly [`PiParameters`](super::prandtl_ishlinskii::PiParameters) or
+//! [`BoucWenParameters`](super::bouc_wen::BoucWenParameters), validated on load.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::{json, Value};
+
+use super::bouc_wen::BoucWenModel;
+use super::equivalent_gain::{equivalent_gain, Compensation};
+use super::identification::{fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, PiFitOptions};
+use super::loops::{load_loops, MeasuredLoop};
+use super::prandtl_ishlinskii::PiModel;
+use super::Hysteresis;
+use crate::error::{invalid, Error, Result};
+
+/// Which model family to fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// Prandtl–Ishlinskii ([`fit_pi`], default options): invertible, so it can compensate.
+    Pi,
+    /// Bouc–Wen ([`fit_bouc_wen`], default options).
+    BoucWen,
+}
+
+impl ModelKind {
+    /// The family name used in reports and the saved JSON (`prandtl_ishlinskii`, `bouc_wen`).
+    pub fn family(self) -> &'static str {
+        match self {
+            ModelKind::Pi => "prandtl_ishlinskii",
+            ModelKind::BoucWen => "bouc_wen",
+        }
+    }
+}
+
+/// A saved hysteresis model of either family (module doc for the JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "family", content = "parameters", rename_all = "snake_case")]
+pub enum FittedModel {
+    #[serde(rename = "prandtl_ishlinskii")]
+    Pi(PiModel),
+    BoucWen(BoucWenModel),
+}
+
+impl FittedModel {
+    /// The model family.
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            FittedModel::Pi(_) => ModelKind::Pi,
+            FittedModel::BoucWen(_) => ModelKind::BoucWen,
+        }
+    }
+
+    /// The operator, for simulation and equivalent gain.
+    pub fn operator_mut(&mut self) -> &mut dyn Hysteresis {
+        match self {
+            FittedModel::Pi(m) => m,
+            FittedModel::BoucWen(m) => m,
+        }
+    }
+
+    /// Reads a saved model. Errors: [`Error::Io`] if unreadable, [`Error::Data`] if the JSON
+    /// is malformed, has an unknown `family` or invalid parameters.
+    pub fn load(path: &Path) -> Result<FittedModel> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| Error::Data {
+            path: path.display().to_string(),
+            reason: format!(
+                "not a hysteresis model (expected {{\"family\": \"prandtl_ishlinskii\" | \
+                 \"bouc_wen\", \"parameters\": {{...}}}}): {e}"
+            ),
+        })
+    }
+}
+
+/// Fits `kind` to `loops` with the default options of its fitting routine.
+pub fn fit_model(loops: &[MeasuredLoop], kind: ModelKind) -> Result<(FittedModel, FitReport)> {
+    Ok(match kind {
+        ModelKind::Pi => {
+            let (m, r) = fit_pi(loops, &PiFitOptions::default())?;
+            (FittedModel::Pi(m), r)
+        }
+        ModelKind::BoucWen => {
+            let (m, r) = fit_bouc_wen(loops, &BoucWenFitOptions::default())?;
+            (FittedModel::BoucWen(m), r)
+        }
+    })
+}
+
+/// Writes `text` to `path` atomically: a temporary file in the same directory, flushed and
+/// synced, then renamed over `path`. On any failure the temporary file is removed and an
+/// existing `path` is left untouched.
+pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let io = |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let name = path.file_name().ok_or_else(|| {
+        invalid(
+            "out_model",
+            format!("`{}` is not a file path", path.display()),
+        )
+    })?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(e));
+    }
+    Ok(())
+}
+
+/// `hysteresis fit`: fits `model` to the loops in `loops_csv` (format:
+/// [`loops`](super::loops)) and, if `out_model` is given, saves the fitted model there
+/// ([`FittedModel`] JSON, written atomically: a failed run leaves an existing file intact).
+///
+/// Returns `{"model", "parameters", "rms_error_um", "max_error_um", "loops": [{range,
+/// samples, peak_to_peak_um, rms_error_um, max_error_um, rms_error_pct, max_error_pct}],
+/// "out_model"}` (errors are model − measured, µm; see [`FitReport`]).
+pub fn fit_command(loops_csv: &Path, model: ModelKind, out_model: Option<&Path>) -> Result<Value> {
+    let loops = load_loops(loops_csv)?;
+    let (fitted, report) = fit_model(&loops, model)?;
+    if let Some(path) = out_model {
+        let text = serde_json::to_string_pretty(&fitted)
+            .map_err(|e| Error::Numerics(format!("cannot serialise the fitted model: {e}")))?;
+        write_atomic(path, &(text + "\n"))?;
+    }
+    let mut v = serde_json::to_value(&report)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the fit report: {e}")))?;
+    v["out_model"] = json!(out_model.map(|p| p.display().to_string()));
+    Ok(v)
+}
+
+/// `hysteresis gain`: equivalent (first-harmonic) gain of the saved model in `model_json`
+/// for `u = offset_v + A sin θ`, each `A` in `amplitudes_v` (V, finite, > 0, at least one).
+/// With `compensated`, the model's own PI inverse stands in front
+/// ([`Compensation::InversePi`]): the gain an ideal inverse-model compensator leaves, which
+/// is constant (κ̄ = 1 up to numerics) — a check of the inverse. Compensation needs a
+/// Prandtl–Ishlinskii model (Bouc–Wen has no analytic inverse).
+///
+/// Returns `{"model", "amplitudes_v", "gain_um_per_v", "phase_lag_deg", "kappa_max",
+/// "compensated", "nominal_gain_um_per_v"}` (gain in the model's output unit per V;
+/// `kappa_max` = max/min gain; see [`EquivalentGain`](super::EquivalentGain)).
+pub fn gain_command(
+    model_json: &Path,
+    amplitudes_v: &[f64],
+    offset_v: f64,
+    compensated: bool,
+) -> Result<Value> {
+    check_amplitudes(amplitudes_v)?;
+    crate::error::finite("offset_v", offset_v)?;
+    let mut model = FittedModel::load(model_json)?;
+    let family = model.kind().family();
+    let g = match (&mut model, compensated) {
+        (m, false) => {
+            equivalent_gain(m.operator_mut(), amplitudes_v, offset_v, Compensation::None)?
+        }
+        (FittedModel::Pi(m), true) => {
+            let comp = m.clone();
+            equivalent_gain(m, amplitudes_v, offset_v, Compensation::InversePi(&comp))?
+        }
+        (FittedModel::BoucWen(_), true) => {
+            return Err(invalid(
+                "compensated",
+                "needs a prandtl_ishlinskii model: bouc_wen has no analytic inverse",
+            ))
+        }
+    };
+    let mut v = serde_json::to_value(&g)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the gain report: {e}")))?;
+    v["model"] = json!(family);
+    Ok(v)
+}
+
+/// Amplitudes: non-empty, each finite and > 0; errors name `amplitudes_v[i]`.
+pub(crate) fn check_amplitudes(amplitudes_v: &[f64]) -> Result<()> {
+    if amplitudes_v.is_empty() {
+        return Err(invalid("amplitudes_v", "needs at least one amplitude"));
+    }
+    for (i, &a) in amplitudes_v.iter().enumerate() {
+        crate::error::positive(&format!("amplitudes_v[{i}]"), a)?;
+    }
+    Ok(())
+}
