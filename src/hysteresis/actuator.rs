@@ -2,22 +2,27 @@
 //! contain the hysteresis itself instead of a fixed κ"), as a plant-input operator of the
 //! sampled simulator ([`InputOperator`]), and step responses over travel ranges.
 //!
-//! # Composition and its approximation
+//! # Composition
 //! The paper's plant is `P = Pe·Pm` (SPEC §1): amplifier `Pe` (Ke = 10, 935 Hz), then the
-//! piezo whose hysteresis acts on the amplifier's output, then the mechanics `Pm`. The
-//! sampled simulator applies its operator to the held command *before the whole plant*, so
-//! here the hysteresis acts before `Pe`: `y = Pe·Pm·H_n(u)` instead of `Pm·H(Pe u)`. The
-//! two agree for a static (DC) input, and at the loop's frequencies `Pe` is nearly a gain
-//! (|Pe| ≥ 0.9·Ke and ≤ 25° lag below 440 Hz, the CgLp's worst-case crossover); what
-//! differs is that `H` sees the unfiltered command, whose fast wiggles (above ~1 kHz) open
-//! extra small minor loops. An exact split would need the simulator to apply the operator
-//! between two plant blocks; it does not offer that.
+//! piezo, whose hysteresis acts on the amplifier's output, then the mechanics `Pm`. The
+//! sampled simulator applies its operator to the held command before its plant, so the
+//! split is made by giving the simulator only `Pm` as plant and putting `Pe` inside the
+//! operator ([`HystereticActuator::with_electrical`]):
+//! `y = Pm·[ke·H_n(Pe(u)/ke)]`, `ke = Pe(0)`, `H_n` seeing amplifier-input-equivalent volts
+//! (the unit the loops are measured in). Inside, `Pe` is propagated exactly for the held
+//! command (ZOH) and sampled at mid-interval; its output is held over the sample. So the
+//! only approximation is that hold, a delay of half a sample (0.5 µs at the default
+//! 1 MHz). Without `with_electrical` the operator acts before the whole plant
+//! (`y = Pe·Pm·H_n(u)`), which lets the operator see the reset jumps of the command
+//! unfiltered by `Pe` — a real difference for a memory operator (a short spike moves the
+//! plays by its full height), so use the split for `Pe·Pm` plants.
 //!
 //! # Normalisation (how κ = 1 is mapped)
 //! The operator's output is a V-equivalent input of the *linear* plant:
 //! `H_n(u) = (H(c(u)) − H(c(0))) / G`, with `H` the stage hysteresis (µm per amplifier V),
 //! `c` the optional inverse compensator and `G` the smallest equivalent gain of `H∘c`
-//! over the normalisation amplitudes. So `H_n` has equivalent gain `κ(A) ∈ [1, κ̄]`, and
+//! over the normalisation amplitudes (by default including a small-signal one, see
+//! [`TravelRangeOptions`]). So `H_n` has equivalent gain `κ(A) ∈ [1, κ̄]`, and
 //! the loop sees `κ(A)·P(s)` at κ = 1 for the configured plant (`Ke·Km` = 4.986 µm/V for
 //! the paper's): the gain the design calls κ = 1 is the smallest-travel gain, as in
 //! [`uncertainty`](super::uncertainty).
@@ -30,10 +35,13 @@ use super::commands::{check_amplitudes, FittedModel};
 use super::equivalent_gain::{equivalent_gain, first_harmonic, Compensation};
 use super::prandtl_ishlinskii::PiModel;
 use super::Hysteresis;
+use nalgebra::{DMatrix, DVector, RowDVector};
+
 use crate::error::{finite, invalid, Error, Result};
 use crate::simulation::{
     simulate_sampled, InputOperator, Metrics, Outcome, Reference, ResetLoop, SampledOptions,
 };
+use crate::statespace::StateSpace;
 
 /// Inverse-model feed-forward `u ↦ Ĥ⁻¹(y_off + g_n·(u − u_off))` (Kuhnen 2003): the
 /// commanded V is turned into the desired displacement `g_n·u` and the PI inverse gives
@@ -96,6 +104,81 @@ pub struct HystereticActuator {
     rest: f64,
     kappas: Vec<f64>,
     amplitudes_v: Vec<f64>,
+    electrical: Option<ElectricalStage>,
+}
+
+/// A linear block (the amplifier `Pe`) propagated exactly for a held input, sampled at
+/// mid-interval (module doc).
+#[derive(Debug, Clone)]
+struct ElectricalStage {
+    /// `e^{AT}` and `∫₀ᵀ e^{Aτ}dτ B`, and the same over `T/2`.
+    phi: DMatrix<f64>,
+    gamma: DVector<f64>,
+    phi_half: DMatrix<f64>,
+    gamma_half: DVector<f64>,
+    c: RowDVector<f64>,
+    d: f64,
+    dc_gain: f64,
+    x: DVector<f64>,
+}
+
+/// ZOH pair `(e^{AT}, ∫₀ᵀ e^{Aτ}dτ B)` from the exponential of `[[A, B], [0, 0]]·T`
+/// (Van Loan, IEEE TAC 23(3), 1978).
+fn zoh(ss: &StateSpace, t: f64) -> (DMatrix<f64>, DVector<f64>) {
+    let n = ss.order();
+    let mut m = DMatrix::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&ss.a);
+    m.view_mut((0, n), (n, 1)).copy_from(&ss.b);
+    let e = (m * t).exp();
+    (
+        e.view((0, 0), (n, n)).into_owned(),
+        e.view((0, n), (n, 1)).column(0).into_owned(),
+    )
+}
+
+impl ElectricalStage {
+    fn new(pe: &StateSpace, fs_hz: f64) -> Result<Self> {
+        crate::error::positive("fs_hz", fs_hz)?;
+        let dc_gain = pe
+            .response(0.0)
+            .map(|r| r.re)
+            .filter(|g| g.is_finite() && g.abs() > 0.0)
+            .ok_or_else(|| Error::Model {
+                block: "electrical".into(),
+                reason: "needs a finite, non-zero DC gain".into(),
+            })?;
+        if pe.spectral_abscissa() >= 0.0 {
+            return Err(Error::Model {
+                block: "electrical".into(),
+                reason: "must be stable".into(),
+            });
+        }
+        let t = 1.0 / fs_hz;
+        let (phi, gamma) = zoh(pe, t);
+        let (phi_half, gamma_half) = zoh(pe, t / 2.0);
+        Ok(Self {
+            phi,
+            gamma,
+            phi_half,
+            gamma_half,
+            c: pe.c.clone(),
+            d: pe.d,
+            dc_gain,
+            x: DVector::zeros(pe.order()),
+        })
+    }
+
+    /// Output at mid-interval for the held input `u`, then advance one sample.
+    fn advance(&mut self, u: f64) -> f64 {
+        let mid = &self.phi_half * &self.x + &self.gamma_half * u;
+        let y = (&self.c * &mid)[0] + self.d * u;
+        self.x = &self.phi * &self.x + &self.gamma * u;
+        y
+    }
+
+    fn reset(&mut self) {
+        self.x.fill(0.0);
+    }
 }
 
 impl HystereticActuator {
@@ -117,6 +200,7 @@ impl HystereticActuator {
             rest: 0.0,
             kappas: Vec::new(),
             amplitudes_v: normalise_amplitudes_v.to_vec(),
+            electrical: None,
         };
         Hysteresis::reset(&mut a);
         a.rest = a.raw(0.0);
@@ -139,6 +223,15 @@ impl HystereticActuator {
             None => u,
         };
         self.stage.operator_mut().step(v)
+    }
+
+    /// Puts the linear electrical stage `pe` (e.g. the amplifier `Pe`, stable, non-zero DC
+    /// gain `ke`) in front of the hysteresis, for a simulation at `fs_hz`: the operator
+    /// then maps the command `u` to `ke·H_n(Pe(u)/ke)`, the input of the mechanics `Pm`
+    /// (module doc). Use with a loop whose plant is `Pm` only.
+    pub fn with_electrical(mut self, pe: &StateSpace, fs_hz: f64) -> Result<Self> {
+        self.electrical = Some(ElectricalStage::new(pe, fs_hz)?);
+        Ok(self)
     }
 
     /// `κ(A)` = normalised equivalent gain at each normalisation amplitude (min = 1).
@@ -171,10 +264,20 @@ impl Hysteresis for HystereticActuator {
 
 impl InputOperator for HystereticActuator {
     fn apply(&mut self, u: f64) -> f64 {
-        self.step(u)
+        match &mut self.electrical {
+            None => self.step(u),
+            Some(e) => {
+                let ke = e.dc_gain;
+                let p = e.advance(u);
+                ke * self.step(p / ke)
+            }
+        }
     }
     fn reset(&mut self) {
         Hysteresis::reset(self);
+        if let Some(e) = &mut self.electrical {
+            e.reset();
+        }
     }
 }
 
@@ -197,14 +300,31 @@ pub fn p621_cglp_loop() -> Result<ResetLoop> {
     ResetLoop::from_chains(kp, &controller, &problem.plant)
 }
 
+/// [`p621_cglp_loop`] split for [`HystereticActuator::with_electrical`]: the loop with the
+/// mechanics `Pm` alone as plant, and the amplifier `Pe`.
+pub fn p621_cglp_loop_split() -> Result<(ResetLoop, StateSpace)> {
+    let full = p621_cglp_loop()?;
+    let problem = crate::config::Config::p621().problem(Path::new("."))?;
+    let [pe, pm] = problem.plant.blocks.as_slice() else {
+        return Err(Error::Model {
+            block: "plant".into(),
+            reason: "the p621 plant is expected to be two blocks, Pe and Pm".into(),
+        });
+    };
+    let mechanics = ResetLoop::new(full.pre, full.reset, full.post, pm.realize()?)?;
+    Ok((mechanics, pe.realize()?))
+}
+
 /// Options of [`travel_range_steps`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct TravelRangeOptions {
     /// Sampled simulation (default 1 MHz Tustin, 20 ms): at 1 MHz the sampled simulator
     /// matches the exact one within 0.15 overshoot points (tests/simulation.rs).
     pub sampled: SampledOptions,
-    /// Amplitudes (V) over which `G` is the smallest gain (κ = 1); default: half of each
-    /// travel of the call.
+    /// Amplitudes (V) over which `G` is the smallest gain (κ = 1); default: a small-signal
+    /// amplitude (10⁻³ of the smallest half-travel) and half of each travel of the call.
+    /// The small-signal one matters: a PI stage's gain for small motions (the settling
+    /// around a set-point) is its linear weight, below the gain of any measured range.
     pub normalise_amplitudes_v: Option<Vec<f64>>,
     /// Sine offset of the normalisation (V); immaterial for PI stages. Default 0.
     pub offset_v: f64,
@@ -236,13 +356,16 @@ pub struct TravelRangeStep {
     pub metrics: Metrics,
 }
 
-/// Step responses of `lp` (e.g. [`p621_cglp_loop`]) with the hysteretic `stage` (V → µm)
-/// at the plant input, for each travel in `travels_v` (V, > 0), without and — if
-/// `compensator_model` is given — with its PI inverse in front. The reference of each
-/// step is the position the travel reaches from rest (µm). Errors on invalid inputs, a
-/// non-invertible compensator, or a diverged run.
+/// Step responses of `lp` with the hysteretic `stage` (V → µm) at the plant input, for
+/// each travel in `travels_v` (V, > 0), without and — if `compensator_model` is given —
+/// with its PI inverse in front. With `electrical` (e.g. from [`p621_cglp_loop_split`]),
+/// `lp`'s plant is the mechanics and `electrical` the amplifier in front of the hysteresis
+/// ([`HystereticActuator::with_electrical`]); without, the operator acts before `lp`'s
+/// whole plant. The reference of each step is the position the travel reaches from rest
+/// (µm). Errors on invalid inputs, a non-invertible compensator, or a diverged run.
 pub fn travel_range_steps(
     lp: &ResetLoop,
+    electrical: Option<&StateSpace>,
     stage: &FittedModel,
     compensator_model: Option<&PiModel>,
     travels_v: &[f64],
@@ -254,12 +377,17 @@ pub fn travel_range_steps(
             "needs at least one travel, each finite and > 0 (V)",
         )
     })?;
-    let norm: Vec<f64> = opts
-        .normalise_amplitudes_v
-        .clone()
-        .unwrap_or_else(|| travels_v.iter().map(|t| t / 2.0).collect());
-    let dc = lp
-        .plant
+    let norm: Vec<f64> = opts.normalise_amplitudes_v.clone().unwrap_or_else(|| {
+        let half_min = travels_v.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+        std::iter::once(1e-3 * half_min)
+            .chain(travels_v.iter().map(|t| t / 2.0))
+            .collect()
+    });
+    let plant = match electrical {
+        Some(pe) => pe.series(&lp.plant),
+        None => lp.plant.clone(),
+    };
+    let dc = plant
         .response(0.0)
         .ok_or_else(|| Error::Model {
             block: "plant".into(),
@@ -279,6 +407,9 @@ pub fn travel_range_steps(
     for comp in variants {
         let compensated = comp.is_some();
         let mut act = HystereticActuator::new(stage.clone(), comp, &norm, opts.offset_v)?;
+        if let Some(pe) = electrical {
+            act = act.with_electrical(pe, opts.sampled.fs_hz)?;
+        }
         let kappa_max = act
             .kappas()
             .iter()
@@ -287,6 +418,7 @@ pub fn travel_range_steps(
         for &travel in travels_v {
             Hysteresis::reset(&mut act);
             let h = act.step(travel);
+            InputOperator::reset(&mut act);
             let reference = Reference::Step { amplitude: dc * h };
             let traj = simulate_sampled(lp, &reference, &opts.sampled, Some(&mut act))?;
             if let Outcome::Unstable { t_s } = traj.outcome {

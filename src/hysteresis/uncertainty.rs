@@ -13,6 +13,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 use std::path::Path;
 
+use super::actuator::InverseCompensator;
 use super::commands::{fit_model, FittedModel, ModelKind};
 use super::equivalent_gain::{equivalent_gain, first_harmonic, Compensation};
 use super::identification::{fit_pi, FitReport, PiFitOptions};
@@ -30,8 +31,12 @@ pub struct KappaFromHysteresis {
     pub method: String,
     /// Travel ranges, peak-to-peak input (V).
     pub ranges_v: Vec<f64>,
-    /// Sine amplitudes `range/2` (V).
+    /// Sine amplitudes `range/2` at the stage input (V).
     pub amplitudes_v: Vec<f64>,
+    /// Compensated only: the command amplitudes (V) at the compensator input that move the
+    /// stage input over each range, `φ̂(range/2)/g_n` (`φ̂`: the PI fit's initial loading
+    /// curve, which gives the half peak-to-peak of its periodic loops — Masing's rule).
+    pub command_amplitudes_v: Option<Vec<f64>>,
     /// Equivalent (first-harmonic) gain per range (µm/V).
     pub gains_um_per_v: Vec<f64>,
     /// `gain / min gain` per range, in `[1, kappa_max]`.
@@ -40,6 +45,11 @@ pub struct KappaFromHysteresis {
     pub kappa_max: f64,
     /// The smallest gain, which κ = 1 stands for (µm/V; module doc).
     pub nominal_gain_um_per_v: f64,
+    /// Uncompensated PI only: the fitted model's gain for small motions (amplitude 10⁻³ of
+    /// the smallest half-range) over `nominal_gain_um_per_v`. Below 1 (a PI model's
+    /// small-signal gain is its linear weight) it warns that settling around a set-point
+    /// runs below the interval's κ = 1.
+    pub small_signal_kappa: Option<f64>,
     /// Quality of the fit(s) used.
     pub fit: FitReport,
 }
@@ -57,11 +67,14 @@ pub struct KappaFromHysteresis {
 ///   `H∘Ĥ⁻¹` has gain `g_n·|N_H|/|N_Ĥ|` to first order in the model error; the ratio
 ///   `|N_H|/|N_Ĥ|` is measured on each range's loop (first harmonic of the measured and of
 ///   the modelled output over the loop's whole periods after the initial loading), and
-///   `g_n` is Ĥ's gain at the smallest range. Needs a loop per range (input span within
+///   `g_n` is Ĥ's gain at the smallest range. The gains are per range of the *stage
+///   input* (the same motion as uncompensated); `command_amplitudes_v` gives the
+///   compensator-input amplitudes that produce them. Needs a loop per range (input span within
 ///   2 %) with at least one full period after the first maximum; otherwise an error.
 /// - `compensated = true`, `model = BoucWen`: model against model — the Bouc–Wen fit
 ///   stands for the stage, a PI fit's inverse compensates it
-///   ([`Compensation::InversePi`]); `fit` then reports the Bouc–Wen fit.
+///   ([`Compensation::InversePi`]), driven at the command amplitudes that move the stage
+///   input over each range (as above); `fit` then reports the Bouc–Wen fit.
 pub fn kappa_from_hysteresis(
     loops_csv: &Path,
     ranges_v: &[f64],
@@ -111,6 +124,9 @@ pub fn kappa_from_loops(
     }
     let amplitudes: Vec<f64> = ranges_v.iter().map(|r| r / 2.0).collect();
 
+    let a_min = amplitudes.iter().cloned().fold(f64::INFINITY, f64::min);
+    let mut small_signal_gain = None;
+    let mut command_amplitudes = None;
     let (gains, fit, method) = match (compensated, model) {
         (false, _) => {
             let (mut fitted, fit) = fit_model(loops, model)?;
@@ -120,11 +136,14 @@ pub fn kappa_from_loops(
                 offset_v,
                 Compensation::None,
             )?;
+            if let FittedModel::Pi(pi) = &mut fitted {
+                let small = equivalent_gain(pi, &[1e-3 * a_min], offset_v, Compensation::None)?;
+                small_signal_gain = Some(small.gain_um_per_v[0]);
+            }
             (g.gain_um_per_v, fit, "equivalent gain of the fitted model")
         }
         (true, ModelKind::Pi) => {
             let (pi, fit) = fit_pi(loops, &PiFitOptions::default())?;
-            let a_min = amplitudes.iter().cloned().fold(f64::INFINITY, f64::min);
             let mut own = pi.clone();
             own.reset();
             let g_n = first_harmonic(&mut |u| own.step(u), a_min, offset_v)?.norm();
@@ -153,6 +172,12 @@ pub fn kappa_from_loops(
                 let modelled = loop_first_harmonic(l, &y_model)?;
                 gains.push(g_n * measured.norm() / modelled.norm());
             }
+            command_amplitudes = Some(
+                amplitudes
+                    .iter()
+                    .map(|&a| loading_curve(&pi, a) / g_n)
+                    .collect(),
+            );
             (
                 gains,
                 fit,
@@ -165,9 +190,26 @@ pub fn kappa_from_loops(
             let FittedModel::BoucWen(bw) = &mut bw else {
                 unreachable!("fit_model(BoucWen) returns a Bouc-Wen model")
             };
-            let g = equivalent_gain(bw, &amplitudes, offset_v, Compensation::InversePi(&pi))?;
+            let mut own = pi.clone();
+            own.reset();
+            let g_n = first_harmonic(&mut |u| own.step(u), a_min, offset_v)?.norm();
+            let commands: Vec<f64> = amplitudes
+                .iter()
+                .map(|&a| loading_curve(&pi, a) / g_n)
+                .collect();
+            let mut comp = InverseCompensator::new(&pi, g_n)?;
+            let mut gains = Vec::with_capacity(commands.len());
+            for &b in &commands {
+                bw.reset();
+                comp.reset();
+                let n = first_harmonic(&mut |u| bw.step(comp.step(u)), b, offset_v)?;
+                // gain per command volt → per stage-input volt is the same motion scaled
+                // by b/a; report it per command volt, as the compensated loop sees it
+                gains.push(n.norm());
+            }
+            command_amplitudes = Some(commands);
             (
-                g.gain_um_per_v,
+                gains,
                 fit,
                 "PI-fit inverse in front of the Bouc-Wen fit (model against model)",
             )
@@ -190,9 +232,25 @@ pub fn kappa_from_loops(
         kappas: gains.iter().map(|g| g / g_min).collect(),
         kappa_max: g_max / g_min,
         nominal_gain_um_per_v: g_min,
+        small_signal_kappa: small_signal_gain.map(|g| g / g_min),
+        command_amplitudes_v: command_amplitudes,
         gains_um_per_v: gains,
         fit,
     })
+}
+
+/// Initial loading curve of a PI model, `φ(x) = w0·x + Σ w_i·max(x − r_i, 0)` (output
+/// unit): the half peak-to-peak of its periodic response to a symmetric input of
+/// amplitude `x` (Masing's rule; Brokate & Sprekels, *Hysteresis and Phase Transitions*,
+/// 1996, §2.3).
+pub fn loading_curve(pi: &super::PiModel, x: f64) -> f64 {
+    let p = pi.parameters();
+    p.linear_weight * x
+        + p.thresholds
+            .iter()
+            .zip(&p.weights)
+            .map(|(r, w)| w * (x - r).max(0.0))
+            .sum::<f64>()
 }
 
 /// First-harmonic coefficient of `y` over the whole periods of a loop after its initial
