@@ -539,3 +539,50 @@ fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
         );
     }
 }
+
+#[test]
+fn split_operator_with_a_linear_stage_reproduces_the_linear_loop() {
+    // Reference: the sampled simulator on the unsplit linear plant Pe·Pm (exact ZOH
+    // propagation). A linear "hysteresis" (w0 = 2 µm/V, no plays) normalised to gain 1,
+    // with Pe inside the operator, may differ only by the half-sample hold of Pe's output
+    // (0.5 µs at 1 MHz against a 0.62 ms rise): overshoot within 0.05 points, rise time
+    // within 1 µs, and the reference P(0)·1 V = Ke·Km = 4.986 µm.
+    use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
+    use resetshape::hysteresis::SignalUnit;
+    let lp = p621_cglp_loop().unwrap();
+    let (mech, pe) = p621_cglp_loop_split().unwrap();
+    let linear_stage = PiModel::new(PiParameters {
+        thresholds: vec![1.0],
+        weights: vec![0.0],
+        linear_weight: 2.0,
+        input_offset: 0.0,
+        output_offset: 0.0,
+        input_unit: SignalUnit::Volt,
+        output_unit: SignalUnit::Micrometre,
+    })
+    .unwrap();
+    let opts = TravelRangeOptions::default();
+    let s = travel_range_steps(
+        &mech,
+        Some(&pe),
+        &FittedModel::Pi(linear_stage),
+        None,
+        &[1.0],
+        &opts,
+    )
+    .unwrap();
+    let r = Reference::Step { amplitude: 1.0 };
+    let t = simulate_sampled(&lp, &r, &opts.sampled, None).unwrap();
+    let m = Metrics::of(&t, &r, None).unwrap();
+    println!(
+        "split linear stage: OS {:.4} % rise {:.4} ms r {:.4} µm; unsplit OS {:.4} % rise {:.4} ms",
+        s[0].metrics.overshoot_pct.unwrap(),
+        s[0].metrics.rise_time_s.unwrap() * 1e3,
+        s[0].reference_um,
+        m.overshoot_pct.unwrap(),
+        m.rise_time_s.unwrap() * 1e3
+    );
+    assert!((s[0].reference_um - 10.0 * 0.4986).abs() <= 1e-9);
+    assert!((s[0].metrics.overshoot_pct.unwrap() - m.overshoot_pct.unwrap()).abs() <= 0.05);
+    assert!((s[0].metrics.rise_time_s.unwrap() - m.rise_time_s.unwrap()).abs() <= 1e-6);
+}
