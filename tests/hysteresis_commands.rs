@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use resetshape::hysteresis::equivalent_gain::first_harmonic;
 use resetshape::hysteresis::uncertainty::loading_curve;
 use resetshape::hysteresis::{
-    equivalent_gain, fit_command, fit_pi, gain_command, kappa_from_hysteresis, load_loops,
-    p621_cglp_loop, p621_cglp_loop_split, pi_with_kappa_max, travel_range_steps, BoucWenModel,
-    Compensation, FittedModel, Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel,
-    TravelRangeOptions,
+    equivalent_gain, fit_command, fit_command_with, fit_pi, gain_command, kappa_from_hysteresis,
+    load_loops, p621_cglp_loop, p621_cglp_loop_split, pi_with_kappa_max, travel_range_steps,
+    BoucWenModel, Compensation, FitSettings, FittedModel, Hysteresis, InverseCompensator,
+    ModelKind, PiFitOptions, PiModel, TravelRangeOptions,
 };
 use resetshape::simulation::{simulate_sampled, Metrics, Reference};
 use resetshape::Error;
@@ -357,6 +357,25 @@ fn malformed_inputs_give_clear_errors() {
         .filter(|n| n.contains(".tmp-"))
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
+
+    // fitting options are validated, and a rejected fit leaves the model file intact
+    let settings = FitSettings {
+        pi: PiFitOptions {
+            n_thresholds: 0,
+            max_threshold_v: None,
+        },
+        ..FitSettings::default()
+    };
+    let e = msg(fit_command_with(
+        &data("p621_synthetic_loops.csv"),
+        ModelKind::Pi,
+        &settings,
+        Some(&model),
+    )
+    .unwrap_err());
+    println!("{e}");
+    assert!(e.contains("`n_thresholds`"), "{e}");
+    assert_eq!(std::fs::read_to_string(&model).unwrap(), before);
 
     // κ from data that cannot support the request
     let pi_csv = data("p621_synthetic_loops.csv");

@@ -88,15 +88,31 @@ impl FittedModel {
     }
 }
 
+/// Options of both fitting routines (only the one of the chosen family is used).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FitSettings {
+    pub pi: PiFitOptions,
+    pub bouc_wen: BoucWenFitOptions,
+}
+
 /// Fits `kind` to `loops` with the default options of its fitting routine.
 pub fn fit_model(loops: &[MeasuredLoop], kind: ModelKind) -> Result<(FittedModel, FitReport)> {
+    fit_model_with(loops, kind, &FitSettings::default())
+}
+
+/// Fits `kind` to `loops` with `settings`.
+pub fn fit_model_with(
+    loops: &[MeasuredLoop],
+    kind: ModelKind,
+    settings: &FitSettings,
+) -> Result<(FittedModel, FitReport)> {
     Ok(match kind {
         ModelKind::Pi => {
-            let (m, r) = fit_pi(loops, &PiFitOptions::default())?;
+            let (m, r) = fit_pi(loops, &settings.pi)?;
             (FittedModel::Pi(m), r)
         }
         ModelKind::BoucWen => {
-            let (m, r) = fit_bouc_wen(loops, &BoucWenFitOptions::default())?;
+            let (m, r) = fit_bouc_wen(loops, &settings.bouc_wen)?;
             (FittedModel::BoucWen(m), r)
         }
     })
@@ -146,8 +162,20 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
 /// samples, peak_to_peak_um, rms_error_um, max_error_um, rms_error_pct, max_error_pct}],
 /// "out_model"}` (errors are model − measured, µm; see [`FitReport`]).
 pub fn fit_command(loops_csv: &Path, model: ModelKind, out_model: Option<&Path>) -> Result<Value> {
+    fit_command_with(loops_csv, model, &FitSettings::default(), out_model)
+}
+
+/// [`fit_command`] with fitting options, e.g. more PI thresholds: a compensator needs
+/// plays as fine as the smallest motions it must linearise (with the default 20 plays on
+/// the synthetic data, the CgLp overshoots 20 % at 0.5 V travel; with 80, 10 %).
+pub fn fit_command_with(
+    loops_csv: &Path,
+    model: ModelKind,
+    settings: &FitSettings,
+    out_model: Option<&Path>,
+) -> Result<Value> {
     let loops = load_loops(loops_csv)?;
-    let (fitted, report) = fit_model(&loops, model)?;
+    let (fitted, report) = fit_model_with(&loops, model, settings)?;
     if let Some(path) = out_model {
         let text = serde_json::to_string_pretty(&fitted)
             .map_err(|e| Error::Numerics(format!("cannot serialise the fitted model: {e}")))?;

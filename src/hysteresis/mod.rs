@@ -36,7 +36,9 @@ pub use actuator::{
     HystereticActuator, InverseCompensator, TravelRangeOptions, TravelRangeStep,
 };
 pub use bouc_wen::BoucWenModel;
-pub use commands::{fit_command, gain_command, FittedModel, ModelKind};
+pub use commands::{
+    fit_command, fit_command_with, gain_command, FitSettings, FittedModel, ModelKind,
+};
 pub use equivalent_gain::{equivalent_gain, Compensation, EquivalentGain};
 pub use identification::{
     fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, LoopFit, PiFitOptions,
