@@ -351,7 +351,85 @@ impl CglpSpec {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct UncertaintySpec {
-    pub kappa_max: f64,
+    /// κ̄ given directly …
+    #[serde(default)]
+    pub kappa_max: Option<f64>,
+    /// … or `from = "hysteresis"`: κ̄ read off measured loops (SPEC §8).
+    #[serde(default)]
+    pub from: Option<UncertaintySource>,
+    /// Loops CSV (`t_s,u_v,y_um`, optional `range` column), relative to the config.
+    #[serde(default)]
+    pub loops_csv: Option<PathBuf>,
+    /// Travel ranges (peak-to-peak input, V) over which κ is taken.
+    #[serde(default)]
+    pub ranges_v: Option<Vec<f64>>,
+    #[serde(default)]
+    pub offset_v: Option<f64>,
+    /// With the inverse-model compensator in front (default true).
+    #[serde(default)]
+    pub compensated: Option<bool>,
+    /// `pi` (default) or `bouc_wen`.
+    #[serde(default)]
+    pub model: Option<crate::hysteresis::ModelKind>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UncertaintySource {
+    Hysteresis,
+}
+
+impl UncertaintySpec {
+    /// κ̄, and the hysteresis analysis it came from when `from = "hysteresis"`.
+    pub fn resolve(
+        &self,
+        base_dir: &Path,
+    ) -> Result<(f64, Option<crate::hysteresis::KappaFromHysteresis>)> {
+        let field = |n: &str| format!("uncertainty.{n}");
+        match (self.kappa_max, self.from) {
+            (Some(_), Some(_)) => Err(invalid(
+                field("from"),
+                "give either kappa_max or from = \"hysteresis\", not both",
+            )),
+            (None, None) => Err(invalid(
+                field("kappa_max"),
+                "is required (or from = \"hysteresis\" with loops_csv and ranges_v)",
+            )),
+            (Some(k), None) => {
+                for (n, g) in [
+                    ("loops_csv", self.loops_csv.is_some()),
+                    ("ranges_v", self.ranges_v.is_some()),
+                    ("offset_v", self.offset_v.is_some()),
+                    ("compensated", self.compensated.is_some()),
+                    ("model", self.model.is_some()),
+                ] {
+                    if g {
+                        return Err(invalid(field(n), "is only used with from = \"hysteresis\""));
+                    }
+                }
+                Ok((k, None))
+            }
+            (None, Some(UncertaintySource::Hysteresis)) => {
+                let csv = self.loops_csv.as_ref().ok_or_else(|| {
+                    invalid(field("loops_csv"), "is required with from = \"hysteresis\"")
+                })?;
+                let ranges = self.ranges_v.as_ref().ok_or_else(|| {
+                    invalid(field("ranges_v"), "is required with from = \"hysteresis\"")
+                })?;
+                let offset = self.offset_v.unwrap_or(0.0);
+                finite(&field("offset_v"), offset)?;
+                let h = crate::hysteresis::kappa_from_hysteresis(
+                    &base_dir.join(csv),
+                    ranges,
+                    offset,
+                    self.compensated.unwrap_or(true),
+                    self.model.unwrap_or(crate::hysteresis::ModelKind::Pi),
+                )
+                .map_err(|e| e.within("uncertainty"))?;
+                Ok((h.kappa_max, Some(h)))
+            }
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -497,6 +575,8 @@ pub struct Problem {
     pub simulation: SimulationSpec,
     /// Folder that relative paths of the config refer to.
     pub base_dir: PathBuf,
+    /// The hysteresis analysis behind κ̄ (`[uncertainty] from = "hysteresis"`).
+    pub hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
 }
 
 impl Problem {
@@ -552,8 +632,9 @@ impl Config {
             }
             linear.extend(blocks);
         }
+        let (kappa_max, hysteresis) = self.uncertainty.resolve(base_dir)?;
         let requirements = Requirements::new(
-            self.uncertainty.kappa_max,
+            kappa_max,
             self.requirements.pm_min_deg,
             self.requirements.pm_max_deg,
         )?;
@@ -570,6 +651,7 @@ impl Config {
             cglp,
             simulation,
             base_dir: base_dir.to_path_buf(),
+            hysteresis,
         })
     }
 }

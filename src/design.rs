@@ -134,6 +134,9 @@ pub struct DesignReport {
     pub complex_order: Option<ComplexOrderReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nonrobust_linear: Option<KappaSweep>,
+    /// How κ̄ was read off hysteresis loops (`[uncertainty] from = "hysteresis"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uncertainty_from_hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
 }
 
 /// Runs every design the problem asks for. `progress` shows the tuning (hidden bar: quiet).
@@ -211,6 +214,7 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
         cglp_paper_method,
         complex_order,
         nonrobust_linear,
+        uncertainty_from_hysteresis: problem.hysteresis.clone(),
     };
     attach_stability(problem, &mut report)?;
     Ok(report)

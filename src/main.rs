@@ -45,7 +45,7 @@ enum Command {
         #[arg(long, default_value_t = 324.0)]
         fr_hz: f64,
         /// Reset factor γ ∈ [−1, 1].
-        #[arg(long, default_value_t = 0.3)]
+        #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
         gamma: f64,
         /// fore (= gfore), clegg, sore.
         #[arg(long, default_value = "fore")]
@@ -102,11 +102,93 @@ enum Command {
         #[arg(long)]
         fs_hz: Option<f64>,
     },
+    /// Hysteresis models of measured loops (SPEC §8): fit, and equivalent gain per range.
+    Hysteresis {
+        #[command(subcommand)]
+        command: HysteresisCommand,
+    },
     /// Print a built-in configuration as TOML.
     Example {
         /// Name of the example: p621.
         name: String,
     },
+}
+
+#[derive(Subcommand)]
+enum HysteresisCommand {
+    /// Fit a model to loops (CSV with header `t_s,u_v,y_um`, optional `range` column).
+    Fit {
+        loops: PathBuf,
+        /// `pi` (Prandtl–Ishlinskii, invertible) or `bouc-wen`.
+        #[arg(long, default_value = "pi")]
+        model: String,
+        /// Write the fitted model as JSON (for `hysteresis gain`).
+        #[arg(long, value_name = "MODEL.json")]
+        out: Option<PathBuf>,
+        #[arg(long, value_name = "PATH|-")]
+        json: Option<String>,
+    },
+    /// First-harmonic gain and phase lag for inputs `offset + A·sin(ωt)`, and κ̄.
+    Gain {
+        model: PathBuf,
+        /// Amplitudes A in V, comma separated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            required = true,
+            allow_negative_numbers = true
+        )]
+        amplitudes_v: Vec<f64>,
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        offset_v: f64,
+        /// With the model's own inverse in front (what an inverse compensator leaves).
+        #[arg(long)]
+        compensated: bool,
+        #[arg(long, value_name = "PATH|-")]
+        json: Option<String>,
+    },
+}
+
+fn run_hysteresis(cmd: HysteresisCommand) -> Result<()> {
+    use resetshape::hysteresis::{fit_command, gain_command, ModelKind};
+    let (value, json) = match cmd {
+        HysteresisCommand::Fit {
+            loops,
+            model,
+            out,
+            json,
+        } => {
+            let kind = match model.as_str() {
+                "pi" => ModelKind::Pi,
+                "bouc-wen" | "bouc_wen" => ModelKind::BoucWen,
+                other => {
+                    return Err(Error::InvalidParameter {
+                        field: "model".into(),
+                        reason: format!("unknown model `{other}`; use pi or bouc-wen"),
+                    })
+                }
+            };
+            (fit_command(&loops, kind, out.as_deref())?, json)
+        }
+        HysteresisCommand::Gain {
+            model,
+            amplitudes_v,
+            offset_v,
+            compensated,
+            json,
+        } => (
+            gain_command(&model, &amplitudes_v, offset_v, compensated)?,
+            json,
+        ),
+    };
+    let text = serde_json::to_string_pretty(&value).expect("serialises");
+    match json {
+        Some(path) => write_output(&path, &text),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -133,6 +215,7 @@ fn main() -> ExitCode {
             run_design(config.as_deref(), json.as_deref(), quiet, report.as_deref())
         }
         Command::Example { name } => run_example(&name),
+        Command::Hysteresis { command } => run_hysteresis(command),
         Command::Simulate {
             config,
             json,
@@ -286,7 +369,39 @@ fn run_design(
     Ok(())
 }
 
+fn print_stability(s: &Option<resetshape::stability::summary::StabilitySummary>) {
+    let Some(s) = s else {
+        println!("  stability                  not evaluated");
+        return;
+    };
+    let yn = |b: Option<bool>| match b {
+        Some(true) => "yes",
+        Some(false) => "NO",
+        None => "n/a",
+    };
+    println!(
+        "  stability over κ           base-linear stable {}, H_β LMI {}, frequency-domain H_β (θ_N) {}{}",
+        yn(Some(s.base_linear_stable)),
+        yn(s.h_beta_feasible),
+        yn(s.theta_n_certified),
+        s.sigma2_max_pct
+            .map(|v| format!(", σ₂ ≤ {v:.2} % below fc(1)"))
+            .unwrap_or_default()
+    );
+}
+
 fn print_report(r: &DesignReport) {
+    if let Some(h) = &r.uncertainty_from_hysteresis {
+        println!(
+            "κ̄ from hysteresis loops: {:.4} ({} fit, {}compensated; gains {} µm/V over ranges {:?} V)",
+            h.kappa_max,
+            h.model,
+            if h.compensated { "" } else { "un" },
+            h.gains_um_per_v.iter().map(|g| format!("{g:.3}")).collect::<Vec<_>>().join(", "),
+            h.ranges_v
+        );
+        println!();
+    }
     let l = &r.linear;
     println!("Robust linear design (Proposition 1)");
     println!(
@@ -317,6 +432,7 @@ fn print_report(r: &DesignReport) {
         "  robust over the κ grid     {}",
         if l.sweep.robust { "yes" } else { "NO" }
     );
+    print_stability(&l.sweep.stability);
     for v in &l.assumption1.violations {
         println!("  warning: Assumption 1: {v}");
     }
@@ -348,6 +464,7 @@ fn print_report(r: &DesignReport) {
             "  robust over the κ grid     {}",
             if s.robust { "yes" } else { "NO" }
         );
+        print_stability(&s.stability);
     };
     for (title, c) in [
         ("CgLp", &r.cglp),

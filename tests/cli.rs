@@ -320,3 +320,126 @@ fn simulate_json_lists_the_three_controllers() {
         "simulation.references[1].reference.f_hz",
     );
 }
+
+#[test]
+fn kappa_from_hysteresis_loops_drives_the_design() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = resetshape(
+        &["design", "configs/p621_hysteresis.toml", "--json", "-"],
+        root,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let h = &v["uncertainty_from_hysteresis"];
+    // Reference: the synthetic loops were generated for κ̄ = 3.15 over these ranges
+    // (data/README.md); the PI fit of the noisy loops gives it within 2 %.
+    let k = h["kappa_max"].as_f64().unwrap();
+    assert!((k / 3.15 - 1.0).abs() < 0.02, "{k}");
+    assert!(v["linear"]["robust"].as_bool().unwrap());
+    // The design used that κ̄: fc(κ̄) is the phase-band edge fB, KP = 1/(κ̄|L̂(fB)|).
+    let kp_nominal = 0.13028 * 1.6165 / k;
+    assert!((v["linear"]["kp"].as_f64().unwrap() / kp_nominal - 1.0).abs() < 1e-3);
+    // Both sources at once, or neither, are errors naming the field.
+    rejects(
+        &p621_with(|s| {
+            s.replace(
+                "kappa_max = 1.6165",
+                "kappa_max = 1.6165\nfrom = \"hysteresis\"",
+            )
+        }),
+        "uncertainty.from",
+    );
+    rejects(
+        &p621_with(|s| s.replace("kappa_max = 1.6165", "from = \"hysteresis\"")),
+        "uncertainty.loops_csv",
+    );
+    rejects(
+        &p621_with(|s| s.replace("kappa_max = 1.6165", "")),
+        "uncertainty.kappa_max",
+    );
+}
+
+#[test]
+fn hysteresis_fit_and_gain_commands() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.json");
+    let loops = root.join("data/p621_synthetic_loops.csv");
+    let out = resetshape(
+        &[
+            "hysteresis",
+            "fit",
+            loops.to_str().unwrap(),
+            "--out",
+            model.to_str().unwrap(),
+            "--json",
+            "-",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // Noise σ = 0.05 µm in the synthetic data: the fit reaches the noise level.
+    assert!(v["rms_error_um"].as_f64().unwrap() < 0.075);
+    assert!(v["max_error_um"].is_number() && v["model"].is_string());
+    let out = resetshape(
+        &[
+            "hysteresis",
+            "gain",
+            model.to_str().unwrap(),
+            "--amplitudes-v",
+            "0.5,2.5,5",
+            "--json",
+            "-",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let g: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "amplitudes_v",
+        "gain_um_per_v",
+        "phase_lag_deg",
+        "kappa_max",
+    ] {
+        assert!(!g[key].is_null(), "missing {key}");
+    }
+    let gains: Vec<f64> = g["gain_um_per_v"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let kmax = g["kappa_max"].as_f64().unwrap();
+    let ratio = gains.iter().cloned().fold(0.0, f64::max)
+        / gains.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!((kmax - ratio).abs() < 1e-12);
+    // Malformed loop files and bad amplitudes are named errors.
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "t_s,u_v\n0,1\n").unwrap();
+    let out = resetshape(&["hysteresis", "fit", bad.to_str().unwrap()], dir.path());
+    assert!(!out.status.success() && !String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    let out = resetshape(
+        &[
+            "hysteresis",
+            "gain",
+            model.to_str().unwrap(),
+            "--amplitudes-v",
+            "-1",
+        ],
+        dir.path(),
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("amplitudes_v"));
+}
