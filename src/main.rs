@@ -128,6 +128,19 @@ enum HysteresisCommand {
         #[arg(long, value_name = "PATH|-")]
         json: Option<String>,
     },
+    /// Step responses of the paper's CgLp loop with the hysteretic stage MODEL at the
+    /// actuator, for several travels (the paper's "references with different amplitudes").
+    Steps {
+        model: PathBuf,
+        /// Step sizes at the hysteresis input (V), comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "0.5,1,2,5,10")]
+        travels_v: Vec<f64>,
+        /// Also with the model's PI inverse as compensator in front.
+        #[arg(long)]
+        compensated: bool,
+        #[arg(long, value_name = "PATH|-")]
+        json: Option<String>,
+    },
     /// First-harmonic gain and phase lag for inputs `offset + A·sin(ωt)`, and κ̄.
     Gain {
         model: PathBuf,
@@ -169,6 +182,37 @@ fn run_hysteresis(cmd: HysteresisCommand) -> Result<()> {
                 }
             };
             (fit_command(&loops, kind, out.as_deref())?, json)
+        }
+        HysteresisCommand::Steps {
+            model,
+            travels_v,
+            compensated,
+            json,
+        } => {
+            use resetshape::hysteresis::{
+                p621_cglp_loop_split, travel_range_steps, FittedModel, TravelRangeOptions,
+            };
+            let stage = FittedModel::load(&model)?;
+            let comp = match (&stage, compensated) {
+                (FittedModel::Pi(pi), true) => Some(pi.clone()),
+                (_, false) => None,
+                (_, true) => {
+                    return Err(Error::InvalidParameter {
+                        field: "compensated".into(),
+                        reason: "only a Prandtl–Ishlinskii model has an analytic inverse".into(),
+                    })
+                }
+            };
+            let (lp, pe) = p621_cglp_loop_split()?;
+            let steps = travel_range_steps(
+                &lp,
+                Some(&pe),
+                &stage,
+                comp.as_ref(),
+                &travels_v,
+                &TravelRangeOptions::default(),
+            )?;
+            (serde_json::to_value(&steps).expect("serialises"), json)
         }
         HysteresisCommand::Gain {
             model,

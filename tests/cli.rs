@@ -443,3 +443,57 @@ fn hysteresis_fit_and_gain_commands() {
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("amplitudes_v"));
 }
+
+#[test]
+fn hysteresis_steps_with_and_without_compensation() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.json");
+    let loops = root.join("data/p621_synthetic_loops.csv");
+    let out = resetshape(
+        &[
+            "hysteresis",
+            "fit",
+            loops.to_str().unwrap(),
+            "--out",
+            model.to_str().unwrap(),
+            "--json",
+            "fit.json",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success());
+    let out = resetshape(
+        &[
+            "hysteresis",
+            "steps",
+            model.to_str().unwrap(),
+            "--travels-v",
+            "1,10",
+            "--compensated",
+            "--json",
+            "-",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let steps = v.as_array().unwrap();
+    assert_eq!(steps.len(), 4);
+    for s in steps {
+        let os = s["metrics"]["overshoot_pct"].as_f64().unwrap();
+        if s["compensated"].as_bool().unwrap() {
+            // Compensated by its own exact inverse the stage is linear at κ = 1: the fixed-
+            // plant overshoot 10.24 % (SPEC §7: 10.2 %) at every travel.
+            assert!((os - 10.24).abs() < 0.1, "{os}");
+        } else {
+            // Uncompensated, the synthetic stage's gain varies far beyond the designed κ̄
+            // and the CgLp leaves its overshoot band (measured 48–63 %).
+            assert!(os > 13.5, "{os}");
+        }
+    }
+}
