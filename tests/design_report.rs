@@ -95,3 +95,32 @@ fn default_design_writes_a_complete_report() {
         keep.display()
     );
 }
+
+#[test]
+fn hysteresis_figures_appear_when_kappa_comes_from_loops() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = tmp.path().join("rep");
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args([
+            "design",
+            "configs/p621_hysteresis.toml",
+            "--quiet",
+            "--report",
+        ])
+        .arg(&dir)
+        .current_dir(&root)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    for id in ["hysteresis-loops", "hysteresis-gain"] {
+        assert!(html.contains(&format!(r#"id="fig-{id}""#)), "{id} missing");
+        let svg = std::fs::read_to_string(dir.join(format!("{id}.svg"))).unwrap();
+        roxmltree::Document::parse(&svg).unwrap();
+    }
+}

@@ -356,6 +356,76 @@ pub fn build(
         }
     }
 
+    // Hysteresis (SPEC §8), when κ̄ came from measured loops: the loops with the fitted
+    // model, and the equivalent gain per travel range.
+    if let (Some(h), Some(csv)) = (&problem.hysteresis, cfg.uncertainty.loops_csv.as_ref()) {
+        use crate::hysteresis::commands::fit_model;
+        use crate::hysteresis::load_loops;
+        let loops = load_loops(&problem.base_dir.join(csv))?;
+        let (mut model, _) = fit_model(
+            &loops,
+            cfg.uncertainty
+                .model
+                .unwrap_or(crate::hysteresis::ModelKind::Pi),
+        )?;
+        let mut lp = Panel::new("displacement y (µm)", Quantity::Generic);
+        for (i, l) in loops.iter().enumerate() {
+            let op = model.operator_mut();
+            op.reset();
+            let fit = op.simulate(&l.u_v);
+            lp.series.push(
+                Series::new(
+                    format!("measured {}", l.range),
+                    l.u_v.clone(),
+                    l.y_um.clone(),
+                )
+                .color(i),
+            );
+            lp.series.push(
+                Series::new(format!("{} fit {}", h.model, l.range), l.u_v.clone(), fit)
+                    .style(LineStyle::Dashed)
+                    .color(7),
+            );
+        }
+        let mut fig = Figure::new(
+            "hysteresis-loops",
+            "Hysteresis loops and the fitted model",
+            "input u (V)",
+            false,
+        );
+        fig.panels = vec![lp];
+        figures.push(fig);
+        let mut gp = Panel::new("equivalent gain (µm/V)", Quantity::Generic);
+        gp.series.push(
+            Series::new(
+                "first-harmonic gain",
+                h.ranges_v.clone(),
+                h.gains_um_per_v.clone(),
+            )
+            .color(0),
+        );
+        let mut kp_ = Panel::new("κ = gain / min gain", Quantity::Generic);
+        kp_.series.push(
+            Series::new(
+                format!("κ (κ̄ = {:.4})", h.kappa_max),
+                h.ranges_v.clone(),
+                h.kappas.clone(),
+            )
+            .color(1),
+        );
+        let mut fig = Figure::new(
+            "hysteresis-gain",
+            format!(
+                "Equivalent gain over the travel ranges ({}compensated)",
+                if h.compensated { "" } else { "un" }
+            ),
+            "travel range, peak to peak (V)",
+            false,
+        );
+        fig.panels = vec![gp, kp_];
+        figures.push(fig);
+    }
+
     // Robustness over κ.
     let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
     pm.hlines = vec![
