@@ -361,7 +361,7 @@ pub fn build(
     if let (Some(h), Some(csv)) = (&problem.hysteresis, cfg.uncertainty.loops_csv.as_ref()) {
         use crate::hysteresis::commands::fit_model;
         use crate::hysteresis::load_loops;
-        let loops = load_loops(&problem.base_dir.join(csv))?;
+        let loops = load_loops(problem.base_dir.join(csv))?;
         let (mut model, _) = fit_model(
             &loops,
             cfg.uncertainty
