@@ -19,7 +19,10 @@ pub enum Error {
     Model { block: String, reason: String },
 
     /// A frequency response was requested outside the range of measured data.
-    #[error("frequency {f_hz} Hz is outside the data range [{min_hz}, {max_hz}] Hz of `{block}`")]
+    #[error(
+        "frequency {f_hz} Hz is outside the data range [{min_hz}, {max_hz}] Hz of `{block}` \
+         (measured data is not extrapolated; set [analysis] f_min_hz / f_max_hz inside it)"
+    )]
     OutOfRange {
         block: String,
         f_hz: f64,
