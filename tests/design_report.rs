@@ -124,3 +124,59 @@ fn hysteresis_figures_appear_when_kappa_comes_from_loops() {
         roxmltree::Document::parse(&svg).unwrap();
     }
 }
+
+#[test]
+fn frf_plant_report_skips_the_time_domain_with_a_note() {
+    // A measured FRF has no state-space model: the report must still be written, with the
+    // frequency-domain figures and a note instead of the time-domain part.
+    let tmp = tempfile::tempdir().unwrap();
+    let p = resetshape::config::Config::p621()
+        .problem(std::path::Path::new("."))
+        .unwrap();
+    let mut csv = String::from("f_hz,re,im\n");
+    for i in 0..2000 {
+        let f = 1e5f64.powf(i as f64 / 1999.0);
+        let v = p.plant.response(2.0 * std::f64::consts::PI * f);
+        csv.push_str(&format!("{f:.17e},{:.17e},{:.17e}\n", v.re, v.im));
+    }
+    std::fs::write(tmp.path().join("frf.csv"), csv).unwrap();
+    let t = resetshape::config::P621_TOML;
+    let (i, j) = (t.find("[plant]").unwrap(), t.find("[uncertainty]").unwrap());
+    let toml = format!(
+        "{}[plant]\nkind = \"frf\"\ncsv = \"frf.csv\"\n\n{}",
+        &t[..i],
+        &t[j..]
+    );
+    std::fs::write(tmp.path().join("c.toml"), toml).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args([
+            "design", "c.toml", "--quiet", "--report", "rep", "--json", "out.json",
+        ])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let html = std::fs::read_to_string(tmp.path().join("rep/index.html")).unwrap();
+    assert!(html.contains("No time-domain comparison"));
+    for id in [
+        "bode-open-loop",
+        "sensitivity",
+        "pseudo-sensitivity",
+        "hosidf",
+        "robustness",
+    ] {
+        assert!(html.contains(&format!(r#"id="fig-{id}""#)), "{id} missing");
+    }
+    // Stability on FRF data: Nyquist and the frequency-domain H_β, no LMI.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("out.json")).unwrap())
+            .unwrap();
+    let s = &v["cglp"]["stability"];
+    assert_eq!(s["base_linear_stable"], true);
+    assert_eq!(s["theta_n_certified"], true);
+    assert!(s["h_beta_feasible"].is_null());
+}

@@ -459,132 +459,146 @@ pub fn build(
             kp: t.sweep.kp,
         });
     }
-    let cmp = crate::time_response::compare_controllers(problem, &ctrls, &problem.simulation)?;
-    // Step-overshoot range over κ per controller, for Table 2.
-    let os_range = |name: &str| -> String {
-        let v: Vec<f64> = cmp
-            .cases
-            .iter()
-            .filter(|c| c.controller == name)
-            .filter_map(|c| c.overshoot_pct)
-            .collect();
-        if v.is_empty() {
-            return "–".into();
+    let mut td_tables = Vec::new();
+    let mut td_note = None;
+    match crate::time_response::compare_controllers(problem, &ctrls, &problem.simulation) {
+        Err(crate::error::Error::Model { block, reason }) => {
+            td_note = Some(format!("No time-domain comparison: {block}: {reason}."));
         }
-        let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        format!("{lo:.1} … {hi:.1}")
-    };
-    let mut os_row = vec!["step overshoot over simulated κ (%)".to_string()];
-    for (i, _) in designs.iter().enumerate() {
-        let name = match i {
-            0 => "robust_linear",
-            _ if i == designs.len() - 1 && r.nonrobust_linear.is_some() => "nonrobust_linear",
-            1 if r.cglp.is_some() => "cglp",
-            _ => "cglp_tuned",
-        };
-        os_row.push(os_range(name));
-    }
-    t2.rows.push(os_row);
-    let mut td = Table {
-        caption: format!(
-            "Time domain ({} simulation, {} s): step overshoot, 10–90 % rise time, sine IAE",
-            cmp.method, cmp.duration_s
-        ),
-        header: vec![
-            "controller".into(),
-            "κ".into(),
-            "reference".into(),
-            "overshoot (%)".into(),
-            "rise (ms)".into(),
-            "IAE".into(),
-            "resets".into(),
-        ],
-        rows: Vec::new(),
-    };
-    let opt = |x: Option<f64>, k: f64| x.map_or("–".to_string(), |v| format!("{:.3}", v * k));
-    let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
-    let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
-    let color_of = |name: &str| match name {
-        "robust_linear" => 0,
-        "cglp" => 1,
-        "cglp_tuned" => 2,
-        _ => 3,
-    };
-    let kappas = problem.simulation.kappas(problem);
-    for c in &cmp.cases {
-        td.rows.push(vec![
-            c.controller.to_string(),
-            format!("{}", c.kappa),
-            c.reference.clone(),
-            opt(c.overshoot_pct, 1.0),
-            opt(c.rise_time_s, 1e3),
-            c.iae.map_or("–".into(), |v| format!("{v:.3e}")),
-            c.resets.to_string(),
-        ]);
-        let style = match kappas.iter().position(|&k| (k - c.kappa).abs() < 1e-12) {
-            Some(0) => LineStyle::Solid,
-            Some(i) if i + 1 == kappas.len() => LineStyle::Dashed,
-            _ => LineStyle::Dotted,
-        };
-        let tr = &c.trajectory;
-        let stride = (tr.t_s.len() / 800).max(1);
-        let t_ms: Vec<f64> = tr.t_s.iter().step_by(stride).map(|t| t * 1e3).collect();
-        let label = format!(
-            "{}, κ = {} (IAE {})",
-            c.controller,
-            c.kappa,
-            c.iae.map_or("–".into(), |v| format!("{v:.2e}"))
-        );
-        if c.reference.starts_with("step") {
-            // The first 10 ms hold the transient; the CSV keeps what is plotted.
-            let n = tr.t_s.partition_point(|&t| t <= 0.01);
-            let stride = (n / 800).max(1);
-            let t_ms: Vec<f64> = tr.t_s[..n]
-                .iter()
-                .step_by(stride)
-                .map(|t| t * 1e3)
-                .collect();
-            let y: Vec<f64> = tr.y[..n].iter().step_by(stride).copied().collect();
-            step_panel.series.push(
-                Series::new(label, t_ms, y)
-                    .style(style)
-                    .color(color_of(c.controller)),
-            );
-        } else if c.reference.starts_with("sine") {
-            let e: Vec<f64> = tr.e.iter().step_by(stride).copied().collect();
-            sine_panel.series.push(
-                Series::new(label, t_ms, e)
-                    .style(style)
-                    .color(color_of(c.controller)),
-            );
-        }
-    }
-    for (id, title, panel) in [
-        (
-            "step-response",
-            "Step responses over κ (solid κ = 1, dashed κ̄)",
-            step_panel,
-        ),
-        (
-            "sine-error",
-            "Tracking error for the sine reference over κ",
-            sine_panel,
-        ),
-    ] {
-        if !panel.series.is_empty() {
-            let mut fig = Figure::new(id, title, "time (ms)", false);
-            fig.panels = vec![panel];
-            figures.push(fig);
-        }
-    }
+        Err(e) => return Err(e),
+        Ok(cmp) => {
+            // Step-overshoot range over κ per controller, for Table 2.
+            let os_range = |name: &str| -> String {
+                let v: Vec<f64> = cmp
+                    .cases
+                    .iter()
+                    .filter(|c| c.controller == name)
+                    .filter_map(|c| c.overshoot_pct)
+                    .collect();
+                if v.is_empty() {
+                    return "–".into();
+                }
+                let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+                let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                format!("{lo:.1} … {hi:.1}")
+            };
+            let mut os_row = vec!["step overshoot over simulated κ (%)".to_string()];
+            for (i, _) in designs.iter().enumerate() {
+                let name = match i {
+                    0 => "robust_linear",
+                    _ if i == designs.len() - 1 && r.nonrobust_linear.is_some() => {
+                        "nonrobust_linear"
+                    }
+                    1 if r.cglp.is_some() => "cglp",
+                    _ => "cglp_tuned",
+                };
+                os_row.push(os_range(name));
+            }
+            t2.rows.push(os_row);
+            let mut td = Table {
+                caption: format!(
+                "Time domain ({} simulation, {} s): step overshoot, 10–90 % rise time, sine IAE",
+                cmp.method, cmp.duration_s
+            ),
+                header: vec![
+                    "controller".into(),
+                    "κ".into(),
+                    "reference".into(),
+                    "overshoot (%)".into(),
+                    "rise (ms)".into(),
+                    "IAE".into(),
+                    "resets".into(),
+                ],
+                rows: Vec::new(),
+            };
+            let opt =
+                |x: Option<f64>, k: f64| x.map_or("–".to_string(), |v| format!("{:.3}", v * k));
+            let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
+            let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
+            let color_of = |name: &str| match name {
+                "robust_linear" => 0,
+                "cglp" => 1,
+                "cglp_tuned" => 2,
+                _ => 3,
+            };
+            let kappas = problem.simulation.kappas(problem);
+            for c in &cmp.cases {
+                td.rows.push(vec![
+                    c.controller.to_string(),
+                    format!("{}", c.kappa),
+                    c.reference.clone(),
+                    opt(c.overshoot_pct, 1.0),
+                    opt(c.rise_time_s, 1e3),
+                    c.iae.map_or("–".into(), |v| format!("{v:.3e}")),
+                    c.resets.to_string(),
+                ]);
+                let style = match kappas.iter().position(|&k| (k - c.kappa).abs() < 1e-12) {
+                    Some(0) => LineStyle::Solid,
+                    Some(i) if i + 1 == kappas.len() => LineStyle::Dashed,
+                    _ => LineStyle::Dotted,
+                };
+                let tr = &c.trajectory;
+                let stride = (tr.t_s.len() / 800).max(1);
+                let t_ms: Vec<f64> = tr.t_s.iter().step_by(stride).map(|t| t * 1e3).collect();
+                let label = format!(
+                    "{}, κ = {} (IAE {})",
+                    c.controller,
+                    c.kappa,
+                    c.iae.map_or("–".into(), |v| format!("{v:.2e}"))
+                );
+                if c.reference.starts_with("step") {
+                    // The first 10 ms hold the transient; the CSV keeps what is plotted.
+                    let n = tr.t_s.partition_point(|&t| t <= 0.01);
+                    let stride = (n / 800).max(1);
+                    let t_ms: Vec<f64> = tr.t_s[..n]
+                        .iter()
+                        .step_by(stride)
+                        .map(|t| t * 1e3)
+                        .collect();
+                    let y: Vec<f64> = tr.y[..n].iter().step_by(stride).copied().collect();
+                    step_panel.series.push(
+                        Series::new(label, t_ms, y)
+                            .style(style)
+                            .color(color_of(c.controller)),
+                    );
+                } else if c.reference.starts_with("sine") {
+                    let e: Vec<f64> = tr.e.iter().step_by(stride).copied().collect();
+                    sine_panel.series.push(
+                        Series::new(label, t_ms, e)
+                            .style(style)
+                            .color(color_of(c.controller)),
+                    );
+                }
+            }
+            for (id, title, panel) in [
+                (
+                    "step-response",
+                    "Step responses over κ (solid κ = 1, dashed κ̄)",
+                    step_panel,
+                ),
+                (
+                    "sine-error",
+                    "Tracking error for the sine reference over κ",
+                    sine_panel,
+                ),
+            ] {
+                if !panel.series.is_empty() {
+                    let mut fig = Figure::new(id, title, "time (ms)", false);
+                    fig.panels = vec![panel];
+                    figures.push(fig);
+                }
+            }
 
+            td_tables.push(td);
+        }
+    }
     let mut notes = vec![
         "Phase margins are checked on a dense κ grid, not only at κ = 1 and κ̄. \
          The mean bandwidth f̄c is the mean of fc(κ) over [1, κ̄] (the paper's eq. 4 \
          divides by fc(κ̄) − fc(1), which is not a frequency)."
             .to_string(),
     ];
+    notes.extend(td_note);
     if let Some(c) = &r.complex_order {
         notes.push(format!(
             "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
@@ -605,7 +619,7 @@ pub fn build(
             Section {
                 heading: "Designs".into(),
                 paragraphs: notes,
-                tables: vec![t2, td],
+                tables: std::iter::once(t2).chain(td_tables).collect(),
                 figures,
             },
         ],
