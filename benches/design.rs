@@ -2,7 +2,8 @@
 //! - Proposition 1 on the default 20 000-point grid with 201 κ points (target < 5 ms);
 //! - pseudo-sensitivity of the paper's CgLp loop on 2 500 frequencies, 21 harmonics
 //!   (target < 100 ms);
-//! - the full exact CgLp tuning (target < 1 s on 2 cores).
+//! - the full exact CgLp tuning (target < 1 s on 2 cores);
+//! - the whole default design report (target < 2 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use indicatif::ProgressBar;
@@ -76,10 +77,30 @@ fn bench_tuning(c: &mut Criterion) {
     g.finish();
 }
 
+/// The whole default `resetshape design`: designs, the comparison tuning, stability,
+/// simulations, figures and the written report (issue target: under 2 s).
+fn bench_report(c: &mut Criterion) {
+    let cfg = Config::p621();
+    let p = cfg.problem(Path::new(".")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut g = c.benchmark_group("report");
+    g.sample_size(10);
+    g.bench_function("design_report_p621", |b| {
+        b.iter(|| {
+            let r = resetshape::design::design(&p, &ProgressBar::hidden()).unwrap();
+            let t = resetshape::design::tuned_for_comparison(&p, &r, &ProgressBar::hidden());
+            let rep = resetshape::report::design_report::build(&cfg, &p, &r, t.as_ref()).unwrap();
+            resetshape::report::html::write_report(&rep, &dir.path().join("rep")).unwrap()
+        })
+    });
+    g.finish();
+}
+
 criterion_group!(
     benches,
     bench_proposition1,
     bench_pseudo_sensitivity,
-    bench_tuning
+    bench_tuning,
+    bench_report
 );
 criterion_main!(benches);
