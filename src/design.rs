@@ -134,6 +134,10 @@ pub struct DesignReport {
     pub complex_order: Option<ComplexOrderReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub nonrobust_linear: Option<KappaSweep>,
+    /// With a fixed CgLp and a report: the tool's own tuned CgLp for comparison
+    /// ([`tuned_for_comparison`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp_tuned_for_comparison: Option<CglpDesign>,
     /// How κ̄ was read off hysteresis loops (`[uncertainty] from = "hysteresis"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncertainty_from_hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
@@ -214,6 +218,7 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
         cglp_paper_method,
         complex_order,
         nonrobust_linear,
+        cglp_tuned_for_comparison: None,
         uncertainty_from_hysteresis: problem.hysteresis.clone(),
     };
     attach_stability(problem, &mut report)?;
@@ -249,6 +254,8 @@ pub fn tuned_for_comparison(
     .ok()?;
     let mut d = CglpDesign::from_tuned(t);
     d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
+    let chain = d.params.chain().ok()?.then(&problem.linear);
+    d.sweep.stability = stability_of(problem, &chain, d.sweep.kp);
     Some(d)
 }
 
@@ -261,30 +268,56 @@ pub const STABILITY_KAPPA_POINTS: usize = 21;
 /// 800 frequencies from the analysis grid's lower end to its upper end. A test that cannot
 /// run leaves `stability` empty rather than failing the design.
 fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> {
-    use crate::stability::summary::stability_summary;
-    let w = &problem.analysis.grid.omega;
-    let grid = crate::margins::FrequencyGrid::log_hz(
-        crate::margins::hz(w[0]),
-        crate::margins::hz(w[w.len() - 1]),
-        800,
-    )?;
-    let kmax = problem.requirements.kappa_max;
-    let n = STABILITY_KAPPA_POINTS;
-    let kappas: Vec<f64> = (0..n)
-        .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
-        .collect();
+    use rayon::prelude::*;
     let lin = &problem.linear;
-    report.linear.sweep.stability =
-        stability_summary(problem, lin, report.linear.sweep.kp, &kappas, &grid).ok();
+    // The loops in a fixed order: linear, non-robust linear, CgLp, CgLp (paper's method).
+    let mut loops: Vec<(Chain, f64)> = vec![(lin.clone(), report.linear.sweep.kp)];
+    if let Some(nr) = &report.nonrobust_linear {
+        loops.push((lin.clone(), nr.kp));
+    }
+    for c in [&report.cglp, &report.cglp_paper_method]
+        .into_iter()
+        .flatten()
+    {
+        loops.push((c.params.chain()?.then(lin), c.sweep.kp));
+    }
+    let mut verdicts = loops
+        .par_iter()
+        .map(|(chain, kp)| stability_of(problem, chain, *kp))
+        .collect::<Vec<_>>()
+        .into_iter();
+    report.linear.sweep.stability = verdicts.next().flatten();
     if let Some(nr) = report.nonrobust_linear.as_mut() {
-        nr.stability = stability_summary(problem, lin, nr.kp, &kappas, &grid).ok();
+        nr.stability = verdicts.next().flatten();
     }
     for c in [report.cglp.as_mut(), report.cglp_paper_method.as_mut()]
         .into_iter()
         .flatten()
     {
-        let chain = c.params.chain()?.then(lin);
-        c.sweep.stability = stability_summary(problem, &chain, c.sweep.kp, &kappas, &grid).ok();
+        c.sweep.stability = verdicts.next().flatten();
     }
     Ok(())
+}
+
+/// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
+/// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid;
+/// `None` when a test cannot run.
+fn stability_of(
+    problem: &Problem,
+    controller: &Chain,
+    kp: f64,
+) -> Option<crate::stability::summary::StabilitySummary> {
+    let w = &problem.analysis.grid.omega;
+    let grid = crate::margins::FrequencyGrid::log_hz(
+        crate::margins::hz(w[0]),
+        crate::margins::hz(w[w.len() - 1]),
+        800,
+    )
+    .ok()?;
+    let kmax = problem.requirements.kappa_max;
+    let n = STABILITY_KAPPA_POINTS;
+    let kappas: Vec<f64> = (0..n)
+        .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
+        .collect();
+    crate::stability::summary::stability_summary(problem, controller, kp, &kappas, &grid).ok()
 }

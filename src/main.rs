@@ -381,35 +381,46 @@ fn run_design(
         }
     };
     stage("designing");
-    let report = design(&problem, &progress_bar(quiet))?;
-    if let Some(dir) = report_dir {
-        let tuned = if matches!(
+    let mut report = design(&problem, &progress_bar(quiet))?;
+    // Beside a fixed CgLp, the report shows the tool's own tuned design.
+    if report_dir.is_some()
+        && matches!(
             problem.cglp,
             Some(resetshape::config::CglpRequest::Fixed { .. })
-        ) {
-            stage("tuning a CgLp for comparison");
-            resetshape::design::tuned_for_comparison(&problem, &report, &progress_bar(quiet))
-        } else {
-            None
-        };
-        stage("writing the report");
-        let rep =
-            resetshape::report::design_report::build(&cfg, &problem, &report, tuned.as_ref())?;
-        let index = resetshape::report::html::write_report(&rep, dir)?;
-        if json == Some("-") {
-            eprintln!("report: {}", index.display());
-        } else {
-            println!("report: {}", index.display());
-        }
+        )
+    {
+        stage("tuning a CgLp for comparison");
+        report.cglp_tuned_for_comparison =
+            resetshape::design::tuned_for_comparison(&problem, &report, &progress_bar(quiet));
     }
+    let index = match report_dir {
+        Some(dir) => {
+            stage("writing the report");
+            let rep = resetshape::report::design_report::build(
+                &cfg,
+                &problem,
+                &report,
+                report.cglp_tuned_for_comparison.as_ref(),
+            )?;
+            Some(resetshape::report::html::write_report(&rep, dir)?)
+        }
+        None => None,
+    };
     if let Some(path) = json {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
         write_output(path, &text)?;
-        if path == "-" {
-            return Ok(());
+    }
+    if json != Some("-") {
+        print_report(&report);
+    }
+    if let Some(index) = index {
+        if json == Some("-") {
+            eprintln!("report: {}", index.display());
+        } else {
+            println!();
+            println!("report: {}", index.display());
         }
     }
-    print_report(&report);
     Ok(())
 }
 
@@ -515,6 +526,10 @@ fn print_report(r: &DesignReport) {
         (
             "CgLp by the paper's method (eq. 18-19)",
             &r.cglp_paper_method,
+        ),
+        (
+            "CgLp tuned by resetshape (exact method, paper's settings γm 0.3, ν 1/13, 𝒻M 7 kHz)",
+            &r.cglp_tuned_for_comparison,
         ),
     ] {
         if let Some(c) = c {
