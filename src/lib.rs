@@ -22,6 +22,7 @@ pub mod pseudo_sensitivity;
 pub mod report;
 pub mod reset;
 pub mod robust_design;
+pub mod shaped_reset;
 pub mod root_finding;
 pub mod simulation;
 pub mod stability;
