@@ -24,6 +24,8 @@ use crate::block::Chain;
 use crate::error::{invalid, Error, Result};
 use crate::hosidf::Workspace;
 use crate::margins::hz;
+use crate::shaped_reset::hosidf_with_trigger;
+use crate::transfer_function::TransferFunction;
 
 /// Harmonics and time resolution of the pseudo-sensitivity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -179,6 +181,80 @@ pub fn closed_loop(
     })
 }
 
+/// [`closed_loop`] with a shaping filter `trigger` = `C_s` in the reset-trigger path: the
+/// reset element's input is still `v = pre·e`, but it resets when `C_s·v` crosses zero
+/// (Karbasizadeh & HosseinNia, continuous reset element / shaping filter for reset
+/// control). `omega` in rad/s, `k = KP·κ` as in [`closed_loop`].
+///
+/// Derivation: the same HOSIDF closed-loop approximation as [`closed_loop`] (the higher
+/// harmonics fed back do not move the zero crossings), with the reset instants set by the
+/// trigger signal's first harmonic `C_s·pre·𝒮1`. Relative to `v = pre·𝒮1` its phase is
+/// `φ(ω) = ∠C_s(jω)`, so in the frame of `v` the resets sit at `ωt = kπ − φ` and the
+/// element's describing functions are `Hn(ω, φ)` of [`hosidf_with_trigger`]. Since
+/// `Hn(ω, φ)` does not depend on the amplitude or phase of `v`,
+/// `𝓛1 = k·pre·H1(ω, φ)·post` is explicit and
+/// `𝒯n = S_bl(jnω)·k·post(jnω)·Hn(ω, φ)·|v|·(v/|v|)ⁿ`, `𝒮n = −𝒯n`, as in [`closed_loop`].
+/// With `C_s = 1` (φ = 0) it equals [`closed_loop`] to rounding.
+///
+/// Errors: as [`closed_loop`], plus a `trigger` response that is zero or not finite at
+/// `omega` (no defined trigger phase), naming `trigger`.
+pub fn closed_loop_shaped(
+    chain: &Chain,
+    k: f64,
+    omega: f64,
+    settings: &HarmonicSettings,
+    trigger: &TransferFunction,
+) -> Result<ClosedLoopPoint> {
+    let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        return closed_loop(chain, k, omega, settings, &mut Workspace::default());
+    };
+    let cs = trigger.response(omega);
+    if !(cs.re.is_finite() && cs.im.is_finite()) || cs.norm() == 0.0 {
+        return Err(invalid(
+            "trigger",
+            format!("response {cs} at {:.6} Hz has no phase", hz(omega)),
+        ));
+    }
+    let (_, omega_max) = chain.omega_range();
+    let mut n_top = 1;
+    while n_top + 2 <= settings.max_harmonic && (n_top + 2) as f64 * omega <= omega_max {
+        n_top += 2;
+    }
+    let h = hosidf_with_trigger(reset, omega, cs.arg(), n_top)?;
+    let l1 = pre.response(omega) * h[0] * post.response(omega) * k;
+    if !(l1.re.is_finite() && l1.im.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "open loop not finite at {:.6} Hz",
+            hz(omega)
+        )));
+    }
+    let s1 = 1.0 / (1.0 + l1);
+    let t1 = l1 * s1;
+    let v = pre.response(omega) * s1;
+    let (v_abs, v_unit) = (v.norm(), v / v.norm());
+    let mut s_odd = vec![s1];
+    let mut t_odd = vec![t1];
+    for n in (3..=n_top).step_by(2) {
+        let wn = n as f64 * omega;
+        let s_bl = 1.0 / (1.0 + k * chain.base_linear_response(wn));
+        let tn = s_bl * k * post.response(wn) * h[n - 1] * v_abs * v_unit.powi(n as i32);
+        s_odd.push(-tn);
+        t_odd.push(tn);
+    }
+    let sinf_abs = peak_of_odd_harmonics(&s_odd, settings.samples_per_period);
+    let tinf_abs = peak_of_odd_harmonics(&t_odd, settings.samples_per_period);
+    Ok(ClosedLoopPoint {
+        omega,
+        l1,
+        s1,
+        t1,
+        s_odd,
+        sinf_abs,
+        tinf_abs,
+        harmonics_used: n_top,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -204,5 +280,61 @@ mod tests {
         let alt = 4.0 / PI * (2f64.sqrt() / 2.0) * (1.0 + 1.0 / 3.0);
         let got = peak_of_odd_harmonics(&c, 256);
         assert!((got - expect.max(alt)).abs() < 1e-6, "{got}");
+    }
+
+    fn shaped_test_chain() -> Chain {
+        use crate::block::Block;
+        use crate::reset::ResetElement;
+        let tf = |num: &[f64], den: &[f64]| TransferFunction::new("t", num, den).unwrap();
+        Chain::new(vec![
+            Block::rational("pre", tf(&[1.0, 300.0], &[1.0, 2000.0])),
+            Block::Reset(ResetElement::fore(100.0, 0.3).unwrap()),
+            Block::rational("post", tf(&[4000.0], &[1.0, 50.0, 0.0])),
+        ])
+    }
+
+    #[test]
+    fn unit_trigger_equals_unshaped_closed_loop() {
+        // Reference: `closed_loop` (Thm 3.1 HOSIDF); C_s = 1 means φ = 0.
+        let chain = shaped_test_chain();
+        let settings = HarmonicSettings::default();
+        let one = TransferFunction::gain("one", 1.0).unwrap();
+        for f in [5.0, 40.0, 200.0] {
+            let omega = 2.0 * PI * f;
+            let a = closed_loop(&chain, 2.0, omega, &settings, &mut Workspace::default()).unwrap();
+            let b = closed_loop_shaped(&chain, 2.0, omega, &settings, &one).unwrap();
+            assert_eq!(a.harmonics_used, b.harmonics_used);
+            for (x, y) in a.s_odd.iter().zip(&b.s_odd) {
+                assert!(
+                    (x - y).norm() < 1e-12 * a.s1.norm().max(1.0),
+                    "{f} Hz: {x} vs {y}"
+                );
+            }
+            assert!((a.sinf_abs - b.sinf_abs).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn shaped_first_harmonic_uses_the_shifted_sidf() {
+        // Reference: 𝓛1 = pre·H1(ω, ∠C_s)·post with H1 from `hosidf_with_trigger`
+        // computed independently here, and a pure gain C_s = −2 shifts by π (no change).
+        let chain = shaped_test_chain();
+        let settings = HarmonicSettings::default();
+        let lead = TransferFunction::new("cs", &[1.0 / 300.0, 1.0], &[1.0 / 3000.0, 1.0]).unwrap();
+        let omega = 2.0 * PI * 60.0;
+        let (pre, reset, post) = chain.split_at_reset().unwrap().unwrap();
+        let phi = lead.response(omega).arg();
+        let h1 = hosidf_with_trigger(reset, omega, phi, 1).unwrap()[0];
+        let l1 = pre.response(omega) * h1 * post.response(omega) * 2.0;
+        let b = closed_loop_shaped(&chain, 2.0, omega, &settings, &lead).unwrap();
+        assert!((b.l1 - l1).norm() < 1e-12 * l1.norm());
+        let a = closed_loop(&chain, 2.0, omega, &settings, &mut Workspace::default()).unwrap();
+        assert!(
+            (a.l1 - b.l1).norm() > 1e-3 * a.l1.norm(),
+            "lead must change 𝓛1"
+        );
+        let neg = TransferFunction::gain("neg", -2.0).unwrap();
+        let c = closed_loop_shaped(&chain, 2.0, omega, &settings, &neg).unwrap();
+        assert!((a.sinf_abs - c.sinf_abs).abs() < 1e-10);
     }
 }
