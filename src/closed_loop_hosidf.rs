@@ -137,9 +137,13 @@ impl Signal {
 /// harmonics up to `settings.max_harmonic` and the peaks sampled on
 /// `settings.samples_per_period` points per period before refinement.
 ///
+/// The resets sit at the zero crossings of the loop's trigger signal: `v`, or `C_s·v`
+/// when the loop has a shaping filter ([`ResetLoop::trigger`]; its states are part of
+/// the closed-loop state and are not reset).
+///
 /// Errors: `omega` not positive, an unstable or ill-posed loop, `I + JΦ` singular, or a
-/// steady state that does not have exactly two resets per period (`v` changes sign
-/// inside a half period).
+/// steady state that does not have exactly two resets per period (the trigger changes
+/// sign inside a half period).
 pub fn periodic_steady_state(
     lp: &ResetLoop,
     omega: f64,
@@ -174,7 +178,7 @@ pub fn periodic_steady_state(
     }
     let (sig_e, sig_v, sig_y) = (
         Signal::of(&cl.e, &s),
-        Signal::of(&cl.v, &s),
+        Signal::of(cl.trigger_signal(), &s),
         Signal::of(&cl.y, &s),
     );
     let h = PI / omega;

@@ -124,7 +124,10 @@ struct Flow {
     a: DMatrix<f64>,
     /// `X_physical = diag(scale) · X`.
     scale: DVector<f64>,
+    /// The reset-trigger signal (`v`, or `C_s·v` with a trigger filter).
     v: RowDVector<f64>,
+    /// The reset input `v`, recorded.
+    v_rec: RowDVector<f64>,
     v_dot: RowDVector<f64>,
     v_ddot: RowDVector<f64>,
     r: RowDVector<f64>,
@@ -405,6 +408,8 @@ pub fn simulate_exact(
         row
     };
     let (mut v, mut e, mut u, mut y) = (aug(&cl.v), aug(&cl.e), aug(&cl.u), aug(&cl.y));
+    // Zero crossings are located on the trigger signal (`v` without a trigger filter).
+    let mut trig = aug(cl.trigger_signal());
     let mut r = RowDVector::zeros(nn);
     r.columns_mut(n, nz).copy_from(&g.c);
 
@@ -414,7 +419,7 @@ pub fn simulate_exact(
             a[(i, j)] *= scale[j] / scale[i];
         }
     }
-    for row in [&mut v, &mut e, &mut u, &mut y, &mut r] {
+    for row in [&mut v, &mut trig, &mut e, &mut u, &mut y, &mut r] {
         row.component_mul_assign(&scale.transpose());
     }
     let rs = cl.reset_states.clone();
@@ -424,12 +429,13 @@ pub fn simulate_exact(
             jump[(i, j)] *= scale[rs.start + j] / scale[rs.start + i];
         }
     }
-    let v_dot = &v * &a;
+    let v_dot = &trig * &a;
     let v_ddot = &v_dot * &a;
     let flow = Flow {
         a,
         scale,
-        v,
+        v: trig,
+        v_rec: v,
         v_dot,
         v_ddot,
         r,
@@ -485,7 +491,7 @@ pub fn simulate_exact(
     let outputs_t = DMatrix::from_rows(&[
         flow.r.clone(),
         flow.e.clone(),
-        flow.v.clone(),
+        flow.v_rec.clone(),
         flow.u.clone(),
         flow.y.clone(),
     ])

@@ -59,6 +59,11 @@ pub struct ResetLoop {
     pub reset: Option<ResetElement>,
     pub post: StateSpace,
     pub plant: StateSpace,
+    /// Optional shaping filter `C_s` in the reset-trigger path: the reset element still
+    /// takes `v` as its input but resets when `C_s·v` crosses zero (Karbasizadeh &
+    /// HosseinNia, continuous reset element / shaping filter for reset control). `None`
+    /// (the default of [`ResetLoop::new`]) triggers on `v` itself.
+    pub trigger: Option<StateSpace>,
 }
 
 /// A linear output of the closed loop: `value = c·x + d·r` (x: closed-loop state,
@@ -73,7 +78,8 @@ pub struct OutputMap {
 /// (between resets), with the signals `e, v, u, y` as [`OutputMap`]s and the reset map
 /// `x_R⁺ = A_ρ x_R` acting on the states `reset_states` (SPEC §7).
 ///
-/// State order: pre, reset element, post, plant (as in [`StateSpace::series`]).
+/// State order: pre, reset element, post, plant (as in [`StateSpace::series`]), then the
+/// trigger filter's states when the loop has one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoop {
     pub a: DMatrix<f64>,
@@ -85,6 +91,16 @@ pub struct ClosedLoop {
     pub reset_states: Range<usize>,
     /// `A_ρ` (square, `reset_states.len()`); empty for a linear loop.
     pub a_rho: DMatrix<f64>,
+    /// The reset-trigger signal `C_s·v` when the loop has a trigger filter
+    /// ([`ResetLoop::trigger`]); `None`: the trigger is `v`.
+    pub trigger: Option<OutputMap>,
+}
+
+impl ClosedLoop {
+    /// The signal whose zero crossings reset the element: the trigger or `v`.
+    pub fn trigger_signal(&self) -> &OutputMap {
+        self.trigger.as_ref().unwrap_or(&self.v)
+    }
 }
 
 /// How a simulation ended.
@@ -156,6 +172,18 @@ impl ResetLoop {
             reset,
             post,
             plant,
+            trigger: None,
+        };
+        l.validate()?;
+        Ok(l)
+    }
+
+    /// The same loop with the shaping filter `trigger` = `C_s` in the reset-trigger path
+    /// (see [`ResetLoop::trigger`]); validated like [`ResetLoop::new`].
+    pub fn with_trigger(&self, trigger: StateSpace) -> Result<Self> {
+        let l = Self {
+            trigger: Some(trigger),
+            ..self.clone()
         };
         l.validate()?;
         Ok(l)
@@ -198,6 +226,21 @@ impl ResetLoop {
                     "reset element `{}`: non-finite entry",
                     r.name
                 )));
+            }
+        }
+        if let Some(t) = &self.trigger {
+            let m = t.order();
+            let ok = t.a.ncols() == m && t.b.len() == m && t.c.len() == m;
+            let finite =
+                t.a.iter()
+                    .chain(t.b.iter())
+                    .chain(t.c.iter())
+                    .all(|x| x.is_finite())
+                    && t.d.is_finite();
+            if !(ok && finite) {
+                return Err(model_error(
+                    "trigger filter: dimension mismatch or non-finite entry",
+                ));
             }
         }
         let d = self.pre.d * self.reset_base().d * self.post.d * self.plant.d;
@@ -260,14 +303,15 @@ impl ResetLoop {
         let b = &l.b * d_e;
         let nr = self.reset.as_ref().map_or(0, |r| r.a_r.nrows());
         let n1 = self.pre.order();
-        Ok(ClosedLoop {
+        let v = map(pad(&k1.c), k1.d);
+        let mut cl = ClosedLoop {
             a,
             b,
             e: OutputMap {
                 c: c_e.clone(),
                 d: d_e,
             },
-            v: map(pad(&k1.c), k1.d),
+            v: v.clone(),
             u: map(pad(&k3.c), k3.d),
             y: map(l.c.clone(), l.d),
             reset_states: n1..n1 + nr,
@@ -275,7 +319,43 @@ impl ResetLoop {
                 .reset
                 .as_ref()
                 .map_or(DMatrix::zeros(0, 0), |r| r.a_rho.clone()),
-        })
+            trigger: None,
+        };
+        if let Some(t) = &self.trigger {
+            // ẋ_s = A_s x_s + B_s v, v = C_v x + D_v r; trigger = C_s x_s + D_s v.
+            let m = t.order();
+            let nn = n + m;
+            let mut a = DMatrix::zeros(nn, nn);
+            a.view_mut((0, 0), (n, n)).copy_from(&cl.a);
+            a.view_mut((n, 0), (m, n)).copy_from(&(&t.b * &v.c));
+            a.view_mut((n, n), (m, m)).copy_from(&t.a);
+            let mut b = DVector::zeros(nn);
+            b.rows_mut(0, n).copy_from(&cl.b);
+            b.rows_mut(n, m).copy_from(&(&t.b * v.d));
+            let widen = |o: &OutputMap| {
+                let mut c = RowDVector::zeros(nn);
+                c.columns_mut(0, n).copy_from(&o.c);
+                OutputMap { c, d: o.d }
+            };
+            let mut trig = widen(
+                &(OutputMap {
+                    c: &v.c * t.d,
+                    d: v.d * t.d,
+                }),
+            );
+            trig.c.columns_mut(n, m).copy_from(&t.c);
+            cl = ClosedLoop {
+                a,
+                b,
+                e: widen(&cl.e),
+                v: widen(&cl.v),
+                u: widen(&cl.u),
+                y: widen(&cl.y),
+                trigger: Some(trig),
+                ..cl
+            };
+        }
+        Ok(cl)
     }
 }
 

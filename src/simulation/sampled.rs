@@ -243,6 +243,10 @@ pub fn simulate_sampled(
     let mut pre = DiscreteBlock::new(&system.pre, t, opts.discretisation, "pre")?;
     let mut rel = DiscreteBlock::new(&system.reset_base(), t, opts.discretisation, "reset")?;
     let mut post = DiscreteBlock::new(&system.post, t, opts.discretisation, "post")?;
+    let mut trigger = match &system.trigger {
+        Some(ts) => Some(DiscreteBlock::new(ts, t, opts.discretisation, "trigger")?),
+        None => None,
+    };
     let (phi_p, gam_p) = zoh(&system.plant, t);
     let phi_p_t = phi_p.transpose();
     let a_rho = system.reset.as_ref().map(|r| r.a_rho.clone());
@@ -265,7 +269,15 @@ pub fn simulate_sampled(
         pre.advance(e);
         let v = pre.output(e);
         rel.advance(v);
-        let sv = if v.abs() <= band { 0 } else { sgn(v) };
+        // Resets on the trigger signal `C_s·v` when the loop has a trigger filter.
+        let s = match trigger.as_mut() {
+            Some(tb) => {
+                tb.advance(v);
+                tb.output(v)
+            }
+            None => v,
+        };
+        let sv = if s.abs() <= band { 0 } else { sgn(s) };
         if sv != 0 {
             if sign_prev != 0 && sv != sign_prev {
                 if let Some(ar) = &a_rho {
