@@ -259,6 +259,12 @@ pub struct CglpSpec {
     pub max_h3_to_h1_db: Option<f64>,
     /// Default: the candidate's own fc(κ̄).
     pub nonlinearity_below_hz: Option<f64>,
+    /// Optional shaping filter in the reset-trigger path,
+    /// `C_s = (s/ωz + 1)/(s/ωp + 1)` (Hz; both or neither; fixed mode only): the FORE
+    /// resets when `C_s·v` crosses zero (see [`crate::shaped_reset`]).
+    pub shaping_f_zero_hz: Option<f64>,
+    /// The pole of the shaping filter (Hz), see `shaping_f_zero_hz`.
+    pub shaping_f_pole_hz: Option<f64>,
 }
 
 /// What the `[cglp]` section asks for, validated.
@@ -269,6 +275,32 @@ pub enum CglpRequest {
 }
 
 impl CglpSpec {
+    /// The reset-trigger shaping filter `C_s = (s/ωz + 1)/(s/ωp + 1)` from
+    /// `shaping_f_zero_hz` and `shaping_f_pole_hz` (Hz, both finite and > 0, given
+    /// together), `None` when neither is given. A lead when the zero is below the pole, a
+    /// lag otherwise (Karbasizadeh & HosseinNia's shaping filter for reset control).
+    /// Errors name the field (`cglp.shaping_f_zero_hz` / `cglp.shaping_f_pole_hz`).
+    pub fn shaping_filter(&self) -> Result<Option<TransferFunction>> {
+        match (self.shaping_f_zero_hz, self.shaping_f_pole_hz) {
+            (None, None) => Ok(None),
+            (Some(_), None) => Err(invalid(
+                "cglp.shaping_f_pole_hz",
+                "is required with shaping_f_zero_hz (the filter needs both)",
+            )),
+            (None, Some(_)) => Err(invalid(
+                "cglp.shaping_f_zero_hz",
+                "is required with shaping_f_pole_hz (the filter needs both)",
+            )),
+            (Some(fz), Some(fp)) => {
+                let wz = 2.0 * std::f64::consts::PI * positive("cglp.shaping_f_zero_hz", fz)?;
+                let wp = 2.0 * std::f64::consts::PI * positive("cglp.shaping_f_pole_hz", fp)?;
+                TransferFunction::new("C_s", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
+                    .map(Some)
+                    .map_err(|e| e.within("cglp"))
+            }
+        }
+    }
+
     pub fn request(&self) -> Result<CglpRequest> {
         let only = |name: &str, given: bool, mode: &str| -> Result<()> {
             if given {
@@ -312,6 +344,7 @@ impl CglpSpec {
                 if let Some(k) = self.kp {
                     positive("cglp.kp", k)?;
                 }
+                self.shaping_filter()?;
                 Ok(CglpRequest::Fixed { cglp, kp: self.kp })
             }
             CglpMode::Optimize => {
@@ -321,6 +354,8 @@ impl CglpSpec {
                     ("gamma", self.gamma.is_some()),
                     ("alpha", self.alpha.is_some()),
                     ("kp", self.kp.is_some()),
+                    ("shaping_f_zero_hz", self.shaping_f_zero_hz.is_some()),
+                    ("shaping_f_pole_hz", self.shaping_f_pole_hz.is_some()),
                 ] {
                     only(n, g, "optimize")?;
                 }
@@ -577,6 +612,12 @@ pub struct Problem {
     pub base_dir: PathBuf,
     /// The hysteresis analysis behind κ̄ (`[uncertainty] from = "hysteresis"`).
     pub hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
+    /// The reset-trigger shaping filter `C_s` of `[cglp] shaping_f_zero_hz /
+    /// shaping_f_pole_hz` ([`CglpSpec::shaping_filter`]); `None` without one. Used by
+    /// [`crate::pseudo_sensitivity::closed_loop_shaped`] and
+    /// [`crate::simulation::ResetLoop::with_trigger`] (realised); the design pipeline
+    /// does not use it yet.
+    pub cglp_shaping: Option<TransferFunction>,
 }
 
 impl Problem {
@@ -641,6 +682,10 @@ impl Config {
         let a = &self.analysis;
         let analysis = Analysis::new(a.f_min_hz, a.f_max_hz, a.points, a.kappa_points)?;
         let cglp = self.cglp.as_ref().map(CglpSpec::request).transpose()?;
+        let cglp_shaping = match &self.cglp {
+            Some(c) => c.shaping_filter()?,
+            None => None,
+        };
         let simulation = self.simulation.clone().unwrap_or_default();
         simulation.validate(base_dir)?;
         Ok(Problem {
@@ -652,6 +697,7 @@ impl Config {
             simulation,
             base_dir: base_dir.to_path_buf(),
             hysteresis,
+            cglp_shaping,
         })
     }
 }

@@ -276,3 +276,54 @@ fn sampled_simulator_triggers_on_the_filtered_signal() {
     );
     assert!(err < 0.005 && effect > 4.0 * err, "{err} {effect}");
 }
+
+#[test]
+fn config_shaping_filter_is_validated_and_built() {
+    // Reference: C_s(jω) = (jω/ωz + 1)/(jω/ωp + 1) evaluated by hand; error fields named.
+    use resetshape::config::CglpSpec;
+    let field = |e: resetshape::Error| match e {
+        resetshape::Error::InvalidParameter { field, .. } => field,
+        other => panic!("unexpected {other:?}"),
+    };
+    let base = Config::p621();
+    assert!(base.problem(Path::new(".")).unwrap().cglp_shaping.is_none());
+    let with = |fz: Option<f64>, fp: Option<f64>| {
+        let mut c = base.clone();
+        let spec = c.cglp.as_mut().unwrap();
+        spec.shaping_f_zero_hz = fz;
+        spec.shaping_f_pole_hz = fp;
+        c.problem(Path::new("."))
+    };
+    let p = with(Some(1000.0), Some(3000.0)).unwrap();
+    let cs = p.cglp_shaping.unwrap();
+    let w = 2.0 * PI * 300.0;
+    let s = num_complex::Complex64::new(0.0, w);
+    let expect = (s / (2.0 * PI * 1000.0) + 1.0) / (s / (2.0 * PI * 3000.0) + 1.0);
+    assert!((cs.response(w) - expect).norm() < 1e-12);
+    assert_eq!(
+        field(with(Some(1000.0), None).unwrap_err()),
+        "cglp.shaping_f_pole_hz"
+    );
+    assert_eq!(
+        field(with(None, Some(1000.0)).unwrap_err()),
+        "cglp.shaping_f_zero_hz"
+    );
+    assert_eq!(
+        field(with(Some(-1.0), Some(3000.0)).unwrap_err()),
+        "cglp.shaping_f_zero_hz"
+    );
+    assert_eq!(
+        field(with(Some(100.0), Some(f64::NAN)).unwrap_err()),
+        "cglp.shaping_f_pole_hz"
+    );
+    // The TOML keys parse; optimize mode refuses them.
+    let spec: CglpSpec = toml::from_str(
+        "fr_hz = 324.0\nff_hz = 4206.0\ngamma = 0.3\nshaping_f_zero_hz = 600.0\nshaping_f_pole_hz = 300.0",
+    )
+    .unwrap();
+    assert!(spec.shaping_filter().unwrap().is_some());
+    let opt: CglpSpec =
+        toml::from_str("mode = \"optimize\"\nshaping_f_zero_hz = 600.0\nshaping_f_pole_hz = 300.0")
+            .unwrap();
+    assert_eq!(field(opt.request().unwrap_err()), "cglp.shaping_f_zero_hz");
+}
