@@ -53,7 +53,8 @@ pub struct ExactOptions {
     pub divergence_factor: f64,
     /// Maximum number of resets before giving up with an error (default 10⁶).
     pub max_resets: usize,
-    /// `|v|` at or below this counts as zero for the reset rule (units of `v`);
+    /// `|v|` (the trigger signal `C_s·v` with a trigger filter) at or below this counts
+    /// as zero for the reset rule (units of `v`);
     /// default `1e-12 ·` [`Reference::scale`]. Keeps round-off at a tangency from
     /// registering as a crossing.
     pub zero_band: Option<f64>,

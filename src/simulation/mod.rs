@@ -9,7 +9,8 @@
 //!
 //! (paper Section 5: `pre = KP`, reset element = FORE, `post = C_L·C_PI·C_N`,
 //! `plant = κ·Pe·Pm`). The reset element resets when its input `v` crosses zero,
-//! `x_R⁺ = A_ρ x_R` (SPEC §5).
+//! `x_R⁺ = A_ρ x_R` (SPEC §5) — or, with a shaping filter `C_s` in the trigger path
+//! ([`ResetLoop::trigger`]), when `C_s·v` crosses zero (both simulators).
 //!
 //! Two simulators are provided:
 //! - [`hybrid`]: exact continuous-time simulation — the closed loop and the reference
