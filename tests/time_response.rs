@@ -112,3 +112,32 @@ fn sampled_controller_converges_to_the_exact_simulation() {
         );
     }
 }
+
+#[test]
+fn shaping_filter_of_the_config_reaches_the_simulation() {
+    // `[cglp] shaping_f_*_hz` puts C_s in the reset trigger: the CgLp step changes, the
+    // linear loops do not, and the shaped describing function predicts the sine's first
+    // harmonic (reference: the event-located simulation) within 1 % at 100 Hz, κ = 1.
+    let text = resetshape::config::P621_TOML.replacen(
+        "gamma = 0.3",
+        "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
+        1,
+    );
+    let shaped = Config::from_toml(&text, "shaped")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    assert!(shaped.cglp_shaping.is_some());
+    let spec = SimulationSpec {
+        kappas: Some(vec![1.0]),
+        ..SimulationSpec::default()
+    };
+    let r = design(&shaped, &ProgressBar::hidden()).unwrap();
+    let with = compare(&shaped, &r, &spec).unwrap().cases;
+    let without = run(spec);
+    let os = |cases: &[Case], ctrl: &str| pick(cases, ctrl, 1.0, "step").overshoot_pct.unwrap();
+    assert!((os(&with, "cglp") - os(&without, "cglp")).abs() > 0.1);
+    assert_eq!(os(&with, "robust_linear"), os(&without, "robust_linear"));
+    let d = pick(&with, "cglp", 1.0, "sine").df_check.unwrap();
+    assert!(d.first_harmonic_rel_dev.abs() < 0.01, "{d:?}");
+}
