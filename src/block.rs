@@ -26,6 +26,13 @@ pub enum Block {
     /// (amplitude independent); the higher harmonics are taken into account by
     /// [`crate::pseudo_sensitivity`], and simulation uses its state-space form.
     Reset(ResetElement),
+    /// A reset element whose resets are triggered by its input filtered by `trigger`
+    /// (a shaping filter `C_s`): its SIDF has the reset instants shifted by `∠C_s(jω)`
+    /// ([`crate::shaped_reset::hosidf_with_trigger`]).
+    ShapedReset {
+        element: ResetElement,
+        trigger: TransferFunction,
+    },
 }
 
 impl Block {
@@ -42,6 +49,7 @@ impl Block {
             Block::Measured(f) => &f.name,
             Block::ComplexOrder(_) => "complex-order",
             Block::Reset(r) => &r.name,
+            Block::ShapedReset { element, .. } => &element.name,
         }
     }
 
@@ -54,6 +62,14 @@ impl Block {
             // A frequency without periodic steady state has no SIDF: NaN, which every
             // sampled analysis rejects with the frequency named.
             Block::Reset(r) => r.sidf(omega).unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
+            Block::ShapedReset { element, trigger } => crate::shaped_reset::hosidf_with_trigger(
+                element,
+                omega,
+                trigger.response(omega).arg(),
+                1,
+            )
+            .map(|h| h[0])
+            .unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
         }
     }
 
@@ -61,7 +77,7 @@ impl Block {
     /// [`Self::response`] for linear blocks.
     pub fn base_linear_response(&self, omega: f64) -> Complex64 {
         match self {
-            Block::Reset(r) => r
+            Block::Reset(r) | Block::ShapedReset { element: r, .. } => r
                 .base_linear_response(omega)
                 .unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
             other => other.response(omega),
@@ -75,7 +91,7 @@ impl Block {
             Block::Measured(f) => f.phase(omega),
             Block::ComplexOrder(c) => c.phase(omega),
             // Reset elements of practical use have |phase| < 180° at low frequency.
-            Block::Reset(r) => r.sidf(omega).map(|h| h.arg()).unwrap_or(f64::NAN),
+            Block::Reset(_) | Block::ShapedReset { .. } => self.response(omega).arg(),
         }
     }
 
@@ -102,7 +118,7 @@ impl Block {
                 reason: "the ideal complex-order element is not causal and has no realisation"
                     .into(),
             }),
-            Block::Reset(r) => Err(Error::Model {
+            Block::Reset(r) | Block::ShapedReset { element: r, .. } => Err(Error::Model {
                 block: r.name.clone(),
                 reason: "a reset element is not linear; simulate it as a hybrid system".into(),
             }),
@@ -181,16 +197,25 @@ impl Chain {
         })
     }
 
+    /// The shaping filter in the trigger path of the chain's reset element, if any.
+    pub fn reset_trigger(&self) -> Option<&TransferFunction> {
+        self.blocks.iter().find_map(|b| match b {
+            Block::ShapedReset { trigger, .. } => Some(trigger),
+            _ => None,
+        })
+    }
+
     /// Splits the chain at its reset element: `(before, element, after)`.
     /// `None` when the chain has no reset element; an error when it has more than one.
     pub fn split_at_reset(&self) -> Result<Option<(Chain, &ResetElement, Chain)>> {
         let idx: Vec<usize> = (0..self.blocks.len())
-            .filter(|&i| matches!(self.blocks[i], Block::Reset(_)))
+            .filter(|&i| matches!(self.blocks[i], Block::Reset(_) | Block::ShapedReset { .. }))
             .collect();
         match idx.as_slice() {
             [] => Ok(None),
             [i] => {
-                let Block::Reset(r) = &self.blocks[*i] else {
+                let (Block::Reset(r) | Block::ShapedReset { element: r, .. }) = &self.blocks[*i]
+                else {
                     unreachable!()
                 };
                 Ok(Some((

@@ -20,6 +20,9 @@ pub struct Cglp {
     pub ff_hz: f64,
     pub gamma: f64,
     pub alpha: f64,
+    /// Optional shaping filter `C_s = (s/ωz+1)/(s/ωp+1)` in the reset trigger path:
+    /// `(f_zero_hz, f_pole_hz)`.
+    pub shaping_hz: Option<(f64, f64)>,
 }
 
 impl Cglp {
@@ -59,7 +62,15 @@ impl Cglp {
             ff_hz,
             gamma,
             alpha,
+            shaping_hz: None,
         })
+    }
+
+    /// The same CgLp with the shaping filter `(s/ωz+1)/(s/ωp+1)` in its reset trigger.
+    pub fn with_shaping(mut self, f_zero_hz: f64, f_pole_hz: f64) -> Result<Self> {
+        elements::lead(f_zero_hz, f_pole_hz)?;
+        self.shaping_hz = Some((f_zero_hz, f_pole_hz));
+        Ok(self)
     }
 
     pub fn fore(&self) -> Result<ResetElement> {
@@ -76,7 +87,14 @@ impl Cglp {
 
     /// `[FORE, C_L]`, to be placed in a loop chain.
     pub fn chain(&self) -> Result<Chain> {
-        Ok(Chain::new(vec![Block::Reset(self.fore()?), self.lead()?]))
+        let reset = match self.shaping_hz {
+            None => Block::Reset(self.fore()?),
+            Some((fz, fp)) => Block::ShapedReset {
+                element: self.fore()?,
+                trigger: elements::lead(fz, fp)?,
+            },
+        };
+        Ok(Chain::new(vec![reset, self.lead()?]))
     }
 
     /// SIDF of the whole CgLp, `𝒞1 = R1·C_L` (eq. 16).

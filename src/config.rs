@@ -344,7 +344,17 @@ impl CglpSpec {
                 if let Some(k) = self.kp {
                     positive("cglp.kp", k)?;
                 }
-                self.shaping_filter()?;
+                // Validated with field names, then carried by the CgLp's reset block.
+                let cglp = match (
+                    self.shaping_filter()?,
+                    self.shaping_f_zero_hz,
+                    self.shaping_f_pole_hz,
+                ) {
+                    (Some(_), Some(fz), Some(fp)) => {
+                        cglp.with_shaping(fz, fp).map_err(|e| e.within("cglp"))?
+                    }
+                    _ => cglp,
+                };
                 Ok(CglpRequest::Fixed { cglp, kp: self.kp })
             }
             CglpMode::Optimize => {

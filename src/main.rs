@@ -412,14 +412,6 @@ fn run_design(
     }
     if json != Some("-") {
         print_report(&report);
-        if problem.cglp_shaping.is_some() {
-            println!();
-            println!(
-                "note: the shaping filter C_s of [cglp] is used by `resetshape simulate`; the \
-                 frequency-domain design above ignores it (library: \
-                 pseudo_sensitivity::closed_loop_shaped, shaped_reset::hosidf_with_trigger)"
-            );
-        }
     }
     if let Some(index) = index {
         if json == Some("-") {

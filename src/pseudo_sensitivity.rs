@@ -128,6 +128,9 @@ pub fn closed_loop(
     settings: &HarmonicSettings,
     ws: &mut Workspace,
 ) -> Result<ClosedLoopPoint> {
+    if let Some(cs) = chain.reset_trigger() {
+        return closed_loop_shaped(chain, k, omega, settings, cs);
+    }
     let l1 = chain.response(omega) * k;
     if !(l1.re.is_finite() && l1.im.is_finite()) {
         return Err(Error::Numerics(format!(

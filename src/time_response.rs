@@ -122,23 +122,14 @@ fn df_check(
     let h = SteadyStateHarmonics::of(traj, f_hz, 1, periods).ok()?;
     let chain = c.chain.then(&problem.plant);
     let settings = HarmonicSettings::default();
-    let p = match &problem.cglp_shaping {
-        // The shaped trigger moves the reset instants: its own describing functions.
-        Some(cs) => crate::pseudo_sensitivity::closed_loop_shaped(
-            &chain,
-            c.kp * kappa,
-            rad_s(f_hz),
-            &settings,
-            cs,
-        ),
-        None => closed_loop(
-            &chain,
-            c.kp * kappa,
-            rad_s(f_hz),
-            &settings,
-            &mut Workspace::default(),
-        ),
-    }
+    // A shaped trigger is handled by `closed_loop` (it delegates to `closed_loop_shaped`).
+    let p = closed_loop(
+        &chain,
+        c.kp * kappa,
+        rad_s(f_hz),
+        &settings,
+        &mut Workspace::default(),
+    )
     .ok()?;
     let t0 = traj.t_s[traj.t_s.len() - 1] - periods as f64 / f_hz;
     let peak = traj
@@ -173,11 +164,8 @@ pub fn compare_controllers(
     let kappas = spec.kappas(problem);
     let mut jobs = Vec::new();
     for c in ctrls {
-        let mut sys = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
-        // The CgLp's shaping filter C_s (`[cglp] shaping_f_*_hz`) filters the reset trigger.
-        if let (Some(cs), Some(_)) = (&problem.cglp_shaping, &sys.reset) {
-            sys = sys.with_trigger(cs.realize())?;
-        }
+        // A shaping filter C_s in the chain's reset block becomes the simulated trigger.
+        let sys = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
         for &k in &kappas {
             for r in &refs {
                 jobs.push((c, sys.with_plant_gain(k), k, r));

@@ -271,3 +271,50 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
     assert!(d.peak_rel_dev.abs() < 0.03, "{}", d.peak_rel_dev);
     assert!(gap_db > 0.8, "{gap_db}");
 }
+
+#[test]
+fn a_shaping_filter_in_the_trigger_reaches_the_design() {
+    // `[cglp] shaping_f_*_hz` builds a shaped reset block: the SIDF loop uses the
+    // trigger-phase describing function (reference: `closed_loop_shaped`, a separate
+    // computation of 𝓛1), the design's KP changes, and the H_β / θ_N certificates, which
+    // assume unfiltered triggers, are reported as not applicable.
+    let text = resetshape::config::P621_TOML.replacen(
+        "gamma = 0.3",
+        "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
+        1,
+    );
+    let p = Config::from_toml(&text, "shaped")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let Some(CglpRequest::Fixed { cglp, .. }) = p.cglp else {
+        panic!()
+    };
+    assert_eq!(cglp.shaping_hz, Some((1000.0, 3000.0)));
+    let chain = cglp.chain().unwrap().then(&p.linear_shape());
+    let cs = chain.reset_trigger().unwrap().clone();
+    for f in [50.0, 300.0, 900.0] {
+        let w = rad_s(f);
+        let pt = resetshape::pseudo_sensitivity::closed_loop_shaped(
+            &chain,
+            0.2,
+            w,
+            &HarmonicSettings::default(),
+            &cs,
+        )
+        .unwrap();
+        let l = chain.response(w) * 0.2;
+        assert!((pt.l1 - l).norm() < 1e-12 * l.norm(), "{f} Hz");
+    }
+    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let c = r.cglp.unwrap();
+    let plain = design(&p621(), &ProgressBar::hidden())
+        .unwrap()
+        .cglp
+        .unwrap();
+    assert!((c.sweep.kp / plain.sweep.kp - 1.0).abs() > 0.05);
+    assert!(c.sweep.robust);
+    let s = c.sweep.stability.unwrap();
+    assert!(s.base_linear_stable);
+    assert!(s.h_beta_feasible.is_none() && s.theta_n_certified.is_none());
+}

@@ -317,7 +317,15 @@ pub fn build(
             for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
                 let mut v = Vec::new();
                 for &w in &grid.omega {
-                    let h = reset.hosidf(w, *n)?;
+                    let h = match chain.reset_trigger() {
+                        Some(cs) => crate::shaped_reset::hosidf_with_trigger(
+                            reset,
+                            w,
+                            cs.response(w).arg(),
+                            *n,
+                        )?[*n - 1],
+                        None => reset.hosidf(w, *n)?,
+                    };
                     v.push(db((c.sweep.kp
                         * pre.response(w).norm()
                         * (h * post.response(*n as f64 * w)).norm())

@@ -410,12 +410,18 @@ impl ResetLoop {
     pub fn from_chains(kp: f64, controller: &Chain, plant: &Chain) -> Result<Self> {
         let plant = plant.realize()?;
         match controller.split_at_reset()? {
-            Some((before, reset, after)) => Self::new(
-                before.realize()?.scaled(kp),
-                Some(reset.clone()),
-                after.realize()?,
-                plant,
-            ),
+            Some((before, reset, after)) => {
+                let lp = Self::new(
+                    before.realize()?.scaled(kp),
+                    Some(reset.clone()),
+                    after.realize()?,
+                    plant,
+                )?;
+                match controller.reset_trigger() {
+                    Some(cs) => lp.with_trigger(cs.realize()),
+                    None => Ok(lp),
+                }
+            }
             None => Self::new(
                 controller.realize()?.scaled(kp),
                 None,

@@ -166,7 +166,14 @@ pub fn stability_summary(
                 }
             }
         };
+        // Both certificates assume resets at zero crossings of the reset element's own
+        // input; with a shaping filter C_s in the trigger path they do not apply.
+        let shaped = controller.reset_trigger().is_some();
         let (h_ok, h_status) = match (&model, lmi_idx.contains(&i)) {
+            (Some(_), true) if shaped => (
+                None,
+                Some("not applicable: the reset trigger is filtered by C_s".to_string()),
+            ),
             (Some(m), true) if m.reset.is_some() => {
                 let mk = m.with_plant_gain(kappa);
                 match h_beta(
@@ -183,7 +190,7 @@ pub fn stability_summary(
             _ => (None, None),
         };
         let theta = match (&split, &g1) {
-            (Some((_, reset, _)), Some(g1)) if reset.order() == 1 => {
+            (Some((_, reset, _)), Some(g1)) if reset.order() == 1 && !shaped => {
                 let g: Vec<Complex64> = g1.iter().map(|x| x * kappa).collect();
                 Some(theta_n(reset, w, &g).map_err(|e| e.to_string()))
             }
