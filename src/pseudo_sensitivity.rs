@@ -120,7 +120,8 @@ pub(crate) fn peak_of_odd_harmonics(c: &[Complex64], samples: usize) -> f64 {
 }
 
 /// The closed loop of `chain` (which holds one reset element) with loop gain `k`, at
-/// `omega` (rad/s). Without a reset element the loop is linear and `𝒮∞ = 𝒮1`.
+/// `omega` (rad/s). Without a reset element the loop is linear and `𝒮∞ = 𝒮1`. A reset
+/// block with a shaping filter in its trigger is handled by [`closed_loop_shaped`].
 pub fn closed_loop(
     chain: &Chain,
     k: f64,
@@ -132,16 +133,8 @@ pub fn closed_loop(
         return closed_loop_shaped(chain, k, omega, settings, cs);
     }
     let l1 = chain.response(omega) * k;
-    if !(l1.re.is_finite() && l1.im.is_finite()) {
-        return Err(Error::Numerics(format!(
-            "open loop not finite at {:.6} Hz",
-            hz(omega)
-        )));
-    }
-    let s1 = 1.0 / (1.0 + l1);
-    let t1 = l1 * s1;
-    let (_, omega_max) = chain.omega_range();
     let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        let (s1, t1) = first_harmonic(l1, omega)?;
         return Ok(ClosedLoopPoint {
             omega,
             l1,
@@ -154,33 +147,71 @@ pub fn closed_loop(
         });
     };
     let at = reset.hosidf_at(omega)?;
+    let n_top = top_harmonic(chain, omega, settings);
+    from_first_harmonic(chain, &pre, &post, k, omega, l1, n_top, settings, |n| {
+        at.harmonic_with(n, ws)
+    })
+}
+
+/// `(𝒮1, 𝒯1)` from `𝓛1`; an error when `𝓛1` is not finite.
+fn first_harmonic(l1: Complex64, omega: f64) -> Result<(Complex64, Complex64)> {
+    if !(l1.re.is_finite() && l1.im.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "open loop not finite at {:.6} Hz",
+            hz(omega)
+        )));
+    }
+    let s1 = 1.0 / (1.0 + l1);
+    Ok((s1, l1 * s1))
+}
+
+/// The highest odd harmonic used at `omega`: at most `settings.max_harmonic`, and `nω`
+/// inside the chain's frequency range (measured data ends somewhere).
+fn top_harmonic(chain: &Chain, omega: f64, settings: &HarmonicSettings) -> usize {
+    let (_, omega_max) = chain.omega_range();
+    let mut n_top = 1;
+    while n_top + 2 <= settings.max_harmonic && (n_top + 2) as f64 * omega <= omega_max {
+        n_top += 2;
+    }
+    n_top
+}
+
+/// 𝒮n, 𝒯n (odd n = 3 … `n_top`) and the pseudo-sensitivities from `𝓛1` and the reset
+/// element's harmonics `hn(n)`, by the formula of the module doc; shared by
+/// [`closed_loop`] and [`closed_loop_shaped`].
+#[allow(clippy::too_many_arguments)]
+fn from_first_harmonic(
+    chain: &Chain,
+    pre: &Chain,
+    post: &Chain,
+    k: f64,
+    omega: f64,
+    l1: Complex64,
+    n_top: usize,
+    settings: &HarmonicSettings,
+    mut hn: impl FnMut(usize) -> Result<Complex64>,
+) -> Result<ClosedLoopPoint> {
+    let (s1, t1) = first_harmonic(l1, omega)?;
     let v = pre.response(omega) * s1;
     let (v_abs, v_unit) = (v.norm(), v / v.norm());
     let mut s_odd = vec![s1];
     let mut t_odd = vec![t1];
-    let mut used = 1;
-    let mut n = 3;
-    while n <= settings.max_harmonic && n as f64 * omega <= omega_max {
+    for n in (3..=n_top).step_by(2) {
         let wn = n as f64 * omega;
-        let hn = at.harmonic_with(n, ws)?;
         let s_bl = 1.0 / (1.0 + k * chain.base_linear_response(wn));
-        let tn = s_bl * k * post.response(wn) * hn * v_abs * v_unit.powi(n as i32);
+        let tn = s_bl * k * post.response(wn) * hn(n)? * v_abs * v_unit.powi(n as i32);
         s_odd.push(-tn);
         t_odd.push(tn);
-        used = n;
-        n += 2;
     }
-    let sinf_abs = peak_of_odd_harmonics(&s_odd, settings.samples_per_period);
-    let tinf_abs = peak_of_odd_harmonics(&t_odd, settings.samples_per_period);
     Ok(ClosedLoopPoint {
         omega,
         l1,
         s1,
         t1,
+        sinf_abs: peak_of_odd_harmonics(&s_odd, settings.samples_per_period),
+        tinf_abs: peak_of_odd_harmonics(&t_odd, settings.samples_per_period),
         s_odd,
-        sinf_abs,
-        tinf_abs,
-        harmonics_used: used,
+        harmonics_used: n_top,
     })
 }
 
@@ -218,43 +249,11 @@ pub fn closed_loop_shaped(
             format!("response {cs} at {:.6} Hz has no phase", hz(omega)),
         ));
     }
-    let (_, omega_max) = chain.omega_range();
-    let mut n_top = 1;
-    while n_top + 2 <= settings.max_harmonic && (n_top + 2) as f64 * omega <= omega_max {
-        n_top += 2;
-    }
+    let n_top = top_harmonic(chain, omega, settings);
     let h = hosidf_with_trigger(reset, omega, cs.arg(), n_top)?;
     let l1 = pre.response(omega) * h[0] * post.response(omega) * k;
-    if !(l1.re.is_finite() && l1.im.is_finite()) {
-        return Err(Error::Numerics(format!(
-            "open loop not finite at {:.6} Hz",
-            hz(omega)
-        )));
-    }
-    let s1 = 1.0 / (1.0 + l1);
-    let t1 = l1 * s1;
-    let v = pre.response(omega) * s1;
-    let (v_abs, v_unit) = (v.norm(), v / v.norm());
-    let mut s_odd = vec![s1];
-    let mut t_odd = vec![t1];
-    for n in (3..=n_top).step_by(2) {
-        let wn = n as f64 * omega;
-        let s_bl = 1.0 / (1.0 + k * chain.base_linear_response(wn));
-        let tn = s_bl * k * post.response(wn) * h[n - 1] * v_abs * v_unit.powi(n as i32);
-        s_odd.push(-tn);
-        t_odd.push(tn);
-    }
-    let sinf_abs = peak_of_odd_harmonics(&s_odd, settings.samples_per_period);
-    let tinf_abs = peak_of_odd_harmonics(&t_odd, settings.samples_per_period);
-    Ok(ClosedLoopPoint {
-        omega,
-        l1,
-        s1,
-        t1,
-        s_odd,
-        sinf_abs,
-        tinf_abs,
-        harmonics_used: n_top,
+    from_first_harmonic(chain, &pre, &post, k, omega, l1, n_top, settings, |n| {
+        Ok(h[n - 1])
     })
 }
 

@@ -2,8 +2,9 @@
 //! Bode figure is written to a temp dir and rendered by headless Chromium.
 //! Reference: an independent renderer (Chromium) and an independent PNG decoder (`png`).
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use resetshape::config::Config;
 use resetshape::margins::FrequencyGrid;
@@ -41,17 +42,6 @@ fn target_dir() -> PathBuf {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target"))
 }
 
-fn find_chromium() -> Option<&'static str> {
-    ["chromium", "chromium-browser", "google-chrome"]
-        .into_iter()
-        .find(|b| {
-            Command::new(b)
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success())
-        })
-}
-
 #[test]
 fn report_renders_in_headless_chromium() {
     let tmp = tempfile::tempdir().unwrap();
@@ -72,37 +62,11 @@ fn report_renders_in_headless_chromium() {
     assert!(!without_ns.contains("http:") && !without_ns.contains("https:"));
     assert!(!html.contains("<link") && !html.contains("<script"));
 
-    let Some(browser) = find_chromium() else {
-        if std::env::var_os("CI").is_some() {
-            panic!("chromium is not installed (apt-get install -y chromium) and CI is set");
-        }
-        println!("skipped: chromium not installed");
+    let Some(browser) = common::chromium() else {
         return;
     };
     let shot = tmp.path().join("shot.png");
-    let profile = tmp.path().join("profile");
-    let out = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            "--hide-scrollbars",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg("--window-size=1280,2000")
-        .arg(format!("file://{}", index.display()))
-        .output()
-        .expect("chromium runs");
-    assert!(
-        shot.is_file(),
-        "no screenshot; chromium said: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::screenshot(browser, &index, &shot, (1280, 2000));
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
