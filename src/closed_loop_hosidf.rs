@@ -68,8 +68,8 @@ use crate::error::{positive, Error, Result};
 use crate::hosidf::Workspace;
 use crate::pseudo_sensitivity::{peak_of_odd_harmonics, ClosedLoopPoint, HarmonicSettings};
 use crate::reset::ResetElement;
-use crate::simulation::hybrid::balance;
 use crate::simulation::{OutputMap, ResetLoop};
+use crate::statespace::balance;
 
 /// The periodic steady state of a reset loop under `r = sin ωt` (module doc).
 #[derive(Debug, Clone, PartialEq)]

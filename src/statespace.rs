@@ -155,6 +155,48 @@ impl StateSpace {
     }
 }
 
+/// Power-of-two diagonal balancing (Parlett & Reinsch 1969, as in LAPACK's `gebal`):
+/// returns `d` such that `D⁻¹ A D` (`D = diag(d)`) has comparable row and column norms.
+/// Powers of two make the scaling exact in floating point. Used before matrix exponentials
+/// and semidefinite programs of badly scaled loops (states from µm to 10⁴ rad/s).
+pub fn balance(a: &DMatrix<f64>) -> DVector<f64> {
+    let n = a.nrows();
+    let mut m = a.clone();
+    let mut d = DVector::from_element(n, 1.0);
+    for _ in 0..200 {
+        let mut done = true;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&j| j != i).map(|j| m[(j, i)].abs()).sum();
+            let r: f64 = (0..n).filter(|&j| j != i).map(|j| m[(i, j)].abs()).sum();
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let (mut cc, s) = (c, c + r);
+            let mut f = 1.0;
+            while cc < r / 2.0 {
+                f *= 2.0;
+                cc *= 4.0;
+            }
+            while cc > r * 2.0 {
+                f /= 2.0;
+                cc /= 4.0;
+            }
+            if (c * f + r / f) < 0.95 * s {
+                done = false;
+                d[i] *= f;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

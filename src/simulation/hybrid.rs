@@ -75,51 +75,6 @@ impl ExactOptions {
     }
 }
 
-/// Parlett–Reinsch balancing: returns `d` such that `diag(d)⁻¹ A diag(d)` has rows and
-/// columns of comparable norm (powers of two, so the similarity is exact).
-pub(crate) fn balance(a: &DMatrix<f64>) -> DVector<f64> {
-    let n = a.nrows();
-    let mut a = a.clone();
-    let mut d = DVector::from_element(n, 1.0);
-    for _ in 0..200 {
-        let mut done = true;
-        for i in 0..n {
-            let (mut c, mut r) = (0.0, 0.0);
-            for j in 0..n {
-                if j != i {
-                    c += a[(j, i)].abs();
-                    r += a[(i, j)].abs();
-                }
-            }
-            if c == 0.0 || r == 0.0 {
-                continue;
-            }
-            let s = c + r;
-            let mut f = 1.0;
-            while c < r / 2.0 {
-                f *= 2.0;
-                c *= 4.0;
-            }
-            while c > r * 2.0 {
-                f /= 2.0;
-                c /= 4.0;
-            }
-            if (c + r) / f < 0.95 * s {
-                done = false;
-                for j in 0..n {
-                    a[(i, j)] /= f;
-                    a[(j, i)] *= f;
-                }
-                d[i] *= f;
-            }
-        }
-        if done {
-            break;
-        }
-    }
-    d
-}
-
 /// The augmented, balanced flow and the rows of its signals.
 struct Flow {
     a: DMatrix<f64>,
@@ -414,7 +369,7 @@ pub fn simulate_exact(
     let mut r = RowDVector::zeros(nn);
     r.columns_mut(n, nz).copy_from(&g.c);
 
-    let scale = balance(&a);
+    let scale = crate::statespace::balance(&a);
     for i in 0..nn {
         for j in 0..nn {
             a[(i, j)] *= scale[j] / scale[i];
@@ -551,7 +506,7 @@ mod tests {
     fn balancing_is_an_exact_similarity() {
         // Reference: trace and determinant are similarity invariants; powers of two are exact.
         let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -2e10, -3e7, -4e3]);
-        let d = balance(&a);
+        let d = crate::statespace::balance(&a);
         let mut b = a.clone();
         for i in 0..3 {
             for j in 0..3 {

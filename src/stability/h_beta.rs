@@ -158,46 +158,6 @@ fn pow2_round(x: f64) -> f64 {
     2f64.powi(x.log2().round() as i32)
 }
 
-/// Power-of-two diagonal balancing (Parlett & Reinsch 1969): returns `d` with
-/// `D⁻¹ A D` having comparable row and column norms.
-fn balance(a: &DMatrix<f64>) -> DVector<f64> {
-    let n = a.nrows();
-    let mut m = a.clone();
-    let mut d = DVector::from_element(n, 1.0);
-    for _ in 0..200 {
-        let mut done = true;
-        for i in 0..n {
-            let c: f64 = (0..n).filter(|&j| j != i).map(|j| m[(j, i)].abs()).sum();
-            let r: f64 = (0..n).filter(|&j| j != i).map(|j| m[(i, j)].abs()).sum();
-            if c == 0.0 || r == 0.0 {
-                continue;
-            }
-            let (mut cc, s) = (c, c + r);
-            let mut f = 1.0;
-            while cc < r / 2.0 {
-                f *= 2.0;
-                cc *= 4.0;
-            }
-            while cc > r * 2.0 {
-                f /= 2.0;
-                cc /= 4.0;
-            }
-            if (c * f + r / f) < 0.95 * s {
-                done = false;
-                d[i] *= f;
-                for j in 0..n {
-                    m[(i, j)] /= f;
-                    m[(j, i)] *= f;
-                }
-            }
-        }
-        if done {
-            break;
-        }
-    }
-    d
-}
-
 /// Orthonormal basis of `ker c` (Householder reflector); `I` when `c = 0`.
 fn kernel_basis(c: &RowDVector<f64>) -> DMatrix<f64> {
     let n = c.len();
@@ -357,7 +317,7 @@ pub fn reset_form_lmi(form: &ResetForm, opts: &HBetaOptions) -> Result<HBetaRepo
     // Scaled, balanced coordinates (exact: powers of two).
     let a1 = &form.a / omega_scale;
     let d = if opts.balance {
-        balance(&a1)
+        crate::statespace::balance(&a1)
     } else {
         DVector::from_element(n, 1.0)
     };
