@@ -105,6 +105,20 @@ impl StateSpace {
         }
     }
 
+    /// Zero-order-hold discretisation over a step `t` (s): `(e^{At}, ∫₀ᵗ e^{Aτ}dτ·B)`, from
+    /// the exponential of `[[A, B], [0, 0]]·t` (Van Loan, IEEE TAC 23(3), 1978).
+    pub fn zoh(&self, t: f64) -> (DMatrix<f64>, DVector<f64>) {
+        let n = self.order();
+        let mut m = DMatrix::zeros(n + 1, n + 1);
+        m.view_mut((0, 0), (n, n)).copy_from(&self.a);
+        m.view_mut((0, n), (n, 1)).copy_from(&self.b);
+        let e = (m * t).exp();
+        (
+            e.view((0, 0), (n, n)).into_owned(),
+            e.view((0, n), (n, 1)).column(0).into_owned(),
+        )
+    }
+
     /// Multiplies the output by `k`.
     pub fn scaled(&self, k: f64) -> StateSpace {
         StateSpace {

@@ -3,9 +3,9 @@
 //! the sampled simulator for the exact one (and vice versa), SPEC §7's published step
 //! numbers, closed-loop poles for divergence.
 
+mod common;
+
 use std::f64::consts::PI;
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 use resetshape::reset::ResetElement;
@@ -107,26 +107,6 @@ fn cglp_loop() -> ResetLoop {
 
 // ---- python-control reference --------------------------------------------------------
 
-/// `RESETSHAPE_PYTHON`, else `<crate>/.venv/bin/python`; `None` (skip) if neither exists
-/// and `CI` is unset; panics under CI.
-fn reference_python() -> Option<PathBuf> {
-    let p = std::env::var_os("RESETSHAPE_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    if p.exists() {
-        return Some(p);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!(
-            "reference python not found at {} (set RESETSHAPE_PYTHON to an interpreter with \
-             numpy, scipy and control)",
-            p.display()
-        );
-    }
-    println!("skipped: no reference python");
-    None
-}
-
 fn block_json(s: &StateSpace) -> serde_json::Value {
     let n = s.order();
     let a: Vec<Vec<f64>> = (0..n)
@@ -137,23 +117,9 @@ fn block_json(s: &StateSpace) -> serde_json::Value {
     })
 }
 
-fn run_python(py: &PathBuf, script: &PathBuf, req: &serde_json::Value) -> (Vec<f64>, Vec<f64>) {
-    use std::io::Write;
-    let mut child = Command::new(py)
-        .arg(script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("start reference python");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(req.to_string().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "reference script failed");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+/// `tests/reference/linear_loop.py` on `req`: the reference output `y` and error `e`.
+fn run_python(req: &serde_json::Value) -> (Vec<f64>, Vec<f64>) {
+    let v = common::run_reference("linear_loop.py", req).expect("reference python present");
     let get = |k: &str| {
         v[k].as_array()
             .unwrap()
@@ -165,25 +131,25 @@ fn run_python(py: &PathBuf, script: &PathBuf, req: &serde_json::Value) -> (Vec<f
 }
 
 fn python_response(
-    py: &PathBuf,
     blocks: &[&StateSpace],
     dt: f64,
     n: usize,
     reference: serde_json::Value,
 ) -> (Vec<f64>, Vec<f64>) {
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference/linear_loop.py");
     let req = serde_json::json!({
         "blocks": blocks.iter().map(|b| block_json(b)).collect::<Vec<_>>(),
         "dt": dt, "n": n, "reference": reference,
     });
-    run_python(py, &script, &req)
+    run_python(&req)
 }
 
 #[test]
 fn linear_loop_matches_python_control() {
     // Reference: python-control feedback + forced_response (scipy expm lsim), an
     // independent closed-loop assembly and propagation. Tolerance 1e-6 of the peak.
-    let Some(py) = reference_python() else { return };
+    let Some(_) = common::reference_python() else {
+        return;
+    };
     let lp = linear_loop(KP_LINEAR);
     let (dt, n) = (1e-6, 20_000);
     let cases = [
@@ -211,7 +177,7 @@ fn linear_loop_matches_python_control() {
         assert_eq!(tr.outcome, Outcome::Completed);
         assert_eq!(tr.y.len(), n + 1);
         let pre = lp.pre.clone();
-        let (y, e) = python_response(&py, &[&pre, &lp.post, &lp.plant], dt, n, json);
+        let (y, e) = python_response(&[&pre, &lp.post, &lp.plant], dt, n, json);
         let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let err_y =
             tr.y.iter()
@@ -379,7 +345,9 @@ fn sampled_linear_loop_matches_python_control_c2d() {
     // Reference: python-control sample_system (Tustin with/without pre-warping, ZOH) of
     // the controller blocks, ZOH of the plant, discrete feedback + forced_response.
     // Tolerance 1e-8 of the peak (both are exact discrete-time recursions).
-    let Some(py) = reference_python() else { return };
+    let Some(_) = common::reference_python() else {
+        return;
+    };
     let lp = linear_loop(KP_LINEAR);
     let (fs, n) = (20e3, 400);
     for (disc, json) in [
@@ -402,13 +370,11 @@ fn sampled_linear_loop_matches_python_control_c2d() {
         o.discretisation = disc;
         let tr = simulate_sampled(&lp, &Reference::Step { amplitude: 1.0 }, &o, None).unwrap();
         assert_eq!(tr.y.len(), n + 1);
-        let script =
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference/linear_loop.py");
         let req = serde_json::json!({
             "blocks": [block_json(&lp.pre), block_json(&lp.post), block_json(&lp.plant)],
             "dt": 1.0 / fs, "n": n, "reference": {"kind": "step", "amplitude": 1.0}, "sampled": json,
         });
-        let (y, _) = run_python(&py, &script, &req);
+        let (y, _) = run_python(&req);
         let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let err =
             tr.y.iter()

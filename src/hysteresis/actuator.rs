@@ -122,20 +122,6 @@ struct ElectricalStage {
     x: DVector<f64>,
 }
 
-/// ZOH pair `(e^{AT}, ∫₀ᵀ e^{Aτ}dτ B)` from the exponential of `[[A, B], [0, 0]]·T`
-/// (Van Loan, IEEE TAC 23(3), 1978).
-fn zoh(ss: &StateSpace, t: f64) -> (DMatrix<f64>, DVector<f64>) {
-    let n = ss.order();
-    let mut m = DMatrix::zeros(n + 1, n + 1);
-    m.view_mut((0, 0), (n, n)).copy_from(&ss.a);
-    m.view_mut((0, n), (n, 1)).copy_from(&ss.b);
-    let e = (m * t).exp();
-    (
-        e.view((0, 0), (n, n)).into_owned(),
-        e.view((0, n), (n, 1)).column(0).into_owned(),
-    )
-}
-
 impl ElectricalStage {
     fn new(pe: &StateSpace, fs_hz: f64) -> Result<Self> {
         crate::error::positive("fs_hz", fs_hz)?;
@@ -154,8 +140,8 @@ impl ElectricalStage {
             });
         }
         let t = 1.0 / fs_hz;
-        let (phi, gamma) = zoh(pe, t);
-        let (phi_half, gamma_half) = zoh(pe, t / 2.0);
+        let (phi, gamma) = pe.zoh(t);
+        let (phi_half, gamma_half) = pe.zoh(t / 2.0);
         Ok(Self {
             phi,
             gamma,

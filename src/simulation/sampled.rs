@@ -127,7 +127,7 @@ impl DiscreteBlock {
         let n = ss.order();
         let (phi, g0, g1) = match disc {
             Discretisation::Zoh => {
-                let (phi, g) = zoh(ss, t);
+                let (phi, g) = ss.zoh(t);
                 (phi, g, DVector::zeros(n))
             }
             Discretisation::Tustin { prewarp_hz } => {
@@ -183,19 +183,6 @@ fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
         .sum()
 }
 
-/// ZOH discretisation `(e^{AT}, ∫₀ᵀ e^{Aτ}dτ B)` via the exponential of `[[A, B], [0, 0]]T`.
-fn zoh(ss: &StateSpace, t: f64) -> (DMatrix<f64>, DVector<f64>) {
-    let n = ss.order();
-    let mut m = DMatrix::zeros(n + 1, n + 1);
-    m.view_mut((0, 0), (n, n)).copy_from(&ss.a);
-    m.view_mut((0, n), (n, 1)).copy_from(&ss.b);
-    let e = (m * t).exp();
-    (
-        e.view((0, 0), (n, n)).into_owned(),
-        e.view((0, n), (n, 1)).column(0).into_owned(),
-    )
-}
-
 /// Sampled-data simulation of `system` (controller discretised, plant exact) driven by
 /// `reference`, from zero initial states. `operator`, if given, acts on the plant input
 /// ([`InputOperator`]); it is reset first. Recorded at the sampling instants; `u` is the
@@ -247,7 +234,7 @@ pub fn simulate_sampled(
         Some(ts) => Some(DiscreteBlock::new(ts, t, opts.discretisation, "trigger")?),
         None => None,
     };
-    let (phi_p, gam_p) = zoh(&system.plant, t);
+    let (phi_p, gam_p) = system.plant.zoh(t);
     let phi_p_t = phi_p.transpose();
     let a_rho = system.reset.as_ref().map(|r| r.a_rho.clone());
     if let Some(op) = operator.as_deref_mut() {
