@@ -2,7 +2,7 @@
 //!
 //! The crate implements Sebghati & HosseinNia, *Robust reset control design for
 //! piezo-actuated nano-positioner in presence of hysteresis nonlinearity*, as restated in
-//! `SPEC.md`. The binary `resetshape` is a thin shell over this library.
+//! `docs/method.md`. The binary `resetshape` is a thin shell over this library.
 
 pub mod block;
 pub mod cglp;
@@ -32,3 +32,7 @@ pub mod transfer_function;
 pub mod tuning;
 
 pub use error::{Error, Result};
+
+// Pure-Rust definitions of the BLAS/LAPACK symbols clarabel's PSD cone calls; referenced
+// here so that every binary linking this library links them.
+use resetshape_lapack as _;

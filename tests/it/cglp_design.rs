@@ -1,8 +1,10 @@
 //! CgLp designs on the paper's problem and on a second, made-up stage.
-//! References: the paper's Table 2 and SPEC §6's independently checked values; for the
+//! References: the paper's Table 2 and the independently checked values of
+//! docs/method.md §6 (tests/reference/README.md); for the
 //! tuner, a brute-force search over a fine grid of the same feasible set.
 
 use indicatif::ProgressBar;
+use num_complex::Complex64;
 use resetshape::cglp::Cglp;
 use resetshape::config::{CglpRequest, Config, P621_TUNED_TOML};
 use resetshape::design::design;
@@ -23,18 +25,21 @@ fn papers_cglp_with_papers_gain_reproduces_table2() {
     let c = Cglp::new(324.0, 4206.0, 0.3, None).unwrap();
     // α(0.3) = sqrt(1 + (4·0.7/(1.3π))²) = 1.2125 (paper: 1.21).
     assert!((c.alpha - 1.2125).abs() < 1e-4);
+    // Table 2 was computed with the printed α = 1.21, so the check uses that α.
+    let c = Cglp::new(324.0, 4206.0, 0.3, Some(1.21)).unwrap();
     let chain = c.chain().unwrap().then(&p.linear_shape());
     let resp = SampledResponse::new(&chain, &p.analysis.grid).unwrap();
     let s = sweep_kappa(&chain, &resp, 0.1645, &p.requirements, &p.analysis).unwrap();
-    // SPEC §6: 269.2 / 441.7 Hz, PM 69.3° / 60.0° (paper: 269 / 441, 69 / 60).
-    assert!((s.fc_hz.nominal - 269.2).abs() < 0.3, "{}", s.fc_hz.nominal);
-    assert!((s.fc_hz.worst - 441.7).abs() < 0.5, "{}", s.fc_hz.worst);
+    // docs/method.md §6: 269.2 / 441.7 Hz, PM 69.3° / 60.0° (paper: 269 / 441, 69 / 60).
+    // Tolerances: half a unit of the last printed digit (0.05 Hz / 0.05°).
+    assert!((s.fc_hz.nominal - 269.2).abs() < 0.05, "{}", s.fc_hz.nominal);
+    assert!((s.fc_hz.worst - 441.7).abs() < 0.05, "{}", s.fc_hz.worst);
     assert!(
-        (s.pm_deg.nominal - 69.3).abs() < 0.15,
+        (s.pm_deg.nominal - 69.3).abs() < 0.05,
         "{}",
         s.pm_deg.nominal
     );
-    assert!((s.pm_deg.worst - 60.0).abs() < 0.1, "{}", s.pm_deg.worst);
+    assert!((s.pm_deg.worst - 60.0).abs() < 0.05, "{}", s.pm_deg.worst);
 }
 
 #[test]
@@ -59,7 +64,7 @@ fn exact_tuning_beats_the_papers_optimum() {
     let p = cfg.problem(Path::new(".")).unwrap();
     let r = design(&p, &ProgressBar::hidden()).unwrap();
     let c = r.cglp.unwrap();
-    // Acceptance: 𝒻c(1) ≥ 280 Hz (paper 269 Hz; SPEC: ≈ 285 Hz is feasible).
+    // Acceptance: 𝒻c(1) ≥ 280 Hz (paper 269 Hz; docs/method.md §6: ≈ 285 Hz is feasible).
     assert!(c.sweep.fc_hz.nominal >= 280.0, "{}", c.sweep.fc_hz.nominal);
     assert!(c.sweep.robust);
     assert!(c.sweep.pm_deg_min_over_kappa >= 60.0 - 1e-6);
@@ -272,12 +277,38 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
     assert!(gap_db > 0.8, "{gap_db}");
 }
 
+/// SIDF of the FORE `ωr/(s + ωr)` with reset factor `γ` whose resets happen at
+/// `ωt = kπ − φ` (a shaping filter of phase `φ` in the trigger), in closed form — derived
+/// here by hand, independently of `shaped_reset::hosidf_with_trigger`'s matrix solve.
+/// Forced part `x_p(t) = Im(G e^{jωt})`, `G = ωr/(ωr + jω)`; half-wave antisymmetry with
+/// `x⁺ = γ x⁻` at `t0 = −φ/ω` fixes the post-reset transient
+/// `h0 = −(1 − γ) Im(G e^{−jφ}) / (1 + γ q)`, `q = e^{−πωr/ω}`; the first Fourier
+/// coefficient of `h0 e^{−ωr(t−t0)}` over a half period adds
+/// `(2jω/π) h0 e^{jφ} (1 + q)/(ωr + jω)`. At `φ = 0` this is the paper's eq. (16)
+/// (checked below); a scratch time-domain computation (exact exponential between resets,
+/// Simpson's rule) agreed with it to 1e-14 at the frequencies used here.
+fn fore_sidf_with_trigger_phase(omega: f64, omega_r: f64, gamma: f64, phi: f64) -> Complex64 {
+    let g = Complex64::new(omega_r, 0.0) / Complex64::new(omega_r, omega);
+    let q = (-std::f64::consts::PI * omega_r / omega).exp();
+    let h0 = -(1.0 - gamma) * (g * Complex64::from_polar(1.0, -phi)).im / (1.0 + gamma * q);
+    g + Complex64::new(0.0, 2.0 * omega / std::f64::consts::PI)
+        * h0
+        * Complex64::from_polar(1.0, phi)
+        * (1.0 + q)
+        / Complex64::new(omega_r, omega)
+}
+
 #[test]
 fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     // `[cglp] shaping_f_*_hz` builds a shaped reset block: the SIDF loop uses the
-    // trigger-phase describing function (reference: `closed_loop_shaped`, a separate
-    // computation of 𝓛1), the design's KP changes, and the H_β / θ_N certificates, which
-    // assume unfiltered triggers, are reported as not applicable.
+    // trigger-phase describing function, the design's KP changes, and the H_β / θ_N
+    // certificates, which assume unfiltered triggers, are reported as not applicable.
+    // Reference for 𝓛1: the closed form `fore_sidf_with_trigger_phase` (above) times the
+    // lead C_L = (s/(α ωr) + 1)/(s/ωf + 1) with α = sqrt(1 + θ∞²) written out here, and
+    // the linear C·P, with φ = ∠C_s(jω) of C_s = (s/ωz + 1)/(s/ωp + 1) evaluated by hand.
+    // Tolerance 1e-10 relative: both sides are closed forms evaluated in double precision
+    // (rounding ~1e-15); resetting at kπ + φ instead of kπ − φ would change 𝓛1 by
+    // 0.45 % / 12 % / 43 % at 50 / 300 / 900 Hz.
     let text = resetshape::config::P621_TOML.replacen(
         "gamma = 0.3",
         "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
@@ -293,8 +324,22 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     assert_eq!(cglp.shaping_hz, Some((1000.0, 3000.0)));
     let chain = cglp.chain().unwrap().then(&p.linear_shape());
     let cs = chain.reset_trigger().unwrap().clone();
+    let (wr, wf, wz, wp) = (rad_s(324.0), rad_s(4206.0), rad_s(1000.0), rad_s(3000.0));
+    let theta_inf = 4.0 * (1.0 - 0.3) / (std::f64::consts::PI * 1.3);
+    let alpha = (1.0 + theta_inf * theta_inf).sqrt();
+    // The derivation reduces to eq. (16) without a trigger filter.
+    let w150 = rad_s(150.0);
+    let eq16 = resetshape::hosidf::fore_sidf_closed_form(w150, wr, 0.3);
+    assert!((fore_sidf_with_trigger_phase(w150, wr, 0.3, 0.0) - eq16).norm() < 1e-14);
     for f in [50.0, 300.0, 900.0] {
         let w = rad_s(f);
+        let s = Complex64::new(0.0, w);
+        let phi = ((s / wz + 1.0) / (s / wp + 1.0)).arg();
+        let lead = (s / (alpha * wr) + 1.0) / (s / wf + 1.0);
+        let expect = 0.2
+            * fore_sidf_with_trigger_phase(w, wr, 0.3, phi)
+            * lead
+            * p.linear_shape().response(w);
         let pt = resetshape::pseudo_sensitivity::closed_loop_shaped(
             &chain,
             0.2,
@@ -303,8 +348,14 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
             &cs,
         )
         .unwrap();
+        assert!(
+            (pt.l1 - expect).norm() < 1e-10 * expect.norm(),
+            "{f} Hz: {} vs {expect}",
+            pt.l1
+        );
+        // The design's own loop response (`Chain::response` of the shaped block) too.
         let l = chain.response(w) * 0.2;
-        assert!((pt.l1 - l).norm() < 1e-12 * l.norm(), "{f} Hz");
+        assert!((l - expect).norm() < 1e-10 * expect.norm(), "{f} Hz: {l}");
     }
     let r = design(&p, &ProgressBar::hidden()).unwrap();
     let c = r.cglp.unwrap();

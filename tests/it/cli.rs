@@ -416,16 +416,86 @@ fn hysteresis_fit_and_gain_commands() {
     ] {
         assert!(!g[key].is_null(), "missing {key}");
     }
-    let gains: Vec<f64> = g["gain_um_per_v"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let floats = |key: &str| -> Vec<f64> {
+        g[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (gains, lags) = (floats("gain_um_per_v"), floats("phase_lag_deg"));
     let kmax = g["kappa_max"].as_f64().unwrap();
-    let ratio = gains.iter().cloned().fold(0.0, f64::max)
-        / gains.iter().cloned().fold(f64::INFINITY, f64::min);
-    assert!((kmax - ratio).abs() < 1e-12);
+    // Reference 1: the saved model's first harmonics computed here by a PI operator
+    // written from its definition (`hysteresis::PlainPi`, not `PiModel`), one settling
+    // period then one period at 4096 samples (plays are periodic after one period).
+    // Tolerance 1e-9 relative (same model, two implementations: summation order only).
+    // Reference 2: the generating truth (data/p621_synthetic_pi_true.json) through the
+    // same code: its κ̄ over 0.5 … 5 V is 3.15 by construction (data/README.md: the play
+    // weights were scaled by bisection to it), and the fitted gain may differ from the
+    // truth's by no more than √2·rms(y_fit − y_true)/A over that steady period (Bessel's
+    // inequality for the first Fourier coefficient of the difference).
+    let fitted = match resetshape::hysteresis::FittedModel::load(&model).unwrap() {
+        resetshape::hysteresis::FittedModel::Pi(m) => m.parameters().clone(),
+        other => panic!("fit saved {other:?}"),
+    };
+    let truth: resetshape::hysteresis::prandtl_ishlinskii::PiParameters = serde_json::from_str(
+        &std::fs::read_to_string(root.join("data/p621_synthetic_pi_true.json")).unwrap(),
+    )
+    .unwrap();
+    let steady = |p: &resetshape::hysteresis::prandtl_ishlinskii::PiParameters, a: f64| {
+        let mut pi = crate::hysteresis::PlainPi::new(p);
+        let u: Vec<f64> = (0..4096)
+            .map(|k| a * (2.0 * std::f64::consts::PI * k as f64 / 4096.0).sin())
+            .collect();
+        u.iter().for_each(|&x| {
+            pi.step(x);
+        });
+        u.iter().map(|&x| pi.step(x)).collect::<Vec<f64>>()
+    };
+    let first_harmonic = |y: &[f64], a: f64| {
+        let (mut s, mut c) = (0.0, 0.0);
+        for (k, yk) in y.iter().enumerate() {
+            let th = 2.0 * std::f64::consts::PI * k as f64 / 4096.0;
+            s += yk * th.sin();
+            c += yk * th.cos();
+        }
+        num_complex::Complex64::new(s, c) * (2.0 / 4096.0) / a
+    };
+    let amps = [0.5, 2.5, 5.0];
+    let mut truth_gains = Vec::new();
+    let mut own = Vec::new();
+    for (i, &a) in amps.iter().enumerate() {
+        let (yf, yt) = (steady(&fitted, a), steady(&truth, a));
+        let (nf, nt) = (first_harmonic(&yf, a), first_harmonic(&yt, a));
+        let rms = (yf
+            .iter()
+            .zip(&yt)
+            .map(|(p, q)| (p - q).powi(2))
+            .sum::<f64>()
+            / 4096.0)
+            .sqrt();
+        let bound = 2f64.sqrt() * rms / a;
+        println!(
+            "A = {a} V: CLI {:.6} µm/V, reference {:.6}, truth {:.6} (|Δ| ≤ {bound:.4})",
+            gains[i],
+            nf.norm(),
+            nt.norm()
+        );
+        assert!((gains[i] / nf.norm() - 1.0).abs() < 1e-9, "A = {a}");
+        assert!((lags[i] + nf.arg().to_degrees()).abs() < 1e-7, "A = {a}");
+        assert!(
+            (gains[i] - nt.norm()).abs() <= bound * (1.0 + 1e-9),
+            "A = {a}"
+        );
+        own.push(nf.norm());
+        truth_gains.push(nt.norm());
+    }
+    let ratio = |v: &[f64]| {
+        v.iter().cloned().fold(0.0, f64::max) / v.iter().cloned().fold(f64::INFINITY, f64::min)
+    };
+    assert!((kmax / ratio(&own) - 1.0).abs() < 1e-9, "{kmax}");
+    assert!((ratio(&truth_gains) - 3.15).abs() < 1e-3);
     // Malformed loop files and bad amplitudes are named errors.
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "t_s,u_v\n0,1\n").unwrap();
@@ -484,16 +554,200 @@ fn hysteresis_steps_with_and_without_compensation() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let steps = v.as_array().unwrap();
     assert_eq!(steps.len(), 4);
+    // Reference: `StageLoop` (below), the same loop simulated in continuous time by this
+    // test. The CLI runs a 1 MHz sampled controller (Tustin), whose deviations
+    // from continuous time — the command hold (0.5 µs on average) and resets on the sample
+    // after the crossing (< 1 µs late) — are delays of at most one sample. Tolerance: the
+    // change of the reference's overshoot when a 1 µs delay is put in front of the
+    // mechanics, plus 0.05 points for the reference's own step and hold (0.1 µs).
+    // Compensated by its own exact inverse the stage is linear (κ = 1 at every travel,
+    // the fixed-plant 10.24 %, docs/method.md §7: 10.2 %); uncompensated the synthetic
+    // stage's gain reaches several times the designed κ̄ (overshoot far outside the paper's
+    // 10–13 % band).
+    let fitted = match resetshape::hysteresis::FittedModel::load(&model).unwrap() {
+        resetshape::hysteresis::FittedModel::Pi(m) => m.parameters().clone(),
+        other => panic!("fit saved {other:?}"),
+    };
+    let kp = resetshape::design::design(
+        &resetshape::config::Config::p621()
+            .problem(Path::new("."))
+            .unwrap(),
+        &indicatif::ProgressBar::hidden(),
+    )
+    .unwrap()
+    .cglp
+    .unwrap()
+    .sweep
+    .kp;
+    let travels = [1.0, 10.0];
     for s in steps {
+        let travel = s["travel_v"].as_f64().unwrap();
+        let compensated = s["compensated"].as_bool().unwrap();
+        let stage = (!compensated).then_some(&fitted);
+        let lp = StageLoop::new(kp, stage, &travels);
+        let (os0, r) = lp.step_overshoot_pct(travel, 0.0);
+        let (os1, _) = lp.step_overshoot_pct(travel, 1e-6);
+        let tol = (os1 - os0).abs() + 0.05;
         let os = s["metrics"]["overshoot_pct"].as_f64().unwrap();
-        if s["compensated"].as_bool().unwrap() {
-            // Compensated by its own exact inverse the stage is linear at κ = 1: the fixed-
-            // plant overshoot 10.24 % (SPEC §7: 10.2 %) at every travel.
-            assert!((os - 10.24).abs() < 0.1, "{os}");
-        } else {
-            // Uncompensated, the synthetic stage's gain varies far beyond the designed κ̄
-            // and the CgLp leaves its overshoot band (measured 48–63 %).
-            assert!(os > 13.5, "{os}");
+        println!(
+            "travel {travel} V, compensated {compensated}: CLI overshoot {os:.3} %, \
+             continuous-time reference {os0:.3} % (±{tol:.3}; with 1 µs delay {os1:.3} %), \
+             r {:.4} µm (reference {r:.4}), κ̄ {:.4} (reference {:.4})",
+            s["reference_um"].as_f64().unwrap(),
+            s["kappa_max"].as_f64().unwrap(),
+            lp.kappa_max
+        );
+        assert!((os - os0).abs() <= tol, "{os} vs {os0} ± {tol}");
+        assert!((s["reference_um"].as_f64().unwrap() / r - 1.0).abs() < 1e-9);
+        assert!((s["kappa_max"].as_f64().unwrap() / lp.kappa_max - 1.0).abs() < 1e-9);
+    }
+}
+
+/// The paper's CgLp loop (Table 1 plant, Table 2 controller, docs/method.md §7 order)
+/// `e → KP → FORE → C_L → C_PI → C_N → Pe → ke·H_n(·/ke) → Pm → y`, written out here and
+/// integrated in continuous time by classical RK4 (step 0.1 µs; resets located inside a
+/// step by linear interpolation of e and applied there; the stage output held over a
+/// step), as an independent reference for `hysteresis steps`. `H_n(x) = (H(x) − H(0))/G`
+/// is the normalised stage of `resetshape::hysteresis::actuator` (its module doc): `H`
+/// the PI stage (`crate::hysteresis::PlainPi`, not `PiModel`), `G` its smallest
+/// first-harmonic gain over the small-signal amplitude 10⁻³·min(travel)/2 and each
+/// travel/2; `None` for a stage compensated by its own exact inverse, `H_n(x) = x`.
+struct StageLoop<'a> {
+    kp: f64,
+    stage: Option<&'a resetshape::hysteresis::prandtl_ishlinskii::PiParameters>,
+    /// `G` (µm/V) and `H(0)` from the demagnetised state.
+    g: f64,
+    rest: f64,
+    /// max/min gain over the normalisation amplitudes.
+    kappa_max: f64,
+}
+
+impl<'a> StageLoop<'a> {
+    fn new(
+        kp: f64,
+        stage: Option<&'a resetshape::hysteresis::prandtl_ishlinskii::PiParameters>,
+        travels: &[f64],
+    ) -> Self {
+        let Some(p) = stage else {
+            return Self {
+                kp,
+                stage,
+                g: 1.0,
+                rest: 0.0,
+                kappa_max: 1.0,
+            };
+        };
+        let min = travels.iter().cloned().fold(f64::INFINITY, f64::min);
+        let amps: Vec<f64> = std::iter::once(1e-3 * min / 2.0)
+            .chain(travels.iter().map(|t| t / 2.0))
+            .collect();
+        let gains: Vec<f64> = amps
+            .iter()
+            .map(|&a| {
+                let mut pi = crate::hysteresis::PlainPi::new(p);
+                let th = |k: usize| 2.0 * std::f64::consts::PI * k as f64 / 4096.0;
+                (0..4096).for_each(|k| {
+                    pi.step(a * th(k).sin());
+                });
+                let (mut s, mut c) = (0.0, 0.0);
+                for k in 0..4096 {
+                    let y = pi.step(a * th(k).sin());
+                    s += y * th(k).sin();
+                    c += y * th(k).cos();
+                }
+                s.hypot(c) * 2.0 / 4096.0 / a
+            })
+            .collect();
+        let g = gains.iter().cloned().fold(f64::INFINITY, f64::min);
+        let rest = crate::hysteresis::PlainPi::new(p).step(0.0);
+        Self {
+            kp,
+            stage,
+            g,
+            rest,
+            kappa_max: gains.iter().cloned().fold(0.0, f64::max) / g,
         }
+    }
+
+    /// Overshoot (%) of the step to the position a steady command `travel` (V) reaches
+    /// from rest, `r = Ke·Km·H_n(travel)` (µm), with an extra transport delay `delay_s`
+    /// in front of the mechanics; returns `(overshoot, r)`. 20 ms from rest.
+    fn step_overshoot_pct(&self, travel: f64, delay_s: f64) -> (f64, f64) {
+        use std::f64::consts::TAU;
+        let (ke, km, we) = (10.0, 0.4986, TAU * 935.0);
+        let (wm, xi_m, xi_n) = (TAU * 747.0, 0.0089, 1.0);
+        let (wr, wf, gamma) = (TAU * 324.0, TAU * 4206.0, 0.3);
+        let theta_inf = 4.0 * (1.0 - gamma) / (std::f64::consts::PI * (1.0 + gamma));
+        let alpha = (1.0 + theta_inf * theta_inf).sqrt();
+        let (wi, wi2) = (TAU * 300.0, TAU * 40.0);
+        // C_L = kl·(s + α ωr)/(s + ωf) = kl + kl(α ωr − ωf)/(s + ωf)
+        let kl = wf / (alpha * wr);
+        let mut pi = self.stage.map(crate::hysteresis::PlainPi::new);
+        let (g, rest) = (self.g, self.rest);
+        let mut hn = |x: f64| match pi.as_mut() {
+            Some(pi) => (pi.step(x) - rest) / g,
+            None => x,
+        };
+        let r = ke
+            * km
+            * match self.stage {
+                Some(p) => (crate::hysteresis::PlainPi::new(p).step(travel) - rest) / g,
+                None => travel,
+            };
+        let kp = self.kp;
+        // x = [FORE, C_L, ∫u1, ∬u1, C_N (2), Pe, y, ẏ]
+        let rhs = |x: &[f64; 9], m: f64| -> [f64; 9] {
+            let v = kp * (r - x[7]);
+            let u1 = kl * x[0] + kl * (alpha * wr - wf) * x[1];
+            let u2 = u1 + (wi + wi2) * x[2] + wi * wi2 * x[3];
+            let u3 = u2 + 2.0 * (xi_m - xi_n) * wm * x[5];
+            [
+                wr * (v - x[0]),
+                -wf * x[1] + x[0],
+                u1,
+                x[2],
+                x[5],
+                -wm * wm * x[4] - 2.0 * xi_n * wm * x[5] + u2,
+                we * (ke * u3 - x[6]),
+                x[8],
+                -2.0 * xi_m * wm * x[8] - wm * wm * x[7] + km * wm * wm * m,
+            ]
+        };
+        let rk4 = |x: &[f64; 9], h: f64, m: f64| -> [f64; 9] {
+            let add = |a: &[f64; 9], b: &[f64; 9], c: f64| {
+                let mut o = *a;
+                o.iter_mut().zip(b).for_each(|(o, b)| *o += c * b);
+                o
+            };
+            let k1 = rhs(x, m);
+            let k2 = rhs(&add(x, &k1, h / 2.0), m);
+            let k3 = rhs(&add(x, &k2, h / 2.0), m);
+            let k4 = rhs(&add(x, &k3, h), m);
+            let mut o = *x;
+            for i in 0..9 {
+                o[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            o
+        };
+        let h = 1e-7;
+        let mut delay = std::collections::VecDeque::from(vec![0.0; (delay_s / h).round() as usize]);
+        let mut x = [0.0; 9];
+        let mut y_max = f64::NEG_INFINITY;
+        for _ in 0..200_000 {
+            delay.push_back(ke * hn(x[6] / ke));
+            let m = delay.pop_front().unwrap();
+            let e0 = r - x[7];
+            let mut next = rk4(&x, h, m);
+            let e1 = r - next[7];
+            if e0 != 0.0 && e1 != 0.0 && e0.signum() != e1.signum() {
+                let f = e0 / (e0 - e1);
+                let mut at = rk4(&x, f * h, m);
+                at[0] *= gamma;
+                next = rk4(&at, (1.0 - f) * h, m);
+            }
+            x = next;
+            y_max = y_max.max(x[7]);
+        }
+        (100.0 * (y_max - r) / r, r)
     }
 }

@@ -1,5 +1,5 @@
-//! Closed-loop frequency analysis of the paper's CgLp loop (SPEC §5, eq. 17–18) against
-//! the event-located hybrid simulation (SPEC §7) under sine references.
+//! Closed-loop frequency analysis of the paper's CgLp loop (docs/method.md §5, eq. 17–18) against
+//! the event-located hybrid simulation (docs/method.md §7) under sine references.
 //!
 //! References: `simulation::simulate_exact` (time stepping with exact matrix-exponential
 //! flow and located resets) in steady state, analysed by `SteadyStateHarmonics`. Compared:

@@ -3,7 +3,7 @@
 //! equal to the JSON numbers, and a non-blank page in headless Chromium (screenshot kept
 //! in the target directory as `design-report-screenshot.png`).
 
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -18,8 +18,8 @@ const FIGURES: [&str; 7] = [
     "sine-error",
 ];
 
-#[test]
-fn default_design_writes_a_complete_report() {
+/// Runs `resetshape design` (no arguments) in a fresh folder; returns the folder.
+fn default_report() -> tempfile::TempDir {
     let tmp = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
         .args(["design", "--json", "out.json"])
@@ -31,6 +31,46 @@ fn default_design_writes_a_complete_report() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    tmp
+}
+
+#[test]
+#[cfg_attr(
+    not(resetshape_chromium),
+    ignore = "needs headless Chromium on PATH when the tests are built (apt-get install chromium)"
+)]
+fn default_report_renders_in_headless_chromium() {
+    let tmp = default_report();
+    let dir = tmp.path().join("resetshape-report");
+    let browser = common::chromium();
+    let shot = tmp.path().join("shot.png");
+    common::screenshot(browser, &dir.join("index.html"), &shot, (1280, 4000));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let bpp = info.line_size / info.width as usize;
+    let px = &buf[..info.buffer_size()];
+    let differing = px.chunks(bpp).filter(|p| p != &&px[..bpp]).count();
+    assert!(
+        differing > 50_000,
+        "page looks blank: {differing} pixels differ"
+    );
+    let keep = option_env!("CARGO_TARGET_TMPDIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"))
+        .join("design-report-screenshot.png");
+    std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
+    std::fs::copy(&shot, &keep).unwrap();
+    eprintln!(
+        "screenshot: {} ({differing} non-background pixels)",
+        keep.display()
+    );
+}
+
+#[test]
+fn default_design_writes_a_complete_report() {
+    let tmp = default_report();
     let dir = tmp.path().join("resetshape-report");
     let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
     for id in FIGURES {
@@ -67,33 +107,6 @@ fn default_design_writes_a_complete_report() {
     let worst = json["linear"]["pm_deg"]["worst"].as_f64().unwrap();
     assert_eq!(pm.first().unwrap().1, nominal);
     assert_eq!(pm.last().unwrap().1, worst);
-
-    let Some(browser) = common::chromium() else {
-        return;
-    };
-    let shot = tmp.path().join("shot.png");
-    common::screenshot(browser, &dir.join("index.html"), &shot, (1280, 4000));
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let bpp = info.line_size / info.width as usize;
-    let px = &buf[..info.buffer_size()];
-    let differing = px.chunks(bpp).filter(|p| p != &&px[..bpp]).count();
-    assert!(
-        differing > 50_000,
-        "page looks blank: {differing} pixels differ"
-    );
-    let keep = option_env!("CARGO_TARGET_TMPDIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"))
-        .join("design-report-screenshot.png");
-    std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
-    std::fs::copy(&shot, &keep).unwrap();
-    eprintln!(
-        "screenshot: {} ({differing} non-background pixels)",
-        keep.display()
-    );
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! The HOSIDF of Saikumar, Heinen, HosseinNia 2021 (Thm 3.1, SPEC §5) against an
+//! The HOSIDF of Saikumar, Heinen, HosseinNia 2021 (Thm 3.1, docs/method.md §5) against an
 //! independent time-domain computation: the reset element is driven by `e(t) = sin(ωt)`,
 //! integrated with classical RK4 (4000 steps per half period) between the exactly known
 //! zero crossings `t = kπ/ω`, reset by `x⁺ = A_ρ x` at each crossing, run until the state

@@ -1,4 +1,4 @@
-//! Hysteresis models, fits and equivalent gain (SPEC §8). Data: the SYNTHETIC loops in
+//! Hysteresis models, fits and equivalent gain (docs/method.md §8). Data: the SYNTHETIC loops in
 //! `data/` written by `examples/synthetic_hysteresis.rs` (truth models beside them).
 //! Run with `--nocapture` to see the measured numbers.
 
@@ -326,8 +326,263 @@ fn equivalent_gain_kappa_with_and_without_compensation() {
         "Bouc-Wen plant: kappa_max uncompensated {:.4}, PI-compensated {:.4}, gains {:.4?}",
         bw_open.kappa_max, bw_closed.kappa_max, bw_closed.gain_um_per_v
     );
-    // No bound asserted here: a PI model cannot follow the Bouc–Wen reversal slope (which
-    // depends on the amplitude), so its inverse over-compensates small ranges — a finding
-    // (printed), not a property of the code.
-    assert!(bw_closed.kappa_max.is_finite() && bw_closed.kappa_max >= 1.0);
+    // A PI model cannot follow the Bouc–Wen reversal slope (which depends on the
+    // amplitude), so its inverse over-compensates small ranges: κ̄ is not pushed towards 1
+    // here, and no bound on it is a property of the code. What is: the number itself.
+    // Reference: the same chain computed independently here (`reference_gains`): the
+    // Bouc–Wen truth by its closed-form n = 1 solution, the PI inverse by bisection on a
+    // PI operator written from its definition, g_n from that operator's own first
+    // harmonic at the smallest amplitude, each run to a periodic steady state (relative
+    // change of N below 1e-13 per period). Tolerance: gains 1e-8 and κ̄ 2e-8 relative, lags
+    // 1e-6°: the library integrates Bouc–Wen by RK4 (λh ≤ 0.02: local error ~(λh)⁵/120 ≈
+    // 3e-11, a few hundred substeps per period) and stops at a 1e-10 change per period;
+    // both use the same 4096 samples per period.
+    let reference = |compensator: Option<&PiModel>| {
+        reference_gains(
+            truth_bouc_wen().parameters(),
+            compensator,
+            &AMPLITUDES_V,
+            5.0,
+        )
+    };
+    for (got, (gains, lags)) in [
+        (&bw_open, reference(None)),
+        (&bw_closed, reference(Some(&pi_on_bw))),
+    ] {
+        for i in 0..AMPLITUDES_V.len() {
+            assert!(
+                (got.gain_um_per_v[i] / gains[i] - 1.0).abs() < 1e-8,
+                "A = {}: gain {} vs {}",
+                AMPLITUDES_V[i],
+                got.gain_um_per_v[i],
+                gains[i]
+            );
+            assert!((got.phase_lag_deg[i] - lags[i]).abs() < 1e-6);
+        }
+        let kappa = gains.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            / gains.iter().cloned().fold(f64::INFINITY, f64::min);
+        let worst = got
+            .gain_um_per_v
+            .iter()
+            .zip(&gains)
+            .map(|(a, b)| (a / b - 1.0).abs())
+            .fold(0.0f64, f64::max);
+        println!(
+            "independent reference: κ̄ {kappa:.6} (library {:.6}), largest gain deviation {worst:.1e}",
+            got.kappa_max
+        );
+        assert!((got.kappa_max / kappa - 1.0).abs() < 2e-8);
+    }
+}
+
+/// A Prandtl–Ishlinskii operator written out from its definition,
+/// `y = y_off + w0·v + Σ wᵢ Fᵢ[v]`, `v = u − u_off`, `Fᵢ = max(v − rᵢ, min(v + rᵢ, Fᵢ⁻))`
+/// (Krasnosel'skii & Pokrovskii's play), plays demagnetised at 0 — a second implementation
+/// next to `PiModel` (also used by `cli.rs`).
+pub(crate) struct PlainPi {
+    r: Vec<f64>,
+    w: Vec<f64>,
+    w0: f64,
+    u_off: f64,
+    y_off: f64,
+    plays: Vec<f64>,
+}
+
+impl PlainPi {
+    pub(crate) fn new(p: &PiParameters) -> Self {
+        Self {
+            r: p.thresholds.clone(),
+            w: p.weights.clone(),
+            w0: p.linear_weight,
+            u_off: p.input_offset,
+            y_off: p.output_offset,
+            plays: vec![0.0; p.thresholds.len()],
+        }
+    }
+
+    /// Output for the next input `u`, without moving the plays.
+    fn peek(&self, u: f64) -> f64 {
+        let v = u - self.u_off;
+        let mut y = self.y_off + self.w0 * v;
+        for ((r, w), f) in self.r.iter().zip(&self.w).zip(&self.plays) {
+            y += w * (v - r).max((v + r).min(*f));
+        }
+        y
+    }
+
+    pub(crate) fn step(&mut self, u: f64) -> f64 {
+        let y = self.peek(u);
+        let v = u - self.u_off;
+        for (r, f) in self.r.iter().zip(self.plays.iter_mut()) {
+            *f = (v - r).max((v + r).min(*f));
+        }
+        y
+    }
+
+    /// The inverse operator's next output: the input `u` that makes this operator's output
+    /// `y` (bisection: the output is strictly increasing in `u` for an invertible model,
+    /// every loading slope `w0 + … + wᵢ` > 0), then the plays move to it.
+    fn invert_step(&mut self, y: f64) -> f64 {
+        let (mut lo, mut hi) = (-1e4, 1e4);
+        assert!(self.peek(lo) < y && self.peek(hi) > y, "bracket");
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if self.peek(mid) < y {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let u = 0.5 * (lo + hi);
+        self.step(u);
+        u
+    }
+}
+
+/// The Bouc–Wen operator `y = y_off + a(u − u_off) − z`,
+/// `dz = A du − β|du| z − γ du |z|` (n = 1) by its closed-form solution: on a monotone
+/// increment `dz/du` is affine in `z` on each side of `z = 0`, so `z` relaxes
+/// exponentially towards `sA/c` (`s` the direction, `c = β ± γ`), joined where `z`
+/// crosses 0 — no time stepping.
+struct PlainBoucWen {
+    a: f64,
+    big_a: f64,
+    beta: f64,
+    gamma: f64,
+    u_off: f64,
+    y_off: f64,
+    z: f64,
+    u_prev: f64,
+}
+
+impl PlainBoucWen {
+    fn new(p: &resetshape::hysteresis::bouc_wen::BoucWenParameters) -> Self {
+        assert_eq!(p.exponent, 1.0, "the closed form is for n = 1");
+        Self {
+            a: p.linear_gain,
+            big_a: p.hysteretic_gain,
+            beta: p.beta,
+            gamma: p.gamma,
+            u_off: p.input_offset,
+            y_off: p.output_offset,
+            z: 0.0,
+            u_prev: p.input_offset,
+        }
+    }
+
+    fn step(&mut self, u: f64) -> f64 {
+        let du = u - self.u_prev;
+        if du != 0.0 {
+            let s = du.signum();
+            let mut x = du.abs();
+            let mut z = self.z;
+            loop {
+                let positive = if z != 0.0 { z > 0.0 } else { s > 0.0 };
+                let c = if positive {
+                    self.beta + s * self.gamma
+                } else {
+                    self.beta - s * self.gamma
+                };
+                let zs = s * self.big_a / c;
+                let z_end = zs + (z - zs) * (-c * x).exp();
+                if (positive && z_end >= 0.0) || (!positive && z_end <= 0.0) {
+                    z = z_end;
+                    break;
+                }
+                x -= ((z - zs) / (-zs)).ln() / c;
+                z = 0.0;
+            }
+            self.z = z;
+            self.u_prev = u;
+        }
+        self.y_off + self.a * (u - self.u_off) - self.z
+    }
+}
+
+/// First-harmonic gains (µm/V) and phase lags (°) of `u → [ĝ → PI⁻¹] → Bouc–Wen → y` for
+/// `u = offset + A sin θ`, each `A` of `amplitudes`, with the inverse of `compensator` fed
+/// `y_off + g_n (u − u_off)` (g_n: the compensator's own gain at the smallest amplitude),
+/// as `Compensation::InversePi` documents; 4096 samples per period, rectangle rule.
+fn reference_gains(
+    stage: &resetshape::hysteresis::bouc_wen::BoucWenParameters,
+    compensator: Option<&PiModel>,
+    amplitudes: &[f64],
+    offset: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    const M: usize = 4096;
+    let theta = |k: usize| 2.0 * std::f64::consts::PI * k as f64 / M as f64;
+    let dft = |y: &[f64], a: f64| {
+        let (mut s, mut c) = (0.0, 0.0);
+        for (k, yk) in y.iter().enumerate() {
+            s += yk * theta(k).sin();
+            c += yk * theta(k).cos();
+        }
+        num_complex::Complex64::new(s, c) * (2.0 / M as f64) / a
+    };
+    let input = |a: f64| {
+        (0..M)
+            .map(|k| offset + a * theta(k).sin())
+            .collect::<Vec<_>>()
+    };
+    let a_min = amplitudes.iter().cloned().fold(f64::INFINITY, f64::min);
+    // The PI operators settle after one period (the plays only remember extrema).
+    let g_n = compensator.map(|p| {
+        let mut pi = PlainPi::new(p.parameters());
+        let u = input(a_min);
+        u.iter().for_each(|&x| {
+            pi.step(x);
+        });
+        let y: Vec<f64> = u.iter().map(|&x| pi.step(x)).collect();
+        dft(&y, a_min).norm()
+    });
+    let mut gains = Vec::new();
+    let mut lags = Vec::new();
+    for &a in amplitudes {
+        let u = input(a);
+        // The command of the stage over one periodic period.
+        let v: Vec<f64> = match (compensator, g_n) {
+            (Some(p), Some(g_n)) => {
+                let par = p.parameters();
+                let mut inv = PlainPi::new(par);
+                let target = |x: f64| par.output_offset + g_n * (x - par.input_offset);
+                let mut periods: Vec<Vec<f64>> = Vec::new();
+                for _ in 0..3 {
+                    periods.push(u.iter().map(|&x| inv.invert_step(target(x))).collect());
+                }
+                for (x, y) in periods[1].iter().zip(&periods[2]) {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * (1.0 + x.abs()),
+                        "PI⁻¹ not periodic"
+                    );
+                }
+                // The first period runs from the demagnetised state, as in the library.
+                let mut first = periods[0].clone();
+                first.extend_from_slice(&periods[1]);
+                first
+            }
+            _ => u.iter().chain(&u).copied().collect(),
+        };
+        let (first, periodic) = v.split_at(M);
+        let mut bw = PlainBoucWen::new(stage);
+        first.iter().for_each(|&x| {
+            bw.step(x);
+        });
+        let mut previous = num_complex::Complex64::new(f64::NAN, f64::NAN);
+        let mut n = previous;
+        for _ in 0..5000 {
+            let y: Vec<f64> = periodic.iter().map(|&x| bw.step(x)).collect();
+            n = dft(&y, a);
+            if (n - previous).norm() <= 1e-13 * n.norm() {
+                break;
+            }
+            previous = n;
+        }
+        assert!((n - previous).norm() <= 1e-13 * n.norm(), "no steady state");
+        gains.push(n.norm());
+        lags.push(-n.arg().to_degrees());
+    }
+    (gains, lags)
 }

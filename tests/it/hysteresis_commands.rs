@@ -1,5 +1,5 @@
 //! The hysteresis commands, the κ interval from loops, and the closed loop with the
-//! hysteretic stage (SPEC §8). Data: the SYNTHETIC loops in `data/` (see data/README.md),
+//! hysteretic stage (docs/method.md §8). Data: the SYNTHETIC loops in `data/` (see data/README.md),
 //! checked against their generating models `data/*_true.json` and the numbers the README
 //! publishes for them. Run with `--nocapture` to see the measured numbers.
 
@@ -25,7 +25,7 @@ const AMPLITUDES_V: [f64; 5] = [0.5, 1.25, 2.5, 3.75, 5.0];
 const README_PI_GAINS: [f64; 5] = [3.34, 5.31, 7.71, 9.37, 10.53];
 /// The κ̄ the PI truth was scaled to (data/README.md: "215 %" read as κ̄ = 3.15).
 const README_PI_KAPPA: f64 = 3.15;
-/// The design's interval (SPEC §1).
+/// The design's interval (Table 1, docs/method.md §1).
 const KAPPA_MAX: f64 = 1.6165;
 
 fn data(name: &str) -> PathBuf {
@@ -411,11 +411,11 @@ fn malformed_inputs_give_clear_errors() {
 
 #[test]
 fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
-    // Acceptance (SPEC §8): the paper's CgLp loop (Config::p621(), sampled at 1 MHz) with
+    // Acceptance (docs/method.md §8): the paper's CgLp loop (Config::p621(), sampled at 1 MHz) with
     // the hysteresis between amplifier Pe and mechanics Pm, steps from 0.5 V to 10 V of
-    // travel. References: the paper's overshoot band (CgLp 10–13 %, SPEC §7; asserted
+    // travel. References: the paper's overshoot band (CgLp 10–13 %, docs/method.md §7; asserted
     // ≤ 13.5 % as in tests/simulation.rs) and the same loop with a fixed linear plant at
-    // κ = 1 (SPEC §7: 10.2 %, rise 0.62 ms), which an exactly compensated stage must
+    // κ = 1 (docs/method.md §7: 10.2 %, rise 0.62 ms), which an exactly compensated stage must
     // reproduce: asserted within 1 point and 0.05 ms for the fine compensator.
     let lp = p621_cglp_loop().unwrap();
     let (mech, pe) = p621_cglp_loop_split().unwrap();

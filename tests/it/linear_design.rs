@@ -1,6 +1,7 @@
 //! The robust linear design of Proposition 1 on the paper's P-621 problem.
-//! References: the paper's Table 2 (rounded to its printed digits) and SPEC §3's values
-//! checked to 4–5 digits by an independent computation; a second quadrature for f̄c.
+//! References: the paper's Table 2 (rounded to its printed digits) and the values of
+//! docs/method.md §3 checked to 4–5 digits by an independent computation
+//! (tests/reference/README.md); a second quadrature for f̄c.
 
 use num_complex::Complex64;
 use resetshape::config::{BlockSpec, Config, FrfSpec, TfSpec};
@@ -16,8 +17,8 @@ fn p621() -> resetshape::config::Problem {
 fn table2_linear_part_is_reproduced() {
     let p = p621();
     let d = proposition1(&p.linear_shape(), &p.requirements, &p.analysis).unwrap();
-    // SPEC §3: fb ≈ 75.3, fB ≈ 376.0 Hz, κ bound ≈ 4.82, KP* = 0.13027,
-    // fc = 219.99 / 375.98 Hz, PM 69.89 / 60.00. Tolerances: the SPEC's last digit.
+    // docs/method.md §3: fb ≈ 75.3, fB ≈ 376.0 Hz, κ bound ≈ 4.82, KP* = 0.13027,
+    // fc = 219.99 / 375.98 Hz, PM 69.89 / 60.00. Tolerances: the last digit given there.
     assert!((d.f_b_hz - 75.3).abs() < 0.05, "fb {}", d.f_b_hz);
     assert!((d.f_upper_hz - 376.0).abs() < 0.05, "fB {}", d.f_upper_hz);
     assert!(

@@ -1,7 +1,7 @@
 //! Margins and cross-overs against python-control's `control.margin` (independent
 //! implementation: polynomial root finding), on loops other than the paper's.
 
-mod common;
+use crate::common;
 
 use resetshape::block::{Block, Chain};
 use resetshape::margins::{FrequencyGrid, SampledResponse};
@@ -9,6 +9,10 @@ use resetshape::transfer_function::TransferFunction;
 use serde_json::json;
 
 #[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
 fn crossovers_and_phase_margins_match_python_control() {
     let loops: Vec<(Vec<f64>, Vec<f64>)> = vec![
         // K(s+2)/(s²(s+10)): double integrator with a lead zero.
@@ -21,9 +25,7 @@ fn crossovers_and_phase_margins_match_python_control() {
         (vec![2.0e6], vec![1.0, 6283.0, 0.0]),
     ];
     let input = json!({"loops": loops.iter().map(|(n, d)| json!({"num": n, "den": d})).collect::<Vec<_>>()});
-    let Some(reference) = common::run_reference("margins.py", &input) else {
-        return;
-    };
+    let reference = common::run_reference("margins.py", &input);
     let grid = FrequencyGrid::log_hz(1e-3, 1e6, 4000).unwrap();
     for (i, (num, den)) in loops.iter().enumerate() {
         let chain = Chain::new(vec![Block::rational(

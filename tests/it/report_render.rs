@@ -2,7 +2,7 @@
 //! Bode figure is written to a temp dir and rendered by headless Chromium.
 //! Reference: an independent renderer (Chromium) and an independent PNG decoder (`png`).
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
@@ -43,28 +43,15 @@ fn target_dir() -> PathBuf {
 }
 
 #[test]
+#[cfg_attr(
+    not(resetshape_chromium),
+    ignore = "needs headless Chromium on PATH when the tests are built (apt-get install chromium)"
+)]
 fn report_renders_in_headless_chromium() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("report");
     let index = write_report(&report(vec![p621_bode()]), &dir).unwrap();
-    let html = std::fs::read_to_string(&index).unwrap();
-    assert!(html.contains(r#"id="fig-bode-open-loop""#));
-    assert!(html.contains(r#"id="tab-1""#));
-    for ext in ["svg", "png", "csv"] {
-        assert!(
-            dir.join(format!("bode-open-loop.{ext}")).is_file(),
-            "{ext} missing"
-        );
-    }
-    // Self-contained: no network reference anywhere in the page.
-    // (The SVG namespace URI is an identifier, not a fetch.)
-    let without_ns = html.replace("http://www.w3.org/2000/svg", "");
-    assert!(!without_ns.contains("http:") && !without_ns.contains("https:"));
-    assert!(!html.contains("<link") && !html.contains("<script"));
-
-    let Some(browser) = common::chromium() else {
-        return;
-    };
+    let browser = common::chromium();
     let shot = tmp.path().join("shot.png");
     common::screenshot(browser, &index, &shot, (1280, 2000));
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
@@ -91,6 +78,27 @@ fn report_renders_in_headless_chromium() {
         "screenshot: {} ({differing} non-background pixels)",
         keep.display()
     );
+}
+
+#[test]
+fn report_is_self_contained() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("report");
+    let index = write_report(&report(vec![p621_bode()]), &dir).unwrap();
+    let html = std::fs::read_to_string(&index).unwrap();
+    assert!(html.contains(r#"id="fig-bode-open-loop""#));
+    assert!(html.contains(r#"id="tab-1""#));
+    for ext in ["svg", "png", "csv"] {
+        assert!(
+            dir.join(format!("bode-open-loop.{ext}")).is_file(),
+            "{ext} missing"
+        );
+    }
+    // Self-contained: no network reference anywhere in the page.
+    // (The SVG namespace URI is an identifier, not a fetch.)
+    let without_ns = html.replace("http://www.w3.org/2000/svg", "");
+    assert!(!without_ns.contains("http:") && !without_ns.contains("https:"));
+    assert!(!html.contains("<link") && !html.contains("<script"));
 }
 
 #[test]

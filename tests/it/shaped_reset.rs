@@ -1,6 +1,6 @@
 //! Reset loops with a shaping filter `C_s` in the reset-trigger path (the element resets
 //! when `C_s·v` crosses zero; Karbasizadeh & HosseinNia, continuous reset element /
-//! shaping filter for reset control) on the paper's CgLp loop (SPEC §5, §7).
+//! shaping filter for reset control) on the paper's CgLp loop (docs/method.md §5, §7).
 //!
 //! References: the unfiltered simulators (for `C_s = 1`); the event-located exact
 //! simulation `simulate_exact` in steady state for `pseudo_sensitivity::closed_loop_shaped`
@@ -53,7 +53,7 @@ fn lead(fz_hz: f64, fp_hz: f64) -> TransferFunction {
 /// from the first-harmonic rule (reset lead over v1's crossings 18.3° vs φ = 11.0°); the
 /// exact periodic steady state matches the simulation there (the approximation, not the
 /// simulator, is off). Without a filter the same loop misses by 1.81 % at 300 Hz (see
-/// `tests/closed_loop_validation.rs`).
+/// `tests/it/closed_loop_validation.rs`).
 const S1_EXCEPTIONS: [(f64, f64, f64); 1] = [(1000.0, 3000.0, 300.0)];
 
 /// `(f_zero, f_pole)` in Hz: a lead and a lag.

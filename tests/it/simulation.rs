@@ -1,9 +1,10 @@
-//! Time-domain simulation of the reset loop (SPEC §7) against independent references:
+//! Time-domain simulation of the reset loop (docs/method.md §7) against independent references:
 //! python-control for the linear loop, closed-form reset instants for an open-loop FORE,
-//! the sampled simulator for the exact one (and vice versa), SPEC §7's published step
-//! numbers, closed-loop poles for divergence.
+//! the sampled simulator for the exact one (and vice versa), the step numbers of
+//! docs/method.md §7 (provenance: tests/reference/README.md), closed-loop poles for
+//! divergence.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 
@@ -15,7 +16,7 @@ use resetshape::simulation::{
 };
 use resetshape::statespace::StateSpace;
 
-// ---- the paper's blocks (SPEC §1, §3, §6) ---------------------------------------------
+// ---- the paper's blocks (docs/method.md §1, §3, §6) ---------------------------------------------
 
 const KE: f64 = 10.0;
 const FE: f64 = 935.0;
@@ -78,7 +79,7 @@ fn fore(fr_hz: f64, gamma: f64) -> ResetElement {
     }
 }
 
-/// α = sqrt(1 + θ∞²), θ∞ = 4(1−γ)/(π(1+γ)) (SPEC §5).
+/// α = sqrt(1 + θ∞²), θ∞ = 4(1−γ)/(π(1+γ)) (docs/method.md §5).
 fn alpha(gamma: f64) -> f64 {
     let th = 4.0 * (1.0 - gamma) / (PI * (1.0 + gamma));
     (1.0 + th * th).sqrt()
@@ -94,7 +95,7 @@ fn linear_loop(kp: f64) -> ResetLoop {
     .unwrap()
 }
 
-/// SPEC §7 loop order: KP → FORE → C_L → C_PI → C_N → κP.
+/// docs/method.md §7 loop order: KP → FORE → C_L → C_PI → C_N → κP.
 fn cglp_loop() -> ResetLoop {
     ResetLoop::new(
         StateSpace::gain(KP_CGLP),
@@ -119,7 +120,7 @@ fn block_json(s: &StateSpace) -> serde_json::Value {
 
 /// `tests/reference/linear_loop.py` on `req`: the reference output `y` and error `e`.
 fn run_python(req: &serde_json::Value) -> (Vec<f64>, Vec<f64>) {
-    let v = common::run_reference("linear_loop.py", req).expect("reference python present");
+    let v = common::run_reference("linear_loop.py", req);
     let get = |k: &str| {
         v[k].as_array()
             .unwrap()
@@ -144,12 +145,13 @@ fn python_response(
 }
 
 #[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
 fn linear_loop_matches_python_control() {
     // Reference: python-control feedback + forced_response (scipy expm lsim), an
     // independent closed-loop assembly and propagation. Tolerance 1e-6 of the peak.
-    let Some(_) = common::reference_python() else {
-        return;
-    };
     let lp = linear_loop(KP_LINEAR);
     let (dt, n) = (1e-6, 20_000);
     let cases = [
@@ -341,13 +343,14 @@ fn sampled_at_1mhz_matches_exact() {
 }
 
 #[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
 fn sampled_linear_loop_matches_python_control_c2d() {
     // Reference: python-control sample_system (Tustin with/without pre-warping, ZOH) of
     // the controller blocks, ZOH of the plant, discrete feedback + forced_response.
     // Tolerance 1e-8 of the peak (both are exact discrete-time recursions).
-    let Some(_) = common::reference_python() else {
-        return;
-    };
     let lp = linear_loop(KP_LINEAR);
     let (fs, n) = (20e3, 400);
     for (disc, json) in [
@@ -385,15 +388,16 @@ fn sampled_linear_loop_matches_python_control_c2d() {
     }
 }
 
-// ---- the paper's step comparison (SPEC §7) -------------------------------------------
+// ---- the paper's step comparison (docs/method.md §7) -------------------------------------------
 
 #[test]
 fn paper_step_comparison() {
-    // Reference: SPEC §7 (an accurate simulation of the paper's Fig. 5a): CgLp overshoot
+    // Reference: docs/method.md §7 (an accurate simulation of the paper's Fig. 6a; see
+    // tests/reference/README.md): CgLp overshoot
     // 10.2 / 8.7 / 12.6 % and rise time 0.62 / 0.49 / 0.41 ms at κ = 1 / 1.3 / 1.6165;
     // robust linear 11.5 / 9.3 / 12.4 %, 0.82 / 0.60 / 0.48 ms. Asserted: CgLp overshoot
     // in [10, 13] % at κ = 1 and κ̄, ≤ 13.5 % on an 8-point κ grid, CgLp faster than the
-    // robust linear loop at every κ, and the SPEC numbers within ±0.5 % / ±0.03 ms.
+    // robust linear loop at every κ, and those numbers within ±0.5 % / ±0.03 ms.
     let mut kappas: Vec<f64> = (0..8)
         .map(|i| 1.0 + (KAPPA_MAX - 1.0) * i as f64 / 7.0)
         .collect();
@@ -579,7 +583,7 @@ fn multisine_and_operator_hook_run() {
 
 #[test]
 fn fore_harmonics_match_sidf_and_hosidf() {
-    // Reference: the FORE's SIDF, paper eq. (16), and its third-order HOSIDF (SPEC §5,
+    // Reference: the FORE's SIDF, paper eq. (16), and its third-order HOSIDF (docs/method.md §5,
     // Saikumar et al. 2021 Thm 3.1, scalar case) — closed forms in ω, ωr, γ. The FORE
     // output jumps at resets, which the piecewise-linear record resolves to O(dt): with
     // 20000 samples a period the tolerance is 1e-4 of the amplitude (the jump is ~0.5 a).
@@ -622,7 +626,7 @@ fn fore_harmonics_match_sidf_and_hosidf() {
 fn cglp_loop_first_harmonic_near_sidf_sensitivity() {
     // Reference: the SIDF closed loop of paper eq. (17), 𝒮1 = 1/(1 + KP·R1·C_L·C·P) with
     // R1 from eq. (16). 𝒮1 neglects the higher harmonics fed back through the loop, so it
-    // is an approximation of the simulated first harmonic; the paper (Fig. 4) finds
+    // is an approximation of the simulated first harmonic; the paper (Fig. 5) finds
     // |𝒮∞| ≈ |𝒮1|. Asserted: agreement within 2.5 % of |𝒮1| (printed for the record).
     use num_complex::Complex64;
     let lp = cglp_loop();

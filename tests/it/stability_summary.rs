@@ -18,9 +18,9 @@ use resetshape::simulation::{
 };
 use resetshape::stability::{nonlinearity, stability_summary};
 
-/// SPEC Table 2: the paper's CgLp gain.
+/// The paper's Table 2: the CgLp gain (tests/reference/README.md).
 const KP_CGLP: f64 = 0.1645;
-/// SPEC Table 2: the robust linear KP*.
+/// docs/method.md §3: the robust linear KP* (Table 2: 0.1303).
 const KP_LINEAR: f64 = 0.13027;
 const KAPPA_MAX: f64 = 1.6165;
 
@@ -28,7 +28,7 @@ fn p621() -> Problem {
     Config::p621().problem(Path::new(".")).unwrap()
 }
 
-/// The paper's CgLp controller chain [FORE, lead, C_PI, C_N] (SPEC §5–7).
+/// The paper's CgLp controller chain [FORE, lead, C_PI, C_N] (docs/method.md §5–7).
 fn cglp_controller(p: &Problem) -> Chain {
     let Some(CglpRequest::Fixed { cglp, .. }) = &p.cglp else {
         panic!("p621 holds a fixed CgLp")
@@ -77,12 +77,12 @@ impl Lcg {
 
 #[test]
 fn paper_cglp_all_verdicts_over_kappa() {
-    // References: (i) base-linear verdicts against SPEC §6 (PM 69°/60° at κ = 1/κ̄ ⇒ a
+    // References: (i) base-linear verdicts against docs/method.md §6 (PM 69°/60° at κ = 1/κ̄ ⇒ a
     // stable loop at every κ; the poles are the test's own computation, so we also require
     // the lightly damped notch-cancelled mode −ξm·ωm ± jωm√(1−ξm²), ωm = 2π·747 Hz, to be the
     // worst pole: it is independent of κ); (ii) the frequency-domain H_β (θ_N) verdict must
     // agree with the state-space LMI where both are computed (KYP lemma, one reset state);
-    // (iii) fc(1) ≈ 269 Hz (SPEC Table 2, 269.2 Hz checked).
+    // (iii) fc(1) ≈ 269 Hz (Table 2; docs/method.md §6).
     let p = p621();
     let c = cglp_controller(&p);
     let ks = kappas(21);
@@ -118,17 +118,122 @@ fn paper_cglp_all_verdicts_over_kappa() {
         }
     }
     assert!((s.fc1_hz.unwrap() - 269.0).abs() < 1.0, "{:?}", s.fc1_hz);
-    let s2 = s.sigma2_max_pct.unwrap();
-    assert!(s2 > 0.0 && s2 < 100.0 && s.sigma2_max_f_hz.unwrap() < 269.0);
-    assert!(s.reset_shift_max_deg.unwrap() >= 0.0);
-    // The design report's budget is 2 s in all; measured ≈ 0.45 s alone. Loose bound here
-    // because the tests of this file run in parallel on a loaded 2-core machine.
-    assert!(dt < 5.0, "{dt} s");
+    // (iv) fc(1), σ₂ and the reset-instant shift against `closed_form_nonlinearity`: the
+    // same quantities from the FORE closed forms (paper eq. 16, 17) and eq. (17b) written
+    // out here, on the summary's grid below fc(1) at κ = 1, 21 harmonics. Tolerances:
+    // fc(1) 1e-8 relative (two root finders on the same |𝓛1| = 1); σ₂ 1e-8 relative and
+    // the same grid frequency for its maximum (Thm 3.1 and the closed forms agree to 1e-10,
+    // see hosidf.rs); the shift 1e-6° (crossings found by Newton here, by sampling and
+    // bisection in the library).
+    let r = closed_form_nonlinearity(KP_CGLP);
+    println!(
+        "closed forms: fc(1) {:.6} Hz, σ₂ max {:.6} % at {:.3} Hz, reset shift max {:.6}°",
+        r.fc1_hz, r.sigma2_max_pct, r.sigma2_max_f_hz, r.reset_shift_max_deg
+    );
+    assert!((s.fc1_hz.unwrap() / r.fc1_hz - 1.0).abs() < 1e-8);
+    assert!((s.sigma2_max_pct.unwrap() / r.sigma2_max_pct - 1.0).abs() < 1e-8);
+    assert_eq!(s.sigma2_max_f_hz.unwrap(), r.sigma2_max_f_hz);
+    assert!((s.reset_shift_max_deg.unwrap() - r.reset_shift_max_deg).abs() < 1e-6);
+    // Run time is not asserted here (the tests share two cores); the design report's 2 s
+    // budget, of which this summary is a part, is measured by `benches/design.rs`.
+}
+
+/// fc(1), max σ₂ and max reset-instant shift of the paper's CgLp loop at κ = 1 with gain
+/// `kp`, computed here from closed forms only: 𝓛1 = kp·R1·C_L·L̂ and, for odd n ≥ 3,
+/// 𝒮n = −S_bl(jnω)·kp·Rn·C_L(jnω)·L̂(jnω)·𝒮1ⁿ/|𝒮1|ⁿ⁻¹ (paper eq. 17b; the FORE is
+/// first, so the reset input is the error), S_bl = 1/(1 + kp·C_L·L̂/(s/ωr + 1)), with
+/// R1, Rn the FORE's eq. (16), (17), C_L = (s/(α ωr) + 1)/(s/ωf + 1), α = sqrt(1 + θ∞²),
+/// and L̂ = Ke·Km/(1 + s/ωe)·(1 + ωi/s)(1 + ωi'/s)/((s/ωm)² + 2ξN s/ωm + 1) (the notch
+/// cancels the resonance exactly). σ₂ = 100·sqrt(Σ|𝒮n|²)/|𝒮1| (n = 3 … 21); the shift is
+/// the distance from each zero crossing −∠𝒮1 + kπ of the first harmonic to the crossing of
+/// Σ|𝒮n| sin(nθ + ∠𝒮n) that Newton's method reaches from it. Frequencies: the grid
+/// points of `grid()` below fc(1), fc(1) by bisection on ln|𝓛1|.
+struct ClosedFormNonlinearity {
+    fc1_hz: f64,
+    sigma2_max_pct: f64,
+    sigma2_max_f_hz: f64,
+    reset_shift_max_deg: f64,
+}
+
+fn closed_form_nonlinearity(kp: f64) -> ClosedFormNonlinearity {
+    use resetshape::hosidf::{fore_hosidf_closed_form, fore_sidf_closed_form};
+    use std::f64::consts::{PI, TAU};
+    let (wr, wf, gamma) = (TAU * 324.0, TAU * 4206.0, 0.3);
+    let theta_inf = 4.0 * (1.0 - gamma) / (PI * (1.0 + gamma));
+    let alpha = (1.0 + theta_inf * theta_inf).sqrt();
+    let (we, wm, wi, wi2) = (TAU * 935.0, TAU * 747.0, TAU * 300.0, TAU * 40.0);
+    let lead = |w: f64| {
+        let s = Complex64::new(0.0, w);
+        (s / (alpha * wr) + 1.0) / (s / wf + 1.0)
+    };
+    let shape = |w: f64| {
+        let s = Complex64::new(0.0, w);
+        10.0 * 0.4986 / (1.0 + s / we) * (1.0 + wi / s) * (1.0 + wi2 / s)
+            / ((s / wm).powi(2) + 2.0 * s / wm + 1.0)
+    };
+    let l1 = |w: f64| kp * fore_sidf_closed_form(w, wr, gamma) * lead(w) * shape(w);
+    let (mut lo, mut hi) = (TAU * 100.0, TAU * 1000.0);
+    assert!(l1(lo).norm() > 1.0 && l1(hi).norm() < 1.0);
+    for _ in 0..200 {
+        let mid = (lo * hi).sqrt();
+        if l1(mid).norm() > 1.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let fc1_hz = (lo * hi).sqrt() / TAU;
+    let mut out = ClosedFormNonlinearity {
+        fc1_hz,
+        sigma2_max_pct: f64::NEG_INFINITY,
+        sigma2_max_f_hz: f64::NAN,
+        reset_shift_max_deg: 0.0,
+    };
+    for &w in grid().omega.iter().filter(|&&w| w / TAU < fc1_hz) {
+        let s1 = 1.0 / (1.0 + l1(w));
+        let mut s_odd = vec![s1];
+        for n in (3..=21).step_by(2) {
+            let wn = n as f64 * w;
+            let rest = kp * lead(wn) * shape(wn);
+            let s_bl = 1.0 / (1.0 + rest / Complex64::new(1.0, wn / wr));
+            let ln = fore_hosidf_closed_form(w, wr, gamma, n) * rest;
+            s_odd.push(-s_bl * ln * s1.powi(n as i32) / s1.norm().powi(n as i32 - 1));
+        }
+        let hi: f64 = s_odd[1..].iter().map(|x| x.norm_sqr()).sum();
+        let sigma2 = 100.0 * hi.sqrt() / s1.norm();
+        if sigma2 > out.sigma2_max_pct {
+            out.sigma2_max_pct = sigma2;
+            out.sigma2_max_f_hz = w / TAU;
+        }
+        // v(θ) = Im Σ 𝒮n e^{jnθ} and its derivative.
+        let v = |t: f64| -> (f64, f64) {
+            s_odd.iter().enumerate().fold((0.0, 0.0), |(a, b), (i, c)| {
+                let n = (2 * i + 1) as f64;
+                let z = c * Complex64::from_polar(1.0, n * t);
+                (a + z.im, b + n * z.re)
+            })
+        };
+        for k in 0..2 {
+            let t1 = -s1.arg() + k as f64 * PI;
+            let mut t = t1;
+            for _ in 0..50 {
+                let (f, df) = v(t);
+                t -= f / df;
+            }
+            assert!(
+                v(t).0.abs() < 1e-12,
+                "{} Hz: Newton did not converge",
+                w / TAU
+            );
+            out.reset_shift_max_deg = out.reset_shift_max_deg.max((t - t1).abs().to_degrees());
+        }
+    }
+    out
 }
 
 #[test]
 fn linear_controller_has_no_reset_verdicts() {
-    // Reference: SPEC §3 robust linear design (PM 70°/60°) ⇒ stable; no reset element ⇒
+    // Reference: docs/method.md §3 robust linear design (PM 70°/60°) ⇒ stable; no reset element ⇒
     // H_β, θ_N, σ₂ do not apply.
     let p = p621();
     let s = stability_summary(&p, &p.linear, KP_LINEAR, &kappas(11), &grid()).unwrap();
@@ -175,11 +280,18 @@ fn frf_only_plant_gets_frequency_domain_verdicts() {
 
 #[test]
 fn certified_design_stays_bounded_with_random_steps() {
-    // Reference: sampled-data time-domain simulation (50 kHz, Tustin, the E712 deployment of
-    // SPEC §7), 10 s of pseudo-random steps (new level in [−1, 1] µm every 5 ms, 20 µs
-    // ramps), at κ = 1 and κ̄. A loop certified by H_β and θ_N must complete without
-    // divergence and keep |y| within a few times the reference (the step overshoot is
-    // ~10–13 %, SPEC §7).
+    // A loop certified by H_β and θ_N, run as the sampled digital controller it is deployed
+    // as (50 kHz, Tustin, the E712 of docs/method.md §7) for 10 s of pseudo-random steps
+    // (new level in [−1, 1] µm every 5 ms, 20 µs ramps) at κ = 1 and κ̄, must complete
+    // without divergence and follow the continuous-time loop. Reference: the exact
+    // event-located hybrid simulation (`simulate_exact`, continuous-time controller, a
+    // different algorithm) of the same 10 s, recorded on the same 20 µs grid. Tolerances:
+    // max|e| 1 % — it is set by the largest jump of the reference, seen by both at the end
+    // of its 20 µs ramp, where y has barely moved; max|y| 5 % — the 50 kHz controller acts
+    // like a 10 µs delay (command hold) plus resets up to 20 µs late, which raises the
+    // step overshoot at κ̄ from 12.7 % to 14.8 % (a continuous-time scratch computation of
+    // the same loop with that delay and late resets, tests/reference/README.md), i.e. up
+    // to 0.04 on a 2 µm step against max|y| ≈ 1.2: 3.5 %.
     let p = p621();
     let c = cglp_controller(&p);
     let s = stability_summary(&p, &c, KP_CGLP, &[1.0, KAPPA_MAX], &grid()).unwrap();
@@ -217,9 +329,30 @@ fn certified_design_stays_bounded_with_random_steps() {
             traj.reset_times_s.len(),
             tt.elapsed().as_secs_f64()
         );
+        let exact = simulate_exact(
+            &base.with_plant_gain(kappa),
+            &reference,
+            &ExactOptions::new(10.0, 20e-6),
+        )
+        .unwrap();
+        let ymax_exact = exact.y.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+        let emax_exact = exact.e.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+        println!(
+            "κ {kappa}: exact simulation {:?}, {} resets, max|y| {ymax_exact:.4}, max|e| {emax_exact:.4}",
+            exact.outcome,
+            exact.reset_times_s.len()
+        );
         assert_eq!(traj.outcome, Outcome::Completed);
+        assert_eq!(exact.outcome, Outcome::Completed);
         assert!(traj.t_s.len() >= 500_000);
-        assert!(ymax < 3.0 && emax < 5.0, "max|y| {ymax}, max|e| {emax}");
+        assert!(
+            (ymax / ymax_exact - 1.0).abs() < 0.05,
+            "max|y| {ymax} vs exact {ymax_exact}"
+        );
+        assert!(
+            (emax / emax_exact - 1.0).abs() < 0.01,
+            "max|e| {emax} vs exact {emax_exact}"
+        );
     }
 }
 

@@ -1,10 +1,10 @@
-//! The paper's time-domain claims (Section 5, SPEC §7) from the tool's own comparison.
-//! References: the paper's qualitative claims and SPEC §7's independently simulated
-//! numbers (CgLp overshoot 10.2 / 8.7 / 12.6 %, robust linear 11.5 / 9.3 / 12.4 %,
-//! non-robust 10.0 / 11.1 / 18.6 %).
+//! The paper's time-domain claims (Section 5, docs/method.md §7) from the tool's own comparison.
+//! References: the paper's qualitative claims and the independently simulated numbers of
+//! docs/method.md §7 — CgLp overshoot 10.2 / 8.7 / 12.6 %, robust linear 11.5 / 9.3 / 12.4 %,
+//! non-robust 10.0 / 11.1 / 18.6 % (provenance: tests/reference/README.md).
 
 use indicatif::ProgressBar;
-use resetshape::config::{Config, ReferenceSpec, SimulationSpec};
+use resetshape::config::{Config, SimulationSpec};
 use resetshape::design::design;
 use resetshape::time_response::{compare, Case};
 use std::path::Path;
@@ -39,7 +39,7 @@ fn step_and_sine_claims_of_the_paper_hold_over_a_kappa_grid() {
     });
     let os = |ctrl: &str, k: f64| pick(&cases, ctrl, k, "step").overshoot_pct.unwrap();
     let rise = |ctrl: &str, k: f64| pick(&cases, ctrl, k, "step").rise_time_s.unwrap();
-    // CgLp overshoot 10–13 % at the ends, ≤ 13.5 % on the grid; SPEC values to ±0.3 %.
+    // CgLp overshoot 10–13 % at the ends, ≤ 13.5 % on the grid; docs/method.md §7 values to ±0.3 %.
     for (k, spec) in [(1.0, 10.2), (1.3, 8.7), (1.6165, 12.6)] {
         assert!(
             (os("cglp", k) - spec).abs() < 0.3,
@@ -76,40 +76,6 @@ fn step_and_sine_claims_of_the_paper_hold_over_a_kappa_grid() {
             pick(&cases, "robust_linear", k, "sine").iae.unwrap(),
         );
         assert!(c < l, "sine IAE at κ {k}: CgLp {c} vs linear {l}");
-    }
-}
-
-#[test]
-fn sampled_controller_converges_to_the_exact_simulation() {
-    let spec = |fs: Option<f64>| SimulationSpec {
-        duration_s: 0.02,
-        kappas: Some(vec![1.0, 1.6165]),
-        references: Some(vec![ReferenceSpec::Step { amplitude: 1.0 }]),
-        fs_hz: fs,
-        ..SimulationSpec::default()
-    };
-    let exact = run(spec(None));
-    let fast = run(spec(Some(1e6)));
-    let slow = run(spec(Some(5e4)));
-    for k in [1.0, 1.6165] {
-        let (e, f, s) = (
-            pick(&exact, "cglp", k, "step"),
-            pick(&fast, "cglp", k, "step"),
-            pick(&slow, "cglp", k, "step"),
-        );
-        // At 1 MHz: rise and settling within 1 %, overshoot within 0.15 points (1.2 %).
-        assert!((f.rise_time_s.unwrap() / e.rise_time_s.unwrap() - 1.0).abs() < 0.01);
-        assert!((f.settling_time_s.unwrap() / e.settling_time_s.unwrap() - 1.0).abs() < 0.01);
-        assert!((f.overshoot_pct.unwrap() - e.overshoot_pct.unwrap()).abs() < 0.15);
-        eprintln!(
-            "κ {k}: overshoot exact {:.3} %, 1 MHz {:.3} %, 50 kHz {:.3} %; resets {} / {} / {}",
-            e.overshoot_pct.unwrap(),
-            f.overshoot_pct.unwrap(),
-            s.overshoot_pct.unwrap(),
-            e.resets,
-            f.resets,
-            s.resets
-        );
     }
 }
 

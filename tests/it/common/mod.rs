@@ -6,28 +6,25 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
 /// The reference interpreter: `RESETSHAPE_PYTHON`, else `<crate>/.venv/bin/python`
-/// (made by `.ci/run`). `None` outside CI when neither exists; under CI (`CI` set) a
-/// missing interpreter is a test failure, not a skip.
-pub fn reference_python() -> Option<PathBuf> {
+/// (made by `.ci/run`). Tests that call it are marked
+/// `#[cfg_attr(not(resetshape_python), ignore = ...)]` (see `build.rs`), so they run only
+/// where it was found when the tests were built, or under CI, where its absence is a
+/// failure.
+pub fn reference_python() -> PathBuf {
     let p = std::env::var_os("RESETSHAPE_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    if p.exists() {
-        return Some(p);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!(
-            "reference python not found at {} (CI must set it up)",
-            p.display()
-        );
-    }
-    eprintln!("skipped: no reference python at {}", p.display());
-    None
+    assert!(
+        p.exists(),
+        "reference python not found at {} (set RESETSHAPE_PYTHON, or run .ci/run)",
+        p.display()
+    );
+    p
 }
 
 /// Runs `tests/reference/<script>` with `input` (JSON) on stdin; returns parsed stdout.
-pub fn run_reference(script: &str, input: &serde_json::Value) -> Option<serde_json::Value> {
-    let py = reference_python()?;
+pub fn run_reference(script: &str, input: &serde_json::Value) -> serde_json::Value {
+    let py = reference_python();
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/reference")
         .join(script);
@@ -50,26 +47,21 @@ pub fn run_reference(script: &str, input: &serde_json::Value) -> Option<serde_js
         "reference script {script} failed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    Some(serde_json::from_slice(&out.stdout).expect("reference output is JSON"))
+    serde_json::from_slice(&out.stdout).expect("reference output is JSON")
 }
 
-/// Headless Chromium, if installed; under CI its absence is a failure.
-pub fn chromium() -> Option<&'static str> {
-    let found = ["chromium", "chromium-browser", "google-chrome"]
+/// Headless Chromium on `PATH`. Tests that call it are marked
+/// `#[cfg_attr(not(resetshape_chromium), ignore = ...)]` (see `build.rs`).
+pub fn chromium() -> &'static str {
+    ["chromium", "chromium-browser", "google-chrome"]
         .into_iter()
         .find(|b| {
             Command::new(b)
                 .arg("--version")
                 .output()
                 .is_ok_and(|o| o.status.success())
-        });
-    if found.is_none() {
-        if std::env::var_os("CI").is_some() {
-            panic!("chromium is not installed (apt-get install -y chromium) and CI is set");
-        }
-        eprintln!("skipped: chromium not installed");
-    }
-    found
+        })
+        .expect("chromium is not installed (apt-get install -y chromium)")
 }
 
 /// Screenshot of `page` (an HTML file) by headless Chromium into `png`.

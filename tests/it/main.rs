@@ -1,0 +1,18 @@
+//! The integration tests, one crate (one link) with a module per area.
+//! Reference values and their provenance: `tests/reference/README.md`.
+
+mod cglp_design;
+mod cli;
+mod closed_loop_validation;
+mod common;
+mod design_report;
+mod hosidf_time_domain;
+mod hysteresis;
+mod hysteresis_commands;
+mod linear_design;
+mod python_reference;
+mod report_render;
+mod shaped_reset;
+mod simulation;
+mod stability_summary;
+mod time_response;
