@@ -1,5 +1,5 @@
-//! HOSIDF hot path (SPEC §5): harmonics n ≤ 21 on 1000 log-spaced frequencies 1 Hz…10 kHz.
-//! Target: < 10 ms for the FORE (fr = 324 Hz, γ = 0.3).
+//! HOSIDF hot path (docs/method.md §5): harmonics n ≤ 21 on 1000 log-spaced frequencies
+//! 1 Hz…10 kHz. Target: < 10 ms for the FORE (fr = 324 Hz, γ = 0.3).
 
 use std::f64::consts::PI;
 use std::hint::black_box;

@@ -1,4 +1,4 @@
-//! Benchmarks of the time-domain simulators on the paper's CgLp loop (SPEC §6, §7):
+//! Benchmarks of the time-domain simulators on the paper's CgLp loop (docs/method.md §6, §7):
 //! a 20 ms exact step (1 µs output grid) and a 1 s sampled run at 50 kHz.
 
 use std::f64::consts::PI;

@@ -1,5 +1,5 @@
-//! Constant-gain lead-phase (CgLp) reset control (SPEC §5, paper eq. 15–16): a FORE
-//! `1/(s/ωr + 1)` with reset factor γ, followed by the lead `C_L = (s/(α ωr) + 1)/(s/ωf + 1)`.
+//! Constant-gain lead-phase (CgLp) reset control (docs/method.md §5, paper Section 4.2, eq. 16): a
+//! FORE `1/(s/ωr + 1)` with reset factor γ, followed by the lead `C_L = (s/(α ωr) + 1)/(s/ωf + 1)`.
 //! The lead comes after the FORE so that measurement noise is not amplified into the
 //! reset trigger. `α` corrects the FORE's high-frequency SIDF gain so that the CgLp gain
 //! stays near 1: by default `α = sqrt(1 + θ∞²)`, `θ∞ = 4(1−γ)/(π(1+γ))`.

@@ -1,10 +1,10 @@
 //! Closed-loop frequency analysis of a reset loop under `r = sin ωt` beyond the series
-//! eq. (17) (SPEC §5): the Lur'e-form HOSIDF closed loop of the literature, and an exact
+//! eq. (17) (docs/method.md §5): the Lur'e-form HOSIDF closed loop of the literature, and an exact
 //! alternative — the periodic steady state with two resets per period.
 //!
 //! # The literature method: [`closed_loop_lure`]
-//! SPEC §5 prefers van Eijk, Kostić & HosseinNia (IEEE L-CSS 2025). The authors' reference
-//! code (`computePseudoSens.m` / `computeResetHOSIDF.m`, L. van Eijk, v00 15/03/2025,
+//! docs/method.md §5 prefers van Eijk, Kostić & HosseinNia (IEEE L-CSS 2025). The authors'
+//! reference code (`computePseudoSens.m` / `computeResetHOSIDF.m`, L. van Eijk, v00 15/03/2025,
 //! citing "*Frequency Response Analysis of Lure-Type Reset Control Systems*, submitted to
 //! IEEE Control Systems Letters") writes the loop as an LTI plant `G` with inputs (w, u)
 //! and outputs (z, y), `y` the reset input and `u` the reset output, and computes
@@ -13,7 +13,7 @@
 //! `|𝒮∞| = max_t |Σ |Sⁿ_wz| sin(nωt + ∠Sⁿ_wz)|`. For the series loop of this crate
 //! (`w = r, z = e, G_wz = 1, G_wy = pre, G_uz = −post, G_uy = −pre·post`) those are
 //! exactly the formulas of [`crate::pseudo_sensitivity::closed_loop`] (checked to 1e-13
-//! in `tests/closed_loop_validation.rs`). It is therefore still an HOSIDF
+//! in `tests/it/closed_loop_validation.rs`). It is therefore still an HOSIDF
 //! *approximation*: the reset element's HOSIDFs are evaluated for the first harmonic of
 //! its input only, so the higher harmonics fed back into the reset input are assumed not
 //! to move its zero crossings. Its gain over `closed_loop` is generality (parallel paths,

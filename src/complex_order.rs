@@ -1,4 +1,4 @@
-//! The ideal complex-order element of Theorem 1, eq. (10) (SPEC §4):
+//! The ideal complex-order element of Theorem 1, eq. (10) (docs/method.md §4):
 //! `𝒞̃(jω) = exp(j·(1−γ̃)/2·atan(ω/ω̃r))` — unit gain, phase lead from 0 to (1−γ̃)·45°… 90°.
 //! It is not realisable by a causal linear filter; CgLp reset control approximates it.
 

@@ -38,8 +38,8 @@ pub struct Config {
     pub simulation: Option<SimulationSpec>,
 }
 
-/// The `[simulation]` section (SPEC §7). Every field has a default: 30 ms at a 1 µs output
-/// step, κ ∈ {1, 1.3, κ̄}, a unit step and a unit 100 Hz sine, the exact simulator.
+/// The `[simulation]` section (docs/method.md §7). Every field has a default: 30 ms at a 1 µs
+/// output step, κ ∈ {1, 1.3, κ̄}, a unit step and a unit 100 Hz sine, the exact simulator.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
@@ -399,7 +399,7 @@ pub struct UncertaintySpec {
     /// κ̄ given directly …
     #[serde(default)]
     pub kappa_max: Option<f64>,
-    /// … or `from = "hysteresis"`: κ̄ read off measured loops (SPEC §8).
+    /// … or `from = "hysteresis"`: κ̄ read off measured loops (docs/method.md §8).
     #[serde(default)]
     pub from: Option<UncertaintySource>,
     /// Loops CSV (`t_s,u_v,y_um`, optional `range` column), relative to the config.

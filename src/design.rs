@@ -1,11 +1,11 @@
 //! The `design` job: every design the tool makes for one [`Problem`], gathered for output.
 //!
-//! - `linear`: Proposition 1 on `C·P` (SPEC §3);
+//! - `linear`: Proposition 1 on `C·P` (docs/method.md §3);
 //! - `cglp`: the CgLp of the `[cglp]` section — fixed parameters with `𝒦P` from the config
-//!   or from Proposition 1 on the SIDF loop, or tuned (SPEC §6); in optimize mode with the
-//!   exact method the paper's method is run too (`cglp_paper_method`) for comparison;
-//! - `complex_order`: the Theorem-1 bound of the ideal element (SPEC §4), maximised over
-//!   `(γ̃, f̃r)`, and at the CgLp's `(γ, fr)`;
+//!   or from Proposition 1 on the SIDF loop, or tuned (docs/method.md §6); in optimize mode
+//!   with the exact method the paper's method is run too (`cglp_paper_method`) for comparison;
+//! - `complex_order`: the Theorem-1 bound of the ideal element (docs/method.md §4), maximised
+//!   over `(γ̃, f̃r)`, and at the CgLp's `(γ, fr)`;
 //! - `nonrobust_linear`: the linear loop with `KP` set so that `fc(1)` equals the CgLp's.
 
 use indicatif::ProgressBar;
@@ -44,7 +44,7 @@ pub struct CglpDesign {
 }
 
 /// The CgLp's SIDF `𝒞1 = R1·C_L` over the analysis grid: how much phase it leads and how
-/// flat its gain stays (SPEC §5: ideally a phase lead at unit gain).
+/// flat its gain stays (docs/method.md §5: ideally a phase lead at unit gain).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SidfSummary {
     pub max_phase_lead_deg: f64,

@@ -1,4 +1,5 @@
-//! The loop-shaping elements of the paper as rational transfer functions (SPEC §1, §3, §5).
+//! The loop-shaping elements of the paper as rational transfer functions
+//! (docs/method.md §1, §3, §5).
 //!
 //! Arguments are in Hz (frequencies) and are validated; errors name the argument, and the
 //! config layer prefixes the block's position (`linear[1].f_hz`).

@@ -1,5 +1,5 @@
 //! Sinusoidal-input describing functions of reset elements: the SIDF `H1` and the
-//! higher-order SIDFs `Hn` (SPEC §5; Saikumar, Heinen, HosseinNia 2021, *Loop-shaping for
+//! higher-order SIDFs `Hn` (docs/method.md §5; Saikumar, Heinen, HosseinNia 2021, *Loop-shaping for
 //! reset control systems: a higher-order sinusoidal-input describing functions approach*,
 //! Theorem 3.1).
 //!
@@ -47,7 +47,7 @@ pub struct Workspace {
 }
 
 impl ResetElement {
-    /// `Θ_D(ω)` of Saikumar et al. 2021, Thm 3.1 (SPEC §5), `omega` > 0 in rad/s:
+    /// `Θ_D(ω)` of Saikumar et al. 2021, Thm 3.1 (docs/method.md §5), `omega` > 0 in rad/s:
     ///
     /// `Λ = ω²I + A_R²`, `Δ = I + e^{πA_R/ω}`, `Δr = I + A_ρ e^{πA_R/ω}`,
     /// `Γr = Δr⁻¹ A_ρ Δ Λ⁻¹`, `Θ_D = −(2ω²/π) Δ (Γr − Λ⁻¹)`.
@@ -92,7 +92,7 @@ impl ResetElement {
         })
     }
 
-    /// SIDF `H1(ω)` (SPEC §5; Saikumar et al. 2021 Thm 3.1), `omega` > 0 in rad/s:
+    /// SIDF `H1(ω)` (docs/method.md §5; Saikumar et al. 2021 Thm 3.1), `omega` > 0 in rad/s:
     /// `H1 = C_R (jωI − A_R)⁻¹ (I + jΘ_D) B_R + D_R`. For the FORE this is the paper's
     /// eq. (16).
     pub fn sidf(&self, omega: f64) -> Result<Complex64> {
@@ -267,7 +267,7 @@ pub fn fore_hosidf_closed_form(omega: f64, omega_r: f64, gamma: f64, n: usize) -
 }
 
 /// Gain correction `α = sqrt(1 + θ∞²)`, `θ∞ = 4(1−γ)/(π(1+γ))`, of the CgLp lead filter
-/// (SPEC §5): the FORE's SIDF tends to α times its base linear gain as ω → ∞.
+/// (docs/method.md §5): the FORE's SIDF tends to α times its base linear gain as ω → ∞.
 /// `gamma` is the reset factor in [−1, 1]; γ = 0.3 gives 1.2125 (paper: 1.21).
 /// γ = −1 returns `f64::INFINITY` (θ∞ is unbounded), not an error.
 pub fn cglp_alpha(gamma: f64) -> f64 {
@@ -395,8 +395,8 @@ mod tests {
 
     #[test]
     fn implementation_matches_literal_theorem_formula() {
-        // Reference: SPEC §5 evaluated literally with explicit inverses,
-        // Θ_D = −(2ω²/π) Δ (Δr⁻¹ A_ρ Δ Λ⁻¹ − Λ⁻¹), on a 3-state element with a
+        // Reference: Thm 3.1 as written in docs/method.md §5, evaluated literally with explicit
+        // inverses, Θ_D = −(2ω²/π) Δ (Δr⁻¹ A_ρ Δ Λ⁻¹ − Λ⁻¹), on a 3-state element with a
         // non-commuting, non-symmetric reset map.
         let a = DMatrix::from_row_slice(
             3,
@@ -435,11 +435,90 @@ mod tests {
     }
 
     #[test]
-    fn harmonics_agree_with_single_harmonic_calls() {
+    fn harmonics_match_the_simulated_steady_state_of_a_sore() {
+        // Reference: the periodic steady state computed in the time domain here, not by
+        // Thm 3.1. The SORE is driven by sin ωt; the state [x; sin ωt; cos ωt] is propagated
+        // exactly by the matrix exponential over 2000 steps per half period, reset by
+        // x⁺ = A_ρ x at the known zero crossings t = kπ/ω, for 80 half periods (the
+        // reset-to-reset map contracts by ≈ 0.1·e^{−ζωrπ/ω} ≈ 0.008 per half period); then
+        // Hn = bₙ + j aₙ, bₙ = (2/T)∫u sin nωt, aₙ = (2/T)∫u cos nωt over the last period by
+        // Simpson's rule on each half (the output jumps at the resets). Entry i of
+        // `harmonics` must be harmonic n = i + 1. Tolerance 1e-8·|H1|: the propagation is
+        // exact to rounding and Simpson's error is (h/T)⁴-small; neighbouring odd harmonics
+        // differ by more than 10 % of themselves, an index shift would show.
         let sore = ResetElement::sore(200.0, 0.6, 0.1).unwrap();
         let w = 2.0 * PI * 150.0;
         let all = sore.harmonics(w, 11).unwrap();
         assert_eq!(all.len(), 11);
+        let n = sore.order();
+        let mut a = DMatrix::<f64>::zeros(n + 2, n + 2);
+        a.view_mut((0, 0), (n, n)).copy_from(&sore.a_r);
+        a.view_mut((0, n), (n, 1)).copy_from(&sore.b_r);
+        a[(n, n + 1)] = w; // d/dt sin ωt = ω cos ωt
+        a[(n + 1, n)] = -w; // d/dt cos ωt = −ω sin ωt
+        let steps = 2000;
+        let half = PI / w;
+        let h = half / steps as f64;
+        let step = (&a * h).exp();
+        let mut z = DVector::<f64>::zeros(n + 2);
+        z[n + 1] = 1.0; // t = 0: sin 0 = 0, cos 0 = 1
+        let reset = |z: &mut DVector<f64>| {
+            let x = &sore.a_rho * z.rows(0, n);
+            z.rows_mut(0, n).copy_from(&x);
+        };
+        for _ in 0..80 {
+            for _ in 0..steps {
+                z = &step * &z;
+            }
+            reset(&mut z);
+        }
+        let mut sim = vec![Complex64::new(0.0, 0.0); 11];
+        for k_half in 0..2 {
+            let t0 = k_half as f64 * half;
+            let mut u = Vec::with_capacity(steps + 1);
+            for i in 0..=steps {
+                u.push((&sore.c_r * z.rows(0, n))[0] + sore.d_r * z[n]);
+                if i < steps {
+                    z = &step * &z;
+                }
+            }
+            reset(&mut z);
+            for (m, hm) in sim.iter_mut().enumerate() {
+                let nn = (m + 1) as f64;
+                let (mut sb, mut sa) = (0.0, 0.0);
+                for (i, ui) in u.iter().enumerate() {
+                    let wgt = match i {
+                        0 => 1.0,
+                        i if i == steps => 1.0,
+                        i if i % 2 == 1 => 4.0,
+                        _ => 2.0,
+                    };
+                    let t = t0 + i as f64 * h;
+                    sb += wgt * ui * (nn * w * t).sin();
+                    sa += wgt * ui * (nn * w * t).cos();
+                }
+                let c = (2.0 / (2.0 * half)) * h / 3.0;
+                *hm += Complex64::new(c * sb, c * sa);
+            }
+        }
+        let tol = 1e-8 * sim[0].norm();
+        let worst = all
+            .iter()
+            .zip(&sim)
+            .map(|(a, b)| (a - b).norm() / sim[0].norm())
+            .fold(0.0f64, f64::max);
+        eprintln!("SORE harmonics vs simulated steady state: worst |ΔHn|/|H1| = {worst:.2e}");
+        for (i, (got, expect)) in all.iter().zip(&sim).enumerate() {
+            if i % 2 == 1 {
+                assert_eq!(*got, Complex64::new(0.0, 0.0), "n = {}", i + 1);
+            }
+            assert!(
+                (got - expect).norm() < tol,
+                "n = {}: {got} vs simulated {expect}",
+                i + 1
+            );
+        }
+        // The single-harmonic entry point returns the same numbers.
         for (i, h) in all.iter().enumerate() {
             assert_eq!(*h, sore.hosidf(w, i + 1).unwrap());
         }
@@ -472,7 +551,8 @@ mod tests {
 
     #[test]
     fn cglp_alpha_matches_spec_and_fore_high_frequency_gain() {
-        // Reference: SPEC §5 (γ = 0.3 → 1.2125, paper 1.21) and the ω → ∞ limit of eq. (16),
+        // Reference: α = sqrt(1 + θ∞²) of docs/method.md §5 (γ = 0.3 → 1.2125, paper 1.21) and the
+        // ω → ∞ limit of eq. (16),
         // |R1| · ω/ωr → sqrt(1 + θ∞²).
         assert!((cglp_alpha(0.3) - 1.2125).abs() < 1e-4);
         assert_eq!(cglp_alpha(1.0), 1.0);

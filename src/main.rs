@@ -88,8 +88,8 @@ enum Command {
         #[arg(long)]
         exact: bool,
     },
-    /// Time-domain comparison (SPEC §7): robust linear, CgLp and non-robust linear loops over
-    /// κ and the references of `[simulation]` (default: unit step and 100 Hz sine,
+    /// Time-domain comparison (docs/method.md §7): robust linear, CgLp and non-robust linear loops
+    /// over κ and the references of `[simulation]` (default: unit step and 100 Hz sine,
     /// κ ∈ {1, 1.3, κ̄}, exact event-located simulation).
     Simulate {
         config: Option<PathBuf>,
@@ -102,7 +102,7 @@ enum Command {
         #[arg(long)]
         fs_hz: Option<f64>,
     },
-    /// Hysteresis models of measured loops (SPEC §8): fit, and equivalent gain per range.
+    /// Hysteresis models of measured loops (docs/method.md §8): fit, and equivalent gain per range.
     Hysteresis {
         #[command(subcommand)]
         command: HysteresisCommand,

@@ -1,4 +1,5 @@
-//! Gain cross-overs and phase margins of a loop (SPEC §2; issue "Margins and cross-overs").
+//! Gain cross-overs and phase margins of a loop (docs/method.md §2; issue
+//! "Margins and cross-overs").
 //!
 //! Method: the loop is sampled on a log-spaced grid; the phase is unwrapped along the grid
 //! and anchored on the continuous low-frequency branch of its blocks; every sign change of

@@ -1,4 +1,5 @@
-//! Closed-loop higher-order sensitivities and the pseudo-sensitivities (SPEC §5, eq. 17–18).
+//! Closed-loop higher-order sensitivities and the pseudo-sensitivities
+//! (docs/method.md §5, paper eq. 17a–c).
 //!
 //! The loop is `k · pre · R · post` with the reset element `R` anywhere in the chain
 //! (`pre` maps the error to the reset input, `post` the reset output to the plant
@@ -13,7 +14,7 @@
 //! Heinen, HosseinNia 2021); the factor `(pre/|pre|)ⁿ⁻¹` is the paper's `(R/|R|)ⁿ⁻¹`.
 //! This is the HOSIDF closed-loop *approximation*: the higher harmonics fed back into the
 //! reset input are assumed not to move its zero crossings. The pseudo-sensitivity is
-//! `|𝒮∞(ω)| = max_t |Σn |𝒮n| sin(nωt + ∠𝒮n)|` over one period (eq. 18), found on
+//! `|𝒮∞(ω)| = max_t |Σn |𝒮n| sin(nωt + ∠𝒮n)|` over one period (eq. 17c), found on
 //! `samples_per_period` points and refined by a parabola through the best three.
 
 use num_complex::Complex64;
@@ -318,18 +319,43 @@ mod tests {
 
     #[test]
     fn shaped_first_harmonic_uses_the_shifted_sidf() {
-        // Reference: 𝓛1 = pre·H1(ω, ∠C_s)·post with H1 from `hosidf_with_trigger`
-        // computed independently here, and a pure gain C_s = −2 shifts by π (no change).
+        // Reference: 𝓛1 = k·pre·H1(ω, φ)·post with every factor in closed form, written out
+        // here: pre = (s+300)/(s+2000), post = 4000/(s²+50s), φ = ∠C_s(jω) of
+        // C_s = (s/300+1)/(s/3000+1), and H1(ω, φ) of the FORE ωr/(s+ωr) (γ = 0.3) with
+        // resets at ωt = kπ − φ, derived by hand (not by `hosidf_with_trigger`'s matrix
+        // solve): forced part x_p = Im(G e^{jωt}), G = ωr/(ωr+jω); half-wave antisymmetry
+        // with x⁺ = γx⁻ at t0 = −φ/ω gives the transient h0 = −(1−γ) Im(G e^{−jφ})/(1+γq),
+        // q = e^{−πωr/ω}, whose first Fourier coefficient over a half period is
+        // (2jω/π) h0 e^{jφ} (1+q)/(ωr+jω); at φ = 0 this is the paper's eq. (16)
+        // (`fore_sidf_closed_form`, checked). Tolerance 1e-10 relative (closed forms in
+        // double precision); the opposite shift kπ + φ changes 𝓛1 by more than 10 %.
+        // Also: a pure gain C_s = −2 shifts the resets by π, which changes nothing.
         let chain = shaped_test_chain();
         let settings = HarmonicSettings::default();
         let lead = TransferFunction::new("cs", &[1.0 / 300.0, 1.0], &[1.0 / 3000.0, 1.0]).unwrap();
         let omega = 2.0 * PI * 60.0;
-        let (pre, reset, post) = chain.split_at_reset().unwrap().unwrap();
-        let phi = lead.response(omega).arg();
-        let h1 = hosidf_with_trigger(reset, omega, phi, 1).unwrap()[0];
-        let l1 = pre.response(omega) * h1 * post.response(omega) * 2.0;
+        let (wr, gamma) = (2.0 * PI * 100.0, 0.3);
+        let h1_closed = |phi: f64| {
+            let g = Complex64::new(wr, 0.0) / Complex64::new(wr, omega);
+            let q = (-PI * wr / omega).exp();
+            let h0 = -(1.0 - gamma) * (g * Complex64::from_polar(1.0, -phi)).im / (1.0 + gamma * q);
+            g + Complex64::new(0.0, 2.0 * omega / PI)
+                * h0
+                * Complex64::from_polar(1.0, phi)
+                * (1.0 + q)
+                / Complex64::new(wr, omega)
+        };
+        let eq16 = crate::hosidf::fore_sidf_closed_form(omega, wr, gamma);
+        assert!((h1_closed(0.0) - eq16).norm() < 1e-14 * eq16.norm());
+        let s = Complex64::new(0.0, omega);
+        let phi = ((s / 300.0 + 1.0) / (s / 3000.0 + 1.0)).arg();
+        let pre = (s + 300.0) / (s + 2000.0);
+        let post = 4000.0 / (s * s + 50.0 * s);
+        let l1 = 2.0 * pre * h1_closed(phi) * post;
         let b = closed_loop_shaped(&chain, 2.0, omega, &settings, &lead).unwrap();
-        assert!((b.l1 - l1).norm() < 1e-12 * l1.norm());
+        assert!((b.l1 - l1).norm() < 1e-10 * l1.norm(), "{} vs {l1}", b.l1);
+        let wrong = 2.0 * pre * h1_closed(-phi) * post;
+        assert!((wrong - l1).norm() > 0.1 * l1.norm());
         let a = closed_loop(&chain, 2.0, omega, &settings, &mut Workspace::default()).unwrap();
         assert!(
             (a.l1 - b.l1).norm() > 1e-3 * a.l1.norm(),

@@ -1,4 +1,4 @@
-//! Reset elements in general state-space form `(A_R, B_R, C_R, D_R, A_ρ)` (SPEC §5).
+//! Reset elements in general state-space form `(A_R, B_R, C_R, D_R, A_ρ)` (docs/method.md §5).
 //!
 //! Between resets the element is the linear system `ẋ = A_R x + B_R e`, `u = C_R x + D_R e`
 //! (its *base linear* system); whenever the input `e` crosses zero the state jumps to
@@ -26,8 +26,8 @@ pub(crate) fn hz_text(omega: f64) -> String {
 }
 
 /// A SISO reset element `ẋ = A_R x + B_R e`, `u = C_R x + D_R e`, `x⁺ = A_ρ x` when `e = 0`
-/// (SPEC §5; Saikumar, Heinen, HosseinNia 2021, eq. 1). Build it with [`ResetElement::new`]
-/// or one of the named constructors so that the invariants below hold.
+/// (docs/method.md §5; Saikumar, Heinen, HosseinNia 2021, eq. 1). Build it with
+/// [`ResetElement::new`] or one of the named constructors so that the invariants below hold.
 ///
 /// Invariants: `a_r`, `a_rho` are n×n with n ≥ 1, `b_r`, `c_r` have length n, every entry
 /// is finite and every eigenvalue of `a_rho` satisfies `|λ| ≤ 1`.
@@ -58,7 +58,7 @@ fn scalar(x: f64) -> DMatrix<f64> {
 }
 
 impl ResetElement {
-    /// A reset element from its state-space matrices (SPEC §5).
+    /// A reset element from its state-space matrices (docs/method.md §5).
     ///
     /// Checks that `a_r` is square with n ≥ 1 states, that `b_r`, `c_r`, `a_rho` match
     /// n, that every entry is finite, and that every eigenvalue λ of `a_rho` has `|λ| ≤ 1`
@@ -145,7 +145,7 @@ impl ResetElement {
         })
     }
 
-    /// First-order reset element (FORE, SPEC §5, paper eq. 15–16): base linear
+    /// First-order reset element (FORE, docs/method.md §5, paper eq. 16): base linear
     /// `1/(s/ωr + 1)`, state multiplied by `gamma` at each zero crossing.
     ///
     /// `fr_hz` > 0 is the corner frequency (Hz, `ωr = 2π fr_hz`), `gamma ∈ [−1, 1]`.
@@ -258,7 +258,7 @@ impl ResetElement {
 
     /// Checks that the periodic steady state the HOSIDF describes exists for the input
     /// `sin(ωt)`, `omega` > 0 in rad/s (Saikumar, Heinen, HosseinNia 2021, Thm 3.1
-    /// conditions; SPEC §5): `Λ(ω) = ω²I + A_R²` must be invertible (no eigenvalue of
+    /// conditions; docs/method.md §5): `Λ(ω) = ω²I + A_R²` must be invertible (no eigenvalue of
     /// `A_R` at ±jω) and the map from one reset instant to the next,
     /// `A_ρ e^{πA_R/ω}`, must have spectral radius < 1.
     ///
@@ -332,7 +332,7 @@ mod tests {
 
     #[test]
     fn fore_rejects_gamma_outside_unit_interval() {
-        // Reference: SPEC §5, γ ∈ [−1, 1].
+        // Reference: docs/method.md §5, γ ∈ [−1, 1].
         let e = ResetElement::fore(100.0, 1.5).unwrap_err();
         assert_eq!(field_of(&e), "gamma");
         assert!(e.to_string().contains("1.5"), "{e}");

@@ -1,4 +1,5 @@
-//! The robust linear design of Proposition 1 (SPEC §3, paper eq. 6–9), for any loop shape.
+//! The robust linear design of Proposition 1 (docs/method.md §3, paper eq. 6–9), for any
+//! loop shape.
 //!
 //! Given the loop shape `L̂ = Ĉ·P` (controller blocks and plant, without `KP`), the DC-gain
 //! interval `κ ∈ [1, κ̄]` and the phase-margin band `[φm, φM]`:
@@ -8,7 +9,8 @@
 //!    and the mean bandwidth `f̄c = 1/(κ̄−1) ∫ fc dκ` by composite Simpson on that grid.
 //!
 //! The same routine designs the SIDF loop of a CgLp controller (its describing function is
-//! amplitude independent, SPEC §6) and the loop with the ideal complex-order element (§4).
+//! amplitude independent, docs/method.md §6) and the loop with the ideal complex-order
+//! element (§4).
 
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -135,7 +137,7 @@ pub struct KappaSweep {
     pub pm_deg_min_over_kappa: f64,
     pub pm_deg_max_over_kappa: f64,
     /// `1/(κ̄−1) ∫₁^κ̄ fc(κ) dκ` (Hz) — the mean over the interval, not eq. (4)'s
-    /// division by `fc(κ̄)−fc(1)`, which is not a frequency (SPEC §2). Composite Simpson.
+    /// division by `fc(κ̄)−fc(1)`, which is not a frequency (docs/method.md §2). Composite Simpson.
     pub fc_mean_hz: f64,
     /// Every PM over κ within the requirements (0.01° tolerance for the refined edges).
     pub robust: bool,

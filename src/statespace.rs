@@ -1,6 +1,6 @@
 //! Single-input single-output state-space realisations `ẋ = A x + B u, y = C x + D u`.
 //!
-//! Every rational block realises itself here (SPEC §7 needs the whole loop as one
+//! Every rational block realises itself here (docs/method.md §7 needs the whole loop as one
 //! state-space system); a chain of blocks realises as their series connection.
 
 use nalgebra::{DMatrix, DVector, RowDVector};

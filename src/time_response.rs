@@ -1,4 +1,4 @@
-//! The time-domain comparison of SPEC §7 (`resetshape simulate`): the robust linear loop,
+//! The time-domain comparison of docs/method.md §7 (`resetshape simulate`): the robust linear loop,
 //! the CgLp and the non-robust linear loop, over a κ grid and a set of references, by the
 //! exact event-located simulator or the sampled digital controller. For sine references
 //! the steady state is compared with the describing-function predictions: the first
@@ -28,7 +28,7 @@ pub struct Controller {
     pub kp: f64,
 }
 
-/// The controllers a design report defines, in the order of SPEC §7.
+/// The controllers a design report defines, in the order of docs/method.md §7.
 pub fn controllers(problem: &Problem, report: &DesignReport) -> Result<Vec<Controller>> {
     let mut v = vec![Controller {
         name: "robust_linear",

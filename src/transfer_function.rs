@@ -3,7 +3,7 @@
 //! Evaluation at `s = jω` is by Horner's rule; the *continuous* phase (no 2π jumps, on the
 //! low-frequency branch) is the sum of the angles of `jω − zᵢ` minus those of `jω − pᵢ`,
 //! with zeros and poles from the eigenvalues of the companion matrices. Every rational
-//! block realises itself in controllable canonical form (SPEC §7 needs state space).
+//! block realises itself in controllable canonical form (docs/method.md §7 needs state space).
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;

@@ -1,4 +1,4 @@
-//! Constrained CgLp tuning, eq. (18)–(19) and an exact alternative (SPEC §6).
+//! Constrained CgLp tuning, eq. (18)–(19) and an exact alternative (docs/method.md §6).
 //!
 //! Variables `(γ, fr, ff)` with `γ ∈ [γm, 1]`, `fr > ν·ff`, `ff < 𝒻M`. The search runs in
 //! `(γ, ln ff, ln(fr/(ν ff)))`, where the coupled constraint becomes a box:

@@ -1,9 +1,9 @@
-//! The hysteretic actuator in the closed loop (SPEC §8: "the time-domain plant can then
+//! The hysteretic actuator in the closed loop (docs/method.md §8: "the time-domain plant can then
 //! contain the hysteresis itself instead of a fixed κ"), as a plant-input operator of the
 //! sampled simulator ([`InputOperator`]), and step responses over travel ranges.
 //!
 //! # Composition
-//! The paper's plant is `P = Pe·Pm` (SPEC §1): amplifier `Pe` (Ke = 10, 935 Hz), then the
+//! The paper's plant is `P = Pe·Pm` (docs/method.md §1): amplifier `Pe` (Ke = 10, 935 Hz), then the
 //! piezo, whose hysteresis acts on the amplifier's output, then the mechanics `Pm`. The
 //! sampled simulator applies its operator to the held command before its plant, so the
 //! split is made by giving the simulator only `Pm` as plant and putting `Pe` inside the
@@ -267,7 +267,7 @@ impl InputOperator for HystereticActuator {
     }
 }
 
-/// The paper's CgLp loop (SPEC §7): `Config::p621()`, KP from [`crate::design::design`],
+/// The paper's CgLp loop (docs/method.md §7): `Config::p621()`, KP from [`crate::design::design`],
 /// controller `FORE → lead → C_PI → C_N`, plant `Pe·Pm` at κ = 1.
 pub fn p621_cglp_loop() -> Result<ResetLoop> {
     let problem = crate::config::Config::p621().problem(Path::new("."))?;
@@ -305,7 +305,7 @@ pub fn p621_cglp_loop_split() -> Result<(ResetLoop, StateSpace)> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TravelRangeOptions {
     /// Sampled simulation (default 1 MHz Tustin, 20 ms): at 1 MHz the sampled simulator
-    /// matches the exact one within 0.15 overshoot points (tests/simulation.rs).
+    /// matches the exact one within 0.15 overshoot points (tests/it/simulation.rs).
     pub sampled: SampledOptions,
     /// Amplitudes (V) over which `G` is the smallest gain (κ = 1); default: a small-signal
     /// amplitude (10⁻³ of the smallest half-travel) and half of each travel of the call.
@@ -428,8 +428,8 @@ pub fn travel_range_steps(
 /// A PI stage with the same thresholds and linear weight as `model` but its play weights
 /// scaled by `α ∈ (0, 1]`, chosen by bisection so that its κ̄ (max/min equivalent gain over
 /// `amplitudes_v` about `offset_v`) equals `kappa_max` — e.g. the design's κ̄ = 1.6165 as
-/// "the hysteresis left after compensation" (SPEC §1). Needs `1 < kappa_max ≤` the model's
-/// own κ̄ (κ̄ grows monotonically with α for non-negative weights).
+/// "the hysteresis left after compensation" (docs/method.md §1). Needs `1 < kappa_max ≤` the
+/// model's own κ̄ (κ̄ grows monotonically with α for non-negative weights).
 pub fn pi_with_kappa_max(
     model: &PiModel,
     amplitudes_v: &[f64],

@@ -134,7 +134,7 @@ impl BoucWenModel {
     }
 
     /// For a model fitted in µm: the V-equivalent operator that drives `Km·Pm(s)` (output
-    /// divided by `km_um_per_v` in µm/V, SPEC §1).
+    /// divided by `km_um_per_v` in µm/V, docs/method.md §1).
     pub fn to_voltage_equivalent(&self, km_um_per_v: f64) -> Result<BoucWenModel> {
         if self.params.output_unit != SignalUnit::Micrometre {
             return Err(invalid(

@@ -1,4 +1,4 @@
-//! Library side of the `hysteresis fit` and `hysteresis gain` commands (SPEC §8): fit a
+//! Library side of the `hysteresis fit` and `hysteresis gain` commands (docs/method.md §8): fit a
 //! model family to measured loops and save it, and tabulate a saved model's equivalent
 //! gain over amplitudes. Both return the JSON report the CLI prints.
 //!

@@ -1,5 +1,5 @@
 //! Equivalent (first-harmonic) gain of a hysteresis operator versus input amplitude —
-//! the sinusoidal-input describing function of a rate-independent operator (SPEC §8).
+//! the sinusoidal-input describing function of a rate-independent operator (docs/method.md §8).
 //!
 //! For `u(θ) = offset + A·sin θ` the operator is run to its periodic steady state and the
 //! first Fourier coefficient of the output is taken:
@@ -9,7 +9,7 @@
 //! (Gelb & Vander Velde, *Multiple-Input Describing Functions and Nonlinear System Design*,
 //! 1968, ch. 2). Being rate independent, the operator sees the phase θ as time, so the
 //! result holds at any frequency. The gain `|N(A)|` over the travel ranges is the
-//! DC-gain variation the paper reads off its loops; `κ̄ = max |N| / min |N|` (SPEC §1).
+//! DC-gain variation the paper reads off its loops; `κ̄ = max |N| / min |N|` (docs/method.md §1).
 
 use num_complex::Complex64;
 use serde::Serialize;
@@ -47,7 +47,7 @@ pub struct EquivalentGain {
     pub gain_um_per_v: Vec<f64>,
     /// `−∠N(A)` in degrees (positive: the output lags).
     pub phase_lag_deg: Vec<f64>,
-    /// `max gain / min gain` over the amplitudes: κ̄ of SPEC §1.
+    /// `max gain / min gain` over the amplitudes: κ̄ of docs/method.md §1.
     pub kappa_max: f64,
     /// Whether an inverse model was in front.
     pub compensated: bool,

@@ -1,4 +1,4 @@
-//! Fitting hysteresis models to measured loops (SPEC §8).
+//! Fitting hysteresis models to measured loops (docs/method.md §8).
 //!
 //! - [`fit_pi`]: Prandtl–Ishlinskii weights on a fixed, equally spaced threshold grid by
 //!   non-negative least squares (Lawson & Hanson, *Solving Least Squares Problems*, 1974,

@@ -1,4 +1,4 @@
-//! Measured hysteresis loops and the travel-range inputs that produce them (SPEC §8).
+//! Measured hysteresis loops and the travel-range inputs that produce them (docs/method.md §8).
 //!
 //! # File format
 //! CSV with a header line. Required columns, in this order: `t_s,u_v,y_um` — time (s),
@@ -165,7 +165,7 @@ pub fn parse_loops(text: &str, path: &str) -> Result<Vec<MeasuredLoop>> {
 /// Input of one travel-range experiment: `u(θ) = u_min + (range/2)·(1 − cos θ)` for
 /// `θ = 2π·k/samples_per_period`, `k = 0 … periods·samples_per_period` — a unipolar sine
 /// from `u_min` up to `u_min + range_v` and back, starting at rest (V). The paper's loops
-/// (Fig. 2a) are of this kind; it does not state the waveform, this one is the usual.
+/// (Fig. 1a) are of this kind; it does not state the waveform, this one is the usual.
 pub fn travel_range_input(
     u_min_v: f64,
     range_v: f64,

@@ -1,4 +1,4 @@
-//! Rate-independent hysteresis of the piezo actuator (SPEC §8, paper Section 2.1).
+//! Rate-independent hysteresis of the piezo actuator (docs/method.md §8, paper Section 2.1).
 //!
 //! The paper reads a DC-gain variation off hysteresis loops measured for several travel
 //! ranges, and uses an inverse model to shrink it to κ̄ = 1.6165. This module provides the
@@ -9,7 +9,7 @@
 //! - [`loops`]: measured loops (`t_s,u_v,y_um` CSV) and travel-range test inputs;
 //! - [`identification`]: fitting both models to measured loops, with a [`FitReport`];
 //! - [`equivalent_gain`](mod@equivalent_gain): first-harmonic gain versus amplitude, with or without inverse
-//!   compensation, which gives the κ interval of SPEC §1;
+//!   compensation, which gives the κ interval of docs/method.md §1;
 //! - [`uncertainty`]: that κ interval from measured loops (for `[uncertainty]` configs);
 //! - [`commands`]: the `hysteresis fit` / `hysteresis gain` commands and the saved model;
 //! - [`actuator`]: the hysteresis as the plant-input operator of the sampled closed-loop

@@ -11,7 +11,7 @@
 //! systems with hysteresis and creep", IEE Proc. Control Theory Appl. 148(3), 2001, and
 //! Kuhnen, "Modeling, identification and compensation of complex hysteretic nonlinearities:
 //! a modified Prandtl–Ishlinskii approach", European J. Control 9(4), 2003, eq. (12)–(14),
-//! for the inverse (see [`PiModel::inverse`]). SPEC §8.
+//! for the inverse (see [`PiModel::inverse`]). docs/method.md §8.
 
 use serde::{Deserialize, Serialize};
 
@@ -207,7 +207,7 @@ impl PiModel {
 
     /// For a model fitted in µm: the V-equivalent "hysteretic voltage" operator that drives
     /// `Km·Pm(s)` (output divided by `km_um_per_v`, the plant's mechanical DC gain in µm/V,
-    /// SPEC §1). Errors unless the output is in µm and `km_um_per_v` > 0.
+    /// docs/method.md §1). Errors unless the output is in µm and `km_um_per_v` > 0.
     pub fn to_voltage_equivalent(&self, km_um_per_v: f64) -> Result<PiModel> {
         if self.params.output_unit != SignalUnit::Micrometre {
             return Err(invalid(

@@ -1,5 +1,5 @@
-//! The gain-uncertainty interval `κ ∈ [1, κ̄]` of SPEC §1 read off hysteresis loops
-//! (SPEC §8, paper Section 2.1): fit a model, take its equivalent gain over the travel
+//! The gain-uncertainty interval `κ ∈ [1, κ̄]` of docs/method.md §1 read off hysteresis loops
+//! (docs/method.md §8, paper Section 2.1): fit a model, take its equivalent gain over the travel
 //! ranges, normalise by the smallest.
 //!
 //! # Normalisation

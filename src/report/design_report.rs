@@ -364,7 +364,7 @@ pub fn build(
         }
     }
 
-    // Hysteresis (SPEC §8), when κ̄ came from measured loops: the loops with the fitted
+    // Hysteresis (docs/method.md §8), when κ̄ came from measured loops: the loops with the fitted
     // model, and the equivalent gain per travel range.
     if let (Some(h), Some(csv)) = (&problem.hysteresis, cfg.uncertainty.loops_csv.as_ref()) {
         use crate::hysteresis::commands::fit_model;
@@ -458,7 +458,7 @@ pub fn build(
     rob.panels = vec![pm, fc];
     figures.push(rob);
 
-    // Time domain (SPEC §7, the paper's Fig. 6).
+    // Time domain (docs/method.md §7, the paper's Fig. 6).
     let mut ctrls = crate::time_response::controllers(problem, r)?;
     if let Some(t) = tuned {
         ctrls.push(crate::time_response::Controller {

@@ -6,7 +6,8 @@ use crate::margins::{FrequencyGrid, SampledResponse};
 use crate::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
 use crate::robust_design::{Requirements, RobustDesign};
 
-/// Bode plot of the open loop `KP·κ·L̂` of a Proposition 1 design (SPEC §3, paper eq. 6–9).
+/// Bode plot of the open loop `KP·κ·L̂` of a Proposition 1 design
+/// (docs/method.md §3, paper eq. 6–9).
 ///
 /// Inputs: the loop shape `L̂` (`Problem::linear_shape()`, without `KP`), its design
 /// (`KP`, `fb`, `fB`, cross-overs at κ = 1 and κ̄), the requirements (κ̄, φm, φM) and the
@@ -125,7 +126,7 @@ mod tests {
 
     #[test]
     fn p621_bode_matches_the_closed_form_loop() {
-        // Reference: closed form of the P-621 loop (SPEC §1, §3, configs/p621.toml). The
+        // Reference: closed form of the P-621 loop (docs/method.md §1, §3, configs/p621.toml). The
         // notch (ζn = ζm, f = fm) cancels the resonance, so
         // L̂ = Ke·Km/(1+s/ωe) · (1+ωi/s)(1+ωi'/s) / ((s/ωm)² + 2s/ωm + 1),
         // whose continuous phase is the sum of the factors' arguments.

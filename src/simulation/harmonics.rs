@@ -1,5 +1,5 @@
 //! Steady-state harmonics of periodic responses, for comparison with the SIDF / HOSIDF
-//! predictions of SPEC §5 (for `r = a sin ωt` the first harmonic of `e` is `𝒮1(jω)·a`).
+//! predictions of docs/method.md §5 (for `r = a sin ωt` the first harmonic of `e` is `𝒮1(jω)·a`).
 //!
 //! Phasor convention (the describing-function one): `x(t) ≈ Σₙ |Xₙ| sin(nωt + ∠Xₙ)`, i.e.
 //! `Xₙ = (2j/T_w) ∫ x(t) e^{−jnωt} dt` over a window `T_w` of an integer number of

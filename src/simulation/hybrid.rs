@@ -1,4 +1,4 @@
-//! Exact continuous-time simulation of the reset loop with event location (SPEC §7).
+//! Exact continuous-time simulation of the reset loop with event location (docs/method.md §7).
 //!
 //! Method. The closed loop `ẋ = A x + B r` ([`ResetLoop::closed_loop`]) and the reference
 //! generator `ż = A_g z, r = c_g z` ([`Reference::generator`]) form one autonomous linear

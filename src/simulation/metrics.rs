@@ -1,5 +1,5 @@
-//! Time-domain performance metrics of a simulated trajectory (SPEC §7: overshoot, rise
-//! time, IAE; the paper's Fig. 5). Signals are treated as the piecewise-linear
+//! Time-domain performance metrics of a simulated trajectory (docs/method.md §7: overshoot, rise
+//! time, IAE; the paper's Fig. 6). Signals are treated as the piecewise-linear
 //! interpolant of their samples: level crossings are interpolated, not the nearest
 //! sample, and integrals are exact for that interpolant.
 

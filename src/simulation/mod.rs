@@ -1,4 +1,4 @@
-//! Time-domain simulation of the reset (hybrid) control loop of SPEC §7.
+//! Time-domain simulation of the reset (hybrid) control loop of docs/method.md §7.
 //!
 //! The loop is the chain
 //!
@@ -9,7 +9,7 @@
 //!
 //! (paper Section 5: `pre = KP`, reset element = FORE, `post = C_L·C_PI·C_N`,
 //! `plant = κ·Pe·Pm`). The reset element resets when its input `v` crosses zero,
-//! `x_R⁺ = A_ρ x_R` (SPEC §5) — or, with a shaping filter `C_s` in the trigger path
+//! `x_R⁺ = A_ρ x_R` (docs/method.md §5) — or, with a shaping filter `C_s` in the trigger path
 //! ([`ResetLoop::trigger`]), when `C_s·v` crosses zero (both simulators).
 //!
 //! Two simulators are provided:
@@ -48,7 +48,7 @@ pub use reference::{Reference, SineComponent};
 pub use sampled::{simulate_sampled, Discretisation, InputOperator, SampledOptions, Saturation};
 pub use sweep::{grid, sweep, Case, CaseResult, Method};
 
-/// The reset control loop of SPEC §7: `e = r − y → pre → reset → post → plant → y`.
+/// The reset control loop of docs/method.md §7: `e = r − y → pre → reset → post → plant → y`.
 ///
 /// `reset = None` gives the purely linear loop `pre·post·plant` (the reset element is
 /// replaced by a unit gain). All blocks are SISO; `pre` maps the error to the reset
@@ -77,7 +77,7 @@ pub struct OutputMap {
 
 /// The closed loop of a [`ResetLoop`] as one state-space flow `ẋ = A x + B r`
 /// (between resets), with the signals `e, v, u, y` as [`OutputMap`]s and the reset map
-/// `x_R⁺ = A_ρ x_R` acting on the states `reset_states` (SPEC §7).
+/// `x_R⁺ = A_ρ x_R` acting on the states `reset_states` (docs/method.md §7).
 ///
 /// State order: pre, reset element, post, plant (as in [`StateSpace::series`]), then the
 /// trigger filter's states when the loop has one.
@@ -268,7 +268,7 @@ impl ResetLoop {
         }
     }
 
-    /// The same loop with the plant output multiplied by `kappa` (𝒫 = κ·P, SPEC §1).
+    /// The same loop with the plant output multiplied by `kappa` (𝒫 = κ·P, docs/method.md §1).
     pub fn with_plant_gain(&self, kappa: f64) -> ResetLoop {
         ResetLoop {
             plant: self.plant.scaled(kappa),
@@ -403,7 +403,7 @@ pub(crate) fn matvec(a_t: &DMatrix<f64>, x: &DVector<f64>, out: &mut DVector<f64
 }
 
 impl ResetLoop {
-    /// The loop `e → KP → controller → plant` realised from block chains (SPEC §7 order):
+    /// The loop `e → KP → controller → plant` realised from block chains (docs/method.md §7 order):
     /// `pre` = KP · (controller blocks before the reset element), the reset element, `post`
     /// = the controller blocks after it, `plant` = the plant chain (at κ = 1). A controller
     /// without a reset element gives a linear loop (`pre` = KP · controller, `post` = 1).

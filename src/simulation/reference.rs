@@ -1,4 +1,4 @@
-//! Reference signals `r(t)` for the time-domain simulations (SPEC §7), and their exact
+//! Reference signals `r(t)` for the time-domain simulations (docs/method.md §7), and their exact
 //! realisation as the output of an autonomous linear generator `ż = A_g z, r = c_g z`
 //! with state re-initialisations at given knots (piecewise-linear tables).
 

@@ -1,4 +1,4 @@
-//! The reset controller as a sampled digital controller (SPEC §7: how it is deployed on
+//! The reset controller as a sampled digital controller (docs/method.md §7: how it is deployed on
 //! the E712 module), with the plant simulated exactly between samples.
 //!
 //! At every sample `t_k = k/fs`:
@@ -97,7 +97,7 @@ impl SampledOptions {
 }
 
 /// A memory operator on the plant input, e.g. a hysteresis model between the amplifier
-/// voltage and the stage's linear dynamics (SPEC §8). Applied once per sample to the
+/// voltage and the stage's linear dynamics (docs/method.md §8). Applied once per sample to the
 /// held command. Only the sampled simulator supports it: there the plant input is
 /// piecewise constant, so a rate-independent operator's output is piecewise constant
 /// too and the plant stays exact between samples; in the exact simulator the input is a

@@ -1,4 +1,4 @@
-//! Parallel runs over a κ grid × controllers (SPEC §7: "compare, over κ ∈ [1, κ̄]").
+//! Parallel runs over a κ grid × controllers (docs/method.md §7: "compare, over κ ∈ [1, κ̄]").
 //! Every case is independent; they are run with rayon's work-stealing `par_iter`.
 
 use rayon::prelude::*;

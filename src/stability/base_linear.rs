@@ -1,6 +1,6 @@
 //! Closed-loop matrices of a reset control loop and the stability of its base-linear system.
 //!
-//! Loop (SPEC §5, §7): `e = r − y → pre (e → v) → reset element (v → w) → post (w → u)
+//! Loop (docs/method.md §5, §7): `e = r − y → pre (e → v) → reset element (v → w) → post (w → u)
 //! → plant (u → y)`, unity negative feedback. The *base-linear* system is the same loop
 //! with the reset law removed (the reset element acts as the LTI filter
 //! `(A_R, B_R, C_R, D_R)`); Beker, Hollot, Chait & Han (2004), *Fundamental properties of
@@ -188,7 +188,7 @@ pub fn linear_stability(
 /// The closed loop in reset form (r = 0): `ẋ = A x` while `v = C_v x ≠ 0`,
 /// `x⁺ = A_ρ̄ x` when `v = 0`, with `x = [x_nr; x_r]`, `x_nr = [x_pre; x_post; x_plant]`,
 /// `x_r` the reset element's states and `A_ρ̄ = diag(I, A_ρ)` (Beker et al. 2004 eq. (4),
-/// with the reset triggered by the reset element's own input as in SPEC §5).
+/// with the reset triggered by the reset element's own input as in docs/method.md §5).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResetForm {
     pub a: DMatrix<f64>,

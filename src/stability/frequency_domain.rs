@@ -1,5 +1,5 @@
 //! Frequency-domain form of the H_β condition for a loop with one *first-order* reset
-//! element, evaluated from frequency responses only (measured FRF plants, SPEC §1).
+//! element, evaluated from frequency responses only (measured FRF plants, docs/method.md §1).
 //!
 //! # What is implemented (and what it is not)
 //! The TU Delft reset-control literature gives frequency-domain versions of the H_β test

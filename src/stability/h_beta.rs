@@ -67,9 +67,9 @@ use crate::statespace::StateSpace;
 
 use super::base_linear::{hurwitz_report, reset_form, ResetForm};
 
-// Clarabel's `sdp` feature calls BLAS/LAPACK (dsyevr, dpotrf, dgemm, …); the provider is
-// the system OpenBLAS (Debian `libopenblas-dev`, which bundles LAPACK), linked dynamically
-// through `blas-src`/`lapack-src`/`openblas-src` with the `system` feature (Cargo.toml).
+// Clarabel's `sdp` feature calls Fortran-interface BLAS/LAPACK (dsyevr, dpotrf, dgemm, …);
+// the workspace crate `resetshape-lapack` defines those symbols in pure Rust (see its
+// documentation), so no system library is linked. `lib.rs` references it so it is linked.
 
 /// Which LMI is solved (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -711,7 +711,7 @@ mod paper_tests {
     use super::*;
     use crate::stability::testutil::{conv, fore, tf};
 
-    /// SPEC §1/§5/§6 CgLp loop: KP → FORE → C_L → C_PI → C_N → κ·Pe·Pm.
+    /// docs/method.md §1/§5/§6 CgLp loop: KP → FORE → C_L → C_PI → C_N → κ·Pe·Pm.
     pub(crate) fn paper_loop(kappa: f64) -> (StateSpace, ResetElement, StateSpace, StateSpace) {
         let tau = std::f64::consts::TAU;
         let (wr, wf) = (tau * 324.0, tau * 4206.0);
@@ -735,12 +735,12 @@ mod paper_tests {
 
     #[test]
     fn paper_cglp_loop_h_beta_report() {
-        // Reference for the base-linear verdict: closed-loop eigenvalues (SPEC §6 design,
-        // PM 69°/60°). The H_β verdict has no published reference: the test requires a
-        // definite answer that does not depend on the numerical scaling (time scale at the
-        // spectral radius or at ω_c = 2π·269 Hz, with and without balancing), agreement of
-        // the two LMI forms, and a certificate that also verifies in the original
-        // coordinates (second, unscaled eigenvalue check).
+        // Reference for the base-linear verdict: closed-loop eigenvalues (the paper's Table 2
+        // design, PM 69°/60°; tests/reference/README.md). The H_β verdict has no published
+        // reference: the test requires a definite answer that does not depend on the numerical
+        // scaling (time scale at the spectral radius or at ω_c = 2π·269 Hz, with and without
+        // balancing), agreement of the two LMI forms, and a certificate that also verifies in the
+        // original coordinates (second, unscaled eigenvalue check).
         for kappa in [1.0, 1.6165] {
             let (pre, r, post, plant) = paper_loop(kappa);
             let form = reset_form(&pre, &r, &post, &plant).unwrap();

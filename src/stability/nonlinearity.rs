@@ -1,13 +1,13 @@
-//! Nonlinearity and reliability metrics of the HOSIDF closed loop (SPEC §5), over
+//! Nonlinearity and reliability metrics of the HOSIDF closed loop (docs/method.md §5), over
 //! frequency.
 //!
 //! * `σ₂(ω) = 100 · sqrt(Σ_{n≥3} |𝒮n(ω)|²) / |𝒮1(ω)|` (%): how much the higher harmonics
 //!   add to the first-order closed-loop error for `r = sin ωt`. This is the total
 //!   harmonic distortion of the error (IEEE Std 1459-2010 §3.1.2.1 definition of THD)
 //!   applied to the closed-loop higher-order sensitivities `𝒮n` of Saikumar, Heinen &
-//!   HosseinNia (2021) / SPEC eq. (17). Where `σ₂` is small, `𝒮1` alone predicts the
+//!   HosseinNia (2021) / the paper's eq. (17b). Where `σ₂` is small, `𝒮1` alone predicts the
 //!   steady-state error; where it is large it does not (checked against simulation in
-//!   `tests/stability_summary.rs`). Truncation: well below the bandwidth `|𝒮n|` grows
+//!   `tests/it/stability_summary.rs`). Truncation: well below the bandwidth `|𝒮n|` grows
 //!   with `n` until `nω` nears the cross-over (the base-linear `S(jnω)` rises), so σ₂
 //!   depends on [`HarmonicSettings::max_harmonic`] there (paper CgLp at 10 Hz: 0.094 % with
 //!   9, 0.148 % with 21, 0.220 % with 61 harmonics); near its maximum below `fc` it does

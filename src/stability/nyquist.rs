@@ -1,5 +1,5 @@
 //! Nyquist stability test of a unity-feedback loop from frequency-response samples only
-//! (measured FRF plant, SPEC §1).
+//! (measured FRF plant, docs/method.md §1).
 //!
 //! # Method (argument principle on the Nyquist contour)
 //! Nyquist contour: up the imaginary axis, indented to the right of the `m` open-loop poles
@@ -258,7 +258,7 @@ mod tests {
 
     #[test]
     fn piezo_linear_design_is_stable_and_triple_gain_is_not() {
-        // Reference: closed-loop eigenvalues. SPEC §3 robust linear loop
+        // Reference: closed-loop eigenvalues. docs/method.md §3 robust linear loop
         // KP*·C_PI·C_N·κ·Pe·Pm at κ = 1 and κ̄ = 1.6165 (PM 70°/60° ⇒ stable); ×8 gain
         // pushes the cross-over past the phase cross-over ⇒ unstable.
         let tau = std::f64::consts::TAU;
@@ -270,7 +270,7 @@ mod tests {
             &[1.0, 0.0, 0.0],
             &conv(&[1.0 / we, 1.0], &[1.0 / (wm * wm), 2.0 * xn / wm, 1.0]),
         );
-        let _ = xm; // the notch cancels the lightly damped mode exactly (SPEC §3)
+        let _ = xm; // the notch cancels the lightly damped mode exactly (docs/method.md §3)
         let w = grid(1.0, 1e7, 6000);
         for (gain, expect) in [(1.0, true), (1.6165, true), (8.0 * 1.6165, false)] {
             let k = 0.13027 * gain * ke * km;

@@ -1,5 +1,5 @@
 //! Stability and nonlinearity summary of one designed controller over the κ interval
-//! (SPEC §1, §5), for the design report.
+//! (docs/method.md §1, §5), for the design report.
 //!
 //! Per κ of the given grid:
 //! * base-linear stability: closed-loop poles of the realised loop
