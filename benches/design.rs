@@ -6,14 +6,14 @@
 //! - the whole default design report (target < 2 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use indicatif::ProgressBar;
-use resetshape::cglp::Cglp;
-use resetshape::config::{CglpRequest, Config, P621_TUNED_TOML};
-use resetshape::hosidf::Workspace;
-use resetshape::margins::FrequencyGrid;
-use resetshape::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use resetshape::robust_design::proposition1;
-use resetshape::tuning::tune;
+use resetshape::app::config::{CglpRequest, Config, P621_TUNED_TOML};
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use resetshape::design::cglp::Cglp;
+use resetshape::design::proposition1::proposition1;
+use resetshape::design::tuning::tune;
+use resetshape::lti::frequency::FrequencyGrid;
+use resetshape::progress::NoProgress;
+use resetshape::reset::hosidf::Workspace;
 use std::path::Path;
 
 fn bench_proposition1(c: &mut Criterion) {
@@ -69,7 +69,7 @@ fn bench_tuning(c: &mut Criterion) {
                 &p.analysis,
                 &settings,
                 fc,
-                &ProgressBar::hidden(),
+                &NoProgress,
             )
             .unwrap()
         })
@@ -87,10 +87,11 @@ fn bench_report(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("design_report_p621", |b| {
         b.iter(|| {
-            let r = resetshape::design::design(&p, &ProgressBar::hidden()).unwrap();
-            let t = resetshape::design::tuned_for_comparison(&p, &r, &ProgressBar::hidden());
-            let rep = resetshape::report::design_report::build(&cfg, &p, &r, t.as_ref()).unwrap();
-            resetshape::report::html::write_report(&rep, &dir.path().join("rep")).unwrap()
+            let r = resetshape::app::design::design(&p, &NoProgress).unwrap();
+            let t = resetshape::app::design::tuned_for_comparison(&p, &r, &NoProgress);
+            let rep =
+                resetshape::app::report::design_report::build(&cfg, &p, &r, t.as_ref()).unwrap();
+            resetshape::app::report::html::write_report(&rep, &dir.path().join("rep")).unwrap()
         })
     });
     g.finish();

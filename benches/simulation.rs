@@ -5,11 +5,12 @@ use std::f64::consts::PI;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DMatrix, DVector, RowDVector};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::lti::statespace::StateSpace;
 use resetshape::reset::ResetElement;
 use resetshape::simulation::{
-    simulate_exact, simulate_sampled, ExactOptions, Reference, ResetLoop, SampledOptions,
+    simulate_exact, simulate_sampled, ExactOptions, Reference, SampledOptions,
 };
-use resetshape::statespace::StateSpace;
 
 fn w(f: f64) -> f64 {
     2.0 * PI * f
@@ -17,7 +18,7 @@ fn w(f: f64) -> f64 {
 
 /// The library's own realisation of `num(s)/den(s)` (highest power first).
 fn tf(num: &[f64], den: &[f64]) -> StateSpace {
-    resetshape::transfer_function::TransferFunction::new("tf", num, den)
+    resetshape::lti::transfer_function::TransferFunction::new("tf", num, den)
         .unwrap()
         .realize()
 }

@@ -27,8 +27,6 @@
 //! the paper's): the gain the design calls κ = 1 is the smallest-travel gain, as in
 //! [`uncertainty`](super::uncertainty).
 
-use std::path::Path;
-
 use serde::Serialize;
 
 use super::commands::{check_amplitudes, FittedModel};
@@ -37,11 +35,12 @@ use super::prandtl_ishlinskii::PiModel;
 use super::Hysteresis;
 use nalgebra::{DMatrix, DVector, RowDVector};
 
+use crate::closed_loop::reset_loop::ResetLoop;
 use crate::error::{finite, invalid, Error, Result};
+use crate::lti::statespace::StateSpace;
 use crate::simulation::{
-    simulate_sampled, InputOperator, Metrics, Outcome, Reference, ResetLoop, SampledOptions,
+    simulate_sampled, InputOperator, Metrics, Outcome, Reference, SampledOptions,
 };
-use crate::statespace::StateSpace;
 
 /// Inverse-model feed-forward `u ↦ Ĥ⁻¹(y_off + g_n·(u − u_off))` (Kuhnen 2003): the
 /// commanded V is turned into the desired displacement `g_n·u` and the PI inverse gives
@@ -267,40 +266,6 @@ impl InputOperator for HystereticActuator {
     }
 }
 
-/// The paper's CgLp loop (docs/method.md §7): `Config::p621()`, KP from [`crate::design::design`],
-/// controller `FORE → lead → C_PI → C_N`, plant `Pe·Pm` at κ = 1.
-pub fn p621_cglp_loop() -> Result<ResetLoop> {
-    let problem = crate::config::Config::p621().problem(Path::new("."))?;
-    let report = crate::design::design(&problem, &indicatif::ProgressBar::hidden())?;
-    let Some(crate::config::CglpRequest::Fixed { cglp, .. }) = &problem.cglp else {
-        return Err(Error::Design(
-            "the built-in p621 config has no fixed CgLp".into(),
-        ));
-    };
-    let kp = report
-        .cglp
-        .ok_or_else(|| Error::Design("the p621 design gave no CgLp".into()))?
-        .sweep
-        .kp;
-    let controller = cglp.chain()?.then(&problem.linear);
-    ResetLoop::from_chains(kp, &controller, &problem.plant)
-}
-
-/// [`p621_cglp_loop`] split for [`HystereticActuator::with_electrical`]: the loop with the
-/// mechanics `Pm` alone as plant, and the amplifier `Pe`.
-pub fn p621_cglp_loop_split() -> Result<(ResetLoop, StateSpace)> {
-    let full = p621_cglp_loop()?;
-    let problem = crate::config::Config::p621().problem(Path::new("."))?;
-    let [pe, pm] = problem.plant.blocks.as_slice() else {
-        return Err(Error::Model {
-            block: "plant".into(),
-            reason: "the p621 plant is expected to be two blocks, Pe and Pm".into(),
-        });
-    };
-    let mechanics = ResetLoop::new(full.pre, full.reset, full.post, pm.realize()?)?;
-    Ok((mechanics, pe.realize()?))
-}
-
 /// Options of [`travel_range_steps`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct TravelRangeOptions {
@@ -344,7 +309,7 @@ pub struct TravelRangeStep {
 
 /// Step responses of `lp` with the hysteretic `stage` (V → µm) at the plant input, for
 /// each travel in `travels_v` (V, > 0), without and — if `compensator_model` is given —
-/// with its PI inverse in front. With `electrical` (e.g. from [`p621_cglp_loop_split`]),
+/// with its PI inverse in front. With `electrical` (e.g. from [`crate::app::hysteresis_steps::cglp_loop_split`]),
 /// `lp`'s plant is the mechanics and `electrical` the amplifier in front of the hysteresis
 /// ([`HystereticActuator::with_electrical`]); without, the operator acts before `lp`'s
 /// whole plant. The reference of each step is the position the travel reaches from rest

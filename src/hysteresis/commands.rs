@@ -11,7 +11,6 @@
 //! `parameters` is exactly [`PiParameters`](super::prandtl_ishlinskii::PiParameters) or
 //! [`BoucWenParameters`](super::bouc_wen::BoucWenParameters), validated on load.
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -24,6 +23,7 @@ use super::loops::{load_loops, MeasuredLoop};
 use super::prandtl_ishlinskii::PiModel;
 use super::Hysteresis;
 use crate::error::{invalid, Error, Result};
+use crate::output::write_atomic;
 
 /// Which model family to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -116,42 +116,6 @@ pub fn fit_model_with(
             (FittedModel::BoucWen(m), r)
         }
     })
-}
-
-/// Writes `text` to `path` atomically: a temporary file in the same directory, flushed and
-/// synced, then renamed over `path`. On any failure the temporary file is removed and an
-/// existing `path` is left untouched.
-pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let io = |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let name = path.file_name().ok_or_else(|| {
-        invalid(
-            "out_model",
-            format!("`{}` is not a file path", path.display()),
-        )
-    })?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
-    }
-    Ok(())
 }
 
 /// `hysteresis fit`: fits `model` to the loops in `loops_csv` (format:

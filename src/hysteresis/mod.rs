@@ -32,8 +32,8 @@ pub mod prandtl_ishlinskii;
 pub mod uncertainty;
 
 pub use actuator::{
-    p621_cglp_loop, p621_cglp_loop_split, pi_with_kappa_max, travel_range_steps,
-    HystereticActuator, InverseCompensator, TravelRangeOptions, TravelRangeStep,
+    pi_with_kappa_max, travel_range_steps, HystereticActuator, InverseCompensator,
+    TravelRangeOptions, TravelRangeStep,
 };
 pub use bouc_wen::BoucWenModel;
 pub use commands::{

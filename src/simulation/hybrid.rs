@@ -369,7 +369,7 @@ pub fn simulate_exact(
     let mut r = RowDVector::zeros(nn);
     r.columns_mut(n, nz).copy_from(&g.c);
 
-    let scale = crate::statespace::balance(&a);
+    let scale = crate::lti::statespace::balance(&a);
     for i in 0..nn {
         for j in 0..nn {
             a[(i, j)] *= scale[j] / scale[i];
@@ -506,7 +506,7 @@ mod tests {
     fn balancing_is_an_exact_similarity() {
         // Reference: trace and determinant are similarity invariants; powers of two are exact.
         let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -2e10, -3e7, -4e3]);
-        let d = crate::statespace::balance(&a);
+        let d = crate::lti::statespace::balance(&a);
         let mut b = a.clone();
         for i in 0..3 {
             for j in 0..3 {

@@ -33,7 +33,7 @@
 use nalgebra::{DMatrix, DVector, RowDVector};
 
 use crate::error::{invalid, positive, Error, Result};
-use crate::statespace::StateSpace;
+use crate::lti::statespace::StateSpace;
 
 use super::reference::Reference;
 use super::{matvec, sgn, Outcome, ResetLoop, Trajectory};

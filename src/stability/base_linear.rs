@@ -11,8 +11,8 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 
 use crate::error::{invalid, Error, Result};
+use crate::lti::statespace::StateSpace;
 use crate::reset::ResetElement;
-use crate::statespace::StateSpace;
 
 /// Homogeneous closed loop `ẋ = A x + B r`, `y = C x + D r`, together with the input of
 /// the reset element `v = C_v x + D_v r`. State order (as built by

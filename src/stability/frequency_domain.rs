@@ -48,7 +48,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::error::{invalid, Error, Result};
-use crate::margins::hz;
+use crate::lti::frequency::hz;
 use crate::reset::ResetElement;
 
 /// Result of [`theta_n`]. Angles in degrees, frequencies in Hz.
@@ -204,10 +204,10 @@ pub fn theta_n(reset: &ResetElement, omega: &[f64], g_loop: &[Complex64]) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lti::statespace::StateSpace;
     use crate::stability::h_beta::{h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions};
     use crate::stability::testutil::{clegg, fore, tf};
     use crate::stability::{hurwitz_report, reset_form};
-    use crate::statespace::StateSpace;
 
     fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         (0..n)

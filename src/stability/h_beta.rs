@@ -62,8 +62,8 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 
 use crate::error::{invalid, positive, Error, Result};
+use crate::lti::statespace::StateSpace;
 use crate::reset::ResetElement;
-use crate::statespace::StateSpace;
 
 use super::base_linear::{hurwitz_report, reset_form, ResetForm};
 
@@ -317,7 +317,7 @@ pub fn reset_form_lmi(form: &ResetForm, opts: &HBetaOptions) -> Result<HBetaRepo
     // Scaled, balanced coordinates (exact: powers of two).
     let a1 = &form.a / omega_scale;
     let d = if opts.balance {
-        crate::statespace::balance(&a1)
+        crate::lti::statespace::balance(&a1)
     } else {
         DVector::from_element(n, 1.0)
     };

@@ -33,8 +33,8 @@ pub use summary::{stability_summary, KappaStability, PoleAt, StabilitySummary};
 #[cfg(test)]
 pub(crate) mod testutil {
     //! Small realisation helpers for the tests of this module only.
+    use crate::lti::statespace::StateSpace;
     use crate::reset::ResetElement;
-    use crate::statespace::StateSpace;
     use nalgebra::{DMatrix, DVector, RowDVector};
     use num_complex::Complex64;
 

@@ -25,11 +25,11 @@ use std::f64::consts::PI;
 use num_complex::Complex64;
 use serde::Serialize;
 
-use crate::block::Chain;
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::pseudo_sensitivity::{closed_loop, ClosedLoopPoint, HarmonicSettings};
 use crate::error::Result;
-use crate::hosidf::Workspace;
-use crate::margins::{hz, FrequencyGrid};
-use crate::pseudo_sensitivity::{closed_loop, ClosedLoopPoint, HarmonicSettings};
+use crate::lti::frequency::{hz, FrequencyGrid};
+use crate::reset::hosidf::Workspace;
 
 /// Metrics at one frequency.
 #[derive(Debug, Clone, PartialEq, Serialize)]

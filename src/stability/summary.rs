@@ -3,7 +3,7 @@
 //!
 //! Per κ of the given grid:
 //! * base-linear stability: closed-loop poles of the realised loop
-//!   ([`crate::simulation::ResetLoop::from_chains`] with [`ResetLoop::with_plant_gain`]);
+//!   ([`crate::closed_loop::reset_loop::ResetLoop::from_chains`] with [`ResetLoop::with_plant_gain`]);
 //!   for a plant that cannot be realised (measured FRF) the Nyquist test of
 //!   [`super::nyquist_stable`] on `KP·κ·C_bl(jω)·P(jω)` over the frequency grid, assuming
 //!   an open-loop stable plant and counting the loop's integrators from the low-frequency
@@ -20,12 +20,12 @@
 use num_complex::Complex64;
 use serde::Serialize;
 
-use crate::block::Chain;
-use crate::config::Problem;
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::margins::SampledResponse;
+use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
+use crate::closed_loop::reset_loop::ResetLoop;
 use crate::error::{invalid, positive, Result};
-use crate::margins::{hz, FrequencyGrid, SampledResponse};
-use crate::pseudo_sensitivity::HarmonicSettings;
-use crate::simulation::ResetLoop;
+use crate::lti::frequency::{hz, FrequencyGrid};
 
 use super::base_linear::hurwitz_report;
 use super::frequency_domain::theta_n;
@@ -96,13 +96,13 @@ fn integrators_from_slope(omega: &[f64], l: &[Complex64]) -> usize {
     (-s).round().max(0.0) as usize
 }
 
-/// Stability summary of `controller` with gain `kp` on `problem.plant` over `kappas`
+/// Stability summary of `controller` with gain `kp` on `plant` (at κ = 1) over `kappas`
 /// (module doc). `f_grid` is used for the Nyquist and θ_N tests and for `σ₂`; it must lie
 /// inside the frequency range of measured data. Errors: empty or non-positive κ grid,
 /// invalid chains (more than one reset element), frequency responses that cannot be
 /// evaluated on the grid.
 pub fn stability_summary(
-    problem: &Problem,
+    plant: &Chain,
     controller: &Chain,
     kp: f64,
     kappas: &[f64],
@@ -116,7 +116,6 @@ pub fn stability_summary(
         positive(&format!("kappas[{i}]"), k)?;
     }
     let w = &f_grid.omega;
-    let plant = &problem.plant;
     let loop_chain = controller.then(plant);
     loop_chain.check_range(w[0], w[w.len() - 1])?;
     let split = controller.split_at_reset()?;

@@ -3,19 +3,20 @@
 //! docs/method.md §6 (tests/reference/README.md); for the
 //! tuner, a brute-force search over a fine grid of the same feasible set.
 
-use indicatif::ProgressBar;
 use num_complex::Complex64;
-use resetshape::cglp::Cglp;
-use resetshape::config::{CglpRequest, Config, P621_TUNED_TOML};
-use resetshape::design::design;
-use resetshape::hosidf::Workspace;
-use resetshape::margins::{rad_s, SampledResponse};
-use resetshape::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use resetshape::robust_design::{proposition1, sweep_kappa, Analysis, Requirements};
-use resetshape::tuning::{tune, Method, Objective, TuningSettings};
+use resetshape::app::config::{CglpRequest, Config, P621_TUNED_TOML};
+use resetshape::app::design::design;
+use resetshape::closed_loop::margins::SampledResponse;
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use resetshape::design::cglp::Cglp;
+use resetshape::design::proposition1::{proposition1, sweep_kappa, Analysis, Requirements};
+use resetshape::design::tuning::{tune, Method, Objective, TuningSettings};
+use resetshape::lti::frequency::rad_s;
+use resetshape::progress::NoProgress;
+use resetshape::reset::hosidf::Workspace;
 use std::path::Path;
 
-fn p621() -> resetshape::config::Problem {
+fn p621() -> resetshape::app::config::Problem {
     Config::p621().problem(Path::new(".")).unwrap()
 }
 
@@ -32,7 +33,11 @@ fn papers_cglp_with_papers_gain_reproduces_table2() {
     let s = sweep_kappa(&chain, &resp, 0.1645, &p.requirements, &p.analysis).unwrap();
     // docs/method.md §6: 269.2 / 441.7 Hz, PM 69.3° / 60.0° (paper: 269 / 441, 69 / 60).
     // Tolerances: half a unit of the last printed digit (0.05 Hz / 0.05°).
-    assert!((s.fc_hz.nominal - 269.2).abs() < 0.05, "{}", s.fc_hz.nominal);
+    assert!(
+        (s.fc_hz.nominal - 269.2).abs() < 0.05,
+        "{}",
+        s.fc_hz.nominal
+    );
     assert!((s.fc_hz.worst - 441.7).abs() < 0.05, "{}", s.fc_hz.worst);
     assert!(
         (s.pm_deg.nominal - 69.3).abs() < 0.05,
@@ -45,7 +50,7 @@ fn papers_cglp_with_papers_gain_reproduces_table2() {
 #[test]
 fn proposition1_on_the_sidf_loop_gives_the_papers_gain() {
     // Paper Table 2: 𝒦P* = 0.1645 (printed to 4 digits).
-    let r = design(&p621(), &ProgressBar::hidden()).unwrap();
+    let r = design(&p621(), &NoProgress).unwrap();
     let c = r.cglp.unwrap();
     assert!((c.sweep.kp - 0.1645).abs() < 2e-4, "{}", c.sweep.kp);
     assert!(c.sweep.robust);
@@ -62,7 +67,7 @@ fn proposition1_on_the_sidf_loop_gives_the_papers_gain() {
 fn exact_tuning_beats_the_papers_optimum() {
     let cfg = Config::from_toml(P621_TUNED_TOML, "p621-tuned").unwrap();
     let p = cfg.problem(Path::new(".")).unwrap();
-    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let r = design(&p, &NoProgress).unwrap();
     let c = r.cglp.unwrap();
     // Acceptance: 𝒻c(1) ≥ 280 Hz (paper 269 Hz; docs/method.md §6: ≈ 285 Hz is feasible).
     assert!(c.sweep.fc_hz.nominal >= 280.0, "{}", c.sweep.fc_hz.nominal);
@@ -122,7 +127,7 @@ fn tuner_is_not_beaten_by_brute_force_on_another_stage() {
         &p.analysis,
         &settings,
         (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst),
-        &ProgressBar::hidden(),
+        &NoProgress,
     )
     .unwrap();
     let best = t.sweep.fc_hz.nominal;
@@ -203,7 +208,7 @@ fn nonlinearity_limit_is_respected_and_costs_bandwidth() {
         .unwrap()
         .problem(Path::new("."))
         .unwrap();
-    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let r = design(&p, &NoProgress).unwrap();
     let c = r.cglp.unwrap();
     assert!(c.sweep.robust);
     // Independent check with the FORE closed forms of eq. 16–17 (not the general HOSIDF):
@@ -215,10 +220,10 @@ fn nonlinearity_limit_is_respected_and_costs_bandwidth() {
     for i in 0..400 {
         let f = 1.0 * c.sweep.fc_hz.worst.powf(i as f64 / 399.0);
         let w = rad_s(f);
-        let r1 = resetshape::hosidf::fore_sidf_closed_form(w, wr, g)
+        let r1 = resetshape::reset::hosidf::fore_sidf_closed_form(w, wr, g)
             * lead.response(w)
             * rest.response(w);
-        let r3 = resetshape::hosidf::fore_hosidf_closed_form(w, wr, g, 3)
+        let r3 = resetshape::reset::hosidf::fore_hosidf_closed_form(w, wr, g, 3)
             * lead.response(3.0 * w)
             * rest.response(3.0 * w);
         worst = worst.max(20.0 * (r3.norm() / r1.norm()).log10());
@@ -232,6 +237,7 @@ fn nonlinearity_limit_is_respected_and_costs_bandwidth() {
     assert!(c.sweep.fc_hz.nominal < 280.0);
     assert!(c
         .active_constraints
+        .as_ref()
         .unwrap()
         .iter()
         .any(|a| a.starts_with("h3/h1")));
@@ -242,9 +248,9 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
     // The 1.18 dB gap between |𝒮∞| and |𝒮1| at κ̄ near 194 Hz (previous test) is not an
     // artefact of the pseudo-sensitivity: the exact hybrid simulation's steady-state peak
     // error agrees with |𝒮∞|·A within 3 % and exceeds |𝒮1|·A by more than 0.8 dB.
-    use resetshape::config::{ReferenceSpec, SimulationSpec};
+    use resetshape::app::config::{ReferenceSpec, SimulationSpec};
     let p = p621();
-    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let r = design(&p, &NoProgress).unwrap();
     let spec = SimulationSpec {
         duration_s: 0.06,
         kappas: Some(vec![p.requirements.kappa_max]),
@@ -254,7 +260,7 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
         }]),
         ..SimulationSpec::default()
     };
-    let cmp = resetshape::time_response::compare(&p, &r, &spec).unwrap();
+    let cmp = resetshape::app::time_response::compare(&p, &r, &spec).unwrap();
     let c = cmp.cases.iter().find(|c| c.controller == "cglp").unwrap();
     let d = c.df_check.unwrap();
     let chain = r.cglp.as_ref().unwrap().chain(&p.linear_shape()).unwrap();
@@ -309,7 +315,7 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     // Tolerance 1e-10 relative: both sides are closed forms evaluated in double precision
     // (rounding ~1e-15); resetting at kπ + φ instead of kπ − φ would change 𝓛1 by
     // 0.45 % / 12 % / 43 % at 50 / 300 / 900 Hz.
-    let text = resetshape::config::P621_TOML.replacen(
+    let text = resetshape::app::config::P621_TOML.replacen(
         "gamma = 0.3",
         "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
         1,
@@ -329,7 +335,7 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     let alpha = (1.0 + theta_inf * theta_inf).sqrt();
     // The derivation reduces to eq. (16) without a trigger filter.
     let w150 = rad_s(150.0);
-    let eq16 = resetshape::hosidf::fore_sidf_closed_form(w150, wr, 0.3);
+    let eq16 = resetshape::reset::hosidf::fore_sidf_closed_form(w150, wr, 0.3);
     assert!((fore_sidf_with_trigger_phase(w150, wr, 0.3, 0.0) - eq16).norm() < 1e-14);
     for f in [50.0, 300.0, 900.0] {
         let w = rad_s(f);
@@ -340,7 +346,7 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
             * fore_sidf_with_trigger_phase(w, wr, 0.3, phi)
             * lead
             * p.linear_shape().response(w);
-        let pt = resetshape::pseudo_sensitivity::closed_loop_shaped(
+        let pt = resetshape::closed_loop::pseudo_sensitivity::closed_loop_shaped(
             &chain,
             0.2,
             w,
@@ -357,15 +363,12 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
         let l = chain.response(w) * 0.2;
         assert!((l - expect).norm() < 1e-10 * expect.norm(), "{f} Hz: {l}");
     }
-    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let r = design(&p, &NoProgress).unwrap();
     let c = r.cglp.unwrap();
-    let plain = design(&p621(), &ProgressBar::hidden())
-        .unwrap()
-        .cglp
-        .unwrap();
+    let plain = design(&p621(), &NoProgress).unwrap().cglp.unwrap();
     assert!((c.sweep.kp / plain.sweep.kp - 1.0).abs() > 0.05);
     assert!(c.sweep.robust);
-    let s = c.sweep.stability.unwrap();
+    let s = c.stability.unwrap();
     assert!(s.base_linear_stable);
     assert!(s.h_beta_feasible.is_none() && s.theta_n_certified.is_none());
 }

@@ -14,7 +14,7 @@ fn resetshape(args: &[&str], dir: &Path) -> Output {
 }
 
 fn p621_with(edit: impl Fn(String) -> String) -> String {
-    edit(resetshape::config::P621_TOML.to_string())
+    edit(resetshape::app::config::P621_TOML.to_string())
 }
 
 /// Runs `design` on `toml`; asserts failure, no panic, and that stderr names `needle`.
@@ -234,7 +234,7 @@ fn hosidf_json_has_the_documented_grid_and_harmonics() {
         [1, 3, 5]
     );
     // Independent reference: eq. (16) closed form of the FORE SIDF at 100 Hz.
-    let r1 = resetshape::hosidf::fore_sidf_closed_form(
+    let r1 = resetshape::reset::hosidf::fore_sidf_closed_form(
         2.0 * std::f64::consts::PI * 100.0,
         2.0 * std::f64::consts::PI * 324.0,
         0.3,
@@ -568,11 +568,11 @@ fn hysteresis_steps_with_and_without_compensation() {
         resetshape::hysteresis::FittedModel::Pi(m) => m.parameters().clone(),
         other => panic!("fit saved {other:?}"),
     };
-    let kp = resetshape::design::design(
-        &resetshape::config::Config::p621()
+    let kp = resetshape::app::design::design(
+        &resetshape::app::config::Config::p621()
             .problem(Path::new("."))
             .unwrap(),
-        &indicatif::ProgressBar::hidden(),
+        &resetshape::progress::NoProgress,
     )
     .unwrap()
     .cglp

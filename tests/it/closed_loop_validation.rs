@@ -13,16 +13,15 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use resetshape::closed_loop_hosidf::{
+use resetshape::app::config::{CglpRequest, Config};
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, ClosedLoopPoint, HarmonicSettings};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::closed_loop::steady_state::{
     closed_loop_exact, closed_loop_exact_chain, periodic_steady_state,
 };
-use resetshape::config::{CglpRequest, Config};
-use resetshape::hosidf::Workspace;
-use resetshape::pseudo_sensitivity::{closed_loop, ClosedLoopPoint, HarmonicSettings};
-use resetshape::robust_design::proposition1;
-use resetshape::simulation::{
-    simulate_exact, ExactOptions, Reference, ResetLoop, SteadyStateHarmonics,
-};
+use resetshape::design::proposition1::proposition1;
+use resetshape::reset::hosidf::Workspace;
+use resetshape::simulation::{simulate_exact, ExactOptions, Reference, SteadyStateHarmonics};
 
 const FREQS_HZ: [f64; 8] = [10.0, 30.0, 100.0, 200.0, 300.0, 500.0, 700.0, 1000.0];
 /// Settling time before the analysed periods (s) and analysed periods.
@@ -252,7 +251,12 @@ fn cglp_closed_loop_against_simulation() {
 }
 
 /// The paper's loop pieces: (controller chain, plant chain, KP, κ̄).
-fn p621_loop() -> (resetshape::block::Chain, resetshape::block::Chain, f64, f64) {
+fn p621_loop() -> (
+    resetshape::closed_loop::block::Chain,
+    resetshape::closed_loop::block::Chain,
+    f64,
+    f64,
+) {
     let p = Config::p621().problem(Path::new(".")).unwrap();
     let Some(CglpRequest::Fixed { cglp, .. }) = &p.cglp else {
         panic!("p621 has a fixed CgLp")
@@ -272,8 +276,8 @@ fn lure_form_reproduces_the_series_hosidf_closed_loop() {
     // `pseudo_sensitivity::closed_loop` (written from the paper's eq. 17 independently):
     // the two must coincide for the CgLp loop, and for a loop with the lead moved in front
     // of the FORE (reset element not first: exercises the (pre/|pre|)ⁿ⁻¹ factor).
-    use resetshape::block::{Block, Chain};
-    use resetshape::closed_loop_hosidf::{closed_loop_lure, lure_of_chain};
+    use resetshape::closed_loop::block::{Block, Chain};
+    use resetshape::closed_loop::steady_state::{closed_loop_lure, lure_of_chain};
     let p = Config::p621().problem(Path::new(".")).unwrap();
     let Some(CglpRequest::Fixed { cglp, .. }) = &p.cglp else {
         panic!()

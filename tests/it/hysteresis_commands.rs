@@ -5,16 +5,32 @@
 
 use std::path::{Path, PathBuf};
 
+use resetshape::app::config::Config;
+use resetshape::app::design::design;
+use resetshape::app::hysteresis_steps::{cglp_loop, cglp_loop_split};
+use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::hysteresis::equivalent_gain::first_harmonic;
 use resetshape::hysteresis::uncertainty::loading_curve;
 use resetshape::hysteresis::{
     equivalent_gain, fit_command, fit_command_with, fit_pi, gain_command, kappa_from_hysteresis,
-    load_loops, p621_cglp_loop, p621_cglp_loop_split, pi_with_kappa_max, travel_range_steps,
-    BoucWenModel, Compensation, FitSettings, FittedModel, Hysteresis, InverseCompensator,
-    ModelKind, PiFitOptions, PiModel, TravelRangeOptions,
+    load_loops, pi_with_kappa_max, travel_range_steps, BoucWenModel, Compensation, FitSettings,
+    FittedModel, Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel,
+    TravelRangeOptions,
 };
+use resetshape::lti::statespace::StateSpace;
+use resetshape::progress::NoProgress;
 use resetshape::simulation::{simulate_sampled, Metrics, Reference};
 use resetshape::Error;
+
+/// The paper's CgLp loop as designed from the built-in P-621 configuration: whole, and
+/// split into the mechanics loop and the amplifier `Pe` in front of the hysteresis.
+fn p621_cglp_loops() -> (ResetLoop, ResetLoop, StateSpace) {
+    let problem = Config::p621().problem(Path::new(".")).unwrap();
+    let report = design(&problem, &NoProgress).unwrap();
+    let lp = cglp_loop(&problem, &report).unwrap();
+    let (mech, pe) = cglp_loop_split(&problem, &report).unwrap();
+    (lp, mech, pe.expect("the piezo plant has the amplifier Pe"))
+}
 
 /// Noise standard deviation of the synthetic loops (µm), data/README.md.
 const NOISE_UM: f64 = 0.05;
@@ -417,8 +433,7 @@ fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
     // ≤ 13.5 % as in tests/simulation.rs) and the same loop with a fixed linear plant at
     // κ = 1 (docs/method.md §7: 10.2 %, rise 0.62 ms), which an exactly compensated stage must
     // reproduce: asserted within 1 point and 0.05 ms for the fine compensator.
-    let lp = p621_cglp_loop().unwrap();
-    let (mech, pe) = p621_cglp_loop_split().unwrap();
+    let (lp, mech, pe) = p621_cglp_loops();
     let opts = TravelRangeOptions::default();
     let linear = |kappa: f64| {
         let r = Reference::Step { amplitude: 1.0 };
@@ -568,8 +583,7 @@ fn split_operator_with_a_linear_stage_reproduces_the_linear_loop() {
     // within 1 µs, and the reference P(0)·1 V = Ke·Km = 4.986 µm.
     use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
     use resetshape::hysteresis::SignalUnit;
-    let lp = p621_cglp_loop().unwrap();
-    let (mech, pe) = p621_cglp_loop_split().unwrap();
+    let (lp, mech, pe) = p621_cglp_loops();
     let linear_stage = PiModel::new(PiParameters {
         thresholds: vec![1.0],
         weights: vec![0.0],

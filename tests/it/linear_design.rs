@@ -4,12 +4,12 @@
 //! (tests/reference/README.md); a second quadrature for f̄c.
 
 use num_complex::Complex64;
-use resetshape::config::{BlockSpec, Config, FrfSpec, TfSpec};
-use resetshape::robust_design::proposition1;
+use resetshape::app::config::{BlockSpec, Config, FrfSpec, TfSpec};
+use resetshape::design::proposition1::proposition1;
 use std::io::Write;
 use std::path::Path;
 
-fn p621() -> resetshape::config::Problem {
+fn p621() -> resetshape::app::config::Problem {
     Config::p621().problem(Path::new(".")).unwrap()
 }
 
@@ -49,7 +49,7 @@ fn table2_linear_part_is_reproduced() {
 }
 
 /// fc(κ) by plain bisection on |KP κ L̂(jω)| = 1 (no grid), for a second quadrature.
-fn fc_by_bisection(p: &resetshape::config::Problem, kp: f64, kappa: f64) -> f64 {
+fn fc_by_bisection(p: &resetshape::app::config::Problem, kp: f64, kappa: f64) -> f64 {
     let shape = p.linear_shape();
     let g = |w: f64| (kp * kappa * shape.response(w).norm()).ln();
     let (mut lo, mut hi) = (
@@ -101,8 +101,8 @@ fn tf_and_frf_plants_give_the_same_design() {
     let shape = base.plant.clone();
     let (pe, pm) = match (&shape.blocks[0], &shape.blocks[1]) {
         (
-            resetshape::block::Block::Rational { tf: a, .. },
-            resetshape::block::Block::Rational { tf: b, .. },
+            resetshape::closed_loop::block::Block::Rational { tf: a, .. },
+            resetshape::closed_loop::block::Block::Rational { tf: b, .. },
         ) => (a.clone(), b.clone()),
         _ => unreachable!(),
     };

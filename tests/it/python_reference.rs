@@ -3,9 +3,10 @@
 
 use crate::common;
 
-use resetshape::block::{Block, Chain};
-use resetshape::margins::{FrequencyGrid, SampledResponse};
-use resetshape::transfer_function::TransferFunction;
+use resetshape::closed_loop::block::{Block, Chain};
+use resetshape::closed_loop::margins::SampledResponse;
+use resetshape::lti::frequency::FrequencyGrid;
+use resetshape::lti::transfer_function::TransferFunction;
 use serde_json::json;
 
 #[test]

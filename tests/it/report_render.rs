@@ -6,11 +6,13 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use resetshape::config::Config;
-use resetshape::margins::FrequencyGrid;
-use resetshape::report::figures::bode_open_loop_figure;
-use resetshape::report::{write_report, Figure, Panel, Quantity, Report, Section, Series, Table};
-use resetshape::robust_design::proposition1;
+use resetshape::app::config::Config;
+use resetshape::app::report::figures::bode_open_loop_figure;
+use resetshape::app::report::{
+    write_report, Figure, Panel, Quantity, Report, Section, Series, Table,
+};
+use resetshape::design::proposition1::proposition1;
+use resetshape::lti::frequency::FrequencyGrid;
 
 fn p621_bode() -> Figure {
     let problem = Config::p621().problem(Path::new(".")).unwrap();

@@ -13,19 +13,20 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use resetshape::block::Chain;
-use resetshape::closed_loop_hosidf::{closed_loop_exact, periodic_steady_state};
-use resetshape::config::{CglpRequest, Config};
-use resetshape::pseudo_sensitivity::{closed_loop_shaped, HarmonicSettings};
+use resetshape::app::config::{CglpRequest, Config};
+use resetshape::closed_loop::block::Chain;
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop_shaped, HarmonicSettings};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::closed_loop::steady_state::{closed_loop_exact, periodic_steady_state};
+use resetshape::design::proposition1::proposition1;
+use resetshape::lti::statespace::StateSpace;
+use resetshape::lti::transfer_function::TransferFunction;
+use resetshape::reset::shaped::hosidf_with_trigger;
 use resetshape::reset::ResetElement;
-use resetshape::robust_design::proposition1;
-use resetshape::shaped_reset::hosidf_with_trigger;
 use resetshape::simulation::{
-    harmonics, simulate_exact, simulate_sampled, ExactOptions, Reference, ResetLoop,
-    SampledOptions, SteadyStateHarmonics,
+    harmonics, simulate_exact, simulate_sampled, ExactOptions, Reference, SampledOptions,
+    SteadyStateHarmonics,
 };
-use resetshape::statespace::StateSpace;
-use resetshape::transfer_function::TransferFunction;
 
 /// The paper's loop pieces: (controller chain, plant chain, KP).
 fn p621_loop() -> (Chain, Chain, f64) {
@@ -280,7 +281,7 @@ fn sampled_simulator_triggers_on_the_filtered_signal() {
 #[test]
 fn config_shaping_filter_is_validated_and_built() {
     // Reference: C_s(jω) = (jω/ωz + 1)/(jω/ωp + 1) evaluated by hand; error fields named.
-    use resetshape::config::CglpSpec;
+    use resetshape::app::config::CglpSpec;
     let field = |e: resetshape::Error| match e {
         resetshape::Error::InvalidParameter { field, .. } => field,
         other => panic!("unexpected {other:?}"),

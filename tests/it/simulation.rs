@@ -9,12 +9,13 @@ use crate::common;
 use std::f64::consts::PI;
 
 use nalgebra::{DMatrix, DVector, RowDVector};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::lti::statespace::StateSpace;
 use resetshape::reset::ResetElement;
 use resetshape::simulation::{
     grid, simulate_exact, simulate_sampled, sweep, Discretisation, ExactOptions, Method, Metrics,
-    Outcome, Reference, ResetLoop, SampledOptions, SineComponent, Trajectory,
+    Outcome, Reference, SampledOptions, SineComponent, Trajectory,
 };
-use resetshape::statespace::StateSpace;
 
 // ---- the paper's blocks (docs/method.md §1, §3, §6) ---------------------------------------------
 
@@ -39,7 +40,7 @@ fn w(f_hz: f64) -> f64 {
 
 /// The library's own realisation of `num(s)/den(s)` (highest power first).
 fn tf(num: &[f64], den: &[f64]) -> StateSpace {
-    resetshape::transfer_function::TransferFunction::new("tf", num, den)
+    resetshape::lti::transfer_function::TransferFunction::new("tf", num, den)
         .unwrap()
         .realize()
 }

@@ -7,14 +7,15 @@ use std::path::Path;
 use std::time::Instant;
 
 use num_complex::Complex64;
-use resetshape::block::{Block, Chain};
-use resetshape::config::{CglpRequest, Config, Problem};
-use resetshape::frf::Frf;
-use resetshape::margins::FrequencyGrid;
-use resetshape::pseudo_sensitivity::HarmonicSettings;
+use resetshape::app::config::{CglpRequest, Config, Problem};
+use resetshape::closed_loop::block::{Block, Chain};
+use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::lti::frequency::FrequencyGrid;
+use resetshape::lti::frf::Frf;
 use resetshape::simulation::{
-    harmonics, simulate_exact, simulate_sampled, ExactOptions, Outcome, Reference, ResetLoop,
-    SampledOptions, SteadyStateHarmonics,
+    harmonics, simulate_exact, simulate_sampled, ExactOptions, Outcome, Reference, SampledOptions,
+    SteadyStateHarmonics,
 };
 use resetshape::stability::{nonlinearity, stability_summary};
 
@@ -87,7 +88,7 @@ fn paper_cglp_all_verdicts_over_kappa() {
     let c = cglp_controller(&p);
     let ks = kappas(21);
     let t = Instant::now();
-    let s = stability_summary(&p, &c, KP_CGLP, &ks, &grid()).unwrap();
+    let s = stability_summary(&p.plant, &c, KP_CGLP, &ks, &grid()).unwrap();
     let dt = t.elapsed().as_secs_f64();
     println!("summary over 21 κ, 2000 frequencies: {dt:.3} s");
     println!(
@@ -156,7 +157,7 @@ struct ClosedFormNonlinearity {
 }
 
 fn closed_form_nonlinearity(kp: f64) -> ClosedFormNonlinearity {
-    use resetshape::hosidf::{fore_hosidf_closed_form, fore_sidf_closed_form};
+    use resetshape::reset::hosidf::{fore_hosidf_closed_form, fore_sidf_closed_form};
     use std::f64::consts::{PI, TAU};
     let (wr, wf, gamma) = (TAU * 324.0, TAU * 4206.0, 0.3);
     let theta_inf = 4.0 * (1.0 - gamma) / (PI * (1.0 + gamma));
@@ -236,7 +237,7 @@ fn linear_controller_has_no_reset_verdicts() {
     // Reference: docs/method.md §3 robust linear design (PM 70°/60°) ⇒ stable; no reset element ⇒
     // H_β, θ_N, σ₂ do not apply.
     let p = p621();
-    let s = stability_summary(&p, &p.linear, KP_LINEAR, &kappas(11), &grid()).unwrap();
+    let s = stability_summary(&p.plant, &p.linear, KP_LINEAR, &kappas(11), &grid()).unwrap();
     assert!(s.base_linear_stable);
     assert_eq!(s.h_beta_feasible, None);
     assert_eq!(s.theta_n_certified, None);
@@ -257,8 +258,8 @@ fn frf_only_plant_gets_frequency_domain_verdicts() {
         "an FRF has no state-space model"
     );
     let ks = kappas(9);
-    let model = stability_summary(&p, &c, KP_CGLP, &ks, &grid()).unwrap();
-    let frf = stability_summary(&q, &c, KP_CGLP, &ks, &grid()).unwrap();
+    let model = stability_summary(&p.plant, &c, KP_CGLP, &ks, &grid()).unwrap();
+    let frf = stability_summary(&q.plant, &c, KP_CGLP, &ks, &grid()).unwrap();
     assert_eq!(frf.h_beta_feasible, None);
     assert!(frf.worst_pole.is_none());
     assert_eq!(frf.theta_n_certified, model.theta_n_certified);
@@ -271,8 +272,8 @@ fn frf_only_plant_gets_frequency_domain_verdicts() {
     }
     assert!((frf.sigma2_max_pct.unwrap() - model.sigma2_max_pct.unwrap()).abs() < 0.05);
     // A destabilised gain (×10): Nyquist on the FRF must agree with the model's poles.
-    let bad_m = stability_summary(&p, &c, 10.0 * KP_CGLP, &[1.0], &grid()).unwrap();
-    let bad_f = stability_summary(&q, &c, 10.0 * KP_CGLP, &[1.0], &grid()).unwrap();
+    let bad_m = stability_summary(&p.plant, &c, 10.0 * KP_CGLP, &[1.0], &grid()).unwrap();
+    let bad_f = stability_summary(&q.plant, &c, 10.0 * KP_CGLP, &[1.0], &grid()).unwrap();
     assert!(!bad_m.base_linear_stable, "×10 gain should destabilise");
     assert_eq!(bad_f.base_linear_stable, bad_m.base_linear_stable);
     assert_eq!(bad_f.theta_n_certified, Some(false));
@@ -294,7 +295,7 @@ fn certified_design_stays_bounded_with_random_steps() {
     // to 0.04 on a 2 µm step against max|y| ≈ 1.2: 3.5 %.
     let p = p621();
     let c = cglp_controller(&p);
-    let s = stability_summary(&p, &c, KP_CGLP, &[1.0, KAPPA_MAX], &grid()).unwrap();
+    let s = stability_summary(&p.plant, &c, KP_CGLP, &[1.0, KAPPA_MAX], &grid()).unwrap();
     assert_eq!(s.h_beta_feasible, Some(true));
     assert_eq!(s.theta_n_certified, Some(true));
     let mut rng = Lcg(2024);

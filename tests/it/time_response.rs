@@ -3,15 +3,15 @@
 //! docs/method.md §7 — CgLp overshoot 10.2 / 8.7 / 12.6 %, robust linear 11.5 / 9.3 / 12.4 %,
 //! non-robust 10.0 / 11.1 / 18.6 % (provenance: tests/reference/README.md).
 
-use indicatif::ProgressBar;
-use resetshape::config::{Config, SimulationSpec};
-use resetshape::design::design;
-use resetshape::time_response::{compare, Case};
+use resetshape::app::config::{Config, SimulationSpec};
+use resetshape::app::design::design;
+use resetshape::app::time_response::{compare, Case};
+use resetshape::progress::NoProgress;
 use std::path::Path;
 
 fn run(spec: SimulationSpec) -> Vec<Case> {
     let p = Config::p621().problem(Path::new(".")).unwrap();
-    let r = design(&p, &ProgressBar::hidden()).unwrap();
+    let r = design(&p, &NoProgress).unwrap();
     compare(&p, &r, &spec).unwrap().cases
 }
 
@@ -84,7 +84,7 @@ fn shaping_filter_of_the_config_reaches_the_simulation() {
     // `[cglp] shaping_f_*_hz` puts C_s in the reset trigger: the CgLp step changes, the
     // linear loops do not, and the shaped describing function predicts the sine's first
     // harmonic (reference: the event-located simulation) within 1 % at 100 Hz, κ = 1.
-    let text = resetshape::config::P621_TOML.replacen(
+    let text = resetshape::app::config::P621_TOML.replacen(
         "gamma = 0.3",
         "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
         1,
@@ -98,7 +98,7 @@ fn shaping_filter_of_the_config_reaches_the_simulation() {
         kappas: Some(vec![1.0]),
         ..SimulationSpec::default()
     };
-    let r = design(&shaped, &ProgressBar::hidden()).unwrap();
+    let r = design(&shaped, &NoProgress).unwrap();
     let with = compare(&shaped, &r, &spec).unwrap().cases;
     let without = run(spec);
     let os = |cases: &[Case], ctrl: &str| pick(cases, ctrl, 1.0, "step").overshoot_pct.unwrap();

@@ -4,11 +4,11 @@
 
 use std::fmt::Write;
 
-use crate::block::Chain;
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use crate::error::Result;
-use crate::hosidf::Workspace;
-use crate::margins::{hz, FrequencyGrid};
-use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::lti::frequency::{hz, FrequencyGrid};
+use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
 
 /// One loop to tabulate: its name, chain (possibly with a reset element) and gain KP.
@@ -26,7 +26,7 @@ fn db(x: f64) -> f64 {
 pub fn open_loop_csv(loops: &[NamedLoop], kappas: &[f64], grid: &FrequencyGrid) -> Result<String> {
     let mut s = String::from("controller,kappa,f_hz,mag_db,phase_deg\n");
     for l in loops {
-        let resp = crate::margins::SampledResponse::new(&l.chain, grid)?;
+        let resp = crate::closed_loop::margins::SampledResponse::new(&l.chain, grid)?;
         for &k in kappas {
             for i in 0..grid.omega.len() {
                 let m = resp.value[i].norm() * l.kp * k;
@@ -119,7 +119,7 @@ pub fn hosidf_csv(
 }
 
 /// `exact_closed_loop.csv`: the exact periodic steady state of every loop with a reset
-/// element ([`crate::closed_loop_hosidf::closed_loop_exact_chain`]), in parallel:
+/// element ([`crate::closed_loop::steady_state::closed_loop_exact_chain`]), in parallel:
 /// `controller,kappa,f_hz,s1_abs,peak_e_over_a,t1_abs,peak_y_over_a`; empty fields where the
 /// steady state has more than two resets per period (the method refuses those).
 pub fn exact_closed_loop_csv(
@@ -139,7 +139,7 @@ pub fn exact_closed_loop_csv(
                 .omega
                 .par_iter()
                 .map(|&w| {
-                    match crate::closed_loop_hosidf::closed_loop_exact_chain(
+                    match crate::closed_loop::steady_state::closed_loop_exact_chain(
                         &l.chain,
                         l.kp * k,
                         w,

@@ -7,10 +7,10 @@
 use num_complex::Complex64;
 use serde::Serialize;
 
-use crate::block::{Block, Chain};
-use crate::elements;
+use crate::closed_loop::block::{Block, Chain};
 use crate::error::{invalid, positive, Result};
-use crate::hosidf::cglp_alpha;
+use crate::lti::elements;
+use crate::reset::hosidf::cglp_alpha;
 use crate::reset::ResetElement;
 
 /// CgLp parameters. Frequencies in Hz.

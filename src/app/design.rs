@@ -8,17 +8,20 @@
 //!   over `(γ̃, f̃r)`, and at the CgLp's `(γ, fr)`;
 //! - `nonrobust_linear`: the linear loop with `KP` set so that `fc(1)` equals the CgLp's.
 
-use indicatif::ProgressBar;
+use crate::progress::Progress;
 use serde::Serialize;
 
-use crate::block::Chain;
-use crate::cglp::Cglp;
-use crate::complex_order::{theorem1_at, theorem1_best, ComplexOrderBound};
-use crate::config::{CglpRequest, Problem};
+use crate::stability::summary::StabilitySummary;
+
+use crate::app::config::{CglpRequest, Problem};
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::margins::SampledResponse;
+use crate::design::cglp::Cglp;
+use crate::design::proposition1::{proposition1, sweep_kappa, Ends, KappaSweep, RobustDesign};
+use crate::design::theorem1::{theorem1_at, theorem1_best, ComplexOrderBound};
+use crate::design::tuning::{tune, Method, Objective, Tuned, TuningSettings};
 use crate::error::Result;
-use crate::margins::{rad_s, SampledResponse};
-use crate::robust_design::{proposition1, sweep_kappa, Ends, KappaSweep, RobustDesign};
-use crate::tuning::{tune, Method, Objective, Tuned, TuningSettings};
+use crate::lti::frequency::rad_s;
 
 /// A CgLp design and how its gain was chosen.
 #[derive(Debug, Clone, Serialize)]
@@ -60,7 +63,7 @@ pub struct SidfSummary {
 /// Phase lead and gain range of `cglp`'s SIDF on `grid`.
 pub fn sidf_summary(
     cglp: &Cglp,
-    grid: &crate::margins::FrequencyGrid,
+    grid: &crate::lti::frequency::FrequencyGrid,
     fc_hz: Ends,
 ) -> Result<SidfSummary> {
     let chain = cglp.chain()?;
@@ -70,7 +73,7 @@ pub fn sidf_summary(
         let v = chain.response(w);
         let lead = v.arg().to_degrees();
         if lead > best.0 {
-            best = (lead, crate::margins::hz(w));
+            best = (lead, crate::lti::frequency::hz(w));
         }
         if w <= rad_s(cglp.ff_hz) {
             let g = 20.0 * v.norm().log10();
@@ -122,29 +125,66 @@ pub struct ComplexOrderReport {
     pub at_cglp: Option<ComplexOrderBound>,
 }
 
+/// A design with the stability verdicts of its loop. The design methods (Proposition 1,
+/// the CgLp, tuning) know nothing of stability; this job attaches the verdicts beside the
+/// design, and the JSON shows them as one object (`stability` next to the design's fields).
+/// Derefs to the design, so `assessed.sweep` reads the design's sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct Assessed<T> {
+    #[serde(flatten)]
+    pub design: T,
+    /// Stability verdicts over κ ([`crate::stability::summary::stability_summary`]);
+    /// `None` when they could not be computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stability: Option<StabilitySummary>,
+}
+
+impl<T> Assessed<T> {
+    /// `design` without verdicts (yet).
+    pub fn unassessed(design: T) -> Self {
+        Self {
+            design,
+            stability: None,
+        }
+    }
+}
+
+impl<T> std::ops::Deref for Assessed<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.design
+    }
+}
+
+impl<T> std::ops::DerefMut for Assessed<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.design
+    }
+}
+
 /// Everything `resetshape design` reports (serialised as its JSON).
 #[derive(Debug, Clone, Serialize)]
 pub struct DesignReport {
-    pub linear: RobustDesign,
+    pub linear: Assessed<RobustDesign>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub cglp: Option<CglpDesign>,
+    pub cglp: Option<Assessed<CglpDesign>>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub cglp_paper_method: Option<CglpDesign>,
+    pub cglp_paper_method: Option<Assessed<CglpDesign>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub complex_order: Option<ComplexOrderReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub nonrobust_linear: Option<KappaSweep>,
+    pub nonrobust_linear: Option<Assessed<KappaSweep>>,
     /// With a fixed CgLp and a report: the tool's own tuned CgLp for comparison
     /// ([`tuned_for_comparison`]).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub cglp_tuned_for_comparison: Option<CglpDesign>,
+    pub cglp_tuned_for_comparison: Option<Assessed<CglpDesign>>,
     /// How κ̄ was read off hysteresis loops (`[uncertainty] from = "hysteresis"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncertainty_from_hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
 }
 
 /// Runs every design the problem asks for. `progress` shows the tuning (hidden bar: quiet).
-pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport> {
+pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport> {
     let shape = problem.linear_shape();
     let req = &problem.requirements;
     let an = &problem.analysis;
@@ -213,11 +253,11 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
         None => None,
     };
     let mut report = DesignReport {
-        linear,
-        cglp,
-        cglp_paper_method,
+        linear: Assessed::unassessed(linear),
+        cglp: cglp.map(Assessed::unassessed),
+        cglp_paper_method: cglp_paper_method.map(Assessed::unassessed),
         complex_order,
-        nonrobust_linear,
+        nonrobust_linear: nonrobust_linear.map(Assessed::unassessed),
         cglp_tuned_for_comparison: None,
         uncertainty_from_hysteresis: problem.hysteresis.clone(),
     };
@@ -231,8 +271,8 @@ pub fn design(problem: &Problem, progress: &ProgressBar) -> Result<DesignReport>
 pub fn tuned_for_comparison(
     problem: &Problem,
     report: &DesignReport,
-    progress: &ProgressBar,
-) -> Option<CglpDesign> {
+    progress: &dyn Progress,
+) -> Option<Assessed<CglpDesign>> {
     let settings = TuningSettings::new(
         0.3,
         1.0 / 13.0,
@@ -255,8 +295,11 @@ pub fn tuned_for_comparison(
     let mut d = CglpDesign::from_tuned(t);
     d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
     let chain = d.params.chain().ok()?.then(&problem.linear);
-    d.sweep.stability = stability_of(problem, &chain, d.sweep.kp);
-    Some(d)
+    let stability = stability_of(problem, &chain, d.sweep.kp);
+    Some(Assessed {
+        design: d,
+        stability,
+    })
 }
 
 /// Points of the κ grid of the stability verdicts (H_β runs at 3 of them).
@@ -286,7 +329,7 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
         .map(|(chain, kp)| stability_of(problem, chain, *kp))
         .collect::<Vec<_>>()
         .into_iter();
-    report.linear.sweep.stability = verdicts.next().flatten();
+    report.linear.stability = verdicts.next().flatten();
     if let Some(nr) = report.nonrobust_linear.as_mut() {
         nr.stability = verdicts.next().flatten();
     }
@@ -294,7 +337,7 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
         .into_iter()
         .flatten()
     {
-        c.sweep.stability = verdicts.next().flatten();
+        c.stability = verdicts.next().flatten();
     }
     Ok(())
 }
@@ -302,15 +345,11 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
 /// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
 /// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid;
 /// `None` when a test cannot run.
-fn stability_of(
-    problem: &Problem,
-    controller: &Chain,
-    kp: f64,
-) -> Option<crate::stability::summary::StabilitySummary> {
+fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Option<StabilitySummary> {
     let w = &problem.analysis.grid.omega;
-    let grid = crate::margins::FrequencyGrid::log_hz(
-        crate::margins::hz(w[0]),
-        crate::margins::hz(w[w.len() - 1]),
+    let grid = crate::lti::frequency::FrequencyGrid::log_hz(
+        crate::lti::frequency::hz(w[0]),
+        crate::lti::frequency::hz(w[w.len() - 1]),
         800,
     )
     .ok()?;
@@ -319,5 +358,6 @@ fn stability_of(
     let kappas: Vec<f64> = (0..n)
         .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
         .collect();
-    crate::stability::summary::stability_summary(problem, controller, kp, &kappas, &grid).ok()
+    crate::stability::summary::stability_summary(&problem.plant, controller, kp, &kappas, &grid)
+        .ok()
 }

@@ -17,20 +17,21 @@
 //!   at `𝓌c(1)` and `β𝓌c(1)` in the band, `β = fc*(κ̄)/fc*(1)` from the linear design, then
 //!   `𝒦P` by eq. (19) at `𝓌c(κ̄) ≈ β𝓌c(1)`. The κ-grid margins are reported, not imposed.
 
-use indicatif::ProgressBar;
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-use crate::block::Chain;
-use crate::cglp::Cglp;
-use crate::error::{invalid, positive, Error, Result};
-use crate::margins::{hz, rad_s, FrequencyGrid, SampledResponse};
-use crate::pattern_search::compass;
-use crate::robust_design::{
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::margins::SampledResponse;
+use crate::design::cglp::Cglp;
+use crate::design::proposition1::{
     proposition1, proposition1_sampled, sweep_kappa, Analysis, KappaSweep, Requirements,
 };
+use crate::error::{invalid, positive, Error, Result};
+use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
+use crate::numerics::pattern_search::compass;
+use crate::progress::Progress;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -283,7 +284,7 @@ pub fn tune(
     analysis: &Analysis,
     settings: &TuningSettings,
     linear_fc: (f64, f64),
-    progress: &ProgressBar,
+    progress: &dyn Progress,
 ) -> Result<Tuned> {
     let w = &analysis.grid.omega;
     let coarse = Analysis {
@@ -318,13 +319,13 @@ pub fn tune(
             }
         }
     }
-    progress.set_length(candidates.len() as u64 + 600);
-    progress.set_message("grid search");
+    progress.start(candidates.len() as u64 + 600);
+    progress.stage("grid search");
     let mut scored: Vec<([f64; 3], f64)> = candidates
         .par_iter()
         .filter_map(|x| {
             let s = ctx.score(x);
-            progress.inc(1);
+            progress.advance(1);
             s.map(|s| (*x, s))
         })
         .collect();
@@ -355,14 +356,14 @@ pub fn tune(
             break;
         }
     }
-    progress.set_message("local refinement");
+    progress.stage("local refinement");
     let f = |x: &[f64; 3]| ctx.score(x);
     let refined: Vec<(([f64; 3], f64), usize)> = starts
         .par_iter()
         .map(|(x0, f0)| {
             let mut n = 0;
             let r = compass(&f, *x0, *f0, lo, hi, step, 1e-4, &mut n);
-            progress.inc(200.min(n as u64));
+            progress.advance(200.min(n as u64));
             (r, n)
         })
         .collect();
@@ -373,7 +374,7 @@ pub fn tune(
         .max_by(|a, b| a.0 .1.total_cmp(&b.0 .1))
         .expect("at least one start");
     let (cglp, chain) = ctx.chain(&xbest).expect("the optimum is a valid CgLp");
-    progress.set_message("final analysis");
+    progress.stage("final analysis");
     let (sweep, beta) = match settings.method {
         Method::Exact => (proposition1(&chain, req, analysis)?.sweep, None),
         Method::Paper => {
@@ -412,7 +413,7 @@ pub fn tune(
             active.push("h3/h1 <= max_h3_to_h1_db".to_string());
         }
     }
-    progress.finish_and_clear();
+    progress.finish();
     Ok(Tuned {
         cglp,
         sweep,

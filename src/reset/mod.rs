@@ -3,13 +3,16 @@
 //! Between resets the element is the linear system `ẋ = A_R x + B_R e`, `u = C_R x + D_R e`
 //! (its *base linear* system); whenever the input `e` crosses zero the state jumps to
 //! `x⁺ = A_ρ x`. The FORE of the paper's eq. (15)–(16), the Clegg integrator, the GFORE,
-//! the SORE and the PCI are instances. Their describing functions are in [`crate::hosidf`].
+//! the SORE and the PCI are instances. Their describing functions are in [`crate::reset::hosidf`].
+
+pub mod hosidf;
+pub mod shaped;
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 
 use crate::error::{finite, invalid, positive, Error, Result};
-use crate::statespace::StateSpace;
+use crate::lti::statespace::StateSpace;
 
 /// Slack on the bound `|λ(A_ρ)| ≤ 1` so that e.g. a rotation computed in floating point
 /// still counts as non-expanding.

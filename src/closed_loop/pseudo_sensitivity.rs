@@ -21,12 +21,12 @@ use num_complex::Complex64;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-use crate::block::Chain;
+use crate::closed_loop::block::Chain;
 use crate::error::{invalid, Error, Result};
-use crate::hosidf::Workspace;
-use crate::margins::hz;
-use crate::shaped_reset::hosidf_with_trigger;
-use crate::transfer_function::TransferFunction;
+use crate::lti::frequency::hz;
+use crate::lti::transfer_function::TransferFunction;
+use crate::reset::hosidf::Workspace;
+use crate::reset::shaped::hosidf_with_trigger;
 
 /// Harmonics and time resolution of the pseudo-sensitivity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -286,7 +286,7 @@ mod tests {
     }
 
     fn shaped_test_chain() -> Chain {
-        use crate::block::Block;
+        use crate::closed_loop::block::Block;
         use crate::reset::ResetElement;
         let tf = |num: &[f64], den: &[f64]| TransferFunction::new("t", num, den).unwrap();
         Chain::new(vec![
@@ -345,7 +345,7 @@ mod tests {
                 * (1.0 + q)
                 / Complex64::new(wr, omega)
         };
-        let eq16 = crate::hosidf::fore_sidf_closed_form(omega, wr, gamma);
+        let eq16 = crate::reset::hosidf::fore_sidf_closed_form(omega, wr, gamma);
         assert!((h1_closed(0.0) - eq16).norm() < 1e-14 * eq16.norm());
         let s = Complex64::new(0.0, omega);
         let phi = ((s / 300.0 + 1.0) / (s / 3000.0 + 1.0)).arg();

@@ -7,7 +7,7 @@
 use std::f64::consts::PI;
 
 use crate::error::{non_negative, positive, Result};
-use crate::transfer_function::TransferFunction;
+use crate::lti::transfer_function::TransferFunction;
 
 fn rad(f_hz: f64) -> f64 {
     2.0 * PI * f_hz

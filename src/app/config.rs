@@ -7,20 +7,20 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-use crate::block::{Block, Chain};
-use crate::cglp::Cglp;
-use crate::elements;
+use crate::closed_loop::block::{Block, Chain};
+use crate::design::cglp::Cglp;
+use crate::design::proposition1::{self, Analysis, Requirements};
+use crate::design::tuning::{Method, Objective, TuningSettings};
 use crate::error::{finite, invalid, positive, Error, Result};
-use crate::frf::Frf;
-use crate::robust_design::{self, Analysis, Requirements};
-use crate::transfer_function::TransferFunction;
-use crate::tuning::{Method, Objective, TuningSettings};
+use crate::lti::elements;
+use crate::lti::frf::Frf;
+use crate::lti::transfer_function::TransferFunction;
 
 /// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
-pub const P621_TOML: &str = include_str!("../configs/p621.toml");
+pub const P621_TOML: &str = include_str!("../../configs/p621.toml");
 
 /// The same stage with the CgLp tuned instead of fixed (`resetshape example p621-tuned`).
-pub const P621_TUNED_TOML: &str = include_str!("../configs/p621_tuned.toml");
+pub const P621_TUNED_TOML: &str = include_str!("../../configs/p621_tuned.toml");
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -261,7 +261,7 @@ pub struct CglpSpec {
     pub nonlinearity_below_hz: Option<f64>,
     /// Optional shaping filter in the reset-trigger path,
     /// `C_s = (s/ωz + 1)/(s/ωp + 1)` (Hz; both or neither; fixed mode only): the FORE
-    /// resets when `C_s·v` crosses zero (see [`crate::shaped_reset`]).
+    /// resets when `C_s·v` crosses zero (see [`crate::reset::shaped`]).
     pub shaping_f_zero_hz: Option<f64>,
     /// The pole of the shaping filter (Hz), see `shaping_f_zero_hz`.
     pub shaping_f_pole_hz: Option<f64>,
@@ -499,16 +499,16 @@ pub struct AnalysisSpec {
 }
 
 fn d_fmin() -> f64 {
-    robust_design::DEFAULT_F_MIN_HZ
+    proposition1::DEFAULT_F_MIN_HZ
 }
 fn d_fmax() -> f64 {
-    robust_design::DEFAULT_F_MAX_HZ
+    proposition1::DEFAULT_F_MAX_HZ
 }
 fn d_points() -> usize {
-    robust_design::DEFAULT_POINTS
+    proposition1::DEFAULT_POINTS
 }
 fn d_kpoints() -> usize {
-    robust_design::DEFAULT_KAPPA_POINTS
+    proposition1::DEFAULT_KAPPA_POINTS
 }
 
 impl Default for AnalysisSpec {
@@ -612,6 +612,11 @@ pub struct GainSpec {
 #[derive(Debug, Clone)]
 pub struct Problem {
     pub plant: Chain,
+    /// How many leading blocks of `plant` act *before* the actuator's hysteresis: 1 for
+    /// the piezo plant (the amplifier `Pe` drives the stack, whose hysteresis precedes the
+    /// mechanics `Pm`), 0 for every other plant kind (the hysteresis acts at the plant
+    /// input). Used by the hysteretic-stage simulations.
+    pub amplifier_blocks: usize,
     pub linear: Chain,
     pub requirements: Requirements,
     pub analysis: Analysis,
@@ -624,8 +629,8 @@ pub struct Problem {
     pub hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
     /// The reset-trigger shaping filter `C_s` of `[cglp] shaping_f_zero_hz /
     /// shaping_f_pole_hz` ([`CglpSpec::shaping_filter`]); `None` without one. Used by
-    /// [`crate::pseudo_sensitivity::closed_loop_shaped`] and
-    /// [`crate::simulation::ResetLoop::with_trigger`] (realised); the design pipeline
+    /// [`crate::closed_loop::pseudo_sensitivity::closed_loop_shaped`] and
+    /// [`crate::closed_loop::reset_loop::ResetLoop::with_trigger`] (realised); the design pipeline
     /// does not use it yet.
     pub cglp_shaping: Option<TransferFunction>,
 }
@@ -698,8 +703,10 @@ impl Config {
         };
         let simulation = self.simulation.clone().unwrap_or_default();
         simulation.validate(base_dir)?;
+        let amplifier_blocks = usize::from(matches!(self.plant, BlockSpec::Piezo(_)));
         Ok(Problem {
             plant,
+            amplifier_blocks,
             linear: Chain::new(linear),
             requirements,
             analysis,

@@ -7,12 +7,12 @@
 
 use num_complex::Complex64;
 
-use crate::complex_order::ComplexOrder;
 use crate::error::{Error, Result};
-use crate::frf::Frf;
+use crate::lti::complex_order::ComplexOrder;
+use crate::lti::frf::Frf;
+use crate::lti::statespace::StateSpace;
+use crate::lti::transfer_function::TransferFunction;
 use crate::reset::ResetElement;
-use crate::statespace::StateSpace;
-use crate::transfer_function::TransferFunction;
 
 #[derive(Debug, Clone)]
 pub enum Block {
@@ -24,11 +24,11 @@ pub enum Block {
     ComplexOrder(ComplexOrder),
     /// A reset element. In frequency-domain analysis it stands for its SIDF `H1(ω)`
     /// (amplitude independent); the higher harmonics are taken into account by
-    /// [`crate::pseudo_sensitivity`], and simulation uses its state-space form.
+    /// [`crate::closed_loop::pseudo_sensitivity`], and simulation uses its state-space form.
     Reset(ResetElement),
     /// A reset element whose resets are triggered by its input filtered by `trigger`
     /// (a shaping filter `C_s`): its SIDF has the reset instants shifted by `∠C_s(jω)`
-    /// ([`crate::shaped_reset::hosidf_with_trigger`]).
+    /// ([`crate::reset::shaped::hosidf_with_trigger`]).
     ShapedReset {
         element: ResetElement,
         trigger: TransferFunction,
@@ -62,7 +62,7 @@ impl Block {
             // A frequency without periodic steady state has no SIDF: NaN, which every
             // sampled analysis rejects with the frequency named.
             Block::Reset(r) => r.sidf(omega).unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
-            Block::ShapedReset { element, trigger } => crate::shaped_reset::hosidf_with_trigger(
+            Block::ShapedReset { element, trigger } => crate::reset::shaped::hosidf_with_trigger(
                 element,
                 omega,
                 trigger.response(omega).arg(),

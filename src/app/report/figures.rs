@@ -1,10 +1,11 @@
 //! The design figures, built from the library's results (issue "design --report").
 
-use crate::block::Chain;
+use crate::app::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::margins::SampledResponse;
+use crate::design::proposition1::{Requirements, RobustDesign};
 use crate::error::Result;
-use crate::margins::{FrequencyGrid, SampledResponse};
-use crate::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
-use crate::robust_design::{Requirements, RobustDesign};
+use crate::lti::frequency::FrequencyGrid;
 
 /// Bode plot of the open loop `KP·κ·L̂` of a Proposition 1 design
 /// (docs/method.md §3, paper eq. 6–9).
@@ -120,8 +121,8 @@ pub fn bode_open_loop_figure(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
-    use crate::robust_design::proposition1;
+    use crate::app::config::Config;
+    use crate::design::proposition1::proposition1;
     use std::f64::consts::PI;
 
     #[test]

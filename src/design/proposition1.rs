@@ -15,9 +15,11 @@
 use serde::Serialize;
 use std::f64::consts::PI;
 
-use crate::block::Chain;
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::margins::{Crossover, SampledResponse};
 use crate::error::{invalid, Error, Result};
-use crate::margins::{hz, Crossover, FrequencyGrid, SampledResponse};
+use crate::lti::frequency::{hz, FrequencyGrid};
+use crate::numerics::quadrature::simpson;
 
 /// Robustness requirements: `κ ∈ [1, κ̄]`, phase margin in `[φm, φM]` (degrees).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,9 +145,6 @@ pub struct KappaSweep {
     pub robust: bool,
     #[serde(skip)]
     pub points: Vec<KappaPoint>,
-    /// Stability verdicts of this loop over κ (filled by [`crate::design::design`]).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub stability: Option<crate::stability::summary::StabilitySummary>,
 }
 
 /// Phase margins in this tolerance (degrees) of a bound count as meeting it: the bounds
@@ -213,18 +212,7 @@ pub fn sweep_kappa(
         fc_mean_hz,
         robust: points.iter().all(|p| req.pm_ok(p.pm_deg, PM_TOL_DEG)),
         points,
-        stability: None,
     })
-}
-
-/// Composite Simpson's rule for equally spaced samples (odd count).
-pub fn simpson(y: &[f64], h: f64) -> f64 {
-    let n = y.len();
-    debug_assert!(n >= 3 && !n.is_multiple_of(2));
-    let inner: f64 = (1..n - 1)
-        .map(|i| if i % 2 == 1 { 4.0 * y[i] } else { 2.0 * y[i] })
-        .sum();
-    h / 3.0 * (y[0] + inner + y[n - 1])
 }
 
 /// Which conditions of Assumption 1 (eq. 6) hold on the analysis grid.

@@ -3,7 +3,7 @@
 //!
 //! [`write_report`] writes `dir/index.html` (CSS inline, every figure inlined as SVG, no
 //! network access needed to view it) and, per figure, `dir/<id>.svg`, `<id>.png` and
-//! `<id>.csv` (see [`csv_out`](crate::report::csv_out)). Each figure is a
+//! `<id>.csv` (see [`csv_out`](crate::app::report::csv_out)). Each figure is a
 //! `<figure id="fig-<id>">`, each table a `<table id="tab-<n>">` numbered from 1 through
 //! the whole report.
 //!
@@ -17,9 +17,9 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::app::report::csv_out::write_figure_csv;
+use crate::app::report::figure::{render_svg, svg_to_png, Figure, PNG_SCALE};
 use crate::error::{invalid, Error, Result};
-use crate::report::csv_out::write_figure_csv;
-use crate::report::figure::{render_svg, svg_to_png, Figure, PNG_SCALE};
 
 /// A table of text cells; `rows` should have `header.len()` cells each.
 #[derive(Debug, Clone, PartialEq, Default)]

@@ -7,18 +7,19 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::block::Chain;
-use crate::config::{Problem, SimulationSpec};
-use crate::design::DesignReport;
+use crate::app::config::{Problem, SimulationSpec};
+use crate::app::design::DesignReport;
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::closed_loop::reset_loop::ResetLoop;
 use crate::error::{Error, Result};
-use crate::hosidf::Workspace;
-use crate::margins::rad_s;
-use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::lti::frequency::rad_s;
+use crate::reset::hosidf::Workspace;
 use crate::simulation::hybrid::{simulate_exact, ExactOptions};
 use crate::simulation::metrics::Metrics;
 use crate::simulation::reference::Reference;
 use crate::simulation::sampled::{simulate_sampled, SampledOptions};
-use crate::simulation::{Outcome, ResetLoop, SteadyStateHarmonics, Trajectory};
+use crate::simulation::{Outcome, SteadyStateHarmonics, Trajectory};
 
 /// A controller of the comparison: name, controller chain (with its reset element) and KP.
 #[derive(Debug, Clone)]

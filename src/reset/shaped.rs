@@ -24,7 +24,7 @@ fn to_complex(m: &DMatrix<f64>) -> DMatrix<Complex64> {
 
 /// `[H1, H2, …, H_{n_max}]` of `element` when its resets happen at `ωt = kπ − φ`
 /// (`trigger_phase_rad` = φ, radians, any finite value; `omega` > 0 in rad/s): the
-/// phasors, in the convention of [`crate::hosidf`] (`u(t) = Σ |Hn| sin(nωt + ∠Hn)` for
+/// phasors, in the convention of [`crate::reset::hosidf`] (`u(t) = Σ |Hn| sin(nωt + ∠Hn)` for
 /// the input `sin ωt`), of the periodic steady state of `ẋ = A_R x + B_R sin ωt`,
 /// `u = C_R x + D_R sin ωt`, `x⁺ = A_ρ x` at each reset. Even harmonics are 0.
 ///

@@ -9,8 +9,8 @@
 
 use std::path::Path;
 
+use crate::app::report::figure::Figure;
 use crate::error::{Error, Result};
-use crate::report::figure::Figure;
 
 pub const HEADER: [&str; 5] = ["panel", "kind", "label", "x", "y"];
 
@@ -66,7 +66,7 @@ pub fn write_figure_csv(fig: &Figure, path: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::report::figure::{Band, LineStyle, Panel, Quantity, RefLine, Series};
+    use crate::app::report::figure::{Band, LineStyle, Panel, Quantity, RefLine, Series};
 
     #[test]
     fn csv_re_reads_to_the_same_bits() {

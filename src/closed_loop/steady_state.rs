@@ -12,7 +12,7 @@
 //! `Sⁿ_wz = G_uz(jnω) Hn |S¹_wy| e^{jn∠S¹_wy} / (1 − G_uy(jnω) R_bl(jnω))` (n ≥ 2) and
 //! `|𝒮∞| = max_t |Σ |Sⁿ_wz| sin(nωt + ∠Sⁿ_wz)|`. For the series loop of this crate
 //! (`w = r, z = e, G_wz = 1, G_wy = pre, G_uz = −post, G_uy = −pre·post`) those are
-//! exactly the formulas of [`crate::pseudo_sensitivity::closed_loop`] (checked to 1e-13
+//! exactly the formulas of [`crate::closed_loop::pseudo_sensitivity::closed_loop`] (checked to 1e-13
 //! in `tests/it/closed_loop_validation.rs`). It is therefore still an HOSIDF
 //! *approximation*: the reset element's HOSIDFs are evaluated for the first harmonic of
 //! its input only, so the higher harmonics fed back into the reset input are assumed not
@@ -63,13 +63,15 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
-use crate::block::Chain;
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::pseudo_sensitivity::{
+    peak_of_odd_harmonics, ClosedLoopPoint, HarmonicSettings,
+};
+use crate::closed_loop::reset_loop::{OutputMap, ResetLoop};
 use crate::error::{positive, Error, Result};
-use crate::hosidf::Workspace;
-use crate::pseudo_sensitivity::{peak_of_odd_harmonics, ClosedLoopPoint, HarmonicSettings};
+use crate::lti::statespace::balance;
+use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
-use crate::simulation::{OutputMap, ResetLoop};
-use crate::statespace::balance;
 
 /// The periodic steady state of a reset loop under `r = sin ωt` (module doc).
 #[derive(Debug, Clone, PartialEq)]
@@ -375,7 +377,7 @@ pub fn periodic_steady_state(
 }
 
 /// [`periodic_steady_state`] as a [`ClosedLoopPoint`], so that callers can switch from the
-/// HOSIDF approximation ([`crate::pseudo_sensitivity::closed_loop`]) to the exact method:
+/// HOSIDF approximation ([`crate::closed_loop::pseudo_sensitivity::closed_loop`]) to the exact method:
 /// `s1`/`t1` are the exact first harmonics of `e`/`y`, `s_odd` the exact odd harmonics of
 /// `e`, `sinf_abs`/`tinf_abs` the true peaks `max_t |e|`, `max_t |y|` (reference
 /// amplitude 1), and `l1 = 𝒯1/𝒮1` the equivalent first-harmonic loop gain (for the SIDF
@@ -399,7 +401,7 @@ pub fn closed_loop_exact(
     })
 }
 
-/// [`closed_loop_exact`] with the arguments of [`crate::pseudo_sensitivity::closed_loop`]:
+/// [`closed_loop_exact`] with the arguments of [`crate::closed_loop::pseudo_sensitivity::closed_loop`]:
 /// the whole loop `chain` (controller then plant, one reset element, every block
 /// realisable) with loop gain `k` (KP·κ) in front, at `omega` (rad/s).
 pub fn closed_loop_exact_chain(
@@ -438,7 +440,7 @@ pub struct LureFrf {
 /// `D_R`. Returned as a [`ClosedLoopPoint`] with `s_odd = Sⁿ_wz`; `t1 = 1 − S¹_wz`,
 /// `𝒯n = −Sⁿ_wz` and `l1 = t1/s1`, i.e. `z` is read as the tracking error `r − y_out` of
 /// a unity-feedback loop. Same approximation as
-/// [`crate::pseudo_sensitivity::closed_loop`] (the reset instants are those of the first
+/// [`crate::closed_loop::pseudo_sensitivity::closed_loop`] (the reset instants are those of the first
 /// harmonic of the reset input), which it equals for a series loop.
 pub fn closed_loop_lure(
     reset: &ResetElement,
@@ -517,9 +519,9 @@ pub fn lure_of_chain(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lti::statespace::StateSpace;
     use crate::reset::ResetElement;
     use crate::simulation::{simulate_exact, ExactOptions, Reference, SteadyStateHarmonics};
-    use crate::statespace::StateSpace;
 
     fn first_order(w: f64, k: f64) -> StateSpace {
         StateSpace::new(

@@ -10,7 +10,7 @@ use num_complex::Complex64;
 use std::f64::consts::PI;
 
 use crate::error::{Error, Result};
-use crate::statespace::StateSpace;
+use crate::lti::statespace::StateSpace;
 
 /// A proper rational transfer function of one real variable `s`.
 #[derive(Debug, Clone, PartialEq)]

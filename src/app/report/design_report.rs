@@ -2,16 +2,16 @@
 //! user's configuration, the tool's tuned CgLp beside the configured one, and the figures
 //! (open-loop Bode, SIDF sensitivities, pseudo-sensitivity, robustness over κ).
 
-use crate::config::{BlockSpec, Config, Problem};
-use crate::design::{CglpDesign, DesignReport};
+use crate::app::config::{BlockSpec, Config, Problem};
+use crate::app::design::{Assessed, CglpDesign, DesignReport};
+use crate::app::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
+use crate::app::report::figures::bode_open_loop_figure;
+use crate::app::report::html::{Report, Section, Table};
+use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use crate::design::proposition1::KappaSweep;
 use crate::error::Result;
-use crate::hosidf::Workspace;
-use crate::margins::FrequencyGrid;
-use crate::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use crate::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
-use crate::report::figures::bode_open_loop_figure;
-use crate::report::html::{Report, Section, Table};
-use crate::robust_design::KappaSweep;
+use crate::lti::frequency::FrequencyGrid;
+use crate::reset::hosidf::Workspace;
 
 /// Frequency grid of the report's figures: 600 points, 1 Hz … 10 kHz.
 pub fn plot_grid() -> FrequencyGrid {
@@ -31,7 +31,7 @@ pub fn build(
     cfg: &Config,
     problem: &Problem,
     r: &DesignReport,
-    tuned: Option<&CglpDesign>,
+    tuned: Option<&Assessed<CglpDesign>>,
 ) -> Result<Report> {
     let req = &problem.requirements;
     let shape = problem.linear_shape();
@@ -94,7 +94,7 @@ pub fn build(
         rows: Vec::new(),
     };
     let lin_fc = lin.fc_hz;
-    type Cell = fn(&KappaSweep, Option<&CglpDesign>, &crate::robust_design::Ends) -> String;
+    type Cell = fn(&KappaSweep, Option<&CglpDesign>, &crate::design::proposition1::Ends) -> String;
     let rows: Vec<(&str, Cell)> = vec![
         ("fr (Hz)", |_, c, _| {
             c.map_or("–".into(), |c| format!("{:.1}", c.params.fr_hz))
@@ -150,7 +150,7 @@ pub fn build(
     let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
     let mut l_panel = Panel::new("|L1| (dB)", Quantity::Decibel);
     l_panel.hlines = vec![RefLine::new("0 dB", 0.0, LineStyle::Solid, 7)];
-    let mut loops: Vec<(String, crate::block::Chain, f64, usize)> =
+    let mut loops: Vec<(String, crate::closed_loop::block::Chain, f64, usize)> =
         vec![("robust linear".into(), shape.clone(), lin.kp, 0)];
     if let Some(c) = &r.cglp {
         loops.push(("CgLp".into(), c.chain(&shape)?, c.sweep.kp, 1));
@@ -242,9 +242,10 @@ pub fn build(
                 .map(|&w| {
                     let approx =
                         closed_loop(&chain, k, w, &settings, &mut Workspace::default()).ok();
-                    let exact =
-                        crate::closed_loop_hosidf::closed_loop_exact_chain(&chain, k, w, &settings)
-                            .ok();
+                    let exact = crate::closed_loop::steady_state::closed_loop_exact_chain(
+                        &chain, k, w, &settings,
+                    )
+                    .ok();
                     match (approx, exact) {
                         (Some(a), Some(e)) => (
                             db(e.sinf_abs),
@@ -318,7 +319,7 @@ pub fn build(
                 let mut v = Vec::new();
                 for &w in &grid.omega {
                     let h = match chain.reset_trigger() {
-                        Some(cs) => crate::shaped_reset::hosidf_with_trigger(
+                        Some(cs) => crate::reset::shaped::hosidf_with_trigger(
                             reset,
                             w,
                             cs.response(w).arg(),
@@ -459,9 +460,9 @@ pub fn build(
     figures.push(rob);
 
     // Time domain (docs/method.md §7, the paper's Fig. 6).
-    let mut ctrls = crate::time_response::controllers(problem, r)?;
+    let mut ctrls = crate::app::time_response::controllers(problem, r)?;
     if let Some(t) = tuned {
-        ctrls.push(crate::time_response::Controller {
+        ctrls.push(crate::app::time_response::Controller {
             name: "cglp_tuned",
             chain: t.params.chain()?.then(&problem.linear),
             kp: t.sweep.kp,
@@ -469,7 +470,7 @@ pub fn build(
     }
     let mut td_tables = Vec::new();
     let mut td_note = None;
-    match crate::time_response::compare_controllers(problem, &ctrls, &problem.simulation) {
+    match crate::app::time_response::compare_controllers(problem, &ctrls, &problem.simulation) {
         Err(crate::error::Error::Model { block, reason }) => {
             td_note = Some(format!("No time-domain comparison: {block}: {reason}."));
         }

@@ -4,59 +4,17 @@
 //! Method: the loop is sampled on a log-spaced grid; the phase is unwrapped along the grid
 //! and anchored on the continuous low-frequency branch of its blocks; every sign change of
 //! `ln|k·L|` between grid points brackets a cross-over, which is refined by Brent's method
-//! in `ln ω` to [`ROOT_TOL`](crate::root_finding::ROOT_TOL). The phase at a refined point
+//! in `ln ω` to [`ROOT_TOL`](crate::numerics::root_finding::ROOT_TOL). The phase at a refined point
 //! is the principal value shifted to the branch of the interpolated grid phase.
 
 use num_complex::Complex64;
 use serde::Serialize;
-use std::f64::consts::PI;
 
-use crate::block::Chain;
-use crate::error::{invalid, positive, Error, Result};
-use crate::frf::unwrap_near;
-use crate::root_finding::brent;
-
-pub fn hz(omega: f64) -> f64 {
-    omega / (2.0 * PI)
-}
-
-pub fn rad_s(f_hz: f64) -> f64 {
-    2.0 * PI * f_hz
-}
-
-/// A log-spaced frequency grid `f_min·(f_max/f_min)^(i/(n−1))`, stored in rad/s.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrequencyGrid {
-    pub omega: Vec<f64>,
-}
-
-impl FrequencyGrid {
-    pub fn log_hz(f_min_hz: f64, f_max_hz: f64, points: usize) -> Result<Self> {
-        positive("f_min_hz", f_min_hz)?;
-        positive("f_max_hz", f_max_hz)?;
-        if f_max_hz <= f_min_hz {
-            return Err(invalid(
-                "f_max_hz",
-                format!("must exceed f_min_hz = {f_min_hz}, got {f_max_hz}"),
-            ));
-        }
-        if points < 2 {
-            return Err(invalid(
-                "points",
-                format!("must be at least 2, got {points}"),
-            ));
-        }
-        let r = (f_max_hz / f_min_hz).ln();
-        let omega = (0..points)
-            .map(|i| rad_s(f_min_hz * (r * i as f64 / (points - 1) as f64).exp()))
-            .collect();
-        Ok(Self { omega })
-    }
-
-    pub fn f_hz(&self) -> Vec<f64> {
-        self.omega.iter().map(|&w| hz(w)).collect()
-    }
-}
+use crate::closed_loop::block::Chain;
+use crate::error::{Error, Result};
+use crate::lti::frequency::{hz, FrequencyGrid};
+use crate::lti::frf::unwrap_near;
+use crate::numerics::root_finding::brent;
 
 /// A chain evaluated on a grid, with the phase unwrapped (rad).
 #[derive(Debug, Clone)]
@@ -250,8 +208,9 @@ impl Crossover {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::block::Block;
-    use crate::transfer_function::TransferFunction;
+    use crate::closed_loop::block::Block;
+    use crate::lti::transfer_function::TransferFunction;
+    use std::f64::consts::PI;
 
     fn chain(num: &[f64], den: &[f64]) -> Chain {
         Chain::new(vec![Block::rational(

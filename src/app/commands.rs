@@ -1,0 +1,388 @@
+//! One function per `resetshape` command: load the configuration, run the job, write
+//! the files it asks for. Each returns what the command prints (or the values to print);
+//! `main.rs` only parses arguments, calls these and prints.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::app::config::{CglpRequest, Config, Problem, P621_TOML, P621_TUNED_TOML};
+use crate::app::curves::{
+    closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop,
+};
+use crate::app::design::{design, tuned_for_comparison, DesignReport};
+use crate::app::time_response::{compare, trace_csv, Comparison};
+use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
+use crate::error::{Error, Result};
+use crate::hysteresis::{fit_command, gain_command, FittedModel, ModelKind};
+use crate::lti::frequency::FrequencyGrid;
+use crate::output::write_output;
+use crate::progress::{NoProgress, Progress};
+use crate::reset::ResetElement;
+
+/// The configuration `config` (the built-in P-621 one when `None`) and its validated
+/// problem; relative paths in it resolve against its folder.
+///
+/// # Errors
+/// An unreadable file, invalid TOML, or a value that fails validation (named by field).
+pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
+    let (cfg, base) = match config {
+        None => (Config::p621(), PathBuf::from(".")),
+        Some(p) => {
+            let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
+            (Config::from_file(p)?, base)
+        }
+    };
+    let problem = cfg.problem(&base)?;
+    Ok((cfg, problem))
+}
+
+/// The built-in configurations `resetshape example NAME` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Example {
+    /// The paper's P-621 problem with its fixed CgLp (Table 2).
+    P621,
+    /// The same problem with the CgLp tuned (`mode = "optimize"`).
+    P621Tuned,
+}
+
+/// The TOML text of `example`.
+pub fn example_toml(example: Example) -> &'static str {
+    match example {
+        Example::P621 => P621_TOML,
+        Example::P621Tuned => P621_TUNED_TOML,
+    }
+}
+
+/// What `resetshape design` asks for.
+#[derive(Debug, Clone, Default)]
+pub struct DesignRequest<'a> {
+    pub config: Option<&'a Path>,
+    /// JSON destination (`-`: standard output).
+    pub json: Option<&'a str>,
+    /// Folder of the HTML report.
+    pub report_dir: Option<&'a Path>,
+}
+
+/// What `resetshape design` produced.
+#[derive(Debug, Clone)]
+pub struct DesignOutcome {
+    pub report: DesignReport,
+    /// `index.html` of the written report.
+    pub report_index: Option<PathBuf>,
+}
+
+/// `resetshape design`: every design of the problem, the HTML report (with, beside a
+/// fixed CgLp, the tool's own tuned CgLp for comparison) and the JSON. `on_stage` hears
+/// the stage names ("designing", …), `progress` the tuning's steps.
+///
+/// # Errors
+/// Those of [`load`], [`design`], the report and the output files; nothing is written
+/// when the design fails.
+pub fn run_design(
+    request: &DesignRequest<'_>,
+    progress: &dyn Progress,
+    on_stage: &mut dyn FnMut(&str),
+) -> Result<DesignOutcome> {
+    let (cfg, problem) = load(request.config)?;
+    on_stage("designing");
+    let mut report = design(&problem, progress)?;
+    if request.report_dir.is_some() && matches!(problem.cglp, Some(CglpRequest::Fixed { .. })) {
+        on_stage("tuning a CgLp for comparison");
+        report.cglp_tuned_for_comparison = tuned_for_comparison(&problem, &report, progress);
+    }
+    let report_index = match request.report_dir {
+        Some(dir) => {
+            on_stage("writing the report");
+            let rep = crate::app::report::design_report::build(
+                &cfg,
+                &problem,
+                &report,
+                report.cglp_tuned_for_comparison.as_ref(),
+            )?;
+            Some(crate::app::report::html::write_report(&rep, dir)?)
+        }
+        None => None,
+    };
+    if let Some(dest) = request.json {
+        write_output(dest, &to_json_pretty(&report)?)?;
+    }
+    Ok(DesignOutcome {
+        report,
+        report_index,
+    })
+}
+
+/// What `resetshape simulate` asks for.
+#[derive(Debug, Clone, Default)]
+pub struct SimulateRequest<'a> {
+    pub config: Option<&'a Path>,
+    pub json: Option<&'a str>,
+    /// Folder for one trace CSV per case.
+    pub csv_dir: Option<&'a Path>,
+    /// Overrides `[simulation] fs_hz` (sampled digital controller).
+    pub fs_hz: Option<f64>,
+}
+
+/// `resetshape simulate`: the time-domain comparison of the designed loops.
+///
+/// # Errors
+/// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
+pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
+    let (_, mut problem) = load(request.config)?;
+    if let Some(fs) = request.fs_hz {
+        problem.simulation.fs_hz = Some(fs);
+        problem.simulation.validate(&problem.base_dir)?;
+    }
+    let report = design(&problem, &NoProgress)?;
+    let cmp = compare(&problem, &report, &problem.simulation)?;
+    if let Some(dir) = request.csv_dir {
+        create_dir(dir)?;
+        for c in &cmp.cases {
+            let name: String = format!("{}_k{}_{}", c.controller, c.kappa, c.reference)
+                .chars()
+                .map(|ch| {
+                    if ch.is_ascii_alphanumeric() || ch == '.' || ch == '_' {
+                        ch
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let path = dir.join(format!("{name}.csv"));
+            write_output(&path.display().to_string(), &trace_csv(&c.trajectory))?;
+        }
+    }
+    if let Some(dest) = request.json {
+        write_output(dest, &to_json_pretty(&cmp)?)?;
+    }
+    Ok(cmp)
+}
+
+/// What `resetshape analyze` asks for.
+#[derive(Debug, Clone)]
+pub struct AnalyzeRequest<'a> {
+    pub config: Option<&'a Path>,
+    pub csv_dir: &'a Path,
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+    pub points: usize,
+    /// Highest harmonic of the pseudo-sensitivity (odd).
+    pub harmonics: usize,
+    /// Time samples per period for the maximum of `𝒮∞`.
+    pub samples_per_period: usize,
+    /// Also the exact periodic steady state of the CgLp loop.
+    pub exact: bool,
+}
+
+/// `resetshape analyze`: the open-loop, sensitivity, pseudo-sensitivity and HOSIDF curves
+/// as CSV files; returns the one-line summary the command prints.
+///
+/// # Errors
+/// Those of [`load`] and [`design`], bad grid or harmonic settings, the outputs. Every
+/// file is computed before any is written.
+pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
+    let (_, problem) = load(request.config)?;
+    let report = design(&problem, &NoProgress)?;
+    let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
+    let shape = problem.linear_shape();
+    let mut loops = vec![NamedLoop {
+        name: "robust_linear",
+        chain: shape.clone(),
+        kp: report.linear.sweep.kp,
+    }];
+    let mut files: Vec<(&str, String)> = Vec::new();
+    if let Some(c) = &report.cglp {
+        loops.push(NamedLoop {
+            name: "cglp",
+            chain: c.chain(&shape)?,
+            kp: c.sweep.kp,
+        });
+        files.push((
+            "hosidf.csv",
+            hosidf_csv(&c.params.fore()?, &grid, request.harmonics)?,
+        ));
+    }
+    if let Some(n) = &report.nonrobust_linear {
+        loops.push(NamedLoop {
+            name: "nonrobust_linear",
+            chain: shape.clone(),
+            kp: n.kp,
+        });
+    }
+    let kappas = [1.0, problem.requirements.kappa_max];
+    files.push(("open_loop.csv", open_loop_csv(&loops, &kappas, &grid)?));
+    let (sens, pseudo) = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
+    if request.exact {
+        files.push((
+            "exact_closed_loop.csv",
+            exact_closed_loop_csv(&loops, &kappas, &grid, &settings)?,
+        ));
+    }
+    files.push(("sensitivity.csv", sens));
+    files.push(("pseudo_sensitivity.csv", pseudo));
+    let dir = request.csv_dir;
+    create_dir(dir)?;
+    for (name, text) in &files {
+        write_output(&dir.join(name).display().to_string(), text)?;
+    }
+    Ok(format!(
+        "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
+        files.len(),
+        dir.display(),
+        request.points,
+        request.f_min_hz,
+        request.f_max_hz,
+        problem.requirements.kappa_max,
+        request.harmonics,
+        request.samples_per_period
+    ))
+}
+
+/// The reset elements `resetshape hosidf` knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElementKind {
+    /// First-order reset element (generalised: γ ≠ 0 allowed).
+    Fore,
+    /// Clegg integrator (no corner frequency).
+    Clegg,
+    /// Second-order reset element.
+    Sore,
+}
+
+/// What `resetshape hosidf` asks for.
+#[derive(Debug, Clone)]
+pub struct HosidfRequest<'a> {
+    pub element: ElementKind,
+    pub fr_hz: f64,
+    pub gamma: f64,
+    /// Damping of the SORE.
+    pub zeta: f64,
+    /// Highest harmonic (odd ones are listed).
+    pub harmonics: usize,
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+    pub points: usize,
+    pub json: &'a str,
+}
+
+/// `resetshape hosidf`: the describing functions of a reset element on a log grid, as
+/// JSON (`{element, f_hz, harmonics: [{n, re, im}], note}`).
+///
+/// # Errors
+/// Bad element parameters (named by field), `harmonics` = 0, a bad grid, the output.
+pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
+    let el = match request.element {
+        ElementKind::Fore => ResetElement::fore(request.fr_hz, request.gamma)?,
+        ElementKind::Clegg => ResetElement::clegg(),
+        ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
+    };
+    let harmonics = request.harmonics;
+    if harmonics == 0 {
+        return Err(Error::InvalidParameter {
+            field: "harmonics".into(),
+            reason: "must be >= 1".into(),
+        });
+    }
+    let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    let mut re = vec![Vec::new(); harmonics];
+    let mut im = vec![Vec::new(); harmonics];
+    for &w in &grid.omega {
+        for (i, h) in el.harmonics(w, harmonics)?.iter().enumerate() {
+            re[i].push(h.re);
+            im[i].push(h.im);
+        }
+    }
+    let list: Vec<serde_json::Value> = (0..harmonics)
+        .step_by(2)
+        .map(|i| serde_json::json!({"n": i + 1, "re": re[i], "im": im[i]}))
+        .collect();
+    let out = serde_json::json!({
+        "element": el.name,
+        "f_hz": grid.f_hz(),
+        "harmonics": list,
+        "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",
+    });
+    write_output(request.json, &out.to_string())
+}
+
+/// `resetshape hysteresis fit`: the fit report (and the model saved to `out_model`).
+///
+/// # Errors
+/// Those of [`fit_command`].
+pub fn run_hysteresis_fit(
+    loops_csv: &Path,
+    model: ModelKind,
+    out_model: Option<&Path>,
+) -> Result<serde_json::Value> {
+    fit_command(loops_csv, model, out_model)
+}
+
+/// `resetshape hysteresis gain`: equivalent gains per amplitude and κ̄.
+///
+/// # Errors
+/// Those of [`gain_command`].
+pub fn run_hysteresis_gain(
+    model_json: &Path,
+    amplitudes_v: &[f64],
+    offset_v: f64,
+    compensated: bool,
+) -> Result<serde_json::Value> {
+    gain_command(model_json, amplitudes_v, offset_v, compensated)
+}
+
+/// `resetshape hysteresis steps`: the CgLp loop designed from `config` (the built-in
+/// P-621 one when `None`) with the stage `model_json` at the actuator, stepped over
+/// `travels_v`.
+///
+/// # Errors
+/// Those of [`load`], [`design`], [`FittedModel::load`] and
+/// [`crate::app::hysteresis_steps::hysteresis_steps`].
+pub fn run_hysteresis_steps(
+    model_json: &Path,
+    config: Option<&Path>,
+    travels_v: &[f64],
+    compensated: bool,
+) -> Result<serde_json::Value> {
+    let stage = FittedModel::load(model_json)?;
+    let (_, problem) = load(config)?;
+    let report = design(&problem, &NoProgress)?;
+    let steps = crate::app::hysteresis_steps::hysteresis_steps(
+        &problem,
+        &report,
+        &stage,
+        compensated,
+        travels_v,
+    )?;
+    to_value(&steps)
+}
+
+/// Writes a JSON value pretty-printed to `dest`, or returns its text for the terminal.
+///
+/// # Errors
+/// The output.
+pub fn emit_json(value: &serde_json::Value, dest: Option<&str>) -> Result<Option<String>> {
+    let text = to_json_pretty(value)?;
+    match dest {
+        Some(d) => write_output(d, &text).map(|()| None),
+        None => Ok(Some(text)),
+    }
+}
+
+fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> Result<String> {
+    serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
+}
+
+fn to_value<T: Serialize>(value: &T) -> Result<serde_json::Value> {
+    serde_json::to_value(value)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
+}
+
+fn create_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        path: dir.display().to_string(),
+        source,
+    })
+}

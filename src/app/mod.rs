@@ -1,0 +1,19 @@
+//! The application layer: what the `resetshape` commands do, for a configuration.
+//!
+//! - [`config`]: the TOML configuration and its validation into a [`Problem`](config::Problem);
+//! - [`design`]: the `design` job (every design for one problem, with stability verdicts);
+//! - [`time_response`]: the `simulate` job (time-domain comparison);
+//! - [`curves`]: the `analyze` job's CSV tables;
+//! - [`hysteresis_steps`]: the `hysteresis steps` job (the CgLp loop with a hysteretic stage);
+//! - [`report`]: the HTML report with its figures;
+//! - [`commands`]: one function per command (load, run, write the files);
+//! - [`text`]: what the commands print.
+
+pub mod commands;
+pub mod config;
+pub mod curves;
+pub mod design;
+pub mod hysteresis_steps;
+pub mod report;
+pub mod text;
+pub mod time_response;

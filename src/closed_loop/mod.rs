@@ -1,0 +1,15 @@
+//! Loops and their closed-loop frequency analysis.
+//!
+//! - [`block`]: a loop is a [`Chain`](block::Chain) of blocks (rational, measured,
+//!   complex-order, reset, shaped reset);
+//! - [`margins`]: cross-overs and phase margins of a chain sampled on a grid;
+//! - [`pseudo_sensitivity`]: the HOSIDF closed loop `𝒮n`, `𝒮∞`, `𝒯n`, `𝒯∞`;
+//! - [`reset_loop`]: the reset loop as a closed-loop state-space flow with its reset map;
+//! - [`steady_state`]: the Lur'e-form HOSIDF closed loop and the exact periodic steady
+//!   state with two resets per period.
+
+pub mod block;
+pub mod margins;
+pub mod pseudo_sensitivity;
+pub mod reset_loop;
+pub mod steady_state;

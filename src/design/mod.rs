@@ -1,0 +1,12 @@
+//! The design methods of the paper, on any loop given as a chain:
+//!
+//! - [`proposition1`]: the robust linear design (Assumption 1, Proposition 1, eq. 6–9) and
+//!   the sweep of a loop's margins over the κ interval;
+//! - [`theorem1`]: the robust bandwidth of the ideal complex-order element (Theorem 1);
+//! - [`cglp`]: the CgLp reset controller (FORE + lead, eq. 15–16);
+//! - [`tuning`]: constrained CgLp tuning, the paper's method (eq. 18–19) and the exact one.
+
+pub mod cglp;
+pub mod proposition1;
+pub mod theorem1;
+pub mod tuning;

@@ -1,0 +1,38 @@
+//! The ideal complex-order element of Theorem 1, eq. (10) (docs/method.md §4):
+//! `𝒞̃(jω) = exp(j·(1−γ̃)/2·atan(ω/ω̃r))` — unit gain, phase lead from 0 to (1−γ̃)·45°… 90°.
+//! It is not realisable by a causal linear filter; CgLp reset control approximates it.
+
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+use crate::error::{invalid, positive, Result};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComplexOrder {
+    /// γ̃ ∈ [−1, 1]: γ̃ = 1 adds no phase, γ̃ = −1 adds up to 90°.
+    pub gamma: f64,
+    /// Corner frequency ω̃r (rad/s).
+    pub omega_r: f64,
+}
+
+impl ComplexOrder {
+    pub fn new(gamma: f64, fr_hz: f64) -> Result<Self> {
+        if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
+            return Err(invalid(
+                "gamma",
+                format!("must lie in [-1, 1], got {gamma}"),
+            ));
+        }
+        let wr = 2.0 * PI * positive("fr_hz", fr_hz)?;
+        Ok(Self { gamma, omega_r: wr })
+    }
+
+    /// Phase lead (rad) at `omega`.
+    pub fn phase(&self, omega: f64) -> f64 {
+        0.5 * (1.0 - self.gamma) * (omega / self.omega_r).atan()
+    }
+
+    pub fn response(&self, omega: f64) -> Complex64 {
+        Complex64::from_polar(1.0, self.phase(omega))
+    }
+}

@@ -1,0 +1,10 @@
+//! Linear time-invariant models: transfer functions, state space, measured frequency
+//! responses (FRF), the paper's plant and filters, the ideal complex-order element, and
+//! frequency units and grids.
+
+pub mod complex_order;
+pub mod elements;
+pub mod frequency;
+pub mod frf;
+pub mod statespace;
+pub mod transfer_function;
