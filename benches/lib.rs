@@ -1,0 +1,1 @@
+//! Criterion benchmarks of resetshape: `cargo bench -p resetshape-bench` (see README).
