@@ -184,6 +184,28 @@ pub struct DesignReport {
 }
 
 /// Runs every design the problem asks for. `progress` shows the tuning (hidden bar: quiet).
+///
+/// # Example
+/// The paper's robust linear design and CgLp (Table 2) from a configuration text:
+/// ```
+/// use resetshape::app::config::{Config, P621_TOML};
+/// use resetshape::app::design::design;
+/// use resetshape::progress::NoProgress;
+///
+/// let problem = Config::from_toml(P621_TOML, "p621")?.problem(std::path::Path::new("."))?;
+/// let report = design(&problem, &NoProgress)?;
+/// let fc = report.linear.sweep.fc_hz.nominal; // Hz, at κ = 1
+/// assert!((fc - 220.0).abs() < 0.5, "{fc}"); // paper Table 2: 220 Hz
+/// let cglp = report.cglp.as_ref().expect("the p621 problem has a CgLp");
+/// assert!((cglp.sweep.kp - 0.1645).abs() < 2e-4); // Table 2: 𝒦P = 0.1645
+/// # Ok::<(), resetshape::Error>(())
+/// ```
+///
+/// # Errors
+/// A loop without a phase band (Assumption 1 violated), a tuning with no feasible point,
+/// frequency responses that cannot be evaluated on the analysis grid (e.g. measured data
+/// that does not cover it). Stability verdicts that cannot be computed do not fail the
+/// design; they are left out (`stability` absent).
 pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport> {
     let shape = problem.linear_shape();
     let req = &problem.requirements;

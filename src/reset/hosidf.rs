@@ -112,6 +112,25 @@ impl ResetElement {
 
     /// `[H1, H2, …, H_{n_max}]` at `omega` (rad/s, > 0): entry i is harmonic n = i + 1, the
     /// even ones are 0. `Θ_D(ω)` is computed once; no allocation per harmonic.
+    ///
+    /// # Example
+    /// The paper's FORE (fr = 324 Hz, γ = 0.3) at 1 kHz, against the closed form of eq. 16:
+    /// ```
+    /// use resetshape::reset::ResetElement;
+    /// use resetshape::reset::hosidf::fore_sidf_closed_form;
+    /// use std::f64::consts::PI;
+    ///
+    /// let fore = ResetElement::fore(324.0, 0.3)?;
+    /// let (w, wr) = (2.0 * PI * 1000.0, 2.0 * PI * 324.0);
+    /// let h = fore.harmonics(w, 3)?;
+    /// assert!((h[0] - fore_sidf_closed_form(w, wr, 0.3)).norm() < 1e-12);
+    /// assert_eq!(h[1].norm(), 0.0); // even harmonics vanish
+    /// assert!(h[2].norm() < h[0].norm()); // the third harmonic is smaller
+    /// # Ok::<(), resetshape::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// `omega` not finite and positive, or `ω` on a pole of the base linear system.
     pub fn harmonics(&self, omega: f64, n_max: usize) -> Result<Vec<Complex64>> {
         let at = self.hosidf_at(omega)?;
         let mut ws = Workspace::default();

@@ -329,6 +329,40 @@ impl Run<'_> {
 /// recorded at `k · dt_s`, `k = 0 … round(t_end_s/dt_s)` (see the module doc for the
 /// method and the reset rule). Returns the trajectory (with [`Outcome::Unstable`] if the
 /// loop diverged) or an error for invalid options / models / a Zeno run.
+///
+/// # Example
+/// A Clegg integrator in loop with `1/(s + 1)` and gain 5: until its first reset the loop
+/// is linear, `E(s) = (s + 1)/(s² + s + 5)` for a unit step, whose first zero crossing is
+/// at `t1 = (π − atan(2ω_d))/ω_d`, `ω_d = √4.75` — where the first reset must be.
+/// ```
+/// use resetshape::lti::statespace::StateSpace;
+/// use resetshape::reset::ResetElement;
+/// use resetshape::simulation::{simulate_exact, ExactOptions, Reference, ResetLoop};
+/// use nalgebra::{DMatrix, DVector, RowDVector};
+///
+/// let plant = StateSpace::new(
+///     DMatrix::from_element(1, 1, -1.0),
+///     DVector::from_element(1, 1.0),
+///     RowDVector::from_element(1, 1.0),
+///     0.0,
+/// )?;
+/// let lp = ResetLoop::new(
+///     StateSpace::gain(5.0),
+///     Some(ResetElement::clegg()),
+///     StateSpace::gain(1.0),
+///     plant,
+/// )?;
+/// let step = Reference::Step { amplitude: 1.0 };
+/// let t = simulate_exact(&lp, &step, &ExactOptions::new(2.0, 1e-3))?;
+/// let wd = 4.75_f64.sqrt();
+/// let t1 = (std::f64::consts::PI - (2.0 * wd).atan()) / wd;
+/// assert!((t.reset_times_s[0] - t1).abs() < 1e-9);
+/// # Ok::<(), resetshape::Error>(())
+/// ```
+///
+/// # Errors
+/// Invalid options (non-positive horizon or step), an invalid reference or loop, more
+/// resets than `max_resets` (a Zeno run).
 pub fn simulate_exact(
     system: &ResetLoop,
     reference: &Reference,
