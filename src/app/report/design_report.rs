@@ -1,14 +1,16 @@
 //! The design report of `resetshape design --report DIR`: the paper's Table 1 and 2 for the
 //! user's configuration, the tool's tuned CgLp beside the configured one, and the figures
-//! (open-loop Bode, SIDF sensitivities, pseudo-sensitivity, robustness over κ).
+//! (open-loop Bode, SIDF sensitivities, pseudo-sensitivity, robustness over κ). Every
+//! closed-loop curve is computed once ([`loop_curves`]) and rendered by the figures.
 
 use crate::app::config::{BlockSpec, Config, Problem};
 use crate::app::design::{Assessed, CglpDesign, DesignReport};
 use crate::app::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
 use crate::app::report::figures::bode_open_loop_figure;
 use crate::app::report::html::{Report, Section, Table};
+use crate::closed_loop::block::Chain;
 use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use crate::design::proposition1::KappaSweep;
+use crate::design::proposition1::{Ends, KappaSweep, Requirements};
 use crate::error::Result;
 use crate::lti::frequency::FrequencyGrid;
 use crate::reset::hosidf::Workspace;
@@ -26,6 +28,107 @@ fn pct(a: f64, b: f64) -> String {
     format!("{:+.1} %", 100.0 * (a / b - 1.0))
 }
 
+fn db(x: f64) -> f64 {
+    20.0 * x.log10()
+}
+
+/// The loops a report compares; each has its labels and colour in every table and figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    RobustLinear,
+    /// The configured CgLp (`[cglp]`).
+    Cglp,
+    /// The tool's own tuned CgLp beside a configured one.
+    CglpTuned,
+    NonrobustLinear,
+}
+
+impl Role {
+    const ALL: [Role; 4] = [
+        Role::RobustLinear,
+        Role::Cglp,
+        Role::CglpTuned,
+        Role::NonrobustLinear,
+    ];
+
+    /// Column heading in Table 2 (and legend of the robustness figure).
+    fn table_label(self) -> &'static str {
+        match self {
+            Role::RobustLinear => "robust linear (Prop. 1)",
+            Role::Cglp => "CgLp (configured)",
+            Role::CglpTuned => "CgLp tuned by resetshape (exact)",
+            Role::NonrobustLinear => "non-robust linear, same fc(1)",
+        }
+    }
+
+    /// Legend name in the frequency-domain figures.
+    fn curve_label(self) -> &'static str {
+        match self {
+            Role::RobustLinear => "robust linear",
+            Role::Cglp => "CgLp",
+            Role::CglpTuned => "CgLp tuned",
+            Role::NonrobustLinear => "non-robust linear",
+        }
+    }
+
+    /// The controller's name in the time-domain comparison.
+    fn controller(self) -> &'static str {
+        match self {
+            Role::RobustLinear => "robust_linear",
+            Role::Cglp => "cglp",
+            Role::CglpTuned => "cglp_tuned",
+            Role::NonrobustLinear => "nonrobust_linear",
+        }
+    }
+
+    fn color(self) -> usize {
+        match self {
+            Role::RobustLinear => 0,
+            Role::Cglp => 1,
+            Role::CglpTuned => 2,
+            Role::NonrobustLinear => 3,
+        }
+    }
+}
+
+/// One design of the report: its role, its κ sweep, its CgLp parameters (if any) and gain.
+struct Design<'a> {
+    role: Role,
+    sweep: &'a KappaSweep,
+    cglp: Option<&'a CglpDesign>,
+}
+
+/// The report's designs in Table 2's column order.
+fn designs<'a>(r: &'a DesignReport, tuned: Option<&'a Assessed<CglpDesign>>) -> Vec<Design<'a>> {
+    let mut v = vec![Design {
+        role: Role::RobustLinear,
+        sweep: &r.linear.sweep,
+        cglp: None,
+    }];
+    if let Some(c) = &r.cglp {
+        v.push(Design {
+            role: Role::Cglp,
+            sweep: &c.sweep,
+            cglp: Some(c),
+        });
+    }
+    if let Some(t) = tuned {
+        v.push(Design {
+            role: Role::CglpTuned,
+            sweep: &t.sweep,
+            cglp: Some(t),
+        });
+    }
+    if let Some(n) = &r.nonrobust_linear {
+        v.push(Design {
+            role: Role::NonrobustLinear,
+            sweep: n,
+            cglp: None,
+        });
+    }
+    v
+}
+
 /// Builds the report. `tuned` is the tool's own tuned CgLp shown beside the configured one.
 pub fn build(
     cfg: &Config,
@@ -36,8 +139,345 @@ pub fn build(
     let req = &problem.requirements;
     let shape = problem.linear_shape();
     let grid = plot_grid();
+    let designs = designs(r, tuned);
+    let mut t2 = table2(&designs);
+    let settings = HarmonicSettings::default();
+    let curves = loop_curves(&designs, &shape, req, &grid, &settings)?;
 
-    // Table 1.
+    let mut figures = vec![
+        bode_open_loop_figure(&shape, &r.linear, req, &grid)?,
+        sensitivity_figure(&curves, req, &grid),
+    ];
+    let cglp = r
+        .cglp
+        .as_ref()
+        .zip(curves.iter().find(|c| c.role == Role::Cglp));
+    if let Some((c, cc)) = cglp {
+        figures.push(pseudo_sensitivity_figure(c, cc, req, &grid, &settings)?);
+        figures.extend(hosidf_figure(cc, &grid)?);
+    }
+    figures.extend(hysteresis_figures(cfg, problem)?);
+    figures.push(robustness_figure(&designs, req));
+    let td = time_domain(problem, r, tuned, &designs)?;
+    t2.rows.extend(td.overshoot_row);
+    figures.extend(td.figures);
+
+    let mut notes = vec![
+        "Phase margins are checked on a dense κ grid, not only at κ = 1 and κ̄. \
+         The mean bandwidth f̄c is the mean of fc(κ) over [1, κ̄] (the paper's eq. 4 \
+         divides by fc(κ̄) − fc(1), which is not a frequency)."
+            .to_string(),
+    ];
+    notes.extend(td.note);
+    if let Some(c) = &r.complex_order {
+        notes.push(format!(
+            "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
+             (γ̃ = {:.3}, f̃r = {:.1} Hz) allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz. Without \
+             the CgLp's lead it shapes only the phase, so it is not an upper bound for a CgLp.",
+            c.best.gamma, c.best.fr_hz, c.best.fc_hz.nominal, c.best.fc_hz.worst, c.best.fc_mean_hz
+        ));
+    }
+    Ok(Report {
+        title: "resetshape — robust reset control design".into(),
+        sections: vec![
+            Section {
+                heading: "Plant and requirements".into(),
+                paragraphs: vec![],
+                tables: vec![table1(cfg, problem)],
+                figures: vec![],
+            },
+            Section {
+                heading: "Designs".into(),
+                paragraphs: notes,
+                tables: std::iter::once(t2).chain(td.table).collect(),
+                figures,
+            },
+        ],
+    })
+}
+
+/// Closed-loop curves (dB) of one loop at one κ on the report's plot grid.
+struct KappaCurves {
+    kappa: f64,
+    l1: Vec<f64>,
+    s1: Vec<f64>,
+    t1: Vec<f64>,
+    sinf: Vec<f64>,
+    tinf: Vec<f64>,
+}
+
+/// The curves of one loop at κ = 1 and κ̄, computed once for every figure.
+struct LoopCurves {
+    role: Role,
+    chain: Chain,
+    kp: f64,
+    at: [KappaCurves; 2],
+}
+
+/// The HOSIDF closed loop ([`closed_loop`]) of every design on `grid` at κ = 1 and κ̄.
+fn loop_curves(
+    designs: &[Design<'_>],
+    shape: &Chain,
+    req: &Requirements,
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+) -> Result<Vec<LoopCurves>> {
+    let mut ws = Workspace::default();
+    let mut out = Vec::new();
+    for d in designs {
+        let chain = match d.cglp {
+            Some(c) => c.chain(shape)?,
+            None => shape.clone(),
+        };
+        let mut at = Vec::new();
+        for kappa in [1.0, req.kappa_max] {
+            let mut k = KappaCurves {
+                kappa,
+                l1: Vec::new(),
+                s1: Vec::new(),
+                t1: Vec::new(),
+                sinf: Vec::new(),
+                tinf: Vec::new(),
+            };
+            for &w in &grid.omega {
+                let p = closed_loop(&chain, d.sweep.kp * kappa, w, settings, &mut ws)?;
+                k.l1.push(db(p.l1.norm()));
+                k.s1.push(db(p.s1.norm()));
+                k.t1.push(db(p.t1.norm()));
+                k.sinf.push(db(p.sinf_abs));
+                k.tinf.push(db(p.tinf_abs));
+            }
+            at.push(k);
+        }
+        let at: [KappaCurves; 2] = at
+            .try_into()
+            .map_err(|_| crate::error::Error::Numerics("two κ values expected".into()))?;
+        out.push(LoopCurves {
+            role: d.role,
+            chain,
+            kp: d.sweep.kp,
+            at,
+        });
+    }
+    Ok(out)
+}
+
+/// Line style of the curves at κ = 1 (solid) and κ̄ (dashed).
+fn kappa_style(i: usize) -> LineStyle {
+    if i == 0 {
+        LineStyle::Solid
+    } else {
+        LineStyle::Dashed
+    }
+}
+
+/// SIDF open loop, sensitivity and complementary sensitivity of every loop, with κ bands.
+fn sensitivity_figure(curves: &[LoopCurves], req: &Requirements, grid: &FrequencyGrid) -> Figure {
+    let f = grid.f_hz();
+    let mut s_panel = Panel::new("|S1| (dB)", Quantity::Decibel);
+    let mut t_panel = Panel::new("|T1| (dB)", Quantity::Decibel);
+    t_panel.hlines = vec![
+        RefLine::new("+1 dB", 1.0, LineStyle::Dotted, 7),
+        RefLine::new("−1 dB", -1.0, LineStyle::Dotted, 7),
+    ];
+    let mut l_panel = Panel::new("|L1| (dB)", Quantity::Decibel);
+    l_panel.hlines = vec![RefLine::new("0 dB", 0.0, LineStyle::Solid, 7)];
+    for c in curves {
+        let (name, color) = (c.role.curve_label(), c.role.color());
+        for (i, k) in c.at.iter().enumerate() {
+            let style = kappa_style(i);
+            let label = format!("{name}, κ = {}", k.kappa);
+            l_panel.series.push(
+                Series::new(&label, f.clone(), k.l1.clone())
+                    .style(style)
+                    .color(color),
+            );
+            s_panel.series.push(
+                Series::new(&label, f.clone(), k.s1.clone())
+                    .style(style)
+                    .color(color),
+            );
+            t_panel.series.push(
+                Series::new(&label, f.clone(), k.t1.clone())
+                    .style(style)
+                    .color(color),
+            );
+        }
+        let band = |curve: fn(&KappaCurves) -> &Vec<f64>| Band {
+            label: format!("{name}: κ ∈ [1, {}]", req.kappa_max),
+            x: f.clone(),
+            y_lo: curve(&c.at[0]).clone(),
+            y_hi: curve(&c.at[1]).clone(),
+            color,
+        };
+        l_panel.bands.push(band(|k| &k.l1));
+        s_panel.bands.push(band(|k| &k.s1));
+        t_panel.bands.push(band(|k| &k.t1));
+    }
+    let mut sens = Figure::new(
+        "sensitivity",
+        "SIDF open loop, sensitivity and complementary sensitivity (band: κ ∈ [1, κ̄])",
+        "frequency (Hz)",
+        true,
+    );
+    sens.panels = vec![l_panel, s_panel, t_panel];
+    sens
+}
+
+/// The configured CgLp's |𝒮∞| and |𝒮1| with the exact periodic steady state (two resets
+/// per period) on a coarser grid, computed in parallel: the reference the HOSIDF
+/// approximation is judged against. The second panel shows both relative to the SIDF
+/// |𝒮1| (the paper's "almost the same" claim).
+fn pseudo_sensitivity_figure(
+    c: &CglpDesign,
+    cc: &LoopCurves,
+    req: &Requirements,
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+) -> Result<Figure> {
+    use rayon::prelude::*;
+    let f = grid.f_hz();
+    let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
+    for (i, k) in cc.at.iter().enumerate() {
+        let style = kappa_style(i);
+        p_panel.series.push(
+            Series::new(format!("|S1|, κ = {}", k.kappa), f.clone(), k.s1.clone())
+                .style(style)
+                .color(1),
+        );
+        p_panel.series.push(
+            Series::new(format!("|S∞|, κ = {}", k.kappa), f.clone(), k.sinf.clone())
+                .style(style)
+                .color(4),
+        );
+    }
+    let mut ratio_panel = Panel::new("relative to |S1| (dB)", Quantity::Decibel);
+    let chain = &cc.chain;
+    let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
+    for (i, kappa) in [1.0, req.kappa_max].into_iter().enumerate() {
+        let style = kappa_style(i);
+        let k = c.sweep.kp * kappa;
+        let pts: Vec<(f64, f64, f64)> = coarse
+            .omega
+            .par_iter()
+            .map(|&w| {
+                let approx = closed_loop(chain, k, w, settings, &mut Workspace::default()).ok();
+                let exact = crate::closed_loop::steady_state::closed_loop_exact_chain(
+                    chain, k, w, settings,
+                )
+                .ok();
+                match (approx, exact) {
+                    (Some(a), Some(e)) => (
+                        db(e.sinf_abs),
+                        db(a.sinf_abs / a.s1.norm()),
+                        db(e.sinf_abs / a.s1.norm()),
+                    ),
+                    _ => (f64::NAN, f64::NAN, f64::NAN),
+                }
+            })
+            .collect();
+        let fc = coarse.f_hz();
+        p_panel.series.push(
+            Series::new(
+                format!("exact peak |e|/A, κ = {kappa}"),
+                fc.clone(),
+                pts.iter().map(|p| p.0).collect(),
+            )
+            .style(style)
+            .color(2),
+        );
+        ratio_panel.series.push(
+            Series::new(
+                format!("|S∞|/|S1|, κ = {kappa}"),
+                fc.clone(),
+                pts.iter().map(|p| p.1).collect(),
+            )
+            .style(style)
+            .color(4),
+        );
+        ratio_panel.series.push(
+            Series::new(
+                format!("exact/|S1|, κ = {kappa}"),
+                fc,
+                pts.iter().map(|p| p.2).collect(),
+            )
+            .style(style)
+            .color(2),
+        );
+    }
+    ratio_panel.hlines = vec![
+        RefLine::new("±1 dB", 1.0, LineStyle::Dotted, 7),
+        RefLine::new("", -1.0, LineStyle::Dotted, 7),
+    ];
+    let mut ps = Figure::new(
+        "pseudo-sensitivity",
+        format!(
+            "CgLp: |S∞| ({} harmonics), SIDF |S1|, exact peak error",
+            settings.max_harmonic
+        ),
+        "frequency (Hz)",
+        true,
+    );
+    ps.panels = vec![p_panel, ratio_panel];
+    Ok(ps)
+}
+
+/// HOSIDF validation (the paper's Fig. 5): open-loop harmonics
+/// `𝓛n(ω) = KP·κ·Hn(ω)·post(jnω)` and the complementary pseudo-sensitivity of the
+/// configured CgLp. `None` when its chain has no reset element.
+fn hosidf_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Result<Option<Figure>> {
+    let f = grid.f_hz();
+    let chain = &cc.chain;
+    let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        return Ok(None);
+    };
+    let mut ln_panel = Panel::new("|𝓛n| (dB), κ = 1".replace('𝓛', "L"), Quantity::Decibel);
+    let mut tp = Panel::new("CgLp |T| (dB)", Quantity::Decibel);
+    for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
+        let mut v = Vec::new();
+        for &w in &grid.omega {
+            let h = match chain.reset_trigger() {
+                Some(cs) => {
+                    crate::reset::shaped::hosidf_with_trigger(reset, w, cs.response(w).arg(), *n)?
+                        [*n - 1]
+                }
+                None => reset.hosidf(w, *n)?,
+            };
+            v.push(db((cc.kp
+                * pre.response(w).norm()
+                * (h * post.response(*n as f64 * w)).norm())
+            .max(1e-300)));
+        }
+        ln_panel
+            .series
+            .push(Series::new(format!("n = {n}"), f.clone(), v).color(k));
+    }
+    for (i, k) in cc.at.iter().enumerate() {
+        let style = kappa_style(i);
+        tp.series.push(
+            Series::new(format!("|T1|, κ = {}", k.kappa), f.clone(), k.t1.clone())
+                .style(style)
+                .color(1),
+        );
+        tp.series.push(
+            Series::new(format!("|T∞|, κ = {}", k.kappa), f.clone(), k.tinf.clone())
+                .style(style)
+                .color(4),
+        );
+    }
+    let mut fig = Figure::new(
+        "hosidf",
+        "CgLp HOSIDF: open-loop harmonics and complementary pseudo-sensitivity",
+        "frequency (Hz)",
+        true,
+    );
+    fig.panels = vec![ln_panel, tp];
+    Ok(Some(fig))
+}
+
+/// Table 1: the plant and the requirements.
+fn table1(cfg: &Config, problem: &Problem) -> Table {
+    let req = &problem.requirements;
     let mut t1 = Table {
         caption: "plant and requirements (paper Table 1)".into(),
         header: vec!["parameter".into(), "value".into(), "unit".into()],
@@ -72,29 +512,21 @@ pub fn build(
         format!("{}", req.pm_max_deg),
         "deg".into(),
     ]);
+    t1
+}
 
-    // Table 2.
-    let lin = &r.linear.sweep;
-    let mut designs: Vec<(String, &KappaSweep, Option<&CglpDesign>)> =
-        vec![("robust linear (Prop. 1)".into(), lin, None)];
-    if let Some(c) = &r.cglp {
-        designs.push(("CgLp (configured)".into(), &c.sweep, Some(c)));
-    }
-    if let Some(t) = tuned {
-        designs.push(("CgLp tuned by resetshape (exact)".into(), &t.sweep, Some(t)));
-    }
-    if let Some(n) = &r.nonrobust_linear {
-        designs.push(("non-robust linear, same fc(1)".into(), n, None));
-    }
+/// Table 2: control parameters and outcomes per design (the overshoot row is added by
+/// the time domain).
+fn table2(designs: &[Design<'_>]) -> Table {
     let mut t2 = Table {
         caption: "control parameters and outcomes, PM over the whole κ grid (paper Table 2)".into(),
         header: std::iter::once("".to_string())
-            .chain(designs.iter().map(|d| d.0.clone()))
+            .chain(designs.iter().map(|d| d.role.table_label().to_string()))
             .collect(),
         rows: Vec::new(),
     };
-    let lin_fc = lin.fc_hz;
-    type Cell = fn(&KappaSweep, Option<&CglpDesign>, &crate::design::proposition1::Ends) -> String;
+    let lin_fc = designs[0].sweep.fc_hz;
+    type Cell = fn(&KappaSweep, Option<&CglpDesign>, &Ends) -> String;
     let rows: Vec<(&str, Cell)> = vec![
         ("fr (Hz)", |_, c, _| {
             c.map_or("–".into(), |c| format!("{:.1}", c.params.fr_hz))
@@ -129,244 +561,44 @@ pub fn build(
     for (name, cell) in rows {
         t2.rows.push(
             std::iter::once(name.to_string())
-                .chain(designs.iter().map(|d| cell(d.1, d.2, &lin_fc)))
+                .chain(designs.iter().map(|d| cell(d.sweep, d.cglp, &lin_fc)))
                 .collect(),
         );
     }
+    t2
+}
 
-    let bode = bode_open_loop_figure(&shape, &r.linear, req, &grid)?;
-
-    // Sensitivities (SIDF) and pseudo-sensitivity.
-    let settings = HarmonicSettings::default();
-    let mut ws = Workspace::default();
-    let f = grid.f_hz();
-    let db = |x: f64| 20.0 * x.log10();
-    let mut s_panel = Panel::new("|S1| (dB)", Quantity::Decibel);
-    let mut t_panel = Panel::new("|T1| (dB)", Quantity::Decibel);
-    t_panel.hlines = vec![
-        RefLine::new("+1 dB", 1.0, LineStyle::Dotted, 7),
-        RefLine::new("−1 dB", -1.0, LineStyle::Dotted, 7),
+/// Phase margin and cross-over of every design over the κ grid.
+fn robustness_figure(designs: &[Design<'_>], req: &Requirements) -> Figure {
+    let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
+    pm.hlines = vec![
+        RefLine::new("φm", req.pm_min_deg, LineStyle::Dotted, 7),
+        RefLine::new("φM", req.pm_max_deg, LineStyle::Dotted, 7),
     ];
-    let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
-    let mut l_panel = Panel::new("|L1| (dB)", Quantity::Decibel);
-    l_panel.hlines = vec![RefLine::new("0 dB", 0.0, LineStyle::Solid, 7)];
-    let mut loops: Vec<(String, crate::closed_loop::block::Chain, f64, usize)> =
-        vec![("robust linear".into(), shape.clone(), lin.kp, 0)];
-    if let Some(c) = &r.cglp {
-        loops.push(("CgLp".into(), c.chain(&shape)?, c.sweep.kp, 1));
-    }
-    if let Some(t) = tuned {
-        loops.push(("CgLp tuned".into(), t.chain(&shape)?, t.sweep.kp, 2));
-    }
-    if let Some(n) = &r.nonrobust_linear {
-        loops.push(("non-robust linear".into(), shape.clone(), n.kp, 3));
-    }
-    for (name, chain, kp, color) in &loops {
-        let mut ends: Vec<[Vec<f64>; 3]> = Vec::new();
-        for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
-            let mut s1 = Vec::new();
-            let mut t1v = Vec::new();
-            let mut sinf = Vec::new();
-            let mut l1 = Vec::new();
-            for &w in &grid.omega {
-                let p = closed_loop(chain, kp * kappa, w, &settings, &mut ws)?;
-                s1.push(db(p.s1.norm()));
-                t1v.push(db(p.t1.norm()));
-                sinf.push(db(p.sinf_abs));
-                l1.push(db(p.l1.norm()));
-            }
-            ends.push([l1.clone(), s1.clone(), t1v.clone()]);
-            l_panel.series.push(
-                Series::new(format!("{name}, κ = {kappa}"), f.clone(), l1)
-                    .style(style)
-                    .color(*color),
-            );
-            let label = format!("{name}, κ = {kappa}");
-            s_panel.series.push(
-                Series::new(&label, f.clone(), s1.clone())
-                    .style(style)
-                    .color(*color),
-            );
-            t_panel.series.push(
-                Series::new(&label, f.clone(), t1v)
-                    .style(style)
-                    .color(*color),
-            );
-            if ends.len() == 2 {
-                let band = |i: usize| Band {
-                    label: format!("{name}: κ ∈ [1, {}]", req.kappa_max),
-                    x: f.clone(),
-                    y_lo: ends[0][i].clone(),
-                    y_hi: ends[1][i].clone(),
-                    color: *color,
-                };
-                l_panel.bands.push(band(0));
-                s_panel.bands.push(band(1));
-                t_panel.bands.push(band(2));
-            }
-            if name == "CgLp" {
-                p_panel.series.push(
-                    Series::new(format!("|S1|, κ = {kappa}"), f.clone(), s1)
-                        .style(style)
-                        .color(1),
-                );
-                p_panel.series.push(
-                    Series::new(format!("|S∞|, κ = {kappa}"), f.clone(), sinf)
-                        .style(style)
-                        .color(4),
-                );
-            }
-        }
-    }
-    let mut sens = Figure::new(
-        "sensitivity",
-        "SIDF open loop, sensitivity and complementary sensitivity (band: κ ∈ [1, κ̄])",
-        "frequency (Hz)",
-        true,
-    );
-    sens.panels = vec![l_panel, s_panel, t_panel];
-    let mut figures = vec![bode, sens];
-    // The exact periodic steady state (two resets per period), on a coarser grid in
-    // parallel: the reference the HOSIDF approximation is judged against. The second panel
-    // shows both relative to the SIDF |𝒮1| (the paper's "almost the same" claim).
-    let mut ratio_panel = Panel::new("relative to |S1| (dB)", Quantity::Decibel);
-    if let Some(c) = &r.cglp {
-        use rayon::prelude::*;
-        let chain = c.chain(&shape)?;
-        let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
-        for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
-            let k = c.sweep.kp * kappa;
-            let pts: Vec<(f64, f64, f64)> = coarse
-                .omega
-                .par_iter()
-                .map(|&w| {
-                    let approx =
-                        closed_loop(&chain, k, w, &settings, &mut Workspace::default()).ok();
-                    let exact = crate::closed_loop::steady_state::closed_loop_exact_chain(
-                        &chain, k, w, &settings,
-                    )
-                    .ok();
-                    match (approx, exact) {
-                        (Some(a), Some(e)) => (
-                            db(e.sinf_abs),
-                            db(a.sinf_abs / a.s1.norm()),
-                            db(e.sinf_abs / a.s1.norm()),
-                        ),
-                        _ => (f64::NAN, f64::NAN, f64::NAN),
-                    }
-                })
-                .collect();
-            let fc = coarse.f_hz();
-            p_panel.series.push(
-                Series::new(
-                    format!("exact peak |e|/A, κ = {kappa}"),
-                    fc.clone(),
-                    pts.iter().map(|p| p.0).collect(),
-                )
-                .style(style)
-                .color(2),
-            );
-            ratio_panel.series.push(
-                Series::new(
-                    format!("|S∞|/|S1|, κ = {kappa}"),
-                    fc.clone(),
-                    pts.iter().map(|p| p.1).collect(),
-                )
-                .style(style)
-                .color(4),
-            );
-            ratio_panel.series.push(
-                Series::new(
-                    format!("exact/|S1|, κ = {kappa}"),
-                    fc,
-                    pts.iter().map(|p| p.2).collect(),
-                )
-                .style(style)
-                .color(2),
-            );
-        }
-        ratio_panel.hlines = vec![
-            RefLine::new("±1 dB", 1.0, LineStyle::Dotted, 7),
-            RefLine::new("", -1.0, LineStyle::Dotted, 7),
-        ];
-    }
-    if !p_panel.series.is_empty() {
-        let mut ps = Figure::new(
-            "pseudo-sensitivity",
-            format!(
-                "CgLp: |S∞| ({} harmonics), SIDF |S1|, exact peak error",
-                settings.max_harmonic
-            ),
-            "frequency (Hz)",
-            true,
+    let mut fc = Panel::new("cross-over fc (Hz)", Quantity::Generic);
+    for (i, d) in designs.iter().enumerate() {
+        let (name, s) = (d.role.table_label(), d.sweep);
+        let k: Vec<f64> = s.points.iter().map(|p| p.kappa).collect();
+        pm.series.push(
+            Series::new(name, k.clone(), s.points.iter().map(|p| p.pm_deg).collect()).color(i),
         );
-        ps.panels = if ratio_panel.series.is_empty() {
-            vec![p_panel]
-        } else {
-            vec![p_panel, ratio_panel]
-        };
-        figures.push(ps);
+        fc.series
+            .push(Series::new(name, k, s.points.iter().map(|p| p.fc_hz).collect()).color(i));
     }
+    let mut rob = Figure::new(
+        "robustness",
+        "Phase margin and cross-over over the κ interval",
+        "κ",
+        false,
+    );
+    rob.panels = vec![pm, fc];
+    rob
+}
 
-    // HOSIDF validation (the paper's Fig. 5): open-loop harmonics 𝓛n(ω) = KP·κ·Hn(ω)·post(jnω)
-    // and the complementary pseudo-sensitivity.
-    if let Some(c) = &r.cglp {
-        let chain = c.chain(&shape)?;
-        if let Some((pre, reset, post)) = chain.split_at_reset()? {
-            let mut ln_panel = Panel::new("|𝓛n| (dB), κ = 1".replace('𝓛', "L"), Quantity::Decibel);
-            let mut tp = Panel::new("CgLp |T| (dB)", Quantity::Decibel);
-            for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
-                let mut v = Vec::new();
-                for &w in &grid.omega {
-                    let h = match chain.reset_trigger() {
-                        Some(cs) => crate::reset::shaped::hosidf_with_trigger(
-                            reset,
-                            w,
-                            cs.response(w).arg(),
-                            *n,
-                        )?[*n - 1],
-                        None => reset.hosidf(w, *n)?,
-                    };
-                    v.push(db((c.sweep.kp
-                        * pre.response(w).norm()
-                        * (h * post.response(*n as f64 * w)).norm())
-                    .max(1e-300)));
-                }
-                ln_panel
-                    .series
-                    .push(Series::new(format!("n = {n}"), f.clone(), v).color(k));
-            }
-            for (kappa, style) in [(1.0, LineStyle::Solid), (req.kappa_max, LineStyle::Dashed)] {
-                let (mut t1v, mut tinf) = (Vec::new(), Vec::new());
-                for &w in &grid.omega {
-                    let p = closed_loop(&chain, c.sweep.kp * kappa, w, &settings, &mut ws)?;
-                    t1v.push(db(p.t1.norm()));
-                    tinf.push(db(p.tinf_abs));
-                }
-                tp.series.push(
-                    Series::new(format!("|T1|, κ = {kappa}"), f.clone(), t1v)
-                        .style(style)
-                        .color(1),
-                );
-                tp.series.push(
-                    Series::new(format!("|T∞|, κ = {kappa}"), f.clone(), tinf)
-                        .style(style)
-                        .color(4),
-                );
-            }
-            let mut fig = Figure::new(
-                "hosidf",
-                "CgLp HOSIDF: open-loop harmonics and complementary pseudo-sensitivity",
-                "frequency (Hz)",
-                true,
-            );
-            fig.panels = vec![ln_panel, tp];
-            figures.push(fig);
-        }
-    }
-
-    // Hysteresis (docs/method.md §8), when κ̄ came from measured loops: the loops with the fitted
-    // model, and the equivalent gain per travel range.
+/// The hysteresis figures (docs/method.md §8), when κ̄ came from measured loops: the loops
+/// with the fitted model, and the equivalent gain per travel range.
+fn hysteresis_figures(cfg: &Config, problem: &Problem) -> Result<Vec<Figure>> {
+    let mut figures = Vec::new();
     if let (Some(h), Some(csv)) = (&problem.hysteresis, cfg.uncertainty.loops_csv.as_ref()) {
         use crate::hysteresis::commands::fit_model;
         use crate::hysteresis::load_loops;
@@ -434,45 +666,41 @@ pub fn build(
         fig.panels = vec![gp, kp_];
         figures.push(fig);
     }
+    Ok(figures)
+}
 
-    // Robustness over κ.
-    let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
-    pm.hlines = vec![
-        RefLine::new("φm", req.pm_min_deg, LineStyle::Dotted, 7),
-        RefLine::new("φM", req.pm_max_deg, LineStyle::Dotted, 7),
-    ];
-    let mut fc = Panel::new("cross-over fc (Hz)", Quantity::Generic);
-    for (i, (name, s, _)) in designs.iter().enumerate() {
-        let k: Vec<f64> = s.points.iter().map(|p| p.kappa).collect();
-        pm.series.push(
-            Series::new(name, k.clone(), s.points.iter().map(|p| p.pm_deg).collect()).color(i),
-        );
-        fc.series
-            .push(Series::new(name, k, s.points.iter().map(|p| p.fc_hz).collect()).color(i));
-    }
-    let mut rob = Figure::new(
-        "robustness",
-        "Phase margin and cross-over over the κ interval",
-        "κ",
-        false,
-    );
-    rob.panels = vec![pm, fc];
-    figures.push(rob);
+/// What the time-domain comparison adds to the report.
+#[derive(Default)]
+struct TimeDomain {
+    /// Table 2's row of step-overshoot ranges, one cell per design.
+    overshoot_row: Option<Vec<String>>,
+    table: Option<Table>,
+    figures: Vec<Figure>,
+    /// Why there is no comparison (e.g. an FRF plant cannot be simulated).
+    note: Option<String>,
+}
 
-    // Time domain (docs/method.md §7, the paper's Fig. 6).
+/// The time domain (docs/method.md §7, the paper's Fig. 6): every controller of the report
+/// simulated over κ; the step overshoot per design for Table 2, the metrics table, the step
+/// and sine figures.
+fn time_domain(
+    problem: &Problem,
+    r: &DesignReport,
+    tuned: Option<&Assessed<CglpDesign>>,
+    designs: &[Design<'_>],
+) -> Result<TimeDomain> {
+    let mut out = TimeDomain::default();
     let mut ctrls = crate::app::time_response::controllers(problem, r)?;
     if let Some(t) = tuned {
         ctrls.push(crate::app::time_response::Controller {
-            name: "cglp_tuned",
+            name: Role::CglpTuned.controller(),
             chain: t.params.chain()?.then(&problem.linear),
             kp: t.sweep.kp,
         });
     }
-    let mut td_tables = Vec::new();
-    let mut td_note = None;
     match crate::app::time_response::compare_controllers(problem, &ctrls, &problem.simulation) {
         Err(crate::error::Error::Model { block, reason }) => {
-            td_note = Some(format!("No time-domain comparison: {block}: {reason}."));
+            out.note = Some(format!("No time-domain comparison: {block}: {reason}."));
         }
         Err(e) => return Err(e),
         Ok(cmp) => {
@@ -492,18 +720,10 @@ pub fn build(
                 format!("{lo:.1} … {hi:.1}")
             };
             let mut os_row = vec!["step overshoot over simulated κ (%)".to_string()];
-            for (i, _) in designs.iter().enumerate() {
-                let name = match i {
-                    0 => "robust_linear",
-                    _ if i == designs.len() - 1 && r.nonrobust_linear.is_some() => {
-                        "nonrobust_linear"
-                    }
-                    1 if r.cglp.is_some() => "cglp",
-                    _ => "cglp_tuned",
-                };
-                os_row.push(os_range(name));
+            for d in designs {
+                os_row.push(os_range(d.role.controller()));
             }
-            t2.rows.push(os_row);
+            out.overshoot_row = Some(os_row);
             let mut td = Table {
                 caption: format!(
                 "Time domain ({} simulation, {} s): step overshoot, 10–90 % rise time, sine IAE",
@@ -524,11 +744,11 @@ pub fn build(
                 |x: Option<f64>, k: f64| x.map_or("–".to_string(), |v| format!("{:.3}", v * k));
             let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
             let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
-            let color_of = |name: &str| match name {
-                "robust_linear" => 0,
-                "cglp" => 1,
-                "cglp_tuned" => 2,
-                _ => 3,
+            let color_of = |name: &str| {
+                Role::ALL
+                    .into_iter()
+                    .find(|r| r.controller() == name)
+                    .map_or(Role::NonrobustLinear.color(), Role::color)
             };
             let kappas = problem.simulation.kappas(problem);
             for c in &cmp.cases {
@@ -594,43 +814,12 @@ pub fn build(
                 if !panel.series.is_empty() {
                     let mut fig = Figure::new(id, title, "time (ms)", false);
                     fig.panels = vec![panel];
-                    figures.push(fig);
+                    out.figures.push(fig);
                 }
             }
 
-            td_tables.push(td);
+            out.table = Some(td);
         }
     }
-    let mut notes = vec![
-        "Phase margins are checked on a dense κ grid, not only at κ = 1 and κ̄. \
-         The mean bandwidth f̄c is the mean of fc(κ) over [1, κ̄] (the paper's eq. 4 \
-         divides by fc(κ̄) − fc(1), which is not a frequency)."
-            .to_string(),
-    ];
-    notes.extend(td_note);
-    if let Some(c) = &r.complex_order {
-        notes.push(format!(
-            "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
-             (γ̃ = {:.3}, f̃r = {:.1} Hz) allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz. Without \
-             the CgLp's lead it shapes only the phase, so it is not an upper bound for a CgLp.",
-            c.best.gamma, c.best.fr_hz, c.best.fc_hz.nominal, c.best.fc_hz.worst, c.best.fc_mean_hz
-        ));
-    }
-    Ok(Report {
-        title: "resetshape — robust reset control design".into(),
-        sections: vec![
-            Section {
-                heading: "Plant and requirements".into(),
-                paragraphs: vec![],
-                tables: vec![t1],
-                figures: vec![],
-            },
-            Section {
-                heading: "Designs".into(),
-                paragraphs: notes,
-                tables: std::iter::once(t2).chain(td_tables).collect(),
-                figures,
-            },
-        ],
-    })
+    Ok(out)
 }
