@@ -23,6 +23,28 @@ use crate::design::tuning::{tune, Method, Objective, Tuned, TuningSettings};
 use crate::error::Result;
 use crate::lti::frequency::rad_s;
 
+/// How a CgLp's gain `𝒦P` was chosen (JSON: `config`, `proposition1_sidf`, `tuning`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KpFrom {
+    /// Given in the configuration (`[cglp] kp`).
+    Config,
+    /// Proposition 1 on the SIDF loop `𝒞1·C·P`.
+    Proposition1Sidf,
+    /// Chosen by the tuning together with the CgLp's parameters.
+    Tuning,
+}
+
+impl std::fmt::Display for KpFrom {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            KpFrom::Config => "config",
+            KpFrom::Proposition1Sidf => "proposition1_sidf",
+            KpFrom::Tuning => "tuning",
+        })
+    }
+}
+
 /// A CgLp design and how its gain was chosen.
 #[derive(Debug, Clone, Serialize)]
 pub struct CglpDesign {
@@ -30,8 +52,8 @@ pub struct CglpDesign {
     pub params: Cglp,
     #[serde(flatten)]
     pub sweep: KappaSweep,
-    /// `config`, `proposition1_sidf` or `tuning`.
-    pub kp_from: &'static str,
+    /// How `𝒦P` was chosen.
+    pub kp_from: KpFrom,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub method: Option<Method>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -99,7 +121,7 @@ impl CglpDesign {
         Self {
             params: t.cglp,
             sweep: t.sweep,
-            kp_from: "tuning",
+            kp_from: KpFrom::Tuning,
             method: Some(t.method),
             objective: Some(t.objective),
             active_constraints: Some(t.active_constraints),
@@ -181,6 +203,29 @@ pub struct DesignReport {
     /// How κ̄ was read off hysteresis loops (`[uncertainty] from = "hysteresis"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub uncertainty_from_hysteresis: Option<crate::hysteresis::KappaFromHysteresis>,
+    /// Results this job tried to compute and could not, with the reason (absent from
+    /// the JSON when everything was computed).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub omitted: Vec<Omitted>,
+}
+
+/// A result left out of a [`DesignReport`], and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Omitted {
+    /// What is missing, as the JSON names it (`cglp_paper_method`, `complex_order`,
+    /// `cglp.stability`, …).
+    pub what: String,
+    /// The error that prevented it.
+    pub why: String,
+}
+
+impl Omitted {
+    fn new(what: &str, why: impl std::fmt::Display) -> Self {
+        Self {
+            what: what.into(),
+            why: why.to_string(),
+        }
+    }
 }
 
 /// Runs every design the problem asks for. `progress` shows the tuning (hidden bar: quiet).
@@ -210,6 +255,7 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
     let shape = problem.linear_shape();
     let req = &problem.requirements;
     let an = &problem.analysis;
+    let mut omitted = Vec::new();
     let linear = proposition1(&shape, req, an)?;
     let linear_fc = (linear.sweep.fc_hz.nominal, linear.sweep.fc_hz.worst);
     let (cglp, cglp_paper_method) = match &problem.cglp {
@@ -219,9 +265,12 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
             let (sweep, kp_from) = match kp {
                 Some(k) => {
                     let resp = SampledResponse::new(&chain, &an.grid)?;
-                    (sweep_kappa(&chain, &resp, *k, req, an)?, "config")
+                    (sweep_kappa(&chain, &resp, *k, req, an)?, KpFrom::Config)
                 }
-                None => (proposition1(&chain, req, an)?.sweep, "proposition1_sidf"),
+                None => (
+                    proposition1(&chain, req, an)?.sweep,
+                    KpFrom::Proposition1Sidf,
+                ),
             };
             let d = CglpDesign {
                 params: *cglp,
@@ -244,9 +293,13 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
                     objective: Objective::FcNominal,
                     ..*settings
                 };
-                tune(&shape, req, an, &ps, linear_fc, progress)
-                    .ok()
-                    .map(CglpDesign::from_tuned)
+                match tune(&shape, req, an, &ps, linear_fc, progress) {
+                    Ok(t) => Some(CglpDesign::from_tuned(t)),
+                    Err(e) => {
+                        omitted.push(Omitted::new("cglp_paper_method", e));
+                        None
+                    }
+                }
             } else {
                 None
             };
@@ -261,10 +314,14 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
         Some(CglpRequest::Optimize(s)) => s.gamma_min,
         _ => 0.3,
     };
-    let best = theorem1_best(&shape, req, an, gamma_min).ok();
-    let at_cglp = cglp
-        .as_ref()
-        .and_then(|c| theorem1_at(&shape, req, an, c.params.gamma, c.params.fr_hz).ok());
+    let best = theorem1_best(&shape, req, an, gamma_min)
+        .map_err(|e| omitted.push(Omitted::new("complex_order", e)))
+        .ok();
+    let at_cglp = cglp.as_ref().and_then(|c| {
+        theorem1_at(&shape, req, an, c.params.gamma, c.params.fr_hz)
+            .map_err(|e| omitted.push(Omitted::new("complex_order.at_cglp", e)))
+            .ok()
+    });
     let complex_order = best.map(|best| ComplexOrderReport { best, at_cglp });
     let nonrobust_linear = match &cglp {
         Some(c) => {
@@ -282,6 +339,7 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
         nonrobust_linear: nonrobust_linear.map(Assessed::unassessed),
         cglp_tuned_for_comparison: None,
         uncertainty_from_hysteresis: problem.hysteresis.clone(),
+        omitted,
     };
     attach_stability(problem, &mut report)?;
     Ok(report)
@@ -317,7 +375,7 @@ pub fn tuned_for_comparison(
     let mut d = CglpDesign::from_tuned(t);
     d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
     let chain = d.params.chain().ok()?.then(&problem.linear);
-    let stability = stability_of(problem, &chain, d.sweep.kp);
+    let stability = stability_of(problem, &chain, d.sweep.kp).ok();
     Some(Assessed {
         design: d,
         stability,
@@ -331,26 +389,40 @@ pub const STABILITY_KAPPA_POINTS: usize = 21;
 /// plants), the H_β LMI, the frequency-domain H_β (θ_N) test, σ₂ and the reset-timing
 /// shift ([`crate::stability::summary::stability_summary`]) over 21 κ values and
 /// 800 frequencies from the analysis grid's lower end to its upper end. A test that cannot
-/// run leaves `stability` empty rather than failing the design.
+/// run leaves `stability` empty, with the reason in `omitted`, rather than failing the
+/// design.
 fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> {
     use rayon::prelude::*;
     let lin = &problem.linear;
     // The loops in a fixed order: linear, non-robust linear, CgLp, CgLp (paper's method).
-    let mut loops: Vec<(Chain, f64)> = vec![(lin.clone(), report.linear.sweep.kp)];
+    let mut loops: Vec<(&str, Chain, f64)> = vec![("linear", lin.clone(), report.linear.sweep.kp)];
     if let Some(nr) = &report.nonrobust_linear {
-        loops.push((lin.clone(), nr.kp));
+        loops.push(("nonrobust_linear", lin.clone(), nr.kp));
     }
-    for c in [&report.cglp, &report.cglp_paper_method]
-        .into_iter()
-        .flatten()
-    {
-        loops.push((c.params.chain()?.then(lin), c.sweep.kp));
+    for (name, c) in [
+        ("cglp", &report.cglp),
+        ("cglp_paper_method", &report.cglp_paper_method),
+    ] {
+        if let Some(c) = c {
+            loops.push((name, c.params.chain()?.then(lin), c.sweep.kp));
+        }
     }
-    let mut verdicts = loops
+    let results = loops
         .par_iter()
-        .map(|(chain, kp)| stability_of(problem, chain, *kp))
-        .collect::<Vec<_>>()
-        .into_iter();
+        .map(|(_, chain, kp)| stability_of(problem, chain, *kp))
+        .collect::<Vec<_>>();
+    let mut verdicts = Vec::with_capacity(results.len());
+    for ((name, ..), result) in loops.iter().zip(results) {
+        match result {
+            Ok(v) => verdicts.push(Some(v)),
+            Err(e) => {
+                let what = format!("{name}.stability");
+                report.omitted.push(Omitted::new(&what, e));
+                verdicts.push(None);
+            }
+        }
+    }
+    let mut verdicts = verdicts.into_iter();
     report.linear.stability = verdicts.next().flatten();
     if let Some(nr) = report.nonrobust_linear.as_mut() {
         nr.stability = verdicts.next().flatten();
@@ -365,21 +437,18 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
 }
 
 /// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
-/// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid;
-/// `None` when a test cannot run.
-fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Option<StabilitySummary> {
+/// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid.
+fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<StabilitySummary> {
     let w = &problem.analysis.grid.omega;
     let grid = crate::lti::frequency::FrequencyGrid::log_hz(
         crate::lti::frequency::hz(w[0]),
         crate::lti::frequency::hz(w[w.len() - 1]),
         800,
-    )
-    .ok()?;
+    )?;
     let kmax = problem.requirements.kappa_max;
     let n = STABILITY_KAPPA_POINTS;
     let kappas: Vec<f64> = (0..n)
         .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
         .collect();
     crate::stability::summary::stability_summary(&problem.plant, controller, kp, &kappas, &grid)
-        .ok()
 }

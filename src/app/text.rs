@@ -220,6 +220,12 @@ pub fn design_text(r: &DesignReport) -> String {
             );
         }
     }
+    if !r.omitted.is_empty() {
+        out!(o);
+        for m in &r.omitted {
+            out!(o, "not computed: {}: {}", m.what, m.why);
+        }
+    }
     o
 }
 

@@ -53,6 +53,25 @@ pub fn controllers(problem: &Problem, report: &DesignReport) -> Result<Vec<Contr
     Ok(v)
 }
 
+/// Which simulator ran (JSON: `exact`, `sampled`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimulationMethod {
+    /// Event-located continuous-time simulation.
+    Exact,
+    /// The sampled digital controller at `fs_hz`.
+    Sampled,
+}
+
+impl std::fmt::Display for SimulationMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SimulationMethod::Exact => "exact",
+            SimulationMethod::Sampled => "sampled",
+        })
+    }
+}
+
 /// Describing-function check of one sine case.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DfCheck {
@@ -88,7 +107,7 @@ pub struct Case {
 #[derive(Debug, Clone, Serialize)]
 pub struct Comparison {
     /// `exact` (event-located, continuous controller) or `sampled`.
-    pub method: &'static str,
+    pub method: SimulationMethod,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fs_hz: Option<f64>,
     pub duration_s: f64,
@@ -227,9 +246,9 @@ pub fn compare_controllers(
     }
     Ok(Comparison {
         method: if spec.fs_hz.is_some() {
-            "sampled"
+            SimulationMethod::Sampled
         } else {
-            "exact"
+            SimulationMethod::Exact
         },
         fs_hz: spec.fs_hz,
         duration_s: spec.duration_s,

@@ -53,24 +53,34 @@ impl Block {
         }
     }
 
-    /// Frequency response at `omega` (rad/s). Inside [`Self::omega_range`] only.
-    pub fn response(&self, omega: f64) -> Complex64 {
+    /// Frequency response at `omega` (rad/s), the SIDF for a reset element. Inside
+    /// [`Self::omega_range`] only.
+    ///
+    /// # Errors
+    /// A reset element without a periodic steady state at `omega` (its describing function
+    /// does not exist there); the error says why.
+    pub fn try_response(&self, omega: f64) -> Result<Complex64> {
         match self {
-            Block::Rational { tf, .. } => tf.response(omega),
-            Block::Measured(f) => f.response(omega),
-            Block::ComplexOrder(c) => c.response(omega),
-            // A frequency without periodic steady state has no SIDF: NaN, which every
-            // sampled analysis rejects with the frequency named.
-            Block::Reset(r) => r.sidf(omega).unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
+            Block::Rational { tf, .. } => Ok(tf.response(omega)),
+            Block::Measured(f) => Ok(f.response(omega)),
+            Block::ComplexOrder(c) => Ok(c.response(omega)),
+            Block::Reset(r) => r.sidf(omega),
             Block::ShapedReset { element, trigger } => crate::reset::shaped::hosidf_with_trigger(
                 element,
                 omega,
                 trigger.response(omega).arg(),
                 1,
             )
-            .map(|h| h[0])
-            .unwrap_or(Complex64::new(f64::NAN, f64::NAN)),
+            .map(|h| h[0]),
         }
+    }
+
+    /// [`Self::try_response`] where the caller checks the value: a frequency without a
+    /// describing function gives NaN. Analyses that sample a chain on a grid use
+    /// [`Chain::try_response`] first, so the user reads the cause.
+    pub fn response(&self, omega: f64) -> Complex64 {
+        self.try_response(omega)
+            .unwrap_or(Complex64::new(f64::NAN, f64::NAN))
     }
 
     /// Response of the base-linear system (reset removed); equal to
@@ -150,10 +160,25 @@ impl Chain {
         Chain { blocks }
     }
 
+    /// Product of the blocks' responses at `omega` (rad/s); NaN where a reset element has
+    /// no describing function ([`Self::try_response`] says why).
     pub fn response(&self, omega: f64) -> Complex64 {
         self.blocks
             .iter()
             .fold(Complex64::new(1.0, 0.0), |acc, b| acc * b.response(omega))
+    }
+
+    /// Product of the blocks' responses at `omega` (rad/s).
+    ///
+    /// # Errors
+    /// The first block without a response there ([`Block::try_response`]; the message
+    /// names the element).
+    pub fn try_response(&self, omega: f64) -> Result<Complex64> {
+        self.blocks
+            .iter()
+            .try_fold(Complex64::new(1.0, 0.0), |acc, b| {
+                Ok(acc * b.try_response(omega)?)
+            })
     }
 
     pub fn continuous_phase(&self, omega: f64) -> f64 {

@@ -51,7 +51,10 @@ impl SampledResponse {
     pub fn new(chain: &Chain, grid: &FrequencyGrid) -> Result<Self> {
         let w = &grid.omega;
         chain.check_range(w[0], w[w.len() - 1])?;
-        let value: Vec<Complex64> = w.iter().map(|&w| chain.response(w)).collect();
+        let value = w
+            .iter()
+            .map(|&w| chain.try_response(w))
+            .collect::<Result<Vec<Complex64>>>()?;
         Self::from_values(chain, grid, value)
     }
 
@@ -211,6 +214,35 @@ mod tests {
     use crate::closed_loop::block::Block;
     use crate::lti::transfer_function::TransferFunction;
     use std::f64::consts::PI;
+
+    #[test]
+    fn a_frequency_without_describing_function_is_reported_with_its_cause() {
+        // An undamped oscillator as reset element: its base linear system has poles at
+        // ±jω0, so its SIDF does not exist at ω0 (Saikumar et al. 2021 Thm 3.1 needs
+        // jωI − A_R invertible). The sampled analysis must say so, not "a pole or zero
+        // on the imaginary axis?".
+        use crate::reset::ResetElement;
+        use nalgebra::{DMatrix, DVector, RowDVector};
+        let grid = FrequencyGrid::log_hz(10.0, 1000.0, 21).unwrap();
+        let w0 = grid.omega[10];
+        let el = ResetElement::new(
+            "oscillator",
+            DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w0 * w0, 0.0]),
+            DVector::from_column_slice(&[0.0, 1.0]),
+            RowDVector::from_row_slice(&[1.0, 0.0]),
+            0.0,
+            DMatrix::identity(2, 2) * 0.5,
+        )
+        .unwrap();
+        let err = SampledResponse::new(&Chain::new(vec![Block::Reset(el)]), &grid)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("oscillator") && err.contains("no periodic steady state at 100 Hz"),
+            "{err}"
+        );
+        assert!(!err.contains("imaginary axis?"), "{err}");
+    }
 
     fn chain(num: &[f64], den: &[f64]) -> Chain {
         Chain::new(vec![Block::rational(

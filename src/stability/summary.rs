@@ -34,6 +34,16 @@ use super::nonlinearity::nonlinearity;
 use super::nyquist::nyquist_stable;
 
 /// A closed-loop pole (rad/s) and the κ at which it occurs.
+/// How a base-linear stability verdict was reached (JSON: `poles`, `nyquist`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BaseLinearMethod {
+    /// Eigenvalues of the realised closed loop.
+    Poles,
+    /// Nyquist criterion from frequency-response samples (measured plants).
+    Nyquist,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PoleAt {
     pub kappa: f64,
@@ -46,8 +56,8 @@ pub struct PoleAt {
 pub struct KappaStability {
     pub kappa: f64,
     pub base_linear_stable: bool,
-    /// `"poles"` (realised model) or `"nyquist"` (frequency response).
-    pub base_linear_method: &'static str,
+    /// How the base-linear verdict was reached.
+    pub base_linear_method: BaseLinearMethod,
     /// `max Re λ` of the base-linear closed loop (rad/s); `None` with Nyquist.
     pub spectral_abscissa_rad_s: Option<f64>,
     /// Why the base-linear verdict could not be established (Nyquist grid problems).
@@ -154,14 +164,19 @@ pub fn stability_summary(
                         });
                     }
                 }
-                (rep.stable, "poles", Some(rep.spectral_abscissa), None)
+                (
+                    rep.stable,
+                    BaseLinearMethod::Poles,
+                    Some(rep.spectral_abscissa),
+                    None,
+                )
             }
             None => {
                 let l: Vec<Complex64> = l1.iter().map(|x| x * kappa).collect();
                 let m = integrators_from_slope(w, &l);
                 match nyquist_stable(w, &l, 0, m) {
-                    Ok(r) => (r.stable, "nyquist", None, None),
-                    Err(e) => (false, "nyquist", None, Some(e.to_string())),
+                    Ok(r) => (r.stable, BaseLinearMethod::Nyquist, None, None),
+                    Err(e) => (false, BaseLinearMethod::Nyquist, None, Some(e.to_string())),
                 }
             }
         };

@@ -17,6 +17,7 @@ use resetshape::simulation::{
     harmonics, simulate_exact, simulate_sampled, ExactOptions, Outcome, Reference, SampledOptions,
     SteadyStateHarmonics,
 };
+use resetshape::stability::summary::BaseLinearMethod;
 use resetshape::stability::{nonlinearity, stability_summary};
 
 /// The paper's Table 2: the CgLp gain (tests/reference/README.md).
@@ -113,7 +114,7 @@ fn paper_cglp_all_verdicts_over_kappa() {
     assert_eq!(s.h_beta_kappas, vec![1.0, ks[10], KAPPA_MAX]);
     assert!(s.h_beta_feasible.is_some() && s.theta_n_certified.is_some());
     for k in &s.per_kappa {
-        assert!(k.theta_n_certified.is_some() && k.base_linear_method == "poles");
+        assert!(k.theta_n_certified.is_some() && k.base_linear_method == BaseLinearMethod::Poles);
         if let Some(h) = k.h_beta_feasible {
             assert_eq!(Some(h), k.theta_n_certified, "κ = {}", k.kappa);
         }
@@ -265,7 +266,7 @@ fn frf_only_plant_gets_frequency_domain_verdicts() {
     assert_eq!(frf.theta_n_certified, model.theta_n_certified);
     assert_eq!(frf.base_linear_stable, model.base_linear_stable);
     for (a, b) in model.per_kappa.iter().zip(&frf.per_kappa) {
-        assert_eq!(b.base_linear_method, "nyquist");
+        assert_eq!(b.base_linear_method, BaseLinearMethod::Nyquist);
         assert_eq!(a.theta_n_certified, b.theta_n_certified);
         let d = (a.theta_n_spread_deg.unwrap() - b.theta_n_spread_deg.unwrap()).abs();
         assert!(d < 0.05, "κ {}: spread differs by {d}°", a.kappa);
