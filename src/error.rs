@@ -93,6 +93,16 @@ pub fn finite(field: &str, x: f64) -> Result<f64> {
     }
 }
 
+/// `Ok(γ)` when `γ` is a reset factor, `γ ∈ [−1, 1]` (the reset elements' `A_ρ` and the
+/// complex-order element's `γ̃`), else an error naming `field`.
+pub fn reset_factor(field: &str, gamma: f64) -> Result<f64> {
+    if gamma.is_finite() && (-1.0..=1.0).contains(&gamma) {
+        Ok(gamma)
+    } else {
+        Err(invalid(field, format!("must lie in [-1, 1], got {gamma}")))
+    }
+}
+
 impl Error {
     /// Prefixes the field path of an [`Error::InvalidParameter`] (`fi_hz` → `linear[0].fi_hz`)
     /// and the block name of an [`Error::Model`]; other errors pass through.

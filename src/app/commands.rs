@@ -150,7 +150,7 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
                 })
                 .collect();
             let path = dir.join(format!("{name}.csv"));
-            write_output(&path.display().to_string(), &trace_csv(&c.trajectory))?;
+            write_output(&path.display().to_string(), &trace_csv(&c.trajectory)?)?;
         }
     }
     if let Some(dest) = request.json {

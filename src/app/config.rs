@@ -13,6 +13,7 @@ use crate::design::proposition1::{self, Analysis, Requirements};
 use crate::design::tuning::{Method, Objective, TuningSettings};
 use crate::error::{finite, invalid, positive, Error, Result};
 use crate::lti::elements;
+use crate::lti::frequency::rad_s;
 use crate::lti::frf::Frf;
 use crate::lti::transfer_function::TransferFunction;
 
@@ -292,8 +293,8 @@ impl CglpSpec {
                 "is required with shaping_f_pole_hz (the filter needs both)",
             )),
             (Some(fz), Some(fp)) => {
-                let wz = 2.0 * std::f64::consts::PI * positive("cglp.shaping_f_zero_hz", fz)?;
-                let wp = 2.0 * std::f64::consts::PI * positive("cglp.shaping_f_pole_hz", fp)?;
+                let wz = rad_s(positive("cglp.shaping_f_zero_hz", fz)?);
+                let wp = rad_s(positive("cglp.shaping_f_pole_hz", fp)?);
                 TransferFunction::new("C_s", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
                     .map(Some)
                     .map_err(|e| e.within("cglp"))

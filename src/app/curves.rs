@@ -2,11 +2,9 @@
 //! open loops, sensitivities, CgLp harmonics and pseudo-sensitivities, each as CSV text.
 //! Columns name their units; complex values are given as re, im.
 
-use std::fmt::Write;
-
 use crate::closed_loop::block::Chain;
 use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
@@ -22,27 +20,56 @@ fn db(x: f64) -> f64 {
     20.0 * x.log10()
 }
 
+/// A CSV table written with the `csv` crate (quoting where a field needs it).
+pub(crate) struct CsvText(csv::Writer<Vec<u8>>);
+
+impl CsvText {
+    pub(crate) fn new(header: &[&str]) -> Result<Self> {
+        let mut t = Self(csv::Writer::from_writer(Vec::new()));
+        t.row(header)?;
+        Ok(t)
+    }
+
+    pub(crate) fn row<S: AsRef<[u8]>>(&mut self, fields: &[S]) -> Result<()> {
+        self.0.write_record(fields).map_err(csv_error)
+    }
+
+    pub(crate) fn finish(self) -> Result<String> {
+        let bytes = self
+            .0
+            .into_inner()
+            .map_err(|e| Error::Numerics(format!("cannot write CSV: {e}")))?;
+        String::from_utf8(bytes).map_err(|e| Error::Numerics(format!("cannot write CSV: {e}")))
+    }
+}
+
+fn csv_error(e: csv::Error) -> Error {
+    Error::Numerics(format!("cannot write CSV: {e}"))
+}
+
+fn e10(x: f64) -> String {
+    format!("{x:.10e}")
+}
+
 /// `open_loop.csv`: `controller,kappa,f_hz,mag_db,phase_deg` (SIDF for reset loops).
 pub fn open_loop_csv(loops: &[NamedLoop], kappas: &[f64], grid: &FrequencyGrid) -> Result<String> {
-    let mut s = String::from("controller,kappa,f_hz,mag_db,phase_deg\n");
+    let mut s = CsvText::new(&["controller", "kappa", "f_hz", "mag_db", "phase_deg"])?;
     for l in loops {
         let resp = crate::closed_loop::margins::SampledResponse::new(&l.chain, grid)?;
         for &k in kappas {
             for i in 0..grid.omega.len() {
                 let m = resp.value[i].norm() * l.kp * k;
-                writeln!(
-                    s,
-                    "{},{k},{:.10e},{:.10e},{:.10e}",
-                    l.name,
-                    hz(grid.omega[i]),
-                    db(m),
-                    resp.phase[i].to_degrees()
-                )
-                .unwrap();
+                s.row(&[
+                    l.name.to_string(),
+                    k.to_string(),
+                    e10(hz(grid.omega[i])),
+                    e10(db(m)),
+                    e10(resp.phase[i].to_degrees()),
+                ])?;
             }
         }
     }
-    Ok(s)
+    s.finish()
 }
 
 /// `sensitivity.csv` (`controller,kappa,f_hz,s1_re,s1_im,t1_re,t1_im`: the SIDF closed loop
@@ -54,41 +81,53 @@ pub fn closed_loop_csv(
     grid: &FrequencyGrid,
     settings: &HarmonicSettings,
 ) -> Result<(String, String)> {
-    let mut sens = String::from("controller,kappa,f_hz,s1_re,s1_im,t1_re,t1_im\n");
-    let mut s =
-        String::from("controller,kappa,f_hz,s1_abs,sinf_abs,t1_abs,tinf_abs,harmonics_used\n");
+    let mut sens = CsvText::new(&[
+        "controller",
+        "kappa",
+        "f_hz",
+        "s1_re",
+        "s1_im",
+        "t1_re",
+        "t1_im",
+    ])?;
+    let mut s = CsvText::new(&[
+        "controller",
+        "kappa",
+        "f_hz",
+        "s1_abs",
+        "sinf_abs",
+        "t1_abs",
+        "tinf_abs",
+        "harmonics_used",
+    ])?;
     let mut ws = Workspace::default();
     for l in loops {
         for &k in kappas {
             for &w in &grid.omega {
                 let p = closed_loop(&l.chain, l.kp * k, w, settings, &mut ws)?;
-                writeln!(
-                    sens,
-                    "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
-                    l.name,
-                    hz(w),
-                    p.s1.re,
-                    p.s1.im,
-                    p.t1.re,
-                    p.t1.im
-                )
-                .unwrap();
-                writeln!(
-                    s,
-                    "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{}",
-                    l.name,
-                    hz(w),
-                    p.s1.norm(),
-                    p.sinf_abs,
-                    p.t1.norm(),
-                    p.tinf_abs,
-                    p.harmonics_used
-                )
-                .unwrap();
+                sens.row(&[
+                    l.name.to_string(),
+                    k.to_string(),
+                    e10(hz(w)),
+                    e10(p.s1.re),
+                    e10(p.s1.im),
+                    e10(p.t1.re),
+                    e10(p.t1.im),
+                ])?;
+                s.row(&[
+                    l.name.to_string(),
+                    k.to_string(),
+                    e10(hz(w)),
+                    e10(p.s1.norm()),
+                    e10(p.sinf_abs),
+                    e10(p.t1.norm()),
+                    e10(p.tinf_abs),
+                    p.harmonics_used.to_string(),
+                ])?;
             }
         }
     }
-    Ok((sens, s))
+    Ok((sens.finish()?, s.finish()?))
 }
 
 /// `hosidf.csv`: `f_hz,n,re,im,mag_db,phase_deg` of a reset element's harmonics (odd n;
@@ -98,24 +137,21 @@ pub fn hosidf_csv(
     grid: &FrequencyGrid,
     max_harmonic: usize,
 ) -> Result<String> {
-    let mut s = String::from("f_hz,n,re,im,mag_db,phase_deg\n");
+    let mut s = CsvText::new(&["f_hz", "n", "re", "im", "mag_db", "phase_deg"])?;
     for &w in &grid.omega {
         let h = element.harmonics(w, max_harmonic)?;
         for (i, v) in h.iter().enumerate().step_by(2) {
-            writeln!(
-                s,
-                "{:.10e},{},{:.10e},{:.10e},{:.10e},{:.10e}",
-                hz(w),
-                i + 1,
-                v.re,
-                v.im,
-                db(v.norm()),
-                v.arg().to_degrees()
-            )
-            .unwrap();
+            s.row(&[
+                e10(hz(w)),
+                (i + 1).to_string(),
+                e10(v.re),
+                e10(v.im),
+                e10(db(v.norm())),
+                e10(v.arg().to_degrees()),
+            ])?;
         }
     }
-    Ok(s)
+    s.finish()
 }
 
 /// `exact_closed_loop.csv`: the exact periodic steady state of every loop with a reset
@@ -129,13 +165,21 @@ pub fn exact_closed_loop_csv(
     settings: &HarmonicSettings,
 ) -> Result<String> {
     use rayon::prelude::*;
-    let mut s = String::from("controller,kappa,f_hz,s1_abs,peak_e_over_a,t1_abs,peak_y_over_a\n");
+    let mut s = CsvText::new(&[
+        "controller",
+        "kappa",
+        "f_hz",
+        "s1_abs",
+        "peak_e_over_a",
+        "t1_abs",
+        "peak_y_over_a",
+    ])?;
     for l in loops
         .iter()
         .filter(|l| matches!(l.chain.split_at_reset(), Ok(Some(_))))
     {
         for &k in kappas {
-            let rows: Vec<String> = grid
+            let rows: Vec<[String; 7]> = grid
                 .omega
                 .par_iter()
                 .map(|&w| {
@@ -145,24 +189,31 @@ pub fn exact_closed_loop_csv(
                         w,
                         settings,
                     ) {
-                        Ok(p) => format!(
-                            "{},{k},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
-                            l.name,
-                            hz(w),
-                            p.s1.norm(),
-                            p.sinf_abs,
-                            p.t1.norm(),
-                            p.tinf_abs
-                        ),
-                        Err(_) => format!("{},{k},{:.10e},,,,", l.name, hz(w)),
+                        Ok(p) => [
+                            l.name.to_string(),
+                            k.to_string(),
+                            e10(hz(w)),
+                            e10(p.s1.norm()),
+                            e10(p.sinf_abs),
+                            e10(p.t1.norm()),
+                            e10(p.tinf_abs),
+                        ],
+                        Err(_) => [
+                            l.name.to_string(),
+                            k.to_string(),
+                            e10(hz(w)),
+                            String::new(),
+                            String::new(),
+                            String::new(),
+                            String::new(),
+                        ],
                     }
                 })
                 .collect();
             for r in rows {
-                s.push_str(&r);
-                s.push('\n');
+                s.row(&r)?;
             }
         }
     }
-    Ok(s)
+    s.finish()
 }

@@ -257,13 +257,12 @@ pub fn compare_controllers(
 }
 
 /// The traces of a case as CSV: `t_s,r,y,e,u`.
-pub fn trace_csv(traj: &Trajectory) -> String {
-    let mut s = String::from("t_s,r,y,e,u\n");
+pub fn trace_csv(traj: &Trajectory) -> Result<String> {
+    let mut s = crate::app::curves::CsvText::new(&["t_s", "r", "y", "e", "u"])?;
     for i in 0..traj.t_s.len() {
-        s.push_str(&format!(
-            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
-            traj.t_s[i], traj.r[i], traj.y[i], traj.e[i], traj.u[i]
-        ));
+        s.row(
+            &[traj.t_s[i], traj.r[i], traj.y[i], traj.e[i], traj.u[i]].map(|x| format!("{x:.9e}")),
+        )?;
     }
-    s
+    s.finish()
 }

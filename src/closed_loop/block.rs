@@ -9,6 +9,7 @@ use num_complex::Complex64;
 
 use crate::error::{Error, Result};
 use crate::lti::complex_order::ComplexOrder;
+use crate::lti::frequency::hz;
 use crate::lti::frf::Frf;
 use crate::lti::statespace::StateSpace;
 use crate::lti::transfer_function::TransferFunction;
@@ -199,7 +200,6 @@ impl Chain {
     pub fn check_range(&self, omega_min: f64, omega_max: f64) -> Result<()> {
         for b in &self.blocks {
             let (lo, hi) = b.omega_range();
-            let hz = |w: f64| w / (2.0 * std::f64::consts::PI);
             for w in [omega_min, omega_max] {
                 if w < lo * (1.0 - 1e-12) || w > hi * (1.0 + 1e-12) {
                     return Err(Error::OutOfRange {

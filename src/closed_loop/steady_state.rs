@@ -69,6 +69,7 @@ use crate::closed_loop::pseudo_sensitivity::{
 };
 use crate::closed_loop::reset_loop::{OutputMap, ResetLoop};
 use crate::error::{positive, Error, Result};
+use crate::lti::frequency::hz;
 use crate::lti::statespace::balance;
 use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
@@ -210,7 +211,7 @@ pub fn periodic_steady_state(
         let k = m.lu().solve(&rhs).ok_or_else(|| {
             numerics(format!(
                 "I + JΦ is singular at {:.6} Hz: no two-reset periodic solution",
-                omega / (2.0 * PI)
+                hz(omega)
             ))
         })?;
         let pre = &eye + &phi - &phi * &k;
@@ -241,7 +242,7 @@ pub fn periodic_steady_state(
             return Err(numerics(format!(
                 "at {:.6} Hz the reset input only touches zero at the reset instant \
                  (tangential crossing)",
-                omega / (2.0 * PI)
+                hz(omega)
             )));
         }
         let salt = &jump - (&jump * &f_minus - &f_plus) * &sig_v.c / v_dot;
@@ -255,7 +256,7 @@ pub fn periodic_steady_state(
         return Err(numerics(format!(
             "at {:.6} Hz the two-reset periodic solution is not attracting (largest \
              half-period multiplier {multiplier:.6}): the loop does not settle on it",
-            omega / (2.0 * PI)
+            hz(omega)
         )));
     }
 
@@ -286,7 +287,7 @@ pub fn periodic_steady_state(
             return Err(numerics(format!(
                 "at {:.6} Hz the reset input changes sign inside a half period: the steady \
                  state has more than two resets per period (outside this method)",
-                omega / (2.0 * PI)
+                hz(omega)
             )));
         }
     }
@@ -459,7 +460,7 @@ pub fn closed_loop_lure(
     if !(s1.re.is_finite() && s1.im.is_finite()) {
         return Err(numerics(format!(
             "Lur'e closed loop not finite at {:.6} Hz",
-            omega / (2.0 * PI)
+            hz(omega)
         )));
     }
     let (v_abs, v_unit) = (s_wy.norm(), s_wy / s_wy.norm());

@@ -8,7 +8,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::closed_loop::block::{Block, Chain};
-use crate::error::{invalid, positive, Result};
+use crate::error::{invalid, positive, reset_factor, Result};
 use crate::lti::elements;
 use crate::reset::hosidf::cglp_alpha;
 use crate::reset::ResetElement;
@@ -30,12 +30,7 @@ impl Cglp {
     pub fn new(fr_hz: f64, ff_hz: f64, gamma: f64, alpha: Option<f64>) -> Result<Self> {
         positive("fr_hz", fr_hz)?;
         positive("ff_hz", ff_hz)?;
-        if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
-            return Err(invalid(
-                "gamma",
-                format!("must lie in [-1, 1], got {gamma}"),
-            ));
-        }
+        reset_factor("gamma", gamma)?;
         let alpha = match alpha {
             Some(a) => {
                 if !(a.is_finite() && a >= 1.0) {

@@ -222,7 +222,7 @@ impl Context<'_> {
                 })
             }
             Method::Paper => {
-                let wc1 = paper_fc1(&chain, &resp, self.req, self.beta)?;
+                let wc1 = paper_omega_c1_rad_s(&chain, &resp, self.req, self.beta)?;
                 self.nonlinearity_ok(&chain, hz(self.beta * wc1))?;
                 Some(hz(wc1))
             }
@@ -243,7 +243,12 @@ impl Context<'_> {
 /// The paper's eq. (18) for fixed `(γ, fr, ff)`: the largest `𝓌c(1)` with the SIDF phase
 /// at `𝓌c(1)` and `β𝓌c(1)` inside `[−180+φm, −180+φM]`. The grid brackets the edge of
 /// the feasible set; bisection refines it to 1e-12 relative.
-fn paper_fc1(chain: &Chain, resp: &SampledResponse, req: &Requirements, beta: f64) -> Option<f64> {
+fn paper_omega_c1_rad_s(
+    chain: &Chain,
+    resp: &SampledResponse,
+    req: &Requirements,
+    beta: f64,
+) -> Option<f64> {
     let (lo, hi) = (
         -PI + req.pm_min_deg.to_radians(),
         -PI + req.pm_max_deg.to_radians(),
@@ -379,7 +384,7 @@ pub fn tune(
         Method::Exact => (proposition1(&chain, req, analysis)?.sweep, None),
         Method::Paper => {
             let resp = SampledResponse::new(&chain, &analysis.grid)?;
-            let wc1 = paper_fc1(&chain, &resp, req, ctx.beta).ok_or_else(|| {
+            let wc1 = paper_omega_c1_rad_s(&chain, &resp, req, ctx.beta).ok_or_else(|| {
                 Error::Design("the paper's phase constraint fails on the full grid".into())
             })?;
             let kp = 1.0 / (req.kappa_max * chain.response(ctx.beta * wc1).norm());

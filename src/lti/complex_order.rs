@@ -3,9 +3,9 @@
 //! It is not realisable by a causal linear filter; CgLp reset control approximates it.
 
 use num_complex::Complex64;
-use std::f64::consts::PI;
 
-use crate::error::{invalid, positive, Result};
+use crate::error::{positive, reset_factor, Result};
+use crate::lti::frequency::rad_s;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ComplexOrder {
@@ -17,13 +17,8 @@ pub struct ComplexOrder {
 
 impl ComplexOrder {
     pub fn new(gamma: f64, fr_hz: f64) -> Result<Self> {
-        if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
-            return Err(invalid(
-                "gamma",
-                format!("must lie in [-1, 1], got {gamma}"),
-            ));
-        }
-        let wr = 2.0 * PI * positive("fr_hz", fr_hz)?;
+        reset_factor("gamma", gamma)?;
+        let wr = rad_s(positive("fr_hz", fr_hz)?);
         Ok(Self { gamma, omega_r: wr })
     }
 

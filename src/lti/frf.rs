@@ -9,6 +9,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::lti::frequency::rad_s;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frf {
@@ -71,7 +72,7 @@ impl Frf {
         }
         Ok(Self {
             name: name.to_string(),
-            ln_omega: f_hz.iter().map(|f| (2.0 * PI * f).ln()).collect(),
+            ln_omega: f_hz.iter().map(|f| rad_s(*f).ln()).collect(),
             ln_mag: values.iter().map(|v| v.norm().ln()).collect(),
             phase,
         })

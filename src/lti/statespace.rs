@@ -173,6 +173,10 @@ impl StateSpace {
 /// returns `d` such that `D⁻¹ A D` (`D = diag(d)`) has comparable row and column norms.
 /// Powers of two make the scaling exact in floating point. Used before matrix exponentials
 /// and semidefinite programs of badly scaled loops (states from µm to 10⁴ rad/s).
+///
+/// Kept instead of nalgebra's `balance_parlett_reinsch`: that one balances 2-norms that
+/// include the diagonal and loops `while !converged` with no iteration bound; this one
+/// uses LAPACK's off-diagonal 1-norms and stops after at most 200 sweeps.
 pub fn balance(a: &DMatrix<f64>) -> DVector<f64> {
     let n = a.nrows();
     let mut m = a.clone();

@@ -11,7 +11,8 @@ pub mod shaped;
 use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 
-use crate::error::{finite, invalid, positive, Error, Result};
+use crate::error::{finite, invalid, positive, reset_factor, Error, Result};
+use crate::lti::frequency::{hz, rad_s};
 use crate::lti::statespace::StateSpace;
 
 /// Slack on the bound `|λ(A_ρ)| ≤ 1` so that e.g. a rotation computed in floating point
@@ -20,7 +21,7 @@ const RESET_EIG_TOL: f64 = 1e-12;
 
 /// `omega` (rad/s) as a frequency in Hz rounded to 6 significant digits, for messages.
 pub(crate) fn hz_text(omega: f64) -> String {
-    let f = omega / (2.0 * std::f64::consts::PI);
+    let f = hz(omega);
     if f == 0.0 || !f.is_finite() {
         return format!("{f} Hz");
     }
@@ -42,18 +43,6 @@ pub struct ResetElement {
     pub c_r: RowDVector<f64>, // n
     pub d_r: f64,
     pub a_rho: DMatrix<f64>, // n×n reset map x⁺ = A_ρ x when the input crosses zero
-}
-
-/// `Ok(γ)` when `γ ∈ [−1, 1]`, else an error naming `gamma`.
-fn reset_factor(gamma: f64) -> Result<f64> {
-    if gamma.is_finite() && (-1.0..=1.0).contains(&gamma) {
-        Ok(gamma)
-    } else {
-        Err(invalid(
-            "gamma",
-            format!("reset factor must lie in [-1, 1], got {gamma}"),
-        ))
-    }
 }
 
 fn scalar(x: f64) -> DMatrix<f64> {
@@ -154,8 +143,8 @@ impl ResetElement {
     /// `fr_hz` > 0 is the corner frequency (Hz, `ωr = 2π fr_hz`), `gamma ∈ [−1, 1]`.
     /// Realisation `A_R = −ωr, B_R = ωr, C_R = 1, D_R = 0, A_ρ = γ`.
     pub fn fore(fr_hz: f64, gamma: f64) -> Result<Self> {
-        let wr = 2.0 * std::f64::consts::PI * positive("fr_hz", fr_hz)?;
-        let gamma = reset_factor(gamma)?;
+        let wr = rad_s(positive("fr_hz", fr_hz)?);
+        let gamma = reset_factor("gamma", gamma)?;
         Self::new(
             "FORE",
             scalar(-wr),
@@ -198,9 +187,9 @@ impl ResetElement {
     /// `gamma ∈ [−1, 1]`. Realisation (controllable companion form, x₁ the output):
     /// `A_R = [[0, 1], [−ωr², −2ζωr]]`, `B_R = [0, ωr²]ᵀ`, `C_R = [1, 0]`, `D_R = 0`.
     pub fn sore(fr_hz: f64, zeta: f64, gamma: f64) -> Result<Self> {
-        let wr = 2.0 * std::f64::consts::PI * positive("fr_hz", fr_hz)?;
+        let wr = rad_s(positive("fr_hz", fr_hz)?);
         let zeta = positive("zeta", zeta)?;
-        let gamma = reset_factor(gamma)?;
+        let gamma = reset_factor("gamma", gamma)?;
         Self::new(
             "SORE",
             DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -wr * wr, -2.0 * zeta * wr]),
@@ -217,7 +206,7 @@ impl ResetElement {
     pub fn pci(kp: f64, ki: f64, gamma: f64) -> Result<Self> {
         let kp = finite("kp", kp)?;
         let ki = finite("ki", ki)?;
-        let gamma = reset_factor(gamma)?;
+        let gamma = reset_factor("gamma", gamma)?;
         Self::new(
             "PCI",
             scalar(0.0),

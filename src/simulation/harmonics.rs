@@ -13,6 +13,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::error::{invalid, positive, Result};
+use crate::lti::frequency::rad_s;
 
 use super::Trajectory;
 
@@ -108,7 +109,7 @@ pub fn harmonics(
     let j = Complex64::new(0.0, 1.0);
     Ok((1..=n_harmonics)
         .map(|n| {
-            let om = 2.0 * std::f64::consts::PI * f_hz * n as f64;
+            let om = rad_s(f_hz) * n as f64;
             let ex = |t: f64| Complex64::from_polar(1.0, -om * t);
             // ∫ f e^{−jΩt} for linear f: j[f E]/Ω + Σ slope_i (E_{i+1} − E_i)/Ω².
             let last = ts.len() - 1;

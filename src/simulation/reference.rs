@@ -8,6 +8,7 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Serialize;
 
 use crate::error::{finite, invalid, positive, Error, Result};
+use crate::lti::frequency::rad_s;
 
 /// One sinusoid `amplitude · sin(2π f_hz t + phase)`; `phase_deg` in degrees.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -71,15 +72,10 @@ impl Reference {
     pub fn value(&self, t: f64) -> f64 {
         match self {
             Reference::Step { amplitude } => *amplitude,
-            Reference::Sine { amplitude, f_hz } => {
-                amplitude * (2.0 * std::f64::consts::PI * f_hz * t).sin()
-            }
+            Reference::Sine { amplitude, f_hz } => amplitude * (rad_s(*f_hz) * t).sin(),
             Reference::MultiSine { components } => components
                 .iter()
-                .map(|c| {
-                    c.amplitude
-                        * (2.0 * std::f64::consts::PI * c.f_hz * t + c.phase_deg.to_radians()).sin()
-                })
+                .map(|c| c.amplitude * (rad_s(c.f_hz) * t + c.phase_deg.to_radians()).sin())
                 .sum(),
             Reference::Table { t_s, r } => {
                 if t <= t_s[0] {
@@ -270,7 +266,7 @@ fn sines(components: &[SineComponent]) -> Generator {
     let mut c = RowDVector::zeros(n);
     let mut z0 = DVector::zeros(n);
     for (k, s) in components.iter().enumerate() {
-        let w = 2.0 * std::f64::consts::PI * s.f_hz;
+        let w = rad_s(s.f_hz);
         let phi = s.phase_deg.to_radians();
         a[(2 * k, 2 * k + 1)] = w;
         a[(2 * k + 1, 2 * k)] = -w;

@@ -33,6 +33,7 @@
 use nalgebra::{DMatrix, DVector, RowDVector};
 
 use crate::error::{invalid, positive, Error, Result};
+use crate::lti::frequency::rad_s;
 use crate::lti::statespace::StateSpace;
 
 use super::reference::Reference;
@@ -134,7 +135,7 @@ impl DiscreteBlock {
                 let te = match prewarp_hz {
                     None => t,
                     Some(fp) => {
-                        let wp = 2.0 * std::f64::consts::PI * fp;
+                        let wp = rad_s(fp);
                         2.0 * (wp * t / 2.0).tan() / wp
                     }
                 };
