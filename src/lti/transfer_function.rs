@@ -15,10 +15,9 @@ use crate::lti::statespace::StateSpace;
 /// A proper rational transfer function of one real variable `s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransferFunction {
-    /// Numerator coefficients, highest power first, leading coefficient non-zero.
-    pub num: Vec<f64>,
-    /// Denominator coefficients, highest power first, leading coefficient non-zero.
-    pub den: Vec<f64>,
+    // Private: the roots below are computed from them once, so they must not change.
+    num: Vec<f64>,
+    den: Vec<f64>,
     zeros: Vec<Complex64>,
     poles: Vec<Complex64>,
 }
@@ -66,6 +65,16 @@ fn horner(c: &[f64], s: Complex64) -> Complex64 {
 impl TransferFunction {
     /// `num`, `den`: coefficients, highest power first. `name` is used in error messages.
     /// Fails on non-finite coefficients, a zero denominator, or an improper function.
+    /// Numerator coefficients, highest power first, leading coefficient non-zero.
+    pub fn num(&self) -> &[f64] {
+        &self.num
+    }
+
+    /// Denominator coefficients, highest power first, leading coefficient non-zero.
+    pub fn den(&self) -> &[f64] {
+        &self.den
+    }
+
     pub fn new(name: &str, num: &[f64], den: &[f64]) -> Result<Self> {
         let model_err = |reason: String| Error::Model {
             block: name.to_string(),

@@ -36,7 +36,7 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use crate::error::{positive, Error, Result};
 
 use super::reference::Reference;
-use super::{matvec, sgn, Outcome, ResetLoop, Trajectory};
+use super::{dot, matvec, sgn, Outcome, ResetLoop, Trajectory};
 
 /// Options of [`simulate_exact`]. Times in seconds.
 #[derive(Debug, Clone, PartialEq)]
@@ -132,16 +132,7 @@ impl Run<'_> {
 
     /// `(v, v̇)` at `x`.
     fn v_and_rate(&self, x: &DVector<f64>) -> (f64, f64) {
-        (Self::dot(&self.flow.v, x), Self::dot(&self.flow.v_dot, x))
-    }
-
-    /// `row · x` without a temporary.
-    fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
-        row.as_slice()
-            .iter()
-            .zip(x.as_slice())
-            .map(|(a, b)| a * b)
-            .sum()
+        (dot(&self.flow.v, x), dot(&self.flow.v_dot, x))
     }
 
     /// Root of `τ ↦ row·exp(Aτ)x0` in `[lo, hi]` (values `f_lo`, `f_hi` of opposite sign
@@ -169,8 +160,8 @@ impl Run<'_> {
         const TOL: f64 = 1e-14;
         for _ in 0..200 {
             let xt = self.flow.exp(tau) * x0;
-            let f = Self::dot(row, &xt);
-            let df = Self::dot(drow, &xt);
+            let f = dot(row, &xt);
+            let df = dot(drow, &xt);
             if f == 0.0 {
                 return tau;
             }
@@ -220,7 +211,7 @@ impl Run<'_> {
                 let (mut lo, mut f_lo) = (0.0, 0.0);
                 for j in 1..=16 {
                     let tj = len * j as f64 / 16.0;
-                    let vj = Self::dot(&f.v, &(f.exp(tj) * xa));
+                    let vj = dot(&f.v, &(f.exp(tj) * xa));
                     if self.side(vj) == sb {
                         return Some(self.solve(xa, lo, tj, f_lo, vj, &f.v, &f.v_dot));
                     }
@@ -236,7 +227,7 @@ impl Run<'_> {
             // Even number of crossings? v heads to zero at the start, away at the end.
             if sgn(da) == -self.sign_prev && sgn(db) == self.sign_prev {
                 let te = self.solve(xa, 0.0, len, da, db, &f.v_dot, &f.v_ddot);
-                let ve = Self::dot(&f.v, &(f.exp(te) * xa));
+                let ve = dot(&f.v, &(f.exp(te) * xa));
                 if self.side(ve) == -self.sign_prev {
                     return Some(self.solve(xa, 0.0, te, va, ve, &f.v, &f.v_dot));
                 }
@@ -267,7 +258,7 @@ impl Run<'_> {
                 if to_dwell <= rem {
                     self.dwell_until = f64::NEG_INFINITY;
                     // v may have jumped at the reset (direct feedthrough): its side now.
-                    let vn = self.side(Self::dot(&f.v, &self.x));
+                    let vn = self.side(dot(&f.v, &self.x));
                     if vn != 0 {
                         self.sign_prev = vn;
                     }
@@ -288,7 +279,7 @@ impl Run<'_> {
                     self.buf = std::mem::replace(&mut self.x, x_end);
                     self.v_now = Some(at_end);
                     if self.sign_prev == 0 {
-                        self.sign_prev = self.side(Self::dot(&f.v, &self.x));
+                        self.sign_prev = self.side(dot(&f.v, &self.x));
                     }
                     return Ok(());
                 }
@@ -470,8 +461,8 @@ pub fn simulate_exact(
         v_now: None,
     };
     // Starting exactly at v = 0, the side v is heading to counts as its sign.
-    run.sign_prev = match run.side(Run::dot(&flow.v, &run.x)) {
-        0 => sgn(Run::dot(&flow.v_dot, &run.x)),
+    run.sign_prev = match run.side(dot(&flow.v, &run.x)) {
+        0 => sgn(dot(&flow.v_dot, &run.x)),
         s => s,
     };
 

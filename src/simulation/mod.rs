@@ -31,7 +31,7 @@ pub mod reference;
 pub mod sampled;
 pub mod sweep;
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Serialize;
 
 pub use crate::closed_loop::reset_loop::{ClosedLoop, OutputMap, ResetLoop};
@@ -100,6 +100,15 @@ pub(crate) fn sgn(x: f64) -> i8 {
     } else {
         0
     }
+}
+
+/// `row · x` without a temporary.
+pub(crate) fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
+    row.as_slice()
+        .iter()
+        .zip(x.as_slice())
+        .map(|(a, b)| a * b)
+        .sum()
 }
 
 /// `out = a · x` with `a_t = aᵀ` (so that each output is a contiguous dot product):

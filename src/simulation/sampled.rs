@@ -37,7 +37,7 @@ use crate::lti::frequency::rad_s;
 use crate::lti::statespace::StateSpace;
 
 use super::reference::Reference;
-use super::{matvec, sgn, Outcome, ResetLoop, Trajectory};
+use super::{dot, matvec, sgn, Outcome, ResetLoop, Trajectory};
 
 /// How the controller blocks are discretised.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -174,14 +174,6 @@ impl DiscreteBlock {
     fn output(&self, input: f64) -> f64 {
         dot(&self.c, &self.x) + self.d * input
     }
-}
-
-fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
-    row.as_slice()
-        .iter()
-        .zip(x.as_slice())
-        .map(|(a, b)| a * b)
-        .sum()
 }
 
 /// Sampled-data simulation of `system` (controller discretised, plant exact) driven by

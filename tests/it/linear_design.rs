@@ -109,8 +109,8 @@ fn tf_and_frf_plants_give_the_same_design() {
     let prod = pe.series(&pm, "P").unwrap();
     let mut cfg = Config::p621();
     cfg.plant = BlockSpec::Tf(TfSpec {
-        num: prod.num.clone(),
-        den: prod.den.clone(),
+        num: prod.num().to_vec(),
+        den: prod.den().to_vec(),
         name: None,
     });
     let ptf = cfg.problem(Path::new(".")).unwrap();
