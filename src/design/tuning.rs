@@ -311,68 +311,24 @@ pub fn tune(
         settings: *settings,
         beta: linear_fc.1 / linear_fc.0,
     };
-    let eps = 1e-9;
-    let lo = [settings.gamma_min, settings.ff_min_hz.ln(), eps];
-    let hi = [1.0, settings.ff_max_hz.ln() - eps, (1.0 / settings.nu).ln()];
-    let (ng, nf, nr) = (6usize, 16usize, 12usize);
-    let lin = |i: usize, n: usize, d: usize| lo[d] + (hi[d] - lo[d]) * i as f64 / (n - 1) as f64;
-    let mut candidates = Vec::with_capacity(ng * nf * nr);
-    for i in 0..ng {
-        for j in 0..nf {
-            for k in 0..nr {
-                candidates.push([lin(i, ng, 0), lin(j, nf, 1), lin(k, nr, 2)]);
-            }
-        }
-    }
+    let space = SearchSpace::new(settings);
+    let candidates = space.grid();
     progress.start(candidates.len() as u64 + 600);
     progress.stage("grid search");
-    let mut scored: Vec<([f64; 3], f64)> = candidates
-        .par_iter()
-        .filter_map(|x| {
-            let s = ctx.score(x);
-            progress.advance(1);
-            s.map(|s| (*x, s))
-        })
-        .collect();
-    let mut evaluations = candidates.len();
-    if scored.is_empty() {
-        return Err(Error::Design(
-            "no CgLp on the search grid meets the constraints (phase-margin band over κ, \
-             γ ≥ γm, fr > ν·ff, ff < ff_max_hz); relax them or change the linear part"
-                .into(),
-        ));
-    }
-    scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
-    // Distinct starts: the best grid points at least one grid step apart.
-    let step = [
-        (hi[0] - lo[0]) / (ng - 1) as f64,
-        (hi[1] - lo[1]) / (nf - 1) as f64,
-        (hi[2] - lo[2]) / (nr - 1) as f64,
-    ];
-    let mut starts: Vec<([f64; 3], f64)> = Vec::new();
-    for s in &scored {
-        let far = starts
-            .iter()
-            .all(|t| (0..3).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * step[d]));
-        if far {
-            starts.push(*s);
-        }
-        if starts.len() == 3 {
-            break;
-        }
-    }
+    let scored = grid_search(&ctx, &candidates, progress)?;
+    let starts = distinct_starts(&scored, &space.step, 3);
     progress.stage("local refinement");
     let f = |x: &[f64; 3]| ctx.score(x);
     let refined: Vec<(([f64; 3], f64), usize)> = starts
         .par_iter()
         .map(|(x0, f0)| {
             let mut n = 0;
-            let r = compass(&f, *x0, *f0, lo, hi, step, 1e-4, &mut n);
+            let r = compass(&f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
             progress.advance(200.min(n as u64));
             (r, n)
         })
         .collect();
-    evaluations += refined.iter().map(|r| r.1).sum::<usize>();
+    let evaluations = candidates.len() + refined.iter().map(|r| r.1).sum::<usize>();
     let ((xbest, _), _) = refined
         .iter()
         .copied()
@@ -394,6 +350,112 @@ pub fn tune(
             )
         }
     };
+    let active = active_constraints(&cglp, &chain, &sweep, req, settings, analysis)?;
+    progress.finish();
+    Ok(Tuned {
+        cglp,
+        sweep,
+        method: settings.method,
+        objective: settings.objective,
+        active_constraints: active,
+        evaluations,
+        beta,
+    })
+}
+
+/// The search box over `(γ, ln ff, ln(fr/(ν ff)))` and its full-factorial grid.
+struct SearchSpace {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Points per dimension of the grid.
+    n: [usize; 3],
+    /// Grid step per dimension (the compass search's initial step).
+    step: [f64; 3],
+}
+
+impl SearchSpace {
+    fn new(settings: &TuningSettings) -> Self {
+        let eps = 1e-9;
+        let lo = [settings.gamma_min, settings.ff_min_hz.ln(), eps];
+        let hi = [1.0, settings.ff_max_hz.ln() - eps, (1.0 / settings.nu).ln()];
+        let n = [6usize, 16, 12];
+        let step = [0, 1, 2].map(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
+        Self { lo, hi, n, step }
+    }
+
+    fn grid(&self) -> Vec<[f64; 3]> {
+        let at = |i: usize, d: usize| {
+            self.lo[d] + (self.hi[d] - self.lo[d]) * i as f64 / (self.n[d] - 1) as f64
+        };
+        let mut v = Vec::with_capacity(self.n.iter().product());
+        for i in 0..self.n[0] {
+            for j in 0..self.n[1] {
+                for k in 0..self.n[2] {
+                    v.push([at(i, 0), at(j, 1), at(k, 2)]);
+                }
+            }
+        }
+        v
+    }
+}
+
+/// The feasible grid points with their objective, best first (ties broken by position,
+/// so the result does not depend on the thread schedule).
+fn grid_search(
+    ctx: &Context<'_>,
+    candidates: &[[f64; 3]],
+    progress: &dyn Progress,
+) -> Result<Vec<([f64; 3], f64)>> {
+    let mut scored: Vec<([f64; 3], f64)> = candidates
+        .par_iter()
+        .filter_map(|x| {
+            let s = ctx.score(x);
+            progress.advance(1);
+            s.map(|s| (*x, s))
+        })
+        .collect();
+    if scored.is_empty() {
+        return Err(Error::Design(
+            "no CgLp on the search grid meets the constraints (phase-margin band over κ, \
+             γ ≥ γm, fr > ν·ff, ff < ff_max_hz); relax them or change the linear part"
+                .into(),
+        ));
+    }
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    Ok(scored)
+}
+
+/// Up to `count` of the best `scored` points that lie more than 1.5 grid steps apart in
+/// some dimension from every point taken before them.
+fn distinct_starts(
+    scored: &[([f64; 3], f64)],
+    step: &[f64; 3],
+    count: usize,
+) -> Vec<([f64; 3], f64)> {
+    let mut starts: Vec<([f64; 3], f64)> = Vec::new();
+    for s in scored {
+        let far = starts
+            .iter()
+            .all(|t| (0..3).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * step[d]));
+        if far {
+            starts.push(*s);
+        }
+        if starts.len() == count {
+            break;
+        }
+    }
+    starts
+}
+
+/// The constraints the optimum sits on (within 0.1 %, or 0.05 dB for the H3/H1 limit).
+fn active_constraints(
+    cglp: &Cglp,
+    chain: &Chain,
+    sweep: &KappaSweep,
+    req: &Requirements,
+    settings: &TuningSettings,
+    analysis: &Analysis,
+) -> Result<Vec<String>> {
     let mut active = Vec::new();
     let near = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b.abs().max(1e-3);
     if near(cglp.gamma, settings.gamma_min) {
@@ -413,19 +475,10 @@ pub fn tune(
     }
     if let Some(lim) = settings.nonlinearity {
         let w_max = rad_s(lim.below_hz.unwrap_or(sweep.fc_hz.worst));
-        let worst = max_h3_to_h1_db(&chain, &analysis.grid.omega, w_max)?;
+        let worst = max_h3_to_h1_db(chain, &analysis.grid.omega, w_max)?;
         if (worst - lim.max_h3_to_h1_db).abs() < 0.05 {
             active.push("h3/h1 <= max_h3_to_h1_db".to_string());
         }
     }
-    progress.finish();
-    Ok(Tuned {
-        cglp,
-        sweep,
-        method: settings.method,
-        objective: settings.objective,
-        active_constraints: active,
-        evaluations,
-        beta,
-    })
+    Ok(active)
 }

@@ -148,60 +148,22 @@ pub fn stability_summary(
         .zip(&plant_w)
         .map(|(&w, p)| kp * controller.base_linear_response(w) * p)
         .collect();
+    // Both certificates assume resets at zero crossings of the reset element's own
+    // input; with a shaping filter C_s in the trigger path they do not apply.
+    let shaped = controller.reset_trigger().is_some();
     let mut per_kappa = Vec::with_capacity(kappas.len());
     let mut worst: Option<PoleAt> = None;
     for (i, &kappa) in kappas.iter().enumerate() {
-        let (stable, method, abscissa, note) = match &model {
-            Some(m) => {
-                let cl = m.with_plant_gain(kappa).closed_loop()?;
-                let rep = hurwitz_report(&cl.a)?;
-                if let Some(p) = rep.worst_pole {
-                    if worst.is_none_or(|q| p.re > q.re_rad_s) {
-                        worst = Some(PoleAt {
-                            kappa,
-                            re_rad_s: p.re,
-                            im_rad_s: p.im.abs(),
-                        });
-                    }
-                }
-                (
-                    rep.stable,
-                    BaseLinearMethod::Poles,
-                    Some(rep.spectral_abscissa),
-                    None,
-                )
+        let base = base_linear_at(model.as_ref(), w, &l1, kappa)?;
+        if let Some(p) = base.worst_pole {
+            if worst.is_none_or(|q| p.re_rad_s > q.re_rad_s) {
+                worst = Some(p);
             }
-            None => {
-                let l: Vec<Complex64> = l1.iter().map(|x| x * kappa).collect();
-                let m = integrators_from_slope(w, &l);
-                match nyquist_stable(w, &l, 0, m) {
-                    Ok(r) => (r.stable, BaseLinearMethod::Nyquist, None, None),
-                    Err(e) => (false, BaseLinearMethod::Nyquist, None, Some(e.to_string())),
-                }
-            }
-        };
-        // Both certificates assume resets at zero crossings of the reset element's own
-        // input; with a shaping filter C_s in the trigger path they do not apply.
-        let shaped = controller.reset_trigger().is_some();
-        let (h_ok, h_status) = match (&model, lmi_idx.contains(&i)) {
-            (Some(_), true) if shaped => (
-                None,
-                Some("not applicable: the reset trigger is filtered by C_s".to_string()),
-            ),
-            (Some(m), true) if m.reset.is_some() => {
-                let mk = m.with_plant_gain(kappa);
-                match h_beta(
-                    &mk.pre,
-                    mk.reset.as_ref().expect("checked"),
-                    &mk.post,
-                    &mk.plant,
-                    &HBetaOptions::default(),
-                ) {
-                    Ok(r) => (Some(r.feasible), Some(r.solver_status)),
-                    Err(e) => (None, Some(format!("not evaluated: {e}"))),
-                }
-            }
-            _ => (None, None),
+        }
+        let (h_ok, h_status) = if lmi_idx.contains(&i) {
+            h_beta_at(model.as_ref(), kappa, shaped)
+        } else {
+            (None, None)
         };
         let theta = match (&split, &g1) {
             (Some((_, reset, _)), Some(g1)) if reset.order() == 1 && !shaped => {
@@ -218,15 +180,15 @@ pub fn stability_summary(
         let theta = theta.map(|t| t.ok());
         per_kappa.push(KappaStability {
             kappa,
-            base_linear_stable: stable,
-            base_linear_method: method,
-            spectral_abscissa_rad_s: abscissa,
-            base_linear_note: note,
+            base_linear_stable: base.stable,
+            base_linear_method: base.method,
+            spectral_abscissa_rad_s: base.abscissa,
+            base_linear_note: base.note,
             h_beta_feasible: h_ok,
             h_beta_status: h_status,
             theta_n_certified: theta
                 .as_ref()
-                .map(|t| t.as_ref().is_some_and(|t| t.certified) && stable),
+                .map(|t| t.as_ref().is_some_and(|t| t.certified) && base.stable),
             theta_n_spread_deg: theta
                 .as_ref()
                 .and_then(|t| t.as_ref().map(|t| t.spread_deg)),
@@ -255,28 +217,10 @@ pub fn stability_summary(
         .gain_crossovers(&loop_chain, kp)?
         .first()
         .map(|c| hz(c.omega));
-    let (mut s2, mut s2_f, mut shift) = (None, None, None);
-    if let (Some(_), Some(fc)) = (&split, fc1) {
-        let below: Vec<f64> = w.iter().copied().filter(|&w| hz(w) < fc).collect();
-        if !below.is_empty() {
-            let pts = nonlinearity(
-                &loop_chain,
-                kp,
-                &FrequencyGrid { omega: below },
-                &HarmonicSettings::default(),
-            )?;
-            let best = pts
-                .iter()
-                .max_by(|a, b| a.sigma2_pct.total_cmp(&b.sigma2_pct))
-                .expect("non-empty");
-            s2 = Some(best.sigma2_pct);
-            s2_f = Some(best.f_hz);
-            shift = pts
-                .iter()
-                .filter_map(|p| p.reset_shift_deg)
-                .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
-        }
-    }
+    let distortion = match (&split, fc1) {
+        (Some(_), Some(fc)) => distortion_below(&loop_chain, kp, w, fc)?,
+        _ => Distortion::default(),
+    };
     Ok(StabilitySummary {
         base_linear_stable: per_kappa.iter().all(|k| k.base_linear_stable),
         worst_pole: worst,
@@ -284,9 +228,122 @@ pub fn stability_summary(
         h_beta_kappas,
         theta_n_certified,
         fc1_hz: fc1,
-        sigma2_max_pct: s2,
-        sigma2_max_f_hz: s2_f,
-        reset_shift_max_deg: shift,
+        sigma2_max_pct: distortion.sigma2_max_pct,
+        sigma2_max_f_hz: distortion.sigma2_max_f_hz,
+        reset_shift_max_deg: distortion.reset_shift_max_deg,
         per_kappa,
+    })
+}
+
+/// The base-linear verdict at one κ.
+struct BaseLinearAt {
+    stable: bool,
+    method: BaseLinearMethod,
+    abscissa: Option<f64>,
+    note: Option<String>,
+    worst_pole: Option<PoleAt>,
+}
+
+/// Base-linear stability at `kappa`: closed-loop poles of the realised `model`, or the
+/// Nyquist test on the sampled base-linear loop `l1` (at κ = 1) when there is no model.
+fn base_linear_at(
+    model: Option<&ResetLoop>,
+    w: &[f64],
+    l1: &[Complex64],
+    kappa: f64,
+) -> Result<BaseLinearAt> {
+    Ok(match model {
+        Some(m) => {
+            let cl = m.with_plant_gain(kappa).closed_loop()?;
+            let rep = hurwitz_report(&cl.a)?;
+            BaseLinearAt {
+                stable: rep.stable,
+                method: BaseLinearMethod::Poles,
+                abscissa: Some(rep.spectral_abscissa),
+                note: None,
+                worst_pole: rep.worst_pole.map(|p| PoleAt {
+                    kappa,
+                    re_rad_s: p.re,
+                    im_rad_s: p.im.abs(),
+                }),
+            }
+        }
+        None => {
+            let l: Vec<Complex64> = l1.iter().map(|x| x * kappa).collect();
+            let m = integrators_from_slope(w, &l);
+            let (stable, note) = match nyquist_stable(w, &l, 0, m) {
+                Ok(r) => (r.stable, None),
+                Err(e) => (false, Some(e.to_string())),
+            };
+            BaseLinearAt {
+                stable,
+                method: BaseLinearMethod::Nyquist,
+                abscissa: None,
+                note,
+                worst_pole: None,
+            }
+        }
+    })
+}
+
+/// The H_β LMI at `kappa`: `(feasible, solver status or why not evaluated)`; `(None,
+/// None)` for a linear loop or without a realised model.
+fn h_beta_at(
+    model: Option<&ResetLoop>,
+    kappa: f64,
+    shaped: bool,
+) -> (Option<bool>, Option<String>) {
+    match model {
+        Some(_) if shaped => (
+            None,
+            Some("not applicable: the reset trigger is filtered by C_s".to_string()),
+        ),
+        Some(m) if m.reset.is_some() => {
+            let mk = m.with_plant_gain(kappa);
+            match h_beta(
+                &mk.pre,
+                mk.reset.as_ref().expect("checked"),
+                &mk.post,
+                &mk.plant,
+                &HBetaOptions::default(),
+            ) {
+                Ok(r) => (Some(r.feasible), Some(r.solver_status)),
+                Err(e) => (None, Some(format!("not evaluated: {e}"))),
+            }
+        }
+        _ => (None, None),
+    }
+}
+
+/// σ₂ and the reset-instant shift of the HOSIDF closed loop below `fc_hz`.
+#[derive(Default)]
+struct Distortion {
+    sigma2_max_pct: Option<f64>,
+    sigma2_max_f_hz: Option<f64>,
+    reset_shift_max_deg: Option<f64>,
+}
+
+fn distortion_below(loop_chain: &Chain, kp: f64, w: &[f64], fc_hz: f64) -> Result<Distortion> {
+    let below: Vec<f64> = w.iter().copied().filter(|&w| hz(w) < fc_hz).collect();
+    if below.is_empty() {
+        return Ok(Distortion::default());
+    }
+    let pts = nonlinearity(
+        loop_chain,
+        kp,
+        &FrequencyGrid { omega: below },
+        &HarmonicSettings::default(),
+    )?;
+    let best = pts
+        .iter()
+        .max_by(|a, b| a.sigma2_pct.total_cmp(&b.sigma2_pct))
+        .expect("non-empty");
+    Ok(Distortion {
+        sigma2_max_pct: Some(best.sigma2_pct),
+        sigma2_max_f_hz: Some(best.f_hz),
+        reset_shift_max_deg: pts
+            .iter()
+            .filter_map(|p| p.reset_shift_deg)
+            .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x)))),
     })
 }
