@@ -30,37 +30,14 @@
 //! ("reset at the first sample after the crossing"; resetting the physical state, not a
 //! transformed one, keeps `A_ρ` meaningful).
 
-use nalgebra::{DMatrix, DVector, RowDVector};
+use nalgebra::DVector;
 
-use crate::error::{invalid, positive, Error, Result};
-use crate::lti::statespace::StateSpace;
+use crate::error::{invalid, positive, Result};
 
+pub use super::discrete::{Discretisation, Saturation};
+use super::discrete::{ControllerOptions, DiscreteController};
 use super::reference::Reference;
-use super::{matvec, sgn, Outcome, ResetLoop, Trajectory};
-
-/// How the controller blocks are discretised.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Discretisation {
-    /// Zero-order hold on the block inputs.
-    Zoh,
-    /// Bilinear (Tustin), optionally pre-warped at `prewarp_hz` (< fs/2).
-    Tustin { prewarp_hz: Option<f64> },
-}
-
-/// Actuator saturation `[u_min, u_max]` in volts.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Saturation {
-    pub u_min: f64,
-    pub u_max: f64,
-}
-
-impl Saturation {
-    /// The E712 amplifier range, −3 … 13.5 V.
-    pub const E712: Saturation = Saturation {
-        u_min: -3.0,
-        u_max: 13.5,
-    };
-}
+use super::{matvec, Outcome, ResetLoop, Trajectory};
 
 /// Options of [`simulate_sampled`].
 #[derive(Debug, Clone, PartialEq)]
@@ -109,80 +86,6 @@ pub trait InputOperator: Send {
     fn reset(&mut self);
 }
 
-/// `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k` (module doc).
-struct DiscreteBlock {
-    /// `Φᵀ` (for [`matvec`]).
-    phi_t: DMatrix<f64>,
-    g0: DVector<f64>,
-    g1: DVector<f64>,
-    c: RowDVector<f64>,
-    d: f64,
-    x: DVector<f64>,
-    scratch: DVector<f64>,
-    last_in: f64,
-}
-
-impl DiscreteBlock {
-    fn new(ss: &StateSpace, t: f64, disc: Discretisation, block: &str) -> Result<Self> {
-        let n = ss.order();
-        let (phi, g0, g1) = match disc {
-            Discretisation::Zoh => {
-                let (phi, g) = ss.zoh(t);
-                (phi, g, DVector::zeros(n))
-            }
-            Discretisation::Tustin { prewarp_hz } => {
-                let te = match prewarp_hz {
-                    None => t,
-                    Some(fp) => {
-                        let wp = 2.0 * std::f64::consts::PI * fp;
-                        2.0 * (wp * t / 2.0).tan() / wp
-                    }
-                };
-                let half = &ss.a * (te / 2.0);
-                let ima = DMatrix::identity(n, n) - &half;
-                let inv = ima.try_inverse().ok_or_else(|| Error::Model {
-                    block: block.into(),
-                    reason: "Tustin discretisation singular (pole at 2/T)".into(),
-                })?;
-                let phi = &inv * (DMatrix::identity(n, n) + &half);
-                let g = &inv * &ss.b * (te / 2.0);
-                (phi, g.clone(), g)
-            }
-        };
-        Ok(Self {
-            phi_t: phi.transpose(),
-            g0,
-            g1,
-            c: ss.c.clone(),
-            d: ss.d,
-            x: DVector::zeros(n),
-            scratch: DVector::zeros(n),
-            last_in: 0.0,
-        })
-    }
-
-    /// State update to sample k with input `input` (state and input are 0 before k = 0).
-    fn advance(&mut self, input: f64) {
-        matvec(&self.phi_t, &self.x, &mut self.scratch);
-        self.scratch.axpy(self.last_in, &self.g0, 1.0);
-        self.scratch.axpy(input, &self.g1, 1.0);
-        std::mem::swap(&mut self.x, &mut self.scratch);
-        self.last_in = input;
-    }
-
-    fn output(&self, input: f64) -> f64 {
-        dot(&self.c, &self.x) + self.d * input
-    }
-}
-
-fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
-    row.as_slice()
-        .iter()
-        .zip(x.as_slice())
-        .map(|(a, b)| a * b)
-        .sum()
-}
-
 /// Sampled-data simulation of `system` (controller discretised, plant exact) driven by
 /// `reference`, from zero initial states. `operator`, if given, acts on the plant input
 /// ([`InputOperator`]); it is reset first. Recorded at the sampling instants; `u` is the
@@ -199,21 +102,7 @@ pub fn simulate_sampled(
     positive("fs_hz", opts.fs_hz)?;
     positive("t_end_s", opts.t_end_s)?;
     positive("divergence_factor", opts.divergence_factor)?;
-    if let Discretisation::Tustin {
-        prewarp_hz: Some(fp),
-    } = opts.discretisation
-    {
-        positive("prewarp_hz", fp)?;
-        if fp >= opts.fs_hz / 2.0 {
-            return Err(invalid(
-                "prewarp_hz",
-                format!(
-                    "must be below the Nyquist frequency {} Hz, got {fp}",
-                    opts.fs_hz / 2.0
-                ),
-            ));
-        }
-    }
+    opts.discretisation.validate(opts.fs_hz, "prewarp_hz")?;
     if let Some(s) = opts.saturation {
         if !(s.u_min.is_finite() && s.u_max.is_finite() && s.u_min < s.u_max) {
             return Err(invalid(
@@ -227,16 +116,18 @@ pub fn simulate_sampled(
         None => 1e-12 * reference.scale(),
     };
     let t = 1.0 / opts.fs_hz;
-    let mut pre = DiscreteBlock::new(&system.pre, t, opts.discretisation, "pre")?;
-    let mut rel = DiscreteBlock::new(&system.reset_base(), t, opts.discretisation, "reset")?;
-    let mut post = DiscreteBlock::new(&system.post, t, opts.discretisation, "post")?;
-    let mut trigger = match &system.trigger {
-        Some(ts) => Some(DiscreteBlock::new(ts, t, opts.discretisation, "trigger")?),
-        None => None,
-    };
+    let mut ctrl = DiscreteController::new(
+        system,
+        ControllerOptions {
+            fs_hz: opts.fs_hz,
+            discretisation: opts.discretisation,
+            saturation: opts.saturation,
+            computational_delay: opts.computational_delay,
+            reset_band: band,
+        },
+    )?;
     let (phi_p, gam_p) = system.plant.zoh(t);
     let phi_p_t = phi_p.transpose();
-    let a_rho = system.reset.as_ref().map(|r| r.a_rho.clone());
     if let Some(op) = operator.as_deref_mut() {
         op.reset();
     }
@@ -246,51 +137,24 @@ pub fn simulate_sampled(
     let mut traj = Trajectory::with_capacity(n + 1);
     let mut xp = DVector::zeros(system.plant.order());
     let mut xp_next = xp.clone();
-    let (mut u_held, mut u_pending) = (0.0, 0.0);
-    let mut sign_prev = 0i8;
+    let mut u_held = 0.0;
     for k in 0..=n {
         let tk = k as f64 * t;
-        let y = dot(&system.plant.c, &xp) + system.plant.d * u_held;
+        let y = plant_output(system, &xp, u_held);
         let r = reference.value(tk);
         let e = r - y;
-        pre.advance(e);
-        let v = pre.output(e);
-        rel.advance(v);
-        // Resets on the trigger signal `C_s·v` when the loop has a trigger filter.
-        let s = match trigger.as_mut() {
-            Some(tb) => {
-                tb.advance(v);
-                tb.output(v)
-            }
-            None => v,
-        };
-        let sv = if s.abs() <= band { 0 } else { sgn(s) };
-        if sv != 0 {
-            if sign_prev != 0 && sv != sign_prev {
-                if let Some(ar) = &a_rho {
-                    rel.x = ar * &rel.x;
-                    traj.reset_times_s.push(tk);
-                }
-            }
-            sign_prev = sv;
+        let step = ctrl.step(e);
+        if step.reset {
+            traj.reset_times_s.push(tk);
         }
-        let w = rel.output(v);
-        post.advance(w);
-        let mut u = post.output(w);
-        if let Some(s) = opts.saturation {
-            u = u.clamp(s.u_min, s.u_max);
-        }
-        traj.push(tk, r, e, v, u, y);
+        let u = step.u;
+        traj.push(tk, r, e, step.v, u, y);
         let finite_state = xp.iter().all(|s| s.is_finite());
         if !finite_state || [e, u, y].iter().any(|s| !s.is_finite() || s.abs() > bound) {
             traj.outcome = Outcome::Unstable { t_s: tk };
             break;
         }
-        let command = if opts.computational_delay {
-            std::mem::replace(&mut u_pending, u)
-        } else {
-            u
-        };
+        let command = step.command;
         u_held = match operator.as_deref_mut() {
             Some(op) => op.apply(command),
             None => command,
@@ -302,9 +166,24 @@ pub fn simulate_sampled(
     Ok(traj)
 }
 
+fn plant_output(system: &ResetLoop, xp: &DVector<f64>, u_held: f64) -> f64 {
+    let y: f64 = system
+        .plant
+        .c
+        .as_slice()
+        .iter()
+        .zip(xp.as_slice())
+        .map(|(a, b)| a * b)
+        .sum();
+    y + system.plant.d * u_held
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lti::statespace::StateSpace;
+    use crate::simulation::discrete::DiscreteBlock;
+    use nalgebra::{DMatrix, RowDVector};
 
     #[test]
     fn tustin_block_is_the_bilinear_difference_equation() {

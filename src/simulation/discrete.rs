@@ -1,0 +1,352 @@
+//! The digital reset controller: one representation, run by the sampled simulator
+//! ([`super::sampled`]) and written out by `export` (C, Rust, JSON are renderings of it).
+//!
+//! From the error `e_k` to the command `u_k` (docs/method.md §7 order):
+//! 1. `v_k` = `pre`(e) (KP and the blocks before the reset element);
+//! 2. the reset element's base-linear state update with input `v_k`; then the trigger
+//!    `s_k` (= `v_k`, or the shaping filter `C_s`'s output); if `s_k` lies outside the band
+//!    `|s| ≤ δ` and has the strict opposite sign of the last sample of `s` that lay
+//!    outside it, the reset map `x_R ← A_ρ x_R` is applied;
+//! 3. `w_k = C_R x_R + D_R v_k`, `u_k` = `post`(w);
+//! 4. saturation `[u_min, u_max]` (optional), then the one-sample computational delay
+//!    (optional): the command sent to the actuator at sample k is `u_{k−1}`.
+//!
+//! Every linear part is a [`DiscreteBlock`] `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`,
+//! `out_k = C x_k + D in_k` (see [`super::sampled`] for Φ, Γ₀, Γ₁ by ZOH and Tustin).
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+
+use crate::error::{invalid, non_negative, positive, Error, Result};
+use crate::lti::statespace::StateSpace;
+
+use super::{matvec, sgn, ResetLoop};
+
+/// How the controller blocks are discretised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Discretisation {
+    /// Zero-order hold on the block inputs.
+    Zoh,
+    /// Bilinear (Tustin), optionally pre-warped at `prewarp_hz` (< fs/2).
+    Tustin { prewarp_hz: Option<f64> },
+}
+
+impl Discretisation {
+    /// The effective Tustin step `T'` for a sampling period `t` (`None` for ZOH).
+    pub fn tustin_step(&self, t: f64) -> Option<f64> {
+        match *self {
+            Discretisation::Zoh => None,
+            Discretisation::Tustin { prewarp_hz: None } => Some(t),
+            Discretisation::Tustin {
+                prewarp_hz: Some(fp),
+            } => {
+                let wp = 2.0 * std::f64::consts::PI * fp;
+                Some(2.0 * (wp * t / 2.0).tan() / wp)
+            }
+        }
+    }
+
+    /// Checks a pre-warping frequency against the sampling rate; `field` names it.
+    pub fn validate(&self, fs_hz: f64, field: &str) -> Result<()> {
+        if let Discretisation::Tustin {
+            prewarp_hz: Some(fp),
+        } = *self
+        {
+            positive(field, fp)?;
+            if fp >= fs_hz / 2.0 {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "must be below the Nyquist frequency {} Hz, got {fp}",
+                        fs_hz / 2.0
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Actuator saturation `[u_min, u_max]` in volts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Saturation {
+    pub u_min: f64,
+    pub u_max: f64,
+}
+
+impl Saturation {
+    /// The E712 amplifier range, −3 … 13.5 V.
+    pub const E712: Saturation = Saturation {
+        u_min: -3.0,
+        u_max: 13.5,
+    };
+}
+
+/// `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k`, with its state.
+#[derive(Debug, Clone)]
+pub struct DiscreteBlock {
+    /// `Φᵀ` (for [`matvec`]): its column-major storage is Φ row by row.
+    phi_t: DMatrix<f64>,
+    g0: DVector<f64>,
+    g1: DVector<f64>,
+    c: RowDVector<f64>,
+    d: f64,
+    x: DVector<f64>,
+    scratch: DVector<f64>,
+    last_in: f64,
+}
+
+impl DiscreteBlock {
+    /// Discretises `ss` with sampling period `t`; `block` names it in errors.
+    ///
+    /// # Errors
+    /// A Tustin discretisation with a pole at `2/T'` (singular `I − AT'/2`).
+    pub fn new(ss: &StateSpace, t: f64, disc: Discretisation, block: &str) -> Result<Self> {
+        let n = ss.order();
+        let (phi, g0, g1) = match disc.tustin_step(t) {
+            None => {
+                let (phi, g) = ss.zoh(t);
+                (phi, g, DVector::zeros(n))
+            }
+            Some(te) => {
+                let half = &ss.a * (te / 2.0);
+                let ima = DMatrix::identity(n, n) - &half;
+                let inv = ima.try_inverse().ok_or_else(|| Error::Model {
+                    block: block.into(),
+                    reason: "Tustin discretisation singular (pole at 2/T)".into(),
+                })?;
+                let phi = &inv * (DMatrix::identity(n, n) + &half);
+                let g = &inv * &ss.b * (te / 2.0);
+                (phi, g.clone(), g)
+            }
+        };
+        Ok(Self {
+            phi_t: phi.transpose(),
+            g0,
+            g1,
+            c: ss.c.clone(),
+            d: ss.d,
+            x: DVector::zeros(n),
+            scratch: DVector::zeros(n),
+            last_in: 0.0,
+        })
+    }
+
+    pub fn order(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Φ row by row (`order()²` entries).
+    pub fn phi_row_major(&self) -> &[f64] {
+        self.phi_t.as_slice()
+    }
+    pub fn gamma0(&self) -> &[f64] {
+        self.g0.as_slice()
+    }
+    pub fn gamma1(&self) -> &[f64] {
+        self.g1.as_slice()
+    }
+    pub fn c(&self) -> &[f64] {
+        self.c.as_slice()
+    }
+    pub fn d(&self) -> f64 {
+        self.d
+    }
+
+    /// State update to sample k with input `input` (state and input are 0 before k = 0).
+    pub fn advance(&mut self, input: f64) {
+        matvec(&self.phi_t, &self.x, &mut self.scratch);
+        self.scratch.axpy(self.last_in, &self.g0, 1.0);
+        self.scratch.axpy(input, &self.g1, 1.0);
+        std::mem::swap(&mut self.x, &mut self.scratch);
+        self.last_in = input;
+    }
+
+    pub fn output(&self, input: f64) -> f64 {
+        dot(&self.c, &self.x) + self.d * input
+    }
+
+    /// Zero state and zero past input.
+    pub fn clear(&mut self) {
+        self.x.fill(0.0);
+        self.last_in = 0.0;
+    }
+
+    /// The discrete transfer function at `z = e^{jωT}`: `C (zI − Φ)⁻¹ (Γ₀ + zΓ₁) + D`
+    /// (the block has `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`).
+    pub fn response(&self, omega: f64, t: f64) -> Option<num_complex::Complex64> {
+        use num_complex::Complex64;
+        let n = self.order();
+        let z = Complex64::from_polar(1.0, omega * t);
+        if n == 0 {
+            return Some(Complex64::new(self.d, 0.0));
+        }
+        // X = Φ X z⁻¹ + Γ₀ z⁻¹ + Γ₁  ⇒  (I − Φ z⁻¹) X = Γ₀ z⁻¹ + Γ₁.
+        let zi = 1.0 / z;
+        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let id = if i == j { 1.0 } else { 0.0 };
+            Complex64::new(id, 0.0) - self.phi_t[(j, i)] * zi
+        });
+        let rhs = DVector::<Complex64>::from_fn(n, |i, _| self.g0[i] * zi + self.g1[i]);
+        let x = m.lu().solve(&rhs)?;
+        Some((0..n).map(|i| x[i] * self.c[i]).sum::<Complex64>() + self.d)
+    }
+}
+
+fn dot(row: &RowDVector<f64>, x: &DVector<f64>) -> f64 {
+    row.as_slice()
+        .iter()
+        .zip(x.as_slice())
+        .map(|(a, b)| a * b)
+        .sum()
+}
+
+/// Options of the digital controller besides its blocks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerOptions {
+    pub fs_hz: f64,
+    pub discretisation: Discretisation,
+    /// Output saturation, applied before the delay.
+    pub saturation: Option<Saturation>,
+    /// One-sample computational delay of the command.
+    pub computational_delay: bool,
+    /// Reset band δ ≥ 0: `|s| ≤ δ` counts as zero for the reset rule.
+    pub reset_band: f64,
+}
+
+/// What one controller step computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Reset input `v_k`.
+    pub v: f64,
+    /// Controller output `u_k` after saturation, before the delay.
+    pub u: f64,
+    /// The command sent to the actuator: `u_k`, or `u_{k−1}` with the delay.
+    pub command: f64,
+    /// Whether the reset map was applied at this sample.
+    pub reset: bool,
+}
+
+/// The discretised controller `e → u` of a [`ResetLoop`] with its state (module doc).
+#[derive(Debug, Clone)]
+pub struct DiscreteController {
+    pub pre: DiscreteBlock,
+    /// The reset element's base-linear system (a unit gain for a linear loop).
+    pub reset: DiscreteBlock,
+    /// `A_ρ` (row-major), `None` for a linear loop.
+    pub a_rho: Option<DMatrix<f64>>,
+    /// The shaping filter `C_s` whose output triggers the reset (`None`: `v` itself).
+    pub trigger: Option<DiscreteBlock>,
+    pub post: DiscreteBlock,
+    pub options: ControllerOptions,
+    sign_prev: i8,
+    u_pending: f64,
+}
+
+impl DiscreteController {
+    /// The controller of `system` (its plant is not used), discretised at `options.fs_hz`.
+    ///
+    /// # Errors
+    /// Non-positive `fs_hz`, a pre-warping frequency at or above Nyquist, a bad
+    /// saturation or band, a singular Tustin discretisation.
+    pub fn new(system: &ResetLoop, options: ControllerOptions) -> Result<Self> {
+        system.validate()?;
+        positive("fs_hz", options.fs_hz)?;
+        options.discretisation.validate(options.fs_hz, "prewarp_hz")?;
+        if let Some(s) = options.saturation {
+            if !(s.u_min.is_finite() && s.u_max.is_finite() && s.u_min < s.u_max) {
+                return Err(invalid(
+                    "saturation",
+                    format!("need finite u_min < u_max, got [{}, {}]", s.u_min, s.u_max),
+                ));
+            }
+        }
+        non_negative("reset_band", options.reset_band)?;
+        let t = 1.0 / options.fs_hz;
+        let disc = options.discretisation;
+        Ok(Self {
+            pre: DiscreteBlock::new(&system.pre, t, disc, "pre")?,
+            reset: DiscreteBlock::new(&system.reset_base(), t, disc, "reset")?,
+            a_rho: system.reset.as_ref().map(|r| r.a_rho.clone()),
+            trigger: match &system.trigger {
+                Some(ts) => Some(DiscreteBlock::new(ts, t, disc, "trigger")?),
+                None => None,
+            },
+            post: DiscreteBlock::new(&system.post, t, disc, "post")?,
+            options,
+            sign_prev: 0,
+            u_pending: 0.0,
+        })
+    }
+
+    /// One sample: error `e_k` in, [`Step`] out.
+    pub fn step(&mut self, e: f64) -> Step {
+        self.pre.advance(e);
+        let v = self.pre.output(e);
+        self.reset.advance(v);
+        let s = match self.trigger.as_mut() {
+            Some(tb) => {
+                tb.advance(v);
+                tb.output(v)
+            }
+            None => v,
+        };
+        let sv = if s.abs() <= self.options.reset_band {
+            0
+        } else {
+            sgn(s)
+        };
+        let mut reset = false;
+        if sv != 0 {
+            if self.sign_prev != 0 && sv != self.sign_prev {
+                if let Some(ar) = &self.a_rho {
+                    self.reset.x = ar * &self.reset.x;
+                    reset = true;
+                }
+            }
+            self.sign_prev = sv;
+        }
+        let w = self.reset.output(v);
+        self.post.advance(w);
+        let mut u = self.post.output(w);
+        if let Some(sat) = self.options.saturation {
+            u = u.clamp(sat.u_min, sat.u_max);
+        }
+        let command = if self.options.computational_delay {
+            std::mem::replace(&mut self.u_pending, u)
+        } else {
+            u
+        };
+        Step {
+            v,
+            u,
+            command,
+            reset,
+        }
+    }
+
+    /// Back to the initial state (all states, past inputs, trigger memory, delay zero).
+    pub fn clear(&mut self) {
+        self.pre.clear();
+        self.reset.clear();
+        if let Some(t) = self.trigger.as_mut() {
+            t.clear();
+        }
+        self.post.clear();
+        self.sign_prev = 0;
+        self.u_pending = 0.0;
+    }
+
+    /// The base-linear frequency response `e → command` at `omega` (rad/s): the blocks
+    /// in series (reset element without resets, trigger not involved), times `z⁻¹` with
+    /// the computational delay. Saturation is ignored.
+    pub fn linear_response(&self, omega: f64) -> Option<num_complex::Complex64> {
+        let t = 1.0 / self.options.fs_hz;
+        let mut h = self.pre.response(omega, t)?
+            * self.reset.response(omega, t)?
+            * self.post.response(omega, t)?;
+        if self.options.computational_delay {
+            h *= num_complex::Complex64::from_polar(1.0, -omega * t);
+        }
+        Some(h)
+    }
+}
