@@ -9,6 +9,7 @@ pub mod app;
 pub mod closed_loop;
 pub mod design;
 pub mod error;
+pub mod export;
 pub mod hysteresis;
 pub mod lti;
 pub mod numerics;

@@ -8,9 +8,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use resetshape::app::commands::{
-    self, AnalyzeRequest, DesignRequest, ElementKind, Example, HosidfRequest, SimulateRequest,
+    self, AnalyzeRequest, DesignRequest, ElementKind, Example, ExportFormat, ExportRequest,
+    ExportedLoop, HosidfRequest, SimulateRequest,
 };
-use resetshape::app::text::{design_text, simulate_text};
+use resetshape::app::text::{design_text, export_text, simulate_text};
+use resetshape::export::Precision;
 use resetshape::error::Result;
 use resetshape::hysteresis::ModelKind;
 use resetshape::progress::Progress;
@@ -107,6 +109,44 @@ enum Command {
         #[arg(long)]
         fs_hz: Option<f64>,
     },
+    /// The designed controller (e → u) discretised at --fs-hz, as C99, no_std Rust and JSON
+    /// in DIR, with the phase margins of the sampled loop over κ.
+    Export {
+        config: Option<PathBuf>,
+        /// Sampling rate of the controller (Hz), in (0, 1e7].
+        #[arg(long)]
+        fs_hz: f64,
+        /// Output folder (created if missing).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Discretisation (default: `[simulation] discretisation`, else tustin).
+        #[arg(long, value_enum)]
+        discretization: Option<DiscretizationArg>,
+        /// Tustin pre-warping frequency (Hz, below fs/2; default `[simulation] prewarp_hz`).
+        #[arg(long)]
+        prewarp_hz: Option<f64>,
+        /// Which designed loop.
+        #[arg(long, value_enum, default_value_t = ControllerArg::Cglp)]
+        controller: ControllerArg,
+        /// Files to write (comma-separated).
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "c,rust,json")]
+        format: Vec<FormatArg>,
+        /// Arithmetic of the generated code.
+        #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+        precision: PrecisionArg,
+        /// Prefix of the C functions and types.
+        #[arg(long, default_value = "resetshape")]
+        prefix: String,
+        /// Reset band δ ≥ 0 (units of the reset input): reset only when the trigger leaves ±δ.
+        #[arg(long, default_value_t = 0.0)]
+        reset_band: f64,
+        /// Tolerance (deg) on the phase-margin band in the sampled-loop check.
+        #[arg(long, default_value_t = 0.0)]
+        pm_tolerance_deg: f64,
+        /// No progress bar (tuning with --controller cglp-tuned).
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Hysteresis models of measured loops (docs/method.md §8): fit, and equivalent gain per range.
     Hysteresis {
         #[command(subcommand)]
@@ -118,6 +158,35 @@ enum Command {
         #[arg(value_enum)]
         name: ExampleArg,
     },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum DiscretizationArg {
+    Tustin,
+    Zoh,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ControllerArg {
+    /// The configured CgLp.
+    Cglp,
+    /// The robust linear loop (Proposition 1).
+    RobustLinear,
+    /// The tool's own tuned CgLp.
+    CglpTuned,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum FormatArg {
+    C,
+    Rust,
+    Json,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PrecisionArg {
+    F64,
+    F32,
 }
 
 #[derive(Subcommand)]
@@ -322,6 +391,53 @@ fn run(command: Command) -> Result<()> {
             if json.as_deref() != Some("-") {
                 print!("{}", simulate_text(&cmp));
             }
+            Ok(())
+        }
+        Command::Export {
+            config,
+            fs_hz,
+            out,
+            discretization,
+            prewarp_hz,
+            controller,
+            format,
+            precision,
+            prefix,
+            reset_band,
+            pm_tolerance_deg,
+            quiet,
+        } => {
+            let outcome = commands::run_export(
+                &ExportRequest {
+                    config: config.as_deref(),
+                    out_dir: &out,
+                    fs_hz,
+                    zoh: discretization.map(|d| d == DiscretizationArg::Zoh),
+                    prewarp_hz,
+                    controller: match controller {
+                        ControllerArg::Cglp => ExportedLoop::Cglp,
+                        ControllerArg::RobustLinear => ExportedLoop::RobustLinear,
+                        ControllerArg::CglpTuned => ExportedLoop::CglpTuned,
+                    },
+                    formats: format
+                        .iter()
+                        .map(|f| match f {
+                            FormatArg::C => ExportFormat::C,
+                            FormatArg::Rust => ExportFormat::Rust,
+                            FormatArg::Json => ExportFormat::Json,
+                        })
+                        .collect(),
+                    precision: match precision {
+                        PrecisionArg::F64 => Precision::F64,
+                        PrecisionArg::F32 => Precision::F32,
+                    },
+                    prefix: &prefix,
+                    reset_band,
+                    pm_tolerance_deg,
+                },
+                &Bar::new(quiet),
+            )?;
+            print!("{}", export_text(&outcome));
             Ok(())
         }
         Command::Hosidf {

@@ -13,7 +13,7 @@ use crate::app::curves::{
 use crate::app::design::{design, tuned_for_comparison, DesignReport};
 use crate::app::time_response::{compare, trace_csv, Comparison};
 use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
-use crate::error::{Error, Result};
+use crate::error::{invalid, Error, Result};
 use crate::hysteresis::{fit_command, gain_command, FittedModel, ModelKind};
 use crate::lti::frequency::FrequencyGrid;
 use crate::output::write_output;
@@ -384,5 +384,252 @@ fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Io {
         path: dir.display().to_string(),
         source,
+    })
+}
+
+/// Which designed loop `resetshape export` writes out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportedLoop {
+    /// The configured CgLp (fixed or tuned by the configuration).
+    Cglp,
+    /// The robust linear loop of Proposition 1.
+    RobustLinear,
+    /// The tool's own tuned CgLp (exact method, γ ≥ 0.3, ff ≤ 7 kHz), as the report shows.
+    CglpTuned,
+}
+
+/// The files `resetshape export` can write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// `controller.h`, `controller.c`.
+    C,
+    /// `controller.rs` for the `resetshape-runtime` crate.
+    Rust,
+    /// `controller.json`.
+    Json,
+}
+
+/// Highest sampling rate `export` accepts (Hz): above it the state matrices approach the
+/// identity to within a few digits of `double`, and `float` becomes meaningless.
+pub const EXPORT_FS_MAX_HZ: f64 = 1e7;
+
+/// What `resetshape export` asks for.
+#[derive(Debug, Clone)]
+pub struct ExportRequest<'a> {
+    pub config: Option<&'a Path>,
+    pub out_dir: &'a Path,
+    pub fs_hz: f64,
+    /// `None`: the configuration's `[simulation] discretisation` (Tustin by default).
+    pub zoh: Option<bool>,
+    /// Overrides `[simulation] prewarp_hz` (Tustin only).
+    pub prewarp_hz: Option<f64>,
+    pub controller: ExportedLoop,
+    pub formats: Vec<ExportFormat>,
+    pub precision: crate::export::Precision,
+    pub prefix: &'a str,
+    /// δ of the reset rule (default 0).
+    pub reset_band: f64,
+    /// Tolerance (deg) on the PM band in the sampled-loop check.
+    pub pm_tolerance_deg: f64,
+}
+
+/// What `resetshape export` produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExportOutcome {
+    pub design: String,
+    pub description: String,
+    pub files: Vec<PathBuf>,
+    pub sampled_loop: crate::export::sampled_loop::SampledLoop,
+    /// The lowest fs keeping the band (same discretisation and delay); `None`: none up to
+    /// [`crate::export::sampled_loop::FS_SEARCH_MAX_HZ`].
+    pub lowest_fs_hz: Option<f64>,
+    /// The continuous design's PM band over κ (deg).
+    pub continuous_pm_deg: (f64, f64),
+    pub pm_band_deg: (f64, f64),
+}
+
+/// The loop `export` writes out: name, description, controller chain, KP, continuous sweep.
+pub struct ExportedDesign {
+    pub name: &'static str,
+    pub description: String,
+    pub chain: crate::closed_loop::block::Chain,
+    pub kp: f64,
+    pub sweep: crate::design::proposition1::KappaSweep,
+}
+
+/// The designed loop `which` of `problem`.
+///
+/// # Errors
+/// A CgLp requested from a configuration without `[cglp]`, a failed design or tuning.
+pub fn exported_design(
+    problem: &Problem,
+    which: ExportedLoop,
+    progress: &dyn Progress,
+) -> Result<ExportedDesign> {
+    let report = design(problem, progress)?;
+    let cglp_text = |c: &crate::app::design::CglpDesign, kp: f64| {
+        format!(
+            "CgLp (FORE fr {:.4} Hz, γ {}, lead to ff {:.4} Hz, α {:.6}), KP {kp:.6}, then the configured linear blocks",
+            c.params.fr_hz, c.params.gamma, c.params.ff_hz, c.params.alpha
+        )
+    };
+    let cglp_design = |name: &'static str, c: &crate::app::design::CglpDesign| -> Result<ExportedDesign> {
+        Ok(ExportedDesign {
+            name,
+            description: cglp_text(c, c.sweep.kp),
+            chain: c.params.chain()?.then(&problem.linear),
+            kp: c.sweep.kp,
+            sweep: c.sweep.clone(),
+        })
+    };
+    match which {
+        ExportedLoop::RobustLinear => Ok(ExportedDesign {
+            name: "robust_linear",
+            description: format!(
+                "robust linear loop (Proposition 1), KP {:.6}, the configured linear blocks",
+                report.linear.sweep.kp
+            ),
+            chain: problem.linear.clone(),
+            kp: report.linear.sweep.kp,
+            sweep: report.linear.sweep.clone(),
+        }),
+        ExportedLoop::Cglp => match &report.cglp {
+            Some(c) => cglp_design("cglp", c),
+            None => Err(invalid(
+                "--controller",
+                "the configuration has no [cglp] section; use --controller robust-linear",
+            )),
+        },
+        ExportedLoop::CglpTuned => match tuned_for_comparison(problem, &report, progress) {
+            Some(c) => cglp_design("cglp_tuned", &c),
+            None => Err(Error::Design(
+                "the CgLp tuning found no design for this problem".into(),
+            )),
+        },
+    }
+}
+
+/// `resetshape export`: the designed controller discretised at `fs_hz`, written as C,
+/// Rust and/or JSON into `out_dir`, with the sampled-loop check (also written as
+/// `sampled_loop.json`). Everything is computed before anything is written; if a write
+/// fails, the files this run wrote are removed.
+///
+/// # Errors
+/// Those of [`load`] and [`exported_design`]; `--fs-hz` out of `(0, 10 MHz]` or too low
+/// for the check, a bad `--prewarp-hz`, `--reset-band`, `--prefix` or
+/// `--pm-tolerance-deg`, no format, the outputs.
+pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Result<ExportOutcome> {
+    use crate::export::sampled_loop::{lowest_fs, sampled_loop, DesignedLoop};
+    use crate::export::{c, json, rust, Meta};
+    use crate::simulation::discrete::{ControllerOptions, DiscreteController, Discretisation, Saturation};
+
+    let fs = request.fs_hz;
+    if !(fs.is_finite() && fs > 0.0 && fs <= EXPORT_FS_MAX_HZ) {
+        return Err(invalid(
+            "--fs-hz",
+            format!("must be a finite rate in (0, {EXPORT_FS_MAX_HZ}] Hz, got {fs}"),
+        ));
+    }
+    if request.formats.is_empty() {
+        return Err(invalid("--format", "give at least one of c, rust, json"));
+    }
+    crate::error::non_negative("--reset-band", request.reset_band)?;
+    crate::error::non_negative("--pm-tolerance-deg", request.pm_tolerance_deg)?;
+    Meta::validate_prefix(request.prefix, "--prefix")?;
+    let (_, problem) = load(request.config)?;
+    let spec = &problem.simulation;
+    let discretisation = match request.zoh {
+        Some(true) => Discretisation::Zoh,
+        Some(false) => Discretisation::Tustin {
+            prewarp_hz: request.prewarp_hz.or(spec.prewarp_hz),
+        },
+        None => match spec.discretisation()? {
+            Discretisation::Tustin { prewarp_hz } => Discretisation::Tustin {
+                prewarp_hz: request.prewarp_hz.or(prewarp_hz),
+            },
+            Discretisation::Zoh => Discretisation::Zoh,
+        },
+    };
+    if request.prewarp_hz.is_some() && discretisation == Discretisation::Zoh {
+        return Err(invalid("--prewarp-hz", "applies to Tustin only, not to zoh"));
+    }
+    discretisation.validate(fs, "--prewarp-hz")?;
+    let options = ControllerOptions {
+        fs_hz: fs,
+        discretisation,
+        saturation: spec.saturation_e712.then_some(Saturation::E712),
+        computational_delay: spec.computational_delay,
+        reset_band: request.reset_band,
+    };
+    let d = exported_design(&problem, request.controller, progress)?;
+    let system = crate::closed_loop::reset_loop::ResetLoop::from_chains(d.kp, &d.chain, &problem.plant)?;
+    let ctrl = DiscreteController::new(&system, options)?;
+    let shape = d.chain.then(&problem.plant);
+    let lp = DesignedLoop {
+        shape: &shape,
+        kp: d.kp,
+        system: &system,
+        requirements: &problem.requirements,
+        analysis: &problem.analysis,
+        fc_hz: d.sweep.fc_hz,
+    };
+    let check = sampled_loop(&lp, options, request.pm_tolerance_deg).map_err(|e| match e {
+        Error::InvalidParameter { reason, .. } => invalid("--fs-hz", reason),
+        other => other,
+    })?;
+    let lowest = lowest_fs(&lp, options, request.pm_tolerance_deg)?;
+    let meta = Meta {
+        design: d.name.to_string(),
+        description: d.description.clone(),
+        prefix: request.prefix.to_string(),
+        precision: request.precision,
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    let mut files: Vec<(&str, String)> = Vec::new();
+    for f in &request.formats {
+        match f {
+            ExportFormat::C => {
+                let (h, src) = c::render(&ctrl, &meta);
+                files.push(("controller.h", h));
+                files.push(("controller.c", src));
+            }
+            ExportFormat::Rust => files.push(("controller.rs", rust::render(&ctrl, &meta))),
+            ExportFormat::Json => files.push((
+                "controller.json",
+                to_json_pretty(&json::controller_json(&ctrl, &system, &meta))?,
+            )),
+        }
+    }
+    files.dedup_by(|a, b| a.0 == b.0);
+    let outcome = ExportOutcome {
+        design: d.name.to_string(),
+        description: d.description,
+        files: Vec::new(),
+        sampled_loop: check,
+        lowest_fs_hz: lowest,
+        continuous_pm_deg: (d.sweep.pm_deg_min_over_kappa, d.sweep.pm_deg_max_over_kappa),
+        pm_band_deg: (problem.requirements.pm_min_deg, problem.requirements.pm_max_deg),
+    };
+    files.push(("sampled_loop.json", to_json_pretty(&outcome)?));
+    let dir = request.out_dir;
+    let existed = dir.exists();
+    create_dir(dir)?;
+    let mut written = Vec::new();
+    for (name, text) in &files {
+        let path = dir.join(name);
+        if let Err(e) = crate::output::write_atomic(&path, text) {
+            for p in &written {
+                let _ = std::fs::remove_file(p);
+            }
+            if !existed {
+                let _ = std::fs::remove_dir(dir);
+            }
+            return Err(e);
+        }
+        written.push(path);
+    }
+    Ok(ExportOutcome {
+        files: written,
+        ..outcome
     })
 }

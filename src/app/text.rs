@@ -277,3 +277,63 @@ pub fn simulate_text(cmp: &Comparison) -> String {
     }
     o
 }
+
+/// What `resetshape export` prints: the files, the phase lost at the cross-overs, the
+/// sampled loop's PM band over κ (with the warning when a κ leaves the band) and the
+/// lowest sampling rate that keeps the band.
+pub fn export_text(o: &crate::app::commands::ExportOutcome) -> String {
+    let mut s = String::new();
+    let c = &o.sampled_loop;
+    out!(s, "exported {}: {}", o.design, o.description);
+    for f in &o.files {
+        out!(s, "  wrote {}", f.display());
+    }
+    out!(s, "sampled at {} Hz (loop analysed up to {:.0} Hz):", c.fs_hz, c.f_max_hz);
+    for p in &c.phase_loss {
+        out!(
+            s,
+            "  at {:<6} {:>8.2} Hz  controller {:+.3} dB, phase lost {:.3}° (delay {:.3}°), DAC hold {:.3}°, loop {:.3}°",
+            p.at,
+            p.f_hz,
+            p.controller_gain_change_db,
+            p.controller_phase_loss_deg,
+            p.delay_phase_loss_deg,
+            p.hold_phase_loss_deg,
+            p.loop_phase_loss_deg
+        );
+    }
+    out!(
+        s,
+        "  sampled-loop PM over κ     {:.2}–{:.2}° (continuous {:.2}–{:.2}°, band {}–{}°); fc {:.1} / {:.1} Hz",
+        c.pm_deg_min_over_kappa,
+        c.pm_deg_max_over_kappa,
+        o.continuous_pm_deg.0,
+        o.continuous_pm_deg.1,
+        o.pm_band_deg.0,
+        o.pm_band_deg.1,
+        c.fc_hz.nominal,
+        c.fc_hz.worst
+    );
+    if let Some(w) = &c.warning {
+        out!(s, "warning: {w}");
+    }
+    match o.lowest_fs_hz {
+        Some(f) => {
+            out!(
+                s,
+                "  lowest fs keeping the band {:.0} Hz (tolerance {}°)",
+                f,
+                c.pm_tolerance_deg
+            );
+        }
+        None => {
+            out!(
+            s,
+            "  lowest fs keeping the band none up to {} Hz (tolerance {}°): the continuous design is at the edge of its band; see --pm-tolerance-deg",
+                crate::export::sampled_loop::FS_SEARCH_MAX_HZ,
+                c.pm_tolerance_deg
+            );
+        }
+    }
+    s
+}

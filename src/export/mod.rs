@@ -1,0 +1,140 @@
+//! Controller export (`resetshape export`): the designed controller `e → u` as the
+//! sampled simulator runs it ([`crate::simulation::discrete::DiscreteController`]),
+//! rendered as C99 ([`c`]), as Rust source for the `no_std` runtime crate
+//! `resetshape-runtime` ([`rust`]) and as JSON ([`json`]); and what sampling does to the
+//! design ([`sampled_loop`]: phase lost at the cross-overs, phase margins of the sampled
+//! loop over κ, the lowest sampling rate that keeps the robustness band).
+//!
+//! The three renderings are of one discrete controller: the same blocks
+//! `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k` (pre, reset
+//! element, optional trigger filter, post), the same reset rule and reset map `A_ρ`, the
+//! same saturation and computational delay, evaluated in the same order of operations as
+//! the simulator, so a compiled export reproduces `simulate --fs-hz` sample for sample.
+
+pub mod c;
+pub mod json;
+pub mod rust;
+pub mod sampled_loop;
+
+use crate::error::{invalid, Result};
+use crate::simulation::discrete::{DiscreteBlock, DiscreteController, Discretisation};
+
+/// Arithmetic of the generated code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Precision {
+    /// `double` / `f64` (the simulator's arithmetic: reproduces it to rounding).
+    F64,
+    /// `float` / `f32` (coefficients rounded to single precision).
+    F32,
+}
+
+impl Precision {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        }
+    }
+}
+
+/// What the generated files say about where they come from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Meta {
+    /// Which designed loop (`cglp`, `robust_linear`, `cglp_tuned`).
+    pub design: String,
+    /// A one-line description of the design (parameters), for the comment block.
+    pub description: String,
+    /// Identifier prefix of the C functions and types.
+    pub prefix: String,
+    pub precision: Precision,
+    pub tool_version: String,
+}
+
+impl Meta {
+    /// Checks that `prefix` is a C identifier (`field` names the option in errors).
+    ///
+    /// # Errors
+    /// An empty prefix, or one with characters other than ASCII letters, digits and `_`,
+    /// or starting with a digit.
+    pub fn validate_prefix(prefix: &str, field: &str) -> Result<()> {
+        let ok = !prefix.is_empty()
+            && prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && !prefix.starts_with(|c: char| c.is_ascii_digit());
+        if ok {
+            Ok(())
+        } else {
+            Err(invalid(
+                field,
+                format!("`{prefix}` is not a C identifier (letters, digits, `_`, not starting with a digit)"),
+            ))
+        }
+    }
+}
+
+/// The discretisation as text (`tustin`, `tustin prewarped at 700 Hz`, `zoh`).
+pub fn discretisation_text(d: Discretisation) -> String {
+    match d {
+        Discretisation::Zoh => "zoh (zero-order hold on each block input)".into(),
+        Discretisation::Tustin { prewarp_hz: None } => "tustin (bilinear)".into(),
+        Discretisation::Tustin {
+            prewarp_hz: Some(f),
+        } => format!("tustin (bilinear) prewarped at {f} Hz"),
+    }
+}
+
+/// A block of the controller with its role, in evaluation order.
+pub(crate) struct NamedBlock<'a> {
+    pub name: &'static str,
+    pub role: &'static str,
+    pub block: &'a DiscreteBlock,
+}
+
+/// The blocks of `ctrl` in evaluation order: pre, reset, trigger (if any), post.
+pub(crate) fn blocks(ctrl: &DiscreteController) -> Vec<NamedBlock<'_>> {
+    let mut v = vec![
+        NamedBlock {
+            name: "pre",
+            role: "KP and the controller blocks before the reset element: e -> v",
+            block: &ctrl.pre,
+        },
+        NamedBlock {
+            name: "reset",
+            role: "the reset element's base-linear system (A_R, B_R, C_R, D_R): v -> w; \
+                   its state is reset by a_rho",
+            block: &ctrl.reset,
+        },
+    ];
+    if let Some(t) = &ctrl.trigger {
+        v.push(NamedBlock {
+            name: "trigger",
+            role: "the shaping filter C_s of the reset trigger: v -> s",
+            block: t,
+        });
+    }
+    v.push(NamedBlock {
+        name: "post",
+        role: "the controller blocks after the reset element: w -> u",
+        block: &ctrl.post,
+    });
+    v
+}
+
+/// The largest block order (the state capacity the runtime needs).
+pub fn max_order(ctrl: &DiscreteController) -> usize {
+    blocks(ctrl)
+        .iter()
+        .map(|b| b.block.order())
+        .max()
+        .unwrap_or(0)
+}
+
+/// A coefficient as a literal that parses back to the same value: the shortest
+/// round-trip decimal of the `f64`, or of the `f32` it rounds to.
+pub(crate) fn literal(x: f64, precision: Precision) -> String {
+    match precision {
+        Precision::F64 => format!("{x:e}"),
+        Precision::F32 => format!("{:e}", x as f32),
+    }
+}

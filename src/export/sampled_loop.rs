@@ -1,0 +1,276 @@
+//! What sampling does to the design: the discrete controller's response against the
+//! continuous one at the cross-overs, and the phase margins of the sampled loop over κ.
+//!
+//! The sampled loop at `z = e^{jωT}` (ω below Nyquist) is the continuous describing-function
+//! loop `KP·κ·𝒞1·C·P(jω)` (the design's open loop, docs/method.md §2–§5) times the factor
+//!
+//! `F(ω) = [C_d(e^{jωT}) · P_zoh(e^{jωT})] / [C(jω) · P(jω)]`,
+//!
+//! with `C`, `C_d` the base-linear controller (pre · reset element without resets · post)
+//! continuous and discretised (with the computational delay `z⁻¹` when configured), and
+//! `P_zoh` the plant discretised by ZOH (the DAC hold). For a linear controller this is the
+//! exact discrete loop; for the CgLp it takes the discretisation of the reset element's
+//! base-linear part as the change of its describing function (the SIDF of a sampled reset
+//! element is not computed). The margins are found by the design's own κ sweep
+//! ([`crate::design::proposition1::sweep_kappa`]) with `F` as a measured block.
+
+use num_complex::Complex64;
+use serde::Serialize;
+
+use crate::closed_loop::block::{Block, Chain};
+use crate::closed_loop::margins::SampledResponse;
+use crate::closed_loop::reset_loop::ResetLoop;
+use crate::design::proposition1::{sweep_kappa, Analysis, Ends, Requirements, PM_TOL_DEG};
+use crate::error::{Error, Result};
+use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
+use crate::lti::frf::Frf;
+use crate::simulation::discrete::{ControllerOptions, DiscreteBlock, DiscreteController, Discretisation};
+
+/// The designed loop whose sampling is checked.
+#[derive(Debug, Clone, Copy)]
+pub struct DesignedLoop<'a> {
+    /// The describing-function open loop without KP: controller chain then plant (κ = 1).
+    pub shape: &'a Chain,
+    pub kp: f64,
+    /// The same loop realised (its controller is what is discretised).
+    pub system: &'a ResetLoop,
+    pub requirements: &'a Requirements,
+    pub analysis: &'a Analysis,
+    /// The continuous design's cross-overs `fc(1)`, `fc(κ̄)` (Hz).
+    pub fc_hz: Ends,
+}
+
+/// The controller's response at one cross-over frequency, discrete against continuous.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhaseLoss {
+    /// `fc(1)` or `fc(κ̄)`.
+    pub at: &'static str,
+    pub f_hz: f64,
+    /// `20 log10 |C_d / C|` (dB).
+    pub controller_gain_change_db: f64,
+    /// `−∠(C_d / C)` (deg, positive = lag): discretisation and computational delay.
+    pub controller_phase_loss_deg: f64,
+    /// The computational delay's share, `ωT` (deg; 0 without delay).
+    pub delay_phase_loss_deg: f64,
+    /// `−∠(P_zoh / P)` (deg): the DAC hold.
+    pub hold_phase_loss_deg: f64,
+    /// Controller and hold together: the loop's phase loss at this frequency (deg).
+    pub loop_phase_loss_deg: f64,
+}
+
+/// The sampled loop's margins over the κ grid.
+#[derive(Debug, Clone, Serialize)]
+pub struct SampledLoop {
+    pub fs_hz: f64,
+    /// Highest analysis frequency (below Nyquist).
+    pub f_max_hz: f64,
+    pub phase_loss: Vec<PhaseLoss>,
+    pub fc_hz: Ends,
+    pub pm_deg: Ends,
+    pub pm_deg_min_over_kappa: f64,
+    pub pm_deg_max_over_kappa: f64,
+    /// Tolerance (deg) on the band used for `robust`.
+    pub pm_tolerance_deg: f64,
+    /// Every PM within `[pm_min − tol, pm_max + tol]`.
+    pub robust: bool,
+    /// The κ whose sampled-loop PM leaves the band.
+    pub kappas_outside_band: Vec<f64>,
+    /// The warning to print when `robust` is false.
+    pub warning: Option<String>,
+}
+
+/// Fraction of Nyquist up to which the sampled loop is analysed.
+const NYQUIST_FRACTION: f64 = 0.45;
+
+fn base_linear(system: &ResetLoop, omega: f64) -> Option<Complex64> {
+    Some(
+        system.pre.response(omega)?
+            * system.reset_base().response(omega)?
+            * system.post.response(omega)?,
+    )
+}
+
+struct Factor {
+    ctrl: DiscreteController,
+    plant_zoh: DiscreteBlock,
+    t: f64,
+}
+
+impl Factor {
+    fn new(system: &ResetLoop, options: ControllerOptions) -> Result<Self> {
+        let t = 1.0 / options.fs_hz;
+        Ok(Self {
+            ctrl: DiscreteController::new(system, options)?,
+            plant_zoh: DiscreteBlock::new(&system.plant, t, Discretisation::Zoh, "plant")?,
+            t,
+        })
+    }
+
+    /// `(C_d/C, P_zoh/P)` at `omega`.
+    fn ratios(&self, system: &ResetLoop, omega: f64) -> Result<(Complex64, Complex64)> {
+        let fail = || {
+            Error::Numerics(format!(
+                "controller or plant response undefined at {:.6} Hz",
+                hz(omega)
+            ))
+        };
+        let c = base_linear(system, omega).ok_or_else(fail)?;
+        let cd = self.ctrl.linear_response(omega).ok_or_else(fail)?;
+        let p = system.plant.response(omega).ok_or_else(fail)?;
+        let pd = self.plant_zoh.response(omega, self.t).ok_or_else(fail)?;
+        Ok((cd / c, pd / p))
+    }
+}
+
+/// The phase lost at `fc(1)`, `fc(κ̄)` and the sampled loop's margins at `options.fs_hz`,
+/// with the band of `lp.requirements` widened by `pm_tolerance_deg`.
+///
+/// # Errors
+/// A sampling rate too low for the analysis grid (Nyquist below the grid start or the
+/// cross-overs), a failed discretisation, no cross-over of the sampled loop.
+pub fn sampled_loop(
+    lp: &DesignedLoop<'_>,
+    options: ControllerOptions,
+    pm_tolerance_deg: f64,
+) -> Result<SampledLoop> {
+    let factor = Factor::new(lp.system, options)?;
+    let fs = options.fs_hz;
+    let grid_f = lp.analysis.grid.f_hz();
+    let (f_lo, f_hi) = (grid_f[0], grid_f[grid_f.len() - 1]);
+    let f_top = f_hi.min(NYQUIST_FRACTION * fs);
+    if f_top <= f_lo || f_top <= lp.fc_hz.worst.max(lp.fc_hz.nominal) {
+        return Err(crate::error::invalid(
+            "fs_hz",
+            format!(
+                "{fs} Hz is too low: {NYQUIST_FRACTION}·fs = {} Hz must exceed the cross-overs (up to {:.1} Hz) and the analysis grid start {f_lo} Hz",
+                NYQUIST_FRACTION * fs,
+                lp.fc_hz.worst.max(lp.fc_hz.nominal)
+            ),
+        ));
+    }
+    // Keep the analysis grid's density (points per decade).
+    let per_decade = grid_f.len() as f64 / (f_hi / f_lo).log10();
+    let points = ((f_top / f_lo).log10() * per_decade).ceil().max(2.0) as usize;
+    let grid = FrequencyGrid::log_hz(f_lo, f_top, points)?;
+    let values: Vec<Complex64> = grid
+        .omega
+        .iter()
+        .map(|&w| factor.ratios(lp.system, w).map(|(c, p)| c * p))
+        .collect::<Result<_>>()?;
+    let frf = Frf::new("sampling", &grid.f_hz(), &values)?;
+    let shape = lp.shape.with(Block::Measured(frf));
+    let analysis = Analysis {
+        grid,
+        kappa_points: lp.analysis.kappa_points,
+    };
+    let resp = SampledResponse::new(&shape, &analysis.grid)?;
+    let sweep = sweep_kappa(&shape, &resp, lp.kp, lp.requirements, &analysis)?;
+
+    let mut phase_loss = Vec::new();
+    for (at, f) in [("fc(1)", lp.fc_hz.nominal), ("fc(κ̄)", lp.fc_hz.worst)] {
+        let w = rad_s(f);
+        let (c, p) = factor.ratios(lp.system, w)?;
+        let delay = if options.computational_delay {
+            (w / fs).to_degrees()
+        } else {
+            0.0
+        };
+        phase_loss.push(PhaseLoss {
+            at,
+            f_hz: f,
+            controller_gain_change_db: 20.0 * c.norm().log10(),
+            controller_phase_loss_deg: -c.arg().to_degrees(),
+            delay_phase_loss_deg: delay,
+            hold_phase_loss_deg: -p.arg().to_degrees(),
+            loop_phase_loss_deg: -(c * p).arg().to_degrees(),
+        });
+    }
+    let tol = pm_tolerance_deg.max(PM_TOL_DEG);
+    let req = lp.requirements;
+    let outside: Vec<f64> = sweep
+        .points
+        .iter()
+        .filter(|p| p.pm_deg < req.pm_min_deg - tol || p.pm_deg > req.pm_max_deg + tol)
+        .map(|p| p.kappa)
+        .collect();
+    let robust = outside.is_empty();
+    let warning = (!robust).then(|| {
+        format!(
+            "at fs = {fs} Hz the sampled loop leaves the phase-margin band [{}, {}]° (tolerance {pm_tolerance_deg}°) \
+             for {} of {} κ values (κ = {:.4} … {:.4}); PM over κ {:.2}–{:.2}°",
+            req.pm_min_deg,
+            req.pm_max_deg,
+            outside.len(),
+            sweep.points.len(),
+            outside[0],
+            outside[outside.len() - 1],
+            sweep.pm_deg_min_over_kappa,
+            sweep.pm_deg_max_over_kappa
+        )
+    });
+    Ok(SampledLoop {
+        fs_hz: fs,
+        f_max_hz: f_top,
+        phase_loss,
+        fc_hz: sweep.fc_hz,
+        pm_deg: sweep.pm_deg,
+        pm_deg_min_over_kappa: sweep.pm_deg_min_over_kappa,
+        pm_deg_max_over_kappa: sweep.pm_deg_max_over_kappa,
+        pm_tolerance_deg,
+        robust,
+        kappas_outside_band: outside,
+        warning,
+    })
+}
+
+/// Highest sampling rate tried by [`lowest_fs`] (Hz).
+pub const FS_SEARCH_MAX_HZ: f64 = 1e6;
+
+/// The lowest sampling rate (Hz, to 0.5 %) at which the sampled loop keeps the band
+/// (with `pm_tolerance_deg`), searched from [`FS_SEARCH_MAX_HZ`] down; `None` when even
+/// that rate does not keep it (a design at the edge of its band loses it to any sampling).
+/// The other options (discretisation, delay) are those of `options`.
+///
+/// # Errors
+/// Those of [`sampled_loop`] at [`FS_SEARCH_MAX_HZ`].
+pub fn lowest_fs(
+    lp: &DesignedLoop<'_>,
+    options: ControllerOptions,
+    pm_tolerance_deg: f64,
+) -> Result<Option<f64>> {
+    let at = |fs: f64| ControllerOptions {
+        fs_hz: fs,
+        discretisation: match options.discretisation {
+            // A pre-warping frequency must stay below every tried Nyquist frequency.
+            Discretisation::Tustin { prewarp_hz: Some(p) } if p >= fs / 2.0 => {
+                Discretisation::Tustin { prewarp_hz: None }
+            }
+            d => d,
+        },
+        ..options
+    };
+    let ok = |fs: f64| -> bool {
+        sampled_loop(lp, at(fs), pm_tolerance_deg).is_ok_and(|s| s.robust)
+    };
+    if !sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?.robust {
+        return Ok(None);
+    }
+    // Halve until the band is lost, then bisect in ln fs.
+    let (mut good, mut bad) = (FS_SEARCH_MAX_HZ, FS_SEARCH_MAX_HZ / 2.0);
+    while ok(bad) {
+        good = bad;
+        bad /= 2.0;
+        if bad < 1.0 {
+            return Ok(Some(good));
+        }
+    }
+    while good / bad > 1.005 {
+        let mid = (good * bad).sqrt();
+        if ok(mid) {
+            good = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    Ok(Some(good))
+}
