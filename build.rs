@@ -5,6 +5,8 @@
 //!   `RESETSHAPE_PYTHON`, else `<crate>/.venv/bin/python` (which `.ci/run` creates).
 //! - `resetshape_chromium`: a headless Chromium on `PATH` (`chromium`,
 //!   `chromium-browser` or `google-chrome`).
+//! - `resetshape_cc`: a C compiler, `CC` or `cc` on `PATH` (the exported C controller is
+//!   compiled and run by the export tests).
 //!
 //! Under CI (`CI` set) every cfg is set whatever is found: a missing dependency then makes
 //! its tests fail instead of being ignored. The library and the binary never read them.
@@ -13,12 +15,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 fn main() {
-    for cfg in ["resetshape_python", "resetshape_chromium"] {
+    for cfg in ["resetshape_python", "resetshape_chromium", "resetshape_cc"] {
         println!("cargo::rustc-check-cfg=cfg({cfg})");
     }
     println!("cargo::rerun-if-changed=build.rs");
     println!("cargo::rerun-if-env-changed=RESETSHAPE_PYTHON");
     println!("cargo::rerun-if-env-changed=CI");
+    println!("cargo::rerun-if-env-changed=CC");
     println!("cargo::rerun-if-env-changed=PATH");
     let ci = std::env::var_os("CI").is_some();
     let manifest = PathBuf::from(std::env::var_os("CARGO_MANIFEST_DIR").expect("set by cargo"));
@@ -37,6 +40,19 @@ fn main() {
 
     if ci || find_on_path(&["chromium", "chromium-browser", "google-chrome"]).is_some() {
         println!("cargo::rustc-cfg=resetshape_chromium");
+    }
+
+    let cc_found = match std::env::var_os("CC") {
+        Some(cc) => Command::new(cc)
+            .arg("--version")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success()),
+        None => find_on_path(&["cc"]).is_some(),
+    };
+    if ci || cc_found {
+        println!("cargo::rustc-cfg=resetshape_cc");
     }
 }
 

@@ -12,8 +12,8 @@ use resetshape::app::commands::{
     ExportedLoop, HosidfRequest, SimulateRequest,
 };
 use resetshape::app::text::{design_text, export_text, simulate_text};
-use resetshape::export::Precision;
 use resetshape::error::Result;
+use resetshape::export::Precision;
 use resetshape::hysteresis::ModelKind;
 use resetshape::progress::Progress;
 

@@ -473,15 +473,16 @@ pub fn exported_design(
             c.params.fr_hz, c.params.gamma, c.params.ff_hz, c.params.alpha
         )
     };
-    let cglp_design = |name: &'static str, c: &crate::app::design::CglpDesign| -> Result<ExportedDesign> {
-        Ok(ExportedDesign {
-            name,
-            description: cglp_text(c, c.sweep.kp),
-            chain: c.params.chain()?.then(&problem.linear),
-            kp: c.sweep.kp,
-            sweep: c.sweep.clone(),
-        })
-    };
+    let cglp_design =
+        |name: &'static str, c: &crate::app::design::CglpDesign| -> Result<ExportedDesign> {
+            Ok(ExportedDesign {
+                name,
+                description: cglp_text(c, c.sweep.kp),
+                chain: c.params.chain()?.then(&problem.linear),
+                kp: c.sweep.kp,
+                sweep: c.sweep.clone(),
+            })
+        };
     match which {
         ExportedLoop::RobustLinear => Ok(ExportedDesign {
             name: "robust_linear",
@@ -521,7 +522,9 @@ pub fn exported_design(
 pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Result<ExportOutcome> {
     use crate::export::sampled_loop::{lowest_fs, sampled_loop, DesignedLoop};
     use crate::export::{c, json, rust, Meta};
-    use crate::simulation::discrete::{ControllerOptions, DiscreteController, Discretisation, Saturation};
+    use crate::simulation::discrete::{
+        ControllerOptions, DiscreteController, Discretisation, Saturation,
+    };
 
     let fs = request.fs_hz;
     if !(fs.is_finite() && fs > 0.0 && fs <= EXPORT_FS_MAX_HZ) {
@@ -551,7 +554,10 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
         },
     };
     if request.prewarp_hz.is_some() && discretisation == Discretisation::Zoh {
-        return Err(invalid("--prewarp-hz", "applies to Tustin only, not to zoh"));
+        return Err(invalid(
+            "--prewarp-hz",
+            "applies to Tustin only, not to zoh",
+        ));
     }
     discretisation.validate(fs, "--prewarp-hz")?;
     let options = ControllerOptions {
@@ -562,7 +568,8 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
         reset_band: request.reset_band,
     };
     let d = exported_design(&problem, request.controller, progress)?;
-    let system = crate::closed_loop::reset_loop::ResetLoop::from_chains(d.kp, &d.chain, &problem.plant)?;
+    let system =
+        crate::closed_loop::reset_loop::ResetLoop::from_chains(d.kp, &d.chain, &problem.plant)?;
     let ctrl = DiscreteController::new(&system, options)?;
     let shape = d.chain.then(&problem.plant);
     let lp = DesignedLoop {
@@ -608,7 +615,10 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
         sampled_loop: check,
         lowest_fs_hz: lowest,
         continuous_pm_deg: (d.sweep.pm_deg_min_over_kappa, d.sweep.pm_deg_max_over_kappa),
-        pm_band_deg: (problem.requirements.pm_min_deg, problem.requirements.pm_max_deg),
+        pm_band_deg: (
+            problem.requirements.pm_min_deg,
+            problem.requirements.pm_max_deg,
+        ),
     };
     files.push(("sampled_loop.json", to_json_pretty(&outcome)?));
     let dir = request.out_dir;

@@ -288,7 +288,12 @@ pub fn export_text(o: &crate::app::commands::ExportOutcome) -> String {
     for f in &o.files {
         out!(s, "  wrote {}", f.display());
     }
-    out!(s, "sampled at {} Hz (loop analysed up to {:.0} Hz):", c.fs_hz, c.f_max_hz);
+    out!(
+        s,
+        "sampled at {} Hz (loop analysed up to {:.0} Hz):",
+        c.fs_hz,
+        c.f_max_hz
+    );
     for p in &c.phase_loss {
         out!(
             s,

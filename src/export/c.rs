@@ -89,7 +89,11 @@ fn header(ctrl: &DiscreteController, meta: &Meta) -> String {
     s.push('\n');
     s.push_str(&comment_block(ctrl, meta));
     s.push('\n');
-    let _ = writeln!(s, "#define {up}_FS_HZ {}", lit(ctrl.options.fs_hz, meta.precision));
+    let _ = writeln!(
+        s,
+        "#define {up}_FS_HZ {}",
+        lit(ctrl.options.fs_hz, meta.precision)
+    );
     s.push('\n');
     let _ = writeln!(s, "/* The controller's state; set it up with {p}_init. */");
     let _ = writeln!(s, "typedef struct {{");
@@ -97,14 +101,21 @@ fn header(ctrl: &DiscreteController, meta: &Meta) -> String {
         let n = b.block.order();
         if n > 0 {
             let _ = writeln!(s, "    {r} {}_x[{n}];   /* {} */", b.name, b.role);
-            let _ = writeln!(s, "    {r} {}_in;       /* its input at the previous sample */", b.name);
+            let _ = writeln!(
+                s,
+                "    {r} {}_in;       /* its input at the previous sample */",
+                b.name
+            );
         }
     }
     let _ = writeln!(
         s,
         "    int sign_prev;     /* sign of the last trigger sample outside the band (0: none yet) */"
     );
-    let _ = writeln!(s, "    int last_reset;    /* 1 if the last step applied the reset map */");
+    let _ = writeln!(
+        s,
+        "    int last_reset;    /* 1 if the last step applied the reset map */"
+    );
     let _ = writeln!(s, "    {r} u_pending;     /* the delayed command */");
     let _ = writeln!(s, "}} {p}_state;");
     s.push('\n');
@@ -228,7 +239,10 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
         s,
         "    s->sign_prev = 0;\n    s->last_reset = 0;\n    s->u_pending = 0;\n}}\n"
     );
-    let _ = writeln!(s, "void {p}_init({p}_state *s)\n{{\n    {p}_reset(s);\n}}\n");
+    let _ = writeln!(
+        s,
+        "void {p}_init({p}_state *s)\n{{\n    {p}_reset(s);\n}}\n"
+    );
     // step
     let _ = writeln!(s, "{r} {p}_step({p}_state *s, {r} e)\n{{");
     let _ = writeln!(s, "    {r} v, sig, w, u, out;\n    int sv;");

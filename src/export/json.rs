@@ -109,7 +109,10 @@ pub fn controller_json(
         match name {
             "pre" => system.pre.clone(),
             "reset" => system.reset_base(),
-            "trigger" => system.trigger.clone().unwrap_or_else(|| StateSpace::gain(1.0)),
+            "trigger" => system
+                .trigger
+                .clone()
+                .unwrap_or_else(|| StateSpace::gain(1.0)),
             _ => system.post.clone(),
         }
     };

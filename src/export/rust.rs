@@ -60,7 +60,11 @@ pub fn render(ctrl: &DiscreteController, meta: &Meta) -> String {
         "/// The largest block order (the runtime's state capacity).\npub const ORDER: usize = {};",
         max_order(ctrl)
     );
-    let _ = writeln!(s, "/// Sampling rate (Hz).\npub const FS_HZ: f64 = {:e};", o.fs_hz);
+    let _ = writeln!(
+        s,
+        "/// Sampling rate (Hz).\npub const FS_HZ: f64 = {:e};",
+        o.fs_hz
+    );
     let _ = writeln!(
         s,
         "/// The controller type for this design.\npub type Controller = resetshape_runtime::Controller<'static, {t}, ORDER>;"

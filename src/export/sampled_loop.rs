@@ -24,7 +24,9 @@ use crate::design::proposition1::{sweep_kappa, Analysis, Ends, Requirements, PM_
 use crate::error::{Error, Result};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
 use crate::lti::frf::Frf;
-use crate::simulation::discrete::{ControllerOptions, DiscreteBlock, DiscreteController, Discretisation};
+use crate::simulation::discrete::{
+    ControllerOptions, DiscreteBlock, DiscreteController, Discretisation,
+};
 
 /// The designed loop whose sampling is checked.
 #[derive(Debug, Clone, Copy)]
@@ -242,16 +244,15 @@ pub fn lowest_fs(
         fs_hz: fs,
         discretisation: match options.discretisation {
             // A pre-warping frequency must stay below every tried Nyquist frequency.
-            Discretisation::Tustin { prewarp_hz: Some(p) } if p >= fs / 2.0 => {
-                Discretisation::Tustin { prewarp_hz: None }
-            }
+            Discretisation::Tustin {
+                prewarp_hz: Some(p),
+            } if p >= fs / 2.0 => Discretisation::Tustin { prewarp_hz: None },
             d => d,
         },
         ..options
     };
-    let ok = |fs: f64| -> bool {
-        sampled_loop(lp, at(fs), pm_tolerance_deg).is_ok_and(|s| s.robust)
-    };
+    let ok =
+        |fs: f64| -> bool { sampled_loop(lp, at(fs), pm_tolerance_deg).is_ok_and(|s| s.robust) };
     if !sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?.robust {
         return Ok(None);
     }

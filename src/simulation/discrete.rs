@@ -251,7 +251,9 @@ impl DiscreteController {
     pub fn new(system: &ResetLoop, options: ControllerOptions) -> Result<Self> {
         system.validate()?;
         positive("fs_hz", options.fs_hz)?;
-        options.discretisation.validate(options.fs_hz, "prewarp_hz")?;
+        options
+            .discretisation
+            .validate(options.fs_hz, "prewarp_hz")?;
         if let Some(s) = options.saturation {
             if !(s.u_min.is_finite() && s.u_max.is_finite() && s.u_min < s.u_max) {
                 return Err(invalid(

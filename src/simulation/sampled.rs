@@ -34,8 +34,8 @@ use nalgebra::DVector;
 
 use crate::error::{invalid, positive, Result};
 
-pub use super::discrete::{Discretisation, Saturation};
 use super::discrete::{ControllerOptions, DiscreteController};
+pub use super::discrete::{Discretisation, Saturation};
 use super::reference::Reference;
 use super::{matvec, Outcome, ResetLoop, Trajectory};
 

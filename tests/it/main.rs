@@ -6,6 +6,7 @@ mod cli;
 mod closed_loop_validation;
 mod common;
 mod design_report;
+mod export;
 mod hosidf_time_domain;
 mod hysteresis;
 mod hysteresis_commands;

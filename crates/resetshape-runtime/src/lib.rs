@@ -22,7 +22,9 @@
 use core::ops::{Add, Mul, Neg};
 
 /// The arithmetic the controller runs in (`f64` or `f32`).
-pub trait Real: Copy + PartialOrd + Add<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
+pub trait Real:
+    Copy + PartialOrd + Add<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
+{
     const ZERO: Self;
 }
 
@@ -385,7 +387,10 @@ mod tests {
         // Saturation [−0.2, 1] and the one-sample delay: the command is the clamped
         // output of the previous sample.
         design.reset_band = 0.0;
-        design.saturation = Some(Saturation { min: -0.2, max: 1.0 });
+        design.saturation = Some(Saturation {
+            min: -0.2,
+            max: 1.0,
+        });
         design.computational_delay = true;
         let mut c: Controller<'_, f64, 1> = Controller::new(&design).unwrap();
         let clamped = [0.5, 1.0, 0.0, -0.2, 0.0, 0.525];

@@ -1,0 +1,663 @@
+//! `resetshape export`: the generated C and Rust controllers, compiled and driven by the
+//! error sequences of sampled closed-loop simulations, reproduce the simulator's command
+//! (the reference: `simulation::sampled`, the loop `simulate --fs-hz` runs); the discrete
+//! blocks against scipy.signal's bilinear / ZOH transforms; a closed loop of the exported
+//! C controller and the ZOH plant against `simulate --fs-hz`. Provenance:
+//! tests/reference/README.md, "Controller export".
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use resetshape::app::commands::{
+    exported_design, load, run_export, run_simulate, ExportFormat, ExportRequest, ExportedLoop,
+    SimulateRequest,
+};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::export::{c, json, rust, Meta, Precision};
+use resetshape::progress::NoProgress;
+use resetshape::simulation::discrete::{ControllerOptions, DiscreteController};
+use resetshape::simulation::{
+    simulate_sampled, Discretisation, Reference, SampledOptions, Saturation, Trajectory,
+};
+
+use crate::common::run_reference;
+
+const FS: f64 = 20_000.0;
+
+fn cglp_loop() -> (resetshape::app::config::Problem, ResetLoop) {
+    let (_, problem) = load(None).unwrap();
+    let d = exported_design(&problem, ExportedLoop::Cglp, &NoProgress).unwrap();
+    let sys = ResetLoop::from_chains(d.kp, &d.chain, &problem.plant).unwrap();
+    (problem, sys)
+}
+
+/// One simulated case: the loop at κ, the reference, the sampled options.
+struct Case {
+    label: String,
+    traj: Trajectory,
+    opts: SampledOptions,
+    band: f64,
+}
+
+fn meta(precision: Precision) -> Meta {
+    Meta {
+        design: "cglp".into(),
+        description: "test".into(),
+        prefix: "rs".into(),
+        precision,
+        tool_version: "test".into(),
+    }
+}
+
+/// Step and 100 Hz sine at κ = 1, 1.3, κ̄ (Tustin at 20 kHz), plus a 10 µm step with ZOH,
+/// the computational delay and the E712 saturation, and a sine with Tustin pre-warped at
+/// 1 kHz.
+fn cases(problem: &resetshape::app::config::Problem, sys: &ResetLoop) -> Vec<Case> {
+    let kbar = problem.requirements.kappa_max;
+    let mut v = Vec::new();
+    let mut push = |label: String, kappa: f64, r: Reference, opts: SampledOptions| {
+        let band = 1e-12 * r.scale();
+        let mut o = opts;
+        o.zero_band = Some(band);
+        let traj = simulate_sampled(&sys.with_plant_gain(kappa), &r, &o, None).unwrap();
+        assert!(!traj.reset_times_s.is_empty(), "{label}: no reset");
+        if let Some(sat) = o.saturation {
+            assert!(
+                traj.u.iter().any(|&u| u == sat.u_max || u == sat.u_min),
+                "{label}: the saturation is not reached"
+            );
+        }
+        v.push(Case {
+            label,
+            traj,
+            opts: o,
+            band,
+        });
+    };
+    for kappa in [1.0, 1.3, kbar] {
+        push(
+            format!("step κ={kappa}"),
+            kappa,
+            Reference::Step { amplitude: 1.0 },
+            SampledOptions::new(FS, 0.03),
+        );
+        push(
+            format!("sine κ={kappa}"),
+            kappa,
+            Reference::Sine {
+                amplitude: 1.0,
+                f_hz: 100.0,
+            },
+            SampledOptions::new(FS, 0.03),
+        );
+    }
+    let mut o = SampledOptions::new(FS, 0.03);
+    o.discretisation = Discretisation::Zoh;
+    o.computational_delay = true;
+    o.saturation = Some(Saturation::E712);
+    push(
+        "10 µm step, zoh, delay, E712 saturation".into(),
+        kbar,
+        Reference::Step { amplitude: 10.0 },
+        o,
+    );
+    let mut o = SampledOptions::new(FS, 0.03);
+    o.discretisation = Discretisation::Tustin {
+        prewarp_hz: Some(1000.0),
+    };
+    push(
+        "sine, tustin prewarped at 1 kHz".into(),
+        1.3,
+        Reference::Sine {
+            amplitude: 1.0,
+            f_hz: 100.0,
+        },
+        o,
+    );
+    v
+}
+
+fn controller(sys: &ResetLoop, case: &Case) -> DiscreteController {
+    DiscreteController::new(
+        sys,
+        ControllerOptions {
+            fs_hz: case.opts.fs_hz,
+            discretisation: case.opts.discretisation,
+            saturation: case.opts.saturation,
+            computational_delay: case.opts.computational_delay,
+            reset_band: case.band,
+        },
+    )
+    .unwrap()
+}
+
+/// The command the exported controller must send at each sample: the simulator's `u`,
+/// one sample late with the computational delay.
+fn expected_command(case: &Case) -> Vec<f64> {
+    let u = &case.traj.u;
+    if case.opts.computational_delay {
+        std::iter::once(0.0)
+            .chain(u[..u.len() - 1].iter().copied())
+            .collect()
+    } else {
+        u.clone()
+    }
+}
+
+fn run(program: &Path, e: &[f64]) -> Vec<(f64, bool)> {
+    let mut child = Command::new(program)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("the compiled controller starts");
+    let input: String = e.iter().map(|x| format!("{x:e}\n")).collect();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut it = l.split_whitespace();
+            let u: f64 = it.next().unwrap().parse().unwrap();
+            let reset = it.next().unwrap() == "1";
+            (u, reset)
+        })
+        .collect()
+}
+
+fn cc() -> String {
+    std::env::var("CC").unwrap_or_else(|_| "cc".into())
+}
+
+/// Compiles `controller.h/.c` with a driver reading e and printing `u reset` per line.
+fn compile_c(dir: &Path, ctrl: &DiscreteController, precision: Precision) -> PathBuf {
+    let (h, src) = c::render(ctrl, &meta(precision));
+    std::fs::write(dir.join("controller.h"), h).unwrap();
+    std::fs::write(dir.join("controller.c"), src).unwrap();
+    let real = match precision {
+        Precision::F64 => "double",
+        Precision::F32 => "float",
+    };
+    std::fs::write(
+        dir.join("main.c"),
+        format!(
+            "#include <stdio.h>\n#include \"controller.h\"\nint main(void)\n{{\n    rs_state s;\n    double e;\n    \
+             rs_init(&s);\n    while (scanf(\"%lf\", &e) == 1) {{\n        {real} u = rs_step(&s, ({real})e);\n        \
+             printf(\"%.17g %d\\n\", (double)u, s.last_reset);\n    }}\n    return 0;\n}}\n"
+        ),
+    )
+    .unwrap();
+    let exe = dir.join("controller");
+    let out = Command::new(cc())
+        .args([
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+        ])
+        .arg(dir.join("main.c"))
+        .arg(dir.join("controller.c"))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("the C compiler runs");
+    assert!(
+        out.status.success(),
+        "the generated C does not compile cleanly:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
+
+/// Compiles the runtime crate and the generated `controller.rs` with a driver, by rustc.
+fn compile_rust(dir: &Path, ctrl: &DiscreteController, precision: Precision) -> PathBuf {
+    std::fs::write(
+        dir.join("controller.rs"),
+        rust::render(ctrl, &meta(precision)),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("main.rs"),
+        "include!(\"controller.rs\");\nfn main() {\n    let mut c = Controller::new(&DESIGN).unwrap();\n    \
+         let input = std::io::read_to_string(std::io::stdin()).unwrap();\n    \
+         for tok in input.split_whitespace() {\n        let e: f64 = tok.parse().unwrap();\n        \
+         let o = c.step_detail(e as _);\n        println!(\"{:e} {}\", o.command as f64, u8::from(o.reset));\n    }\n}\n",
+    )
+    .unwrap();
+    let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
+    let runtime =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("crates/resetshape-runtime/src/lib.rs");
+    let ok = |out: std::process::Output, what: &str| {
+        assert!(
+            out.status.success(),
+            "{what} does not compile:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    ok(
+        Command::new(&rustc)
+            .args([
+                "--edition",
+                "2021",
+                "--crate-type",
+                "rlib",
+                "--crate-name",
+                "resetshape_runtime",
+            ])
+            .args(["-C", "opt-level=2", "-D", "warnings", "--out-dir"])
+            .arg(dir)
+            .arg(&runtime)
+            .output()
+            .unwrap(),
+        "the runtime crate",
+    );
+    let exe = dir.join("controller_rs");
+    ok(
+        Command::new(&rustc)
+            .args([
+                "--edition",
+                "2021",
+                "-C",
+                "opt-level=2",
+                "-D",
+                "warnings",
+                "--extern",
+            ])
+            .arg(format!(
+                "resetshape_runtime={}",
+                dir.join("libresetshape_runtime.rlib").display()
+            ))
+            .arg(dir.join("main.rs"))
+            .arg("-o")
+            .arg(&exe)
+            .output()
+            .unwrap(),
+        "the generated controller.rs",
+    );
+    exe
+}
+
+/// Largest `|u_exported − u_sim|` over the case, relative to `max|u_sim|`; asserts that
+/// the reset instants are exactly the simulator's when `check_resets`.
+fn deviation(case: &Case, got: &[(f64, bool)], check_resets: bool) -> f64 {
+    let expect = expected_command(case);
+    assert_eq!(got.len(), expect.len(), "{}: sample count", case.label);
+    let scale = expect.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    if check_resets {
+        let resets: Vec<f64> = got
+            .iter()
+            .zip(&case.traj.t_s)
+            .filter(|(g, _)| g.1)
+            .map(|(_, &t)| t)
+            .collect();
+        assert_eq!(
+            resets, case.traj.reset_times_s,
+            "{}: reset instants",
+            case.label
+        );
+    }
+    got.iter()
+        .zip(&expect)
+        .map(|(g, u)| (g.0 - u).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
+fn check_compiled(compile: fn(&Path, &DiscreteController, Precision) -> PathBuf, what: &str) {
+    let (problem, sys) = cglp_loop();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut worst_f32 = 0.0f64;
+    for (i, case) in cases(&problem, &sys).iter().enumerate() {
+        let ctrl = controller(&sys, case);
+        let d64 = tmp.path().join(format!("c{i}_64"));
+        std::fs::create_dir(&d64).unwrap();
+        let exe = compile(&d64, &ctrl, Precision::F64);
+        let got = run(&exe, &case.traj.e);
+        let dev = deviation(case, &got, true);
+        eprintln!(
+            "{what} f64, {}: max |Δu|/max|u| = {dev:.2e}, {} resets",
+            case.label,
+            case.traj.reset_times_s.len()
+        );
+        assert!(dev <= 1e-12, "{what} f64, {}: {dev:e}", case.label);
+        let d32 = tmp.path().join(format!("c{i}_32"));
+        std::fs::create_dir(&d32).unwrap();
+        let exe = compile(&d32, &ctrl, Precision::F32);
+        let got = run(&exe, &case.traj.e);
+        let dev = deviation(case, &got, false);
+        eprintln!("{what} f32, {}: max |Δu|/max|u| = {dev:.2e}", case.label);
+        worst_f32 = worst_f32.max(dev);
+    }
+    eprintln!("{what}: largest f32 deviation {worst_f32:.3e} of max|u|");
+    // Reported, not a specification: a guard against a broken float rendering (the
+    // measured value is about 1.3e-5).
+    assert!(worst_f32.is_finite() && worst_f32 > 0.0 && worst_f32 < 1e-3);
+}
+
+/// (a) The generated C, compiled with the system C compiler (`-std=c99 -Wall -Wextra
+/// -Werror -pedantic`), reproduces the sampled simulator's command to 1e-12 of max|u|,
+/// with the same reset instants, in double; the float deviation is reported.
+#[test]
+#[cfg_attr(
+    not(resetshape_cc),
+    ignore = "needs a C compiler (`cc` on PATH or CC): apt-get install gcc"
+)]
+fn c_export_reproduces_the_sampled_simulator() {
+    check_compiled(compile_c, "C");
+}
+
+/// (b) The same for the generated Rust source on the `resetshape-runtime` crate (both
+/// compiled by rustc with `-D warnings`).
+#[test]
+fn rust_export_reproduces_the_sampled_simulator() {
+    check_compiled(compile_rust, "Rust");
+}
+
+/// (c) Each exported block's frequency response equals scipy.signal.cont2discrete of its
+/// continuous block (bilinear, pre-warped bilinear, ZOH) at fc(1), fc(κ̄), 50 Hz and 3 kHz.
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn exported_blocks_match_scipy_cont2discrete() {
+    let (problem, sys) = cglp_loop();
+    let d = exported_design(&problem, ExportedLoop::Cglp, &NoProgress).unwrap();
+    let t = 1.0 / FS;
+    let omega: Vec<f64> = [d.sweep.fc_hz.nominal, d.sweep.fc_hz.worst, 50.0, 3000.0]
+        .iter()
+        .map(|f| 2.0 * std::f64::consts::PI * f)
+        .collect();
+    for disc in [
+        Discretisation::Tustin { prewarp_hz: None },
+        Discretisation::Tustin {
+            prewarp_hz: Some(1000.0),
+        },
+        Discretisation::Zoh,
+    ] {
+        let ctrl = DiscreteController::new(
+            &sys,
+            ControllerOptions {
+                fs_hz: FS,
+                discretisation: disc,
+                saturation: None,
+                computational_delay: false,
+                reset_band: 0.0,
+            },
+        )
+        .unwrap();
+        let j = serde_json::to_value(json::controller_json(&ctrl, &sys, &meta(Precision::F64)))
+            .unwrap();
+        let blocks: Vec<&serde_json::Value> = j["blocks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|b| b["order"].as_u64().unwrap() > 0)
+            .collect();
+        assert!(blocks.len() >= 2, "reset element and post have states");
+        let input = serde_json::json!({
+            "blocks": blocks.iter().map(|b| b["continuous"].clone()).collect::<Vec<_>>(),
+            "method": if disc == Discretisation::Zoh { "zoh" } else { "bilinear" },
+            "dt": disc.tustin_step(t).unwrap_or(t),
+            "t": t,
+            "omega": omega,
+        });
+        let out = run_reference("discrete_blocks.py", &input);
+        for (bi, b) in blocks.iter().enumerate() {
+            let block = match b["name"].as_str().unwrap() {
+                "pre" => &ctrl.pre,
+                "reset" => &ctrl.reset,
+                "trigger" => ctrl.trigger.as_ref().unwrap(),
+                _ => &ctrl.post,
+            };
+            for (k, &w) in omega.iter().enumerate() {
+                let ours = block.response(w, t).unwrap();
+                let re = out["re"][bi][k].as_f64().unwrap();
+                let im = out["im"][bi][k].as_f64().unwrap();
+                let theirs = num_complex::Complex64::new(re, im);
+                let rel = (ours - theirs).norm() / theirs.norm();
+                assert!(
+                    rel < 1e-9,
+                    "{disc:?}, block {}, {:.1} Hz: {ours} vs scipy {theirs} (rel {rel:e})",
+                    b["name"],
+                    w / (2.0 * std::f64::consts::PI)
+                );
+            }
+        }
+    }
+}
+
+/// (d) `resetshape export --fs-hz 20000` on the built-in P-621 problem writes C, Rust and
+/// JSON; the exported C controller in a closed loop with the plant discretised by ZOH
+/// (written here from the plant's state space) tracks `simulate --fs-hz 20000`'s traces
+/// (CSV, 10 significant digits) for the CgLp step and sine at κ = 1.
+#[test]
+#[cfg_attr(
+    not(resetshape_cc),
+    ignore = "needs a C compiler (`cc` on PATH or CC): apt-get install gcc"
+)]
+fn exported_c_in_a_zoh_loop_tracks_simulate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ctrl");
+    let outcome = run_export(
+        &ExportRequest {
+            config: None,
+            out_dir: &out,
+            fs_hz: FS,
+            zoh: None,
+            prewarp_hz: None,
+            controller: ExportedLoop::Cglp,
+            formats: vec![ExportFormat::C, ExportFormat::Rust, ExportFormat::Json],
+            precision: Precision::F64,
+            prefix: "rs",
+            reset_band: 0.0,
+            pm_tolerance_deg: 0.0,
+        },
+        &NoProgress,
+    )
+    .unwrap();
+    for f in [
+        "controller.h",
+        "controller.c",
+        "controller.rs",
+        "controller.json",
+        "sampled_loop.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} written");
+    }
+    assert_eq!(outcome.files.len(), 5);
+    let csv = tmp.path().join("sim");
+    run_simulate(&SimulateRequest {
+        config: None,
+        json: None,
+        csv_dir: Some(&csv),
+        fs_hz: Some(FS),
+    })
+    .unwrap();
+    // The plant, ZOH-discretised, as C arrays.
+    let (problem, sys) = cglp_loop();
+    let (phi, gam) = sys.plant.zoh(1.0 / FS);
+    let n = sys.plant.order();
+    let list = |v: Vec<f64>| {
+        v.iter()
+            .map(|x| format!("{x:e}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let phi_rows: Vec<f64> = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .map(|(i, j)| phi[(i, j)])
+        .collect();
+    let main = format!(
+        "#include <stdio.h>\n#include <math.h>\n#include \"controller.h\"\n\
+         static const double PHI[{nn}] = {{{}}};\nstatic const double GAM[{n}] = {{{}}};\n\
+         static const double CP[{n}] = {{{}}};\nstatic const double DP = {:e};\n\
+         int main(int argc, char **argv)\n{{\n    rs_state s;\n    double x[{n}] = {{0}}, xn[{n}], u = 0, y, r, e;\n    \
+         int k, i, j, sine = argc > 1;\n    (void)argv;\n    rs_init(&s);\n    for (k = 0; k <= 600; ++k) {{\n        \
+         double t = k / {FS:e};\n        y = DP * u;\n        for (i = 0; i < {n}; ++i) y += CP[i] * x[i];\n        \
+         r = sine ? sin(2 * 3.14159265358979323846 * 100.0 * t) : 1.0;\n        e = r - y;\n        \
+         u = rs_step(&s, e);\n        printf(\"%.17g %.17g\\n\", y, u);\n        \
+         for (i = 0; i < {n}; ++i) {{\n            xn[i] = GAM[i] * u;\n            \
+         for (j = 0; j < {n}; ++j) xn[i] += PHI[i * {n} + j] * x[j];\n        }}\n        \
+         for (i = 0; i < {n}; ++i) x[i] = xn[i];\n    }}\n    return 0;\n}}\n",
+        list(phi_rows),
+        list(gam.iter().copied().collect()),
+        list(sys.plant.c.iter().copied().collect()),
+        sys.plant.d,
+        nn = n * n,
+    );
+    std::fs::write(out.join("loop.c"), main).unwrap();
+    let exe = out.join("loop");
+    let res = Command::new(cc())
+        .args([
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+        ])
+        .arg(out.join("loop.c"))
+        .arg(out.join("controller.c"))
+        .arg("-o")
+        .arg(&exe)
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let _ = problem;
+    for (arg, prefix) in [(None, "cglp_k1_step"), (Some("sine"), "cglp_k1_sine")] {
+        let mut cmd = Command::new(&exe);
+        if let Some(a) = arg {
+            cmd.arg(a);
+        }
+        let text = String::from_utf8(cmd.output().unwrap().stdout).unwrap();
+        let ours: Vec<(f64, f64)> = text
+            .lines()
+            .map(|l| {
+                let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                (v[0], v[1])
+            })
+            .collect();
+        let file = std::fs::read_dir(&csv)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| p.file_name().unwrap().to_string_lossy().starts_with(prefix))
+            .unwrap_or_else(|| panic!("no trace {prefix}*"));
+        let mut rd = csv::Reader::from_path(&file).unwrap();
+        let sim: Vec<(f64, f64)> = rd
+            .records()
+            .map(|r| {
+                let r = r.unwrap();
+                (r[2].parse().unwrap(), r[4].parse().unwrap())
+            })
+            .collect();
+        assert_eq!(ours.len(), sim.len(), "{prefix}: samples");
+        let ymax = sim.iter().fold(0.0f64, |m, s| m.max(s.0.abs()));
+        let umax = sim.iter().fold(0.0f64, |m, s| m.max(s.1.abs()));
+        let (mut dy, mut du) = (0.0f64, 0.0f64);
+        for (o, s) in ours.iter().zip(&sim) {
+            dy = dy.max((o.0 - s.0).abs() / ymax);
+            du = du.max((o.1 - s.1).abs() / umax);
+        }
+        eprintln!("{prefix}: max |Δy|/max|y| = {dy:.2e}, max |Δu|/max|u| = {du:.2e}");
+        assert!(dy < 1e-8 && du < 1e-8, "{prefix}: Δy {dy:e}, Δu {du:e}");
+    }
+}
+
+/// Bad input is an error naming the option, and a failed run writes nothing.
+#[test]
+fn export_rejects_bad_options_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ctrl");
+    let base = ExportRequest {
+        config: None,
+        out_dir: &out,
+        fs_hz: FS,
+        zoh: None,
+        prewarp_hz: None,
+        controller: ExportedLoop::Cglp,
+        formats: vec![ExportFormat::C],
+        precision: Precision::F64,
+        prefix: "rs",
+        reset_band: 0.0,
+        pm_tolerance_deg: 0.0,
+    };
+    let cases: Vec<(ExportRequest<'_>, &str)> = vec![
+        (
+            ExportRequest {
+                fs_hz: -1.0,
+                ..base.clone()
+            },
+            "--fs-hz",
+        ),
+        (
+            ExportRequest {
+                fs_hz: f64::NAN,
+                ..base.clone()
+            },
+            "--fs-hz",
+        ),
+        // 0.45·fs below the cross-over fc(κ̄) ≈ 441 Hz.
+        (
+            ExportRequest {
+                fs_hz: 900.0,
+                ..base.clone()
+            },
+            "--fs-hz",
+        ),
+        (
+            ExportRequest {
+                prewarp_hz: Some(15_000.0),
+                ..base.clone()
+            },
+            "--prewarp-hz",
+        ),
+        (
+            ExportRequest {
+                zoh: Some(true),
+                prewarp_hz: Some(100.0),
+                ..base.clone()
+            },
+            "--prewarp-hz",
+        ),
+        (
+            ExportRequest {
+                prefix: "9x",
+                ..base.clone()
+            },
+            "--prefix",
+        ),
+        (
+            ExportRequest {
+                reset_band: -1.0,
+                ..base.clone()
+            },
+            "--reset-band",
+        ),
+        (
+            ExportRequest {
+                formats: vec![],
+                ..base.clone()
+            },
+            "--format",
+        ),
+    ];
+    for (req, field) in cases {
+        let err = run_export(&req, &NoProgress).unwrap_err().to_string();
+        assert!(err.contains(field), "{err} should name {field}");
+        assert!(!out.exists(), "a failed run wrote {}", out.display());
+    }
+}
