@@ -661,3 +661,102 @@ fn export_rejects_bad_options_and_writes_nothing() {
         assert!(!out.exists(), "a failed run wrote {}", out.display());
     }
 }
+
+fn ss_json(ss: &resetshape::lti::statespace::StateSpace) -> serde_json::Value {
+    let n = ss.order();
+    serde_json::json!({
+        "a": (0..n).map(|i| (0..n).map(|j| ss.a[(i, j)]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+        "b": ss.b.iter().copied().collect::<Vec<f64>>(),
+        "c": ss.c.iter().copied().collect::<Vec<f64>>(),
+        "d": ss.d,
+    })
+}
+
+/// The sampled-loop check of the robust linear loop (where it is the exact discrete loop)
+/// against python-control: controller blocks by `control.sample_system`, plant by ZOH,
+/// cross-overs by brentq (`sampled_margins.py`); fc(1), fc(κ̄) and their PMs at 20 kHz
+/// Tustin, 10 kHz Tustin pre-warped at 747 Hz with the computational delay, 20 kHz ZOH.
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn sampled_loop_margins_match_python_control() {
+    use resetshape::export::sampled_loop::{sampled_loop, DesignedLoop};
+    let (_, problem) = load(None).unwrap();
+    let d = exported_design(&problem, ExportedLoop::RobustLinear, &NoProgress).unwrap();
+    let sys = ResetLoop::from_chains(d.kp, &d.chain, &problem.plant).unwrap();
+    let shape = d.chain.then(&problem.plant);
+    let lp = DesignedLoop {
+        shape: &shape,
+        kp: d.kp,
+        system: &sys,
+        requirements: &problem.requirements,
+        analysis: &problem.analysis,
+        fc_hz: d.sweep.fc_hz,
+    };
+    let kbar = problem.requirements.kappa_max;
+    for (fs, disc, delay) in [
+        (20_000.0, Discretisation::Tustin { prewarp_hz: None }, false),
+        (
+            10_000.0,
+            Discretisation::Tustin {
+                prewarp_hz: Some(747.0),
+            },
+            true,
+        ),
+        (20_000.0, Discretisation::Zoh, false),
+    ] {
+        let opts = ControllerOptions {
+            fs_hz: fs,
+            discretisation: disc,
+            saturation: None,
+            computational_delay: delay,
+            reset_band: 0.0,
+        };
+        let ours = sampled_loop(&lp, opts, 0.0).unwrap();
+        let input = serde_json::json!({
+            "controller": [ss_json(&sys.pre), ss_json(&sys.reset_base()), ss_json(&sys.post)],
+            "plant": ss_json(&sys.plant),
+            "fs_hz": fs,
+            "method": if disc == Discretisation::Zoh { "zoh" } else { "tustin" },
+            "prewarp_hz": match disc { Discretisation::Tustin { prewarp_hz } => prewarp_hz, _ => None },
+            "delay": delay,
+            "kappas": [1.0, kbar],
+            "f_min_hz": 1.0,
+            "f_max_hz": 0.45 * fs,
+            "points": 20000,
+        });
+        let r = run_reference("sampled_margins.py", &input);
+        for (i, (fc, pm)) in [
+            (ours.fc_hz.nominal, ours.pm_deg.nominal),
+            (ours.fc_hz.worst, ours.pm_deg.worst),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            // The sweep's fc is the highest decreasing cross-over, its PM the smallest
+            // over every cross-over (ZOH breaks the notch's cancellation of the resonance:
+            // two more cross-overs near 760 Hz).
+            let res = &r["results"][i];
+            let fcs: Vec<f64> = serde_json::from_value(res["fc_hz"].clone()).unwrap();
+            let pms: Vec<f64> = serde_json::from_value(res["pm_deg"].clone()).unwrap();
+            let dec: Vec<bool> = serde_json::from_value(res["decreasing"].clone()).unwrap();
+            let fc_ref = fcs
+                .iter()
+                .zip(&dec)
+                .filter(|(_, &d)| d)
+                .map(|(&f, _)| f)
+                .next_back()
+                .expect("a decreasing cross-over");
+            let pm_ref = pms.iter().copied().fold(f64::INFINITY, f64::min);
+            eprintln!("{fs} Hz {disc:?} delay {delay}: fc {fc:.4} vs {fc_ref:.4} Hz, PM {pm:.5} vs {pm_ref:.5}°");
+            // Tolerances: the sampling factor F is interpolated linearly in ln ω between
+            // the analysis grid's points (4000 per decade); near the lightly damped
+            // 747 Hz resonance this moves a cross-over by ~1e-6 relative (1e-3° in PM),
+            // elsewhere by < 1e-8.
+            assert!((fc - fc_ref).abs() < 1e-5 * fc_ref, "fc {fc} vs {fc_ref}");
+            assert!((pm - pm_ref).abs() < 5e-3, "PM {pm} vs {pm_ref}");
+        }
+    }
+}
