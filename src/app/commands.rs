@@ -438,6 +438,8 @@ pub struct ExportRequest<'a> {
 pub struct ExportOutcome {
     pub design: String,
     pub description: String,
+    /// The files written (not in `sampled_loop.json`, which is one of them).
+    #[serde(skip)]
     pub files: Vec<PathBuf>,
     pub sampled_loop: crate::export::sampled_loop::SampledLoop,
     /// The lowest fs keeping the band (same discretisation and delay); `None`: none up to

@@ -751,3 +751,63 @@ impl<'a> StageLoop<'a> {
         (100.0 * (y_max - r) / r, r)
     }
 }
+
+/// `resetshape export --fs-hz 20000 --out ctrl` (the acceptance command) writes
+/// the C, Rust and JSON files and prints the sampled-loop check; a bad `--fs-hz` or
+/// `--format` exits non-zero naming the option and writes nothing.
+#[test]
+fn export_writes_the_controller_and_names_bad_options() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = resetshape(&["export", "--fs-hz", "20000", "--out", "ctrl"], dir.path());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "controller.h",
+        "controller.c",
+        "controller.rs",
+        "controller.json",
+        "sampled_loop.json",
+    ] {
+        assert!(dir.path().join("ctrl").join(f).is_file(), "{f} missing");
+        assert!(text.contains(f), "{f} not listed in `{text}`");
+    }
+    assert!(text.contains("sampled-loop PM over κ"), "{text}");
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("ctrl/controller.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(j["fs_hz"], 20000.0);
+    assert_eq!(j["reset"]["trigger_signal"], "v");
+    for (args, needle) in [
+        (vec!["export", "--fs-hz", "0", "--out", "bad"], "--fs-hz"),
+        (
+            vec![
+                "export", "--fs-hz", "20000", "--out", "bad", "--format", "pdf",
+            ],
+            "--format",
+        ),
+        (
+            vec![
+                "export",
+                "--fs-hz",
+                "20000",
+                "--out",
+                "bad",
+                "--prewarp-hz",
+                "10000",
+            ],
+            "--prewarp-hz",
+        ),
+    ] {
+        let o = resetshape(&args, dir.path());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "accepted {args:?}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(err.contains(needle), "`{err}` does not name {needle}");
+        assert!(!dir.path().join("bad").exists(), "{args:?} wrote files");
+    }
+}

@@ -32,9 +32,10 @@ fn cglp_loop() -> (resetshape::app::config::Problem, ResetLoop) {
     (problem, sys)
 }
 
-/// One simulated case: the loop at κ, the reference, the sampled options.
+/// One simulated case: the loop (κ = 1), its simulation at κ, the sampled options.
 struct Case {
     label: String,
+    sys: ResetLoop,
     traj: Trajectory,
     opts: SampledOptions,
     band: f64,
@@ -52,37 +53,48 @@ fn meta(precision: Precision) -> Meta {
 
 /// Step and 100 Hz sine at κ = 1, 1.3, κ̄ (Tustin at 20 kHz), plus a 10 µm step with ZOH,
 /// the computational delay and the E712 saturation, and a sine with Tustin pre-warped at
-/// 1 kHz.
+/// 1 kHz, and a step with a shaping filter C_s (lead 1 kHz / 3 kHz) in the reset trigger.
 fn cases(problem: &resetshape::app::config::Problem, sys: &ResetLoop) -> Vec<Case> {
     let kbar = problem.requirements.kappa_max;
+    let shaped = sys
+        .with_trigger(
+            resetshape::lti::elements::lead(1000.0, 3000.0)
+                .unwrap()
+                .realize(),
+        )
+        .unwrap();
     let mut v = Vec::new();
-    let mut push = |label: String, kappa: f64, r: Reference, opts: SampledOptions| {
-        let band = 1e-12 * r.scale();
-        let mut o = opts;
-        o.zero_band = Some(band);
-        let traj = simulate_sampled(&sys.with_plant_gain(kappa), &r, &o, None).unwrap();
-        assert!(!traj.reset_times_s.is_empty(), "{label}: no reset");
-        if let Some(sat) = o.saturation {
-            assert!(
-                traj.u.iter().any(|&u| u == sat.u_max || u == sat.u_min),
-                "{label}: the saturation is not reached"
-            );
-        }
-        v.push(Case {
-            label,
-            traj,
-            opts: o,
-            band,
-        });
-    };
+    let mut push_on =
+        |sys: &ResetLoop, label: String, kappa: f64, r: Reference, opts: SampledOptions| {
+            let band = 1e-12 * r.scale();
+            let mut o = opts;
+            o.zero_band = Some(band);
+            let traj = simulate_sampled(&sys.with_plant_gain(kappa), &r, &o, None).unwrap();
+            assert!(!traj.reset_times_s.is_empty(), "{label}: no reset");
+            if let Some(sat) = o.saturation {
+                assert!(
+                    traj.u.iter().any(|&u| u == sat.u_max || u == sat.u_min),
+                    "{label}: the saturation is not reached"
+                );
+            }
+            v.push(Case {
+                label,
+                sys: sys.clone(),
+                traj,
+                opts: o,
+                band,
+            });
+        };
     for kappa in [1.0, 1.3, kbar] {
-        push(
+        push_on(
+            sys,
             format!("step κ={kappa}"),
             kappa,
             Reference::Step { amplitude: 1.0 },
             SampledOptions::new(FS, 0.03),
         );
-        push(
+        push_on(
+            sys,
             format!("sine κ={kappa}"),
             kappa,
             Reference::Sine {
@@ -96,7 +108,8 @@ fn cases(problem: &resetshape::app::config::Problem, sys: &ResetLoop) -> Vec<Cas
     o.discretisation = Discretisation::Zoh;
     o.computational_delay = true;
     o.saturation = Some(Saturation::E712);
-    push(
+    push_on(
+        sys,
         "10 µm step, zoh, delay, E712 saturation".into(),
         kbar,
         Reference::Step { amplitude: 10.0 },
@@ -106,7 +119,8 @@ fn cases(problem: &resetshape::app::config::Problem, sys: &ResetLoop) -> Vec<Cas
     o.discretisation = Discretisation::Tustin {
         prewarp_hz: Some(1000.0),
     };
-    push(
+    push_on(
+        sys,
         "sine, tustin prewarped at 1 kHz".into(),
         1.3,
         Reference::Sine {
@@ -115,12 +129,19 @@ fn cases(problem: &resetshape::app::config::Problem, sys: &ResetLoop) -> Vec<Cas
         },
         o,
     );
+    push_on(
+        &shaped,
+        "step, shaping filter in the trigger".into(),
+        1.0,
+        Reference::Step { amplitude: 1.0 },
+        SampledOptions::new(FS, 0.03),
+    );
     v
 }
 
-fn controller(sys: &ResetLoop, case: &Case) -> DiscreteController {
+fn controller(case: &Case) -> DiscreteController {
     DiscreteController::new(
-        sys,
+        &case.sys,
         ControllerOptions {
             fs_hz: case.opts.fs_hz,
             discretisation: case.opts.discretisation,
@@ -316,7 +337,7 @@ fn check_compiled(compile: fn(&Path, &DiscreteController, Precision) -> PathBuf,
     let tmp = tempfile::tempdir().unwrap();
     let mut worst_f32 = 0.0f64;
     for (i, case) in cases(&problem, &sys).iter().enumerate() {
-        let ctrl = controller(&sys, case);
+        let ctrl = controller(case);
         let d64 = tmp.path().join(format!("c{i}_64"));
         std::fs::create_dir(&d64).unwrap();
         let exe = compile(&d64, &ctrl, Precision::F64);
