@@ -112,6 +112,7 @@ enum Command {
     /// The designed controller (e → u) discretised at --fs-hz, as C99, no_std Rust and JSON
     /// in DIR, with the phase margins of the sampled loop over κ.
     Export {
+        /// TOML configuration (default: the built-in P-621 one).
         config: Option<PathBuf>,
         /// Sampling rate of the controller (Hz), in (0, 1e7].
         #[arg(long)]
