@@ -535,32 +535,61 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
         sys.plant.d,
         nn = n * n,
     );
-    std::fs::write(out.join("loop.c"), main).unwrap();
-    let exe = out.join("loop");
-    let res = Command::new(cc())
-        .args([
-            "-std=c99",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-pedantic",
-            "-O2",
-        ])
-        .arg(out.join("loop.c"))
-        .arg(out.join("controller.c"))
-        .arg("-o")
-        .arg(&exe)
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(
-        res.status.success(),
-        "{}",
-        String::from_utf8_lossy(&res.stderr)
-    );
+    // The same loop with the controller exported in single precision (reported).
+    let out32 = tmp.path().join("ctrl32");
+    run_export(
+        &ExportRequest {
+            config: None,
+            out_dir: &out32,
+            fs_hz: FS,
+            zoh: None,
+            prewarp_hz: None,
+            controller: ExportedLoop::Cglp,
+            formats: vec![ExportFormat::C],
+            precision: Precision::F32,
+            prefix: "rs",
+            reset_band: 0.0,
+            pm_tolerance_deg: 0.0,
+        },
+        &NoProgress,
+    )
+    .unwrap();
+    let build = |dir: &Path| -> PathBuf {
+        std::fs::write(dir.join("loop.c"), &main).unwrap();
+        let exe = dir.join("loop");
+        let res = Command::new(cc())
+            .args([
+                "-std=c99",
+                "-Wall",
+                "-Wextra",
+                "-Werror",
+                "-pedantic",
+                "-O2",
+            ])
+            .arg(dir.join("loop.c"))
+            .arg(dir.join("controller.c"))
+            .arg("-o")
+            .arg(&exe)
+            .arg("-lm")
+            .output()
+            .unwrap();
+        assert!(
+            res.status.success(),
+            "{}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        exe
+    };
     let _ = problem;
+    // f64: tracks to the CSV's rounding; f32: reported, guarded below 1e-3.
+    for (exe, tol, precision) in [(build(&out), 1e-8, "f64"), (build(&out32), 1e-3, "f32")] {
+        check_loop(&exe, &csv, tol, precision);
+    }
+}
+
+fn check_loop(exe: &Path, csv: &Path, tol: f64, precision: &str) {
     for (arg, prefix) in [(None, "cglp_k1_step"), (Some("sine"), "cglp_k1_sine")] {
-        let mut cmd = Command::new(&exe);
+        let mut cmd = Command::new(exe);
         if let Some(a) = arg {
             cmd.arg(a);
         }
@@ -572,7 +601,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
                 (v[0], v[1])
             })
             .collect();
-        let file = std::fs::read_dir(&csv)
+        let file = std::fs::read_dir(csv)
             .unwrap()
             .map(|e| e.unwrap().path())
             .find(|p| p.file_name().unwrap().to_string_lossy().starts_with(prefix))
@@ -593,8 +622,11 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             dy = dy.max((o.0 - s.0).abs() / ymax);
             du = du.max((o.1 - s.1).abs() / umax);
         }
-        eprintln!("{prefix}: max |Δy|/max|y| = {dy:.2e}, max |Δu|/max|u| = {du:.2e}");
-        assert!(dy < 1e-8 && du < 1e-8, "{prefix}: Δy {dy:e}, Δu {du:e}");
+        eprintln!("{precision} {prefix}: max |Δy|/max|y| = {dy:.2e}, max |Δu|/max|u| = {du:.2e}");
+        assert!(
+            dy < tol && du < tol,
+            "{precision} {prefix}: Δy {dy:e}, Δu {du:e}"
+        );
     }
 }
 
