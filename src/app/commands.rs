@@ -10,7 +10,7 @@ use crate::app::config::{CglpRequest, Config, Problem, P621_TOML, P621_TUNED_TOM
 use crate::app::curves::{
     closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop,
 };
-use crate::app::design::{design, tuned_for_comparison, DesignReport};
+use crate::app::design::{design, design_with, tuned_for_comparison, DesignReport, Scope};
 use crate::app::time_response::{compare, trace_csv, Comparison};
 use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
 use crate::error::{invalid, Error, Result};
@@ -134,7 +134,7 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
         problem.simulation.fs_hz = Some(fs);
         problem.simulation.validate(&problem.base_dir)?;
     }
-    let report = design(&problem, &NoProgress)?;
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let cmp = compare(&problem, &report, &problem.simulation)?;
     if let Some(dir) = request.csv_dir {
         create_dir(dir)?;
@@ -183,7 +183,7 @@ pub struct AnalyzeRequest<'a> {
 /// file is computed before any is written.
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let (_, problem) = load(request.config)?;
-    let report = design(&problem, &NoProgress)?;
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
     let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
     let shape = problem.linear_shape();
@@ -347,7 +347,7 @@ pub fn run_hysteresis_steps(
 ) -> Result<serde_json::Value> {
     let stage = FittedModel::load(model_json)?;
     let (_, problem) = load(config)?;
-    let report = design(&problem, &NoProgress)?;
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let steps = crate::app::hysteresis_steps::hysteresis_steps(
         &problem,
         &report,
@@ -468,7 +468,7 @@ pub fn exported_design(
     which: ExportedLoop,
     progress: &dyn Progress,
 ) -> Result<ExportedDesign> {
-    let report = design(problem, progress)?;
+    let report = design_with(problem, Scope::Loops, progress)?;
     let cglp_text = |c: &crate::app::design::CglpDesign, kp: f64| {
         format!(
             "CgLp (FORE fr {:.4} Hz, γ {}, lead to ff {:.4} Hz, α {:.6}), KP {kp:.6}, then the configured linear blocks",

@@ -252,6 +252,30 @@ impl Omitted {
 /// that does not cover it). Stability verdicts that cannot be computed do not fail the
 /// design; they are left out (`stability` absent).
 pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport> {
+    design_with(problem, Scope::Full, progress)
+}
+
+/// How much of the design job to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// Everything `resetshape design` reports.
+    Full,
+    /// Only the loops (robust linear, CgLp, non-robust linear): no stability verdicts, no
+    /// Theorem 1, no paper-method comparison — what `simulate`, `analyze`, `export` and
+    /// `hysteresis steps` use. The loops are the same as with [`Scope::Full`].
+    Loops,
+}
+
+/// [`design`] limited to `scope`.
+///
+/// # Errors
+/// As [`design`].
+pub fn design_with(
+    problem: &Problem,
+    scope: Scope,
+    progress: &dyn Progress,
+) -> Result<DesignReport> {
+    let full = scope == Scope::Full;
     let shape = problem.linear_shape();
     let req = &problem.requirements;
     let an = &problem.analysis;
@@ -287,7 +311,7 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
         }
         Some(CglpRequest::Optimize(settings)) => {
             let main = tune(&shape, req, an, settings, linear_fc, progress)?;
-            let paper = if settings.method == Method::Exact {
+            let paper = if full && settings.method == Method::Exact {
                 let ps = TuningSettings {
                     method: Method::Paper,
                     objective: Objective::FcNominal,
@@ -314,10 +338,14 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
         Some(CglpRequest::Optimize(s)) => s.gamma_min,
         _ => 0.3,
     };
-    let best = theorem1_best(&shape, req, an, gamma_min)
-        .map_err(|e| omitted.push(Omitted::new("complex_order", e)))
-        .ok();
-    let at_cglp = cglp.as_ref().and_then(|c| {
+    let best = full
+        .then(|| {
+            theorem1_best(&shape, req, an, gamma_min)
+                .map_err(|e| omitted.push(Omitted::new("complex_order", e)))
+                .ok()
+        })
+        .flatten();
+    let at_cglp = cglp.as_ref().filter(|_| full).and_then(|c| {
         theorem1_at(&shape, req, an, c.params.gamma, c.params.fr_hz)
             .map_err(|e| omitted.push(Omitted::new("complex_order.at_cglp", e)))
             .ok()
@@ -341,7 +369,9 @@ pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport
         uncertainty_from_hysteresis: problem.hysteresis.clone(),
         omitted,
     };
-    attach_stability(problem, &mut report)?;
+    if full {
+        attach_stability(problem, &mut report)?;
+    }
     Ok(report)
 }
 
