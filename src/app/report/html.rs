@@ -164,20 +164,26 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 }
 
 fn write_contents(report: &Report, tmp: &Path) -> Result<()> {
-    let mut svgs = Vec::new();
-    for fig in report.sections.iter().flat_map(|s| &s.figures) {
-        let svg = render_svg(fig)?;
-        let p = tmp.join(format!("{}.svg", fig.id));
-        std::fs::write(
-            &p,
-            format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{svg}\n"),
-        )
-        .map_err(io(&p))?;
-        let p = tmp.join(format!("{}.png", fig.id));
-        std::fs::write(&p, svg_to_png(&svg, PNG_SCALE)?).map_err(io(&p))?;
-        write_figure_csv(fig, &tmp.join(format!("{}.csv", fig.id)))?;
-        svgs.push((fig.id.clone(), svg));
-    }
+    use rayon::prelude::*;
+    // Each figure's SVG, PNG and CSV are independent: rendered in parallel (the PNG
+    // rasterisation is most of a report's time), collected in the report's order.
+    let figures: Vec<&Figure> = report.sections.iter().flat_map(|s| &s.figures).collect();
+    let svgs = figures
+        .par_iter()
+        .map(|fig| -> Result<(String, String)> {
+            let svg = render_svg(fig)?;
+            let p = tmp.join(format!("{}.svg", fig.id));
+            std::fs::write(
+                &p,
+                format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{svg}\n"),
+            )
+            .map_err(io(&p))?;
+            let p = tmp.join(format!("{}.png", fig.id));
+            std::fs::write(&p, svg_to_png(&svg, PNG_SCALE)?).map_err(io(&p))?;
+            write_figure_csv(fig, &tmp.join(format!("{}.csv", fig.id)))?;
+            Ok((fig.id.clone(), svg))
+        })
+        .collect::<Result<Vec<_>>>()?;
     let p = tmp.join("index.html");
     std::fs::write(&p, html(report, &svgs)).map_err(io(&p))?;
     let p = tmp.join(MARKER);
