@@ -60,6 +60,16 @@ pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Error {
     }
 }
 
+/// `x` as a user reads it: scientific notation when very large or small (`1e308`, not
+/// 309 digits).
+pub fn short(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// `Ok(x)` when `x` is finite and strictly positive, else an error naming `field`.
 pub fn positive(field: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x > 0.0 {
@@ -67,7 +77,7 @@ pub fn positive(field: &str, x: f64) -> Result<f64> {
     } else {
         Err(invalid(
             field,
-            format!("must be a finite number > 0, got {x}"),
+            format!("must be a finite number > 0, got {}", short(x)),
         ))
     }
 }
@@ -79,7 +89,7 @@ pub fn non_negative(field: &str, x: f64) -> Result<f64> {
     } else {
         Err(invalid(
             field,
-            format!("must be a finite number >= 0, got {x}"),
+            format!("must be a finite number >= 0, got {}", short(x)),
         ))
     }
 }
@@ -89,7 +99,10 @@ pub fn finite(field: &str, x: f64) -> Result<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(invalid(field, format!("must be a finite number, got {x}")))
+        Err(invalid(
+            field,
+            format!("must be a finite number, got {}", short(x)),
+        ))
     }
 }
 

@@ -10,6 +10,7 @@ pub mod closed_loop;
 pub mod design;
 pub mod error;
 pub mod hysteresis;
+pub mod limits;
 pub mod lti;
 pub mod numerics;
 pub mod output;

@@ -15,6 +15,7 @@ use crate::app::time_response::{compare, trace_csv, Comparison};
 use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
 use crate::error::{Error, Result};
 use crate::hysteresis::{fit_command, gain_command, FittedModel, ModelKind};
+use crate::limits;
 use crate::lti::frequency::FrequencyGrid;
 use crate::output::write_output;
 use crate::progress::{NoProgress, Progress};
@@ -130,12 +131,24 @@ pub struct SimulateRequest<'a> {
 /// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
 pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
     let (_, mut problem) = load(request.config)?;
+    // With `--fs-hz`, errors about the sampling rate name the flag.
+    let flag = |e: Error| match e {
+        Error::InvalidParameter { field, reason }
+            if request.fs_hz.is_some() && field == "simulation.fs_hz" =>
+        {
+            crate::error::invalid("--fs-hz", reason)
+        }
+        other => other,
+    };
     if let Some(fs) = request.fs_hz {
         problem.simulation.fs_hz = Some(fs);
-        problem.simulation.validate(&problem.base_dir)?;
+        problem
+            .simulation
+            .validate(&problem.base_dir)
+            .map_err(flag)?;
     }
     let report = design(&problem, &NoProgress)?;
-    let cmp = compare(&problem, &report, &problem.simulation)?;
+    let cmp = compare(&problem, &report, &problem.simulation).map_err(flag)?;
     if let Some(dir) = request.csv_dir {
         create_dir(dir)?;
         for c in &cmp.cases {
@@ -186,6 +199,12 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let report = design(&problem, &NoProgress)?;
     let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
     let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
+    table_size(request.points, request.harmonics, "harmonics")?;
+    table_size(
+        request.points,
+        request.samples_per_period,
+        "samples_per_period",
+    )?;
     let shape = problem.linear_shape();
     let mut loops = vec![NamedLoop {
         name: "robust_linear",
@@ -278,14 +297,9 @@ pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
         ElementKind::Clegg => ResetElement::clegg(),
         ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
     };
-    let harmonics = request.harmonics;
-    if harmonics == 0 {
-        return Err(Error::InvalidParameter {
-            field: "harmonics".into(),
-            reason: "must be >= 1".into(),
-        });
-    }
+    let harmonics = limits::count("harmonics", request.harmonics, 1, limits::MAX_HARMONICS)?;
     let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    table_size(request.points, harmonics, "harmonics")?;
     let mut re = vec![Vec::new(); harmonics];
     let mut im = vec![Vec::new(); harmonics];
     for &w in &grid.omega {
@@ -378,6 +392,21 @@ fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> Result<String> {
 fn to_value<T: Serialize>(value: &T) -> Result<serde_json::Value> {
     serde_json::to_value(value)
         .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
+}
+
+/// Refuses a table of `points × per_point` entries above [`limits::MAX_TABLE_ENTRIES`],
+/// naming `field` (the per-point size the user chose).
+fn table_size(points: usize, per_point: usize, field: &str) -> Result<()> {
+    match points.checked_mul(per_point) {
+        Some(n) if n <= limits::MAX_TABLE_ENTRIES => Ok(()),
+        _ => Err(crate::error::invalid(
+            field,
+            format!(
+                "points × {field} = {points} × {per_point} exceeds the limit of {} table entries",
+                limits::MAX_TABLE_ENTRIES
+            ),
+        )),
+    }
 }
 
 fn create_dir(dir: &Path) -> Result<()> {

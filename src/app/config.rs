@@ -130,25 +130,78 @@ impl SimulationSpec {
                 format!("must be below duration_s = {}", self.duration_s),
             ));
         }
-        if self.duration_s / self.dt_s > 5e7 {
+        use crate::limits::{
+            MAX_CONTROLLER_STEPS, MAX_KAPPA, MAX_SAMPLES_PER_CASE, MAX_SAMPLING_RATE_HZ,
+            MAX_SIMULATION_LIST,
+        };
+        if self.duration_s / self.dt_s > MAX_SAMPLES_PER_CASE {
             return Err(invalid(
                 "simulation.dt_s",
-                "more than 5·10⁷ output samples per run; use a larger step",
+                format!(
+                    "duration_s / dt_s = {:.3e} output samples per case, more than the limit                      {MAX_SAMPLES_PER_CASE:e}; use a larger step or a shorter run",
+                    self.duration_s / self.dt_s
+                ),
             ));
         }
         if let Some(k) = &self.kappas {
             if k.is_empty() {
                 return Err(invalid("simulation.kappas", "must list at least one κ"));
             }
+            if k.len() > MAX_SIMULATION_LIST {
+                return Err(invalid(
+                    "simulation.kappas",
+                    format!(
+                        "lists {} values, more than the limit {MAX_SIMULATION_LIST}",
+                        k.len()
+                    ),
+                ));
+            }
             for (i, &x) in k.iter().enumerate() {
-                positive(&format!("simulation.kappas[{i}]"), x)?;
+                let field = format!("simulation.kappas[{i}]");
+                positive(&field, x)?;
+                if x > MAX_KAPPA {
+                    return Err(invalid(
+                        field,
+                        format!(
+                            "must be at most {MAX_KAPPA} (a plant-gain factor), got {}",
+                            crate::error::short(x)
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some(r) = &self.references {
+            if r.len() > MAX_SIMULATION_LIST {
+                return Err(invalid(
+                    "simulation.references",
+                    format!(
+                        "lists {} references, more than the limit {MAX_SIMULATION_LIST}",
+                        r.len()
+                    ),
+                ));
             }
         }
         if let Some(fs) = self.fs_hz {
             positive("simulation.fs_hz", fs)?;
+            if fs > MAX_SAMPLING_RATE_HZ {
+                return Err(invalid(
+                    "simulation.fs_hz",
+                    format!("must be at most {MAX_SAMPLING_RATE_HZ:e} Hz, got {fs}"),
+                ));
+            }
+            if fs * self.duration_s > MAX_CONTROLLER_STEPS {
+                return Err(invalid(
+                    "simulation.fs_hz",
+                    format!(
+                        "fs_hz · duration_s = {:.3e} controller steps per case, more than the \
+                         limit {MAX_CONTROLLER_STEPS:e}",
+                        fs * self.duration_s
+                    ),
+                ));
+            }
         }
         if let Some(p) = self.prewarp_hz {
-            positive("simulation.prewarp_hz", p)?;
+            crate::limits::frequency_hz("simulation.prewarp_hz", p)?;
         }
         self.discretisation()?;
         self.references_in(base_dir)?;
@@ -222,6 +275,20 @@ impl SimulationSpec {
                 };
                 r.validate()
                     .map_err(|e| e.within(&format!("simulation.references[{i}]")))?;
+                // A sine above the Nyquist frequency of the output step is not resolved
+                // (and would need one located reset per half period: unbounded work).
+                let nyquist = 0.5 / self.dt_s;
+                let top = r.highest_frequency_hz();
+                if top > nyquist {
+                    return Err(invalid(
+                        format!("simulation.references[{i}].f_hz"),
+                        format!(
+                            "{top} Hz is above the Nyquist frequency 1/(2·dt_s) = {nyquist} Hz \
+                             of the output step dt_s = {}",
+                            self.dt_s
+                        ),
+                    ));
+                }
                 Ok(r)
             })
             .collect()
@@ -292,8 +359,12 @@ impl CglpSpec {
                 "is required with shaping_f_pole_hz (the filter needs both)",
             )),
             (Some(fz), Some(fp)) => {
-                let wz = 2.0 * std::f64::consts::PI * positive("cglp.shaping_f_zero_hz", fz)?;
-                let wp = 2.0 * std::f64::consts::PI * positive("cglp.shaping_f_pole_hz", fp)?;
+                let wz = 2.0
+                    * std::f64::consts::PI
+                    * crate::limits::frequency_hz("cglp.shaping_f_zero_hz", fz)?;
+                let wp = 2.0
+                    * std::f64::consts::PI
+                    * crate::limits::frequency_hz("cglp.shaping_f_pole_hz", fp)?;
                 TransferFunction::new("C_s", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
                     .map(Some)
                     .map_err(|e| e.within("cglp"))
@@ -342,7 +413,7 @@ impl CglpSpec {
                 )
                 .map_err(|e| e.within("cglp"))?;
                 if let Some(k) = self.kp {
-                    positive("cglp.kp", k)?;
+                    crate::limits::gain("cglp.kp", k)?;
                 }
                 // Validated with field names, then carried by the CgLp's reset block.
                 let cglp = match (
@@ -653,7 +724,8 @@ impl Config {
         }
         toml::from_str(text).map_err(|e| Error::Config {
             path: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message: tagged_table_error(text)
+                .unwrap_or_else(|| e.to_string().trim_end().to_string()),
         })
     }
 
@@ -717,6 +789,62 @@ impl Config {
             cglp_shaping,
         })
     }
+}
+
+/// The tables read through a `kind` tag (`[plant]`, `[[linear]]`,
+/// `[[simulation.references]]`) are buffered by serde before their fields are read, so
+/// the TOML parser's message for a wrong type inside them points at the table's header.
+/// This finds the key: the table is re-read with one key left out at a time, and the key
+/// whose absence changes the error (to "missing field" or to success) is the one at fault.
+/// `None` when the error is elsewhere.
+fn tagged_table_error(text: &str) -> Option<String> {
+    use serde::de::DeserializeOwned;
+    fn culprit<T: DeserializeOwned>(at: &str, table: &toml::Table) -> Option<String> {
+        let err = toml::Value::Table(table.clone())
+            .try_into::<T>()
+            .err()?
+            .to_string();
+        let err = err.trim_end();
+        for key in table.keys().filter(|k| k.as_str() != "kind") {
+            let mut rest = table.clone();
+            rest.remove(key);
+            let changed = match toml::Value::Table(rest).try_into::<T>() {
+                Ok(_) => true,
+                Err(e) => e.to_string().contains(&format!("missing field `{key}`")),
+            };
+            if changed {
+                return Some(format!("`{at}.{key}`: {err}"));
+            }
+        }
+        Some(format!("`{at}`: {err}"))
+    }
+    let root: toml::Table = toml::from_str(text).ok()?;
+    if let Some(toml::Value::Table(t)) = root.get("plant") {
+        if let Some(m) = culprit::<BlockSpec>("plant", t) {
+            return Some(m);
+        }
+    }
+    if let Some(toml::Value::Array(a)) = root.get("linear") {
+        for (i, v) in a.iter().enumerate() {
+            if let toml::Value::Table(t) = v {
+                if let Some(m) = culprit::<BlockSpec>(&format!("linear[{i}]"), t) {
+                    return Some(m);
+                }
+            }
+        }
+    }
+    let refs = root
+        .get("simulation")
+        .and_then(|s| s.get("references"))
+        .and_then(toml::Value::as_array)?;
+    for (i, v) in refs.iter().enumerate() {
+        if let toml::Value::Table(t) = v {
+            if let Some(m) = culprit::<ReferenceSpec>(&format!("simulation.references[{i}]"), t) {
+                return Some(m);
+            }
+        }
+    }
+    None
 }
 
 fn reject_unstable(tf: &TransferFunction, at: &str) -> Result<()> {

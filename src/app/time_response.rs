@@ -152,8 +152,39 @@ pub fn compare(
     report: &DesignReport,
     spec: &SimulationSpec,
 ) -> Result<Comparison> {
+    if let Some(fs) = spec.fs_hz {
+        let mut fc_max = report
+            .linear
+            .sweep
+            .fc_hz
+            .nominal
+            .max(report.linear.sweep.fc_hz.worst);
+        if let Some(c) = &report.cglp {
+            fc_max = fc_max.max(c.sweep.fc_hz.nominal).max(c.sweep.fc_hz.worst);
+        }
+        if let Some(n) = &report.nonrobust_linear {
+            fc_max = fc_max.max(n.fc_hz.nominal).max(n.fc_hz.worst);
+        }
+        let fs_min = MIN_SAMPLES_PER_CROSSOVER * fc_max;
+        if !(fs >= fs_min) {
+            return Err(crate::error::invalid(
+                "simulation.fs_hz",
+                format!(
+                    "{fs} Hz is too low for the designed loops: their highest cross-over is \
+                     {fc_max:.1} Hz, and the sampled controller needs at least \
+                     {MIN_SAMPLES_PER_CROSSOVER} samples per cross-over period, fs_hz >= {fs_min:.0} Hz"
+                ),
+            ));
+        }
+    }
     compare_controllers(problem, &controllers(problem, report)?, spec)
 }
+
+/// Smallest ratio of the sampling rate to the highest cross-over frequency of the designed
+/// loops that `simulate` accepts: below about ten samples per cross-over period the
+/// sampled controller's delay (half a sample of Tustin/ZOH, ≥ 18° of phase at the
+/// cross-over) invalidates the comparison.
+pub const MIN_SAMPLES_PER_CROSSOVER: f64 = 10.0;
 
 /// Runs every controller × κ × reference case of `spec`, in parallel (rayon).
 pub fn compare_controllers(
@@ -163,6 +194,21 @@ pub fn compare_controllers(
 ) -> Result<Comparison> {
     let refs = spec.references(problem)?;
     let kappas = spec.kappas(problem);
+    // Every case's traces stay in memory until the outputs are written: bound their sum.
+    let per_case =
+        (spec.duration_s / spec.dt_s).max(spec.fs_hz.map_or(0.0, |fs| fs * spec.duration_s));
+    let cases = (ctrls.len() * kappas.len() * refs.len()) as f64;
+    if cases * per_case > crate::limits::MAX_SAMPLES_PER_RUN {
+        return Err(crate::error::invalid(
+            "simulation.duration_s",
+            format!(
+                "{cases} cases × {per_case:.3e} samples = {:.3e} samples, more than the limit {:e} \
+                 of one run; shorten duration_s, enlarge dt_s, or list fewer kappas or references",
+                cases * per_case,
+                crate::limits::MAX_SAMPLES_PER_RUN
+            ),
+        ));
+    }
     let mut jobs = Vec::new();
     for c in ctrls {
         // A shaping filter C_s in the chain's reset block becomes the simulated trigger.

@@ -54,12 +54,13 @@ impl HarmonicSettings {
                 format!("must be odd and >= 1, got {max_harmonic}"),
             ));
         }
-        if samples_per_period < 16 {
-            return Err(invalid(
-                "samples_per_period",
-                format!("must be at least 16, got {samples_per_period}"),
-            ));
-        }
+        crate::limits::count("harmonics", max_harmonic, 1, crate::limits::MAX_HARMONICS)?;
+        crate::limits::count(
+            "samples_per_period",
+            samples_per_period,
+            16,
+            crate::limits::MAX_SAMPLES_PER_PERIOD,
+        )?;
         Ok(Self {
             max_harmonic,
             samples_per_period,

@@ -8,7 +8,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::closed_loop::block::{Block, Chain};
-use crate::error::{invalid, positive, Result};
+use crate::error::{invalid, Result};
 use crate::lti::elements;
 use crate::reset::hosidf::cglp_alpha;
 use crate::reset::ResetElement;
@@ -28,8 +28,8 @@ pub struct Cglp {
 impl Cglp {
     /// `alpha = None` selects the default correction `α(γ)`.
     pub fn new(fr_hz: f64, ff_hz: f64, gamma: f64, alpha: Option<f64>) -> Result<Self> {
-        positive("fr_hz", fr_hz)?;
-        positive("ff_hz", ff_hz)?;
+        crate::limits::frequency_hz("fr_hz", fr_hz)?;
+        crate::limits::frequency_hz("ff_hz", ff_hz)?;
         if !(gamma.is_finite() && (-1.0..=1.0).contains(&gamma)) {
             return Err(invalid(
                 "gamma",

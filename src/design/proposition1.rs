@@ -31,10 +31,13 @@ pub struct Requirements {
 
 impl Requirements {
     pub fn new(kappa_max: f64, pm_min_deg: f64, pm_max_deg: f64) -> Result<Self> {
-        if !(kappa_max.is_finite() && kappa_max >= 1.0) {
+        if !(kappa_max.is_finite() && (1.0..=crate::limits::MAX_KAPPA).contains(&kappa_max)) {
             return Err(invalid(
                 "uncertainty.kappa_max",
-                format!("must be a finite number >= 1 (κ ∈ [1, κ̄]), got {kappa_max}"),
+                format!(
+                    "must be a finite number in [1, {}] (κ ∈ [1, κ̄]), got {kappa_max}",
+                    crate::limits::MAX_KAPPA
+                ),
             ));
         }
         for (f, v) in [
@@ -93,6 +96,12 @@ impl Analysis {
     pub fn new(f_min_hz: f64, f_max_hz: f64, points: usize, kappa_points: usize) -> Result<Self> {
         let grid =
             FrequencyGrid::log_hz(f_min_hz, f_max_hz, points).map_err(|e| e.within("analysis"))?;
+        crate::limits::count(
+            "analysis.kappa_points",
+            kappa_points,
+            3,
+            crate::limits::MAX_KAPPA_POINTS,
+        )?;
         if kappa_points < 3 || kappa_points.is_multiple_of(2) {
             return Err(invalid(
                 "analysis.kappa_points",

@@ -28,7 +28,7 @@ use crate::design::cglp::Cglp;
 use crate::design::proposition1::{
     proposition1, proposition1_sampled, sweep_kappa, Analysis, KappaSweep, Requirements,
 };
-use crate::error::{invalid, positive, Error, Result};
+use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
 use crate::numerics::pattern_search::compass;
 use crate::progress::Progress;
@@ -98,7 +98,7 @@ impl TuningSettings {
     ) -> Result<Self> {
         crate::error::finite("cglp.max_h3_to_h1_db", max_h3_to_h1_db)?;
         if let Some(f) = below_hz {
-            positive("cglp.nonlinearity_below_hz", f)?;
+            crate::limits::frequency_hz("cglp.nonlinearity_below_hz", f)?;
         }
         self.nonlinearity = Some(NonlinearityLimit {
             max_h3_to_h1_db,
@@ -124,9 +124,9 @@ impl TuningSettings {
         if !(nu.is_finite() && nu > 0.0 && nu < 1.0) {
             return Err(invalid("cglp.nu", format!("must lie in (0, 1), got {nu}")));
         }
-        positive("cglp.ff_max_hz", ff_max_hz)?;
+        crate::limits::frequency_hz("cglp.ff_max_hz", ff_max_hz)?;
         let ff_min_hz = ff_min_hz.unwrap_or(ff_max_hz / 100.0);
-        positive("cglp.ff_min_hz", ff_min_hz)?;
+        crate::limits::frequency_hz("cglp.ff_min_hz", ff_min_hz)?;
         if ff_min_hz >= ff_max_hz {
             return Err(invalid(
                 "cglp.ff_min_hz",

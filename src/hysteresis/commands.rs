@@ -198,7 +198,10 @@ pub(crate) fn check_amplitudes(amplitudes_v: &[f64]) -> Result<()> {
         return Err(invalid("amplitudes_v", "needs at least one amplitude"));
     }
     for (i, &a) in amplitudes_v.iter().enumerate() {
-        crate::error::positive(&format!("amplitudes_v[{i}]"), a)?;
+        crate::limits::amplitude(
+            &format!("amplitudes_v[{i}]"),
+            crate::error::positive(&format!("amplitudes_v[{i}]"), a)?,
+        )?;
     }
     Ok(())
 }

@@ -107,7 +107,10 @@ pub fn equivalent_gain(
         return Err(invalid("amplitudes_v", "needs at least one amplitude"));
     }
     for (i, &a) in amplitudes_v.iter().enumerate() {
-        crate::error::positive(&format!("amplitudes_v[{i}]"), a)?;
+        crate::limits::amplitude(
+            &format!("amplitudes_v[{i}]"),
+            crate::error::positive(&format!("amplitudes_v[{i}]"), a)?,
+        )?;
     }
     finite("offset_v", offset_v)?;
     let a_min = amplitudes_v.iter().cloned().fold(f64::INFINITY, f64::min);

@@ -104,7 +104,10 @@ pub fn kappa_from_loops(
         ));
     }
     for (i, &r) in ranges_v.iter().enumerate() {
-        crate::error::positive(&format!("ranges_v[{i}]"), r)?;
+        crate::limits::amplitude(
+            &format!("ranges_v[{i}]"),
+            crate::error::positive(&format!("ranges_v[{i}]"), r)?,
+        )?;
     }
     finite("offset_v", offset_v)?;
     let max_span = loops

@@ -5,7 +5,7 @@
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
-use crate::error::{invalid, positive, Result};
+use crate::error::{invalid, Result};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ComplexOrder {
@@ -23,7 +23,7 @@ impl ComplexOrder {
                 format!("must lie in [-1, 1], got {gamma}"),
             ));
         }
-        let wr = 2.0 * PI * positive("fr_hz", fr_hz)?;
+        let wr = 2.0 * PI * crate::limits::frequency_hz("fr_hz", fr_hz)?;
         Ok(Self { gamma, omega_r: wr })
     }
 

@@ -7,6 +7,7 @@
 use std::f64::consts::PI;
 
 use crate::error::{non_negative, positive, Result};
+use crate::limits::{frequency_hz, gain};
 use crate::lti::transfer_function::TransferFunction;
 
 fn rad(f_hz: f64) -> f64 {
@@ -15,35 +16,35 @@ fn rad(f_hz: f64) -> f64 {
 
 /// Electrical part of the piezo plant, eq. (1): `Pe = Ke/(s/ωe + 1)`.
 pub fn piezo_electrical(ke: f64, fe_hz: f64) -> Result<TransferFunction> {
-    positive("ke", ke)?;
-    let we = rad(positive("fe_hz", fe_hz)?);
+    gain("ke", ke)?;
+    let we = rad(frequency_hz("fe_hz", fe_hz)?);
     TransferFunction::new("Pe", &[ke], &[1.0 / we, 1.0])
 }
 
 /// Mechanical part of the piezo plant, eq. (1): `Pm = Km/((s/ωm)² + 2ξm s/ωm + 1)`, Km in µm/V.
 pub fn piezo_mechanical(km: f64, fm_hz: f64, zeta_m: f64) -> Result<TransferFunction> {
-    positive("km", km)?;
-    let wm = rad(positive("fm_hz", fm_hz)?);
+    gain("km", km)?;
+    let wm = rad(frequency_hz("fm_hz", fm_hz)?);
     non_negative("zeta_m", zeta_m)?;
     TransferFunction::new("Pm", &[km], &[1.0 / (wm * wm), 2.0 * zeta_m / wm, 1.0])
 }
 
 /// Second-order PI of Section 4.1: `C_PI = (1 + ωi/s)(1 + ωi'/s)`.
 pub fn pi2(fi_hz: f64, fi2_hz: f64) -> Result<TransferFunction> {
-    let wi = rad(positive("fi_hz", fi_hz)?);
-    let wi2 = rad(positive("fi2_hz", fi2_hz)?);
+    let wi = rad(frequency_hz("fi_hz", fi_hz)?);
+    let wi2 = rad(frequency_hz("fi2_hz", fi2_hz)?);
     TransferFunction::new("C_PI", &[1.0, wi + wi2, wi * wi2], &[1.0, 0.0, 0.0])
 }
 
 /// First-order PI `1 + ωi/s`.
 pub fn pi(fi_hz: f64) -> Result<TransferFunction> {
-    let wi = rad(positive("fi_hz", fi_hz)?);
+    let wi = rad(frequency_hz("fi_hz", fi_hz)?);
     TransferFunction::new("PI", &[1.0, wi], &[1.0, 0.0])
 }
 
 /// Notch of Section 4.1: `((s/ω)² + 2ζn s/ω + 1)/((s/ω)² + 2ζd s/ω + 1)`.
 pub fn notch(f_hz: f64, zeta_num: f64, zeta_den: f64) -> Result<TransferFunction> {
-    let w = rad(positive("f_hz", f_hz)?);
+    let w = rad(frequency_hz("f_hz", f_hz)?);
     non_negative("zeta_num", zeta_num)?;
     positive("zeta_den", zeta_den)?;
     let q = 1.0 / (w * w);
@@ -56,15 +57,15 @@ pub fn notch(f_hz: f64, zeta_num: f64, zeta_den: f64) -> Result<TransferFunction
 
 /// First-order lead (or lag): `(s/ωz + 1)/(s/ωp + 1)`; a lead when `fz < fp`.
 pub fn lead(f_zero_hz: f64, f_pole_hz: f64) -> Result<TransferFunction> {
-    let wz = rad(positive("f_zero_hz", f_zero_hz)?);
-    let wp = rad(positive("f_pole_hz", f_pole_hz)?);
+    let wz = rad(frequency_hz("f_zero_hz", f_zero_hz)?);
+    let wp = rad(frequency_hz("f_pole_hz", f_pole_hz)?);
     TransferFunction::new("lead", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
 }
 
 /// Low-pass filter: first order `1/(s/ω + 1)`, or second order
 /// `1/((s/ω)² + 2ζ s/ω + 1)` when `zeta` is given.
 pub fn lowpass(f_hz: f64, zeta: Option<f64>) -> Result<TransferFunction> {
-    let w = rad(positive("f_hz", f_hz)?);
+    let w = rad(frequency_hz("f_hz", f_hz)?);
     match zeta {
         None => TransferFunction::new("lowpass", &[1.0], &[1.0 / w, 1.0]),
         Some(z) => {

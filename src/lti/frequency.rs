@@ -2,7 +2,7 @@
 
 use std::f64::consts::PI;
 
-use crate::error::{invalid, positive, Result};
+use crate::error::{invalid, Result};
 
 /// Hz from rad/s.
 pub fn hz(omega: f64) -> f64 {
@@ -22,20 +22,15 @@ pub struct FrequencyGrid {
 
 impl FrequencyGrid {
     pub fn log_hz(f_min_hz: f64, f_max_hz: f64, points: usize) -> Result<Self> {
-        positive("f_min_hz", f_min_hz)?;
-        positive("f_max_hz", f_max_hz)?;
+        crate::limits::frequency_hz("f_min_hz", f_min_hz)?;
+        crate::limits::frequency_hz("f_max_hz", f_max_hz)?;
         if f_max_hz <= f_min_hz {
             return Err(invalid(
                 "f_max_hz",
                 format!("must exceed f_min_hz = {f_min_hz}, got {f_max_hz}"),
             ));
         }
-        if points < 2 {
-            return Err(invalid(
-                "points",
-                format!("must be at least 2, got {points}"),
-            ));
-        }
+        crate::limits::count("points", points, 2, crate::limits::MAX_GRID_POINTS)?;
         let r = (f_max_hz / f_min_hz).ln();
         let omega = (0..points)
             .map(|i| rad_s(f_min_hz * (r * i as f64 / (points - 1) as f64).exp()))

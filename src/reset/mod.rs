@@ -154,7 +154,7 @@ impl ResetElement {
     /// `fr_hz` > 0 is the corner frequency (Hz, `ωr = 2π fr_hz`), `gamma ∈ [−1, 1]`.
     /// Realisation `A_R = −ωr, B_R = ωr, C_R = 1, D_R = 0, A_ρ = γ`.
     pub fn fore(fr_hz: f64, gamma: f64) -> Result<Self> {
-        let wr = 2.0 * std::f64::consts::PI * positive("fr_hz", fr_hz)?;
+        let wr = 2.0 * std::f64::consts::PI * crate::limits::frequency_hz("fr_hz", fr_hz)?;
         let gamma = reset_factor(gamma)?;
         Self::new(
             "FORE",
@@ -198,7 +198,7 @@ impl ResetElement {
     /// `gamma ∈ [−1, 1]`. Realisation (controllable companion form, x₁ the output):
     /// `A_R = [[0, 1], [−ωr², −2ζωr]]`, `B_R = [0, ωr²]ᵀ`, `C_R = [1, 0]`, `D_R = 0`.
     pub fn sore(fr_hz: f64, zeta: f64, gamma: f64) -> Result<Self> {
-        let wr = 2.0 * std::f64::consts::PI * positive("fr_hz", fr_hz)?;
+        let wr = 2.0 * std::f64::consts::PI * crate::limits::frequency_hz("fr_hz", fr_hz)?;
         let zeta = positive("zeta", zeta)?;
         let gamma = reset_factor(gamma)?;
         Self::new(

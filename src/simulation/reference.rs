@@ -7,7 +7,7 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Serialize;
 
-use crate::error::{finite, invalid, positive, Error, Result};
+use crate::error::{finite, invalid, Error, Result};
 
 /// One sinusoid `amplitude · sin(2π f_hz t + phase)`; `phase_deg` in degrees.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -46,25 +46,42 @@ impl Reference {
     pub fn validate(&self) -> Result<()> {
         match self {
             Reference::Step { amplitude } => {
-                finite("reference.amplitude", *amplitude)?;
+                crate::limits::amplitude("reference.amplitude", *amplitude)?;
             }
             Reference::Sine { amplitude, f_hz } => {
-                finite("reference.amplitude", *amplitude)?;
-                positive("reference.f_hz", *f_hz)?;
+                crate::limits::amplitude("reference.amplitude", *amplitude)?;
+                crate::limits::frequency_hz("reference.f_hz", *f_hz)?;
             }
             Reference::MultiSine { components } => {
                 if components.is_empty() {
                     return Err(invalid("reference.components", "needs at least one sine"));
                 }
                 for (i, c) in components.iter().enumerate() {
-                    finite(&format!("reference.components[{i}].amplitude"), c.amplitude)?;
-                    positive(&format!("reference.components[{i}].f_hz"), c.f_hz)?;
+                    crate::limits::amplitude(
+                        &format!("reference.components[{i}].amplitude"),
+                        c.amplitude,
+                    )?;
+                    crate::limits::frequency_hz(
+                        &format!("reference.components[{i}].f_hz"),
+                        c.f_hz,
+                    )?;
                     finite(&format!("reference.components[{i}].phase_deg"), c.phase_deg)?;
                 }
             }
             Reference::Table { t_s, r } => check_table(t_s, r, "reference")?,
         }
         Ok(())
+    }
+
+    /// The highest frequency (Hz) of a sine or multi-sine reference; 0 for the others.
+    pub fn highest_frequency_hz(&self) -> f64 {
+        match self {
+            Reference::Sine { f_hz, .. } => *f_hz,
+            Reference::MultiSine { components } => {
+                components.iter().fold(0.0, |m, c| m.max(c.f_hz))
+            }
+            Reference::Step { .. } | Reference::Table { .. } => 0.0,
+        }
     }
 
     /// `r(t)`.

@@ -1,0 +1,151 @@
+//! The bounds on every size and magnitude a user controls (README, "Limits"). Each is a
+//! named constant, and each checker returns an error naming the user's field, so that no
+//! input can ask for unbounded memory or time, or overflow to infinity inside `2πf`.
+//! Used by every layer (like [`crate::error`]).
+
+use crate::error::{invalid, short, Result};
+
+/// Largest frequency anywhere in a configuration or on the command line (Hz): 1 GHz,
+/// far above any mechanical stage, and far below where `2πf` or `(2πf)²` overflows.
+pub const MAX_FREQUENCY_HZ: f64 = 1e9;
+
+/// Smallest frequency (Hz): 1 µHz, a period of 11 days; `1/(2πf)²` stays far from
+/// overflow.
+pub const MIN_FREQUENCY_HZ: f64 = 1e-6;
+
+/// Largest gain magnitude (`ke`, `km`, a gain block, `KP`): the loop products stay finite.
+pub const MAX_GAIN: f64 = 1e12;
+
+/// Smallest gain magnitude (the reciprocal of [`MAX_GAIN`]).
+pub const MIN_GAIN: f64 = 1e-12;
+
+/// Largest number of points of a frequency grid (`[analysis] points`, `--points`).
+pub const MAX_GRID_POINTS: usize = 100_000;
+
+/// Largest number of κ samples of the Simpson rule (`[analysis] kappa_points`).
+pub const MAX_KAPPA_POINTS: usize = 1_001;
+
+/// Highest harmonic of a describing function (`--harmonics`).
+pub const MAX_HARMONICS: usize = 1_001;
+
+/// Largest number of time samples per period (`analyze --samples-per-period`).
+pub const MAX_SAMPLES_PER_PERIOD: usize = 65_536;
+
+/// Largest `points × harmonics` (or `points × samples_per_period`) of one table: bounds
+/// the memory and time of the describing-function tables.
+pub const MAX_TABLE_ENTRIES: usize = 20_000_000;
+
+/// Largest sampling rate of the digital controller (`fs_hz`, `--fs-hz`): 10 MHz.
+pub const MAX_SAMPLING_RATE_HZ: f64 = 1e7;
+
+/// Largest number of output samples of one simulated case (`duration_s / dt_s`).
+pub const MAX_SAMPLES_PER_CASE: f64 = 2e6;
+
+/// Largest number of output samples of one `simulate` run, summed over all cases
+/// (controllers × κ × references): what the traces may hold in memory (≈ 40 bytes each).
+pub const MAX_SAMPLES_PER_RUN: f64 = 2e7;
+
+/// Largest number of κ values or references of `[simulation]`.
+pub const MAX_SIMULATION_LIST: usize = 64;
+
+/// Largest number of sampled-controller steps of one case (`duration_s · fs_hz`).
+pub const MAX_CONTROLLER_STEPS: f64 = 5e7;
+
+/// Largest order of the loop (sum of the orders of the plant and controller blocks):
+/// the state-space realisation, its poles and the stability LMI grow with its square
+/// and cube.
+pub const MAX_LOOP_ORDER: usize = 40;
+
+/// Largest κ (`[simulation] kappas`, `kappa_max`).
+pub const MAX_KAPPA: f64 = 1e3;
+
+/// Largest amplitude magnitude of a reference or a hysteresis input (µm or V).
+pub const MAX_AMPLITUDE: f64 = 1e12;
+
+/// Smallest non-zero amplitude magnitude (a zero amplitude has no relative metrics).
+pub const MIN_AMPLITUDE: f64 = 1e-12;
+
+/// `a` when finite and `MIN_AMPLITUDE ≤ |a| ≤ MAX_AMPLITUDE` (either sign), else an error
+/// naming `field`.
+pub fn amplitude(field: &str, a: f64) -> Result<f64> {
+    if a.is_finite() && (MIN_AMPLITUDE..=MAX_AMPLITUDE).contains(&a.abs()) {
+        Ok(a)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "must be an amplitude with {MIN_AMPLITUDE:e} <= |a| <= {MAX_AMPLITUDE:e}, got {}",
+                short(a)
+            ),
+        ))
+    }
+}
+
+/// `f` (Hz) when finite and in `[MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ]`, else an error
+/// naming `field`.
+pub fn frequency_hz(field: &str, f: f64) -> Result<f64> {
+    if f.is_finite() && (MIN_FREQUENCY_HZ..=MAX_FREQUENCY_HZ).contains(&f) {
+        Ok(f)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "must be a frequency in [{MIN_FREQUENCY_HZ:e}, {MAX_FREQUENCY_HZ:e}] Hz, got {}",
+                short(f)
+            ),
+        ))
+    }
+}
+
+/// `k` when finite, positive and in `[MIN_GAIN, MAX_GAIN]`, else an error naming `field`.
+pub fn gain(field: &str, k: f64) -> Result<f64> {
+    if k.is_finite() && (MIN_GAIN..=MAX_GAIN).contains(&k) {
+        Ok(k)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "must be a gain in [{MIN_GAIN:e}, {MAX_GAIN:e}], got {}",
+                short(k)
+            ),
+        ))
+    }
+}
+
+/// `n` when `lo ≤ n ≤ hi`, else an error naming `field` and the bound.
+pub fn count(field: &str, n: usize, lo: usize, hi: usize) -> Result<usize> {
+    if n < lo {
+        Err(invalid(field, format!("must be at least {lo}, got {n}")))
+    } else if n > hi {
+        Err(invalid(
+            field,
+            format!("must be at most {hi} (the limit of resetshape), got {n}"),
+        ))
+    } else {
+        Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_are_inclusive_and_errors_name_the_field() {
+        assert!(frequency_hz("f", MAX_FREQUENCY_HZ).is_ok());
+        assert!(frequency_hz("f", MIN_FREQUENCY_HZ).is_ok());
+        let e = frequency_hz("plant.fm_hz", 1e308).unwrap_err().to_string();
+        assert!(e.contains("plant.fm_hz") && e.contains("1e9"), "{e}");
+        assert!(frequency_hz("f", f64::NAN).is_err());
+        assert!(gain("k", 1e308).unwrap_err().to_string().contains("`k`"));
+        assert!(gain("k", -1.0).is_err());
+        assert!(count("points", 3, 2, 3).is_ok());
+        let e = count("points", 4, 2, 3).unwrap_err().to_string();
+        assert!(e.contains("at most 3"), "{e}");
+        // 2πf and (2πf)² stay finite at the bound, and so does 1/(2πf)² at the low one.
+        let w = 2.0 * std::f64::consts::PI * MAX_FREQUENCY_HZ;
+        assert!((w * w).is_finite());
+        let w = 2.0 * std::f64::consts::PI * MIN_FREQUENCY_HZ;
+        assert!((1.0 / (w * w)).is_finite());
+    }
+}
