@@ -21,7 +21,7 @@ pub enum Error {
     /// A frequency response was requested outside the range of measured data.
     #[error(
         "frequency {f_hz} Hz is outside the data range [{min_hz}, {max_hz}] Hz of `{block}` \
-         (measured data is not extrapolated; set [analysis] f_min_hz / f_max_hz inside it)"
+         (measured data is not extrapolated; set [analysis] f_min_hz / f_max_hz, or the command's --f-min-hz / --f-max-hz, inside it)"
     )]
     OutOfRange {
         block: String,

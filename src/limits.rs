@@ -31,9 +31,17 @@ pub const MAX_HARMONICS: usize = 1_001;
 /// Largest number of time samples per period (`analyze --samples-per-period`).
 pub const MAX_SAMPLES_PER_PERIOD: usize = 65_536;
 
-/// Largest `points × harmonics` (or `points × samples_per_period`) of one table: bounds
-/// the memory and time of the describing-function tables.
-pub const MAX_TABLE_ENTRIES: usize = 20_000_000;
+/// Largest `points × harmonics` of one describing-function table (`hosidf`, `analyze`):
+/// bounds its memory and time (each entry is a small matrix computation).
+pub const MAX_TABLE_ENTRIES: usize = 5_000_000;
+
+/// Largest `points × harmonics × samples_per_period` of `analyze` (the maximum of `𝒮∞`
+/// over a period sums every harmonic at every sample, at every point).
+pub const MAX_SAMPLED_TABLE_WORK: usize = 400_000_000;
+
+/// Largest number of points of `analyze --exact` (a periodic steady state with located
+/// resets, a few ms each, per loop and κ).
+pub const MAX_EXACT_POINTS: usize = 1_000;
 
 /// Largest sampling rate of the digital controller (`fs_hz`, `--fs-hz`): 10 MHz.
 pub const MAX_SAMPLING_RATE_HZ: f64 = 1e7;

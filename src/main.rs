@@ -3,7 +3,7 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -11,7 +11,7 @@ use resetshape::app::commands::{
     self, AnalyzeRequest, DesignRequest, ElementKind, Example, HosidfRequest, SimulateRequest,
 };
 use resetshape::app::text::{design_text, simulate_text};
-use resetshape::error::Result;
+use resetshape::error::{Error, Result};
 use resetshape::hysteresis::ModelKind;
 use resetshape::progress::Progress;
 
@@ -76,10 +76,12 @@ enum Command {
         config: Option<PathBuf>,
         #[arg(long, value_name = "DIR")]
         csv: PathBuf,
-        #[arg(long, default_value_t = 1.0)]
-        f_min_hz: f64,
-        #[arg(long, default_value_t = 10000.0)]
-        f_max_hz: f64,
+        /// Lowest frequency (Hz). Default: `[analysis] f_min_hz`, or the FRF data's range.
+        #[arg(long)]
+        f_min_hz: Option<f64>,
+        /// Highest frequency (Hz). Default: `[analysis] f_max_hz`, or the FRF data's range.
+        #[arg(long)]
+        f_max_hz: Option<f64>,
         #[arg(long, default_value_t = 1000)]
         points: usize,
         /// Highest harmonic in the pseudo-sensitivity (odd).
@@ -228,12 +230,6 @@ impl Progress for Bar {
 }
 
 fn main() -> ExitCode {
-    // Die quietly on a closed pipe (`resetshape simulate | head`) instead of panicking.
-    #[cfg(unix)]
-    // SAFETY: restoring the default disposition of SIGPIPE before any thread exists.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
     // Usage errors exit with 1 like every other error (clap's default is 2); --help and
     // --version print to stdout and exit 0.
     let cli = match Cli::try_parse() {
@@ -255,11 +251,34 @@ fn main() -> ExitCode {
     });
     match run(command) {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of our standard output went away (`resetshape simulate | head`):
+        // nothing is wrong with the run, and there is nobody left to tell.
+        Err(Error::Io { path, source })
+            if path == STDOUT && source.kind() == std::io::ErrorKind::BrokenPipe =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
-            eprintln!("error: {e}");
+            // A closed or full standard error cannot be reported anywhere: ignored.
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::FAILURE
         }
     }
+}
+
+/// The name standard output has in errors (as in [`resetshape::output::write_output`]).
+const STDOUT: &str = "stdout";
+
+/// Writes `text` to standard output and flushes it; a full disk or a closed pipe is an
+/// error (`print!` would panic).
+fn out(text: &str) -> Result<()> {
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes())
+        .and_then(|()| o.flush())
+        .map_err(|source| Error::Io {
+            path: STDOUT.into(),
+            source,
+        })
 }
 
 fn run(command: Command) -> Result<()> {
@@ -278,35 +297,28 @@ fn run(command: Command) -> Result<()> {
                 json: json.as_deref(),
                 report_dir: report.as_deref(),
             };
-            let out = commands::run_design(&request, &Bar::new(quiet), &mut |stage| {
+            let report = commands::run_design(&request, &Bar::new(quiet), &mut |stage| {
                 if chatty {
-                    eprintln!("resetshape: {stage}");
+                    let _ = writeln!(std::io::stderr(), "resetshape: {stage}");
                 }
             })?;
             let json_on_stdout = json.as_deref() == Some("-");
             if !json_on_stdout {
-                print!("{}", design_text(&out.report));
+                out(&design_text(&report.report))?;
             }
-            if let Some(index) = out.report_index {
+            if let Some(index) = report.report_index {
                 if json_on_stdout {
-                    eprintln!("report: {}", index.display());
+                    let _ = writeln!(std::io::stderr(), "report: {}", index.display());
                 } else {
-                    println!();
-                    println!("report: {}", index.display());
+                    out(&format!("\nreport: {}\n", index.display()))?;
                 }
             }
             Ok(())
         }
-        Command::Example { name } => {
-            print!(
-                "{}",
-                commands::example_toml(match name {
-                    ExampleArg::P621 => Example::P621,
-                    ExampleArg::P621Tuned => Example::P621Tuned,
-                })
-            );
-            Ok(())
-        }
+        Command::Example { name } => out(commands::example_toml(match name {
+            ExampleArg::P621 => Example::P621,
+            ExampleArg::P621Tuned => Example::P621Tuned,
+        })),
         Command::Simulate {
             config,
             json,
@@ -320,7 +332,7 @@ fn run(command: Command) -> Result<()> {
                 fs_hz,
             })?;
             if json.as_deref() != Some("-") {
-                print!("{}", simulate_text(&cmp));
+                out(&simulate_text(&cmp))?;
             }
             Ok(())
         }
@@ -369,8 +381,7 @@ fn run(command: Command) -> Result<()> {
                 samples_per_period,
                 exact,
             })?;
-            println!("{summary}");
-            Ok(())
+            out(&format!("{summary}\n"))
         }
         Command::Hysteresis { command } => {
             let (value, json) = match command {
@@ -416,7 +427,7 @@ fn run(command: Command) -> Result<()> {
                 ),
             };
             if let Some(text) = commands::emit_json(&value, json.as_deref())? {
-                println!("{text}");
+                out(&format!("{text}\n"))?;
             }
             Ok(())
         }

@@ -177,8 +177,10 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
 pub struct AnalyzeRequest<'a> {
     pub config: Option<&'a Path>,
     pub csv_dir: &'a Path,
-    pub f_min_hz: f64,
-    pub f_max_hz: f64,
+    /// Default: the configuration's analysis grid (`[analysis]`, or an FRF's own range).
+    pub f_min_hz: Option<f64>,
+    /// Default: as `f_min_hz`.
+    pub f_max_hz: Option<f64>,
     pub points: usize,
     /// Highest harmonic of the pseudo-sensitivity (odd).
     pub harmonics: usize,
@@ -197,14 +199,43 @@ pub struct AnalyzeRequest<'a> {
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let (_, problem) = load(request.config)?;
     let report = design(&problem, &NoProgress)?;
-    let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    let (f_min_hz, f_max_hz) = (
+        request
+            .f_min_hz
+            .unwrap_or_else(|| problem.analysis.f_min_hz()),
+        request
+            .f_max_hz
+            .unwrap_or_else(|| problem.analysis.f_max_hz()),
+    );
+    let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, request.points)?;
     let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
     table_size(request.points, request.harmonics, "harmonics")?;
-    table_size(
-        request.points,
-        request.samples_per_period,
-        "samples_per_period",
-    )?;
+    let work = request
+        .points
+        .saturating_mul(request.harmonics)
+        .saturating_mul(request.samples_per_period);
+    if work > limits::MAX_SAMPLED_TABLE_WORK {
+        return Err(crate::error::invalid(
+            "samples_per_period",
+            format!(
+                "points × harmonics × samples_per_period = {} × {} × {} exceeds the limit {:e}",
+                request.points,
+                request.harmonics,
+                request.samples_per_period,
+                limits::MAX_SAMPLED_TABLE_WORK as f64
+            ),
+        ));
+    }
+    if request.exact && request.points > limits::MAX_EXACT_POINTS {
+        return Err(crate::error::invalid(
+            "points",
+            format!(
+                "--exact computes at most {} points (a located periodic steady state each), got {}",
+                limits::MAX_EXACT_POINTS,
+                request.points
+            ),
+        ));
+    }
     let shape = problem.linear_shape();
     let mut loops = vec![NamedLoop {
         name: "robust_linear",
@@ -251,8 +282,8 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
         files.len(),
         dir.display(),
         request.points,
-        request.f_min_hz,
-        request.f_max_hz,
+        f_min_hz,
+        f_max_hz,
         problem.requirements.kappa_max,
         request.harmonics,
         request.samples_per_period

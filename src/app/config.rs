@@ -13,6 +13,7 @@ use crate::design::proposition1::{self, Analysis, Requirements};
 use crate::design::tuning::{Method, Objective, TuningSettings};
 use crate::error::{finite, invalid, positive, Error, Result};
 use crate::lti::elements;
+use crate::lti::frequency::hz;
 use crate::lti::frf::Frf;
 use crate::lti::transfer_function::TransferFunction;
 
@@ -555,26 +556,22 @@ pub struct RequirementsSpec {
     pub pm_max_deg: f64,
 }
 
-/// Numerical settings; every field has a default.
+/// Numerical settings; every field has a default. Without `f_min_hz` / `f_max_hz` the
+/// grid spans 1 Hz–100 kHz, or, when the loop has measured FRF blocks, exactly the range
+/// their data share.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AnalysisSpec {
-    #[serde(default = "d_fmin")]
-    pub f_min_hz: f64,
-    #[serde(default = "d_fmax")]
-    pub f_max_hz: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_min_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_max_hz: Option<f64>,
     #[serde(default = "d_points")]
     pub points: usize,
     #[serde(default = "d_kpoints")]
     pub kappa_points: usize,
 }
 
-fn d_fmin() -> f64 {
-    proposition1::DEFAULT_F_MIN_HZ
-}
-fn d_fmax() -> f64 {
-    proposition1::DEFAULT_F_MAX_HZ
-}
 fn d_points() -> usize {
     proposition1::DEFAULT_POINTS
 }
@@ -585,8 +582,8 @@ fn d_kpoints() -> usize {
 impl Default for AnalysisSpec {
     fn default() -> Self {
         Self {
-            f_min_hz: d_fmin(),
-            f_max_hz: d_fmax(),
+            f_min_hz: None,
+            f_max_hz: None,
             points: d_points(),
             kappa_points: d_kpoints(),
         }
@@ -760,6 +757,30 @@ impl Config {
             }
             linear.extend(blocks);
         }
+        // The realised loop's order bounds the eigenvalue, matrix-exponential and LMI
+        // work (their cost grows with its square to cube).
+        let order = |blocks: &[Block]| -> usize {
+            blocks
+                .iter()
+                .map(|b| match b {
+                    Block::Rational { tf, .. } => tf.den.len() - 1,
+                    _ => 0,
+                })
+                .sum()
+        };
+        let total = order(&plant.blocks) + order(&linear) + CGLP_ORDER;
+        if total > crate::limits::MAX_LOOP_ORDER {
+            return Err(invalid(
+                "linear",
+                format!(
+                    "the loop has order {total} (plant {}, [[linear]] blocks {}, CgLp {CGLP_ORDER}), \
+                     more than the limit {}",
+                    order(&plant.blocks),
+                    order(&linear),
+                    crate::limits::MAX_LOOP_ORDER
+                ),
+            ));
+        }
         let (kappa_max, hysteresis) = self.uncertainty.resolve(base_dir)?;
         let requirements = Requirements::new(
             kappa_max,
@@ -767,7 +788,35 @@ impl Config {
             self.requirements.pm_max_deg,
         )?;
         let a = &self.analysis;
-        let analysis = Analysis::new(a.f_min_hz, a.f_max_hz, a.points, a.kappa_points)?;
+        // Measured blocks are not extrapolated: by default the grid is the range their data
+        // share (the intersection), else the defaults of Proposition 1.
+        let measured: Vec<(f64, f64)> = plant
+            .blocks
+            .iter()
+            .chain(&linear)
+            .filter_map(|b| match b {
+                Block::Measured(frf) => Some(frf.omega_range()),
+                _ => None,
+            })
+            .collect();
+        let (f_lo, f_hi) = if measured.is_empty() {
+            (
+                proposition1::DEFAULT_F_MIN_HZ,
+                proposition1::DEFAULT_F_MAX_HZ,
+            )
+        } else {
+            measured
+                .iter()
+                .fold((0.0, f64::INFINITY), |(lo, hi), &(w_lo, w_hi)| {
+                    (f64::max(lo, hz(w_lo)), f64::min(hi, hz(w_hi)))
+                })
+        };
+        let analysis = Analysis::new(
+            a.f_min_hz.unwrap_or(f_lo),
+            a.f_max_hz.unwrap_or(f_hi),
+            a.points,
+            a.kappa_points,
+        )?;
         let cglp = self.cglp.as_ref().map(CglpSpec::request).transpose()?;
         let cglp_shaping = match &self.cglp {
             Some(c) => c.shaping_filter()?,
@@ -846,6 +895,9 @@ fn tagged_table_error(text: &str) -> Option<String> {
     }
     None
 }
+
+/// The order a CgLp adds to the loop (FORE and lead), counted in the loop-order limit.
+const CGLP_ORDER: usize = 2;
 
 fn reject_unstable(tf: &TransferFunction, at: &str) -> Result<()> {
     let bad = tf.unstable_poles();

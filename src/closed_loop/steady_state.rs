@@ -70,6 +70,7 @@ use crate::closed_loop::pseudo_sensitivity::{
 use crate::closed_loop::reset_loop::{OutputMap, ResetLoop};
 use crate::error::{positive, Error, Result};
 use crate::lti::statespace::balance;
+use crate::numerics::eigen::eigenvalues;
 use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
 
@@ -154,9 +155,7 @@ pub fn periodic_steady_state(
     positive("omega", omega)?;
     let cl = lp.closed_loop()?;
     let n = cl.a.nrows();
-    if cl
-        .a
-        .complex_eigenvalues()
+    if eigenvalues(&cl.a)?
         .iter()
         .any(|l| l.re >= 0.0 || !l.re.is_finite())
     {
@@ -199,8 +198,7 @@ pub fn periodic_steady_state(
 
     let linear = lp.reset.is_none() || rs.is_empty();
     let (theta0, z0, multiplier) = if linear {
-        let rho = phi
-            .complex_eigenvalues()
+        let rho = eigenvalues(&phi)?
             .iter()
             .fold(0.0_f64, |m, l| m.max(l.norm()));
         (0.0, DVector::zeros(n), rho)
@@ -245,8 +243,7 @@ pub fn periodic_steady_state(
             )));
         }
         let salt = &jump - (&jump * &f_minus - &f_plus) * &sig_v.c / v_dot;
-        let rho = (&salt * &phi)
-            .complex_eigenvalues()
+        let rho = eigenvalues(&(&salt * &phi))?
             .iter()
             .fold(0.0_f64, |m, l| m.max(l.norm()));
         (theta0, x0 - xp(theta0), rho)

@@ -111,6 +111,16 @@ impl Analysis {
         Ok(Self { grid, kappa_points })
     }
 
+    /// The lowest frequency of the grid (Hz).
+    pub fn f_min_hz(&self) -> f64 {
+        crate::lti::frequency::hz(self.grid.omega[0])
+    }
+
+    /// The highest frequency of the grid (Hz).
+    pub fn f_max_hz(&self) -> f64 {
+        crate::lti::frequency::hz(self.grid.omega[self.grid.omega.len() - 1])
+    }
+
     /// `n` equally spaced κ values on `[1, κ̄]`.
     pub fn kappa_grid(&self, kappa_max: f64) -> Vec<f64> {
         let n = self.kappa_points;

@@ -132,7 +132,7 @@ impl ElectricalStage {
                 block: "electrical".into(),
                 reason: "needs a finite, non-zero DC gain".into(),
             })?;
-        if pe.spectral_abscissa() >= 0.0 {
+        if pe.spectral_abscissa()? >= 0.0 {
             return Err(Error::Model {
                 block: "electrical".into(),
                 reason: "must be stable".into(),

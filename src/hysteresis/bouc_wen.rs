@@ -70,8 +70,13 @@ impl From<BoucWenModel> for BoucWenParameters {
     }
 }
 
+/// Largest Bouc–Wen exponent `n` accepted (README, "Limits"): the published fits use
+/// `1 ≤ n ≤ 3`; at `n = 20` the loop has its limiting bilinear shape, and the RK4 substep
+/// count (stiffness `n·|z|^{n−1}`) would otherwise grow without bound.
+pub const MAX_EXPONENT: f64 = 20.0;
+
 impl BoucWenModel {
-    /// Validates: every parameter finite, `exponent ≥ 1`.
+    /// Validates: every parameter finite, `1 ≤ exponent ≤ MAX_EXPONENT`.
     pub fn new(params: BoucWenParameters) -> Result<Self> {
         for (name, x) in [
             ("linear_gain", params.linear_gain),
@@ -94,7 +99,17 @@ impl BoucWenModel {
                 "bouc_wen.exponent",
                 format!(
                     "must be >= 1 (|z|^(n-1) is singular at z = 0 otherwise), got {}",
-                    params.exponent
+                    crate::error::short(params.exponent)
+                ),
+            ));
+        }
+        if params.exponent > MAX_EXPONENT {
+            return Err(invalid(
+                "bouc_wen.exponent",
+                format!(
+                    "must be at most {MAX_EXPONENT} (the loop is already bilinear there, and \
+                     |z|^n overflows beyond), got {}",
+                    crate::error::short(params.exponent)
                 ),
             ));
         }

@@ -153,19 +153,23 @@ impl StateSpace {
     }
 
     /// Eigenvalues of `A` (the poles, before any cancellation).
-    pub fn poles(&self) -> Vec<Complex64> {
-        if self.order() == 0 {
-            return Vec::new();
-        }
-        self.a.complex_eigenvalues().iter().copied().collect()
+    ///
+    /// # Errors
+    /// The eigenvalue iteration did not converge.
+    pub fn poles(&self) -> Result<Vec<Complex64>> {
+        crate::numerics::eigen::eigenvalues(&self.a)
     }
 
     /// Largest real part of the poles (`−∞` for a static gain).
-    pub fn spectral_abscissa(&self) -> f64 {
-        self.poles()
+    ///
+    /// # Errors
+    /// Those of [`StateSpace::poles`].
+    pub fn spectral_abscissa(&self) -> Result<f64> {
+        Ok(self
+            .poles()?
             .iter()
             .map(|p| p.re)
-            .fold(f64::NEG_INFINITY, f64::max)
+            .fold(f64::NEG_INFINITY, f64::max))
     }
 }
 
@@ -250,7 +254,7 @@ mod tests {
         )
         .unwrap();
         let t = l.unity_feedback().unwrap();
-        let p = t.poles();
+        let p = t.poles().unwrap();
         assert_eq!(p.len(), 1);
         assert!((p[0].re + k).abs() < 1e-12 && p[0].im.abs() < 1e-12);
     }

@@ -28,11 +28,19 @@ fn strip_leading_zeros(c: &[f64]) -> Vec<f64> {
     c[first..].to_vec()
 }
 
-/// Roots of a polynomial (highest power first) as eigenvalues of its companion matrix.
-pub fn polynomial_roots(c: &[f64]) -> Vec<Complex64> {
+/// Roots of a polynomial (highest power first) as eigenvalues of its companion matrix;
+/// trailing zero coefficients are roots at the origin, taken exactly (an integrator
+/// chain `1/s³` has a nilpotent companion matrix on which the QR iteration stalls).
+///
+/// # Errors
+/// The eigenvalue iteration did not converge ([`crate::numerics::eigen::eigenvalues`]).
+pub fn polynomial_roots(c: &[f64]) -> Result<Vec<Complex64>> {
+    let at_origin = c.iter().rev().take_while(|&&x| x == 0.0).count();
+    let c = &c[..c.len() - at_origin.min(c.len())];
+    let mut roots = vec![Complex64::new(0.0, 0.0); at_origin];
     let n = c.len().saturating_sub(1);
     if n == 0 {
-        return Vec::new();
+        return Ok(roots);
     }
     let mut m = DMatrix::<f64>::zeros(n, n);
     for j in 0..n {
@@ -41,7 +49,8 @@ pub fn polynomial_roots(c: &[f64]) -> Vec<Complex64> {
     for i in 1..n {
         m[(i, i - 1)] = 1.0;
     }
-    m.complex_eigenvalues().iter().copied().collect()
+    roots.extend(crate::numerics::eigen::eigenvalues(&m)?);
+    Ok(roots)
 }
 
 /// Product of two polynomials (highest power first).
@@ -89,8 +98,8 @@ impl TransferFunction {
                 den.len() - 1
             )));
         }
-        let zeros = polynomial_roots(&num);
-        let poles = polynomial_roots(&den);
+        let zeros = polynomial_roots(&num).map_err(|e| model_err(format!("zeros: {e}")))?;
+        let poles = polynomial_roots(&den).map_err(|e| model_err(format!("poles: {e}")))?;
         Ok(Self {
             num,
             den,

@@ -145,7 +145,7 @@ impl ResetElement {
         let eye = DMatrix::<f64>::identity(n, n);
         let lambda = &eye * (omega * omega) + &self.a_r * &self.a_r;
         let e_half = (&self.a_r * (PI / omega)).exp();
-        let eig_a_r: Vec<Complex64> = self.a_r.complex_eigenvalues().iter().copied().collect();
+        let eig_a_r: Vec<Complex64> = crate::numerics::eigen::eigenvalues(&self.a_r)?;
         self.steady_state_conditions(omega, &lambda, &e_half, &eig_a_r)?;
         let delta_r = &eye + &self.a_rho * &e_half;
         let delta = eye + e_half;

@@ -124,8 +124,7 @@ impl ResetElement {
             }
         }
         finite("d_r", d_r)?;
-        let eig_max = a_rho
-            .complex_eigenvalues()
+        let eig_max = crate::numerics::eigen::eigenvalues(&a_rho)?
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max);
@@ -272,7 +271,7 @@ impl ResetElement {
         let n = self.order();
         let lambda = DMatrix::identity(n, n) * (omega * omega) + &self.a_r * &self.a_r;
         let e_half = (&self.a_r * (std::f64::consts::PI / omega)).exp();
-        let eig_a_r: Vec<Complex64> = self.a_r.complex_eigenvalues().iter().copied().collect();
+        let eig_a_r: Vec<Complex64> = crate::numerics::eigen::eigenvalues(&self.a_r)?;
         self.steady_state_conditions(omega, &lambda, &e_half, &eig_a_r)
     }
 
@@ -306,8 +305,7 @@ impl ResetElement {
             ));
         }
         let m = &self.a_rho * e_half;
-        let rho = m
-            .complex_eigenvalues()
+        let rho = crate::numerics::eigen::eigenvalues(&m)?
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max);

@@ -438,9 +438,7 @@ pub fn simulate_exact(
     };
 
     let n_out = (opts.t_end_s / opts.dt_s).round().max(1.0) as usize;
-    let rho = flow
-        .a
-        .complex_eigenvalues()
+    let rho = crate::numerics::eigen::eigenvalues(&flow.a)?
         .iter()
         .fold(0.0_f64, |m, l| m.max(l.norm()));
     let h_max = opts

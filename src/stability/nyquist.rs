@@ -196,7 +196,7 @@ mod tests {
     /// Reference verdict: eigenvalues of the closed loop of the rational realisation.
     fn rhp_poles(num: &[f64], den: &[f64]) -> i64 {
         let cl = tf(num, den).unity_feedback().unwrap();
-        cl.poles().iter().filter(|p| p.re > 0.0).count() as i64
+        cl.poles().unwrap().iter().filter(|p| p.re > 0.0).count() as i64
     }
 
     fn check(num: &[f64], den: &[f64], p_open: usize, m: usize) -> NyquistReport {
