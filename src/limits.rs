@@ -73,16 +73,33 @@ pub const MAX_AMPLITUDE: f64 = 1e12;
 /// Smallest non-zero amplitude magnitude (a zero amplitude has no relative metrics).
 pub const MIN_AMPLITUDE: f64 = 1e-12;
 
-/// `a` when finite and `MIN_AMPLITUDE ≤ |a| ≤ MAX_AMPLITUDE` (either sign), else an error
+/// `a` when finite and `|a| ≤ MAX_AMPLITUDE` (either sign, zero allowed), else an error
 /// naming `field`.
 pub fn amplitude(field: &str, a: f64) -> Result<f64> {
+    if a.is_finite() && a.abs() <= MAX_AMPLITUDE {
+        Ok(a)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "must be an amplitude with |a| <= {MAX_AMPLITUDE:e}, got {}",
+                short(a)
+            ),
+        ))
+    }
+}
+
+/// `a` when finite and `MIN_AMPLITUDE ≤ |a| ≤ MAX_AMPLITUDE` (either sign): an amplitude
+/// that results are measured relative to. Else an error naming `field`.
+pub fn nonzero_amplitude(field: &str, a: f64) -> Result<f64> {
     if a.is_finite() && (MIN_AMPLITUDE..=MAX_AMPLITUDE).contains(&a.abs()) {
         Ok(a)
     } else {
         Err(invalid(
             field,
             format!(
-                "must be an amplitude with {MIN_AMPLITUDE:e} <= |a| <= {MAX_AMPLITUDE:e}, got {}",
+                "must be an amplitude with {MIN_AMPLITUDE:e} <= |a| <= {MAX_AMPLITUDE:e} \
+                 (results are relative to it), got {}",
                 short(a)
             ),
         ))

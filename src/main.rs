@@ -384,7 +384,7 @@ fn run(command: Command) -> Result<()> {
             out(&format!("{summary}\n"))
         }
         Command::Hysteresis { command } => {
-            let (value, json) = match command {
+            let text = match command {
                 HysteresisCommand::Fit {
                     loops,
                     model,
@@ -395,10 +395,7 @@ fn run(command: Command) -> Result<()> {
                         ModelArg::Pi => ModelKind::Pi,
                         ModelArg::BoucWen => ModelKind::BoucWen,
                     };
-                    (
-                        commands::run_hysteresis_fit(&loops, kind, out.as_deref())?,
-                        json,
-                    )
+                    commands::run_hysteresis_fit_to(&loops, kind, out.as_deref(), json.as_deref())?
                 }
                 HysteresisCommand::Steps {
                     model,
@@ -406,27 +403,34 @@ fn run(command: Command) -> Result<()> {
                     travels_v,
                     compensated,
                     json,
-                } => (
-                    commands::run_hysteresis_steps(
+                } => {
+                    let value = commands::run_hysteresis_steps(
                         &model,
                         config.as_deref(),
                         &travels_v,
                         compensated,
-                    )?,
-                    json,
-                ),
+                    )?;
+                    let mut inputs = vec![model.as_path()];
+                    inputs.extend(config.as_deref());
+                    commands::emit_json_for(&value, json.as_deref(), &inputs)?
+                }
                 HysteresisCommand::Gain {
                     model,
                     amplitudes_v,
                     offset_v,
                     compensated,
                     json,
-                } => (
-                    commands::run_hysteresis_gain(&model, &amplitudes_v, offset_v, compensated)?,
-                    json,
-                ),
+                } => {
+                    let value = commands::run_hysteresis_gain(
+                        &model,
+                        &amplitudes_v,
+                        offset_v,
+                        compensated,
+                    )?;
+                    commands::emit_json_for(&value, json.as_deref(), &[model.as_path()])?
+                }
             };
-            if let Some(text) = commands::emit_json(&value, json.as_deref())? {
+            if let Some(text) = text {
                 out(&format!("{text}\n"))?;
             }
             Ok(())

@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::hysteresis::{fit_command, gain_command, FittedModel, ModelKind};
 use crate::limits;
 use crate::lti::frequency::FrequencyGrid;
-use crate::output::write_output;
+use crate::output::OutputSet;
 use crate::progress::{NoProgress, Progress};
 use crate::reset::ResetElement;
 
@@ -27,6 +27,15 @@ use crate::reset::ResetElement;
 /// # Errors
 /// An unreadable file, invalid TOML, or a value that fails validation (named by field).
 pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
+    load_with_inputs(config).map(|(c, p, _)| (c, p))
+}
+
+/// [`load`], and the output set of the run with every input file declared
+/// ([`OutputSet::input`]): the configuration and the files it names.
+///
+/// # Errors
+/// As [`load`].
+pub fn load_with_inputs(config: Option<&Path>) -> Result<(Config, Problem, OutputSet)> {
     let (cfg, base) = match config {
         None => (Config::p621(), PathBuf::from(".")),
         Some(p) => {
@@ -35,7 +44,14 @@ pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
         }
     };
     let problem = cfg.problem(&base)?;
-    Ok((cfg, problem))
+    let mut set = OutputSet::new();
+    if let Some(p) = config {
+        set.input(p);
+    }
+    for p in cfg.input_files(&base) {
+        set.input(&p);
+    }
+    Ok((cfg, problem, set))
 }
 
 /// The built-in configurations `resetshape example NAME` prints.
@@ -85,7 +101,7 @@ pub fn run_design(
     progress: &dyn Progress,
     on_stage: &mut dyn FnMut(&str),
 ) -> Result<DesignOutcome> {
-    let (cfg, problem) = load(request.config)?;
+    let (cfg, problem, mut set) = load_with_inputs(request.config)?;
     on_stage("designing");
     let mut report = design(&problem, progress)?;
     if request.report_dir.is_some() && matches!(problem.cglp, Some(CglpRequest::Fixed { .. })) {
@@ -101,13 +117,14 @@ pub fn run_design(
                 &report,
                 report.cglp_tuned_for_comparison.as_ref(),
             )?;
-            Some(crate::app::report::html::write_report(&rep, dir)?)
+            Some(crate::app::report::html::stage_report(&rep, &mut set, dir)?)
         }
         None => None,
     };
     if let Some(dest) = request.json {
-        write_output(dest, &to_json_pretty(&report)?)?;
+        set.text("--json", dest, &to_json_pretty(&report)?)?;
     }
+    set.commit()?;
     Ok(DesignOutcome {
         report,
         report_index,
@@ -130,7 +147,7 @@ pub struct SimulateRequest<'a> {
 /// # Errors
 /// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
 pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
-    let (_, mut problem) = load(request.config)?;
+    let (_, mut problem, mut set) = load_with_inputs(request.config)?;
     // With `--fs-hz`, errors about the sampling rate name the flag.
     let flag = |e: Error| match e {
         Error::InvalidParameter { field, reason }
@@ -150,7 +167,7 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
     let report = design(&problem, &NoProgress)?;
     let cmp = compare(&problem, &report, &problem.simulation).map_err(flag)?;
     if let Some(dir) = request.csv_dir {
-        create_dir(dir)?;
+        let d = set.dir(dir, "csv")?;
         for c in &cmp.cases {
             let name: String = format!("{}_k{}_{}", c.controller, c.kappa, c.reference)
                 .chars()
@@ -162,13 +179,17 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
                     }
                 })
                 .collect();
-            let path = dir.join(format!("{name}.csv"));
-            write_output(&path.display().to_string(), &trace_csv(&c.trajectory))?;
+            set.dir_file(
+                &d,
+                &format!("{name}.csv"),
+                trace_csv(&c.trajectory).as_bytes(),
+            )?;
         }
     }
     if let Some(dest) = request.json {
-        write_output(dest, &to_json_pretty(&cmp)?)?;
+        set.text("--json", dest, &to_json_pretty(&cmp)?)?;
     }
+    set.commit()?;
     Ok(cmp)
 }
 
@@ -197,7 +218,7 @@ pub struct AnalyzeRequest<'a> {
 /// Those of [`load`] and [`design`], bad grid or harmonic settings, the outputs. Every
 /// file is computed before any is written.
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
-    let (_, problem) = load(request.config)?;
+    let (_, problem, mut set) = load_with_inputs(request.config)?;
     let report = design(&problem, &NoProgress)?;
     let (f_min_hz, f_max_hz) = (
         request
@@ -273,10 +294,11 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     files.push(("sensitivity.csv", sens));
     files.push(("pseudo_sensitivity.csv", pseudo));
     let dir = request.csv_dir;
-    create_dir(dir)?;
+    let d = set.dir(dir, "csv")?;
     for (name, text) in &files {
-        write_output(&dir.join(name).display().to_string(), text)?;
+        set.dir_file(&d, name, text.as_bytes())?;
     }
+    set.commit()?;
     Ok(format!(
         "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
         files.len(),
@@ -349,7 +371,9 @@ pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
         "harmonics": list,
         "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",
     });
-    write_output(request.json, &out.to_string())
+    let mut set = OutputSet::new();
+    set.text("--json", request.json, &out.to_string())?;
+    set.commit()
 }
 
 /// `resetshape hysteresis fit`: the fit report (and the model saved to `out_model`).
@@ -362,6 +386,29 @@ pub fn run_hysteresis_fit(
     out_model: Option<&Path>,
 ) -> Result<serde_json::Value> {
     fit_command(loops_csv, model, out_model)
+}
+
+/// `resetshape hysteresis fit` with its outputs: the model file `out_model` and the report
+/// to `json` (`-`: standard output) are written together or not at all; returns the
+/// report's text when it is for the terminal (no `json`).
+///
+/// # Errors
+/// Those of [`fit_command`] and the outputs.
+pub fn run_hysteresis_fit_to(
+    loops_csv: &Path,
+    model: ModelKind,
+    out_model: Option<&Path>,
+    json: Option<&str>,
+) -> Result<Option<String>> {
+    let mut set = OutputSet::new();
+    let v = crate::hysteresis::commands::fit_command_into(
+        loops_csv,
+        model,
+        &crate::hysteresis::FitSettings::default(),
+        out_model,
+        &mut set,
+    )?;
+    emit_json_into(&v, json, set)
 }
 
 /// `resetshape hysteresis gain`: equivalent gains per amplitude and κ̄.
@@ -408,10 +455,40 @@ pub fn run_hysteresis_steps(
 /// # Errors
 /// The output.
 pub fn emit_json(value: &serde_json::Value, dest: Option<&str>) -> Result<Option<String>> {
+    emit_json_into(value, dest, OutputSet::new())
+}
+
+/// [`emit_json`] that may not replace any of `inputs` (the files the command read).
+///
+/// # Errors
+/// The output.
+pub fn emit_json_for(
+    value: &serde_json::Value,
+    dest: Option<&str>,
+    inputs: &[&Path],
+) -> Result<Option<String>> {
+    let mut set = OutputSet::new();
+    for p in inputs {
+        set.input(p);
+    }
+    emit_json_into(value, dest, set)
+}
+
+fn emit_json_into(
+    value: &serde_json::Value,
+    dest: Option<&str>,
+    mut set: OutputSet,
+) -> Result<Option<String>> {
     let text = to_json_pretty(value)?;
     match dest {
-        Some(d) => write_output(d, &text).map(|()| None),
-        None => Ok(Some(text)),
+        Some(d) => {
+            set.text("--json", d, &text)?;
+            set.commit().map(|()| None)
+        }
+        None => {
+            set.commit()?;
+            Ok(Some(text))
+        }
     }
 }
 
@@ -438,11 +515,4 @@ fn table_size(points: usize, per_point: usize, field: &str) -> Result<()> {
             ),
         )),
     }
-}
-
-fn create_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.display().to_string(),
-        source,
-    })
 }

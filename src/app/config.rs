@@ -250,16 +250,20 @@ impl SimulationSpec {
                 },
             ]
         });
+        // Overshoot, IAE relative to the step and the describing-function checks are
+        // relative to the amplitude: a zero one has no results.
+        use crate::limits::nonzero_amplitude;
+        let amp = |i: usize| format!("simulation.references[{i}].amplitude");
         specs
             .iter()
             .enumerate()
             .map(|(i, s)| {
                 let r = match s {
                     ReferenceSpec::Step { amplitude } => Reference::Step {
-                        amplitude: *amplitude,
+                        amplitude: nonzero_amplitude(&amp(i), *amplitude)?,
                     },
                     ReferenceSpec::Sine { amplitude, f_hz } => Reference::Sine {
-                        amplitude: *amplitude,
+                        amplitude: nonzero_amplitude(&amp(i), *amplitude)?,
                         f_hz: *f_hz,
                     },
                     ReferenceSpec::MultiSine { components } => Reference::MultiSine {
@@ -732,6 +736,30 @@ impl Config {
             source,
         })?;
         Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The files this configuration reads (FRF data, reference tables, hysteresis loops),
+    /// relative paths resolved against `base_dir`: outputs may not replace them.
+    pub fn input_files(&self, base_dir: &Path) -> Vec<PathBuf> {
+        let mut v = Vec::new();
+        for b in std::iter::once(&self.plant).chain(&self.linear) {
+            if let BlockSpec::Frf(f) = b {
+                v.push(base_dir.join(&f.csv));
+            }
+        }
+        if let Some(p) = &self.uncertainty.loops_csv {
+            v.push(base_dir.join(p));
+        }
+        for r in self
+            .simulation
+            .iter()
+            .flat_map(|s| s.references.iter().flatten())
+        {
+            if let ReferenceSpec::Csv { path } = r {
+                v.push(base_dir.join(path));
+            }
+        }
+        v
     }
 
     pub fn p621() -> Self {

@@ -23,7 +23,7 @@ use super::loops::{load_loops, MeasuredLoop};
 use super::prandtl_ishlinskii::PiModel;
 use super::Hysteresis;
 use crate::error::{invalid, Error, Result};
-use crate::output::write_atomic;
+use crate::output::OutputSet;
 
 /// Which model family to fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -138,12 +138,31 @@ pub fn fit_command_with(
     settings: &FitSettings,
     out_model: Option<&Path>,
 ) -> Result<Value> {
+    let mut set = OutputSet::new();
+    let v = fit_command_into(loops_csv, model, settings, out_model, &mut set)?;
+    set.commit()?;
+    Ok(v)
+}
+
+/// [`fit_command_with`], the model file staged in the output set `set` (written with the
+/// run's other outputs when the caller commits it); `loops_csv` is declared its input.
+///
+/// # Errors
+/// As [`fit_command_with`].
+pub fn fit_command_into(
+    loops_csv: &Path,
+    model: ModelKind,
+    settings: &FitSettings,
+    out_model: Option<&Path>,
+    set: &mut OutputSet,
+) -> Result<Value> {
+    set.input(loops_csv);
     let loops = load_loops(loops_csv)?;
     let (fitted, report) = fit_model_with(&loops, model, settings)?;
     if let Some(path) = out_model {
         let text = serde_json::to_string_pretty(&fitted)
             .map_err(|e| Error::Numerics(format!("cannot serialise the fitted model: {e}")))?;
-        write_atomic(path, &(text + "\n"))?;
+        set.file("--out", path, (text + "\n").as_bytes())?;
     }
     let mut v = serde_json::to_value(&report)
         .map_err(|e| Error::Numerics(format!("cannot serialise the fit report: {e}")))?;
@@ -198,7 +217,7 @@ pub(crate) fn check_amplitudes(amplitudes_v: &[f64]) -> Result<()> {
         return Err(invalid("amplitudes_v", "needs at least one amplitude"));
     }
     for (i, &a) in amplitudes_v.iter().enumerate() {
-        crate::limits::amplitude(
+        crate::limits::nonzero_amplitude(
             &format!("amplitudes_v[{i}]"),
             crate::error::positive(&format!("amplitudes_v[{i}]"), a)?,
         )?;

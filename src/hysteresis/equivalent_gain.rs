@@ -107,7 +107,7 @@ pub fn equivalent_gain(
         return Err(invalid("amplitudes_v", "needs at least one amplitude"));
     }
     for (i, &a) in amplitudes_v.iter().enumerate() {
-        crate::limits::amplitude(
+        crate::limits::nonzero_amplitude(
             &format!("amplitudes_v[{i}]"),
             crate::error::positive(&format!("amplitudes_v[{i}]"), a)?,
         )?;

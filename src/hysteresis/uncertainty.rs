@@ -104,7 +104,7 @@ pub fn kappa_from_loops(
         ));
     }
     for (i, &r) in ranges_v.iter().enumerate() {
-        crate::limits::amplitude(
+        crate::limits::nonzero_amplitude(
             &format!("ranges_v[{i}]"),
             crate::error::positive(&format!("ranges_v[{i}]"), r)?,
         )?;

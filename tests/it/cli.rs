@@ -308,6 +308,7 @@ fn simulate_json_lists_the_three_controllers() {
     );
     let traces = std::fs::read_dir(dir.path().join("traces"))
         .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension() == Some("csv".as_ref()))
         .count();
     assert_eq!(traces, 18);
     // Bad [simulation] values are named.

@@ -160,6 +160,14 @@ fn frf_outside_its_range_is_an_error() {
     cfg.plant = BlockSpec::Frf(FrfSpec {
         csv: "short.csv".into(),
     });
+    // Without [analysis] f_min_hz / f_max_hz the grid is the data's own range
+    // (issue 13: reference, the CSV's first and last frequency).
+    let p = cfg.problem(dir.path()).unwrap();
+    assert!((p.analysis.f_min_hz() - 10.0).abs() < 1e-9);
+    assert!((p.analysis.f_max_hz() - 1000.0).abs() < 1e-6);
+    // A grid set beyond the data is an error naming the data range.
+    cfg.analysis.f_min_hz = Some(1.0);
+    cfg.analysis.f_max_hz = Some(1e5);
     let p = cfg.problem(dir.path()).unwrap();
     let e = proposition1(&p.linear_shape(), &p.requirements, &p.analysis)
         .unwrap_err()

@@ -481,7 +481,8 @@ fn diverging_loop_is_reported_unstable() {
         c: cl.y.c.clone(),
         d: cl.y.d,
     }
-    .spectral_abscissa();
+    .spectral_abscissa()
+    .unwrap();
     assert!(abscissa > 0.0);
     let step = Reference::Step { amplitude: 1.0 };
     let tr = simulate_exact(&lp, &step, &ExactOptions::new(50e-3, 1e-6)).unwrap();

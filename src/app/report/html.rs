@@ -7,19 +7,19 @@
 //! `<figure id="fig-<id>">`, each table a `<table id="tab-<n>">` numbered from 1 through
 //! the whole report.
 //!
-//! The write is all-or-nothing for the caller: everything is rendered into a fresh
-//! temporary directory beside `dir`, and only when that succeeded is it renamed into place
-//! (an old report is first renamed aside, then removed). A failure leaves an existing
-//! report untouched. To avoid replacing a directory that is not a report (`--report .`),
-//! an existing `dir` is replaced only when it is empty or holds the marker file
-//! [`MARKER`] that every report carries.
+//! The write is all-or-nothing for the caller: the report is one folder of an
+//! [`OutputSet`] (rendered into a fresh temporary folder beside `dir`, put in place at
+//! commit). A failure leaves an existing report untouched. An existing `dir` is written
+//! only when it is empty or holds the marker file [`MARKER`] that every report carries,
+//! and then only resetshape's own files in it are replaced: files the user added stay.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::app::report::csv_out::write_figure_csv;
+use crate::app::report::csv_out::figure_csv;
 use crate::app::report::figure::{render_svg, svg_to_png, Figure, PNG_SCALE};
-use crate::error::{invalid, Error, Result};
+use crate::error::{invalid, Result};
+use crate::output::OutputSet;
 
 /// A table of text cells; `rows` should have `header.len()` cells each.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -44,7 +44,7 @@ pub struct Report {
 }
 
 /// Name of the marker file that identifies a directory written by [`write_report`].
-pub const MARKER: &str = ".resetshape-report";
+pub use crate::output::MARKER;
 
 const CSS: &str = "body{font-family:'DejaVu Sans',Arial,sans-serif;max-width:1100px;\
 margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
@@ -156,103 +156,42 @@ fn html(report: &Report, svgs: &[(String, String)]) -> String {
     h
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    }
+/// Writes the report into `dir` (created, or rewritten: see [`crate::output`]) and
+/// returns the path of `dir/index.html`.
+///
+/// # Errors
+/// A figure fails validation or rendering, `dir` is refused, I/O.
+pub fn write_report(report: &Report, dir: &Path) -> Result<PathBuf> {
+    let mut set = OutputSet::new();
+    let index = stage_report(report, &mut set, dir)?;
+    set.commit()?;
+    Ok(index)
 }
 
-fn write_contents(report: &Report, tmp: &Path) -> Result<()> {
+/// Renders the report into the folder `dir` of the output set `set` (written when the
+/// set is committed) and returns the path `dir/index.html` will have.
+///
+/// # Errors
+/// As [`write_report`].
+pub fn stage_report(report: &Report, set: &mut OutputSet, dir: &Path) -> Result<PathBuf> {
+    validate(report)?;
+    let d = set.dir(dir, "report")?;
     let mut svgs = Vec::new();
     for fig in report.sections.iter().flat_map(|s| &s.figures) {
         let svg = render_svg(fig)?;
-        let p = tmp.join(format!("{}.svg", fig.id));
-        std::fs::write(
-            &p,
-            format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{svg}\n"),
-        )
-        .map_err(io(&p))?;
-        let p = tmp.join(format!("{}.png", fig.id));
-        std::fs::write(&p, svg_to_png(&svg, PNG_SCALE)?).map_err(io(&p))?;
-        write_figure_csv(fig, &tmp.join(format!("{}.csv", fig.id)))?;
+        set.dir_file(
+            &d,
+            &format!("{}.svg", fig.id),
+            format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{svg}\n").as_bytes(),
+        )?;
+        set.dir_file(
+            &d,
+            &format!("{}.png", fig.id),
+            &svg_to_png(&svg, PNG_SCALE)?,
+        )?;
+        set.dir_file(&d, &format!("{}.csv", fig.id), figure_csv(fig)?.as_bytes())?;
         svgs.push((fig.id.clone(), svg));
     }
-    let p = tmp.join("index.html");
-    std::fs::write(&p, html(report, &svgs)).map_err(io(&p))?;
-    let p = tmp.join(MARKER);
-    std::fs::write(&p, "written by resetshape design --report\n").map_err(io(&p))
-}
-
-/// Writes the report into `dir` (created, or replaced as a whole; see the module doc)
-/// and returns the path of `dir/index.html`.
-pub fn write_report(report: &Report, dir: &Path) -> Result<PathBuf> {
-    validate(report)?;
-    let name = dir
-        .file_name()
-        .filter(|n| *n != "." && *n != "..")
-        .ok_or_else(|| {
-            invalid(
-                "report",
-                format!(
-                    "`{}` must name a directory (not `.` or `..`)",
-                    dir.display()
-                ),
-            )
-        })?
-        .to_string_lossy()
-        .into_owned();
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(io(&parent))?;
-    if dir.exists() {
-        let is_report = dir.join(MARKER).is_file();
-        let is_empty = std::fs::read_dir(dir).map_err(io(dir))?.next().is_none();
-        if !(dir.is_dir() && (is_report || is_empty)) {
-            return Err(invalid(
-                "report",
-                format!(
-                    "`{}` exists and is not a resetshape report (no {MARKER} file); refusing \
-                     to replace it — choose a new or empty directory",
-                    dir.display()
-                ),
-            ));
-        }
-    }
-    let stamp = format!(
-        "{}-{}",
-        std::process::id(),
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos())
-            .unwrap_or(0)
-    );
-    let tmp = parent.join(format!(".{name}.tmp-{stamp}"));
-    std::fs::create_dir(&tmp).map_err(io(&tmp))?;
-    if let Err(e) = write_contents(report, &tmp) {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    let old = parent.join(format!(".{name}.old-{stamp}"));
-    let had_old = dir.exists();
-    if had_old {
-        if let Err(e) = std::fs::rename(dir, &old) {
-            let _ = std::fs::remove_dir_all(&tmp);
-            return Err(io(dir)(e));
-        }
-    }
-    if let Err(e) = std::fs::rename(&tmp, dir) {
-        if had_old {
-            let _ = std::fs::rename(&old, dir);
-        }
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(io(dir)(e));
-    }
-    if had_old {
-        // The new report is in place; a leftover old copy is only clutter.
-        let _ = std::fs::remove_dir_all(&old);
-    }
+    set.dir_file(&d, "index.html", html(report, &svgs).as_bytes())?;
     Ok(dir.join("index.html"))
 }
