@@ -28,8 +28,11 @@
 //! After a reset the crossing test is suspended for a dwell time `ε`
 //! (default `1e-9 · t_end`), which excludes Zeno sequences of resets.
 //!
-//! Divergence: when `|e|`, `|u|` or `|y|` exceeds `divergence_factor ·` [`Reference::scale`]
-//! (or a state becomes non-finite), the run stops with [`Outcome::Unstable`].
+//! Divergence: when `|e|` or `|y|` exceeds `divergence_factor ·` [`Reference::scale`]
+//! (both are in the reference's unit), or `u` or a state becomes non-finite, the run
+//! stops with [`Outcome::Unstable`]. `u` has the loop's own scale (a voice-coil stage
+//! needs 10⁴ times the control effort of a piezo for the same motion), so it is not
+//! compared with the reference.
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
@@ -485,11 +488,16 @@ pub fn simulate_exact(
     ])
     .transpose();
     let mut sig = DVector::zeros(5);
+    // `e` and `y` are in the reference's unit and judged against its scale; `u` is in
+    // the actuator's unit, whose scale is the loop's own (a plant ×10⁵ with KP ×10⁻⁵ is
+    // the same loop): it must stay finite. An unstable mode of the loop shows in `y`
+    // (an unstable plant mode cannot be cancelled: such plants are refused).
     let mut record = |traj: &mut Trajectory, t: f64, x: &DVector<f64>| -> bool {
         matvec(&outputs_t, x, &mut sig);
         let (r, e, v, u, y) = (sig[0], sig[1], sig[2], sig[3], sig[4]);
         traj.push(t, r, e, v, u, y);
-        [e, u, y].iter().all(|s| s.is_finite() && s.abs() <= bound)
+        [e, y].iter().all(|s| s.is_finite() && s.abs() <= bound)
+            && u.is_finite()
             && x.iter().all(|s| s.is_finite())
     };
     record(&mut traj, 0.0, &run.x);

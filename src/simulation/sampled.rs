@@ -281,8 +281,13 @@ pub fn simulate_sampled(
             u = u.clamp(s.u_min, s.u_max);
         }
         traj.push(tk, r, e, v, u, y);
+        // `u` has the loop's own scale: only `e` and `y` are compared with the
+        // reference's (see the exact simulator).
         let finite_state = xp.iter().all(|s| s.is_finite());
-        if !finite_state || [e, u, y].iter().any(|s| !s.is_finite() || s.abs() > bound) {
+        if !finite_state
+            || [e, y].iter().any(|s| !s.is_finite() || s.abs() > bound)
+            || !u.is_finite()
+        {
             traj.outcome = Outcome::Unstable { t_s: tk };
             break;
         }
