@@ -417,6 +417,21 @@ impl CglpSpec {
                     self.alpha,
                 )
                 .map_err(|e| e.within("cglp"))?;
+                // The CgLp is FORE + lead: the lead's zero α·fr must lie below its pole ff,
+                // otherwise it is a lag and the phase the CgLp exists for is lost.
+                if cglp.ff_hz <= cglp.alpha * cglp.fr_hz {
+                    return Err(invalid(
+                        "cglp.ff_hz",
+                        format!(
+                            "must exceed the lead's zero α·fr_hz = {:.4} · {} = {:.1} Hz (the \
+                             CgLp's lead would be a lag), got {}",
+                            cglp.alpha,
+                            cglp.fr_hz,
+                            cglp.alpha * cglp.fr_hz,
+                            cglp.ff_hz
+                        ),
+                    ));
+                }
                 if let Some(k) = self.kp {
                     crate::limits::gain("cglp.kp", k)?;
                 }
@@ -772,6 +787,22 @@ impl Config {
         for b in &plant.blocks {
             if let Block::Rational { tf, .. } = b {
                 reject_unstable(tf, "plant")?;
+                // An undamped plant mode is marginally stable: no phase margin makes the
+                // loop robustly stable, so the design is refused rather than reported.
+                let marginal = tf.marginal_poles();
+                if !marginal.is_empty() {
+                    return Err(Error::Model {
+                        block: "plant".into(),
+                        reason: format!(
+                            "marginally stable: undamped pole(s) on the imaginary axis at {:?} \
+                             rad/s; the design method needs a damped (stable) plant",
+                            marginal
+                                .iter()
+                                .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
+                                .collect::<Vec<_>>()
+                        ),
+                    });
+                }
             }
         }
         let mut linear = Vec::new();

@@ -25,7 +25,15 @@ pub fn piezo_electrical(ke: f64, fe_hz: f64) -> Result<TransferFunction> {
 pub fn piezo_mechanical(km: f64, fm_hz: f64, zeta_m: f64) -> Result<TransferFunction> {
     gain("km", km)?;
     let wm = rad(frequency_hz("fm_hz", fm_hz)?);
-    non_negative("zeta_m", zeta_m)?;
+    if !(zeta_m.is_finite() && zeta_m > 0.0) {
+        return Err(crate::error::invalid(
+            "zeta_m",
+            format!(
+                "must be a finite number > 0 (an undamped resonance is only marginally stable), got {}",
+                crate::error::short(zeta_m)
+            ),
+        ));
+    }
     TransferFunction::new("Pm", &[km], &[1.0 / (wm * wm), 2.0 * zeta_m / wm, 1.0])
 }
 

@@ -166,6 +166,16 @@ impl TransferFunction {
             .collect()
     }
 
+    /// Poles on the imaginary axis away from the origin (undamped resonances), within
+    /// the tolerance of [`TransferFunction::unstable_poles`].
+    pub fn marginal_poles(&self) -> Vec<Complex64> {
+        self.poles
+            .iter()
+            .copied()
+            .filter(|p| p.re.abs() <= 1e-9 * p.norm().max(1.0) && p.norm() > 1e-9)
+            .collect()
+    }
+
     /// Controllable canonical realisation.
     pub fn realize(&self) -> StateSpace {
         let n = self.order();
