@@ -51,13 +51,13 @@ pub const MAX_SAMPLES_PER_CASE: f64 = 2e6;
 
 /// Largest number of output samples of one `simulate` run, summed over all cases
 /// (controllers × κ × references): what the traces may hold in memory (≈ 40 bytes each).
-pub const MAX_SAMPLES_PER_RUN: f64 = 2e7;
+pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
 
 /// Largest number of κ values or references of `[simulation]`.
 pub const MAX_SIMULATION_LIST: usize = 64;
 
 /// Largest number of sampled-controller steps of one case (`duration_s · fs_hz`).
-pub const MAX_CONTROLLER_STEPS: f64 = 5e7;
+pub const MAX_CONTROLLER_STEPS: f64 = 2e6;
 
 /// Largest order of the loop (sum of the orders of the plant and controller blocks):
 /// the state-space realisation, its poles and the stability LMI grow with its square
