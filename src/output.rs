@@ -129,6 +129,7 @@ impl OutputSet {
             .files
             .iter()
             .any(|(_, d)| d == dest || same_file(d, dest))
+            || self.dirs.iter().any(|d| d.dest == dest)
         {
             return Err(invalid(
                 field,
@@ -203,7 +204,7 @@ impl OutputSet {
                 format!("`{}` is an input of this run", dest.display()),
             ));
         }
-        if self.dirs.iter().any(|d| d.dest == dest) {
+        if self.dirs.iter().any(|d| d.dest == dest) || self.files.iter().any(|(_, f)| f == dest) {
             return Err(invalid(
                 field,
                 format!("`{}` is given for two outputs of this run", dest.display()),

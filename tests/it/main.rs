@@ -11,6 +11,7 @@ mod hysteresis;
 mod hysteresis_commands;
 mod linear_design;
 mod python_reference;
+mod reliability;
 mod report_render;
 mod shaped_reset;
 mod simulation;

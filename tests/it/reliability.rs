@@ -1,0 +1,750 @@
+//! Issue 13: every input gets a bounded, correct answer or a clear error (exit 1, no
+//! panic or abort, within 20 s), and a failed run leaves nothing behind. One test per
+//! defect class, each with the inputs the fuzzing run found; and property tests over the
+//! config parser and validation, the CSV readers, the model JSON and the output writer.
+//!
+//! References: the limits of `src/limits.rs` (README, "Limits") for the refusals; a scaled
+//! copy of the same loop for the divergence test; the data file's own first and last
+//! frequency for the FRF range; the bytes of the user's files for the output rules.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use proptest::prelude::*;
+
+/// The acceptance bound of issue 13 for one run.
+const RUN_LIMIT: Duration = Duration::from_secs(20);
+
+fn run_in(dir: &Path, args: &[&str]) -> Output {
+    let start = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("binary runs");
+    assert!(
+        start.elapsed() < RUN_LIMIT,
+        "`{}` took {:?}",
+        args.join(" "),
+        start.elapsed()
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("panicked") && !err.contains("memory allocation"),
+        "`{}`: {err}",
+        args.join(" ")
+    );
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "`{}` ended with {:?}",
+        args.join(" "),
+        out.status
+    );
+    out
+}
+
+/// Runs `args` in `dir`; asserts exit 1 and that stderr names every needle.
+fn refused(dir: &Path, args: &[&str], needles: &[&str]) {
+    let out = run_in(dir, args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "`{}` accepted", args.join(" "));
+    for n in needles {
+        assert!(
+            err.contains(n),
+            "`{}`: `{err}` does not name `{n}`",
+            args.join(" ")
+        );
+    }
+}
+
+fn p621_with(edit: impl Fn(String) -> String) -> String {
+    edit(resetshape::app::config::P621_TOML.to_string())
+}
+
+/// The P-621 config with `blocks` (TOML text) inserted before `[cglp]`.
+fn p621_with_linear(blocks: &str) -> String {
+    p621_with(|s| s.replace("[cglp]", &format!("{blocks}\n[cglp]")))
+}
+
+/// Writes `toml` to `dir/c.toml` and asserts that `design` refuses it naming `needles`.
+fn config_refused(toml: &str, cmd: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("c.toml"), toml).unwrap();
+    refused(dir.path(), &[cmd, "c.toml"], needles);
+    let names = files_in(dir.path());
+    assert_eq!(names, vec!["c.toml".to_string()], "stray files: {names:?}");
+}
+
+fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn class1_every_size_has_a_bound_and_a_clear_error() {
+    config_refused(
+        &format!("{}\n[analysis]\npoints = 1000000000\n", p621_with(|s| s)),
+        "design",
+        &["analysis.points", "at most 100000"],
+    );
+    config_refused(
+        &format!(
+            "{}\n[analysis]\nkappa_points = 9223372036854775807\n",
+            p621_with(|s| s)
+        ),
+        "design",
+        &["analysis.kappa_points", "at most 1001"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("dt_s = 1e-6", "dt_s = 1e-12")),
+        "simulate",
+        &["simulation.dt_s", "output samples per case"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    refused(
+        d,
+        &["hosidf", "--harmonics", "100000000"],
+        &["harmonics", "1001"],
+    );
+    refused(
+        d,
+        &["hosidf", "--points", "100000000"],
+        &["points", "100000"],
+    );
+    refused(
+        d,
+        &["hosidf", "--points", "100000", "--harmonics", "999"],
+        &["harmonics", "table entries"],
+    );
+    refused(
+        d,
+        &[
+            "analyze",
+            "--csv",
+            "out",
+            "--samples-per-period",
+            "100000000",
+        ],
+        &["samples_per_period", "65536"],
+    );
+    refused(
+        d,
+        &["analyze", "--csv", "out", "--points", "100000"],
+        &["samples_per_period", "exceeds the limit"],
+    );
+    refused(
+        d,
+        &["analyze", "--csv", "out", "--exact", "--points", "5000"],
+        &["points", "--exact"],
+    );
+    refused(d, &["simulate", "--fs-hz", "1e12"], &["--fs-hz", "1e7"]);
+    // Long simulations: the sum over all cases is bounded (traces stay in memory).
+    config_refused(
+        &p621_with(|s| s.replace("duration_s = 0.03", "duration_s = 1.5")),
+        "simulate",
+        &["simulation.duration_s", "samples"],
+    );
+    assert!(files_in(d).is_empty(), "stray files: {:?}", files_in(d));
+}
+
+#[test]
+fn class2_inputs_that_hung_end_with_an_answer_or_an_error() {
+    // A triple integrator in the controller: its roots at the origin are exact; the loop
+    // has no phase margin to design for.
+    config_refused(
+        &p621_with_linear("[[linear]]\nkind = \"tf\"\nnum = [1.0]\nden = [1.0, 0.0, 0.0, 0.0]\n"),
+        "design",
+        &["Assumption 1"],
+    );
+    // 50 and 200 lead/lag blocks: the loop order is bounded.
+    for n in [25, 100] {
+        let pair = "[[linear]]\nkind = \"lead\"\nf_zero_hz = 100.0\nf_pole_hz = 1000.0\n\
+                    [[linear]]\nkind = \"lead\"\nf_zero_hz = 1000.0\nf_pole_hz = 100.0\n";
+        config_refused(
+            &p621_with_linear(&pair.repeat(n)),
+            "simulate",
+            &["`linear`", "order", "limit 40"],
+        );
+    }
+    config_refused(
+        &p621_with(|s| s.replace("kappas = [1.0, 1.3, 1.6165]", "kappas = [1e308]")),
+        "simulate",
+        &["simulation.kappas[0]", "1e308"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("f_hz = 100.0\n", "f_hz = 1e9\n")),
+        "simulate",
+        &["simulation.references[1].f_hz", "Nyquist"],
+    );
+    // An extreme Bouc–Wen exponent in a saved model.
+    let dir = tempfile::tempdir().unwrap();
+    let model = r#"{"family": "bouc_wen", "parameters": {"linear_gain": 15.6,
+        "hysteretic_gain": 9.36, "beta": 0.25, "gamma": 0.05, "exponent": 1e300,
+        "input_offset": 0.0, "output_offset": 0.0, "input_unit": "V", "output_unit": "um"}}"#;
+    std::fs::write(dir.path().join("m.json"), model).unwrap();
+    refused(
+        dir.path(),
+        &["hysteresis", "gain", "m.json", "--amplitudes-v", "1,5"],
+        &["bouc_wen.exponent", "at most 20"],
+    );
+    // analyze --exact over 1e-3 Hz–1e6 Hz: bounded points, answered in time.
+    let out = run_in(
+        dir.path(),
+        &[
+            "analyze",
+            "--csv",
+            "ex",
+            "--exact",
+            "--f-min-hz",
+            "1e-3",
+            "--f-max-hz",
+            "1e6",
+            "--points",
+            "40",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn eigenvalues_of_an_integrator_chain_are_exact() {
+    // Reference: closed form, 1/s³ has three poles at 0 (this hung in the QR iteration).
+    let tf = resetshape::lti::transfer_function::TransferFunction::new(
+        "x",
+        &[1.0],
+        &[1.0, 0.0, 0.0, 0.0],
+    )
+    .unwrap();
+    assert_eq!(tf.poles().len(), 3);
+    assert!(tf.poles().iter().all(|p| p.norm() == 0.0));
+}
+
+#[test]
+fn class3_full_stdout_is_an_error_and_a_closed_pipe_ends_quietly() {
+    let dir = tempfile::tempdir().unwrap();
+    if Path::new("/dev/full").exists() {
+        for args in [
+            &["example", "p621"][..],
+            &["design", "--quiet", "--json", "-"],
+        ] {
+            let full = std::fs::OpenOptions::new()
+                .write(true)
+                .open("/dev/full")
+                .unwrap();
+            let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+                .args(args)
+                .current_dir(dir.path())
+                .stdout(full)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+            assert!(err.contains("stdout") && !err.contains("panicked"), "{err}");
+        }
+    }
+    // More output than a pipe buffer holds, and the reader gone before it is written.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(["hosidf", "--points", "20000"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn class4_nonsense_is_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    // The highest cross-over of the P-621 loops is about 450 Hz: at least 10 samples per
+    // cross-over period.
+    refused(
+        dir.path(),
+        &["simulate", "--fs-hz", "1"],
+        &["--fs-hz", "too low", "fs_hz >= 45"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("fm_hz = 747.0", "fm_hz = 1e308")),
+        "design",
+        &["plant.fm_hz", "1e9"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("ff_hz = 4206.0", "ff_hz = 100.0")),
+        "design",
+        &["cglp.ff_hz", "lead"],
+    );
+    for a in ["0.0", "1e308"] {
+        config_refused(
+            &p621_with(|s| s.replace("amplitude = 1.0         # µm", &format!("amplitude = {a}"))),
+            "simulate",
+            &["simulation.references[0]", "amplitude"],
+        );
+    }
+    config_refused(
+        &p621_with(|s| s.replace("zeta_m = 0.0089", "zeta_m = 0.0")),
+        "design",
+        &["plant.zeta_m", "marginally stable"],
+    );
+    config_refused(
+        &p621_with(|s| {
+            s.replace(
+                "kind = \"piezo\"",
+                "kind = \"tf\"\nnum = [1.0]\nden = [1e-5, 0.0, 1.0]\n#",
+            )
+            .replace("ke = 10.0", "#")
+            .replace("fe_hz = 935.0", "#")
+            .replace("km = 0.4986", "#")
+            .replace("fm_hz = 747.0", "#")
+            .replace("zeta_m = 0.0089", "#")
+        }),
+        "design",
+        &["plant", "marginally stable"],
+    );
+    let model = r#"{"family": "bouc_wen", "parameters": {"linear_gain": 15.6,
+        "hysteretic_gain": 9.36, "beta": 0.25, "gamma": 0.05, "exponent": 1.0,
+        "input_offset": 0.0, "output_offset": 0.0, "input_unit": "V", "output_unit": "um"}}"#;
+    std::fs::write(dir.path().join("m.json"), model).unwrap();
+    refused(
+        dir.path(),
+        &["hysteresis", "gain", "m.json", "--amplitudes-v", "1e-308"],
+        &["amplitudes_v[0]", "1e-308"],
+    );
+}
+
+#[test]
+fn class5_errors_name_the_users_key() {
+    config_refused(
+        &p621_with(|s| s.replace("ke = 10.0 ", "ke = \"10\" ")),
+        "design",
+        &["plant.ke", "invalid type"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("fi2_hz = 40.0", "fi2_hz = \"x\"")),
+        "design",
+        &["linear[0].fi2_hz"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("f_hz = 100.0\n", "f_hz = true\n")),
+        "design",
+        &["simulation.references[1].f_hz"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("fr_hz = 324.0", "fr_hz = 1e308")),
+        "design",
+        &["cglp.fr_hz", "1e308"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("ke = 10.0 ", "ke = 1e308 ")),
+        "design",
+        &["plant.ke", "1e12"],
+    );
+}
+
+#[test]
+fn class6_outputs_appear_together_or_not_at_all_and_replace_nothing_foreign() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cfg = p621_with(|s| s);
+    std::fs::write(d.join("cfg.toml"), &cfg).unwrap();
+    // The input is not an output.
+    refused(
+        d,
+        &["design", "cfg.toml", "--json", "cfg.toml"],
+        &["--json", "input"],
+    );
+    assert_eq!(std::fs::read_to_string(d.join("cfg.toml")).unwrap(), cfg);
+    // A symlink (here to the input) is not replaced.
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(d.join("cfg.toml"), d.join("link.json")).unwrap();
+        refused(
+            d,
+            &["design", "cfg.toml", "--json", "link.json"],
+            &["--json"],
+        );
+        assert!(std::fs::symlink_metadata(d.join("link.json"))
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        std::fs::remove_file(d.join("link.json")).unwrap();
+    }
+    // A failed JSON write after --report keeps no report and no temporaries.
+    refused(
+        d,
+        &[
+            "design",
+            "cfg.toml",
+            "--report",
+            "rep",
+            "--json",
+            "no/such/dir/x.json",
+        ],
+        &["x.json"],
+    );
+    assert_eq!(files_in(d), vec!["cfg.toml".to_string()]);
+    // Folders: a user's folder is refused; our own is rewritten keeping the user's files.
+    std::fs::create_dir(d.join("mine")).unwrap();
+    std::fs::write(d.join("mine/open_loop.csv"), "mine").unwrap();
+    refused(
+        d,
+        &["analyze", "cfg.toml", "--csv", "mine"],
+        &["csv", "mine"],
+    );
+    refused(
+        d,
+        &["simulate", "cfg.toml", "--csv", "mine"],
+        &["csv", "mine"],
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("mine/open_loop.csv")).unwrap(),
+        "mine"
+    );
+    let out = run_in(
+        d,
+        &["analyze", "cfg.toml", "--csv", "curves", "--points", "50"],
+    );
+    assert!(out.status.success());
+    std::fs::write(d.join("curves/notes.txt"), "keep").unwrap();
+    let out = run_in(
+        d,
+        &["analyze", "cfg.toml", "--csv", "curves", "--points", "60"],
+    );
+    assert!(out.status.success());
+    assert_eq!(
+        std::fs::read_to_string(d.join("curves/notes.txt")).unwrap(),
+        "keep"
+    );
+    let rows = std::fs::read_to_string(d.join("curves/open_loop.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(
+        rows,
+        1 + 3 * 2 * 60,
+        "the second run's table (3 loops × 2 κ × 60 points)"
+    );
+    // No temporary file or folder anywhere.
+    for name in files_in(d) {
+        assert!(!name.contains("tmp"), "stray {name}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn class6_a_fifo_or_device_is_never_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fifo = d.join("fifo");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    refused(
+        d,
+        &["hosidf", "--json", "fifo"],
+        &["--json", "not a regular file"],
+    );
+    assert!(std::fs::symlink_metadata(&fifo)
+        .unwrap()
+        .file_type()
+        .is_fifo_like());
+    refused(
+        d,
+        &["hosidf", "--json", "/dev/null"],
+        &["not a regular file"],
+    );
+    assert!(Path::new("/dev/null").exists());
+}
+
+#[cfg(unix)]
+trait FifoLike {
+    fn is_fifo_like(&self) -> bool;
+}
+#[cfg(unix)]
+impl FifoLike for std::fs::FileType {
+    fn is_fifo_like(&self) -> bool {
+        use std::os::unix::fs::FileTypeExt;
+        self.is_fifo()
+    }
+}
+
+/// The voice-coil stage of issue 13, `1/(0.1 s² + 0.5 s + 1000)`, with a PI and a lead.
+fn voice_coil(scale: f64) -> String {
+    format!(
+        "[plant]\nkind = \"tf\"\nnum = [{scale:e}]\nden = [0.1, 0.5, 1000.0]\n\
+         [uncertainty]\nkappa_max = 1.6\n[requirements]\npm_min_deg = 40.0\npm_max_deg = 60.0\n\
+         [[linear]]\nkind = \"pi\"\nfi_hz = 5.0\n\
+         [[linear]]\nkind = \"lead\"\nf_zero_hz = 30.0\nf_pole_hz = 1500.0\n\
+         [cglp]\nmode = \"fixed\"\nfr_hz = 100.0\nff_hz = 3000.0\ngamma = 0.3\n"
+    )
+}
+
+#[test]
+fn class7_a_high_gain_loop_is_not_declared_unstable() {
+    // Reference: the same loop with the plant ×1e5 (the design's KP ×1e-5): e and y are
+    // identical up to rounding, so the outcome and the metrics must be too. Before the
+    // fix the unscaled loop (KP ≈ 1e4) was "UNSTABLE at 0 s" on every step case.
+    let dir = tempfile::tempdir().unwrap();
+    let mut cases = Vec::new();
+    for (name, scale) in [("a.toml", 1.0), ("b.toml", 1e5)] {
+        std::fs::write(dir.path().join(name), voice_coil(scale)).unwrap();
+        let out = run_in(dir.path(), &["simulate", name, "--json", "-"]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        cases.push(v["cases"].as_array().unwrap().clone());
+    }
+    assert_eq!(cases[0].len(), cases[1].len());
+    for (a, b) in cases[0].iter().zip(&cases[1]) {
+        assert_eq!(a["outcome"], "Completed", "{a}");
+        assert_eq!(a["outcome"], b["outcome"]);
+        let (ia, ib) = (a["iae"].as_f64().unwrap(), b["iae"].as_f64().unwrap());
+        assert!((ia / ib - 1.0).abs() < 1e-6, "IAE {ia} vs {ib}");
+    }
+}
+
+#[test]
+fn class7_analyze_uses_the_analysis_range_and_an_frfs_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cfg = format!(
+        "{}\n[analysis]\nf_min_hz = 2.0\nf_max_hz = 50000.0\n",
+        p621_with(|s| s)
+    );
+    std::fs::write(d.join("a.toml"), cfg).unwrap();
+    let out = run_in(d, &["analyze", "a.toml", "--csv", "a", "--points", "50"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("2–50000 Hz"), "{text}");
+    // An FRF plant (P-621 sampled 5 Hz–20 kHz) and no [analysis]: the data's range.
+    use resetshape::lti::elements::{piezo_electrical, piezo_mechanical};
+    let (pe, pm) = (
+        piezo_electrical(10.0, 935.0).unwrap(),
+        piezo_mechanical(0.4986, 747.0, 0.0089).unwrap(),
+    );
+    let mut csv = String::from("f_hz,re,im\n");
+    for i in 0..400 {
+        let f = 5.0 * (4000.0f64).powf(i as f64 / 399.0);
+        let w = 2.0 * std::f64::consts::PI * f;
+        let g = pe.response(w) * pm.response(w);
+        csv.push_str(&format!("{f},{},{}\n", g.re, g.im));
+    }
+    std::fs::write(d.join("p.csv"), csv).unwrap();
+    let frf = p621_with(|s| {
+        let i = s.find("[plant]").unwrap();
+        let j = s.find("[uncertainty]").unwrap();
+        format!(
+            "{}[plant]\nkind = \"frf\"\ncsv = \"p.csv\"\n\n{}",
+            &s[..i],
+            &s[j..]
+        )
+    });
+    std::fs::write(d.join("f.toml"), frf).unwrap();
+    let out = run_in(d, &["analyze", "f.toml", "--csv", "f", "--points", "50"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("5–20000 Hz"), "{text}");
+}
+
+// ---------------------------------------------------------------- property tests
+//
+// Each target runs a fixed number of generated inputs (bounded time in CI); the property
+// is always the same: an answer or an error, never a panic, and for the writer no stray
+// or replaced file.
+
+/// Numbers that stress validation: zero, negative, tiny, huge, non-finite.
+fn wild_number() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("0.0".to_string()),
+        Just("-1.0".to_string()),
+        Just("1e308".to_string()),
+        Just("-1e308".to_string()),
+        Just("5e-324".to_string()),
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("\"10\"".to_string()),
+        Just("true".to_string()),
+        Just("[]".to_string()),
+        Just("9223372036854775807".to_string()),
+        (-1e6f64..1e6).prop_map(|x| format!("{x:?}")),
+        (0u64..10_000_000).prop_map(|n| n.to_string()),
+    ]
+}
+
+/// The P-621 config's numeric lines (`key = number`) and the extra sections.
+fn config_lines() -> Vec<String> {
+    let mut text = p621_with(|s| s);
+    text.push_str("\n[analysis]\npoints = 2000\nkappa_points = 21\n");
+    text.lines().map(str::to_string).collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Config parser and validation: one to three values replaced by wild ones.
+    #[test]
+    fn fuzz_config_parse_and_validate(edits in prop::collection::vec((0usize..200, wild_number()), 1..4)) {
+        let mut lines = config_lines();
+        let numeric: Vec<usize> = lines
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| {
+                let v = l.split('=').nth(1).map(|v| v.split('#').next().unwrap().trim());
+                v.is_some_and(|v| v.parse::<f64>().is_ok() || v.starts_with('['))
+            })
+            .map(|(i, _)| i)
+            .collect();
+        for (k, value) in &edits {
+            let i = numeric[k % numeric.len()];
+            let key = lines[i].split('=').next().unwrap().trim().to_string();
+            lines[i] = format!("{key} = {value}");
+        }
+        let text = lines.join("\n");
+        let dir = Path::new(".");
+        if let Ok(cfg) = resetshape::app::config::Config::from_toml(&text, "fuzz") {
+            if let Err(e) = cfg.problem(dir) {
+                // A refused value is named by its key (the edited keys are all the user's).
+                if let resetshape::Error::InvalidParameter { field, .. } = &e {
+                    prop_assert!(!field.is_empty());
+                }
+            }
+        }
+    }
+
+    /// FRF, reference-table and hysteresis-loop CSV readers on arbitrary text.
+    #[test]
+    fn fuzz_csv_readers(rows in prop::collection::vec(
+        prop::collection::vec(prop_oneof![wild_number(), "[a-z_]{0,5}", Just(String::new())], 0..5),
+        0..12),
+        header in prop_oneof![Just("f_hz,re,im"), Just("t_s,r"), Just("t_s,u_v,y_um"),
+                               Just("t_s,u_v,y_um,range"), Just(""), Just("f_hz,re")]) {
+        let mut text = format!("{header}\n");
+        for r in &rows {
+            text.push_str(&r.join(","));
+            text.push('\n');
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.csv");
+        std::fs::write(&p, &text).unwrap();
+        let _ = resetshape::lti::frf::Frf::from_csv(&p);
+        let _ = resetshape::simulation::Reference::table_from_csv_str(&text, "x.csv");
+        let _ = resetshape::hysteresis::parse_loops(&text, "x.csv");
+    }
+
+    /// Model JSON: the fitted-model format with wild parameter values.
+    #[test]
+    fn fuzz_model_json(values in prop::collection::vec(wild_number(), 7), pi in any::<bool>(),
+                       n in 0usize..40) {
+        let text = if pi {
+            let thresholds: Vec<String> = (0..n).map(|i| values[i % 7].clone()).collect();
+            format!(r#"{{"family": "prandtl_ishlinskii", "parameters": {{"thresholds": [{}],
+                "weights": [{}], "input_offset": {}, "output_offset": 0.0,
+                "input_unit": "V", "output_unit": "um"}}}}"#,
+                thresholds.join(","), thresholds.join(","), values[0])
+        } else {
+            format!(r#"{{"family": "bouc_wen", "parameters": {{"linear_gain": {}, "hysteretic_gain": {},
+                "beta": {}, "gamma": {}, "exponent": {}, "input_offset": {}, "output_offset": {},
+                "input_unit": "V", "output_unit": "um"}}}}"#,
+                values[0], values[1], values[2], values[3], values[4], values[5], values[6])
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.json");
+        std::fs::write(&p, text).unwrap();
+        // Loads or refuses (the bounded gain query of a loaded model is class 2's test).
+        let _ = resetshape::hysteresis::FittedModel::load(&p);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// The output writer: random sets of destinations (some clashing, some inputs, some
+    /// pre-existing files, folders or symlinks), committed or abandoned. Afterwards no
+    /// temporary is left, inputs and foreign files keep their bytes, and a committed set
+    /// wrote every file it accepted.
+    #[test]
+    fn fuzz_output_writer(
+        outputs in prop::collection::vec((0usize..6, any::<bool>()), 1..6),
+        existing in prop::collection::vec((0usize..6, 0u8..3), 0..4),
+        commit in any::<bool>(),
+    ) {
+        use resetshape::output::OutputSet;
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let names = ["a.json", "b.json", "in.toml", "sub", "c.csv", "link"];
+        std::fs::write(d.join("in.toml"), "input").unwrap();
+        let mut before = std::collections::BTreeMap::new();
+        for (i, kind) in &existing {
+            let p = d.join(names[*i]);
+            if p.exists() || names[*i] == "in.toml" { continue; }
+            match kind {
+                0 => std::fs::write(&p, "old").unwrap(),
+                1 => std::fs::create_dir(&p).unwrap(),
+                _ => {
+                    #[cfg(unix)]
+                    std::os::unix::fs::symlink(d.join("in.toml"), &p).unwrap();
+                }
+            }
+        }
+        for n in files_in(d) {
+            if let Ok(t) = std::fs::read_to_string(d.join(&n)) { before.insert(n, t); }
+        }
+        let mut set = OutputSet::new();
+        set.input(&d.join("in.toml"));
+        let mut accepted = Vec::new();
+        for (i, as_dir) in &outputs {
+            let p = d.join(names[*i]);
+            if *as_dir {
+                if let Ok(h) = set.dir(&p, "--csv") {
+                    if set.dir_file(&h, "x.csv", b"new").is_ok() {
+                        accepted.push(p.join("x.csv"));
+                    }
+                }
+            } else if set.file("--json", &p, b"new").is_ok() {
+                accepted.push(p);
+            }
+        }
+        let committed = if commit { set.commit().is_ok() } else { drop(set); false };
+        prop_assert_eq!(std::fs::read_to_string(d.join("in.toml")).unwrap(), "input");
+        for n in files_in(d) {
+            prop_assert!(!n.contains("tmp-resetshape") && !n.contains("tmpdir-resetshape"), "stray {}", n);
+            let p = d.join(&n);
+            if p.is_dir() {
+                for m in files_in(&p) { prop_assert!(!m.contains("tmp-resetshape"), "stray {}/{}", n, m); }
+            }
+        }
+        for p in &accepted {
+            let now = std::fs::read_to_string(p).ok();
+            if committed {
+                prop_assert_eq!(now.as_deref(), Some("new"), "{} not written", p.display());
+            } else {
+                let name = p.strip_prefix(d).unwrap().to_string_lossy().to_string();
+                prop_assert_eq!(now, before.get(&name).cloned(), "{} changed", name);
+            }
+        }
+    }
+}
