@@ -166,7 +166,7 @@ pub fn compare(
             fc_max = fc_max.max(n.fc_hz.nominal).max(n.fc_hz.worst);
         }
         let fs_min = MIN_SAMPLES_PER_CROSSOVER * fc_max;
-        if !(fs >= fs_min) {
+        if fs.is_nan() || fs < fs_min {
             return Err(crate::error::invalid(
                 "simulation.fs_hz",
                 format!(

@@ -148,7 +148,7 @@ pub fn hurwitz_report(a: &DMatrix<f64>) -> Result<BaseLinearReport> {
             "closed-loop matrix has non-finite entries".into(),
         ));
     }
-    let poles: Vec<Complex64> = crate::numerics::eigen::eigenvalues(&a)?;
+    let poles: Vec<Complex64> = crate::numerics::eigen::eigenvalues(a)?;
     let worst_pole = poles.iter().copied().max_by(|p, q| p.re.total_cmp(&q.re));
     let spectral_abscissa = worst_pole.map_or(f64::NEG_INFINITY, |p| p.re);
     let scale = 1.0 + poles.iter().map(|p| p.norm()).fold(0.0, f64::max);

@@ -626,11 +626,9 @@ proptest! {
         let text = lines.join("\n");
         let dir = Path::new(".");
         if let Ok(cfg) = resetshape::app::config::Config::from_toml(&text, "fuzz") {
-            if let Err(e) = cfg.problem(dir) {
-                // A refused value is named by its key (the edited keys are all the user's).
-                if let resetshape::Error::InvalidParameter { field, .. } = &e {
-                    prop_assert!(!field.is_empty());
-                }
+            // A refused value is named by its key (the edited keys are all the user's).
+            if let Err(resetshape::Error::InvalidParameter { field, .. }) = cfg.problem(dir) {
+                prop_assert!(!field.is_empty());
             }
         }
     }
