@@ -96,6 +96,9 @@ pub fn design_text(r: &DesignReport) -> String {
         if l.sweep.robust { "yes" } else { "NO" }
     );
     stability_line(&mut o, &l.stability);
+    if let Some(m) = &l.sweep.multiple_crossovers {
+        out!(o, "  warning: {}", m.warning);
+    }
     for v in &l.assumption1.violations {
         out!(o, "  warning: Assumption 1: {v}");
     }
@@ -136,6 +139,9 @@ pub fn design_text(r: &DesignReport) -> String {
                 if s.robust { "yes" } else { "NO" }
             );
             stability_line(o, stability);
+            if let Some(m) = &s.multiple_crossovers {
+                out!(o, "  warning: {}", m.warning);
+            }
         };
     for (title, c) in [
         ("CgLp", &r.cglp),

@@ -143,8 +143,10 @@ pub struct KappaPoint {
     pub kappa: f64,
     /// The highest decreasing cross-over (the loop's bandwidth).
     pub fc_hz: f64,
-    /// Phase margin at that cross-over.
+    /// The worst phase margin over every cross-over (the one that decides robustness).
     pub pm_deg: f64,
+    /// The cross-over where `pm_deg` is taken (Hz); `fc_hz` when there is one cross-over.
+    pub pm_at_hz: f64,
     /// Every cross-over found (usually one).
     pub crossovers: Vec<Crossover>,
 }
@@ -162,8 +164,28 @@ pub struct KappaSweep {
     pub fc_mean_hz: f64,
     /// Every PM over κ within the requirements (0.01° tolerance for the refined edges).
     pub robust: bool,
+    /// Present only when |L| crosses 1 more than once at some κ (a noisy FRF, a
+    /// resonance): every cross-over at both ends with its own margin, and which decides.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub multiple_crossovers: Option<MultipleCrossovers>,
     #[serde(skip)]
     pub points: Vec<KappaPoint>,
+}
+
+/// Every cross-over of a loop that crosses |L| = 1 several times, with its own phase
+/// margin: `fc` is the highest cross-over, the margin that counts is the worst of all.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MultipleCrossovers {
+    /// The largest number of cross-overs at one κ, and that κ.
+    pub count_max: usize,
+    pub at_kappa: f64,
+    /// Every cross-over at κ = 1 and at κ = κ̄.
+    pub nominal: Vec<Crossover>,
+    pub worst: Vec<Crossover>,
+    /// The cross-over (Hz) whose margin is `pm_deg` at each end.
+    pub pm_decided_at_hz: Ends,
+    /// The same, in words.
+    pub warning: String,
 }
 
 /// Phase margins in this tolerance (degrees) of a bound count as meeting it: the bounds
@@ -190,13 +212,16 @@ pub fn sweep_kappa(
                 hz(response.omega[response.omega.len() - 1])
             )));
         };
+        let deciding = crossovers
+            .iter()
+            .copied()
+            .min_by(|a, b| a.pm_deg.total_cmp(&b.pm_deg))
+            .unwrap_or(main);
         points.push(KappaPoint {
             kappa,
             fc_hz: main.f_hz,
-            pm_deg: crossovers
-                .iter()
-                .map(|c| c.pm_deg)
-                .fold(f64::INFINITY, f64::min),
+            pm_deg: deciding.pm_deg,
+            pm_at_hz: deciding.f_hz,
             crossovers,
         });
     }
@@ -211,6 +236,42 @@ pub fn sweep_kappa(
         .map(|p| p.pm_deg)
         .fold(f64::NEG_INFINITY, f64::max);
     let fc: Vec<f64> = points.iter().map(|p| p.fc_hz).collect();
+    let busiest = points
+        .iter()
+        .max_by_key(|p| p.crossovers.len())
+        .expect("the κ grid has points");
+    let multiple_crossovers = (busiest.crossovers.len() > 1).then(|| {
+        let list = |p: &KappaPoint| {
+            p.crossovers
+                .iter()
+                .map(|c| format!("{:.1} Hz (PM {:.1}°)", c.f_hz, c.pm_deg))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        MultipleCrossovers {
+            count_max: busiest.crossovers.len(),
+            at_kappa: busiest.kappa,
+            nominal: first.crossovers.clone(),
+            worst: last.crossovers.clone(),
+            pm_decided_at_hz: Ends {
+                nominal: first.pm_at_hz,
+                worst: last.pm_at_hz,
+            },
+            warning: format!(
+                "|L| crosses 1 {} times at κ = {:.4}: {}. fc is the highest cross-over; the \
+                 phase margin that decides robustness is the worst of all cross-overs \
+                 ({:.1}° at {:.1} Hz at κ = 1, {:.1}° at {:.1} Hz at κ̄). Measured data \
+                 with noise near |L| = 1 does this: smooth the FRF, or check each cross-over",
+                busiest.crossovers.len(),
+                busiest.kappa,
+                list(busiest),
+                first.pm_deg,
+                first.pm_at_hz,
+                last.pm_deg,
+                last.pm_at_hz
+            ),
+        }
+    });
     let fc_mean_hz = if req.kappa_max > 1.0 {
         simpson(&fc, (req.kappa_max - 1.0) / (fc.len() - 1) as f64) / (req.kappa_max - 1.0)
     } else {
@@ -229,6 +290,7 @@ pub fn sweep_kappa(
         pm_deg_min_over_kappa: pm_min,
         pm_deg_max_over_kappa: pm_max,
         fc_mean_hz,
+        multiple_crossovers,
         robust: points.iter().all(|p| req.pm_ok(p.pm_deg, PM_TOL_DEG)),
         points,
     })

@@ -746,3 +746,93 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn class7_every_crossover_reports_its_own_margin() {
+    // A measured P-621 FRF with 1 % gain and 0.01 rad phase noise (deterministic): |L|
+    // crosses 1 several times near fc. Reference: each end's listed cross-overs; the
+    // reported PM must be the worst of them, paired with its own frequency, not with fc.
+    use resetshape::lti::elements::{piezo_electrical, piezo_mechanical};
+    let (pe, pm) = (
+        piezo_electrical(10.0, 935.0).unwrap(),
+        piezo_mechanical(0.4986, 747.0, 0.0089).unwrap(),
+    );
+    let mut seed: u64 = 12345;
+    let mut noise = || {
+        // Sum of 12 uniforms − 6: close to a standard normal (Irwin–Hall).
+        (0..12)
+            .map(|_| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .sum::<f64>()
+            - 6.0
+    };
+    let mut csv = String::from("f_hz,re,im\n");
+    for i in 0..3000 {
+        let f = 1e5f64.powf(i as f64 / 2999.0);
+        let w = 2.0 * std::f64::consts::PI * f;
+        let g = pe.response(w)
+            * pm.response(w)
+            * (1.0 + 0.01 * noise())
+            * num_complex::Complex64::from_polar(1.0, 0.01 * noise());
+        csv.push_str(&format!("{f},{},{}\n", g.re, g.im));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("p.csv"), csv).unwrap();
+    let cfg = p621_with(|s| {
+        let i = s.find("[plant]").unwrap();
+        let j = s.find("[uncertainty]").unwrap();
+        let k = s.find("[simulation]").unwrap();
+        format!(
+            "{}[plant]\nkind = \"frf\"\ncsv = \"p.csv\"\n\n{}",
+            &s[..i],
+            &s[j..k]
+        )
+    });
+    std::fs::write(dir.path().join("c.toml"), cfg).unwrap();
+    let out = run_in(dir.path(), &["design", "c.toml", "--json", "-"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut seen = 0;
+    for key in ["linear", "cglp", "nonrobust_linear"] {
+        let s = &v[key];
+        let Some(m) = s.get("multiple_crossovers") else {
+            continue;
+        };
+        seen += 1;
+        assert!(m["warning"].as_str().unwrap().contains("crosses 1"));
+        for end in ["nominal", "worst"] {
+            let list = m[end].as_array().unwrap();
+            let (f, pm) = list
+                .iter()
+                .map(|c| (c["f_hz"].as_f64().unwrap(), c["pm_deg"].as_f64().unwrap()))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            assert!(
+                (s["pm_deg"][end].as_f64().unwrap() - pm).abs() < 1e-9,
+                "{key} {end}"
+            );
+            assert!((m["pm_decided_at_hz"][end].as_f64().unwrap() - f).abs() < 1e-9);
+            let fc = s["fc_hz"][end].as_f64().unwrap();
+            let highest = list
+                .iter()
+                .map(|c| c["f_hz"].as_f64().unwrap())
+                .fold(0.0, f64::max);
+            assert!(
+                (fc - highest).abs() < 1e-9,
+                "{key} {end}: fc {fc} vs {highest}"
+            );
+        }
+    }
+    assert!(
+        seen > 0,
+        "the noisy FRF crossed |L| = 1 only once everywhere"
+    );
+}
