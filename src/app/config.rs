@@ -139,7 +139,8 @@ impl SimulationSpec {
             return Err(invalid(
                 "simulation.dt_s",
                 format!(
-                    "duration_s / dt_s = {:.3e} output samples per case, more than the limit                      {MAX_SAMPLES_PER_CASE:e}; use a larger step or a shorter run",
+                    "duration_s / dt_s = {:.3e} output samples per case, more than the limit \
+                     {MAX_SAMPLES_PER_CASE:e}; use a larger step or a shorter run",
                     self.duration_s / self.dt_s
                 ),
             ));

@@ -63,10 +63,31 @@ impl SampledResponse {
             .iter()
             .position(|v| !(v.norm().is_finite() && v.norm() > 0.0))
         {
+            let ok = |v: Complex64| v.norm().is_finite() && v.norm() > 0.0;
+            let culprit =
+                chain
+                    .blocks
+                    .iter()
+                    .find(|b| !ok(b.response(w[i])))
+                    .map_or(String::new(), |b| {
+                        format!(
+                            ": block `{}` evaluates to {} (its coefficients over- or underflow, \
+                         or it has a pole or zero on the imaginary axis)",
+                            b.name(),
+                            b.response(w[i])
+                        )
+                    });
             return Err(Error::Numerics(format!(
-                "loop response is {} at {:.6} Hz (a pole or zero on the imaginary axis?)",
+                "loop response is {} at {:.6} Hz{}",
                 value[i],
-                hz(w[i])
+                hz(w[i]),
+                if culprit.is_empty() {
+                    " (a pole or zero on the imaginary axis, or the product of the blocks \
+                     over- or underflows)"
+                        .to_string()
+                } else {
+                    culprit
+                }
             )));
         }
         let mut phase = Vec::with_capacity(w.len());

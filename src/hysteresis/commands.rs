@@ -187,7 +187,7 @@ pub fn gain_command(
     compensated: bool,
 ) -> Result<Value> {
     check_amplitudes(amplitudes_v)?;
-    crate::error::finite("offset_v", offset_v)?;
+    crate::limits::amplitude("offset_v", offset_v)?;
     let mut model = FittedModel::load(model_json)?;
     let family = model.kind().family();
     let g = match (&mut model, compensated) {
