@@ -53,6 +53,10 @@ pub const MAX_SAMPLES_PER_CASE: f64 = 2e6;
 /// (controllers × κ × references): what the traces may hold in memory (≈ 40 bytes each).
 pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
 
+/// Largest number of amplitudes, travels or travel ranges of one hysteresis command
+/// (`--amplitudes-v`, `--travels-v`, `[uncertainty] ranges_v`).
+pub const MAX_AMPLITUDE_LIST: usize = 64;
+
 /// Largest number of κ values or references of `[simulation]`.
 pub const MAX_SIMULATION_LIST: usize = 64;
 

@@ -322,11 +322,12 @@ pub fn travel_range_steps(
     travels_v: &[f64],
     opts: &TravelRangeOptions,
 ) -> Result<Vec<TravelRangeStep>> {
-    check_amplitudes(travels_v).map_err(|_| {
-        invalid(
-            "travels_v",
-            "needs at least one travel, each finite and > 0 (V)",
-        )
+    // The same checks as amplitudes, named by the user's list.
+    check_amplitudes(travels_v).map_err(|e| match e {
+        Error::InvalidParameter { field, reason } => {
+            invalid(field.replace("amplitudes_v", "travels_v"), reason)
+        }
+        other => other,
     })?;
     let norm: Vec<f64> = opts.normalise_amplitudes_v.clone().unwrap_or_else(|| {
         let half_min = travels_v.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;

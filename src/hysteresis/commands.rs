@@ -216,6 +216,12 @@ pub(crate) fn check_amplitudes(amplitudes_v: &[f64]) -> Result<()> {
     if amplitudes_v.is_empty() {
         return Err(invalid("amplitudes_v", "needs at least one amplitude"));
     }
+    crate::limits::count(
+        "amplitudes_v",
+        amplitudes_v.len(),
+        1,
+        crate::limits::MAX_AMPLITUDE_LIST,
+    )?;
     for (i, &a) in amplitudes_v.iter().enumerate() {
         crate::limits::nonzero_amplitude(
             &format!("amplitudes_v[{i}]"),

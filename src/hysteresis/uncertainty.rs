@@ -103,6 +103,12 @@ pub fn kappa_from_loops(
             ),
         ));
     }
+    crate::limits::count(
+        "ranges_v",
+        ranges_v.len(),
+        2,
+        crate::limits::MAX_AMPLITUDE_LIST,
+    )?;
     for (i, &r) in ranges_v.iter().enumerate() {
         crate::limits::nonzero_amplitude(
             &format!("ranges_v[{i}]"),
