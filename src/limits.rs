@@ -68,6 +68,14 @@ pub const MAX_CONTROLLER_STEPS: f64 = 2e6;
 /// and cube.
 pub const MAX_LOOP_ORDER: usize = 40;
 
+/// Largest damping ratio (`zeta_m`, `zeta_num`, `zeta_den`, `zeta`): an over-damped
+/// pair with ζ splits into poles ω/(2ζ) and 2ζω, a stiffness ratio of 4ζ².
+pub const MAX_DAMPING: f64 = 1e3;
+
+/// Largest number of integration substeps of one exact simulation (output steps ×
+/// substeps per output step, set by the loop's fastest mode).
+pub const MAX_FLOW_SUBSTEPS: f64 = 5e7;
+
 /// Largest κ (`[simulation] kappas`, `kappa_max`).
 pub const MAX_KAPPA: f64 = 1e3;
 
@@ -136,6 +144,24 @@ pub fn gain(field: &str, k: f64) -> Result<f64> {
             format!(
                 "must be a gain in [{MIN_GAIN:e}, {MAX_GAIN:e}], got {}",
                 short(k)
+            ),
+        ))
+    }
+}
+
+/// `z` when finite and in `[0, MAX_DAMPING]` (`> 0` when `positive`), else an error
+/// naming `field`.
+pub fn damping(field: &str, z: f64, positive: bool) -> Result<f64> {
+    let low_ok = if positive { z > 0.0 } else { z >= 0.0 };
+    if z.is_finite() && low_ok && z <= MAX_DAMPING {
+        Ok(z)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "must be a damping ratio in {}0, {MAX_DAMPING:e}], got {}",
+                if positive { "(" } else { "[" },
+                short(z)
             ),
         ))
     }

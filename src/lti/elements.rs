@@ -6,7 +6,7 @@
 
 use std::f64::consts::PI;
 
-use crate::error::{non_negative, positive, Result};
+use crate::error::Result;
 use crate::limits::{frequency_hz, gain};
 use crate::lti::transfer_function::TransferFunction;
 
@@ -25,6 +25,7 @@ pub fn piezo_electrical(ke: f64, fe_hz: f64) -> Result<TransferFunction> {
 pub fn piezo_mechanical(km: f64, fm_hz: f64, zeta_m: f64) -> Result<TransferFunction> {
     gain("km", km)?;
     let wm = rad(frequency_hz("fm_hz", fm_hz)?);
+    crate::limits::damping("zeta_m", zeta_m, false)?;
     if !(zeta_m.is_finite() && zeta_m > 0.0) {
         return Err(crate::error::invalid(
             "zeta_m",
@@ -53,8 +54,8 @@ pub fn pi(fi_hz: f64) -> Result<TransferFunction> {
 /// Notch of Section 4.1: `((s/ω)² + 2ζn s/ω + 1)/((s/ω)² + 2ζd s/ω + 1)`.
 pub fn notch(f_hz: f64, zeta_num: f64, zeta_den: f64) -> Result<TransferFunction> {
     let w = rad(frequency_hz("f_hz", f_hz)?);
-    non_negative("zeta_num", zeta_num)?;
-    positive("zeta_den", zeta_den)?;
+    crate::limits::damping("zeta_num", zeta_num, false)?;
+    crate::limits::damping("zeta_den", zeta_den, true)?;
     let q = 1.0 / (w * w);
     TransferFunction::new(
         "C_N",
@@ -77,7 +78,7 @@ pub fn lowpass(f_hz: f64, zeta: Option<f64>) -> Result<TransferFunction> {
     match zeta {
         None => TransferFunction::new("lowpass", &[1.0], &[1.0 / w, 1.0]),
         Some(z) => {
-            positive("zeta", z)?;
+            crate::limits::damping("zeta", z, true)?;
             TransferFunction::new("lowpass", &[1.0], &[1.0 / (w * w), 2.0 * z / w, 1.0])
         }
     }

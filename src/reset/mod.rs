@@ -198,7 +198,7 @@ impl ResetElement {
     /// `A_R = [[0, 1], [−ωr², −2ζωr]]`, `B_R = [0, ωr²]ᵀ`, `C_R = [1, 0]`, `D_R = 0`.
     pub fn sore(fr_hz: f64, zeta: f64, gamma: f64) -> Result<Self> {
         let wr = 2.0 * std::f64::consts::PI * crate::limits::frequency_hz("fr_hz", fr_hz)?;
-        let zeta = positive("zeta", zeta)?;
+        let zeta = crate::limits::damping("zeta", positive("zeta", zeta)?, true)?;
         let gamma = reset_factor(gamma)?;
         Self::new(
             "SORE",

@@ -447,7 +447,17 @@ pub fn simulate_exact(
     let h_max = opts
         .max_step_s
         .unwrap_or(if rho > 0.0 { 0.2 / rho } else { opts.dt_s });
-    let m = (opts.dt_s / h_max).ceil().max(1.0) as usize;
+    let m_f = (opts.dt_s / h_max).ceil().max(1.0);
+    if !(m_f * n_out as f64 <= crate::limits::MAX_FLOW_SUBSTEPS) {
+        return Err(Error::Numerics(format!(
+            "the loop is too stiff for the exact simulation: its fastest mode (spectral radius \
+             {rho:.3e} rad/s) needs {m_f:.3e} substeps per output step, {:.3e} in all, more than \
+             the limit {:e}; check the damping ratios and corner frequencies",
+            m_f * n_out as f64,
+            crate::limits::MAX_FLOW_SUBSTEPS
+        )));
+    }
+    let m = m_f as usize;
     let h = opts.dt_s / m as f64;
     let phi_h_t = flow.exp(h).transpose();
 

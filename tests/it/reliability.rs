@@ -172,6 +172,13 @@ fn class2_inputs_that_hung_end_with_an_answer_or_an_error() {
             &["`linear`", "order", "limit 40"],
         );
     }
+    // An over-damped pair with ζ ≈ 9e18 made the exact simulation take 10¹⁶ substeps
+    // (found by the CLI fuzz run): damping ratios are bounded.
+    config_refused(
+        &p621_with(|s| s.replace("zeta_m = 0.0089", "zeta_m = 9223372036854775807")),
+        "simulate",
+        &["plant.zeta_m", "damping ratio"],
+    );
     config_refused(
         &p621_with(|s| s.replace("kappas = [1.0, 1.3, 1.6165]", "kappas = [1e308]")),
         "simulate",
