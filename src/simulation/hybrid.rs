@@ -448,7 +448,7 @@ pub fn simulate_exact(
         .max_step_s
         .unwrap_or(if rho > 0.0 { 0.2 / rho } else { opts.dt_s });
     let m_f = (opts.dt_s / h_max).ceil().max(1.0);
-    if !(m_f * n_out as f64 <= crate::limits::MAX_FLOW_SUBSTEPS) {
+    if m_f.is_nan() || m_f * n_out as f64 > crate::limits::MAX_FLOW_SUBSTEPS {
         return Err(Error::Numerics(format!(
             "the loop is too stiff for the exact simulation: its fastest mode (spectral radius \
              {rho:.3e} rad/s) needs {m_f:.3e} substeps per output step, {:.3e} in all, more than \
