@@ -11,6 +11,7 @@ pub mod design;
 pub mod error;
 pub mod export;
 pub mod hysteresis;
+pub mod limits;
 pub mod lti;
 pub mod numerics;
 pub mod output;

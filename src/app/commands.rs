@@ -15,8 +15,9 @@ use crate::app::time_response::{compare, trace_csv, Comparison};
 use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
 use crate::error::{invalid, Error, Result};
 use crate::hysteresis::{fit_command, gain_command, FittedModel, ModelKind};
+use crate::limits;
 use crate::lti::frequency::FrequencyGrid;
-use crate::output::write_output;
+use crate::output::OutputSet;
 use crate::progress::{NoProgress, Progress};
 use crate::reset::ResetElement;
 
@@ -26,6 +27,15 @@ use crate::reset::ResetElement;
 /// # Errors
 /// An unreadable file, invalid TOML, or a value that fails validation (named by field).
 pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
+    load_with_inputs(config).map(|(c, p, _)| (c, p))
+}
+
+/// [`load`], and the output set of the run with every input file declared
+/// ([`OutputSet::input`]): the configuration and the files it names.
+///
+/// # Errors
+/// As [`load`].
+pub fn load_with_inputs(config: Option<&Path>) -> Result<(Config, Problem, OutputSet)> {
     let (cfg, base) = match config {
         None => (Config::p621(), PathBuf::from(".")),
         Some(p) => {
@@ -34,7 +44,14 @@ pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
         }
     };
     let problem = cfg.problem(&base)?;
-    Ok((cfg, problem))
+    let mut set = OutputSet::new();
+    if let Some(p) = config {
+        set.input(p);
+    }
+    for p in cfg.input_files(&base) {
+        set.input(&p);
+    }
+    Ok((cfg, problem, set))
 }
 
 /// The built-in configurations `resetshape example NAME` prints.
@@ -84,7 +101,7 @@ pub fn run_design(
     progress: &dyn Progress,
     on_stage: &mut dyn FnMut(&str),
 ) -> Result<DesignOutcome> {
-    let (cfg, problem) = load(request.config)?;
+    let (cfg, problem, mut set) = load_with_inputs(request.config)?;
     on_stage("designing");
     let mut report = design(&problem, progress)?;
     if request.report_dir.is_some() && matches!(problem.cglp, Some(CglpRequest::Fixed { .. })) {
@@ -100,13 +117,14 @@ pub fn run_design(
                 &report,
                 report.cglp_tuned_for_comparison.as_ref(),
             )?;
-            Some(crate::app::report::html::write_report(&rep, dir)?)
+            Some(crate::app::report::html::stage_report(&rep, &mut set, dir)?)
         }
         None => None,
     };
     if let Some(dest) = request.json {
-        write_output(dest, &to_json_pretty(&report)?)?;
+        set.text("--json", dest, &to_json_pretty(&report)?)?;
     }
+    set.commit()?;
     Ok(DesignOutcome {
         report,
         report_index,
@@ -129,15 +147,27 @@ pub struct SimulateRequest<'a> {
 /// # Errors
 /// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
 pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
-    let (_, mut problem) = load(request.config)?;
+    let (_, mut problem, mut set) = load_with_inputs(request.config)?;
+    // With `--fs-hz`, errors about the sampling rate name the flag.
+    let flag = |e: Error| match e {
+        Error::InvalidParameter { field, reason }
+            if request.fs_hz.is_some() && field == "simulation.fs_hz" =>
+        {
+            crate::error::invalid("--fs-hz", reason)
+        }
+        other => other,
+    };
     if let Some(fs) = request.fs_hz {
         problem.simulation.fs_hz = Some(fs);
-        problem.simulation.validate(&problem.base_dir)?;
+        problem
+            .simulation
+            .validate(&problem.base_dir)
+            .map_err(flag)?;
     }
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
-    let cmp = compare(&problem, &report, &problem.simulation)?;
+    let cmp = compare(&problem, &report, &problem.simulation).map_err(flag)?;
     if let Some(dir) = request.csv_dir {
-        create_dir(dir)?;
+        let d = set.dir(dir, "csv")?;
         for c in &cmp.cases {
             let name: String = format!("{}_k{}_{}", c.controller, c.kappa, c.reference)
                 .chars()
@@ -149,13 +179,17 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
                     }
                 })
                 .collect();
-            let path = dir.join(format!("{name}.csv"));
-            write_output(&path.display().to_string(), &trace_csv(&c.trajectory)?)?;
+            set.dir_file(
+                &d,
+                &format!("{name}.csv"),
+                trace_csv(&c.trajectory)?.as_bytes(),
+            )?;
         }
     }
     if let Some(dest) = request.json {
-        write_output(dest, &to_json_pretty(&cmp)?)?;
+        set.text("--json", dest, &to_json_pretty(&cmp)?)?;
     }
+    set.commit()?;
     Ok(cmp)
 }
 
@@ -164,8 +198,10 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
 pub struct AnalyzeRequest<'a> {
     pub config: Option<&'a Path>,
     pub csv_dir: &'a Path,
-    pub f_min_hz: f64,
-    pub f_max_hz: f64,
+    /// Default: the configuration's analysis grid (`[analysis]`, or an FRF's own range).
+    pub f_min_hz: Option<f64>,
+    /// Default: as `f_min_hz`.
+    pub f_max_hz: Option<f64>,
     pub points: usize,
     /// Highest harmonic of the pseudo-sensitivity (odd).
     pub harmonics: usize,
@@ -182,10 +218,45 @@ pub struct AnalyzeRequest<'a> {
 /// Those of [`load`] and [`design`], bad grid or harmonic settings, the outputs. Every
 /// file is computed before any is written.
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
-    let (_, problem) = load(request.config)?;
+    let (_, problem, mut set) = load_with_inputs(request.config)?;
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
-    let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    let (f_min_hz, f_max_hz) = (
+        request
+            .f_min_hz
+            .unwrap_or_else(|| problem.analysis.f_min_hz()),
+        request
+            .f_max_hz
+            .unwrap_or_else(|| problem.analysis.f_max_hz()),
+    );
+    let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, request.points)?;
     let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
+    table_size(request.points, request.harmonics, "harmonics")?;
+    let work = request
+        .points
+        .saturating_mul(request.harmonics)
+        .saturating_mul(request.samples_per_period);
+    if work > limits::MAX_SAMPLED_TABLE_WORK {
+        return Err(crate::error::invalid(
+            "samples_per_period",
+            format!(
+                "points × harmonics × samples_per_period = {} × {} × {} exceeds the limit {:e}",
+                request.points,
+                request.harmonics,
+                request.samples_per_period,
+                limits::MAX_SAMPLED_TABLE_WORK as f64
+            ),
+        ));
+    }
+    if request.exact && request.points > limits::MAX_EXACT_POINTS {
+        return Err(crate::error::invalid(
+            "points",
+            format!(
+                "--exact computes at most {} points (a located periodic steady state each), got {}",
+                limits::MAX_EXACT_POINTS,
+                request.points
+            ),
+        ));
+    }
     let shape = problem.linear_shape();
     let mut loops = vec![NamedLoop {
         name: "robust_linear",
@@ -223,17 +294,18 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     files.push(("sensitivity.csv", sens));
     files.push(("pseudo_sensitivity.csv", pseudo));
     let dir = request.csv_dir;
-    create_dir(dir)?;
+    let d = set.dir(dir, "csv")?;
     for (name, text) in &files {
-        write_output(&dir.join(name).display().to_string(), text)?;
+        set.dir_file(&d, name, text.as_bytes())?;
     }
+    set.commit()?;
     Ok(format!(
         "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
         files.len(),
         dir.display(),
         request.points,
-        request.f_min_hz,
-        request.f_max_hz,
+        f_min_hz,
+        f_max_hz,
         problem.requirements.kappa_max,
         request.harmonics,
         request.samples_per_period
@@ -278,14 +350,9 @@ pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
         ElementKind::Clegg => ResetElement::clegg(),
         ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
     };
-    let harmonics = request.harmonics;
-    if harmonics == 0 {
-        return Err(Error::InvalidParameter {
-            field: "harmonics".into(),
-            reason: "must be >= 1".into(),
-        });
-    }
+    let harmonics = limits::count("harmonics", request.harmonics, 1, limits::MAX_HARMONICS)?;
     let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    table_size(request.points, harmonics, "harmonics")?;
     let mut re = vec![Vec::new(); harmonics];
     let mut im = vec![Vec::new(); harmonics];
     for &w in &grid.omega {
@@ -304,7 +371,9 @@ pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
         "harmonics": list,
         "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",
     });
-    write_output(request.json, &out.to_string())
+    let mut set = OutputSet::new();
+    set.text("--json", request.json, &out.to_string())?;
+    set.commit()
 }
 
 /// `resetshape hysteresis fit`: the fit report (and the model saved to `out_model`).
@@ -317,6 +386,29 @@ pub fn run_hysteresis_fit(
     out_model: Option<&Path>,
 ) -> Result<serde_json::Value> {
     fit_command(loops_csv, model, out_model)
+}
+
+/// `resetshape hysteresis fit` with its outputs: the model file `out_model` and the report
+/// to `json` (`-`: standard output) are written together or not at all; returns the
+/// report's text when it is for the terminal (no `json`).
+///
+/// # Errors
+/// Those of [`fit_command`] and the outputs.
+pub fn run_hysteresis_fit_to(
+    loops_csv: &Path,
+    model: ModelKind,
+    out_model: Option<&Path>,
+    json: Option<&str>,
+) -> Result<Option<String>> {
+    let mut set = OutputSet::new();
+    let v = crate::hysteresis::commands::fit_command_into(
+        loops_csv,
+        model,
+        &crate::hysteresis::FitSettings::default(),
+        out_model,
+        &mut set,
+    )?;
+    emit_json_into(&v, json, set)
 }
 
 /// `resetshape hysteresis gain`: equivalent gains per amplitude and κ̄.
@@ -363,10 +455,40 @@ pub fn run_hysteresis_steps(
 /// # Errors
 /// The output.
 pub fn emit_json(value: &serde_json::Value, dest: Option<&str>) -> Result<Option<String>> {
+    emit_json_into(value, dest, OutputSet::new())
+}
+
+/// [`emit_json`] that may not replace any of `inputs` (the files the command read).
+///
+/// # Errors
+/// The output.
+pub fn emit_json_for(
+    value: &serde_json::Value,
+    dest: Option<&str>,
+    inputs: &[&Path],
+) -> Result<Option<String>> {
+    let mut set = OutputSet::new();
+    for p in inputs {
+        set.input(p);
+    }
+    emit_json_into(value, dest, set)
+}
+
+fn emit_json_into(
+    value: &serde_json::Value,
+    dest: Option<&str>,
+    mut set: OutputSet,
+) -> Result<Option<String>> {
     let text = to_json_pretty(value)?;
     match dest {
-        Some(d) => write_output(d, &text).map(|()| None),
-        None => Ok(Some(text)),
+        Some(d) => {
+            set.text("--json", d, &text)?;
+            set.commit().map(|()| None)
+        }
+        None => {
+            set.commit()?;
+            Ok(Some(text))
+        }
     }
 }
 
@@ -380,11 +502,19 @@ fn to_value<T: Serialize>(value: &T) -> Result<serde_json::Value> {
         .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
 }
 
-fn create_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
-        path: dir.display().to_string(),
-        source,
-    })
+/// Refuses a table of `points × per_point` entries above [`limits::MAX_TABLE_ENTRIES`],
+/// naming `field` (the per-point size the user chose).
+fn table_size(points: usize, per_point: usize, field: &str) -> Result<()> {
+    match points.checked_mul(per_point) {
+        Some(n) if n <= limits::MAX_TABLE_ENTRIES => Ok(()),
+        _ => Err(crate::error::invalid(
+            field,
+            format!(
+                "points × {field} = {points} × {per_point} exceeds the limit of {} table entries",
+                limits::MAX_TABLE_ENTRIES
+            ),
+        )),
+    }
 }
 
 /// Which designed loop `resetshape export` writes out.
@@ -541,7 +671,7 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
     crate::error::non_negative("--reset-band", request.reset_band)?;
     crate::error::non_negative("--pm-tolerance-deg", request.pm_tolerance_deg)?;
     Meta::validate_prefix(request.prefix, "--prefix")?;
-    let (_, problem) = load(request.config)?;
+    let (_, problem, mut set) = load_with_inputs(request.config)?;
     let spec = &problem.simulation;
     let discretisation = match request.zoh {
         Some(true) => Discretisation::Zoh,
@@ -623,23 +753,14 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
         ),
     };
     files.push(("sampled_loop.json", to_json_pretty(&outcome)?));
+    // Every file of the export appears together or not at all (`output::OutputSet`).
     let dir = request.out_dir;
-    let existed = dir.exists();
-    create_dir(dir)?;
-    let mut written = Vec::new();
+    let d = set.dir(dir, "out")?;
     for (name, text) in &files {
-        let path = dir.join(name);
-        if let Err(e) = crate::output::write_atomic(&path, text) {
-            for p in &written {
-                let _ = std::fs::remove_file(p);
-            }
-            if !existed {
-                let _ = std::fs::remove_dir(dir);
-            }
-            return Err(e);
-        }
-        written.push(path);
+        set.dir_file(&d, name, text.as_bytes())?;
     }
+    set.commit()?;
+    let written: Vec<PathBuf> = files.iter().map(|(name, _)| dir.join(name)).collect();
     Ok(ExportOutcome {
         files: written,
         ..outcome

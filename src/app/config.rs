@@ -13,7 +13,7 @@ use crate::design::proposition1::{self, Analysis, Requirements};
 use crate::design::tuning::{Method, Objective, TuningSettings};
 use crate::error::{finite, invalid, positive, Error, Result};
 use crate::lti::elements;
-use crate::lti::frequency::rad_s;
+use crate::lti::frequency::{hz, rad_s};
 use crate::lti::frf::Frf;
 use crate::lti::transfer_function::TransferFunction;
 
@@ -131,25 +131,79 @@ impl SimulationSpec {
                 format!("must be below duration_s = {}", self.duration_s),
             ));
         }
-        if self.duration_s / self.dt_s > 5e7 {
+        use crate::limits::{
+            MAX_CONTROLLER_STEPS, MAX_KAPPA, MAX_SAMPLES_PER_CASE, MAX_SAMPLING_RATE_HZ,
+            MAX_SIMULATION_LIST,
+        };
+        if self.duration_s / self.dt_s > MAX_SAMPLES_PER_CASE {
             return Err(invalid(
                 "simulation.dt_s",
-                "more than 5·10⁷ output samples per run; use a larger step",
+                format!(
+                    "duration_s / dt_s = {:.3e} output samples per case, more than the limit \
+                     {MAX_SAMPLES_PER_CASE:e}; use a larger step or a shorter run",
+                    self.duration_s / self.dt_s
+                ),
             ));
         }
         if let Some(k) = &self.kappas {
             if k.is_empty() {
                 return Err(invalid("simulation.kappas", "must list at least one κ"));
             }
+            if k.len() > MAX_SIMULATION_LIST {
+                return Err(invalid(
+                    "simulation.kappas",
+                    format!(
+                        "lists {} values, more than the limit {MAX_SIMULATION_LIST}",
+                        k.len()
+                    ),
+                ));
+            }
             for (i, &x) in k.iter().enumerate() {
-                positive(&format!("simulation.kappas[{i}]"), x)?;
+                let field = format!("simulation.kappas[{i}]");
+                positive(&field, x)?;
+                if x > MAX_KAPPA {
+                    return Err(invalid(
+                        field,
+                        format!(
+                            "must be at most {MAX_KAPPA} (a plant-gain factor), got {}",
+                            crate::error::short(x)
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some(r) = &self.references {
+            if r.len() > MAX_SIMULATION_LIST {
+                return Err(invalid(
+                    "simulation.references",
+                    format!(
+                        "lists {} references, more than the limit {MAX_SIMULATION_LIST}",
+                        r.len()
+                    ),
+                ));
             }
         }
         if let Some(fs) = self.fs_hz {
             positive("simulation.fs_hz", fs)?;
+            if fs > MAX_SAMPLING_RATE_HZ {
+                return Err(invalid(
+                    "simulation.fs_hz",
+                    format!("must be at most {MAX_SAMPLING_RATE_HZ:e} Hz, got {fs}"),
+                ));
+            }
+            if fs * self.duration_s > MAX_CONTROLLER_STEPS {
+                return Err(invalid(
+                    "simulation.fs_hz",
+                    format!(
+                        "fs_hz · duration_s = {:.3e} controller steps per case, more than the \
+                         limit {MAX_CONTROLLER_STEPS:e}",
+                        fs * self.duration_s
+                    ),
+                ));
+            }
         }
         if let Some(p) = self.prewarp_hz {
-            positive("simulation.prewarp_hz", p)?;
+            crate::limits::frequency_hz("simulation.prewarp_hz", p)?;
         }
         self.discretisation()?;
         self.references_in(base_dir)?;
@@ -197,16 +251,20 @@ impl SimulationSpec {
                 },
             ]
         });
+        // Overshoot, IAE relative to the step and the describing-function checks are
+        // relative to the amplitude: a zero one has no results.
+        use crate::limits::nonzero_amplitude;
+        let amp = |i: usize| format!("simulation.references[{i}].amplitude");
         specs
             .iter()
             .enumerate()
             .map(|(i, s)| {
                 let r = match s {
                     ReferenceSpec::Step { amplitude } => Reference::Step {
-                        amplitude: *amplitude,
+                        amplitude: nonzero_amplitude(&amp(i), *amplitude)?,
                     },
                     ReferenceSpec::Sine { amplitude, f_hz } => Reference::Sine {
-                        amplitude: *amplitude,
+                        amplitude: nonzero_amplitude(&amp(i), *amplitude)?,
                         f_hz: *f_hz,
                     },
                     ReferenceSpec::MultiSine { components } => Reference::MultiSine {
@@ -223,6 +281,20 @@ impl SimulationSpec {
                 };
                 r.validate()
                     .map_err(|e| e.within(&format!("simulation.references[{i}]")))?;
+                // A sine above the Nyquist frequency of the output step is not resolved
+                // (and would need one located reset per half period: unbounded work).
+                let nyquist = 0.5 / self.dt_s;
+                let top = r.highest_frequency_hz();
+                if top > nyquist {
+                    return Err(invalid(
+                        format!("simulation.references[{i}].f_hz"),
+                        format!(
+                            "{top} Hz is above the Nyquist frequency 1/(2·dt_s) = {nyquist} Hz \
+                             of the output step dt_s = {}",
+                            self.dt_s
+                        ),
+                    ));
+                }
                 Ok(r)
             })
             .collect()
@@ -293,8 +365,8 @@ impl CglpSpec {
                 "is required with shaping_f_pole_hz (the filter needs both)",
             )),
             (Some(fz), Some(fp)) => {
-                let wz = rad_s(positive("cglp.shaping_f_zero_hz", fz)?);
-                let wp = rad_s(positive("cglp.shaping_f_pole_hz", fp)?);
+                let wz = rad_s(crate::limits::frequency_hz("cglp.shaping_f_zero_hz", fz)?);
+                let wp = rad_s(crate::limits::frequency_hz("cglp.shaping_f_pole_hz", fp)?);
                 TransferFunction::new("C_s", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
                     .map(Some)
                     .map_err(|e| e.within("cglp"))
@@ -342,8 +414,23 @@ impl CglpSpec {
                     self.alpha,
                 )
                 .map_err(|e| e.within("cglp"))?;
+                // The CgLp is FORE + lead: the lead's zero α·fr must lie below its pole ff,
+                // otherwise it is a lag and the phase the CgLp exists for is lost.
+                if cglp.ff_hz <= cglp.alpha * cglp.fr_hz {
+                    return Err(invalid(
+                        "cglp.ff_hz",
+                        format!(
+                            "must exceed the lead's zero α·fr_hz = {:.4} · {} = {:.1} Hz (the \
+                             CgLp's lead would be a lag), got {}",
+                            cglp.alpha,
+                            cglp.fr_hz,
+                            cglp.alpha * cglp.fr_hz,
+                            cglp.ff_hz
+                        ),
+                    ));
+                }
                 if let Some(k) = self.kp {
-                    positive("cglp.kp", k)?;
+                    crate::limits::gain("cglp.kp", k)?;
                 }
                 // Validated with field names, then carried by the CgLp's reset block.
                 let cglp = match (
@@ -485,26 +572,22 @@ pub struct RequirementsSpec {
     pub pm_max_deg: f64,
 }
 
-/// Numerical settings; every field has a default.
+/// Numerical settings; every field has a default. Without `f_min_hz` / `f_max_hz` the
+/// grid spans 1 Hz–100 kHz, or, when the loop has measured FRF blocks, exactly the range
+/// their data share.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AnalysisSpec {
-    #[serde(default = "d_fmin")]
-    pub f_min_hz: f64,
-    #[serde(default = "d_fmax")]
-    pub f_max_hz: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_min_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_max_hz: Option<f64>,
     #[serde(default = "d_points")]
     pub points: usize,
     #[serde(default = "d_kpoints")]
     pub kappa_points: usize,
 }
 
-fn d_fmin() -> f64 {
-    proposition1::DEFAULT_F_MIN_HZ
-}
-fn d_fmax() -> f64 {
-    proposition1::DEFAULT_F_MAX_HZ
-}
 fn d_points() -> usize {
     proposition1::DEFAULT_POINTS
 }
@@ -515,8 +598,8 @@ fn d_kpoints() -> usize {
 impl Default for AnalysisSpec {
     fn default() -> Self {
         Self {
-            f_min_hz: d_fmin(),
-            f_max_hz: d_fmax(),
+            f_min_hz: None,
+            f_max_hz: None,
             points: d_points(),
             kappa_points: d_kpoints(),
         }
@@ -654,7 +737,8 @@ impl Config {
         }
         toml::from_str(text).map_err(|e| Error::Config {
             path: origin.to_string(),
-            message: e.to_string().trim_end().to_string(),
+            message: tagged_table_error(text)
+                .unwrap_or_else(|| e.to_string().trim_end().to_string()),
         })
     }
 
@@ -664,6 +748,30 @@ impl Config {
             source,
         })?;
         Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The files this configuration reads (FRF data, reference tables, hysteresis loops),
+    /// relative paths resolved against `base_dir`: outputs may not replace them.
+    pub fn input_files(&self, base_dir: &Path) -> Vec<PathBuf> {
+        let mut v = Vec::new();
+        for b in std::iter::once(&self.plant).chain(&self.linear) {
+            if let BlockSpec::Frf(f) = b {
+                v.push(base_dir.join(&f.csv));
+            }
+        }
+        if let Some(p) = &self.uncertainty.loops_csv {
+            v.push(base_dir.join(p));
+        }
+        for r in self
+            .simulation
+            .iter()
+            .flat_map(|s| s.references.iter().flatten())
+        {
+            if let ReferenceSpec::Csv { path } = r {
+                v.push(base_dir.join(path));
+            }
+        }
+        v
     }
 
     pub fn p621() -> Self {
@@ -676,6 +784,22 @@ impl Config {
         for b in &plant.blocks {
             if let Block::Rational { tf, .. } = b {
                 reject_unstable(tf, "plant")?;
+                // An undamped plant mode is marginally stable: no phase margin makes the
+                // loop robustly stable, so the design is refused rather than reported.
+                let marginal = tf.marginal_poles();
+                if !marginal.is_empty() {
+                    return Err(Error::Model {
+                        block: "plant".into(),
+                        reason: format!(
+                            "marginally stable: undamped pole(s) on the imaginary axis at {:?} \
+                             rad/s; the design method needs a damped (stable) plant",
+                            marginal
+                                .iter()
+                                .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
+                                .collect::<Vec<_>>()
+                        ),
+                    });
+                }
             }
         }
         let mut linear = Vec::new();
@@ -689,6 +813,30 @@ impl Config {
             }
             linear.extend(blocks);
         }
+        // The realised loop's order bounds the eigenvalue, matrix-exponential and LMI
+        // work (their cost grows with its square to cube).
+        let order = |blocks: &[Block]| -> usize {
+            blocks
+                .iter()
+                .map(|b| match b {
+                    Block::Rational { tf, .. } => tf.den().len() - 1,
+                    _ => 0,
+                })
+                .sum()
+        };
+        let total = order(&plant.blocks) + order(&linear) + CGLP_ORDER;
+        if total > crate::limits::MAX_LOOP_ORDER {
+            return Err(invalid(
+                "linear",
+                format!(
+                    "the loop has order {total} (plant {}, [[linear]] blocks {}, CgLp {CGLP_ORDER}), \
+                     more than the limit {}",
+                    order(&plant.blocks),
+                    order(&linear),
+                    crate::limits::MAX_LOOP_ORDER
+                ),
+            ));
+        }
         let (kappa_max, hysteresis) = self.uncertainty.resolve(base_dir)?;
         let requirements = Requirements::new(
             kappa_max,
@@ -696,7 +844,35 @@ impl Config {
             self.requirements.pm_max_deg,
         )?;
         let a = &self.analysis;
-        let analysis = Analysis::new(a.f_min_hz, a.f_max_hz, a.points, a.kappa_points)?;
+        // Measured blocks are not extrapolated: by default the grid is the range their data
+        // share (the intersection), else the defaults of Proposition 1.
+        let measured: Vec<(f64, f64)> = plant
+            .blocks
+            .iter()
+            .chain(&linear)
+            .filter_map(|b| match b {
+                Block::Measured(frf) => Some(frf.omega_range()),
+                _ => None,
+            })
+            .collect();
+        let (f_lo, f_hi) = if measured.is_empty() {
+            (
+                proposition1::DEFAULT_F_MIN_HZ,
+                proposition1::DEFAULT_F_MAX_HZ,
+            )
+        } else {
+            measured
+                .iter()
+                .fold((0.0, f64::INFINITY), |(lo, hi), &(w_lo, w_hi)| {
+                    (f64::max(lo, hz(w_lo)), f64::min(hi, hz(w_hi)))
+                })
+        };
+        let analysis = Analysis::new(
+            a.f_min_hz.unwrap_or(f_lo),
+            a.f_max_hz.unwrap_or(f_hi),
+            a.points,
+            a.kappa_points,
+        )?;
         let cglp = self.cglp.as_ref().map(CglpSpec::request).transpose()?;
         let cglp_shaping = match &self.cglp {
             Some(c) => c.shaping_filter()?,
@@ -719,6 +895,65 @@ impl Config {
         })
     }
 }
+
+/// The tables read through a `kind` tag (`[plant]`, `[[linear]]`,
+/// `[[simulation.references]]`) are buffered by serde before their fields are read, so
+/// the TOML parser's message for a wrong type inside them points at the table's header.
+/// This finds the key: the table is re-read with one key left out at a time, and the key
+/// whose absence changes the error (to "missing field" or to success) is the one at fault.
+/// `None` when the error is elsewhere.
+fn tagged_table_error(text: &str) -> Option<String> {
+    use serde::de::DeserializeOwned;
+    fn culprit<T: DeserializeOwned>(at: &str, table: &toml::Table) -> Option<String> {
+        let err = toml::Value::Table(table.clone())
+            .try_into::<T>()
+            .err()?
+            .to_string();
+        let err = err.trim_end();
+        for key in table.keys().filter(|k| k.as_str() != "kind") {
+            let mut rest = table.clone();
+            rest.remove(key);
+            let changed = match toml::Value::Table(rest).try_into::<T>() {
+                Ok(_) => true,
+                Err(e) => e.to_string().contains(&format!("missing field `{key}`")),
+            };
+            if changed {
+                return Some(format!("`{at}.{key}`: {err}"));
+            }
+        }
+        Some(format!("`{at}`: {err}"))
+    }
+    let root: toml::Table = toml::from_str(text).ok()?;
+    if let Some(toml::Value::Table(t)) = root.get("plant") {
+        if let Some(m) = culprit::<BlockSpec>("plant", t) {
+            return Some(m);
+        }
+    }
+    if let Some(toml::Value::Array(a)) = root.get("linear") {
+        for (i, v) in a.iter().enumerate() {
+            if let toml::Value::Table(t) = v {
+                if let Some(m) = culprit::<BlockSpec>(&format!("linear[{i}]"), t) {
+                    return Some(m);
+                }
+            }
+        }
+    }
+    let refs = root
+        .get("simulation")
+        .and_then(|s| s.get("references"))
+        .and_then(toml::Value::as_array)?;
+    for (i, v) in refs.iter().enumerate() {
+        if let toml::Value::Table(t) = v {
+            if let Some(m) = culprit::<ReferenceSpec>(&format!("simulation.references[{i}]"), t) {
+                return Some(m);
+            }
+        }
+    }
+    None
+}
+
+/// The order a CgLp adds to the loop (FORE and lead), counted in the loop-order limit.
+const CGLP_ORDER: usize = 2;
 
 fn reject_unstable(tf: &TransferFunction, at: &str) -> Result<()> {
     let bad = tf.unstable_poles();

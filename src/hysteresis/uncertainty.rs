@@ -103,8 +103,17 @@ pub fn kappa_from_loops(
             ),
         ));
     }
+    crate::limits::count(
+        "ranges_v",
+        ranges_v.len(),
+        2,
+        crate::limits::MAX_AMPLITUDE_LIST,
+    )?;
     for (i, &r) in ranges_v.iter().enumerate() {
-        crate::error::positive(&format!("ranges_v[{i}]"), r)?;
+        crate::limits::nonzero_amplitude(
+            &format!("ranges_v[{i}]"),
+            crate::error::positive(&format!("ranges_v[{i}]"), r)?,
+        )?;
     }
     finite("offset_v", offset_v)?;
     let max_span = loops

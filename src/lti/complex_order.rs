@@ -4,7 +4,7 @@
 
 use num_complex::Complex64;
 
-use crate::error::{positive, reset_factor, Result};
+use crate::error::{reset_factor, Result};
 use crate::lti::frequency::rad_s;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,7 +18,7 @@ pub struct ComplexOrder {
 impl ComplexOrder {
     pub fn new(gamma: f64, fr_hz: f64) -> Result<Self> {
         reset_factor("gamma", gamma)?;
-        let wr = rad_s(positive("fr_hz", fr_hz)?);
+        let wr = rad_s(crate::limits::frequency_hz("fr_hz", fr_hz)?);
         Ok(Self { gamma, omega_r: wr })
     }
 

@@ -113,8 +113,7 @@ impl ResetElement {
             }
         }
         finite("d_r", d_r)?;
-        let eig_max = a_rho
-            .complex_eigenvalues()
+        let eig_max = crate::numerics::eigen::eigenvalues(&a_rho)?
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max);
@@ -143,7 +142,7 @@ impl ResetElement {
     /// `fr_hz` > 0 is the corner frequency (Hz, `ωr = 2π fr_hz`), `gamma ∈ [−1, 1]`.
     /// Realisation `A_R = −ωr, B_R = ωr, C_R = 1, D_R = 0, A_ρ = γ`.
     pub fn fore(fr_hz: f64, gamma: f64) -> Result<Self> {
-        let wr = rad_s(positive("fr_hz", fr_hz)?);
+        let wr = rad_s(crate::limits::frequency_hz("fr_hz", fr_hz)?);
         let gamma = reset_factor("gamma", gamma)?;
         Self::new(
             "FORE",
@@ -187,8 +186,8 @@ impl ResetElement {
     /// `gamma ∈ [−1, 1]`. Realisation (controllable companion form, x₁ the output):
     /// `A_R = [[0, 1], [−ωr², −2ζωr]]`, `B_R = [0, ωr²]ᵀ`, `C_R = [1, 0]`, `D_R = 0`.
     pub fn sore(fr_hz: f64, zeta: f64, gamma: f64) -> Result<Self> {
-        let wr = rad_s(positive("fr_hz", fr_hz)?);
-        let zeta = positive("zeta", zeta)?;
+        let wr = rad_s(crate::limits::frequency_hz("fr_hz", fr_hz)?);
+        let zeta = crate::limits::damping("zeta", positive("zeta", zeta)?, true)?;
         let gamma = reset_factor("gamma", gamma)?;
         Self::new(
             "SORE",
@@ -261,7 +260,7 @@ impl ResetElement {
         let n = self.order();
         let lambda = DMatrix::identity(n, n) * (omega * omega) + &self.a_r * &self.a_r;
         let e_half = (&self.a_r * (std::f64::consts::PI / omega)).exp();
-        let eig_a_r: Vec<Complex64> = self.a_r.complex_eigenvalues().iter().copied().collect();
+        let eig_a_r: Vec<Complex64> = crate::numerics::eigen::eigenvalues(&self.a_r)?;
         self.steady_state_conditions(omega, &lambda, &e_half, &eig_a_r)
     }
 
@@ -295,8 +294,7 @@ impl ResetElement {
             ));
         }
         let m = &self.a_rho * e_half;
-        let rho = m
-            .complex_eigenvalues()
+        let rho = crate::numerics::eigen::eigenvalues(&m)?
             .iter()
             .map(|l| l.norm())
             .fold(0.0, f64::max);

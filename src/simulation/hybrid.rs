@@ -28,8 +28,11 @@
 //! After a reset the crossing test is suspended for a dwell time `ε`
 //! (default `1e-9 · t_end`), which excludes Zeno sequences of resets.
 //!
-//! Divergence: when `|e|`, `|u|` or `|y|` exceeds `divergence_factor ·` [`Reference::scale`]
-//! (or a state becomes non-finite), the run stops with [`Outcome::Unstable`].
+//! Divergence: when `|e|` or `|y|` exceeds `divergence_factor ·` [`Reference::scale`]
+//! (both are in the reference's unit), or `u` or a state becomes non-finite, the run
+//! stops with [`Outcome::Unstable`]. `u` has the loop's own scale (a voice-coil stage
+//! needs 10⁴ times the control effort of a piezo for the same motion), so it is not
+//! compared with the reference.
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
@@ -429,15 +432,23 @@ pub fn simulate_exact(
     };
 
     let n_out = (opts.t_end_s / opts.dt_s).round().max(1.0) as usize;
-    let rho = flow
-        .a
-        .complex_eigenvalues()
+    let rho = crate::numerics::eigen::eigenvalues(&flow.a)?
         .iter()
         .fold(0.0_f64, |m, l| m.max(l.norm()));
     let h_max = opts
         .max_step_s
         .unwrap_or(if rho > 0.0 { 0.2 / rho } else { opts.dt_s });
-    let m = (opts.dt_s / h_max).ceil().max(1.0) as usize;
+    let m_f = (opts.dt_s / h_max).ceil().max(1.0);
+    if m_f.is_nan() || m_f * n_out as f64 > crate::limits::MAX_FLOW_SUBSTEPS {
+        return Err(Error::Numerics(format!(
+            "the loop is too stiff for the exact simulation: its fastest mode (spectral radius \
+             {rho:.3e} rad/s) needs {m_f:.3e} substeps per output step, {:.3e} in all, more than \
+             the limit {:e}; check the damping ratios and corner frequencies",
+            m_f * n_out as f64,
+            crate::limits::MAX_FLOW_SUBSTEPS
+        )));
+    }
+    let m = m_f as usize;
     let h = opts.dt_s / m as f64;
     let phi_h_t = flow.exp(h).transpose();
 
@@ -478,11 +489,16 @@ pub fn simulate_exact(
     ])
     .transpose();
     let mut sig = DVector::zeros(5);
+    // `e` and `y` are in the reference's unit and judged against its scale; `u` is in
+    // the actuator's unit, whose scale is the loop's own (a plant ×10⁵ with KP ×10⁻⁵ is
+    // the same loop): it must stay finite. An unstable mode of the loop shows in `y`
+    // (an unstable plant mode cannot be cancelled: such plants are refused).
     let mut record = |traj: &mut Trajectory, t: f64, x: &DVector<f64>| -> bool {
         matvec(&outputs_t, x, &mut sig);
         let (r, e, v, u, y) = (sig[0], sig[1], sig[2], sig[3], sig[4]);
         traj.push(t, r, e, v, u, y);
-        [e, u, y].iter().all(|s| s.is_finite() && s.abs() <= bound)
+        [e, y].iter().all(|s| s.is_finite() && s.abs() <= bound)
+            && u.is_finite()
             && x.iter().all(|s| s.is_finite())
     };
     record(&mut traj, 0.0, &run.x);
