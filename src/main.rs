@@ -11,7 +11,7 @@ use resetshape::app::commands::{
     self, AnalyzeRequest, DesignRequest, ElementKind, Example, ExportFormat, ExportRequest,
     ExportedLoop, HosidfRequest, SimulateRequest,
 };
-use resetshape::app::text::{design_text, export_text, simulate_text};
+use resetshape::app::text::{export_text, simulate_text};
 use resetshape::error::{Error, Result};
 use resetshape::export::Precision;
 use resetshape::hysteresis::ModelKind;
@@ -372,16 +372,10 @@ fn run(command: Command) -> Result<()> {
                     let _ = writeln!(std::io::stderr(), "resetshape: {stage}");
                 }
             })?;
-            let json_on_stdout = json.as_deref() == Some("-");
-            if !json_on_stdout {
-                out(&design_text(&report.report))?;
-            }
-            if let Some(index) = report.report_index {
-                if json_on_stdout {
-                    let _ = writeln!(std::io::stderr(), "report: {}", index.display());
-                } else {
-                    out(&format!("\nreport: {}\n", index.display()))?;
-                }
+            // The tables and the report path were printed by `run_design` (with its
+            // outputs, all or nothing); with the JSON on stdout the path goes to stderr.
+            if let (Some(index), Some("-")) = (report.report_index, json.as_deref()) {
+                let _ = writeln!(std::io::stderr(), "report: {}", index.display());
             }
             Ok(())
         }

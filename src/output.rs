@@ -168,6 +168,11 @@ impl OutputSet {
         self.file(field, Path::new(dest), text.as_bytes())
     }
 
+    /// Stages `text` for standard output, exactly as given (written first at commit).
+    pub fn print(&mut self, text: &str) {
+        self.stdout.push(text.to_string());
+    }
+
     /// Stages the file `dest` with `bytes` (see [`OutputSet::text`]); `field` names the
     /// option that asked for it (`--json`) in errors.
     ///
@@ -268,11 +273,24 @@ impl OutputSet {
         write_synced(&p, bytes).map_err(io_err(&staged.dest.join(name)))
     }
 
-    /// Puts every staged output in place, then writes standard output.
+    /// Writes standard output, then puts every staged output in place.
     ///
     /// # Errors
-    /// A rename or the standard output failed (files renamed before stay in place).
+    /// The standard output failed (nothing is put in place), or a rename failed (outputs
+    /// renamed before stay in place).
     pub fn commit(mut self) -> Result<()> {
+        // Standard output first: when it fails (a full disk, say), the staged files and
+        // folders are still temporaries, and dropping the set removes them — nothing is left behind.
+        let text: String = std::mem::take(&mut self.stdout).concat();
+        if !text.is_empty() {
+            let mut out = std::io::stdout().lock();
+            out.write_all(text.as_bytes())
+                .and_then(|()| out.flush())
+                .map_err(|source| Error::Io {
+                    path: "stdout".into(),
+                    source,
+                })?;
+        }
         let dirs = std::mem::take(&mut self.dirs);
         for (i, d) in dirs.iter().enumerate() {
             if let Err(e) = commit_dir(d) {
@@ -290,16 +308,6 @@ impl OutputSet {
                 }
                 return Err(io_err(dest)(e));
             }
-        }
-        let text: String = std::mem::take(&mut self.stdout).concat();
-        if !text.is_empty() {
-            let mut out = std::io::stdout().lock();
-            out.write_all(text.as_bytes())
-                .and_then(|()| out.flush())
-                .map_err(|source| Error::Io {
-                    path: "stdout".into(),
-                    source,
-                })?;
         }
         Ok(())
     }

@@ -81,7 +81,8 @@ pub struct DesignRequest<'a> {
     pub report_dir: Option<&'a Path>,
 }
 
-/// What `resetshape design` produced.
+/// What `resetshape design` produced. Unless the JSON went to standard output, the
+/// design tables (and the report's path) have been printed.
 #[derive(Debug, Clone)]
 pub struct DesignOutcome {
     pub report: DesignReport,
@@ -123,6 +124,14 @@ pub fn run_design(
     };
     if let Some(dest) = request.json {
         set.text("--json", dest, &to_json_pretty(&report)?)?;
+    }
+    // The printed tables go through the set too, so a failed write to standard output
+    // (a full disk) leaves no report or JSON behind.
+    if request.json != Some("-") {
+        set.print(&crate::app::text::design_text(&report));
+        if let Some(index) = &report_index {
+            set.print(&format!("\nreport: {}\n", index.display()));
+        }
     }
     set.commit()?;
     Ok(DesignOutcome {

@@ -243,6 +243,8 @@ fn class3_full_stdout_is_an_error_and_a_closed_pipe_ends_quietly() {
         for args in [
             &["example", "p621"][..],
             &["design", "--quiet", "--json", "-"],
+            // The default run also writes the report: a failed stdout must not leave it.
+            &["design", "--quiet"],
         ] {
             let full = std::fs::OpenOptions::new()
                 .write(true)
@@ -257,6 +259,8 @@ fn class3_full_stdout_is_an_error_and_a_closed_pipe_ends_quietly() {
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
             assert!(err.contains("stdout") && !err.contains("panicked"), "{err}");
+            let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+            assert!(left.is_empty(), "{args:?} left {left:?}");
         }
     }
     // More output than a pipe buffer holds, and the reader gone before it is written.
