@@ -15,7 +15,8 @@
 //!   writes are replaced (the ones listed in the marker are removed when the new run no
 //!   longer writes them); files the user added are kept. A non-empty folder without the
 //!   marker is refused;
-//! - `-` is standard output, written last, after every file is in place.
+//! - `-` is standard output, written first at commit: if it fails (a full disk), nothing
+//!   is put in place.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
