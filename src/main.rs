@@ -336,7 +336,7 @@ fn main() -> ExitCode {
     }
 }
 
-/// The name standard output has in errors (as in [`resetshape::output::write_output`]).
+/// The name standard output has in errors (as in [`resetshape::output::OutputSet`]).
 const STDOUT: &str = "stdout";
 
 /// Writes `text` to standard output and flushes it; a full disk or a closed pipe is an

@@ -400,27 +400,6 @@ fn commit_dir(d: &StagedDir) -> Result<()> {
     Ok(())
 }
 
-/// Writes `text` to `path` atomically (an [`OutputSet`] of one file).
-///
-/// # Errors
-/// As [`OutputSet::file`] and [`OutputSet::commit`].
-pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let mut set = OutputSet::new();
-    set.file("output path", path, text.as_bytes())?;
-    set.commit()
-}
-
-/// Writes `text` to `dest`: standard output for `-` (with a newline), else the file
-/// `dest`, atomically, exactly as given (an [`OutputSet`] of one output).
-///
-/// # Errors
-/// As [`OutputSet::text`] and [`OutputSet::commit`].
-pub fn write_output(dest: &str, text: &str) -> Result<()> {
-    let mut set = OutputSet::new();
-    set.text("output path", dest, text)?;
-    set.commit()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

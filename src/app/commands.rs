@@ -459,15 +459,8 @@ pub fn run_hysteresis_steps(
     to_value(&steps)
 }
 
-/// Writes a JSON value pretty-printed to `dest`, or returns its text for the terminal.
-///
-/// # Errors
-/// The output.
-pub fn emit_json(value: &serde_json::Value, dest: Option<&str>) -> Result<Option<String>> {
-    emit_json_into(value, dest, OutputSet::new())
-}
-
-/// [`emit_json`] that may not replace any of `inputs` (the files the command read).
+/// Writes a JSON value pretty-printed to `dest`, or returns its text for the terminal;
+/// `dest` may not be any of `inputs` (the files the command read).
 ///
 /// # Errors
 /// The output.
