@@ -2,9 +2,10 @@
 //! open loops, sensitivities, CgLp harmonics and pseudo-sensitivities, each as CSV text.
 //! Columns name their units; complex values are given as re, im.
 
+use crate::app::report::csv_out::CsvText;
 use crate::closed_loop::block::Chain;
 use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
@@ -18,33 +19,6 @@ pub struct NamedLoop<'a> {
 
 fn db(x: f64) -> f64 {
     20.0 * x.log10()
-}
-
-/// A CSV table written with the `csv` crate (quoting where a field needs it).
-pub(crate) struct CsvText(csv::Writer<Vec<u8>>);
-
-impl CsvText {
-    pub(crate) fn new(header: &[&str]) -> Result<Self> {
-        let mut t = Self(csv::Writer::from_writer(Vec::new()));
-        t.row(header)?;
-        Ok(t)
-    }
-
-    pub(crate) fn row<S: AsRef<[u8]>>(&mut self, fields: &[S]) -> Result<()> {
-        self.0.write_record(fields).map_err(csv_error)
-    }
-
-    pub(crate) fn finish(self) -> Result<String> {
-        let bytes = self
-            .0
-            .into_inner()
-            .map_err(|e| Error::Numerics(format!("cannot write CSV: {e}")))?;
-        String::from_utf8(bytes).map_err(|e| Error::Numerics(format!("cannot write CSV: {e}")))
-    }
-}
-
-fn csv_error(e: csv::Error) -> Error {
-    Error::Numerics(format!("cannot write CSV: {e}"))
 }
 
 fn e10(x: f64) -> String {

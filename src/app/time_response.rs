@@ -304,7 +304,7 @@ pub fn compare_controllers(
 
 /// The traces of a case as CSV: `t_s,r,y,e,u`.
 pub fn trace_csv(traj: &Trajectory) -> Result<String> {
-    let mut s = crate::app::curves::CsvText::new(&["t_s", "r", "y", "e", "u"])?;
+    let mut s = crate::app::report::csv_out::CsvText::new(&["t_s", "r", "y", "e", "u"])?;
     for i in 0..traj.t_s.len() {
         s.row(
             &[traj.t_s[i], traj.r[i], traj.y[i], traj.e[i], traj.u[i]].map(|x| format!("{x:.9e}")),

@@ -7,8 +7,6 @@
 //! formatting (`{}` on `f64`), so parsing a cell with `str::parse::<f64>` gives back the
 //! exact value; non-finite samples appear as `NaN`, `inf`, `-inf`.
 
-use std::path::Path;
-
 use crate::app::report::figure::Figure;
 use crate::error::{Error, Result};
 
@@ -18,49 +16,59 @@ fn num(v: f64) -> String {
     format!("{v}")
 }
 
+/// A CSV table written with the `csv` crate (quoting where a field needs it).
+pub(crate) struct CsvText(csv::Writer<Vec<u8>>);
+
+impl CsvText {
+    pub(crate) fn new(header: &[&str]) -> Result<Self> {
+        let mut t = Self(csv::Writer::from_writer(Vec::new()));
+        t.row(header)?;
+        Ok(t)
+    }
+
+    pub(crate) fn row<S: AsRef<[u8]>>(&mut self, fields: &[S]) -> Result<()> {
+        self.0.write_record(fields).map_err(csv_error)
+    }
+
+    pub(crate) fn finish(self) -> Result<String> {
+        let bytes = self
+            .0
+            .into_inner()
+            .map_err(|e| Error::Numerics(format!("cannot write CSV: {e}")))?;
+        String::from_utf8(bytes).map_err(|e| Error::Numerics(format!("cannot write CSV: {e}")))
+    }
+}
+
+fn csv_error(e: csv::Error) -> Error {
+    Error::Numerics(format!("cannot write CSV: {e}"))
+}
+
 /// The CSV text of `fig`'s data (header first, RFC 4180 quoting of labels).
 pub fn figure_csv(fig: &Figure) -> Result<String> {
     fig.validate()?;
-    let csv_err = |e: csv::Error| Error::Numerics(format!("CSV writing failed: {e}"));
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(HEADER).map_err(csv_err)?;
+    let mut w = CsvText::new(&HEADER)?;
     for (p, panel) in fig.panels.iter().enumerate() {
         let ps = p.to_string();
         for s in &panel.series {
             for (x, y) in s.x.iter().zip(&s.y) {
-                w.write_record([&ps, "series", &s.label, &num(*x), &num(*y)])
-                    .map_err(csv_err)?;
+                w.row(&[&ps, "series", &s.label, &num(*x), &num(*y)])?;
             }
         }
         for b in &panel.bands {
             for (kind, ys) in [("band_lower", &b.y_lo), ("band_upper", &b.y_hi)] {
                 for (x, y) in b.x.iter().zip(ys) {
-                    w.write_record([&ps, kind, &b.label, &num(*x), &num(*y)])
-                        .map_err(csv_err)?;
+                    w.row(&[&ps, kind, &b.label, &num(*x), &num(*y)])?;
                 }
             }
         }
         for h in &panel.hlines {
-            w.write_record([&ps, "hline", &h.label, "", &num(h.value)])
-                .map_err(csv_err)?;
+            w.row(&[&ps, "hline", &h.label, "", &num(h.value)])?;
         }
     }
     for v in &fig.vlines {
-        w.write_record(["", "vline", &v.label, &num(v.value), ""])
-            .map_err(csv_err)?;
+        w.row(&["", "vline", &v.label, &num(v.value), ""])?;
     }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| Error::Numerics(format!("CSV writing failed: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| Error::Numerics(format!("CSV is not UTF-8: {e}")))
-}
-
-/// Writes [`figure_csv`] to `path`.
-pub fn write_figure_csv(fig: &Figure, path: &Path) -> Result<()> {
-    std::fs::write(path, figure_csv(fig)?).map_err(|source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    })
+    w.finish()
 }
 
 #[cfg(test)]
