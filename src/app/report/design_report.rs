@@ -148,12 +148,8 @@ pub fn build(
         bode_open_loop_figure(&shape, &r.linear, req, &grid)?,
         sensitivity_figure(&curves, req, &grid),
     ];
-    let cglp = r
-        .cglp
-        .as_ref()
-        .zip(curves.iter().find(|c| c.role == Role::Cglp));
-    if let Some((c, cc)) = cglp {
-        figures.push(pseudo_sensitivity_figure(c, cc, req, &grid, &settings)?);
+    if let Some(cc) = curves.iter().find(|c| c.role == Role::Cglp) {
+        figures.push(pseudo_sensitivity_figure(cc, req, &grid, &settings)?);
         figures.extend(hosidf_figure(cc, &grid)?);
     }
     figures.extend(hysteresis_figures(cfg, problem)?);
@@ -329,7 +325,6 @@ fn sensitivity_figure(curves: &[LoopCurves], req: &Requirements, grid: &Frequenc
 /// approximation is judged against. The second panel shows both relative to the SIDF
 /// |𝒮1| (the paper's "almost the same" claim).
 fn pseudo_sensitivity_figure(
-    c: &CglpDesign,
     cc: &LoopCurves,
     req: &Requirements,
     grid: &FrequencyGrid,
@@ -356,7 +351,7 @@ fn pseudo_sensitivity_figure(
     let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
     for (i, kappa) in [1.0, req.kappa_max].into_iter().enumerate() {
         let style = kappa_style(i);
-        let k = c.sweep.kp * kappa;
+        let k = cc.kp * kappa;
         let pts: Vec<(f64, f64, f64)> = coarse
             .omega
             .par_iter()
