@@ -213,7 +213,7 @@ pub struct Crossover {
 }
 
 impl Crossover {
-    fn new(omega: f64, phase_rad: f64, decreasing: bool) -> Self {
+    pub(crate) fn new(omega: f64, phase_rad: f64, decreasing: bool) -> Self {
         let phase_deg = phase_rad.to_degrees();
         let mut pm = (phase_deg + 180.0).rem_euclid(360.0);
         if pm > 180.0 {

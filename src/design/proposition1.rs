@@ -19,6 +19,7 @@ use crate::closed_loop::block::Chain;
 use crate::closed_loop::margins::{Crossover, SampledResponse};
 use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
+use crate::numerics::extremum::golden_max;
 use crate::numerics::quadrature::simpson;
 
 /// Robustness requirements: `κ ∈ [1, κ̄]`, phase margin in `[φm, φM]` (degrees).
@@ -296,6 +297,89 @@ pub fn sweep_kappa(
     })
 }
 
+/// Cross-overs and phase margins of `KP·κ·L̂` over the whole interval `κ ∈ [1, κ̄]`, not
+/// only on a κ grid ([`kappa_interval`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KappaInterval {
+    /// `ωc(1)` and `ωc(κ̄)` (rad/s).
+    pub omega_c: (f64, f64),
+    /// Least and largest phase margin over the interval (deg).
+    pub pm_deg_min: f64,
+    pub pm_deg_max: f64,
+}
+
+/// The κ sweep in closed form, where the loop allows it: when exactly one monotone run of
+/// the sampled `ln|L̂|` reaches the levels `−ln(KP·κ)`, `κ ∈ [1, κ̄]`, and it decreases
+/// through both ends, then every κ has exactly one cross-over, `κ ↦ ωc(κ)` increases
+/// continuously from `ωc(1)` to `ωc(κ̄)`, and the phase margins over the interval are
+/// `∠L̂ + 180°` on `[ωc(1), ωc(κ̄)]`. Their extremes are at the ends or at an interior
+/// extremum of the phase, bracketed by the grid samples and refined by golden section
+/// ([`crate::numerics::extremum::golden_max`]). Two cross-overs and at most two refinements
+/// replace a cross-over per κ point, and the answer covers every κ, not only a grid.
+///
+/// `None` when the loop does not have this shape (several runs reach the levels: a
+/// resonance, a noisy FRF): use [`sweep_kappa`] then.
+pub fn kappa_interval(
+    shape: &Chain,
+    resp: &SampledResponse,
+    kp: f64,
+    kappa_max: f64,
+) -> Option<KappaInterval> {
+    let (l_hi, l_lo) = (-kp.ln(), -(kp * kappa_max).ln());
+    let mut reaching = resp.monotone_runs().iter().filter(|&&(s, e)| {
+        let (a, b) = (resp.ln_mag[s], resp.ln_mag[e]);
+        a.max(b) >= l_lo && a.min(b) <= l_hi
+    });
+    let (&(s, e), None) = (reaching.next()?, reaching.next()) else {
+        return None;
+    };
+    if !(resp.ln_mag[s] > l_hi && resp.ln_mag[e] < l_lo) {
+        return None;
+    }
+    let one = |gain: f64| match resp.gain_crossovers(shape, gain).ok()?.as_slice() {
+        [c] => Some(*c),
+        _ => None,
+    };
+    let (c1, ck) = (one(kp)?, one(kp * kappa_max)?);
+    let pm = |phase_rad: f64| Crossover::new(1.0, phase_rad, true).pm_deg;
+    let (mut pm_min, mut pm_max) = (c1.pm_deg.min(ck.pm_deg), c1.pm_deg.max(ck.pm_deg));
+    let inner = || (s..=e).filter(|&i| resp.omega[i] > c1.omega && resp.omega[i] < ck.omega);
+    let (u1, uk) = (c1.omega.ln(), ck.omega.ln());
+    let bracket = |i: usize| {
+        let lo = if i > 0 {
+            resp.omega[i - 1].ln().max(u1)
+        } else {
+            u1
+        };
+        let hi = if i + 1 < resp.omega.len() {
+            resp.omega[i + 1].ln().min(uk)
+        } else {
+            uk
+        };
+        (lo, hi)
+    };
+    let by_phase = |a: &usize, b: &usize| resp.phase[*a].total_cmp(&resp.phase[*b]);
+    if let Some(i) = inner().max_by(by_phase) {
+        if pm(resp.phase[i]) > pm_max {
+            let (lo, hi) = bracket(i);
+            let (_, p) = golden_max(&|u| resp.phase_at(shape, u.exp()), lo, hi);
+            pm_max = pm_max.max(pm(p));
+        }
+    }
+    if let Some(i) = inner().min_by(by_phase) {
+        if pm(resp.phase[i]) < pm_min {
+            let (lo, hi) = bracket(i);
+            let (_, p) = golden_max(&|u| -resp.phase_at(shape, u.exp()), lo, hi);
+            pm_min = pm_min.min(pm(-p));
+        }
+    }
+    Some(KappaInterval {
+        omega_c: (c1.omega, ck.omega),
+        pm_deg_min: pm_min,
+        pm_deg_max: pm_max,
+    })
+}
+
 /// Which conditions of Assumption 1 (eq. 6) hold on the analysis grid.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Assumption1 {
@@ -334,13 +418,26 @@ pub fn proposition1(
     proposition1_sampled(shape, &resp, req, analysis)
 }
 
-/// [`proposition1`] on an already sampled loop shape (the tuner reuses the samples).
-pub fn proposition1_sampled(
-    shape: &Chain,
-    resp: &SampledResponse,
-    req: &Requirements,
-    analysis: &Analysis,
-) -> Result<RobustDesign> {
+/// Steps 1–2 of Proposition 1 on a sampled loop shape: the phase band and the gain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// Every band where `∠L̂ ≥ −180° + φm`, open ends as `None`.
+    pub bands: Vec<(Option<f64>, Option<f64>)>,
+    /// The band used (rad/s).
+    pub omega_b: f64,
+    pub omega_upper: f64,
+    /// `|L̂(jωb)| / |L̂(jωB)|`, eq. (7).
+    pub kappa_bound: f64,
+    /// `1/(κ̄ |L̂(jωB)|)`, eq. (8).
+    pub kp: f64,
+}
+
+/// The phase band `[ωb, ωB]` of Proposition 1 (edges refined by Brent), the κ bound of
+/// eq. (7) and `KP*` of eq. (8): the part of [`proposition1`] before the κ sweep.
+///
+/// # Errors
+/// Assumption 1 fails (no closed band inside the grid).
+pub fn band(shape: &Chain, resp: &SampledResponse, req: &Requirements) -> Result<Band> {
     let level = -PI + req.pm_min_deg.to_radians();
     let n = resp.omega.len();
     let crossings = resp.phase_crossings(shape, level)?;
@@ -388,11 +485,36 @@ pub fn proposition1_sampled(
         .or(closed.last())
         .copied()
         .expect("closed is non-empty");
-    let kappa_bound = mag(wb) / mag(wbu);
-    let kp = 1.0 / (req.kappa_max * mag(wbu));
+    Ok(Band {
+        bands,
+        omega_b: wb,
+        omega_upper: wbu,
+        kappa_bound: mag(wb) / mag(wbu),
+        kp: 1.0 / (req.kappa_max * mag(wbu)),
+    })
+}
 
+/// [`proposition1`] on an already sampled loop shape (the tuner reuses the samples).
+pub fn proposition1_sampled(
+    shape: &Chain,
+    resp: &SampledResponse,
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<RobustDesign> {
+    let n = resp.omega.len();
+    let Band {
+        bands,
+        omega_b: wb,
+        omega_upper: wbu,
+        kappa_bound,
+        kp,
+    } = band(shape, resp, req)?;
+    let closed = bands
+        .iter()
+        .filter(|b| b.0.is_some() && b.1.is_some())
+        .count();
     let mut violations = Vec::new();
-    if closed.len() > 1 || bands.len() > closed.len() {
+    if closed > 1 || bands.len() > closed {
         violations.push(format!(
             "{} separate bands have ∠L̂ ≥ −180° + φm; the band {:.3}–{:.3} Hz is used",
             bands.len(),
@@ -439,4 +561,84 @@ pub fn proposition1_sampled(
             violations,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::closed_loop::block::Block;
+    use crate::lti::transfer_function::TransferFunction;
+
+    /// `L̂ = (s/ωz + 1)/(s²(s/ωp + 1))`: the phase has its hump `−180° + asin((p−z)/(p+z))`
+    /// at `√(ωz ωp)` (closed form). With cross-overs on both sides of the hump, the largest
+    /// phase margin over κ is inside the interval.
+    fn lead_double_integrator() -> (Chain, f64, f64) {
+        let (wz, wp) = (2.0 * PI * 100.0, 2.0 * PI * 1000.0);
+        let tf = TransferFunction::new("L", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0, 0.0, 0.0]).unwrap();
+        (Chain::new(vec![Block::rational("L", tf)]), wz, wp)
+    }
+
+    #[test]
+    fn kappa_interval_finds_the_phase_hump_between_the_crossovers() {
+        let (shape, wz, wp) = lead_double_integrator();
+        let hump_pm = ((wp - wz) / (wp + wz)).asin().to_degrees();
+        // KP so that fc(1) = 150 Hz; κ̄ = 8 moves fc(κ̄) well past the hump at 316 Hz.
+        let kp = 1.0 / shape.response(2.0 * PI * 150.0).norm();
+        for points in [40, 200, 2000] {
+            let grid = FrequencyGrid::log_hz(1.0, 1e5, points).unwrap();
+            let resp = SampledResponse::new(&shape, &grid).unwrap();
+            let k = kappa_interval(&shape, &resp, kp, 8.0).expect("one monotone run");
+            assert!(
+                (hz(k.omega_c.0) - 150.0).abs() < 1e-9,
+                "{points}: {:?}",
+                k.omega_c
+            );
+            assert!(
+                (k.pm_deg_max - hump_pm).abs() < 1e-9,
+                "{points}: {} vs {hump_pm}",
+                k.pm_deg_max
+            );
+            // The least margin is at an end: the phase at fc(1) and at fc(κ̄) (closed form).
+            let pm_at = |w: f64| ((w / wz).atan() - (w / wp).atan()).to_degrees();
+            let ends = pm_at(k.omega_c.0).min(pm_at(k.omega_c.1));
+            assert!((k.pm_deg_min - ends).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn kappa_interval_agrees_with_a_dense_kappa_grid() {
+        // Second algorithm: the cross-over and margin at each of 2001 κ points.
+        let (shape, ..) = lead_double_integrator();
+        let kp = 1.0 / shape.response(2.0 * PI * 150.0).norm();
+        let grid = FrequencyGrid::log_hz(1.0, 1e5, 300).unwrap();
+        let resp = SampledResponse::new(&shape, &grid).unwrap();
+        let req = Requirements::new(8.0, 30.0, 70.0).unwrap();
+        let an = Analysis {
+            grid,
+            kappa_points: 2001,
+        };
+        let s = sweep_kappa(&shape, &resp, kp, &req, &an).unwrap();
+        let k = kappa_interval(&shape, &resp, kp, 8.0).unwrap();
+        assert!((hz(k.omega_c.1) - s.fc_hz.worst).abs() < 1e-9 * s.fc_hz.worst);
+        assert!(k.pm_deg_max >= s.pm_deg_max_over_kappa - 1e-12);
+        assert!(k.pm_deg_max - s.pm_deg_max_over_kappa < 1e-4);
+        assert!((k.pm_deg_min - s.pm_deg_min_over_kappa).abs() < 1e-9);
+    }
+
+    #[test]
+    fn kappa_interval_declines_a_loop_with_several_crossovers() {
+        // A lightly damped resonance after the cross-over region makes |L̂| cross the
+        // levels twice: the closed form does not apply and the κ grid must be used.
+        let w0 = 2.0 * PI * 400.0;
+        let tf =
+            TransferFunction::new("L", &[1.0], &[1.0 / (w0 * w0), 0.02 / w0, 1.0, 0.0]).unwrap();
+        let shape = Chain::new(vec![Block::rational("L", tf)]);
+        let grid = FrequencyGrid::log_hz(1.0, 1e5, 2000).unwrap();
+        let resp = SampledResponse::new(&shape, &grid).unwrap();
+        // |L| at the resonance peak ≈ 25·|L| of the integrator there: pick KP so that the
+        // peak crosses 1 while the low-frequency part also does.
+        let kp = 1.0 / shape.response(2.0 * PI * 100.0).norm();
+        assert!(resp.gain_crossovers(&shape, kp).unwrap().len() > 1);
+        assert!(kappa_interval(&shape, &resp, kp, 2.0).is_none());
+    }
 }

@@ -26,7 +26,7 @@ use crate::closed_loop::block::Chain;
 use crate::closed_loop::margins::SampledResponse;
 use crate::design::cglp::Cglp;
 use crate::design::proposition1::{
-    proposition1, proposition1_sampled, sweep_kappa, Analysis, KappaSweep, Requirements,
+    band, kappa_interval, proposition1, sweep_kappa, Analysis, KappaSweep, Requirements, PM_TOL_DEG,
 };
 use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
@@ -211,15 +211,31 @@ impl Context<'_> {
         let resp = self.sampled(&cglp, &chain)?;
         match self.settings.method {
             Method::Exact => {
-                let d = proposition1_sampled(&chain, &resp, self.req, &self.coarse).ok()?;
-                if d.kappa_bound < self.req.kappa_max || !d.sweep.robust {
+                let b = band(&chain, &resp, self.req).ok()?;
+                if b.kappa_bound < self.req.kappa_max {
                     return None;
                 }
-                self.nonlinearity_ok(&chain, d.sweep.fc_hz.worst)?;
-                Some(match self.settings.objective {
-                    Objective::FcNominal => d.sweep.fc_hz.nominal,
-                    Objective::FcMean => d.sweep.fc_mean_hz,
-                })
+                let interval = match self.settings.objective {
+                    Objective::FcNominal => kappa_interval(&chain, &resp, b.kp, self.req.kappa_max),
+                    Objective::FcMean => None,
+                };
+                let (objective, fc_worst) = match interval {
+                    Some(k) => {
+                        let ok = self.req.pm_ok(k.pm_deg_min, PM_TOL_DEG)
+                            && self.req.pm_ok(k.pm_deg_max, PM_TOL_DEG);
+                        ok.then_some((hz(k.omega_c.0), hz(k.omega_c.1)))?
+                    }
+                    None => {
+                        let s = sweep_kappa(&chain, &resp, b.kp, self.req, &self.coarse).ok()?;
+                        let objective = match self.settings.objective {
+                            Objective::FcNominal => s.fc_hz.nominal,
+                            Objective::FcMean => s.fc_mean_hz,
+                        };
+                        s.robust.then_some((objective, s.fc_hz.worst))?
+                    }
+                };
+                self.nonlinearity_ok(&chain, fc_worst)?;
+                Some(objective)
             }
             Method::Paper => {
                 let wc1 = paper_omega_c1_rad_s(&chain, &resp, self.req, self.beta)?;

@@ -96,7 +96,39 @@ impl ResetElement {
     /// `H1 = C_R (jωI − A_R)⁻¹ (I + jΘ_D) B_R + D_R`. For the FORE this is the paper's
     /// eq. (16).
     pub fn sidf(&self, omega: f64) -> Result<Complex64> {
+        if let Some(h) = self.first_order_sidf(omega) {
+            return Ok(h);
+        }
         self.hosidf(omega, 1)
+    }
+
+    /// Theorem 3.1 for a one-state element (the FORE, a Clegg integrator, any first-order
+    /// reset element), written out in scalars: with `a = A_R`, `ρ = A_ρ`, `e = e^{πa/ω}`,
+    /// `θ_b = (2ω²/π)(1 + e)(1 − ρ) B_R / ((1 + ρe)(ω² + a²))` and
+    /// `H1 = C_R (B_R + jθ_b)/(jω − a) + D_R` — the same formula as the general path, with
+    /// no matrix exponential, eigendecomposition or allocation (the tuner evaluates it
+    /// thousands of times per candidate). `None` when the element has more than one state
+    /// or the steady state may not exist (`|ρe| ≥ 1`, `e` not finite, `ω` not positive):
+    /// the general path then gives the value or the error with its reason.
+    fn first_order_sidf(&self, omega: f64) -> Option<Complex64> {
+        if self.order() != 1 || !(omega.is_finite() && omega > 0.0) {
+            return None;
+        }
+        let (a, b, c, rho) = (
+            self.a_r[(0, 0)],
+            self.b_r[0],
+            self.c_r[0],
+            self.a_rho[(0, 0)],
+        );
+        let e = (PI * a / omega).exp();
+        let lambda = omega * omega + a * a;
+        if !(e.is_finite() && (rho * e).abs() < 1.0 && lambda > 0.0) {
+            return None;
+        }
+        let theta_b =
+            2.0 * omega * omega / PI * (1.0 + e) * ((1.0 - rho) * b) / ((1.0 + rho * e) * lambda);
+        let h = c * Complex64::new(b, theta_b) / Complex64::new(-a, omega) + self.d_r;
+        h.is_finite().then_some(h)
     }
 
     /// n-th harmonic describing function `Hn(ω)`, `omega` > 0 in rad/s, `n` ≥ 1:
@@ -341,6 +373,46 @@ mod tests {
             }
         }
         eprintln!("worst relative error vs eq. 16/17: {worst:e}");
+    }
+
+    #[test]
+    fn first_order_sidf_equals_the_general_theorem_path_and_eq16() {
+        // Two references for the scalar path of `sidf`: the matrix path of Thm 3.1
+        // (`hosidf(ω, 1)`, matrix exponential and LU solves) on first-order elements with
+        // arbitrary (a, b, c, d, ρ), and the paper's closed form eq. (16) for the FORE.
+        let mut worst: f64 = 0.0;
+        for (a, b, c, d, rho) in [
+            (-2000.0, 2000.0, 1.0, 0.0, 0.3),
+            (-50.0, 3.0, -0.7, 0.2, -0.6),
+            (0.0, 1.0, 1.0, 0.0, 0.0),
+            (120.0, 1.0, 2.0, 0.0, 0.0),
+            (-1e4, 5e3, 1.5, -0.1, 0.95),
+        ] {
+            let el = ResetElement::new(
+                "first order",
+                DMatrix::from_element(1, 1, a),
+                DVector::from_element(1, b),
+                RowDVector::from_element(1, c),
+                d,
+                DMatrix::from_element(1, 1, rho),
+            )
+            .unwrap();
+            for w in log_grid(1.0, 1e5, 97) {
+                assert!(
+                    el.first_order_sidf(w).is_some() || (rho * (PI * a / w).exp()).abs() >= 1.0
+                );
+                match (el.sidf(w), el.hosidf(w, 1)) {
+                    (Ok(fast), Ok(general)) => worst = worst.max(rel(fast, general)),
+                    (fast, general) => assert_eq!(fast.is_err(), general.is_err(), "a {a} ω {w}"),
+                }
+            }
+        }
+        assert!(worst < 1e-12, "scalar vs matrix path: {worst:e}");
+        let fore = ResetElement::fore(250.5, 0.3).unwrap();
+        for w in log_grid(1.0, 1e5, 97) {
+            let r = fore_sidf_closed_form(w, 2.0 * PI * 250.5, 0.3);
+            assert!(rel(fore.sidf(w).unwrap(), r) < 1e-13);
+        }
     }
 
     #[test]

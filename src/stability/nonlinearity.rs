@@ -51,23 +51,41 @@ pub fn sigma2_pct(point: &ClosedLoopPoint) -> f64 {
     100.0 * hi.sqrt() / s1
 }
 
-/// `Im Σ c_i e^{j n_i θ}` with `c_i` the phasors of the odd harmonics `n_i = 2i + 1`.
+/// `Im Σ c_i e^{j n_i θ}` with `c_i` the phasors of the odd harmonics `n_i = 2i + 1`;
+/// `e^{j n_i θ}` by the recurrence `e^{j(n+2)θ} = e^{jnθ}·e^{j2θ}` (one sine and cosine per
+/// call instead of one per harmonic).
 fn odd_signal(c: &[Complex64], theta: f64) -> f64 {
-    c.iter()
-        .enumerate()
-        .map(|(i, ci)| (ci * Complex64::from_polar(1.0, (2 * i + 1) as f64 * theta)).im)
-        .sum()
+    let z = Complex64::from_polar(1.0, theta);
+    let z2 = z * z;
+    let mut w = z;
+    let mut sum = 0.0;
+    for ci in c {
+        sum += (ci * w).im;
+        w *= z2;
+    }
+    sum
 }
 
 /// Zero crossings (radians in `[0, 2π)`) of the periodic odd-harmonic signal with phasors
-/// `c`, located on `samples` points and refined by 60 bisections.
+/// `c`, located on `samples` points and refined by 60 bisections. The scan rotates each
+/// harmonic's phasor by `e^{j n_i h}` per sample (no trigonometric call per sample; the
+/// drift over a period is ~1e-13, far below the bisection, which evaluates [`odd_signal`]
+/// directly).
 pub fn zero_crossings(c: &[Complex64], samples: usize) -> Vec<f64> {
     let h = 2.0 * PI / samples as f64;
+    let step: Vec<Complex64> = (0..c.len())
+        .map(|i| Complex64::from_polar(1.0, (2 * i + 1) as f64 * h))
+        .collect();
+    let mut phasor: Vec<Complex64> = c.to_vec();
     let mut out = Vec::new();
     let mut prev = odd_signal(c, 0.0);
     for i in 1..=samples {
         let t1 = i as f64 * h;
-        let cur = odd_signal(c, t1);
+        let mut cur = 0.0;
+        for (p, r) in phasor.iter_mut().zip(&step) {
+            *p *= r;
+            cur += p.im;
+        }
         if prev == 0.0 {
             out.push((i - 1) as f64 * h);
         } else if prev.signum() != cur.signum() && cur != 0.0 {
