@@ -14,6 +14,7 @@ use crate::closed_loop::block::Chain;
 use crate::error::{Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::lti::frf::unwrap_near;
+use crate::numerics::extremum::golden_max;
 use crate::numerics::root_finding::brent;
 
 /// A chain evaluated on a grid, with the phase unwrapped (rad).
@@ -193,6 +194,68 @@ impl SampledResponse {
     }
 }
 
+impl SampledResponse {
+    /// Every ω where the phase equals `level` (rad), sorted: the sign changes between grid
+    /// samples, refined by Brent, and the pairs that a smooth extremum of the phase adds
+    /// inside one grid cell (a sampled local maximum below `level` whose refined maximum
+    /// — golden section on the neighbouring cells — reaches above it, or a minimum the other
+    /// way round). So a crossing is missed only where the phase has two extrema between
+    /// neighbouring grid points, and the result does not depend on the grid otherwise.
+    pub fn phase_level_points(&self, chain: &Chain, level: f64) -> Result<Vec<f64>> {
+        let n = self.omega.len();
+        let f = |u: f64| self.phase_at(chain, u.exp()) - level;
+        let mut out: Vec<f64> = self
+            .phase_crossings(chain, level)?
+            .iter()
+            .map(|c| c.omega)
+            .collect();
+        for i in 1..n.saturating_sub(1) {
+            let (a, m, b) = (self.phase[i - 1], self.phase[i], self.phase[i + 1]);
+            let (ua, ub) = (self.omega[i - 1].ln(), self.omega[i + 1].ln());
+            // s = +1: a maximum below the level; s = −1: a minimum above it.
+            for s in [1.0, -1.0] {
+                // The sampled extremum m (and so every sample near it) is on the far side.
+                // Strict on the left, so a pair of equal samples counts once.
+                let extremum = s * m > s * a && s * m >= s * b;
+                if !(extremum && s * (m - level) < 0.0) {
+                    continue;
+                }
+                let (u, v) = golden_max(&|u| s * f(u), ua, ub);
+                if v > 0.0 {
+                    out.push(brent(&f, ua, u)?.exp());
+                    out.push(brent(&f, u, ub)?.exp());
+                }
+            }
+        }
+        out.sort_by(f64::total_cmp);
+        Ok(out)
+    }
+
+    /// The intervals (rad/s) of the grid range where `lo ≤ ∠L ≤ hi`, from the level
+    /// points of both bounds ([`Self::phase_level_points`]).
+    pub fn phase_in_band(&self, chain: &Chain, lo: f64, hi: f64) -> Result<Vec<(f64, f64)>> {
+        let n = self.omega.len();
+        let mut cuts = vec![self.omega[0]];
+        cuts.extend(self.phase_level_points(chain, lo)?);
+        cuts.extend(self.phase_level_points(chain, hi)?);
+        cuts.push(self.omega[n - 1]);
+        cuts.sort_by(f64::total_cmp);
+        let mut out: Vec<(f64, f64)> = Vec::new();
+        for w in cuts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let p = self.phase_at(chain, (a * b).sqrt());
+            if !(lo..=hi).contains(&p) {
+                continue;
+            }
+            match out.last_mut() {
+                Some(last) if last.1 == a => last.1 = b,
+                _ => out.push((a, b)),
+            }
+        }
+        Ok(out)
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhaseCrossing {
     pub omega: f64,
@@ -235,6 +298,37 @@ mod tests {
     use crate::closed_loop::block::Block;
     use crate::lti::transfer_function::TransferFunction;
     use std::f64::consts::PI;
+
+    #[test]
+    fn a_band_entered_and_left_between_two_grid_points_is_found() {
+        // L = (s/ωz+1)/(s²(s/ωp+1)): phase −180° + atan(ω/ωz) − atan(ω/ωp), largest
+        // (54.90°) at √(ωz ωp) ≈ 316 Hz. The level −180° + 54.5° is reached on a short
+        // interval; its ends solve T ω²/(ωz ωp) − (1/ωz − 1/ωp) ω + T = 0, T = tan 54.5°.
+        let (wz, wp) = (2.0 * PI * 100.0, 2.0 * PI * 1000.0);
+        let tf = TransferFunction::new("L", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0, 0.0, 0.0]).unwrap();
+        let chain = Chain::new(vec![Block::rational("L", tf)]);
+        let t = 54.5f64.to_radians().tan();
+        let (a, b, c) = (t / (wz * wp), -(1.0 / wz - 1.0 / wp), t);
+        let disc = (b * b - 4.0 * a * c).sqrt();
+        let exact = [(-b - disc) / (2.0 * a), (-b + disc) / (2.0 * a)];
+        let level = (-180.0f64 + 54.5).to_radians();
+        // 8 and 12 points leave every sample near the hump below the level.
+        for points in [8, 12, 50, 1000] {
+            let grid = FrequencyGrid::log_hz(1.0, 1e5, points).unwrap();
+            let resp = SampledResponse::new(&chain, &grid).unwrap();
+            let found = resp.phase_level_points(&chain, level).unwrap();
+            assert_eq!(found.len(), 2, "{points} points: {found:?}");
+            for (f, e) in found.iter().zip(exact) {
+                assert!((f / e - 1.0).abs() < 1e-9, "{points} points: {f} vs {e}");
+            }
+            let band = resp
+                .phase_in_band(&chain, level, (-100.0f64).to_radians())
+                .unwrap();
+            assert_eq!(band.len(), 1);
+            assert!((band[0].0 / exact[0] - 1.0).abs() < 1e-9);
+            assert!((band[0].1 / exact[1] - 1.0).abs() < 1e-9);
+        }
+    }
 
     #[test]
     fn a_frequency_without_describing_function_is_reported_with_its_cause() {

@@ -257,8 +257,11 @@ impl Context<'_> {
 }
 
 /// The paper's eq. (18) for fixed `(γ, fr, ff)`: the largest `𝓌c(1)` with the SIDF phase
-/// at `𝓌c(1)` and `β𝓌c(1)` inside `[−180+φm, −180+φM]`. The grid brackets the edge of
-/// the feasible set; bisection refines it to 1e-12 relative.
+/// at `𝓌c(1)` and `β𝓌c(1)` inside `[−180+φm, −180+φM]` (and `β𝓌c(1)` inside the grid).
+/// The set `F` where the phase lies in the band is computed as intervals whose ends are
+/// refined level crossings ([`SampledResponse::phase_in_band`], which also finds a band
+/// entered and left between two grid points); the answer is the upper end of
+/// `F ∩ F/β`, so it does not depend on the grid.
 fn paper_omega_c1_rad_s(
     chain: &Chain,
     resp: &SampledResponse,
@@ -269,27 +272,19 @@ fn paper_omega_c1_rad_s(
         -PI + req.pm_min_deg.to_radians(),
         -PI + req.pm_max_deg.to_radians(),
     );
-    let w_last = resp.omega[resp.omega.len() - 1];
-    let ok = |w: f64| {
-        if beta * w > w_last {
-            return false;
-        }
-        let (p1, p2) = (resp.phase_at(chain, w), resp.phase_at(chain, beta * w));
-        (lo..=hi).contains(&p1) && (lo..=hi).contains(&p2)
-    };
-    let i = (0..resp.omega.len() - 1)
-        .rev()
-        .find(|&i| ok(resp.omega[i]) && !ok(resp.omega[i + 1]))?;
-    let (mut a, mut b) = (resp.omega[i], resp.omega[i + 1]);
-    while (b / a - 1.0) > 1e-12 {
-        let m = (a * b).sqrt();
-        if ok(m) {
-            a = m
-        } else {
-            b = m
+    let w_top = resp.omega[resp.omega.len() - 1] / beta;
+    let f = resp.phase_in_band(chain, lo, hi).ok()?;
+    let mut best: Option<f64> = None;
+    for &(a, b) in &f {
+        for &(c, d) in &f {
+            // [a, b] ∩ [c/β, d/β] ∩ (0, w_top]
+            let (l, u) = (a.max(c / beta), b.min(d / beta).min(w_top));
+            if l <= u {
+                best = Some(best.map_or(u, |x: f64| x.max(u)));
+            }
         }
     }
-    Some(a)
+    best
 }
 
 /// Coarse analysis used during the search: the problem's frequency range at
@@ -307,9 +302,31 @@ pub fn tune(
     linear_fc: (f64, f64),
     progress: &dyn Progress,
 ) -> Result<Tuned> {
+    tune_with_search_points(
+        linear_shape,
+        req,
+        analysis,
+        settings,
+        linear_fc,
+        SEARCH_POINTS,
+        progress,
+    )
+}
+
+/// [`tune`] with `search_points` frequencies in the search (instead of [`SEARCH_POINTS`]),
+/// to show that the optimum does not depend on them.
+pub fn tune_with_search_points(
+    linear_shape: &Chain,
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    linear_fc: (f64, f64),
+    search_points: usize,
+    progress: &dyn Progress,
+) -> Result<Tuned> {
     let w = &analysis.grid.omega;
     let coarse = Analysis {
-        grid: FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), SEARCH_POINTS.min(w.len()))?,
+        grid: FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?,
         kappa_points: SEARCH_KAPPA_POINTS,
     };
     linear_shape.check_range(w[0], w[w.len() - 1])?;

@@ -372,3 +372,45 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     assert!(s.base_linear_stable);
     assert!(s.h_beta_feasible.is_none() && s.theta_n_certified.is_none());
 }
+
+/// The measurement: the paper's method gave fc(1) 282.92 / 282.83 / 283.10 /
+/// 283.31 Hz for 600 / 800 / 1200 / 5000 search frequencies. A method's answer must not
+/// depend on a discretisation choice: with the band found as refined intervals, every
+/// search grid gives the same optimum (to 0.05 %, the bound), and so does the
+/// exact method.
+#[test]
+fn tuned_optimum_does_not_depend_on_the_search_grid() {
+    let p = Config::from_toml(P621_TUNED_TOML, "p621-tuned")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let shape = p.linear_shape();
+    let lin = proposition1(&shape, &p.requirements, &p.analysis).unwrap();
+    let fc = (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst);
+    for method in [Method::Paper, Method::Exact] {
+        let settings =
+            TuningSettings::new(0.3, 1.0 / 13.0, 7000.0, None, method, Objective::FcNominal)
+                .unwrap();
+        let fcs: Vec<f64> = [300, 600, 800, 1200, 5000]
+            .iter()
+            .map(|&n| {
+                let t = resetshape::design::tuning::tune_with_search_points(
+                    &shape,
+                    &p.requirements,
+                    &p.analysis,
+                    &settings,
+                    fc,
+                    n,
+                    &NoProgress,
+                )
+                .unwrap();
+                t.sweep.fc_hz.nominal
+            })
+            .collect();
+        let (lo, hi) = fcs
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        eprintln!("{method:?}: fc(1) over search grids {fcs:?}");
+        assert!(hi / lo - 1.0 <= 5e-4, "{method:?}: {fcs:?}");
+    }
+}
