@@ -62,6 +62,9 @@ pub struct CglpDesign {
     pub active_constraints: Option<Vec<String>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub evaluations: Option<usize>,
+    /// The local optima the tuner's multi-start search reached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<crate::design::tuning::SearchReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
     /// What the CgLp's SIDF adds to the loop (phase lead, gain flatness).
@@ -126,6 +129,7 @@ impl CglpDesign {
             objective: Some(t.objective),
             active_constraints: Some(t.active_constraints),
             evaluations: Some(t.evaluations),
+            search: Some(t.search),
             beta: t.beta,
             sidf: None,
         }
@@ -304,6 +308,7 @@ pub fn design_with(
                 objective: None,
                 active_constraints: None,
                 evaluations: None,
+                search: None,
                 beta: None,
                 sidf: None,
             };

@@ -188,6 +188,19 @@ pub fn design_text(r: &DesignReport) -> String {
                     }
                 );
                 out!(o, "  evaluations                {n}");
+                if let Some(sr) = &c.search {
+                    let gap = if sr.basins_hz.len() > 1 {
+                        format!(", the next {:.3} % lower", sr.gap_to_second_pct)
+                    } else {
+                        String::new()
+                    };
+                    out!(
+                        o,
+                        "  search                     {} starts, {} distinct optima{gap}",
+                        sr.starts,
+                        sr.basins_hz.len()
+                    );
+                }
             }
         }
     }

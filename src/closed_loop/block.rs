@@ -186,6 +186,24 @@ impl Chain {
         self.blocks.iter().map(|b| b.continuous_phase(omega)).sum()
     }
 
+    /// The measured frequencies of the chain's FRF blocks inside `[lo, hi]` (rad/s),
+    /// ascending: where the interpolated response may bend, so a search grid that must see
+    /// every wiggle of measured data includes them.
+    pub fn measured_omega(&self, lo: f64, hi: f64) -> Vec<f64> {
+        let mut w: Vec<f64> = self
+            .blocks
+            .iter()
+            .filter_map(|b| match b {
+                Block::Measured(f) => Some(f.omega().filter(|&w| w >= lo && w <= hi)),
+                _ => None,
+            })
+            .flatten()
+            .collect();
+        w.sort_by(f64::total_cmp);
+        w.dedup();
+        w
+    }
+
     /// Intersection of the blocks' ranges (rad/s).
     pub fn omega_range(&self) -> (f64, f64) {
         self.blocks

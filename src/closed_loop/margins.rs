@@ -194,6 +194,23 @@ impl SampledResponse {
     }
 }
 
+/// Phase (rad) by which a sampled extremum may fall short of the level and still be
+/// refined in [`SampledResponse::phase_level_points`], beyond the parabola's own estimate.
+const PHASE_REACH_SLACK: f64 = 1e-3;
+
+/// How far the vertex of the parabola through `(−h1, a)`, `(0, m)`, `(h2, b)` lies from
+/// `m` (signed); 0 when the three points are collinear.
+fn parabola_vertex_rise(a: f64, m: f64, b: f64, h1: f64, h2: f64) -> f64 {
+    // p(x) = m + c1 x + c2 x²
+    let c2 = ((b - m) / h2 + (a - m) / h1) / (h1 + h2);
+    let c1 = (b - m) / h2 - c2 * h2;
+    if c2 == 0.0 {
+        0.0
+    } else {
+        -c1 * c1 / (4.0 * c2)
+    }
+}
+
 impl SampledResponse {
     /// Every ω where the phase equals `level` (rad), sorted: the sign changes between grid
     /// samples, refined by Brent, and the pairs that a smooth extremum of the phase adds
@@ -218,6 +235,14 @@ impl SampledResponse {
                 // Strict on the left, so a pair of equal samples counts once.
                 let extremum = s * m > s * a && s * m >= s * b;
                 if !(extremum && s * (m - level) < 0.0) {
+                    continue;
+                }
+                // Refine only where the extremum can reach the level: the vertex of the
+                // parabola through the three samples (in ln ω) estimates how far the
+                // phase goes past m; twice that, plus PHASE_REACH_SLACK, must reach.
+                let (h1, h2) = (self.omega[i].ln() - ua, ub - self.omega[i].ln());
+                let rise = parabola_vertex_rise(a, m, b, h1, h2);
+                if s * (m - level) + 2.0 * rise.abs() + PHASE_REACH_SLACK < 0.0 {
                     continue;
                 }
                 let (u, v) = golden_max(&|u| s * f(u), ua, ub);

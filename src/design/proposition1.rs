@@ -301,83 +301,100 @@ pub fn sweep_kappa(
 /// only on a κ grid ([`kappa_interval`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KappaInterval {
-    /// `ωc(1)` and `ωc(κ̄)` (rad/s).
+    /// `ωc(1)` and `ωc(κ̄)` (rad/s): the highest decreasing cross-over at each end, as in
+    /// [`sweep_kappa`].
     pub omega_c: (f64, f64),
-    /// Least and largest phase margin over the interval (deg).
+    /// Least and largest phase margin of every cross-over at every `κ ∈ [1, κ̄]` (deg).
     pub pm_deg_min: f64,
     pub pm_deg_max: f64,
+    /// Disjoint frequency intervals that hold cross-overs (1 for a loop whose |L̂| falls
+    /// monotonically through the κ band).
+    pub pieces: usize,
 }
 
-/// The κ sweep in closed form, where the loop allows it: when exactly one monotone run of
-/// the sampled `ln|L̂|` reaches the levels `−ln(KP·κ)`, `κ ∈ [1, κ̄]`, and it decreases
-/// through both ends, then every κ has exactly one cross-over, `κ ↦ ωc(κ)` increases
-/// continuously from `ωc(1)` to `ωc(κ̄)`, and the phase margins over the interval are
-/// `∠L̂ + 180°` on `[ωc(1), ωc(κ̄)]`. Their extremes are at the ends or at an interior
-/// extremum of the phase, bracketed by the grid samples and refined by golden section
-/// ([`crate::numerics::extremum::golden_max`]). Two cross-overs and at most two refinements
-/// replace a cross-over per κ point, and the answer covers every κ, not only a grid.
+/// The κ sweep over the whole interval, without a κ grid. Every `ω` with
+/// `KP·κ̄·|L̂(jω)| ≥ 1 ≥ KP·|L̂(jω)|` is a cross-over for exactly one `κ ∈ [1, κ̄]` and every
+/// cross-over is such an `ω`; so the set `W` of all cross-overs is a union of frequency
+/// intervals whose ends are the cross-overs at `κ = 1` and `κ = κ̄` (bracketed on the grid,
+/// refined by Brent), and the margins over `κ ∈ [1, κ̄]` are `∠L̂ + 180°` over `W`. Their
+/// extremes are at the ends of `W` or at the grid sample of `W` with the largest (least)
+/// phase, refined by golden section on its neighbouring cells
+/// ([`crate::numerics::extremum::golden_max`]).
 ///
-/// `None` when the loop does not have this shape (several runs reach the levels: a
-/// resonance, a noisy FRF): use [`sweep_kappa`] then.
+/// With one cross-over per κ this is the exact κ sweep. With several (a resonance, a noisy
+/// FRF) it asks more than [`sweep_kappa`], which bounds only the least margin of the
+/// cross-overs at each κ by `φM`: here every cross-over's margin must lie in the band, so a
+/// loop accepted here passes [`sweep_kappa`] on any κ grid.
+///
+/// # Errors
+/// A cross-over that cannot be refined.
 pub fn kappa_interval(
     shape: &Chain,
     resp: &SampledResponse,
     kp: f64,
     kappa_max: f64,
-) -> Option<KappaInterval> {
+) -> Result<Option<KappaInterval>> {
+    let ends = (
+        resp.gain_crossovers(shape, kp)?,
+        resp.gain_crossovers(shape, kp * kappa_max)?,
+    );
+    let main = |c: &[Crossover]| c.iter().rev().find(|c| c.decreasing).copied();
+    let (Some(c1), Some(ck)) = (main(&ends.0), main(&ends.1)) else {
+        return Ok(None);
+    };
+    let n = resp.omega.len();
     let (l_hi, l_lo) = (-kp.ln(), -(kp * kappa_max).ln());
-    let mut reaching = resp.monotone_runs().iter().filter(|&&(s, e)| {
-        let (a, b) = (resp.ln_mag[s], resp.ln_mag[e]);
-        a.max(b) >= l_lo && a.min(b) <= l_hi
-    });
-    let (&(s, e), None) = (reaching.next()?, reaching.next()) else {
-        return None;
-    };
-    if !(resp.ln_mag[s] > l_hi && resp.ln_mag[e] < l_lo) {
-        return None;
-    }
-    let one = |gain: f64| match resp.gain_crossovers(shape, gain).ok()?.as_slice() {
-        [c] => Some(*c),
-        _ => None,
-    };
-    let (c1, ck) = (one(kp)?, one(kp * kappa_max)?);
+    // The grid ends bound W too when the loop is inside the κ band there.
+    let grid_ends = [0, n - 1].map(|i| Crossover::new(resp.omega[i], resp.phase[i], true));
+    let mut cuts: Vec<&Crossover> = ends.0.iter().chain(&ends.1).chain(&grid_ends).collect();
+    cuts.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+    let inside = |w: f64| (l_lo..=l_hi).contains(&shape.response(w).norm().ln());
     let pm = |phase_rad: f64| Crossover::new(1.0, phase_rad, true).pm_deg;
-    let (mut pm_min, mut pm_max) = (c1.pm_deg.min(ck.pm_deg), c1.pm_deg.max(ck.pm_deg));
-    let inner = || (s..=e).filter(|&i| resp.omega[i] > c1.omega && resp.omega[i] < ck.omega);
-    let (u1, uk) = (c1.omega.ln(), ck.omega.ln());
-    let bracket = |i: usize| {
-        let lo = if i > 0 {
-            resp.omega[i - 1].ln().max(u1)
-        } else {
-            u1
+    let (mut pm_min, mut pm_max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut pieces = 0;
+    // Consecutive cut points bound the pieces of W.
+    for pair in cuts.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        if !inside((a.omega * b.omega).sqrt()) {
+            continue;
+        }
+        pieces += 1;
+        pm_min = pm_min.min(a.pm_deg).min(b.pm_deg);
+        pm_max = pm_max.max(a.pm_deg).max(b.pm_deg);
+        let (u1, u2) = (a.omega.ln(), b.omega.ln());
+        let lo = resp.omega.partition_point(|&w| w <= a.omega);
+        let hi = resp.omega.partition_point(|&w| w < b.omega);
+        let bracket = |i: usize| {
+            let l = if i > 0 {
+                resp.omega[i - 1].ln().max(u1)
+            } else {
+                u1
+            };
+            let h = if i + 1 < n {
+                resp.omega[i + 1].ln().min(u2)
+            } else {
+                u2
+            };
+            (l, h)
         };
-        let hi = if i + 1 < resp.omega.len() {
-            resp.omega[i + 1].ln().min(uk)
-        } else {
-            uk
-        };
-        (lo, hi)
-    };
-    let by_phase = |a: &usize, b: &usize| resp.phase[*a].total_cmp(&resp.phase[*b]);
-    if let Some(i) = inner().max_by(by_phase) {
-        if pm(resp.phase[i]) > pm_max {
-            let (lo, hi) = bracket(i);
-            let (_, p) = golden_max(&|u| resp.phase_at(shape, u.exp()), lo, hi);
+        let by_phase = |x: &usize, y: &usize| resp.phase[*x].total_cmp(&resp.phase[*y]);
+        if let Some(i) = (lo..hi).max_by(by_phase) {
+            let (l, h) = bracket(i);
+            let (_, p) = golden_max(&|u| resp.phase_at(shape, u.exp()), l, h);
             pm_max = pm_max.max(pm(p));
         }
-    }
-    if let Some(i) = inner().min_by(by_phase) {
-        if pm(resp.phase[i]) < pm_min {
-            let (lo, hi) = bracket(i);
-            let (_, p) = golden_max(&|u| -resp.phase_at(shape, u.exp()), lo, hi);
+        if let Some(i) = (lo..hi).min_by(by_phase) {
+            let (l, h) = bracket(i);
+            let (_, p) = golden_max(&|u| -resp.phase_at(shape, u.exp()), l, h);
             pm_min = pm_min.min(pm(-p));
         }
     }
-    Some(KappaInterval {
+    Ok((pieces > 0).then_some(KappaInterval {
         omega_c: (c1.omega, ck.omega),
         pm_deg_min: pm_min,
         pm_deg_max: pm_max,
-    })
+        pieces,
+    }))
 }
 
 /// Which conditions of Assumption 1 (eq. 6) hold on the analysis grid.
@@ -587,7 +604,9 @@ mod tests {
         for points in [40, 200, 2000] {
             let grid = FrequencyGrid::log_hz(1.0, 1e5, points).unwrap();
             let resp = SampledResponse::new(&shape, &grid).unwrap();
-            let k = kappa_interval(&shape, &resp, kp, 8.0).expect("one monotone run");
+            let k = kappa_interval(&shape, &resp, kp, 8.0)
+                .unwrap()
+                .expect("cross-overs");
             assert!(
                 (hz(k.omega_c.0) - 150.0).abs() < 1e-9,
                 "{points}: {:?}",
@@ -618,7 +637,8 @@ mod tests {
             kappa_points: 2001,
         };
         let s = sweep_kappa(&shape, &resp, kp, &req, &an).unwrap();
-        let k = kappa_interval(&shape, &resp, kp, 8.0).unwrap();
+        let k = kappa_interval(&shape, &resp, kp, 8.0).unwrap().unwrap();
+        assert_eq!(k.pieces, 1);
         assert!((hz(k.omega_c.1) - s.fc_hz.worst).abs() < 1e-9 * s.fc_hz.worst);
         assert!(k.pm_deg_max >= s.pm_deg_max_over_kappa - 1e-12);
         assert!(k.pm_deg_max - s.pm_deg_max_over_kappa < 1e-4);
@@ -626,19 +646,34 @@ mod tests {
     }
 
     #[test]
-    fn kappa_interval_declines_a_loop_with_several_crossovers() {
-        // A lightly damped resonance after the cross-over region makes |L̂| cross the
-        // levels twice: the closed form does not apply and the κ grid must be used.
+    fn kappa_interval_covers_every_crossover_of_a_resonant_loop() {
+        // A lightly damped resonance after the cross-over region makes |L̂| cross the κ
+        // band three times. Second algorithm: every cross-over at each of 20 001 κ points.
         let w0 = 2.0 * PI * 400.0;
         let tf =
             TransferFunction::new("L", &[1.0], &[1.0 / (w0 * w0), 0.02 / w0, 1.0, 0.0]).unwrap();
         let shape = Chain::new(vec![Block::rational("L", tf)]);
         let grid = FrequencyGrid::log_hz(1.0, 1e5, 2000).unwrap();
         let resp = SampledResponse::new(&shape, &grid).unwrap();
-        // |L| at the resonance peak ≈ 25·|L| of the integrator there: pick KP so that the
-        // peak crosses 1 while the low-frequency part also does.
         let kp = 1.0 / shape.response(2.0 * PI * 100.0).norm();
         assert!(resp.gain_crossovers(&shape, kp).unwrap().len() > 1);
-        assert!(kappa_interval(&shape, &resp, kp, 2.0).is_none());
+        let k = kappa_interval(&shape, &resp, kp, 2.0).unwrap().unwrap();
+        assert!(k.pieces >= 2, "{k:?}");
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..=20_000 {
+            let kappa = 1.0 + i as f64 / 20_000.0;
+            for c in resp.gain_crossovers(&shape, kp * kappa).unwrap() {
+                lo = lo.min(c.pm_deg);
+                hi = hi.max(c.pm_deg);
+            }
+        }
+        assert!(
+            k.pm_deg_min <= lo + 1e-12 && lo - k.pm_deg_min < 1e-3,
+            "{k:?} vs {lo}"
+        );
+        assert!(
+            k.pm_deg_max >= hi - 1e-12 && k.pm_deg_max - hi < 1e-3,
+            "{k:?} vs {hi}"
+        );
     }
 }

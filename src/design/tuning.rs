@@ -4,7 +4,9 @@
 //! `(γ, ln ff, ln(fr/(ν ff)))`, where the coupled constraint becomes a box:
 //! 1. a coarse full-factorial grid over the box (parallel over candidates with rayon);
 //! 2. compass (pattern) search — Kolda, Lewis & Torczon, SIAM Review 45 (2003) — from the
-//!    best distinct grid points, halving the step down to a tolerance;
+//!    [`SEARCH_STARTS`] best distinct grid points (a multi-start: each start climbs its own
+//!    basin; the distinct optima and the gap between the best two are reported), halving
+//!    the step down to a tolerance;
 //! 3. the winner is re-evaluated on the full analysis grid and κ grid.
 //!
 //! Every step is deterministic: the result depends on no random seed.
@@ -162,12 +164,14 @@ pub struct Tuned {
     pub active_constraints: Vec<String>,
     /// Objective evaluations (each one a full SIDF-loop analysis).
     pub evaluations: usize,
+    /// The local optima of the multi-start search.
+    pub search: SearchReport,
     /// `β` of the paper's method (`None` for the exact method).
     pub beta: Option<f64>,
 }
 
 /// Everything fixed during the search: the linear part sampled once on a coarse grid.
-struct Context<'a> {
+pub struct Search<'a> {
     linear_shape: &'a Chain,
     req: &'a Requirements,
     coarse: Analysis,
@@ -182,7 +186,57 @@ fn params(x: &[f64; 3], nu: f64) -> (f64, f64, f64) {
     (x[0], nu * ff * x[2].exp(), ff)
 }
 
-impl Context<'_> {
+impl<'a> Search<'a> {
+    /// The search's objective for `linear_shape` (`C·P`): the linear part sampled once on
+    /// `search_points` log-spaced frequencies over the analysis range plus the measured
+    /// frequencies of FRF blocks in it.
+    ///
+    /// # Errors
+    /// The analysis range is outside measured data, or the grid is invalid.
+    pub fn new(
+        linear_shape: &'a Chain,
+        req: &'a Requirements,
+        analysis: &Analysis,
+        settings: &TuningSettings,
+        linear_fc: (f64, f64),
+        search_points: usize,
+    ) -> Result<Self> {
+        let w = &analysis.grid.omega;
+        let mut grid =
+            FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?;
+        // Measured data bends at its own frequencies: search on them too.
+        grid.omega
+            .extend(linear_shape.measured_omega(w[0], w[w.len() - 1]));
+        grid.omega.sort_by(f64::total_cmp);
+        grid.omega.dedup();
+        let coarse = Analysis {
+            grid,
+            kappa_points: SEARCH_KAPPA_POINTS,
+        };
+        linear_shape.check_range(w[0], w[w.len() - 1])?;
+        let linear_samples = coarse
+            .grid
+            .omega
+            .iter()
+            .map(|&w| linear_shape.response(w))
+            .collect();
+        Ok(Self {
+            linear_shape,
+            req,
+            coarse,
+            linear_samples,
+            settings: *settings,
+            beta: linear_fc.1 / linear_fc.0,
+        })
+    }
+
+    /// The objective (Hz) of the CgLp `(γ, fr, ff)` as the search sees it, `None` when it
+    /// is infeasible or not a valid CgLp.
+    pub fn objective(&self, gamma: f64, fr_hz: f64, ff_hz: f64) -> Option<f64> {
+        let nu = self.settings.nu;
+        self.score(&[gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()])
+    }
+
     fn chain(&self, x: &[f64; 3]) -> Option<(Cglp, Chain)> {
         let (gamma, fr, ff) = params(x, self.settings.nu);
         let c = Cglp::new(fr, ff, gamma, None).ok()?;
@@ -215,23 +269,19 @@ impl Context<'_> {
                 if b.kappa_bound < self.req.kappa_max {
                     return None;
                 }
-                let interval = match self.settings.objective {
-                    Objective::FcNominal => kappa_interval(&chain, &resp, b.kp, self.req.kappa_max),
-                    Objective::FcMean => None,
-                };
-                let (objective, fc_worst) = match interval {
-                    Some(k) => {
-                        let ok = self.req.pm_ok(k.pm_deg_min, PM_TOL_DEG)
-                            && self.req.pm_ok(k.pm_deg_max, PM_TOL_DEG);
-                        ok.then_some((hz(k.omega_c.0), hz(k.omega_c.1)))?
-                    }
-                    None => {
-                        let s = sweep_kappa(&chain, &resp, b.kp, self.req, &self.coarse).ok()?;
-                        let objective = match self.settings.objective {
-                            Objective::FcNominal => s.fc_hz.nominal,
-                            Objective::FcMean => s.fc_mean_hz,
-                        };
-                        s.robust.then_some((objective, s.fc_hz.worst))?
+                let k = kappa_interval(&chain, &resp, b.kp, self.req.kappa_max).ok()??;
+                if !(self.req.pm_ok(k.pm_deg_min, PM_TOL_DEG)
+                    && self.req.pm_ok(k.pm_deg_max, PM_TOL_DEG))
+                {
+                    return None;
+                }
+                let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
+                let objective = match self.settings.objective {
+                    Objective::FcNominal => fc1,
+                    Objective::FcMean => {
+                        sweep_kappa(&chain, &resp, b.kp, self.req, &self.coarse)
+                            .ok()?
+                            .fc_mean_hz
                     }
                 };
                 self.nonlinearity_ok(&chain, fc_worst)?;
@@ -290,6 +340,8 @@ fn paper_omega_c1_rad_s(
 /// Coarse analysis used during the search: the problem's frequency range at
 /// `SEARCH_POINTS` points, `SEARCH_KAPPA_POINTS` κ points.
 pub const SEARCH_POINTS: usize = 600;
+/// Compass searches from the best distinct grid points (the multi-start of the global search).
+pub const SEARCH_STARTS: usize = 8;
 pub const SEARCH_KAPPA_POINTS: usize = 21;
 
 /// Tunes a CgLp in front of `linear_shape` (`C·P`). `linear_fc` are the linear design's
@@ -324,32 +376,20 @@ pub fn tune_with_search_points(
     search_points: usize,
     progress: &dyn Progress,
 ) -> Result<Tuned> {
-    let w = &analysis.grid.omega;
-    let coarse = Analysis {
-        grid: FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?,
-        kappa_points: SEARCH_KAPPA_POINTS,
-    };
-    linear_shape.check_range(w[0], w[w.len() - 1])?;
-    let linear_samples = coarse
-        .grid
-        .omega
-        .iter()
-        .map(|&w| linear_shape.response(w))
-        .collect();
-    let ctx = Context {
+    let ctx = Search::new(
         linear_shape,
         req,
-        coarse,
-        linear_samples,
-        settings: *settings,
-        beta: linear_fc.1 / linear_fc.0,
-    };
+        analysis,
+        settings,
+        linear_fc,
+        search_points,
+    )?;
     let space = SearchSpace::new(settings);
     let candidates = space.grid();
     progress.start(candidates.len() as u64 + 600);
     progress.stage("grid search");
     let scored = grid_search(&ctx, &candidates, progress)?;
-    let starts = distinct_starts(&scored, &space.step, 3);
+    let starts = distinct_starts(&scored, &space.step, SEARCH_STARTS);
     progress.stage("local refinement");
     let f = |x: &[f64; 3]| ctx.score(x);
     let refined: Vec<(([f64; 3], f64), usize)> = starts
@@ -362,6 +402,7 @@ pub fn tune_with_search_points(
         })
         .collect();
     let evaluations = candidates.len() + refined.iter().map(|r| r.1).sum::<usize>();
+    let search = SearchReport::new(&refined, &space.step, starts.len());
     let ((xbest, _), _) = refined
         .iter()
         .copied()
@@ -392,8 +433,47 @@ pub fn tune_with_search_points(
         objective: settings.objective,
         active_constraints: active,
         evaluations,
+        search,
         beta,
     })
+}
+
+/// Distinct local optima the multi-start search reached.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SearchReport {
+    /// Compass searches started (the best distinct grid points).
+    pub starts: usize,
+    /// The objective (Hz) of each distinct local optimum, best first (starts that end
+    /// within half a grid step of each other in every coordinate count once).
+    pub basins_hz: Vec<f64>,
+    /// `100·(best − second best)/best` over the distinct optima; 0 when every start ends
+    /// at the same optimum.
+    pub gap_to_second_pct: f64,
+}
+
+impl SearchReport {
+    fn new(refined: &[(([f64; 3], f64), usize)], step: &[f64; 3], starts: usize) -> Self {
+        let mut ends: Vec<([f64; 3], f64)> = refined.iter().map(|r| r.0).collect();
+        ends.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut basins: Vec<([f64; 3], f64)> = Vec::new();
+        for e in ends {
+            let same =
+                |b: &([f64; 3], f64)| (0..3).all(|d| (e.0[d] - b.0[d]).abs() <= 0.5 * step[d]);
+            if !basins.iter().any(same) {
+                basins.push(e);
+            }
+        }
+        let basins_hz: Vec<f64> = basins.iter().map(|b| b.1).collect();
+        let gap_to_second_pct = match basins_hz.as_slice() {
+            [a, b, ..] => 100.0 * (a - b) / a,
+            _ => 0.0,
+        };
+        Self {
+            starts,
+            basins_hz,
+            gap_to_second_pct,
+        }
+    }
 }
 
 /// The search box over `(γ, ln ff, ln(fr/(ν ff)))` and its full-factorial grid.
@@ -435,7 +515,7 @@ impl SearchSpace {
 /// The feasible grid points with their objective, best first (ties broken by position,
 /// so the result does not depend on the thread schedule).
 fn grid_search(
-    ctx: &Context<'_>,
+    ctx: &Search<'_>,
     candidates: &[[f64; 3]],
     progress: &dyn Progress,
 ) -> Result<Vec<([f64; 3], f64)>> {

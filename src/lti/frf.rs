@@ -135,6 +135,11 @@ impl Frf {
     }
 
     /// The measured range in rad/s.
+    /// The measured frequencies (rad/s), ascending: the break points of the interpolation.
+    pub fn omega(&self) -> impl Iterator<Item = f64> + '_ {
+        self.ln_omega.iter().map(|u| u.exp())
+    }
+
     pub fn omega_range(&self) -> (f64, f64) {
         (
             self.ln_omega[0].exp(),
