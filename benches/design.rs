@@ -10,7 +10,7 @@ use resetshape::app::config::{CglpRequest, Config, P621_TUNED_TOML};
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::design::cglp::Cglp;
 use resetshape::design::proposition1::proposition1;
-use resetshape::design::tuning::tune;
+use resetshape::design::tuning::{tune, Method, TuningSettings};
 use resetshape::lti::frequency::FrequencyGrid;
 use resetshape::progress::NoProgress;
 use resetshape::reset::hosidf::Workspace;
@@ -69,6 +69,45 @@ fn bench_tuning(c: &mut Criterion) {
                 &p.analysis,
                 &settings,
                 fc,
+                &NoProgress,
+            )
+            .unwrap()
+        })
+    });
+    let paper = TuningSettings {
+        method: Method::Paper,
+        ..settings
+    };
+    g.bench_function("cglp_paper_method_tuning_p621", |b| {
+        b.iter(|| {
+            tune(
+                &shape,
+                &p.requirements,
+                &p.analysis,
+                &paper,
+                fc,
+                &NoProgress,
+            )
+            .unwrap()
+        })
+    });
+    // P-621 as a measured FRF with 1 % noise (data/p621_frf_noisy.csv).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let noisy = Config::from_file(&root.join("configs/p621_frf_noisy.toml"))
+        .unwrap()
+        .problem(&root.join("configs"))
+        .unwrap();
+    let noisy_shape = noisy.linear_shape();
+    let lin = proposition1(&noisy_shape, &noisy.requirements, &noisy.analysis).unwrap();
+    let noisy_fc = (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst);
+    g.bench_function("cglp_exact_tuning_noisy_frf", |b| {
+        b.iter(|| {
+            tune(
+                &noisy_shape,
+                &noisy.requirements,
+                &noisy.analysis,
+                &settings,
+                noisy_fc,
                 &NoProgress,
             )
             .unwrap()
