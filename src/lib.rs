@@ -19,6 +19,7 @@ pub mod progress;
 pub mod reset;
 pub mod simulation;
 pub mod stability;
+pub mod undefined;
 
 pub use error::{Error, Result};
 

@@ -20,6 +20,7 @@ use crate::simulation::metrics::Metrics;
 use crate::simulation::reference::Reference;
 use crate::simulation::sampled::{simulate_sampled, SampledOptions};
 use crate::simulation::{Outcome, SteadyStateHarmonics, Trajectory};
+use crate::undefined::Undefined;
 
 /// A controller of the comparison: name, controller chain (with its reset element) and KP.
 #[derive(Debug, Clone)]
@@ -89,14 +90,24 @@ pub struct Case {
     pub kappa: f64,
     pub reference: String,
     pub outcome: Outcome,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub overshoot_pct: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rise_time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub settling_time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub iae: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub ise: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub steady_state_error: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub peak_abs_u: Option<f64>,
     pub resets: usize,
+    /// The metrics above that are undefined for this case, with the reason.
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub df_check: Option<DfCheck>,
     #[serde(skip)]
@@ -253,7 +264,10 @@ pub fn compare_controllers(
                     simulate_sampled(sys, r, &o, None)?
                 }
             };
-            let m: Option<Metrics> = Metrics::of(&traj, r, None).ok();
+            let metrics = Metrics::of(&traj, r, None);
+            let mut undefined = Undefined::default();
+            let why_not = metrics.as_ref().err().map(|e| e.to_string());
+            let m: Option<Metrics> = metrics.ok();
             let df = match r {
                 Reference::Sine { amplitude, f_hz } if traj.outcome == Outcome::Completed => {
                     df_check(
@@ -268,14 +282,37 @@ pub fn compare_controllers(
                 }
                 _ => None,
             };
+            if let Some(why) = &why_not {
+                for f in ["iae", "ise", "steady_state_error", "peak_abs_u"] {
+                    undefined.note(f, why.clone());
+                }
+            }
             Ok(Case {
                 controller: c.name,
                 kappa: *kappa,
                 reference: label(r),
                 outcome: traj.outcome,
-                overshoot_pct: m.as_ref().and_then(|m| m.overshoot_pct),
-                rise_time_s: m.as_ref().and_then(|m| m.rise_time_s),
-                settling_time_s: m.as_ref().and_then(|m| m.settling_time_s),
+                overshoot_pct: undefined.unless(
+                    "overshoot_pct",
+                    m.as_ref().and_then(|m| m.overshoot_pct),
+                    || step_reason(r, why_not.as_deref(), "y has no finite peak"),
+                ),
+                rise_time_s: undefined.unless(
+                    "rise_time_s",
+                    m.as_ref().and_then(|m| m.rise_time_s),
+                    || step_reason(r, why_not.as_deref(), "y does not reach 90 % of the step"),
+                ),
+                settling_time_s: undefined.unless(
+                    "settling_time_s",
+                    m.as_ref().and_then(|m| m.settling_time_s),
+                    || {
+                        step_reason(
+                            r,
+                            why_not.as_deref(),
+                            "y is outside ±2 % of the step at the end of the run",
+                        )
+                    },
+                ),
                 iae: m.as_ref().map(|m| m.iae),
                 ise: m.as_ref().map(|m| m.ise),
                 steady_state_error: m.as_ref().map(|m| m.steady_state_error),
@@ -283,6 +320,7 @@ pub fn compare_controllers(
                 resets: traj.reset_times_s.len(),
                 df_check: df,
                 trajectory: traj,
+                undefined,
             })
         })
         .collect();
@@ -300,6 +338,16 @@ pub fn compare_controllers(
         duration_s: spec.duration_s,
         cases,
     })
+}
+
+/// Why a step metric is undefined: no step reference, no metrics at all (`no_metrics`, the
+/// reason), or the step response's own `otherwise`.
+fn step_reason(r: &Reference, no_metrics: Option<&str>, otherwise: &str) -> String {
+    match (r, no_metrics) {
+        (_, Some(why)) => why.to_string(),
+        (Reference::Step { .. }, None) => otherwise.to_string(),
+        (_, None) => "step metrics are defined for step references only".to_string(),
+    }
 }
 
 /// The traces of a case as CSV: `t_s,r,y,e,u`.

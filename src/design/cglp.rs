@@ -22,6 +22,7 @@ pub struct Cglp {
     pub alpha: f64,
     /// Optional shaping filter `C_s = (s/ωz+1)/(s/ωp+1)` in the reset trigger path:
     /// `(f_zero_hz, f_pole_hz)`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub shaping_hz: Option<(f64, f64)>,
 }
 

@@ -36,6 +36,7 @@ pub struct KappaFromHysteresis {
     /// Compensated only: the command amplitudes (V) at the compensator input that move the
     /// stage input over each range, `φ̂(range/2)/g_n` (`φ̂`: the PI fit's initial loading
     /// curve, which gives the half peak-to-peak of its periodic loops — Masing's rule).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub command_amplitudes_v: Option<Vec<f64>>,
     /// Equivalent (first-harmonic) gain per range (µm/V).
     pub gains_um_per_v: Vec<f64>,

@@ -20,6 +20,8 @@
 use num_complex::Complex64;
 use serde::Serialize;
 
+use crate::undefined::Undefined;
+
 use crate::closed_loop::block::Chain;
 use crate::closed_loop::margins::SampledResponse;
 use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
@@ -59,20 +61,31 @@ pub struct KappaStability {
     /// How the base-linear verdict was reached.
     pub base_linear_method: BaseLinearMethod,
     /// `max Re λ` of the base-linear closed loop (rad/s); `None` with Nyquist.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub spectral_abscissa_rad_s: Option<f64>,
     /// Why the base-linear verdict could not be established (Nyquist grid problems).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub base_linear_note: Option<String>,
     /// `None`: linear controller, no model, κ not among the three LMI points, or the LMI
     /// could not be set up (`h_beta_status` says why).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub h_beta_feasible: Option<bool>,
     /// Clarabel's status or why the LMI was not solved.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub h_beta_status: Option<String>,
     /// `None`: linear controller or reset element of order > 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_n_certified: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_n_spread_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_n_margin: Option<f64>,
     /// Why θ_N did not certify (its reason, or the error that stopped the test).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_n_note: Option<String>,
+    /// The quantities above that are undefined at this κ, with the reason.
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
 }
 
 /// Summary of [`stability_summary`].
@@ -81,22 +94,32 @@ pub struct StabilitySummary {
     /// Base-linear loop stable at every κ.
     pub base_linear_stable: bool,
     /// The base-linear pole with the largest real part over the κ grid (models only).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub worst_pole: Option<PoleAt>,
     /// H_β LMI feasible at every κ where it was solved (`h_beta_kappas`); `None` for a
     /// linear controller or a loop without a state-space model.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub h_beta_feasible: Option<bool>,
     pub h_beta_kappas: Vec<f64>,
     /// Frequency-domain H_β (θ_N) certificate, base-linear stability included, at every κ;
     /// `None` where it does not apply (linear controller, reset element of order > 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub theta_n_certified: Option<bool>,
     /// `fc(1)` (Hz): first cross-over of the first-harmonic loop at κ = 1.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fc1_hz: Option<f64>,
     /// Largest `σ₂` (%) on the grid below `fc(1)`, and where; `None` for a linear loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub sigma2_max_pct: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub sigma2_max_f_hz: Option<f64>,
     /// Largest reset-instant shift (degrees) below `fc(1)`; `None` for a linear loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub reset_shift_max_deg: Option<f64>,
     pub per_kappa: Vec<KappaStability>,
+    /// The quantities above that are undefined for this loop, with the reason.
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
 }
 
 /// Number of open-loop integrators from the low-frequency slope of `|L|`:
@@ -194,6 +217,7 @@ pub fn stability_summary(
                 .and_then(|t| t.as_ref().map(|t| t.spread_deg)),
             theta_n_margin: theta.as_ref().and_then(|t| t.as_ref().map(|t| t.margin)),
             theta_n_note: theta_note,
+            undefined: Undefined::default(),
         });
     }
     let all = |f: &dyn Fn(&KappaStability) -> Option<bool>| -> Option<bool> {
@@ -221,7 +245,17 @@ pub fn stability_summary(
         (Some(_), Some(fc)) => distortion_below(&loop_chain, kp, w, fc)?,
         _ => Distortion::default(),
     };
-    Ok(StabilitySummary {
+    let why = Why {
+        linear: split.is_none(),
+        model: model.is_some(),
+        shaped,
+        reset_order: split.as_ref().map_or(0, |(_, r, _)| r.order()),
+        lmi_kappas: lmi_idx.iter().map(|&i| kappas[i]).collect(),
+    };
+    for k in &mut per_kappa {
+        why.explain_kappa(k);
+    }
+    let mut summary = StabilitySummary {
         base_linear_stable: per_kappa.iter().all(|k| k.base_linear_stable),
         worst_pole: worst,
         h_beta_feasible,
@@ -232,7 +266,126 @@ pub fn stability_summary(
         sigma2_max_f_hz: distortion.sigma2_max_f_hz,
         reset_shift_max_deg: distortion.reset_shift_max_deg,
         per_kappa,
-    })
+        undefined: Undefined::default(),
+    };
+    why.explain_summary(&mut summary);
+    Ok(summary)
+}
+
+/// What the reasons for undefined quantities depend on.
+struct Why {
+    linear: bool,
+    model: bool,
+    shaped: bool,
+    reset_order: usize,
+    lmi_kappas: Vec<f64>,
+}
+
+impl Why {
+    fn reset_reason(&self) -> Option<String> {
+        if self.linear {
+            Some("linear controller: no reset element".into())
+        } else if self.shaped {
+            Some("not applicable: the reset trigger is filtered by C_s".into())
+        } else {
+            None
+        }
+    }
+
+    fn explain_kappa(&self, k: &mut KappaStability) {
+        let u = &mut k.undefined;
+        if k.spectral_abscissa_rad_s.is_none() {
+            u.note(
+                "spectral_abscissa_rad_s",
+                "no state-space model (measured FRF): base-linear stability by the Nyquist test",
+            );
+        }
+        if k.h_beta_feasible.is_none() {
+            let reason = if let Some(s) = &k.h_beta_status {
+                s.clone()
+            } else if let Some(r) = self.reset_reason() {
+                r
+            } else if !self.model {
+                "no state-space model (measured FRF): the LMI needs one".into()
+            } else {
+                let at: Vec<String> = self.lmi_kappas.iter().map(|k| format!("{k:.4}")).collect();
+                format!("the LMI is solved at κ = {} only", at.join(", "))
+            };
+            u.note("h_beta_feasible", reason);
+        }
+        if k.theta_n_certified.is_none() || k.theta_n_spread_deg.is_none() {
+            let reason = if let Some(r) = self.reset_reason() {
+                r
+            } else if self.reset_order > 1 {
+                format!(
+                    "the θ_N test covers first-order reset elements; this one has {} states",
+                    self.reset_order
+                )
+            } else {
+                k.theta_n_note
+                    .clone()
+                    .unwrap_or_else(|| "the θ_N test did not run".into())
+            };
+            for f in ["theta_n_certified", "theta_n_spread_deg", "theta_n_margin"] {
+                let defined = match f {
+                    "theta_n_certified" => k.theta_n_certified.is_some(),
+                    "theta_n_spread_deg" => k.theta_n_spread_deg.is_some(),
+                    _ => k.theta_n_margin.is_some(),
+                };
+                if !defined {
+                    u.note(f, reason.clone());
+                }
+            }
+        }
+    }
+
+    fn explain_summary(&self, s: &mut StabilitySummary) {
+        let first = |f: &str| {
+            s.per_kappa
+                .iter()
+                .find_map(|k| k.undefined.reason(f).map(str::to_string))
+        };
+        let h = first("h_beta_feasible");
+        let t = first("theta_n_certified");
+        let u = &mut s.undefined;
+        if s.worst_pole.is_none() {
+            u.note(
+                "worst_pole",
+                "no state-space model (measured FRF): no closed-loop poles",
+            );
+        }
+        if s.h_beta_feasible.is_none() {
+            u.note(
+                "h_beta_feasible",
+                h.unwrap_or_else(|| "not evaluated".into()),
+            );
+        }
+        if s.theta_n_certified.is_none() {
+            u.note(
+                "theta_n_certified",
+                t.unwrap_or_else(|| "not certified at some κ: see per_kappa".into()),
+            );
+        }
+        if s.fc1_hz.is_none() {
+            u.note("fc1_hz", "|KP·L| does not cross 1 on the frequency grid");
+        }
+        let distortion = if self.linear {
+            "linear loop: no higher harmonics".to_string()
+        } else if s.fc1_hz.is_none() {
+            "no fc(1) to look below".to_string()
+        } else {
+            "no grid frequency below fc(1)".to_string()
+        };
+        for (f, defined) in [
+            ("sigma2_max_pct", s.sigma2_max_pct.is_some()),
+            ("sigma2_max_f_hz", s.sigma2_max_f_hz.is_some()),
+            ("reset_shift_max_deg", s.reset_shift_max_deg.is_some()),
+        ] {
+            if !defined {
+                u.note(f, distortion.clone());
+            }
+        }
+    }
 }
 
 /// The base-linear verdict at one κ.

@@ -295,9 +295,13 @@ fn simulate_json_lists_the_three_controllers() {
             "iae",
             "resets",
         ] {
-            assert!(c.get(key).is_some(), "missing {key}");
+            // Every metric is a number or named in `undefined` with its reason.
+            let defined = c.get(key).is_some_and(|x| !x.is_null());
+            let explained = c["undefined"][key].as_str().is_some_and(|r| !r.is_empty());
+            assert!(defined ^ explained, "{key}: {c}");
         }
     }
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("null"));
     let names: std::collections::BTreeSet<&str> = cases
         .iter()
         .map(|c| c["controller"].as_str().unwrap())

@@ -191,5 +191,10 @@ fn frf_plant_report_skips_the_time_domain_with_a_note() {
     let s = &v["cglp"]["stability"];
     assert_eq!(s["base_linear_stable"], true);
     assert_eq!(s["theta_n_certified"], true);
-    assert!(s["h_beta_feasible"].is_null());
+    // Undefined, not null: the field is absent and its reason is given.
+    assert!(s.get("h_beta_feasible").is_none());
+    assert!(s["undefined"]["h_beta_feasible"]
+        .as_str()
+        .unwrap()
+        .contains("no state-space model"));
 }
