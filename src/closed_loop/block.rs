@@ -259,6 +259,17 @@ impl Chain {
         }
     }
 
+    /// The transfer functions of the blocks, in chain order, when every block is rational.
+    pub fn rational_factors(&self) -> Option<Vec<TransferFunction>> {
+        self.blocks
+            .iter()
+            .map(|b| match b {
+                Block::Rational { tf, .. } => Some(tf.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
     /// Series realisation of every block, in chain order.
     pub fn realize(&self) -> Result<StateSpace> {
         let mut ss = StateSpace::gain(1.0);

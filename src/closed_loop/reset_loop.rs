@@ -12,6 +12,7 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use crate::closed_loop::block::Chain;
 use crate::error::{Error, Result};
 use crate::lti::statespace::StateSpace;
+use crate::lti::transfer_function::TransferFunction;
 use crate::reset::ResetElement;
 
 /// The reset control loop of docs/method.md §7: `e = r − y → pre → reset → post → plant → y`.
@@ -31,6 +32,22 @@ pub struct ResetLoop {
     /// HosseinNia, continuous reset element / shaping filter for reset control). `None`
     /// (the default of [`ResetLoop::new`]) triggers on `v` itself.
     pub trigger: Option<StateSpace>,
+    /// The rational transfer functions whose series `pre`, `post` and `trigger` realise,
+    /// when known ([`ResetLoop::from_chains`] sets them). The digital controller factors
+    /// its linear blocks into second-order sections from their poles and zeros
+    /// ([`crate::simulation::discrete`]); a block whose factors are unknown, or do not
+    /// match its realisation (a field changed afterwards), is factored from its
+    /// discretised realisation instead.
+    pub factors: RationalFactors,
+}
+
+/// The continuous rational factors of the controller's linear blocks, in chain order
+/// (`None`: not known). `pre` includes KP as a gain.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RationalFactors {
+    pub pre: Option<Vec<TransferFunction>>,
+    pub post: Option<Vec<TransferFunction>>,
+    pub trigger: Option<Vec<TransferFunction>>,
 }
 
 /// A linear output of the closed loop: `value = c·x + d·r` (x: closed-loop state,
@@ -91,6 +108,7 @@ impl ResetLoop {
             post,
             plant,
             trigger: None,
+            factors: RationalFactors::default(),
         };
         l.validate()?;
         Ok(l)
@@ -99,8 +117,11 @@ impl ResetLoop {
     /// The same loop with the shaping filter `trigger` = `C_s` in the reset-trigger path
     /// (see [`ResetLoop::trigger`]); validated like [`ResetLoop::new`].
     pub fn with_trigger(&self, trigger: StateSpace) -> Result<Self> {
+        let mut factors = self.factors.clone();
+        factors.trigger = None;
         let l = Self {
             trigger: Some(trigger),
+            factors,
             ..self.clone()
         };
         l.validate()?;
@@ -284,25 +305,41 @@ impl ResetLoop {
     /// without a reset element gives a linear loop (`pre` = KP · controller, `post` = 1).
     pub fn from_chains(kp: f64, controller: &Chain, plant: &Chain) -> Result<Self> {
         let plant = plant.realize()?;
+        let with_kp = |c: &Chain| -> Option<Vec<TransferFunction>> {
+            let mut v = vec![TransferFunction::gain("KP", kp).ok()?];
+            v.extend(c.rational_factors()?);
+            Some(v)
+        };
         match controller.split_at_reset()? {
             Some((before, reset, after)) => {
-                let lp = Self::new(
+                let mut lp = Self::new(
                     before.realize()?.scaled(kp),
                     Some(reset.clone()),
                     after.realize()?,
                     plant,
                 )?;
+                lp.factors.pre = with_kp(&before);
+                lp.factors.post = after.rational_factors();
                 match controller.reset_trigger() {
-                    Some(cs) => lp.with_trigger(cs.realize()),
+                    Some(cs) => {
+                        let mut lp = lp.with_trigger(cs.realize())?;
+                        lp.factors.trigger = Some(vec![cs.clone()]);
+                        Ok(lp)
+                    }
                     None => Ok(lp),
                 }
             }
-            None => Self::new(
-                controller.realize()?.scaled(kp),
-                None,
-                StateSpace::gain(1.0),
-                plant,
-            ),
+            None => {
+                let mut lp = Self::new(
+                    controller.realize()?.scaled(kp),
+                    None,
+                    StateSpace::gain(1.0),
+                    plant,
+                )?;
+                lp.factors.pre = with_kp(controller);
+                lp.factors.post = Some(Vec::new());
+                Ok(lp)
+            }
         }
     }
 }

@@ -2,14 +2,17 @@
 //! (coefficients as `static const` arrays, the step). No heap, no mutable globals, no
 //! libm call; compiles with `cc -std=c99 -Wall -Wextra -Werror -pedantic`.
 //!
-//! The step evaluates the blocks in the order of operations of
-//! [`crate::simulation::discrete::DiscreteController::step`] (the state update's dot
-//! products in four partial sums, as the simulator's `matvec`), so in `double` it
-//! reproduces the simulator to rounding.
+//! The linear blocks (pre, trigger, post) are a gain and arrays of second-order sections
+//! `{b0, b1, b2, a1, a2}` run in transposed direct form II; the reset element is a
+//! state-space block. The step evaluates them in the order of operations of
+//! [`crate::simulation::discrete::DiscreteController::step`] (the sections as
+//! [`crate::simulation::sections::Sections::step`], the reset block's dot products in four
+//! partial sums as the simulator's `matvec`), so in `double` it reproduces the simulator
+//! to rounding.
 
 use std::fmt::Write;
 
-use super::{blocks, discretisation_text, literal, max_order, Meta, Precision};
+use super::{discretisation_text, linear_blocks, literal, max_order, Meta, Precision, RESET_ROLE};
 use crate::simulation::discrete::DiscreteController;
 
 /// `(controller.h, controller.c)`.
@@ -97,16 +100,28 @@ fn header(ctrl: &DiscreteController, meta: &Meta) -> String {
     s.push('\n');
     let _ = writeln!(s, "/* The controller's state; set it up with {p}_init. */");
     let _ = writeln!(s, "typedef struct {{");
-    for b in blocks(ctrl) {
-        let n = b.block.order();
-        if n > 0 {
-            let _ = writeln!(s, "    {r} {}_x[{n}];   /* {} */", b.name, b.role);
+    let state_of = |s: &mut String, name: &str, role: &str, ns: usize| {
+        if ns > 0 {
             let _ = writeln!(
                 s,
-                "    {r} {}_in;       /* its input at the previous sample */",
-                b.name
+                "    {r} {name}_s[{ns}][2];   /* {role}: TDF-II states (s1, s2) of each section */"
             );
         }
+    };
+    let lin = linear_blocks(ctrl);
+    for b in lin.iter().filter(|b| b.name == "pre") {
+        state_of(&mut s, b.name, b.role, b.sections.sections().len());
+    }
+    let nr = ctrl.reset.order();
+    if nr > 0 {
+        let _ = writeln!(s, "    {r} reset_x[{nr}];   /* {RESET_ROLE} */");
+        let _ = writeln!(
+            s,
+            "    {r} reset_in;       /* its input at the previous sample */"
+        );
+    }
+    for b in lin.iter().filter(|b| b.name != "pre") {
+        state_of(&mut s, b.name, b.role, b.sections.sections().len());
     }
     let _ = writeln!(
         s,
@@ -151,7 +166,7 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
     let p = &meta.prefix;
     let pr = meta.precision;
     let r = real(pr);
-    let bl = blocks(ctrl);
+    let lin = linear_blocks(ctrl);
     let nmax = max_order(ctrl);
     let mut s = String::new();
     s.push_str(&comment_block(ctrl, meta));
@@ -159,21 +174,56 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
     s.push('\n');
     let _ = writeln!(
         s,
-        "/* Each block: x_k = PHI x_(k-1) + G0 in_(k-1) + G1 in_k, out_k = C x_k + D in_k (PHI row by row). */"
+        "/* A second-order section H(z) = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2). */\n\
+         typedef struct {{\n    {r} b0, b1, b2, a1, a2;\n}} section;\n"
     );
-    for b in &bl {
-        let n = b.block.order();
+    let _ = writeln!(
+        s,
+        "/* Linear blocks: out = sections(GAIN * in), each section in transposed direct form II. */"
+    );
+    for b in &lin {
         let up = b.name.to_ascii_uppercase();
         let _ = writeln!(s, "/* {}: {} */", b.name, b.role);
-        if n > 0 {
-            array(&mut s, &format!("{up}_PHI"), b.block.phi_row_major(), pr);
-            array(&mut s, &format!("{up}_G0"), b.block.gamma0(), pr);
-            array(&mut s, &format!("{up}_G1"), b.block.gamma1(), pr);
-            array(&mut s, &format!("{up}_C"), b.block.c(), pr);
+        let _ = writeln!(
+            s,
+            "static const {r} {up}_GAIN = {};",
+            lit(b.sections.gain(), pr)
+        );
+        let secs = b.sections.sections();
+        if !secs.is_empty() {
+            let items: Vec<String> = secs
+                .iter()
+                .map(|q| {
+                    format!(
+                        "    {{{}, {}, {}, {}, {}}}",
+                        lit(q.b0, pr),
+                        lit(q.b1, pr),
+                        lit(q.b2, pr),
+                        lit(q.a1, pr),
+                        lit(q.a2, pr)
+                    )
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "static const section {up}_SOS[{}] = {{\n{}\n}};",
+                secs.len(),
+                items.join(",\n")
+            );
         }
-        let _ = writeln!(s, "static const {r} {up}_D = {};", lit(b.block.d(), pr));
     }
     let nr = ctrl.reset.order();
+    let _ = writeln!(
+        s,
+        "/* reset: {RESET_ROLE}.\n   x_k = PHI x_(k-1) + G0 in_(k-1) + G1 in_k, out_k = C x_k + D in_k (PHI row by row). */"
+    );
+    if nr > 0 {
+        array(&mut s, "RESET_PHI", ctrl.reset.phi_row_major(), pr);
+        array(&mut s, "RESET_G0", ctrl.reset.gamma0(), pr);
+        array(&mut s, "RESET_G1", ctrl.reset.gamma1(), pr);
+        array(&mut s, "RESET_C", ctrl.reset.c(), pr);
+    }
+    let _ = writeln!(s, "static const {r} RESET_D = {};", lit(ctrl.reset.d(), pr));
     if let Some(ar) = &ctrl.a_rho {
         if nr > 0 {
             let rows: Vec<f64> = (0..nr)
@@ -194,6 +244,16 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
         let _ = writeln!(s, "static const {r} U_MAX = {};", lit(sat.u_max, pr));
     }
     s.push('\n');
+    if lin.iter().any(|b| !b.sections.sections().is_empty()) {
+        let _ = writeln!(
+            s,
+            "static {r} cascade(int n, const section *sos, {r} gain, {r} (*st)[2], {r} in)\n{{\n    \
+             {r} x = gain * in;\n    int i;\n    for (i = 0; i < n; ++i) {{\n        \
+             {r} y = sos[i].b0 * x + st[i][0];\n        \
+             st[i][0] = sos[i].b1 * x - sos[i].a1 * y + st[i][1];\n        \
+             st[i][1] = sos[i].b2 * x - sos[i].a2 * y;\n        x = y;\n    }}\n    return x;\n}}\n"
+        );
+    }
     if nmax > 0 {
         let _ = writeln!(
             s,
@@ -219,25 +279,26 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
     }
     // init / reset
     let _ = writeln!(s, "void {p}_reset({p}_state *s)\n{{");
-    for b in &bl {
-        let n = b.block.order();
-        if n > 0 {
-            let _ = writeln!(s, "    int i_{};", b.name);
-        }
-    }
-    for b in &bl {
-        let n = b.block.order();
-        if n > 0 {
+    let _ = writeln!(s, "    int i;");
+    for b in &lin {
+        let ns = b.sections.sections().len();
+        if ns > 0 {
             let _ = writeln!(
                 s,
-                "    for (i_{0} = 0; i_{0} < {n}; ++i_{0}) {{\n        s->{0}_x[i_{0}] = 0;\n    }}\n    s->{0}_in = 0;",
+                "    for (i = 0; i < {ns}; ++i) {{\n        s->{0}_s[i][0] = 0;\n        s->{0}_s[i][1] = 0;\n    }}",
                 b.name
             );
         }
     }
+    if nr > 0 {
+        let _ = writeln!(
+            s,
+            "    for (i = 0; i < {nr}; ++i) {{\n        s->reset_x[i] = 0;\n    }}\n    s->reset_in = 0;"
+        );
+    }
     let _ = writeln!(
         s,
-        "    s->sign_prev = 0;\n    s->last_reset = 0;\n    s->u_pending = 0;\n}}\n"
+        "    (void)i;\n    s->sign_prev = 0;\n    s->last_reset = 0;\n    s->u_pending = 0;\n}}\n"
     );
     let _ = writeln!(
         s,
@@ -246,37 +307,32 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
     // step
     let _ = writeln!(s, "{r} {p}_step({p}_state *s, {r} e)\n{{");
     let _ = writeln!(s, "    {r} v, sig, w, u, out;\n    int sv;");
-    let advance = |s: &mut String, name: &str, n: usize, input: &str| {
+    let cascade = |s: &mut String, name: &str, input: &str, out: &str| {
         let up = name.to_ascii_uppercase();
-        if n > 0 {
+        let ns = lin
+            .iter()
+            .find(|b| b.name == name)
+            .map_or(0, |b| b.sections.sections().len());
+        if ns > 0 {
             let _ = writeln!(
                 s,
-                "    advance({n}, {up}_PHI, {up}_G0, {up}_G1, s->{name}_x, &s->{name}_in, {input});"
-            );
-        }
-    };
-    let output = |s: &mut String, name: &str, n: usize, input: &str, out: &str| {
-        let up = name.to_ascii_uppercase();
-        if n > 0 {
-            let _ = writeln!(
-                s,
-                "    {out} = output({n}, {up}_C, {up}_D, s->{name}_x, {input});"
+                "    {out} = cascade({ns}, {up}_SOS, {up}_GAIN, s->{name}_s, {input});"
             );
         } else {
-            let _ = writeln!(s, "    {out} = {up}_D * {input};");
+            let _ = writeln!(s, "    {out} = {up}_GAIN * {input};");
         }
     };
-    advance(&mut s, "pre", ctrl.pre.order(), "e");
-    output(&mut s, "pre", ctrl.pre.order(), "e", "v");
-    advance(&mut s, "reset", nr, "v");
-    match &ctrl.trigger {
-        Some(t) => {
-            advance(&mut s, "trigger", t.order(), "v");
-            output(&mut s, "trigger", t.order(), "v", "sig");
-        }
-        None => {
-            let _ = writeln!(s, "    sig = v;");
-        }
+    cascade(&mut s, "pre", "e", "v");
+    if nr > 0 {
+        let _ = writeln!(
+            s,
+            "    advance({nr}, RESET_PHI, RESET_G0, RESET_G1, s->reset_x, &s->reset_in, v);"
+        );
+    }
+    if ctrl.trigger.is_some() {
+        cascade(&mut s, "trigger", "v", "sig");
+    } else {
+        let _ = writeln!(s, "    sig = v;");
     }
     let _ = writeln!(
         s,
@@ -296,9 +352,12 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
         let _ = writeln!(s, "            s->last_reset = 1;\n        }}");
     }
     let _ = writeln!(s, "        s->sign_prev = sv;\n    }}");
-    output(&mut s, "reset", nr, "v", "w");
-    advance(&mut s, "post", ctrl.post.order(), "w");
-    output(&mut s, "post", ctrl.post.order(), "w", "u");
+    if nr > 0 {
+        let _ = writeln!(s, "    w = output({nr}, RESET_C, RESET_D, s->reset_x, v);");
+    } else {
+        let _ = writeln!(s, "    w = RESET_D * v;");
+    }
+    cascade(&mut s, "post", "w", "u");
     if ctrl.options.saturation.is_some() {
         let _ = writeln!(
             s,

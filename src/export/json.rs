@@ -3,9 +3,10 @@
 
 use serde::Serialize;
 
-use super::{blocks, discretisation_text, Meta};
+use super::{discretisation_text, linear_blocks, Meta, RESET_ROLE};
 use crate::closed_loop::reset_loop::ResetLoop;
 use crate::lti::statespace::StateSpace;
+use crate::lti::transfer_function::TransferFunction;
 use crate::simulation::discrete::{DiscreteController, Discretisation};
 
 /// A continuous block `ẋ = A x + B in, out = C x + D in` (A row by row).
@@ -31,20 +32,62 @@ impl ContinuousJson {
     }
 }
 
-/// One discrete block.
+/// A continuous rational factor `num(s)/den(s)` (highest power first).
+#[derive(Debug, Clone, Serialize)]
+pub struct FactorJson {
+    pub num: Vec<f64>,
+    pub den: Vec<f64>,
+}
+
+impl FactorJson {
+    fn of(tf: &TransferFunction) -> Self {
+        Self {
+            num: tf.num().to_vec(),
+            den: tf.den().to_vec(),
+        }
+    }
+}
+
+/// One second-order section `(b0 + b1 z⁻¹ + b2 z⁻²)/(1 + a1 z⁻¹ + a2 z⁻²)`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SectionJson {
+    pub b0: f64,
+    pub b1: f64,
+    pub b2: f64,
+    pub a1: f64,
+    pub a2: f64,
+}
+
+/// One discrete block: `kind` `sections` (a linear block: `gain`, `sections`) or
+/// `state_space` (the reset element: `phi`, `gamma0`, `gamma1`, `c`, `d`).
 #[derive(Debug, Clone, Serialize)]
 pub struct BlockJson {
     pub name: &'static str,
+    pub kind: &'static str,
     pub meaning: &'static str,
+    /// Number of states (poles).
     pub order: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sections: Option<Vec<SectionJson>>,
     /// Φ, row by row.
-    pub phi: Vec<Vec<f64>>,
-    pub gamma0: Vec<f64>,
-    pub gamma1: Vec<f64>,
-    pub c: Vec<f64>,
-    pub d: f64,
-    /// The continuous block it discretises.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma0: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gamma1: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub c: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub d: Option<f64>,
+    /// The continuous block it discretises (its realisation).
     pub continuous: ContinuousJson,
+    /// The continuous rational factors whose series the block is, when known (linear
+    /// blocks; `pre` starts with KP).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub continuous_factors: Option<Vec<FactorJson>>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -86,7 +129,12 @@ pub struct ControllerJson {
     pub sample_period_s: f64,
     pub discretisation: DiscretisationJson,
     pub signal_flow: &'static str,
+    /// How a `sections` block is evaluated.
+    pub section_equations: &'static str,
+    /// How the `state_space` block is evaluated.
     pub block_equations: &'static str,
+    /// The order of operations of one sample.
+    pub step: &'static str,
     pub blocks: Vec<BlockJson>,
     /// `None` for a linear controller.
     pub reset: Option<ResetJson>,
@@ -116,28 +164,69 @@ pub fn controller_json(
             _ => system.post.clone(),
         }
     };
-    let blocks = blocks(ctrl)
-        .into_iter()
-        .map(|b| {
-            let n = b.block.order();
-            let phi = b.block.phi_row_major();
-            BlockJson {
-                name: b.name,
-                meaning: b.role,
-                order: n,
-                phi: (0..n).map(|i| phi[i * n..(i + 1) * n].to_vec()).collect(),
-                gamma0: b.block.gamma0().to_vec(),
-                gamma1: b.block.gamma1().to_vec(),
-                c: b.block.c().to_vec(),
-                d: b.block.d(),
-                continuous: ContinuousJson::of(&continuous(b.name)),
-            }
-        })
-        .collect();
+    let factors = |name: &str| -> Option<Vec<FactorJson>> {
+        let f = match name {
+            "pre" => system.factors.pre.as_ref(),
+            "trigger" => system.factors.trigger.as_ref(),
+            _ => system.factors.post.as_ref(),
+        };
+        f.map(|v| v.iter().map(FactorJson::of).collect())
+    };
+    let linear = |b: &super::NamedSections<'_>| BlockJson {
+        name: b.name,
+        kind: "sections",
+        meaning: b.role,
+        order: b.sections.order(),
+        gain: Some(b.sections.gain()),
+        sections: Some(
+            b.sections
+                .sections()
+                .iter()
+                .map(|q| SectionJson {
+                    b0: q.b0,
+                    b1: q.b1,
+                    b2: q.b2,
+                    a1: q.a1,
+                    a2: q.a2,
+                })
+                .collect(),
+        ),
+        phi: None,
+        gamma0: None,
+        gamma1: None,
+        c: None,
+        d: None,
+        continuous: ContinuousJson::of(&continuous(b.name)),
+        continuous_factors: factors(b.name),
+    };
+    let lin = linear_blocks(ctrl);
+    let mut blocks: Vec<BlockJson> = Vec::new();
+    blocks.push(linear(&lin[0]));
+    {
+        let r = &ctrl.reset;
+        let n = r.order();
+        let phi = r.phi_row_major();
+        blocks.push(BlockJson {
+            name: "reset",
+            kind: "state_space",
+            meaning: RESET_ROLE,
+            order: n,
+            gain: None,
+            sections: None,
+            phi: Some((0..n).map(|i| phi[i * n..(i + 1) * n].to_vec()).collect()),
+            gamma0: Some(r.gamma0().to_vec()),
+            gamma1: Some(r.gamma1().to_vec()),
+            c: Some(r.c().to_vec()),
+            d: Some(r.d()),
+            continuous: ContinuousJson::of(&continuous("reset")),
+            continuous_factors: None,
+        });
+    }
+    blocks.extend(lin[1..].iter().map(linear));
     let nr = ctrl.reset.order();
     ControllerJson {
         format: "resetshape-controller",
-        format_version: 1,
+        format_version: 2,
         tool_version: meta.tool_version.clone(),
         design: meta.design.clone(),
         description: meta.description.clone(),
@@ -157,9 +246,13 @@ pub fn controller_json(
         },
         signal_flow: "e -> pre -> v -> reset -> w -> post -> u -> saturation -> delay -> command; \
                       the reset trigger is v, or trigger(v) when a trigger block is present",
-        block_equations: "x_k = phi x_(k-1) + gamma0 in_(k-1) + gamma1 in_k; out_k = c x_k + d in_k; \
-                          per sample: advance pre and output v; advance reset; advance trigger and \
-                          output s; apply the reset rule; output w; advance post and output u",
+        section_equations: "out = sections(gain * in): x = gain * in enters the first section, each \
+                            section's output y the next; per section, with its states s1, s2: \
+                            y = b0 x + s1; s1 <- b1 x - a1 y + s2; s2 <- b2 x - a2 y (transposed \
+                            direct form II of H(z) = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2))",
+        block_equations: "x_k = phi x_(k-1) + gamma0 in_(k-1) + gamma1 in_k; out_k = c x_k + d in_k",
+        step: "per sample: v = pre(e); advance reset with v; s = trigger(v) (or s = v); apply the \
+               reset rule; w = c x_reset + d v; u = post(w); saturate u; delay",
         blocks,
         reset: ctrl.a_rho.as_ref().map(|ar| ResetJson {
             a_rho: (0..nr)

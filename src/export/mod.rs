@@ -5,11 +5,12 @@
 //! design ([`sampled_loop`]: phase lost at the cross-overs, phase margins of the sampled
 //! loop over κ, the lowest sampling rate that keeps the robustness band).
 //!
-//! The three renderings are of one discrete controller: the same blocks
-//! `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k` (pre, reset
-//! element, optional trigger filter, post), the same reset rule and reset map `A_ρ`, the
-//! same saturation and computational delay, evaluated in the same order of operations as
-//! the simulator, so a compiled export reproduces `simulate --fs-hz` sample for sample.
+//! The three renderings are of one discrete controller: the same linear blocks (pre,
+//! optional trigger filter, post) as a gain and second-order sections in transposed direct
+//! form II, the same reset element `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`,
+//! `out_k = C x_k + D in_k` with the same reset rule and reset map `A_ρ`, the same
+//! saturation and computational delay, evaluated in the same order of operations as the
+//! simulator, so a compiled export reproduces `simulate --fs-hz` sample for sample.
 
 pub mod c;
 pub mod json;
@@ -17,7 +18,8 @@ pub mod rust;
 pub mod sampled_loop;
 
 use crate::error::{invalid, Result};
-use crate::simulation::discrete::{DiscreteBlock, DiscreteController, Discretisation};
+use crate::simulation::discrete::{DiscreteController, Discretisation};
+use crate::simulation::sections::Sections;
 
 /// Arithmetic of the generated code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,48 +86,51 @@ pub fn discretisation_text(d: Discretisation) -> String {
     }
 }
 
-/// A block of the controller with its role, in evaluation order.
-pub(crate) struct NamedBlock<'a> {
+/// A rational linear block of the controller (gain and second-order sections) with its
+/// role, in evaluation order.
+pub(crate) struct NamedSections<'a> {
     pub name: &'static str,
     pub role: &'static str,
-    pub block: &'a DiscreteBlock,
+    pub sections: &'a Sections,
 }
 
-/// The blocks of `ctrl` in evaluation order: pre, reset, trigger (if any), post.
-pub(crate) fn blocks(ctrl: &DiscreteController) -> Vec<NamedBlock<'_>> {
-    let mut v = vec![
-        NamedBlock {
-            name: "pre",
-            role: "KP and the controller blocks before the reset element: e -> v",
-            block: &ctrl.pre,
-        },
-        NamedBlock {
-            name: "reset",
-            role: "the reset element's base-linear system (A_R, B_R, C_R, D_R): v -> w; \
-                   its state is reset by a_rho",
-            block: &ctrl.reset,
-        },
-    ];
+/// The role of the reset element's block.
+pub(crate) const RESET_ROLE: &str =
+    "the reset element's base-linear system (A_R, B_R, C_R, D_R): v -> w; \
+                                     its state is reset by a_rho";
+
+/// The linear blocks of `ctrl` in evaluation order: pre, trigger (if any), post.
+pub(crate) fn linear_blocks(ctrl: &DiscreteController) -> Vec<NamedSections<'_>> {
+    let mut v = vec![NamedSections {
+        name: "pre",
+        role: "KP and the controller blocks before the reset element: e -> v",
+        sections: &ctrl.pre,
+    }];
     if let Some(t) = &ctrl.trigger {
-        v.push(NamedBlock {
+        v.push(NamedSections {
             name: "trigger",
             role: "the shaping filter C_s of the reset trigger: v -> s",
-            block: t,
+            sections: t,
         });
     }
-    v.push(NamedBlock {
+    v.push(NamedSections {
         name: "post",
         role: "the controller blocks after the reset element: w -> u",
-        block: &ctrl.post,
+        sections: &ctrl.post,
     });
     v
 }
 
-/// The largest block order (the state capacity the runtime needs).
+/// The reset element's order (the state capacity the runtime needs).
 pub fn max_order(ctrl: &DiscreteController) -> usize {
-    blocks(ctrl)
+    ctrl.reset.order()
+}
+
+/// The largest number of sections of a linear block (the runtime's section capacity).
+pub fn max_sections(ctrl: &DiscreteController) -> usize {
+    linear_blocks(ctrl)
         .iter()
-        .map(|b| b.block.order())
+        .map(|b| b.sections.sections().len())
         .max()
         .unwrap_or(0)
 }

@@ -1,10 +1,15 @@
-//! The controller as Rust source for the `resetshape-runtime` crate: the coefficients as
-//! `const` arrays, a `static DESIGN` and the `Controller` type with room for the largest
-//! block. Use: `include!("controller.rs")`, then `Controller::new(&DESIGN)`.
+//! The controller as Rust source for the `resetshape-runtime` crate: the linear blocks'
+//! gains and second-order sections and the reset element's state-space coefficients as
+//! `const` items, a `static DESIGN` and the `Controller` type with room for the reset
+//! element's states and the longest cascade. Use: `include!("controller.rs")`, then
+//! `Controller::new(&DESIGN)`.
 
 use std::fmt::Write;
 
-use super::{blocks, discretisation_text, literal, max_order, Meta, Precision};
+use super::{
+    discretisation_text, linear_blocks, literal, max_order, max_sections, Meta, Precision,
+    RESET_ROLE,
+};
 use crate::simulation::discrete::DiscreteController;
 
 fn ty(p: Precision) -> &'static str {
@@ -57,8 +62,13 @@ pub fn render(ctrl: &DiscreteController, meta: &Meta) -> String {
     s.push('\n');
     let _ = writeln!(
         s,
-        "/// The largest block order (the runtime's state capacity).\npub const ORDER: usize = {};",
+        "/// The reset element's order (the runtime's state capacity).\npub const ORDER: usize = {};",
         max_order(ctrl)
+    );
+    let _ = writeln!(
+        s,
+        "/// The most second-order sections of a linear block (the runtime's section capacity).\npub const SECTIONS: usize = {};",
+        max_sections(ctrl)
     );
     let _ = writeln!(
         s,
@@ -67,21 +77,40 @@ pub fn render(ctrl: &DiscreteController, meta: &Meta) -> String {
     );
     let _ = writeln!(
         s,
-        "/// The controller type for this design.\npub type Controller = resetshape_runtime::Controller<'static, {t}, ORDER>;"
+        "/// The controller type for this design.\npub type Controller = resetshape_runtime::Controller<'static, {t}, ORDER, SECTIONS>;"
     );
     s.push('\n');
     let mut fields = String::new();
-    for b in blocks(ctrl) {
+    for b in linear_blocks(ctrl) {
         let up = b.name.to_ascii_uppercase();
-        let n = b.block.order();
-        let _ = writeln!(s, "// {}: {}", b.name, b.role);
-        array(&mut s, &format!("{up}_PHI"), b.block.phi_row_major(), p);
-        array(&mut s, &format!("{up}_G0"), b.block.gamma0(), p);
-        array(&mut s, &format!("{up}_G1"), b.block.gamma1(), p);
-        array(&mut s, &format!("{up}_C"), b.block.c(), p);
+        let secs = b.sections.sections();
+        let _ = writeln!(
+            s,
+            "// {}: {} -- gain, then second-order sections (b0, b1, b2, a1, a2) in TDF-II",
+            b.name, b.role
+        );
+        let items: Vec<String> = secs
+            .iter()
+            .map(|q| {
+                format!(
+                    "    resetshape_runtime::Biquad {{ b0: {}, b1: {}, b2: {}, a1: {}, a2: {} }},\n",
+                    lit(q.b0, p),
+                    lit(q.b1, p),
+                    lit(q.b2, p),
+                    lit(q.a1, p),
+                    lit(q.a2, p)
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "const {up}_SOS: [resetshape_runtime::Biquad<{t}>; {}] = [\n{}];",
+            secs.len(),
+            items.concat()
+        );
         let block = format!(
-            "resetshape_runtime::Block {{ n: {n}, phi: &{up}_PHI, gamma0: &{up}_G0, gamma1: &{up}_G1, c: &{up}_C, d: {} }}",
-            lit(b.block.d(), p)
+            "resetshape_runtime::Sections {{ gain: {}, sections: &{up}_SOS }}",
+            lit(b.sections.gain(), p)
         );
         match b.name {
             "trigger" => {
@@ -94,6 +123,20 @@ pub fn render(ctrl: &DiscreteController, meta: &Meta) -> String {
     }
     if ctrl.trigger.is_none() {
         let _ = writeln!(fields, "    trigger: None,");
+    }
+    {
+        let r = &ctrl.reset;
+        let n = r.order();
+        let _ = writeln!(s, "// reset: {RESET_ROLE}");
+        array(&mut s, "RESET_PHI", r.phi_row_major(), p);
+        array(&mut s, "RESET_G0", r.gamma0(), p);
+        array(&mut s, "RESET_G1", r.gamma1(), p);
+        array(&mut s, "RESET_C", r.c(), p);
+        let _ = writeln!(
+            fields,
+            "    reset: resetshape_runtime::Block {{ n: {n}, phi: &RESET_PHI, gamma0: &RESET_G0, gamma1: &RESET_G1, c: &RESET_C, d: {} }},",
+            lit(r.d(), p)
+        );
     }
     let nr = ctrl.reset.order();
     match &ctrl.a_rho {

@@ -11,15 +11,21 @@
 //! 4. saturation `[u_min, u_max]` (optional), then the one-sample computational delay
 //!    (optional): the command sent to the actuator at sample k is `u_{k−1}`.
 //!
-//! Every linear part is a [`DiscreteBlock`] `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`,
-//! `out_k = C x_k + D in_k` (see [`super::sampled`] for Φ, Γ₀, Γ₁ by ZOH and Tustin).
+//! `pre`, `trigger` and `post` are rational: each runs as a gain and a cascade of
+//! second-order sections in transposed direct form II ([`Sections`]; how they are
+//! obtained: [`super::sections`]). The reset element stays a [`DiscreteBlock`]
+//! `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`, `out_k = C x_k + D in_k` (Φ, Γ₀, Γ₁ by ZOH or
+//! Tustin, [`DiscreteBlock::new`]): its reset map `x_R ← A_ρ x_R` acts on the states of
+//! `A_R`, which a section's TDF-II states are not.
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
 use crate::error::{invalid, non_negative, positive, Error, Result};
 use crate::lti::frequency::rad_s;
 use crate::lti::statespace::StateSpace;
+use crate::lti::transfer_function::TransferFunction;
 
+use super::sections::{continuous_zpk, discrete_zeros, zpk_sections, Sections};
 use super::{dot, matvec, sgn, ResetLoop};
 
 /// How the controller blocks are discretised.
@@ -172,6 +178,11 @@ impl DiscreteBlock {
         self.last_in = 0.0;
     }
 
+    /// Φ, Γ₀, Γ₁ as matrices (for [`super::sections::discrete_zeros`]).
+    fn matrices(&self) -> (DMatrix<f64>, DVector<f64>, DVector<f64>) {
+        (self.phi_t.transpose(), self.g0.clone(), self.g1.clone())
+    }
+
     /// The discrete transfer function at `z = e^{jωT}`: `C (zI − Φ)⁻¹ (Γ₀ + zΓ₁) + D`
     /// (the block has `x_k = Φ x_{k−1} + Γ₀ in_{k−1} + Γ₁ in_k`).
     pub fn response(&self, omega: f64, t: f64) -> Option<num_complex::Complex64> {
@@ -222,14 +233,16 @@ pub struct Step {
 /// The discretised controller `e → u` of a [`ResetLoop`] with its state (module doc).
 #[derive(Debug, Clone)]
 pub struct DiscreteController {
-    pub pre: DiscreteBlock,
+    /// KP and the blocks before the reset element (e → v), as sections.
+    pub pre: Sections,
     /// The reset element's base-linear system (a unit gain for a linear loop).
     pub reset: DiscreteBlock,
     /// `A_ρ` (row-major), `None` for a linear loop.
     pub a_rho: Option<DMatrix<f64>>,
     /// The shaping filter `C_s` whose output triggers the reset (`None`: `v` itself).
-    pub trigger: Option<DiscreteBlock>,
-    pub post: DiscreteBlock,
+    pub trigger: Option<Sections>,
+    /// The blocks after the reset element (w → u), as sections.
+    pub post: Sections,
     pub options: ControllerOptions,
     sign_prev: i8,
     u_pending: f64,
@@ -258,15 +271,22 @@ impl DiscreteController {
         non_negative("reset_band", options.reset_band)?;
         let t = 1.0 / options.fs_hz;
         let disc = options.discretisation;
+        let f = &system.factors;
         Ok(Self {
-            pre: DiscreteBlock::new(&system.pre, t, disc, "pre")?,
+            pre: linear_sections(&system.pre, f.pre.as_deref(), t, disc, "pre")?,
             reset: DiscreteBlock::new(&system.reset_base(), t, disc, "reset")?,
             a_rho: system.reset.as_ref().map(|r| r.a_rho.clone()),
             trigger: match &system.trigger {
-                Some(ts) => Some(DiscreteBlock::new(ts, t, disc, "trigger")?),
+                Some(ts) => Some(linear_sections(
+                    ts,
+                    f.trigger.as_deref(),
+                    t,
+                    disc,
+                    "trigger",
+                )?),
                 None => None,
             },
-            post: DiscreteBlock::new(&system.post, t, disc, "post")?,
+            post: linear_sections(&system.post, f.post.as_deref(), t, disc, "post")?,
             options,
             sign_prev: 0,
             u_pending: 0.0,
@@ -275,14 +295,10 @@ impl DiscreteController {
 
     /// One sample: error `e_k` in, [`Step`] out.
     pub fn step(&mut self, e: f64) -> Step {
-        self.pre.advance(e);
-        let v = self.pre.output(e);
+        let v = self.pre.step(e);
         self.reset.advance(v);
         let s = match self.trigger.as_mut() {
-            Some(tb) => {
-                tb.advance(v);
-                tb.output(v)
-            }
+            Some(tb) => tb.step(v),
             None => v,
         };
         let sv = if s.abs() <= self.options.reset_band {
@@ -301,8 +317,7 @@ impl DiscreteController {
             self.sign_prev = sv;
         }
         let w = self.reset.output(v);
-        self.post.advance(w);
-        let mut u = self.post.output(w);
+        let mut u = self.post.step(w);
         if let Some(sat) = self.options.saturation {
             u = u.clamp(sat.u_min, sat.u_max);
         }
@@ -336,12 +351,127 @@ impl DiscreteController {
     /// the computational delay. Saturation is ignored.
     pub fn linear_response(&self, omega: f64) -> Option<num_complex::Complex64> {
         let t = 1.0 / self.options.fs_hz;
-        let mut h = self.pre.response(omega, t)?
+        let mut h = self.pre.response(omega, t)
             * self.reset.response(omega, t)?
-            * self.post.response(omega, t)?;
+            * self.post.response(omega, t);
         if self.options.computational_delay {
             h *= num_complex::Complex64::from_polar(1.0, -omega * t);
         }
         Some(h)
     }
+}
+
+/// Relative deviation allowed between a block's sections and its discretised realisation
+/// (a guard against a failed factorisation; both agree to about 1e-12 on the built-in
+/// designs).
+const SECTIONS_CHECK_TOL: f64 = 1e-7;
+
+/// The sections of the rational block realised by `ss` with continuous factors `factors`
+/// (when they describe `ss`), discretised by `disc` at period `t` (see
+/// [`super::sections`] for the rule).
+///
+/// # Errors
+/// A singular Tustin discretisation (a pole or zero at `2/T'`), a factorisation that does
+/// not reproduce the block, a failed eigenvalue iteration.
+fn linear_sections(
+    ss: &StateSpace,
+    factors: Option<&[TransferFunction]>,
+    t: f64,
+    disc: Discretisation,
+    block: &str,
+) -> Result<Sections> {
+    use num_complex::Complex64;
+    let model = |reason: String| Error::Model {
+        block: block.into(),
+        reason,
+    };
+    let n = ss.order();
+    if n == 0 {
+        return Ok(Sections::new(ss.d, Vec::new()));
+    }
+    let db = DiscreteBlock::new(ss, t, disc, block)?;
+    // The factors, if they are the block's.
+    let zpk = factors.map(continuous_zpk).filter(|(_, p, _)| p.len() == n);
+    let zpk = zpk.filter(|(z, p, k)| {
+        [0.3, 3.0].iter().all(|&scale| {
+            let s = Complex64::new(0.0, scale / t);
+            let h = z.iter().fold(Complex64::new(*k, 0.0), |h, zi| h * (s - zi))
+                / p.iter()
+                    .fold(Complex64::new(1.0, 0.0), |h, pi| h * (s - pi));
+            ss.response(scale / t)
+                .is_some_and(|r| (h - r).norm() <= 1e-9 * r.norm())
+        })
+    });
+    let (phi, g0, g1) = db.matrices();
+    let (zeros, poles, delays, gain) = match (&zpk, disc.tustin_step(t)) {
+        (Some((zc, pc, kc)), Some(te)) => {
+            let w = 2.0 / te;
+            let map = |s: &Complex64| -> Result<Complex64> {
+                if (w - s).norm() <= 1e-12 * w {
+                    return Err(model(
+                        "Tustin discretisation singular (pole or zero at 2/T)".into(),
+                    ));
+                }
+                Ok((w + s) / (w - s))
+            };
+            let mut zeros = zc.iter().map(map).collect::<Result<Vec<_>>>()?;
+            let poles = pc.iter().map(map).collect::<Result<Vec<_>>>()?;
+            zeros.extend(std::iter::repeat_n(
+                Complex64::new(-1.0, 0.0),
+                poles.len() - zc.len(),
+            ));
+            let k = zc.iter().fold(Complex64::new(*kc, 0.0), |k, z| k * (w - z))
+                / pc.iter().fold(Complex64::new(1.0, 0.0), |k, p| k * (w - p));
+            (zeros, poles, 0, Some(k.re))
+        }
+        (zpk, te) => {
+            let poles = match (zpk, te) {
+                (Some((_, pc, _)), None) => pc.iter().map(|p| (p * t).exp()).collect(),
+                _ => crate::numerics::eigen::eigenvalues(&phi)?,
+            };
+            let (zeros, delays) = discrete_zeros(&phi, &g0, &g1, &ss.c, ss.d)?;
+            (zeros, poles, delays, None)
+        }
+    };
+    let sections = zpk_sections(&zeros, &poles, delays).map_err(|e| model(e.to_string()))?;
+    let gain = match gain {
+        Some(k) => k,
+        None => {
+            // Match the realisation at the point of the unit circle farthest from every
+            // pole and zero.
+            let roots: Vec<Complex64> = zeros.iter().chain(&poles).copied().collect();
+            let theta = [0.3, 0.9, 1.7, 2.5]
+                .into_iter()
+                .max_by(|a: &f64, b: &f64| {
+                    let dist = |th: f64| {
+                        let z = Complex64::from_polar(1.0, th);
+                        roots
+                            .iter()
+                            .map(|r| (z - r).norm())
+                            .fold(f64::INFINITY, f64::min)
+                    };
+                    dist(*a).total_cmp(&dist(*b))
+                })
+                .unwrap_or(1.0);
+            let monic = Sections::new(1.0, sections.clone()).response(theta, 1.0);
+            let h = db
+                .response(theta, 1.0)
+                .ok_or_else(|| model("response undefined".into()))?;
+            (h / monic).re
+        }
+    };
+    let out = Sections::new(gain, sections);
+    // Guard: the sections are the discretised block.
+    for wt in [0.05, 0.5, 2.0] {
+        let (a, b) = (out.response(wt, 1.0), db.response(wt, 1.0));
+        if let Some(b) = b {
+            let rel = (a - b).norm() / b.norm();
+            if a.is_finite() && b.is_finite() && !(rel <= SECTIONS_CHECK_TOL) {
+                return Err(Error::Numerics(format!(
+                    "`{block}`: second-order sections deviate from the discretised block by {rel:e}"
+                )));
+            }
+        }
+    }
+    Ok(out)
 }

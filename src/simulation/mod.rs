@@ -30,6 +30,7 @@ pub mod hybrid;
 pub mod metrics;
 pub mod reference;
 pub mod sampled;
+pub mod sections;
 pub mod sweep;
 
 use nalgebra::{DMatrix, DVector, RowDVector};

@@ -17,6 +17,7 @@ use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::export::{c, json, rust, Meta, Precision};
 use resetshape::progress::NoProgress;
 use resetshape::simulation::discrete::{ControllerOptions, DiscreteController};
+use resetshape::simulation::sections::Sections;
 use resetshape::simulation::{
     simulate_sampled, Discretisation, Reference, SampledOptions, Saturation, Trajectory,
 };
@@ -382,78 +383,227 @@ fn rust_export_reproduces_the_sampled_simulator() {
     check_compiled(compile_rust, "Rust");
 }
 
-/// (c) Each exported block's frequency response equals scipy.signal.cont2discrete of its
-/// continuous block (bilinear, pre-warped bilinear, ZOH) at fc(1), fc(κ̄), 50 Hz and 3 kHz.
+/// The discretisations of test (c): Tustin, Tustin pre-warped at 1 kHz, ZOH.
+const DISCRETISATIONS: [Discretisation; 3] = [
+    Discretisation::Tustin { prewarp_hz: None },
+    Discretisation::Tustin {
+        prewarp_hz: Some(1000.0),
+    },
+    Discretisation::Zoh,
+];
+
+fn sections_of<'a>(ctrl: &'a DiscreteController, name: &str) -> &'a Sections {
+    match name {
+        "pre" => &ctrl.pre,
+        "trigger" => ctrl.trigger.as_ref().unwrap(),
+        _ => &ctrl.post,
+    }
+}
+
+/// The finite zeros and the poles of a section from its coefficients (quadratic formula);
+/// a first-order section (`b2 = a2 = 0`) has one pole, a leading zero coefficient is a
+/// delay (no finite zero).
+fn section_roots(
+    s: &resetshape::simulation::sections::Biquad,
+) -> (Vec<num_complex::Complex64>, Vec<num_complex::Complex64>) {
+    use num_complex::Complex64;
+    let quadratic = |a: f64, b: f64, c: f64| -> Vec<Complex64> {
+        let disc = Complex64::new(b * b - 4.0 * a * c, 0.0).sqrt();
+        vec![(-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)]
+    };
+    if s.a2 == 0.0 && s.b2 == 0.0 {
+        let zeros = if s.b0 != 0.0 {
+            vec![Complex64::new(-s.b1 / s.b0, 0.0)]
+        } else {
+            Vec::new()
+        };
+        return (zeros, vec![Complex64::new(-s.a1, 0.0)]);
+    }
+    let zeros = if s.b0 != 0.0 {
+        quadratic(s.b0, s.b1, s.b2)
+    } else if s.b1 != 0.0 {
+        vec![Complex64::new(-s.b2 / s.b1, 0.0)]
+    } else {
+        Vec::new()
+    };
+    (zeros, quadratic(1.0, s.a1, s.a2))
+}
+
+/// (c) Each exported second-order section, and each linear block (gain × sections), against
+/// scipy.signal (`sections.py`): the block against `cont2discrete` of its continuous
+/// realisation; each section against the factors `(z − ζ)/(z − π)` of the discrete poles
+/// and zeros scipy computes from the continuous block (`bilinear_zpk` of the factors'
+/// `tf2zpk` roots; ZOH: `exp(pT)` and the QZ zeros of the ZOH realisation), the roots
+/// assigned to the sections by nearness (each scipy root to exactly one section), at
+/// fc(1), fc(κ̄), 50 Hz and 3 kHz; 20 kHz, Tustin, Tustin pre-warped at 1 kHz, ZOH. Blocks:
+/// the CgLp's `post` (lead, PI², notch: 5 poles), the robust linear controller's `pre`
+/// (KP, PI², notch) and a shaping filter `trigger` given only as a realisation (lead 1 / 3
+/// kHz: sections from its discretised realisation). The reset element (a state-space
+/// block) against `cont2discrete` (`discrete_blocks.py`).
 #[test]
 #[cfg_attr(
     not(resetshape_python),
     ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
 )]
-fn exported_blocks_match_scipy_cont2discrete() {
+fn exported_sections_match_scipy() {
+    use num_complex::Complex64;
     let (problem, sys) = cglp_loop();
     let d = exported_design(&problem, ExportedLoop::Cglp, &NoProgress).unwrap();
+    let lin = exported_design(&problem, ExportedLoop::RobustLinear, &NoProgress).unwrap();
+    let sys_lin = ResetLoop::from_chains(lin.kp, &lin.chain, &problem.plant).unwrap();
+    let shaped = sys
+        .with_trigger(
+            resetshape::lti::elements::lead(1000.0, 3000.0)
+                .unwrap()
+                .realize(),
+        )
+        .unwrap();
+    assert!(shaped.factors.trigger.is_none());
     let t = 1.0 / FS;
     let omega: Vec<f64> = [d.sweep.fc_hz.nominal, d.sweep.fc_hz.worst, 50.0, 3000.0]
         .iter()
         .map(|f| 2.0 * std::f64::consts::PI * f)
         .collect();
-    for disc in [
-        Discretisation::Tustin { prewarp_hz: None },
-        Discretisation::Tustin {
-            prewarp_hz: Some(1000.0),
-        },
-        Discretisation::Zoh,
-    ] {
-        let ctrl = DiscreteController::new(
-            &sys,
-            ControllerOptions {
-                fs_hz: FS,
-                discretisation: disc,
-                saturation: None,
-                computational_delay: false,
-                reset_band: 0.0,
-            },
-        )
-        .unwrap();
+    let (mut worst_block, mut worst_section, mut worst_reset) = (0.0f64, 0.0f64, 0.0f64);
+    let mut sections_checked = 0;
+    for disc in DISCRETISATIONS {
+        let opts = ControllerOptions {
+            fs_hz: FS,
+            discretisation: disc,
+            saturation: None,
+            computational_delay: false,
+            reset_band: 0.0,
+        };
+        let method = if disc == Discretisation::Zoh {
+            "zoh"
+        } else {
+            "bilinear"
+        };
+        let dt = disc.tustin_step(t).unwrap_or(t);
+        for (label, lp, name) in [
+            ("CgLp", &sys, "post"),
+            ("robust linear", &sys_lin, "pre"),
+            ("shaped CgLp", &shaped, "trigger"),
+        ] {
+            let ctrl = DiscreteController::new(lp, opts).unwrap();
+            let j = serde_json::to_value(json::controller_json(&ctrl, lp, &meta(Precision::F64)))
+                .unwrap();
+            let b = j["blocks"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|b| b["name"] == name)
+                .unwrap();
+            assert_eq!(b["kind"], "sections");
+            let input = serde_json::json!({
+                "blocks": [{"continuous": b["continuous"], "factors": b.get("continuous_factors")}],
+                "method": method,
+                "dt": dt,
+                "t": t,
+                "omega": omega,
+            });
+            let out = run_reference("sections.py", &input);
+            let r = &out["blocks"][0];
+            let ours = sections_of(&ctrl, name);
+            let cplx = |v: &serde_json::Value, k: usize| {
+                Complex64::new(v["re"][k].as_f64().unwrap(), v["im"][k].as_f64().unwrap())
+            };
+            let roots = |v: &serde_json::Value| -> Vec<Complex64> {
+                v.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|p| Complex64::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+                    .collect()
+            };
+            // The JSON carries the simulator's sections.
+            let js = b["sections"].as_array().unwrap();
+            assert_eq!(js.len(), ours.sections().len());
+            assert_eq!(b["gain"].as_f64().unwrap(), ours.gain());
+            // Assign scipy's roots to our sections: each root of a section's factors (from
+            // its coefficients, by the quadratic formula) takes the nearest unused scipy
+            // root; every scipy root must be used exactly once.
+            let (mut sz, mut sp) = (roots(&r["zeros"]), roots(&r["poles"]));
+            let mut take = |pool: &mut Vec<Complex64>, x: Complex64| -> Complex64 {
+                let i = (0..pool.len())
+                    .min_by(|&a, &b| (pool[a] - x).norm().total_cmp(&(pool[b] - x).norm()))
+                    .unwrap_or_else(|| {
+                        panic!("{label} {name} {disc:?}: no scipy root left for {x}")
+                    });
+                pool.remove(i)
+            };
+            let mut assigned = Vec::new();
+            for sec in ours.sections() {
+                let (zs, ps) = section_roots(sec);
+                let zs: Vec<Complex64> = zs.into_iter().map(|z| take(&mut sz, z)).collect();
+                let ps: Vec<Complex64> = ps.into_iter().map(|p| take(&mut sp, p)).collect();
+                assigned.push((zs, ps));
+            }
+            assert!(
+                sz.is_empty() && sp.is_empty(),
+                "{label} {name} {disc:?}: scipy roots not in any section: zeros {sz:?}, poles {sp:?}"
+            );
+            for (k, &w) in omega.iter().enumerate() {
+                let z = Complex64::from_polar(1.0, w * t);
+                let whole = cplx(&r["whole"], k);
+                let rel = (ours.response(w, t) - whole).norm() / whole.norm();
+                worst_block = worst_block.max(rel);
+                assert!(
+                    rel < 1e-9,
+                    "{label} {name} {disc:?}, {:.1} Hz: block {} vs scipy {whole} (rel {rel:e})",
+                    w / (2.0 * std::f64::consts::PI),
+                    ours.response(w, t)
+                );
+                for (i, (sec, (zs, ps))) in ours.sections().iter().zip(&assigned).enumerate() {
+                    let mine = sec.eval(z);
+                    let theirs = zs.iter().fold(Complex64::new(1.0, 0.0), |h, q| h * (z - q))
+                        / ps.iter().fold(Complex64::new(1.0, 0.0), |h, q| h * (z - q));
+                    let rel = (mine - theirs).norm() / theirs.norm();
+                    worst_section = worst_section.max(rel);
+                    sections_checked += 1;
+                    assert!(
+                        rel < 1e-9,
+                        "{label} {name} {disc:?}, {:.1} Hz, section {i} {sec:?}: {mine} vs scipy {theirs} (rel {rel:e})",
+                        w / (2.0 * std::f64::consts::PI)
+                    );
+                }
+            }
+        }
+        // The reset element stays a state-space block: against cont2discrete.
+        let ctrl = DiscreteController::new(&sys, opts).unwrap();
         let j = serde_json::to_value(json::controller_json(&ctrl, &sys, &meta(Precision::F64)))
             .unwrap();
-        let blocks: Vec<&serde_json::Value> = j["blocks"]
+        let reset = j["blocks"]
             .as_array()
             .unwrap()
             .iter()
-            .filter(|b| b["order"].as_u64().unwrap() > 0)
-            .collect();
-        assert!(blocks.len() >= 2, "reset element and post have states");
+            .find(|b| b["name"] == "reset")
+            .unwrap();
+        assert_eq!(reset["kind"], "state_space");
         let input = serde_json::json!({
-            "blocks": blocks.iter().map(|b| b["continuous"].clone()).collect::<Vec<_>>(),
-            "method": if disc == Discretisation::Zoh { "zoh" } else { "bilinear" },
-            "dt": disc.tustin_step(t).unwrap_or(t),
+            "blocks": [reset["continuous"]],
+            "method": method,
+            "dt": dt,
             "t": t,
             "omega": omega,
         });
         let out = run_reference("discrete_blocks.py", &input);
-        for (bi, b) in blocks.iter().enumerate() {
-            let block = match b["name"].as_str().unwrap() {
-                "pre" => &ctrl.pre,
-                "reset" => &ctrl.reset,
-                "trigger" => ctrl.trigger.as_ref().unwrap(),
-                _ => &ctrl.post,
-            };
-            for (k, &w) in omega.iter().enumerate() {
-                let ours = block.response(w, t).unwrap();
-                let re = out["re"][bi][k].as_f64().unwrap();
-                let im = out["im"][bi][k].as_f64().unwrap();
-                let theirs = num_complex::Complex64::new(re, im);
-                let rel = (ours - theirs).norm() / theirs.norm();
-                assert!(
-                    rel < 1e-9,
-                    "{disc:?}, block {}, {:.1} Hz: {ours} vs scipy {theirs} (rel {rel:e})",
-                    b["name"],
-                    w / (2.0 * std::f64::consts::PI)
-                );
-            }
+        for (k, &w) in omega.iter().enumerate() {
+            let ours = ctrl.reset.response(w, t).unwrap();
+            let theirs = Complex64::new(
+                out["re"][0][k].as_f64().unwrap(),
+                out["im"][0][k].as_f64().unwrap(),
+            );
+            let rel = (ours - theirs).norm() / theirs.norm();
+            worst_reset = worst_reset.max(rel);
+            assert!(
+                rel < 1e-9,
+                "{disc:?} reset: {ours} vs scipy {theirs} (rel {rel:e})"
+            );
         }
     }
+    eprintln!(
+        "largest relative deviation from scipy: blocks {worst_block:.2e}, {sections_checked} section responses {worst_section:.2e}, reset element {worst_reset:.2e}"
+    );
 }
 
 /// (d) `resetshape export --fs-hz 20000` on the built-in P-621 problem writes C, Rust and
