@@ -12,7 +12,10 @@
 
 use std::fmt::Write;
 
-use super::{discretisation_text, linear_blocks, literal, max_order, Meta, Precision, RESET_ROLE};
+use super::{
+    discretisation_text, linear_blocks, literal, max_order, section_coefficients, Meta, Precision,
+    RESET_ROLE,
+};
 use crate::simulation::discrete::DiscreteController;
 
 /// `(controller.h, controller.c)`.
@@ -194,13 +197,14 @@ fn source(ctrl: &DiscreteController, meta: &Meta) -> String {
             let items: Vec<String> = secs
                 .iter()
                 .map(|q| {
+                    let c = section_coefficients(q, pr);
                     format!(
                         "    {{{}, {}, {}, {}, {}}}",
-                        lit(q.b0, pr),
-                        lit(q.b1, pr),
-                        lit(q.b2, pr),
-                        lit(q.a1, pr),
-                        lit(q.a2, pr)
+                        lit(c[0], pr),
+                        lit(c[1], pr),
+                        lit(c[2], pr),
+                        lit(c[3], pr),
+                        lit(c[4], pr)
                     )
                 })
                 .collect();

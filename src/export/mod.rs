@@ -19,7 +19,7 @@ pub mod sampled_loop;
 
 use crate::error::{invalid, Result};
 use crate::simulation::discrete::{DiscreteController, Discretisation};
-use crate::simulation::sections::Sections;
+use crate::simulation::sections::{Biquad, Sections};
 
 /// Arithmetic of the generated code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -133,6 +133,32 @@ pub fn max_sections(ctrl: &DiscreteController) -> usize {
         .map(|b| b.sections.sections().len())
         .max()
         .unwrap_or(0)
+}
+
+/// The coefficients `[b0, b1, b2, a1, a2]` of a section as the generated code holds them.
+///
+/// In `f64`, the simulator's. In `f32`, each rounded to single precision, except in a
+/// section with a real pole at `z = 1` (an integrator beside another real pole `p`:
+/// `a1 = −(1 + p)`, `a2 = p`): there `a2` is rounded to a multiple of 2⁻²³ and
+/// `a1 = −(1 + a2)`, both exact in single precision, so that the integrator stays at
+/// `z = 1` (independent rounding would move it by about 6e-8/|1 − p| per sample, which a
+/// wound-up integrator turns into a drift of the command).
+pub(crate) fn section_coefficients(q: &Biquad, precision: Precision) -> [f64; 5] {
+    let plain = [q.b0, q.b1, q.b2, q.a1, q.a2];
+    if precision == Precision::F64 || q.a2 == 0.0 {
+        return plain;
+    }
+    let disc = q.a1 * q.a1 - 4.0 * q.a2;
+    if disc < 0.0 {
+        return plain;
+    }
+    let r = (-q.a1 + disc.sqrt()) / 2.0;
+    if (r - 1.0).abs() > 1e-12 {
+        return plain;
+    }
+    let step = 2f64.powi(-23);
+    let a2 = (q.a2 / step).round() * step;
+    [q.b0, q.b1, q.b2, -(1.0 + a2), a2]
 }
 
 /// A coefficient as a literal that parses back to the same value: the shortest

@@ -7,8 +7,8 @@
 use std::fmt::Write;
 
 use super::{
-    discretisation_text, linear_blocks, literal, max_order, max_sections, Meta, Precision,
-    RESET_ROLE,
+    discretisation_text, linear_blocks, literal, max_order, max_sections, section_coefficients,
+    Meta, Precision, RESET_ROLE,
 };
 use crate::simulation::discrete::DiscreteController;
 
@@ -92,13 +92,14 @@ pub fn render(ctrl: &DiscreteController, meta: &Meta) -> String {
         let items: Vec<String> = secs
             .iter()
             .map(|q| {
+                let c = section_coefficients(q, p);
                 format!(
                     "    resetshape_runtime::Biquad {{ b0: {}, b1: {}, b2: {}, a1: {}, a2: {} }},\n",
-                    lit(q.b0, p),
-                    lit(q.b1, p),
-                    lit(q.b2, p),
-                    lit(q.a1, p),
-                    lit(q.a2, p)
+                    lit(c[0], p),
+                    lit(c[1], p),
+                    lit(c[2], p),
+                    lit(c[3], p),
+                    lit(c[4], p)
                 )
             })
             .collect();

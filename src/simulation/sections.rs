@@ -232,16 +232,19 @@ fn take_real(real: &mut Vec<f64>, delays: &mut usize, to: Complex64) -> Result<Z
 /// Second-order sections of `k·∏(z − zeros)/∏(z − poles)`, with `delays` factors `z⁻¹`
 /// (`zeros + delays = poles`); `k` is left to the caller, every factor is monic.
 ///
-/// The pairing keeps real roots in first-order sections (`b2 = a2 = 0`) where it can: a
-/// pole pair at `z = 1` in one biquad (`a1 = −2, a2 = 1`, the PI² of the CgLp) would
-/// integrate the rounding errors of its states twice, and its numerator's low-frequency
-/// gain `1 + b1 + b2` would come from a cancellation, which costs single precision
-/// digits. In order:
+/// The pairing keeps real roots in first-order sections (`b2 = a2 = 0`) where it can, and
+/// a real pole near the unit circle apart from poles near it: a pole pair at `z = 1` in one
+/// biquad (`a1 = −2, a2 = 1`, the PI² of the CgLp) integrates the rounding errors of its
+/// states twice and takes its low-frequency gain `1 + b1 + b2` from a cancellation, and a
+/// pole `p₁` in a biquad with a real `p₂` moves by about `ε/|p₁ − p₂|` when `a1`, `a2` are
+/// rounded (to single precision in an `f32` export). In order:
 /// 1. each complex pole pair, closest to the unit circle first, takes the nearest complex
 ///    zero pair, or else the two nearest real zeros (delays last);
-/// 2. each complex zero pair left takes the two real poles farthest from the unit circle;
-/// 3. each real pole left, closest to the unit circle first, takes the nearest real zero
-///    (a delay when no finite one is left), a first-order section.
+/// 2. each real pole, closest to the unit circle first, takes the nearest real zero (a
+///    delay when no finite one is left), a first-order section, while real zeros or delays
+///    are left;
+/// 3. each complex zero pair left, closest to the unit circle first, takes the real pole
+///    left closest to the unit circle and the one farthest from it.
 ///
 /// The cascade runs from the section whose poles are farthest from the unit circle to the
 /// closest (the slowest last, as scipy's `zpk2sos`).
@@ -283,23 +286,12 @@ pub fn zpk_sections(
             numerator,
         });
     }
-    // 2. Complex zero pairs left: with the two real poles farthest from the circle.
+    // 2. Real poles, closest to the circle first, with real zeros: first-order sections.
     let mut rp: Vec<Complex64> = pr.drain(..).map(|r| Complex64::new(r, 0.0)).collect();
-    for z in zc.drain(..) {
-        let mut two = Vec::new();
-        for _ in 0..2 {
-            let i = (0..rp.len())
-                .max_by(|&a, &b| margin(rp[a]).total_cmp(&margin(rp[b])))
-                .ok_or_else(|| Error::Numerics("complex zeros without poles".into()))?;
-            two.push(rp.remove(i));
-        }
-        out.push(Pairing {
-            poles: two,
-            numerator: [1.0, -2.0 * z.re, z.norm_sqr()],
-        });
-    }
-    // 3. Real poles, first-order sections.
-    while let Some(i) = closest_to_circle(&rp) {
+    while !zr.is_empty() || delays > 0 {
+        let Some(i) = closest_to_circle(&rp) else {
+            break;
+        };
         let p = rp.remove(i);
         let z = take_real(&mut zr, &mut delays, p)?;
         let f = linear_factor(z);
@@ -308,8 +300,24 @@ pub fn zpk_sections(
             numerator: [f[0], f[1], 0.0],
         });
     }
-    if !zr.is_empty() || delays > 0 {
-        return Err(Error::Numerics("pole–zero pairing left zeros over".into()));
+    // 3. Complex zero pairs left, closest to the circle first: each with the real pole
+    //    closest to the circle and the one farthest from it.
+    zc.sort_by(|a, b| margin(*a).total_cmp(&margin(*b)));
+    for z in zc.drain(..) {
+        let missing = || Error::Numerics("complex zeros without poles".into());
+        let i = closest_to_circle(&rp).ok_or_else(missing)?;
+        let near = rp.remove(i);
+        let j = (0..rp.len())
+            .max_by(|&a, &b| margin(rp[a]).total_cmp(&margin(rp[b])))
+            .ok_or_else(missing)?;
+        let far = rp.remove(j);
+        out.push(Pairing {
+            poles: vec![near, far],
+            numerator: [1.0, -2.0 * z.re, z.norm_sqr()],
+        });
+    }
+    if !zr.is_empty() || delays > 0 || !rp.is_empty() {
+        return Err(Error::Numerics("pole–zero pairing left roots over".into()));
     }
     // Farthest from the unit circle first (stable: ties keep the order above).
     out.sort_by(|a, b| b.margin().total_cmp(&a.margin()));
@@ -421,9 +429,10 @@ mod tests {
         // Reference: the rule of `zpk_sections` applied by hand. Poles 1 (twice), 0.8,
         // 0.2 and the pair 0.5 ± 0.5j; zeros 0.99, 0.9 and the pairs 0.95 ± 0.2j,
         // 0.6 ± 0.6j. (1) the pole pair (|p| = 0.707) takes the nearest zero pair
-        // 0.6 ± 0.6j; (2) the pair 0.95 ± 0.2j takes the real poles farthest from the
-        // circle, 0.2 and 0.8; (3) the poles at 1 take 0.99 and then 0.9. Order: farthest
-        // from the circle first: the pair (0.29), the second (0.2), the poles at 1.
+        // 0.6 ± 0.6j; (2) the poles at 1 take 0.99 and then 0.9; (3) the pair 0.95 ± 0.2j
+        // takes the real poles left, 0.8 (closest to the circle) and 0.2 (farthest).
+        // Order: farthest from the circle first: the pair (0.29), the second (0.2), the
+        // poles at 1.
         let c = Complex64::new;
         let s = zpk_sections(
             &[
