@@ -466,7 +466,8 @@ fn linear_sections(
         let (a, b) = (out.response(wt, 1.0), db.response(wt, 1.0));
         if let Some(b) = b {
             let rel = (a - b).norm() / b.norm();
-            if a.is_finite() && b.is_finite() && !(rel <= SECTIONS_CHECK_TOL) {
+            let off = !a.is_finite() || rel.is_nan() || rel > SECTIONS_CHECK_TOL;
+            if b.is_finite() && b.norm() > 0.0 && off {
                 return Err(Error::Numerics(format!(
                     "`{block}`: second-order sections deviate from the discretised block by {rel:e}"
                 )));

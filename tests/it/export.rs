@@ -1,7 +1,7 @@
 //! `resetshape export`: the generated C and Rust controllers, compiled and driven by the
 //! error sequences of sampled closed-loop simulations, reproduce the simulator's command
-//! (the reference: `simulation::sampled`, the loop `simulate --fs-hz` runs); the discrete
-//! blocks against scipy.signal's bilinear / ZOH transforms; a closed loop of the exported
+//! (the reference: `simulation::sampled`, the loop `simulate --fs-hz` runs); the
+//! second-order sections and the blocks against scipy.signal's bilinear / ZOH transforms; a closed loop of the exported
 //! C controller and the ZOH plant against `simulate --fs-hz`. Provenance:
 //! tests/reference/README.md, "Controller export".
 
@@ -359,8 +359,8 @@ fn check_compiled(compile: fn(&Path, &DiscreteController, Precision) -> PathBuf,
         worst_f32 = worst_f32.max(dev);
     }
     eprintln!("{what}: largest f32 deviation {worst_f32:.3e} of max|u|");
-    // Reported, not a specification: a guard against a broken float rendering (the
-    // measured value is about 1.3e-5).
+    // Reported, not a specification: a guard against a broken float rendering (measured:
+    // up to 1.1e-5 with Tustin, 3.6e-5 for the ZOH step into the saturation).
     assert!(worst_f32.is_finite() && worst_f32 > 0.0 && worst_f32 < 1e-3);
 }
 
@@ -523,7 +523,7 @@ fn exported_sections_match_scipy() {
             // its coefficients, by the quadratic formula) takes the nearest unused scipy
             // root; every scipy root must be used exactly once.
             let (mut sz, mut sp) = (roots(&r["zeros"]), roots(&r["poles"]));
-            let mut take = |pool: &mut Vec<Complex64>, x: Complex64| -> Complex64 {
+            let take = |pool: &mut Vec<Complex64>, x: Complex64| -> Complex64 {
                 let i = (0..pool.len())
                     .min_by(|&a, &b| (pool[a] - x).norm().total_cmp(&(pool[b] - x).norm()))
                     .unwrap_or_else(|| {

@@ -42,7 +42,7 @@ impl Real for f32 {
     const ZERO: Self = 0.0;
 }
 
-/// One discrete block of order `n`: `phi` is Φ row by row (`n·n`), `gamma0`, `gamma1`,
+/// The reset element's discrete state-space block of order `n`: `phi` is Φ row by row (`n·n`), `gamma0`, `gamma1`,
 /// `c` have `n` entries.
 #[derive(Debug, Clone, Copy)]
 pub struct Block<'a, T> {
