@@ -576,7 +576,11 @@ pub struct ExportOutcome {
     pub sampled_loop: crate::export::sampled_loop::SampledLoop,
     /// The lowest fs keeping the band (same discretisation and delay); `None`: none up to
     /// [`crate::export::sampled_loop::FS_SEARCH_MAX_HZ`].
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub lowest_fs_hz: Option<f64>,
+    /// `lowest_fs_hz` when there is none, with the reason.
+    #[serde(skip_serializing_if = "crate::undefined::Undefined::is_empty")]
+    pub undefined: crate::undefined::Undefined,
     /// The continuous design's PM band over κ (deg).
     pub continuous_pm_deg: (f64, f64),
     pub pm_band_deg: (f64, f64),
@@ -748,6 +752,21 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
         files: Vec::new(),
         sampled_loop: check,
         lowest_fs_hz: lowest,
+        undefined: {
+            let mut u = crate::undefined::Undefined::default();
+            if lowest.is_none() {
+                u.note(
+                    "lowest_fs_hz",
+                    format!(
+                        "no sampling rate up to {} Hz keeps every phase margin of the κ grid \
+                         in the band: the continuous design is at the edge of its band \
+                         (see --pm-tolerance-deg)",
+                        crate::export::sampled_loop::FS_SEARCH_MAX_HZ
+                    ),
+                );
+            }
+            u
+        },
         continuous_pm_deg: (d.sweep.pm_deg_min_over_kappa, d.sweep.pm_deg_max_over_kappa),
         pm_band_deg: (
             problem.requirements.pm_min_deg,

@@ -94,8 +94,10 @@ pub struct BlockJson {
 pub struct DiscretisationJson {
     /// `tustin` or `zoh`.
     pub method: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub prewarp_hz: Option<f64>,
     /// `T'` of the bilinear substitution `s = (2/T')(z−1)/(z+1)` (Tustin only).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tustin_step_s: Option<f64>,
     pub description: String,
 }
@@ -137,7 +139,9 @@ pub struct ControllerJson {
     pub step: &'static str,
     pub blocks: Vec<BlockJson>,
     /// `None` for a linear controller.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub reset: Option<ResetJson>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub saturation: Option<SaturationJson>,
     /// 0 or 1: the command at sample k is u_(k − delay).
     pub computational_delay_samples: u32,

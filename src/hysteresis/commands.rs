@@ -166,7 +166,9 @@ pub fn fit_command_into(
     }
     let mut v = serde_json::to_value(&report)
         .map_err(|e| Error::Numerics(format!("cannot serialise the fit report: {e}")))?;
-    v["out_model"] = json!(out_model.map(|p| p.display().to_string()));
+    if let Some(p) = out_model {
+        v["out_model"] = json!(p.display().to_string());
+    }
     Ok(v)
 }
 

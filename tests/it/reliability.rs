@@ -339,6 +339,67 @@ fn class4_nonsense_is_refused_with_the_reason() {
     );
 }
 
+/// Every JSON value of `v` that is a number is finite, and no value is null: undefined
+/// quantities are named in an `undefined` map with their reason instead.
+fn assert_no_null(v: &serde_json::Value, path: &str, what: &str) {
+    match v {
+        serde_json::Value::Null => panic!("{what}: null at {path}"),
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                assert_no_null(x, &format!("{path}[{i}]"), what);
+            }
+        }
+        serde_json::Value::Object(o) => {
+            for (k, x) in o {
+                assert_no_null(x, &format!("{path}.{k}"), what);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn class4_no_json_output_holds_null() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tuned = d.join("tuned.toml");
+    std::fs::write(&tuned, run_in(d, &["example", "p621-tuned"]).stdout).unwrap();
+    let noisy = root.join("configs/p621_frf_noisy.toml");
+    let hyst = root.join("configs/p621_hysteresis.toml");
+    let (tuned, noisy, hyst) = (
+        tuned.to_str().unwrap().to_string(),
+        noisy.to_str().unwrap().to_string(),
+        hyst.to_str().unwrap().to_string(),
+    );
+    let loops = root.join("data/p621_synthetic_loops.csv");
+    let loops = loops.to_str().unwrap();
+    let runs: Vec<Vec<&str>> = vec![
+        vec!["design", "--quiet", "--json", "-"],
+        vec!["design", &tuned, "--quiet", "--json", "-"],
+        vec!["design", &noisy, "--quiet", "--json", "-"],
+        vec!["design", &hyst, "--quiet", "--json", "-"],
+        vec!["simulate", "--json", "-"],
+        vec!["simulate", "--fs-hz", "20000", "--json", "-"],
+        vec!["hosidf", "--json", "-"],
+        vec!["hysteresis", "fit", loops, "--json", "-"],
+    ];
+    for args in &runs {
+        let out = run_in(d, args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_no_null(&v, "", &args.join(" "));
+    }
+    let out = run_in(d, &["export", "--fs-hz", "20000", "--out", "ctrl"]);
+    assert_eq!(out.status.code(), Some(0));
+    for f in ["controller.json", "sampled_loop.json"] {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("ctrl").join(f)).unwrap())
+                .unwrap();
+        assert_no_null(&v, "", f);
+    }
+}
+
 #[test]
 fn class5_errors_name_the_users_key() {
     config_refused(
