@@ -52,6 +52,23 @@ pub enum Error {
 
 pub type Result<T> = std::result::Result<T, Error>;
 
+impl Error {
+    /// The same error with a parameter named as the command-line flag that set it: when
+    /// the field is one of `flags` (snake_case request fields), `points` becomes
+    /// `--points`, `samples_per_period` `--samples-per-period`. Other errors pass unchanged.
+    pub fn named_as_flag(self, flags: &[&str]) -> Error {
+        match self {
+            Error::InvalidParameter { field, reason } if flags.contains(&field.as_str()) => {
+                Error::InvalidParameter {
+                    field: format!("--{}", field.replace('_', "-")),
+                    reason,
+                }
+            }
+            other => other,
+        }
+    }
+}
+
 /// Shorthand for an [`Error::InvalidParameter`].
 pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Error {
     Error::InvalidParameter {

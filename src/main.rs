@@ -471,6 +471,17 @@ fn run(command: Command) -> Result<()> {
             f_max_hz,
             points,
             json: &json,
+        })
+        .map_err(|e| {
+            e.named_as_flag(&[
+                "fr_hz",
+                "gamma",
+                "zeta",
+                "harmonics",
+                "f_min_hz",
+                "f_max_hz",
+                "points",
+            ])
         }),
         Command::Analyze {
             config,
@@ -491,6 +502,15 @@ fn run(command: Command) -> Result<()> {
                 harmonics,
                 samples_per_period,
                 exact,
+            })
+            .map_err(|e| {
+                e.named_as_flag(&[
+                    "f_min_hz",
+                    "f_max_hz",
+                    "points",
+                    "harmonics",
+                    "samples_per_period",
+                ])
             })?;
             out(&format!("{summary}\n"))
         }

@@ -248,7 +248,7 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
         return Err(crate::error::invalid(
             "samples_per_period",
             format!(
-                "points × harmonics × samples_per_period = {} × {} × {} exceeds the limit {:e}",
+                "points × harmonics × samples per period = {} × {} × {} exceeds the limit {:e}",
                 request.points,
                 request.harmonics,
                 request.samples_per_period,

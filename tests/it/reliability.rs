@@ -427,6 +427,46 @@ fn class5_errors_name_the_users_key() {
         "design",
         &["plant.ke", "1e12"],
     );
+    // Command-line values are named by their flag.
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    refused(
+        d,
+        &["analyze", "--csv", "c", "--harmonics", "100001"],
+        &["`--harmonics`", "1001"],
+    );
+    refused(
+        d,
+        &["analyze", "--csv", "c", "--samples-per-period", "10000000"],
+        &["`--samples-per-period`", "65536"],
+    );
+    refused(
+        d,
+        &[
+            "analyze",
+            "--csv",
+            "c",
+            "--points",
+            "2000",
+            "--harmonics",
+            "1001",
+            "--samples-per-period",
+            "60000",
+        ],
+        &["`--samples-per-period`", "4e8"],
+    );
+    refused(
+        d,
+        &["analyze", "--csv", "c", "--f-min-hz", "1e-9"],
+        &["`--f-min-hz`"],
+    );
+    refused(
+        d,
+        &["hosidf", "--points", "1000000000"],
+        &["`--points`", "100000"],
+    );
+    refused(d, &["hosidf", "--gamma", "3"], &["`--gamma`"]);
+    assert!(!d.join("c").exists());
 }
 
 #[test]
