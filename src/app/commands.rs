@@ -228,7 +228,7 @@ pub struct AnalyzeRequest<'a> {
 /// file is computed before any is written.
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let (_, problem, mut set) = load_with_inputs(request.config)?;
-    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
+    // Every request value is checked before the design runs.
     let (f_min_hz, f_max_hz) = (
         request
             .f_min_hz
@@ -266,6 +266,7 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
             ),
         ));
     }
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let shape = problem.linear_shape();
     let mut loops = vec![NamedLoop {
         name: "robust_linear",

@@ -299,6 +299,9 @@ pub fn simulate_text(cmp: &Comparison) -> String {
                 d.periods
             );
         }
+        if let Some(d) = &c.divergence {
+            out!(o, "{:>49} {}", "", d.note);
+        }
     }
     o
 }

@@ -83,6 +83,57 @@ pub struct DfCheck {
     pub periods: usize,
 }
 
+/// A diverged run, checked against the base-linear closed loop (`A_ρ = I`) at the same κ:
+/// the simulator judges divergence against the reference's scale; the poles say whether
+/// the loop without resets is unstable too. For a linear controller stable poles mean the
+/// divergence is numerical, not a property of the loop; for a reset controller they mean the
+/// resets destabilise a stable base-linear loop (which the H_β certificate excludes).
+#[derive(Debug, Clone, Serialize)]
+pub struct DivergenceCheck {
+    /// Largest real part of the base-linear closed-loop poles (rad/s).
+    pub base_linear_max_re_rad_s: f64,
+    /// The poles confirm an unstable loop (a pole in the right half-plane, or a reset
+    /// controller whose resets may destabilise).
+    pub confirmed: bool,
+    pub note: String,
+}
+
+impl DivergenceCheck {
+    fn of(sys: &ResetLoop) -> Option<Self> {
+        let cl = sys.closed_loop().ok()?;
+        let rep = crate::stability::base_linear::hurwitz_report(&cl.a).ok()?;
+        let re = rep.spectral_abscissa;
+        let reset = sys.reset.is_some();
+        let (confirmed, note) = match (rep.stable, reset) {
+            (false, _) => (
+                true,
+                format!(
+                    "confirmed: the base-linear closed loop has a pole at Re λ = {re:.4e} rad/s"
+                ),
+            ),
+            (true, true) => (
+                true,
+                format!(
+                    "the base-linear closed loop is stable (max Re λ = {re:.4e} rad/s): the \
+                     resets destabilise it"
+                ),
+            ),
+            (true, false) => (
+                false,
+                format!(
+                    "not confirmed: the closed loop is linear and its poles are stable (max Re λ \
+                     = {re:.4e} rad/s); the divergence is numerical (step size, scaling)"
+                ),
+            ),
+        };
+        Some(Self {
+            base_linear_max_re_rad_s: re,
+            confirmed,
+            note,
+        })
+    }
+}
+
 /// One simulated case and its metrics.
 #[derive(Debug, Clone, Serialize)]
 pub struct Case {
@@ -110,6 +161,9 @@ pub struct Case {
     pub undefined: Undefined,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub df_check: Option<DfCheck>,
+    /// For a run that diverged: what the base-linear closed-loop poles say about it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub divergence: Option<DivergenceCheck>,
     #[serde(skip)]
     pub trajectory: Trajectory,
 }
@@ -319,6 +373,9 @@ pub fn compare_controllers(
                 peak_abs_u: m.as_ref().map(|m| m.peak_abs_u),
                 resets: traj.reset_times_s.len(),
                 df_check: df,
+                divergence: matches!(traj.outcome, Outcome::Unstable { .. })
+                    .then(|| DivergenceCheck::of(sys))
+                    .flatten(),
                 trajectory: traj,
                 undefined,
             })

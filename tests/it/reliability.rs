@@ -948,3 +948,69 @@ fn class7_every_crossover_reports_its_own_margin() {
         "the noisy FRF crossed |L| = 1 only once everywhere"
     );
 }
+
+/// Issue 13, class 7: a divergence is checked against the base-linear closed-loop poles.
+/// Reference: the growth rate of the simulated error itself — the envelope of |e| of the
+/// diverging linear loop grows like e^{σt} with σ = max Re λ, fitted by least squares to
+/// the logarithms of its local maxima over the second half of the run.
+#[test]
+fn class7_a_divergence_is_confirmed_by_the_closed_loop_poles() {
+    use resetshape::app::commands::{run_simulate, SimulateRequest};
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("unstable.toml");
+    let toml = String::from_utf8(run_in(tmp.path(), &["example", "p621"]).stdout)
+        .unwrap()
+        .replace("# kp = 0.1645 ", "kp = 3.0 #");
+    std::fs::write(&cfg, toml).unwrap();
+    let cmp = run_simulate(&SimulateRequest {
+        config: Some(&cfg),
+        ..Default::default()
+    })
+    .unwrap();
+    let mut checked = 0;
+    for c in &cmp.cases {
+        if c.controller == "robust_linear" {
+            // Its own KP: it completes, and has nothing to confirm.
+            assert!(c.divergence.is_none());
+            continue;
+        }
+        let d = c
+            .divergence
+            .as_ref()
+            .expect("the loops with KP = 3 diverge");
+        assert!(
+            d.confirmed && d.base_linear_max_re_rad_s > 0.0,
+            "{}",
+            d.note
+        );
+        if c.controller == "nonrobust_linear" && c.reference.starts_with("step") {
+            let t = &c.trajectory;
+            let half = t.t_s[t.t_s.len() - 1] / 2.0;
+            let peaks: Vec<(f64, f64)> = (1..t.e.len() - 1)
+                .filter(|&i| t.t_s[i] > half)
+                .filter(|&i| t.e[i].abs() > t.e[i - 1].abs() && t.e[i].abs() >= t.e[i + 1].abs())
+                .map(|i| (t.t_s[i], t.e[i].abs().ln()))
+                .collect();
+            assert!(peaks.len() >= 4, "{peaks:?}");
+            let n = peaks.len() as f64;
+            let (mt, my) = peaks
+                .iter()
+                .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+            let sxy: f64 = peaks.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
+            let sxx: f64 = peaks.iter().map(|p| (p.0 - mt).powi(2)).sum();
+            let sigma = sxy / sxx;
+            let re = d.base_linear_max_re_rad_s;
+            eprintln!(
+                "κ {}: envelope growth {sigma:.1} /s, max Re λ {re:.1} rad/s",
+                c.kappa
+            );
+            // Measured: within 0.03 %; 1 % leaves room for the faster modes still decaying.
+            assert!(
+                (sigma / re - 1.0).abs() < 0.01,
+                "growth {sigma} vs Re λ {re}"
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 3, "one step case per κ");
+}
