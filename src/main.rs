@@ -283,6 +283,22 @@ impl Bar {
     }
 }
 
+impl Bar {
+    /// A bar of simulated cases (hidden when stderr is not a terminal).
+    fn cases() -> Self {
+        if !std::io::stderr().is_terminal() {
+            return Self(ProgressBar::hidden());
+        }
+        let pb = ProgressBar::new(0);
+        pb.set_style(
+            ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} cases")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        Self(pb)
+    }
+}
+
 impl Progress for Bar {
     fn start(&self, total: u64) {
         self.0.set_length(total);
@@ -389,12 +405,15 @@ fn run(command: Command) -> Result<()> {
             csv,
             fs_hz,
         } => {
-            let cmp = commands::run_simulate(&SimulateRequest {
-                config: config.as_deref(),
-                json: json.as_deref(),
-                csv_dir: csv.as_deref(),
-                fs_hz,
-            })?;
+            let cmp = commands::run_simulate_with_progress(
+                &SimulateRequest {
+                    config: config.as_deref(),
+                    json: json.as_deref(),
+                    csv_dir: csv.as_deref(),
+                    fs_hz,
+                },
+                &Bar::cases(),
+            )?;
             if json.as_deref() != Some("-") {
                 out(&simulate_text(&cmp))?;
             }

@@ -11,7 +11,7 @@ use crate::app::curves::{
     closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop,
 };
 use crate::app::design::{design, design_with, tuned_for_comparison, DesignReport, Scope};
-use crate::app::time_response::{compare, trace_csv, Comparison};
+use crate::app::time_response::{compare_with, trace_csv, Comparison};
 use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
 use crate::error::{invalid, Error, Result};
 use crate::hysteresis::{fit_command, gain_command, FittedModel, ModelKind};
@@ -156,6 +156,17 @@ pub struct SimulateRequest<'a> {
 /// # Errors
 /// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
 pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
+    run_simulate_with_progress(request, &NoProgress)
+}
+
+/// [`run_simulate`] reporting the simulated cases to `progress`.
+///
+/// # Errors
+/// As [`run_simulate`].
+pub fn run_simulate_with_progress(
+    request: &SimulateRequest<'_>,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
     let (_, mut problem, mut set) = load_with_inputs(request.config)?;
     // With `--fs-hz`, errors about the sampling rate name the flag.
     let flag = |e: Error| match e {
@@ -174,7 +185,7 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
             .map_err(flag)?;
     }
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
-    let cmp = compare(&problem, &report, &problem.simulation).map_err(flag)?;
+    let cmp = compare_with(&problem, &report, &problem.simulation, progress).map_err(flag)?;
     if let Some(dir) = request.csv_dir {
         let d = set.dir(dir, "csv")?;
         for c in &cmp.cases {

@@ -14,6 +14,7 @@ use crate::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use crate::closed_loop::reset_loop::ResetLoop;
 use crate::error::{Error, Result};
 use crate::lti::frequency::rad_s;
+use crate::progress::{NoProgress, Progress};
 use crate::reset::hosidf::Workspace;
 use crate::simulation::hybrid::{simulate_exact, ExactOptions};
 use crate::simulation::metrics::Metrics;
@@ -236,6 +237,16 @@ pub fn compare(
     report: &DesignReport,
     spec: &SimulationSpec,
 ) -> Result<Comparison> {
+    compare_with(problem, report, spec, &NoProgress)
+}
+
+/// [`compare`] reporting one progress step per finished case.
+pub fn compare_with(
+    problem: &Problem,
+    report: &DesignReport,
+    spec: &SimulationSpec,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
     if let Some(fs) = spec.fs_hz {
         let mut fc_max = report
             .linear
@@ -261,7 +272,7 @@ pub fn compare(
             ));
         }
     }
-    compare_controllers(problem, &controllers(problem, report)?, spec)
+    compare_controllers_with(problem, &controllers(problem, report)?, spec, progress)
 }
 
 /// Smallest ratio of the sampling rate to the highest cross-over frequency of the designed
@@ -275,6 +286,16 @@ pub fn compare_controllers(
     problem: &Problem,
     ctrls: &[Controller],
     spec: &SimulationSpec,
+) -> Result<Comparison> {
+    compare_controllers_with(problem, ctrls, spec, &NoProgress)
+}
+
+/// [`compare_controllers`] reporting one progress step per finished case.
+pub fn compare_controllers_with(
+    problem: &Problem,
+    ctrls: &[Controller],
+    spec: &SimulationSpec,
+    progress: &dyn Progress,
 ) -> Result<Comparison> {
     let refs = spec.references(problem)?;
     let kappas = spec.kappas(problem);
@@ -303,6 +324,8 @@ pub fn compare_controllers(
             }
         }
     }
+    progress.start(jobs.len() as u64);
+    progress.stage("simulating");
     let cases: Vec<Result<Case>> = jobs
         .par_iter()
         .map(|(c, sys, kappa, r)| {
@@ -380,7 +403,9 @@ pub fn compare_controllers(
                 undefined,
             })
         })
+        .inspect(|_| progress.advance(1))
         .collect();
+    progress.finish();
     let cases = cases.into_iter().collect::<Result<Vec<_>>>()?;
     if cases.is_empty() {
         return Err(Error::Design("nothing to simulate".into()));
