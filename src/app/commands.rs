@@ -36,16 +36,49 @@ pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
 /// # Errors
 /// As [`load`].
 pub fn load_with_inputs(config: Option<&Path>) -> Result<(Config, Problem, OutputSet)> {
-    let (cfg, base) = match config {
-        None => (Config::p621(), PathBuf::from(".")),
-        Some(p) => {
+    load_from(&source_of(config))
+}
+
+/// Where a command's configuration comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum ConfigSource<'a> {
+    /// The built-in P-621 configuration (relative paths resolve against `.`).
+    BuiltIn,
+    /// A TOML file (relative paths resolve against its folder).
+    File(&'a Path),
+    /// TOML text (from a library caller); `origin` names it in messages, relative paths
+    /// resolve against `base_dir`.
+    Text {
+        text: &'a str,
+        origin: &'a str,
+        base_dir: &'a Path,
+    },
+}
+
+/// [`load_with_inputs`] for any [`ConfigSource`].
+///
+/// # Errors
+/// As [`load`].
+pub fn load_from(source: &ConfigSource<'_>) -> Result<(Config, Problem, OutputSet)> {
+    let (cfg, base, file) = match *source {
+        ConfigSource::BuiltIn => (Config::p621(), PathBuf::from("."), None),
+        ConfigSource::File(p) => {
             let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
-            (Config::from_file(p)?, base)
+            (Config::from_file(p)?, base, Some(p))
         }
+        ConfigSource::Text {
+            text,
+            origin,
+            base_dir,
+        } => (
+            Config::from_toml(text, origin)?,
+            base_dir.to_path_buf(),
+            None,
+        ),
     };
     let problem = cfg.problem(&base)?;
     let mut set = OutputSet::new();
-    if let Some(p) = config {
+    if let Some(p) = file {
         set.input(p);
     }
     for p in cfg.input_files(&base) {
@@ -156,7 +189,25 @@ pub struct SimulateRequest<'a> {
 /// # Errors
 /// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
 pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
-    let (_, mut problem, mut set) = load_with_inputs(request.config)?;
+    run_simulate_from(request, &source_of(request.config))
+}
+
+fn source_of(config: Option<&Path>) -> ConfigSource<'_> {
+    match config {
+        None => ConfigSource::BuiltIn,
+        Some(p) => ConfigSource::File(p),
+    }
+}
+
+/// [`run_simulate`] with the configuration from `source` (`request.config` is ignored).
+///
+/// # Errors
+/// As [`run_simulate`].
+pub fn run_simulate_from(
+    request: &SimulateRequest<'_>,
+    source: &ConfigSource<'_>,
+) -> Result<Comparison> {
+    let (_, mut problem, mut set) = load_from(source)?;
     // With `--fs-hz`, errors about the sampling rate name the flag.
     let flag = |e: Error| match e {
         Error::InvalidParameter { field, reason }
@@ -178,19 +229,9 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
     if let Some(dir) = request.csv_dir {
         let d = set.dir(dir, "csv")?;
         for c in &cmp.cases {
-            let name: String = format!("{}_k{}_{}", c.controller, c.kappa, c.reference)
-                .chars()
-                .map(|ch| {
-                    if ch.is_ascii_alphanumeric() || ch == '.' || ch == '_' {
-                        ch
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
             set.dir_file(
                 &d,
-                &format!("{name}.csv"),
+                &trace_file_name(c),
                 trace_csv(&c.trajectory)?.as_bytes(),
             )?;
         }
@@ -200,6 +241,21 @@ pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
     }
     set.commit()?;
     Ok(cmp)
+}
+
+/// The name of a case's trace file in `simulate --csv DIR` (`cglp_k1_step_1.csv`).
+pub fn trace_file_name(case: &crate::app::time_response::Case) -> String {
+    let name: String = format!("{}_k{}_{}", case.controller, case.kappa, case.reference)
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || ch == '.' || ch == '_' {
+                ch
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{name}.csv")
 }
 
 /// What `resetshape analyze` asks for.
@@ -220,6 +276,46 @@ pub struct AnalyzeRequest<'a> {
     pub exact: bool,
 }
 
+/// The grid and harmonic settings of `resetshape analyze` (its flags).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnalyzeSettings {
+    /// Default: the configuration's analysis grid (`[analysis]`, or an FRF's own range).
+    pub f_min_hz: Option<f64>,
+    /// Default: as `f_min_hz`.
+    pub f_max_hz: Option<f64>,
+    pub points: usize,
+    /// Highest harmonic of the pseudo-sensitivity (odd).
+    pub harmonics: usize,
+    /// Time samples per period for the maximum of `𝒮∞`.
+    pub samples_per_period: usize,
+    /// Also the exact periodic steady state of the CgLp loop.
+    pub exact: bool,
+}
+
+impl AnalyzeRequest<'_> {
+    /// The request's grid and harmonic settings.
+    pub fn settings(&self) -> AnalyzeSettings {
+        AnalyzeSettings {
+            f_min_hz: self.f_min_hz,
+            f_max_hz: self.f_max_hz,
+            points: self.points,
+            harmonics: self.harmonics,
+            samples_per_period: self.samples_per_period,
+            exact: self.exact,
+        }
+    }
+}
+
+/// The CSV tables of `resetshape analyze`, computed and not written.
+#[derive(Debug, Clone)]
+pub struct AnalyzeTables {
+    /// `(file name, CSV text)`, in the order the command writes them.
+    pub files: Vec<(&'static str, String)>,
+    /// The grid's ends (Hz) after the defaults were applied.
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+}
+
 /// `resetshape analyze`: the open-loop, sensitivity, pseudo-sensitivity and HOSIDF curves
 /// as CSV files; returns the one-line summary the command prints.
 ///
@@ -228,7 +324,32 @@ pub struct AnalyzeRequest<'a> {
 /// file is computed before any is written.
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let (_, problem, mut set) = load_with_inputs(request.config)?;
-    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
+    let tables = analyze_tables(&problem, &request.settings())?;
+    let dir = request.csv_dir;
+    let d = set.dir(dir, "csv")?;
+    for (name, text) in &tables.files {
+        set.dir_file(&d, name, text.as_bytes())?;
+    }
+    set.commit()?;
+    Ok(format!(
+        "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
+        tables.files.len(),
+        dir.display(),
+        request.points,
+        tables.f_min_hz,
+        tables.f_max_hz,
+        problem.requirements.kappa_max,
+        request.harmonics,
+        request.samples_per_period
+    ))
+}
+
+/// The tables `resetshape analyze` writes for `problem`, without writing them.
+///
+/// # Errors
+/// Those of [`design`], bad grid or harmonic settings (named by flag).
+pub fn analyze_tables(problem: &Problem, request: &AnalyzeSettings) -> Result<AnalyzeTables> {
+    let report = design_with(problem, Scope::Loops, &NoProgress)?;
     let (f_min_hz, f_max_hz) = (
         request
             .f_min_hz
@@ -272,7 +393,7 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
         chain: shape.clone(),
         kp: report.linear.sweep.kp,
     }];
-    let mut files: Vec<(&str, String)> = Vec::new();
+    let mut files: Vec<(&'static str, String)> = Vec::new();
     if let Some(c) = &report.cglp {
         loops.push(NamedLoop {
             name: "cglp",
@@ -302,23 +423,11 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     }
     files.push(("sensitivity.csv", sens));
     files.push(("pseudo_sensitivity.csv", pseudo));
-    let dir = request.csv_dir;
-    let d = set.dir(dir, "csv")?;
-    for (name, text) in &files {
-        set.dir_file(&d, name, text.as_bytes())?;
-    }
-    set.commit()?;
-    Ok(format!(
-        "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
-        files.len(),
-        dir.display(),
-        request.points,
+    Ok(AnalyzeTables {
+        files,
         f_min_hz,
         f_max_hz,
-        problem.requirements.kappa_max,
-        request.harmonics,
-        request.samples_per_period
-    ))
+    })
 }
 
 /// The reset elements `resetshape hosidf` knows.
@@ -354,6 +463,17 @@ pub struct HosidfRequest<'a> {
 /// # Errors
 /// Bad element parameters (named by field), `harmonics` = 0, a bad grid, the output.
 pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
+    let out = hosidf_value(request)?;
+    let mut set = OutputSet::new();
+    set.text("--json", request.json, &out.to_string())?;
+    set.commit()
+}
+
+/// The JSON `resetshape hosidf` writes, without writing it (`request.json` is ignored).
+///
+/// # Errors
+/// As [`run_hosidf`], but no output.
+pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
     let el = match request.element {
         ElementKind::Fore => ResetElement::fore(request.fr_hz, request.gamma)?,
         ElementKind::Clegg => ResetElement::clegg(),
@@ -380,9 +500,7 @@ pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
         "harmonics": list,
         "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",
     });
-    let mut set = OutputSet::new();
-    set.text("--json", request.json, &out.to_string())?;
-    set.commit()
+    Ok(out)
 }
 
 /// `resetshape hysteresis fit`: the fit report (and the model saved to `out_model`).
@@ -654,6 +772,18 @@ pub fn exported_design(
 /// for the check, a bad `--prewarp-hz`, `--reset-band`, `--prefix` or
 /// `--pm-tolerance-deg`, no format, the outputs.
 pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Result<ExportOutcome> {
+    run_export_from(request, &source_of(request.config), progress)
+}
+
+/// [`run_export`] with the configuration from `source` (`request.config` is ignored).
+///
+/// # Errors
+/// As [`run_export`].
+pub fn run_export_from(
+    request: &ExportRequest<'_>,
+    source: &ConfigSource<'_>,
+    progress: &dyn Progress,
+) -> Result<ExportOutcome> {
     use crate::export::sampled_loop::{lowest_fs, sampled_loop, DesignedLoop};
     use crate::export::{c, json, rust, Meta};
     use crate::simulation::discrete::{
@@ -673,7 +803,7 @@ pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Resul
     crate::error::non_negative("--reset-band", request.reset_band)?;
     crate::error::non_negative("--pm-tolerance-deg", request.pm_tolerance_deg)?;
     Meta::validate_prefix(request.prefix, "--prefix")?;
-    let (_, problem, mut set) = load_with_inputs(request.config)?;
+    let (_, problem, mut set) = load_from(source)?;
     let spec = &problem.simulation;
     let discretisation = match request.zoh {
         Some(true) => Discretisation::Zoh,
