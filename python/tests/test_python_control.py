@@ -85,6 +85,8 @@ def test_frequency_response_data_in_rad_s_gives_the_cli_design_of_the_same_csv(
     cfg.write_text(toml_with_plant(['kind = "frf"', 'csv = "plant.csv"']), encoding="utf-8")
     expected = cli.json(["design", str(cfg), "--json", "-"], cwd=tmp_path)
 
+    # The configuration file itself, its relative `csv` resolved against its folder.
+    assert resetshape.design(resetshape.Problem.from_toml(cfg)).to_dict() == expected
     for plant in (frd, (omega, g)):
         d = resetshape.design(resetshape.Problem.p621().with_plant(plant))
         assert fields(d.to_dict()) == fields(expected)
