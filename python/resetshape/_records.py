@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import copy
-from typing import Any, Dict, Iterator, List, Mapping
+from collections.abc import Mapping
+from typing import Any, Dict, Iterator, List
 
 import numpy as np
 
