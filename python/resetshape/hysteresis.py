@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Optional, Sequence
+from typing import List, Optional, Sequence
 
 from . import _resetshape as _rs
 from ._jobs import _problem
@@ -53,15 +53,16 @@ def steps(
     problem: Optional[Problem] = None,
     travels_v: Sequence[float] = (0.5, 1.0, 2.0, 5.0, 10.0),
     compensated: bool = False,
-) -> Record:
+) -> List[Record]:
     """``resetshape hysteresis steps MODEL [CONFIG]``: the CgLp loop designed from
     ``problem`` (default: :meth:`Problem.p621`; it needs a ``[cglp]`` section) with the
-    hysteretic stage at the actuator, stepped over ``travels_v`` (V). The JSON's top
-    level is a list; it is returned as ``{"steps": [...]}``."""
+    hysteretic stage at the actuator, stepped over ``travels_v`` (V): one
+    :class:`~resetshape.Record` per travel (and compensation), the entries of the CLI's
+    JSON list (``travel_v``, ``compensated``, ``kappa_max``, ``metrics``, …)."""
     p = _problem(problem)
     data = json.loads(
         _rs.hysteresis_steps(
             os.fspath(model_json), *p._args(), [float(t) for t in travels_v], bool(compensated)
         )
     )
-    return Record(data if isinstance(data, dict) else {"steps": data})
+    return [Record(x) for x in data]

@@ -177,3 +177,10 @@ def test_hysteresis_fit_and_gain_equal_the_cli(cli, tmp_path, repo):
     )
     g = resetshape.hysteresis.gain(model, [0.5, 2.5, 5.0])
     assert g.to_dict() == expected
+    expected = cli.json(
+        ["hysteresis", "steps", str(model), "--travels-v", "1,5", "--compensated", "--json", "-"],
+        cwd=tmp_path,
+    )
+    steps = resetshape.hysteresis.steps(model, travels_v=[1.0, 5.0], compensated=True)
+    assert [s.to_dict() for s in steps] == expected
+    assert len(steps) == len(expected) > 0
