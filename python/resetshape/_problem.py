@@ -83,12 +83,19 @@ class Problem:
         """A problem from the TOML schema as a dict (``{"plant": {"kind": "piezo", ...},
         "uncertainty": {"kappa_max": 1.6165}, "requirements": {...}, "linear": [...]}``).
         ``None`` values are left out; ``base_dir`` (default: the current folder) resolves
-        relative paths."""
+        relative paths. ``plant`` and the entries of ``linear`` may also be python-control
+        models or ``(omega_rad_s, response)`` tuples, as :meth:`with_plant` takes them."""
         if not isinstance(config, dict):
             raise TypeError(f"expected a dict, got {type(config).__name__}")
+        config = dict(config)
+        files = TempFiles()
+        if "plant" in config and not isinstance(config["plant"], dict):
+            config["plant"] = block_spec(config["plant"], "plant", files)
+        if isinstance(config.get("linear"), (list, tuple)):
+            config["linear"] = blocks_spec(list(config["linear"]), files)
         text = _rs.json_to_toml(json.dumps(plain(config)), "<dict>")
         base = os.path.abspath(os.fspath(base_dir)) if base_dir is not None else os.getcwd()
-        return cls(text, "<dict>", base)
+        return cls(text, "<dict>", base, False, (files,))
 
     # -- views ------------------------------------------------------------------------
 

@@ -97,6 +97,14 @@ def test_frequency_response_data_in_rad_s_gives_the_cli_design_of_the_same_csv(
         assert abs(a.fc_hz.nominal / b.fc_hz.nominal - 1) < 1e-3
 
 
+def test_from_dict_takes_python_control_blocks_too():
+    d = resetshape.Problem.p621().to_dict()
+    d["plant"] = p621_plant()
+    a = resetshape.design(resetshape.Problem.from_dict(d)).to_dict()
+    b = resetshape.design(resetshape.Problem.p621().with_plant(p621_plant())).to_dict()
+    assert a == b
+
+
 def test_state_space_plants_are_accepted():
     d1 = resetshape.design(resetshape.Problem.p621().with_plant(control.tf2ss(p621_plant())))
     d2 = resetshape.design(resetshape.Problem.p621().with_plant(p621_plant()))
