@@ -57,13 +57,14 @@ def tf_block(sys: Any, field: str) -> Dict[str, Any]:
     """A python-control ``TransferFunction`` (or ``StateSpace``) → a ``tf`` block."""
     import control  # only reached with a python-control object
 
-    if _is_control(sys, "StateSpace") and not _is_control(sys, "TransferFunction"):
-        sys = control.ss2tf(sys)
+    # SISO first: converting a MIMO state space needs slycot in older python-control.
     if sys.ninputs != 1 or sys.noutputs != 1:
         raise _bad(
             field,
             f"must be SISO, got {sys.noutputs} outputs × {sys.ninputs} inputs",
         )
+    if _is_control(sys, "StateSpace") and not _is_control(sys, "TransferFunction"):
+        sys = control.ss2tf(sys)
     if not control.isctime(sys, strict=False):
         raise _bad(field, f"must be continuous-time, got a discrete model (dt = {sys.dt})")
     num, den = control.tfdata(sys)
