@@ -110,17 +110,17 @@ fn class1_every_size_has_a_bound_and_a_clear_error() {
     refused(
         d,
         &["hosidf", "--harmonics", "100000000"],
-        &["harmonics", "1001"],
+        &["`--harmonics`", "1001"],
     );
     refused(
         d,
         &["hosidf", "--points", "100000000"],
-        &["points", "100000"],
+        &["`--points`", "100000"],
     );
     refused(
         d,
         &["hosidf", "--points", "100000", "--harmonics", "999"],
-        &["harmonics", "table entries"],
+        &["`--harmonics`", "table entries"],
     );
     refused(
         d,
@@ -131,17 +131,17 @@ fn class1_every_size_has_a_bound_and_a_clear_error() {
             "--samples-per-period",
             "100000000",
         ],
-        &["samples_per_period", "65536"],
+        &["`--samples-per-period`", "65536"],
     );
     refused(
         d,
         &["analyze", "--csv", "out", "--points", "100000"],
-        &["samples_per_period", "exceeds the limit"],
+        &["`--samples-per-period`", "exceeds the limit"],
     );
     refused(
         d,
         &["analyze", "--csv", "out", "--exact", "--points", "5000"],
-        &["points", "--exact"],
+        &["`--points`", "--exact"],
     );
     refused(d, &["simulate", "--fs-hz", "1e12"], &["--fs-hz", "1e7"]);
     // Long simulations: the sum over all cases is bounded (traces stay in memory).
