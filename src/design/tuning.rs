@@ -386,7 +386,10 @@ pub fn tune_with_search_points(
     )?;
     let space = SearchSpace::new(settings);
     let candidates = space.grid();
-    progress.start(candidates.len() as u64 + 600);
+    // Progress: one step per grid candidate, REFINE_STEPS per compass start (its
+    // evaluations, capped; the unused rest is counted when it ends).
+    const REFINE_STEPS: u64 = 200;
+    progress.start(candidates.len() as u64 + SEARCH_STARTS as u64 * REFINE_STEPS);
     progress.stage("grid search");
     let scored = grid_search(&ctx, &candidates, progress)?;
     let starts = distinct_starts(&scored, &space.step, SEARCH_STARTS);
@@ -397,10 +400,12 @@ pub fn tune_with_search_points(
         .map(|(x0, f0)| {
             let mut n = 0;
             let r = compass(&f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
-            progress.advance(200.min(n as u64));
+            progress.advance(REFINE_STEPS.min(n as u64));
             (r, n)
         })
         .collect();
+    let counted: u64 = refined.iter().map(|r| REFINE_STEPS.min(r.1 as u64)).sum();
+    progress.advance(SEARCH_STARTS as u64 * REFINE_STEPS - counted);
     let evaluations = candidates.len() + refined.iter().map(|r| r.1).sum::<usize>();
     let search = SearchReport::new(&refined, &space.step, starts.len());
     let ((xbest, _), _) = refined
