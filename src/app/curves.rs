@@ -32,7 +32,7 @@ pub fn open_loop_csv(loops: &[NamedLoop], kappas: &[f64], grid: &FrequencyGrid) 
         let resp = crate::closed_loop::margins::SampledResponse::new(&l.chain, grid)?;
         for &k in kappas {
             for i in 0..grid.omega.len() {
-                let m = resp.value[i].norm() * l.kp * k;
+                let m = l.chain.response(grid.omega[i]).norm() * l.kp * k;
                 s.row(&[
                     l.name.to_string(),
                     k.to_string(),

@@ -137,6 +137,9 @@ impl Block {
     }
 }
 
+/// Damping below which [`Chain::resonance_omega`] resolves a pole or zero pair.
+pub const RESONANCE_DAMPING: f64 = 0.3;
+
 /// A series connection of blocks: the response is the product, the phase the sum.
 #[derive(Debug, Clone, Default)]
 pub struct Chain {
@@ -184,6 +187,38 @@ impl Chain {
 
     pub fn continuous_phase(&self, omega: f64) -> f64 {
         self.blocks.iter().map(|b| b.continuous_phase(omega)).sum()
+    }
+
+    /// Frequencies (rad/s) inside `[lo, hi]` that resolve every lightly damped pole or zero
+    /// pair of the chain's rational blocks (damping ζ < [`RESONANCE_DAMPING`]): `ωn·e^{kζ}`,
+    /// `k = −4 … 4`, i.e. nine points across the resonance's half-power width `2ζωn`, so a
+    /// search grid of any density sees its peak or notch.
+    pub fn resonance_omega(&self, lo: f64, hi: f64) -> Vec<f64> {
+        let mut w = Vec::new();
+        for b in &self.blocks {
+            let Block::Rational { tf, .. } = b else {
+                continue;
+            };
+            for r in tf.poles().iter().chain(tf.zeros()) {
+                let wn = r.norm();
+                if r.im <= 0.0 || wn == 0.0 {
+                    continue;
+                }
+                let zeta = -r.re / wn;
+                if zeta.abs() >= RESONANCE_DAMPING {
+                    continue;
+                }
+                let z = zeta.abs().max(1e-6);
+                w.extend(
+                    (-4..=4)
+                        .map(|k| wn * (k as f64 * z).exp())
+                        .filter(|&x| x >= lo && x <= hi),
+                );
+            }
+        }
+        w.sort_by(f64::total_cmp);
+        w.dedup();
+        w
     }
 
     /// The measured frequencies of the chain's FRF blocks inside `[lo, hi]` (rad/s),
@@ -295,5 +330,30 @@ impl Chain {
             ss = ss.series(&b.realize()?);
         }
         Ok(ss)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lti::transfer_function::TransferFunction;
+
+    #[test]
+    fn a_lightly_damped_resonance_is_resolved_by_nine_points() {
+        // Closed form: the poles of 1/(s²/ω0² + 2ζs/ω0 + 1) have modulus ω0 and damping ζ.
+        let (w0, zeta) = (2.0 * std::f64::consts::PI * 747.0, 0.0089);
+        let tf =
+            TransferFunction::new("Pm", &[1.0], &[1.0 / (w0 * w0), 2.0 * zeta / w0, 1.0]).unwrap();
+        let chain = Chain::new(vec![Block::rational("Pm", tf)]);
+        let w = chain.resonance_omega(1.0, 1e7);
+        assert_eq!(w.len(), 9);
+        assert!((w[4] / w0 - 1.0).abs() < 1e-9);
+        assert!((w[0] / w0 - (-4.0 * zeta).exp()).abs() < 1e-9);
+        assert!((w[8] / w0 - (4.0 * zeta).exp()).abs() < 1e-9);
+        // A well damped pair (ζ = 0.5) needs nothing.
+        let tf = TransferFunction::new("P", &[1.0], &[1.0 / (w0 * w0), 1.0 / w0, 1.0]).unwrap();
+        assert!(Chain::new(vec![Block::rational("P", tf)])
+            .resonance_omega(1.0, 1e7)
+            .is_empty());
     }
 }

@@ -21,7 +21,6 @@ use crate::numerics::root_finding::brent;
 #[derive(Debug, Clone)]
 pub struct SampledResponse {
     pub omega: Vec<f64>,
-    pub value: Vec<Complex64>,
     pub ln_mag: Vec<f64>,
     pub phase: Vec<f64>,
     runs: Vec<(usize, usize)>,
@@ -105,7 +104,36 @@ impl SampledResponse {
         let runs = monotone_runs(&ln_mag);
         Ok(Self {
             omega: w.clone(),
-            value,
+            ln_mag,
+            phase,
+            runs,
+        })
+    }
+
+    /// As [`Self::from_values`] from `ln|L|` and the unwrapped phase (rad) on `grid`,
+    /// already computed (a tuner adds the logarithm and phase of the tuned blocks to cached
+    /// ones of the fixed blocks: no complex product, norm or unwrapping per point).
+    ///
+    /// # Errors
+    /// A length mismatch or a value that is not finite.
+    pub fn from_log_polar(grid: &FrequencyGrid, ln_mag: Vec<f64>, phase: Vec<f64>) -> Result<Self> {
+        let n = grid.omega.len();
+        if ln_mag.len() != n || phase.len() != n {
+            return Err(Error::Numerics(format!(
+                "sampled response: {} magnitudes and {} phases for {n} frequencies",
+                ln_mag.len(),
+                phase.len()
+            )));
+        }
+        if let Some(i) = (0..n).find(|&i| !(ln_mag[i].is_finite() && phase[i].is_finite())) {
+            return Err(Error::Numerics(format!(
+                "loop response is not finite at {:.6} Hz",
+                hz(grid.omega[i])
+            )));
+        }
+        let runs = monotone_runs(&ln_mag);
+        Ok(Self {
+            omega: grid.omega.clone(),
             ln_mag,
             phase,
             runs,
@@ -194,9 +222,9 @@ impl SampledResponse {
     }
 }
 
-/// Phase (rad) by which a sampled extremum may fall short of the level and still be
-/// refined in [`SampledResponse::phase_level_points`], beyond the parabola's own estimate.
-const PHASE_REACH_SLACK: f64 = 1e-3;
+/// Phase (rad) by which a sampled extremum may fall short of a bound and still be refined
+/// ([`SampledResponse::phase_reach`]), beyond the parabola's own estimate.
+pub const PHASE_REACH_SLACK: f64 = 1e-3;
 
 /// How far the vertex of the parabola through `(−h1, a)`, `(0, m)`, `(h2, b)` lies from
 /// `m` (signed); 0 when the three points are collinear.
@@ -212,6 +240,21 @@ fn parabola_vertex_rise(a: f64, m: f64, b: f64, h1: f64, h2: f64) -> f64 {
 }
 
 impl SampledResponse {
+    /// How far (rad) the phase between the neighbours of sample `i` may go beyond
+    /// `phase[i]`: twice the rise of the parabola through the three samples (in ln ω) to
+    /// its vertex, plus [`PHASE_REACH_SLACK`]. An extremum refinement is worth running only
+    /// when a bound lies within this reach of the sample (0 at the grid ends).
+    pub fn phase_reach(&self, i: usize) -> f64 {
+        if i == 0 || i + 1 >= self.omega.len() {
+            return PHASE_REACH_SLACK;
+        }
+        let u = self.omega[i].ln();
+        let (h1, h2) = (u - self.omega[i - 1].ln(), self.omega[i + 1].ln() - u);
+        let rise =
+            parabola_vertex_rise(self.phase[i - 1], self.phase[i], self.phase[i + 1], h1, h2);
+        2.0 * rise.abs() + PHASE_REACH_SLACK
+    }
+
     /// Every ω where the phase equals `level` (rad), sorted: the sign changes between grid
     /// samples, refined by Brent, and the pairs that a smooth extremum of the phase adds
     /// inside one grid cell (a sampled local maximum below `level` whose refined maximum
@@ -240,9 +283,7 @@ impl SampledResponse {
                 // Refine only where the extremum can reach the level: the vertex of the
                 // parabola through the three samples (in ln ω) estimates how far the
                 // phase goes past m; twice that, plus PHASE_REACH_SLACK, must reach.
-                let (h1, h2) = (self.omega[i].ln() - ua, ub - self.omega[i].ln());
-                let rise = parabola_vertex_rise(a, m, b, h1, h2);
-                if s * (m - level) + 2.0 * rise.abs() + PHASE_REACH_SLACK < 0.0 {
+                if s * (m - level) + self.phase_reach(i) < 0.0 {
                     continue;
                 }
                 let (u, v) = golden_max(&|u| s * f(u), ua, ub);

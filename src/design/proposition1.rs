@@ -378,15 +378,22 @@ pub fn kappa_interval(
             (l, h)
         };
         let by_phase = |x: &usize, y: &usize| resp.phase[*x].total_cmp(&resp.phase[*y]);
+        // Refine a sampled extremum only where it can pass the ends' margins
+        // (SampledResponse::phase_reach).
+        let reach = |i: usize| resp.phase_reach(i).to_degrees();
         if let Some(i) = (lo..hi).max_by(by_phase) {
-            let (l, h) = bracket(i);
-            let (_, p) = golden_max(&|u| resp.phase_at(shape, u.exp()), l, h);
-            pm_max = pm_max.max(pm(p));
+            if pm(resp.phase[i]) + reach(i) >= pm_max {
+                let (l, h) = bracket(i);
+                let (_, p) = golden_max(&|u| resp.phase_at(shape, u.exp()), l, h);
+                pm_max = pm_max.max(pm(p));
+            }
         }
         if let Some(i) = (lo..hi).min_by(by_phase) {
-            let (l, h) = bracket(i);
-            let (_, p) = golden_max(&|u| -resp.phase_at(shape, u.exp()), l, h);
-            pm_min = pm_min.min(pm(-p));
+            if pm(resp.phase[i]) - reach(i) <= pm_min {
+                let (l, h) = bracket(i);
+                let (_, p) = golden_max(&|u| -resp.phase_at(shape, u.exp()), l, h);
+                pm_min = pm_min.min(pm(-p));
+            }
         }
     }
     Ok((pieces > 0).then_some(KappaInterval {

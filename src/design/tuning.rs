@@ -19,7 +19,6 @@
 //!   at `𝓌c(1)` and `β𝓌c(1)` in the band, `β = fc*(κ̄)/fc*(1)` from the linear design, then
 //!   `𝒦P` by eq. (19) at `𝓌c(κ̄) ≈ β𝓌c(1)`. The κ-grid margins are reported, not imposed.
 
-use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -175,7 +174,9 @@ pub struct Search<'a> {
     linear_shape: &'a Chain,
     req: &'a Requirements,
     coarse: Analysis,
-    linear_samples: Vec<Complex64>,
+    /// `ln|C·P|` and its unwrapped phase (rad) on the coarse grid.
+    linear_ln_mag: Vec<f64>,
+    linear_phase: Vec<f64>,
     settings: TuningSettings,
     beta: f64,
 }
@@ -204,9 +205,12 @@ impl<'a> Search<'a> {
         let w = &analysis.grid.omega;
         let mut grid =
             FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?;
-        // Measured data bends at its own frequencies: search on them too.
+        // Measured data bends at its own frequencies, a resonance within its width: the
+        // search grid holds both, whatever its density.
         grid.omega
             .extend(linear_shape.measured_omega(w[0], w[w.len() - 1]));
+        grid.omega
+            .extend(linear_shape.resonance_omega(w[0], w[w.len() - 1]));
         grid.omega.sort_by(f64::total_cmp);
         grid.omega.dedup();
         let coarse = Analysis {
@@ -214,17 +218,13 @@ impl<'a> Search<'a> {
             kappa_points: SEARCH_KAPPA_POINTS,
         };
         linear_shape.check_range(w[0], w[w.len() - 1])?;
-        let linear_samples = coarse
-            .grid
-            .omega
-            .iter()
-            .map(|&w| linear_shape.response(w))
-            .collect();
+        let linear = SampledResponse::new(linear_shape, &coarse.grid)?;
         Ok(Self {
             linear_shape,
             req,
             coarse,
-            linear_samples,
+            linear_ln_mag: linear.ln_mag,
+            linear_phase: linear.phase,
             settings: *settings,
             beta: linear_fc.1 / linear_fc.0,
         })
@@ -244,25 +244,26 @@ impl<'a> Search<'a> {
         Some((c, chain))
     }
 
-    /// The loop `cglp · C·P` on the coarse grid: the cached samples of `C·P` times the
-    /// CgLp's SIDF.
-    fn sampled(&self, cglp: &Cglp, chain: &Chain) -> Option<SampledResponse> {
+    /// The loop `cglp · C·P` on the coarse grid: the cached `ln|C·P|` and unwrapped phase
+    /// of `C·P` plus those of the CgLp's SIDF, whose phase lies in (−180°, 180°) (a FORE
+    /// and a lead: between −90° and +90°), so it needs no unwrapping.
+    fn sampled(&self, cglp: &Cglp) -> Option<SampledResponse> {
         let cglp = cglp.chain().ok()?;
-        let values: Vec<Complex64> = self
-            .coarse
-            .grid
-            .omega
-            .iter()
-            .zip(&self.linear_samples)
-            .map(|(&w, l)| cglp.response(w) * l)
-            .collect();
-        SampledResponse::from_values(chain, &self.coarse.grid, values).ok()
+        let w = &self.coarse.grid.omega;
+        let mut ln_mag = Vec::with_capacity(w.len());
+        let mut phase = Vec::with_capacity(w.len());
+        for (i, &w) in w.iter().enumerate() {
+            let c = cglp.response(w);
+            ln_mag.push(0.5 * c.norm_sqr().ln() + self.linear_ln_mag[i]);
+            phase.push(c.arg() + self.linear_phase[i]);
+        }
+        SampledResponse::from_log_polar(&self.coarse.grid, ln_mag, phase).ok()
     }
 
     /// Objective value (Hz) or `None` when infeasible.
     fn score(&self, x: &[f64; 3]) -> Option<f64> {
         let (cglp, chain) = self.chain(x)?;
-        let resp = self.sampled(&cglp, &chain)?;
+        let resp = self.sampled(&cglp)?;
         match self.settings.method {
             Method::Exact => {
                 let b = band(&chain, &resp, self.req).ok()?;
@@ -338,8 +339,13 @@ fn paper_omega_c1_rad_s(
 }
 
 /// Coarse analysis used during the search: the problem's frequency range at
-/// `SEARCH_POINTS` points, `SEARCH_KAPPA_POINTS` κ points.
-pub const SEARCH_POINTS: usize = 600;
+/// `SEARCH_POINTS` log-spaced points, plus the measured frequencies of FRF blocks and nine
+/// points across every lightly damped resonance of the fixed blocks
+/// ([`Chain::resonance_omega`]); `SEARCH_KAPPA_POINTS` κ points where a κ grid is used (the
+/// mean bandwidth). The grid only brackets: cross-overs, band edges and phase extremes are
+/// refined, so the optimum is the same from 100 to 5000 points
+/// (`tests/it/cglp_design.rs::tuned_optimum_does_not_depend_on_the_search_grid`).
+pub const SEARCH_POINTS: usize = 200;
 /// Compass searches from the best distinct grid points (the multi-start of the global search).
 pub const SEARCH_STARTS: usize = 8;
 pub const SEARCH_KAPPA_POINTS: usize = 21;

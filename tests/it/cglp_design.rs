@@ -391,7 +391,7 @@ fn tuned_optimum_does_not_depend_on_the_search_grid() {
         let settings =
             TuningSettings::new(0.3, 1.0 / 13.0, 7000.0, None, method, Objective::FcNominal)
                 .unwrap();
-        let fcs: Vec<f64> = [300, 600, 800, 1200, 5000]
+        let fcs: Vec<f64> = [100, 200, 300, 600, 800, 1200, 5000]
             .iter()
             .map(|&n| {
                 let t = resetshape::design::tuning::tune_with_search_points(
