@@ -123,10 +123,21 @@ pub struct StabilitySummary {
 }
 
 /// Number of open-loop integrators from the low-frequency slope of `|L|`:
-/// `round(−d ln|L| / d ln ω)` over the first two samples, at least 0.
+/// `round(−d ln|L| / d ln ω)`, the slope fitted by least squares to the samples of the
+/// lowest half decade (at least two), at least 0. A fit, not a two-point difference:
+/// measured data with 1 % noise on samples 1 % apart in frequency would move a two-point
+/// slope by ±1.5 and miscount the integrators (and so the Nyquist verdict).
 fn integrators_from_slope(omega: &[f64], l: &[Complex64]) -> usize {
-    let s = (l[1].norm().ln() - l[0].norm().ln()) / (omega[1].ln() - omega[0].ln());
-    (-s).round().max(0.0) as usize
+    let top = omega[0] * 10f64.sqrt();
+    let n = omega.iter().take_while(|&&w| w <= top).count().max(2);
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..n).map(|i| (omega[i].ln(), l[i].norm().ln())).unzip();
+    let (mx, my) = (
+        x.iter().sum::<f64>() / n as f64,
+        y.iter().sum::<f64>() / n as f64,
+    );
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    (-sxy / sxx).round().max(0.0) as usize
 }
 
 /// Stability summary of `controller` with gain `kp` on `plant` (at κ = 1) over `kappas`

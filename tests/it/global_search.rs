@@ -117,3 +117,37 @@ fn noisy_frf_tuning_reaches_the_exhaustive_optimum() {
         best.1
     );
 }
+
+/// Nyquist on noisy data: the open-loop integrators are counted from the low-frequency
+/// slope, fitted over half a decade (a two-point slope with 1 % noise miscounted them and
+/// declared the loops unstable). Reference: the same designs on the noise-free rational
+/// model, whose closed-loop poles are all in the left half-plane.
+#[test]
+fn loops_on_the_noisy_frf_are_stable_as_on_the_model() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cfg = Config::from_file(&root.join("configs/p621_frf_noisy.toml")).unwrap();
+    let p = cfg.problem(&root.join("configs")).unwrap();
+    let r = resetshape::app::design::design(&p, &NoProgress).unwrap();
+    let model = Config::from_toml(resetshape::app::config::P621_TUNED_TOML, "tuned")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let m = resetshape::app::design::design(&model, &NoProgress).unwrap();
+    for (name, on_frf, on_model) in [
+        ("linear", &r.linear.stability, &m.linear.stability),
+        (
+            "cglp",
+            &r.cglp.as_ref().unwrap().stability,
+            &m.cglp.as_ref().unwrap().stability,
+        ),
+    ] {
+        let (f, mo) = (on_frf.as_ref().unwrap(), on_model.as_ref().unwrap());
+        assert!(mo.base_linear_stable, "{name} on the model");
+        assert!(mo.worst_pole.is_some_and(|p| p.re_rad_s < 0.0));
+        assert!(
+            f.base_linear_stable,
+            "{name} on the noisy FRF: {:?}",
+            f.per_kappa[0]
+        );
+    }
+}
