@@ -269,31 +269,27 @@ enum ModelArg {
 struct Bar(ProgressBar);
 
 impl Bar {
+    /// A bar counting tuning evaluations.
     fn new(quiet: bool) -> Self {
+        Self::counting("evaluations", quiet)
+    }
+
+    /// A bar counting simulated cases.
+    fn cases() -> Self {
+        Self::counting("cases", false)
+    }
+
+    fn counting(unit: &str, quiet: bool) -> Self {
         if quiet || !std::io::stderr().is_terminal() {
             return Self(ProgressBar::hidden());
         }
         let pb = ProgressBar::new(0);
         pb.set_style(
-            ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} evaluations")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        Self(pb)
-    }
-}
-
-impl Bar {
-    /// A bar of simulated cases (hidden when stderr is not a terminal).
-    fn cases() -> Self {
-        if !std::io::stderr().is_terminal() {
-            return Self(ProgressBar::hidden());
-        }
-        let pb = ProgressBar::new(0);
-        pb.set_style(
-            ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} cases")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(&format!(
+                "{{msg:>18}} [{{bar:40}}] {{pos}}/{{len}} {unit}"
+            ))
+            .expect("valid template")
+            .progress_chars("=> "),
         );
         Self(pb)
     }
