@@ -6,7 +6,9 @@
 //! - `simulate` and `analyze` with their defaults on the built-in P-621 problem.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use resetshape::app::commands::{run_analyze, run_simulate, AnalyzeRequest, SimulateRequest};
+use resetshape::app::commands::{
+    run_analyze, run_simulate, AnalyzeRequest, AnalyzeSettings, SimulateRequest,
+};
 use resetshape::app::config::{Config, P621_TUNED_TOML};
 use resetshape::progress::NoProgress;
 use std::path::Path;
@@ -31,12 +33,14 @@ fn bench_design_optimize(c: &mut Criterion) {
             run_analyze(&AnalyzeRequest {
                 config: None,
                 csv_dir: &csv,
-                f_min_hz: None,
-                f_max_hz: None,
-                points: 1000,
-                harmonics: 21,
-                samples_per_period: 256,
-                exact: false,
+                settings: AnalyzeSettings {
+                    f_min_hz: None,
+                    f_max_hz: None,
+                    points: 1000,
+                    harmonics: 21,
+                    samples_per_period: 256,
+                    exact: false,
+                },
             })
             .unwrap()
         })

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use resetshape::app::commands::{
-    self, AnalyzeRequest, DesignRequest, ElementKind, Example, ExportFormat, ExportRequest,
-    ExportedLoop, HosidfRequest, SimulateRequest,
+    self, AnalyzeRequest, AnalyzeSettings, DesignRequest, ElementKind, Example, ExportFormat,
+    ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest,
 };
 use resetshape::app::text::{export_text, simulate_text};
 use resetshape::error::{Error, Result};
@@ -511,12 +511,14 @@ fn run(command: Command) -> Result<()> {
             let summary = commands::run_analyze(&AnalyzeRequest {
                 config: config.as_deref(),
                 csv_dir: &csv,
-                f_min_hz,
-                f_max_hz,
-                points,
-                harmonics,
-                samples_per_period,
-                exact,
+                settings: AnalyzeSettings {
+                    f_min_hz,
+                    f_max_hz,
+                    points,
+                    harmonics,
+                    samples_per_period,
+                    exact,
+                },
             })
             .map_err(|e| {
                 e.named_as_flag(&[

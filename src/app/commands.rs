@@ -286,17 +286,8 @@ pub fn trace_file_name(case: &crate::app::time_response::Case) -> String {
 pub struct AnalyzeRequest<'a> {
     pub config: Option<&'a Path>,
     pub csv_dir: &'a Path,
-    /// Default: the configuration's analysis grid (`[analysis]`, or an FRF's own range).
-    pub f_min_hz: Option<f64>,
-    /// Default: as `f_min_hz`.
-    pub f_max_hz: Option<f64>,
-    pub points: usize,
-    /// Highest harmonic of the pseudo-sensitivity (odd).
-    pub harmonics: usize,
-    /// Time samples per period for the maximum of `𝒮∞`.
-    pub samples_per_period: usize,
-    /// Also the exact periodic steady state of the CgLp loop.
-    pub exact: bool,
+    /// The grid and harmonic settings (the flags).
+    pub settings: AnalyzeSettings,
 }
 
 /// The grid and harmonic settings of `resetshape analyze` (its flags).
@@ -313,20 +304,6 @@ pub struct AnalyzeSettings {
     pub samples_per_period: usize,
     /// Also the exact periodic steady state of the CgLp loop.
     pub exact: bool,
-}
-
-impl AnalyzeRequest<'_> {
-    /// The request's grid and harmonic settings.
-    pub fn settings(&self) -> AnalyzeSettings {
-        AnalyzeSettings {
-            f_min_hz: self.f_min_hz,
-            f_max_hz: self.f_max_hz,
-            points: self.points,
-            harmonics: self.harmonics,
-            samples_per_period: self.samples_per_period,
-            exact: self.exact,
-        }
-    }
 }
 
 /// The CSV tables of `resetshape analyze`, computed and not written.
@@ -347,7 +324,7 @@ pub struct AnalyzeTables {
 /// file is computed before any is written.
 pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let (_, problem, mut set) = load_with_inputs(request.config)?;
-    let tables = analyze_tables(&problem, &request.settings())?;
+    let tables = analyze_tables(&problem, &request.settings)?;
     let dir = request.csv_dir;
     let d = set.dir(dir, "csv")?;
     for (name, text) in &tables.files {
@@ -358,12 +335,12 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
         "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
         tables.files.len(),
         dir.display(),
-        request.points,
+        request.settings.points,
         tables.f_min_hz,
         tables.f_max_hz,
         problem.requirements.kappa_max,
-        request.harmonics,
-        request.samples_per_period
+        request.settings.harmonics,
+        request.settings.samples_per_period
     ))
 }
 

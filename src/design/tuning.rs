@@ -247,13 +247,18 @@ impl<'a> Search<'a> {
     /// The loop `cglp · C·P` on the coarse grid: the cached `ln|C·P|` and unwrapped phase
     /// of `C·P` plus those of the CgLp's SIDF, whose phase lies in (−180°, 180°) (a FORE
     /// and a lead: between −90° and +90°), so it needs no unwrapping.
-    fn sampled(&self, cglp: &Cglp) -> Option<SampledResponse> {
-        let cglp = cglp.chain().ok()?;
+    /// `chain` is the candidate's loop, the CgLp's blocks followed by `C·P`'s.
+    fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
+        let cglp = &chain.blocks[..chain.blocks.len() - self.linear_shape.blocks.len()];
         let w = &self.coarse.grid.omega;
         let mut ln_mag = Vec::with_capacity(w.len());
         let mut phase = Vec::with_capacity(w.len());
         for (i, &w) in w.iter().enumerate() {
-            let c = cglp.response(w);
+            let c = cglp
+                .iter()
+                .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
+                    acc * b.response(w)
+                });
             ln_mag.push(0.5 * c.norm_sqr().ln() + self.linear_ln_mag[i]);
             phase.push(c.arg() + self.linear_phase[i]);
         }
@@ -262,8 +267,8 @@ impl<'a> Search<'a> {
 
     /// Objective value (Hz) or `None` when infeasible.
     fn score(&self, x: &[f64; 3]) -> Option<f64> {
-        let (cglp, chain) = self.chain(x)?;
-        let resp = self.sampled(&cglp)?;
+        let (_, chain) = self.chain(x)?;
+        let resp = self.sampled(&chain)?;
         match self.settings.method {
             Method::Exact => {
                 let b = band(&chain, &resp, self.req).ok()?;

@@ -337,12 +337,11 @@ impl Why {
                     .clone()
                     .unwrap_or_else(|| "the θ_N test did not run".into())
             };
-            for f in ["theta_n_certified", "theta_n_spread_deg", "theta_n_margin"] {
-                let defined = match f {
-                    "theta_n_certified" => k.theta_n_certified.is_some(),
-                    "theta_n_spread_deg" => k.theta_n_spread_deg.is_some(),
-                    _ => k.theta_n_margin.is_some(),
-                };
+            for (f, defined) in [
+                ("theta_n_certified", k.theta_n_certified.is_some()),
+                ("theta_n_spread_deg", k.theta_n_spread_deg.is_some()),
+                ("theta_n_margin", k.theta_n_margin.is_some()),
+            ] {
                 if !defined {
                     u.note(f, reason.clone());
                 }

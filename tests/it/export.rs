@@ -198,6 +198,35 @@ fn cc() -> String {
     std::env::var("CC").unwrap_or_else(|_| "cc".into())
 }
 
+/// Compiles `dir/<driver>` with `dir/controller.c` into `dir/<exe>` with the flags
+/// (`-std=c99 -Wall -Wextra -Werror -pedantic`, and `-O2`); `libs` are linked after.
+/// Panics with the compiler's messages when it does not compile cleanly.
+fn cc_build(dir: &Path, driver: &str, exe: &str, libs: &[&str]) -> PathBuf {
+    let exe = dir.join(exe);
+    let out = Command::new(cc())
+        .args([
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+        ])
+        .arg(dir.join(driver))
+        .arg(dir.join("controller.c"))
+        .arg("-o")
+        .arg(&exe)
+        .args(libs)
+        .output()
+        .expect("the C compiler runs");
+    assert!(
+        out.status.success(),
+        "the generated C does not compile cleanly:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
+
 /// Compiles `controller.h/.c` with a driver reading e and printing `u reset` per line.
 fn compile_c(dir: &Path, ctrl: &DiscreteController, precision: Precision) -> PathBuf {
     let (h, src) = c::render(ctrl, &meta(precision));
@@ -216,28 +245,7 @@ fn compile_c(dir: &Path, ctrl: &DiscreteController, precision: Precision) -> Pat
         ),
     )
     .unwrap();
-    let exe = dir.join("controller");
-    let out = Command::new(cc())
-        .args([
-            "-std=c99",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-pedantic",
-            "-O2",
-        ])
-        .arg(dir.join("main.c"))
-        .arg(dir.join("controller.c"))
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("the C compiler runs");
-    assert!(
-        out.status.success(),
-        "the generated C does not compile cleanly:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    exe
+    cc_build(dir, "main.c", "controller", &[])
 }
 
 /// Compiles the runtime crate and the generated `controller.rs` with a driver, by rustc.
@@ -706,29 +714,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
     .unwrap();
     let build = |dir: &Path| -> PathBuf {
         std::fs::write(dir.join("loop.c"), &main).unwrap();
-        let exe = dir.join("loop");
-        let res = Command::new(cc())
-            .args([
-                "-std=c99",
-                "-Wall",
-                "-Wextra",
-                "-Werror",
-                "-pedantic",
-                "-O2",
-            ])
-            .arg(dir.join("loop.c"))
-            .arg(dir.join("controller.c"))
-            .arg("-o")
-            .arg(&exe)
-            .arg("-lm")
-            .output()
-            .unwrap();
-        assert!(
-            res.status.success(),
-            "{}",
-            String::from_utf8_lossy(&res.stderr)
-        );
-        exe
+        cc_build(dir, "loop.c", "loop", &["-lm"])
     };
     let _ = problem;
     // f64: tracks to the CSV's rounding; f32: reported, guarded below 1e-3.
