@@ -181,20 +181,26 @@ pub fn linear_stability(
     hurwitz_report(&linear_closed_loop(pre, post, plant)?.a)
 }
 
-/// The closed loop in reset form (r = 0): `ẋ = A x` while `v = C_v x ≠ 0`,
-/// `x⁺ = A_ρ̄ x` when `v = 0`, with `x = [x_nr; x_r]`, `x_nr = [x_pre; x_post; x_plant]`,
-/// `x_r` the reset element's states and `A_ρ̄ = diag(I, A_ρ)` (Beker et al. 2004 eq. (4),
-/// with the reset triggered by the reset element's own input as in docs/method.md §5).
+/// The closed loop in reset form (r = 0): `ẋ = A x` while the trigger `t = C_v x ≠ 0`,
+/// `x⁺ = A_ρ̄ x` when `t = 0`, with `x = [x_nr; x_r]`, `x_nr = [x_pre; x_post; x_plant]`
+/// (followed by the states of a trigger filter, if any), `x_r` the reset element's states
+/// and `A_ρ̄ = diag(I, A_ρ)` (Beker et al. 2004 eq. (4)). Without a trigger filter the
+/// trigger is the reset element's own input `v` (docs/method.md §5); with a shaping filter
+/// `C_s` it is `t = C_s·v` ([`reset_form_triggered`]), and the field name `c_v` is then
+/// the trigger row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResetForm {
     pub a: DMatrix<f64>,
+    /// The trigger row: `t = c_v·x` (`v` itself without a trigger filter).
     pub c_v: RowDVector<f64>,
     pub a_rho_bar: DMatrix<f64>,
     /// Number of non-reset states `n_nr` (the first `n_nr` entries of `x`).
     pub n_nr: usize,
     /// Number of reset states `n_r` (the last `n_r` entries).
     pub n_r: usize,
-    /// `perm[k]` = index in the [`ClosedLoop`] state order of reset-form state `k`.
+    /// `perm[k]` = index in the [`ClosedLoop`] state order of reset-form state `k`; the
+    /// states of a trigger filter, which the [`ClosedLoop`] does not have, are numbered
+    /// after its states (`n_cl + i`).
     pub perm: Vec<usize>,
 }
 
@@ -205,13 +211,55 @@ pub fn reset_form(
     post: &StateSpace,
     plant: &StateSpace,
 ) -> Result<ResetForm> {
+    reset_form_triggered(pre, reset, None, post, plant)
+}
+
+/// The [`ResetForm`] of `pre → reset → post → plant` when the element resets on the
+/// zero crossings of `t = C_s·v` (`trigger` = `C_s`, a shaping filter in the reset-trigger
+/// path) instead of `v`.
+///
+/// The filter does not act on the loop, only on the reset instants, so its states join
+/// the non-reset states with the flow `ẋ_s = A_s x_s + B_s v`, `v = C_v x` (r = 0):
+///
+/// ```text
+///   A_aug = [[A, 0], [B_s C_v, A_s]],   t = [D_s C_v, C_s] x_aug,   A_ρ̄ = diag(I, A_ρ).
+/// ```
+///
+/// The reset surface is `{x_aug : t = 0}`, so every certificate stated for a zero-crossing
+/// reset system on its reset surface (Beker et al. 2004, Thm 1; Baños & Barreiro 2012,
+/// Ch. 3) applies unchanged to this augmented system ([`super::h_beta`]). Its poles are
+/// those of the base-linear loop and of `C_s`, so `C_s` must be stable.
+pub fn reset_form_triggered(
+    pre: &StateSpace,
+    reset: &ResetElement,
+    trigger: Option<&StateSpace>,
+    post: &StateSpace,
+    plant: &StateSpace,
+) -> Result<ResetForm> {
     let cl = base_linear_closed_loop(pre, reset, post, plant)?;
-    let n = cl.order();
+    let n_cl = cl.order();
+    let n_s = trigger.map_or(0, |t| t.order());
+    let n = n_cl + n_s;
+    // The augmented flow and trigger row in ClosedLoop order followed by the filter.
+    let mut a_aug = DMatrix::zeros(n, n);
+    a_aug.view_mut((0, 0), (n_cl, n_cl)).copy_from(&cl.a);
+    let mut c_t = RowDVector::zeros(n);
+    match trigger {
+        None => c_t.columns_mut(0, n_cl).copy_from(&cl.c_v),
+        Some(s) => {
+            a_aug
+                .view_mut((n_cl, 0), (n_s, n_cl))
+                .copy_from(&(&s.b * &cl.c_v));
+            a_aug.view_mut((n_cl, n_cl), (n_s, n_s)).copy_from(&s.a);
+            c_t.columns_mut(0, n_cl).copy_from(&(&cl.c_v * s.d));
+            c_t.columns_mut(n_cl, n_s).copy_from(&s.c);
+        }
+    }
     let rs = cl.reset_states();
     let mut perm: Vec<usize> = (0..n).filter(|i| !rs.contains(i)).collect();
     perm.extend(rs.clone());
-    let a = DMatrix::from_fn(n, n, |i, j| cl.a[(perm[i], perm[j])]);
-    let c_v = RowDVector::from_fn(n, |_, j| cl.c_v[perm[j]]);
+    let a = DMatrix::from_fn(n, n, |i, j| a_aug[(perm[i], perm[j])]);
+    let c_v = RowDVector::from_fn(n, |_, j| c_t[perm[j]]);
     let n_r = cl.n_reset;
     let n_nr = n - n_r;
     let mut a_rho_bar = DMatrix::identity(n, n);

@@ -37,6 +37,21 @@
 //! axis. The H_β poles are the base-linear closed-loop poles, so the test also needs the
 //! base linear loop stable (condition (i), checked separately: poles or Nyquist).
 //!
+//! # Shaped trigger
+//! When the element resets on `t = C_s·v` (a shaping filter in the reset-trigger path,
+//! [`super::base_linear::reset_form_triggered`]) the filter's states are non-reset states
+//! and the output of `H_β` is `z = β t + P_ρ x_r`. The filter does not act on the loop, so
+//! `M` is unchanged and `t = C_s v = −C_s c_R g x_r`:
+//!
+//! ```text
+//!   H_β(s) = (P_ρ − β C_s(s) c_R g(s)) / M(s),
+//! ```
+//!
+//! i.e. `b(ω) = Re(C_s c_R g/M)`, and the half-plane test is the same. The poles of
+//! `H_β` are now those of the base-linear loop and of `C_s`, so the test also needs a
+//! stable `C_s` (a lead or lag filter with a pole in the left half-plane is; the caller
+//! checks it).
+//!
 //! # Limits
 //! Checked on the frequency grid only: strict positivity between samples and the
 //! asymptotic SPR condition `lim ω² Re H_β(jω) > 0` beyond the last sample are not
@@ -83,10 +98,23 @@ pub fn h_beta_from_loop(
     beta: f64,
     p_rho: f64,
 ) -> Result<Complex64> {
+    h_beta_from_loop_triggered(reset, g_loop, Complex64::new(1.0, 0.0), omega, beta, p_rho)
+}
+
+/// [`h_beta_from_loop`] for an element that resets on `t = C_s·v` (module doc, "Shaped
+/// trigger"): `c_s = C_s(jω)`, `H_β = (P_ρ − β C_s c_R g)/M`.
+pub fn h_beta_from_loop_triggered(
+    reset: &ResetElement,
+    g_loop: Complex64,
+    c_s: Complex64,
+    omega: f64,
+    beta: f64,
+    p_rho: f64,
+) -> Result<Complex64> {
     let (a, b, c, d) = first_order(reset)?;
     let g = g_loop / (1.0 + g_loop * d);
     let m = Complex64::new(-a, omega) + b * c * g;
-    Ok((p_rho - beta * c * g) / m)
+    Ok((p_rho - beta * c_s * c * g) / m)
 }
 
 fn first_order(reset: &ResetElement) -> Result<(f64, f64, f64, f64)> {
@@ -107,7 +135,36 @@ fn first_order(reset: &ResetElement) -> Result<(f64, f64, f64, f64)> {
 /// loop without the reset element (`KP·κ·pre·post·plant`), `omega` in rad/s (> 0,
 /// increasing). Errors: not a first-order element, mismatched or non-finite data.
 pub fn theta_n(reset: &ResetElement, omega: &[f64], g_loop: &[Complex64]) -> Result<ThetaNReport> {
+    theta_n_triggered(reset, omega, g_loop, None)
+}
+
+/// [`theta_n`] for an element that resets when `t = C_s·v` crosses zero (module doc,
+/// "Shaped trigger"): `trigger[i] = C_s(jω_i)`; `None` is `C_s = 1`.
+pub fn theta_n_triggered(
+    reset: &ResetElement,
+    omega: &[f64],
+    g_loop: &[Complex64],
+    trigger: Option<&[Complex64]>,
+) -> Result<ThetaNReport> {
     let (a_r, b_r, c_r, d_r) = first_order(reset)?;
+    if let Some(t) = trigger {
+        if t.len() != omega.len() {
+            return Err(invalid(
+                "theta_n.trigger",
+                format!(
+                    "needs one sample per frequency, got {} for {} frequencies",
+                    t.len(),
+                    omega.len()
+                ),
+            ));
+        }
+        if let Some(i) = t
+            .iter()
+            .position(|z| !(z.re.is_finite() && z.im.is_finite()))
+        {
+            return Err(invalid(format!("theta_n.trigger[{i}]"), "non-finite value"));
+        }
+    }
     if omega.len() != g_loop.len() || omega.is_empty() {
         return Err(invalid(
             "theta_n.g_loop",
@@ -145,8 +202,9 @@ pub fn theta_n(reset: &ResetElement, omega: &[f64], g_loop: &[Complex64]) -> Res
                 hz(w)
             )));
         }
+        let c_s = trigger.map_or(Complex64::new(1.0, 0.0), |t| t[i]);
         let a = (1.0 / m).re;
-        let b = (c_r * g / m).re;
+        let b = (c_s * c_r * g / m).re;
         n.push(Complex64::new(s_a * a, s_b * b));
     }
     let theta: Vec<f64> = n.iter().map(|z| z.arg()).collect();
@@ -358,5 +416,138 @@ mod tests {
         let sore = crate::reset::ResetElement::sore(10.0, 0.5, 0.2).unwrap();
         assert!(theta_n(&sore, &w, &g).is_err());
         assert!(theta_n(&fore(1.0, 0.2), &w, &g[..3]).is_err());
+    }
+}
+
+#[cfg(test)]
+mod shaped_tests {
+    //! The θ_N test with a shaping filter `C_s` in the reset trigger (module doc, "Shaped
+    //! trigger"). References: `H_β` from the augmented state space
+    //! (`reset_form_triggered` + `h_beta_response`) and the Structured (KYP) LMI.
+    use super::*;
+    use crate::lti::statespace::StateSpace;
+    use crate::stability::base_linear::reset_form_triggered;
+    use crate::stability::h_beta::{h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions};
+    use crate::stability::hurwitz_report;
+    use crate::stability::testutil::{clegg, destabilised_by_trigger, fore, tf};
+
+    fn lead_lag(wz: f64, wp: f64) -> StateSpace {
+        tf(&[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
+    }
+
+    #[test]
+    fn shaped_loop_formula_matches_the_augmented_state_space() {
+        let pre = tf(&[2.0, 1.0], &[1.0, 3.0]);
+        let post = tf(&[1.0], &[1.0, 0.5]);
+        let plant = tf(&[3.0], &[1.0, 1.0, 4.0]);
+        for (r, cs) in [
+            (fore(2.0, 0.2), lead_lag(1.0, 6.0)),
+            (clegg(), lead_lag(3.0, 0.4)),
+        ] {
+            let form = reset_form_triggered(&pre, &r, Some(&cs), &post, &plant).unwrap();
+            let (beta, p_rho) = (0.7, 1.3);
+            for w in [0.05, 0.9, 3.0, 40.0] {
+                let ss = h_beta_response(
+                    &form,
+                    &nalgebra::DVector::from_element(1, beta),
+                    &nalgebra::DMatrix::from_element(1, 1, p_rho),
+                    w,
+                )
+                .unwrap()
+                .unwrap()[(0, 0)];
+                let g = pre.response(w).unwrap()
+                    * post.response(w).unwrap()
+                    * plant.response(w).unwrap();
+                let c_s = cs.response(w).unwrap();
+                let fd = h_beta_from_loop_triggered(&r, g, c_s, w, beta, p_rho).unwrap();
+                assert!(
+                    (ss - fd).norm() < 1e-10 * ss.norm(),
+                    "{}: {ss} vs {fd}",
+                    r.name
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn shaped_verdict_agrees_with_kyp_lmi_on_random_loops() {
+        // For one reset state, LMI feasibility ⇔ H_β SPR ⇔ the half-plane condition (KYP
+        // lemma), with or without the filter: the verdicts must agree where neither is
+        // marginal.
+        let g1 = StateSpace::gain(1.0);
+        let mut seed: u64 = 31337;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let w: Vec<f64> = (0..3000)
+            .map(|i| 1e-4 * (1e9f64).powf(i as f64 / 2999.0))
+            .collect();
+        let (mut yes, mut no, mut marginal) = (0, 0, 0);
+        for it in 0..80 {
+            let k = 10f64.powf(rnd() * 2.0 - 1.0);
+            let num = [k * (rnd() * 2.0 - 0.5), k * rnd() * 3.0, k * rnd() * 3.0];
+            let den = [
+                1.0,
+                rnd() * 3.0 + 0.1,
+                rnd() * 3.0 + 0.1,
+                rnd() * 2.0 + 0.05,
+            ];
+            let r = if it % 2 == 0 {
+                clegg()
+            } else {
+                fore(10f64.powf(rnd() * 2.0 - 1.0), rnd() * 0.8)
+            };
+            let cs = lead_lag(10f64.powf(rnd() * 2.0 - 1.0), 10f64.powf(rnd() * 2.0 - 1.0));
+            let plant = tf(&num, &den);
+            let form = reset_form_triggered(&g1, &r, Some(&cs), &g1, &plant).unwrap();
+            if !hurwitz_report(&form.a).unwrap().stable {
+                continue;
+            }
+            let o = HBetaOptions {
+                method: HBetaMethod::Structured,
+                ..Default::default()
+            };
+            let lmi = reset_form_lmi(&form, &o).unwrap();
+            let g: Vec<Complex64> = w.iter().map(|&w| plant.response(w).unwrap()).collect();
+            let c: Vec<Complex64> = w.iter().map(|&w| cs.response(w).unwrap()).collect();
+            let fd = theta_n_triggered(&r, &w, &g, Some(&c)).unwrap();
+            if fd.margin.abs() < 1e-3 || lmi.min_eig_margin.abs() < 1e-6 {
+                marginal += 1;
+                continue;
+            }
+            assert_eq!(fd.certified, lmi.feasible, "{}: {num:?}/{den:?}", r.name);
+            if fd.certified {
+                yes += 1;
+                let b = fd.beta.unwrap();
+                for ((wi, gi), ci) in w.iter().zip(&g).zip(&c) {
+                    let h = h_beta_from_loop_triggered(&r, *gi, *ci, *wi, b, 1.0).unwrap();
+                    assert!(h.re > 0.0);
+                }
+            } else {
+                no += 1;
+            }
+        }
+        println!("certified {yes}, not {no}, marginal {marginal}");
+        assert!(yes >= 5 && no >= 5, "both verdicts must occur: {yes}/{no}");
+    }
+
+    #[test]
+    fn a_shaped_trigger_that_destabilises_is_refused() {
+        // Reference: event-located simulation (h_beta::shaped_trigger_tests): these loops
+        // diverge with the filter, so no H_β certificate exists.
+        let w: Vec<f64> = (0..3000)
+            .map(|i| 1e-4 * (1e9f64).powf(i as f64 / 2999.0))
+            .collect();
+        for (r, plant, wz, wp) in destabilised_by_trigger() {
+            let cs = lead_lag(wz, wp);
+            let g: Vec<Complex64> = w.iter().map(|&w| plant.response(w).unwrap()).collect();
+            let c: Vec<Complex64> = w.iter().map(|&w| cs.response(w).unwrap()).collect();
+            let fd = theta_n_triggered(&r, &w, &g, Some(&c)).unwrap();
+            println!("{}: spread {:.2}°, {}", r.name, fd.spread_deg, fd.reason);
+            assert!(!fd.certified, "{}: {fd:?}", r.name);
+        }
     }
 }

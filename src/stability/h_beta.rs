@@ -65,7 +65,9 @@ use crate::error::{invalid, positive, Error, Result};
 use crate::lti::statespace::StateSpace;
 use crate::reset::ResetElement;
 
-use super::base_linear::{hurwitz_report, reset_form, ResetForm};
+#[cfg(test)]
+use super::base_linear::reset_form;
+use super::base_linear::{hurwitz_report, reset_form_triggered, ResetForm};
 
 // Clarabel's `sdp` feature calls Fortran-interface BLAS/LAPACK (dsyevr, dpotrf, dgemm, …);
 // the workspace crate `resetshape-lapack` defines those symbols in pure Rust (see its
@@ -150,7 +152,23 @@ pub fn h_beta(
     plant: &StateSpace,
     opts: &HBetaOptions,
 ) -> Result<HBetaReport> {
-    let form = reset_form(pre, reset, post, plant)?;
+    h_beta_triggered(pre, reset, None, post, plant, opts)
+}
+
+/// [`h_beta`] for an element that resets when `trigger·v` crosses zero (a shaping filter
+/// `C_s` in the reset-trigger path; `None`: on `v`). The filter's states are non-reset
+/// states of the augmented loop ([`reset_form_triggered`]); `H_β`, the KYP form and the
+/// reset-surface LMI are those of the module documentation with the trigger row in place
+/// of `C_v`.
+pub fn h_beta_triggered(
+    pre: &StateSpace,
+    reset: &ResetElement,
+    trigger: Option<&StateSpace>,
+    post: &StateSpace,
+    plant: &StateSpace,
+    opts: &HBetaOptions,
+) -> Result<HBetaReport> {
+    let form = reset_form_triggered(pre, reset, trigger, post, plant)?;
     reset_form_lmi(&form, opts)
 }
 
@@ -922,5 +940,160 @@ mod simulation_tests {
             }
         }
         assert!(certified > 20, "only {certified} certified");
+    }
+}
+
+#[cfg(test)]
+mod shaped_trigger_tests {
+    //! The certificates with a shaping filter `C_s` in the reset trigger
+    //! ([`reset_form_triggered`]). References: the closed loop that the simulator builds
+    //! for a loop with a trigger filter (`ResetLoop::closed_loop`, a second construction),
+    //! and event-located time-domain simulation (`testutil::simulate_reset`).
+    use super::*;
+    use crate::closed_loop::reset_loop::ResetLoop;
+    use crate::stability::testutil::{
+        clegg, destabilised_by_trigger, fore, simulate_reset, simulate_reset_states, tf,
+    };
+
+    fn lead_lag(wz: f64, wp: f64) -> StateSpace {
+        tf(&[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
+    }
+
+    fn norm_at(form: &ResetForm, steps: &[usize]) -> Vec<f64> {
+        let n = form.a.nrows();
+        let x0 = DVector::from_fn(n, |i, _| ((i + 1) as f64 * 0.77).sin());
+        let v = simulate_reset(form, &x0, 0.02, *steps.iter().max().unwrap());
+        steps.iter().map(|&k| v[k - 1] / x0.norm()).collect()
+    }
+
+    #[test]
+    fn triggered_reset_form_is_the_simulated_closed_loop() {
+        // Reference: `ResetLoop::with_trigger(..).closed_loop()`, the flow and trigger the
+        // time-domain simulator uses (built by `closed_loop::reset_loop`, not by this
+        // module), in the same state order (pre, reset, post, plant, trigger filter).
+        let pre = tf(&[2.0, 1.0], &[1.0, 3.0]);
+        let post = tf(&[1.0], &[1.0, 0.5]);
+        let plant = tf(&[3.0], &[1.0, 1.0, 4.0]);
+        for (r, cs) in [
+            (fore(2.0, 0.2), lead_lag(1.0, 5.0)),
+            (clegg(), lead_lag(4.0, 0.7)),
+        ] {
+            let form = reset_form_triggered(&pre, &r, Some(&cs), &post, &plant).unwrap();
+            let lp = ResetLoop::new(pre.clone(), Some(r.clone()), post.clone(), plant.clone())
+                .unwrap()
+                .with_trigger(cs.clone())
+                .unwrap();
+            let cl = lp.closed_loop().unwrap();
+            let t = cl.trigger.as_ref().expect("a trigger filter");
+            let n = form.a.nrows();
+            assert_eq!(n, cl.a.nrows());
+            assert_eq!(
+                form.perm[form.n_nr..],
+                cl.reset_states.clone().collect::<Vec<_>>()[..]
+            );
+            let scale = cl.a.amax();
+            for i in 0..n {
+                for j in 0..n {
+                    let (x, y) = (form.a[(i, j)], cl.a[(form.perm[i], form.perm[j])]);
+                    assert!((x - y).abs() <= 1e-12 * scale, "A[{i},{j}]: {x} vs {y}");
+                }
+                let (x, y) = (form.c_v[i], t.c[form.perm[i]]);
+                assert!((x - y).abs() <= 1e-12 * t.c.amax(), "C_t[{i}]: {x} vs {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_shaped_trigger_that_destabilises_is_not_certified() {
+        // Reference: event-located simulation of the augmented loop (whose matrices the
+        // test above checks against the simulator's own closed loop): with C_s the state
+        // grows by orders of magnitude, so no quadratic certificate can exist.
+        let g = StateSpace::gain(1.0);
+        for (k, (r, plant, wz, wp)) in destabilised_by_trigger().into_iter().enumerate() {
+            let cs = lead_lag(wz, wp);
+            let plain = reset_form_triggered(&g, &r, None, &g, &plant).unwrap();
+            let shaped = reset_form_triggered(&g, &r, Some(&cs), &g, &plant).unwrap();
+            assert!(hurwitz_report(&shaped.a).unwrap().stable);
+            let decay = norm_at(&plain, &[40000]);
+            let grow = norm_at(&shaped, &[20000, 40000]);
+            println!("{}: plain {decay:?}, shaped {grow:?}", r.name);
+            assert!(decay[0] < 0.2, "{}: plain {decay:?}", r.name);
+            assert!(
+                grow[1] > 1e3 && grow[1] > 10.0 * grow[0],
+                "{}: shaped {grow:?}",
+                r.name
+            );
+            for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
+                let o = HBetaOptions {
+                    method: m,
+                    ..Default::default()
+                };
+                let rep = reset_form_lmi(&shaped, &o).unwrap();
+                assert!(
+                    rep.base_linear_stable && !rep.feasible,
+                    "{m:?}: {}",
+                    rep.solver_status
+                );
+            }
+            if k == 1 {
+                // the filter, not the loop, breaks the certificate
+                assert!(
+                    reset_form_lmi(&plain, &HBetaOptions::default())
+                        .unwrap()
+                        .feasible
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn certified_shaped_loops_decrease_their_certificate_in_simulation() {
+        // Reference: event-located simulation. Over a pseudo-random family (third-order
+        // plants, Clegg / FORE, random lead or lag C_s), every loop the LMI certifies must
+        // have V = xᵀPx non-increasing along simulated trajectories, across resets included.
+        let g = StateSpace::gain(1.0);
+        let mut seed: u64 = 2026;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let (mut certified, mut refused) = (0, 0);
+        for it in 0..100 {
+            let k = 10f64.powf(rnd() * 2.0 - 1.0);
+            let num = [k * (rnd() * 2.0 - 0.5), k * rnd() * 3.0, k * rnd() * 3.0];
+            let den = [1.0, rnd() * 3.0, rnd() * 3.0, rnd() * 2.0 - 0.5];
+            let wr = 10f64.powf(rnd() * 2.0 - 1.0);
+            let (wz, wp) = (10f64.powf(rnd() * 2.0 - 1.0), 10f64.powf(rnd() * 2.0 - 1.0));
+            let r = if it % 2 == 0 { clegg() } else { fore(wr, 0.0) };
+            let form =
+                reset_form_triggered(&g, &r, Some(&lead_lag(wz, wp)), &g, &tf(&num, &den)).unwrap();
+            let rep = reset_form_lmi(&form, &HBetaOptions::default()).unwrap();
+            if !rep.base_linear_stable {
+                continue;
+            }
+            let Some(p) = rep.p.filter(|_| rep.feasible) else {
+                refused += 1;
+                continue;
+            };
+            certified += 1;
+            let n = form.a.nrows();
+            let x0 = DVector::from_fn(n, |i, _| ((i + 1) as f64 * 0.77).sin());
+            let xs = simulate_reset_states(&form, &x0, 0.02, 5000);
+            let v = |x: &DVector<f64>| (x.transpose() * &p * x)[0];
+            let mut last = v(&x0);
+            for (i, x) in xs.iter().enumerate() {
+                let now = v(x);
+                assert!(
+                    now <= last * (1.0 + 1e-9) + 1e-14 * v(&x0),
+                    "{it} step {i}: {now} > {last}"
+                );
+                last = now;
+            }
+            assert!(last < v(&x0), "{it}: no decrease");
+        }
+        println!("certified {certified}, refused {refused}");
+        assert!(certified >= 20 && refused >= 5, "{certified}/{refused}");
     }
 }

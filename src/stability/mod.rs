@@ -22,10 +22,15 @@ pub mod summary;
 
 pub use base_linear::{
     base_linear_closed_loop, base_linear_stability, hurwitz_report, linear_closed_loop,
-    linear_stability, reset_form, BaseLinearReport, ClosedLoop, ResetForm,
+    linear_stability, reset_form, reset_form_triggered, BaseLinearReport, ClosedLoop, ResetForm,
 };
-pub use frequency_domain::{h_beta_from_loop, theta_n, ThetaNReport};
-pub use h_beta::{h_beta, h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions, HBetaReport};
+pub use frequency_domain::{
+    h_beta_from_loop, h_beta_from_loop_triggered, theta_n, theta_n_triggered, ThetaNReport,
+};
+pub use h_beta::{
+    h_beta, h_beta_response, h_beta_triggered, reset_form_lmi, HBetaMethod, HBetaOptions,
+    HBetaReport,
+};
 pub use nonlinearity::{nonlinearity, sigma2_pct, NonlinearityPoint};
 pub use nyquist::{nyquist_stable, NyquistReport};
 pub use summary::{stability_summary, KappaStability, PoleAt, StabilitySummary};
@@ -102,6 +107,31 @@ pub(crate) mod testutil {
             d_r: 0.0,
             a_rho: DMatrix::zeros(1, 1),
         }
+    }
+
+    /// Loops whose base-linear system is stable and whose resets on `v` decay, but which
+    /// diverge when the reset is triggered by the lag `C_s = (s/ωz + 1)/(s/ωp + 1)`:
+    /// `(element, plant numerator, denominator, ωz, ωp)`. Found by a random search over
+    /// third-order plants (seeds 777 and 4242, 1200 draws); the FORE loop is certified
+    /// without the filter.
+    pub fn destabilised_by_trigger() -> Vec<(crate::reset::ResetElement, StateSpace, f64, f64)> {
+        vec![
+            (
+                clegg(),
+                tf(&[0.601, 1.4973, 1.2269], &[1.0, 0.72457, 2.40858, 0.184149]),
+                5.253,
+                0.606,
+            ),
+            (
+                fore(1.526, 0.0),
+                tf(
+                    &[0.28551, 0.30018, 0.14141],
+                    &[1.0, 2.06518, 0.062663, 0.506476],
+                ),
+                5.665,
+                0.046,
+            ),
+        ]
     }
 
     /// Event-located simulation of the autonomous reset system `ẋ = A x`, `x⁺ = A_ρ̄ x` at

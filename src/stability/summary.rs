@@ -10,6 +10,9 @@
 //!   slope of `|L|`;
 //! * the frequency-domain H_β test [`super::frequency_domain::theta_n`] (first-order reset
 //!   elements; model or FRF alike);
+//! * with a shaping filter `C_s` in the reset trigger, both H_β tests run on the loop
+//!   augmented with `C_s` ([`super::base_linear::reset_form_triggered`],
+//!   [`super::frequency_domain::theta_n_triggered`]);
 //! * the H_β / reset-surface LMI [`super::h_beta()`] (models only) at three κ values only —
 //!   the first, middle and last of the grid (1, mid, κ̄ for the usual grid) — to keep the
 //!   design report fast (each LMI is one Clarabel SDP of the closed-loop order).
@@ -30,8 +33,8 @@ use crate::error::{invalid, positive, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 
 use super::base_linear::hurwitz_report;
-use super::frequency_domain::theta_n;
-use super::h_beta::{h_beta, HBetaOptions};
+use super::frequency_domain::theta_n_triggered;
+use super::h_beta::{h_beta_triggered, HBetaOptions};
 use super::nonlinearity::nonlinearity;
 use super::nyquist::nyquist_stable;
 
@@ -182,9 +185,14 @@ pub fn stability_summary(
         .zip(&plant_w)
         .map(|(&w, p)| kp * controller.base_linear_response(w) * p)
         .collect();
-    // Both certificates assume resets at zero crossings of the reset element's own
-    // input; with a shaping filter C_s in the trigger path they do not apply.
-    let shaped = controller.reset_trigger().is_some();
+    // With a shaping filter C_s in the reset-trigger path both certificates run on the
+    // loop augmented with C_s (`reset_form_triggered`, `theta_n_triggered`).
+    let trigger = controller.reset_trigger();
+    let trigger_w: Option<Vec<Complex64>> =
+        trigger.map(|cs| w.iter().map(|&w| cs.response(w)).collect());
+    let trigger_stable = trigger.is_none_or(|cs| {
+        hurwitz_report(&cs.realize().a).is_ok_and(|r| r.stable || cs.realize().order() == 0)
+    });
     let mut per_kappa = Vec::with_capacity(kappas.len());
     let mut worst: Option<PoleAt> = None;
     for (i, &kappa) in kappas.iter().enumerate() {
@@ -195,14 +203,17 @@ pub fn stability_summary(
             }
         }
         let (h_ok, h_status) = if lmi_idx.contains(&i) {
-            h_beta_at(model.as_ref(), kappa, shaped)
+            h_beta_at(model.as_ref(), kappa)
         } else {
             (None, None)
         };
         let theta = match (&split, &g1) {
-            (Some((_, reset, _)), Some(g1)) if reset.order() == 1 && !shaped => {
+            (Some((_, reset, _)), Some(g1)) if reset.order() == 1 && trigger_stable => {
                 let g: Vec<Complex64> = g1.iter().map(|x| x * kappa).collect();
-                Some(theta_n(reset, w, &g).map_err(|e| e.to_string()))
+                Some(
+                    theta_n_triggered(reset, w, &g, trigger_w.as_deref())
+                        .map_err(|e| e.to_string()),
+                )
             }
             _ => None,
         };
@@ -259,7 +270,7 @@ pub fn stability_summary(
     let why = Why {
         linear: split.is_none(),
         model: model.is_some(),
-        shaped,
+        unstable_trigger: !trigger_stable,
         reset_order: split.as_ref().map_or(0, |(_, r, _)| r.order()),
         lmi_kappas: lmi_idx.iter().map(|&i| kappas[i]).collect(),
     };
@@ -287,7 +298,7 @@ pub fn stability_summary(
 struct Why {
     linear: bool,
     model: bool,
-    shaped: bool,
+    unstable_trigger: bool,
     reset_order: usize,
     lmi_kappas: Vec<f64>,
 }
@@ -296,8 +307,11 @@ impl Why {
     fn reset_reason(&self) -> Option<String> {
         if self.linear {
             Some("linear controller: no reset element".into())
-        } else if self.shaped {
-            Some("not applicable: the reset trigger is filtered by C_s".into())
+        } else if self.unstable_trigger {
+            Some(
+                "the reset-trigger filter C_s is not stable: the certificates need a stable C_s"
+                    .into(),
+            )
         } else {
             None
         }
@@ -451,21 +465,14 @@ fn base_linear_at(
 
 /// The H_β LMI at `kappa`: `(feasible, solver status or why not evaluated)`; `(None,
 /// None)` for a linear loop or without a realised model.
-fn h_beta_at(
-    model: Option<&ResetLoop>,
-    kappa: f64,
-    shaped: bool,
-) -> (Option<bool>, Option<String>) {
+fn h_beta_at(model: Option<&ResetLoop>, kappa: f64) -> (Option<bool>, Option<String>) {
     match model {
-        Some(_) if shaped => (
-            None,
-            Some("not applicable: the reset trigger is filtered by C_s".to_string()),
-        ),
         Some(m) if m.reset.is_some() => {
             let mk = m.with_plant_gain(kappa);
-            match h_beta(
+            match h_beta_triggered(
                 &mk.pre,
                 mk.reset.as_ref().expect("checked"),
+                mk.trigger.as_ref(),
                 &mk.post,
                 &mk.plant,
                 &HBetaOptions::default(),

@@ -308,7 +308,8 @@ fn fore_sidf_with_trigger_phase(omega: f64, omega_r: f64, gamma: f64, phi: f64) 
 fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     // `[cglp] shaping_f_*_hz` builds a shaped reset block: the SIDF loop uses the
     // trigger-phase describing function, the design's KP changes, and the H_β / θ_N
-    // certificates, which assume unfiltered triggers, are reported as not applicable.
+    // certificates run on the loop augmented with C_s (`reset_form_triggered`): the LMI
+    // and the frequency-domain form, two algorithms, agree that this loop is certified.
     // Reference for 𝓛1: the closed form `fore_sidf_with_trigger_phase` (above) times the
     // lead C_L = (s/(α ωr) + 1)/(s/ωf + 1) with α = sqrt(1 + θ∞²) written out here, and
     // the linear C·P, with φ = ∠C_s(jω) of C_s = (s/ωz + 1)/(s/ωp + 1) evaluated by hand.
@@ -370,7 +371,9 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     assert!(c.sweep.robust);
     let s = c.stability.unwrap();
     assert!(s.base_linear_stable);
-    assert!(s.h_beta_feasible.is_none() && s.theta_n_certified.is_none());
+    assert_eq!(s.h_beta_feasible, Some(true));
+    assert_eq!(s.theta_n_certified, Some(true));
+    assert_eq!(s.h_beta_kappas.len(), 3);
 }
 
 /// The measurement: the paper's method gave fc(1) 282.92 / 282.83 / 283.10 /
