@@ -256,6 +256,8 @@ enum ExampleArg {
     P621,
     #[value(name = "p621-tuned")]
     P621Tuned,
+    #[value(name = "p621-shaped")]
+    P621Shaped,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -394,6 +396,7 @@ fn run(command: Command) -> Result<()> {
         Command::Example { name } => out(commands::example_toml(match name {
             ExampleArg::P621 => Example::P621,
             ExampleArg::P621Tuned => Example::P621Tuned,
+            ExampleArg::P621Shaped => Example::P621Shaped,
         })),
         Command::Simulate {
             config,

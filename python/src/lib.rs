@@ -217,6 +217,7 @@ fn example_toml(name: &str) -> PyResult<&'static str> {
     let e = match name {
         "p621" => Example::P621,
         "p621-tuned" | "p621_tuned" => Example::P621Tuned,
+        "p621-shaped" | "p621_shaped" => Example::P621Shaped,
         other => {
             return Err(PyValueError::new_err(format!(
                 "unknown example `{other}`: use \"p621\" or \"p621-tuned\""

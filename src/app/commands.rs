@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::app::config::{CglpRequest, Config, Problem, P621_TOML, P621_TUNED_TOML};
+use crate::app::config::{
+    CglpRequest, Config, Problem, P621_SHAPED_TOML, P621_TOML, P621_TUNED_TOML,
+};
 use crate::app::curves::{
     closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop,
 };
@@ -94,6 +96,9 @@ pub enum Example {
     P621,
     /// The same problem with the CgLp tuned (`mode = "optimize"`).
     P621Tuned,
+    /// The same problem with the CgLp and a shaping filter in its reset trigger tuned
+    /// together, under the two-resets and certificate constraints.
+    P621Shaped,
 }
 
 /// The TOML text of `example`.
@@ -101,6 +106,7 @@ pub fn example_toml(example: Example) -> &'static str {
     match example {
         Example::P621 => P621_TOML,
         Example::P621Tuned => P621_TUNED_TOML,
+        Example::P621Shaped => P621_SHAPED_TOML,
     }
 }
 

@@ -22,6 +22,9 @@ pub const P621_TOML: &str = include_str!("../../configs/p621.toml");
 
 /// The same stage with the CgLp tuned instead of fixed (`resetshape example p621-tuned`).
 pub const P621_TUNED_TOML: &str = include_str!("../../configs/p621_tuned.toml");
+/// The P-621 problem with the CgLp and a reset-trigger shaping filter tuned together
+/// (`resetshape example p621-shaped`).
+pub const P621_SHAPED_TOML: &str = include_str!("../../configs/p621_shaped.toml");
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -338,6 +341,25 @@ pub struct CglpSpec {
     pub shaping_f_zero_hz: Option<f64>,
     /// The pole of the shaping filter (Hz), see `shaping_f_zero_hz`.
     pub shaping_f_pole_hz: Option<f64>,
+    /// Optimize mode: `shaping = "lead"` tunes a lead `C_s` in the reset trigger with the
+    /// CgLp (docs/method.md §6, [`crate::design::shaped_tuning`]).
+    pub shaping: Option<ShapingKind>,
+    /// Range of the lead's zero (Hz); default 100 Hz … `ff_max_hz`.
+    pub shaping_f_min_hz: Option<f64>,
+    pub shaping_f_max_hz: Option<f64>,
+    /// Largest pole/zero ratio of the lead (default 10, at most 100).
+    pub shaping_ratio_max: Option<f64>,
+    /// Two resets per period are required for sines from this frequency (Hz) up to
+    /// fc(1); default: the lower end of the analysis range.
+    pub resets_f_min_hz: Option<f64>,
+}
+
+/// The shaping filter the tuner may add to the reset trigger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapingKind {
+    /// `C_s = (s/ωz + 1)/(s/ωp + 1)` with `fp ≥ fz`.
+    Lead,
 }
 
 /// What the `[cglp]` section asks for, validated.
@@ -374,7 +396,47 @@ impl CglpSpec {
         }
     }
 
+    /// The shaping search of `shaping = "lead"` with its defaults (`ff_max_hz` of the
+    /// tuning, the analysis range's lower end); `None` without `shaping`. The range keys
+    /// without `shaping` are an error naming them.
+    fn shaping_search(
+        &self,
+        ff_max_hz: f64,
+        analysis_f_min_hz: f64,
+    ) -> Result<Option<crate::design::shaped_tuning::ShapingSearch>> {
+        if self.shaping.is_none() {
+            for (n, g) in [
+                ("shaping_f_min_hz", self.shaping_f_min_hz.is_some()),
+                ("shaping_f_max_hz", self.shaping_f_max_hz.is_some()),
+                ("shaping_ratio_max", self.shaping_ratio_max.is_some()),
+                ("resets_f_min_hz", self.resets_f_min_hz.is_some()),
+            ] {
+                if g {
+                    return Err(invalid(
+                        format!("cglp.{n}"),
+                        "needs shaping = \"lead\" (the filter it configures)",
+                    ));
+                }
+            }
+            return Ok(None);
+        }
+        crate::design::shaped_tuning::ShapingSearch::new(
+            self.shaping_f_min_hz.unwrap_or(100.0),
+            self.shaping_f_max_hz.unwrap_or(ff_max_hz),
+            self.shaping_ratio_max.unwrap_or(10.0),
+            self.resets_f_min_hz.unwrap_or(analysis_f_min_hz),
+        )
+        .map(Some)
+    }
+
+    /// [`Self::request_with`] with the default analysis range's lower end.
     pub fn request(&self) -> Result<CglpRequest> {
+        self.request_with(proposition1::DEFAULT_F_MIN_HZ)
+    }
+
+    /// The validated request; `analysis_f_min_hz` (the analysis range's lower end) is the
+    /// default start of the two-resets range of a shaped tuning.
+    pub fn request_with(&self, analysis_f_min_hz: f64) -> Result<CglpRequest> {
         let only = |name: &str, given: bool, mode: &str| -> Result<()> {
             if given {
                 Err(invalid(
@@ -399,6 +461,11 @@ impl CglpSpec {
                         "nonlinearity_below_hz",
                         self.nonlinearity_below_hz.is_some(),
                     ),
+                    ("shaping", self.shaping.is_some()),
+                    ("shaping_f_min_hz", self.shaping_f_min_hz.is_some()),
+                    ("shaping_f_max_hz", self.shaping_f_max_hz.is_some()),
+                    ("shaping_ratio_max", self.shaping_ratio_max.is_some()),
+                    ("resets_f_min_hz", self.resets_f_min_hz.is_some()),
                 ] {
                     only(n, g, "fixed")?;
                 }
@@ -474,6 +541,13 @@ impl CglpSpec {
                         ))
                     }
                     (None, None) => {}
+                }
+                t.shaping = self.shaping_search(t.ff_max_hz, analysis_f_min_hz)?;
+                if t.shaping.is_some() && t.method != Method::Exact {
+                    return Err(invalid(
+                        "cglp.shaping",
+                        "is tuned by the exact method only (method = \"exact\")",
+                    ));
                 }
                 Ok(CglpRequest::Optimize(t))
             }
@@ -873,7 +947,12 @@ impl Config {
             a.points,
             a.kappa_points,
         )?;
-        let cglp = self.cglp.as_ref().map(CglpSpec::request).transpose()?;
+        let f_lo_analysis = hz(analysis.grid.omega[0]);
+        let cglp = self
+            .cglp
+            .as_ref()
+            .map(|c| c.request_with(f_lo_analysis))
+            .transpose()?;
         let cglp_shaping = match &self.cglp {
             Some(c) => c.shaping_filter()?,
             None => None,

@@ -67,6 +67,9 @@ pub struct CglpDesign {
     pub search: Option<crate::design::tuning::SearchReport>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
+    /// A tuned shaped CgLp: the two-resets and certificate constraints and their verdicts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub constraints: Option<crate::design::shaped_tuning::ShapedConstraints>,
     /// What the CgLp's SIDF adds to the loop (phase lead, gain flatness).
     pub sidf: Option<SidfSummary>,
 }
@@ -131,6 +134,7 @@ impl CglpDesign {
             evaluations: Some(t.evaluations),
             search: Some(t.search),
             beta: t.beta,
+            constraints: t.shaped_constraints,
             sidf: None,
         }
     }
@@ -310,6 +314,7 @@ pub fn design_with(
                 evaluations: None,
                 search: None,
                 beta: None,
+                constraints: None,
                 sidf: None,
             };
             (Some(d), None)

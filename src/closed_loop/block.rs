@@ -66,13 +66,11 @@ impl Block {
             Block::Measured(f) => Ok(f.response(omega)),
             Block::ComplexOrder(c) => Ok(c.response(omega)),
             Block::Reset(r) => r.sidf(omega),
-            Block::ShapedReset { element, trigger } => crate::reset::shaped::hosidf_with_trigger(
+            Block::ShapedReset { element, trigger } => crate::reset::shaped::sidf_with_trigger(
                 element,
                 omega,
                 trigger.response(omega).arg(),
-                1,
-            )
-            .map(|h| h[0]),
+            ),
         }
     }
 

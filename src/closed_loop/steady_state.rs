@@ -153,6 +153,39 @@ pub fn periodic_steady_state(
     omega: f64,
     settings: &HarmonicSettings,
 ) -> Result<PeriodicSteadyState> {
+    match solve(lp, omega, settings, false)? {
+        Solved::State(s) => Ok(*s),
+        Solved::Margin(_) => unreachable!("margin_only is false"),
+    }
+}
+
+/// How far the two-resets steady state of `lp` at `omega` is from more resets: the least
+/// value of `σ·t(τ)/max|t|` over the samples strictly inside a half period, `t` the trigger
+/// signal and `σ` its sign there (the sign of its largest sample) — positive when the
+/// trigger keeps one sign between the resets, negative when it changes sign (the
+/// steady state then has more than two resets per period). Continuous in `omega`, so a
+/// band of extra resets can be bracketed and refined. `settings.samples_per_period` sets
+/// the samples.
+///
+/// Errors: as [`periodic_steady_state`] except the sign change, and a linear loop.
+pub fn two_reset_margin(lp: &ResetLoop, omega: f64, settings: &HarmonicSettings) -> Result<f64> {
+    match solve(lp, omega, settings, true)? {
+        Solved::Margin(m) => Ok(m),
+        Solved::State(_) => Err(numerics("a linear loop has no resets".into())),
+    }
+}
+
+enum Solved {
+    State(Box<PeriodicSteadyState>),
+    Margin(f64),
+}
+
+fn solve(
+    lp: &ResetLoop,
+    omega: f64,
+    settings: &HarmonicSettings,
+    margin_only: bool,
+) -> Result<Solved> {
     positive("omega", omega)?;
     let cl = lp.closed_loop()?;
     let n = cl.a.nrows();
@@ -280,6 +313,17 @@ pub fn periodic_steady_state(
         let tol = 1e-9 * vmax;
         let pos = vs.iter().any(|&x| x > tol);
         let neg = vs.iter().any(|&x| x < -tol);
+        if margin_only {
+            let big = vs
+                .iter()
+                .copied()
+                .fold(0.0_f64, |m, x| if x.abs() > m.abs() { x } else { m });
+            let sigma = big.signum();
+            let m = vs
+                .iter()
+                .fold(f64::INFINITY, |m, &x| m.min(sigma * x / vmax));
+            return Ok(Solved::Margin(m));
+        }
         if pos && neg {
             return Err(numerics(format!(
                 "at {:.6} Hz the reset input changes sign inside a half period: the steady \
@@ -362,7 +406,7 @@ pub fn periodic_steady_state(
     let e_peak = peak(&sig_e);
     let y_peak = peak(&sig_y);
     let x0 = (z0 + xp(theta0)).component_mul(&s);
-    Ok(PeriodicSteadyState {
+    Ok(Solved::State(Box::new(PeriodicSteadyState {
         omega,
         reset_phase: (!linear).then_some(theta0),
         x0,
@@ -371,7 +415,7 @@ pub fn periodic_steady_state(
         e_peak,
         y_peak,
         multiplier,
-    })
+    })))
 }
 
 /// [`periodic_steady_state`] as a [`ClosedLoopPoint`], so that callers can switch from the

@@ -20,10 +20,17 @@ pub struct Cglp {
     pub ff_hz: f64,
     pub gamma: f64,
     pub alpha: f64,
-    /// Optional shaping filter `C_s = (s/ωz+1)/(s/ωp+1)` in the reset trigger path:
-    /// `(f_zero_hz, f_pole_hz)`.
+    /// Optional shaping filter `C_s = (s/ωz+1)/(s/ωp+1)` in the reset trigger path.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub shaping_hz: Option<(f64, f64)>,
+    pub shaping: Option<Shaping>,
+}
+
+/// The reset-trigger shaping filter `C_s = (s/ωz + 1)/(s/ωp + 1)`: the FORE resets when
+/// `C_s·v` crosses zero. Frequencies in Hz.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Shaping {
+    pub f_zero_hz: f64,
+    pub f_pole_hz: f64,
 }
 
 impl Cglp {
@@ -58,14 +65,17 @@ impl Cglp {
             ff_hz,
             gamma,
             alpha,
-            shaping_hz: None,
+            shaping: None,
         })
     }
 
     /// The same CgLp with the shaping filter `(s/ωz+1)/(s/ωp+1)` in its reset trigger.
     pub fn with_shaping(mut self, f_zero_hz: f64, f_pole_hz: f64) -> Result<Self> {
         elements::lead(f_zero_hz, f_pole_hz)?;
-        self.shaping_hz = Some((f_zero_hz, f_pole_hz));
+        self.shaping = Some(Shaping {
+            f_zero_hz,
+            f_pole_hz,
+        });
         Ok(self)
     }
 
@@ -83,11 +93,11 @@ impl Cglp {
 
     /// `[FORE, C_L]`, to be placed in a loop chain.
     pub fn chain(&self) -> Result<Chain> {
-        let reset = match self.shaping_hz {
+        let reset = match self.shaping {
             None => Block::Reset(self.fore()?),
-            Some((fz, fp)) => Block::ShapedReset {
+            Some(s) => Block::ShapedReset {
                 element: self.fore()?,
-                trigger: elements::lead(fz, fp)?,
+                trigger: elements::lead(s.f_zero_hz, s.f_pole_hz)?,
             },
         };
         Ok(Chain::new(vec![reset, self.lead()?]))

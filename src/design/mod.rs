@@ -4,9 +4,12 @@
 //!   the sweep of a loop's margins over the κ interval;
 //! - [`theorem1`]: the robust bandwidth of the ideal complex-order element (Theorem 1);
 //! - [`cglp`]: the CgLp reset controller (FORE + lead, eq. 15–16);
-//! - [`tuning`]: constrained CgLp tuning, the paper's method (eq. 18–19) and the exact one.
+//! - [`tuning`]: constrained CgLp tuning, the paper's method (eq. 18–19) and the exact one;
+//! - [`shaped_tuning`]: the CgLp tuned with a shaping filter in its reset trigger, under the
+//!   two-resets and certificate constraints.
 
 pub mod cglp;
 pub mod proposition1;
+pub mod shaped_tuning;
 pub mod theorem1;
 pub mod tuning;

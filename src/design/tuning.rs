@@ -33,6 +33,9 @@ use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
 use crate::numerics::pattern_search::compass;
 use crate::progress::Progress;
+use crate::reset::shaped::hosidf_with_trigger;
+
+use super::shaped_tuning::{tune_shaped, ShapedConstraints, ShapingSearch};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -62,6 +65,10 @@ pub struct TuningSettings {
     pub objective: Objective,
     /// Optional limit on the nonlinearity (see [`NonlinearityLimit`]).
     pub nonlinearity: Option<NonlinearityLimit>,
+    /// Tune a shaping filter in the reset trigger too, under the constraints of
+    /// [`super::shaped_tuning`] (exact method only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shaping: Option<ShapingSearch>,
 }
 
 /// Keeps the SIDF-based design valid: the third harmonic of the open loop stays below the
@@ -80,11 +87,22 @@ pub fn max_h3_to_h1_db(chain: &Chain, omega: &[f64], omega_max: f64) -> Result<f
     let Some((pre, reset, post)) = chain.split_at_reset()? else {
         return Ok(f64::NEG_INFINITY);
     };
+    let trigger = chain.reset_trigger();
     let mut worst = f64::NEG_INFINITY;
     for &w in omega.iter().take_while(|&&w| w <= omega_max) {
-        let at = reset.hosidf_at(w)?;
-        let l1 = (at.harmonic(1)? * post.response(w) * pre.response(w)).norm();
-        let l3 = (at.harmonic(3)? * post.response(3.0 * w) * pre.response(w)).norm();
+        let (h1, h3) = match trigger {
+            None => {
+                let at = reset.hosidf_at(w)?;
+                (at.harmonic(1)?, at.harmonic(3)?)
+            }
+            // A shaped trigger shifts the resets by ∠C_s(jω) (crate::reset::shaped).
+            Some(cs) => {
+                let h = hosidf_with_trigger(reset, w, cs.response(w).arg(), 3)?;
+                (h[0], h[2])
+            }
+        };
+        let l1 = (h1 * post.response(w) * pre.response(w)).norm();
+        let l3 = (h3 * post.response(3.0 * w) * pre.response(w)).norm();
         worst = worst.max(20.0 * (l3 / l1).log10());
     }
     Ok(worst)
@@ -148,6 +166,7 @@ impl TuningSettings {
             method,
             objective,
             nonlinearity: None,
+            shaping: None,
         })
     }
 }
@@ -167,6 +186,9 @@ pub struct Tuned {
     pub search: SearchReport,
     /// `β` of the paper's method (`None` for the exact method).
     pub beta: Option<f64>,
+    /// The constraints of a shaped CgLp (two resets per period, the certificate over κ);
+    /// `None` without a shaping filter.
+    pub shaped_constraints: Option<ShapedConstraints>,
 }
 
 /// Everything fixed during the search: the linear part sampled once on a coarse grid.
@@ -182,9 +204,19 @@ pub struct Search<'a> {
 }
 
 /// Maps the search box point `x = (γ, ln ff, ln(fr/(ν ff)))` to CgLp parameters.
-fn params(x: &[f64; 3], nu: f64) -> (f64, f64, f64) {
+fn params(x: &[f64], nu: f64) -> (f64, f64, f64) {
     let ff = x[1].exp();
     (x[0], nu * ff * x[2].exp(), ff)
+}
+
+/// The trigger filter of a five-dimensional search point `(…, ln fz, ln(fp/fz))`: `(fz, fp)`
+/// in Hz; `None` for a three-dimensional point or `fp = fz` (no shaping filter).
+fn shaping_of(x: &[f64]) -> Option<(f64, f64)> {
+    // ln(fp/fz) = 0 is C_s = 1: the unshaped CgLp, built without a trigger filter.
+    (x.len() == 5 && x[4] > 0.0).then(|| {
+        let fz = x[3].exp();
+        (fz, fz * x[4].exp())
+    })
 }
 
 impl<'a> Search<'a> {
@@ -230,6 +262,11 @@ impl<'a> Search<'a> {
         })
     }
 
+    /// The search's frequency grid (rad/s).
+    pub(crate) fn coarse_omega(&self) -> &[f64] {
+        &self.coarse.grid.omega
+    }
+
     /// The objective (Hz) of the CgLp `(γ, fr, ff)` as the search sees it, `None` when it
     /// is infeasible or not a valid CgLp.
     pub fn objective(&self, gamma: f64, fr_hz: f64, ff_hz: f64) -> Option<f64> {
@@ -237,9 +274,12 @@ impl<'a> Search<'a> {
         self.score(&[gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()])
     }
 
-    fn chain(&self, x: &[f64; 3]) -> Option<(Cglp, Chain)> {
+    pub(crate) fn chain(&self, x: &[f64]) -> Option<(Cglp, Chain)> {
         let (gamma, fr, ff) = params(x, self.settings.nu);
-        let c = Cglp::new(fr, ff, gamma, None).ok()?;
+        let mut c = Cglp::new(fr, ff, gamma, None).ok()?;
+        if let Some((fz, fp)) = shaping_of(x) {
+            c = c.with_shaping(fz, fp).ok()?;
+        }
         let chain = c.chain().ok()?.then(self.linear_shape);
         Some((c, chain))
     }
@@ -248,7 +288,7 @@ impl<'a> Search<'a> {
     /// of `C·P` plus those of the CgLp's SIDF, whose phase lies in (−180°, 180°) (a FORE
     /// and a lead: between −90° and +90°), so it needs no unwrapping.
     /// `chain` is the candidate's loop, the CgLp's blocks followed by `C·P`'s.
-    fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
+    pub(crate) fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
         let cglp = &chain.blocks[..chain.blocks.len() - self.linear_shape.blocks.len()];
         let w = &self.coarse.grid.omega;
         let mut ln_mag = Vec::with_capacity(w.len());
@@ -266,7 +306,7 @@ impl<'a> Search<'a> {
     }
 
     /// Objective value (Hz) or `None` when infeasible.
-    fn score(&self, x: &[f64; 3]) -> Option<f64> {
+    pub(crate) fn score(&self, x: &[f64]) -> Option<f64> {
         let (_, chain) = self.chain(x)?;
         let resp = self.sampled(&chain)?;
         match self.settings.method {
@@ -395,6 +435,39 @@ pub fn tune_with_search_points(
         linear_fc,
         search_points,
     )?;
+    if let Some(shaping) = settings.shaping {
+        if settings.method != Method::Exact {
+            return Err(invalid(
+                "cglp.shaping",
+                "a shaping filter is tuned by the exact method only (method = \"exact\")",
+            ));
+        }
+        let o = tune_shaped(
+            &ctx,
+            linear_shape,
+            req,
+            analysis,
+            settings,
+            shaping,
+            progress,
+        )?;
+        progress.stage("final analysis");
+        let sweep = proposition1(&o.chain, req, analysis)?.sweep;
+        let mut active = active_constraints(&o.cglp, &o.chain, &sweep, req, settings, analysis)?;
+        active.extend(o.constraints.active.iter().cloned());
+        progress.finish();
+        return Ok(Tuned {
+            cglp: o.cglp,
+            sweep,
+            method: settings.method,
+            objective: settings.objective,
+            active_constraints: active,
+            evaluations: o.evaluations,
+            search: o.search,
+            beta: None,
+            shaped_constraints: Some(o.constraints),
+        });
+    }
     let space = SearchSpace::new(settings);
     let candidates = space.grid();
     // Progress: one step per grid candidate, REFINE_STEPS per compass start (its
@@ -451,6 +524,7 @@ pub fn tune_with_search_points(
         evaluations,
         search,
         beta,
+        shaped_constraints: None,
     })
 }
 
@@ -468,13 +542,17 @@ pub struct SearchReport {
 }
 
 impl SearchReport {
-    fn new(refined: &[(([f64; 3], f64), usize)], step: &[f64; 3], starts: usize) -> Self {
-        let mut ends: Vec<([f64; 3], f64)> = refined.iter().map(|r| r.0).collect();
+    pub(crate) fn new<const N: usize>(
+        refined: &[(([f64; N], f64), usize)],
+        step: &[f64; N],
+        starts: usize,
+    ) -> Self {
+        let mut ends: Vec<([f64; N], f64)> = refined.iter().map(|r| r.0).collect();
         ends.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let mut basins: Vec<([f64; 3], f64)> = Vec::new();
+        let mut basins: Vec<([f64; N], f64)> = Vec::new();
         for e in ends {
             let same =
-                |b: &([f64; 3], f64)| (0..3).all(|d| (e.0[d] - b.0[d]).abs() <= 0.5 * step[d]);
+                |b: &([f64; N], f64)| (0..N).all(|d| (e.0[d] - b.0[d]).abs() <= 0.5 * step[d]);
             if !basins.iter().any(same) {
                 basins.push(e);
             }
@@ -492,50 +570,58 @@ impl SearchReport {
     }
 }
 
-/// The search box over `(γ, ln ff, ln(fr/(ν ff)))` and its full-factorial grid.
-struct SearchSpace {
-    lo: [f64; 3],
-    hi: [f64; 3],
+/// The search box over `(γ, ln ff, ln(fr/(ν ff)))` (and, for a shaped CgLp,
+/// `(ln fz, ln(fp/fz))`) and its full-factorial grid.
+pub(crate) struct SearchSpace<const N: usize> {
+    pub(crate) lo: [f64; N],
+    pub(crate) hi: [f64; N],
     /// Points per dimension of the grid.
-    n: [usize; 3],
+    pub(crate) n: [usize; N],
     /// Grid step per dimension (the compass search's initial step).
-    step: [f64; 3],
+    pub(crate) step: [f64; N],
 }
 
-impl SearchSpace {
+impl SearchSpace<3> {
     fn new(settings: &TuningSettings) -> Self {
         let eps = 1e-9;
         let lo = [settings.gamma_min, settings.ff_min_hz.ln(), eps];
         let hi = [1.0, settings.ff_max_hz.ln() - eps, (1.0 / settings.nu).ln()];
-        let n = [6usize, 16, 12];
-        let step = [0, 1, 2].map(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
+        Self::from_box(lo, hi, [6usize, 16, 12])
+    }
+}
+
+impl<const N: usize> SearchSpace<N> {
+    pub(crate) fn from_box(lo: [f64; N], hi: [f64; N], n: [usize; N]) -> Self {
+        let step = std::array::from_fn(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
         Self { lo, hi, n, step }
     }
 
-    fn grid(&self) -> Vec<[f64; 3]> {
-        let at = |i: usize, d: usize| {
-            self.lo[d] + (self.hi[d] - self.lo[d]) * i as f64 / (self.n[d] - 1) as f64
-        };
-        let mut v = Vec::with_capacity(self.n.iter().product());
-        for i in 0..self.n[0] {
-            for j in 0..self.n[1] {
-                for k in 0..self.n[2] {
-                    v.push([at(i, 0), at(j, 1), at(k, 2)]);
+    /// Every grid point, the last dimension running fastest.
+    pub(crate) fn grid(&self) -> Vec<[f64; N]> {
+        let total: usize = self.n.iter().product();
+        (0..total)
+            .map(|mut k| {
+                let mut x = [0.0; N];
+                for d in (0..N).rev() {
+                    let i = k % self.n[d];
+                    k /= self.n[d];
+                    x[d] =
+                        self.lo[d] + (self.hi[d] - self.lo[d]) * i as f64 / (self.n[d] - 1) as f64;
                 }
-            }
-        }
-        v
+                x
+            })
+            .collect()
     }
 }
 
 /// The feasible grid points with their objective, best first (ties broken by position,
 /// so the result does not depend on the thread schedule).
-fn grid_search(
+pub(crate) fn grid_search<const N: usize>(
     ctx: &Search<'_>,
-    candidates: &[[f64; 3]],
+    candidates: &[[f64; N]],
     progress: &dyn Progress,
-) -> Result<Vec<([f64; 3], f64)>> {
-    let mut scored: Vec<([f64; 3], f64)> = candidates
+) -> Result<Vec<([f64; N], f64)>> {
+    let mut scored: Vec<([f64; N], f64)> = candidates
         .par_iter()
         .filter_map(|x| {
             let s = ctx.score(x);
@@ -556,16 +642,16 @@ fn grid_search(
 
 /// Up to `count` of the best `scored` points that lie more than 1.5 grid steps apart in
 /// some dimension from every point taken before them.
-fn distinct_starts(
-    scored: &[([f64; 3], f64)],
-    step: &[f64; 3],
+pub(crate) fn distinct_starts<const N: usize>(
+    scored: &[([f64; N], f64)],
+    step: &[f64; N],
     count: usize,
-) -> Vec<([f64; 3], f64)> {
-    let mut starts: Vec<([f64; 3], f64)> = Vec::new();
+) -> Vec<([f64; N], f64)> {
+    let mut starts: Vec<([f64; N], f64)> = Vec::new();
     for s in scored {
         let far = starts
             .iter()
-            .all(|t| (0..3).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * step[d]));
+            .all(|t| (0..N).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * step[d]));
         if far {
             starts.push(*s);
         }

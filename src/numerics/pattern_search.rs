@@ -16,6 +16,24 @@ pub fn compass<const N: usize>(
     min_step_fraction: f64,
     evals: &mut usize,
 ) -> ([f64; N], f64) {
+    let g = |x: &[f64; N], _: f64| f(x);
+    compass_against(&g, x0, f0, lo, hi, step0, min_step_fraction, evals)
+}
+
+/// [`compass`] where `f(y, f_current)` also receives the value to beat, so that a costly
+/// feasibility check need only run for a point that would be accepted: a value at or below
+/// `f_current` is never accepted, whatever the check would have said.
+#[allow(clippy::too_many_arguments)]
+pub fn compass_against<const N: usize>(
+    f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
+    x0: [f64; N],
+    f0: f64,
+    lo: [f64; N],
+    hi: [f64; N],
+    step0: [f64; N],
+    min_step_fraction: f64,
+    evals: &mut usize,
+) -> ([f64; N], f64) {
     let (mut x, mut fx) = (x0, f0);
     let mut scale = 1.0;
     while scale > min_step_fraction {
@@ -28,8 +46,8 @@ pub fn compass<const N: usize>(
                     continue;
                 }
                 *evals += 1;
-                if let Some(fy) = f(&y) {
-                    if fy > fx * (1.0 + 1e-12) {
+                if let Some(fy) = f(&y, fx) {
+                    if improves(fy, fx) {
                         x = y;
                         fx = fy;
                         improved = true;
@@ -42,6 +60,14 @@ pub fn compass<const N: usize>(
         }
     }
     (x, fx)
+}
+
+/// Relative improvement a move must make to be accepted.
+pub const IMPROVEMENT: f64 = 1e-12;
+
+/// `true` when `candidate` improves on `current` ([`IMPROVEMENT`]).
+pub fn improves(candidate: f64, current: f64) -> bool {
+    candidate > current * (1.0 + IMPROVEMENT)
 }
 
 #[cfg(test)]

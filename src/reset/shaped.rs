@@ -97,6 +97,55 @@ pub fn hosidf_with_trigger(
         .collect()
 }
 
+/// The SIDF `H1` of `element` with resets at `ωt = kπ − φ` (`trigger_phase_rad` = φ):
+/// [`hosidf_with_trigger`]'s first harmonic, in scalars for a one-state element (no matrix
+/// exponential, solve or allocation; the tuner evaluates it thousands of times per
+/// candidate) and by the general path otherwise or when the steady state may not exist
+/// (`|A_ρ e^{πA_R/ω}| ≥ 1`), whose error then says why.
+pub fn sidf_with_trigger(
+    element: &ResetElement,
+    omega: f64,
+    trigger_phase_rad: f64,
+) -> Result<Complex64> {
+    if let Some(h) = first_order_sidf_with_trigger(element, omega, trigger_phase_rad) {
+        return Ok(h);
+    }
+    hosidf_with_trigger(element, omega, trigger_phase_rad, 1).map(|h| h[0])
+}
+
+/// [`hosidf_with_trigger`] for `n = 1` and one state, term by term in scalars: with
+/// `a = A_R`, `ρ = A_ρ`, `g = B_R/(jω − a)`, `θ0 = −φ`, `Φ = e^{πa/ω}`,
+/// `x_p0 = Im(g e^{jθ0})`, `h0 = −(1 − ρ) x_p0/(1 + ρΦ)` (from `x0 = ρ(1 + Φ) x_p0/(1 + ρΦ)`),
+/// `H1 = C_R g + D_R + (2jω/π) e^{−jθ0} C_R (−(1 + Φ) h0)/(a − jω)`.
+fn first_order_sidf_with_trigger(
+    element: &ResetElement,
+    omega: f64,
+    phi: f64,
+) -> Option<Complex64> {
+    if element.order() != 1 || !(omega.is_finite() && omega > 0.0 && phi.is_finite()) {
+        return None;
+    }
+    let (a, b, c, rho) = (
+        element.a_r[(0, 0)],
+        element.b_r[0],
+        element.c_r[0],
+        element.a_rho[(0, 0)],
+    );
+    let big_phi = (PI * a / omega).exp();
+    if !(big_phi.is_finite() && (rho * big_phi).abs() < 1.0) {
+        return None;
+    }
+    let g = b / Complex64::new(-a, omega);
+    let xp0 = (g * Complex64::from_polar(1.0, -phi)).im;
+    let h0 = -(1.0 - rho) * xp0 / (1.0 + rho * big_phi);
+    let hom = Complex64::new(0.0, 2.0 * omega / PI)
+        * Complex64::from_polar(1.0, phi)
+        * (c * (-(1.0 + big_phi) * h0))
+        / Complex64::new(a, -omega);
+    let h = c * g + element.d_r + hom;
+    h.is_finite().then_some(h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -131,6 +180,34 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn scalar_first_order_path_equals_the_matrix_path() {
+        // Reference: the general (matrix) derivation of `hosidf_with_trigger`, on the
+        // one-state elements (stable, partial reset, Clegg) over lead and lag phases.
+        for el in [
+            ResetElement::fore(100.0, 0.0).unwrap(),
+            ResetElement::fore(324.0, 0.3).unwrap(),
+            ResetElement::fore(50.0, -0.4).unwrap(),
+            ResetElement::clegg(),
+        ] {
+            for f in [20.0, 150.0, 700.0, 5000.0] {
+                for phi in [-1.2, -0.3, 0.0, 0.2, 0.9, 2.5] {
+                    let omega = 2.0 * PI * f;
+                    let m = hosidf_with_trigger(&el, omega, phi, 1).unwrap()[0];
+                    let s = first_order_sidf_with_trigger(&el, omega, phi).unwrap();
+                    assert!(
+                        (m - s).norm() < 1e-12 * m.norm(),
+                        "{} f={f} φ={phi}: {m} vs {s}",
+                        el.name
+                    );
+                }
+            }
+        }
+        // more than one state: the general path
+        let sore = ResetElement::sore(200.0, 0.4, -0.2).unwrap();
+        assert!(first_order_sidf_with_trigger(&sore, 1000.0, 0.3).is_none());
     }
 
     #[test]

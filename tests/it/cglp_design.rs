@@ -328,7 +328,10 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     let Some(CglpRequest::Fixed { cglp, .. }) = p.cglp else {
         panic!()
     };
-    assert_eq!(cglp.shaping_hz, Some((1000.0, 3000.0)));
+    assert_eq!(
+        cglp.shaping.map(|s| (s.f_zero_hz, s.f_pole_hz)),
+        Some((1000.0, 3000.0))
+    );
     let chain = cglp.chain().unwrap().then(&p.linear_shape());
     let cs = chain.reset_trigger().unwrap().clone();
     let (wr, wf, wz, wp) = (rad_s(324.0), rad_s(4206.0), rad_s(1000.0), rad_s(3000.0));

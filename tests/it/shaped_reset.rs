@@ -328,3 +328,84 @@ fn config_shaping_filter_is_validated_and_built() {
             .unwrap();
     assert_eq!(field(opt.request().unwrap_err()), "cglp.shaping_f_zero_hz");
 }
+
+/// The tuned shaped CgLp of `resetshape example p621-shaped`, with two resets per period
+/// required from 100 Hz up to fc(1) (a lower start leaves the filter out: see the README).
+fn tuned_shaped() -> (
+    resetshape::app::config::Problem,
+    resetshape::app::design::DesignReport,
+) {
+    let text = resetshape::app::config::P621_SHAPED_TOML.replacen(
+        "resets_f_min_hz = 1.0",
+        "resets_f_min_hz = 100.0",
+        1,
+    );
+    let p = Config::from_toml(&text, "p621-shaped")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let r = resetshape::app::design::design(&p, &resetshape::progress::NoProgress).unwrap();
+    (p, r)
+}
+
+#[test]
+fn the_tuned_shaped_cglp_keeps_its_constraints_in_simulation() {
+    // The tuner's constraints, checked by other algorithms: the phase band over 201 κ
+    // (Proposition 1's κ sweep), the certificate by both H_β forms (stability summary),
+    // two resets per period by event-located simulation (simulate_exact counts the resets
+    // of the last periods, not the periodic-steady-state method the tuner used), and the
+    // step overshoot the issue bounds (≤ 13 %, 60–71° PM) by simulation at κ = 1, 1.3, κ̄.
+    let (p, r) = tuned_shaped();
+    let c = r.cglp.as_ref().unwrap();
+    let cons = c
+        .constraints
+        .as_ref()
+        .expect("a shaped tuning reports its constraints");
+    assert!(cons.certified, "{:?}", cons.failures());
+    let s = c.params.shaping.expect("the optimum has a shaping filter");
+    assert!(s.f_pole_hz > s.f_zero_hz, "a lead: {s:?}");
+    assert!(c.sweep.robust);
+    assert!(
+        c.sweep.pm_deg_min_over_kappa >= 60.0 - 1e-6
+            && c.sweep.pm_deg_max_over_kappa <= 71.0 + 1e-6
+    );
+    let st = c.stability.as_ref().unwrap();
+    assert_eq!(st.h_beta_feasible, Some(true));
+    assert_eq!(st.theta_n_certified, Some(true));
+    let fc1 = c.sweep.fc_hz.nominal;
+    println!(
+        "shaped: {:?}, fc(1) {fc1:.2} Hz, PM {:.2}–{:.2}°",
+        s, c.sweep.pm_deg_min_over_kappa, c.sweep.pm_deg_max_over_kappa
+    );
+    let controller = c.params.chain().unwrap().then(&p.linear);
+    let lp = ResetLoop::from_chains(c.sweep.kp, &controller, &p.plant).unwrap();
+    assert!(lp.trigger.is_some());
+    for kappa in [1.0, p.requirements.kappa_max] {
+        let lk = lp.with_plant_gain(kappa);
+        for f in [100.0, 150.0, 220.0, fc1] {
+            let periods = 6;
+            let t_end = 0.08 + periods as f64 / f;
+            let tr = simulate_exact(&lk, &sine(f), &ExactOptions::new(t_end, 1.0 / (f * 2000.0)))
+                .unwrap();
+            let t0 = t_end - periods as f64 / f + 0.25 / f;
+            let n = tr.reset_times_s.iter().filter(|&&t| t > t0).count();
+            println!("κ {kappa}: {f:.1} Hz: {n} resets in the last {periods} periods");
+            assert!(
+                (2 * periods - 1..=2 * periods).contains(&n),
+                "κ {kappa}, {f} Hz: {n} resets"
+            );
+        }
+    }
+    for kappa in [1.0, 1.3, p.requirements.kappa_max] {
+        let step = Reference::Step { amplitude: 1.0 };
+        let tr = simulate_exact(
+            &lp.with_plant_gain(kappa),
+            &step,
+            &ExactOptions::new(0.03, 1e-6),
+        )
+        .unwrap();
+        let os = resetshape::simulation::metrics::overshoot_pct(&tr.y, 1.0).unwrap();
+        println!("κ {kappa}: step overshoot {os:.2} %");
+        assert!(os <= 13.0, "κ {kappa}: overshoot {os:.2} %");
+    }
+}

@@ -1,0 +1,546 @@
+//! Tuning a CgLp together with a shaping filter `C_s = (s/ωz + 1)/(s/ωp + 1)` in its reset
+//! trigger (the element resets when `C_s·v` crosses zero; [`crate::reset::shaped`]), under
+//! constraints that keep the describing-function design honest (docs/method.md §6):
+//!
+//! 1. the phase-margin band over the whole κ interval, as for the unshaped CgLp
+//!    ([`super::tuning::Method::Exact`]: Proposition 1 on the shaped SIDF loop);
+//! 2. **two resets per period**: for sine references from `resets_f_min_hz` up to the
+//!    candidate's `fc(1)`, the exact periodic steady state with two resets per period
+//!    exists and is attracting ([`two_reset_margin`]: the trigger must not
+//!    change sign inside a half period), at κ = 1 and κ̄, on [`RESETS_POINTS`] log-spaced
+//!    frequencies during the search and on [`RESETS_POINTS_FINAL`] for the result;
+//! 3. **the certificate at every κ of the grid**: the base-linear loop is Hurwitz and the
+//!    frequency-domain H_β condition holds for the loop augmented with `C_s`
+//!    ([`theta_n_triggered`]) at each of [`SEARCH_KAPPA_POINTS`] κ values in `[1, κ̄]`;
+//! 4. optionally `|𝓛3|/|𝓛1|` below a frequency ([`super::tuning::NonlinearityLimit`],
+//!    with the shaped HOSIDF).
+//!
+//! Search: the unshaped tuner's grid over `(γ, ln ff, ln(fr/(ν ff)))` times a grid over
+//! `(ln fz, ln(fp/fz))` with `fp/fz ∈ [1, ratio_max]` (ratio 1 is `C_s = 1`, so the
+//! unshaped CgLp is a candidate), then compass searches from the best distinct grid points
+//! that meet every constraint. Constraints 2 and 3 cost milliseconds, so they are checked
+//! only where they can change the outcome: for grid points in the order of their objective
+//! until enough starts are found, and in the compass search only for a point that would be
+//! accepted ([`compass_against`]). Deterministic, as the unshaped search.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::pseudo_sensitivity::HarmonicSettings;
+use crate::closed_loop::reset_loop::ResetLoop;
+use crate::closed_loop::steady_state::two_reset_margin;
+use crate::design::cglp::Cglp;
+use crate::design::proposition1::{band, kappa_interval, Analysis, Requirements};
+use crate::error::{invalid, Error, Result};
+use crate::lti::frequency::{hz, FrequencyGrid};
+use crate::numerics::eigen::eigenvalues;
+use crate::numerics::extremum::golden_max;
+use crate::numerics::pattern_search::{compass_against, improves};
+use crate::progress::Progress;
+use crate::stability::frequency_domain::theta_n_triggered;
+use crate::stability::h_beta::{h_beta_triggered, HBetaOptions};
+use std::ops::Neg;
+
+use super::tuning::{
+    grid_search, Search, SearchReport, SearchSpace, TuningSettings, SEARCH_KAPPA_POINTS,
+    SEARCH_STARTS,
+};
+
+/// Frequencies of the two-resets check during the search (log-spaced; minima of the margin
+/// between them are refined, see `Checks::two_resets`); the result is checked again on
+/// [`RESETS_POINTS_FINAL`].
+pub const RESETS_POINTS: usize = 40;
+/// A grid minimum of the two-resets margin below this is refined between its neighbours.
+pub const REFINE_BELOW: f64 = 0.25;
+/// Frequencies of the two-resets check of the result.
+pub const RESETS_POINTS_FINAL: usize = 200;
+/// Grid points spent looking for starts that meet every constraint, at most.
+pub const MAX_START_CHECKS: usize = 400;
+/// Grid points per shaping dimension: `ln fz`, `ln(fp/fz)`.
+pub const SHAPING_GRID: [usize; 2] = [5, 4];
+
+/// The shaping-filter variables and the constraints that come with them (`[cglp]`
+/// `shaping = "lead"`, docs/method.md §6). Frequencies in Hz.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ShapingSearch {
+    /// Range of the zero `fz` of `C_s`.
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+    /// Largest `fp/fz` (≥ 1; 1 is no filter).
+    pub ratio_max: f64,
+    /// Two resets per period for sines from this frequency up to `fc(1)`.
+    pub resets_f_min_hz: f64,
+}
+
+impl ShapingSearch {
+    /// Validated; errors name the `[cglp]` field.
+    pub fn new(f_min_hz: f64, f_max_hz: f64, ratio_max: f64, resets_f_min_hz: f64) -> Result<Self> {
+        crate::limits::frequency_hz("cglp.shaping_f_min_hz", f_min_hz)?;
+        crate::limits::frequency_hz("cglp.shaping_f_max_hz", f_max_hz)?;
+        crate::limits::frequency_hz("cglp.resets_f_min_hz", resets_f_min_hz)?;
+        if f_min_hz >= f_max_hz {
+            return Err(invalid(
+                "cglp.shaping_f_min_hz",
+                format!("must be below shaping_f_max_hz = {f_max_hz}, got {f_min_hz}"),
+            ));
+        }
+        if !(ratio_max.is_finite() && ratio_max > 1.0 && ratio_max <= MAX_SHAPING_RATIO) {
+            return Err(invalid(
+                "cglp.shaping_ratio_max",
+                format!("must lie in (1, {MAX_SHAPING_RATIO}], got {ratio_max}"),
+            ));
+        }
+        Ok(Self {
+            f_min_hz,
+            f_max_hz,
+            ratio_max,
+            resets_f_min_hz,
+        })
+    }
+}
+
+/// Upper bound of `shaping_ratio_max` (a lead of more than two decades buys no phase a
+/// describing function can be trusted with).
+pub const MAX_SHAPING_RATIO: f64 = 100.0;
+
+/// How the result meets the constraints of the module doc.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShapedConstraints {
+    /// Every constraint below holds.
+    pub certified: bool,
+    /// Two resets per period for sines over `[f_min, f_max]` Hz (`f_max` = fc(1)) at κ = 1
+    /// and κ̄, checked at `frequencies` log-spaced points.
+    pub two_resets: ConstraintCheck,
+    pub two_resets_f_hz: [f64; 2],
+    pub two_resets_frequencies: usize,
+    /// The frequency-domain H_β condition with `C_s` and a Hurwitz base-linear loop at
+    /// every κ of a `kappa_points` grid over `[1, κ̄]`.
+    pub certificate: ConstraintCheck,
+    pub certificate_kappa_points: usize,
+    /// Least θ_N margin over the κ grid (> 0; see `ThetaNReport::margin`); left out when
+    /// the certificate fails (`certificate.detail` says where).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certificate_margin_min: Option<f64>,
+    /// The H_β LMI with `C_s` (a second algorithm for the same condition) at κ = 1, the
+    /// middle and κ̄.
+    pub lmi: ConstraintCheck,
+    /// Which of these constraints stop the search at the result (see `active_near`).
+    pub active: Vec<String>,
+    /// Better local optima of the search whose dense checks failed, with the reason.
+    pub rejected_optima: Vec<String>,
+}
+
+impl ShapedConstraints {
+    /// The details of the failed checks.
+    pub fn failures(&self) -> Vec<String> {
+        [
+            ("two resets", &self.two_resets),
+            ("certificate", &self.certificate),
+            ("LMI", &self.lmi),
+        ]
+        .iter()
+        .filter(|(_, c)| !c.satisfied)
+        .map(|(n, c)| format!("{n}: {}", c.detail))
+        .collect()
+    }
+}
+
+/// One constraint's verdict.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConstraintCheck {
+    pub satisfied: bool,
+    /// What failed, empty when satisfied.
+    pub detail: String,
+}
+
+impl ConstraintCheck {
+    fn from(r: std::result::Result<(), String>) -> Self {
+        match r {
+            Ok(()) => Self {
+                satisfied: true,
+                detail: String::new(),
+            },
+            Err(detail) => Self {
+                satisfied: false,
+                detail,
+            },
+        }
+    }
+}
+
+/// The expensive constraints of one candidate (module doc, items 2 and 3).
+struct Checks<'a> {
+    ctx: &'a Search<'a>,
+    linear_shape: &'a Chain,
+    req: &'a Requirements,
+    shaping: ShapingSearch,
+    /// The frequency (Hz, as bits) and κ where the last two-resets check failed: checked
+    /// first next time, since neighbouring candidates fail at the same place. Only the
+    /// order of the checks depends on it, never the verdict.
+    last_failure: std::sync::atomic::AtomicU64,
+}
+
+impl Checks<'_> {
+    /// `(kp, fc(1) in Hz)` of a candidate the cheap search accepts.
+    fn kp_fc1(&self, chain: &Chain) -> Option<(f64, f64)> {
+        let resp = self.ctx.sampled(chain)?;
+        let b = band(chain, &resp, self.req).ok()?;
+        let k = kappa_interval(chain, &resp, b.kp, self.req.kappa_max).ok()??;
+        Some((b.kp, hz(k.omega_c.0)))
+    }
+
+    fn all(&self, x: &[f64], resets_points: usize) -> std::result::Result<(), String> {
+        let (cglp, chain) = self.ctx.chain(x).ok_or("not a valid CgLp")?;
+        let (kp, fc1) = self.kp_fc1(&chain).ok_or("the phase-margin band fails")?;
+        self.certificate(&cglp, kp, self.ctx.coarse_omega())?;
+        self.two_resets(&cglp, kp, fc1, resets_points)
+    }
+
+    /// The LMI form of the certificate (a second algorithm, [`h_beta_triggered`]) at κ = 1,
+    /// the middle and κ̄.
+    fn lmi(&self, cglp: &Cglp, kp: f64) -> std::result::Result<(), String> {
+        let lp = self.model(cglp, kp)?;
+        let mid = 0.5 * (1.0 + self.req.kappa_max);
+        for kappa in [1.0, mid, self.req.kappa_max] {
+            let m = lp.with_plant_gain(kappa);
+            let r = h_beta_triggered(
+                &m.pre,
+                m.reset.as_ref().ok_or("no reset element")?,
+                m.trigger.as_ref(),
+                &m.post,
+                &m.plant,
+                &HBetaOptions::default(),
+            )
+            .map_err(|e| e.to_string())?;
+            if !r.feasible {
+                return Err(format!("κ = {kappa:.4}: H_β LMI {}", r.solver_status));
+            }
+        }
+        Ok(())
+    }
+
+    fn model(&self, cglp: &Cglp, kp: f64) -> std::result::Result<ResetLoop, String> {
+        let c = cglp.chain().map_err(|e| e.to_string())?;
+        ResetLoop::from_chains(kp, &c, self.linear_shape).map_err(|e| e.to_string())
+    }
+
+    /// Two resets per period at κ̄ and 1 over `[resets_f_min_hz, fc(1)]`: the margin of
+    /// [`two_reset_margin`] is positive at `points` log-spaced frequencies and at the
+    /// refined minimum (golden section in `ln ω`, [`golden_max`]) around every grid point
+    /// where it dips below [`REFINE_BELOW`], so a band of extra resets narrower than the
+    /// grid spacing is found from the dip it causes at its neighbours.
+    fn two_resets(
+        &self,
+        cglp: &Cglp,
+        kp: f64,
+        fc1_hz: f64,
+        points: usize,
+    ) -> std::result::Result<(), String> {
+        use std::sync::atomic::Ordering::Relaxed;
+        let lp = self.model(cglp, kp)?;
+        let lo = self.shaping.resets_f_min_hz.min(fc1_hz);
+        let grid = FrequencyGrid::log_hz(lo, fc1_hz, points).map_err(|e| e.to_string())?;
+        let w = &grid.omega;
+        let settings = HarmonicSettings::default();
+        let fail = |kappa: f64, w: f64, why: String| {
+            self.last_failure.store(w.to_bits(), Relaxed);
+            format!("κ = {kappa:.4}, {:.2} Hz: {why}", hz(w))
+        };
+        let hint = f64::from_bits(self.last_failure.load(Relaxed));
+        for kappa in [self.req.kappa_max, 1.0] {
+            let lk = lp.with_plant_gain(kappa);
+            let margin = |w: f64| two_reset_margin(&lk, w, &settings);
+            // The last failure first: neighbouring candidates fail at the same place.
+            if hint >= w[0] && hint <= w[w.len() - 1] {
+                match margin(hint) {
+                    Ok(m) if m > 0.0 => {}
+                    Ok(_) => {
+                        return Err(fail(kappa, hint, "more than two resets per period".into()))
+                    }
+                    Err(e) => return Err(fail(kappa, hint, e.to_string())),
+                }
+            }
+            let mut m = Vec::with_capacity(w.len());
+            for &wi in w {
+                match margin(wi) {
+                    Ok(v) if v > 0.0 => m.push(v),
+                    Ok(_) => return Err(fail(kappa, wi, "more than two resets per period".into())),
+                    Err(e) => return Err(fail(kappa, wi, e.to_string())),
+                }
+            }
+            for i in 1..w.len().saturating_sub(1) {
+                if m[i] <= m[i - 1] && m[i] <= m[i + 1] && m[i] < REFINE_BELOW {
+                    let f = |x: f64| margin(x.exp()).unwrap_or(f64::NEG_INFINITY).min(1.0).neg();
+                    let (x, v) = golden_max(&f, w[i - 1].ln(), w[i + 1].ln());
+                    if -v <= 0.0 {
+                        return Err(fail(
+                            kappa,
+                            x.exp(),
+                            "more than two resets per period (between grid points)".into(),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The θ_N test with `C_s` and Hurwitz base-linear poles at every κ of the grid;
+    /// `Ok` holds the least θ_N margin.
+    fn certificate(&self, cglp: &Cglp, kp: f64, omega: &[f64]) -> std::result::Result<f64, String> {
+        let fore = cglp.fore().map_err(|e| e.to_string())?;
+        let lead = cglp.lead().map_err(|e| e.to_string())?;
+        let cs = cglp.chain().map_err(|e| e.to_string())?;
+        let cs = cs.reset_trigger().cloned();
+        let g1: Vec<_> = omega
+            .iter()
+            .map(|&w| kp * lead.response(w) * self.linear_shape.response(w))
+            .collect();
+        let t: Option<Vec<_>> = cs.map(|c| omega.iter().map(|&w| c.response(w)).collect());
+        let lp = self.model(cglp, kp)?;
+        let n = SEARCH_KAPPA_POINTS;
+        let mut margin = f64::INFINITY;
+        for i in 0..n {
+            let kappa = 1.0 + (self.req.kappa_max - 1.0) * i as f64 / (n - 1) as f64;
+            let a = lp
+                .with_plant_gain(kappa)
+                .closed_loop()
+                .map_err(|e| e.to_string())?
+                .a;
+            let eig = eigenvalues(&a).map_err(|e| e.to_string())?;
+            if eig.iter().any(|l| l.re >= 0.0 || l.re.is_nan()) {
+                return Err(format!(
+                    "κ = {kappa:.4}: the base-linear loop is not Hurwitz"
+                ));
+            }
+            let g: Vec<_> = g1.iter().map(|x| x * kappa).collect();
+            let r = theta_n_triggered(&fore, omega, &g, t.as_deref()).map_err(|e| e.to_string())?;
+            if !r.certified {
+                return Err(format!("κ = {kappa:.4}: {}", r.reason));
+            }
+            margin = margin.min(r.margin);
+        }
+        Ok(margin)
+    }
+}
+
+/// The shaped result of [`tune_shaped`]: the point, its evaluations and search report.
+pub(crate) struct ShapedOptimum {
+    pub(crate) cglp: Cglp,
+    pub(crate) chain: Chain,
+    pub(crate) evaluations: usize,
+    pub(crate) search: SearchReport,
+    pub(crate) constraints: ShapedConstraints,
+}
+
+/// The search of the module doc. `linear_shape` is `C·P` (realisable: the two-resets check
+/// simulates the loop's exact steady state); `ctx` is the unshaped tuner's cached search.
+///
+/// # Errors
+/// A plant without a state-space model (measured FRF), or no grid point that meets every
+/// constraint.
+pub(crate) fn tune_shaped(
+    ctx: &Search<'_>,
+    linear_shape: &Chain,
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    shaping: ShapingSearch,
+    progress: &dyn Progress,
+) -> Result<ShapedOptimum> {
+    if linear_shape.realize().is_err() {
+        return Err(invalid(
+            "cglp.shaping",
+            "the shaped tuning checks two resets per period on the exact periodic steady \
+             state, which needs a state-space model of every block (not a measured FRF)",
+        ));
+    }
+    let eps = 1e-9;
+    let space = SearchSpace::<5>::from_box(
+        [
+            settings.gamma_min,
+            settings.ff_min_hz.ln(),
+            eps,
+            shaping.f_min_hz.ln(),
+            0.0,
+        ],
+        [
+            1.0,
+            settings.ff_max_hz.ln() - eps,
+            (1.0 / settings.nu).ln(),
+            shaping.f_max_hz.ln(),
+            shaping.ratio_max.ln(),
+        ],
+        [6, 16, 12, SHAPING_GRID[0], SHAPING_GRID[1]],
+    );
+    let checks = Checks {
+        ctx,
+        linear_shape,
+        req,
+        shaping,
+        last_failure: std::sync::atomic::AtomicU64::new(0),
+    };
+    let candidates = space.grid();
+    const REFINE_STEPS: u64 = 400;
+    progress.start(
+        candidates.len() as u64 + MAX_START_CHECKS as u64 + SEARCH_STARTS as u64 * REFINE_STEPS,
+    );
+    progress.stage("grid search (shaped)");
+    let scored = grid_search(ctx, &candidates, progress)?;
+    progress.stage("constraints of the best grid points");
+    // The best distinct grid points that meet every constraint: candidates in the order of
+    // their objective, checked in parallel batches, taken in that order.
+    let mut starts: Vec<([f64; 5], f64)> = Vec::new();
+    let mut checked = 0;
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut next = 0;
+    while starts.len() < SEARCH_STARTS && checked < MAX_START_CHECKS && next < scored.len() {
+        let mut pending = Vec::new();
+        while pending.len() < batch && next < scored.len() {
+            let s = scored[next];
+            next += 1;
+            let far =
+                |t: &([f64; 5], f64)| (0..5).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * space.step[d]);
+            if starts.iter().all(far) && pending.iter().all(far) {
+                pending.push(s);
+            }
+        }
+        checked += pending.len();
+        progress.advance(pending.len() as u64);
+        let ok: Vec<bool> = pending
+            .par_iter()
+            .map(|s| checks.all(&s.0, RESETS_POINTS).is_ok())
+            .collect();
+        for (s, ok) in pending.into_iter().zip(ok) {
+            if ok && starts.len() < SEARCH_STARTS {
+                starts.push(s);
+            }
+        }
+    }
+    progress.advance(MAX_START_CHECKS.saturating_sub(checked) as u64);
+    if starts.is_empty() {
+        return Err(Error::Design(format!(
+            "no shaped CgLp among the {checked} best grid points meets every constraint \
+             (phase-margin band over κ, two resets per period from {} Hz to fc(1), the H_β \
+             certificate at every κ); relax them or widen the shaping range",
+            shaping.resets_f_min_hz
+        )));
+    }
+    progress.stage("local refinement (shaped)");
+    let f = |x: &[f64; 5], current: f64| {
+        let v = ctx.score(x)?;
+        if improves(v, current) {
+            checks.all(x, RESETS_POINTS).ok()?;
+        }
+        Some(v)
+    };
+    let refined: Vec<(([f64; 5], f64), usize)> = starts
+        .par_iter()
+        .map(|(x0, f0)| {
+            let mut n = 0;
+            let r = compass_against(&f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
+            progress.advance(REFINE_STEPS.min(n as u64));
+            (r, n)
+        })
+        .collect();
+    let counted: u64 = refined.iter().map(|r| REFINE_STEPS.min(r.1 as u64)).sum();
+    progress.advance(SEARCH_STARTS as u64 * REFINE_STEPS - counted);
+    let evaluations = candidates.len() + checked + refined.iter().map(|r| r.1).sum::<usize>();
+    let search = SearchReport::new(&refined, &space.step, starts.len());
+    // The distinct optima best first; the result is the best one whose dense checks (and
+    // the LMI) pass, so a basin that only the coarse two-resets grid let through is not it.
+    let mut ends: Vec<([f64; 5], f64)> = refined.iter().map(|r| r.0).collect();
+    ends.sort_by(|a, b| b.1.total_cmp(&a.1));
+    ends.dedup_by(|a, b| (0..5).all(|d| (a.0[d] - b.0[d]).abs() <= 0.5 * space.step[d]));
+    progress.stage("constraints of the optima");
+    let mut rejected = Vec::new();
+    let mut chosen = None;
+    for (x, v) in &ends {
+        let (cglp, chain) = ctx.chain(x).expect("an optimum is a valid CgLp");
+        let c = final_constraints(&checks, &cglp, &chain, analysis)?;
+        if c.certified {
+            chosen = Some((*x, cglp, chain, c));
+            break;
+        }
+        rejected.push(format!("fc(1) {v:.2} Hz: {}", c.failures().join("; ")));
+    }
+    let (x, cglp, chain, mut constraints) = match chosen {
+        Some(c) => c,
+        None => {
+            let (x, _) = ends[0];
+            let (cglp, chain) = ctx.chain(&x).expect("an optimum is a valid CgLp");
+            let c = final_constraints(&checks, &cglp, &chain, analysis)?;
+            (x, cglp, chain, c)
+        }
+    };
+    constraints.active = active_near(&checks, &space, &x);
+    constraints.rejected_optima = rejected;
+    Ok(ShapedOptimum {
+        cglp,
+        chain,
+        evaluations,
+        search,
+        constraints,
+    })
+}
+
+/// The constraints that stop the search at `x`: a step of 1e-3 (in the search coordinates:
+/// γ, and the logarithms of the frequencies) in some direction keeps the phase band but
+/// breaks the two-resets check or the certificate.
+fn active_near(checks: &Checks<'_>, space: &SearchSpace<5>, x: &[f64; 5]) -> Vec<String> {
+    let names = ["gamma", "ff", "fr/(nu ff)", "shaping zero", "shaping ratio"];
+    let mut active = Vec::new();
+    for d in 0..5 {
+        for sign in [1.0, -1.0] {
+            let mut y = *x;
+            y[d] = (y[d] + sign * 1e-3).clamp(space.lo[d], space.hi[d]);
+            if y == *x || checks.ctx.score(&y).is_none() {
+                continue;
+            }
+            if let Err(e) = checks.all(&y, RESETS_POINTS) {
+                let what = if e.contains("resets") || e.contains("attracting") {
+                    "two resets per period"
+                } else {
+                    "certificate"
+                };
+                let dir = if sign > 0.0 { "up" } else { "down" };
+                active.push(format!("{what} (moving {} {dir})", names[d]));
+            }
+        }
+    }
+    active
+}
+
+/// The constraints of the result on the full analysis grid and the dense frequency list,
+/// and which of them stop the search: a constraint is active when a step of 1e-3 (relative
+/// in every frequency, absolute in γ) from the optimum in some direction keeps the phase
+/// band but breaks it.
+fn final_constraints(
+    checks: &Checks<'_>,
+    cglp: &Cglp,
+    chain: &Chain,
+    analysis: &Analysis,
+) -> Result<ShapedConstraints> {
+    let (kp, fc1) = checks
+        .kp_fc1(chain)
+        .ok_or_else(|| Error::Design("the shaped optimum fails its own phase band".into()))?;
+    let cert = checks.certificate(cglp, kp, &analysis.grid.omega);
+    let margin = cert.as_ref().ok().copied();
+    let certificate = ConstraintCheck::from(cert.map(|_| ()));
+    let lmi = ConstraintCheck::from(checks.lmi(cglp, kp));
+    let two_resets = ConstraintCheck::from(checks.two_resets(cglp, kp, fc1, RESETS_POINTS_FINAL));
+    let certified = certificate.satisfied && lmi.satisfied && two_resets.satisfied;
+    Ok(ShapedConstraints {
+        certified,
+        two_resets,
+        two_resets_f_hz: [checks.shaping.resets_f_min_hz.min(fc1), fc1],
+        two_resets_frequencies: RESETS_POINTS_FINAL,
+        certificate,
+        certificate_kappa_points: SEARCH_KAPPA_POINTS,
+        certificate_margin_min: margin,
+        lmi,
+        active: Vec::new(),
+        rejected_optima: Vec::new(),
+    })
+}
