@@ -144,7 +144,14 @@ pub fn run_design(
     let (cfg, problem, mut set) = load_with_inputs(request.config)?;
     on_stage("designing");
     let mut report = design(&problem, progress)?;
-    if request.report_dir.is_some() && matches!(problem.cglp, Some(CglpRequest::Fixed { .. })) {
+    // Beside a configured CgLp, or a CgLp tuned with a trigger filter, the report shows the
+    // tool's own (unshaped) tuned CgLp.
+    let compare = match &problem.cglp {
+        Some(CglpRequest::Fixed { .. }) => true,
+        Some(CglpRequest::Optimize(s)) => s.shaping.is_some(),
+        None => false,
+    };
+    if request.report_dir.is_some() && compare {
         on_stage("tuning a CgLp for comparison");
         report.cglp_tuned_for_comparison = tuned_for_comparison(&problem, &report, progress);
     }

@@ -322,9 +322,11 @@ pub fn design_with(
         Some(CglpRequest::Optimize(settings)) => {
             let main = tune(&shape, req, an, settings, linear_fc, progress)?;
             let paper = if full && settings.method == Method::Exact {
+                // The paper's method has no trigger filter.
                 let ps = TuningSettings {
                     method: Method::Paper,
                     objective: Objective::FcNominal,
+                    shaping: None,
                     ..*settings
                 };
                 match tune(&shape, req, an, &ps, linear_fc, progress) {

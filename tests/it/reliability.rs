@@ -365,6 +365,9 @@ fn class4_no_json_output_holds_null() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tuned = d.join("tuned.toml");
     std::fs::write(&tuned, run_in(d, &["example", "p621-tuned"]).stdout).unwrap();
+    let shaped = d.join("shaped.toml");
+    std::fs::write(&shaped, run_in(d, &["example", "p621-shaped"]).stdout).unwrap();
+    let shaped = shaped.to_str().unwrap().to_string();
     let noisy = root.join("configs/p621_frf_noisy.toml");
     let hyst = root.join("configs/p621_hysteresis.toml");
     let (tuned, noisy, hyst) = (
@@ -377,6 +380,7 @@ fn class4_no_json_output_holds_null() {
     let runs: Vec<Vec<&str>> = vec![
         vec!["design", "--quiet", "--json", "-"],
         vec!["design", &tuned, "--quiet", "--json", "-"],
+        vec!["design", &shaped, "--quiet", "--json", "-"],
         vec!["design", &noisy, "--quiet", "--json", "-"],
         vec!["design", &hyst, "--quiet", "--json", "-"],
         vec!["simulate", "--json", "-"],

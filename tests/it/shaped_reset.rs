@@ -327,20 +327,58 @@ fn config_shaping_filter_is_validated_and_built() {
         toml::from_str("mode = \"optimize\"\nshaping_f_zero_hz = 600.0\nshaping_f_pole_hz = 300.0")
             .unwrap();
     assert_eq!(field(opt.request().unwrap_err()), "cglp.shaping_f_zero_hz");
+    // The keys of the shaped tuning: only with shaping = "lead" in optimize mode, bounded.
+    let refused = |text: &str| {
+        field(
+            toml::from_str::<CglpSpec>(text)
+                .unwrap()
+                .request()
+                .unwrap_err(),
+        )
+    };
+    assert_eq!(
+        refused("mode = \"optimize\"\nshaping_ratio_max = 5.0"),
+        "cglp.shaping_ratio_max"
+    );
+    assert_eq!(
+        refused("mode = \"optimize\"\nresets_f_min_hz = 5.0"),
+        "cglp.resets_f_min_hz"
+    );
+    assert_eq!(
+        refused("fr_hz = 324.0\nff_hz = 4206.0\ngamma = 0.3\nshaping = \"lead\""),
+        "cglp.shaping"
+    );
+    assert_eq!(
+        refused("mode = \"optimize\"\nshaping = \"lead\"\nshaping_ratio_max = 1.0"),
+        "cglp.shaping_ratio_max"
+    );
+    assert_eq!(
+        refused("mode = \"optimize\"\nshaping = \"lead\"\nshaping_ratio_max = 1000.0"),
+        "cglp.shaping_ratio_max"
+    );
+    assert_eq!(
+        refused("mode = \"optimize\"\nshaping = \"lead\"\nshaping_f_min_hz = 900.0\nshaping_f_max_hz = 800.0"),
+        "cglp.shaping_f_min_hz"
+    );
+    assert_eq!(
+        refused("mode = \"optimize\"\nmethod = \"paper\"\nshaping = \"lead\""),
+        "cglp.shaping"
+    );
+    assert_eq!(
+        refused("mode = \"optimize\"\nshaping = \"lead\"\nresets_f_min_hz = -3.0"),
+        "cglp.resets_f_min_hz"
+    );
 }
 
-/// The tuned shaped CgLp of `resetshape example p621-shaped`, with two resets per period
+/// The tuned shaped CgLp of `resetshape example p621-shaped`: two resets per period
 /// required from 100 Hz up to fc(1) (a lower start leaves the filter out: see the README).
 fn tuned_shaped() -> (
     resetshape::app::config::Problem,
     resetshape::app::design::DesignReport,
 ) {
-    let text = resetshape::app::config::P621_SHAPED_TOML.replacen(
-        "resets_f_min_hz = 1.0",
-        "resets_f_min_hz = 100.0",
-        1,
-    );
-    let p = Config::from_toml(&text, "p621-shaped")
+    let text = resetshape::app::config::P621_SHAPED_TOML;
+    assert!(text.contains("resets_f_min_hz = 100.0"));
+    let p = Config::from_toml(text, "p621-shaped")
         .unwrap()
         .problem(Path::new("."))
         .unwrap();

@@ -98,6 +98,22 @@ struct Design<'a> {
     cglp: Option<&'a CglpDesign>,
 }
 
+impl Design<'_> {
+    /// Column heading: the role's, or the shaped CgLp's when it has a trigger filter.
+    fn label(&self) -> &'static str {
+        match self.cglp {
+            Some(c) if self.role == Role::Cglp => match (c.params.shaping, &c.constraints) {
+                (Some(_), Some(_)) => "CgLp + trigger filter C_s, tuned",
+                (Some(_), None) => "CgLp + trigger filter C_s (configured)",
+                // a shaped tuning that found no filter worth its constraints
+                (None, Some(_)) => "CgLp tuned with the two-resets and certificate constraints",
+                (None, None) => self.role.table_label(),
+            },
+            _ => self.role.table_label(),
+        }
+    }
+}
+
 /// The report's designs in Table 2's column order.
 fn designs<'a>(r: &'a DesignReport, tuned: Option<&'a Assessed<CglpDesign>>) -> Vec<Design<'a>> {
     let mut v = vec![Design {
@@ -516,7 +532,7 @@ fn table2(designs: &[Design<'_>]) -> Table {
     let mut t2 = Table {
         caption: "control parameters and outcomes, PM over the whole κ grid (paper Table 2)".into(),
         header: std::iter::once("".to_string())
-            .chain(designs.iter().map(|d| d.role.table_label().to_string()))
+            .chain(designs.iter().map(|d| d.label().to_string()))
             .collect(),
         rows: Vec::new(),
     };
@@ -560,6 +576,54 @@ fn table2(designs: &[Design<'_>]) -> Table {
                 .collect(),
         );
     }
+    // A trigger filter: its corners, its high-frequency gain (what it amplifies of the
+    // measurement noise into the reset trigger), and the shaped tuning's constraints.
+    let shaping = |d: &Design<'_>| d.cglp.and_then(|c| c.params.shaping);
+    if designs.iter().any(|d| shaping(d).is_some()) {
+        let row = |name: &str, f: &dyn Fn(&Design<'_>) -> String| -> Vec<String> {
+            std::iter::once(name.to_string())
+                .chain(designs.iter().map(f))
+                .collect()
+        };
+        t2.rows
+            .push(row("trigger filter C_s zero / pole (Hz)", &|d| {
+                shaping(d).map_or("–".into(), |s| {
+                    format!("{:.1} / {:.1}", s.f_zero_hz, s.f_pole_hz)
+                })
+            }));
+        t2.rows.push(row("C_s gain at high frequency (dB)", &|d| {
+            shaping(d).map_or("–".into(), |s| {
+                format!("{:+.1}", db(s.f_pole_hz / s.f_zero_hz))
+            })
+        }));
+    }
+    if designs
+        .iter()
+        .any(|d| d.cglp.is_some_and(|c| c.constraints.is_some()))
+    {
+        let cell =
+            |d: &Design<'_>| match d.cglp.and_then(|c| c.constraints.as_ref()) {
+                None => "–".to_string(),
+                Some(c) => {
+                    let v = |ok: bool| if ok { "yes" } else { "NO" };
+                    format!(
+                    "{}: two resets per period {:.0}–{:.0} Hz {}, H_β with C_s at {} κ {}, LMI {}",
+                    if c.certified { "certified" } else { "not certified" },
+                    c.two_resets_f_hz[0],
+                    c.two_resets_f_hz[1],
+                    v(c.two_resets.satisfied),
+                    c.certificate_kappa_points,
+                    v(c.certificate.satisfied),
+                    v(c.lmi.satisfied)
+                )
+                }
+            };
+        t2.rows.push(
+            std::iter::once("shaped-tuning constraints".to_string())
+                .chain(designs.iter().map(cell))
+                .collect(),
+        );
+    }
     t2
 }
 
@@ -572,7 +636,7 @@ fn robustness_figure(designs: &[Design<'_>], req: &Requirements) -> Figure {
     ];
     let mut fc = Panel::new("cross-over fc (Hz)", Quantity::Generic);
     for (i, d) in designs.iter().enumerate() {
-        let (name, s) = (d.role.table_label(), d.sweep);
+        let (name, s) = (d.label(), d.sweep);
         let k: Vec<f64> = s.points.iter().map(|p| p.kappa).collect();
         pm.series.push(
             Series::new(name, k.clone(), s.points.iter().map(|p| p.pm_deg).collect()).color(i),
