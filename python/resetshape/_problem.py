@@ -63,6 +63,12 @@ class Problem:
         return cls(_rs.example_toml("p621-tuned"), "built-in p621-tuned", os.getcwd())
 
     @classmethod
+    def p621_shaped(cls) -> "Problem":
+        """The same stage with the CgLp and a shaping filter in its reset trigger tuned
+        together, certified (``resetshape example p621-shaped``; the design takes seconds)."""
+        return cls(_rs.example_toml("p621-shaped"), "built-in p621-shaped", os.getcwd())
+
+    @classmethod
     def from_toml(cls, source: PathLike) -> "Problem":
         """A problem from TOML: a path to a file (``str`` or ``os.PathLike``), or the TOML
         text itself (a ``str`` containing a newline, ``=`` or ``[``)."""

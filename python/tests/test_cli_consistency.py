@@ -184,3 +184,19 @@ def test_hysteresis_fit_and_gain_equal_the_cli(cli, tmp_path, repo):
     steps = resetshape.hysteresis.steps(model, travels_v=[1.0, 5.0], compensated=True)
     assert [s.to_dict() for s in steps] == expected
     assert len(steps) == len(expected) > 0
+
+
+def test_the_shaped_example_equals_design_json(cli, tmp_path):
+    # `Problem.p621_shaped()` is `resetshape example p621-shaped`; its CgLp carries the
+    # trigger filter and the constraint report the CLI prints.
+    expected = cli.json(["design", str(_shaped(cli, tmp_path)), "--json", "-"], cwd=tmp_path)
+    d = resetshape.design(resetshape.Problem.p621_shaped()).to_dict()
+    assert d == expected
+    assert set(d["cglp"]["shaping"]) == {"f_zero_hz", "f_pole_hz"}
+    assert d["cglp"]["constraints"]["certified"] is True
+
+
+def _shaped(cli, tmp_path):
+    path = tmp_path / "shaped.toml"
+    path.write_text(cli.run(["example", "p621-shaped"], cwd=tmp_path))
+    return path
