@@ -2,6 +2,7 @@
 //! element [`ComplexOrder`] would allow — Proposition 1 on `𝒞̃·C·P` — at given `(γ̃, f̃r)`
 //! and maximised over them.
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::Result;
@@ -66,17 +67,22 @@ pub fn theorem1_best(
     let lo = [gamma_min, (f0 * 10.0).ln()];
     let hi = [1.0, (f1 / 10.0).ln()];
     let (ng, nf) = (11, 25);
-    let mut best: Option<([f64; 2], f64)> = None;
-    for i in 0..ng {
-        for j in 0..nf {
-            let x = [
+    // The grid in parallel; the first best point in grid order wins, as in a serial scan.
+    let points: Vec<[f64; 2]> = (0..ng * nf)
+        .map(|k| {
+            let (i, j) = (k / nf, k % nf);
+            [
                 lo[0] + (hi[0] - lo[0]) * i as f64 / (ng - 1) as f64,
                 lo[1] + (hi[1] - lo[1]) * j as f64 / (nf - 1) as f64,
-            ];
-            if let Some(s) = score(&x) {
-                if best.is_none_or(|b| s > b.1) {
-                    best = Some((x, s));
-                }
+            ]
+        })
+        .collect();
+    let scores: Vec<Option<f64>> = points.par_iter().map(|x| score(x)).collect();
+    let mut best: Option<([f64; 2], f64)> = None;
+    for (x, s) in points.iter().zip(scores) {
+        if let Some(s) = s {
+            if best.is_none_or(|b| s > b.1) {
+                best = Some((*x, s));
             }
         }
     }

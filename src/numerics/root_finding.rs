@@ -35,6 +35,8 @@ pub fn brent(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> Result<f64> {
     }
     let res = Executor::new(Scalar(f), BrentRoot::new(a, b, ROOT_TOL))
         .configure(|s| s.param(0.5 * (a + b)).max_iters(200))
+        // no wall-clock time per iteration: the roots are refined thousands of times a run
+        .timer(false)
         .run()
         .map_err(|e| Error::Numerics(format!("Brent on [{a}, {b}]: {e}")))?;
     res.state

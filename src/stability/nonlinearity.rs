@@ -67,19 +67,22 @@ fn odd_signal(c: &[Complex64], theta: f64) -> f64 {
 }
 
 /// Zero crossings (radians in `[0, 2π)`) of the periodic odd-harmonic signal with phasors
-/// `c`, located on `samples` points and refined by 60 bisections. The scan rotates each
-/// harmonic's phasor by `e^{j n_i h}` per sample (no trigonometric call per sample; the
-/// drift over a period is ~1e-13, far below the bisection, which evaluates [`odd_signal`]
-/// directly).
+/// `c`, located on `samples` points per period and refined by bisection to
+/// [`CROSSING_TOL`]. Odd harmonics make the signal half-wave antisymmetric,
+/// `v(θ + π) = −v(θ)`, so the scan covers `[0, π)` and the crossings in `[π, 2π)` are those
+/// plus π. The scan rotates each harmonic's phasor by `e^{j n_i h}` per sample (no
+/// trigonometric call per sample; the drift over a half period is ~1e-13, far below the
+/// bisection, which evaluates [`odd_signal`] directly).
 pub fn zero_crossings(c: &[Complex64], samples: usize) -> Vec<f64> {
-    let h = 2.0 * PI / samples as f64;
+    let half = (samples / 2).max(1);
+    let h = PI / half as f64;
     let step: Vec<Complex64> = (0..c.len())
         .map(|i| Complex64::from_polar(1.0, (2 * i + 1) as f64 * h))
         .collect();
     let mut phasor: Vec<Complex64> = c.to_vec();
-    let mut out = Vec::new();
+    let mut first = Vec::new();
     let mut prev = odd_signal(c, 0.0);
-    for i in 1..=samples {
+    for i in 1..=half {
         let t1 = i as f64 * h;
         let mut cur = 0.0;
         for (p, r) in phasor.iter_mut().zip(&step) {
@@ -87,10 +90,11 @@ pub fn zero_crossings(c: &[Complex64], samples: usize) -> Vec<f64> {
             cur += p.im;
         }
         if prev == 0.0 {
-            out.push((i - 1) as f64 * h);
+            first.push((i - 1) as f64 * h);
         } else if prev.signum() != cur.signum() && cur != 0.0 {
+            // (a zero exactly at θ = π is that of θ = 0 again and is not counted here)
             let (mut lo, mut hi) = (t1 - h, t1);
-            for _ in 0..60 {
+            while hi - lo > CROSSING_TOL {
                 let mid = 0.5 * (lo + hi);
                 if odd_signal(c, mid).signum() == prev.signum() {
                     lo = mid;
@@ -98,12 +102,17 @@ pub fn zero_crossings(c: &[Complex64], samples: usize) -> Vec<f64> {
                     hi = mid;
                 }
             }
-            out.push((0.5 * (lo + hi)) % (2.0 * PI));
+            first.push(0.5 * (lo + hi));
         }
         prev = cur;
     }
+    let mut out = first.clone();
+    out.extend(first.iter().map(|z| (z + PI) % (2.0 * PI)));
     out
 }
+
+/// Bisection width (rad) of the zero crossings of [`zero_crossings`].
+pub const CROSSING_TOL: f64 = 1e-13;
 
 /// Largest shift (degrees) between the first harmonic's zero crossings and the nearest
 /// crossings of the full signal, and the number of crossings per period.
