@@ -77,7 +77,7 @@ pub fn theorem1_best(
             ]
         })
         .collect();
-    let scores: Vec<Option<f64>> = points.par_iter().map(|x| score(x)).collect();
+    let scores: Vec<Option<f64>> = points.par_iter().map(&score).collect();
     let mut best: Option<([f64; 2], f64)> = None;
     for (x, s) in points.iter().zip(scores) {
         if let Some(s) = s {
