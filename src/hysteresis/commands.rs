@@ -21,6 +21,8 @@ use super::equivalent_gain::{equivalent_gain, Compensation};
 use super::identification::{fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, PiFitOptions};
 use super::loops::{load_loops, MeasuredLoop};
 use super::prandtl_ishlinskii::PiModel;
+use super::actuator::InverseCompensator;
+use super::slopes::{model_slope_bounds, sampled_slope_bounds, SlopeBounds};
 use super::Hysteresis;
 use crate::error::{invalid, Error, Result};
 use crate::output::OutputSet;
@@ -180,8 +182,12 @@ pub fn fit_command_into(
 /// Prandtl–Ishlinskii model (Bouc–Wen has no analytic inverse).
 ///
 /// Returns `{"model", "amplitudes_v", "gain_um_per_v", "phase_lag_deg", "kappa_max",
-/// "compensated", "nominal_gain_um_per_v"}` (gain in the model's output unit per V;
-/// `kappa_max` = max/min gain; see [`EquivalentGain`](super::EquivalentGain)).
+/// "compensated", "nominal_gain_um_per_v", "slope_min_um_per_v", "slope_max_um_per_v",
+/// "kappa_max_slope"}` (gain in the model's output unit per V; `kappa_max` = max/min
+/// gain, see [`EquivalentGain`](super::EquivalentGain); the slopes are the least and
+/// largest `dy/du` along the loop of each amplitude and `kappa_max_slope` = largest slope
+/// / least slope over all amplitudes, see [`super::slopes`]; with `compensated` they are
+/// those of the chain, by difference quotients).
 pub fn gain_command(
     model_json: &Path,
     amplitudes_v: &[f64],
@@ -207,10 +213,45 @@ pub fn gain_command(
             ))
         }
     };
+    let slopes = match (&mut model, g.nominal_gain_um_per_v) {
+        (FittedModel::Pi(m), Some(g_n)) if compensated => {
+            let mut chain = Compensated {
+                compensator: InverseCompensator::new(m, g_n)?,
+                stage: m.clone(),
+            };
+            let pairs: Vec<(f64, f64)> = amplitudes_v
+                .iter()
+                .map(|&a| sampled_slope_bounds(&mut chain, a, offset_v))
+                .collect();
+            SlopeBounds::from_pairs(amplitudes_v, &pairs)?
+        }
+        (m, _) => model_slope_bounds(m, amplitudes_v, offset_v)?,
+    };
     let mut v = serde_json::to_value(&g)
         .map_err(|e| Error::Numerics(format!("cannot serialise the gain report: {e}")))?;
     v["model"] = json!(family);
+    v["slope_min_um_per_v"] = json!(slopes.slope_min_um_per_v);
+    v["slope_max_um_per_v"] = json!(slopes.slope_max_um_per_v);
+    v["kappa_max_slope"] = json!(slopes.kappa_max_slope);
     Ok(v)
+}
+
+/// A PI model behind its own inverse compensator (the chain `hysteresis gain
+/// --compensated` tabulates).
+struct Compensated {
+    compensator: InverseCompensator,
+    stage: PiModel,
+}
+
+impl Hysteresis for Compensated {
+    fn step(&mut self, u: f64) -> f64 {
+        let v = self.compensator.step(u);
+        self.stage.step(v)
+    }
+    fn reset(&mut self) {
+        self.compensator.reset();
+        self.stage.reset();
+    }
 }
 
 /// Amplitudes: non-empty, each finite and > 0; errors name `amplitudes_v[i]`.

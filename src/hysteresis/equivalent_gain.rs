@@ -51,7 +51,8 @@ pub struct EquivalentGain {
     pub kappa_max: f64,
     /// Whether an inverse model was in front.
     pub compensated: bool,
-    /// `g_n` of [`Compensation::InversePi`] (µm/V), if compensated.
+    /// `g_n` of [`Compensation::InversePi`] (µm/V), if compensated (omitted otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub nominal_gain_um_per_v: Option<f64>,
 }
 

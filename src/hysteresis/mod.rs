@@ -10,6 +10,8 @@
 //! - [`identification`]: fitting both models to measured loops, with a [`FitReport`];
 //! - [`equivalent_gain`](mod@equivalent_gain): first-harmonic gain versus amplitude, with or without inverse
 //!   compensation, which gives the κ interval of docs/method.md §1;
+//! - [`slopes`]: the incremental-slope bounds `dy/du` along loops, the conservative κ
+//!   interval beside the first-harmonic one;
 //! - [`uncertainty`]: that κ interval from measured loops (for `[uncertainty]` configs);
 //! - [`commands`]: the `hysteresis fit` / `hysteresis gain` commands and the saved model;
 //! - [`actuator`]: the hysteresis as the plant-input operator of the sampled closed-loop
@@ -29,6 +31,7 @@ pub mod equivalent_gain;
 pub mod identification;
 pub mod loops;
 pub mod prandtl_ishlinskii;
+pub mod slopes;
 pub mod uncertainty;
 
 pub use actuator::{
@@ -45,6 +48,7 @@ pub use identification::{
 };
 pub use loops::{load_loops, parse_loops, travel_range_input, MeasuredLoop};
 pub use prandtl_ishlinskii::PiModel;
+pub use slopes::{model_slope_bounds, pi_slope_bounds, sampled_slope_bounds, SlopeBounds};
 pub use uncertainty::{kappa_from_hysteresis, kappa_from_loops, KappaFromHysteresis};
 
 use serde::{Deserialize, Serialize};
