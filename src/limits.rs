@@ -57,6 +57,10 @@ pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
 /// (`--amplitudes-v`, `--travels-v`, `[uncertainty] ranges_v`).
 pub const MAX_AMPLITUDE_LIST: usize = 64;
 
+/// Largest number of travels of `verify --travels-v`: each travel is simulated for every
+/// controller with two references, and again for every design of the κ̄ search.
+pub const MAX_VERIFY_TRAVELS: usize = 16;
+
 /// Largest number of κ values or references of `[simulation]`.
 pub const MAX_SIMULATION_LIST: usize = 64;
 

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use resetshape::app::commands::{
     self, AnalyzeRequest, AnalyzeSettings, DesignRequest, ElementKind, Example, ExportFormat,
-    ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest,
+    ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest, VerifyRequest,
 };
 use resetshape::app::text::{export_text, simulate_text};
 use resetshape::error::{Error, Result};
@@ -149,6 +149,33 @@ enum Command {
         /// No progress bar (tuning with --controller cglp-tuned).
         #[arg(long)]
         quiet: bool,
+    },
+    /// Every designed loop (robust linear, CgLp, tuned CgLp) run with the hysteretic stage
+    /// MODEL in the loop over travels, against what the design's κ interval promised, and
+    /// the smallest κ̄ whose design keeps its promise (docs/method.md §8).
+    Verify {
+        /// TOML configuration (default: the built-in P-621 one).
+        config: Option<PathBuf>,
+        /// The stage: a model saved by `hysteresis fit`, or a generating model's parameters.
+        #[arg(long, value_name = "MODEL.json")]
+        hysteresis: PathBuf,
+        /// Travels at the stage input (V), comma separated (default 0.5,1,2,5,7.5,10).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        travels_v: Option<Vec<f64>>,
+        /// With a PI inverse in front of the stage (of --compensator, else of MODEL).
+        #[arg(long)]
+        compensated: bool,
+        /// The PI model whose inverse compensates (e.g. a fit, when MODEL is the truth).
+        #[arg(long, value_name = "PI.json")]
+        compensator: Option<PathBuf>,
+        /// Frequency of the sine references (Hz).
+        #[arg(long)]
+        sine_hz: Option<f64>,
+        /// Do not search the recommended κ̄.
+        #[arg(long)]
+        no_recommend: bool,
+        #[arg(long, value_name = "PATH|-")]
+        json: Option<String>,
     },
     /// Hysteresis models of measured loops (docs/method.md §8): fit, and equivalent gain per range.
     Hysteresis {
@@ -530,6 +557,34 @@ fn run(command: Command) -> Result<()> {
                 ])
             })?;
             out(&format!("{summary}\n"))
+        }
+        Command::Verify {
+            config,
+            hysteresis,
+            travels_v,
+            compensated,
+            compensator,
+            sine_hz,
+            no_recommend,
+            json,
+        } => {
+            let (_, text) = commands::run_verify(
+                &VerifyRequest {
+                    config: config.as_deref(),
+                    model: &hysteresis,
+                    travels_v,
+                    compensated,
+                    compensator: compensator.as_deref(),
+                    sine_hz,
+                    no_recommend,
+                    json: json.as_deref(),
+                },
+                &Bar::cases(),
+            )?;
+            match text {
+                Some(t) => out(&t),
+                None => Ok(()),
+            }
         }
         Command::Hysteresis { command } => {
             let text = match command {

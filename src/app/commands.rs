@@ -578,6 +578,94 @@ pub fn run_hysteresis_steps(
     to_value(&steps)
 }
 
+/// What `resetshape verify` asks for.
+#[derive(Debug, Clone)]
+pub struct VerifyRequest<'a> {
+    pub config: Option<&'a Path>,
+    /// The stage: a saved model (or the bare parameters of a generating model).
+    pub model: &'a Path,
+    /// Travels (V); `None`: [`crate::app::verify::DEFAULT_TRAVELS_V`].
+    pub travels_v: Option<Vec<f64>>,
+    /// With a PI inverse in front of the stage: of `compensator`, else of the stage itself.
+    pub compensated: bool,
+    /// The PI model whose inverse compensates (implies `compensated`).
+    pub compensator: Option<&'a Path>,
+    /// Sine frequency (Hz); `None`: 100 Hz.
+    pub sine_hz: Option<f64>,
+    /// Skip the search of the recommended κ̄.
+    pub no_recommend: bool,
+    /// JSON destination (`-`: standard output).
+    pub json: Option<&'a str>,
+}
+
+/// `resetshape verify`: every designed loop of `config` with the stage `model` in the
+/// loop ([`crate::app::verify::verify`]); writes the JSON if asked and returns the result
+/// with the text to print (`None` when the JSON went to standard output).
+///
+/// # Errors
+/// Those of [`load`], [`design_with`], [`FittedModel::load`], a compensator that is not a
+/// PI model (named `--compensated` / `--compensator`), and the verification's.
+pub fn run_verify(
+    request: &VerifyRequest<'_>,
+    progress: &dyn Progress,
+) -> Result<(crate::app::verify::Verification, Option<String>)> {
+    use crate::app::verify::{verify, verify_text, VerifySettings};
+    let (_, problem, mut set) = load_with_inputs(request.config)?;
+    set.input(request.model);
+    let stage = FittedModel::load(request.model)?;
+    let compensator = match (request.compensator, request.compensated, &stage) {
+        (Some(p), _, _) => {
+            set.input(p);
+            match FittedModel::load(p)? {
+                FittedModel::Pi(m) => Some(m),
+                FittedModel::BoucWen(_) => {
+                    return Err(invalid(
+                        "--compensator",
+                        "must be a prandtl_ishlinskii model: bouc_wen has no analytic inverse",
+                    ))
+                }
+            }
+        }
+        (None, true, FittedModel::Pi(m)) => Some(m.clone()),
+        (None, true, FittedModel::BoucWen(_)) => {
+            return Err(invalid(
+                "--compensated",
+                "needs a prandtl_ishlinskii model (or --compensator PI.json): bouc_wen has no \
+                 analytic inverse",
+            ))
+        }
+        (None, false, _) => None,
+    };
+    let mut settings = VerifySettings {
+        compensator,
+        recommend: !request.no_recommend,
+        ..VerifySettings::default()
+    };
+    if let Some(t) = &request.travels_v {
+        settings.travels_v = t.clone();
+    }
+    if let Some(f) = request.sine_hz {
+        settings.sine_hz = f;
+    }
+    crate::app::verify::check_settings(&settings)
+        .map_err(|e| e.named_as_flag(&["sine_hz"]))
+        .map_err(|e| match e {
+            Error::InvalidParameter { field, reason } if field.starts_with("travels_v") => invalid(
+                format!("--travels-v{}", &field["travels_v".len()..]),
+                reason,
+            ),
+            other => other,
+        })?;
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
+    let v = verify(&problem, &report, &stage, &settings, progress)?;
+    if let Some(dest) = request.json {
+        set.text("--json", dest, &to_json_pretty(&v)?)?;
+    }
+    let text = (request.json != Some("-")).then(|| verify_text(&v));
+    set.commit()?;
+    Ok((v, text))
+}
+
 /// Writes a JSON value pretty-printed to `dest`, or returns its text for the terminal;
 /// `dest` may not be any of `inputs` (the files the command read).
 ///

@@ -36,7 +36,19 @@ pub fn cglp_loop_split(
     problem: &Problem,
     report: &DesignReport,
 ) -> Result<(ResetLoop, Option<StateSpace>)> {
-    let full = cglp_loop(problem, report)?;
+    split_at_stage(problem, cglp_loop(problem, report)?)
+}
+
+/// Any loop `full` of `problem` (controller and the whole plant) split where the
+/// hysteretic stage acts: the loop whose plant is what follows the stage, and the
+/// amplifier in front of it (`None` when the plant has no amplifier block).
+///
+/// # Errors
+/// A plant block that cannot be realised in state space.
+pub fn split_at_stage(
+    problem: &Problem,
+    full: ResetLoop,
+) -> Result<(ResetLoop, Option<StateSpace>)> {
     let n = problem.amplifier_blocks;
     if n == 0 {
         return Ok((full, None));

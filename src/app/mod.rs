@@ -5,6 +5,8 @@
 //! - [`time_response`]: the `simulate` job (time-domain comparison);
 //! - [`curves`]: the `analyze` job's CSV tables;
 //! - [`hysteresis_steps`]: the `hysteresis steps` job (the CgLp loop with a hysteretic stage);
+//! - [`verify`]: the `verify` job (every designed loop against the hysteretic stage, and
+//!   the κ̄ whose design keeps its promise);
 //! - [`report`]: the HTML report with its figures;
 //! - [`commands`]: one function per command (load, run, write the files);
 //! - [`text`]: what the commands print.
@@ -17,3 +19,4 @@ pub mod hysteresis_steps;
 pub mod report;
 pub mod text;
 pub mod time_response;
+pub mod verify;

@@ -104,6 +104,8 @@ pub struct HystereticActuator {
     kappas: Vec<f64>,
     amplitudes_v: Vec<f64>,
     electrical: Option<ElectricalStage>,
+    /// Least and largest input seen since the last reset (V).
+    seen: (f64, f64),
 }
 
 /// A linear block (the amplifier `Pe`) propagated exactly for a held input, sampled at
@@ -186,6 +188,7 @@ impl HystereticActuator {
             kappas: Vec::new(),
             amplitudes_v: normalise_amplitudes_v.to_vec(),
             electrical: None,
+            seen: (f64::INFINITY, f64::NEG_INFINITY),
         };
         Hysteresis::reset(&mut a);
         a.rest = a.raw(0.0);
@@ -233,13 +236,21 @@ impl HystereticActuator {
     pub fn normalising_gain_um_per_v(&self) -> f64 {
         1.0 / self.scale
     }
+
+    /// Least and largest input (V, amplifier-input equivalent: what `H∘c` saw) since the
+    /// last reset; `None` before the first step.
+    pub fn input_range_v(&self) -> Option<(f64, f64)> {
+        (self.seen.0 <= self.seen.1).then_some(self.seen)
+    }
 }
 
 impl Hysteresis for HystereticActuator {
     fn step(&mut self, u: f64) -> f64 {
+        self.seen = (self.seen.0.min(u), self.seen.1.max(u));
         (self.raw(u) - self.rest) * self.scale
     }
     fn reset(&mut self) {
+        self.seen = (f64::INFINITY, f64::NEG_INFINITY);
         self.stage.operator_mut().reset();
         if let Some(c) = &mut self.compensator {
             c.reset();

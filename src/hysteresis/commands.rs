@@ -16,12 +16,12 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
+use super::actuator::InverseCompensator;
 use super::bouc_wen::BoucWenModel;
 use super::equivalent_gain::{equivalent_gain, Compensation};
 use super::identification::{fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, PiFitOptions};
 use super::loops::{load_loops, MeasuredLoop};
 use super::prandtl_ishlinskii::PiModel;
-use super::actuator::InverseCompensator;
 use super::slopes::{model_slope_bounds, sampled_slope_bounds, SlopeBounds};
 use super::Hysteresis;
 use crate::error::{invalid, Error, Result};
@@ -73,20 +73,32 @@ impl FittedModel {
         }
     }
 
-    /// Reads a saved model. Errors: [`Error::Io`] if unreadable, [`Error::Data`] if the JSON
+    /// Reads a saved model (or a bare parameter object of either family, as the generating
+    /// models `data/*_true.json` are saved). Errors: [`Error::Io`] if unreadable, [`Error::Data`] if the JSON
     /// is malformed, has an unknown `family` or invalid parameters.
     pub fn load(path: &Path) -> Result<FittedModel> {
         let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
             path: path.display().to_string(),
             source,
         })?;
-        serde_json::from_str(&text).map_err(|e| Error::Data {
-            path: path.display().to_string(),
-            reason: format!(
-                "not a hysteresis model (expected {{\"family\": \"prandtl_ishlinskii\" | \
-                 \"bouc_wen\", \"parameters\": {{...}}}}): {e}"
-            ),
-        })
+        serde_json::from_str(&text)
+            .or_else(|e| {
+                // A bare parameter object (as the generating models in data/ are saved).
+                serde_json::from_str::<PiModel>(&text)
+                    .map(FittedModel::Pi)
+                    .or_else(|_| {
+                        serde_json::from_str::<BoucWenModel>(&text).map(FittedModel::BoucWen)
+                    })
+                    .map_err(|_| e)
+            })
+            .map_err(|e| Error::Data {
+                path: path.display().to_string(),
+                reason: format!(
+                    "not a hysteresis model (expected {{\"family\": \"prandtl_ishlinskii\" | \
+                     \"bouc_wen\", \"parameters\": {{...}}}}, or the bare parameters of \
+                     either family): {e}"
+                ),
+            })
     }
 }
 
