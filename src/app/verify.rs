@@ -555,7 +555,7 @@ fn intervals(
         let pairs: Vec<(f64, f64)> = amps
             .iter()
             .map(|&a| sampled_slope_bounds(chain, a, 0.0))
-            .collect();
+            .collect::<Result<_>>()?;
         Ok(SlopeBounds::from_pairs(amps, &pairs)?.kappa_max_slope)
     };
     let norm = stage.norm.clone();

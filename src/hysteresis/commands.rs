@@ -234,7 +234,7 @@ pub fn gain_command(
             let pairs: Vec<(f64, f64)> = amplitudes_v
                 .iter()
                 .map(|&a| sampled_slope_bounds(&mut chain, a, offset_v))
-                .collect();
+                .collect::<Result<_>>()?;
             SlopeBounds::from_pairs(amplitudes_v, &pairs)?
         }
         (m, _) => model_slope_bounds(m, amplitudes_v, offset_v)?,

@@ -33,9 +33,6 @@ use crate::error::{Error, Result};
 
 /// Input samples per loop branch (half period) of the sampled bounds.
 pub const SAMPLES_PER_BRANCH: usize = 4000;
-/// Whole periods run before the loop that is measured (the Bouc–Wen loop converges to its
-/// periodic state geometrically; a PI loop is periodic after the first half period).
-const SETTLING_PERIODS: usize = 8;
 
 /// Least and largest incremental slope `dy/du` along the loop of each amplitude, and the
 /// κ they span.
@@ -96,77 +93,128 @@ pub fn pi_slope_bounds(model: &PiModel, amplitude_v: f64) -> (f64, f64) {
     )
 }
 
-/// The input path of the sampled bounds: from `offset` up to `offset + A`, then
-/// `SETTLING_PERIODS + 1` periods `+A → −A → +A` on `SAMPLES_PER_BRANCH` samples per
-/// branch (a triangle wave: the same turning points, hence for a rate-independent
-/// operator the same loop, as the sine). Returns the path and where the measured period
-/// starts.
-fn loop_path(amplitude_v: f64, offset_v: f64) -> (Vec<f64>, usize) {
+/// Relative change of the output at the loop's top over one period accepted as the
+/// periodic state.
+const STEADY_TOLERANCE: f64 = 1e-13;
+/// Periods run at most while waiting for the periodic state (a Bouc–Wen loop of small
+/// amplitude converges slowly: by `e^{−2(β−γ)A}` a branch).
+const MAX_PERIODS: usize = 5000;
+
+/// The inputs of one period `+A → −A → +A` of the loop (a triangle wave on
+/// `SAMPLES_PER_BRANCH` samples a branch: the same turning points, hence for a
+/// rate-independent operator the same loop, as the sine), without its first sample `+A`.
+fn period_inputs(amplitude_v: f64, offset_v: f64) -> impl Iterator<Item = f64> {
     let m = SAMPLES_PER_BRANCH;
-    let mut u = Vec::with_capacity(m / 2 + 2 * m * (SETTLING_PERIODS + 1));
+    let down = (1..=m).map(move |k| offset_v + amplitude_v * (1.0 - 2.0 * k as f64 / m as f64));
+    let up = (1..=m).map(move |k| offset_v + amplitude_v * (-1.0 + 2.0 * k as f64 / m as f64));
+    down.chain(up)
+}
+
+/// Runs `step` (an operator from its reset state) from `offset` up to `offset + A`, then
+/// whole periods until the output at the top changes by at most `STEADY_TOLERANCE`
+/// (relative) over a period, then one more period on which `visit(u_prev, u)` is called
+/// after each step.
+///
+/// # Errors
+/// No periodic state within `MAX_PERIODS` periods.
+fn steady_loop(
+    step: &mut dyn FnMut(f64) -> f64,
+    amplitude_v: f64,
+    offset_v: f64,
+    visit: &mut dyn FnMut(f64, f64, f64, f64),
+) -> Result<()> {
+    let m = SAMPLES_PER_BRANCH;
+    let mut top = 0.0;
     for k in 0..=m / 2 {
-        u.push(offset_v + amplitude_v * (2.0 * k as f64 / m as f64));
+        top = step(offset_v + amplitude_v * (2.0 * k as f64 / m as f64));
     }
-    let mut start = 0;
-    for period in 0..=SETTLING_PERIODS {
-        if period == SETTLING_PERIODS {
-            start = u.len() - 1;
+    for _ in 0..MAX_PERIODS {
+        let mut y = top;
+        for u in period_inputs(amplitude_v, offset_v) {
+            y = step(u);
         }
-        for k in 1..=m {
-            u.push(offset_v + amplitude_v * (1.0 - 2.0 * k as f64 / m as f64));
-        }
-        for k in 1..=m {
-            u.push(offset_v + amplitude_v * (-1.0 + 2.0 * k as f64 / m as f64));
+        let settled = (y - top).abs() <= STEADY_TOLERANCE * y.abs().max(f64::MIN_POSITIVE);
+        top = y;
+        if settled {
+            let (mut u_prev, mut y_prev) = (offset_v + amplitude_v, top);
+            for u in period_inputs(amplitude_v, offset_v) {
+                let y = step(u);
+                visit(u_prev, u, y_prev, y);
+                (u_prev, y_prev) = (u, y);
+            }
+            return Ok(());
         }
     }
-    (u, start)
+    Err(Error::Numerics(format!(
+        "slope bounds: no periodic loop after {MAX_PERIODS} periods at amplitude {amplitude_v} V"
+    )))
 }
 
 /// Slope bounds of any operator by difference quotients `Δy/Δu` along its sampled loop
-/// of amplitude `amplitude_v` about `offset_v` (module doc); `op` is reset first. Each
-/// quotient is the mean slope over one sample (`2A / SAMPLES_PER_BRANCH` of input), so a
-/// slope that holds on a shorter stretch is averaged with its neighbours.
+/// of amplitude `amplitude_v` about `offset_v`, in periodic state (module doc); `op` is
+/// reset first. Each quotient is the mean slope over one sample (`2A /
+/// SAMPLES_PER_BRANCH` of input), so a slope that holds on a shorter stretch is averaged
+/// with its neighbours.
+///
+/// # Errors
+/// No periodic state within a bounded number of periods.
 pub fn sampled_slope_bounds(
     op: &mut dyn Hysteresis,
     amplitude_v: f64,
     offset_v: f64,
-) -> (f64, f64) {
-    let (u, start) = loop_path(amplitude_v, offset_v);
-    let y = op.simulate(&u);
+) -> Result<(f64, f64)> {
+    op.reset();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for k in start + 1..u.len() {
-        let s = (y[k] - y[k - 1]) / (u[k] - u[k - 1]);
-        lo = lo.min(s);
-        hi = hi.max(s);
-    }
-    (lo, hi)
+    steady_loop(
+        &mut |u| op.step(u),
+        amplitude_v,
+        offset_v,
+        &mut |u0, u1, y0, y1| {
+            let s = (y1 - y0) / (u1 - u0);
+            lo = lo.min(s);
+            hi = hi.max(s);
+        },
+    )?;
+    Ok((lo, hi))
 }
 
 /// Slope bounds of a Bouc–Wen operator along its loop of amplitude `amplitude_v` about
-/// `offset_v`: `dy/du = a − dz/du(z, sign du)` at every state of the sampled loop, on both
-/// sides of each sample (module doc). `model` is reset first and left after the loop.
+/// `offset_v`, in periodic state: `dy/du = a − dz/du(z, sign du)` at every state of the
+/// sampled loop, on both sides of each sample (module doc). `model` is reset first.
+///
+/// # Errors
+/// No periodic state within a bounded number of periods.
 pub fn bouc_wen_slope_bounds(
     model: &mut BoucWenModel,
     amplitude_v: f64,
     offset_v: f64,
-) -> (f64, f64) {
-    let (u, start) = loop_path(amplitude_v, offset_v);
+) -> Result<(f64, f64)> {
     model.reset();
     let a = model.parameters().linear_gain;
+    let probe = model.clone();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for k in 0..u.len() {
-        let before = model.hysteretic_state();
-        model.step(u[k]);
-        if k > start {
-            let s = (u[k] - u[k - 1]).signum();
-            for z in [before, model.hysteretic_state()] {
-                let slope = a - bouc_wen_dz_du(model, z, s);
+    // the states before and after the last step, for the visitor
+    let states = std::cell::Cell::new((0.0, 0.0));
+    steady_loop(
+        &mut |u| {
+            let before = model.hysteretic_state();
+            let y = model.step(u);
+            states.set((before, model.hysteretic_state()));
+            y
+        },
+        amplitude_v,
+        offset_v,
+        &mut |u0, u1, _, _| {
+            let s = (u1 - u0).signum();
+            let (z0, z1) = states.get();
+            for z in [z0, z1] {
+                let slope = a - bouc_wen_dz_du(&probe, z, s);
                 lo = lo.min(slope);
                 hi = hi.max(slope);
             }
-        }
-    }
-    (lo, hi)
+        },
+    )?;
+    Ok((lo, hi))
 }
 
 /// `dz/du` of the Bouc–Wen equation on a branch of direction `s = ±1` at state `z`:
@@ -196,10 +244,10 @@ pub fn model_slope_bounds(
     let pairs: Vec<(f64, f64)> = amplitudes_v
         .iter()
         .map(|&a| match model {
-            FittedModel::Pi(m) => pi_slope_bounds(m, a),
+            FittedModel::Pi(m) => Ok(pi_slope_bounds(m, a)),
             FittedModel::BoucWen(m) => bouc_wen_slope_bounds(m, a, offset_v),
         })
-        .collect();
+        .collect::<Result<_>>()?;
     model.operator_mut().reset();
     SlopeBounds::from_pairs(amplitudes_v, &pairs)
 }

@@ -11,6 +11,7 @@ mod global_search;
 mod hosidf_time_domain;
 mod hysteresis;
 mod hysteresis_commands;
+mod hysteresis_memory;
 mod linear_design;
 mod python_reference;
 mod reliability;
