@@ -60,6 +60,9 @@ pub const IAE_REL_TOLERANCE: f64 = 0.01;
 pub const MAX_GROWTH_STEPS: usize = 8;
 /// Bisection halvings between the last failing and the first passing κ̄'.
 pub const BISECTION_STEPS: usize = 5;
+/// What the recommendation adds when no enlarged interval holds.
+const NO_INTERVAL_HINT: &str = "The stage's memory is not a gain an interval covers: compensate \
+     it, or refine the compensator (plays as fine as the smallest travel's motions)";
 /// Default travels (V at the stage input).
 pub const DEFAULT_TRAVELS_V: [f64; 6] = [0.5, 1.0, 2.0, 5.0, 7.5, 10.0];
 
@@ -734,7 +737,8 @@ fn recommend(
     let mut pass: Option<JudgedDesign> = None;
     let mut last_designed = paper.clone();
     let mut stop_reason = format!(
-        "none: no κ̄' up to {:.4} (×1.25 steps) keeps its promise; the last one designed is shown",
+        "none: no κ̄' up to {:.4} (×1.25 steps) keeps its promise; the last one designed is \
+         shown. {NO_INTERVAL_HINT}",
         k0 * 1.25f64.powi(MAX_GROWTH_STEPS as i32)
     );
     for i in 1..=MAX_GROWTH_STEPS {
@@ -754,7 +758,8 @@ fn recommend(
             None => {
                 stop_reason = format!(
                     "none: no κ̄' up to {lo:.4} keeps its promise, and there is no robust \
-                     design for κ̄' = {k:.4} (see search); the last one designed is shown"
+                     design for κ̄' = {k:.4} (see search); the last one designed is shown. \
+                     {NO_INTERVAL_HINT}"
                 );
                 break;
             }

@@ -98,7 +98,7 @@ pub fn pi_slope_bounds(model: &PiModel, amplitude_v: f64) -> (f64, f64) {
 const STEADY_TOLERANCE: f64 = 1e-13;
 /// Periods run at most while waiting for the periodic state (a Bouc–Wen loop of small
 /// amplitude converges slowly: by `e^{−2(β−γ)A}` a branch).
-const MAX_PERIODS: usize = 5000;
+pub const MAX_PERIODS: usize = 5000;
 
 /// The inputs of one period `+A → −A → +A` of the loop (a triangle wave on
 /// `SAMPLES_PER_BRANCH` samples a branch: the same turning points, hence for a
