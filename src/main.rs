@@ -176,6 +176,9 @@ enum Command {
         no_recommend: bool,
         #[arg(long, value_name = "PATH|-")]
         json: Option<String>,
+        /// Write the HTML report (overshoot over travel against the band) into DIR.
+        #[arg(long, value_name = "DIR")]
+        report: Option<PathBuf>,
     },
     /// Hysteresis models of measured loops (docs/method.md §8): fit, and equivalent gain per range.
     Hysteresis {
@@ -567,6 +570,7 @@ fn run(command: Command) -> Result<()> {
             sine_hz,
             no_recommend,
             json,
+            report,
         } => {
             let (_, text) = commands::run_verify(
                 &VerifyRequest {
@@ -578,6 +582,7 @@ fn run(command: Command) -> Result<()> {
                     sine_hz,
                     no_recommend,
                     json: json.as_deref(),
+                    report_dir: report.as_deref(),
                 },
                 &Bar::cases(),
             )?;

@@ -596,6 +596,8 @@ pub struct VerifyRequest<'a> {
     pub no_recommend: bool,
     /// JSON destination (`-`: standard output).
     pub json: Option<&'a str>,
+    /// Folder of the HTML report (overshoot over travel against the band, the cases).
+    pub report_dir: Option<&'a Path>,
 }
 
 /// `resetshape verify`: every designed loop of `config` with the stage `model` in the
@@ -660,6 +662,10 @@ pub fn run_verify(
     let v = verify(&problem, &report, &stage, &settings, progress)?;
     if let Some(dest) = request.json {
         set.text("--json", dest, &to_json_pretty(&v)?)?;
+    }
+    if let Some(dir) = request.report_dir {
+        let rep = crate::app::report::verify_figure::verify_report(&v)?;
+        crate::app::report::html::stage_report(&rep, &mut set, dir)?;
     }
     let text = (request.json != Some("-")).then(|| verify_text(&v));
     set.commit()?;

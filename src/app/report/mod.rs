@@ -5,13 +5,15 @@
 //!   logarithmic, frequency axis) rendered to SVG and PNG;
 //! - [`csv_out`]: the numbers behind a figure, re-readable exactly;
 //! - [`html`]: [`Report`](html::Report) → `index.html` + one SVG/PNG/CSV per figure;
-//! - [`figures`]: the design figures built from the library's results (Bode of the loop).
+//! - [`figures`]: the design figures built from the library's results (Bode of the loop);
+//! - [`verify_figure`]: the `verify --report` figure (overshoot over travel against the band).
 
 pub mod csv_out;
 pub mod design_report;
 pub mod figure;
 pub mod figures;
 pub mod html;
+pub mod verify_figure;
 
 pub use figure::{
     render_png, render_svg, Band, Figure, LineStyle, Panel, Quantity, RefLine, Series,
