@@ -345,9 +345,9 @@ fn verify_with_a_linear_stage_keeps_the_promise() {
 fn acceptance_on_the_synthetic_p621_data() {
     // Acceptance (issue #18). References: the generating PI model of the synthetic loops
     // (ground truth), the fitted one, and the fixed-κ bands the design's interval promises.
-    // (a) the paper's design (κ̄ = 1.6165) with the truth behind a fine PI inverse (80
-    //     plays on 0.0625 V, fitted to the loops): every step over 0.5–10 V stays within
-    //     the promised band;
+    // (a) the paper's design (κ̄ = 1.6165) with the stage behind a fine PI inverse (80
+    //     plays on 0.0625 V, fitted to the loops): every CgLp step over 0.5–10 V stays
+    //     within the promised band, with the truth as the stage and with a fitted one;
     // (b) the residual hysteresis scaled to exactly the paper's κ̄ (first harmonic over
     //     the travels and a small-signal amplitude), for the truth and for the fit: the
     //     paper's CgLp leaves its band, as the issue reports (15–21 % against 10–13 %).
@@ -363,30 +363,42 @@ fn acceptance_on_the_synthetic_p621_data() {
     )
     .unwrap();
     let travels = vec![0.5, 1.0, 2.0, 5.0, 7.5, 10.0];
+    // the fitted operator checked as the stage: a fit on a finer grid (160 plays on
+    // 0.03125 V, at the noise level), independent of the 80-play compensator
+    let (fit160, _) = fit_pi(
+        &loops,
+        &PiFitOptions {
+            n_thresholds: 160,
+            max_threshold_v: None,
+        },
+    )
+    .unwrap();
     let settings = VerifySettings {
         travels_v: travels.clone(),
         compensator: Some(fit80),
         recommend: false,
         ..VerifySettings::default()
     };
-    let v = verify(
-        &problem,
-        &report,
-        &FittedModel::Pi(truth_pi()),
-        &settings,
-        &NoProgress,
-    )
-    .unwrap();
-    for c in v.cases.iter().filter(|c| c.reference == "step") {
-        println!(
-            "(a) {:<14} {:5.1} V  OS {:6.2} %  promised {:?}",
-            c.controller,
-            c.travel_v,
-            c.overshoot_pct.unwrap(),
-            c.promised_overshoot_pct.unwrap()
-        );
-        if c.controller == "cglp" {
-            assert!(c.within_promise, "{c:?}");
+    for (name, stage) in [("truth", truth_pi()), ("160-play fit", fit160)] {
+        let v = verify(
+            &problem,
+            &report,
+            &FittedModel::Pi(stage),
+            &settings,
+            &NoProgress,
+        )
+        .unwrap();
+        for c in v.cases.iter().filter(|c| c.reference == "step") {
+            println!(
+                "(a) stage {name}: {:<14} {:5.1} V  OS {:6.2} %  promised {:?}",
+                c.controller,
+                c.travel_v,
+                c.overshoot_pct.unwrap(),
+                c.promised_overshoot_pct.unwrap()
+            );
+            if c.controller == "cglp" {
+                assert!(c.within_promise, "{name}: {c:?}");
+            }
         }
     }
     let (fit20, _) = fit_pi(&loops, &PiFitOptions::default()).unwrap();
