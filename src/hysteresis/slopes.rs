@@ -93,11 +93,12 @@ pub fn pi_slope_bounds(model: &PiModel, amplitude_v: f64) -> (f64, f64) {
     )
 }
 
-/// Relative change of the output at the loop's top over one period accepted as the
-/// periodic state.
-const STEADY_TOLERANCE: f64 = 1e-13;
-/// Periods run at most while waiting for the periodic state (a Bouc–Wen loop of small
-/// amplitude converges slowly: by `e^{−2(β−γ)A}` a branch).
+/// Change of the slope bounds from one period to the next, relative to the larger of
+/// them, accepted as the periodic state. (The state itself may still drift: a small
+/// Bouc–Wen loop's centre relaxes by `e^{−2(β−γ)A}` a branch, but the slopes it changes
+/// move by `(β+γ)` times that drift, far below the bounds.)
+const STEADY_TOLERANCE: f64 = 1e-10;
+/// Periods run at most while waiting for the periodic state.
 pub const MAX_PERIODS: usize = 5000;
 
 /// The inputs of one period `+A → −A → +A` of the loop (a triangle wave on
@@ -111,9 +112,9 @@ fn period_inputs(amplitude_v: f64, offset_v: f64) -> impl Iterator<Item = f64> {
 }
 
 /// Runs `step` (an operator from its reset state) from `offset` up to `offset + A`, then
-/// whole periods until the output at the top changes by at most `STEADY_TOLERANCE`
-/// (relative) over a period, then one more period on which `visit(u_prev, u)` is called
-/// after each step.
+/// whole periods; on each, `slopes(u_prev, u, y_prev, y)` after every step gives the least
+/// and largest slope it sees at that sample. Returns the bounds of the first period whose
+/// bounds differ from the previous period's by at most `STEADY_TOLERANCE`.
 ///
 /// # Errors
 /// No periodic state within `MAX_PERIODS` periods.
@@ -121,29 +122,39 @@ fn steady_loop(
     step: &mut dyn FnMut(f64) -> f64,
     amplitude_v: f64,
     offset_v: f64,
-    visit: &mut dyn FnMut(f64, f64, f64, f64),
-) -> Result<()> {
+    slopes: &mut dyn FnMut(f64, f64, f64, f64) -> (f64, f64),
+) -> Result<(f64, f64)> {
     let m = SAMPLES_PER_BRANCH;
     let mut top = 0.0;
     for k in 0..=m / 2 {
         top = step(offset_v + amplitude_v * (2.0 * k as f64 / m as f64));
     }
+    let mut previous: Option<(f64, f64)> = None;
     for _ in 0..MAX_PERIODS {
-        let mut y = top;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut u_prev, mut y_prev) = (offset_v + amplitude_v, top);
         for u in period_inputs(amplitude_v, offset_v) {
-            y = step(u);
+            let y = step(u);
+            let (a, b) = slopes(u_prev, u, y_prev, y);
+            lo = lo.min(a);
+            hi = hi.max(b);
+            (u_prev, y_prev) = (u, y);
         }
-        let settled = (y - top).abs() <= STEADY_TOLERANCE * y.abs().max(f64::MIN_POSITIVE);
-        top = y;
-        if settled {
-            let (mut u_prev, mut y_prev) = (offset_v + amplitude_v, top);
-            for u in period_inputs(amplitude_v, offset_v) {
-                let y = step(u);
-                visit(u_prev, u, y_prev, y);
-                (u_prev, y_prev) = (u, y);
+        top = y_prev;
+        if !(lo.is_finite() && hi.is_finite()) {
+            return Err(Error::Numerics(format!(
+                "slope bounds: not finite along the loop of amplitude {amplitude_v} V"
+            )));
+        }
+        if let Some((lo0, hi0)) = previous {
+            let scale = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
+            if (lo - lo0).abs() <= STEADY_TOLERANCE * scale
+                && (hi - hi0).abs() <= STEADY_TOLERANCE * scale
+            {
+                return Ok((lo, hi));
             }
-            return Ok(());
         }
+        previous = Some((lo, hi));
     }
     Err(Error::Numerics(format!(
         "slope bounds: no periodic loop after {MAX_PERIODS} periods at amplitude {amplitude_v} V"
@@ -164,18 +175,15 @@ pub fn sampled_slope_bounds(
     offset_v: f64,
 ) -> Result<(f64, f64)> {
     op.reset();
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     steady_loop(
         &mut |u| op.step(u),
         amplitude_v,
         offset_v,
         &mut |u0, u1, y0, y1| {
-            let s = (y1 - y0) / (u1 - u0);
-            lo = lo.min(s);
-            hi = hi.max(s);
+            let q = (y1 - y0) / (u1 - u0);
+            (q, q)
         },
-    )?;
-    Ok((lo, hi))
+    )
 }
 
 /// Slope bounds of a Bouc–Wen operator along its loop of amplitude `amplitude_v` about
@@ -192,8 +200,7 @@ pub fn bouc_wen_slope_bounds(
     model.reset();
     let a = model.parameters().linear_gain;
     let probe = model.clone();
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    // the states before and after the last step, for the visitor
+    // the states before and after the last step, for the slopes
     let states = std::cell::Cell::new((0.0, 0.0));
     steady_loop(
         &mut |u| {
@@ -207,14 +214,11 @@ pub fn bouc_wen_slope_bounds(
         &mut |u0, u1, _, _| {
             let s = (u1 - u0).signum();
             let (z0, z1) = states.get();
-            for z in [z0, z1] {
-                let slope = a - bouc_wen_dz_du(&probe, z, s);
-                lo = lo.min(slope);
-                hi = hi.max(slope);
-            }
+            let a0 = a - bouc_wen_dz_du(&probe, z0, s);
+            let a1 = a - bouc_wen_dz_du(&probe, z1, s);
+            (a0.min(a1), a0.max(a1))
         },
-    )?;
-    Ok((lo, hi))
+    )
 }
 
 /// `dz/du` of the Bouc–Wen equation on a branch of direction `s = ±1` at state `z`:

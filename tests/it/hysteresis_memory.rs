@@ -539,3 +539,42 @@ fn verify_cli_names_its_flags_and_writes_the_issue_json_fields() {
     let r = &v["recommended"];
     assert!(r["kappa_max"].is_f64() && r["how"].is_string() && r["within_promise"].is_boolean());
 }
+
+#[test]
+fn small_bouc_wen_loops_settle_and_verify_runs_with_a_bouc_wen_stage() {
+    // Reference: the n = 1 closed form of the slope range, [a − A − (β−γ)z_m,
+    // a − A + (β+γ)z_m], with the peak state bounded by z_m ≤ 2·A·amplitude (|dz/du| ≤ A
+    // on the way up from z = 0, and the periodic loop stays inside the initial swing's
+    // double). A 0.25 mV loop relaxes by only e^{−2(β−γ)A} ≈ 1 − 1e-4 a branch, so its
+    // state settles slowly: the bounds must still come out (they settle long before).
+    let bw = truth_bouc_wen();
+    let p = bw.parameters().clone();
+    let amp = 2.5e-4;
+    let (lo, hi) = bouc_wen_slope_bounds(&mut bw.clone(), amp, 0.0).unwrap();
+    let zm = 2.0 * p.hysteretic_gain * amp;
+    let base = p.linear_gain - p.hysteretic_gain;
+    println!("BW 0.25 mV loop: slopes ({lo}, {hi}), base {base}");
+    assert!(lo >= base - (p.beta - p.gamma) * zm - 1e-12 && lo <= base);
+    assert!(hi <= base + (p.beta + p.gamma) * zm + 1e-12 && hi >= base);
+    // verify with the Bouc–Wen truth as the stage (its normalisation includes that
+    // small-signal amplitude) completes, with finite intervals
+    let problem = p621();
+    let report = design_with(&problem, Scope::Loops, &NoProgress).unwrap();
+    let settings = VerifySettings {
+        travels_v: vec![0.5, 5.0],
+        recommend: false,
+        ..VerifySettings::default()
+    };
+    let v = verify(
+        &problem,
+        &report,
+        &FittedModel::BoucWen(bw),
+        &settings,
+        &NoProgress,
+    )
+    .unwrap();
+    assert!(v
+        .intervals
+        .iter()
+        .all(|i| i.kappa_max.is_finite() && i.kappa_max >= 1.0));
+}
