@@ -99,7 +99,7 @@ pub fn pi_slope_bounds(model: &PiModel, amplitude_v: f64) -> (f64, f64) {
 /// move by `(β+γ)` times that drift, far below the bounds.)
 const STEADY_TOLERANCE: f64 = 1e-10;
 /// Periods run at most while waiting for the periodic state.
-pub const MAX_PERIODS: usize = 5000;
+pub const MAX_PERIODS: usize = 1000;
 
 /// The inputs of one period `+A → −A → +A` of the loop (a triangle wave on
 /// `SAMPLES_PER_BRANCH` samples a branch: the same turning points, hence for a
