@@ -56,6 +56,8 @@ pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
 /// Largest number of amplitudes, travels or travel ranges of one hysteresis command
 /// (`--amplitudes-v`, `--travels-v`, `[uncertainty] ranges_v`).
 pub const MAX_AMPLITUDE_LIST: usize = 64;
+/// Play operators of a fitted Prandtl–Ishlinskii model (`hysteresis fit --plays`).
+pub const MAX_PLAYS: usize = 1000;
 
 /// Largest number of travels of `verify --travels-v`: each travel is simulated for every
 /// controller with two references, and again for every design of the κ̄ search.

@@ -230,6 +230,9 @@ enum HysteresisCommand {
         /// Prandtl–Ishlinskii (invertible) or Bouc–Wen.
         #[arg(long, value_enum, default_value_t = ModelArg::Pi)]
         model: ModelArg,
+        /// Play operators of the PI fit (default 20; finer plays resolve smaller motions).
+        #[arg(long, value_name = "N")]
+        plays: Option<usize>,
         /// Write the fitted model as JSON (for `hysteresis gain`).
         #[arg(long, value_name = "MODEL.json")]
         out: Option<PathBuf>,
@@ -599,6 +602,7 @@ fn run(command: Command) -> Result<()> {
                 HysteresisCommand::Fit {
                     loops,
                     model,
+                    plays,
                     out,
                     json,
                 } => {
@@ -606,7 +610,14 @@ fn run(command: Command) -> Result<()> {
                         ModelArg::Pi => ModelKind::Pi,
                         ModelArg::BoucWen => ModelKind::BoucWen,
                     };
-                    commands::run_hysteresis_fit_to(&loops, kind, out.as_deref(), json.as_deref())?
+                    commands::run_hysteresis_fit_to(
+                        &loops,
+                        kind,
+                        plays,
+                        out.as_deref(),
+                        json.as_deref(),
+                    )
+                    .map_err(|e| e.named_as_flag(&["plays"]))?
                 }
                 HysteresisCommand::Steps {
                     model,

@@ -634,6 +634,7 @@ fn hysteresis_fit(
         let text = commands::run_hysteresis_fit_to(
             Path::new(loops_csv),
             kind,
+            None,
             out_model.map(Path::new),
             None,
         )?;

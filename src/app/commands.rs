@@ -529,7 +529,8 @@ pub fn run_hysteresis_fit(
     fit_command(loops_csv, model, out_model)
 }
 
-/// `resetshape hysteresis fit` with its outputs: the model file `out_model` and the report
+/// `resetshape hysteresis fit` with its outputs (`plays`: play operators of a PI fit,
+/// default 20, at most [`crate::limits::MAX_PLAYS`]): the model file `out_model` and the report
 /// to `json` (`-`: standard output) are written together or not at all; returns the
 /// report's text when it is for the terminal (no `json`).
 ///
@@ -538,16 +539,24 @@ pub fn run_hysteresis_fit(
 pub fn run_hysteresis_fit_to(
     loops_csv: &Path,
     model: ModelKind,
+    plays: Option<usize>,
     out_model: Option<&Path>,
     json: Option<&str>,
 ) -> Result<Option<String>> {
+    let mut settings = crate::hysteresis::FitSettings::default();
+    if let Some(n) = plays {
+        if model != ModelKind::Pi {
+            return Err(crate::error::invalid(
+                "plays",
+                "sets the play operators of a Prandtl–Ishlinskii fit (--model pi)",
+            ));
+        }
+        crate::limits::count("plays", n, 1, crate::limits::MAX_PLAYS)?;
+        settings.pi.n_thresholds = n;
+    }
     let mut set = OutputSet::new();
     let v = crate::hysteresis::commands::fit_command_into(
-        loops_csv,
-        model,
-        &crate::hysteresis::FitSettings::default(),
-        out_model,
-        &mut set,
+        loops_csv, model, &settings, out_model, &mut set,
     )?;
     emit_json_into(&v, json, set)
 }

@@ -578,3 +578,81 @@ fn small_bouc_wen_loops_settle_and_verify_runs_with_a_bouc_wen_stage() {
         .iter()
         .all(|i| i.kappa_max.is_finite() && i.kappa_max >= 1.0));
 }
+
+#[test]
+fn the_readme_acceptance_runs_from_the_command_line() {
+    // The README's commands: an 80-play PI fit of the synthetic loops as the compensator,
+    // the data's true operator as the stage (and a 160-play fit, an operator independent of
+    // the compensator, as the fitted stage): every loop keeps the promise of κ̄ = 1.6165.
+    // Reference: the generating operator of data/ (data/README.md).
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_resetshape");
+    let run = |args: &[&str]| {
+        let out = Command::new(bin)
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out.stdout
+    };
+    let loops = data("p621_synthetic_loops.csv");
+    let loops = loops.to_str().unwrap();
+    run(&[
+        "hysteresis",
+        "fit",
+        loops,
+        "--plays",
+        "80",
+        "--out",
+        "pi80.json",
+    ]);
+    run(&[
+        "hysteresis",
+        "fit",
+        loops,
+        "--plays",
+        "160",
+        "--out",
+        "pi160.json",
+    ]);
+    let truth = data("p621_synthetic_pi_true.json");
+    for stage in [truth.to_str().unwrap(), "pi160.json"] {
+        let v: serde_json::Value = serde_json::from_slice(&run(&[
+            "verify",
+            "--hysteresis",
+            stage,
+            "--compensator",
+            "pi80.json",
+            "--no-recommend",
+            "--json",
+            "-",
+        ]))
+        .unwrap();
+        assert_eq!(v["all_within_promise"], serde_json::json!(true), "{stage}");
+        for c in v["cases"].as_array().unwrap() {
+            if c["reference"] == "step" {
+                let (os, hi) = (
+                    c["overshoot_pct"].as_f64().unwrap(),
+                    c["promised_overshoot_pct"][1].as_f64().unwrap(),
+                );
+                println!(
+                    "{stage}: {} {} V: {os:.2} % (promised ≤ {hi:.2} %)",
+                    c["controller"], c["travel_v"]
+                );
+                assert!(os <= hi + 0.05, "{stage}: {c}");
+            }
+        }
+    }
+    // --plays is for PI fits only, and bounded
+    let out = Command::new(bin)
+        .args(["hysteresis", "fit", loops, "--plays", "0"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--plays"));
+}
