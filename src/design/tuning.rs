@@ -390,7 +390,7 @@ fn paper_omega_c1_rad_s(
 /// mean bandwidth). The grid only brackets: cross-overs, band edges and phase extremes are
 /// refined, so the optimum is the same from 100 to 5000 points
 /// (`tests/it/cglp_design.rs::tuned_optimum_does_not_depend_on_the_search_grid`).
-pub const SEARCH_POINTS: usize = 200;
+pub const SEARCH_POINTS: usize = 100;
 /// Compass searches from the best distinct grid points (the multi-start of the global search).
 pub const SEARCH_STARTS: usize = 8;
 pub const SEARCH_KAPPA_POINTS: usize = 21;

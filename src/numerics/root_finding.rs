@@ -1,23 +1,25 @@
-//! Scalar root refinement: Brent's method (argmin's `BrentRoot`) on a bracketing interval.
-
-use argmin::core::{CostFunction, Executor};
-use argmin::solver::brent::BrentRoot;
+//! Scalar root refinement: Brent's method (R. P. Brent, *Algorithms for Minimization without
+//! Derivatives*, 1973, ch. 4, the `zero` procedure) on a bracketing interval — inverse
+//! quadratic interpolation and secant steps, with bisection whenever they would not shrink
+//! the bracket fast enough.
+//!
+//! Written out here rather than called through `argmin`'s executor (which this crate used
+//! before): the executor records wall-clock time and copies a map of evaluation counters
+//! (a heap-allocated string key) on every iteration, which cost more than the function
+//! itself in the tuner, where roots are refined about a hundred thousand times per run. The
+//! iteration is the same as `argmin`'s `BrentRoot` (a port of the same procedure), and so is
+//! the answer: the iterate with the smallest `|f|`.
 
 use crate::error::{Error, Result};
 
-/// Relative tolerance of every refined root (cross-overs, phase-band edges): 1e-12 in
-/// `ln ω`, i.e. well below the 1e-9 relative frequency accuracy the tool promises.
+/// Tolerance of every refined root (cross-overs, phase-band edges): 1e-12 in the variable
+/// (callers refine in `ln ω`, so 1e-12 relative in frequency), well below the 1e-9
+/// relative frequency accuracy the tool promises.
 pub const ROOT_TOL: f64 = 1e-12;
 
-struct Scalar<'a>(&'a dyn Fn(f64) -> f64);
-
-impl CostFunction for Scalar<'_> {
-    type Param = f64;
-    type Output = f64;
-    fn cost(&self, x: &f64) -> std::result::Result<f64, argmin::core::Error> {
-        Ok((self.0)(*x))
-    }
-}
+/// Iteration bound of [`brent`] (it converges in far fewer; bisection alone would need
+/// about 60 steps from a bracket of width 1 to [`ROOT_TOL`]).
+pub const MAX_ITERATIONS: usize = 200;
 
 /// Root of `f` in `[a, b]`, where `f(a)` and `f(b)` have opposite signs (or one is 0).
 pub fn brent(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> Result<f64> {
@@ -33,15 +35,79 @@ pub fn brent(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> Result<f64> {
             "root not bracketed on [{a}, {b}] (f = {fa}, {fb})"
         )));
     }
-    let res = Executor::new(Scalar(f), BrentRoot::new(a, b, ROOT_TOL))
-        .configure(|s| s.param(0.5 * (a + b)).max_iters(200))
-        // no wall-clock time per iteration: the roots are refined thousands of times a run
-        .timer(false)
-        .run()
-        .map_err(|e| Error::Numerics(format!("Brent on [{a}, {b}]: {e}")))?;
-    res.state
-        .best_param
-        .ok_or_else(|| Error::Numerics(format!("Brent on [{a}, {b}] returned no root")))
+    let (mut a, mut b, mut c) = (a, b, b);
+    let (mut fa, mut fb, mut fc) = (fa, fb, fb);
+    let (mut d, mut e) = (f64::NAN, f64::NAN);
+    // The iterate with the smallest |f| (the first one on ties).
+    let mut best = (b, fb.abs());
+    let mut consider = |x: f64, fx: f64| {
+        if fx.abs() < best.1 {
+            best = (x, fx.abs());
+        }
+    };
+    for _ in 0..MAX_ITERATIONS {
+        if (fb > 0.0 && fc > 0.0) || (fb < 0.0 && fc < 0.0) {
+            c = a;
+            fc = fa;
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        let tol = 2.0 * f64::EPSILON * b.abs() + 0.5 * ROOT_TOL;
+        let mid = 0.5 * (c - b);
+        if mid.abs() <= tol || fb == 0.0 {
+            consider(b, fb);
+            break;
+        }
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            let s = fb / fa;
+            let (mut p, mut q) = if a == c {
+                (2.0 * mid * s, 1.0 - s)
+            } else {
+                let q = fa / fc;
+                let r = fb / fc;
+                (
+                    s * (2.0 * mid * q * (q - r) - (b - a) * (r - 1.0)),
+                    (q - 1.0) * (r - 1.0) * (s - 1.0),
+                )
+            };
+            if p > 0.0 {
+                q = -q;
+            }
+            p = p.abs();
+            let min1 = 3.0 * mid * q - (tol * q).abs();
+            let min2 = (e * q).abs();
+            if 2.0 * p < min1.min(min2) {
+                e = d;
+                d = p / q;
+            } else {
+                d = mid;
+                e = d;
+            }
+        } else {
+            d = mid;
+            e = d;
+        }
+        a = b;
+        fa = fb;
+        b += if d.abs() > tol {
+            d
+        } else if mid >= 0.0 {
+            tol.abs()
+        } else {
+            -tol.abs()
+        };
+        fb = f(b);
+        consider(b, fb);
+    }
+    Ok(best.0)
 }
 
 #[cfg(test)]
@@ -51,5 +117,23 @@ mod tests {
         // Reference: closed form 2^(1/3).
         let r = super::brent(&|x| x * x * x - 2.0, 0.0, 3.0).unwrap();
         assert!((r - 2f64.cbrt()).abs() < 1e-11);
+    }
+
+    #[test]
+    fn finds_roots_of_steep_flat_and_reversed_brackets() {
+        // References: closed forms. ln x = 0 at 1 (bracket given high to low); x^9 at 0
+        // (flat, the secant steps crawl and bisection takes over); tanh(50(x − 0.3)) at 0.3.
+        type Case<'a> = (&'a dyn Fn(f64) -> f64, f64, f64, f64);
+        let cases: [Case; 3] = [
+            (&|x: f64| x.ln(), 5.0, 0.2, 1.0),
+            (&|x: f64| x.powi(9), -1.0, 0.7, 0.0),
+            (&|x: f64| (50.0 * (x - 0.3)).tanh(), -2.0, 2.0, 0.3),
+        ];
+        for (f, a, b, root) in cases {
+            let r = super::brent(f, a, b).unwrap();
+            assert!((r - root).abs() < 1e-3, "{r} vs {root}");
+            assert!(f(r).abs() <= 1e-10, "f({r}) = {}", f(r));
+        }
+        assert!(super::brent(&|x| x * x + 1.0, -1.0, 1.0).is_err());
     }
 }
