@@ -41,10 +41,13 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
-        /// Write the HTML report (figures as SVG/PNG, data as CSV) into DIR.
+        /// Write the HTML report (figures as SVG, data as CSV) into DIR.
         /// Default without CONFIG: ./resetshape-report
         #[arg(long, value_name = "DIR")]
         report: Option<PathBuf>,
+        /// Also write every figure of the report as PNG (1900 px wide; about 0.25 s more).
+        #[arg(long)]
+        png: bool,
     },
     /// Describing functions (SIDF/HOSIDF) of a reset element on a log grid, as JSON.
     Hosidf {
@@ -365,6 +368,7 @@ fn main() -> ExitCode {
         json: None,
         quiet: false,
         report: None,
+        png: false,
     });
     match run(command) {
         Ok(()) => ExitCode::SUCCESS,
@@ -405,14 +409,22 @@ fn run(command: Command) -> Result<()> {
             json,
             quiet,
             report,
+            png,
         } => {
             // Without a configuration the report is written by default.
             let report = report.or_else(|| config.is_none().then(|| "resetshape-report".into()));
+            if png && report.is_none() {
+                return Err(resetshape::error::invalid(
+                    "--png",
+                    "writes the report's figures as PNG: it needs --report DIR",
+                ));
+            }
             let chatty = !quiet && std::io::stderr().is_terminal();
             let request = DesignRequest {
                 config: config.as_deref(),
                 json: json.as_deref(),
                 report_dir: report.as_deref(),
+                png,
             };
             let report = commands::run_design(&request, &Bar::new(quiet), &mut |stage| {
                 if chatty {

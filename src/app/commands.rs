@@ -118,6 +118,8 @@ pub struct DesignRequest<'a> {
     pub json: Option<&'a str>,
     /// Folder of the HTML report.
     pub report_dir: Option<&'a Path>,
+    /// Also a PNG copy of every figure of the report (`design --png`).
+    pub png: bool,
 }
 
 /// What `resetshape design` produced. Unless the JSON went to standard output, the
@@ -164,7 +166,14 @@ pub fn run_design(
                 &report,
                 report.cglp_tuned_for_comparison.as_ref(),
             )?;
-            Some(crate::app::report::html::stage_report(&rep, &mut set, dir)?)
+            let png = if request.png {
+                crate::app::report::html::Png::Write
+            } else {
+                crate::app::report::html::Png::Skip
+            };
+            Some(crate::app::report::html::stage_report(
+                &rep, &mut set, dir, png,
+            )?)
         }
         None => None,
     };
@@ -687,7 +696,13 @@ pub fn run_verify(
     }
     if let Some(dir) = request.report_dir {
         let rep = crate::app::report::verify_figure::verify_report(&v)?;
-        crate::app::report::html::stage_report(&rep, &mut set, dir)?;
+        // one figure: its PNG costs little
+        crate::app::report::html::stage_report(
+            &rep,
+            &mut set,
+            dir,
+            crate::app::report::html::Png::Write,
+        )?;
     }
     let text = (request.json != Some("-")).then(|| verify_text(&v));
     set.commit()?;

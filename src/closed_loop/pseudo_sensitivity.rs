@@ -99,18 +99,27 @@ pub(crate) fn peak_of_odd_harmonics(c: &[Complex64], samples: usize) -> f64 {
         }
         acc.im
     };
+    // Odd harmonics: v(θ + π) = −v(θ), so |v| repeats every half period and the samples of
+    // [0, π) (every other one of them with an even count) carry the whole maximum.
     let h = 2.0 * PI / samples as f64;
-    let vals: Vec<f64> = (0..samples).map(|i| eval(i as f64 * h).abs()).collect();
+    let half = if samples.is_multiple_of(2) {
+        samples / 2
+    } else {
+        samples
+    };
+    let vals: Vec<f64> = (0..half).map(|i| eval(i as f64 * h).abs()).collect();
     let (imax, &vmax) = vals
         .iter()
         .enumerate()
         .max_by(|a, b| a.1.total_cmp(b.1))
         .expect("samples > 0");
-    // Parabolic refinement through the neighbours of the best sample.
-    let (a, b) = (
-        vals[(imax + samples - 1) % samples],
-        vals[(imax + 1) % samples],
-    );
+    // Parabolic refinement through the neighbours of the best sample (the sample before
+    // θ = 0 is |v(−h)| = |v(π − h)|, the one after the last is |v(π)| = |v(0)|).
+    let at = |i: isize| -> f64 {
+        let n = half as isize;
+        vals[i.rem_euclid(n) as usize]
+    };
+    let (a, b) = (at(imax as isize - 1), at(imax as isize + 1));
     let denom = a - 2.0 * vmax + b;
     if denom < 0.0 {
         let dt = 0.5 * (a - b) / denom;

@@ -72,8 +72,14 @@ use crate::error::{positive, Error, Result};
 use crate::lti::frequency::hz;
 use crate::lti::statespace::balance;
 use crate::numerics::eigen::eigenvalues;
+use crate::numerics::extremum::golden_max_to;
 use crate::reset::hosidf::Workspace;
 use crate::reset::ResetElement;
+
+/// Bracket width (relative to two sample steps) at which a peak of `|e|` or `|y|` is no
+/// longer refined: the peak value is then exact to ~1e-13 relative (a location error `δ`
+/// changes it by `O(δ²)`).
+pub const PEAK_TOL: f64 = 1e-6;
 
 /// The periodic steady state of a reset loop under `r = sin ωt` (module doc).
 #[derive(Debug, Clone, PartialEq)]
@@ -359,28 +365,12 @@ fn solve(
             .collect();
         cands.truncate(6);
         for i in cands {
-            let (mut lo, mut hi) = (
+            let (lo, hi) = (
                 (i as f64 - 1.0).max(0.0) * dtau,
                 (i as f64 + 1.0).min(half as f64) * dtau,
             );
-            let g = 0.5 * (5f64.sqrt() - 1.0);
             let f = |t: f64| exact_at(sig, t).abs();
-            let (mut c, mut d) = (hi - g * (hi - lo), lo + g * (hi - lo));
-            let (mut fc, mut fd) = (f(c), f(d));
-            for _ in 0..60 {
-                if fc > fd {
-                    hi = d;
-                    (d, fd) = (c, fc);
-                    c = hi - g * (hi - lo);
-                    fc = f(c);
-                } else {
-                    lo = c;
-                    (c, fc) = (d, fd);
-                    d = lo + g * (hi - lo);
-                    fd = f(d);
-                }
-            }
-            best = best.max(fc).max(fd);
+            best = best.max(golden_max_to(&f, lo, hi, PEAK_TOL).1);
         }
         best
     };

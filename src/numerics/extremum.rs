@@ -16,6 +16,13 @@ const MAX_STEPS: usize = 44;
 /// compared with the values at both ends (so a maximum at an end is returned exactly).
 /// `f` is assumed unimodal on the bracket; otherwise the result is a local maximum or an end.
 pub fn golden_max(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
+    golden_max_to(f, a, b, EXTREMUM_TOL)
+}
+
+/// [`golden_max`] stopped at `rel_tol` (in (0, 1)) of the bracket's width instead of
+/// [`EXTREMUM_TOL`], for a caller that needs only the value: a location error `δ` changes a
+/// smooth maximum by `O(δ²)`. At most [`MAX_STEPS`] steps.
+pub fn golden_max_to(f: &dyn Fn(f64) -> f64, a: f64, b: f64, rel_tol: f64) -> (f64, f64) {
     const INV_PHI: f64 = 0.618_033_988_749_894_9;
     let (mut lo, mut hi) = (a.min(b), a.max(b));
     let width = hi - lo;
@@ -23,7 +30,7 @@ pub fn golden_max(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
     let mut x2 = lo + INV_PHI * (hi - lo);
     let (mut f1, mut f2) = (f(x1), f(x2));
     for _ in 0..MAX_STEPS {
-        if hi - lo <= EXTREMUM_TOL * width {
+        if hi - lo <= rel_tol.max(EXTREMUM_TOL) * width {
             break;
         }
         if f1 >= f2 {

@@ -85,8 +85,31 @@ fn default_design_writes_a_complete_report() {
             text.contains("(Hz)") || text.contains("(ms)") || text.contains('κ'),
             "{id}: no x label"
         );
-        assert!(dir.join(format!("{id}.png")).is_file() && dir.join(format!("{id}.csv")).is_file());
+        assert!(dir.join(format!("{id}.csv")).is_file());
+        // PNG copies only on request (`--png`)
+        assert!(!dir.join(format!("{id}.png")).exists());
     }
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(["design", "--quiet", "--png", "--report", "with-png"])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for id in FIGURES {
+        let png = tmp.path().join("with-png").join(format!("{id}.png"));
+        let bytes = std::fs::read(&png).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{id}.png");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(["design", "configs/none.toml", "--png"])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--png"));
     for t in ["tab-1", "tab-2", "tab-3"] {
         assert!(html.contains(&format!(r#"id="{t}""#)), "table {t} missing");
     }

@@ -156,14 +156,22 @@ fn html(report: &Report, svgs: &[(String, String)]) -> String {
     h
 }
 
-/// Writes the report into `dir` (created, or rewritten: see [`crate::output`]) and
-/// returns the path of `dir/index.html`.
+/// Whether a report writes a PNG copy of each figure beside its SVG (the HTML embeds the
+/// SVG; the PNG is for documents, and costs most of a report's time).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Png {
+    Write,
+    Skip,
+}
+
+/// Writes the report into `dir` (created, or rewritten: see [`crate::output`]) with PNG
+/// copies of the figures, and returns the path of `dir/index.html`.
 ///
 /// # Errors
 /// A figure fails validation or rendering, `dir` is refused, I/O.
 pub fn write_report(report: &Report, dir: &Path) -> Result<PathBuf> {
     let mut set = OutputSet::new();
-    let index = stage_report(report, &mut set, dir)?;
+    let index = stage_report(report, &mut set, dir, Png::Write)?;
     set.commit()?;
     Ok(index)
 }
@@ -173,29 +181,35 @@ pub fn write_report(report: &Report, dir: &Path) -> Result<PathBuf> {
 ///
 /// # Errors
 /// As [`write_report`].
-pub fn stage_report(report: &Report, set: &mut OutputSet, dir: &Path) -> Result<PathBuf> {
+pub fn stage_report(report: &Report, set: &mut OutputSet, dir: &Path, png: Png) -> Result<PathBuf> {
     validate(report)?;
     let d = set.dir(dir, "report")?;
     // Each figure's SVG, PNG and CSV are independent: rendered in parallel (the PNG
-    // rasterisation is most of a report's time), staged in the report's order.
+    // rasterisation, when asked for, is most of a report's time), staged in the report's
+    // order.
     use rayon::prelude::*;
     let figures: Vec<&Figure> = report.sections.iter().flat_map(|s| &s.figures).collect();
     let rendered = figures
         .par_iter()
-        .map(|fig| -> Result<(String, Vec<u8>, String)> {
+        .map(|fig| -> Result<(String, Option<Vec<u8>>, String)> {
             let svg = render_svg(fig)?;
-            let png = svg_to_png(&svg, PNG_SCALE)?;
-            Ok((svg, png, figure_csv(fig)?))
+            let image = match png {
+                Png::Write => Some(svg_to_png(&svg, PNG_SCALE)?),
+                Png::Skip => None,
+            };
+            Ok((svg, image, figure_csv(fig)?))
         })
         .collect::<Result<Vec<_>>>()?;
     let mut svgs = Vec::new();
-    for (fig, (svg, png, csv)) in figures.iter().zip(rendered) {
+    for (fig, (svg, image, csv)) in figures.iter().zip(rendered) {
         set.dir_file(
             &d,
             &format!("{}.svg", fig.id),
             format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{svg}\n").as_bytes(),
         )?;
-        set.dir_file(&d, &format!("{}.png", fig.id), &png)?;
+        if let Some(image) = image {
+            set.dir_file(&d, &format!("{}.png", fig.id), &image)?;
+        }
         set.dir_file(&d, &format!("{}.csv", fig.id), csv.as_bytes())?;
         svgs.push((fig.id.clone(), svg));
     }
