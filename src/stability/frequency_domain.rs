@@ -311,13 +311,7 @@ mod tests {
         // reset state, LMI feasibility ⇔ H_β SPR ⇔ the half-plane condition (KYP lemma), so
         // the two verdicts must agree wherever neither is marginal.
         let g1 = StateSpace::gain(1.0);
-        let mut seed: u64 = 987654321;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut rnd = crate::stability::testutil::lcg(987654321);
         let w = grid(1e-4, 1e5, 3000);
         let (mut agree, mut yes, mut no, mut marginal) = (0, 0, 0, 0);
         for it in 0..80 {
@@ -475,13 +469,7 @@ mod shaped_tests {
         // lemma), with or without the filter: the verdicts must agree where neither is
         // marginal.
         let g1 = StateSpace::gain(1.0);
-        let mut seed: u64 = 31337;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut rnd = crate::stability::testutil::lcg(31337);
         let w: Vec<f64> = (0..3000)
             .map(|i| 1e-4 * (1e9f64).powf(i as f64 / 2999.0))
             .collect();

@@ -917,13 +917,7 @@ mod simulation_tests {
         // (An exploratory run of the same family over 400 draws gave 153 base-stable loops,
         // 124 certified, 2 simulated unstable — both uncertified; one is the test above.)
         let g = StateSpace::gain(1.0);
-        let mut seed: u64 = 12345;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut rnd = crate::stability::testutil::lcg(12345);
         let mut certified = 0;
         for it in 0..120 {
             let k = 10f64.powf(rnd() * 2.0 - 1.0);
@@ -1052,13 +1046,7 @@ mod shaped_trigger_tests {
         // plants, Clegg / FORE, random lead or lag C_s), every loop the LMI certifies must
         // have V = xᵀPx non-increasing along simulated trajectories, across resets included.
         let g = StateSpace::gain(1.0);
-        let mut seed: u64 = 2026;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut rnd = crate::stability::testutil::lcg(2026);
         let (mut certified, mut refused) = (0, 0);
         for it in 0..100 {
             let k = 10f64.powf(rnd() * 2.0 - 1.0);

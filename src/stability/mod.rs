@@ -134,6 +134,17 @@ pub(crate) mod testutil {
         ]
     }
 
+    /// A deterministic uniform [0, 1) sequence (a 64-bit LCG, Knuth's MMIX constants) for
+    /// the random families of loops in the tests.
+    pub fn lcg(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64) / ((1u64 << 53) as f64)
+        }
+    }
+
     /// Event-located simulation of the autonomous reset system `ẋ = A x`, `x⁺ = A_ρ̄ x` at
     /// sign changes of `v = C_v x`: exact flow by the matrix exponential over steps `h`,
     /// crossing instant by bisection (60 halvings). Returns `‖x(t)‖` at every step end.

@@ -18,14 +18,19 @@ const FIGURES: [&str; 7] = [
     "sine-error",
 ];
 
+/// Runs `resetshape ARGS` in `dir`.
+fn resetshape_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
 /// Runs `resetshape design` (no arguments) in a fresh folder; returns the folder.
 fn default_report() -> tempfile::TempDir {
     let tmp = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
-        .args(["design", "--json", "out.json"])
-        .current_dir(tmp.path())
-        .output()
-        .unwrap();
+    let out = resetshape_in(tmp.path(), &["design", "--json", "out.json"]);
     assert!(
         out.status.success(),
         "{}",
@@ -89,11 +94,10 @@ fn default_design_writes_a_complete_report() {
         // PNG copies only on request (`--png`)
         assert!(!dir.join(format!("{id}.png")).exists());
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
-        .args(["design", "--quiet", "--png", "--report", "with-png"])
-        .current_dir(tmp.path())
-        .output()
-        .unwrap();
+    let out = resetshape_in(
+        tmp.path(),
+        &["design", "--quiet", "--png", "--report", "with-png"],
+    );
     assert!(
         out.status.success(),
         "{}",
@@ -104,11 +108,7 @@ fn default_design_writes_a_complete_report() {
         let bytes = std::fs::read(&png).unwrap();
         assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "{id}.png");
     }
-    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
-        .args(["design", "configs/none.toml", "--png"])
-        .current_dir(tmp.path())
-        .output()
-        .unwrap();
+    let out = resetshape_in(tmp.path(), &["design", "configs/none.toml", "--png"]);
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--png"));
     for t in ["tab-1", "tab-2", "tab-3"] {
         assert!(html.contains(&format!(r#"id="{t}""#)), "table {t} missing");
