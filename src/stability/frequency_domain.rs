@@ -265,7 +265,7 @@ mod tests {
     use crate::lti::statespace::StateSpace;
     use crate::stability::h_beta::{h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions};
     use crate::stability::testutil::{clegg, fore, tf};
-    use crate::stability::{hurwitz_report, reset_form};
+    use crate::stability::{hurwitz_report, reset_form, reset_form_triggered};
 
     fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         (0..n)
@@ -276,12 +276,20 @@ mod tests {
     #[test]
     fn loop_formula_matches_state_space_h_beta() {
         // Reference: H_β(jω) = C_0 (jωI − A)⁻¹ B_0 from the closed-loop state space
-        // (h_beta_response), against the closed form (P_ρ − β c_R g)/M from G(jω) only.
+        // (h_beta_response; with a trigger filter, of the augmented loop), against the
+        // closed form (P_ρ − β C_s c_R g)/M from G(jω) and C_s(jω) only.
         let pre = tf(&[2.0, 1.0], &[1.0, 3.0]);
         let post = tf(&[1.0], &[1.0, 0.5]);
         let plant = tf(&[3.0], &[1.0, 1.0, 4.0]);
-        for r in [fore(2.0, 0.2), clegg()] {
-            let form = reset_form(&pre, &r, &post, &plant).unwrap();
+        let lead = tf(&[1.0, 1.0], &[1.0 / 6.0, 1.0]);
+        let lag = tf(&[1.0 / 3.0, 1.0], &[1.0 / 0.4, 1.0]);
+        for (r, cs) in [
+            (fore(2.0, 0.2), None),
+            (clegg(), None),
+            (fore(2.0, 0.2), Some(&lead)),
+            (clegg(), Some(&lag)),
+        ] {
+            let form = reset_form_triggered(&pre, &r, cs, &post, &plant).unwrap();
             let (beta, p_rho) = (0.7, 1.3);
             for w in [0.05, 0.9, 3.0, 40.0] {
                 let ss = h_beta_response(
@@ -295,7 +303,13 @@ mod tests {
                 let g = pre.response(w).unwrap()
                     * post.response(w).unwrap()
                     * plant.response(w).unwrap();
-                let fd = h_beta_from_loop(&r, g, w, beta, p_rho).unwrap();
+                let fd = match cs {
+                    None => h_beta_from_loop(&r, g, w, beta, p_rho).unwrap(),
+                    Some(c) => {
+                        let c_s = c.response(w).unwrap();
+                        h_beta_from_loop_triggered(&r, g, c_s, w, beta, p_rho).unwrap()
+                    }
+                };
                 assert!(
                     (ss - fd).norm() < 1e-10 * ss.norm(),
                     "{}: {ss} vs {fd}",
@@ -421,46 +435,12 @@ mod shaped_tests {
     use super::*;
     use crate::lti::statespace::StateSpace;
     use crate::stability::base_linear::reset_form_triggered;
-    use crate::stability::h_beta::{h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions};
+    use crate::stability::h_beta::{reset_form_lmi, HBetaMethod, HBetaOptions};
     use crate::stability::hurwitz_report;
     use crate::stability::testutil::{clegg, destabilised_by_trigger, fore, tf};
 
     fn lead_lag(wz: f64, wp: f64) -> StateSpace {
         tf(&[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
-    }
-
-    #[test]
-    fn shaped_loop_formula_matches_the_augmented_state_space() {
-        let pre = tf(&[2.0, 1.0], &[1.0, 3.0]);
-        let post = tf(&[1.0], &[1.0, 0.5]);
-        let plant = tf(&[3.0], &[1.0, 1.0, 4.0]);
-        for (r, cs) in [
-            (fore(2.0, 0.2), lead_lag(1.0, 6.0)),
-            (clegg(), lead_lag(3.0, 0.4)),
-        ] {
-            let form = reset_form_triggered(&pre, &r, Some(&cs), &post, &plant).unwrap();
-            let (beta, p_rho) = (0.7, 1.3);
-            for w in [0.05, 0.9, 3.0, 40.0] {
-                let ss = h_beta_response(
-                    &form,
-                    &nalgebra::DVector::from_element(1, beta),
-                    &nalgebra::DMatrix::from_element(1, 1, p_rho),
-                    w,
-                )
-                .unwrap()
-                .unwrap()[(0, 0)];
-                let g = pre.response(w).unwrap()
-                    * post.response(w).unwrap()
-                    * plant.response(w).unwrap();
-                let c_s = cs.response(w).unwrap();
-                let fd = h_beta_from_loop_triggered(&r, g, c_s, w, beta, p_rho).unwrap();
-                assert!(
-                    (ss - fd).norm() < 1e-10 * ss.norm(),
-                    "{}: {ss} vs {fd}",
-                    r.name
-                );
-            }
-        }
     }
 
     #[test]
