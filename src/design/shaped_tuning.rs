@@ -175,9 +175,9 @@ struct Checks<'a> {
     linear_shape: &'a Chain,
     req: &'a Requirements,
     shaping: ShapingSearch,
-    /// The frequency (Hz, as bits) and κ where the last two-resets check failed: checked
-    /// first next time, since neighbouring candidates fail at the same place. Only the
-    /// order of the checks depends on it, never the verdict.
+    /// The frequency (rad/s, as bits) where the last two-resets check failed: the grid
+    /// frequency nearest it is checked first next time, since neighbouring candidates fail
+    /// at the same place. Only the order of the checks depends on it, never the verdict.
     last_failure: std::sync::atomic::AtomicU64,
 }
 
@@ -251,14 +251,21 @@ impl Checks<'_> {
         for kappa in [self.req.kappa_max, 1.0] {
             let lk = lp.with_plant_gain(kappa);
             let margin = |w: f64| two_reset_margin(&lk, w, &settings);
-            // The last failure first: neighbouring candidates fail at the same place.
+            // The grid frequency nearest the last failure first: neighbouring candidates
+            // fail at the same place. It is one of the grid points checked below anyway,
+            // so the verdict does not depend on the hint (nor on the thread that set it).
             if hint >= w[0] && hint <= w[w.len() - 1] {
-                match margin(hint) {
+                let near = w
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| (a - hint).abs().total_cmp(&(b - hint).abs()))
+                    .unwrap_or(w[0]);
+                match margin(near) {
                     Ok(m) if m > 0.0 => {}
                     Ok(_) => {
-                        return Err(fail(kappa, hint, "more than two resets per period".into()))
+                        return Err(fail(kappa, near, "more than two resets per period".into()))
                     }
-                    Err(e) => return Err(fail(kappa, hint, e.to_string())),
+                    Err(e) => return Err(fail(kappa, near, e.to_string())),
                 }
             }
             let mut m = Vec::with_capacity(w.len());
@@ -454,6 +461,11 @@ pub(crate) fn tune_shaped(
     ends.sort_by(|a, b| b.1.total_cmp(&a.1));
     ends.dedup_by(|a, b| (0..5).all(|d| (a.0[d] - b.0[d]).abs() <= 0.5 * space.step[d]));
     progress.stage("constraints of the optima");
+    // From here on one thread: the failure hint starts afresh, so the reported details
+    // are the same on every run.
+    checks
+        .last_failure
+        .store(0, std::sync::atomic::Ordering::Relaxed);
     let mut rejected = Vec::new();
     let mut chosen = None;
     for (x, v) in &ends {
