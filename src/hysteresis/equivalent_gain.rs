@@ -20,8 +20,10 @@ use crate::error::{finite, invalid, Error, Result};
 
 /// Samples per period; a multiple of 4 so that the extrema θ = π/2, 3π/2 are samples.
 const SAMPLES_PER_PERIOD: usize = 4096;
-/// Periods run at most while waiting for a periodic steady state.
+/// Periods run while waiting for consecutive periods to agree.
 const MAX_PERIODS: usize = 200;
+/// Periods run at most, with Aitken's extrapolation after [`MAX_PERIODS`] (slow loops).
+const MAX_SLOW_PERIODS: usize = 2000;
 /// Relative change of `N(A)` between consecutive periods accepted as steady state.
 const STEADY_TOLERANCE: f64 = 1e-10;
 
@@ -76,21 +78,55 @@ pub fn first_harmonic(
         }
         Complex64::new(a1, b1) * (2.0 / m as f64) / amplitude
     };
-    let mut previous = run_period(op);
+    let not_finite = || {
+        Error::Numerics(format!(
+            "equivalent gain: output not finite at amplitude {amplitude}"
+        ))
+    };
+    let close = |a: Complex64, b: Complex64| {
+        (a - b).norm() <= STEADY_TOLERANCE * a.norm().max(f64::MIN_POSITIVE)
+    };
+    let mut history = vec![run_period(op)];
     for _ in 1..MAX_PERIODS {
         let n = run_period(op);
         if !(n.re.is_finite() && n.im.is_finite()) {
-            return Err(Error::Numerics(format!(
-                "equivalent gain: output not finite at amplitude {amplitude}"
-            )));
+            return Err(not_finite());
         }
-        if (n - previous).norm() <= STEADY_TOLERANCE * n.norm().max(f64::MIN_POSITIVE) {
+        if close(n, history[history.len() - 1]) {
             return Ok(n);
         }
-        previous = n;
+        history.push(n);
+    }
+    // A slow loop (a Bouc–Wen operator at a small amplitude: its state relaxes by a factor
+    // ρ ≈ 0.99 per period) approaches its steady state geometrically, N_k = N* + C ρ^k. Keep
+    // running, and accept Aitken's Δ² extrapolation N* ≈ N_k − (ΔN_k)²/Δ²N_k (Aitken 1926)
+    // once two consecutive extrapolations agree to STEADY_TOLERANCE.
+    let aitken = |h: &[Complex64]| -> Option<Complex64> {
+        let [a, b, c] = [h[h.len() - 3], h[h.len() - 2], h[h.len() - 1]];
+        let d2 = c - 2.0 * b + a;
+        (d2.norm() > 0.0).then(|| c - (c - b) * (c - b) / d2)
+    };
+    let mut last = aitken(&history);
+    for _ in MAX_PERIODS..MAX_SLOW_PERIODS {
+        let n = run_period(op);
+        if !(n.re.is_finite() && n.im.is_finite()) {
+            return Err(not_finite());
+        }
+        if close(n, history[history.len() - 1]) {
+            return Ok(n);
+        }
+        history.push(n);
+        let now = aitken(&history);
+        if let (Some(a), Some(b)) = (now, last) {
+            if a.re.is_finite() && a.im.is_finite() && close(a, b) {
+                return Ok(a);
+            }
+        }
+        last = now;
     }
     Err(Error::Numerics(format!(
-        "equivalent gain: no periodic steady state after {MAX_PERIODS} periods at amplitude {amplitude}"
+        "equivalent gain: no periodic steady state after {MAX_SLOW_PERIODS} periods at \
+         amplitude {amplitude}"
     )))
 }
 

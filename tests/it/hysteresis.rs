@@ -586,3 +586,32 @@ fn reference_gains(
     }
     (gains, lags)
 }
+
+#[test]
+fn a_slow_bouc_wen_loop_reaches_its_steady_state_gain() {
+    // At 0.01 V the Bouc–Wen state of the synthetic data's true operator relaxes by a factor
+    // of about 0.99 per period, so consecutive periods do not agree within the 200 periods
+    // `equivalent_gain` waits for; it then extrapolates (Aitken's Δ²). Reference: the same
+    // sampled operator run for 2500 periods (0.99^2500 ≈ 1e-11 of the initial transient)
+    // and its first harmonic computed here by the same rectangle rule (4096 samples).
+    let mut m = truth_bouc_wen();
+    let a = 0.01;
+    let g = equivalent_gain(&mut m, &[a], 0.0, Compensation::None).unwrap();
+    let n = 4096;
+    m.reset();
+    let mut last = 0.0;
+    for _ in 0..2500 {
+        let (mut s1, mut c1) = (0.0, 0.0);
+        for k in 0..n {
+            let th = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            let (s, c) = th.sin_cos();
+            let y = m.step(a * s);
+            s1 += y * s;
+            c1 += y * c;
+        }
+        last = (s1 * s1 + c1 * c1).sqrt() * 2.0 / n as f64 / a;
+    }
+    let got = g.gain_um_per_v[0];
+    println!("Aitken {got:.12} vs 2500 periods {last:.12}");
+    assert!((got - last).abs() <= 1e-9 * last, "{got} vs {last}");
+}
