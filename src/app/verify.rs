@@ -35,7 +35,7 @@ use serde::Serialize;
 use crate::app::config::Problem;
 use crate::app::design::{design_with, tuned_for_comparison, DesignReport, Scope};
 use crate::app::hysteresis_steps::split_at_stage;
-use crate::app::time_response::Controller;
+use crate::app::time_response::{controllers, Controller};
 use crate::closed_loop::reset_loop::ResetLoop;
 use crate::design::proposition1::Requirements;
 use crate::error::{invalid, Error, Result};
@@ -304,30 +304,22 @@ fn verified_controllers(
     with_tuned: bool,
     progress: &dyn Progress,
 ) -> Result<Vec<Controller>> {
-    let mut v = vec![Controller {
-        name: "robust_linear",
-        chain: problem.linear.clone(),
-        kp: report.linear.sweep.kp,
-    }];
-    if let Some(c) = &report.cglp {
-        v.push(Controller {
-            name: "cglp",
-            chain: c.params.chain()?.then(&problem.linear),
-            kp: c.sweep.kp,
-        });
-        if with_tuned
-            && matches!(
-                problem.cglp,
-                Some(crate::app::config::CglpRequest::Fixed { .. })
-            )
-        {
-            if let Some(t) = tuned_for_comparison(problem, report, progress) {
-                v.push(Controller {
-                    name: "cglp_tuned",
-                    chain: t.params.chain()?.then(&problem.linear),
-                    kp: t.sweep.kp,
-                });
-            }
+    // The loops of `simulate` without the non-robust linear one (it has no κ interval).
+    let mut v: Vec<Controller> = controllers(problem, report)?
+        .into_iter()
+        .filter(|c| c.name != "nonrobust_linear")
+        .collect();
+    let fixed = matches!(
+        problem.cglp,
+        Some(crate::app::config::CglpRequest::Fixed { .. })
+    );
+    if with_tuned && fixed && report.cglp.is_some() {
+        if let Some(t) = tuned_for_comparison(problem, report, progress) {
+            v.push(Controller {
+                name: "cglp_tuned",
+                chain: t.params.chain()?.then(&problem.linear),
+                kp: t.sweep.kp,
+            });
         }
     }
     Ok(v)

@@ -321,13 +321,19 @@ mod tests {
 
     #[test]
     fn verdict_agrees_with_kyp_lmi_on_random_loops() {
-        // Reference: the Structured (KYP) LMI of `h_beta`, solved by Clarabel — for one
-        // reset state, LMI feasibility ⇔ H_β SPR ⇔ the half-plane condition (KYP lemma), so
-        // the two verdicts must agree wherever neither is marginal.
+        verdicts_agree_on_random_loops(987654321, false);
+    }
+
+    /// Reference: the Structured (KYP) LMI of `h_beta`, solved by Clarabel — for one reset
+    /// state, LMI feasibility ⇔ H_β SPR ⇔ the half-plane condition (KYP lemma), with or
+    /// without a trigger filter, so the two verdicts must agree wherever neither is
+    /// marginal. 80 pseudo-random third-order plants with a Clegg integrator or a FORE,
+    /// each with a random lead or lag `C_s` in the trigger when `shaped`.
+    pub(super) fn verdicts_agree_on_random_loops(seed: u64, shaped: bool) {
         let g1 = StateSpace::gain(1.0);
-        let mut rnd = crate::stability::testutil::lcg(987654321);
+        let mut rnd = crate::stability::testutil::lcg(seed);
         let w = grid(1e-4, 1e5, 3000);
-        let (mut agree, mut yes, mut no, mut marginal) = (0, 0, 0, 0);
+        let (mut yes, mut no, mut marginal) = (0, 0, 0);
         for it in 0..80 {
             let k = 10f64.powf(rnd() * 2.0 - 1.0);
             let num = [k * (rnd() * 2.0 - 0.5), k * rnd() * 3.0, k * rnd() * 3.0];
@@ -342,21 +348,29 @@ mod tests {
             } else {
                 fore(10f64.powf(rnd() * 2.0 - 1.0), rnd() * 0.8)
             };
+            let cs = shaped.then(|| {
+                let (wz, wp) = (10f64.powf(rnd() * 2.0 - 1.0), 10f64.powf(rnd() * 2.0 - 1.0));
+                tf(&[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
+            });
             let plant = tf(&num, &den);
-            let form = reset_form(&g1, &r, &g1, &plant).unwrap();
+            let form = reset_form_triggered(&g1, &r, cs.as_ref(), &g1, &plant).unwrap();
             if !hurwitz_report(&form.a).unwrap().stable {
                 continue;
             }
-            let lmi = reset_form_lmi(
-                &form,
-                &HBetaOptions {
-                    method: HBetaMethod::Structured,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
+            let o = HBetaOptions {
+                method: HBetaMethod::Structured,
+                ..Default::default()
+            };
+            let lmi = reset_form_lmi(&form, &o).unwrap();
             let g: Vec<Complex64> = w.iter().map(|&w| plant.response(w).unwrap()).collect();
-            let fd = theta_n(&r, &w, &g).unwrap();
+            let c: Vec<Complex64> = w
+                .iter()
+                .map(|&w| {
+                    cs.as_ref()
+                        .map_or(Complex64::new(1.0, 0.0), |c| c.response(w).unwrap())
+                })
+                .collect();
+            let fd = theta_n_triggered(&r, &w, &g, cs.as_ref().map(|_| c.as_slice())).unwrap();
             if fd.margin.abs() < 1e-3 || lmi.min_eig_margin.abs() < 1e-6 {
                 marginal += 1;
                 continue;
@@ -366,19 +380,19 @@ mod tests {
                 "{}: {num:?}/{den:?}: θ_N {fd:?} vs LMI {}",
                 r.name, lmi.solver_status
             );
-            agree += 1;
             if fd.certified {
                 yes += 1;
                 // the β found makes H_β positive real on the grid
                 let b = fd.beta.unwrap();
-                for (wi, gi) in w.iter().zip(&g) {
-                    assert!(h_beta_from_loop(&r, *gi, *wi, b, 1.0).unwrap().re > 0.0);
+                for ((wi, gi), ci) in w.iter().zip(&g).zip(&c) {
+                    let h = h_beta_from_loop_triggered(&r, *gi, *ci, *wi, b, 1.0).unwrap();
+                    assert!(h.re > 0.0);
                 }
             } else {
                 no += 1;
             }
         }
-        println!("agree {agree} (certified {yes}, not {no}), marginal {marginal}");
+        println!("certified {yes}, not {no}, marginal {marginal}");
         assert!(yes >= 5 && no >= 5, "both verdicts must occur: {yes}/{no}");
     }
 
@@ -434,10 +448,7 @@ mod shaped_tests {
     //! (`reset_form_triggered` + `h_beta_response`) and the Structured (KYP) LMI.
     use super::*;
     use crate::lti::statespace::StateSpace;
-    use crate::stability::base_linear::reset_form_triggered;
-    use crate::stability::h_beta::{reset_form_lmi, HBetaMethod, HBetaOptions};
-    use crate::stability::hurwitz_report;
-    use crate::stability::testutil::{clegg, destabilised_by_trigger, fore, tf};
+    use crate::stability::testutil::{destabilised_by_trigger, tf};
 
     fn lead_lag(wz: f64, wp: f64) -> StateSpace {
         tf(&[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
@@ -445,61 +456,7 @@ mod shaped_tests {
 
     #[test]
     fn shaped_verdict_agrees_with_kyp_lmi_on_random_loops() {
-        // For one reset state, LMI feasibility ⇔ H_β SPR ⇔ the half-plane condition (KYP
-        // lemma), with or without the filter: the verdicts must agree where neither is
-        // marginal.
-        let g1 = StateSpace::gain(1.0);
-        let mut rnd = crate::stability::testutil::lcg(31337);
-        let w: Vec<f64> = (0..3000)
-            .map(|i| 1e-4 * (1e9f64).powf(i as f64 / 2999.0))
-            .collect();
-        let (mut yes, mut no, mut marginal) = (0, 0, 0);
-        for it in 0..80 {
-            let k = 10f64.powf(rnd() * 2.0 - 1.0);
-            let num = [k * (rnd() * 2.0 - 0.5), k * rnd() * 3.0, k * rnd() * 3.0];
-            let den = [
-                1.0,
-                rnd() * 3.0 + 0.1,
-                rnd() * 3.0 + 0.1,
-                rnd() * 2.0 + 0.05,
-            ];
-            let r = if it % 2 == 0 {
-                clegg()
-            } else {
-                fore(10f64.powf(rnd() * 2.0 - 1.0), rnd() * 0.8)
-            };
-            let cs = lead_lag(10f64.powf(rnd() * 2.0 - 1.0), 10f64.powf(rnd() * 2.0 - 1.0));
-            let plant = tf(&num, &den);
-            let form = reset_form_triggered(&g1, &r, Some(&cs), &g1, &plant).unwrap();
-            if !hurwitz_report(&form.a).unwrap().stable {
-                continue;
-            }
-            let o = HBetaOptions {
-                method: HBetaMethod::Structured,
-                ..Default::default()
-            };
-            let lmi = reset_form_lmi(&form, &o).unwrap();
-            let g: Vec<Complex64> = w.iter().map(|&w| plant.response(w).unwrap()).collect();
-            let c: Vec<Complex64> = w.iter().map(|&w| cs.response(w).unwrap()).collect();
-            let fd = theta_n_triggered(&r, &w, &g, Some(&c)).unwrap();
-            if fd.margin.abs() < 1e-3 || lmi.min_eig_margin.abs() < 1e-6 {
-                marginal += 1;
-                continue;
-            }
-            assert_eq!(fd.certified, lmi.feasible, "{}: {num:?}/{den:?}", r.name);
-            if fd.certified {
-                yes += 1;
-                let b = fd.beta.unwrap();
-                for ((wi, gi), ci) in w.iter().zip(&g).zip(&c) {
-                    let h = h_beta_from_loop_triggered(&r, *gi, *ci, *wi, b, 1.0).unwrap();
-                    assert!(h.re > 0.0);
-                }
-            } else {
-                no += 1;
-            }
-        }
-        println!("certified {yes}, not {no}, marginal {marginal}");
-        assert!(yes >= 5 && no >= 5, "both verdicts must occur: {yes}/{no}");
+        super::tests::verdicts_agree_on_random_loops(31337, true);
     }
 
     #[test]
