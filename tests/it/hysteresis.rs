@@ -2,13 +2,11 @@
 //! `data/` written by `examples/synthetic_hysteresis.rs` (truth models beside them).
 //! Run with `--nocapture` to see the measured numbers.
 
-use std::path::PathBuf;
-
 use proptest::prelude::*;
 use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
 use resetshape::hysteresis::{
     equivalent_gain, fit_bouc_wen, fit_pi, load_loops, parse_loops, BoucWenFitOptions,
-    BoucWenModel, Compensation, Hysteresis, PiFitOptions, PiModel, SignalUnit,
+    Compensation, Hysteresis, PiFitOptions, PiModel, SignalUnit,
 };
 use resetshape::Error;
 
@@ -16,23 +14,7 @@ use resetshape::Error;
 const NOISE_UM: f64 = 0.05;
 const AMPLITUDES_V: [f64; 5] = [0.5, 1.25, 2.5, 3.75, 5.0];
 
-fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join(name)
-}
-
-fn truth_pi() -> PiModel {
-    serde_json::from_str(&std::fs::read_to_string(data("p621_synthetic_pi_true.json")).unwrap())
-        .unwrap()
-}
-
-fn truth_bouc_wen() -> BoucWenModel {
-    serde_json::from_str(
-        &std::fs::read_to_string(data("p621_synthetic_bouc_wen_true.json")).unwrap(),
-    )
-    .unwrap()
-}
+use crate::common::{data, truth_bouc_wen, truth_pi};
 
 fn pi(thresholds: Vec<f64>, weights: Vec<f64>, w0: f64, y_off: f64) -> PiModel {
     PiModel::new(PiParameters {

@@ -13,9 +13,8 @@ use resetshape::hysteresis::equivalent_gain::first_harmonic;
 use resetshape::hysteresis::uncertainty::loading_curve;
 use resetshape::hysteresis::{
     equivalent_gain, fit_command, fit_command_with, fit_pi, gain_command, kappa_from_hysteresis,
-    load_loops, pi_with_kappa_max, travel_range_steps, BoucWenModel, Compensation, FitSettings,
-    FittedModel, Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel,
-    TravelRangeOptions,
+    load_loops, pi_with_kappa_max, travel_range_steps, Compensation, FitSettings, FittedModel,
+    Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel, TravelRangeOptions,
 };
 use resetshape::lti::statespace::StateSpace;
 use resetshape::progress::NoProgress;
@@ -44,23 +43,7 @@ const README_PI_KAPPA: f64 = 3.15;
 /// The design's interval (Table 1, docs/method.md §1).
 const KAPPA_MAX: f64 = 1.6165;
 
-fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join(name)
-}
-
-fn truth_pi() -> PiModel {
-    serde_json::from_str(&std::fs::read_to_string(data("p621_synthetic_pi_true.json")).unwrap())
-        .unwrap()
-}
-
-fn truth_bouc_wen() -> BoucWenModel {
-    serde_json::from_str(
-        &std::fs::read_to_string(data("p621_synthetic_bouc_wen_true.json")).unwrap(),
-    )
-    .unwrap()
-}
+use crate::common::{data, truth_bouc_wen, truth_pi};
 
 /// A fresh scratch directory under the target dir (no tempfile dependency).
 fn scratch(name: &str) -> PathBuf {

@@ -5,7 +5,7 @@
 //! Provenance of every reference: tests/reference/README.md. Run with `--nocapture` to see
 //! the measured numbers.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use resetshape::app::config::{Config, Problem};
@@ -23,23 +23,7 @@ use resetshape::hysteresis::{
 };
 use resetshape::progress::NoProgress;
 
-fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join(name)
-}
-
-fn truth_pi() -> PiModel {
-    serde_json::from_str(&std::fs::read_to_string(data("p621_synthetic_pi_true.json")).unwrap())
-        .unwrap()
-}
-
-fn truth_bouc_wen() -> BoucWenModel {
-    serde_json::from_str(
-        &std::fs::read_to_string(data("p621_synthetic_bouc_wen_true.json")).unwrap(),
-    )
-    .unwrap()
-}
+use crate::common::{data, truth_bouc_wen, truth_pi};
 
 fn pi(thresholds: Vec<f64>, weights: Vec<f64>, w0: f64) -> PiModel {
     PiModel::new(PiParameters {

@@ -1,4 +1,5 @@
-//! Shared test helpers: the test-only reference Python (python-control, scipy).
+//! Shared test helpers: the test-only reference Python (python-control, scipy), the
+//! browser, and the synthetic data of `data/` with its generating operators.
 #![allow(dead_code)]
 
 use std::io::Write;
@@ -89,4 +90,25 @@ pub fn screenshot(browser: &str, page: &std::path::Path, png: &std::path::Path, 
         "no screenshot: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+/// A file of `data/`.
+pub fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(name)
+}
+
+/// The Prandtl–Ishlinskii operator that generated `data/p621_synthetic_loops.csv`.
+pub fn truth_pi() -> resetshape::hysteresis::PiModel {
+    serde_json::from_str(&std::fs::read_to_string(data("p621_synthetic_pi_true.json")).unwrap())
+        .unwrap()
+}
+
+/// The Bouc–Wen operator that generated `data/p621_synthetic_bouc_wen.csv`.
+pub fn truth_bouc_wen() -> resetshape::hysteresis::BoucWenModel {
+    serde_json::from_str(
+        &std::fs::read_to_string(data("p621_synthetic_bouc_wen_true.json")).unwrap(),
+    )
+    .unwrap()
 }
