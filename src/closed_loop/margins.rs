@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::lti::frf::unwrap_near;
 use crate::numerics::extremum::golden_max;
-use crate::numerics::root_finding::brent;
+use crate::numerics::root_finding::{brent, brent_from};
 
 /// A chain evaluated on a grid, with the phase unwrapped (rad).
 #[derive(Debug, Clone)]
@@ -186,7 +186,11 @@ impl SampledResponse {
                     hi = mid;
                 }
             }
-            let u = brent(&g, self.omega[lo].ln(), self.omega[hi].ln())?;
+            let u = brent_from(
+                &g,
+                (self.omega[lo].ln(), self.ln_mag[lo] + lg),
+                (self.omega[hi].ln(), self.ln_mag[hi] + lg),
+            )?;
             let omega = u.exp();
             out.push(Crossover::new(
                 omega,
@@ -211,7 +215,7 @@ impl SampledResponse {
             let (a, b) = (self.phase[i] - level, self.phase[i + 1] - level);
             if a == 0.0 || (a.signum() != b.signum() && b != 0.0) {
                 let f = |u: f64| self.phase_at(chain, u.exp()) - level;
-                let u = brent(&f, self.omega[i].ln(), self.omega[i + 1].ln())?;
+                let u = brent_from(&f, (self.omega[i].ln(), a), (self.omega[i + 1].ln(), b))?;
                 out.push(PhaseCrossing {
                     omega: u.exp(),
                     rising: b > a,

@@ -19,7 +19,7 @@ use crate::closed_loop::block::Chain;
 use crate::closed_loop::margins::{Crossover, SampledResponse};
 use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
-use crate::numerics::extremum::golden_max;
+use crate::numerics::extremum::brent_max;
 use crate::numerics::quadrature::simpson;
 
 /// Robustness requirements: `κ ∈ [1, κ̄]`, phase margin in `[φm, φM]` (degrees).
@@ -318,8 +318,8 @@ pub struct KappaInterval {
 /// intervals whose ends are the cross-overs at `κ = 1` and `κ = κ̄` (bracketed on the grid,
 /// refined by Brent), and the margins over `κ ∈ [1, κ̄]` are `∠L̂ + 180°` over `W`. Their
 /// extremes are at the ends of `W` or at the grid sample of `W` with the largest (least)
-/// phase, refined by golden section on its neighbouring cells
-/// ([`crate::numerics::extremum::golden_max`]).
+/// phase, refined by Brent's method on its neighbouring cells
+/// ([`crate::numerics::extremum::brent_max`]).
 ///
 /// With one cross-over per κ this is the exact κ sweep. With several (a resonance, a noisy
 /// FRF) it asks more than [`sweep_kappa`], which bounds only the least margin of the
@@ -334,6 +334,33 @@ pub fn kappa_interval(
     kp: f64,
     kappa_max: f64,
 ) -> Result<Option<KappaInterval>> {
+    Ok(kappa_crossovers(shape, resp, kp, kappa_max)?.and_then(|k| k.interval(shape, resp)))
+}
+
+/// The first stage of [`kappa_interval`]: the cross-overs at `κ = 1` and `κ = κ̄`, which
+/// give `ωc(1)` and `ωc(κ̄)`. A tuner reads the objective here and runs the phase-margin
+/// stage ([`KappaCrossovers::interval`]) only for a candidate that could be accepted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KappaCrossovers {
+    /// Every cross-over at `κ = 1` and at `κ = κ̄`.
+    ends: (Vec<Crossover>, Vec<Crossover>),
+    /// `ωc(1)` and `ωc(κ̄)` (rad/s), as in [`KappaInterval::omega_c`].
+    pub omega_c: (f64, f64),
+    /// `(ln(1/(KP κ̄)), ln(1/KP))`: `ln|L̂|` between them is inside the κ band.
+    ln_band: (f64, f64),
+}
+
+/// The cross-overs of `KP·|L̂|` and `KP·κ̄·|L̂|` on the grid, refined; `None` when either
+/// has no decreasing cross-over (no `ωc`).
+///
+/// # Errors
+/// A cross-over that cannot be refined.
+pub fn kappa_crossovers(
+    shape: &Chain,
+    resp: &SampledResponse,
+    kp: f64,
+    kappa_max: f64,
+) -> Result<Option<KappaCrossovers>> {
     let ends = (
         resp.gain_crossovers(shape, kp)?,
         resp.gain_crossovers(shape, kp * kappa_max)?,
@@ -342,66 +369,85 @@ pub fn kappa_interval(
     let (Some(c1), Some(ck)) = (main(&ends.0), main(&ends.1)) else {
         return Ok(None);
     };
-    let n = resp.omega.len();
-    let (l_hi, l_lo) = (-kp.ln(), -(kp * kappa_max).ln());
-    // The grid ends bound W too when the loop is inside the κ band there.
-    let grid_ends = [0, n - 1].map(|i| Crossover::new(resp.omega[i], resp.phase[i], true));
-    let mut cuts: Vec<&Crossover> = ends.0.iter().chain(&ends.1).chain(&grid_ends).collect();
-    cuts.sort_by(|a, b| a.omega.total_cmp(&b.omega));
-    let inside = |w: f64| (l_lo..=l_hi).contains(&shape.response(w).norm().ln());
-    let pm = |phase_rad: f64| Crossover::new(1.0, phase_rad, true).pm_deg;
-    let (mut pm_min, mut pm_max) = (f64::INFINITY, f64::NEG_INFINITY);
-    let mut pieces = 0;
-    // Consecutive cut points bound the pieces of W.
-    for pair in cuts.windows(2) {
-        let (a, b) = (pair[0], pair[1]);
-        if !inside((a.omega * b.omega).sqrt()) {
-            continue;
-        }
-        pieces += 1;
-        pm_min = pm_min.min(a.pm_deg).min(b.pm_deg);
-        pm_max = pm_max.max(a.pm_deg).max(b.pm_deg);
-        let (u1, u2) = (a.omega.ln(), b.omega.ln());
-        let lo = resp.omega.partition_point(|&w| w <= a.omega);
-        let hi = resp.omega.partition_point(|&w| w < b.omega);
-        let bracket = |i: usize| {
-            let l = if i > 0 {
-                resp.omega[i - 1].ln().max(u1)
-            } else {
-                u1
-            };
-            let h = if i + 1 < n {
-                resp.omega[i + 1].ln().min(u2)
-            } else {
-                u2
-            };
-            (l, h)
-        };
-        let by_phase = |x: &usize, y: &usize| resp.phase[*x].total_cmp(&resp.phase[*y]);
-        // Refine a sampled extremum only where it can pass the ends' margins
-        // (SampledResponse::phase_reach).
-        let reach = |i: usize| resp.phase_reach(i).to_degrees();
-        if let Some(i) = (lo..hi).max_by(by_phase) {
-            if pm(resp.phase[i]) + reach(i) >= pm_max {
-                let (l, h) = bracket(i);
-                let (_, p) = golden_max(&|u| resp.phase_at(shape, u.exp()), l, h);
-                pm_max = pm_max.max(pm(p));
-            }
-        }
-        if let Some(i) = (lo..hi).min_by(by_phase) {
-            if pm(resp.phase[i]) - reach(i) <= pm_min {
-                let (l, h) = bracket(i);
-                let (_, p) = golden_max(&|u| -resp.phase_at(shape, u.exp()), l, h);
-                pm_min = pm_min.min(pm(-p));
-            }
-        }
-    }
-    Ok((pieces > 0).then_some(KappaInterval {
+    Ok(Some(KappaCrossovers {
+        ends,
         omega_c: (c1.omega, ck.omega),
-        pm_deg_min: pm_min,
-        pm_deg_max: pm_max,
-        pieces,
+        ln_band: (-(kp * kappa_max).ln(), -kp.ln()),
     }))
+}
+
+impl KappaCrossovers {
+    /// The second stage of [`kappa_interval`]: the least and largest phase margin over
+    /// every cross-over at every `κ ∈ [1, κ̄]`; `None` when no piece of the loop lies
+    /// inside the κ band.
+    pub fn interval(&self, shape: &Chain, resp: &SampledResponse) -> Option<KappaInterval> {
+        let n = resp.omega.len();
+        let (l_lo, l_hi) = self.ln_band;
+        // The grid ends bound W too when the loop is inside the κ band there.
+        let grid_ends = [0, n - 1].map(|i| Crossover::new(resp.omega[i], resp.phase[i], true));
+        let mut cuts: Vec<&Crossover> = self
+            .ends
+            .0
+            .iter()
+            .chain(&self.ends.1)
+            .chain(&grid_ends)
+            .collect();
+        cuts.sort_by(|a, b| a.omega.total_cmp(&b.omega));
+        let inside = |w: f64| (l_lo..=l_hi).contains(&shape.response(w).norm().ln());
+        let pm = |phase_rad: f64| Crossover::new(1.0, phase_rad, true).pm_deg;
+        let (mut pm_min, mut pm_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut pieces = 0;
+        // Consecutive cut points bound the pieces of W.
+        for pair in cuts.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            if !inside((a.omega * b.omega).sqrt()) {
+                continue;
+            }
+            pieces += 1;
+            pm_min = pm_min.min(a.pm_deg).min(b.pm_deg);
+            pm_max = pm_max.max(a.pm_deg).max(b.pm_deg);
+            let (u1, u2) = (a.omega.ln(), b.omega.ln());
+            let lo = resp.omega.partition_point(|&w| w <= a.omega);
+            let hi = resp.omega.partition_point(|&w| w < b.omega);
+            let bracket = |i: usize| {
+                let l = if i > 0 {
+                    resp.omega[i - 1].ln().max(u1)
+                } else {
+                    u1
+                };
+                let h = if i + 1 < n {
+                    resp.omega[i + 1].ln().min(u2)
+                } else {
+                    u2
+                };
+                (l, h)
+            };
+            let by_phase = |x: &usize, y: &usize| resp.phase[*x].total_cmp(&resp.phase[*y]);
+            // Refine a sampled extremum only where it can pass the ends' margins
+            // (SampledResponse::phase_reach).
+            let reach = |i: usize| resp.phase_reach(i).to_degrees();
+            if let Some(i) = (lo..hi).max_by(by_phase) {
+                if pm(resp.phase[i]) + reach(i) >= pm_max {
+                    let (l, h) = bracket(i);
+                    let (_, p) = brent_max(&|u| resp.phase_at(shape, u.exp()), l, h);
+                    pm_max = pm_max.max(pm(p));
+                }
+            }
+            if let Some(i) = (lo..hi).min_by(by_phase) {
+                if pm(resp.phase[i]) - reach(i) <= pm_min {
+                    let (l, h) = bracket(i);
+                    let (_, p) = brent_max(&|u| -resp.phase_at(shape, u.exp()), l, h);
+                    pm_min = pm_min.min(pm(-p));
+                }
+            }
+        }
+        (pieces > 0).then_some(KappaInterval {
+            omega_c: self.omega_c,
+            pm_deg_min: pm_min,
+            pm_deg_max: pm_max,
+            pieces,
+        })
+    }
 }
 
 /// Which conditions of Assumption 1 (eq. 6) hold on the analysis grid.
@@ -477,7 +523,6 @@ pub fn band(shape: &Chain, resp: &SampledResponse, req: &Requirements) -> Result
             last.1 = Some(c.omega);
         }
     }
-    let grid_span = format!("{:.4}–{:.4} Hz", hz(resp.omega[0]), hz(resp.omega[n - 1]));
     let closed: Vec<(f64, f64)> = bands
         .iter()
         .filter_map(|b| match b {
@@ -486,6 +531,7 @@ pub fn band(shape: &Chain, resp: &SampledResponse, req: &Requirements) -> Result
         })
         .collect();
     if closed.is_empty() {
+        let grid_span = format!("{:.4}–{:.4} Hz", hz(resp.omega[0]), hz(resp.omega[n - 1]));
         return Err(Error::Design(if bands.is_empty() {
             format!(
                 "Assumption 1 fails: the loop phase never reaches −180° + φm = {:.2}° on \
@@ -502,19 +548,19 @@ pub fn band(shape: &Chain, resp: &SampledResponse, req: &Requirements) -> Result
     }
     let mag = |w: f64| shape.response(w).norm();
     // Proposition 1 on each band; prefer the highest band whose κ bound admits κ̄.
-    let (wb, wbu) = closed
+    let with_mags = |&(lo, hi): &(f64, f64)| (lo, hi, mag(lo), mag(hi));
+    let (wb, wbu, mag_b, mag_upper) = closed
         .iter()
         .rev()
-        .find(|(lo, hi)| mag(*lo) / mag(*hi) >= req.kappa_max)
-        .or(closed.last())
-        .copied()
-        .expect("closed is non-empty");
+        .map(with_mags)
+        .find(|(_, _, m_lo, m_hi)| m_lo / m_hi >= req.kappa_max)
+        .unwrap_or_else(|| with_mags(closed.last().expect("closed is non-empty")));
     Ok(Band {
         bands,
         omega_b: wb,
         omega_upper: wbu,
-        kappa_bound: mag(wb) / mag(wbu),
-        kp: 1.0 / (req.kappa_max * mag(wbu)),
+        kappa_bound: mag_b / mag_upper,
+        kp: 1.0 / (req.kappa_max * mag_upper),
     })
 }
 

@@ -23,7 +23,13 @@ pub const MAX_ITERATIONS: usize = 200;
 
 /// Root of `f` in `[a, b]`, where `f(a)` and `f(b)` have opposite signs (or one is 0).
 pub fn brent(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> Result<f64> {
-    let (fa, fb) = (f(a), f(b));
+    brent_from(f, (a, f(a)), (b, f(b)))
+}
+
+/// [`brent`] with the values at the ends already known, `(a, f(a))` and `(b, f(b))`: a
+/// caller that brackets the root on sampled values (a grid of `ln|L|` or of the phase)
+/// passes the samples instead of evaluating `f` there again.
+pub fn brent_from(f: &dyn Fn(f64) -> f64, (a, fa): (f64, f64), (b, fb): (f64, f64)) -> Result<f64> {
     if fa == 0.0 {
         return Ok(a);
     }
@@ -135,5 +141,13 @@ mod tests {
             assert!(f(r).abs() <= 1e-10, "f({r}) = {}", f(r));
         }
         assert!(super::brent(&|x| x * x + 1.0, -1.0, 1.0).is_err());
+    }
+
+    #[test]
+    fn known_end_values_give_the_same_root() {
+        // The same iteration from the same values: bit-identical.
+        let f = |x: f64| x * x * x - 2.0;
+        let r = super::brent_from(&f, (0.0, f(0.0)), (3.0, f(3.0))).unwrap();
+        assert_eq!(r, super::brent(&f, 0.0, 3.0).unwrap());
     }
 }
