@@ -271,7 +271,7 @@ type BlockData = (String, Option<Vec<f64>>, Option<Vec<f64>>);
 fn block_data(b: &Block) -> BlockData {
     match b {
         Block::Rational { name, tf } => (
-            name.clone(),
+            name.to_string(),
             Some(tf.num().to_vec()),
             Some(tf.den().to_vec()),
         ),

@@ -18,7 +18,11 @@ use crate::reset::ResetElement;
 #[derive(Debug, Clone)]
 pub enum Block {
     /// A rational transfer function (plants, PI, notch, lead, low-pass, `tf`).
-    Rational { name: String, tf: TransferFunction },
+    /// (`name` shared, so that a clone allocates nothing; see [`TransferFunction`].)
+    Rational {
+        name: std::sync::Arc<str>,
+        tf: TransferFunction,
+    },
     /// Sampled frequency-response data.
     Measured(Frf),
     /// The ideal complex-order element of eq. (10).
@@ -39,7 +43,7 @@ pub enum Block {
 impl Block {
     pub fn rational(name: &str, tf: TransferFunction) -> Self {
         Block::Rational {
-            name: name.to_string(),
+            name: name.into(),
             tf,
         }
     }

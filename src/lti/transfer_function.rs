@@ -8,6 +8,7 @@
 use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::lti::statespace::StateSpace;
@@ -16,10 +17,12 @@ use crate::lti::statespace::StateSpace;
 #[derive(Debug, Clone, PartialEq)]
 pub struct TransferFunction {
     // Private: the roots below are computed from them once, so they must not change.
-    num: Vec<f64>,
-    den: Vec<f64>,
-    zeros: Vec<Complex64>,
-    poles: Vec<Complex64>,
+    // Shared (`Arc`): a clone, as every tuner candidate's loop makes of the fixed blocks,
+    // copies no coefficients.
+    num: Arc<[f64]>,
+    den: Arc<[f64]>,
+    zeros: Arc<[Complex64]>,
+    poles: Arc<[Complex64]>,
 }
 
 fn strip_leading_zeros(c: &[f64]) -> Vec<f64> {
@@ -39,6 +42,11 @@ pub fn polynomial_roots(c: &[f64]) -> Result<Vec<Complex64>> {
     let mut roots = vec![Complex64::new(0.0, 0.0); at_origin];
     let n = c.len().saturating_sub(1);
     if n == 0 {
+        return Ok(roots);
+    }
+    if n == 1 {
+        // The 1×1 companion matrix is its own eigenvalue.
+        roots.push(Complex64::new(-c[1] / c[0], 0.0));
         return Ok(roots);
     }
     let mut m = DMatrix::<f64>::zeros(n, n);
@@ -110,10 +118,10 @@ impl TransferFunction {
         let zeros = polynomial_roots(&num).map_err(|e| model_err(format!("zeros: {e}")))?;
         let poles = polynomial_roots(&den).map_err(|e| model_err(format!("poles: {e}")))?;
         Ok(Self {
-            num,
-            den,
-            zeros,
-            poles,
+            num: num.into(),
+            den: den.into(),
+            zeros: zeros.into(),
+            poles: poles.into(),
         })
     }
 
