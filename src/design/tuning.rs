@@ -3,10 +3,14 @@
 //! Variables `(γ, fr, ff)` with `γ ∈ [γm, 1]`, `fr > ν·ff`, `ff < 𝒻M`. The search runs in
 //! `(γ, ln ff, ln(fr/(ν ff)))`, where the coupled constraint becomes a box:
 //! 1. a coarse full-factorial grid over the box (parallel over candidates with rayon);
+//!    with the objective `𝒻c(1)` of the exact method, the grid is ranked by the objective,
+//!    which is known before the phase-margin check over κ, and only the best candidates
+//!    are checked until the starts are found (`Search::objective_bound`);
 //! 2. compass (pattern) search — Kolda, Lewis & Torczon, SIAM Review 45 (2003) — from the
 //!    [`SEARCH_STARTS`] best distinct grid points (a multi-start: each start climbs its own
 //!    basin; the distinct optima and the gap between the best two are reported), halving
-//!    the step down to a tolerance;
+//!    the step down to a tolerance; a poll point whose objective cannot improve skips the
+//!    phase-margin check (`Search::score_against`);
 //! 3. the winner is re-evaluated on the full analysis grid and κ grid.
 //!
 //! Every step is deterministic: the result depends on no random seed.
@@ -27,11 +31,12 @@ use crate::closed_loop::block::Chain;
 use crate::closed_loop::margins::SampledResponse;
 use crate::design::cglp::Cglp;
 use crate::design::proposition1::{
-    band, kappa_interval, proposition1, sweep_kappa, Analysis, KappaSweep, Requirements, PM_TOL_DEG,
+    band, kappa_crossovers, proposition1, sweep_kappa, Analysis, KappaCrossovers, KappaSweep,
+    Requirements, PM_TOL_DEG,
 };
 use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
-use crate::numerics::pattern_search::compass;
+use crate::numerics::pattern_search::{compass_against, improves};
 use crate::progress::Progress;
 use crate::reset::shaped::hosidf_with_trigger;
 
@@ -280,7 +285,10 @@ impl<'a> Search<'a> {
         if let Some((fz, fp)) = shaping_of(x) {
             c = c.with_shaping(fz, fp).ok()?;
         }
-        let chain = c.chain().ok()?.then(self.linear_shape);
+        let mut chain = c.chain().ok()?;
+        chain
+            .blocks
+            .extend(self.linear_shape.blocks.iter().cloned());
         Some((c, chain))
     }
 
@@ -307,38 +315,81 @@ impl<'a> Search<'a> {
 
     /// Objective value (Hz) or `None` when infeasible.
     pub(crate) fn score(&self, x: &[f64]) -> Option<f64> {
+        self.score_against(x, f64::NEG_INFINITY)
+    }
+
+    /// Whether [`Self::objective_bound`] skips a check that [`Self::score`] makes: with
+    /// the exact method and the objective `𝒻c(1)`, the phase margins over κ.
+    fn bound_is_partial(&self) -> bool {
+        self.settings.method == Method::Exact && self.settings.objective == Objective::FcNominal
+    }
+
+    /// The objective of `x` as [`Self::score`] has it, without the phase-margin check over
+    /// κ when [`Self::bound_is_partial`]: `Some(v)` with `v ≥ score(x)` whenever
+    /// `score(x)` is `Some`, so candidates can be ranked before the costly check.
+    pub(crate) fn objective_bound(&self, x: &[f64]) -> Option<f64> {
+        if !self.bound_is_partial() {
+            return self.score(x);
+        }
         let (_, chain) = self.chain(x)?;
         let resp = self.sampled(&chain)?;
-        match self.settings.method {
+        let (_, k) = self.exact_crossovers(&chain, &resp)?;
+        Some(hz(k.omega_c.0))
+    }
+
+    /// [`Self::score`] for a search that only accepts a value that [`improves`] on
+    /// `beat`: `None` also for a feasible `x` whose objective does not, and when the
+    /// objective `𝒻c(1)` is known before the phase-margin check over κ (the costly part of
+    /// a candidate), that check is skipped for such an `x`.
+    pub(crate) fn score_against(&self, x: &[f64], beat: f64) -> Option<f64> {
+        let (_, chain) = self.chain(x)?;
+        let resp = self.sampled(&chain)?;
+        let value = match self.settings.method {
             Method::Exact => {
-                let b = band(&chain, &resp, self.req).ok()?;
-                if b.kappa_bound < self.req.kappa_max {
+                let (kp, k) = self.exact_crossovers(&chain, &resp)?;
+                let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
+                if self.bound_is_partial() && !improves(fc1, beat) {
                     return None;
                 }
-                let k = kappa_interval(&chain, &resp, b.kp, self.req.kappa_max).ok()??;
-                if !(self.req.pm_ok(k.pm_deg_min, PM_TOL_DEG)
-                    && self.req.pm_ok(k.pm_deg_max, PM_TOL_DEG))
+                let m = k.interval(&chain, &resp)?;
+                if !(self.req.pm_ok(m.pm_deg_min, PM_TOL_DEG)
+                    && self.req.pm_ok(m.pm_deg_max, PM_TOL_DEG))
                 {
                     return None;
                 }
-                let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
                 let objective = match self.settings.objective {
                     Objective::FcNominal => fc1,
                     Objective::FcMean => {
-                        sweep_kappa(&chain, &resp, b.kp, self.req, &self.coarse)
+                        sweep_kappa(&chain, &resp, kp, self.req, &self.coarse)
                             .ok()?
                             .fc_mean_hz
                     }
                 };
                 self.nonlinearity_ok(&chain, fc_worst)?;
-                Some(objective)
+                objective
             }
             Method::Paper => {
                 let wc1 = paper_omega_c1_rad_s(&chain, &resp, self.req, self.beta)?;
                 self.nonlinearity_ok(&chain, hz(self.beta * wc1))?;
-                Some(hz(wc1))
+                hz(wc1)
             }
+        };
+        improves(value, beat).then_some(value)
+    }
+
+    /// Steps 1–2 of Proposition 1 on the candidate's loop and its cross-overs at `κ = 1`
+    /// and `κ̄`: `(KP, cross-overs)`, `None` when eq. (7) fails or a cross-over is missing.
+    fn exact_crossovers(
+        &self,
+        chain: &Chain,
+        resp: &SampledResponse,
+    ) -> Option<(f64, KappaCrossovers)> {
+        let b = band(chain, resp, self.req).ok()?;
+        if b.kappa_bound < self.req.kappa_max {
+            return None;
         }
+        let k = kappa_crossovers(chain, resp, b.kp, self.req.kappa_max).ok()??;
+        Some((b.kp, k))
     }
 
     /// `Some(())` when the nonlinearity limit (if any) holds up to `default_below_hz`.
@@ -475,15 +526,14 @@ pub fn tune_with_search_points(
     const REFINE_STEPS: u64 = 200;
     progress.start(candidates.len() as u64 + SEARCH_STARTS as u64 * REFINE_STEPS);
     progress.stage("grid search");
-    let scored = grid_search(&ctx, &candidates, progress)?;
-    let starts = distinct_starts(&scored, &space.step, SEARCH_STARTS);
+    let starts = grid_starts(&ctx, &candidates, &space.step, progress)?;
     progress.stage("local refinement");
-    let f = |x: &[f64; 3]| ctx.score(x);
+    let f = |x: &[f64; 3], current: f64| ctx.score_against(x, current);
     let refined: Vec<(([f64; 3], f64), usize)> = starts
         .par_iter()
         .map(|(x0, f0)| {
             let mut n = 0;
-            let r = compass(&f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
+            let r = compass_against(&f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
             progress.advance(REFINE_STEPS.min(n as u64));
             (r, n)
         })
@@ -621,23 +671,84 @@ pub(crate) fn grid_search<const N: usize>(
     candidates: &[[f64; N]],
     progress: &dyn Progress,
 ) -> Result<Vec<([f64; N], f64)>> {
+    let scored = rank(candidates, progress, |x| ctx.score(x));
+    if scored.is_empty() {
+        return Err(no_feasible_grid_point());
+    }
+    Ok(scored)
+}
+
+/// The compass search's starts: the [`SEARCH_STARTS`] best distinct feasible grid points,
+/// as [`distinct_starts`] takes them from [`grid_search`]. When the objective is known
+/// before the phase-margin check ([`Search::objective_bound`]), the grid is ranked by it
+/// and only the candidates [`distinct_starts`] would reach are checked, in that order (in
+/// parallel batches whose verdicts are taken in order), so the starts are the same.
+fn grid_starts(
+    ctx: &Search<'_>,
+    candidates: &[[f64; 3]],
+    step: &[f64; 3],
+    progress: &dyn Progress,
+) -> Result<Vec<([f64; 3], f64)>> {
+    if !ctx.bound_is_partial() {
+        let scored = grid_search(ctx, candidates, progress)?;
+        return Ok(distinct_starts(&scored, step, SEARCH_STARTS));
+    }
+    let ranked = rank(candidates, progress, |x| ctx.objective_bound(x));
+    let far = |s: &[f64; 3], t: &[f64; 3]| (0..3).any(|d| (s[d] - t[d]).abs() > 1.5 * step[d]);
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut starts: Vec<([f64; 3], f64)> = Vec::new();
+    let mut next = 0;
+    // Every pass takes at least one candidate: at most `ranked.len()` passes.
+    while starts.len() < SEARCH_STARTS && next < ranked.len() {
+        let mut pending = Vec::with_capacity(batch);
+        while pending.len() < batch && next < ranked.len() {
+            let s = ranked[next];
+            next += 1;
+            if starts.iter().all(|t| far(&s.0, &t.0)) {
+                pending.push(s);
+            }
+        }
+        let ok: Vec<bool> = pending
+            .par_iter()
+            .map(|s| ctx.score(&s.0).is_some())
+            .collect();
+        for (s, ok) in pending.into_iter().zip(ok) {
+            if ok && starts.len() < SEARCH_STARTS && starts.iter().all(|t| far(&s.0, &t.0)) {
+                starts.push(s);
+            }
+        }
+    }
+    if starts.is_empty() {
+        return Err(no_feasible_grid_point());
+    }
+    Ok(starts)
+}
+
+fn no_feasible_grid_point() -> Error {
+    Error::Design(
+        "no CgLp on the search grid meets the constraints (phase-margin band over κ, \
+         γ ≥ γm, fr > ν·ff, ff < ff_max_hz); relax them or change the linear part"
+            .into(),
+    )
+}
+
+/// `candidates` with a value of `value`, best first (ties broken by position, so the
+/// result does not depend on the thread schedule); evaluated in parallel.
+fn rank<const N: usize>(
+    candidates: &[[f64; N]],
+    progress: &dyn Progress,
+    value: impl Fn(&[f64; N]) -> Option<f64> + Sync,
+) -> Vec<([f64; N], f64)> {
     let mut scored: Vec<([f64; N], f64)> = candidates
         .par_iter()
         .filter_map(|x| {
-            let s = ctx.score(x);
+            let s = value(x);
             progress.advance(1);
             s.map(|s| (*x, s))
         })
         .collect();
-    if scored.is_empty() {
-        return Err(Error::Design(
-            "no CgLp on the search grid meets the constraints (phase-margin band over κ, \
-             γ ≥ γm, fr > ν·ff, ff < ff_max_hz); relax them or change the linear part"
-                .into(),
-        ));
-    }
     scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
-    Ok(scored)
+    scored
 }
 
 /// Up to `count` of the best `scored` points that lie more than 1.5 grid steps apart in

@@ -39,15 +39,18 @@ pub fn compass_against<const N: usize>(
     while scale > min_step_fraction {
         let mut improved = false;
         for d in 0..N {
+            // The point the last move came from: its value is known not to improve.
+            let mut came_from = None;
             for sign in [1.0, -1.0] {
                 let mut y = x;
                 y[d] = (y[d] + sign * scale * step0[d]).clamp(lo[d], hi[d]);
-                if y == x {
+                if y == x || Some(y) == came_from {
                     continue;
                 }
                 *evals += 1;
                 if let Some(fy) = f(&y, fx) {
                     if improves(fy, fx) {
+                        came_from = Some(x);
                         x = y;
                         fx = fy;
                         improved = true;
