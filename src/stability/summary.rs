@@ -96,7 +96,8 @@ pub struct KappaStability {
 pub struct StabilitySummary {
     /// Base-linear loop stable at every κ.
     pub base_linear_stable: bool,
-    /// The base-linear pole with the largest real part over the κ grid (models only).
+    /// The base-linear pole with the largest real part over the κ grid (models only); of
+    /// poles within [`POLE_TIE_REL`] of each other, the one at the least κ.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub worst_pole: Option<PoleAt>,
     /// H_β LMI feasible at every κ where it was solved (`h_beta_kappas`); `None` for a
@@ -198,7 +199,7 @@ pub fn stability_summary(
     for (i, &kappa) in kappas.iter().enumerate() {
         let base = base_linear_at(model.as_ref(), w, &l1, kappa)?;
         if let Some(p) = base.worst_pole {
-            if worst.is_none_or(|q| p.re_rad_s > q.re_rad_s) {
+            if worst.is_none_or(|q| p.re_rad_s > q.re_rad_s + POLE_TIE_REL * q.re_rad_s.abs()) {
                 worst = Some(p);
             }
         }
@@ -411,6 +412,13 @@ impl Why {
         }
     }
 }
+
+/// Relative difference of real parts below which two poles count as equally far right
+/// for [`StabilitySummary::worst_pole`]. A pole that κ barely moves (a near pole–zero
+/// cancellation, or a double pole whose eigenvalues are accurate only to about
+/// `√ε·|λ| ≈ 1.5e-8·|λ|`) has the same real part at every κ up to rounding; without a
+/// tie rule the reported κ would be decided by rounding noise.
+pub const POLE_TIE_REL: f64 = 1e-6;
 
 /// The base-linear verdict at one κ.
 struct BaseLinearAt {

@@ -111,6 +111,9 @@ fn paper_cglp_all_verdicts_over_kappa() {
     let wp = s.worst_pole.unwrap();
     assert!((wp.re_rad_s + 0.0089 * wm).abs() < 1e-3 * wm, "{wp:?}");
     assert!((wp.im_rad_s - wm * (1.0f64 - 0.0089 * 0.0089).sqrt()).abs() < 1e-3 * wm);
+    // The mode is the same at every κ, so which κ holds the "worst" copy is rounding noise
+    // (1e-10 relative between κ values); the tie rule (POLE_TIE_REL) reports the least κ.
+    assert_eq!(wp.kappa, 1.0, "{wp:?}");
     assert_eq!(s.h_beta_kappas, vec![1.0, ks[10], KAPPA_MAX]);
     assert!(s.h_beta_feasible.is_some() && s.theta_n_certified.is_some());
     for k in &s.per_kappa {
