@@ -125,9 +125,16 @@ impl ResetElement {
         if !(e.is_finite() && (rho * e).abs() < 1.0 && lambda > 0.0) {
             return None;
         }
+        // |jω − a|² = λ, so (B_R + jθ_b)/(jω − a) = (B_R + jθ_b)(−a − jω)/λ: two divisions
+        // in all (1/λ and the one inside θ_b) instead of five.
+        let inv_lambda = 1.0 / lambda;
         let theta_b =
-            2.0 * omega * omega / PI * (1.0 + e) * ((1.0 - rho) * b) / ((1.0 + rho * e) * lambda);
-        let h = c * Complex64::new(b, theta_b) / Complex64::new(-a, omega) + self.d_r;
+            2.0 / PI * omega * omega * inv_lambda * (1.0 - rho) * b * (1.0 + e) / (1.0 + rho * e);
+        let ci = c * inv_lambda;
+        let h = Complex64::new(
+            ci * (theta_b * omega - a * b) + self.d_r,
+            -ci * (b * omega + a * theta_b),
+        );
         h.is_finite().then_some(h)
     }
 
