@@ -478,8 +478,9 @@ def hosidf(
 class Case(Record):
     """One simulated case of ``resetshape simulate``: the JSON fields (``controller``,
     ``kappa``, ``reference``, ``overshoot_pct``, ``rise_time_s``, ``settling_time_s``,
-    ``iae``, ``ise``, ``steady_state_error``, ``peak_abs_u``, ``resets``, ``df_check``,
-    ``outcome``) and the traces as arrays: ``t_s`` (s), ``r`` reference, ``y`` output,
+    ``iae``, ``ise``, ``steady_state_error``, ``peak_abs_u``, ``resets`` (over the whole
+    run), ``df_check`` (sines: describing-function deviations and ``resets_per_period`` in
+    the steady state), ``outcome``) and the traces as arrays: ``t_s`` (s), ``r`` reference, ``y`` output,
     ``e = r − y``, ``u`` actuator command (V), ``v`` reset-element input, and
     ``reset_times_s``. :attr:`csv_name` is the trace's file name in ``simulate --csv``
     (columns ``t_s,r,y,e,u``)."""

@@ -292,17 +292,30 @@ pub fn simulate_text(cmp: &Comparison) -> String {
         if let Some(d) = c.df_check {
             out!(
                 o,
-                "{:>49} DF check: |e1| vs |S1|·A {:+.2} %, peak |e| vs |S∞|·A {:+.2} % ({} periods)",
+                "{:>49} DF check: |e1| vs |S1|·A {:+.2} %, peak |e| vs |S∞|·A {:+.2} %, {} resets \
+                 per period (last {} period{}){}",
                 "",
                 100.0 * d.first_harmonic_rel_dev,
                 100.0 * d.peak_rel_dev,
-                d.periods
+                d.resets_per_period,
+                d.periods,
+                if d.periods == 1 { "" } else { "s" },
+                if d.resets_per_period > 2.0 {
+                    ": more than the two the describing functions assume"
+                } else {
+                    ""
+                }
             );
         }
         if let Some(d) = &c.divergence {
             out!(o, "{:>49} {}", "", d.note);
         }
     }
+    out!(
+        o,
+        "resets: over the whole run, start-up included; per period in the steady state: the \
+         DF check lines"
+    );
     o
 }
 

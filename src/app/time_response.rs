@@ -82,6 +82,10 @@ pub struct DfCheck {
     /// `max|e| / (|𝒮∞| A) − 1` over the steady-state window.
     pub peak_rel_dev: f64,
     pub periods: usize,
+    /// Resets in the steady-state window per period: the describing functions assume two
+    /// (one per zero crossing of the trigger). `resets` of the case counts the whole run,
+    /// start-up transient included.
+    pub resets_per_period: f64,
 }
 
 /// A diverged run, checked against the base-linear closed loop (`A_ρ = I`) at the same κ:
@@ -224,10 +228,12 @@ fn df_check(
         .zip(&traj.e)
         .filter(|(t, _)| **t >= t0)
         .fold(0.0f64, |m, (_, e)| m.max(e.abs()));
+    let resets = traj.reset_times_s.iter().filter(|t| **t > t0).count();
     Some(DfCheck {
         first_harmonic_rel_dev: h.e[0].amplitude / (p.s1.norm() * amp.abs()) - 1.0,
         peak_rel_dev: peak / (p.sinf_abs * amp.abs()) - 1.0,
         periods,
+        resets_per_period: resets as f64 / periods as f64,
     })
 }
 

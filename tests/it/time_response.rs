@@ -106,4 +106,62 @@ fn shaping_filter_of_the_config_reaches_the_simulation() {
     assert_eq!(os(&with, "robust_linear"), os(&without, "robust_linear"));
     let d = pick(&with, "cglp", 1.0, "sine").df_check.unwrap();
     assert!(d.first_harmonic_rel_dev.abs() < 0.01, "{d:?}");
+    // This filter (the paper's CgLp with a 1000/3000 Hz lead in its trigger) has more
+    // than two resets per period for sines of 9.6–170 Hz at κ = 1 by the exact periodic
+    // steady state's two-resets margin (README, "Shaped reset trigger"); the simulation
+    // shows them too. The linear loop has none.
+    assert!(d.resets_per_period > 2.0, "{d:?}");
+    let lin = pick(&with, "robust_linear", 1.0, "sine").df_check.unwrap();
+    assert_eq!(lin.resets_per_period, 0.0);
+}
+
+#[test]
+fn resets_per_period_agree_with_the_exact_periodic_steady_state() {
+    // Second algorithm: the exact periodic steady state with two resets per period
+    // (closed_loop::steady_state) is self-consistent only where the trigger does not cross
+    // zero inside a half period (`two_reset_margin` > 0). For the unshaped tuned CgLp
+    // (`example p621-tuned`) at 100 Hz that holds at κ = 1 and fails at κ̄ (issue 17: more
+    // than two resets at κ̄ from 6.5 Hz up); the event-located simulation must show 2 and
+    // more than 2 resets per period there.
+    use resetshape::app::config::P621_TUNED_TOML;
+    use resetshape::app::time_response::controllers;
+    use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
+    use resetshape::closed_loop::reset_loop::ResetLoop;
+    use resetshape::closed_loop::steady_state::two_reset_margin;
+    let p = Config::from_toml(P621_TUNED_TOML, "tuned")
+        .unwrap()
+        .problem(Path::new("."))
+        .unwrap();
+    let r = design(&p, &NoProgress).unwrap();
+    let kmax = p.requirements.kappa_max;
+    let spec = SimulationSpec {
+        kappas: Some(vec![1.0, kmax]),
+        ..SimulationSpec::default()
+    };
+    let cases = compare(&p, &r, &spec).unwrap().cases;
+    let c = controllers(&p, &r)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "cglp")
+        .unwrap();
+    let lp = ResetLoop::from_chains(c.kp, &c.chain, &p.plant).unwrap();
+    let w = 2.0 * std::f64::consts::PI * 100.0;
+    for kappa in [1.0, kmax] {
+        let m =
+            two_reset_margin(&lp.with_plant_gain(kappa), w, &HarmonicSettings::default()).unwrap();
+        let d = pick(&cases, "cglp", kappa, "sine").df_check.unwrap();
+        println!(
+            "κ = {kappa}: two-resets margin {m:.4}, {} resets per period",
+            d.resets_per_period
+        );
+        if m > 0.0 {
+            assert_eq!(d.resets_per_period, 2.0, "κ = {kappa}");
+        } else {
+            assert!(d.resets_per_period > 2.0, "κ = {kappa}: {d:?}");
+        }
+    }
+    let margin_at = |kappa: f64| {
+        two_reset_margin(&lp.with_plant_gain(kappa), w, &HarmonicSettings::default()).unwrap()
+    };
+    assert!(margin_at(1.0) > 0.0 && margin_at(kmax) < 0.0);
 }
