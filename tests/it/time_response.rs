@@ -146,6 +146,7 @@ fn resets_per_period_agree_with_the_exact_periodic_steady_state() {
         .unwrap();
     let lp = ResetLoop::from_chains(c.kp, &c.chain, &p.plant).unwrap();
     let w = 2.0 * std::f64::consts::PI * 100.0;
+    let mut margins = Vec::new();
     for kappa in [1.0, kmax] {
         let m =
             two_reset_margin(&lp.with_plant_gain(kappa), w, &HarmonicSettings::default()).unwrap();
@@ -159,9 +160,8 @@ fn resets_per_period_agree_with_the_exact_periodic_steady_state() {
         } else {
             assert!(d.resets_per_period > 2.0, "κ = {kappa}: {d:?}");
         }
+        margins.push(m);
     }
-    let margin_at = |kappa: f64| {
-        two_reset_margin(&lp.with_plant_gain(kappa), w, &HarmonicSettings::default()).unwrap()
-    };
-    assert!(margin_at(1.0) > 0.0 && margin_at(kmax) < 0.0);
+    // Both sides of the test are exercised: two resets at κ = 1, more at κ̄.
+    assert!(margins[0] > 0.0 && margins[1] < 0.0, "{margins:?}");
 }
