@@ -43,8 +43,8 @@ use crate::stability::h_beta::{h_beta_triggered, HBetaOptions};
 use std::ops::Neg;
 
 use super::tuning::{
-    grid_search, Search, SearchReport, SearchSpace, TuningSettings, SEARCH_KAPPA_POINTS,
-    SEARCH_STARTS,
+    checked_distinct_starts, grid_search, Search, SearchReport, SearchSpace, TuningSettings,
+    SEARCH_KAPPA_POINTS, SEARCH_STARTS,
 };
 
 /// Frequencies of the two-resets check during the search (log-spaced; minima of the margin
@@ -398,34 +398,11 @@ pub(crate) fn tune_shaped(
     progress.stage("constraints of the best grid points");
     // The best distinct grid points that meet every constraint: candidates in the order of
     // their objective, checked in parallel batches, taken in that order.
-    let mut starts: Vec<([f64; 5], f64)> = Vec::new();
-    let mut checked = 0;
-    let batch = 2 * rayon::current_num_threads().max(1);
-    let mut next = 0;
-    while starts.len() < SEARCH_STARTS && checked < MAX_START_CHECKS && next < scored.len() {
-        let mut pending = Vec::new();
-        while pending.len() < batch && next < scored.len() {
-            let s = scored[next];
-            next += 1;
-            let far =
-                |t: &([f64; 5], f64)| (0..5).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * space.step[d]);
-            if starts.iter().all(far) && pending.iter().all(far) {
-                pending.push(s);
-            }
-        }
-        checked += pending.len();
-        progress.advance(pending.len() as u64);
-        let ok: Vec<bool> = pending
-            .par_iter()
-            .map(|s| checks.all(&s.0, RESETS_POINTS).is_ok())
-            .collect();
-        for (s, ok) in pending.into_iter().zip(ok) {
-            if ok && starts.len() < SEARCH_STARTS {
-                starts.push(s);
-            }
-        }
-    }
-    progress.advance(MAX_START_CHECKS.saturating_sub(checked) as u64);
+    let (starts, checked) = checked_distinct_starts(&scored, &space.step, MAX_START_CHECKS, |x| {
+        checks.all(x, RESETS_POINTS).is_ok()
+    });
+    // (At most MAX_START_CHECKS checks: the stage's share of the progress.)
+    progress.advance(MAX_START_CHECKS as u64);
     if starts.is_empty() {
         return Err(Error::Design(format!(
             "no shaped CgLp among the {checked} best grid points meets every constraint \

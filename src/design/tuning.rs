@@ -694,34 +694,50 @@ fn grid_starts(
         return Ok(distinct_starts(&scored, step, SEARCH_STARTS));
     }
     let ranked = rank(candidates, progress, |x| ctx.objective_bound(x));
-    let far = |s: &[f64; 3], t: &[f64; 3]| (0..3).any(|d| (s[d] - t[d]).abs() > 1.5 * step[d]);
+    let (starts, _) =
+        checked_distinct_starts(&ranked, step, ranked.len(), |x| ctx.score(x).is_some());
+    if starts.is_empty() {
+        return Err(no_feasible_grid_point());
+    }
+    Ok(starts)
+}
+
+/// What [`distinct_starts`] takes from the points of `ranked` (best first) that pass
+/// `check`: up to [`SEARCH_STARTS`] points, each more than 1.5 grid steps from the ones
+/// taken before it in some dimension. `check` runs in parallel batches on the candidates
+/// in rank order, only on those not already too close to a taken point, and its verdicts
+/// are taken in rank order, so the result is that of checking one by one. At most
+/// `max_checks` checks; returns the starts and the checks made.
+pub(crate) fn checked_distinct_starts<const N: usize>(
+    ranked: &[([f64; N], f64)],
+    step: &[f64; N],
+    max_checks: usize,
+    check: impl Fn(&[f64; N]) -> bool + Sync,
+) -> (Vec<([f64; N], f64)>, usize) {
+    let far = |s: &[f64; N], t: &[f64; N]| (0..N).any(|d| (s[d] - t[d]).abs() > 1.5 * step[d]);
     let batch = 2 * rayon::current_num_threads().max(1);
-    let mut starts: Vec<([f64; 3], f64)> = Vec::new();
-    let mut next = 0;
-    // Every pass takes at least one candidate: at most `ranked.len()` passes.
-    while starts.len() < SEARCH_STARTS && next < ranked.len() {
+    let mut starts: Vec<([f64; N], f64)> = Vec::new();
+    let (mut next, mut checked) = (0, 0);
+    // Every pass checks at least one candidate or ends the scan: at most
+    // `ranked.len()` passes.
+    while starts.len() < SEARCH_STARTS && checked < max_checks && next < ranked.len() {
         let mut pending = Vec::with_capacity(batch);
-        while pending.len() < batch && next < ranked.len() {
+        while pending.len() < batch && checked + pending.len() < max_checks && next < ranked.len() {
             let s = ranked[next];
             next += 1;
             if starts.iter().all(|t| far(&s.0, &t.0)) {
                 pending.push(s);
             }
         }
-        let ok: Vec<bool> = pending
-            .par_iter()
-            .map(|s| ctx.score(&s.0).is_some())
-            .collect();
+        checked += pending.len();
+        let ok: Vec<bool> = pending.par_iter().map(|s| check(&s.0)).collect();
         for (s, ok) in pending.into_iter().zip(ok) {
             if ok && starts.len() < SEARCH_STARTS && starts.iter().all(|t| far(&s.0, &t.0)) {
                 starts.push(s);
             }
         }
     }
-    if starts.is_empty() {
-        return Err(no_feasible_grid_point());
-    }
-    Ok(starts)
+    (starts, checked)
 }
 
 fn no_feasible_grid_point() -> Error {
