@@ -78,4 +78,15 @@ def hysteresis_steps(
     travels_v: List[float],
     compensated: bool,
 ) -> str: ...
+def verify(
+    model_json: str,
+    toml: str,
+    origin: str,
+    base_dir: str,
+    travels_v: Optional[List[float]] = None,
+    compensated: bool = False,
+    compensator: Optional[str] = None,
+    sine_hz: Optional[float] = None,
+    recommend: bool = True,
+) -> str: ...
 def _panic_for_tests() -> None: ...

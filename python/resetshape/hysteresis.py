@@ -4,7 +4,9 @@
   model fitted to loops (CSV ``t_s,u_v,y_um``, optional ``range`` column);
 - :func:`gain`: the first-harmonic gain and phase lag for inputs ``offset + A·sin(ωt)``
   per amplitude (V), and κ̄ = max/min;
-- :func:`steps`: step responses of the CgLp loop with the fitted stage at the actuator.
+- :func:`steps`: step responses of the CgLp loop with the fitted stage at the actuator;
+- :func:`verify`: every designed loop with the stage in it over travels, against the band
+  its κ interval promised, and the smallest κ̄ that keeps the promise.
 
 Each returns a :class:`~resetshape.Record` over the JSON the CLI writes (``.to_dict()``).
 """
@@ -20,7 +22,7 @@ from ._jobs import _problem
 from ._problem import PathLike, Problem
 from ._records import Record
 
-__all__ = ["fit", "gain", "steps"]
+__all__ = ["fit", "gain", "steps", "verify"]
 
 
 def fit(loops_csv: PathLike, model: str = "pi", out_model: Optional[PathLike] = None) -> Record:
@@ -66,3 +68,34 @@ def steps(
         )
     )
     return [Record(x) for x in data]
+
+
+def verify(
+    model_json: PathLike,
+    problem: Optional[Problem] = None,
+    travels_v: Optional[Sequence[float]] = None,
+    compensated: bool = False,
+    compensator: Optional[PathLike] = None,
+    sine_hz: Optional[float] = None,
+    recommend: bool = True,
+) -> Record:
+    """``resetshape verify [CONFIG] --hysteresis MODEL``: the robust linear loop, the CgLp
+    and (beside a fixed CgLp) the tuned CgLp of ``problem`` (default :meth:`Problem.p621`),
+    each run with the stage ``model_json`` between the electrical and mechanical parts for
+    every travel (V; default 0.5, 1, 2, 5, 7.5, 10) with a step and a sine of ``sine_hz``
+    (default 100 Hz), against the band of its fixed-κ responses over ``[1, κ̄]``.
+    ``compensated``: with a PI inverse in front (of ``compensator``, a PI model, else of the
+    stage). ``recommend=False`` skips the search of the smallest κ̄ that keeps the promise.
+    The :class:`~resetshape.Record` holds the fields of ``verify --json`` (``cases``,
+    ``intervals``, ``all_within_promise``, ``recommended``, …)."""
+    p = _problem(problem)
+    text = _rs.verify(
+        os.fspath(model_json),
+        *p._args(),
+        None if travels_v is None else [float(t) for t in travels_v],
+        bool(compensated),
+        None if compensator is None else os.fspath(compensator),
+        None if sine_hz is None else float(sine_hz),
+        bool(recommend),
+    )
+    return Record(json.loads(text))

@@ -683,6 +683,40 @@ fn hysteresis_steps(
     })
 }
 
+/// `resetshape verify`: the JSON `verify --json` writes.
+#[pyfunction]
+#[pyo3(signature = (model_json, toml, origin, base_dir, travels_v=None, compensated=false, compensator=None, sine_hz=None, recommend=true))]
+#[allow(clippy::too_many_arguments)]
+fn verify(
+    py: Python<'_>,
+    model_json: &str,
+    toml: &str,
+    origin: &str,
+    base_dir: &str,
+    travels_v: Option<Vec<f64>>,
+    compensated: bool,
+    compensator: Option<&str>,
+    sine_hz: Option<f64>,
+    recommend: bool,
+) -> PyResult<String> {
+    run(py, || {
+        let request = commands::VerifyRequest {
+            config: None,
+            model: Path::new(model_json),
+            travels_v,
+            compensated,
+            compensator: compensator.map(Path::new),
+            sine_hz,
+            no_recommend: !recommend,
+            json: None,
+            report_dir: None,
+        };
+        let (v, _) =
+            commands::run_verify_from(&request, &source(toml, origin, base_dir), &NoProgress)?;
+        json_text(&v)
+    })
+}
+
 /// Raises the panic of a Rust job as Python sees it (for the tests of the panic guard).
 #[pyfunction]
 fn _panic_for_tests(py: Python<'_>) -> PyResult<()> {
@@ -708,6 +742,7 @@ fn _resetshape(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hysteresis_fit, m)?)?;
     m.add_function(wrap_pyfunction!(hysteresis_gain, m)?)?;
     m.add_function(wrap_pyfunction!(hysteresis_steps, m)?)?;
+    m.add_function(wrap_pyfunction!(verify, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())
 }

@@ -186,6 +186,21 @@ def test_hysteresis_fit_and_gain_equal_the_cli(cli, tmp_path, repo):
     assert len(steps) == len(expected) > 0
 
 
+def test_verify_equals_the_cli(cli, tmp_path, repo):
+    # `resetshape.hysteresis.verify` is `resetshape verify --json -`: the generating PI
+    # operator as the stage, behind its own inverse, two travels, no κ̄ search.
+    model = repo / "data" / "p621_synthetic_pi_true.json"
+    expected = cli.json(
+        ["verify", "--hysteresis", str(model), "--travels-v", "1,5", "--compensated",
+         "--no-recommend", "--json", "-"],
+        cwd=tmp_path,
+    )
+    v = resetshape.hysteresis.verify(model, travels_v=[1.0, 5.0], compensated=True,
+                                     recommend=False)
+    assert v.to_dict() == expected
+    assert list(v.travels_v) == [1.0, 5.0] and len(v.cases) > 0
+
+
 def test_the_shaped_example_equals_design_json(cli, tmp_path):
     # `Problem.p621_shaped()` is `resetshape example p621-shaped`; its CgLp carries the
     # trigger filter and the constraint report the CLI prints.

@@ -642,8 +642,20 @@ pub fn run_verify(
     request: &VerifyRequest<'_>,
     progress: &dyn Progress,
 ) -> Result<(crate::app::verify::Verification, Option<String>)> {
+    run_verify_from(request, &source_of(request.config), progress)
+}
+
+/// [`run_verify`] with the configuration from `source` (`request.config` is ignored).
+///
+/// # Errors
+/// As [`run_verify`].
+pub fn run_verify_from(
+    request: &VerifyRequest<'_>,
+    source: &ConfigSource<'_>,
+    progress: &dyn Progress,
+) -> Result<(crate::app::verify::Verification, Option<String>)> {
     use crate::app::verify::{verify, verify_text, VerifySettings};
-    let (_, problem, mut set) = load_with_inputs(request.config)?;
+    let (_, problem, mut set) = load_from(source)?;
     set.input(request.model);
     let stage = FittedModel::load(request.model)?;
     let compensator = match (request.compensator, request.compensated, &stage) {
