@@ -36,14 +36,15 @@ fn cglp_loop() -> ResetLoop {
         ));
     let plant = tf(&[10.0 * we], &[1.0, we])
         .series(&tf(&[0.4986 * wm * wm], &[1.0, 2.0 * 0.0089 * wm, wm * wm]));
-    let fore = ResetElement {
-        name: "FORE".into(),
-        a_r: DMatrix::from_element(1, 1, -wr),
-        b_r: DVector::from_element(1, wr),
-        c_r: RowDVector::from_element(1, 1.0),
-        d_r: 0.0,
-        a_rho: DMatrix::from_element(1, 1, gamma),
-    };
+    let fore = ResetElement::new(
+        "FORE",
+        DMatrix::from_element(1, 1, -wr),
+        DVector::from_element(1, wr),
+        RowDVector::from_element(1, 1.0),
+        0.0,
+        DMatrix::from_element(1, 1, gamma),
+    )
+    .unwrap();
     ResetLoop::new(StateSpace::gain(0.1645), Some(fore), post, plant).unwrap()
 }
 

@@ -321,11 +321,11 @@ fn cglp_parts(
                 .collect()
         };
         let fore = (
-            mat(&f.a_r),
-            f.b_r.iter().copied().collect(),
-            f.c_r.iter().copied().collect(),
-            f.d_r,
-            mat(&f.a_rho),
+            mat(f.a_r()),
+            f.b_r().iter().copied().collect(),
+            f.c_r().iter().copied().collect(),
+            f.d_r(),
+            mat(f.a_rho()),
         );
         let lead = match c.lead()? {
             Block::Rational { tf, .. } => (tf.num().to_vec(), tf.den().to_vec()),

@@ -518,7 +518,7 @@ pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
         .map(|i| serde_json::json!({"n": i + 1, "re": re[i], "im": im[i]}))
         .collect();
     let out = serde_json::json!({
-        "element": el.name,
+        "element": el.name(),
         "f_hz": grid.f_hz(),
         "harmonics": list,
         "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",

@@ -53,8 +53,8 @@ impl Block {
             Block::Rational { name, .. } => name,
             Block::Measured(f) => &f.name,
             Block::ComplexOrder(_) => "complex-order",
-            Block::Reset(r) => &r.name,
-            Block::ShapedReset { element, .. } => &element.name,
+            Block::Reset(r) => r.name(),
+            Block::ShapedReset { element, .. } => element.name(),
         }
     }
 
@@ -132,7 +132,7 @@ impl Block {
                     .into(),
             }),
             Block::Reset(r) | Block::ShapedReset { element: r, .. } => Err(Error::Model {
-                block: r.name.clone(),
+                block: r.name().to_string(),
                 reason: "a reset element is not linear; simulate it as a hybrid system".into(),
             }),
         }

@@ -128,45 +128,11 @@ impl ResetLoop {
         Ok(l)
     }
 
-    /// Checks the reset element's dimensions and finiteness, and well-posedness of the
+    /// Checks the trigger filter's dimensions and finiteness, and well-posedness of the
     /// feedback: the loop's direct feedthrough `D = D_pre·D_R·D_post·D_plant` must satisfy
-    /// `1 + D ≠ 0` (otherwise `e = r − y` has no unique solution).
+    /// `1 + D ≠ 0` (otherwise `e = r − y` has no unique solution). (A [`ResetElement`]
+    /// holds its own invariants: sizes and finiteness are checked when it is built.)
     pub fn validate(&self) -> Result<()> {
-        if let Some(r) = &self.reset {
-            let n = r.a_r.nrows();
-            if r.a_r.ncols() != n || r.b_r.len() != n || r.c_r.len() != n {
-                return Err(model_error(format!(
-                    "reset element `{}`: dimension mismatch A_R {}x{}, B_R {}, C_R {}",
-                    r.name,
-                    r.a_r.nrows(),
-                    r.a_r.ncols(),
-                    r.b_r.len(),
-                    r.c_r.len()
-                )));
-            }
-            if r.a_rho.nrows() != n || r.a_rho.ncols() != n {
-                return Err(model_error(format!(
-                    "reset element `{}`: A_rho is {}x{}, expected {n}x{n}",
-                    r.name,
-                    r.a_rho.nrows(),
-                    r.a_rho.ncols()
-                )));
-            }
-            let finite = r
-                .a_r
-                .iter()
-                .chain(r.b_r.iter())
-                .chain(r.c_r.iter())
-                .chain(r.a_rho.iter())
-                .all(|x| x.is_finite())
-                && r.d_r.is_finite();
-            if !finite {
-                return Err(model_error(format!(
-                    "reset element `{}`: non-finite entry",
-                    r.name
-                )));
-            }
-        }
         if let Some(t) = &self.trigger {
             let m = t.order();
             let ok = t.a.ncols() == m && t.b.len() == m && t.c.len() == m;
@@ -196,12 +162,7 @@ impl ResetLoop {
     /// linear loop.
     pub fn reset_base(&self) -> StateSpace {
         match &self.reset {
-            Some(r) => StateSpace {
-                a: r.a_r.clone(),
-                b: r.b_r.clone(),
-                c: r.c_r.clone(),
-                d: r.d_r,
-            },
+            Some(r) => r.base_linear(),
             None => StateSpace::gain(1.0),
         }
     }
@@ -240,7 +201,7 @@ impl ResetLoop {
         };
         let a = &l.a + &l.b * &c_e;
         let b = &l.b * d_e;
-        let nr = self.reset.as_ref().map_or(0, |r| r.a_r.nrows());
+        let nr = self.reset.as_ref().map_or(0, |r| r.a_r().nrows());
         let n1 = self.pre.order();
         let v = map(pad(&k1.c), k1.d);
         let mut cl = ClosedLoop {
@@ -257,7 +218,7 @@ impl ResetLoop {
             a_rho: self
                 .reset
                 .as_ref()
-                .map_or(DMatrix::zeros(0, 0), |r| r.a_rho.clone()),
+                .map_or(DMatrix::zeros(0, 0), |r| r.a_rho().clone()),
             trigger: None,
         };
         if let Some(t) = &self.trigger {

@@ -37,12 +37,13 @@ pub(crate) fn hz_text(omega: f64) -> String {
 /// is finite and every eigenvalue of `a_rho` satisfies `|λ| ≤ 1`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResetElement {
-    pub name: String,
-    pub a_r: DMatrix<f64>,    // n×n
-    pub b_r: DVector<f64>,    // n
-    pub c_r: RowDVector<f64>, // n
-    pub d_r: f64,
-    pub a_rho: DMatrix<f64>, // n×n reset map x⁺ = A_ρ x when the input crosses zero
+    // Private, so that the invariants hold: read them through the methods of the same name.
+    name: String,
+    a_r: DMatrix<f64>,    // n×n
+    b_r: DVector<f64>,    // n
+    c_r: RowDVector<f64>, // n
+    d_r: f64,
+    a_rho: DMatrix<f64>, // n×n reset map x⁺ = A_ρ x when the input crosses zero
 }
 
 fn scalar(x: f64) -> DMatrix<f64> {
@@ -219,6 +220,57 @@ impl ResetElement {
     /// Number of states n.
     pub fn order(&self) -> usize {
         self.a_r.nrows()
+    }
+
+    /// The name errors and reports use.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// An element without the checks of [`Self::new`], for the tests of code that must
+    /// refuse what `new` rejects (an expanding reset map `|A_ρ| > 1`).
+    #[cfg(test)]
+    pub(crate) fn new_unchecked(
+        name: &str,
+        a_r: DMatrix<f64>,
+        b_r: DVector<f64>,
+        c_r: RowDVector<f64>,
+        d_r: f64,
+        a_rho: DMatrix<f64>,
+    ) -> Self {
+        Self {
+            name: name.to_string(),
+            a_r,
+            b_r,
+            c_r,
+            d_r,
+            a_rho,
+        }
+    }
+
+    /// `A_R` (n×n).
+    pub fn a_r(&self) -> &DMatrix<f64> {
+        &self.a_r
+    }
+
+    /// `B_R` (n).
+    pub fn b_r(&self) -> &DVector<f64> {
+        &self.b_r
+    }
+
+    /// `C_R` (1×n).
+    pub fn c_r(&self) -> &RowDVector<f64> {
+        &self.c_r
+    }
+
+    /// `D_R`.
+    pub fn d_r(&self) -> f64 {
+        self.d_r
+    }
+
+    /// The reset map `A_ρ` (n×n), `x⁺ = A_ρ x`.
+    pub fn a_rho(&self) -> &DMatrix<f64> {
+        &self.a_rho
     }
 
     /// The base linear system `(A_R, B_R, C_R, D_R)`: the element with its resets removed.

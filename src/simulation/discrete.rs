@@ -275,7 +275,7 @@ impl DiscreteController {
         Ok(Self {
             pre: linear_sections(&system.pre, f.pre.as_deref(), t, disc, "pre")?,
             reset: DiscreteBlock::new(&system.reset_base(), t, disc, "reset")?,
-            a_rho: system.reset.as_ref().map(|r| r.a_rho.clone()),
+            a_rho: system.reset.as_ref().map(|r| r.a_rho().clone()),
             trigger: match &system.trigger {
                 Some(ts) => Some(linear_sections(
                     ts,

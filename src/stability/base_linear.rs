@@ -43,33 +43,6 @@ impl ClosedLoop {
     }
 }
 
-/// The base-linear part `(A_R, B_R, C_R, D_R)` of a reset element, after checking its
-/// dimensions (`A_R`, `A_ρ` n×n; `B_R`, `C_R` n) and finiteness.
-pub fn reset_base_linear(reset: &ResetElement) -> Result<StateSpace> {
-    let n = reset.a_r.nrows();
-    let field = format!("reset[{}]", reset.name);
-    if reset.a_rho.nrows() != n || reset.a_rho.ncols() != n {
-        return Err(invalid(
-            format!("{field}.a_rho"),
-            format!(
-                "must be {n}x{n} like a_r, got {}x{}",
-                reset.a_rho.nrows(),
-                reset.a_rho.ncols()
-            ),
-        ));
-    }
-    if !reset.a_rho.iter().all(|x| x.is_finite()) {
-        return Err(invalid(format!("{field}.a_rho"), "non-finite entry"));
-    }
-    StateSpace::new(
-        reset.a_r.clone(),
-        reset.b_r.clone(),
-        reset.c_r.clone(),
-        reset.d_r,
-    )
-    .map_err(|e| invalid(field, e.to_string()))
-}
-
 fn closed_loop_of_chain(
     pre: &StateSpace,
     mid: &StateSpace,
@@ -100,16 +73,14 @@ fn closed_loop_of_chain(
 }
 
 /// Closed loop of the base-linear system (reset removed) of `pre → reset → post → plant`
-/// under unity negative feedback. Fails if the loop is ill-posed (`1 + D = 0`) or the
-/// reset element's matrices have inconsistent sizes.
+/// under unity negative feedback. Fails if the loop is ill-posed (`1 + D = 0`).
 pub fn base_linear_closed_loop(
     pre: &StateSpace,
     reset: &ResetElement,
     post: &StateSpace,
     plant: &StateSpace,
 ) -> Result<ClosedLoop> {
-    let r = reset_base_linear(reset)?;
-    closed_loop_of_chain(pre, &r, post, plant)
+    closed_loop_of_chain(pre, &reset.base_linear(), post, plant)
 }
 
 /// Closed loop of the purely linear loop `pre → post → plant` (no reset element);
@@ -265,7 +236,7 @@ pub fn reset_form_triggered(
     let mut a_rho_bar = DMatrix::identity(n, n);
     a_rho_bar
         .view_mut((n_nr, n_nr), (n_r, n_r))
-        .copy_from(&reset.a_rho);
+        .copy_from(reset.a_rho());
     Ok(ResetForm {
         a,
         c_v,
@@ -340,14 +311,5 @@ mod tests {
             let v = (p + 5.0) * (p + 3.0) * (p + 1.0) + 10.0;
             assert!(v.norm() < 1e-9);
         }
-    }
-
-    #[test]
-    fn reset_element_size_mismatch_is_an_error() {
-        let mut r = fore(1.0, 0.0);
-        r.a_rho = DMatrix::zeros(2, 2);
-        let g = StateSpace::gain(1.0);
-        let e = base_linear_closed_loop(&g, &r, &g, &g).unwrap_err();
-        assert!(e.to_string().contains("a_rho"));
     }
 }

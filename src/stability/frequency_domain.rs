@@ -118,9 +118,9 @@ pub fn h_beta_from_loop_triggered(
 }
 
 fn first_order(reset: &ResetElement) -> Result<(f64, f64, f64, f64)> {
-    if reset.order() != 1 || reset.a_rho.nrows() != 1 || reset.a_rho.ncols() != 1 {
+    if reset.order() != 1 || reset.a_rho().nrows() != 1 || reset.a_rho().ncols() != 1 {
         return Err(invalid(
-            format!("reset[{}]", reset.name),
+            format!("reset[{}]", reset.name()),
             format!(
                 "the frequency-domain H_β (θ_N) test needs a first-order reset element, got \
                  order {}",
@@ -128,7 +128,12 @@ fn first_order(reset: &ResetElement) -> Result<(f64, f64, f64, f64)> {
             ),
         ));
     }
-    Ok((reset.a_r[(0, 0)], reset.b_r[0], reset.c_r[0], reset.d_r))
+    Ok((
+        reset.a_r()[(0, 0)],
+        reset.b_r()[0],
+        reset.c_r()[0],
+        reset.d_r(),
+    ))
 }
 
 /// The frequency-domain H_β test (module doc) from samples `g_loop[i] = G(jω_i)` of the
@@ -216,10 +221,10 @@ pub fn theta_n_triggered(
     let lo = (tmax - half).max(-half);
     let hi = (tmin + half).min(half);
     let mut reason = String::new();
-    if reset.a_rho[(0, 0)].abs() > 1.0 {
+    if reset.a_rho()[(0, 0)].abs() > 1.0 {
         reason = format!(
             "|A_ρ| = {} > 1: the reset increases the Lyapunov function",
-            reset.a_rho[(0, 0)].abs()
+            reset.a_rho()[(0, 0)].abs()
         );
     } else if let Some(i) = n.iter().position(|z| z.norm() <= 1e-14 * nmax) {
         reason = format!(
@@ -264,7 +269,7 @@ mod tests {
     use super::*;
     use crate::lti::statespace::StateSpace;
     use crate::stability::h_beta::{h_beta_response, reset_form_lmi, HBetaMethod, HBetaOptions};
-    use crate::stability::testutil::{clegg, fore, tf};
+    use crate::stability::testutil::{clegg, expanding_fore, fore, tf};
     use crate::stability::{hurwitz_report, reset_form, reset_form_triggered};
 
     fn grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
@@ -313,7 +318,7 @@ mod tests {
                 assert!(
                     (ss - fd).norm() < 1e-10 * ss.norm(),
                     "{}: {ss} vs {fd}",
-                    r.name
+                    r.name()
                 );
             }
         }
@@ -376,9 +381,11 @@ mod tests {
                 continue;
             }
             assert_eq!(
-                fd.certified, lmi.feasible,
+                fd.certified,
+                lmi.feasible,
                 "{}: {num:?}/{den:?}: θ_N {fd:?} vs LMI {}",
-                r.name, lmi.solver_status
+                r.name(),
+                lmi.solver_status
             );
             if fd.certified {
                 yes += 1;
@@ -433,7 +440,7 @@ mod tests {
     fn expanding_reset_and_higher_order_elements_are_refused() {
         let w = grid(1.0, 10.0, 5);
         let g = vec![Complex64::new(0.5, 0.0); 5];
-        let r = theta_n(&fore(1.0, -1.5), &w, &g).unwrap();
+        let r = theta_n(&expanding_fore(1.0, -1.5), &w, &g).unwrap();
         assert!(!r.certified && r.reason.contains("A_ρ"));
         let sore = crate::reset::ResetElement::sore(10.0, 0.5, 0.2).unwrap();
         assert!(theta_n(&sore, &w, &g).is_err());
@@ -471,8 +478,8 @@ mod shaped_tests {
             let g: Vec<Complex64> = w.iter().map(|&w| plant.response(w).unwrap()).collect();
             let c: Vec<Complex64> = w.iter().map(|&w| cs.response(w).unwrap()).collect();
             let fd = theta_n_triggered(&r, &w, &g, Some(&c)).unwrap();
-            println!("{}: spread {:.2}°, {}", r.name, fd.spread_deg, fd.reason);
-            assert!(!fd.certified, "{}: {fd:?}", r.name);
+            println!("{}: spread {:.2}°, {}", r.name(), fd.spread_deg, fd.reason);
+            assert!(!fd.certified, "{}: {fd:?}", r.name());
         }
     }
 }

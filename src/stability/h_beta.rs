@@ -534,7 +534,7 @@ pub fn reset_form_lmi(form: &ResetForm, opts: &HBetaOptions) -> Result<HBetaRepo
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stability::testutil::{clegg, conv, fore, tf};
+    use crate::stability::testutil::{clegg, conv, expanding_fore, fore, tf};
 
     fn unit() -> StateSpace {
         StateSpace::gain(1.0)
@@ -632,7 +632,7 @@ mod tests {
         // γ = −1 gives (γ² − 1) = 0: still certified (base loop stable).
         let plant = tf(&[1.0], &[1.0, 1.0]);
         for (gamma, expect) in [(1.5, false), (-1.0, true), (0.3, true)] {
-            let form = reset_form(&unit(), &fore(3.0, gamma), &unit(), &plant).unwrap();
+            let form = reset_form(&unit(), &expanding_fore(3.0, gamma), &unit(), &plant).unwrap();
             for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
                 let r = reset_form_lmi(&form, &opts(m)).unwrap();
                 assert_eq!(r.feasible, expect, "γ {gamma} {m:?}: {}", r.solver_status);
@@ -1010,12 +1010,12 @@ mod shaped_trigger_tests {
             assert!(hurwitz_report(&shaped.a).unwrap().stable);
             let decay = norm_at(&plain, &[40000]);
             let grow = norm_at(&shaped, &[20000, 40000]);
-            println!("{}: plain {decay:?}, shaped {grow:?}", r.name);
-            assert!(decay[0] < 0.2, "{}: plain {decay:?}", r.name);
+            println!("{}: plain {decay:?}, shaped {grow:?}", r.name());
+            assert!(decay[0] < 0.2, "{}: plain {decay:?}", r.name());
             assert!(
                 grow[1] > 1e3 && grow[1] > 10.0 * grow[0],
                 "{}: shaped {grow:?}",
-                r.name
+                r.name()
             );
             for m in [HBetaMethod::Structured, HBetaMethod::ResetSurface] {
                 let o = HBetaOptions {

@@ -88,25 +88,40 @@ pub(crate) mod testutil {
     }
 
     pub fn fore(omega_r: f64, gamma: f64) -> ResetElement {
-        ResetElement {
-            name: "fore".into(),
-            a_r: DMatrix::from_element(1, 1, -omega_r),
-            b_r: DVector::from_element(1, omega_r),
-            c_r: RowDVector::from_element(1, 1.0),
-            d_r: 0.0,
-            a_rho: DMatrix::from_element(1, 1, gamma),
-        }
+        ResetElement::new(
+            "fore",
+            DMatrix::from_element(1, 1, -omega_r),
+            DVector::from_element(1, omega_r),
+            RowDVector::from_element(1, 1.0),
+            0.0,
+            DMatrix::from_element(1, 1, gamma),
+        )
+        .unwrap()
+    }
+
+    /// The FORE of [`fore`] with any `gamma`, also `|γ| > 1` (an expanding reset, which
+    /// `ResetElement::new` rejects), for the tests of the certificates' refusals.
+    pub fn expanding_fore(omega_r: f64, gamma: f64) -> ResetElement {
+        ResetElement::new_unchecked(
+            "fore",
+            DMatrix::from_element(1, 1, -omega_r),
+            DVector::from_element(1, omega_r),
+            RowDVector::from_element(1, 1.0),
+            0.0,
+            DMatrix::from_element(1, 1, gamma),
+        )
     }
 
     pub fn clegg() -> ResetElement {
-        ResetElement {
-            name: "clegg".into(),
-            a_r: DMatrix::zeros(1, 1),
-            b_r: DVector::from_element(1, 1.0),
-            c_r: RowDVector::from_element(1, 1.0),
-            d_r: 0.0,
-            a_rho: DMatrix::zeros(1, 1),
-        }
+        ResetElement::new(
+            "clegg",
+            DMatrix::zeros(1, 1),
+            DVector::from_element(1, 1.0),
+            RowDVector::from_element(1, 1.0),
+            0.0,
+            DMatrix::zeros(1, 1),
+        )
+        .unwrap()
     }
 
     /// Loops whose base-linear system is stable and whose resets on `v` decay, but which

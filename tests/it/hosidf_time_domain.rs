@@ -22,7 +22,7 @@ const STEPS: usize = 4000;
 fn rhs(el: &ResetElement, w: f64, t: f64, x: &[f64], dx: &mut [f64]) {
     let e = (w * t).sin();
     for (i, d) in dx.iter_mut().enumerate() {
-        *d = el.b_r[i] * e + (0..x.len()).map(|j| el.a_r[(i, j)] * x[j]).sum::<f64>();
+        *d = el.b_r()[i] * e + (0..x.len()).map(|j| el.a_r()[(i, j)] * x[j]).sum::<f64>();
     }
 }
 
@@ -56,12 +56,12 @@ fn rk4_step(el: &ResetElement, w: f64, t: f64, h: f64, x: &mut [f64]) {
 }
 
 fn output(el: &ResetElement, w: f64, t: f64, x: &[f64]) -> f64 {
-    (0..x.len()).map(|i| el.c_r[i] * x[i]).sum::<f64>() + el.d_r * (w * t).sin()
+    (0..x.len()).map(|i| el.c_r()[i] * x[i]).sum::<f64>() + el.d_r() * (w * t).sin()
 }
 
 fn reset(el: &ResetElement, x: &mut [f64]) {
     let v = DVector::from_column_slice(x);
-    x.copy_from_slice((&el.a_rho * v).as_slice());
+    x.copy_from_slice((el.a_rho() * v).as_slice());
 }
 
 /// Harmonics H1..H_{n_max} of the simulated periodic steady state at `w` (rad/s).
@@ -96,7 +96,7 @@ fn simulated_harmonics(el: &ResetElement, w: f64, n_max: usize) -> Vec<Complex64
     assert!(
         converged,
         "{}: no periodic steady state reached at ω = {w}",
-        el.name
+        el.name()
     );
     // Record one period: Simpson on each half period with the one-sided end values.
     let mut coef = vec![Complex64::new(0.0, 0.0); n_max];
@@ -184,14 +184,14 @@ fn hosidf_matches_simulated_steady_state_harmonics() {
                 let rel = (s - h).norm() / h.norm();
                 eprintln!(
                     "{:28} f = {:9.3} Hz  n = {n}  |Hn| = {:.6e}  rel.err = {rel:.2e}",
-                    el.name,
+                    el.name(),
                     w / (2.0 * PI),
                     h.norm()
                 );
                 assert!(
                     rel < 1e-6,
                     "{} ω {w} n {n}: simulated {s} vs HOSIDF {h}",
-                    el.name
+                    el.name()
                 );
                 worst = worst.max(rel);
                 if n == 1 {
@@ -204,7 +204,7 @@ fn hosidf_matches_simulated_steady_state_harmonics() {
                 assert!(
                     sim[n - 1].norm() < 1e-8 * sim[0].norm(),
                     "{} n {n}",
-                    el.name
+                    el.name()
                 );
             }
         }

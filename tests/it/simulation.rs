@@ -70,14 +70,15 @@ fn plant() -> StateSpace {
 
 fn fore(fr_hz: f64, gamma: f64) -> ResetElement {
     let wr = w(fr_hz);
-    ResetElement {
-        name: "FORE".into(),
-        a_r: DMatrix::from_element(1, 1, -wr),
-        b_r: DVector::from_element(1, wr),
-        c_r: RowDVector::from_element(1, 1.0),
-        d_r: 0.0,
-        a_rho: DMatrix::from_element(1, 1, gamma),
-    }
+    ResetElement::new(
+        "FORE",
+        DMatrix::from_element(1, 1, -wr),
+        DVector::from_element(1, wr),
+        RowDVector::from_element(1, 1.0),
+        0.0,
+        DMatrix::from_element(1, 1, gamma),
+    )
+    .unwrap()
 }
 
 /// α = sqrt(1 + θ∞²), θ∞ = 4(1−γ)/(π(1+γ)) (docs/method.md §5).
