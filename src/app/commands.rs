@@ -870,7 +870,7 @@ pub fn exported_design(
     let cglp_text = |c: &crate::app::design::CglpDesign, kp: f64| {
         format!(
             "CgLp (FORE fr {:.4} Hz, γ {}, lead to ff {:.4} Hz, α {:.6}), KP {kp:.6}, then the configured linear blocks",
-            c.params.fr_hz, c.params.gamma, c.params.ff_hz, c.params.alpha
+            c.params.fr_hz(), c.params.gamma(), c.params.ff_hz(), c.params.alpha()
         )
     };
     let cglp_design =

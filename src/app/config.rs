@@ -483,16 +483,16 @@ impl CglpSpec {
                 .map_err(|e| e.within("cglp"))?;
                 // The CgLp is FORE + lead: the lead's zero α·fr must lie below its pole ff,
                 // otherwise it is a lag and the phase the CgLp exists for is lost.
-                if cglp.ff_hz <= cglp.alpha * cglp.fr_hz {
+                if cglp.ff_hz() <= cglp.alpha() * cglp.fr_hz() {
                     return Err(invalid(
                         "cglp.ff_hz",
                         format!(
                             "must exceed the lead's zero α·fr_hz = {:.4} · {} = {:.1} Hz (the \
                              CgLp's lead would be a lag), got {}",
-                            cglp.alpha,
-                            cglp.fr_hz,
-                            cglp.alpha * cglp.fr_hz,
-                            cglp.ff_hz
+                            cglp.alpha(),
+                            cglp.fr_hz(),
+                            cglp.alpha() * cglp.fr_hz(),
+                            cglp.ff_hz()
                         ),
                     ));
                 }

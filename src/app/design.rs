@@ -103,7 +103,7 @@ pub fn sidf_summary(
         if lead > best.0 {
             best = (lead, crate::lti::frequency::hz(w));
         }
-        if w <= rad_s(cglp.ff_hz) {
+        if w <= rad_s(cglp.ff_hz()) {
             let g = 20.0 * v.norm().log10();
             gmin = gmin.min(g);
             gmax = gmax.max(g);
@@ -358,7 +358,7 @@ pub fn design_with(
         })
         .flatten();
     let at_cglp = cglp.as_ref().filter(|_| full).and_then(|c| {
-        theorem1_at(&shape, req, an, c.params.gamma, c.params.fr_hz)
+        theorem1_at(&shape, req, an, c.params.gamma(), c.params.fr_hz())
             .map_err(|e| omitted.push(Omitted::new("complex_order.at_cglp", e)))
             .ok()
     });

@@ -160,7 +160,11 @@ pub fn design_text(r: &DesignReport) -> String {
                 &mut o,
                 &format!(
                     "{title}: fr {:.1} Hz, ff {:.1} Hz, γ {:.3}, α {:.4} (KP from {})",
-                    c.params.fr_hz, c.params.ff_hz, c.params.gamma, c.params.alpha, c.kp_from
+                    c.params.fr_hz(),
+                    c.params.ff_hz(),
+                    c.params.gamma(),
+                    c.params.alpha(),
+                    c.kp_from
                 ),
                 &c.sweep,
                 &c.stability,

@@ -16,13 +16,15 @@ use crate::reset::ResetElement;
 /// CgLp parameters. Frequencies in Hz.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Cglp {
-    pub fr_hz: f64,
-    pub ff_hz: f64,
-    pub gamma: f64,
-    pub alpha: f64,
+    // Private, so that only validated parameters exist ([`Cglp::new`],
+    // [`Cglp::with_shaping`]): read them through the methods of the same name.
+    fr_hz: f64,
+    ff_hz: f64,
+    gamma: f64,
+    alpha: f64,
     /// Optional shaping filter `C_s = (s/ωz+1)/(s/ωp+1)` in the reset trigger path.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub shaping: Option<Shaping>,
+    shaping: Option<Shaping>,
 }
 
 /// The reset-trigger shaping filter `C_s = (s/ωz + 1)/(s/ωp + 1)`: the FORE resets when
@@ -34,6 +36,31 @@ pub struct Shaping {
 }
 
 impl Cglp {
+    /// The FORE's corner frequency `fr` (Hz).
+    pub fn fr_hz(&self) -> f64 {
+        self.fr_hz
+    }
+
+    /// The lead's pole frequency `ff` (Hz).
+    pub fn ff_hz(&self) -> f64 {
+        self.ff_hz
+    }
+
+    /// The reset factor `γ`.
+    pub fn gamma(&self) -> f64 {
+        self.gamma
+    }
+
+    /// The lead's zero correction `α` (the lead's zero is at `α·fr`).
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// The shaping filter in the reset trigger, if any.
+    pub fn shaping(&self) -> Option<Shaping> {
+        self.shaping
+    }
+
     /// `alpha = None` selects the default correction `α(γ)`.
     pub fn new(fr_hz: f64, ff_hz: f64, gamma: f64, alpha: Option<f64>) -> Result<Self> {
         crate::limits::frequency_hz("fr_hz", fr_hz)?;

@@ -800,13 +800,13 @@ fn active_constraints(
 ) -> Result<Vec<String>> {
     let mut active = Vec::new();
     let near = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b.abs().max(1e-3);
-    if near(cglp.gamma, settings.gamma_min) {
+    if near(cglp.gamma(), settings.gamma_min) {
         active.push("gamma >= gamma_min".to_string());
     }
-    if near(cglp.fr_hz, settings.nu * cglp.ff_hz) {
+    if near(cglp.fr_hz(), settings.nu * cglp.ff_hz()) {
         active.push("fr > nu*ff".to_string());
     }
-    if near(cglp.ff_hz, settings.ff_max_hz) {
+    if near(cglp.ff_hz(), settings.ff_max_hz) {
         active.push("ff < ff_max_hz".to_string());
     }
     if near(sweep.pm_deg_max_over_kappa, req.pm_max_deg) {

@@ -25,7 +25,7 @@ fn papers_cglp_with_papers_gain_reproduces_table2() {
     let p = p621();
     let c = Cglp::new(324.0, 4206.0, 0.3, None).unwrap();
     // α(0.3) = sqrt(1 + (4·0.7/(1.3π))²) = 1.2125 (paper: 1.21).
-    assert!((c.alpha - 1.2125).abs() < 1e-4);
+    assert!((c.alpha() - 1.2125).abs() < 1e-4);
     // Table 2 was computed with the printed α = 1.21, so the check uses that α.
     let c = Cglp::new(324.0, 4206.0, 0.3, Some(1.21)).unwrap();
     let chain = c.chain().unwrap().then(&p.linear_shape());
@@ -74,9 +74,9 @@ fn exact_tuning_beats_the_papers_optimum() {
     assert!(c.sweep.robust);
     assert!(c.sweep.pm_deg_min_over_kappa >= 60.0 - 1e-6);
     assert!(c.sweep.pm_deg_max_over_kappa <= 71.0 + 1e-6);
-    assert!(c.params.gamma >= 0.3 - 1e-12);
-    assert!(c.params.fr_hz > c.params.ff_hz / 13.0);
-    assert!(c.params.ff_hz < 7000.0);
+    assert!(c.params.gamma() >= 0.3 - 1e-12);
+    assert!(c.params.fr_hz() > c.params.ff_hz() / 13.0);
+    assert!(c.params.ff_hz() < 7000.0);
     assert_eq!(c.method, Some(Method::Exact));
     // The paper's method is reported next to it and does not beat the exact one.
     let pm = r.cglp_paper_method.unwrap();
@@ -213,7 +213,7 @@ fn nonlinearity_limit_is_respected_and_costs_bandwidth() {
     assert!(c.sweep.robust);
     // Independent check with the FORE closed forms of eq. 16–17 (not the general HOSIDF):
     // |R3(ω) C_L C P(3jω)| / |R1(ω) C_L C P(jω)| ≤ −30 dB up to fc(κ̄).
-    let (wr, g) = (rad_s(c.params.fr_hz), c.params.gamma);
+    let (wr, g) = (rad_s(c.params.fr_hz()), c.params.gamma());
     let lead = c.params.lead().unwrap();
     let rest = p.linear_shape();
     let mut worst = f64::NEG_INFINITY;
@@ -329,7 +329,7 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
         panic!()
     };
     assert_eq!(
-        cglp.shaping.map(|s| (s.f_zero_hz, s.f_pole_hz)),
+        cglp.shaping().map(|s| (s.f_zero_hz, s.f_pole_hz)),
         Some((1000.0, 3000.0))
     );
     let chain = cglp.chain().unwrap().then(&p.linear_shape());

@@ -400,7 +400,10 @@ fn the_tuned_shaped_cglp_keeps_its_constraints_in_simulation() {
         .as_ref()
         .expect("a shaped tuning reports its constraints");
     assert!(cons.certified, "{:?}", cons.failures());
-    let s = c.params.shaping.expect("the optimum has a shaping filter");
+    let s = c
+        .params
+        .shaping()
+        .expect("the optimum has a shaping filter");
     assert!(s.f_pole_hz > s.f_zero_hz, "a lead: {s:?}");
     assert!(c.sweep.robust);
     assert!(

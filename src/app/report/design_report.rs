@@ -102,7 +102,7 @@ impl Design<'_> {
     /// Column heading: the role's, or the shaped CgLp's when it has a trigger filter.
     fn label(&self) -> &'static str {
         match self.cglp {
-            Some(c) if self.role == Role::Cglp => match (c.params.shaping, &c.constraints) {
+            Some(c) if self.role == Role::Cglp => match (c.params.shaping(), &c.constraints) {
                 (Some(_), Some(_)) => "CgLp + trigger filter C_s, tuned",
                 (Some(_), None) => "CgLp + trigger filter C_s (configured)",
                 // a shaped tuning that found no filter worth its constraints
@@ -540,14 +540,14 @@ fn table2(designs: &[Design<'_>]) -> Table {
     type Cell = fn(&KappaSweep, Option<&CglpDesign>, &Ends) -> String;
     let rows: Vec<(&str, Cell)> = vec![
         ("fr (Hz)", |_, c, _| {
-            c.map_or("–".into(), |c| format!("{:.1}", c.params.fr_hz))
+            c.map_or("–".into(), |c| format!("{:.1}", c.params.fr_hz()))
         }),
         ("ff (Hz)", |_, c, _| {
-            c.map_or("–".into(), |c| format!("{:.1}", c.params.ff_hz))
+            c.map_or("–".into(), |c| format!("{:.1}", c.params.ff_hz()))
         }),
         ("γ, α", |_, c, _| {
             c.map_or("–".into(), |c| {
-                format!("{:.3}, {:.4}", c.params.gamma, c.params.alpha)
+                format!("{:.3}, {:.4}", c.params.gamma(), c.params.alpha())
             })
         }),
         ("KP (V/µm)", |s, _, _| format!("{:.4}", s.kp)),
@@ -578,7 +578,7 @@ fn table2(designs: &[Design<'_>]) -> Table {
     }
     // A trigger filter: its corners, its high-frequency gain (what it amplifies of the
     // measurement noise into the reset trigger), and the shaped tuning's constraints.
-    let shaping = |d: &Design<'_>| d.cglp.and_then(|c| c.params.shaping);
+    let shaping = |d: &Design<'_>| d.cglp.and_then(|c| c.params.shaping());
     if designs.iter().any(|d| shaping(d).is_some()) {
         let row = |name: &str, f: &dyn Fn(&Design<'_>) -> String| -> Vec<String> {
             std::iter::once(name.to_string())
