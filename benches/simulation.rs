@@ -4,7 +4,6 @@
 use std::f64::consts::PI;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{DMatrix, DVector, RowDVector};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::lti::statespace::StateSpace;
 use resetshape::reset::ResetElement;
@@ -36,15 +35,7 @@ fn cglp_loop() -> ResetLoop {
         ));
     let plant = tf(&[10.0 * we], &[1.0, we])
         .series(&tf(&[0.4986 * wm * wm], &[1.0, 2.0 * 0.0089 * wm, wm * wm]));
-    let fore = ResetElement::new(
-        "FORE",
-        DMatrix::from_element(1, 1, -wr),
-        DVector::from_element(1, wr),
-        RowDVector::from_element(1, 1.0),
-        0.0,
-        DMatrix::from_element(1, 1, gamma),
-    )
-    .unwrap();
+    let fore = ResetElement::fore(324.0, gamma).unwrap();
     ResetLoop::new(StateSpace::gain(0.1645), Some(fore), post, plant).unwrap()
 }
 

@@ -87,16 +87,10 @@ pub(crate) mod testutil {
             .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * s + c)
     }
 
+    /// The FORE `1/(s/ωr + 1)` with corner `omega_r` in rad/s and reset factor `|γ| ≤ 1`.
     pub fn fore(omega_r: f64, gamma: f64) -> ResetElement {
-        ResetElement::new(
-            "fore",
-            DMatrix::from_element(1, 1, -omega_r),
-            DVector::from_element(1, omega_r),
-            RowDVector::from_element(1, 1.0),
-            0.0,
-            DMatrix::from_element(1, 1, gamma),
-        )
-        .unwrap()
+        assert!(gamma.abs() <= 1.0, "γ = {gamma}: use expanding_fore");
+        expanding_fore(omega_r, gamma)
     }
 
     /// The FORE of [`fore`] with any `gamma`, also `|γ| > 1` (an expanding reset, which

@@ -8,7 +8,6 @@ use crate::common;
 
 use std::f64::consts::PI;
 
-use nalgebra::{DMatrix, DVector, RowDVector};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::lti::statespace::StateSpace;
 use resetshape::reset::ResetElement;
@@ -69,16 +68,7 @@ fn plant() -> StateSpace {
 }
 
 fn fore(fr_hz: f64, gamma: f64) -> ResetElement {
-    let wr = w(fr_hz);
-    ResetElement::new(
-        "FORE",
-        DMatrix::from_element(1, 1, -wr),
-        DVector::from_element(1, wr),
-        RowDVector::from_element(1, 1.0),
-        0.0,
-        DMatrix::from_element(1, 1, gamma),
-    )
-    .unwrap()
+    ResetElement::fore(fr_hz, gamma).unwrap()
 }
 
 /// α = sqrt(1 + θ∞²), θ∞ = 4(1−γ)/(π(1+γ)) (docs/method.md §5).
