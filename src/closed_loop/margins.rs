@@ -14,7 +14,7 @@ use crate::closed_loop::block::Chain;
 use crate::error::{Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::lti::frf::unwrap_near;
-use crate::numerics::extremum::golden_max;
+use crate::numerics::extremum::brent_max;
 use crate::numerics::root_finding::{brent, brent_from};
 
 /// A chain evaluated on a grid, with the phase unwrapped (rad).
@@ -262,7 +262,7 @@ impl SampledResponse {
     /// Every ω where the phase equals `level` (rad), sorted: the sign changes between grid
     /// samples, refined by Brent, and the pairs that a smooth extremum of the phase adds
     /// inside one grid cell (a sampled local maximum below `level` whose refined maximum
-    /// — golden section on the neighbouring cells — reaches above it, or a minimum the other
+    /// — Brent's maximiser on the neighbouring cells — reaches above it, or a minimum the other
     /// way round). So a crossing is missed only where the phase has two extrema between
     /// neighbouring grid points, and the result does not depend on the grid otherwise.
     pub fn phase_level_points(&self, chain: &Chain, level: f64) -> Result<Vec<f64>> {
@@ -290,7 +290,7 @@ impl SampledResponse {
                 if s * (m - level) + self.phase_reach(i) < 0.0 {
                     continue;
                 }
-                let (u, v) = golden_max(&|u| s * f(u), ua, ub);
+                let (u, v) = brent_max(&|u| s * f(u), ua, ub);
                 if v > 0.0 {
                     out.push(brent(&f, ua, u)?.exp());
                     out.push(brent(&f, u, ub)?.exp());
