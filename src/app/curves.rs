@@ -105,7 +105,8 @@ pub fn closed_loop_csv(
 }
 
 /// `hosidf.csv`: `f_hz,n,re,im,mag_db,phase_deg` of a reset element's harmonics (odd n;
-/// even harmonics are zero).
+/// even harmonics are zero). A harmonic that is exactly zero (every n ≥ 3 of an element
+/// that never resets, γ = 1) has no dB value or phase: those two fields are empty.
 pub fn hosidf_csv(
     element: &ResetElement,
     grid: &FrequencyGrid,
@@ -115,13 +116,15 @@ pub fn hosidf_csv(
     for &w in &grid.omega {
         let h = element.harmonics(w, max_harmonic)?;
         for (i, v) in h.iter().enumerate().step_by(2) {
+            let zero = v.norm() == 0.0;
+            let polar = |x: f64| if zero { String::new() } else { e10(x) };
             s.row(&[
                 e10(hz(w)),
                 (i + 1).to_string(),
                 e10(v.re),
                 e10(v.im),
-                e10(db(v.norm())),
-                e10(v.arg().to_degrees()),
+                polar(db(v.norm())),
+                polar(v.arg().to_degrees()),
             ])?;
         }
     }

@@ -405,6 +405,54 @@ fn class4_no_json_output_holds_null() {
 }
 
 #[test]
+fn class4_no_csv_field_holds_infinity_or_nan() {
+    // A CgLp with γ = 1 never resets: its harmonics n ≥ 3 are exactly zero, whose dB value
+    // (20·log10 0) and phase do not exist. `analyze --csv` leaves those fields empty
+    // instead of writing -inf; no field of any CSV is NaN or infinite.
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let cfg = d.join("no_reset.toml");
+    std::fs::write(
+        &cfg,
+        p621_with(|t| t.replacen("gamma = 0.3", "gamma = 1.0", 1)),
+    )
+    .unwrap();
+    let out = run_in(
+        d,
+        &[
+            "analyze",
+            cfg.to_str().unwrap(),
+            "--csv",
+            "curves",
+            "--points",
+            "50",
+        ],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in files_in(&d.join("curves")) {
+        let text = std::fs::read_to_string(d.join("curves").join(&f)).unwrap();
+        for (i, line) in text.lines().enumerate().skip(1) {
+            for field in line.split(',') {
+                // Names ("cglp") do not parse; "inf", "-inf" and "NaN" do.
+                let non_finite = field.parse::<f64>().is_ok_and(|x| !x.is_finite());
+                assert!(!non_finite, "{f}:{}: {field}", i + 1);
+            }
+        }
+    }
+    let hosidf = std::fs::read_to_string(d.join("curves/hosidf.csv")).unwrap();
+    let third: Vec<&str> = hosidf.lines().nth(2).unwrap().split(',').collect();
+    assert_eq!(
+        (third[1], third[2], third[4], third[5]),
+        ("3", "0.0000000000e0", "", "")
+    );
+}
+
+#[test]
 fn class5_errors_name_the_users_key() {
     config_refused(
         &p621_with(|s| s.replace("ke = 10.0 ", "ke = \"10\" ")),
