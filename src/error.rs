@@ -55,14 +55,19 @@ pub type Result<T> = std::result::Result<T, Error>;
 impl Error {
     /// The same error with a parameter named as the command-line flag that set it: when
     /// the field is one of `flags` (snake_case request fields), `points` becomes
-    /// `--points`, `samples_per_period` `--samples-per-period`. Other errors pass unchanged.
+    /// `--points`, `samples_per_period` `--samples-per-period`, and an entry of a list
+    /// flag keeps its index (`travels_v[2]` becomes `--travels-v[2]`). Other errors pass
+    /// unchanged.
     pub fn named_as_flag(self, flags: &[&str]) -> Error {
         match self {
-            Error::InvalidParameter { field, reason } if flags.contains(&field.as_str()) => {
-                Error::InvalidParameter {
-                    field: format!("--{}", field.replace('_', "-")),
-                    reason,
-                }
+            Error::InvalidParameter { field, reason } => {
+                let (name, index) = field.split_at(field.find('[').unwrap_or(field.len()));
+                let field = if flags.contains(&name) {
+                    format!("--{}{index}", name.replace('_', "-"))
+                } else {
+                    field
+                };
+                Error::InvalidParameter { field, reason }
             }
             other => other,
         }
@@ -148,5 +153,22 @@ impl Error {
             },
             other => other,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_flag_keeps_the_index_of_a_list_entry() {
+        let named = |field: &str| {
+            super::invalid(field, "r")
+                .named_as_flag(&["travels_v", "sine_hz"])
+                .to_string()
+        };
+        assert!(named("travels_v[2]").contains("`--travels-v[2]`"));
+        assert!(named("sine_hz").contains("`--sine-hz`"));
+        // Not one of the flags: unchanged.
+        assert!(named("travels").contains("`travels`"));
+        assert!(named("simulation.travels_v").contains("`simulation.travels_v`"));
     }
 }

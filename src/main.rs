@@ -603,7 +603,8 @@ fn run(command: Command) -> Result<()> {
                     report_dir: report.as_deref(),
                 },
                 &Bar::cases(),
-            )?;
+            )
+            .map_err(|e| e.named_as_flag(&["sine_hz", "travels_v"]))?;
             match text {
                 Some(t) => out(&t),
                 None => Ok(()),
@@ -643,7 +644,8 @@ fn run(command: Command) -> Result<()> {
                         config.as_deref(),
                         &travels_v,
                         compensated,
-                    )?;
+                    )
+                    .map_err(|e| e.named_as_flag(&["travels_v"]))?;
                     let mut inputs = vec![model.as_path()];
                     inputs.extend(config.as_deref());
                     commands::emit_json_for(&value, json.as_deref(), &inputs)?
@@ -655,12 +657,9 @@ fn run(command: Command) -> Result<()> {
                     compensated,
                     json,
                 } => {
-                    let value = commands::run_hysteresis_gain(
-                        &model,
-                        &amplitudes_v,
-                        offset_v,
-                        compensated,
-                    )?;
+                    let value =
+                        commands::run_hysteresis_gain(&model, &amplitudes_v, offset_v, compensated)
+                            .map_err(|e| e.named_as_flag(&["amplitudes_v", "offset_v"]))?;
                     commands::emit_json_for(&value, json.as_deref(), &[model.as_path()])?
                 }
             };

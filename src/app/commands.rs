@@ -692,15 +692,9 @@ pub fn run_verify_from(
     if let Some(f) = request.sine_hz {
         settings.sine_hz = f;
     }
-    crate::app::verify::check_settings(&settings)
-        .map_err(|e| e.named_as_flag(&["sine_hz"]))
-        .map_err(|e| match e {
-            Error::InvalidParameter { field, reason } if field.starts_with("travels_v") => invalid(
-                format!("--travels-v{}", &field["travels_v".len()..]),
-                reason,
-            ),
-            other => other,
-        })?;
+    // Before the design: a bad setting is reported at once (named by the request's field;
+    // the CLI names its flag).
+    crate::app::verify::check_settings(&settings)?;
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let v = verify(&problem, &report, &stage, &settings, progress)?;
     if let Some(dest) = request.json {

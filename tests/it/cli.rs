@@ -516,7 +516,7 @@ fn hysteresis_fit_and_gain_commands() {
         ],
         dir.path(),
     );
-    assert!(String::from_utf8_lossy(&out.stderr).contains("amplitudes_v"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--amplitudes-v[0]"));
 }
 
 #[test]

@@ -335,7 +335,7 @@ fn class4_nonsense_is_refused_with_the_reason() {
     refused(
         dir.path(),
         &["hysteresis", "gain", "m.json", "--amplitudes-v", "1e-308"],
-        &["amplitudes_v[0]", "1e-308"],
+        &["--amplitudes-v[0]", "1e-308"],
     );
 }
 
