@@ -88,8 +88,7 @@ pub const MAX_BRENT_STEPS: usize = 200;
 /// itself; likewise at `a`.
 pub fn brent_max(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
     let (lo, hi) = (a.min(b), a.max(b));
-    let tau = |x: f64| BRENT_REL_TOL * x.abs() + BRENT_ABS_TOL;
-    let (t_lo, t_hi) = (tau(lo), tau(hi));
+    let (t_lo, t_hi) = (brent_tol(lo), brent_tol(hi));
     let (f_lo, f_hi) = (f(lo), f(hi));
     let best_end = if f_hi > f_lo { (hi, f_hi) } else { (lo, f_lo) };
     if hi - lo > 2.0 * (t_lo + t_hi) && (f(hi - t_hi) < f_hi || f(lo + t_lo) < f_lo) {
@@ -101,6 +100,11 @@ pub fn brent_max(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
     } else {
         (x, fx)
     }
+}
+
+/// The location tolerance `τ(x)` of [`brent_max`].
+fn brent_tol(x: f64) -> f64 {
+    BRENT_REL_TOL * x.abs() + BRENT_ABS_TOL
 }
 
 /// Brent's iteration of [`brent_max`] on `[lo, hi]`: its best point.
@@ -117,7 +121,7 @@ fn brent_iteration(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
     let (mut d, mut e) = (0.0f64, 0.0f64);
     for _ in 0..MAX_BRENT_STEPS {
         let m = 0.5 * (lo + hi);
-        let tol = BRENT_REL_TOL * x.abs() + BRENT_ABS_TOL;
+        let tol = brent_tol(x);
         let t2 = 2.0 * tol;
         if (x - m).abs() <= t2 - 0.5 * (hi - lo) {
             break;

@@ -118,7 +118,8 @@ pub fn h_beta_from_loop_triggered(
 }
 
 fn first_order(reset: &ResetElement) -> Result<(f64, f64, f64, f64)> {
-    if reset.order() != 1 || reset.a_rho().nrows() != 1 || reset.a_rho().ncols() != 1 {
+    // (A_ρ is order × order by the element's invariant.)
+    if reset.order() != 1 {
         return Err(invalid(
             format!("reset[{}]", reset.name()),
             format!(
