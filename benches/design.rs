@@ -6,7 +6,6 @@
 //! - the whole default design report (target < 2 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use resetshape::app::config::{CglpRequest, Config, P621_TUNED_TOML};
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::design::cglp::Cglp;
 use resetshape::design::proposition1::proposition1;
@@ -14,6 +13,7 @@ use resetshape::design::tuning::{tune, Method, TuningSettings};
 use resetshape::lti::frequency::FrequencyGrid;
 use resetshape::progress::NoProgress;
 use resetshape::reset::hosidf::Workspace;
+use resetshape_app::config::{CglpRequest, Config, P621_TUNED_TOML};
 use std::path::Path;
 
 fn bench_proposition1(c: &mut Criterion) {
@@ -126,11 +126,11 @@ fn bench_report(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("design_report_p621", |b| {
         b.iter(|| {
-            let r = resetshape::app::design::design(&p, &NoProgress).unwrap();
-            let t = resetshape::app::design::tuned_for_comparison(&p, &r, &NoProgress);
+            let r = resetshape_app::design::design(&p, &NoProgress).unwrap();
+            let t = resetshape_app::design::tuned_for_comparison(&p, &r, &NoProgress);
             let rep =
-                resetshape::app::report::design_report::build(&cfg, &p, &r, t.as_ref()).unwrap();
-            resetshape::app::report::html::write_report(&rep, &dir.path().join("rep")).unwrap()
+                resetshape_app::report::design_report::build(&cfg, &p, &r, t.as_ref()).unwrap();
+            resetshape_app::report::html::write_report(&rep, &dir.path().join("rep")).unwrap()
         })
     });
     g.finish();

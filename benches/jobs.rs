@@ -6,11 +6,11 @@
 //! - `simulate` and `analyze` with their defaults on the built-in P-621 problem.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use resetshape::app::commands::{
+use resetshape::progress::NoProgress;
+use resetshape_app::commands::{
     run_analyze, run_simulate, AnalyzeRequest, AnalyzeSettings, SimulateRequest,
 };
-use resetshape::app::config::{Config, P621_TUNED_TOML};
-use resetshape::progress::NoProgress;
+use resetshape_app::config::{Config, P621_TUNED_TOML};
 use std::path::Path;
 
 fn bench_design_optimize(c: &mut Criterion) {
@@ -21,7 +21,7 @@ fn bench_design_optimize(c: &mut Criterion) {
     let mut g = c.benchmark_group("jobs");
     g.sample_size(10);
     g.bench_function("design_p621_tuned", |b| {
-        b.iter(|| resetshape::app::design::design(&p, &NoProgress).unwrap())
+        b.iter(|| resetshape_app::design::design(&p, &NoProgress).unwrap())
     });
     g.bench_function("simulate_default", |b| {
         b.iter(|| run_simulate(&SimulateRequest::default()).unwrap())

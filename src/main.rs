@@ -1,5 +1,5 @@
 //! `resetshape` command line: parses arguments, calls the library
-//! ([`resetshape::app::commands`]), prints. The progress bar is drawn here.
+//! ([`resetshape_app::commands`]), prints. The progress bar is drawn here.
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -7,15 +7,15 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use resetshape::app::commands::{
-    self, AnalyzeRequest, AnalyzeSettings, DesignRequest, ElementKind, Example, ExportFormat,
-    ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest, VerifyRequest,
-};
-use resetshape::app::text::{export_text, simulate_text};
 use resetshape::error::{Error, Result};
 use resetshape::export::Precision;
 use resetshape::hysteresis::ModelKind;
 use resetshape::progress::Progress;
+use resetshape_app::commands::{
+    self, AnalyzeRequest, AnalyzeSettings, DesignRequest, ElementKind, Example, ExportFormat,
+    ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest, VerifyRequest,
+};
+use resetshape_app::text::{export_text, simulate_text};
 
 #[derive(Parser)]
 #[command(
@@ -387,7 +387,7 @@ fn main() -> ExitCode {
     }
 }
 
-/// The name standard output has in errors (as in [`resetshape::output::OutputSet`]).
+/// The name standard output has in errors (as in [`resetshape_app::output::OutputSet`]).
 const STDOUT: &str = "stdout";
 
 /// Writes `text` to standard output and flushes it; a full disk or a closed pipe is an

@@ -1,6 +1,6 @@
 //! `resetshape._resetshape`: the extension module under the Python package `resetshape`.
 //!
-//! A thin layer over the library's application functions (`resetshape::app::commands`,
+//! A thin layer over the library's application functions (`resetshape_app::commands`,
 //! the same ones the CLI calls): every function takes the configuration as TOML text
 //! (with the folder its relative paths resolve against), runs the job with the GIL
 //! released, and returns what the CLI writes — JSON text, CSV text, or raw `f64` arrays as
@@ -20,15 +20,15 @@ use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueEr
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
-use resetshape::app::commands::{
-    self, AnalyzeSettings, ConfigSource, ElementKind, Example, ExportFormat, ExportRequest,
-    ExportedLoop, HosidfRequest, SimulateRequest,
-};
-use resetshape::app::config::CglpRequest;
-use resetshape::app::design::{design_with, tuned_for_comparison, Scope};
 use resetshape::closed_loop::block::Block;
 use resetshape::error::Error;
 use resetshape::progress::{NoProgress, Progress};
+use resetshape_app::commands::{
+    self, AnalyzeSettings, ConfigSource, ElementKind, Example, ExportFormat, ExportRequest,
+    ExportedLoop, HosidfRequest, SimulateRequest,
+};
+use resetshape_app::config::CglpRequest;
+use resetshape_app::design::{design_with, tuned_for_comparison, Scope};
 
 // ---------------------------------------------------------------------------------------
 // Errors, panics, the GIL
@@ -239,7 +239,7 @@ fn validate(py: Python<'_>, toml: &str, origin: &str, base_dir: &str) -> PyResul
 #[pyfunction]
 fn toml_to_json(py: Python<'_>, toml: &str, origin: &str) -> PyResult<String> {
     run(py, || {
-        resetshape::app::config::Config::from_toml(toml, origin)?;
+        resetshape_app::config::Config::from_toml(toml, origin)?;
         let v: toml::Value = toml::from_str(toml).map_err(|e| Error::Config {
             path: origin.to_string(),
             message: e.to_string(),
@@ -353,13 +353,13 @@ fn design(
 ) -> PyResult<(String, String)> {
     with_progress(py, progress, |p| {
         let (_, problem, _) = commands::load_from(&source(toml, origin, base_dir))?;
-        let mut report = resetshape::app::design::design(&problem, p)?;
+        let mut report = resetshape_app::design::design(&problem, p)?;
         if tuned_comparison && matches!(problem.cglp, Some(CglpRequest::Fixed { .. })) {
             report.cglp_tuned_for_comparison = tuned_for_comparison(&problem, &report, p);
         }
         Ok((
             json_text(&report)?,
-            resetshape::app::text::design_text(&report),
+            resetshape_app::text::design_text(&report),
         ))
     })
 }
@@ -415,7 +415,7 @@ fn simulate<'py>(
             )
         })
         .collect();
-    Ok((json, resetshape::app::text::simulate_text(&cmp), traces))
+    Ok((json, resetshape_app::text::simulate_text(&cmp), traces))
 }
 
 /// `([(file name, CSV text)], f_min_hz, f_max_hz)`.
@@ -603,7 +603,7 @@ fn export(
         let o = commands::run_export_from(&request, &source(toml, origin, base_dir), p)?;
         Ok((
             json_text(&o)?,
-            resetshape::app::text::export_text(&o),
+            resetshape_app::text::export_text(&o),
             o.files.iter().map(|f| f.display().to_string()).collect(),
         ))
     })
@@ -669,10 +669,10 @@ fn hysteresis_steps(
     compensated: bool,
 ) -> PyResult<String> {
     run(py, || {
-        let stage = resetshape::hysteresis::FittedModel::load(Path::new(model_json))?;
+        let stage = resetshape_app::hysteresis_fit::load_model(Path::new(model_json))?;
         let (_, problem, _) = commands::load_from(&source(toml, origin, base_dir))?;
         let report = design_with(&problem, Scope::Loops, &NoProgress)?;
-        let steps = resetshape::app::hysteresis_steps::hysteresis_steps(
+        let steps = resetshape_app::hysteresis_steps::hysteresis_steps(
             &problem,
             &report,
             &stage,

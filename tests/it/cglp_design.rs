@@ -4,8 +4,6 @@
 //! tuner, a brute-force search over a fine grid of the same feasible set.
 
 use num_complex::Complex64;
-use resetshape::app::config::{CglpRequest, Config, P621_TUNED_TOML};
-use resetshape::app::design::design;
 use resetshape::closed_loop::margins::SampledResponse;
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::design::cglp::Cglp;
@@ -14,9 +12,11 @@ use resetshape::design::tuning::{tune, Method, Objective, TuningSettings};
 use resetshape::lti::frequency::rad_s;
 use resetshape::progress::NoProgress;
 use resetshape::reset::hosidf::Workspace;
+use resetshape_app::config::{CglpRequest, Config, P621_TUNED_TOML};
+use resetshape_app::design::design;
 use std::path::Path;
 
-fn p621() -> resetshape::app::config::Problem {
+fn p621() -> resetshape_app::config::Problem {
     Config::p621().problem(Path::new(".")).unwrap()
 }
 
@@ -248,7 +248,7 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
     // The 1.18 dB gap between |𝒮∞| and |𝒮1| at κ̄ near 194 Hz (previous test) is not an
     // artefact of the pseudo-sensitivity: the exact hybrid simulation's steady-state peak
     // error agrees with |𝒮∞|·A within 3 % and exceeds |𝒮1|·A by more than 0.8 dB.
-    use resetshape::app::config::{ReferenceSpec, SimulationSpec};
+    use resetshape_app::config::{ReferenceSpec, SimulationSpec};
     let p = p621();
     let r = design(&p, &NoProgress).unwrap();
     let spec = SimulationSpec {
@@ -260,7 +260,7 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
         }]),
         ..SimulationSpec::default()
     };
-    let cmp = resetshape::app::time_response::compare(&p, &r, &spec).unwrap();
+    let cmp = resetshape_app::time_response::compare(&p, &r, &spec).unwrap();
     let c = cmp.cases.iter().find(|c| c.controller == "cglp").unwrap();
     let d = c.df_check.unwrap();
     let chain = r.cglp.as_ref().unwrap().chain(&p.linear_shape()).unwrap();
@@ -316,7 +316,7 @@ fn a_shaping_filter_in_the_trigger_reaches_the_design() {
     // Tolerance 1e-10 relative: both sides are closed forms evaluated in double precision
     // (rounding ~1e-15); resetting at kπ + φ instead of kπ − φ would change 𝓛1 by
     // 0.45 % / 12 % / 43 % at 50 / 300 / 900 Hz.
-    let text = resetshape::app::config::P621_TOML.replacen(
+    let text = resetshape_app::config::P621_TOML.replacen(
         "gamma = 0.3",
         "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
         1,

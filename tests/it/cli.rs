@@ -14,7 +14,7 @@ fn resetshape(args: &[&str], dir: &Path) -> Output {
 }
 
 fn p621_with(edit: impl Fn(String) -> String) -> String {
-    edit(resetshape::app::config::P621_TOML.to_string())
+    edit(resetshape_app::config::P621_TOML.to_string())
 }
 
 /// Runs `design` on `toml`; asserts failure, no panic, and that stderr names `needle`.
@@ -440,7 +440,7 @@ fn hysteresis_fit_and_gain_commands() {
     // weights were scaled by bisection to it), and the fitted gain may differ from the
     // truth's by no more than √2·rms(y_fit − y_true)/A over that steady period (Bessel's
     // inequality for the first Fourier coefficient of the difference).
-    let fitted = match resetshape::hysteresis::FittedModel::load(&model).unwrap() {
+    let fitted = match resetshape_app::hysteresis_fit::load_model(&model).unwrap() {
         resetshape::hysteresis::FittedModel::Pi(m) => m.parameters().clone(),
         other => panic!("fit saved {other:?}"),
     };
@@ -569,12 +569,12 @@ fn hysteresis_steps_with_and_without_compensation() {
     // the fixed-plant 10.24 %, docs/method.md §7: 10.2 %); uncompensated the synthetic
     // stage's gain reaches several times the designed κ̄ (overshoot far outside the paper's
     // 10–13 % band).
-    let fitted = match resetshape::hysteresis::FittedModel::load(&model).unwrap() {
+    let fitted = match resetshape_app::hysteresis_fit::load_model(&model).unwrap() {
         resetshape::hysteresis::FittedModel::Pi(m) => m.parameters().clone(),
         other => panic!("fit saved {other:?}"),
     };
-    let kp = resetshape::app::design::design(
-        &resetshape::app::config::Config::p621()
+    let kp = resetshape_app::design::design(
+        &resetshape_app::config::Config::p621()
             .problem(Path::new("."))
             .unwrap(),
         &resetshape::progress::NoProgress,

@@ -13,7 +13,6 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use resetshape::app::config::{CglpRequest, Config};
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, ClosedLoopPoint, HarmonicSettings};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::closed_loop::steady_state::{
@@ -22,6 +21,7 @@ use resetshape::closed_loop::steady_state::{
 use resetshape::design::proposition1::proposition1;
 use resetshape::reset::hosidf::Workspace;
 use resetshape::simulation::{simulate_exact, ExactOptions, Reference, SteadyStateHarmonics};
+use resetshape_app::config::{CglpRequest, Config};
 
 const FREQS_HZ: [f64; 8] = [10.0, 30.0, 100.0, 200.0, 300.0, 500.0, 700.0, 1000.0];
 /// Settling time before the analysed periods (s) and analysed periods.

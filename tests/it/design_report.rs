@@ -166,7 +166,7 @@ fn frf_plant_report_skips_the_time_domain_with_a_note() {
     // A measured FRF has no state-space model: the report must still be written, with the
     // frequency-domain figures and a note instead of the time-domain part.
     let tmp = tempfile::tempdir().unwrap();
-    let p = resetshape::app::config::Config::p621()
+    let p = resetshape_app::config::Config::p621()
         .problem(std::path::Path::new("."))
         .unwrap();
     let mut csv = String::from("f_hz,re,im\n");
@@ -176,7 +176,7 @@ fn frf_plant_report_skips_the_time_domain_with_a_note() {
         csv.push_str(&format!("{f:.17e},{:.17e},{:.17e}\n", v.re, v.im));
     }
     std::fs::write(tmp.path().join("frf.csv"), csv).unwrap();
-    let t = resetshape::app::config::P621_TOML;
+    let t = resetshape_app::config::P621_TOML;
     let (i, j) = (t.find("[plant]").unwrap(), t.find("[uncertainty]").unwrap());
     let toml = format!(
         "{}[plant]\nkind = \"frf\"\ncsv = \"frf.csv\"\n\n{}",

@@ -9,10 +9,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use resetshape::app::commands::{
-    exported_design, load, run_export, run_simulate, ExportFormat, ExportRequest, ExportedLoop,
-    SimulateRequest,
-};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::export::{c, json, rust, Meta, Precision};
 use resetshape::progress::NoProgress;
@@ -21,12 +17,16 @@ use resetshape::simulation::sections::Sections;
 use resetshape::simulation::{
     simulate_sampled, Discretisation, Reference, SampledOptions, Saturation, Trajectory,
 };
+use resetshape_app::commands::{
+    exported_design, load, run_export, run_simulate, ExportFormat, ExportRequest, ExportedLoop,
+    SimulateRequest,
+};
 
 use crate::common::run_reference;
 
 const FS: f64 = 20_000.0;
 
-fn cglp_loop() -> (resetshape::app::config::Problem, ResetLoop) {
+fn cglp_loop() -> (resetshape_app::config::Problem, ResetLoop) {
     let (_, problem) = load(None).unwrap();
     let d = exported_design(&problem, ExportedLoop::Cglp, &NoProgress).unwrap();
     let sys = ResetLoop::from_chains(d.kp, &d.chain, &problem.plant).unwrap();
@@ -55,7 +55,7 @@ fn meta(precision: Precision) -> Meta {
 /// Step and 100 Hz sine at κ = 1, 1.3, κ̄ (Tustin at 20 kHz), plus a 10 µm step with ZOH,
 /// the computational delay and the E712 saturation, and a sine with Tustin pre-warped at
 /// 1 kHz, and a step with a shaping filter C_s (lead 1 kHz / 3 kHz) in the reset trigger.
-fn cases(problem: &resetshape::app::config::Problem, sys: &ResetLoop) -> Vec<Case> {
+fn cases(problem: &resetshape_app::config::Problem, sys: &ResetLoop) -> Vec<Case> {
     let kbar = problem.requirements.kappa_max;
     let shaped = sys
         .with_trigger(

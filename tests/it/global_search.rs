@@ -9,12 +9,12 @@
 //! prints). The bound: the tuner within 0.1 % of that reference.
 
 use rayon::prelude::*;
-use resetshape::app::config::{CglpRequest, Config};
 use resetshape::design::cglp::Cglp;
 use resetshape::design::proposition1::proposition1;
 use resetshape::design::tuning::{tune, Search, SEARCH_POINTS};
 use resetshape::numerics::pattern_search::compass;
 use resetshape::progress::NoProgress;
+use resetshape_app::config::{CglpRequest, Config};
 use std::path::Path;
 
 #[test]
@@ -127,12 +127,12 @@ fn loops_on_the_noisy_frf_are_stable_as_on_the_model() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let cfg = Config::from_file(&root.join("configs/p621_frf_noisy.toml")).unwrap();
     let p = cfg.problem(&root.join("configs")).unwrap();
-    let r = resetshape::app::design::design(&p, &NoProgress).unwrap();
-    let model = Config::from_toml(resetshape::app::config::P621_TUNED_TOML, "tuned")
+    let r = resetshape_app::design::design(&p, &NoProgress).unwrap();
+    let model = Config::from_toml(resetshape_app::config::P621_TUNED_TOML, "tuned")
         .unwrap()
         .problem(Path::new("."))
         .unwrap();
-    let m = resetshape::app::design::design(&model, &NoProgress).unwrap();
+    let m = resetshape_app::design::design(&model, &NoProgress).unwrap();
     for (name, on_frf, on_model) in [
         ("linear", &r.linear.stability, &m.linear.stability),
         (

@@ -5,21 +5,22 @@
 
 use std::path::{Path, PathBuf};
 
-use resetshape::app::config::Config;
-use resetshape::app::design::design;
-use resetshape::app::hysteresis_steps::{cglp_loop, cglp_loop_split};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::hysteresis::equivalent_gain::first_harmonic;
 use resetshape::hysteresis::uncertainty::loading_curve;
 use resetshape::hysteresis::{
-    equivalent_gain, fit_command, fit_command_with, fit_pi, gain_command, kappa_from_hysteresis,
-    load_loops, pi_with_kappa_max, travel_range_steps, Compensation, FitSettings, FittedModel,
-    Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel, TravelRangeOptions,
+    equivalent_gain, fit_pi, kappa_from_hysteresis, load_loops, pi_with_kappa_max, Compensation,
+    FitSettings, FittedModel, Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel,
 };
 use resetshape::lti::statespace::StateSpace;
 use resetshape::progress::NoProgress;
 use resetshape::simulation::{simulate_sampled, Metrics, Reference};
+use resetshape::simulation::{travel_range_steps, TravelRangeOptions};
 use resetshape::Error;
+use resetshape_app::config::Config;
+use resetshape_app::design::design;
+use resetshape_app::hysteresis_fit::{fit_command, fit_command_with, gain_command, load_model};
+use resetshape_app::hysteresis_steps::{cglp_loop, cglp_loop_split};
 
 /// The paper's CgLp loop as designed from the built-in P-621 configuration: whole, and
 /// split into the mechanics loop and the amplifier `Pe` in front of the hysteresis.
@@ -143,7 +144,7 @@ fn fit_and_gain_commands_recover_the_bouc_wen_truth() {
     println!("Bouc-Wen fit: rms {:.4} µm", report["rms_error_um"]);
     assert_eq!(report["model"], "bouc_wen");
     assert!(report["rms_error_um"].as_f64().unwrap() <= 1.5 * NOISE_UM);
-    let FittedModel::BoucWen(fitted) = FittedModel::load(&out).unwrap() else {
+    let FittedModel::BoucWen(fitted) = load_model(&out).unwrap() else {
         panic!("saved model is not Bouc-Wen")
     };
     let truth = truth_bouc_wen();
@@ -531,7 +532,7 @@ fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
             m.resets
         );
     }
-    let os = |s: &resetshape::hysteresis::TravelRangeStep| s.metrics.overshoot_pct.unwrap();
+    let os = |s: &resetshape::simulation::TravelRangeStep| s.metrics.overshoot_pct.unwrap();
     for (f, r) in fine.iter().zip(&res) {
         assert!(
             os(f) <= 13.5,

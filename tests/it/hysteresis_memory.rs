@@ -8,20 +8,21 @@
 use std::path::Path;
 use std::process::Command;
 
-use resetshape::app::config::{Config, Problem};
-use resetshape::app::design::{design_with, Scope};
-use resetshape::app::hysteresis_steps::cglp_loop_split;
-use resetshape::app::verify::{verify, VerifySettings};
 use resetshape::hysteresis::bouc_wen::BoucWenModel;
 use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
 use resetshape::hysteresis::slopes::{
     bouc_wen_slope_bounds, pi_slope_bounds, sampled_slope_bounds,
 };
 use resetshape::hysteresis::{
-    fit_pi, load_loops, model_slope_bounds, pi_with_kappa_max, travel_range_steps, FittedModel,
-    Hysteresis, PiFitOptions, PiModel, SignalUnit, TravelRangeOptions,
+    fit_pi, load_loops, model_slope_bounds, pi_with_kappa_max, FittedModel, Hysteresis,
+    PiFitOptions, PiModel, SignalUnit,
 };
 use resetshape::progress::NoProgress;
+use resetshape::simulation::{travel_range_steps, TravelRangeOptions};
+use resetshape_app::config::{Config, Problem};
+use resetshape_app::design::{design_with, Scope};
+use resetshape_app::hysteresis_steps::cglp_loop_split;
+use resetshape_app::verify::{verify, VerifySettings};
 
 use crate::common::{data, truth_bouc_wen, truth_pi};
 
@@ -267,7 +268,7 @@ fn verify_reproduces_the_hysteretic_step_simulation_and_the_fixed_kappa_band() {
         assert_eq!(c.resets, s.metrics.resets);
     }
     // the band contains the fixed-κ ends
-    let lp = resetshape::app::hysteresis_steps::cglp_loop(&problem, &report).unwrap();
+    let lp = resetshape_app::hysteresis_steps::cglp_loop(&problem, &report).unwrap();
     let opts = TravelRangeOptions::default().sampled;
     let r = resetshape::simulation::Reference::Step { amplitude: 1.0 };
     let band = v

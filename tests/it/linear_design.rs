@@ -4,12 +4,12 @@
 //! (tests/reference/README.md); a second quadrature for f̄c.
 
 use num_complex::Complex64;
-use resetshape::app::config::{BlockSpec, Config, FrfSpec, TfSpec};
 use resetshape::design::proposition1::proposition1;
+use resetshape_app::config::{BlockSpec, Config, FrfSpec, TfSpec};
 use std::io::Write;
 use std::path::Path;
 
-fn p621() -> resetshape::app::config::Problem {
+fn p621() -> resetshape_app::config::Problem {
     Config::p621().problem(Path::new(".")).unwrap()
 }
 
@@ -49,7 +49,7 @@ fn table2_linear_part_is_reproduced() {
 }
 
 /// fc(κ) by plain bisection on |KP κ L̂(jω)| = 1 (no grid), for a second quadrature.
-fn fc_by_bisection(p: &resetshape::app::config::Problem, kp: f64, kappa: f64) -> f64 {
+fn fc_by_bisection(p: &resetshape_app::config::Problem, kp: f64, kappa: f64) -> f64 {
     let shape = p.linear_shape();
     let g = |w: f64| (kp * kappa * shape.response(w).norm()).ln();
     let (mut lo, mut hi) = (

@@ -59,7 +59,7 @@ fn refused(dir: &Path, args: &[&str], needles: &[&str]) {
 }
 
 fn p621_with(edit: impl Fn(String) -> String) -> String {
-    edit(resetshape::app::config::P621_TOML.to_string())
+    edit(resetshape_app::config::P621_TOML.to_string())
 }
 
 /// The P-621 config with `blocks` (TOML text) inserted before `[cglp]`.
@@ -789,7 +789,7 @@ proptest! {
         }
         let text = lines.join("\n");
         let dir = Path::new(".");
-        if let Ok(cfg) = resetshape::app::config::Config::from_toml(&text, "fuzz") {
+        if let Ok(cfg) = resetshape_app::config::Config::from_toml(&text, "fuzz") {
             // A refused value is named by its key (the edited keys are all the user's).
             if let Err(resetshape::Error::InvalidParameter { field, .. }) = cfg.problem(dir) {
                 prop_assert!(!field.is_empty());
@@ -837,7 +837,7 @@ proptest! {
         let p = dir.path().join("m.json");
         std::fs::write(&p, text).unwrap();
         // Loads or refuses (the bounded gain query of a loaded model is class 2's test).
-        let _ = resetshape::hysteresis::FittedModel::load(&p);
+        let _ = resetshape_app::hysteresis_fit::load_model(&p);
     }
 }
 
@@ -854,7 +854,7 @@ proptest! {
         existing in prop::collection::vec((0usize..6, 0u8..3), 0..4),
         commit in any::<bool>(),
     ) {
-        use resetshape::output::OutputSet;
+        use resetshape_app::output::OutputSet;
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
         let names = ["a.json", "b.json", "in.toml", "sub", "c.csv", "link"];
@@ -1007,7 +1007,7 @@ fn class7_every_crossover_reports_its_own_margin() {
 /// the logarithms of its local maxima over the second half of the run.
 #[test]
 fn class7_a_divergence_is_confirmed_by_the_closed_loop_poles() {
-    use resetshape::app::commands::{run_simulate, SimulateRequest};
+    use resetshape_app::commands::{run_simulate, SimulateRequest};
     let tmp = tempfile::tempdir().unwrap();
     let cfg = tmp.path().join("unstable.toml");
     let toml = String::from_utf8(run_in(tmp.path(), &["example", "p621"]).stdout)

@@ -6,13 +6,13 @@ use crate::common;
 
 use std::path::{Path, PathBuf};
 
-use resetshape::app::config::Config;
-use resetshape::app::report::figures::bode_open_loop_figure;
-use resetshape::app::report::{
-    write_report, Figure, Panel, Quantity, Report, Section, Series, Table,
-};
 use resetshape::design::proposition1::proposition1;
 use resetshape::lti::frequency::FrequencyGrid;
+use resetshape_app::config::Config;
+use resetshape_app::report::figures::bode_open_loop_figure;
+use resetshape_app::report::{
+    write_report, Figure, Panel, Quantity, Report, Section, Series, Table,
+};
 
 fn p621_bode() -> Figure {
     let problem = Config::p621().problem(Path::new(".")).unwrap();

@@ -13,7 +13,6 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
-use resetshape::app::config::{CglpRequest, Config};
 use resetshape::closed_loop::block::Chain;
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop_shaped, HarmonicSettings};
 use resetshape::closed_loop::reset_loop::ResetLoop;
@@ -27,6 +26,7 @@ use resetshape::simulation::{
     harmonics, simulate_exact, simulate_sampled, ExactOptions, Reference, SampledOptions,
     SteadyStateHarmonics,
 };
+use resetshape_app::config::{CglpRequest, Config};
 
 /// The paper's loop pieces: (controller chain, plant chain, KP).
 fn p621_loop() -> (Chain, Chain, f64) {
@@ -281,7 +281,7 @@ fn sampled_simulator_triggers_on_the_filtered_signal() {
 #[test]
 fn config_shaping_filter_is_validated_and_built() {
     // Reference: C_s(jω) = (jω/ωz + 1)/(jω/ωp + 1) evaluated by hand; error fields named.
-    use resetshape::app::config::CglpSpec;
+    use resetshape_app::config::CglpSpec;
     let field = |e: resetshape::Error| match e {
         resetshape::Error::InvalidParameter { field, .. } => field,
         other => panic!("unexpected {other:?}"),
@@ -373,16 +373,16 @@ fn config_shaping_filter_is_validated_and_built() {
 /// The tuned shaped CgLp of `resetshape example p621-shaped`: two resets per period
 /// required from 100 Hz up to fc(1) (a lower start leaves the filter out: see the README).
 fn tuned_shaped() -> (
-    resetshape::app::config::Problem,
-    resetshape::app::design::DesignReport,
+    resetshape_app::config::Problem,
+    resetshape_app::design::DesignReport,
 ) {
-    let text = resetshape::app::config::P621_SHAPED_TOML;
+    let text = resetshape_app::config::P621_SHAPED_TOML;
     assert!(text.contains("resets_f_min_hz = 100.0"));
     let p = Config::from_toml(text, "p621-shaped")
         .unwrap()
         .problem(Path::new("."))
         .unwrap();
-    let r = resetshape::app::design::design(&p, &resetshape::progress::NoProgress).unwrap();
+    let r = resetshape_app::design::design(&p, &resetshape::progress::NoProgress).unwrap();
     (p, r)
 }
 

@@ -7,7 +7,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use num_complex::Complex64;
-use resetshape::app::config::{CglpRequest, Config, Problem};
 use resetshape::closed_loop::block::{Block, Chain};
 use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
 use resetshape::closed_loop::reset_loop::ResetLoop;
@@ -19,6 +18,7 @@ use resetshape::simulation::{
 };
 use resetshape::stability::summary::BaseLinearMethod;
 use resetshape::stability::{nonlinearity, stability_summary};
+use resetshape_app::config::{CglpRequest, Config, Problem};
 
 /// The paper's Table 2: the CgLp gain (tests/reference/README.md).
 const KP_CGLP: f64 = 0.1645;

@@ -3,10 +3,10 @@
 //! docs/method.md §7 — CgLp overshoot 10.2 / 8.7 / 12.6 %, robust linear 11.5 / 9.3 / 12.4 %,
 //! non-robust 10.0 / 11.1 / 18.6 % (provenance: tests/reference/README.md).
 
-use resetshape::app::config::{Config, SimulationSpec};
-use resetshape::app::design::design;
-use resetshape::app::time_response::{compare, Case};
 use resetshape::progress::NoProgress;
+use resetshape_app::config::{Config, SimulationSpec};
+use resetshape_app::design::design;
+use resetshape_app::time_response::{compare, Case};
 use std::path::Path;
 
 fn run(spec: SimulationSpec) -> Vec<Case> {
@@ -84,7 +84,7 @@ fn shaping_filter_of_the_config_reaches_the_simulation() {
     // `[cglp] shaping_f_*_hz` puts C_s in the reset trigger: the CgLp step changes, the
     // linear loops do not, and the shaped describing function predicts the sine's first
     // harmonic (reference: the event-located simulation) within 1 % at 100 Hz, κ = 1.
-    let text = resetshape::app::config::P621_TOML.replacen(
+    let text = resetshape_app::config::P621_TOML.replacen(
         "gamma = 0.3",
         "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
         1,
@@ -123,11 +123,11 @@ fn resets_per_period_agree_with_the_exact_periodic_steady_state() {
     // (`example p621-tuned`) at 100 Hz that holds at κ = 1 and fails at κ̄ (issue 17: more
     // than two resets at κ̄ from 6.5 Hz up); the event-located simulation must show 2 and
     // more than 2 resets per period there.
-    use resetshape::app::config::P621_TUNED_TOML;
-    use resetshape::app::time_response::controllers;
     use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
     use resetshape::closed_loop::reset_loop::ResetLoop;
     use resetshape::closed_loop::steady_state::two_reset_margin;
+    use resetshape_app::config::P621_TUNED_TOML;
+    use resetshape_app::time_response::controllers;
     let p = Config::from_toml(P621_TUNED_TOML, "tuned")
         .unwrap()
         .problem(Path::new("."))

@@ -1,0 +1,1049 @@
+//! One function per `resetshape` command: load the configuration, run the job, write
+//! the files it asks for. Each returns what the command prints (or the values to print);
+//! `main.rs` only parses arguments, calls these and prints.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::config::{CglpRequest, Config, Problem, P621_SHAPED_TOML, P621_TOML, P621_TUNED_TOML};
+use crate::curves::{closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop};
+use crate::design::{design, design_with, tuned_for_comparison, DesignReport, Scope};
+use crate::hysteresis_fit::{fit_command, gain_command, load_model};
+use crate::output::OutputSet;
+use crate::time_response::{compare_with, trace_csv, Comparison};
+use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
+use resetshape::error::{invalid, Error, Result};
+use resetshape::hysteresis::{FittedModel, ModelKind};
+use resetshape::limits;
+use resetshape::lti::frequency::FrequencyGrid;
+use resetshape::progress::{NoProgress, Progress};
+use resetshape::reset::ResetElement;
+
+/// The configuration `config` (the built-in P-621 one when `None`) and its validated
+/// problem; relative paths in it resolve against its folder.
+///
+/// # Errors
+/// An unreadable file, invalid TOML, or a value that fails validation (named by field).
+pub fn load(config: Option<&Path>) -> Result<(Config, Problem)> {
+    load_with_inputs(config).map(|(c, p, _)| (c, p))
+}
+
+/// [`load`], and the output set of the run with every input file declared
+/// ([`OutputSet::input`]): the configuration and the files it names.
+///
+/// # Errors
+/// As [`load`].
+pub fn load_with_inputs(config: Option<&Path>) -> Result<(Config, Problem, OutputSet)> {
+    load_from(&source_of(config))
+}
+
+/// Where a command's configuration comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum ConfigSource<'a> {
+    /// The built-in P-621 configuration (relative paths resolve against `.`).
+    BuiltIn,
+    /// A TOML file (relative paths resolve against its folder).
+    File(&'a Path),
+    /// TOML text (from a library caller); `origin` names it in messages, relative paths
+    /// resolve against `base_dir`.
+    Text {
+        text: &'a str,
+        origin: &'a str,
+        base_dir: &'a Path,
+    },
+}
+
+/// [`load_with_inputs`] for any [`ConfigSource`].
+///
+/// # Errors
+/// As [`load`].
+pub fn load_from(source: &ConfigSource<'_>) -> Result<(Config, Problem, OutputSet)> {
+    let (cfg, base, file) = match *source {
+        ConfigSource::BuiltIn => (Config::p621(), PathBuf::from("."), None),
+        ConfigSource::File(p) => {
+            let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
+            (Config::from_file(p)?, base, Some(p))
+        }
+        ConfigSource::Text {
+            text,
+            origin,
+            base_dir,
+        } => (
+            Config::from_toml(text, origin)?,
+            base_dir.to_path_buf(),
+            None,
+        ),
+    };
+    let problem = cfg.problem(&base)?;
+    let mut set = OutputSet::new();
+    if let Some(p) = file {
+        set.input(p);
+    }
+    for p in cfg.input_files(&base) {
+        set.input(&p);
+    }
+    Ok((cfg, problem, set))
+}
+
+/// The built-in configurations `resetshape example NAME` prints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Example {
+    /// The paper's P-621 problem with its fixed CgLp (Table 2).
+    P621,
+    /// The same problem with the CgLp tuned (`mode = "optimize"`).
+    P621Tuned,
+    /// The same problem with the CgLp and a shaping filter in its reset trigger tuned
+    /// together, under the two-resets and certificate constraints.
+    P621Shaped,
+}
+
+/// The TOML text of `example`.
+pub fn example_toml(example: Example) -> &'static str {
+    match example {
+        Example::P621 => P621_TOML,
+        Example::P621Tuned => P621_TUNED_TOML,
+        Example::P621Shaped => P621_SHAPED_TOML,
+    }
+}
+
+/// What `resetshape design` asks for.
+#[derive(Debug, Clone, Default)]
+pub struct DesignRequest<'a> {
+    pub config: Option<&'a Path>,
+    /// JSON destination (`-`: standard output).
+    pub json: Option<&'a str>,
+    /// Folder of the HTML report.
+    pub report_dir: Option<&'a Path>,
+    /// Also a PNG copy of every figure of the report (`design --png`).
+    pub png: bool,
+}
+
+/// What `resetshape design` produced. Unless the JSON went to standard output, the
+/// design tables (and the report's path) have been printed.
+#[derive(Debug, Clone)]
+pub struct DesignOutcome {
+    pub report: DesignReport,
+    /// `index.html` of the written report.
+    pub report_index: Option<PathBuf>,
+}
+
+/// `resetshape design`: every design of the problem, the HTML report (with, beside a
+/// fixed CgLp, the tool's own tuned CgLp for comparison) and the JSON. `on_stage` hears
+/// the stage names ("designing", …), `progress` the tuning's steps.
+///
+/// # Errors
+/// Those of [`load`], [`design`], the report and the output files; nothing is written
+/// when the design fails.
+pub fn run_design(
+    request: &DesignRequest<'_>,
+    progress: &dyn Progress,
+    on_stage: &mut dyn FnMut(&str),
+) -> Result<DesignOutcome> {
+    let (cfg, problem, mut set) = load_with_inputs(request.config)?;
+    on_stage("designing");
+    let mut report = design(&problem, progress)?;
+    // Beside a configured CgLp, or a CgLp tuned with a trigger filter, the report shows the
+    // tool's own (unshaped) tuned CgLp.
+    let compare = match &problem.cglp {
+        Some(CglpRequest::Fixed { .. }) => true,
+        Some(CglpRequest::Optimize(s)) => s.shaping.is_some(),
+        None => false,
+    };
+    if request.report_dir.is_some() && compare {
+        on_stage("tuning a CgLp for comparison");
+        report.cglp_tuned_for_comparison = tuned_for_comparison(&problem, &report, progress);
+    }
+    let report_index = match request.report_dir {
+        Some(dir) => {
+            on_stage("writing the report");
+            let rep = crate::report::design_report::build(
+                &cfg,
+                &problem,
+                &report,
+                report.cglp_tuned_for_comparison.as_ref(),
+            )?;
+            let png = if request.png {
+                crate::report::html::Png::Write
+            } else {
+                crate::report::html::Png::Skip
+            };
+            Some(crate::report::html::stage_report(&rep, &mut set, dir, png)?)
+        }
+        None => None,
+    };
+    if let Some(dest) = request.json {
+        set.text("--json", dest, &to_json_pretty(&report)?)?;
+    }
+    // The printed tables go through the set too, so a failed write to standard output
+    // (a full disk) leaves no report or JSON behind.
+    if request.json != Some("-") {
+        set.print(&crate::text::design_text(&report));
+        if let Some(index) = &report_index {
+            set.print(&format!("\nreport: {}\n", index.display()));
+        }
+    }
+    set.commit()?;
+    Ok(DesignOutcome {
+        report,
+        report_index,
+    })
+}
+
+/// What `resetshape simulate` asks for.
+#[derive(Debug, Clone, Default)]
+pub struct SimulateRequest<'a> {
+    pub config: Option<&'a Path>,
+    pub json: Option<&'a str>,
+    /// Folder for one trace CSV per case.
+    pub csv_dir: Option<&'a Path>,
+    /// Overrides `[simulation] fs_hz` (sampled digital controller).
+    pub fs_hz: Option<f64>,
+}
+
+/// `resetshape simulate`: the time-domain comparison of the designed loops.
+///
+/// # Errors
+/// Those of [`load`] and [`design`], a bad `fs_hz`, a failed simulation, the outputs.
+pub fn run_simulate(request: &SimulateRequest<'_>) -> Result<Comparison> {
+    run_simulate_with_progress(request, &NoProgress)
+}
+
+/// [`run_simulate`] reporting the simulated cases to `progress`.
+///
+/// # Errors
+/// As [`run_simulate`].
+pub fn run_simulate_with_progress(
+    request: &SimulateRequest<'_>,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
+    run_simulate_from_with(request, &source_of(request.config), progress)
+}
+
+fn source_of(config: Option<&Path>) -> ConfigSource<'_> {
+    match config {
+        None => ConfigSource::BuiltIn,
+        Some(p) => ConfigSource::File(p),
+    }
+}
+
+/// [`run_simulate`] with the configuration from `source` (`request.config` is ignored).
+///
+/// # Errors
+/// As [`run_simulate`].
+pub fn run_simulate_from(
+    request: &SimulateRequest<'_>,
+    source: &ConfigSource<'_>,
+) -> Result<Comparison> {
+    run_simulate_from_with(request, source, &NoProgress)
+}
+
+/// [`run_simulate_from`] reporting the simulated cases to `progress`.
+///
+/// # Errors
+/// As [`run_simulate`].
+pub fn run_simulate_from_with(
+    request: &SimulateRequest<'_>,
+    source: &ConfigSource<'_>,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
+    let (_, mut problem, mut set) = load_from(source)?;
+    // With `--fs-hz`, errors about the sampling rate name the flag.
+    let flag = |e: Error| match e {
+        Error::InvalidParameter { field, reason }
+            if request.fs_hz.is_some() && field == "simulation.fs_hz" =>
+        {
+            resetshape::error::invalid("--fs-hz", reason)
+        }
+        other => other,
+    };
+    if let Some(fs) = request.fs_hz {
+        problem.simulation.fs_hz = Some(fs);
+        problem
+            .simulation
+            .validate(&problem.base_dir)
+            .map_err(flag)?;
+    }
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
+    let cmp = compare_with(&problem, &report, &problem.simulation, progress).map_err(flag)?;
+    if let Some(dir) = request.csv_dir {
+        let d = set.dir(dir, "csv")?;
+        for c in &cmp.cases {
+            set.dir_file(
+                &d,
+                &trace_file_name(c),
+                trace_csv(&c.trajectory)?.as_bytes(),
+            )?;
+        }
+    }
+    if let Some(dest) = request.json {
+        set.text("--json", dest, &to_json_pretty(&cmp)?)?;
+    }
+    set.commit()?;
+    Ok(cmp)
+}
+
+/// The name of a case's trace file in `simulate --csv DIR` (`cglp_k1_step_1.csv`).
+pub fn trace_file_name(case: &crate::time_response::Case) -> String {
+    let name: String = format!("{}_k{}_{}", case.controller, case.kappa, case.reference)
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || ch == '.' || ch == '_' {
+                ch
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{name}.csv")
+}
+
+/// What `resetshape analyze` asks for.
+#[derive(Debug, Clone)]
+pub struct AnalyzeRequest<'a> {
+    pub config: Option<&'a Path>,
+    pub csv_dir: &'a Path,
+    /// The grid and harmonic settings (the flags).
+    pub settings: AnalyzeSettings,
+}
+
+/// The grid and harmonic settings of `resetshape analyze` (its flags).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnalyzeSettings {
+    /// Default: the configuration's analysis grid (`[analysis]`, or an FRF's own range).
+    pub f_min_hz: Option<f64>,
+    /// Default: as `f_min_hz`.
+    pub f_max_hz: Option<f64>,
+    pub points: usize,
+    /// Highest harmonic of the pseudo-sensitivity (odd).
+    pub harmonics: usize,
+    /// Time samples per period for the maximum of `𝒮∞`.
+    pub samples_per_period: usize,
+    /// Also the exact periodic steady state of the CgLp loop.
+    pub exact: bool,
+}
+
+/// The CSV tables of `resetshape analyze`, computed and not written.
+#[derive(Debug, Clone)]
+pub struct AnalyzeTables {
+    /// `(file name, CSV text)`, in the order the command writes them.
+    pub files: Vec<(&'static str, String)>,
+    /// The grid's ends (Hz) after the defaults were applied.
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+}
+
+/// `resetshape analyze`: the open-loop, sensitivity, pseudo-sensitivity and HOSIDF curves
+/// as CSV files; returns the one-line summary the command prints.
+///
+/// # Errors
+/// Those of [`load`] and [`design`], bad grid or harmonic settings, the outputs. Every
+/// file is computed before any is written.
+pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
+    let (_, problem, mut set) = load_with_inputs(request.config)?;
+    let tables = analyze_tables(&problem, &request.settings)?;
+    let dir = request.csv_dir;
+    let d = set.dir(dir, "csv")?;
+    for (name, text) in &tables.files {
+        set.dir_file(&d, name, text.as_bytes())?;
+    }
+    set.commit()?;
+    Ok(format!(
+        "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
+        tables.files.len(),
+        dir.display(),
+        request.settings.points,
+        tables.f_min_hz,
+        tables.f_max_hz,
+        problem.requirements.kappa_max,
+        request.settings.harmonics,
+        request.settings.samples_per_period
+    ))
+}
+
+/// The tables `resetshape analyze` writes for `problem`, without writing them.
+///
+/// # Errors
+/// Those of [`design`], bad grid or harmonic settings (named by flag).
+pub fn analyze_tables(problem: &Problem, request: &AnalyzeSettings) -> Result<AnalyzeTables> {
+    // Every request value is checked before the design runs.
+    let (f_min_hz, f_max_hz) = (
+        request
+            .f_min_hz
+            .unwrap_or_else(|| problem.analysis.f_min_hz()),
+        request
+            .f_max_hz
+            .unwrap_or_else(|| problem.analysis.f_max_hz()),
+    );
+    let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, request.points)?;
+    let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
+    table_size(request.points, request.harmonics, "harmonics")?;
+    let work = request
+        .points
+        .saturating_mul(request.harmonics)
+        .saturating_mul(request.samples_per_period);
+    if work > limits::MAX_SAMPLED_TABLE_WORK {
+        return Err(resetshape::error::invalid(
+            "samples_per_period",
+            format!(
+                "points × harmonics × samples per period = {} × {} × {} exceeds the limit {:e}",
+                request.points,
+                request.harmonics,
+                request.samples_per_period,
+                limits::MAX_SAMPLED_TABLE_WORK as f64
+            ),
+        ));
+    }
+    if request.exact && request.points > limits::MAX_EXACT_POINTS {
+        return Err(resetshape::error::invalid(
+            "points",
+            format!(
+                "--exact computes at most {} points (a located periodic steady state each), got {}",
+                limits::MAX_EXACT_POINTS,
+                request.points
+            ),
+        ));
+    }
+    let report = design_with(problem, Scope::Loops, &NoProgress)?;
+    let shape = problem.linear_shape();
+    let mut loops = vec![NamedLoop {
+        name: "robust_linear",
+        chain: shape.clone(),
+        kp: report.linear.sweep.kp,
+    }];
+    let mut files: Vec<(&'static str, String)> = Vec::new();
+    if let Some(c) = &report.cglp {
+        loops.push(NamedLoop {
+            name: "cglp",
+            chain: c.chain(&shape)?,
+            kp: c.sweep.kp,
+        });
+        files.push((
+            "hosidf.csv",
+            hosidf_csv(&c.params.fore()?, &grid, request.harmonics)?,
+        ));
+    }
+    if let Some(n) = &report.nonrobust_linear {
+        loops.push(NamedLoop {
+            name: "nonrobust_linear",
+            chain: shape.clone(),
+            kp: n.kp,
+        });
+    }
+    let kappas = [1.0, problem.requirements.kappa_max];
+    files.push(("open_loop.csv", open_loop_csv(&loops, &kappas, &grid)?));
+    let (sens, pseudo) = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
+    if request.exact {
+        files.push((
+            "exact_closed_loop.csv",
+            exact_closed_loop_csv(&loops, &kappas, &grid, &settings)?,
+        ));
+    }
+    files.push(("sensitivity.csv", sens));
+    files.push(("pseudo_sensitivity.csv", pseudo));
+    Ok(AnalyzeTables {
+        files,
+        f_min_hz,
+        f_max_hz,
+    })
+}
+
+/// The reset elements `resetshape hosidf` knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ElementKind {
+    /// First-order reset element (generalised: γ ≠ 0 allowed).
+    Fore,
+    /// Clegg integrator (no corner frequency).
+    Clegg,
+    /// Second-order reset element.
+    Sore,
+}
+
+/// What `resetshape hosidf` asks for.
+#[derive(Debug, Clone)]
+pub struct HosidfRequest<'a> {
+    pub element: ElementKind,
+    pub fr_hz: f64,
+    pub gamma: f64,
+    /// Damping of the SORE.
+    pub zeta: f64,
+    /// Highest harmonic (odd ones are listed).
+    pub harmonics: usize,
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+    pub points: usize,
+    pub json: &'a str,
+}
+
+/// `resetshape hosidf`: the describing functions of a reset element on a log grid, as
+/// JSON (`{element, f_hz, harmonics: [{n, re, im}], note}`).
+///
+/// # Errors
+/// Bad element parameters (named by field), `harmonics` = 0, a bad grid, the output.
+pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
+    let out = hosidf_value(request)?;
+    let mut set = OutputSet::new();
+    set.text("--json", request.json, &out.to_string())?;
+    set.commit()
+}
+
+/// The JSON `resetshape hosidf` writes, without writing it (`request.json` is ignored).
+///
+/// # Errors
+/// As [`run_hosidf`], but no output.
+pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
+    let el = match request.element {
+        ElementKind::Fore => ResetElement::fore(request.fr_hz, request.gamma)?,
+        ElementKind::Clegg => ResetElement::clegg(),
+        ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
+    };
+    let harmonics = limits::count("harmonics", request.harmonics, 1, limits::MAX_HARMONICS)?;
+    let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+    table_size(request.points, harmonics, "harmonics")?;
+    let mut re = vec![Vec::new(); harmonics];
+    let mut im = vec![Vec::new(); harmonics];
+    for &w in &grid.omega {
+        for (i, h) in el.harmonics(w, harmonics)?.iter().enumerate() {
+            re[i].push(h.re);
+            im[i].push(h.im);
+        }
+    }
+    let list: Vec<serde_json::Value> = (0..harmonics)
+        .step_by(2)
+        .map(|i| serde_json::json!({"n": i + 1, "re": re[i], "im": im[i]}))
+        .collect();
+    let out = serde_json::json!({
+        "element": el.name(),
+        "f_hz": grid.f_hz(),
+        "harmonics": list,
+        "note": "odd harmonics only; even harmonics of a zero-crossing reset element are zero",
+    });
+    Ok(out)
+}
+
+/// `resetshape hysteresis fit`: the fit report (and the model saved to `out_model`).
+///
+/// # Errors
+/// Those of [`fit_command`].
+pub fn run_hysteresis_fit(
+    loops_csv: &Path,
+    model: ModelKind,
+    out_model: Option<&Path>,
+) -> Result<serde_json::Value> {
+    fit_command(loops_csv, model, out_model)
+}
+
+/// `resetshape hysteresis fit` with its outputs (`plays`: play operators of a PI fit,
+/// default 20, at most [`resetshape::limits::MAX_PLAYS`]): the model file `out_model` and the report
+/// to `json` (`-`: standard output) are written together or not at all; returns the
+/// report's text when it is for the terminal (no `json`).
+///
+/// # Errors
+/// Those of [`fit_command`] and the outputs.
+pub fn run_hysteresis_fit_to(
+    loops_csv: &Path,
+    model: ModelKind,
+    plays: Option<usize>,
+    out_model: Option<&Path>,
+    json: Option<&str>,
+) -> Result<Option<String>> {
+    let mut settings = resetshape::hysteresis::FitSettings::default();
+    if let Some(n) = plays {
+        if model != ModelKind::Pi {
+            return Err(resetshape::error::invalid(
+                "plays",
+                "sets the play operators of a Prandtl–Ishlinskii fit (--model pi)",
+            ));
+        }
+        resetshape::limits::count("plays", n, 1, resetshape::limits::MAX_PLAYS)?;
+        settings.pi.n_thresholds = n;
+    }
+    let mut set = OutputSet::new();
+    let v =
+        crate::hysteresis_fit::fit_command_into(loops_csv, model, &settings, out_model, &mut set)?;
+    emit_json_into(&v, json, set)
+}
+
+/// `resetshape hysteresis gain`: equivalent gains per amplitude and κ̄.
+///
+/// # Errors
+/// Those of [`gain_command`].
+pub fn run_hysteresis_gain(
+    model_json: &Path,
+    amplitudes_v: &[f64],
+    offset_v: f64,
+    compensated: bool,
+) -> Result<serde_json::Value> {
+    gain_command(model_json, amplitudes_v, offset_v, compensated)
+}
+
+/// `resetshape hysteresis steps`: the CgLp loop designed from `config` (the built-in
+/// P-621 one when `None`) with the stage `model_json` at the actuator, stepped over
+/// `travels_v`.
+///
+/// # Errors
+/// Those of [`load`], [`design`], [`FittedModel::load`] and
+/// [`crate::hysteresis_steps::hysteresis_steps`].
+pub fn run_hysteresis_steps(
+    model_json: &Path,
+    config: Option<&Path>,
+    travels_v: &[f64],
+    compensated: bool,
+) -> Result<serde_json::Value> {
+    let stage = load_model(model_json)?;
+    let (_, problem) = load(config)?;
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
+    let steps = crate::hysteresis_steps::hysteresis_steps(
+        &problem,
+        &report,
+        &stage,
+        compensated,
+        travels_v,
+    )?;
+    to_value(&steps)
+}
+
+/// What `resetshape verify` asks for.
+#[derive(Debug, Clone)]
+pub struct VerifyRequest<'a> {
+    pub config: Option<&'a Path>,
+    /// The stage: a saved model (or the bare parameters of a generating model).
+    pub model: &'a Path,
+    /// Travels (V); `None`: [`crate::verify::DEFAULT_TRAVELS_V`].
+    pub travels_v: Option<Vec<f64>>,
+    /// With a PI inverse in front of the stage: of `compensator`, else of the stage itself.
+    pub compensated: bool,
+    /// The PI model whose inverse compensates (implies `compensated`).
+    pub compensator: Option<&'a Path>,
+    /// Sine frequency (Hz); `None`: 100 Hz.
+    pub sine_hz: Option<f64>,
+    /// Skip the search of the recommended κ̄.
+    pub no_recommend: bool,
+    /// JSON destination (`-`: standard output).
+    pub json: Option<&'a str>,
+    /// Folder of the HTML report (overshoot over travel against the band, the cases).
+    pub report_dir: Option<&'a Path>,
+}
+
+/// `resetshape verify`: every designed loop of `config` with the stage `model` in the
+/// loop ([`crate::verify::verify`]); writes the JSON if asked and returns the result
+/// with the text to print (`None` when the JSON went to standard output).
+///
+/// # Errors
+/// Those of [`load`], [`design_with`], [`FittedModel::load`], a compensator that is not a
+/// PI model (named `--compensated` / `--compensator`), and the verification's.
+pub fn run_verify(
+    request: &VerifyRequest<'_>,
+    progress: &dyn Progress,
+) -> Result<(crate::verify::Verification, Option<String>)> {
+    run_verify_from(request, &source_of(request.config), progress)
+}
+
+/// [`run_verify`] with the configuration from `source` (`request.config` is ignored).
+///
+/// # Errors
+/// As [`run_verify`].
+pub fn run_verify_from(
+    request: &VerifyRequest<'_>,
+    source: &ConfigSource<'_>,
+    progress: &dyn Progress,
+) -> Result<(crate::verify::Verification, Option<String>)> {
+    use crate::verify::{verify, verify_text, VerifySettings};
+    let (_, problem, mut set) = load_from(source)?;
+    set.input(request.model);
+    let stage = load_model(request.model)?;
+    let compensator = match (request.compensator, request.compensated, &stage) {
+        (Some(p), _, _) => {
+            set.input(p);
+            match load_model(p)? {
+                FittedModel::Pi(m) => Some(m),
+                FittedModel::BoucWen(_) => {
+                    return Err(invalid(
+                        "--compensator",
+                        "must be a prandtl_ishlinskii model: bouc_wen has no analytic inverse",
+                    ))
+                }
+            }
+        }
+        (None, true, FittedModel::Pi(m)) => Some(m.clone()),
+        (None, true, FittedModel::BoucWen(_)) => {
+            return Err(invalid(
+                "--compensated",
+                "needs a prandtl_ishlinskii model (or --compensator PI.json): bouc_wen has no \
+                 analytic inverse",
+            ))
+        }
+        (None, false, _) => None,
+    };
+    let mut settings = VerifySettings {
+        compensator,
+        recommend: !request.no_recommend,
+        ..VerifySettings::default()
+    };
+    if let Some(t) = &request.travels_v {
+        settings.travels_v = t.clone();
+    }
+    if let Some(f) = request.sine_hz {
+        settings.sine_hz = f;
+    }
+    // Before the design: a bad setting is reported at once (named by the request's field;
+    // the CLI names its flag).
+    crate::verify::check_settings(&settings)?;
+    let report = design_with(&problem, Scope::Loops, &NoProgress)?;
+    let v = verify(&problem, &report, &stage, &settings, progress)?;
+    if let Some(dest) = request.json {
+        set.text("--json", dest, &to_json_pretty(&v)?)?;
+    }
+    if let Some(dir) = request.report_dir {
+        let rep = crate::report::verify_figure::verify_report(&v)?;
+        // one figure: its PNG costs little
+        crate::report::html::stage_report(&rep, &mut set, dir, crate::report::html::Png::Write)?;
+    }
+    let text = (request.json != Some("-")).then(|| verify_text(&v));
+    set.commit()?;
+    Ok((v, text))
+}
+
+/// Writes a JSON value pretty-printed to `dest`, or returns its text for the terminal;
+/// `dest` may not be any of `inputs` (the files the command read).
+///
+/// # Errors
+/// The output.
+pub fn emit_json_for(
+    value: &serde_json::Value,
+    dest: Option<&str>,
+    inputs: &[&Path],
+) -> Result<Option<String>> {
+    let mut set = OutputSet::new();
+    for p in inputs {
+        set.input(p);
+    }
+    emit_json_into(value, dest, set)
+}
+
+fn emit_json_into(
+    value: &serde_json::Value,
+    dest: Option<&str>,
+    mut set: OutputSet,
+) -> Result<Option<String>> {
+    let text = to_json_pretty(value)?;
+    match dest {
+        Some(d) => {
+            set.text("--json", d, &text)?;
+            set.commit().map(|()| None)
+        }
+        None => {
+            set.commit()?;
+            Ok(Some(text))
+        }
+    }
+}
+
+fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> Result<String> {
+    serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
+}
+
+fn to_value<T: Serialize>(value: &T) -> Result<serde_json::Value> {
+    serde_json::to_value(value)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
+}
+
+/// Refuses a table of `points × per_point` entries above [`limits::MAX_TABLE_ENTRIES`],
+/// naming `field` (the per-point size the user chose).
+fn table_size(points: usize, per_point: usize, field: &str) -> Result<()> {
+    match points.checked_mul(per_point) {
+        Some(n) if n <= limits::MAX_TABLE_ENTRIES => Ok(()),
+        _ => Err(resetshape::error::invalid(
+            field,
+            format!(
+                "points × {field} = {points} × {per_point} exceeds the limit of {} table entries",
+                limits::MAX_TABLE_ENTRIES
+            ),
+        )),
+    }
+}
+
+/// Which designed loop `resetshape export` writes out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportedLoop {
+    /// The configured CgLp (fixed or tuned by the configuration).
+    Cglp,
+    /// The robust linear loop of Proposition 1.
+    RobustLinear,
+    /// The tool's own tuned CgLp (exact method, γ ≥ 0.3, ff ≤ 7 kHz), as the report shows.
+    CglpTuned,
+}
+
+/// The files `resetshape export` can write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// `controller.h`, `controller.c`.
+    C,
+    /// `controller.rs` for the `resetshape-runtime` crate.
+    Rust,
+    /// `controller.json`.
+    Json,
+}
+
+/// Highest sampling rate `export` accepts (Hz): above it the state matrices approach the
+/// identity to within a few digits of `double`, and `float` becomes meaningless.
+pub const EXPORT_FS_MAX_HZ: f64 = 1e7;
+
+/// What `resetshape export` asks for.
+#[derive(Debug, Clone)]
+pub struct ExportRequest<'a> {
+    pub config: Option<&'a Path>,
+    pub out_dir: &'a Path,
+    pub fs_hz: f64,
+    /// `None`: the configuration's `[simulation] discretisation` (Tustin by default).
+    pub zoh: Option<bool>,
+    /// Overrides `[simulation] prewarp_hz` (Tustin only).
+    pub prewarp_hz: Option<f64>,
+    pub controller: ExportedLoop,
+    pub formats: Vec<ExportFormat>,
+    pub precision: resetshape::export::Precision,
+    pub prefix: &'a str,
+    /// δ of the reset rule (default 0).
+    pub reset_band: f64,
+    /// Tolerance (deg) on the PM band in the sampled-loop check.
+    pub pm_tolerance_deg: f64,
+}
+
+/// What `resetshape export` produced.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExportOutcome {
+    pub design: String,
+    pub description: String,
+    /// The files written (not in `sampled_loop.json`, which is one of them).
+    #[serde(skip)]
+    pub files: Vec<PathBuf>,
+    pub sampled_loop: resetshape::export::sampled_loop::SampledLoop,
+    /// The lowest fs keeping the band (same discretisation and delay); `None`: none up to
+    /// [`resetshape::export::sampled_loop::FS_SEARCH_MAX_HZ`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lowest_fs_hz: Option<f64>,
+    /// `lowest_fs_hz` when there is none, with the reason.
+    #[serde(skip_serializing_if = "resetshape::undefined::Undefined::is_empty")]
+    pub undefined: resetshape::undefined::Undefined,
+    /// The continuous design's PM band over κ (deg).
+    pub continuous_pm_deg: (f64, f64),
+    pub pm_band_deg: (f64, f64),
+}
+
+/// The loop `export` writes out: name, description, controller chain, KP, continuous sweep.
+pub struct ExportedDesign {
+    pub name: &'static str,
+    pub description: String,
+    pub chain: resetshape::closed_loop::block::Chain,
+    pub kp: f64,
+    pub sweep: resetshape::design::proposition1::KappaSweep,
+}
+
+/// The designed loop `which` of `problem`.
+///
+/// # Errors
+/// A CgLp requested from a configuration without `[cglp]`, a failed design or tuning.
+pub fn exported_design(
+    problem: &Problem,
+    which: ExportedLoop,
+    progress: &dyn Progress,
+) -> Result<ExportedDesign> {
+    let report = design_with(problem, Scope::Loops, progress)?;
+    let cglp_text = |c: &crate::design::CglpDesign, kp: f64| {
+        format!(
+            "CgLp (FORE fr {:.4} Hz, γ {}, lead to ff {:.4} Hz, α {:.6}), KP {kp:.6}, then the configured linear blocks",
+            c.params.fr_hz(), c.params.gamma(), c.params.ff_hz(), c.params.alpha()
+        )
+    };
+    let cglp_design =
+        |name: &'static str, c: &crate::design::CglpDesign| -> Result<ExportedDesign> {
+            Ok(ExportedDesign {
+                name,
+                description: cglp_text(c, c.sweep.kp),
+                chain: c.params.chain()?.then(&problem.linear),
+                kp: c.sweep.kp,
+                sweep: c.sweep.clone(),
+            })
+        };
+    match which {
+        ExportedLoop::RobustLinear => Ok(ExportedDesign {
+            name: "robust_linear",
+            description: format!(
+                "robust linear loop (Proposition 1), KP {:.6}, the configured linear blocks",
+                report.linear.sweep.kp
+            ),
+            chain: problem.linear.clone(),
+            kp: report.linear.sweep.kp,
+            sweep: report.linear.sweep.clone(),
+        }),
+        ExportedLoop::Cglp => match &report.cglp {
+            Some(c) => cglp_design("cglp", c),
+            None => Err(invalid(
+                "--controller",
+                "the configuration has no [cglp] section; use --controller robust-linear",
+            )),
+        },
+        ExportedLoop::CglpTuned => match tuned_for_comparison(problem, &report, progress) {
+            Some(c) => cglp_design("cglp_tuned", &c),
+            None => Err(Error::Design(
+                "the CgLp tuning found no design for this problem".into(),
+            )),
+        },
+    }
+}
+
+/// `resetshape export`: the designed controller discretised at `fs_hz`, written as C,
+/// Rust and/or JSON into `out_dir`, with the sampled-loop check (also written as
+/// `sampled_loop.json`). Everything is computed before anything is written; if a write
+/// fails, the files this run wrote are removed.
+///
+/// # Errors
+/// Those of [`load`] and [`exported_design`]; `--fs-hz` out of `(0, 10 MHz]` or too low
+/// for the check, a bad `--prewarp-hz`, `--reset-band`, `--prefix` or
+/// `--pm-tolerance-deg`, no format, the outputs.
+pub fn run_export(request: &ExportRequest<'_>, progress: &dyn Progress) -> Result<ExportOutcome> {
+    run_export_from(request, &source_of(request.config), progress)
+}
+
+/// [`run_export`] with the configuration from `source` (`request.config` is ignored).
+///
+/// # Errors
+/// As [`run_export`].
+pub fn run_export_from(
+    request: &ExportRequest<'_>,
+    source: &ConfigSource<'_>,
+    progress: &dyn Progress,
+) -> Result<ExportOutcome> {
+    use resetshape::export::sampled_loop::{lowest_fs, sampled_loop, DesignedLoop};
+    use resetshape::export::{c, json, rust, Meta};
+    use resetshape::simulation::discrete::{
+        ControllerOptions, DiscreteController, Discretisation, Saturation,
+    };
+
+    let fs = request.fs_hz;
+    if !(fs.is_finite() && fs > 0.0 && fs <= EXPORT_FS_MAX_HZ) {
+        return Err(invalid(
+            "--fs-hz",
+            format!("must be a finite rate in (0, {EXPORT_FS_MAX_HZ}] Hz, got {fs}"),
+        ));
+    }
+    if request.formats.is_empty() {
+        return Err(invalid("--format", "give at least one of c, rust, json"));
+    }
+    resetshape::error::non_negative("--reset-band", request.reset_band)?;
+    resetshape::error::non_negative("--pm-tolerance-deg", request.pm_tolerance_deg)?;
+    Meta::validate_prefix(request.prefix, "--prefix")?;
+    let (_, problem, mut set) = load_from(source)?;
+    let spec = &problem.simulation;
+    let discretisation = match request.zoh {
+        Some(true) => Discretisation::Zoh,
+        Some(false) => Discretisation::Tustin {
+            prewarp_hz: request.prewarp_hz.or(spec.prewarp_hz),
+        },
+        None => match spec.discretisation()? {
+            Discretisation::Tustin { prewarp_hz } => Discretisation::Tustin {
+                prewarp_hz: request.prewarp_hz.or(prewarp_hz),
+            },
+            Discretisation::Zoh => Discretisation::Zoh,
+        },
+    };
+    if request.prewarp_hz.is_some() && discretisation == Discretisation::Zoh {
+        return Err(invalid(
+            "--prewarp-hz",
+            "applies to Tustin only, not to zoh",
+        ));
+    }
+    discretisation.validate(fs, "--prewarp-hz")?;
+    let options = ControllerOptions {
+        fs_hz: fs,
+        discretisation,
+        saturation: spec.saturation_e712.then_some(Saturation::E712),
+        computational_delay: spec.computational_delay,
+        reset_band: request.reset_band,
+    };
+    let d = exported_design(&problem, request.controller, progress)?;
+    let system = resetshape::closed_loop::reset_loop::ResetLoop::from_chains(
+        d.kp,
+        &d.chain,
+        &problem.plant,
+    )?;
+    let ctrl = DiscreteController::new(&system, options)?;
+    let shape = d.chain.then(&problem.plant);
+    let lp = DesignedLoop {
+        shape: &shape,
+        kp: d.kp,
+        system: &system,
+        requirements: &problem.requirements,
+        analysis: &problem.analysis,
+        fc_hz: d.sweep.fc_hz,
+    };
+    let check = sampled_loop(&lp, options, request.pm_tolerance_deg).map_err(|e| match e {
+        Error::InvalidParameter { reason, .. } => invalid("--fs-hz", reason),
+        other => other,
+    })?;
+    let lowest = lowest_fs(&lp, options, request.pm_tolerance_deg)?;
+    let meta = Meta {
+        design: d.name.to_string(),
+        description: d.description.clone(),
+        prefix: request.prefix.to_string(),
+        precision: request.precision,
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    let mut files: Vec<(&str, String)> = Vec::new();
+    for f in &request.formats {
+        match f {
+            ExportFormat::C => {
+                let (h, src) = c::render(&ctrl, &meta);
+                files.push(("controller.h", h));
+                files.push(("controller.c", src));
+            }
+            ExportFormat::Rust => files.push(("controller.rs", rust::render(&ctrl, &meta))),
+            ExportFormat::Json => files.push((
+                "controller.json",
+                to_json_pretty(&json::controller_json(&ctrl, &system, &meta))?,
+            )),
+        }
+    }
+    files.dedup_by(|a, b| a.0 == b.0);
+    let outcome = ExportOutcome {
+        design: d.name.to_string(),
+        description: d.description,
+        files: Vec::new(),
+        sampled_loop: check,
+        lowest_fs_hz: lowest,
+        undefined: {
+            let mut u = resetshape::undefined::Undefined::default();
+            if lowest.is_none() {
+                u.note(
+                    "lowest_fs_hz",
+                    format!(
+                        "no sampling rate up to {} Hz keeps every phase margin of the κ grid \
+                         in the band: the continuous design is at the edge of its band \
+                         (see --pm-tolerance-deg)",
+                        resetshape::export::sampled_loop::FS_SEARCH_MAX_HZ
+                    ),
+                );
+            }
+            u
+        },
+        continuous_pm_deg: (d.sweep.pm_deg_min_over_kappa, d.sweep.pm_deg_max_over_kappa),
+        pm_band_deg: (
+            problem.requirements.pm_min_deg,
+            problem.requirements.pm_max_deg,
+        ),
+    };
+    files.push(("sampled_loop.json", to_json_pretty(&outcome)?));
+    // Every file of the export appears together or not at all (`output::OutputSet`).
+    let dir = request.out_dir;
+    let d = set.dir(dir, "out")?;
+    for (name, text) in &files {
+        set.dir_file(&d, name, text.as_bytes())?;
+    }
+    set.commit()?;
+    let written: Vec<PathBuf> = files.iter().map(|(name, _)| dir.join(name)).collect();
+    Ok(ExportOutcome {
+        files: written,
+        ..outcome
+    })
+}

@@ -1,0 +1,1109 @@
+//! The TOML configuration: schema, validation, and assembly into a [`Problem`].
+//!
+//! Unknown keys are errors (`deny_unknown_fields`), so are non-finite numbers (TOML has
+//! `nan` and `inf` literals), zero or negative frequencies, reversed bounds, and unstable
+//! or improper models. Every message names the field (`linear[1].f_hz`).
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+use resetshape::closed_loop::block::{Block, Chain};
+use resetshape::design::cglp::Cglp;
+use resetshape::design::proposition1::{self, Analysis, Requirements};
+use resetshape::design::tuning::{Method, Objective, TuningSettings};
+use resetshape::error::{finite, invalid, positive, Error, Result};
+use resetshape::lti::elements;
+use resetshape::lti::frequency::{hz, rad_s};
+use resetshape::lti::frf::Frf;
+use resetshape::lti::transfer_function::TransferFunction;
+
+/// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
+pub const P621_TOML: &str = include_str!("../../../configs/p621.toml");
+
+/// The same stage with the CgLp tuned instead of fixed (`resetshape example p621-tuned`).
+pub const P621_TUNED_TOML: &str = include_str!("../../../configs/p621_tuned.toml");
+/// The P-621 problem with the CgLp and a reset-trigger shaping filter tuned together
+/// (`resetshape example p621-shaped`).
+pub const P621_SHAPED_TOML: &str = include_str!("../../../configs/p621_shaped.toml");
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub plant: BlockSpec,
+    pub uncertainty: UncertaintySpec,
+    pub requirements: RequirementsSpec,
+    #[serde(default)]
+    pub linear: Vec<BlockSpec>,
+    #[serde(default)]
+    pub analysis: AnalysisSpec,
+    #[serde(default)]
+    pub cglp: Option<CglpSpec>,
+    #[serde(default)]
+    pub simulation: Option<SimulationSpec>,
+}
+
+/// The `[simulation]` section (docs/method.md §7). Every field has a default: 30 ms at a 1 µs
+/// output step, κ ∈ {1, 1.3, κ̄}, a unit step and a unit 100 Hz sine, the exact simulator.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    #[serde(default = "d_duration")]
+    pub duration_s: f64,
+    #[serde(default = "d_dt")]
+    pub dt_s: f64,
+    #[serde(default)]
+    pub kappas: Option<Vec<f64>>,
+    #[serde(default)]
+    pub references: Option<Vec<ReferenceSpec>>,
+    /// Sample rate of the digital controller; absent: the exact continuous simulator.
+    #[serde(default)]
+    pub fs_hz: Option<f64>,
+    /// `tustin` (default) or `zoh`.
+    #[serde(default)]
+    pub discretisation: Option<String>,
+    #[serde(default)]
+    pub prewarp_hz: Option<f64>,
+    #[serde(default)]
+    pub computational_delay: bool,
+    /// Clip the actuator to the E712 range −3 … 13.5 V.
+    #[serde(default)]
+    pub saturation_e712: bool,
+}
+
+fn d_duration() -> f64 {
+    0.03
+}
+fn d_dt() -> f64 {
+    1e-6
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self {
+            duration_s: d_duration(),
+            dt_s: d_dt(),
+            kappas: None,
+            references: None,
+            fs_hz: None,
+            discretisation: None,
+            prewarp_hz: None,
+            computational_delay: false,
+            saturation_e712: false,
+        }
+    }
+}
+
+/// One reference of `[simulation]`.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    Step {
+        amplitude: f64,
+    },
+    Sine {
+        amplitude: f64,
+        f_hz: f64,
+    },
+    /// A sum of sines: `components = [{amplitude, f_hz, phase_deg}, …]`.
+    MultiSine {
+        components: Vec<SineSpec>,
+    },
+    /// A CSV with columns `t_s,r` (relative to the config's folder).
+    Csv {
+        path: PathBuf,
+    },
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineSpec {
+    pub amplitude: f64,
+    pub f_hz: f64,
+    #[serde(default)]
+    pub phase_deg: f64,
+}
+
+impl SimulationSpec {
+    /// Checks every field; `base_dir` resolves reference CSV paths.
+    pub fn validate(&self, base_dir: &Path) -> Result<()> {
+        positive("simulation.duration_s", self.duration_s)?;
+        positive("simulation.dt_s", self.dt_s)?;
+        if self.dt_s >= self.duration_s {
+            return Err(invalid(
+                "simulation.dt_s",
+                format!("must be below duration_s = {}", self.duration_s),
+            ));
+        }
+        use resetshape::limits::{
+            MAX_CONTROLLER_STEPS, MAX_KAPPA, MAX_SAMPLES_PER_CASE, MAX_SAMPLING_RATE_HZ,
+            MAX_SIMULATION_LIST,
+        };
+        if self.duration_s / self.dt_s > MAX_SAMPLES_PER_CASE {
+            return Err(invalid(
+                "simulation.dt_s",
+                format!(
+                    "duration_s / dt_s = {:.3e} output samples per case, more than the limit \
+                     {MAX_SAMPLES_PER_CASE:e}; use a larger step or a shorter run",
+                    self.duration_s / self.dt_s
+                ),
+            ));
+        }
+        if let Some(k) = &self.kappas {
+            if k.is_empty() {
+                return Err(invalid("simulation.kappas", "must list at least one κ"));
+            }
+            if k.len() > MAX_SIMULATION_LIST {
+                return Err(invalid(
+                    "simulation.kappas",
+                    format!(
+                        "lists {} values, more than the limit {MAX_SIMULATION_LIST}",
+                        k.len()
+                    ),
+                ));
+            }
+            for (i, &x) in k.iter().enumerate() {
+                let field = format!("simulation.kappas[{i}]");
+                positive(&field, x)?;
+                if x > MAX_KAPPA {
+                    return Err(invalid(
+                        field,
+                        format!(
+                            "must be at most {MAX_KAPPA} (a plant-gain factor), got {}",
+                            resetshape::error::short(x)
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some(r) = &self.references {
+            if r.len() > MAX_SIMULATION_LIST {
+                return Err(invalid(
+                    "simulation.references",
+                    format!(
+                        "lists {} references, more than the limit {MAX_SIMULATION_LIST}",
+                        r.len()
+                    ),
+                ));
+            }
+        }
+        if let Some(fs) = self.fs_hz {
+            positive("simulation.fs_hz", fs)?;
+            if fs > MAX_SAMPLING_RATE_HZ {
+                return Err(invalid(
+                    "simulation.fs_hz",
+                    format!("must be at most {MAX_SAMPLING_RATE_HZ:e} Hz, got {fs}"),
+                ));
+            }
+            if fs * self.duration_s > MAX_CONTROLLER_STEPS {
+                return Err(invalid(
+                    "simulation.fs_hz",
+                    format!(
+                        "fs_hz · duration_s = {:.3e} controller steps per case, more than the \
+                         limit {MAX_CONTROLLER_STEPS:e}",
+                        fs * self.duration_s
+                    ),
+                ));
+            }
+        }
+        if let Some(p) = self.prewarp_hz {
+            resetshape::limits::frequency_hz("simulation.prewarp_hz", p)?;
+        }
+        self.discretisation()?;
+        self.references_in(base_dir)?;
+        Ok(())
+    }
+
+    pub fn discretisation(&self) -> Result<resetshape::simulation::sampled::Discretisation> {
+        use resetshape::simulation::sampled::Discretisation;
+        match self.discretisation.as_deref() {
+            None | Some("tustin") => Ok(Discretisation::Tustin {
+                prewarp_hz: self.prewarp_hz,
+            }),
+            Some("zoh") => Ok(Discretisation::Zoh),
+            Some(o) => Err(invalid(
+                "simulation.discretisation",
+                format!("`{o}`: use \"tustin\" or \"zoh\""),
+            )),
+        }
+    }
+
+    pub fn kappas(&self, problem: &Problem) -> Vec<f64> {
+        self.kappas
+            .clone()
+            .unwrap_or_else(|| vec![1.0, 1.3, problem.requirements.kappa_max])
+    }
+
+    pub fn references(
+        &self,
+        problem: &Problem,
+    ) -> Result<Vec<resetshape::simulation::reference::Reference>> {
+        self.references_in(&problem.base_dir)
+    }
+
+    fn references_in(
+        &self,
+        base_dir: &Path,
+    ) -> Result<Vec<resetshape::simulation::reference::Reference>> {
+        use resetshape::simulation::reference::Reference;
+        let specs = self.references.clone().unwrap_or_else(|| {
+            vec![
+                ReferenceSpec::Step { amplitude: 1.0 },
+                ReferenceSpec::Sine {
+                    amplitude: 1.0,
+                    f_hz: 100.0,
+                },
+            ]
+        });
+        // Overshoot, IAE relative to the step and the describing-function checks are
+        // relative to the amplitude: a zero one has no results.
+        use resetshape::limits::nonzero_amplitude;
+        let amp = |i: usize| format!("simulation.references[{i}].amplitude");
+        specs
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let r = match s {
+                    ReferenceSpec::Step { amplitude } => Reference::Step {
+                        amplitude: nonzero_amplitude(&amp(i), *amplitude)?,
+                    },
+                    ReferenceSpec::Sine { amplitude, f_hz } => Reference::Sine {
+                        amplitude: nonzero_amplitude(&amp(i), *amplitude)?,
+                        f_hz: *f_hz,
+                    },
+                    ReferenceSpec::MultiSine { components } => Reference::MultiSine {
+                        components: components
+                            .iter()
+                            .map(|c| resetshape::simulation::reference::SineComponent {
+                                amplitude: c.amplitude,
+                                f_hz: c.f_hz,
+                                phase_deg: c.phase_deg,
+                            })
+                            .collect(),
+                    },
+                    ReferenceSpec::Csv { path } => Reference::table_from_csv(base_dir.join(path))?,
+                };
+                r.validate()
+                    .map_err(|e| e.within(&format!("simulation.references[{i}]")))?;
+                // A sine above the Nyquist frequency of the output step is not resolved
+                // (and would need one located reset per half period: unbounded work).
+                let nyquist = 0.5 / self.dt_s;
+                let top = r.highest_frequency_hz();
+                if top > nyquist {
+                    return Err(invalid(
+                        format!("simulation.references[{i}].f_hz"),
+                        format!(
+                            "{top} Hz is above the Nyquist frequency 1/(2·dt_s) = {nyquist} Hz \
+                             of the output step dt_s = {}",
+                            self.dt_s
+                        ),
+                    ));
+                }
+                Ok(r)
+            })
+            .collect()
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CglpMode {
+    /// Parameters given (`fr_hz`, `ff_hz`, `gamma`, optional `alpha`, `kp`).
+    #[default]
+    Fixed,
+    /// Tuned by eq. (18) or the exact method (`gamma_min`, `nu`, `ff_max_hz`, `method`).
+    Optimize,
+}
+
+/// The `[cglp]` section.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CglpSpec {
+    #[serde(default)]
+    pub mode: CglpMode,
+    pub fr_hz: Option<f64>,
+    pub ff_hz: Option<f64>,
+    pub gamma: Option<f64>,
+    pub alpha: Option<f64>,
+    pub kp: Option<f64>,
+    pub gamma_min: Option<f64>,
+    pub nu: Option<f64>,
+    pub ff_max_hz: Option<f64>,
+    pub ff_min_hz: Option<f64>,
+    pub method: Option<Method>,
+    pub objective: Option<Objective>,
+    /// Optimize mode: `|𝓛3|/|𝓛1| ≤ this` (dB) below `nonlinearity_below_hz`.
+    pub max_h3_to_h1_db: Option<f64>,
+    /// Default: the candidate's own fc(κ̄).
+    pub nonlinearity_below_hz: Option<f64>,
+    /// Optional shaping filter in the reset-trigger path,
+    /// `C_s = (s/ωz + 1)/(s/ωp + 1)` (Hz; both or neither; fixed mode only): the FORE
+    /// resets when `C_s·v` crosses zero (see [`resetshape::reset::shaped`]).
+    pub shaping_f_zero_hz: Option<f64>,
+    /// The pole of the shaping filter (Hz), see `shaping_f_zero_hz`.
+    pub shaping_f_pole_hz: Option<f64>,
+    /// Optimize mode: `shaping = "lead"` tunes a lead `C_s` in the reset trigger with the
+    /// CgLp (docs/method.md §6, [`resetshape::design::shaped_tuning`]).
+    pub shaping: Option<ShapingKind>,
+    /// Range of the lead's zero (Hz); default 100 Hz … `ff_max_hz`.
+    pub shaping_f_min_hz: Option<f64>,
+    pub shaping_f_max_hz: Option<f64>,
+    /// Largest pole/zero ratio of the lead (default 10, at most 100).
+    pub shaping_ratio_max: Option<f64>,
+    /// Two resets per period are required for sines from this frequency (Hz) up to
+    /// fc(1); default: the lower end of the analysis range.
+    pub resets_f_min_hz: Option<f64>,
+}
+
+/// The shaping filter the tuner may add to the reset trigger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapingKind {
+    /// `C_s = (s/ωz + 1)/(s/ωp + 1)` with `fp ≥ fz`.
+    Lead,
+}
+
+/// What the `[cglp]` section asks for, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CglpRequest {
+    Fixed { cglp: Cglp, kp: Option<f64> },
+    Optimize(TuningSettings),
+}
+
+impl CglpSpec {
+    /// The reset-trigger shaping filter `C_s = (s/ωz + 1)/(s/ωp + 1)` from
+    /// `shaping_f_zero_hz` and `shaping_f_pole_hz` (Hz, both finite and > 0, given
+    /// together), `None` when neither is given. A lead when the zero is below the pole, a
+    /// lag otherwise (Karbasizadeh & HosseinNia's shaping filter for reset control).
+    /// Errors name the field (`cglp.shaping_f_zero_hz` / `cglp.shaping_f_pole_hz`).
+    pub fn shaping_filter(&self) -> Result<Option<TransferFunction>> {
+        match (self.shaping_f_zero_hz, self.shaping_f_pole_hz) {
+            (None, None) => Ok(None),
+            (Some(_), None) => Err(invalid(
+                "cglp.shaping_f_pole_hz",
+                "is required with shaping_f_zero_hz (the filter needs both)",
+            )),
+            (None, Some(_)) => Err(invalid(
+                "cglp.shaping_f_zero_hz",
+                "is required with shaping_f_pole_hz (the filter needs both)",
+            )),
+            (Some(fz), Some(fp)) => {
+                let wz = rad_s(resetshape::limits::frequency_hz(
+                    "cglp.shaping_f_zero_hz",
+                    fz,
+                )?);
+                let wp = rad_s(resetshape::limits::frequency_hz(
+                    "cglp.shaping_f_pole_hz",
+                    fp,
+                )?);
+                TransferFunction::new("C_s", &[1.0 / wz, 1.0], &[1.0 / wp, 1.0])
+                    .map(Some)
+                    .map_err(|e| e.within("cglp"))
+            }
+        }
+    }
+
+    /// The shaping search of `shaping = "lead"` with its defaults (`ff_max_hz` of the
+    /// tuning, the analysis range's lower end); `None` without `shaping`. The range keys
+    /// without `shaping` are an error naming them.
+    fn shaping_search(
+        &self,
+        ff_max_hz: f64,
+        analysis_f_min_hz: f64,
+    ) -> Result<Option<resetshape::design::shaped_tuning::ShapingSearch>> {
+        if self.shaping.is_none() {
+            for (n, g) in [
+                ("shaping_f_min_hz", self.shaping_f_min_hz.is_some()),
+                ("shaping_f_max_hz", self.shaping_f_max_hz.is_some()),
+                ("shaping_ratio_max", self.shaping_ratio_max.is_some()),
+                ("resets_f_min_hz", self.resets_f_min_hz.is_some()),
+            ] {
+                if g {
+                    return Err(invalid(
+                        format!("cglp.{n}"),
+                        "needs shaping = \"lead\" (the filter it configures)",
+                    ));
+                }
+            }
+            return Ok(None);
+        }
+        resetshape::design::shaped_tuning::ShapingSearch::new(
+            self.shaping_f_min_hz.unwrap_or(100.0),
+            self.shaping_f_max_hz.unwrap_or(ff_max_hz),
+            self.shaping_ratio_max.unwrap_or(10.0),
+            self.resets_f_min_hz.unwrap_or(analysis_f_min_hz),
+        )
+        .map(Some)
+    }
+
+    /// [`Self::request_with`] with the default analysis range's lower end.
+    pub fn request(&self) -> Result<CglpRequest> {
+        self.request_with(proposition1::DEFAULT_F_MIN_HZ)
+    }
+
+    /// The validated request; `analysis_f_min_hz` (the analysis range's lower end) is the
+    /// default start of the two-resets range of a shaped tuning.
+    pub fn request_with(&self, analysis_f_min_hz: f64) -> Result<CglpRequest> {
+        let only = |name: &str, given: bool, mode: &str| -> Result<()> {
+            if given {
+                Err(invalid(
+                    format!("cglp.{name}"),
+                    format!("is not used with mode = \"{mode}\""),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        match self.mode {
+            CglpMode::Fixed => {
+                for (n, g) in [
+                    ("gamma_min", self.gamma_min.is_some()),
+                    ("nu", self.nu.is_some()),
+                    ("ff_max_hz", self.ff_max_hz.is_some()),
+                    ("ff_min_hz", self.ff_min_hz.is_some()),
+                    ("method", self.method.is_some()),
+                    ("objective", self.objective.is_some()),
+                    ("max_h3_to_h1_db", self.max_h3_to_h1_db.is_some()),
+                    (
+                        "nonlinearity_below_hz",
+                        self.nonlinearity_below_hz.is_some(),
+                    ),
+                    ("shaping", self.shaping.is_some()),
+                    ("shaping_f_min_hz", self.shaping_f_min_hz.is_some()),
+                    ("shaping_f_max_hz", self.shaping_f_max_hz.is_some()),
+                    ("shaping_ratio_max", self.shaping_ratio_max.is_some()),
+                    ("resets_f_min_hz", self.resets_f_min_hz.is_some()),
+                ] {
+                    only(n, g, "fixed")?;
+                }
+                let need = |name: &str, v: Option<f64>| {
+                    v.ok_or_else(|| {
+                        invalid(format!("cglp.{name}"), "is required with mode = \"fixed\"")
+                    })
+                };
+                let cglp = Cglp::new(
+                    need("fr_hz", self.fr_hz)?,
+                    need("ff_hz", self.ff_hz)?,
+                    need("gamma", self.gamma)?,
+                    self.alpha,
+                )
+                .map_err(|e| e.within("cglp"))?;
+                // The CgLp is FORE + lead: the lead's zero α·fr must lie below its pole ff,
+                // otherwise it is a lag and the phase the CgLp exists for is lost.
+                if cglp.ff_hz() <= cglp.alpha() * cglp.fr_hz() {
+                    return Err(invalid(
+                        "cglp.ff_hz",
+                        format!(
+                            "must exceed the lead's zero α·fr_hz = {:.4} · {} = {:.1} Hz (the \
+                             CgLp's lead would be a lag), got {}",
+                            cglp.alpha(),
+                            cglp.fr_hz(),
+                            cglp.alpha() * cglp.fr_hz(),
+                            cglp.ff_hz()
+                        ),
+                    ));
+                }
+                if let Some(k) = self.kp {
+                    resetshape::limits::gain("cglp.kp", k)?;
+                }
+                // Validated with field names, then carried by the CgLp's reset block.
+                let cglp = match (
+                    self.shaping_filter()?,
+                    self.shaping_f_zero_hz,
+                    self.shaping_f_pole_hz,
+                ) {
+                    (Some(_), Some(fz), Some(fp)) => {
+                        cglp.with_shaping(fz, fp).map_err(|e| e.within("cglp"))?
+                    }
+                    _ => cglp,
+                };
+                Ok(CglpRequest::Fixed { cglp, kp: self.kp })
+            }
+            CglpMode::Optimize => {
+                for (n, g) in [
+                    ("fr_hz", self.fr_hz.is_some()),
+                    ("ff_hz", self.ff_hz.is_some()),
+                    ("gamma", self.gamma.is_some()),
+                    ("alpha", self.alpha.is_some()),
+                    ("kp", self.kp.is_some()),
+                    ("shaping_f_zero_hz", self.shaping_f_zero_hz.is_some()),
+                    ("shaping_f_pole_hz", self.shaping_f_pole_hz.is_some()),
+                ] {
+                    only(n, g, "optimize")?;
+                }
+                let mut t = TuningSettings::new(
+                    self.gamma_min.unwrap_or(0.3),
+                    self.nu.unwrap_or(1.0 / 13.0),
+                    self.ff_max_hz.unwrap_or(7000.0),
+                    self.ff_min_hz,
+                    self.method.unwrap_or(Method::Exact),
+                    self.objective.unwrap_or(Objective::FcNominal),
+                )?;
+                match (self.max_h3_to_h1_db, self.nonlinearity_below_hz) {
+                    (Some(db), below) => t = t.with_nonlinearity_limit(db, below)?,
+                    (None, Some(_)) => {
+                        return Err(invalid(
+                            "cglp.nonlinearity_below_hz",
+                            "needs max_h3_to_h1_db (the limit it applies to)",
+                        ))
+                    }
+                    (None, None) => {}
+                }
+                t.shaping = self.shaping_search(t.ff_max_hz, analysis_f_min_hz)?;
+                if t.shaping.is_some() && t.method != Method::Exact {
+                    return Err(invalid(
+                        "cglp.shaping",
+                        "is tuned by the exact method only (method = \"exact\")",
+                    ));
+                }
+                Ok(CglpRequest::Optimize(t))
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySpec {
+    /// κ̄ given directly …
+    #[serde(default)]
+    pub kappa_max: Option<f64>,
+    /// … or `from = "hysteresis"`: κ̄ read off measured loops (docs/method.md §8).
+    #[serde(default)]
+    pub from: Option<UncertaintySource>,
+    /// Loops CSV (`t_s,u_v,y_um`, optional `range` column), relative to the config.
+    #[serde(default)]
+    pub loops_csv: Option<PathBuf>,
+    /// Travel ranges (peak-to-peak input, V) over which κ is taken.
+    #[serde(default)]
+    pub ranges_v: Option<Vec<f64>>,
+    #[serde(default)]
+    pub offset_v: Option<f64>,
+    /// With the inverse-model compensator in front (default true).
+    #[serde(default)]
+    pub compensated: Option<bool>,
+    /// `pi` (default) or `bouc_wen`.
+    #[serde(default)]
+    pub model: Option<resetshape::hysteresis::ModelKind>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UncertaintySource {
+    Hysteresis,
+}
+
+impl UncertaintySpec {
+    /// κ̄, and the hysteresis analysis it came from when `from = "hysteresis"`.
+    pub fn resolve(
+        &self,
+        base_dir: &Path,
+    ) -> Result<(f64, Option<resetshape::hysteresis::KappaFromHysteresis>)> {
+        let field = |n: &str| format!("uncertainty.{n}");
+        match (self.kappa_max, self.from) {
+            (Some(_), Some(_)) => Err(invalid(
+                field("from"),
+                "give either kappa_max or from = \"hysteresis\", not both",
+            )),
+            (None, None) => Err(invalid(
+                field("kappa_max"),
+                "is required (or from = \"hysteresis\" with loops_csv and ranges_v)",
+            )),
+            (Some(k), None) => {
+                for (n, g) in [
+                    ("loops_csv", self.loops_csv.is_some()),
+                    ("ranges_v", self.ranges_v.is_some()),
+                    ("offset_v", self.offset_v.is_some()),
+                    ("compensated", self.compensated.is_some()),
+                    ("model", self.model.is_some()),
+                ] {
+                    if g {
+                        return Err(invalid(field(n), "is only used with from = \"hysteresis\""));
+                    }
+                }
+                Ok((k, None))
+            }
+            (None, Some(UncertaintySource::Hysteresis)) => {
+                let csv = self.loops_csv.as_ref().ok_or_else(|| {
+                    invalid(field("loops_csv"), "is required with from = \"hysteresis\"")
+                })?;
+                let ranges = self.ranges_v.as_ref().ok_or_else(|| {
+                    invalid(field("ranges_v"), "is required with from = \"hysteresis\"")
+                })?;
+                let offset = self.offset_v.unwrap_or(0.0);
+                finite(&field("offset_v"), offset)?;
+                let h = resetshape::hysteresis::kappa_from_hysteresis(
+                    &base_dir.join(csv),
+                    ranges,
+                    offset,
+                    self.compensated.unwrap_or(true),
+                    self.model.unwrap_or(resetshape::hysteresis::ModelKind::Pi),
+                )
+                .map_err(|e| e.within("uncertainty"))?;
+                Ok((h.kappa_max, Some(h)))
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RequirementsSpec {
+    pub pm_min_deg: f64,
+    pub pm_max_deg: f64,
+}
+
+/// Numerical settings; every field has a default. Without `f_min_hz` / `f_max_hz` the
+/// grid spans 1 Hz–100 kHz, or, when the loop has measured FRF blocks, exactly the range
+/// their data share.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisSpec {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_min_hz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_max_hz: Option<f64>,
+    #[serde(default = "d_points")]
+    pub points: usize,
+    #[serde(default = "d_kpoints")]
+    pub kappa_points: usize,
+}
+
+fn d_points() -> usize {
+    proposition1::DEFAULT_POINTS
+}
+fn d_kpoints() -> usize {
+    proposition1::DEFAULT_KAPPA_POINTS
+}
+
+impl Default for AnalysisSpec {
+    fn default() -> Self {
+        Self {
+            f_min_hz: None,
+            f_max_hz: None,
+            points: d_points(),
+            kappa_points: d_kpoints(),
+        }
+    }
+}
+
+/// One block of the plant or of the linear controller.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum BlockSpec {
+    /// Pe·Pm of eq. (1).
+    Piezo(PiezoSpec),
+    /// A rational function, coefficients highest power first.
+    Tf(TfSpec),
+    /// Measured FRF from a CSV file with columns f_hz,re,im.
+    Frf(FrfSpec),
+    Pi2(Pi2Spec),
+    Pi(PiSpec),
+    Notch(NotchSpec),
+    Lead(LeadSpec),
+    Lowpass(LowpassSpec),
+    Gain(GainSpec),
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PiezoSpec {
+    pub ke: f64,
+    pub fe_hz: f64,
+    pub km: f64,
+    pub fm_hz: f64,
+    pub zeta_m: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TfSpec {
+    pub num: Vec<f64>,
+    pub den: Vec<f64>,
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrfSpec {
+    /// Path of the CSV, relative to the config file's folder.
+    pub csv: PathBuf,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pi2Spec {
+    pub fi_hz: f64,
+    pub fi2_hz: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PiSpec {
+    pub fi_hz: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NotchSpec {
+    pub f_hz: f64,
+    pub zeta_num: f64,
+    pub zeta_den: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeadSpec {
+    pub f_zero_hz: f64,
+    pub f_pole_hz: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LowpassSpec {
+    pub f_hz: f64,
+    #[serde(default)]
+    pub zeta: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GainSpec {
+    pub k: f64,
+}
+
+/// A validated design problem.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub plant: Chain,
+    /// How many leading blocks of `plant` act *before* the actuator's hysteresis: 1 for
+    /// the piezo plant (the amplifier `Pe` drives the stack, whose hysteresis precedes the
+    /// mechanics `Pm`), 0 for every other plant kind (the hysteresis acts at the plant
+    /// input). Used by the hysteretic-stage simulations.
+    pub amplifier_blocks: usize,
+    pub linear: Chain,
+    pub requirements: Requirements,
+    pub analysis: Analysis,
+    pub cglp: Option<CglpRequest>,
+    /// The `[simulation]` section (defaults when absent).
+    pub simulation: SimulationSpec,
+    /// Folder that relative paths of the config refer to.
+    pub base_dir: PathBuf,
+    /// The hysteresis analysis behind κ̄ (`[uncertainty] from = "hysteresis"`).
+    pub hysteresis: Option<resetshape::hysteresis::KappaFromHysteresis>,
+    /// The reset-trigger shaping filter `C_s` of `[cglp] shaping_f_zero_hz /
+    /// shaping_f_pole_hz` ([`CglpSpec::shaping_filter`]); `None` without one. Used by
+    /// [`resetshape::closed_loop::pseudo_sensitivity::closed_loop_shaped`] and
+    /// [`resetshape::closed_loop::reset_loop::ResetLoop::with_trigger`] (realised); the design pipeline
+    /// does not use it yet.
+    pub cglp_shaping: Option<TransferFunction>,
+}
+
+impl Problem {
+    /// `L̂ = C·P`: the loop shape without `KP` and `κ`.
+    pub fn linear_shape(&self) -> Chain {
+        self.linear.then(&self.plant)
+    }
+}
+
+impl Config {
+    /// Parses TOML text; `origin` names the source in messages.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self> {
+        if text.trim().is_empty() {
+            return Err(Error::Config {
+                path: origin.to_string(),
+                message: "the file is empty".into(),
+            });
+        }
+        toml::from_str(text).map_err(|e| Error::Config {
+            path: origin.to_string(),
+            message: tagged_table_error(text)
+                .unwrap_or_else(|| e.to_string().trim_end().to_string()),
+        })
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// The files this configuration reads (FRF data, reference tables, hysteresis loops),
+    /// relative paths resolved against `base_dir`: outputs may not replace them.
+    pub fn input_files(&self, base_dir: &Path) -> Vec<PathBuf> {
+        let mut v = Vec::new();
+        for b in std::iter::once(&self.plant).chain(&self.linear) {
+            if let BlockSpec::Frf(f) = b {
+                v.push(base_dir.join(&f.csv));
+            }
+        }
+        if let Some(p) = &self.uncertainty.loops_csv {
+            v.push(base_dir.join(p));
+        }
+        for r in self
+            .simulation
+            .iter()
+            .flat_map(|s| s.references.iter().flatten())
+        {
+            if let ReferenceSpec::Csv { path } = r {
+                v.push(base_dir.join(path));
+            }
+        }
+        v
+    }
+
+    pub fn p621() -> Self {
+        Self::from_toml(P621_TOML, "built-in p621").expect("the built-in config parses")
+    }
+
+    /// Validates every value and builds the problem. `base_dir` resolves relative paths.
+    pub fn problem(&self, base_dir: &Path) -> Result<Problem> {
+        let plant = Chain::new(self.plant.blocks(base_dir).map_err(|e| e.within("plant"))?);
+        for b in &plant.blocks {
+            if let Block::Rational { tf, .. } = b {
+                reject_unstable(tf, "plant")?;
+                // An undamped plant mode is marginally stable: no phase margin makes the
+                // loop robustly stable, so the design is refused rather than reported.
+                let marginal = tf.marginal_poles();
+                if !marginal.is_empty() {
+                    return Err(Error::Model {
+                        block: "plant".into(),
+                        reason: format!(
+                            "marginally stable: undamped pole(s) on the imaginary axis at {:?} \
+                             rad/s; the design method needs a damped (stable) plant",
+                            marginal
+                                .iter()
+                                .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
+                                .collect::<Vec<_>>()
+                        ),
+                    });
+                }
+            }
+        }
+        let mut linear = Vec::new();
+        for (i, spec) in self.linear.iter().enumerate() {
+            let at = format!("linear[{i}]");
+            let blocks = spec.blocks(base_dir).map_err(|e| e.within(&at))?;
+            for b in &blocks {
+                if let Block::Rational { tf, .. } = b {
+                    reject_unstable(tf, &at)?;
+                }
+            }
+            linear.extend(blocks);
+        }
+        // The realised loop's order bounds the eigenvalue, matrix-exponential and LMI
+        // work (their cost grows with its square to cube).
+        let order = |blocks: &[Block]| -> usize {
+            blocks
+                .iter()
+                .map(|b| match b {
+                    Block::Rational { tf, .. } => tf.den().len() - 1,
+                    _ => 0,
+                })
+                .sum()
+        };
+        let total = order(&plant.blocks) + order(&linear) + CGLP_ORDER;
+        if total > resetshape::limits::MAX_LOOP_ORDER {
+            return Err(invalid(
+                "linear",
+                format!(
+                    "the loop has order {total} (plant {}, [[linear]] blocks {}, CgLp {CGLP_ORDER}), \
+                     more than the limit {}",
+                    order(&plant.blocks),
+                    order(&linear),
+                    resetshape::limits::MAX_LOOP_ORDER
+                ),
+            ));
+        }
+        let (kappa_max, hysteresis) = self.uncertainty.resolve(base_dir)?;
+        let requirements = Requirements::new(
+            kappa_max,
+            self.requirements.pm_min_deg,
+            self.requirements.pm_max_deg,
+        )?;
+        let a = &self.analysis;
+        // Measured blocks are not extrapolated: by default the grid is the range their data
+        // share (the intersection), else the defaults of Proposition 1.
+        let measured: Vec<(f64, f64)> = plant
+            .blocks
+            .iter()
+            .chain(&linear)
+            .filter_map(|b| match b {
+                Block::Measured(frf) => Some(frf.omega_range()),
+                _ => None,
+            })
+            .collect();
+        let (f_lo, f_hi) = if measured.is_empty() {
+            (
+                proposition1::DEFAULT_F_MIN_HZ,
+                proposition1::DEFAULT_F_MAX_HZ,
+            )
+        } else {
+            measured
+                .iter()
+                .fold((0.0, f64::INFINITY), |(lo, hi), &(w_lo, w_hi)| {
+                    (f64::max(lo, hz(w_lo)), f64::min(hi, hz(w_hi)))
+                })
+        };
+        let analysis = Analysis::new(
+            a.f_min_hz.unwrap_or(f_lo),
+            a.f_max_hz.unwrap_or(f_hi),
+            a.points,
+            a.kappa_points,
+        )?;
+        let f_lo_analysis = hz(analysis.grid.omega[0]);
+        let cglp = self
+            .cglp
+            .as_ref()
+            .map(|c| c.request_with(f_lo_analysis))
+            .transpose()?;
+        let cglp_shaping = match &self.cglp {
+            Some(c) => c.shaping_filter()?,
+            None => None,
+        };
+        let simulation = self.simulation.clone().unwrap_or_default();
+        simulation.validate(base_dir)?;
+        let amplifier_blocks = usize::from(matches!(self.plant, BlockSpec::Piezo(_)));
+        Ok(Problem {
+            plant,
+            amplifier_blocks,
+            linear: Chain::new(linear),
+            requirements,
+            analysis,
+            cglp,
+            simulation,
+            base_dir: base_dir.to_path_buf(),
+            hysteresis,
+            cglp_shaping,
+        })
+    }
+}
+
+/// The tables read through a `kind` tag (`[plant]`, `[[linear]]`,
+/// `[[simulation.references]]`) are buffered by serde before their fields are read, so
+/// the TOML parser's message for a wrong type inside them points at the table's header.
+/// This finds the key: the table is re-read with one key left out at a time, and the key
+/// whose absence changes the error (to "missing field" or to success) is the one at fault.
+/// `None` when the error is elsewhere.
+fn tagged_table_error(text: &str) -> Option<String> {
+    use serde::de::DeserializeOwned;
+    fn culprit<T: DeserializeOwned>(at: &str, table: &toml::Table) -> Option<String> {
+        let err = toml::Value::Table(table.clone())
+            .try_into::<T>()
+            .err()?
+            .to_string();
+        let err = err.trim_end();
+        for key in table.keys().filter(|k| k.as_str() != "kind") {
+            let mut rest = table.clone();
+            rest.remove(key);
+            let changed = match toml::Value::Table(rest).try_into::<T>() {
+                Ok(_) => true,
+                Err(e) => e.to_string().contains(&format!("missing field `{key}`")),
+            };
+            if changed {
+                return Some(format!("`{at}.{key}`: {err}"));
+            }
+        }
+        Some(format!("`{at}`: {err}"))
+    }
+    let root: toml::Table = toml::from_str(text).ok()?;
+    if let Some(toml::Value::Table(t)) = root.get("plant") {
+        if let Some(m) = culprit::<BlockSpec>("plant", t) {
+            return Some(m);
+        }
+    }
+    if let Some(toml::Value::Array(a)) = root.get("linear") {
+        for (i, v) in a.iter().enumerate() {
+            if let toml::Value::Table(t) = v {
+                if let Some(m) = culprit::<BlockSpec>(&format!("linear[{i}]"), t) {
+                    return Some(m);
+                }
+            }
+        }
+    }
+    let refs = root
+        .get("simulation")
+        .and_then(|s| s.get("references"))
+        .and_then(toml::Value::as_array)?;
+    for (i, v) in refs.iter().enumerate() {
+        if let toml::Value::Table(t) = v {
+            if let Some(m) = culprit::<ReferenceSpec>(&format!("simulation.references[{i}]"), t) {
+                return Some(m);
+            }
+        }
+    }
+    None
+}
+
+/// The order a CgLp adds to the loop (FORE and lead), counted in the loop-order limit.
+const CGLP_ORDER: usize = 2;
+
+fn reject_unstable(tf: &TransferFunction, at: &str) -> Result<()> {
+    let bad = tf.unstable_poles();
+    if bad.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Model {
+            block: at.to_string(),
+            reason: format!(
+                "unstable: pole(s) in the right half-plane at {:?} rad/s; the design method \
+                 needs a stable model",
+                bad.iter()
+                    .map(|p| format!("{:.4}{:+.4}j", p.re, p.im))
+                    .collect::<Vec<_>>()
+            ),
+        })
+    }
+}
+
+fn rational(name: &str, tf: Result<TransferFunction>) -> Result<Block> {
+    Ok(Block::rational(name, tf?))
+}
+
+impl BlockSpec {
+    /// The blocks this spec stands for (the piezo plant is two: Pe and Pm).
+    pub fn blocks(&self, base_dir: &Path) -> Result<Vec<Block>> {
+        Ok(match self {
+            BlockSpec::Piezo(p) => vec![
+                rational("Pe", elements::piezo_electrical(p.ke, p.fe_hz))?,
+                rational("Pm", elements::piezo_mechanical(p.km, p.fm_hz, p.zeta_m))?,
+            ],
+            BlockSpec::Tf(t) => {
+                for (f, c) in [("num", &t.num), ("den", &t.den)] {
+                    if c.is_empty() {
+                        return Err(invalid(f, "must list at least one coefficient"));
+                    }
+                    for (i, &x) in c.iter().enumerate() {
+                        finite(&format!("{f}[{i}]"), x)?;
+                    }
+                }
+                let name = t.name.clone().unwrap_or_else(|| "tf".into());
+                vec![rational(
+                    &name,
+                    TransferFunction::new(&name, &t.num, &t.den),
+                )?]
+            }
+            BlockSpec::Frf(f) => {
+                let path = base_dir.join(&f.csv);
+                vec![Block::Measured(Frf::from_csv(&path)?)]
+            }
+            BlockSpec::Pi2(p) => vec![rational("C_PI", elements::pi2(p.fi_hz, p.fi2_hz))?],
+            BlockSpec::Pi(p) => vec![rational("PI", elements::pi(p.fi_hz))?],
+            BlockSpec::Notch(n) => vec![rational(
+                "C_N",
+                elements::notch(n.f_hz, n.zeta_num, n.zeta_den),
+            )?],
+            BlockSpec::Lead(l) => vec![rational("lead", elements::lead(l.f_zero_hz, l.f_pole_hz))?],
+            BlockSpec::Lowpass(l) => vec![rational("lowpass", elements::lowpass(l.f_hz, l.zeta))?],
+            BlockSpec::Gain(g) => {
+                finite("k", g.k)?;
+                if g.k == 0.0 {
+                    return Err(invalid("k", "must be non-zero"));
+                }
+                vec![rational("gain", TransferFunction::gain("gain", g.k))?]
+            }
+        })
+    }
+}

@@ -1,0 +1,502 @@
+//! The `design` job: every design the tool makes for one [`Problem`], gathered for output.
+//!
+//! - `linear`: Proposition 1 on `C·P` (docs/method.md §3);
+//! - `cglp`: the CgLp of the `[cglp]` section — fixed parameters with `𝒦P` from the config
+//!   or from Proposition 1 on the SIDF loop, or tuned (docs/method.md §6); in optimize mode
+//!   with the exact method the paper's method is run too (`cglp_paper_method`) for comparison;
+//! - `complex_order`: the Theorem-1 bound of the ideal element (docs/method.md §4), maximised
+//!   over `(γ̃, f̃r)`, and at the CgLp's `(γ, fr)`;
+//! - `nonrobust_linear`: the linear loop with `KP` set so that `fc(1)` equals the CgLp's.
+
+use resetshape::progress::Progress;
+use serde::Serialize;
+
+use resetshape::stability::summary::StabilitySummary;
+
+use crate::config::{CglpRequest, Problem};
+use resetshape::closed_loop::block::Chain;
+use resetshape::closed_loop::margins::SampledResponse;
+use resetshape::design::cglp::Cglp;
+use resetshape::design::proposition1::{proposition1, sweep_kappa, Ends, KappaSweep, RobustDesign};
+use resetshape::design::theorem1::{theorem1_at, theorem1_best, ComplexOrderBound};
+use resetshape::design::tuning::{tune, Method, Objective, Tuned, TuningSettings};
+use resetshape::error::Result;
+use resetshape::lti::frequency::rad_s;
+
+/// How a CgLp's gain `𝒦P` was chosen (JSON: `config`, `proposition1_sidf`, `tuning`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KpFrom {
+    /// Given in the configuration (`[cglp] kp`).
+    Config,
+    /// Proposition 1 on the SIDF loop `𝒞1·C·P`.
+    Proposition1Sidf,
+    /// Chosen by the tuning together with the CgLp's parameters.
+    Tuning,
+}
+
+impl std::fmt::Display for KpFrom {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            KpFrom::Config => "config",
+            KpFrom::Proposition1Sidf => "proposition1_sidf",
+            KpFrom::Tuning => "tuning",
+        })
+    }
+}
+
+/// A CgLp design and how its gain was chosen.
+#[derive(Debug, Clone, Serialize)]
+pub struct CglpDesign {
+    #[serde(flatten)]
+    pub params: Cglp,
+    #[serde(flatten)]
+    pub sweep: KappaSweep,
+    /// How `𝒦P` was chosen.
+    pub kp_from: KpFrom,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<Method>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub objective: Option<Objective>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub active_constraints: Option<Vec<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evaluations: Option<usize>,
+    /// The local optima the tuner's multi-start search reached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<resetshape::design::tuning::SearchReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    /// A tuned shaped CgLp: the two-resets and certificate constraints and their verdicts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub constraints: Option<resetshape::design::shaped_tuning::ShapedConstraints>,
+    /// What the CgLp's SIDF adds to the loop (phase lead, gain flatness).
+    pub sidf: Option<SidfSummary>,
+}
+
+/// The CgLp's SIDF `𝒞1 = R1·C_L` over the analysis grid: how much phase it leads and how
+/// flat its gain stays (docs/method.md §5: ideally a phase lead at unit gain).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SidfSummary {
+    pub max_phase_lead_deg: f64,
+    pub max_phase_lead_f_hz: f64,
+    /// Smallest and largest `20 log10 |𝒞1|` over the grid below `ff` (dB); above the lead
+    /// pole the gain rolls off by design.
+    pub gain_db_min: f64,
+    pub gain_db_max: f64,
+    /// The same at the cross-over band `[fc(1), fc(κ̄)]`.
+    pub phase_lead_at_fc_deg: Ends,
+}
+
+/// Phase lead and gain range of `cglp`'s SIDF on `grid`.
+pub fn sidf_summary(
+    cglp: &Cglp,
+    grid: &resetshape::lti::frequency::FrequencyGrid,
+    fc_hz: Ends,
+) -> Result<SidfSummary> {
+    let chain = cglp.chain()?;
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    let (mut gmin, mut gmax) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &w in &grid.omega {
+        let v = chain.response(w);
+        let lead = v.arg().to_degrees();
+        if lead > best.0 {
+            best = (lead, resetshape::lti::frequency::hz(w));
+        }
+        if w <= rad_s(cglp.ff_hz()) {
+            let g = 20.0 * v.norm().log10();
+            gmin = gmin.min(g);
+            gmax = gmax.max(g);
+        }
+    }
+    let lead_at = |f: f64| chain.response(rad_s(f)).arg().to_degrees();
+    Ok(SidfSummary {
+        max_phase_lead_deg: best.0,
+        max_phase_lead_f_hz: best.1,
+        gain_db_min: gmin,
+        gain_db_max: gmax,
+        phase_lead_at_fc_deg: Ends {
+            nominal: lead_at(fc_hz.nominal),
+            worst: lead_at(fc_hz.worst),
+        },
+    })
+}
+
+impl CglpDesign {
+    pub fn from_tuned(t: Tuned) -> Self {
+        Self {
+            params: t.cglp,
+            sweep: t.sweep,
+            kp_from: KpFrom::Tuning,
+            method: Some(t.method),
+            objective: Some(t.objective),
+            active_constraints: Some(t.active_constraints),
+            evaluations: Some(t.evaluations),
+            search: Some(t.search),
+            beta: t.beta,
+            constraints: t.shaped_constraints,
+            sidf: None,
+        }
+    }
+
+    /// The loop chain `CgLp · C · P`.
+    pub fn chain(&self, linear_shape: &Chain) -> Result<Chain> {
+        Ok(self.params.chain()?.then(linear_shape))
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ComplexOrderReport {
+    /// The best over `(γ̃, f̃r)`.
+    #[serde(flatten)]
+    pub best: ComplexOrderBound,
+    /// At the CgLp's `(γ, fr)` (the element CgLp approximates).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at_cglp: Option<ComplexOrderBound>,
+}
+
+/// A design with the stability verdicts of its loop. The design methods (Proposition 1,
+/// the CgLp, tuning) know nothing of stability; this job attaches the verdicts beside the
+/// design, and the JSON shows them as one object (`stability` next to the design's fields).
+/// Derefs to the design, so `assessed.sweep` reads the design's sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct Assessed<T> {
+    #[serde(flatten)]
+    pub design: T,
+    /// Stability verdicts over κ ([`resetshape::stability::summary::stability_summary`]);
+    /// `None` when they could not be computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stability: Option<StabilitySummary>,
+}
+
+impl<T> Assessed<T> {
+    /// `design` without verdicts (yet).
+    pub fn unassessed(design: T) -> Self {
+        Self {
+            design,
+            stability: None,
+        }
+    }
+}
+
+impl<T> std::ops::Deref for Assessed<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.design
+    }
+}
+
+impl<T> std::ops::DerefMut for Assessed<T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.design
+    }
+}
+
+/// Everything `resetshape design` reports (serialised as its JSON).
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignReport {
+    pub linear: Assessed<RobustDesign>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp: Option<Assessed<CglpDesign>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp_paper_method: Option<Assessed<CglpDesign>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub complex_order: Option<ComplexOrderReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nonrobust_linear: Option<Assessed<KappaSweep>>,
+    /// With a fixed CgLp and a report: the tool's own tuned CgLp for comparison
+    /// ([`tuned_for_comparison`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp_tuned_for_comparison: Option<Assessed<CglpDesign>>,
+    /// How κ̄ was read off hysteresis loops (`[uncertainty] from = "hysteresis"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uncertainty_from_hysteresis: Option<resetshape::hysteresis::KappaFromHysteresis>,
+    /// Results this job tried to compute and could not, with the reason (absent from
+    /// the JSON when everything was computed).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub omitted: Vec<Omitted>,
+}
+
+/// A result left out of a [`DesignReport`], and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Omitted {
+    /// What is missing, as the JSON names it (`cglp_paper_method`, `complex_order`,
+    /// `cglp.stability`, …).
+    pub what: String,
+    /// The error that prevented it.
+    pub why: String,
+}
+
+impl Omitted {
+    fn new(what: &str, why: impl std::fmt::Display) -> Self {
+        Self {
+            what: what.into(),
+            why: why.to_string(),
+        }
+    }
+}
+
+/// Runs every design the problem asks for. `progress` shows the tuning (hidden bar: quiet).
+///
+/// # Example
+/// The paper's robust linear design and CgLp (Table 2) from a configuration text:
+/// ```
+/// use resetshape_app::config::{Config, P621_TOML};
+/// use resetshape_app::design::design;
+/// use resetshape::progress::NoProgress;
+///
+/// let problem = Config::from_toml(P621_TOML, "p621")?.problem(std::path::Path::new("."))?;
+/// let report = design(&problem, &NoProgress)?;
+/// let fc = report.linear.sweep.fc_hz.nominal; // Hz, at κ = 1
+/// assert!((fc - 220.0).abs() < 0.5, "{fc}"); // paper Table 2: 220 Hz
+/// let cglp = report.cglp.as_ref().expect("the p621 problem has a CgLp");
+/// assert!((cglp.sweep.kp - 0.1645).abs() < 2e-4); // Table 2: 𝒦P = 0.1645
+/// # Ok::<(), resetshape::Error>(())
+/// ```
+///
+/// # Errors
+/// A loop without a phase band (Assumption 1 violated), a tuning with no feasible point,
+/// frequency responses that cannot be evaluated on the analysis grid (e.g. measured data
+/// that does not cover it). Stability verdicts that cannot be computed do not fail the
+/// design; they are left out (`stability` absent).
+pub fn design(problem: &Problem, progress: &dyn Progress) -> Result<DesignReport> {
+    design_with(problem, Scope::Full, progress)
+}
+
+/// How much of the design job to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// Everything `resetshape design` reports.
+    Full,
+    /// Only the loops (robust linear, CgLp, non-robust linear): no stability verdicts, no
+    /// Theorem 1, no paper-method comparison — what `simulate`, `analyze`, `export` and
+    /// `hysteresis steps` use. The loops are the same as with [`Scope::Full`].
+    Loops,
+}
+
+/// [`design`] limited to `scope`.
+///
+/// # Errors
+/// As [`design`].
+pub fn design_with(
+    problem: &Problem,
+    scope: Scope,
+    progress: &dyn Progress,
+) -> Result<DesignReport> {
+    let full = scope == Scope::Full;
+    let shape = problem.linear_shape();
+    let req = &problem.requirements;
+    let an = &problem.analysis;
+    let mut omitted = Vec::new();
+    let linear = proposition1(&shape, req, an)?;
+    let linear_fc = (linear.sweep.fc_hz.nominal, linear.sweep.fc_hz.worst);
+    let (cglp, cglp_paper_method) = match &problem.cglp {
+        None => (None, None),
+        Some(CglpRequest::Fixed { cglp, kp }) => {
+            let chain = cglp.chain()?.then(&shape);
+            let (sweep, kp_from) = match kp {
+                Some(k) => {
+                    let resp = SampledResponse::new(&chain, &an.grid)?;
+                    (sweep_kappa(&chain, &resp, *k, req, an)?, KpFrom::Config)
+                }
+                None => (
+                    proposition1(&chain, req, an)?.sweep,
+                    KpFrom::Proposition1Sidf,
+                ),
+            };
+            let d = CglpDesign {
+                params: *cglp,
+                sweep,
+                kp_from,
+                method: None,
+                objective: None,
+                active_constraints: None,
+                evaluations: None,
+                search: None,
+                beta: None,
+                constraints: None,
+                sidf: None,
+            };
+            (Some(d), None)
+        }
+        Some(CglpRequest::Optimize(settings)) => {
+            let main = tune(&shape, req, an, settings, linear_fc, progress)?;
+            let paper = if full && settings.method == Method::Exact {
+                // The paper's method has no trigger filter.
+                let ps = TuningSettings {
+                    method: Method::Paper,
+                    objective: Objective::FcNominal,
+                    shaping: None,
+                    ..*settings
+                };
+                match tune(&shape, req, an, &ps, linear_fc, progress) {
+                    Ok(t) => Some(CglpDesign::from_tuned(t)),
+                    Err(e) => {
+                        omitted.push(Omitted::new("cglp_paper_method", e));
+                        None
+                    }
+                }
+            } else {
+                None
+            };
+            (Some(CglpDesign::from_tuned(main)), paper)
+        }
+    };
+    let (mut cglp, mut cglp_paper_method) = (cglp, cglp_paper_method);
+    for c in [&mut cglp, &mut cglp_paper_method].into_iter().flatten() {
+        c.sidf = Some(sidf_summary(&c.params, &an.grid, c.sweep.fc_hz)?);
+    }
+    let gamma_min = match &problem.cglp {
+        Some(CglpRequest::Optimize(s)) => s.gamma_min,
+        _ => 0.3,
+    };
+    let best = full
+        .then(|| {
+            theorem1_best(&shape, req, an, gamma_min)
+                .map_err(|e| omitted.push(Omitted::new("complex_order", e)))
+                .ok()
+        })
+        .flatten();
+    let at_cglp = cglp.as_ref().filter(|_| full).and_then(|c| {
+        theorem1_at(&shape, req, an, c.params.gamma(), c.params.fr_hz())
+            .map_err(|e| omitted.push(Omitted::new("complex_order.at_cglp", e)))
+            .ok()
+    });
+    let complex_order = best.map(|best| ComplexOrderReport { best, at_cglp });
+    let nonrobust_linear = match &cglp {
+        Some(c) => {
+            let kp = 1.0 / shape.response(rad_s(c.sweep.fc_hz.nominal)).norm();
+            let resp = SampledResponse::new(&shape, &an.grid)?;
+            Some(sweep_kappa(&shape, &resp, kp, req, an)?)
+        }
+        None => None,
+    };
+    let mut report = DesignReport {
+        linear: Assessed::unassessed(linear),
+        cglp: cglp.map(Assessed::unassessed),
+        cglp_paper_method: cglp_paper_method.map(Assessed::unassessed),
+        complex_order,
+        nonrobust_linear: nonrobust_linear.map(Assessed::unassessed),
+        cglp_tuned_for_comparison: None,
+        uncertainty_from_hysteresis: problem.hysteresis.clone(),
+        omitted,
+    };
+    if full {
+        attach_stability(problem, &mut report)?;
+    }
+    Ok(report)
+}
+
+/// The tool's own CgLp for `problem`, tuned by the exact method with the paper's settings
+/// (γm 0.3, ν 1/13, 𝒻M 7 kHz): shown in the report beside a fixed (configured) CgLp.
+/// `None` when no feasible CgLp exists.
+pub fn tuned_for_comparison(
+    problem: &Problem,
+    report: &DesignReport,
+    progress: &dyn Progress,
+) -> Option<Assessed<CglpDesign>> {
+    let settings = TuningSettings::new(
+        0.3,
+        1.0 / 13.0,
+        7000.0,
+        None,
+        Method::Exact,
+        Objective::FcNominal,
+    )
+    .ok()?;
+    let l = &report.linear.sweep;
+    let t = tune(
+        &problem.linear_shape(),
+        &problem.requirements,
+        &problem.analysis,
+        &settings,
+        (l.fc_hz.nominal, l.fc_hz.worst),
+        progress,
+    )
+    .ok()?;
+    let mut d = CglpDesign::from_tuned(t);
+    d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
+    let chain = d.params.chain().ok()?.then(&problem.linear);
+    let stability = stability_of(problem, &chain, d.sweep.kp).ok();
+    Some(Assessed {
+        design: d,
+        stability,
+    })
+}
+
+/// Points of the κ grid of the stability verdicts (H_β runs at 3 of them).
+pub const STABILITY_KAPPA_POINTS: usize = 21;
+
+/// Fills `stability` of every designed loop: base-linear poles (or Nyquist for FRF
+/// plants), the H_β LMI, the frequency-domain H_β (θ_N) test, σ₂ and the reset-timing
+/// shift ([`resetshape::stability::summary::stability_summary`]) over 21 κ values and
+/// 800 frequencies from the analysis grid's lower end to its upper end. A test that cannot
+/// run leaves `stability` empty, with the reason in `omitted`, rather than failing the
+/// design.
+fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> {
+    use rayon::prelude::*;
+    let lin = &problem.linear;
+    // The loops in a fixed order: linear, non-robust linear, CgLp, CgLp (paper's method).
+    let mut loops: Vec<(&str, Chain, f64)> = vec![("linear", lin.clone(), report.linear.sweep.kp)];
+    if let Some(nr) = &report.nonrobust_linear {
+        loops.push(("nonrobust_linear", lin.clone(), nr.kp));
+    }
+    for (name, c) in [
+        ("cglp", &report.cglp),
+        ("cglp_paper_method", &report.cglp_paper_method),
+    ] {
+        if let Some(c) = c {
+            loops.push((name, c.params.chain()?.then(lin), c.sweep.kp));
+        }
+    }
+    let results = loops
+        .par_iter()
+        .map(|(_, chain, kp)| stability_of(problem, chain, *kp))
+        .collect::<Vec<_>>();
+    let mut verdicts = Vec::with_capacity(results.len());
+    for ((name, ..), result) in loops.iter().zip(results) {
+        match result {
+            Ok(v) => verdicts.push(Some(v)),
+            Err(e) => {
+                let what = format!("{name}.stability");
+                report.omitted.push(Omitted::new(&what, e));
+                verdicts.push(None);
+            }
+        }
+    }
+    let mut verdicts = verdicts.into_iter();
+    report.linear.stability = verdicts.next().flatten();
+    if let Some(nr) = report.nonrobust_linear.as_mut() {
+        nr.stability = verdicts.next().flatten();
+    }
+    for c in [report.cglp.as_mut(), report.cglp_paper_method.as_mut()]
+        .into_iter()
+        .flatten()
+    {
+        c.stability = verdicts.next().flatten();
+    }
+    Ok(())
+}
+
+/// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
+/// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid.
+fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<StabilitySummary> {
+    let w = &problem.analysis.grid.omega;
+    let grid = resetshape::lti::frequency::FrequencyGrid::log_hz(
+        resetshape::lti::frequency::hz(w[0]),
+        resetshape::lti::frequency::hz(w[w.len() - 1]),
+        800,
+    )?;
+    let kmax = problem.requirements.kappa_max;
+    let n = STABILITY_KAPPA_POINTS;
+    let kappas: Vec<f64> = (0..n)
+        .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
+        .collect();
+    resetshape::stability::summary::stability_summary(
+        &problem.plant,
+        controller,
+        kp,
+        &kappas,
+        &grid,
+    )
+}

@@ -1,0 +1,97 @@
+//! The `hysteresis steps` job: the designed CgLp loop of a problem with a hysteretic
+//! stage at the actuator, stepped over several travels (docs/method.md §8).
+
+use crate::config::Problem;
+use crate::design::DesignReport;
+use resetshape::closed_loop::block::Chain;
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::error::{Error, Result};
+use resetshape::hysteresis::FittedModel;
+use resetshape::lti::statespace::StateSpace;
+use resetshape::simulation::{travel_range_steps, TravelRangeOptions, TravelRangeStep};
+
+/// The designed CgLp loop of `problem` (`report.cglp`: fixed or tuned): `KP·CgLp·C`
+/// as controller, the whole plant at κ = 1.
+///
+/// # Errors
+/// The problem has no `[cglp]` section, or a block cannot be realised in state space
+/// (measured FRF blocks cannot be simulated).
+pub fn cglp_loop(problem: &Problem, report: &DesignReport) -> Result<ResetLoop> {
+    let c = report
+        .cglp
+        .as_ref()
+        .ok_or_else(|| Error::InvalidParameter {
+            field: "cglp".into(),
+            reason:
+                "the configuration has no [cglp] section; the hysteresis steps run the CgLp loop"
+                    .into(),
+        })?;
+    let controller = c.params.chain()?.then(&problem.linear);
+    ResetLoop::from_chains(c.sweep.kp, &controller, &problem.plant)
+}
+
+/// [`cglp_loop`] split for [`resetshape::hysteresis::HystereticActuator::with_electrical`]: the
+/// loop whose plant is what follows the hysteresis, and the amplifier in front of it
+/// (`None` when the plant has no amplifier block, [`Problem::amplifier_blocks`]).
+pub fn cglp_loop_split(
+    problem: &Problem,
+    report: &DesignReport,
+) -> Result<(ResetLoop, Option<StateSpace>)> {
+    split_at_stage(problem, cglp_loop(problem, report)?)
+}
+
+/// Any loop `full` of `problem` (controller and the whole plant) split where the
+/// hysteretic stage acts: the loop whose plant is what follows the stage, and the
+/// amplifier in front of it (`None` when the plant has no amplifier block).
+///
+/// # Errors
+/// A plant block that cannot be realised in state space.
+pub fn split_at_stage(
+    problem: &Problem,
+    full: ResetLoop,
+) -> Result<(ResetLoop, Option<StateSpace>)> {
+    let n = problem.amplifier_blocks;
+    if n == 0 {
+        return Ok((full, None));
+    }
+    let blocks = &problem.plant.blocks;
+    let amplifier = Chain::new(blocks[..n].to_vec()).realize()?;
+    let mechanics = Chain::new(blocks[n..].to_vec()).realize()?;
+    let lp = ResetLoop::new(full.pre, full.reset, full.post, mechanics)?;
+    Ok((lp, Some(amplifier)))
+}
+
+/// Step responses of the problem's CgLp loop with `stage` (V → µm) in front of the
+/// mechanics, for each travel in `travels_v` (V), and with the stage's PI inverse in
+/// front when `compensated`.
+///
+/// # Errors
+/// `compensated` with a model that has no analytic inverse (only Prandtl–Ishlinskii
+/// has one), bad travels, and the errors of [`cglp_loop`].
+pub fn hysteresis_steps(
+    problem: &Problem,
+    report: &DesignReport,
+    stage: &FittedModel,
+    compensated: bool,
+    travels_v: &[f64],
+) -> Result<Vec<TravelRangeStep>> {
+    let compensator = match (stage, compensated) {
+        (FittedModel::Pi(pi), true) => Some(pi.clone()),
+        (_, false) => None,
+        (_, true) => {
+            return Err(Error::InvalidParameter {
+                field: "compensated".into(),
+                reason: "only a Prandtl–Ishlinskii model has an analytic inverse".into(),
+            })
+        }
+    };
+    let (lp, amplifier) = cglp_loop_split(problem, report)?;
+    travel_range_steps(
+        &lp,
+        amplifier.as_ref(),
+        stage,
+        compensator.as_ref(),
+        travels_v,
+        &TravelRangeOptions::default(),
+    )
+}

@@ -1,0 +1,29 @@
+//! The application layer of resetshape: what the `resetshape` commands do, for a
+//! configuration. The method itself is the crate [`resetshape`]; this crate turns
+//! configuration files, flags and model files into its inputs, runs one job per command
+//! and writes every output through one writer ([`output::OutputSet`]).
+//!
+//! - [`config`]: the TOML configuration and its validation into a [`Problem`](config::Problem);
+//! - [`design`]: the `design` job (every design for one problem, with stability verdicts);
+//! - [`time_response`]: the `simulate` job (time-domain comparison);
+//! - [`curves`]: the `analyze` job's CSV tables;
+//! - [`hysteresis_steps`]: the `hysteresis steps` job (the CgLp loop with a hysteretic stage);
+//! - [`verify`]: the `verify` job (every designed loop against the hysteretic stage, and
+//!   the κ̄ whose design keeps its promise);
+//! - [`report`]: the HTML report with its figures;
+//! - [`commands`]: one function per command (load, run, write the files);
+//! - [`hysteresis_fit`]: the `hysteresis fit` / `hysteresis gain` jobs and the saved model file;
+//! - [`output`]: the single writer of a run's outputs (files, folders, standard output);
+//! - [`text`]: what the commands print.
+
+pub mod commands;
+pub mod config;
+pub mod curves;
+pub mod design;
+pub mod hysteresis_fit;
+pub mod hysteresis_steps;
+pub mod output;
+pub mod report;
+pub mod text;
+pub mod time_response;
+pub mod verify;

@@ -1,0 +1,886 @@
+//! The design report of `resetshape design --report DIR`: the paper's Table 1 and 2 for the
+//! user's configuration, the tool's tuned CgLp beside the configured one, and the figures
+//! (open-loop Bode, SIDF sensitivities, pseudo-sensitivity, robustness over κ). Every
+//! closed-loop curve is computed once ([`loop_curves`]) and rendered by the figures.
+
+use crate::config::{BlockSpec, Config, Problem};
+use crate::design::{Assessed, CglpDesign, DesignReport};
+use crate::report::figure::{Band, Figure, LineStyle, Panel, Quantity, RefLine, Series};
+use crate::report::figures::bode_open_loop_figure;
+use crate::report::html::{Report, Section, Table};
+use resetshape::closed_loop::block::Chain;
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use resetshape::design::proposition1::{Ends, KappaSweep, Requirements};
+use resetshape::error::Result;
+use resetshape::lti::frequency::FrequencyGrid;
+use resetshape::reset::hosidf::Workspace;
+
+/// Frequency grid of the report's figures: 600 points, 1 Hz … 10 kHz.
+pub fn plot_grid() -> FrequencyGrid {
+    FrequencyGrid::log_hz(1.0, 1e4, 600).expect("valid grid")
+}
+
+fn f2(x: f64) -> String {
+    format!("{x:.2}")
+}
+
+fn pct(a: f64, b: f64) -> String {
+    format!("{:+.1} %", 100.0 * (a / b - 1.0))
+}
+
+fn db(x: f64) -> f64 {
+    20.0 * x.log10()
+}
+
+/// The loops a report compares; each has its labels and colour in every table and figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    RobustLinear,
+    /// The configured CgLp (`[cglp]`).
+    Cglp,
+    /// The tool's own tuned CgLp beside a configured one.
+    CglpTuned,
+    NonrobustLinear,
+}
+
+impl Role {
+    const ALL: [Role; 4] = [
+        Role::RobustLinear,
+        Role::Cglp,
+        Role::CglpTuned,
+        Role::NonrobustLinear,
+    ];
+
+    /// Column heading in Table 2 (and legend of the robustness figure).
+    fn table_label(self) -> &'static str {
+        match self {
+            Role::RobustLinear => "robust linear (Prop. 1)",
+            Role::Cglp => "CgLp (configured)",
+            Role::CglpTuned => "CgLp tuned by resetshape (exact)",
+            Role::NonrobustLinear => "non-robust linear, same fc(1)",
+        }
+    }
+
+    /// Legend name in the frequency-domain figures.
+    fn curve_label(self) -> &'static str {
+        match self {
+            Role::RobustLinear => "robust linear",
+            Role::Cglp => "CgLp",
+            Role::CglpTuned => "CgLp tuned",
+            Role::NonrobustLinear => "non-robust linear",
+        }
+    }
+
+    /// The controller's name in the time-domain comparison.
+    fn controller(self) -> &'static str {
+        match self {
+            Role::RobustLinear => "robust_linear",
+            Role::Cglp => "cglp",
+            Role::CglpTuned => "cglp_tuned",
+            Role::NonrobustLinear => "nonrobust_linear",
+        }
+    }
+
+    fn color(self) -> usize {
+        match self {
+            Role::RobustLinear => 0,
+            Role::Cglp => 1,
+            Role::CglpTuned => 2,
+            Role::NonrobustLinear => 3,
+        }
+    }
+}
+
+/// One design of the report: its role, its κ sweep, its CgLp parameters (if any) and gain.
+struct Design<'a> {
+    role: Role,
+    sweep: &'a KappaSweep,
+    cglp: Option<&'a CglpDesign>,
+}
+
+impl Design<'_> {
+    /// Column heading: the role's, or the shaped CgLp's when it has a trigger filter.
+    fn label(&self) -> &'static str {
+        match self.cglp {
+            Some(c) if self.role == Role::Cglp => match (c.params.shaping(), &c.constraints) {
+                (Some(_), Some(_)) => "CgLp + trigger filter C_s, tuned",
+                (Some(_), None) => "CgLp + trigger filter C_s (configured)",
+                // a shaped tuning that found no filter worth its constraints
+                (None, Some(_)) => "CgLp tuned with the two-resets and certificate constraints",
+                (None, None) => self.role.table_label(),
+            },
+            _ => self.role.table_label(),
+        }
+    }
+}
+
+/// The report's designs in Table 2's column order.
+fn designs<'a>(r: &'a DesignReport, tuned: Option<&'a Assessed<CglpDesign>>) -> Vec<Design<'a>> {
+    let mut v = vec![Design {
+        role: Role::RobustLinear,
+        sweep: &r.linear.sweep,
+        cglp: None,
+    }];
+    if let Some(c) = &r.cglp {
+        v.push(Design {
+            role: Role::Cglp,
+            sweep: &c.sweep,
+            cglp: Some(c),
+        });
+    }
+    if let Some(t) = tuned {
+        v.push(Design {
+            role: Role::CglpTuned,
+            sweep: &t.sweep,
+            cglp: Some(t),
+        });
+    }
+    if let Some(n) = &r.nonrobust_linear {
+        v.push(Design {
+            role: Role::NonrobustLinear,
+            sweep: n,
+            cglp: None,
+        });
+    }
+    v
+}
+
+/// Builds the report. `tuned` is the tool's own tuned CgLp shown beside the configured one.
+pub fn build(
+    cfg: &Config,
+    problem: &Problem,
+    r: &DesignReport,
+    tuned: Option<&Assessed<CglpDesign>>,
+) -> Result<Report> {
+    let req = &problem.requirements;
+    let shape = problem.linear_shape();
+    let grid = plot_grid();
+    let designs = designs(r, tuned);
+    let mut t2 = table2(&designs);
+    let settings = HarmonicSettings::default();
+    let curves = loop_curves(&designs, &shape, req, &grid, &settings)?;
+
+    let mut figures = vec![
+        bode_open_loop_figure(&shape, &r.linear, req, &grid)?,
+        sensitivity_figure(&curves, req, &grid),
+    ];
+    if let Some(cc) = curves.iter().find(|c| c.role == Role::Cglp) {
+        figures.push(pseudo_sensitivity_figure(cc, req, &grid, &settings)?);
+        figures.extend(hosidf_figure(cc, &grid)?);
+    }
+    figures.extend(hysteresis_figures(cfg, problem)?);
+    figures.push(robustness_figure(&designs, req));
+    let td = time_domain(problem, r, tuned, &designs)?;
+    t2.rows.extend(td.overshoot_row);
+    figures.extend(td.figures);
+
+    let mut notes = vec![
+        "Phase margins are checked on a dense κ grid, not only at κ = 1 and κ̄. \
+         The mean bandwidth f̄c is the mean of fc(κ) over [1, κ̄] (the paper's eq. 4 \
+         divides by fc(κ̄) − fc(1), which is not a frequency)."
+            .to_string(),
+    ];
+    notes.extend(td.note);
+    if let Some(c) = &r.complex_order {
+        notes.push(format!(
+            "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
+             (γ̃ = {:.3}, f̃r = {:.1} Hz) allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz. Without \
+             the CgLp's lead it shapes only the phase, so it is not an upper bound for a CgLp.",
+            c.best.gamma, c.best.fr_hz, c.best.fc_hz.nominal, c.best.fc_hz.worst, c.best.fc_mean_hz
+        ));
+    }
+    Ok(Report {
+        title: "resetshape — robust reset control design".into(),
+        sections: vec![
+            Section {
+                heading: "Plant and requirements".into(),
+                paragraphs: vec![],
+                tables: vec![table1(cfg, problem)],
+                figures: vec![],
+            },
+            Section {
+                heading: "Designs".into(),
+                paragraphs: notes,
+                tables: std::iter::once(t2).chain(td.table).collect(),
+                figures,
+            },
+        ],
+    })
+}
+
+/// Closed-loop curves (dB) of one loop at one κ on the report's plot grid.
+struct KappaCurves {
+    kappa: f64,
+    l1: Vec<f64>,
+    s1: Vec<f64>,
+    t1: Vec<f64>,
+    sinf: Vec<f64>,
+    tinf: Vec<f64>,
+}
+
+/// The curves of one loop at κ = 1 and κ̄, computed once for every figure.
+struct LoopCurves {
+    role: Role,
+    chain: Chain,
+    kp: f64,
+    at: [KappaCurves; 2],
+}
+
+/// The HOSIDF closed loop ([`closed_loop`]) of every design on `grid` at κ = 1 and κ̄.
+fn loop_curves(
+    designs: &[Design<'_>],
+    shape: &Chain,
+    req: &Requirements,
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+) -> Result<Vec<LoopCurves>> {
+    let mut ws = Workspace::default();
+    let mut out = Vec::new();
+    for d in designs {
+        let chain = match d.cglp {
+            Some(c) => c.chain(shape)?,
+            None => shape.clone(),
+        };
+        let mut at = Vec::new();
+        for kappa in [1.0, req.kappa_max] {
+            let mut k = KappaCurves {
+                kappa,
+                l1: Vec::new(),
+                s1: Vec::new(),
+                t1: Vec::new(),
+                sinf: Vec::new(),
+                tinf: Vec::new(),
+            };
+            for &w in &grid.omega {
+                let p = closed_loop(&chain, d.sweep.kp * kappa, w, settings, &mut ws)?;
+                k.l1.push(db(p.l1.norm()));
+                k.s1.push(db(p.s1.norm()));
+                k.t1.push(db(p.t1.norm()));
+                k.sinf.push(db(p.sinf_abs));
+                k.tinf.push(db(p.tinf_abs));
+            }
+            at.push(k);
+        }
+        let at: [KappaCurves; 2] = at
+            .try_into()
+            .map_err(|_| resetshape::error::Error::Numerics("two κ values expected".into()))?;
+        out.push(LoopCurves {
+            role: d.role,
+            chain,
+            kp: d.sweep.kp,
+            at,
+        });
+    }
+    Ok(out)
+}
+
+/// Line style of the curves at κ = 1 (solid) and κ̄ (dashed).
+fn kappa_style(i: usize) -> LineStyle {
+    if i == 0 {
+        LineStyle::Solid
+    } else {
+        LineStyle::Dashed
+    }
+}
+
+/// SIDF open loop, sensitivity and complementary sensitivity of every loop, with κ bands.
+fn sensitivity_figure(curves: &[LoopCurves], req: &Requirements, grid: &FrequencyGrid) -> Figure {
+    let f = grid.f_hz();
+    let mut s_panel = Panel::new("|S1| (dB)", Quantity::Decibel);
+    let mut t_panel = Panel::new("|T1| (dB)", Quantity::Decibel);
+    t_panel.hlines = vec![
+        RefLine::new("+1 dB", 1.0, LineStyle::Dotted, 7),
+        RefLine::new("−1 dB", -1.0, LineStyle::Dotted, 7),
+    ];
+    let mut l_panel = Panel::new("|L1| (dB)", Quantity::Decibel);
+    l_panel.hlines = vec![RefLine::new("0 dB", 0.0, LineStyle::Solid, 7)];
+    for c in curves {
+        let (name, color) = (c.role.curve_label(), c.role.color());
+        for (i, k) in c.at.iter().enumerate() {
+            let style = kappa_style(i);
+            let label = format!("{name}, κ = {}", k.kappa);
+            l_panel.series.push(
+                Series::new(&label, f.clone(), k.l1.clone())
+                    .style(style)
+                    .color(color),
+            );
+            s_panel.series.push(
+                Series::new(&label, f.clone(), k.s1.clone())
+                    .style(style)
+                    .color(color),
+            );
+            t_panel.series.push(
+                Series::new(&label, f.clone(), k.t1.clone())
+                    .style(style)
+                    .color(color),
+            );
+        }
+        let band = |curve: fn(&KappaCurves) -> &Vec<f64>| Band {
+            label: format!("{name}: κ ∈ [1, {}]", req.kappa_max),
+            x: f.clone(),
+            y_lo: curve(&c.at[0]).clone(),
+            y_hi: curve(&c.at[1]).clone(),
+            color,
+        };
+        l_panel.bands.push(band(|k| &k.l1));
+        s_panel.bands.push(band(|k| &k.s1));
+        t_panel.bands.push(band(|k| &k.t1));
+    }
+    let mut sens = Figure::new(
+        "sensitivity",
+        "SIDF open loop, sensitivity and complementary sensitivity (band: κ ∈ [1, κ̄])",
+        "frequency (Hz)",
+        true,
+    );
+    sens.panels = vec![l_panel, s_panel, t_panel];
+    sens
+}
+
+/// The configured CgLp's |𝒮∞| and |𝒮1| with the exact periodic steady state (two resets
+/// per period) on a coarser grid, computed in parallel: the reference the HOSIDF
+/// approximation is judged against. The second panel shows both relative to the SIDF
+/// |𝒮1| (the paper's "almost the same" claim).
+fn pseudo_sensitivity_figure(
+    cc: &LoopCurves,
+    req: &Requirements,
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+) -> Result<Figure> {
+    use rayon::prelude::*;
+    let f = grid.f_hz();
+    let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
+    for (i, k) in cc.at.iter().enumerate() {
+        let style = kappa_style(i);
+        p_panel.series.push(
+            Series::new(format!("|S1|, κ = {}", k.kappa), f.clone(), k.s1.clone())
+                .style(style)
+                .color(1),
+        );
+        p_panel.series.push(
+            Series::new(format!("|S∞|, κ = {}", k.kappa), f.clone(), k.sinf.clone())
+                .style(style)
+                .color(4),
+        );
+    }
+    let mut ratio_panel = Panel::new("relative to |S1| (dB)", Quantity::Decibel);
+    let chain = &cc.chain;
+    let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
+    for (i, kappa) in [1.0, req.kappa_max].into_iter().enumerate() {
+        let style = kappa_style(i);
+        let k = cc.kp * kappa;
+        let pts: Vec<(f64, f64, f64)> = coarse
+            .omega
+            .par_iter()
+            .map(|&w| {
+                let approx = closed_loop(chain, k, w, settings, &mut Workspace::default()).ok();
+                let exact = resetshape::closed_loop::steady_state::closed_loop_exact_chain(
+                    chain, k, w, settings,
+                )
+                .ok();
+                match (approx, exact) {
+                    (Some(a), Some(e)) => (
+                        db(e.sinf_abs),
+                        db(a.sinf_abs / a.s1.norm()),
+                        db(e.sinf_abs / a.s1.norm()),
+                    ),
+                    _ => (f64::NAN, f64::NAN, f64::NAN),
+                }
+            })
+            .collect();
+        let fc = coarse.f_hz();
+        p_panel.series.push(
+            Series::new(
+                format!("exact peak |e|/A, κ = {kappa}"),
+                fc.clone(),
+                pts.iter().map(|p| p.0).collect(),
+            )
+            .style(style)
+            .color(2),
+        );
+        ratio_panel.series.push(
+            Series::new(
+                format!("|S∞|/|S1|, κ = {kappa}"),
+                fc.clone(),
+                pts.iter().map(|p| p.1).collect(),
+            )
+            .style(style)
+            .color(4),
+        );
+        ratio_panel.series.push(
+            Series::new(
+                format!("exact/|S1|, κ = {kappa}"),
+                fc,
+                pts.iter().map(|p| p.2).collect(),
+            )
+            .style(style)
+            .color(2),
+        );
+    }
+    ratio_panel.hlines = vec![
+        RefLine::new("±1 dB", 1.0, LineStyle::Dotted, 7),
+        RefLine::new("", -1.0, LineStyle::Dotted, 7),
+    ];
+    let mut ps = Figure::new(
+        "pseudo-sensitivity",
+        format!(
+            "CgLp: |S∞| ({} harmonics), SIDF |S1|, exact peak error",
+            settings.max_harmonic
+        ),
+        "frequency (Hz)",
+        true,
+    );
+    ps.panels = vec![p_panel, ratio_panel];
+    Ok(ps)
+}
+
+/// HOSIDF validation (the paper's Fig. 5): open-loop harmonics
+/// `𝓛n(ω) = KP·κ·Hn(ω)·post(jnω)` and the complementary pseudo-sensitivity of the
+/// configured CgLp. `None` when its chain has no reset element.
+fn hosidf_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Result<Option<Figure>> {
+    let f = grid.f_hz();
+    let chain = &cc.chain;
+    let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        return Ok(None);
+    };
+    let mut ln_panel = Panel::new("|𝓛n| (dB), κ = 1".replace('𝓛', "L"), Quantity::Decibel);
+    let mut tp = Panel::new("CgLp |T| (dB)", Quantity::Decibel);
+    for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
+        let mut v = Vec::new();
+        for &w in &grid.omega {
+            let h = match chain.reset_trigger() {
+                Some(cs) => resetshape::reset::shaped::hosidf_with_trigger(
+                    reset,
+                    w,
+                    cs.response(w).arg(),
+                    *n,
+                )?[*n - 1],
+                None => reset.hosidf(w, *n)?,
+            };
+            v.push(db((cc.kp
+                * pre.response(w).norm()
+                * (h * post.response(*n as f64 * w)).norm())
+            .max(1e-300)));
+        }
+        ln_panel
+            .series
+            .push(Series::new(format!("n = {n}"), f.clone(), v).color(k));
+    }
+    for (i, k) in cc.at.iter().enumerate() {
+        let style = kappa_style(i);
+        tp.series.push(
+            Series::new(format!("|T1|, κ = {}", k.kappa), f.clone(), k.t1.clone())
+                .style(style)
+                .color(1),
+        );
+        tp.series.push(
+            Series::new(format!("|T∞|, κ = {}", k.kappa), f.clone(), k.tinf.clone())
+                .style(style)
+                .color(4),
+        );
+    }
+    let mut fig = Figure::new(
+        "hosidf",
+        "CgLp HOSIDF: open-loop harmonics and complementary pseudo-sensitivity",
+        "frequency (Hz)",
+        true,
+    );
+    fig.panels = vec![ln_panel, tp];
+    Ok(Some(fig))
+}
+
+/// Table 1: the plant and the requirements.
+fn table1(cfg: &Config, problem: &Problem) -> Table {
+    let req = &problem.requirements;
+    let mut t1 = Table {
+        caption: "plant and requirements (paper Table 1)".into(),
+        header: vec!["parameter".into(), "value".into(), "unit".into()],
+        rows: Vec::new(),
+    };
+    if let BlockSpec::Piezo(p) = &cfg.plant {
+        for (n, v, u) in [
+            ("Ke", p.ke, ""),
+            ("fe", p.fe_hz, "Hz"),
+            ("Km", p.km, "µm/V"),
+            ("fm", p.fm_hz, "Hz"),
+            ("ξm", p.zeta_m, ""),
+        ] {
+            t1.rows.push(vec![n.into(), format!("{v}"), u.into()]);
+        }
+    } else {
+        t1.rows.push(vec![
+            "plant".into(),
+            format!("{} block(s)", problem.plant.blocks.len()),
+            "".into(),
+        ]);
+    }
+    t1.rows
+        .push(vec!["κ̄".into(), format!("{}", req.kappa_max), "".into()]);
+    t1.rows.push(vec![
+        "φm".into(),
+        format!("{}", req.pm_min_deg),
+        "deg".into(),
+    ]);
+    t1.rows.push(vec![
+        "φM".into(),
+        format!("{}", req.pm_max_deg),
+        "deg".into(),
+    ]);
+    t1
+}
+
+/// Table 2: control parameters and outcomes per design (the overshoot row is added by
+/// the time domain).
+fn table2(designs: &[Design<'_>]) -> Table {
+    let mut t2 = Table {
+        caption: "control parameters and outcomes, PM over the whole κ grid (paper Table 2)".into(),
+        header: std::iter::once("".to_string())
+            .chain(designs.iter().map(|d| d.label().to_string()))
+            .collect(),
+        rows: Vec::new(),
+    };
+    let lin_fc = designs[0].sweep.fc_hz;
+    type Cell = fn(&KappaSweep, Option<&CglpDesign>, &Ends) -> String;
+    let rows: Vec<(&str, Cell)> = vec![
+        ("fr (Hz)", |_, c, _| {
+            c.map_or("–".into(), |c| format!("{:.1}", c.params.fr_hz()))
+        }),
+        ("ff (Hz)", |_, c, _| {
+            c.map_or("–".into(), |c| format!("{:.1}", c.params.ff_hz()))
+        }),
+        ("γ, α", |_, c, _| {
+            c.map_or("–".into(), |c| {
+                format!("{:.3}, {:.4}", c.params.gamma(), c.params.alpha())
+            })
+        }),
+        ("KP (V/µm)", |s, _, _| format!("{:.4}", s.kp)),
+        ("fc(1) (Hz)", |s, _, _| f2(s.fc_hz.nominal)),
+        ("fc(κ̄) (Hz)", |s, _, _| f2(s.fc_hz.worst)),
+        ("PM(1) (deg)", |s, _, _| f2(s.pm_deg.nominal)),
+        ("PM(κ̄) (deg)", |s, _, _| f2(s.pm_deg.worst)),
+        ("PM over κ (deg)", |s, _, _| {
+            format!(
+                "{:.2} … {:.2}",
+                s.pm_deg_min_over_kappa, s.pm_deg_max_over_kappa
+            )
+        }),
+        ("mean f̄c (Hz)", |s, _, _| f2(s.fc_mean_hz)),
+        ("fc(1) vs linear", |s, _, l| pct(s.fc_hz.nominal, l.nominal)),
+        ("fc(κ̄) vs linear", |s, _, l| pct(s.fc_hz.worst, l.worst)),
+        (
+            "robust",
+            |s, _, _| if s.robust { "yes".into() } else { "no".into() },
+        ),
+    ];
+    for (name, cell) in rows {
+        t2.rows.push(
+            std::iter::once(name.to_string())
+                .chain(designs.iter().map(|d| cell(d.sweep, d.cglp, &lin_fc)))
+                .collect(),
+        );
+    }
+    // A trigger filter: its corners, its high-frequency gain (what it amplifies of the
+    // measurement noise into the reset trigger), and the shaped tuning's constraints.
+    let shaping = |d: &Design<'_>| d.cglp.and_then(|c| c.params.shaping());
+    if designs.iter().any(|d| shaping(d).is_some()) {
+        let row = |name: &str, f: &dyn Fn(&Design<'_>) -> String| -> Vec<String> {
+            std::iter::once(name.to_string())
+                .chain(designs.iter().map(f))
+                .collect()
+        };
+        t2.rows
+            .push(row("trigger filter C_s zero / pole (Hz)", &|d| {
+                shaping(d).map_or("–".into(), |s| {
+                    format!("{:.1} / {:.1}", s.f_zero_hz, s.f_pole_hz)
+                })
+            }));
+        t2.rows.push(row("C_s gain at high frequency (dB)", &|d| {
+            shaping(d).map_or("–".into(), |s| {
+                format!("{:+.1}", db(s.f_pole_hz / s.f_zero_hz))
+            })
+        }));
+    }
+    if designs
+        .iter()
+        .any(|d| d.cglp.is_some_and(|c| c.constraints.is_some()))
+    {
+        let cell =
+            |d: &Design<'_>| match d.cglp.and_then(|c| c.constraints.as_ref()) {
+                None => "–".to_string(),
+                Some(c) => {
+                    let v = |ok: bool| if ok { "yes" } else { "NO" };
+                    format!(
+                    "{}: two resets per period {:.0}–{:.0} Hz {}, H_β with C_s at {} κ {}, LMI {}",
+                    if c.certified { "certified" } else { "not certified" },
+                    c.two_resets_f_hz[0],
+                    c.two_resets_f_hz[1],
+                    v(c.two_resets.satisfied),
+                    c.certificate_kappa_points,
+                    v(c.certificate.satisfied),
+                    v(c.lmi.satisfied)
+                )
+                }
+            };
+        t2.rows.push(
+            std::iter::once("shaped-tuning constraints".to_string())
+                .chain(designs.iter().map(cell))
+                .collect(),
+        );
+    }
+    t2
+}
+
+/// Phase margin and cross-over of every design over the κ grid.
+fn robustness_figure(designs: &[Design<'_>], req: &Requirements) -> Figure {
+    let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
+    pm.hlines = vec![
+        RefLine::new("φm", req.pm_min_deg, LineStyle::Dotted, 7),
+        RefLine::new("φM", req.pm_max_deg, LineStyle::Dotted, 7),
+    ];
+    let mut fc = Panel::new("cross-over fc (Hz)", Quantity::Generic);
+    for (i, d) in designs.iter().enumerate() {
+        let (name, s) = (d.label(), d.sweep);
+        let k: Vec<f64> = s.points.iter().map(|p| p.kappa).collect();
+        pm.series.push(
+            Series::new(name, k.clone(), s.points.iter().map(|p| p.pm_deg).collect()).color(i),
+        );
+        fc.series
+            .push(Series::new(name, k, s.points.iter().map(|p| p.fc_hz).collect()).color(i));
+    }
+    let mut rob = Figure::new(
+        "robustness",
+        "Phase margin and cross-over over the κ interval",
+        "κ",
+        false,
+    );
+    rob.panels = vec![pm, fc];
+    rob
+}
+
+/// The hysteresis figures (docs/method.md §8), when κ̄ came from measured loops: the loops
+/// with the fitted model, and the equivalent gain per travel range.
+fn hysteresis_figures(cfg: &Config, problem: &Problem) -> Result<Vec<Figure>> {
+    let mut figures = Vec::new();
+    if let (Some(h), Some(csv)) = (&problem.hysteresis, cfg.uncertainty.loops_csv.as_ref()) {
+        use resetshape::hysteresis::fit_model;
+        use resetshape::hysteresis::load_loops;
+        let loops = load_loops(problem.base_dir.join(csv))?;
+        let (mut model, _) = fit_model(
+            &loops,
+            cfg.uncertainty
+                .model
+                .unwrap_or(resetshape::hysteresis::ModelKind::Pi),
+        )?;
+        let mut lp = Panel::new("displacement y (µm)", Quantity::Generic);
+        for (i, l) in loops.iter().enumerate() {
+            let op = model.operator_mut();
+            op.reset();
+            let fit = op.simulate(&l.u_v);
+            lp.series.push(
+                Series::new(
+                    format!("measured {}", l.range),
+                    l.u_v.clone(),
+                    l.y_um.clone(),
+                )
+                .color(i),
+            );
+            lp.series.push(
+                Series::new(format!("{} fit {}", h.model, l.range), l.u_v.clone(), fit)
+                    .style(LineStyle::Dashed)
+                    .color(7),
+            );
+        }
+        let mut fig = Figure::new(
+            "hysteresis-loops",
+            "Hysteresis loops and the fitted model",
+            "input u (V)",
+            false,
+        );
+        fig.panels = vec![lp];
+        figures.push(fig);
+        let mut gp = Panel::new("equivalent gain (µm/V)", Quantity::Generic);
+        gp.series.push(
+            Series::new(
+                "first-harmonic gain",
+                h.ranges_v.clone(),
+                h.gains_um_per_v.clone(),
+            )
+            .color(0),
+        );
+        let mut kp_ = Panel::new("κ = gain / min gain", Quantity::Generic);
+        kp_.series.push(
+            Series::new(
+                format!("κ (κ̄ = {:.4})", h.kappa_max),
+                h.ranges_v.clone(),
+                h.kappas.clone(),
+            )
+            .color(1),
+        );
+        let mut fig = Figure::new(
+            "hysteresis-gain",
+            format!(
+                "Equivalent gain over the travel ranges ({}compensated)",
+                if h.compensated { "" } else { "un" }
+            ),
+            "travel range, peak to peak (V)",
+            false,
+        );
+        fig.panels = vec![gp, kp_];
+        figures.push(fig);
+    }
+    Ok(figures)
+}
+
+/// What the time-domain comparison adds to the report.
+#[derive(Default)]
+struct TimeDomain {
+    /// Table 2's row of step-overshoot ranges, one cell per design.
+    overshoot_row: Option<Vec<String>>,
+    table: Option<Table>,
+    figures: Vec<Figure>,
+    /// Why there is no comparison (e.g. an FRF plant cannot be simulated).
+    note: Option<String>,
+}
+
+/// The time domain (docs/method.md §7, the paper's Fig. 6): every controller of the report
+/// simulated over κ; the step overshoot per design for Table 2, the metrics table, the step
+/// and sine figures.
+fn time_domain(
+    problem: &Problem,
+    r: &DesignReport,
+    tuned: Option<&Assessed<CglpDesign>>,
+    designs: &[Design<'_>],
+) -> Result<TimeDomain> {
+    let mut out = TimeDomain::default();
+    let mut ctrls = crate::time_response::controllers(problem, r)?;
+    if let Some(t) = tuned {
+        ctrls.push(crate::time_response::Controller {
+            name: Role::CglpTuned.controller(),
+            chain: t.params.chain()?.then(&problem.linear),
+            kp: t.sweep.kp,
+        });
+    }
+    match crate::time_response::compare_controllers(problem, &ctrls, &problem.simulation) {
+        Err(resetshape::error::Error::Model { block, reason }) => {
+            out.note = Some(format!("No time-domain comparison: {block}: {reason}."));
+        }
+        Err(e) => return Err(e),
+        Ok(cmp) => {
+            // Step-overshoot range over κ per controller, for Table 2.
+            let os_range = |name: &str| -> String {
+                let v: Vec<f64> = cmp
+                    .cases
+                    .iter()
+                    .filter(|c| c.controller == name)
+                    .filter_map(|c| c.overshoot_pct)
+                    .collect();
+                if v.is_empty() {
+                    return "–".into();
+                }
+                let lo = v.iter().cloned().fold(f64::INFINITY, f64::min);
+                let hi = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                format!("{lo:.1} … {hi:.1}")
+            };
+            let mut os_row = vec!["step overshoot over simulated κ (%)".to_string()];
+            for d in designs {
+                os_row.push(os_range(d.role.controller()));
+            }
+            out.overshoot_row = Some(os_row);
+            let mut td = Table {
+                caption: format!(
+                "Time domain ({} simulation, {} s): step overshoot, 10–90 % rise time, sine IAE",
+                cmp.method, cmp.duration_s
+            ),
+                header: vec![
+                    "controller".into(),
+                    "κ".into(),
+                    "reference".into(),
+                    "overshoot (%)".into(),
+                    "rise (ms)".into(),
+                    "IAE".into(),
+                    "resets".into(),
+                ],
+                rows: Vec::new(),
+            };
+            let opt =
+                |x: Option<f64>, k: f64| x.map_or("–".to_string(), |v| format!("{:.3}", v * k));
+            let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
+            let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
+            let color_of = |name: &str| {
+                Role::ALL
+                    .into_iter()
+                    .find(|r| r.controller() == name)
+                    .map_or(Role::NonrobustLinear.color(), Role::color)
+            };
+            let kappas = problem.simulation.kappas(problem);
+            for c in &cmp.cases {
+                td.rows.push(vec![
+                    c.controller.to_string(),
+                    format!("{}", c.kappa),
+                    c.reference.clone(),
+                    opt(c.overshoot_pct, 1.0),
+                    opt(c.rise_time_s, 1e3),
+                    c.iae.map_or("–".into(), |v| format!("{v:.3e}")),
+                    c.resets.to_string(),
+                ]);
+                let style = match kappas.iter().position(|&k| (k - c.kappa).abs() < 1e-12) {
+                    Some(0) => LineStyle::Solid,
+                    Some(i) if i + 1 == kappas.len() => LineStyle::Dashed,
+                    _ => LineStyle::Dotted,
+                };
+                let tr = &c.trajectory;
+                let stride = (tr.t_s.len() / 800).max(1);
+                let t_ms: Vec<f64> = tr.t_s.iter().step_by(stride).map(|t| t * 1e3).collect();
+                let label = format!(
+                    "{}, κ = {} (IAE {})",
+                    c.controller,
+                    c.kappa,
+                    c.iae.map_or("–".into(), |v| format!("{v:.2e}"))
+                );
+                if c.reference.starts_with("step") {
+                    // The first 10 ms hold the transient; the CSV keeps what is plotted.
+                    let n = tr.t_s.partition_point(|&t| t <= 0.01);
+                    let stride = (n / 800).max(1);
+                    let t_ms: Vec<f64> = tr.t_s[..n]
+                        .iter()
+                        .step_by(stride)
+                        .map(|t| t * 1e3)
+                        .collect();
+                    let y: Vec<f64> = tr.y[..n].iter().step_by(stride).copied().collect();
+                    step_panel.series.push(
+                        Series::new(label, t_ms, y)
+                            .style(style)
+                            .color(color_of(c.controller)),
+                    );
+                } else if c.reference.starts_with("sine") {
+                    let e: Vec<f64> = tr.e.iter().step_by(stride).copied().collect();
+                    sine_panel.series.push(
+                        Series::new(label, t_ms, e)
+                            .style(style)
+                            .color(color_of(c.controller)),
+                    );
+                }
+            }
+            for (id, title, panel) in [
+                (
+                    "step-response",
+                    "Step responses over κ (solid κ = 1, dashed κ̄)",
+                    step_panel,
+                ),
+                (
+                    "sine-error",
+                    "Tracking error for the sine reference over κ",
+                    sine_panel,
+                ),
+            ] {
+                if !panel.series.is_empty() {
+                    let mut fig = Figure::new(id, title, "time (ms)", false);
+                    fig.panels = vec![panel];
+                    out.figures.push(fig);
+                }
+            }
+
+            out.table = Some(td);
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,390 @@
+//! The text the commands print: plain tables for a terminal, computed from the results
+//! (no computation here).
+
+use std::fmt::Write;
+
+use crate::design::DesignReport;
+use crate::time_response::Comparison;
+use resetshape::design::proposition1::KappaSweep;
+use resetshape::stability::summary::StabilitySummary;
+
+/// `writeln!` into a `String` (which cannot fail).
+macro_rules! out {
+    ($o:expr) => {
+        let _ = writeln!($o);
+    };
+    ($o:expr, $($arg:tt)*) => {
+        let _ = writeln!($o, $($arg)*);
+    };
+}
+
+fn stability_line(o: &mut String, s: &Option<StabilitySummary>) {
+    let Some(s) = s else {
+        out!(o, "  stability                  not evaluated");
+        return;
+    };
+    let yn = |b: Option<bool>| match b {
+        Some(true) => "yes",
+        Some(false) => "NO",
+        None => "n/a",
+    };
+    out!(
+        o,
+        "  stability over κ           base-linear stable {}, H_β LMI {}, frequency-domain H_β (θ_N) {}{}",
+        yn(Some(s.base_linear_stable)),
+        yn(s.h_beta_feasible),
+        yn(s.theta_n_certified),
+        s.sigma2_max_pct
+            .map(|v| format!(", σ₂ ≤ {v:.2} % below fc(1)"))
+            .unwrap_or_default()
+    );
+}
+
+/// The text `resetshape design` prints: Table 2 of the paper for this problem, with the
+/// stability verdicts of every loop.
+pub fn design_text(r: &DesignReport) -> String {
+    let mut o = String::new();
+    if let Some(h) = &r.uncertainty_from_hysteresis {
+        out!(
+            o,
+            "κ̄ from hysteresis loops: {:.4} ({} fit, {}compensated; gains {} µm/V over ranges {:?} V)",
+            h.kappa_max,
+            h.model,
+            if h.compensated { "" } else { "un" },
+            h.gains_um_per_v.iter().map(|g| format!("{g:.3}")).collect::<Vec<_>>().join(", "),
+            h.ranges_v
+        );
+        out!(o);
+    }
+    let l = &r.linear;
+    out!(o, "Robust linear design (Proposition 1)");
+    out!(
+        o,
+        "  phase band [fb, fB]        {:9.3} .. {:.3} Hz",
+        l.f_b_hz,
+        l.f_upper_hz
+    );
+    out!(o, "  κ bound, eq. (7)           {:9.4}", l.kappa_bound);
+    out!(o, "  KP*, eq. (8)               {:9.5}", l.sweep.kp);
+    out!(
+        o,
+        "  fc at κ = 1 / κ̄            {:9.2} / {:.2} Hz",
+        l.sweep.fc_hz.nominal,
+        l.sweep.fc_hz.worst
+    );
+    out!(
+        o,
+        "  PM at κ = 1 / κ̄            {:9.2} / {:.2} deg",
+        l.sweep.pm_deg.nominal,
+        l.sweep.pm_deg.worst
+    );
+    out!(
+        o,
+        "  PM over κ ∈ [1, κ̄]         {:9.2} .. {:.2} deg ({} κ points)",
+        l.sweep.pm_deg_min_over_kappa,
+        l.sweep.pm_deg_max_over_kappa,
+        l.sweep.points.len()
+    );
+    out!(
+        o,
+        "  mean bandwidth f̄c          {:9.2} Hz  (mean of fc over κ, not eq. 4's ratio)",
+        l.sweep.fc_mean_hz
+    );
+    out!(
+        o,
+        "  robust over the κ grid     {}",
+        if l.sweep.robust { "yes" } else { "NO" }
+    );
+    stability_line(&mut o, &l.stability);
+    if let Some(m) = &l.sweep.multiple_crossovers {
+        out!(o, "  warning: {}", m.warning);
+    }
+    for v in &l.assumption1.violations {
+        out!(o, "  warning: Assumption 1: {v}");
+    }
+    let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+    let print_sweep =
+        |o: &mut String, title: &str, s: &KappaSweep, stability: &Option<StabilitySummary>| {
+            out!(o, "{title}");
+            out!(o, "  KP                         {:9.5}", s.kp);
+            out!(
+                o,
+                "  fc at κ = 1 / κ̄            {:9.2} / {:.2} Hz   ({:+.1} % / {:+.1} % vs linear)",
+                s.fc_hz.nominal,
+                s.fc_hz.worst,
+                pct(s.fc_hz.nominal, l.sweep.fc_hz.nominal),
+                pct(s.fc_hz.worst, l.sweep.fc_hz.worst)
+            );
+            out!(
+                o,
+                "  PM at κ = 1 / κ̄            {:9.2} / {:.2} deg",
+                s.pm_deg.nominal,
+                s.pm_deg.worst
+            );
+            out!(
+                o,
+                "  PM over κ ∈ [1, κ̄]         {:9.2} .. {:.2} deg",
+                s.pm_deg_min_over_kappa,
+                s.pm_deg_max_over_kappa
+            );
+            out!(
+                o,
+                "  mean bandwidth f̄c          {:9.2} Hz   ({:+.1} % vs linear)",
+                s.fc_mean_hz,
+                pct(s.fc_mean_hz, l.sweep.fc_mean_hz)
+            );
+            out!(
+                o,
+                "  robust over the κ grid     {}",
+                if s.robust { "yes" } else { "NO" }
+            );
+            stability_line(o, stability);
+            if let Some(m) = &s.multiple_crossovers {
+                out!(o, "  warning: {}", m.warning);
+            }
+        };
+    for (title, c) in [
+        ("CgLp", &r.cglp),
+        (
+            "CgLp by the paper's method (eq. 18-19)",
+            &r.cglp_paper_method,
+        ),
+        (
+            "CgLp tuned by resetshape (exact method, paper's settings γm 0.3, ν 1/13, 𝒻M 7 kHz)",
+            &r.cglp_tuned_for_comparison,
+        ),
+    ] {
+        if let Some(c) = c {
+            out!(o);
+            print_sweep(
+                &mut o,
+                &format!(
+                    "{title}: fr {:.1} Hz, ff {:.1} Hz, γ {:.3}, α {:.4} (KP from {})",
+                    c.params.fr_hz(),
+                    c.params.ff_hz(),
+                    c.params.gamma(),
+                    c.params.alpha(),
+                    c.kp_from
+                ),
+                &c.sweep,
+                &c.stability,
+            );
+            if let Some(sd) = &c.sidf {
+                out!(
+                    o,
+                    "  SIDF of the CgLp            lead ≤ {:.2}° (at {:.0} Hz), {:.2}° / {:.2}° at fc(1) / fc(κ̄); gain {:.2} … {:.2} dB below ff",
+                    sd.max_phase_lead_deg,
+                    sd.max_phase_lead_f_hz,
+                    sd.phase_lead_at_fc_deg.nominal,
+                    sd.phase_lead_at_fc_deg.worst,
+                    sd.gain_db_min,
+                    sd.gain_db_max
+                );
+            }
+            if let (Some(a), Some(n)) = (&c.active_constraints, c.evaluations) {
+                out!(
+                    o,
+                    "  active constraints         {}",
+                    if a.is_empty() {
+                        "none".into()
+                    } else {
+                        a.join(", ")
+                    }
+                );
+                out!(o, "  evaluations                {n}");
+                if let Some(sr) = &c.search {
+                    let gap = if sr.basins_hz.len() > 1 {
+                        format!(", the next {:.3} % lower", sr.gap_to_second_pct)
+                    } else {
+                        String::new()
+                    };
+                    out!(
+                        o,
+                        "  search                     {} starts, {} distinct optima{gap}",
+                        sr.starts,
+                        sr.basins_hz.len()
+                    );
+                }
+            }
+        }
+    }
+    if let Some(n) = &r.nonrobust_linear {
+        out!(o);
+        print_sweep(
+            &mut o,
+            "Non-robust linear (KP puts fc(1) at the CgLp's)",
+            n,
+            &n.stability,
+        );
+    }
+    if let Some(c) = &r.complex_order {
+        out!(o);
+        out!(
+            o,
+            "Ideal complex-order element, Theorem 1 (best γ̃ {:.3}, f̃r {:.1} Hz)",
+            c.best.gamma,
+            c.best.fr_hz
+        );
+        out!(
+            o,
+            "  fc at κ = 1 / κ̄            {:9.2} / {:.2} Hz, mean {:.2} Hz",
+            c.best.fc_hz.nominal,
+            c.best.fc_hz.worst,
+            c.best.fc_mean_hz
+        );
+        if let Some(a) = &c.at_cglp {
+            out!(
+                o,
+                "  at the CgLp's γ, fr        {:9.2} / {:.2} Hz, mean {:.2} Hz{}",
+                a.fc_hz.nominal,
+                a.fc_hz.worst,
+                a.fc_mean_hz,
+                if a.robust { "" } else { " (not robust)" }
+            );
+        }
+    }
+    if !r.omitted.is_empty() {
+        out!(o);
+        for m in &r.omitted {
+            out!(o, "not computed: {}: {}", m.what, m.why);
+        }
+    }
+    o
+}
+
+/// The table `resetshape simulate` prints: metrics per controller, κ and reference, with
+/// the describing-function check of each sine case.
+pub fn simulate_text(cmp: &Comparison) -> String {
+    let mut o = String::new();
+    out!(
+        o,
+        "Time-domain comparison ({} simulation{}, {} s)",
+        cmp.method,
+        cmp.fs_hz.map(|f| format!(" at {f} Hz")).unwrap_or_default(),
+        cmp.duration_s
+    );
+    out!(
+        o,
+        "{:<17} {:>7} {:<22} {:>9} {:>9} {:>9} {:>10} {:>6}",
+        "controller",
+        "κ",
+        "reference",
+        "OS %",
+        "rise ms",
+        "settle ms",
+        "IAE",
+        "resets"
+    );
+    let opt = |x: Option<f64>, k: f64| x.map(|v| format!("{:.3}", v * k)).unwrap_or("–".into());
+    for c in &cmp.cases {
+        out!(
+            o,
+            "{:<17} {:>7.4} {:<22} {:>9} {:>9} {:>9} {:>10} {:>6}{}",
+            c.controller,
+            c.kappa,
+            c.reference,
+            opt(c.overshoot_pct, 1.0),
+            opt(c.rise_time_s, 1e3),
+            opt(c.settling_time_s, 1e3),
+            c.iae.map(|v| format!("{v:.3e}")).unwrap_or("–".into()),
+            c.resets,
+            match c.outcome {
+                resetshape::simulation::Outcome::Completed => String::new(),
+                resetshape::simulation::Outcome::Unstable { t_s } =>
+                    format!("  UNSTABLE at {t_s:.4} s"),
+            }
+        );
+        if let Some(d) = c.df_check {
+            out!(
+                o,
+                "{:>49} DF check: |e1| vs |S1|·A {:+.2} %, peak |e| vs |S∞|·A {:+.2} %, {} resets \
+                 per period (last {} period{}){}",
+                "",
+                100.0 * d.first_harmonic_rel_dev,
+                100.0 * d.peak_rel_dev,
+                d.resets_per_period,
+                d.periods,
+                if d.periods == 1 { "" } else { "s" },
+                if d.resets_per_period > 2.0 {
+                    ": more than the two the describing functions assume"
+                } else {
+                    ""
+                }
+            );
+        }
+        if let Some(d) = &c.divergence {
+            out!(o, "{:>49} {}", "", d.note);
+        }
+    }
+    out!(
+        o,
+        "resets: over the whole run, start-up included; per period in the steady state: the \
+         DF check lines"
+    );
+    o
+}
+
+/// What `resetshape export` prints: the files, the phase lost at the cross-overs, the
+/// sampled loop's PM band over κ (with the warning when a κ leaves the band) and the
+/// lowest sampling rate that keeps the band.
+pub fn export_text(o: &crate::commands::ExportOutcome) -> String {
+    let mut s = String::new();
+    let c = &o.sampled_loop;
+    out!(s, "exported {}: {}", o.design, o.description);
+    for f in &o.files {
+        out!(s, "  wrote {}", f.display());
+    }
+    out!(
+        s,
+        "sampled at {} Hz (loop analysed up to {:.0} Hz):",
+        c.fs_hz,
+        c.f_max_hz
+    );
+    for p in &c.phase_loss {
+        out!(
+            s,
+            "  at {:<6} {:>8.2} Hz  controller {:+.3} dB, phase lost {:.3}° (delay {:.3}°), DAC hold {:.3}°, loop {:.3}°",
+            p.at,
+            p.f_hz,
+            p.controller_gain_change_db,
+            p.controller_phase_loss_deg,
+            p.delay_phase_loss_deg,
+            p.hold_phase_loss_deg,
+            p.loop_phase_loss_deg
+        );
+    }
+    out!(
+        s,
+        "  sampled-loop PM over κ     {:.2}–{:.2}° (continuous {:.2}–{:.2}°, band {}–{}°); fc {:.1} / {:.1} Hz",
+        c.pm_deg_min_over_kappa,
+        c.pm_deg_max_over_kappa,
+        o.continuous_pm_deg.0,
+        o.continuous_pm_deg.1,
+        o.pm_band_deg.0,
+        o.pm_band_deg.1,
+        c.fc_hz.nominal,
+        c.fc_hz.worst
+    );
+    if let Some(w) = &c.warning {
+        out!(s, "warning: {w}");
+    }
+    match o.lowest_fs_hz {
+        Some(f) => {
+            out!(
+                s,
+                "  lowest fs keeping the band {:.0} Hz (tolerance {}°)",
+                f,
+                c.pm_tolerance_deg
+            );
+        }
+        None => {
+            out!(
+            s,
+            "  lowest fs keeping the band none up to {} Hz (tolerance {}°): the continuous design is at the edge of its band; see --pm-tolerance-deg",
+                resetshape::export::sampled_loop::FS_SEARCH_MAX_HZ,
+                c.pm_tolerance_deg
+            );
+        }
+    }
+    s
+}

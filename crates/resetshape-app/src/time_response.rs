@@ -1,0 +1,450 @@
+//! The time-domain comparison of docs/method.md §7 (`resetshape simulate`): the robust linear loop,
+//! the CgLp and the non-robust linear loop, over a κ grid and a set of references, by the
+//! exact event-located simulator or the sampled digital controller. For sine references
+//! the steady state is compared with the describing-function predictions: the first
+//! harmonic of the error against `|𝒮1|·A`, and the peak error against `|𝒮∞|·A`.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::config::{Problem, SimulationSpec};
+use crate::design::DesignReport;
+use resetshape::closed_loop::block::Chain;
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::error::{Error, Result};
+use resetshape::lti::frequency::rad_s;
+use resetshape::progress::{NoProgress, Progress};
+use resetshape::reset::hosidf::Workspace;
+use resetshape::simulation::hybrid::{simulate_exact, ExactOptions};
+use resetshape::simulation::metrics::Metrics;
+use resetshape::simulation::reference::Reference;
+use resetshape::simulation::sampled::{simulate_sampled, SampledOptions};
+use resetshape::simulation::{Outcome, SteadyStateHarmonics, Trajectory};
+use resetshape::undefined::Undefined;
+
+/// A controller of the comparison: name, controller chain (with its reset element) and KP.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    pub name: &'static str,
+    pub chain: Chain,
+    pub kp: f64,
+}
+
+/// The controllers a design report defines, in the order of docs/method.md §7.
+pub fn controllers(problem: &Problem, report: &DesignReport) -> Result<Vec<Controller>> {
+    let mut v = vec![Controller {
+        name: "robust_linear",
+        chain: problem.linear.clone(),
+        kp: report.linear.sweep.kp,
+    }];
+    if let Some(c) = &report.cglp {
+        v.push(Controller {
+            name: "cglp",
+            chain: c.params.chain()?.then(&problem.linear),
+            kp: c.sweep.kp,
+        });
+    }
+    if let Some(n) = &report.nonrobust_linear {
+        v.push(Controller {
+            name: "nonrobust_linear",
+            chain: problem.linear.clone(),
+            kp: n.kp,
+        });
+    }
+    Ok(v)
+}
+
+/// Which simulator ran (JSON: `exact`, `sampled`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SimulationMethod {
+    /// Event-located continuous-time simulation.
+    Exact,
+    /// The sampled digital controller at `fs_hz`.
+    Sampled,
+}
+
+impl std::fmt::Display for SimulationMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SimulationMethod::Exact => "exact",
+            SimulationMethod::Sampled => "sampled",
+        })
+    }
+}
+
+/// Describing-function check of one sine case.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DfCheck {
+    /// `|e1| / (|𝒮1| A) − 1` (simulated first harmonic against the SIDF prediction).
+    pub first_harmonic_rel_dev: f64,
+    /// `max|e| / (|𝒮∞| A) − 1` over the steady-state window.
+    pub peak_rel_dev: f64,
+    pub periods: usize,
+    /// Resets in the steady-state window per period: the describing functions assume two
+    /// (one per zero crossing of the trigger). `resets` of the case counts the whole run,
+    /// start-up transient included.
+    pub resets_per_period: f64,
+}
+
+/// A diverged run, checked against the base-linear closed loop (`A_ρ = I`) at the same κ:
+/// the simulator judges divergence against the reference's scale; the poles say whether
+/// the loop without resets is unstable too. For a linear controller stable poles mean the
+/// divergence is numerical, not a property of the loop; for a reset controller they mean the
+/// resets destabilise a stable base-linear loop (which the H_β certificate excludes).
+#[derive(Debug, Clone, Serialize)]
+pub struct DivergenceCheck {
+    /// Largest real part of the base-linear closed-loop poles (rad/s).
+    pub base_linear_max_re_rad_s: f64,
+    /// The poles confirm an unstable loop (a pole in the right half-plane, or a reset
+    /// controller whose resets may destabilise).
+    pub confirmed: bool,
+    pub note: String,
+}
+
+impl DivergenceCheck {
+    fn of(sys: &ResetLoop) -> Option<Self> {
+        let cl = sys.closed_loop().ok()?;
+        let rep = resetshape::stability::base_linear::hurwitz_report(&cl.a).ok()?;
+        let re = rep.spectral_abscissa;
+        let reset = sys.reset.is_some();
+        let (confirmed, note) = match (rep.stable, reset) {
+            (false, _) => (
+                true,
+                format!(
+                    "confirmed: the base-linear closed loop has a pole at Re λ = {re:.4e} rad/s"
+                ),
+            ),
+            (true, true) => (
+                true,
+                format!(
+                    "the base-linear closed loop is stable (max Re λ = {re:.4e} rad/s): the \
+                     resets destabilise it"
+                ),
+            ),
+            (true, false) => (
+                false,
+                format!(
+                    "not confirmed: the closed loop is linear and its poles are stable (max Re λ \
+                     = {re:.4e} rad/s); the divergence is numerical (step size, scaling)"
+                ),
+            ),
+        };
+        Some(Self {
+            base_linear_max_re_rad_s: re,
+            confirmed,
+            note,
+        })
+    }
+}
+
+/// One simulated case and its metrics.
+#[derive(Debug, Clone, Serialize)]
+pub struct Case {
+    pub controller: &'static str,
+    pub kappa: f64,
+    pub reference: String,
+    pub outcome: Outcome,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overshoot_pct: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rise_time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub settling_time_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iae: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ise: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steady_state_error: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_abs_u: Option<f64>,
+    pub resets: usize,
+    /// The metrics above that are undefined for this case, with the reason.
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub df_check: Option<DfCheck>,
+    /// For a run that diverged: what the base-linear closed-loop poles say about it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub divergence: Option<DivergenceCheck>,
+    #[serde(skip)]
+    pub trajectory: Trajectory,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// `exact` (event-located, continuous controller) or `sampled`.
+    pub method: SimulationMethod,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fs_hz: Option<f64>,
+    pub duration_s: f64,
+    pub cases: Vec<Case>,
+}
+
+fn label(r: &Reference) -> String {
+    match r {
+        Reference::Step { amplitude } => format!("step {amplitude}"),
+        Reference::Sine { amplitude, f_hz } => format!("sine {amplitude} @ {f_hz} Hz"),
+        Reference::MultiSine { components } => {
+            format!("multisine ({} components)", components.len())
+        }
+        Reference::Table { t_s, .. } => format!("table ({} samples)", t_s.len()),
+    }
+}
+
+fn df_check(
+    c: &Controller,
+    problem: &Problem,
+    kappa: f64,
+    amp: f64,
+    f_hz: f64,
+    traj: &Trajectory,
+    dur: f64,
+) -> Option<DfCheck> {
+    // Steady state: the last half of the run, whole periods only.
+    let periods = ((0.5 * dur * f_hz).floor() as usize).max(1);
+    if (periods as f64) / f_hz > dur {
+        return None;
+    }
+    let h = SteadyStateHarmonics::of(traj, f_hz, 1, periods).ok()?;
+    let chain = c.chain.then(&problem.plant);
+    let settings = HarmonicSettings::default();
+    // A shaped trigger is handled by `closed_loop` (it delegates to `closed_loop_shaped`).
+    let p = closed_loop(
+        &chain,
+        c.kp * kappa,
+        rad_s(f_hz),
+        &settings,
+        &mut Workspace::default(),
+    )
+    .ok()?;
+    let t0 = traj.t_s[traj.t_s.len() - 1] - periods as f64 / f_hz;
+    let peak = traj
+        .t_s
+        .iter()
+        .zip(&traj.e)
+        .filter(|(t, _)| **t >= t0)
+        .fold(0.0f64, |m, (_, e)| m.max(e.abs()));
+    let resets = traj.reset_times_s.iter().filter(|t| **t > t0).count();
+    Some(DfCheck {
+        first_harmonic_rel_dev: h.e[0].amplitude / (p.s1.norm() * amp.abs()) - 1.0,
+        peak_rel_dev: peak / (p.sinf_abs * amp.abs()) - 1.0,
+        periods,
+        resets_per_period: resets as f64 / periods as f64,
+    })
+}
+
+/// Runs every controller × κ × reference case of `spec` for the report's controllers.
+pub fn compare(
+    problem: &Problem,
+    report: &DesignReport,
+    spec: &SimulationSpec,
+) -> Result<Comparison> {
+    compare_with(problem, report, spec, &NoProgress)
+}
+
+/// [`compare`] reporting one progress step per finished case.
+pub fn compare_with(
+    problem: &Problem,
+    report: &DesignReport,
+    spec: &SimulationSpec,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
+    if let Some(fs) = spec.fs_hz {
+        let mut fc_max = report
+            .linear
+            .sweep
+            .fc_hz
+            .nominal
+            .max(report.linear.sweep.fc_hz.worst);
+        if let Some(c) = &report.cglp {
+            fc_max = fc_max.max(c.sweep.fc_hz.nominal).max(c.sweep.fc_hz.worst);
+        }
+        if let Some(n) = &report.nonrobust_linear {
+            fc_max = fc_max.max(n.fc_hz.nominal).max(n.fc_hz.worst);
+        }
+        let fs_min = MIN_SAMPLES_PER_CROSSOVER * fc_max;
+        if fs.is_nan() || fs < fs_min {
+            return Err(resetshape::error::invalid(
+                "simulation.fs_hz",
+                format!(
+                    "{fs} Hz is too low for the designed loops: their highest cross-over is \
+                     {fc_max:.1} Hz, and the sampled controller needs at least \
+                     {MIN_SAMPLES_PER_CROSSOVER} samples per cross-over period, fs_hz >= {fs_min:.0} Hz"
+                ),
+            ));
+        }
+    }
+    compare_controllers_with(problem, &controllers(problem, report)?, spec, progress)
+}
+
+/// Smallest ratio of the sampling rate to the highest cross-over frequency of the designed
+/// loops that `simulate` accepts: below about ten samples per cross-over period the
+/// sampled controller's delay (half a sample of Tustin/ZOH, ≥ 18° of phase at the
+/// cross-over) invalidates the comparison.
+pub const MIN_SAMPLES_PER_CROSSOVER: f64 = 10.0;
+
+/// Runs every controller × κ × reference case of `spec`, in parallel (rayon).
+pub fn compare_controllers(
+    problem: &Problem,
+    ctrls: &[Controller],
+    spec: &SimulationSpec,
+) -> Result<Comparison> {
+    compare_controllers_with(problem, ctrls, spec, &NoProgress)
+}
+
+/// [`compare_controllers`] reporting one progress step per finished case.
+pub fn compare_controllers_with(
+    problem: &Problem,
+    ctrls: &[Controller],
+    spec: &SimulationSpec,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
+    let refs = spec.references(problem)?;
+    let kappas = spec.kappas(problem);
+    // Every case's traces stay in memory until the outputs are written: bound their sum.
+    let per_case =
+        (spec.duration_s / spec.dt_s).max(spec.fs_hz.map_or(0.0, |fs| fs * spec.duration_s));
+    let cases = (ctrls.len() * kappas.len() * refs.len()) as f64;
+    if cases * per_case > resetshape::limits::MAX_SAMPLES_PER_RUN {
+        return Err(resetshape::error::invalid(
+            "simulation.duration_s",
+            format!(
+                "{cases} cases × {per_case:.3e} samples = {:.3e} samples, more than the limit {:e} \
+                 of one run; shorten duration_s, enlarge dt_s, or list fewer kappas or references",
+                cases * per_case,
+                resetshape::limits::MAX_SAMPLES_PER_RUN
+            ),
+        ));
+    }
+    let mut jobs = Vec::new();
+    for c in ctrls {
+        // A shaping filter C_s in the chain's reset block becomes the simulated trigger.
+        let sys = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
+        for &k in &kappas {
+            for r in &refs {
+                jobs.push((c, sys.with_plant_gain(k), k, r));
+            }
+        }
+    }
+    progress.start(jobs.len() as u64);
+    progress.stage("simulating");
+    let cases: Vec<Result<Case>> = jobs
+        .par_iter()
+        .map(|(c, sys, kappa, r)| {
+            let traj = match spec.fs_hz {
+                None => simulate_exact(sys, r, &ExactOptions::new(spec.duration_s, spec.dt_s))?,
+                Some(fs) => {
+                    let mut o = SampledOptions::new(fs, spec.duration_s);
+                    o.discretisation = spec.discretisation()?;
+                    o.computational_delay = spec.computational_delay;
+                    if spec.saturation_e712 {
+                        o.saturation = Some(resetshape::simulation::sampled::Saturation::E712);
+                    }
+                    simulate_sampled(sys, r, &o, None)?
+                }
+            };
+            let metrics = Metrics::of(&traj, r, None);
+            let mut undefined = Undefined::default();
+            let why_not = metrics.as_ref().err().map(|e| e.to_string());
+            let m: Option<Metrics> = metrics.ok();
+            let df = match r {
+                Reference::Sine { amplitude, f_hz } if traj.outcome == Outcome::Completed => {
+                    df_check(
+                        c,
+                        problem,
+                        *kappa,
+                        *amplitude,
+                        *f_hz,
+                        &traj,
+                        spec.duration_s,
+                    )
+                }
+                _ => None,
+            };
+            if let Some(why) = &why_not {
+                for f in ["iae", "ise", "steady_state_error", "peak_abs_u"] {
+                    undefined.note(f, why.clone());
+                }
+            }
+            Ok(Case {
+                controller: c.name,
+                kappa: *kappa,
+                reference: label(r),
+                outcome: traj.outcome,
+                overshoot_pct: undefined.unless(
+                    "overshoot_pct",
+                    m.as_ref().and_then(|m| m.overshoot_pct),
+                    || step_reason(r, why_not.as_deref(), "y has no finite peak"),
+                ),
+                rise_time_s: undefined.unless(
+                    "rise_time_s",
+                    m.as_ref().and_then(|m| m.rise_time_s),
+                    || step_reason(r, why_not.as_deref(), "y does not reach 90 % of the step"),
+                ),
+                settling_time_s: undefined.unless(
+                    "settling_time_s",
+                    m.as_ref().and_then(|m| m.settling_time_s),
+                    || {
+                        step_reason(
+                            r,
+                            why_not.as_deref(),
+                            "y is outside ±2 % of the step at the end of the run",
+                        )
+                    },
+                ),
+                iae: m.as_ref().map(|m| m.iae),
+                ise: m.as_ref().map(|m| m.ise),
+                steady_state_error: m.as_ref().map(|m| m.steady_state_error),
+                peak_abs_u: m.as_ref().map(|m| m.peak_abs_u),
+                resets: traj.reset_times_s.len(),
+                df_check: df,
+                divergence: matches!(traj.outcome, Outcome::Unstable { .. })
+                    .then(|| DivergenceCheck::of(sys))
+                    .flatten(),
+                trajectory: traj,
+                undefined,
+            })
+        })
+        .inspect(|_| progress.advance(1))
+        .collect();
+    progress.finish();
+    let cases = cases.into_iter().collect::<Result<Vec<_>>>()?;
+    if cases.is_empty() {
+        return Err(Error::Design("nothing to simulate".into()));
+    }
+    Ok(Comparison {
+        method: if spec.fs_hz.is_some() {
+            SimulationMethod::Sampled
+        } else {
+            SimulationMethod::Exact
+        },
+        fs_hz: spec.fs_hz,
+        duration_s: spec.duration_s,
+        cases,
+    })
+}
+
+/// Why a step metric is undefined: no step reference, no metrics at all (`no_metrics`, the
+/// reason), or the step response's own `otherwise`.
+fn step_reason(r: &Reference, no_metrics: Option<&str>, otherwise: &str) -> String {
+    match (r, no_metrics) {
+        (_, Some(why)) => why.to_string(),
+        (Reference::Step { .. }, None) => otherwise.to_string(),
+        (_, None) => "step metrics are defined for step references only".to_string(),
+    }
+}
+
+/// The traces of a case as CSV: `t_s,r,y,e,u`.
+pub fn trace_csv(traj: &Trajectory) -> Result<String> {
+    let mut s = crate::report::csv_out::CsvText::new(&["t_s", "r", "y", "e", "u"])?;
+    for i in 0..traj.t_s.len() {
+        s.row(
+            &[traj.t_s[i], traj.r[i], traj.y[i], traj.e[i], traj.u[i]].map(|x| format!("{x:.9e}")),
+        )?;
+    }
+    s.finish()
+}

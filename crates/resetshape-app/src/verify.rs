@@ -1,0 +1,865 @@
+//! The `verify` job (docs/method.md §8, "Verification against the operator"): every designed
+//! loop run with the hysteretic stage in the loop over travel ranges, step and sine
+//! references, against what its κ interval promised, and the smallest enlarged κ̄ whose
+//! design keeps that promise.
+//!
+//! # What is promised
+//! A design for `κ ∈ [1, κ̄]` promises the responses of its loop with a *fixed* plant gain
+//! anywhere in that interval. For each controller the fixed-κ loop is simulated at
+//! [`VerifySettings::kappa_points`] gains evenly spread over `[1, κ̄]` (the same sampled
+//! simulator, unit step and unit sine: the loops are homogeneous, so the overshoot and the
+//! reset count do not depend on the amplitude and the IAE scales with it). The promised
+//! band of a quantity is its `[min, max]` over those gains.
+//!
+//! # What is checked
+//! The same loop with the hysteretic stage between amplifier and mechanics
+//! ([`resetshape::hysteresis::HystereticActuator`], normalised so that κ = 1 is the stage's
+//! smallest gain over a small-signal amplitude and the half travels), for each travel:
+//! a step to the position the travel reaches from rest, and a sine of half the travel
+//! (`P(0)·travel/2` µm) at [`VerifySettings::sine_hz`]. A step case keeps the promise
+//! when its overshoot is at most the promised maximum plus [`OVERSHOOT_TOLERANCE_PCT`];
+//! a sine case when its IAE is at most the promised maximum times
+//! `1 + IAE_REL_TOLERANCE`.
+//!
+//! # The recommended κ̄
+//! The judged loop is the configured CgLp (the robust linear loop without `[cglp]`). If
+//! its verified worst step overshoot over the travels breaks the promise, the problem is
+//! redesigned with `κ̄' = κ̄·1.25^i` (at most [`MAX_GROWTH_STEPS`] steps, until the design
+//! keeps its own promise or no design exists), then bisected between the last failing
+//! and the first passing κ̄' ([`BISECTION_STEPS`] halvings): the smallest κ̄' found whose
+//! design, verified the same way over the same travels, stays within its band.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::config::Problem;
+use crate::design::{design_with, tuned_for_comparison, DesignReport, Scope};
+use crate::hysteresis_steps::split_at_stage;
+use crate::time_response::{controllers, Controller};
+use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::design::proposition1::Requirements;
+use resetshape::error::{invalid, Error, Result};
+use resetshape::hysteresis::equivalent_gain::{equivalent_gain, Compensation};
+use resetshape::hysteresis::slopes::{sampled_slope_bounds, SlopeBounds};
+use resetshape::hysteresis::{FittedModel, Hysteresis, InverseCompensator, PiModel};
+use resetshape::lti::statespace::StateSpace;
+use resetshape::progress::Progress;
+use resetshape::simulation::HystereticActuator;
+use resetshape::simulation::{
+    simulate_sampled, InputOperator, Metrics, Outcome, Reference, SampledOptions,
+};
+use resetshape::undefined::Undefined;
+
+/// Tolerance (percentage points) of the overshoot verdict: the split operator holds the
+/// amplifier output over half a sample, which moves the overshoot by up to 0.05 points
+/// against the unsplit loop (tests/it/hysteresis_commands.rs,
+/// `split_operator_with_a_linear_stage_reproduces_the_linear_loop`).
+pub const OVERSHOOT_TOLERANCE_PCT: f64 = 0.05;
+/// Relative tolerance of the sine IAE verdict, for the same hold.
+pub const IAE_REL_TOLERANCE: f64 = 0.01;
+/// Largest number of κ̄ enlargements (×1.25 each) of the recommendation.
+pub const MAX_GROWTH_STEPS: usize = 8;
+/// Bisection halvings between the last failing and the first passing κ̄'.
+pub const BISECTION_STEPS: usize = 5;
+/// What the recommendation adds when no enlarged interval holds.
+const NO_INTERVAL_HINT: &str = "The stage's memory is not a gain an interval covers: compensate \
+     it, or refine the compensator (plays as fine as the smallest travel's motions)";
+/// Default travels (V at the stage input).
+pub const DEFAULT_TRAVELS_V: [f64; 6] = [0.5, 1.0, 2.0, 5.0, 7.5, 10.0];
+
+/// What `verify` runs.
+#[derive(Debug, Clone)]
+pub struct VerifySettings {
+    /// Travels (V at the stage input, > 0; at most [`resetshape::limits::MAX_VERIFY_TRAVELS`]).
+    pub travels_v: Vec<f64>,
+    /// The PI model whose inverse stands in front of the stage (`None`: uncompensated).
+    pub compensator: Option<PiModel>,
+    /// Frequency of the sine references (Hz).
+    pub sine_hz: f64,
+    /// Fixed gains over `[1, κ̄]` of the promised bands (≥ 2).
+    pub kappa_points: usize,
+    /// Search the recommended κ̄ (item 3 of the module doc).
+    pub recommend: bool,
+    /// The sampled simulation (default: 1 MHz Tustin, 20 ms).
+    pub sampled: SampledOptions,
+}
+
+impl Default for VerifySettings {
+    fn default() -> Self {
+        Self {
+            travels_v: DEFAULT_TRAVELS_V.to_vec(),
+            compensator: None,
+            sine_hz: 100.0,
+            kappa_points: 9,
+            recommend: true,
+            sampled: SampledOptions::new(1e6, 20e-3),
+        }
+    }
+}
+
+/// One hysteretic case.
+#[derive(Debug, Clone, Serialize)]
+pub struct VerifyCase {
+    pub controller: String,
+    /// Travel at the stage input (V).
+    pub travel_v: f64,
+    /// `step` or `sine`.
+    pub reference: String,
+    /// Reference amplitude (µm).
+    pub amplitude_um: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overshoot_pct: Option<f64>,
+    /// `[min, max]` of the fixed-κ overshoot over `[1, κ̄]` (step cases).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub promised_overshoot_pct: Option<[f64; 2]>,
+    pub iae: f64,
+    /// `[min, max]` of the fixed-κ IAE over `[1, κ̄]` at this amplitude.
+    pub promised_iae: [f64; 2],
+    pub resets: usize,
+    pub promised_resets: [usize; 2],
+    /// Half the peak-to-peak input the stage saw (V): the range seen by the loop.
+    pub stage_amplitude_v: f64,
+    /// Whether the case keeps the promise (module doc).
+    pub within_promise: bool,
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
+}
+
+/// A κ interval obtained one way.
+#[derive(Debug, Clone, Serialize)]
+pub struct Interval {
+    /// How it was obtained.
+    pub method: String,
+    /// Input amplitudes (V) it is taken over.
+    pub amplitudes_v: Vec<f64>,
+    pub kappa_max: f64,
+}
+
+/// One design judged against the stage (the paper's interval or an enlarged one).
+#[derive(Debug, Clone, Serialize)]
+pub struct JudgedDesign {
+    pub kappa_max: f64,
+    pub controller: String,
+    /// Cross-over at κ = 1 and at κ̄ (Hz).
+    pub fc_hz_at_kappa_1: f64,
+    pub fc_hz_at_kappa_max: f64,
+    /// Worst verified step overshoot over the travels (%).
+    pub worst_overshoot_pct: f64,
+    pub promised_overshoot_pct: [f64; 2],
+    pub within_promise: bool,
+}
+
+/// The recommended interval and its design.
+#[derive(Debug, Clone, Serialize)]
+pub struct Recommended {
+    pub kappa_max: f64,
+    /// How it was chosen.
+    pub how: String,
+    pub within_promise: bool,
+    pub design: JudgedDesign,
+    /// The configured (paper's) interval's design, for comparison.
+    pub paper: JudgedDesign,
+    /// `fc(1)` of the recommended design over the paper's, minus 1 (negative: bandwidth
+    /// given up for the verified band).
+    pub fc_change_at_kappa_1: f64,
+    /// Designs made and verified by the search.
+    pub designs_tried: usize,
+    /// Every κ̄' the search tried, in order, with its outcome.
+    pub search: Vec<SearchStep>,
+}
+
+/// One κ̄' of the search.
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchStep {
+    pub kappa_max: f64,
+    /// The verified design (absent when there is none; `undefined` says why).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub design: Option<JudgedDesign>,
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
+}
+
+/// What `verify` reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verification {
+    pub model: String,
+    pub compensated: bool,
+    /// The design's κ̄ (the configured interval).
+    pub kappa_max: f64,
+    /// The κ intervals of the stage chain (normalised, κ = 1 its smallest gain), side by
+    /// side: first-harmonic and slope bounds over the normalisation amplitudes, and both
+    /// over the amplitudes the loops actually produced.
+    pub intervals: Vec<Interval>,
+    pub travels_v: Vec<f64>,
+    pub sine_hz: f64,
+    pub cases: Vec<VerifyCase>,
+    /// Every case keeps its promise.
+    pub all_within_promise: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recommended: Option<Recommended>,
+    #[serde(skip_serializing_if = "Undefined::is_empty")]
+    pub undefined: Undefined,
+}
+
+/// Fixed-κ bands of one loop (unit amplitude).
+struct Bands {
+    overshoot: [f64; 2],
+    step_iae: [f64; 2],
+    step_resets: [usize; 2],
+    sine_iae: [f64; 2],
+    sine_resets: [usize; 2],
+}
+
+fn span(v: impl Iterator<Item = f64>) -> [f64; 2] {
+    v.fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], x| {
+        [a.min(x), b.max(x)]
+    })
+}
+
+fn span_usize(v: impl Iterator<Item = usize>) -> [usize; 2] {
+    v.fold([usize::MAX, 0], |[a, b], x| [a.min(x), b.max(x)])
+}
+
+fn run(
+    lp: &ResetLoop,
+    r: &Reference,
+    o: &SampledOptions,
+    op: Option<&mut dyn InputOperator>,
+    what: &str,
+) -> Result<Metrics> {
+    let t = simulate_sampled(lp, r, o, op)?;
+    if let Outcome::Unstable { t_s } = t.outcome {
+        return Err(Error::Numerics(format!(
+            "{what}: the loop diverged at t = {t_s} s"
+        )));
+    }
+    Metrics::of(&t, r, None)
+}
+
+fn bands(full: &ResetLoop, kappa_max: f64, s: &VerifySettings, name: &str) -> Result<Bands> {
+    let n = s.kappa_points;
+    let kappas: Vec<f64> = (0..n)
+        .map(|i| 1.0 + (kappa_max - 1.0) * i as f64 / (n - 1) as f64)
+        .collect();
+    let step = Reference::Step { amplitude: 1.0 };
+    let sine = Reference::Sine {
+        amplitude: 1.0,
+        f_hz: s.sine_hz,
+    };
+    let runs: Vec<(Metrics, Metrics)> = kappas
+        .par_iter()
+        .map(|&k| {
+            let lp = full.with_plant_gain(k);
+            let what = format!("{name} at fixed κ = {k:.4}");
+            Ok((
+                run(&lp, &step, &s.sampled, None, &what)?,
+                run(&lp, &sine, &s.sampled, None, &what)?,
+            ))
+        })
+        .collect::<Result<_>>()?;
+    let os = runs
+        .iter()
+        .map(|(m, _)| m.overshoot_pct)
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| {
+            Error::Numerics(format!(
+                "{name}: a fixed-κ step response has no overshoot (no finite peak)"
+            ))
+        })?;
+    Ok(Bands {
+        overshoot: span(os.into_iter()),
+        step_iae: span(runs.iter().map(|(m, _)| m.iae)),
+        step_resets: span_usize(runs.iter().map(|(m, _)| m.resets)),
+        sine_iae: span(runs.iter().map(|(_, m)| m.iae)),
+        sine_resets: span_usize(runs.iter().map(|(_, m)| m.resets)),
+    })
+}
+
+/// The stage chain for one run (fresh state), split for the loop.
+struct Stage<'a> {
+    model: &'a FittedModel,
+    compensator: Option<&'a InverseCompensator>,
+    norm: Vec<f64>,
+}
+
+impl Stage<'_> {
+    fn actuator(&self, electrical: Option<&StateSpace>, fs_hz: f64) -> Result<HystereticActuator> {
+        let mut a = HystereticActuator::new(
+            self.model.clone(),
+            self.compensator.cloned(),
+            &self.norm,
+            0.0,
+        )?;
+        if let Some(pe) = electrical {
+            a = a.with_electrical(pe, fs_hz)?;
+        }
+        Ok(a)
+    }
+}
+
+/// The controllers verified: robust linear, the configured CgLp, and (beside a fixed
+/// CgLp) the tool's tuned CgLp.
+fn verified_controllers(
+    problem: &Problem,
+    report: &DesignReport,
+    with_tuned: bool,
+    progress: &dyn Progress,
+) -> Result<Vec<Controller>> {
+    // The loops of `simulate` without the non-robust linear one (it has no κ interval).
+    let mut v: Vec<Controller> = controllers(problem, report)?
+        .into_iter()
+        .filter(|c| c.name != "nonrobust_linear")
+        .collect();
+    let fixed = matches!(problem.cglp, Some(crate::config::CglpRequest::Fixed { .. }));
+    if with_tuned && fixed && report.cglp.is_some() {
+        if let Some(t) = tuned_for_comparison(problem, report, progress) {
+            v.push(Controller {
+                name: "cglp_tuned",
+                chain: t.params.chain()?.then(&problem.linear),
+                kp: t.sweep.kp,
+            });
+        }
+    }
+    Ok(v)
+}
+
+/// Checks the settings; errors name the field (`travels_v[i]`, `sine_hz`, `kappa_points`).
+pub fn check_settings(s: &VerifySettings) -> Result<()> {
+    resetshape::limits::count(
+        "travels_v",
+        s.travels_v.len(),
+        1,
+        resetshape::limits::MAX_VERIFY_TRAVELS,
+    )?;
+    for (i, &t) in s.travels_v.iter().enumerate() {
+        let f = format!("travels_v[{i}]");
+        resetshape::limits::nonzero_amplitude(&f, resetshape::error::positive(&f, t)?)?;
+    }
+    resetshape::limits::frequency_hz("sine_hz", s.sine_hz)?;
+    if s.sine_hz >= 0.5 * s.sampled.fs_hz {
+        return Err(invalid(
+            "sine_hz",
+            format!(
+                "must be below the simulation's Nyquist frequency {} Hz",
+                0.5 * s.sampled.fs_hz
+            ),
+        ));
+    }
+    resetshape::limits::count(
+        "kappa_points",
+        s.kappa_points,
+        2,
+        resetshape::limits::MAX_KAPPA_POINTS,
+    )?;
+    Ok(())
+}
+
+/// Verifies the designs of `problem` (report `report`) against the stage `model`.
+/// Progress: one step per simulated hysteretic case, and one per design of the search.
+///
+/// # Errors
+/// Bad settings (named by field), a model that cannot be compensated, a diverged run
+/// (named by controller, travel and reference), and the errors of the design.
+pub fn verify(
+    problem: &Problem,
+    report: &DesignReport,
+    model: &FittedModel,
+    settings: &VerifySettings,
+    progress: &dyn Progress,
+) -> Result<Verification> {
+    check_settings(settings)?;
+    let ctrls = verified_controllers(problem, report, true, progress)?;
+    let compensator = settings
+        .compensator
+        .as_ref()
+        .map(|m| {
+            let a_min = settings
+                .travels_v
+                .iter()
+                .cloned()
+                .fold(f64::INFINITY, f64::min);
+            InverseCompensator::with_nominal_gain(m, 1e-3 * a_min / 2.0, 0.0)
+        })
+        .transpose()?;
+    let stage = Stage {
+        model,
+        compensator: compensator.as_ref(),
+        norm: normalisation(&settings.travels_v),
+    };
+    let kappa_max = problem.requirements.kappa_max;
+    progress.start((ctrls.len() * settings.travels_v.len() * 2) as u64);
+    progress.stage("verifying");
+    let mut cases = Vec::new();
+    for c in &ctrls {
+        cases.extend(verify_controller(
+            problem, c, kappa_max, &stage, settings, true, progress,
+        )?);
+    }
+    progress.finish();
+
+    let mut undefined = Undefined::default();
+    let intervals = intervals(&stage, &cases, &mut undefined)?;
+    let all_within_promise = cases.iter().all(|c| c.within_promise);
+    let recommended = if settings.recommend {
+        Some(recommend(
+            problem, report, &stage, settings, &cases, progress,
+        )?)
+    } else {
+        undefined.note("recommended", "not searched (--no-recommend)");
+        None
+    };
+    Ok(Verification {
+        model: model.kind().family().to_string(),
+        compensated: compensator.is_some(),
+        kappa_max,
+        intervals,
+        travels_v: settings.travels_v.clone(),
+        sine_hz: settings.sine_hz,
+        cases,
+        all_within_promise,
+        recommended,
+        undefined,
+    })
+}
+
+/// The normalisation amplitudes of the stage: a small-signal one (10⁻³ of the smallest
+/// half travel) and every half travel ([`resetshape::hysteresis::TravelRangeOptions`]).
+fn normalisation(travels_v: &[f64]) -> Vec<f64> {
+    let half_min = travels_v.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+    std::iter::once(1e-3 * half_min)
+        .chain(travels_v.iter().map(|t| t / 2.0))
+        .collect()
+}
+
+fn verify_controller(
+    problem: &Problem,
+    c: &Controller,
+    kappa_max: f64,
+    stage: &Stage<'_>,
+    s: &VerifySettings,
+    with_sine: bool,
+    progress: &dyn Progress,
+) -> Result<Vec<VerifyCase>> {
+    let full = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
+    let b = bands(&full, kappa_max, s, c.name)?;
+    let (lp, pe) = split_at_stage(problem, full)?;
+    let dc = problem
+        .plant
+        .realize()?
+        .response(0.0)
+        .map(|r| r.re)
+        .filter(|g| g.is_finite() && *g != 0.0)
+        .ok_or_else(|| Error::Model {
+            block: "plant".into(),
+            reason: "no finite DC gain (pole at s = 0): the travels have no position".into(),
+        })?;
+    let jobs: Vec<(f64, bool)> = s
+        .travels_v
+        .iter()
+        .flat_map(|&t| [(t, true), (t, false)])
+        .filter(|&(_, is_step)| is_step || with_sine)
+        .collect();
+    jobs.par_iter()
+        .map(|&(travel, is_step)| {
+            let mut act = stage.actuator(pe.as_ref(), s.sampled.fs_hz)?;
+            Hysteresis::reset(&mut act);
+            let h = act.step(travel);
+            InputOperator::reset(&mut act);
+            let (r, kind) = if is_step {
+                (Reference::Step { amplitude: dc * h }, "step")
+            } else {
+                (
+                    Reference::Sine {
+                        amplitude: dc * travel / 2.0,
+                        f_hz: s.sine_hz,
+                    },
+                    "sine",
+                )
+            };
+            let what = format!("{} with the stage, travel {travel} V, {kind}", c.name);
+            let m = run(&lp, &r, &s.sampled, Some(&mut act), &what)?;
+            let amp = match r {
+                Reference::Step { amplitude } | Reference::Sine { amplitude, .. } => {
+                    amplitude.abs()
+                }
+                _ => 1.0,
+            };
+            let stage_amplitude_v = act.input_range_v().map_or(0.0, |(lo, hi)| 0.5 * (hi - lo));
+            let mut undefined = Undefined::default();
+            let (overshoot_pct, promised, within) = if is_step {
+                match m.overshoot_pct {
+                    Some(os) => (
+                        Some(os),
+                        Some(b.overshoot),
+                        os <= b.overshoot[1] + OVERSHOOT_TOLERANCE_PCT,
+                    ),
+                    None => {
+                        undefined.note("overshoot_pct", "the step response has no finite peak");
+                        (None, Some(b.overshoot), false)
+                    }
+                }
+            } else {
+                for f in ["overshoot_pct", "promised_overshoot_pct"] {
+                    undefined.note(f, "a sine reference has no step response");
+                }
+                (
+                    None,
+                    None,
+                    m.iae <= b.sine_iae[1] * amp * (1.0 + IAE_REL_TOLERANCE),
+                )
+            };
+            let (iae_band, resets_band) = if is_step {
+                (b.step_iae, b.step_resets)
+            } else {
+                (b.sine_iae, b.sine_resets)
+            };
+            progress.advance(1);
+            Ok(VerifyCase {
+                controller: c.name.to_string(),
+                travel_v: travel,
+                reference: kind.to_string(),
+                amplitude_um: amp,
+                overshoot_pct,
+                promised_overshoot_pct: promised,
+                iae: m.iae,
+                promised_iae: [iae_band[0] * amp, iae_band[1] * amp],
+                resets: m.resets,
+                promised_resets: resets_band,
+                stage_amplitude_v,
+                within_promise: within,
+                undefined,
+            })
+        })
+        .collect()
+}
+
+/// The intervals of the stage chain side by side (module doc of `verify`).
+fn intervals(
+    stage: &Stage<'_>,
+    cases: &[VerifyCase],
+    undefined: &mut Undefined,
+) -> Result<Vec<Interval>> {
+    let mut chain = stage.actuator(None, 1.0)?;
+    let mut out = Vec::new();
+    let first_harmonic = |chain: &mut HystereticActuator, amps: &[f64]| -> Result<f64> {
+        Ok(equivalent_gain(chain, amps, 0.0, Compensation::None)?.kappa_max)
+    };
+    let slope = |chain: &mut HystereticActuator, amps: &[f64]| -> Result<f64> {
+        let pairs: Vec<(f64, f64)> = amps
+            .iter()
+            .map(|&a| sampled_slope_bounds(chain, a, 0.0))
+            .collect::<Result<_>>()?;
+        Ok(SlopeBounds::from_pairs(amps, &pairs)?.kappa_max_slope)
+    };
+    let norm = stage.norm.clone();
+    out.push(Interval {
+        method: "first_harmonic".into(),
+        kappa_max: first_harmonic(&mut chain, &norm)?,
+        amplitudes_v: norm.clone(),
+    });
+    out.push(Interval {
+        method: "slope".into(),
+        kappa_max: slope(&mut chain, &norm)?,
+        amplitudes_v: norm.clone(),
+    });
+    let mut seen: Vec<f64> = cases
+        .iter()
+        .map(|c| c.stage_amplitude_v)
+        .filter(|a| *a > 0.0)
+        .collect();
+    seen.sort_by(f64::total_cmp);
+    seen.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
+    if seen.is_empty() {
+        undefined.note("intervals.seen", "no case moved the stage");
+    } else {
+        let mut amps = vec![norm[0]];
+        amps.extend(seen);
+        out.push(Interval {
+            method: "first_harmonic_seen".into(),
+            kappa_max: first_harmonic(&mut chain, &amps)?,
+            amplitudes_v: amps.clone(),
+        });
+        out.push(Interval {
+            method: "slope_seen".into(),
+            kappa_max: slope(&mut chain, &amps)?,
+            amplitudes_v: amps,
+        });
+    }
+    Ok(out)
+}
+
+/// The judged controller's design at `kappa_max` verified over the travels (step cases).
+fn judge(
+    problem: &Problem,
+    kappa_max: f64,
+    stage: &Stage<'_>,
+    s: &VerifySettings,
+) -> Result<JudgedDesign> {
+    let mut p = problem.clone();
+    p.requirements = Requirements::new(
+        kappa_max,
+        problem.requirements.pm_min_deg,
+        problem.requirements.pm_max_deg,
+    )?;
+    let report = design_with(&p, Scope::Loops, &resetshape::progress::NoProgress)?;
+    let c = verified_controllers(&p, &report, false, &resetshape::progress::NoProgress)?
+        .pop()
+        .ok_or_else(|| Error::Design("no controller to judge".into()))?;
+    let sweep = match &report.cglp {
+        Some(g) => &g.sweep,
+        None => &report.linear.sweep,
+    };
+    if !sweep.robust {
+        return Err(Error::Design(format!(
+            "the {} design for κ̄ = {kappa_max:.4} leaves the phase-margin band [{}, {}]° \
+             somewhere in [1, κ̄]: no robust design",
+            c.name, problem.requirements.pm_min_deg, problem.requirements.pm_max_deg
+        )));
+    }
+    let cases = verify_controller(
+        &p,
+        &c,
+        kappa_max,
+        stage,
+        s,
+        false,
+        &resetshape::progress::NoProgress,
+    )?;
+    judged(
+        c.name,
+        kappa_max,
+        sweep.fc_hz.nominal,
+        sweep.fc_hz.worst,
+        &cases,
+    )
+}
+
+fn judged(
+    name: &str,
+    kappa_max: f64,
+    fc1: f64,
+    fck: f64,
+    cases: &[VerifyCase],
+) -> Result<JudgedDesign> {
+    let steps: Vec<&VerifyCase> = cases
+        .iter()
+        .filter(|x| x.controller == name && x.reference == "step")
+        .collect();
+    let worst = steps
+        .iter()
+        .map(|x| x.overshoot_pct)
+        .collect::<Option<Vec<f64>>>()
+        .ok_or_else(|| Error::Numerics(format!("{name}: a step response has no overshoot")))?
+        .into_iter()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let promised = steps
+        .first()
+        .and_then(|x| x.promised_overshoot_pct)
+        .ok_or_else(|| Error::Design("no step case to judge".into()))?;
+    Ok(JudgedDesign {
+        kappa_max,
+        controller: name.to_string(),
+        fc_hz_at_kappa_1: fc1,
+        fc_hz_at_kappa_max: fck,
+        worst_overshoot_pct: worst,
+        promised_overshoot_pct: promised,
+        within_promise: steps.iter().all(|x| x.within_promise),
+    })
+}
+
+fn recommend(
+    problem: &Problem,
+    report: &DesignReport,
+    stage: &Stage<'_>,
+    s: &VerifySettings,
+    cases: &[VerifyCase],
+    progress: &dyn Progress,
+) -> Result<Recommended> {
+    let k0 = problem.requirements.kappa_max;
+    let name = if report.cglp.is_some() {
+        "cglp"
+    } else {
+        "robust_linear"
+    };
+    let sweep = match &report.cglp {
+        Some(g) => &g.sweep,
+        None => &report.linear.sweep,
+    };
+    let paper = judged(name, k0, sweep.fc_hz.nominal, sweep.fc_hz.worst, cases)?;
+    let done = |design: JudgedDesign, how: String, search: Vec<SearchStep>, paper: JudgedDesign| {
+        Recommended {
+            kappa_max: design.kappa_max,
+            how,
+            within_promise: design.within_promise,
+            fc_change_at_kappa_1: design.fc_hz_at_kappa_1 / paper.fc_hz_at_kappa_1 - 1.0,
+            design,
+            paper,
+            designs_tried: search.len(),
+            search,
+        }
+    };
+    let mut search = Vec::new();
+    let try_one = |k: f64, search: &mut Vec<SearchStep>| -> Option<JudgedDesign> {
+        progress.advance(1);
+        let r = judge(problem, k, stage, s);
+        let mut undefined = Undefined::default();
+        if let Err(e) = &r {
+            undefined.note("design", e.to_string());
+        }
+        search.push(SearchStep {
+            kappa_max: k,
+            design: r.as_ref().ok().cloned(),
+            undefined,
+        });
+        r.ok()
+    };
+    if paper.within_promise {
+        return Ok(done(
+            paper.clone(),
+            "the configured interval: its design already keeps its promise".into(),
+            search,
+            paper,
+        ));
+    }
+    progress.start((MAX_GROWTH_STEPS + BISECTION_STEPS) as u64);
+    progress.stage("searching κ̄");
+    let mut lo = k0;
+    let mut pass: Option<JudgedDesign> = None;
+    let mut last_designed = paper.clone();
+    let mut stop_reason = format!(
+        "none: no κ̄' up to {:.4} (×1.25 steps) keeps its promise; the last one designed is \
+         shown. {NO_INTERVAL_HINT}",
+        k0 * 1.25f64.powi(MAX_GROWTH_STEPS as i32)
+    );
+    for i in 1..=MAX_GROWTH_STEPS {
+        let k = k0 * 1.25f64.powi(i as i32);
+        if k > resetshape::limits::MAX_KAPPA {
+            break;
+        }
+        match try_one(k, &mut search) {
+            Some(j) if j.within_promise => {
+                pass = Some(j);
+                break;
+            }
+            Some(j) => {
+                lo = k;
+                last_designed = j;
+            }
+            None => {
+                stop_reason = format!(
+                    "none: no κ̄' up to {lo:.4} keeps its promise, and there is no robust \
+                     design for κ̄' = {k:.4} (see search); the last one designed is shown. \
+                     {NO_INTERVAL_HINT}"
+                );
+                break;
+            }
+        }
+    }
+    let Some(mut best) = pass else {
+        progress.finish();
+        return Ok(done(last_designed, stop_reason, search, paper));
+    };
+    let mut hi = best.kappa_max;
+    for _ in 0..BISECTION_STEPS {
+        let mid = (lo * hi).sqrt();
+        match try_one(mid, &mut search) {
+            Some(j) if j.within_promise => {
+                hi = mid;
+                best = j;
+            }
+            _ => lo = mid,
+        }
+    }
+    progress.finish();
+    let tried = search.len();
+    Ok(done(
+        best,
+        format!(
+            "the smallest κ̄' ≥ {k0:.4} found ({tried} designs: ×1.25 steps, then {BISECTION_STEPS} \
+             geometric bisections) whose design's verified worst step overshoot over the \
+             travels stays within the band its own interval promises"
+        ),
+        search,
+        paper,
+    ))
+}
+
+/// What `verify` prints: the intervals, one line per case, the verdict and the
+/// recommendation.
+pub fn verify_text(v: &Verification) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Verification against the hysteretic stage ({}, {}), design κ̄ = {:.4}",
+        v.model,
+        if v.compensated {
+            "behind its PI inverse"
+        } else {
+            "uncompensated"
+        },
+        v.kappa_max
+    );
+    let _ = writeln!(s, "κ intervals of the stage (κ = 1: its smallest gain):");
+    for i in &v.intervals {
+        let _ = writeln!(s, "  {:<22} κ̄ = {:.4}", i.method, i.kappa_max);
+    }
+    let _ = writeln!(
+        s,
+        "controller      travel V  ref    OS %    promised OS %     IAE        promised IAE           resets  within"
+    );
+    for c in &v.cases {
+        let os = c
+            .overshoot_pct
+            .map_or("-".to_string(), |x| format!("{x:.2}"));
+        let pos = c
+            .promised_overshoot_pct
+            .map_or("-".to_string(), |[a, b]| format!("{a:.2} .. {b:.2}"));
+        let _ = writeln!(
+            s,
+            "{:<15} {:>8.2}  {:<5} {:>6}  {:>15}  {:>10.3e}  {:.3e} .. {:.3e}  {:>6}  {}",
+            c.controller,
+            c.travel_v,
+            c.reference,
+            os,
+            pos,
+            c.iae,
+            c.promised_iae[0],
+            c.promised_iae[1],
+            c.resets,
+            if c.within_promise { "yes" } else { "NO" }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "verdict: {}",
+        if v.all_within_promise {
+            "every loop stays within what the κ interval promised"
+        } else {
+            "some loops leave what the κ interval promised (NO above)"
+        }
+    );
+    if let Some(r) = &v.recommended {
+        let d = |j: &JudgedDesign| {
+            format!(
+                "κ̄ {:.4}: {} fc(1) {:.1} Hz, worst step OS {:.2} % against promised {:.2} .. {:.2} % ({})",
+                j.kappa_max,
+                j.controller,
+                j.fc_hz_at_kappa_1,
+                j.worst_overshoot_pct,
+                j.promised_overshoot_pct[0],
+                j.promised_overshoot_pct[1],
+                if j.within_promise { "holds" } else { "broken" }
+            )
+        };
+        let _ = writeln!(s, "configured  {}", d(&r.paper));
+        let _ = writeln!(s, "recommended {}", d(&r.design));
+        let _ = writeln!(
+            s,
+            "            fc(1) {:+.1} % vs the configured interval; {}",
+            100.0 * r.fc_change_at_kappa_1,
+            r.how
+        );
+    }
+    s
+}
