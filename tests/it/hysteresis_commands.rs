@@ -603,3 +603,83 @@ fn split_operator_with_a_linear_stage_reproduces_the_linear_loop() {
     assert!((s[0].metrics.overshoot_pct.unwrap() - m.overshoot_pct.unwrap()).abs() <= 0.05);
     assert!((s[0].metrics.rise_time_s.unwrap() - m.rise_time_s.unwrap()).abs() <= 1e-6);
 }
+
+/// Issue 24, item 6: the loop split where the hysteretic stage acts keeps the shaped CgLp's
+/// trigger filter. Before the fix `split_at_stage` rebuilt the loop without it, so
+/// `verify` and `hysteresis steps` ran another controller than the one whose κ band they
+/// compare against: on `example p621-shaped` with a compensated fitted PI stage (κ̄ = 1 up
+/// to numerics, so every response must lie in the design's own band) the CgLp's step
+/// overshoot was 9.92 %, outside its promised 6.88–9.46 %.
+#[test]
+fn the_loop_split_at_the_stage_keeps_the_trigger_filter() {
+    let config =
+        Config::from_toml(resetshape_app::config::P621_SHAPED_TOML, "p621-shaped").unwrap();
+    let problem = config.problem(Path::new(".")).unwrap();
+    let report = design(&problem, &NoProgress).unwrap();
+    let whole = cglp_loop(&problem, &report).unwrap();
+    assert!(
+        whole.trigger.is_some(),
+        "the shaped example has a trigger filter"
+    );
+    let (mech, _) = cglp_loop_split(&problem, &report).unwrap();
+    assert_eq!(mech.trigger, whole.trigger);
+    assert_eq!(mech.factors, whole.factors);
+
+    // The reproducer of the issue, as a user runs it.
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_resetshape");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(bin)
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    };
+    std::fs::write(
+        dir.path().join("s.toml"),
+        run(&["example", "p621-shaped"]).stdout,
+    )
+    .unwrap();
+    let loops = data("p621_synthetic_loops.csv");
+    run(&[
+        "hysteresis",
+        "fit",
+        loops.to_str().unwrap(),
+        "--out",
+        "pi.json",
+    ]);
+    run(&[
+        "verify",
+        "s.toml",
+        "--hysteresis",
+        "pi.json",
+        "--compensated",
+        "--travels-v",
+        "1",
+        "--no-recommend",
+        "--json",
+        "v.json",
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("v.json")).unwrap()).unwrap();
+    let step = v["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["controller"] == "cglp" && c["reference"] == "step")
+        .expect("the CgLp step case");
+    let os = step["overshoot_pct"].as_f64().unwrap();
+    let band = &step["promised_overshoot_pct"];
+    let (lo, hi) = (band[0].as_f64().unwrap(), band[1].as_f64().unwrap());
+    assert!(
+        lo <= os && os <= hi,
+        "CgLp step overshoot {os} % outside its promise {lo}–{hi} %"
+    );
+    assert_eq!(v["all_within_promise"], true, "{v}");
+}

@@ -57,8 +57,8 @@ pub fn split_at_stage(
     let blocks = &problem.plant.blocks;
     let amplifier = Chain::new(blocks[..n].to_vec()).realize()?;
     let mechanics = Chain::new(blocks[n..].to_vec()).realize()?;
-    let lp = ResetLoop::new(full.pre, full.reset, full.post, mechanics)?;
-    Ok((lp, Some(amplifier)))
+    // The controller as it is, trigger filter included: only the plant is cut.
+    Ok((full.with_plant(mechanics)?, Some(amplifier)))
 }
 
 /// Step responses of the problem's CgLp loop with `stage` (V → µm) in front of the

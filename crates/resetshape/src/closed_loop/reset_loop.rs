@@ -128,6 +128,18 @@ impl ResetLoop {
         Ok(l)
     }
 
+    /// The same controller (pre, reset element, post, trigger filter and their rational
+    /// factors) around another plant, e.g. the part of the plant behind a hysteretic stage;
+    /// validated like [`ResetLoop::new`].
+    pub fn with_plant(&self, plant: StateSpace) -> Result<Self> {
+        let l = Self {
+            plant,
+            ..self.clone()
+        };
+        l.validate()?;
+        Ok(l)
+    }
+
     /// Checks the trigger filter's dimensions and finiteness, and well-posedness of the
     /// feedback: the loop's direct feedthrough `D = D_pre·D_R·D_post·D_plant` must satisfy
     /// `1 + D ≠ 0` (otherwise `e = r − y` has no unique solution). (A [`ResetElement`]
