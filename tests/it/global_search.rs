@@ -10,8 +10,9 @@
 
 use rayon::prelude::*;
 use resetshape::design::cglp::Cglp;
+use resetshape::design::objective::{Search, SEARCH_POINTS};
 use resetshape::design::proposition1::proposition1;
-use resetshape::design::tuning::{tune, Search, SEARCH_POINTS};
+use resetshape::design::tuning::tune;
 use resetshape::numerics::pattern_search::compass;
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{CglpRequest, Config};

@@ -409,7 +409,7 @@ impl CglpSpec {
         &self,
         ff_max_hz: f64,
         analysis_f_min_hz: f64,
-    ) -> Result<Option<resetshape::design::shaped_tuning::ShapingSearch>> {
+    ) -> Result<Option<resetshape::design::objective::ShapingSearch>> {
         if self.shaping.is_none() {
             for (n, g) in [
                 ("shaping_f_min_hz", self.shaping_f_min_hz.is_some()),
@@ -426,7 +426,7 @@ impl CglpSpec {
             }
             return Ok(None);
         }
-        resetshape::design::shaped_tuning::ShapingSearch::new(
+        resetshape::design::objective::ShapingSearch::new(
             self.shaping_f_min_hz.unwrap_or(100.0),
             self.shaping_f_max_hz.unwrap_or(ff_max_hz),
             self.shaping_ratio_max.unwrap_or(10.0),

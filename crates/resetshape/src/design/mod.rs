@@ -9,7 +9,9 @@
 //!   two-resets and certificate constraints.
 
 pub mod cglp;
+pub mod objective;
 pub mod proposition1;
+pub mod search;
 pub mod shaped_tuning;
 pub mod theorem1;
 pub mod tuning;

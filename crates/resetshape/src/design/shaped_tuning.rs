@@ -23,7 +23,6 @@
 //! until enough starts are found, and in the compass search only for a point that would be
 //! accepted ([`compass_against`]). Deterministic, as the unshaped search.
 
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::closed_loop::block::Chain;
@@ -36,15 +35,15 @@ use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::numerics::eigen::eigenvalues;
 use crate::numerics::extremum::golden_max;
-use crate::numerics::pattern_search::{compass_against, improves};
+use crate::numerics::pattern_search::improves;
 use crate::progress::Progress;
 use crate::stability::frequency_domain::theta_n_triggered;
 use crate::stability::h_beta::{h_beta_triggered, HBetaOptions};
 use std::ops::Neg;
 
-use super::tuning::{
-    checked_distinct_starts, grid_search, Search, SearchReport, SearchSpace, TuningSettings,
-    SEARCH_KAPPA_POINTS, SEARCH_STARTS,
+use super::objective::{grid_search, Search, ShapingSearch, TuningSettings, SEARCH_KAPPA_POINTS};
+use super::search::{
+    checked_distinct_starts, refine_starts, SearchReport, SearchSpace, SEARCH_STARTS,
 };
 
 /// Frequencies of the two-resets check during the search (log-spaced; minima of the margin
@@ -59,50 +58,6 @@ pub const RESETS_POINTS_FINAL: usize = 200;
 pub const MAX_START_CHECKS: usize = 400;
 /// Grid points per shaping dimension: `ln fz`, `ln(fp/fz)`.
 pub const SHAPING_GRID: [usize; 2] = [5, 4];
-
-/// The shaping-filter variables and the constraints that come with them (`[cglp]`
-/// `shaping = "lead"`, docs/method.md §6). Frequencies in Hz.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ShapingSearch {
-    /// Range of the zero `fz` of `C_s`.
-    pub f_min_hz: f64,
-    pub f_max_hz: f64,
-    /// Largest `fp/fz` (≥ 1; 1 is no filter).
-    pub ratio_max: f64,
-    /// Two resets per period for sines from this frequency up to `fc(1)`.
-    pub resets_f_min_hz: f64,
-}
-
-impl ShapingSearch {
-    /// Validated; errors name the `[cglp]` field.
-    pub fn new(f_min_hz: f64, f_max_hz: f64, ratio_max: f64, resets_f_min_hz: f64) -> Result<Self> {
-        crate::limits::frequency_hz("cglp.shaping_f_min_hz", f_min_hz)?;
-        crate::limits::frequency_hz("cglp.shaping_f_max_hz", f_max_hz)?;
-        crate::limits::frequency_hz("cglp.resets_f_min_hz", resets_f_min_hz)?;
-        if f_min_hz >= f_max_hz {
-            return Err(invalid(
-                "cglp.shaping_f_min_hz",
-                format!("must be below shaping_f_max_hz = {f_max_hz}, got {f_min_hz}"),
-            ));
-        }
-        if !(ratio_max.is_finite() && ratio_max > 1.0 && ratio_max <= MAX_SHAPING_RATIO) {
-            return Err(invalid(
-                "cglp.shaping_ratio_max",
-                format!("must lie in (1, {MAX_SHAPING_RATIO}], got {ratio_max}"),
-            ));
-        }
-        Ok(Self {
-            f_min_hz,
-            f_max_hz,
-            ratio_max,
-            resets_f_min_hz,
-        })
-    }
-}
-
-/// Upper bound of `shaping_ratio_max` (a lead of more than two decades buys no phase a
-/// describing function can be trusted with).
-pub const MAX_SHAPING_RATIO: f64 = 100.0;
 
 /// How the result meets the constraints of the module doc.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -419,17 +374,7 @@ pub(crate) fn tune_shaped(
         }
         Some(v)
     };
-    let refined: Vec<(([f64; 5], f64), usize)> = starts
-        .par_iter()
-        .map(|(x0, f0)| {
-            let mut n = 0;
-            let r = compass_against(&f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
-            progress.advance(REFINE_STEPS.min(n as u64));
-            (r, n)
-        })
-        .collect();
-    let counted: u64 = refined.iter().map(|r| REFINE_STEPS.min(r.1 as u64)).sum();
-    progress.advance(SEARCH_STARTS as u64 * REFINE_STEPS - counted);
+    let refined = refine_starts(&f, &starts, &space, REFINE_STEPS, progress);
     let evaluations = candidates.len() + checked + refined.iter().map(|r| r.1).sum::<usize>();
     let search = SearchReport::new(&refined, &space.step, starts.len());
     // The distinct optima best first; the result is the best one whose dense checks (and

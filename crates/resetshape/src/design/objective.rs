@@ -1,0 +1,468 @@
+//! What the CgLp tuners score (docs/method.md §6): their settings, the CgLp of a search
+//! point, its objective and constraints on a coarse analysis (`Search`), and the grid
+//! search over those points.
+
+use serde::Serialize;
+use std::f64::consts::PI;
+
+use crate::closed_loop::block::Chain;
+use crate::closed_loop::margins::SampledResponse;
+use crate::design::cglp::Cglp;
+use crate::design::proposition1::{
+    band, kappa_crossovers, sweep_kappa, Analysis, KappaCrossovers, Requirements, PM_TOL_DEG,
+};
+use crate::error::{invalid, Error, Result};
+use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
+use crate::numerics::pattern_search::improves;
+use crate::progress::Progress;
+use crate::reset::shaped::hosidf_with_trigger;
+
+use super::search::rank;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Paper,
+    Exact,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// `𝒻c(1)`, the paper's.
+    FcNominal,
+    /// The mean bandwidth `f̄c` over `[1, κ̄]`.
+    FcMean,
+}
+
+/// The settings of eq. (18) and of the search.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TuningSettings {
+    pub gamma_min: f64,
+    pub nu: f64,
+    pub ff_max_hz: f64,
+    /// Lower end of the ff search range (Hz); default `ff_max_hz / 100`.
+    pub ff_min_hz: f64,
+    pub method: Method,
+    pub objective: Objective,
+    /// Optional limit on the nonlinearity (see [`NonlinearityLimit`]).
+    pub nonlinearity: Option<NonlinearityLimit>,
+    /// Tune a shaping filter in the reset trigger too, under the constraints of
+    /// [`super::shaped_tuning`] (exact method only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shaping: Option<ShapingSearch>,
+}
+
+/// Keeps the SIDF-based design valid: the third harmonic of the open loop stays below the
+/// first by `max_h3_to_h1_db` (a negative number of dB) at every frequency up to
+/// `below_hz` (default: the candidate's own `𝒻c(κ̄)`), i.e.
+/// `max_{f ≤ below} |𝓛3(jω)|/|𝓛1(jω)| ≤ 10^(max_h3_to_h1_db/20)` with
+/// `𝓛n = Hn(ω)·(blocks after the reset element)(jnω)` (KP and κ cancel in the ratio).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NonlinearityLimit {
+    pub max_h3_to_h1_db: f64,
+    pub below_hz: Option<f64>,
+}
+
+/// Largest `|𝓛3|/|𝓛1|` (dB) of a chain with a reset element on `omega` up to `omega_max`.
+pub fn max_h3_to_h1_db(chain: &Chain, omega: &[f64], omega_max: f64) -> Result<f64> {
+    let Some((pre, reset, post)) = chain.split_at_reset()? else {
+        return Ok(f64::NEG_INFINITY);
+    };
+    let trigger = chain.reset_trigger();
+    let mut worst = f64::NEG_INFINITY;
+    for &w in omega.iter().take_while(|&&w| w <= omega_max) {
+        let (h1, h3) = match trigger {
+            None => {
+                let at = reset.hosidf_at(w)?;
+                (at.harmonic(1)?, at.harmonic(3)?)
+            }
+            // A shaped trigger shifts the resets by ∠C_s(jω) (crate::reset::shaped).
+            Some(cs) => {
+                let h = hosidf_with_trigger(reset, w, cs.response(w).arg(), 3)?;
+                (h[0], h[2])
+            }
+        };
+        let l1 = (h1 * post.response(w) * pre.response(w)).norm();
+        let l3 = (h3 * post.response(3.0 * w) * pre.response(w)).norm();
+        worst = worst.max(20.0 * (l3 / l1).log10());
+    }
+    Ok(worst)
+}
+
+impl TuningSettings {
+    /// Adds a nonlinearity limit (validated: a finite dB value, a positive frequency).
+    pub fn with_nonlinearity_limit(
+        mut self,
+        max_h3_to_h1_db: f64,
+        below_hz: Option<f64>,
+    ) -> Result<Self> {
+        crate::error::finite("cglp.max_h3_to_h1_db", max_h3_to_h1_db)?;
+        if let Some(f) = below_hz {
+            crate::limits::frequency_hz("cglp.nonlinearity_below_hz", f)?;
+        }
+        self.nonlinearity = Some(NonlinearityLimit {
+            max_h3_to_h1_db,
+            below_hz,
+        });
+        Ok(self)
+    }
+
+    pub fn new(
+        gamma_min: f64,
+        nu: f64,
+        ff_max_hz: f64,
+        ff_min_hz: Option<f64>,
+        method: Method,
+        objective: Objective,
+    ) -> Result<Self> {
+        if !(gamma_min.is_finite() && (-1.0..1.0).contains(&gamma_min)) {
+            return Err(invalid(
+                "cglp.gamma_min",
+                format!("must lie in [-1, 1), got {gamma_min}"),
+            ));
+        }
+        if !(nu.is_finite() && nu > 0.0 && nu < 1.0) {
+            return Err(invalid("cglp.nu", format!("must lie in (0, 1), got {nu}")));
+        }
+        crate::limits::frequency_hz("cglp.ff_max_hz", ff_max_hz)?;
+        let ff_min_hz = ff_min_hz.unwrap_or(ff_max_hz / 100.0);
+        crate::limits::frequency_hz("cglp.ff_min_hz", ff_min_hz)?;
+        if ff_min_hz >= ff_max_hz {
+            return Err(invalid(
+                "cglp.ff_min_hz",
+                format!("must be below ff_max_hz = {ff_max_hz}, got {ff_min_hz}"),
+            ));
+        }
+        if method == Method::Paper && objective != Objective::FcNominal {
+            return Err(invalid(
+                "cglp.objective",
+                "the paper's method maximises fc(1) only; use method = \"exact\" for the mean",
+            ));
+        }
+        Ok(Self {
+            gamma_min,
+            nu,
+            ff_max_hz,
+            ff_min_hz,
+            method,
+            objective,
+            nonlinearity: None,
+            shaping: None,
+        })
+    }
+}
+
+/// The shaping-filter variables and the constraints that come with them (`[cglp]`
+/// `shaping = "lead"`, docs/method.md §6). Frequencies in Hz.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ShapingSearch {
+    /// Range of the zero `fz` of `C_s`.
+    pub f_min_hz: f64,
+    pub f_max_hz: f64,
+    /// Largest `fp/fz` (≥ 1; 1 is no filter).
+    pub ratio_max: f64,
+    /// Two resets per period for sines from this frequency up to `fc(1)`.
+    pub resets_f_min_hz: f64,
+}
+
+impl ShapingSearch {
+    /// Validated; errors name the `[cglp]` field.
+    pub fn new(f_min_hz: f64, f_max_hz: f64, ratio_max: f64, resets_f_min_hz: f64) -> Result<Self> {
+        crate::limits::frequency_hz("cglp.shaping_f_min_hz", f_min_hz)?;
+        crate::limits::frequency_hz("cglp.shaping_f_max_hz", f_max_hz)?;
+        crate::limits::frequency_hz("cglp.resets_f_min_hz", resets_f_min_hz)?;
+        if f_min_hz >= f_max_hz {
+            return Err(invalid(
+                "cglp.shaping_f_min_hz",
+                format!("must be below shaping_f_max_hz = {f_max_hz}, got {f_min_hz}"),
+            ));
+        }
+        if !(ratio_max.is_finite() && ratio_max > 1.0 && ratio_max <= MAX_SHAPING_RATIO) {
+            return Err(invalid(
+                "cglp.shaping_ratio_max",
+                format!("must lie in (1, {MAX_SHAPING_RATIO}], got {ratio_max}"),
+            ));
+        }
+        Ok(Self {
+            f_min_hz,
+            f_max_hz,
+            ratio_max,
+            resets_f_min_hz,
+        })
+    }
+}
+
+/// Upper bound of `shaping_ratio_max` (a lead of more than two decades buys no phase a
+/// describing function can be trusted with).
+pub const MAX_SHAPING_RATIO: f64 = 100.0;
+
+/// Everything fixed during the search: the linear part sampled once on a coarse grid.
+pub struct Search<'a> {
+    linear_shape: &'a Chain,
+    req: &'a Requirements,
+    coarse: Analysis,
+    /// `ln|C·P|` and its unwrapped phase (rad) on the coarse grid.
+    linear_ln_mag: Vec<f64>,
+    linear_phase: Vec<f64>,
+    settings: TuningSettings,
+    pub(crate) beta: f64,
+}
+
+/// Maps the search box point `x = (γ, ln ff, ln(fr/(ν ff)))` to CgLp parameters.
+fn params(x: &[f64], nu: f64) -> (f64, f64, f64) {
+    let ff = x[1].exp();
+    (x[0], nu * ff * x[2].exp(), ff)
+}
+
+/// The trigger filter of a five-dimensional search point `(…, ln fz, ln(fp/fz))`: `(fz, fp)`
+/// in Hz; `None` for a three-dimensional point or `fp = fz` (no shaping filter).
+fn shaping_of(x: &[f64]) -> Option<(f64, f64)> {
+    // ln(fp/fz) = 0 is C_s = 1: the unshaped CgLp, built without a trigger filter.
+    (x.len() == 5 && x[4] > 0.0).then(|| {
+        let fz = x[3].exp();
+        (fz, fz * x[4].exp())
+    })
+}
+
+impl<'a> Search<'a> {
+    /// The search's objective for `linear_shape` (`C·P`): the linear part sampled once on
+    /// `search_points` log-spaced frequencies over the analysis range plus the measured
+    /// frequencies of FRF blocks in it.
+    ///
+    /// # Errors
+    /// The analysis range is outside measured data, or the grid is invalid.
+    pub fn new(
+        linear_shape: &'a Chain,
+        req: &'a Requirements,
+        analysis: &Analysis,
+        settings: &TuningSettings,
+        linear_fc: (f64, f64),
+        search_points: usize,
+    ) -> Result<Self> {
+        let w = &analysis.grid.omega;
+        let mut grid =
+            FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?;
+        // Measured data bends at its own frequencies, a resonance within its width: the
+        // search grid holds both, whatever its density.
+        grid.omega
+            .extend(linear_shape.measured_omega(w[0], w[w.len() - 1]));
+        grid.omega
+            .extend(linear_shape.resonance_omega(w[0], w[w.len() - 1]));
+        grid.omega.sort_by(f64::total_cmp);
+        grid.omega.dedup();
+        let coarse = Analysis {
+            grid,
+            kappa_points: SEARCH_KAPPA_POINTS,
+        };
+        linear_shape.check_range(w[0], w[w.len() - 1])?;
+        let linear = SampledResponse::new(linear_shape, &coarse.grid)?;
+        Ok(Self {
+            linear_shape,
+            req,
+            coarse,
+            linear_ln_mag: linear.ln_mag,
+            linear_phase: linear.phase,
+            settings: *settings,
+            beta: linear_fc.1 / linear_fc.0,
+        })
+    }
+
+    /// The search's frequency grid (rad/s).
+    pub(crate) fn coarse_omega(&self) -> &[f64] {
+        &self.coarse.grid.omega
+    }
+
+    /// The objective (Hz) of the CgLp `(γ, fr, ff)` as the search sees it, `None` when it
+    /// is infeasible or not a valid CgLp.
+    pub fn objective(&self, gamma: f64, fr_hz: f64, ff_hz: f64) -> Option<f64> {
+        let nu = self.settings.nu;
+        self.score(&[gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()])
+    }
+
+    pub(crate) fn chain(&self, x: &[f64]) -> Option<(Cglp, Chain)> {
+        let (gamma, fr, ff) = params(x, self.settings.nu);
+        let mut c = Cglp::new(fr, ff, gamma, None).ok()?;
+        if let Some((fz, fp)) = shaping_of(x) {
+            c = c.with_shaping(fz, fp).ok()?;
+        }
+        let mut chain = c.chain().ok()?;
+        chain
+            .blocks
+            .extend(self.linear_shape.blocks.iter().cloned());
+        Some((c, chain))
+    }
+
+    /// The loop `cglp · C·P` on the coarse grid: the cached `ln|C·P|` and unwrapped phase
+    /// of `C·P` plus those of the CgLp's SIDF, whose phase lies in (−180°, 180°) (a FORE
+    /// and a lead: between −90° and +90°), so it needs no unwrapping.
+    /// `chain` is the candidate's loop, the CgLp's blocks followed by `C·P`'s.
+    pub(crate) fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
+        let cglp = &chain.blocks[..chain.blocks.len() - self.linear_shape.blocks.len()];
+        let w = &self.coarse.grid.omega;
+        let mut ln_mag = Vec::with_capacity(w.len());
+        let mut phase = Vec::with_capacity(w.len());
+        for (i, &w) in w.iter().enumerate() {
+            let c = cglp
+                .iter()
+                .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
+                    acc * b.response(w)
+                });
+            ln_mag.push(0.5 * c.norm_sqr().ln() + self.linear_ln_mag[i]);
+            phase.push(c.arg() + self.linear_phase[i]);
+        }
+        SampledResponse::from_log_polar(&self.coarse.grid, ln_mag, phase).ok()
+    }
+
+    /// Objective value (Hz) or `None` when infeasible.
+    pub(crate) fn score(&self, x: &[f64]) -> Option<f64> {
+        self.score_against(x, f64::NEG_INFINITY)
+    }
+
+    /// Whether [`Self::objective_bound`] skips a check that [`Self::score`] makes: with
+    /// the exact method and the objective `𝒻c(1)`, the phase margins over κ.
+    pub(crate) fn bound_is_partial(&self) -> bool {
+        self.settings.method == Method::Exact && self.settings.objective == Objective::FcNominal
+    }
+
+    /// The objective of `x` as [`Self::score`] has it, without the phase-margin check over
+    /// κ when [`Self::bound_is_partial`]: `Some(v)` with `v ≥ score(x)` whenever
+    /// `score(x)` is `Some`, so candidates can be ranked before the costly check.
+    pub(crate) fn objective_bound(&self, x: &[f64]) -> Option<f64> {
+        if !self.bound_is_partial() {
+            return self.score(x);
+        }
+        let (_, chain) = self.chain(x)?;
+        let resp = self.sampled(&chain)?;
+        let (_, k) = self.exact_crossovers(&chain, &resp)?;
+        Some(hz(k.omega_c.0))
+    }
+
+    /// [`Self::score`] for a search that only accepts a value that [`improves`] on
+    /// `beat`: `None` also for a feasible `x` whose objective does not, and when the
+    /// objective `𝒻c(1)` is known before the phase-margin check over κ (the costly part of
+    /// a candidate), that check is skipped for such an `x`.
+    pub(crate) fn score_against(&self, x: &[f64], beat: f64) -> Option<f64> {
+        let (_, chain) = self.chain(x)?;
+        let resp = self.sampled(&chain)?;
+        let value = match self.settings.method {
+            Method::Exact => {
+                let (kp, k) = self.exact_crossovers(&chain, &resp)?;
+                let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
+                if self.bound_is_partial() && !improves(fc1, beat) {
+                    return None;
+                }
+                let m = k.interval(&chain, &resp)?;
+                if !(self.req.pm_ok(m.pm_deg_min, PM_TOL_DEG)
+                    && self.req.pm_ok(m.pm_deg_max, PM_TOL_DEG))
+                {
+                    return None;
+                }
+                let objective = match self.settings.objective {
+                    Objective::FcNominal => fc1,
+                    Objective::FcMean => {
+                        sweep_kappa(&chain, &resp, kp, self.req, &self.coarse)
+                            .ok()?
+                            .fc_mean_hz
+                    }
+                };
+                self.nonlinearity_ok(&chain, fc_worst)?;
+                objective
+            }
+            Method::Paper => {
+                let wc1 = paper_omega_c1_rad_s(&chain, &resp, self.req, self.beta)?;
+                self.nonlinearity_ok(&chain, hz(self.beta * wc1))?;
+                hz(wc1)
+            }
+        };
+        improves(value, beat).then_some(value)
+    }
+
+    /// Steps 1–2 of Proposition 1 on the candidate's loop and its cross-overs at `κ = 1`
+    /// and `κ̄`: `(KP, cross-overs)`, `None` when eq. (7) fails or a cross-over is missing.
+    fn exact_crossovers(
+        &self,
+        chain: &Chain,
+        resp: &SampledResponse,
+    ) -> Option<(f64, KappaCrossovers)> {
+        let b = band(chain, resp, self.req).ok()?;
+        if b.kappa_bound < self.req.kappa_max {
+            return None;
+        }
+        let k = kappa_crossovers(chain, resp, b.kp, self.req.kappa_max).ok()??;
+        Some((b.kp, k))
+    }
+
+    /// `Some(())` when the nonlinearity limit (if any) holds up to `default_below_hz`.
+    fn nonlinearity_ok(&self, chain: &Chain, default_below_hz: f64) -> Option<()> {
+        let Some(lim) = self.settings.nonlinearity else {
+            return Some(());
+        };
+        let w_max = rad_s(lim.below_hz.unwrap_or(default_below_hz));
+        let worst = max_h3_to_h1_db(chain, &self.coarse.grid.omega, w_max).ok()?;
+        (worst <= lim.max_h3_to_h1_db).then_some(())
+    }
+}
+
+/// The paper's eq. (18) for fixed `(γ, fr, ff)`: the largest `𝓌c(1)` with the SIDF phase
+/// at `𝓌c(1)` and `β𝓌c(1)` inside `[−180+φm, −180+φM]` (and `β𝓌c(1)` inside the grid).
+/// The set `F` where the phase lies in the band is computed as intervals whose ends are
+/// refined level crossings ([`SampledResponse::phase_in_band`], which also finds a band
+/// entered and left between two grid points); the answer is the upper end of
+/// `F ∩ F/β`, so it does not depend on the grid.
+pub(crate) fn paper_omega_c1_rad_s(
+    chain: &Chain,
+    resp: &SampledResponse,
+    req: &Requirements,
+    beta: f64,
+) -> Option<f64> {
+    let (lo, hi) = (
+        -PI + req.pm_min_deg.to_radians(),
+        -PI + req.pm_max_deg.to_radians(),
+    );
+    let w_top = resp.omega[resp.omega.len() - 1] / beta;
+    let f = resp.phase_in_band(chain, lo, hi).ok()?;
+    let mut best: Option<f64> = None;
+    for &(a, b) in &f {
+        for &(c, d) in &f {
+            // [a, b] ∩ [c/β, d/β] ∩ (0, w_top]
+            let (l, u) = (a.max(c / beta), b.min(d / beta).min(w_top));
+            if l <= u {
+                best = Some(best.map_or(u, |x: f64| x.max(u)));
+            }
+        }
+    }
+    best
+}
+
+/// Coarse analysis used during the search: the problem's frequency range at
+/// `SEARCH_POINTS` log-spaced points, plus the measured frequencies of FRF blocks and nine
+/// points across every lightly damped resonance of the fixed blocks
+/// ([`Chain::resonance_omega`]); `SEARCH_KAPPA_POINTS` κ points where a κ grid is used (the
+/// mean bandwidth). The grid only brackets: cross-overs, band edges and phase extremes are
+/// refined, so the optimum is the same from 100 to 5000 points
+/// (`tests/it/cglp_design.rs::tuned_optimum_does_not_depend_on_the_search_grid`).
+pub const SEARCH_POINTS: usize = 100;
+pub const SEARCH_KAPPA_POINTS: usize = 21;
+
+/// The feasible grid points with their objective, best first (ties broken by position,
+/// so the result does not depend on the thread schedule).
+pub(crate) fn grid_search<const N: usize>(
+    ctx: &Search<'_>,
+    candidates: &[[f64; N]],
+    progress: &dyn Progress,
+) -> Result<Vec<([f64; N], f64)>> {
+    let scored = rank(candidates, progress, |x| ctx.score(x));
+    if scored.is_empty() {
+        return Err(no_feasible_grid_point());
+    }
+    Ok(scored)
+}
+
+pub(crate) fn no_feasible_grid_point() -> Error {
+    Error::Design(
+        "no CgLp on the search grid meets the constraints (phase-margin band over κ, \
+         γ ≥ γm, fr > ν·ff, ff < ff_max_hz); relax them or change the linear part"
+            .into(),
+    )
+}

@@ -1,0 +1,199 @@
+//! The global search both CgLp tuners share (docs/method.md §6): a full-factorial grid over
+//! a box, the best distinct grid points as starts (optionally only those that pass a costly
+//! check, checked in rank order), a compass-search refinement from each, and the report of
+//! the distinct optima reached. It knows nothing of CgLps: a point is `[f64; N]`, its
+//! value an `Option<f64>` (`None`: infeasible), larger is better.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::numerics::pattern_search::compass_against;
+use crate::progress::Progress;
+
+/// Compass searches from the best distinct grid points (the multi-start of the global search).
+pub const SEARCH_STARTS: usize = 8;
+
+/// A search box (for the tuners: `(γ, ln ff, ln(fr/(ν ff)))` and, for a shaped CgLp,
+/// `(ln fz, ln(fp/fz))`) and its full-factorial grid.
+pub(crate) struct SearchSpace<const N: usize> {
+    pub(crate) lo: [f64; N],
+    pub(crate) hi: [f64; N],
+    /// Points per dimension of the grid.
+    pub(crate) n: [usize; N],
+    /// Grid step per dimension (the compass search's initial step).
+    pub(crate) step: [f64; N],
+}
+
+impl<const N: usize> SearchSpace<N> {
+    pub(crate) fn from_box(lo: [f64; N], hi: [f64; N], n: [usize; N]) -> Self {
+        let step = std::array::from_fn(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
+        Self { lo, hi, n, step }
+    }
+
+    /// Every grid point, the last dimension running fastest.
+    pub(crate) fn grid(&self) -> Vec<[f64; N]> {
+        let total: usize = self.n.iter().product();
+        (0..total)
+            .map(|mut k| {
+                let mut x = [0.0; N];
+                for d in (0..N).rev() {
+                    let i = k % self.n[d];
+                    k /= self.n[d];
+                    x[d] =
+                        self.lo[d] + (self.hi[d] - self.lo[d]) * i as f64 / (self.n[d] - 1) as f64;
+                }
+                x
+            })
+            .collect()
+    }
+}
+
+/// `candidates` with a value of `value`, best first (ties broken by position, so the
+/// result does not depend on the thread schedule); evaluated in parallel.
+pub(crate) fn rank<const N: usize>(
+    candidates: &[[f64; N]],
+    progress: &dyn Progress,
+    value: impl Fn(&[f64; N]) -> Option<f64> + Sync,
+) -> Vec<([f64; N], f64)> {
+    let mut scored: Vec<([f64; N], f64)> = candidates
+        .par_iter()
+        .filter_map(|x| {
+            let s = value(x);
+            progress.advance(1);
+            s.map(|s| (*x, s))
+        })
+        .collect();
+    scored.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    scored
+}
+
+/// Up to `count` of the best `scored` points that lie more than 1.5 grid steps apart in
+/// some dimension from every point taken before them.
+pub(crate) fn distinct_starts<const N: usize>(
+    scored: &[([f64; N], f64)],
+    step: &[f64; N],
+    count: usize,
+) -> Vec<([f64; N], f64)> {
+    let mut starts: Vec<([f64; N], f64)> = Vec::new();
+    for s in scored {
+        let far = starts
+            .iter()
+            .all(|t| (0..N).any(|d| (s.0[d] - t.0[d]).abs() > 1.5 * step[d]));
+        if far {
+            starts.push(*s);
+        }
+        if starts.len() == count {
+            break;
+        }
+    }
+    starts
+}
+
+/// What [`distinct_starts`] takes from the points of `ranked` (best first) that pass
+/// `check`: up to [`SEARCH_STARTS`] points, each more than 1.5 grid steps from the ones
+/// taken before it in some dimension. `check` runs in parallel batches on the candidates
+/// in rank order, only on those not already too close to a taken point, and its verdicts
+/// are taken in rank order, so the result is that of checking one by one. At most
+/// `max_checks` checks; returns the starts and the checks made.
+pub(crate) fn checked_distinct_starts<const N: usize>(
+    ranked: &[([f64; N], f64)],
+    step: &[f64; N],
+    max_checks: usize,
+    check: impl Fn(&[f64; N]) -> bool + Sync,
+) -> (Vec<([f64; N], f64)>, usize) {
+    let far = |s: &[f64; N], t: &[f64; N]| (0..N).any(|d| (s[d] - t[d]).abs() > 1.5 * step[d]);
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut starts: Vec<([f64; N], f64)> = Vec::new();
+    let (mut next, mut checked) = (0, 0);
+    // Every pass checks at least one candidate or ends the scan: at most
+    // `ranked.len()` passes.
+    while starts.len() < SEARCH_STARTS && checked < max_checks && next < ranked.len() {
+        let mut pending = Vec::with_capacity(batch);
+        while pending.len() < batch && checked + pending.len() < max_checks && next < ranked.len() {
+            let s = ranked[next];
+            next += 1;
+            if starts.iter().all(|t| far(&s.0, &t.0)) {
+                pending.push(s);
+            }
+        }
+        checked += pending.len();
+        let ok: Vec<bool> = pending.par_iter().map(|s| check(&s.0)).collect();
+        for (s, ok) in pending.into_iter().zip(ok) {
+            if ok && starts.len() < SEARCH_STARTS && starts.iter().all(|t| far(&s.0, &t.0)) {
+                starts.push(s);
+            }
+        }
+    }
+    (starts, checked)
+}
+
+/// Distinct local optima the multi-start search reached.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SearchReport {
+    /// Compass searches started (the best distinct grid points).
+    pub starts: usize,
+    /// The objective (Hz) of each distinct local optimum, best first (starts that end
+    /// within half a grid step of each other in every coordinate count once).
+    pub basins_hz: Vec<f64>,
+    /// `100·(best − second best)/best` over the distinct optima; 0 when every start ends
+    /// at the same optimum.
+    pub gap_to_second_pct: f64,
+}
+
+impl SearchReport {
+    pub(crate) fn new<const N: usize>(
+        refined: &[(([f64; N], f64), usize)],
+        step: &[f64; N],
+        starts: usize,
+    ) -> Self {
+        let mut ends: Vec<([f64; N], f64)> = refined.iter().map(|r| r.0).collect();
+        ends.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut basins: Vec<([f64; N], f64)> = Vec::new();
+        for e in ends {
+            let same =
+                |b: &([f64; N], f64)| (0..N).all(|d| (e.0[d] - b.0[d]).abs() <= 0.5 * step[d]);
+            if !basins.iter().any(same) {
+                basins.push(e);
+            }
+        }
+        let basins_hz: Vec<f64> = basins.iter().map(|b| b.1).collect();
+        let gap_to_second_pct = match basins_hz.as_slice() {
+            [a, b, ..] => 100.0 * (a - b) / a,
+            _ => 0.0,
+        };
+        Self {
+            starts,
+            basins_hz,
+            gap_to_second_pct,
+        }
+    }
+}
+
+/// The multi-start refinement both tuners share: a compass search
+/// ([`compass_against`], to 1e-4 of the grid step) from every start, in parallel, on the
+/// objective `f(x, current)` (`None`: infeasible). Progress: `steps_per_start` per start
+/// (its evaluations, capped; the unused rest is counted when all have ended). Returns each
+/// start's optimum and the evaluations it took.
+pub(crate) fn refine_starts<const N: usize>(
+    f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
+    starts: &[([f64; N], f64)],
+    space: &SearchSpace<N>,
+    steps_per_start: u64,
+    progress: &dyn Progress,
+) -> Vec<(([f64; N], f64), usize)> {
+    let refined: Vec<(([f64; N], f64), usize)> = starts
+        .par_iter()
+        .map(|(x0, f0)| {
+            let mut n = 0;
+            let r = compass_against(f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
+            progress.advance(steps_per_start.min(n as u64));
+            (r, n)
+        })
+        .collect();
+    let counted: u64 = refined
+        .iter()
+        .map(|r| steps_per_start.min(r.1 as u64))
+        .sum();
+    progress.advance(SEARCH_STARTS as u64 * steps_per_start - counted);
+    refined
+}
