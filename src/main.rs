@@ -1,9 +1,12 @@
 //! `resetshape` command line: parses arguments, calls the library
 //! ([`resetshape_app::commands`]), prints. The progress bar is drawn here.
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::builder::{PossibleValue, TypedValueParser};
+use clap::error::{ContextKind, ContextValue, ErrorKind};
+use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{IsTerminal, Write};
+use std::marker::PhantomData;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -11,11 +14,57 @@ use resetshape::error::{Error, Result};
 use resetshape::export::Precision;
 use resetshape::hysteresis::ModelKind;
 use resetshape::progress::Progress;
+use resetshape_app::choice::{Choice, DiscretisationKind};
 use resetshape_app::commands::{
     self, AnalyzeRequest, AnalyzeSettings, DesignRequest, ElementKind, Example, ExportFormat,
     ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest, VerifyRequest,
 };
+use resetshape_app::hysteresis_steps::DEFAULT_TRAVELS_V;
 use resetshape_app::text::{export_text, simulate_text};
+
+/// The command line's parser of a named choice: the names come from the application's
+/// list ([`Choice`]), so `--help` and the error list them as every other shell does.
+#[derive(Clone)]
+struct ChoiceParser<T>(PhantomData<T>);
+
+fn choice<T: Choice>() -> ChoiceParser<T> {
+    ChoiceParser(PhantomData)
+}
+
+impl<T: Choice> TypedValueParser for ChoiceParser<T> {
+    type Value = T;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> std::result::Result<T, clap::Error> {
+        let text = value.to_string_lossy();
+        T::parse("", &text).map_err(|_| {
+            let mut e = clap::Error::new(ErrorKind::InvalidValue).with_cmd(cmd);
+            if let Some(arg) = arg {
+                e.insert(
+                    ContextKind::InvalidArg,
+                    ContextValue::String(arg.to_string()),
+                );
+            }
+            e.insert(
+                ContextKind::InvalidValue,
+                ContextValue::String(text.into_owned()),
+            );
+            e.insert(
+                ContextKind::ValidValue,
+                ContextValue::Strings(T::names().iter().map(|n| n.to_string()).collect()),
+            );
+            e
+        })
+    }
+
+    fn possible_values(&self) -> Option<Box<dyn Iterator<Item = PossibleValue> + '_>> {
+        Some(Box::new(T::names().into_iter().map(PossibleValue::new)))
+    }
+}
 
 #[derive(Parser)]
 #[command(
@@ -52,28 +101,28 @@ enum Command {
     /// Describing functions (SIDF/HOSIDF) of a reset element on a log grid, as JSON.
     Hosidf {
         /// Corner frequency of the element (Hz); not used by `clegg`.
-        #[arg(long, default_value_t = 324.0)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.fr_hz, allow_negative_numbers = true)]
         fr_hz: f64,
         /// Reset factor γ ∈ [−1, 1].
-        #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.gamma, allow_negative_numbers = true)]
         gamma: f64,
         /// The reset element (gfore = fore).
-        #[arg(long, value_enum, default_value_t = ElementArg::Fore)]
-        element: ElementArg,
+        #[arg(long, value_parser = choice::<ElementKind>(), default_value = HosidfRequest::DEFAULT.element.name())]
+        element: ElementKind,
         /// Damping of the SORE.
-        #[arg(long, default_value_t = 0.7)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.zeta, allow_negative_numbers = true)]
         zeta: f64,
         /// Highest harmonic (odd ones are listed; even ones are zero).
-        #[arg(long, default_value_t = 7)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.harmonics)]
         harmonics: usize,
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.f_min_hz, allow_negative_numbers = true)]
         f_min_hz: f64,
-        #[arg(long, default_value_t = 10000.0)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.f_max_hz, allow_negative_numbers = true)]
         f_max_hz: f64,
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.points)]
         points: usize,
         /// Output path, or `-` for standard output.
-        #[arg(long, value_name = "PATH|-", default_value = "-")]
+        #[arg(long, value_name = "PATH|-", default_value = HosidfRequest::DEFAULT.json)]
         json: String,
     },
     /// Frequency-domain curves (open loop, 𝒮1/𝒮∞/𝒯1/𝒯∞, HOSIDF) as CSV files in DIR.
@@ -87,13 +136,13 @@ enum Command {
         /// Highest frequency (Hz). Default: `[analysis] f_max_hz`, or the FRF data's range.
         #[arg(long)]
         f_max_hz: Option<f64>,
-        #[arg(long, default_value_t = 1000)]
+        #[arg(long, default_value_t = AnalyzeSettings::DEFAULT.points)]
         points: usize,
         /// Highest harmonic in the pseudo-sensitivity (odd).
-        #[arg(long, default_value_t = 21)]
+        #[arg(long, default_value_t = AnalyzeSettings::DEFAULT.harmonics)]
         harmonics: usize,
         /// Time samples per period for the maximum of 𝒮∞.
-        #[arg(long, default_value_t = 256)]
+        #[arg(long, default_value_t = AnalyzeSettings::DEFAULT.samples_per_period)]
         samples_per_period: usize,
         /// Also write `exact_closed_loop.csv`: the CgLp loop's exact periodic steady state
         /// (two resets per period) at every frequency — slower (a few ms per point).
@@ -126,28 +175,29 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Discretisation (default: `[simulation] discretisation`, else tustin).
-        #[arg(long, value_enum)]
-        discretization: Option<DiscretizationArg>,
+        #[arg(long, value_parser = choice::<DiscretisationKind>())]
+        discretization: Option<DiscretisationKind>,
         /// Tustin pre-warping frequency (Hz, below fs/2; default `[simulation] prewarp_hz`).
         #[arg(long)]
         prewarp_hz: Option<f64>,
-        /// Which designed loop.
-        #[arg(long, value_enum, default_value_t = ControllerArg::Cglp)]
-        controller: ControllerArg,
-        /// Files to write (comma-separated).
-        #[arg(long, value_enum, value_delimiter = ',', default_value = "c,rust,json")]
-        format: Vec<FormatArg>,
+        /// Which designed loop: cglp (the configured CgLp), robust-linear (Proposition 1)
+        /// or cglp-tuned (the tool's own tuned CgLp).
+        #[arg(long, value_parser = choice::<ExportedLoop>(), default_value = ExportRequest::DEFAULT_CONTROLLER.name())]
+        controller: ExportedLoop,
+        /// Files to write (comma-separated; default: all of them).
+        #[arg(long, value_parser = choice::<ExportFormat>(), value_delimiter = ',')]
+        format: Option<Vec<ExportFormat>>,
         /// Arithmetic of the generated code.
-        #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
-        precision: PrecisionArg,
+        #[arg(long, value_parser = choice::<Precision>(), default_value = ExportRequest::DEFAULT_PRECISION.name())]
+        precision: Precision,
         /// Prefix of the C functions and types.
-        #[arg(long, default_value = "resetshape")]
+        #[arg(long, default_value = ExportRequest::DEFAULT_PREFIX)]
         prefix: String,
         /// Reset band δ ≥ 0 (units of the reset input): reset only when the trigger leaves ±δ.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = ExportRequest::DEFAULT_RESET_BAND, allow_negative_numbers = true)]
         reset_band: f64,
         /// Tolerance (deg) on the phase-margin band in the sampled-loop check.
-        #[arg(long, default_value_t = 0.0)]
+        #[arg(long, default_value_t = ExportRequest::DEFAULT_PM_TOLERANCE_DEG, allow_negative_numbers = true)]
         pm_tolerance_deg: f64,
         /// No progress bar (tuning with --controller cglp-tuned).
         #[arg(long)]
@@ -191,38 +241,9 @@ enum Command {
     /// Print a built-in configuration as TOML.
     Example {
         /// Name of the example.
-        #[arg(value_enum)]
-        name: ExampleArg,
+        #[arg(value_parser = choice::<Example>())]
+        name: Example,
     },
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum DiscretizationArg {
-    Tustin,
-    Zoh,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum ControllerArg {
-    /// The configured CgLp.
-    Cglp,
-    /// The robust linear loop (Proposition 1).
-    RobustLinear,
-    /// The tool's own tuned CgLp.
-    CglpTuned,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum FormatArg {
-    C,
-    Rust,
-    Json,
-}
-
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum PrecisionArg {
-    F64,
-    F32,
 }
 
 #[derive(Subcommand)]
@@ -231,8 +252,8 @@ enum HysteresisCommand {
     Fit {
         loops: PathBuf,
         /// Prandtl–Ishlinskii (invertible) or Bouc–Wen.
-        #[arg(long, value_enum, default_value_t = ModelArg::Pi)]
-        model: ModelArg,
+        #[arg(long, value_parser = choice::<ModelKind>(), default_value = ModelKind::Pi.name())]
+        model: ModelKind,
         /// Play operators of the PI fit (default 20; finer plays resolve smaller motions).
         #[arg(long, value_name = "N")]
         plays: Option<usize>,
@@ -249,9 +270,9 @@ enum HysteresisCommand {
         model: PathBuf,
         /// TOML configuration with a `[cglp]` section.
         config: Option<PathBuf>,
-        /// Step sizes at the hysteresis input (V), comma separated.
-        #[arg(long, value_delimiter = ',', default_value = "0.5,1,2,5,10")]
-        travels_v: Vec<f64>,
+        /// Step sizes at the hysteresis input (V), comma separated (default 0.5,1,2,5,10).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        travels_v: Option<Vec<f64>>,
         /// Also with the model's PI inverse as compensator in front.
         #[arg(long)]
         compensated: bool,
@@ -277,30 +298,6 @@ enum HysteresisCommand {
         #[arg(long, value_name = "PATH|-")]
         json: Option<String>,
     },
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ElementArg {
-    Fore,
-    Gfore,
-    Clegg,
-    Sore,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ExampleArg {
-    P621,
-    #[value(name = "p621-tuned")]
-    P621Tuned,
-    #[value(name = "p621-shaped")]
-    P621Shaped,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum ModelArg {
-    Pi,
-    #[value(name = "bouc-wen", alias = "bouc_wen")]
-    BoucWen,
 }
 
 /// The terminal progress bar (stderr), hidden when quiet or not a terminal.
@@ -411,14 +408,6 @@ fn run(command: Command) -> Result<()> {
             report,
             png,
         } => {
-            // Without a configuration the report is written by default.
-            let report = report.or_else(|| config.is_none().then(|| "resetshape-report".into()));
-            if png && report.is_none() {
-                return Err(resetshape::error::invalid(
-                    "--png",
-                    "writes the report's figures as PNG: it needs --report DIR",
-                ));
-            }
             let chatty = !quiet && std::io::stderr().is_terminal();
             let request = DesignRequest {
                 config: config.as_deref(),
@@ -438,11 +427,7 @@ fn run(command: Command) -> Result<()> {
             }
             Ok(())
         }
-        Command::Example { name } => out(commands::example_toml(match name {
-            ExampleArg::P621 => Example::P621,
-            ExampleArg::P621Tuned => Example::P621Tuned,
-            ExampleArg::P621Shaped => Example::P621Shaped,
-        })),
+        Command::Example { name } => out(commands::example_toml(name)),
         Command::Simulate {
             config,
             json,
@@ -466,7 +451,7 @@ fn run(command: Command) -> Result<()> {
         Command::Export {
             config,
             fs_hz,
-            out,
+            out: out_dir,
             discretization,
             prewarp_hz,
             controller,
@@ -480,35 +465,20 @@ fn run(command: Command) -> Result<()> {
             let outcome = commands::run_export(
                 &ExportRequest {
                     config: config.as_deref(),
-                    out_dir: &out,
+                    out_dir: &out_dir,
                     fs_hz,
-                    zoh: discretization.map(|d| d == DiscretizationArg::Zoh),
+                    discretisation: discretization,
                     prewarp_hz,
-                    controller: match controller {
-                        ControllerArg::Cglp => ExportedLoop::Cglp,
-                        ControllerArg::RobustLinear => ExportedLoop::RobustLinear,
-                        ControllerArg::CglpTuned => ExportedLoop::CglpTuned,
-                    },
-                    formats: format
-                        .iter()
-                        .map(|f| match f {
-                            FormatArg::C => ExportFormat::C,
-                            FormatArg::Rust => ExportFormat::Rust,
-                            FormatArg::Json => ExportFormat::Json,
-                        })
-                        .collect(),
-                    precision: match precision {
-                        PrecisionArg::F64 => Precision::F64,
-                        PrecisionArg::F32 => Precision::F32,
-                    },
+                    controller,
+                    formats: format.unwrap_or_else(|| ExportRequest::DEFAULT_FORMATS.to_vec()),
+                    precision,
                     prefix: &prefix,
                     reset_band,
                     pm_tolerance_deg,
                 },
                 &Bar::new(quiet),
             )?;
-            print!("{}", export_text(&outcome));
-            Ok(())
+            out(&export_text(&outcome))
         }
         Command::Hosidf {
             fr_hz,
@@ -521,11 +491,7 @@ fn run(command: Command) -> Result<()> {
             points,
             json,
         } => commands::run_hosidf(&HosidfRequest {
-            element: match element {
-                ElementArg::Fore | ElementArg::Gfore => ElementKind::Fore,
-                ElementArg::Clegg => ElementKind::Clegg,
-                ElementArg::Sore => ElementKind::Sore,
-            },
+            element,
             fr_hz,
             gamma,
             zeta,
@@ -618,20 +584,14 @@ fn run(command: Command) -> Result<()> {
                     plays,
                     out,
                     json,
-                } => {
-                    let kind = match model {
-                        ModelArg::Pi => ModelKind::Pi,
-                        ModelArg::BoucWen => ModelKind::BoucWen,
-                    };
-                    commands::run_hysteresis_fit_to(
-                        &loops,
-                        kind,
-                        plays,
-                        out.as_deref(),
-                        json.as_deref(),
-                    )
-                    .map_err(|e| e.named_as_flag(&["plays"]))?
-                }
+                } => commands::run_hysteresis_fit_to(
+                    &loops,
+                    model,
+                    plays,
+                    out.as_deref(),
+                    json.as_deref(),
+                )
+                .map_err(|e| e.named_as_flag(&["plays"]))?,
                 HysteresisCommand::Steps {
                     model,
                     config,
@@ -639,6 +599,7 @@ fn run(command: Command) -> Result<()> {
                     compensated,
                     json,
                 } => {
+                    let travels_v = travels_v.unwrap_or_else(|| DEFAULT_TRAVELS_V.to_vec());
                     let value = commands::run_hysteresis_steps(
                         &model,
                         config.as_deref(),

@@ -23,6 +23,7 @@ use pyo3::types::PyBytes;
 use resetshape::closed_loop::block::Block;
 use resetshape::error::Error;
 use resetshape::progress::{NoProgress, Progress};
+use resetshape_app::choice::{Choice, DiscretisationKind};
 use resetshape_app::commands::{
     self, AnalyzeSettings, ConfigSource, ElementKind, Example, ExportFormat, ExportRequest,
     ExportedLoop, HosidfRequest, SimulateRequest,
@@ -213,17 +214,8 @@ fn source<'a>(toml: &'a str, origin: &'a str, base_dir: &'a str) -> ConfigSource
 /// The TOML text of a built-in configuration (`p621`, `p621-tuned`), as
 /// `resetshape example NAME` prints it.
 #[pyfunction]
-fn example_toml(name: &str) -> PyResult<&'static str> {
-    let e = match name {
-        "p621" => Example::P621,
-        "p621-tuned" | "p621_tuned" => Example::P621Tuned,
-        "p621-shaped" | "p621_shaped" => Example::P621Shaped,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "unknown example `{other}`: use \"p621\" or \"p621-tuned\""
-            )))
-        }
-    };
+fn example_toml(py: Python<'_>, name: &str) -> PyResult<&'static str> {
+    let e = choice::<Example>(py, "name", name)?;
     Ok(commands::example_toml(e))
 }
 
@@ -476,18 +468,7 @@ fn hosidf(
     f_max_hz: f64,
     points: usize,
 ) -> PyResult<String> {
-    let element = match element {
-        "fore" | "gfore" => ElementKind::Fore,
-        "clegg" => ElementKind::Clegg,
-        "sore" => ElementKind::Sore,
-        other => {
-            let err = PyValueError::new_err(format!(
-                "invalid value for `element`: `{other}`: use \"fore\", \"gfore\", \"clegg\" or \"sore\""
-            ));
-            let _ = err.value(py).setattr("field", "element");
-            return Err(err);
-        }
-    };
+    let element = choice::<ElementKind>(py, "element", element)?;
     run(py, || {
         commands::hosidf_value(&HosidfRequest {
             element,
@@ -504,21 +485,13 @@ fn hosidf(
     })
 }
 
-fn choice<T: Copy>(py: Python<'_>, field: &str, value: &str, options: &[(&str, T)]) -> PyResult<T> {
-    let key = value.replace('_', "-");
-    options
-        .iter()
-        .find(|(n, _)| *n == key)
-        .map(|(_, v)| *v)
-        .ok_or_else(|| {
-            let names: Vec<String> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-            let err = PyValueError::new_err(format!(
-                "invalid value for `{field}`: `{value}`: use one of {}",
-                names.join(", ")
-            ));
-            let _ = err.value(py).setattr("field", field);
-            err
-        })
+/// `value` as one of the names of `T` ([`Choice`]); the error names the keyword `field`.
+fn choice<T: Choice>(py: Python<'_>, field: &str, value: &str) -> PyResult<T> {
+    T::parse(field, value).map_err(|e| {
+        let err = PyValueError::new_err(e.to_string());
+        let _ = err.value(py).setattr("field", field);
+        err
+    })
 }
 
 /// `resetshape export`: writes the controller files into `out_dir`; returns `(json, text,
@@ -543,55 +516,21 @@ fn export(
     pm_tolerance_deg: f64,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(String, String, Vec<String>)> {
-    let zoh = match discretization {
-        None => None,
-        Some(d) => Some(choice(
-            py,
-            "discretization",
-            d,
-            &[("tustin", false), ("zoh", true)],
-        )?),
-    };
-    let controller = choice(
-        py,
-        "controller",
-        controller,
-        &[
-            ("cglp", ExportedLoop::Cglp),
-            ("robust-linear", ExportedLoop::RobustLinear),
-            ("cglp-tuned", ExportedLoop::CglpTuned),
-        ],
-    )?;
+    let discretisation = discretization
+        .map(|d| choice::<DiscretisationKind>(py, "discretization", d))
+        .transpose()?;
+    let controller = choice::<ExportedLoop>(py, "controller", controller)?;
     let formats = formats
         .iter()
-        .map(|f| {
-            choice(
-                py,
-                "formats",
-                f,
-                &[
-                    ("c", ExportFormat::C),
-                    ("rust", ExportFormat::Rust),
-                    ("json", ExportFormat::Json),
-                ],
-            )
-        })
+        .map(|f| choice::<ExportFormat>(py, "formats", f))
         .collect::<PyResult<Vec<_>>>()?;
-    let precision = choice(
-        py,
-        "precision",
-        precision,
-        &[
-            ("f64", resetshape::export::Precision::F64),
-            ("f32", resetshape::export::Precision::F32),
-        ],
-    )?;
+    let precision = choice::<resetshape::export::Precision>(py, "precision", precision)?;
     with_progress(py, progress, |p| {
         let request = ExportRequest {
             config: None,
             out_dir: Path::new(out_dir),
             fs_hz,
-            zoh,
+            discretisation,
             prewarp_hz,
             controller,
             formats,
@@ -610,13 +549,7 @@ fn export(
 }
 
 fn model_kind(py: Python<'_>, model: &str) -> PyResult<resetshape::hysteresis::ModelKind> {
-    use resetshape::hysteresis::ModelKind;
-    choice(
-        py,
-        "model",
-        model,
-        &[("pi", ModelKind::Pi), ("bouc-wen", ModelKind::BoucWen)],
-    )
+    choice(py, "model", model)
 }
 
 /// `resetshape hysteresis fit`: the report as JSON text; the model is written to

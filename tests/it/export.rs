@@ -631,7 +631,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             config: None,
             out_dir: &out,
             fs_hz: FS,
-            zoh: None,
+            discretisation: None,
             prewarp_hz: None,
             controller: ExportedLoop::Cglp,
             formats: vec![ExportFormat::C, ExportFormat::Rust, ExportFormat::Json],
@@ -700,7 +700,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             config: None,
             out_dir: &out32,
             fs_hz: FS,
-            zoh: None,
+            discretisation: None,
             prewarp_hz: None,
             controller: ExportedLoop::Cglp,
             formats: vec![ExportFormat::C],
@@ -775,7 +775,7 @@ fn export_rejects_bad_options_and_writes_nothing() {
         config: None,
         out_dir: &out,
         fs_hz: FS,
-        zoh: None,
+        discretisation: None,
         prewarp_hz: None,
         controller: ExportedLoop::Cglp,
         formats: vec![ExportFormat::C],
@@ -816,7 +816,7 @@ fn export_rejects_bad_options_and_writes_nothing() {
         ),
         (
             ExportRequest {
-                zoh: Some(true),
+                discretisation: Some(resetshape_app::choice::DiscretisationKind::Zoh),
                 prewarp_hz: Some(100.0),
                 ..base.clone()
             },

@@ -113,10 +113,16 @@ pub struct DesignRequest<'a> {
     pub config: Option<&'a Path>,
     /// JSON destination (`-`: standard output).
     pub json: Option<&'a str>,
-    /// Folder of the HTML report.
+    /// Folder of the HTML report; without a configuration `None` means
+    /// [`DesignRequest::DEFAULT_REPORT_DIR`] (the paper's design and its report).
     pub report_dir: Option<&'a Path>,
     /// Also a PNG copy of every figure of the report (`design --png`).
     pub png: bool,
+}
+
+impl DesignRequest<'_> {
+    /// The report folder of `design` without a configuration.
+    pub const DEFAULT_REPORT_DIR: &'static str = "resetshape-report";
 }
 
 /// What `resetshape design` produced. Unless the JSON went to standard output, the
@@ -140,6 +146,21 @@ pub fn run_design(
     progress: &dyn Progress,
     on_stage: &mut dyn FnMut(&str),
 ) -> Result<DesignOutcome> {
+    // Without a configuration the report is written by default.
+    let default_dir = Path::new(DesignRequest::DEFAULT_REPORT_DIR);
+    let report_dir = request
+        .report_dir
+        .or_else(|| request.config.is_none().then_some(default_dir));
+    if request.png && report_dir.is_none() {
+        return Err(invalid(
+            "--png",
+            "writes the report's figures as PNG: it needs --report DIR",
+        ));
+    }
+    let request = &DesignRequest {
+        report_dir,
+        ..request.clone()
+    };
     let (cfg, problem, mut set) = load_with_inputs(request.config)?;
     on_stage("designing");
     let mut report = design(&problem, progress)?;
@@ -323,6 +344,25 @@ pub struct AnalyzeSettings {
     pub exact: bool,
 }
 
+impl AnalyzeSettings {
+    /// The defaults of `resetshape analyze`: the configuration's grid at 1000 points,
+    /// harmonics up to the 21st, 256 time samples per period, no exact steady state.
+    pub const DEFAULT: AnalyzeSettings = AnalyzeSettings {
+        f_min_hz: None,
+        f_max_hz: None,
+        points: 1000,
+        harmonics: 21,
+        samples_per_period: 256,
+        exact: false,
+    };
+}
+
+impl Default for AnalyzeSettings {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
 /// The CSV tables of `resetshape analyze`, computed and not written.
 #[derive(Debug, Clone)]
 pub struct AnalyzeTables {
@@ -485,6 +525,23 @@ pub fn run_hosidf(request: &HosidfRequest<'_>) -> Result<()> {
     let mut set = OutputSet::new();
     set.text("--json", request.json, &out.to_string())?;
     set.commit()
+}
+
+impl HosidfRequest<'static> {
+    /// The defaults of `resetshape hosidf`: the paper's FORE (324 Hz, γ = 0.3), a SORE
+    /// damping of 0.7, harmonics up to the 7th, 200 points over 1 Hz–10 kHz, JSON on
+    /// standard output.
+    pub const DEFAULT: HosidfRequest<'static> = HosidfRequest {
+        element: ElementKind::Fore,
+        fr_hz: 324.0,
+        gamma: 0.3,
+        zeta: 0.7,
+        harmonics: 7,
+        f_min_hz: 1.0,
+        f_max_hz: 10000.0,
+        points: 200,
+        json: "-",
+    };
 }
 
 /// The JSON `resetshape hosidf` writes, without writing it (`request.json` is ignored).
@@ -797,7 +854,7 @@ pub struct ExportRequest<'a> {
     pub out_dir: &'a Path,
     pub fs_hz: f64,
     /// `None`: the configuration's `[simulation] discretisation` (Tustin by default).
-    pub zoh: Option<bool>,
+    pub discretisation: Option<crate::choice::DiscretisationKind>,
     /// Overrides `[simulation] prewarp_hz` (Tustin only).
     pub prewarp_hz: Option<f64>,
     pub controller: ExportedLoop,
@@ -808,6 +865,22 @@ pub struct ExportRequest<'a> {
     pub reset_band: f64,
     /// Tolerance (deg) on the PM band in the sampled-loop check.
     pub pm_tolerance_deg: f64,
+}
+
+impl ExportRequest<'_> {
+    /// The loop `export` writes by default.
+    pub const DEFAULT_CONTROLLER: ExportedLoop = ExportedLoop::Cglp;
+    /// The files `export` writes by default: all of them.
+    pub const DEFAULT_FORMATS: [ExportFormat; 3] =
+        [ExportFormat::C, ExportFormat::Rust, ExportFormat::Json];
+    /// The arithmetic of the generated code by default (the simulator's).
+    pub const DEFAULT_PRECISION: resetshape::export::Precision = resetshape::export::Precision::F64;
+    /// The prefix of the C functions and types by default.
+    pub const DEFAULT_PREFIX: &'static str = "resetshape";
+    /// δ of the reset rule by default: reset at every zero crossing.
+    pub const DEFAULT_RESET_BAND: f64 = 0.0;
+    /// Tolerance (deg) on the PM band in the sampled-loop check by default.
+    pub const DEFAULT_PM_TOLERANCE_DEG: f64 = 0.0;
 }
 
 /// What `resetshape export` produced.
@@ -936,9 +1009,10 @@ pub fn run_export_from(
     Meta::validate_prefix(request.prefix, "--prefix")?;
     let (_, problem, mut set) = load_from(source)?;
     let spec = &problem.simulation;
-    let discretisation = match request.zoh {
-        Some(true) => Discretisation::Zoh,
-        Some(false) => Discretisation::Tustin {
+    use crate::choice::DiscretisationKind;
+    let discretisation = match request.discretisation {
+        Some(DiscretisationKind::Zoh) => Discretisation::Zoh,
+        Some(DiscretisationKind::Tustin) => Discretisation::Tustin {
             prewarp_hz: request.prewarp_hz.or(spec.prewarp_hz),
         },
         None => match spec.discretisation()? {

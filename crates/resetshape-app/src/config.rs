@@ -215,16 +215,17 @@ impl SimulationSpec {
 
     pub fn discretisation(&self) -> Result<resetshape::simulation::sampled::Discretisation> {
         use resetshape::simulation::sampled::Discretisation;
-        match self.discretisation.as_deref() {
-            None | Some("tustin") => Ok(Discretisation::Tustin {
+        use crate::choice::{Choice, DiscretisationKind};
+        let kind = match self.discretisation.as_deref() {
+            None => DiscretisationKind::Tustin,
+            Some(o) => DiscretisationKind::parse("simulation.discretisation", o)?,
+        };
+        Ok(match kind {
+            DiscretisationKind::Tustin => Discretisation::Tustin {
                 prewarp_hz: self.prewarp_hz,
-            }),
-            Some("zoh") => Ok(Discretisation::Zoh),
-            Some(o) => Err(invalid(
-                "simulation.discretisation",
-                format!("`{o}`: use \"tustin\" or \"zoh\""),
-            )),
-        }
+            },
+            DiscretisationKind::Zoh => Discretisation::Zoh,
+        })
     }
 
     pub fn kappas(&self, problem: &Problem) -> Vec<f64> {

@@ -61,6 +61,9 @@ pub fn split_at_stage(
     Ok((full.with_plant(mechanics)?, Some(amplifier)))
 }
 
+/// The travels (V) `hysteresis steps` steps over by default.
+pub const DEFAULT_TRAVELS_V: [f64; 5] = [0.5, 1.0, 2.0, 5.0, 10.0];
+
 /// Step responses of the problem's CgLp loop with `stage` (V → µm) in front of the
 /// mechanics, for each travel in `travels_v` (V), and with the stage's PI inverse in
 /// front when `compensated`.

@@ -11,11 +11,13 @@
 //! - [`verify`]: the `verify` job (every designed loop against the hysteretic stage, and
 //!   the κ̄ whose design keeps its promise);
 //! - [`report`]: the HTML report with its figures;
+//! - [`choice`]: the named choices of the commands (element, format, model family, …), listed once;
 //! - [`commands`]: one function per command (load, run, write the files);
 //! - [`hysteresis_fit`]: the `hysteresis fit` / `hysteresis gain` jobs and the saved model file;
 //! - [`output`]: the single writer of a run's outputs (files, folders, standard output);
 //! - [`text`]: what the commands print.
 
+pub mod choice;
 pub mod commands;
 pub mod config;
 pub mod curves;
