@@ -843,10 +843,6 @@ pub enum ExportFormat {
     Json,
 }
 
-/// Highest sampling rate `export` accepts (Hz): above it the state matrices approach the
-/// identity to within a few digits of `double`, and `float` becomes meaningless.
-pub const EXPORT_FS_MAX_HZ: f64 = 1e7;
-
 /// What `resetshape export` asks for.
 #[derive(Debug, Clone)]
 pub struct ExportRequest<'a> {
@@ -995,10 +991,13 @@ pub fn run_export_from(
     };
 
     let fs = request.fs_hz;
-    if !(fs.is_finite() && fs > 0.0 && fs <= EXPORT_FS_MAX_HZ) {
+    if !(fs.is_finite() && fs > 0.0 && fs <= limits::MAX_SAMPLING_RATE_HZ) {
         return Err(invalid(
             "--fs-hz",
-            format!("must be a finite rate in (0, {EXPORT_FS_MAX_HZ}] Hz, got {fs}"),
+            format!(
+                "must be a finite rate in (0, {}] Hz, got {fs}",
+                limits::MAX_SAMPLING_RATE_HZ
+            ),
         ));
     }
     if request.formats.is_empty() {

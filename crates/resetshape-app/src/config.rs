@@ -214,8 +214,8 @@ impl SimulationSpec {
     }
 
     pub fn discretisation(&self) -> Result<resetshape::simulation::sampled::Discretisation> {
-        use resetshape::simulation::sampled::Discretisation;
         use crate::choice::{Choice, DiscretisationKind};
+        use resetshape::simulation::sampled::Discretisation;
         let kind = match self.discretisation.as_deref() {
             None => DiscretisationKind::Tustin,
             Some(o) => DiscretisationKind::parse("simulation.discretisation", o)?,

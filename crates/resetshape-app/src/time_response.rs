@@ -13,6 +13,7 @@ use resetshape::closed_loop::block::Chain;
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::error::{Error, Result};
+use resetshape::limits::MIN_SAMPLES_PER_CROSSOVER;
 use resetshape::lti::frequency::rad_s;
 use resetshape::progress::{NoProgress, Progress};
 use resetshape::reset::hosidf::Workspace;
@@ -280,12 +281,6 @@ pub fn compare_with(
     }
     compare_controllers_with(problem, &controllers(problem, report)?, spec, progress)
 }
-
-/// Smallest ratio of the sampling rate to the highest cross-over frequency of the designed
-/// loops that `simulate` accepts: below about ten samples per cross-over period the
-/// sampled controller's delay (half a sample of Tustin/ZOH, ≥ 18° of phase at the
-/// cross-over) invalidates the comparison.
-pub const MIN_SAMPLES_PER_CROSSOVER: f64 = 10.0;
 
 /// Runs every controller × κ × reference case of `spec`, in parallel (rayon).
 pub fn compare_controllers(

@@ -43,8 +43,16 @@ pub const MAX_SAMPLED_TABLE_WORK: usize = 400_000_000;
 /// resets, a few ms each, per loop and κ).
 pub const MAX_EXACT_POINTS: usize = 1_000;
 
-/// Largest sampling rate of the digital controller (`fs_hz`, `--fs-hz`): 10 MHz.
+/// Largest sampling rate of the digital controller (`fs_hz`, `--fs-hz`, `simulate` and
+/// `export` alike): 10 MHz. Above it the discrete state matrices approach the identity to
+/// within a few digits of `double`, and `float` becomes meaningless.
 pub const MAX_SAMPLING_RATE_HZ: f64 = 1e7;
+
+/// Smallest ratio of the sampling rate to the highest cross-over frequency of the designed
+/// loops that `simulate` accepts: below about ten samples per cross-over period the
+/// sampled controller's delay (half a sample of Tustin/ZOH, ≥ 18° of phase at the
+/// cross-over) invalidates the comparison.
+pub const MIN_SAMPLES_PER_CROSSOVER: f64 = 10.0;
 
 /// Largest number of output samples of one simulated case (`duration_s / dt_s`).
 pub const MAX_SAMPLES_PER_CASE: f64 = 2e6;
