@@ -500,17 +500,6 @@ fn run(command: Command) -> Result<()> {
             f_max_hz,
             points,
             json: &json,
-        })
-        .map_err(|e| {
-            e.named_as_flag(&[
-                "fr_hz",
-                "gamma",
-                "zeta",
-                "harmonics",
-                "f_min_hz",
-                "f_max_hz",
-                "points",
-            ])
         }),
         Command::Analyze {
             config,
@@ -533,15 +522,6 @@ fn run(command: Command) -> Result<()> {
                     samples_per_period,
                     exact,
                 },
-            })
-            .map_err(|e| {
-                e.named_as_flag(&[
-                    "f_min_hz",
-                    "f_max_hz",
-                    "points",
-                    "harmonics",
-                    "samples_per_period",
-                ])
             })?;
             out(&format!("{summary}\n"))
         }
@@ -569,8 +549,7 @@ fn run(command: Command) -> Result<()> {
                     report_dir: report.as_deref(),
                 },
                 &Bar::cases(),
-            )
-            .map_err(|e| e.named_as_flag(&["sine_hz", "travels_v"]))?;
+            )?;
             match text {
                 Some(t) => out(&t),
                 None => Ok(()),
@@ -590,8 +569,7 @@ fn run(command: Command) -> Result<()> {
                     plays,
                     out.as_deref(),
                     json.as_deref(),
-                )
-                .map_err(|e| e.named_as_flag(&["plays"]))?,
+                )?,
                 HysteresisCommand::Steps {
                     model,
                     config,
@@ -605,8 +583,7 @@ fn run(command: Command) -> Result<()> {
                         config.as_deref(),
                         &travels_v,
                         compensated,
-                    )
-                    .map_err(|e| e.named_as_flag(&["travels_v"]))?;
+                    )?;
                     let mut inputs = vec![model.as_path()];
                     inputs.extend(config.as_deref());
                     commands::emit_json_for(&value, json.as_deref(), &inputs)?
@@ -618,9 +595,12 @@ fn run(command: Command) -> Result<()> {
                     compensated,
                     json,
                 } => {
-                    let value =
-                        commands::run_hysteresis_gain(&model, &amplitudes_v, offset_v, compensated)
-                            .map_err(|e| e.named_as_flag(&["amplitudes_v", "offset_v"]))?;
+                    let value = commands::run_hysteresis_gain(
+                        &model,
+                        &amplitudes_v,
+                        offset_v,
+                        compensated,
+                    )?;
                     commands::emit_json_for(&value, json.as_deref(), &[model.as_path()])?
                 }
             };

@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 
 use resetshape::closed_loop::block::Block;
-use resetshape::error::Error;
+use resetshape::error::{Error, FieldPath};
 use resetshape::progress::{NoProgress, Progress};
 use resetshape_app::choice::{Choice, DiscretisationKind};
 use resetshape_app::commands::{
@@ -34,20 +34,12 @@ use resetshape_app::design::{design_with, tuned_for_comparison, Scope};
 // ---------------------------------------------------------------------------------------
 // Errors, panics, the GIL
 
-/// A Python keyword for a CLI flag in an error's field (`--fs-hz` → `fs_hz`).
-fn python_field(field: &str) -> String {
-    match field.strip_prefix("--") {
-        Some(flag) => flag.replace('-', "_"),
-        None => field.to_string(),
-    }
-}
-
 fn to_py(py: Python<'_>, e: Error) -> PyErr {
     match e {
-        Error::InvalidParameter { field, reason } => {
-            let field = python_field(&field);
-            let err = PyValueError::new_err(format!("invalid value for `{field}`: {reason}"));
-            let _ = err.value(py).setattr("field", field);
+        Error::InvalidParameter { ref field, .. } => {
+            // The field as Python names it: an argument as its keyword, a key as the key.
+            let err = PyValueError::new_err(e.message_with(&FieldPath::keyword));
+            let _ = err.value(py).setattr("field", field.keyword());
             err
         }
         Error::Io { ref source, .. } => {

@@ -63,7 +63,7 @@ def test_bad_job_arguments_raise_value_error_naming_the_argument():
     assert e.value.field == "fs_hz"
     with pytest.raises(ValueError) as e:
         resetshape.analyze(points=1)
-    assert e.value.field is not None
+    assert e.value.field == "points"
     with pytest.raises(ValueError) as e:
         resetshape.export(None, "/tmp/never-written", 20000.0, controller="pid")
     assert e.value.field == "controller"
@@ -72,6 +72,22 @@ def test_bad_job_arguments_raise_value_error_naming_the_argument():
     assert e.value.field == "fs_hz"
     with pytest.raises(TypeError):
         resetshape.design("p621")
+
+
+def test_the_same_bad_value_is_named_as_a_key_and_as_a_keyword():
+    # The sampling rate 1e12 Hz, above the bound of 1e7 Hz: in the configuration it is
+    # the key `simulation.fs_hz`, as an argument of `simulate` the keyword `fs_hz` (the
+    # command line names it `--fs-hz`, tests/it/cli.rs).
+    d = p621_dict()
+    d.setdefault("simulation", {})["fs_hz"] = 1e12
+    with pytest.raises(ValueError) as e:
+        resetshape.Problem.from_dict(d)
+    assert e.value.field == "simulation.fs_hz"
+    assert "`simulation.fs_hz`" in str(e.value)
+    with pytest.raises(ValueError) as e:
+        resetshape.simulate(fs_hz=1e12)
+    assert e.value.field == "fs_hz"
+    assert "`fs_hz`" in str(e.value) and "--fs-hz" not in str(e.value)
 
 
 def test_a_design_without_a_phase_band_is_a_value_error():

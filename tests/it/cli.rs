@@ -816,3 +816,44 @@ fn export_writes_the_controller_and_names_bad_options() {
         assert!(!dir.path().join("bad").exists(), "{args:?} wrote files");
     }
 }
+
+/// Issue 24, item 2: one bad value, the sampling rate 1e12 Hz (above the 1e7 Hz bound of
+/// `limits::MAX_SAMPLING_RATE_HZ`), named the way each source of it is written: as the key
+/// `simulation.fs_hz` with its file and line when it comes from the configuration, as the
+/// flag `--fs-hz` when it comes from the command line (Python names it by its keyword
+/// `fs_hz`: python/tests/test_errors.py). The line is counted here from the file's text.
+#[test]
+fn the_same_bad_value_is_named_as_a_key_with_its_line_and_as_a_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = p621_with(|s| s.replace("# fs_hz = 50000.0", "fs_hz = 1e12"));
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("fs_hz = 1e12"))
+        .expect("the edited line")
+        + 1;
+    std::fs::write(dir.path().join("c.toml"), &text).unwrap();
+    let out = resetshape(&["simulate", "c.toml"], dir.path());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains(&format!("`simulation.fs_hz` (c.toml line {line})")),
+        "{err}"
+    );
+    let out = resetshape(&["simulate", "--fs-hz", "1e12"], dir.path());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("`--fs-hz`:"), "{err}");
+    assert!(!err.contains("simulation.fs_hz"), "{err}");
+    // A list entry of a flag keeps its index; a key of a list of tables, its entry.
+    let out = resetshape(&["hosidf", "--points", "1"], dir.path());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("`--points`"));
+    let text = p621_with(|s| s.replacen("fi_hz = 300.0", "fi_hz = -3", 1));
+    let line = text.lines().position(|l| l == "fi_hz = -3").unwrap() + 1;
+    std::fs::write(dir.path().join("c.toml"), &text).unwrap();
+    let out = resetshape(&["design", "c.toml"], dir.path());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("`linear[0].fi_hz` (c.toml line {line})")),
+        "{err}"
+    );
+}

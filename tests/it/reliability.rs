@@ -787,12 +787,28 @@ proptest! {
             let key = lines[i].split('=').next().unwrap().trim().to_string();
             lines[i] = format!("{key} = {value}");
         }
+        let edited: Vec<String> = edits
+            .iter()
+            .map(|(k, _)| lines[numeric[k % numeric.len()]].split('=').next().unwrap().trim().to_string())
+            .collect();
         let text = lines.join("\n");
         let dir = Path::new(".");
         if let Ok(cfg) = resetshape_app::config::Config::from_toml(&text, "fuzz") {
-            // A refused value is named by its key (the edited keys are all the user's).
-            if let Err(resetshape::Error::InvalidParameter { field, .. }) = cfg.problem(dir) {
-                prop_assert!(!field.is_empty());
+            // A refused value is named by its key: the field is one of the edited keys (all
+            // the user's), or, for a relation between two keys (`duration_s / dt_s`), the
+            // reason names the edited one beside the field.
+            if let Err(e @ resetshape::Error::InvalidParameter { .. }) = cfg.problem(dir) {
+                let field = e.field().unwrap();
+                let last = field.segments().iter().rev().find_map(|s| match s {
+                    resetshape::error::Segment::Key(k) => Some(k.clone()),
+                    resetshape::error::Segment::Index(_) => None,
+                });
+                let message = e.to_string();
+                prop_assert!(
+                    last.as_ref().is_some_and(|k| edited.contains(k))
+                        || edited.iter().any(|k| message.contains(k.as_str())),
+                    "`{}` names none of the edited keys {:?}: {}", field.key(), edited, e
+                );
             }
         }
     }

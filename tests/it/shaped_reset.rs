@@ -283,7 +283,7 @@ fn config_shaping_filter_is_validated_and_built() {
     // Reference: C_s(jω) = (jω/ωz + 1)/(jω/ωp + 1) evaluated by hand; error fields named.
     use resetshape_app::config::CglpSpec;
     let field = |e: resetshape::Error| match e {
-        resetshape::Error::InvalidParameter { field, .. } => field,
+        resetshape::Error::InvalidParameter { field, .. } => field.key(),
         other => panic!("unexpected {other:?}"),
     };
     let base = Config::p621();

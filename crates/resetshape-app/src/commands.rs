@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::config::{CglpRequest, Config, Problem, P621_SHAPED_TOML, P621_TOML, P621_TUNED_TOML};
 use crate::curves::{closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop};
 use crate::design::{design, design_with, tuned_for_comparison, DesignReport, Scope};
-use crate::hysteresis_fit::{fit_command, gain_command, load_model};
+use crate::hysteresis_fit::{gain_command, load_model};
 use crate::output::OutputSet;
 use crate::time_response::{compare_with, trace_csv, Comparison};
 use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
@@ -59,23 +59,32 @@ pub enum ConfigSource<'a> {
 /// # Errors
 /// As [`load`].
 pub fn load_from(source: &ConfigSource<'_>) -> Result<(Config, Problem, OutputSet)> {
-    let (cfg, base, file) = match *source {
-        ConfigSource::BuiltIn => (Config::p621(), PathBuf::from("."), None),
+    let read;
+    let (text, origin, base, file) = match *source {
+        ConfigSource::BuiltIn => (
+            crate::config::P621_TOML,
+            "built-in p621",
+            PathBuf::from("."),
+            None,
+        ),
         ConfigSource::File(p) => {
+            read = std::fs::read_to_string(p).map_err(|source| Error::Io {
+                path: p.display().to_string(),
+                source,
+            })?;
             let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
-            (Config::from_file(p)?, base, Some(p))
+            (read.as_str(), "", base, Some(p))
         }
         ConfigSource::Text {
             text,
             origin,
             base_dir,
-        } => (
-            Config::from_toml(text, origin)?,
-            base_dir.to_path_buf(),
-            None,
-        ),
+        } => (text, origin, base_dir.to_path_buf(), None),
     };
-    let problem = cfg.problem(&base)?;
+    let shown = file.map(|p| p.display().to_string());
+    let origin = shown.as_deref().unwrap_or(origin);
+    let cfg = Config::from_toml(text, origin)?;
+    let problem = cfg.problem_located(&base, text, origin)?;
     let mut set = OutputSet::new();
     if let Some(p) = file {
         set.input(p);
@@ -272,7 +281,7 @@ pub fn run_simulate_from_with(
     // With `--fs-hz`, errors about the sampling rate name the flag.
     let flag = |e: Error| match e {
         Error::InvalidParameter { field, reason }
-            if request.fs_hz.is_some() && field == "simulation.fs_hz" =>
+            if request.fs_hz.is_some() && field.is("simulation.fs_hz") =>
         {
             resetshape::error::invalid("--fs-hz", reason)
         }
@@ -406,7 +415,24 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
 /// # Errors
 /// Those of [`design`], bad grid or harmonic settings (named by flag).
 pub fn analyze_tables(problem: &Problem, request: &AnalyzeSettings) -> Result<AnalyzeTables> {
-    // Every request value is checked before the design runs.
+    // Every request value is checked before the design runs; they are the job's arguments.
+    let (grid, settings) = analyze_grid(problem, request).map_err(Error::as_argument)?;
+    analyze_tables_on(problem, request, grid, settings)
+}
+
+/// The frequency grid of `analyze` with its ends as the user (or the configuration) gave
+/// them.
+struct AnalyzeGrid {
+    grid: FrequencyGrid,
+    f_min_hz: f64,
+    f_max_hz: f64,
+}
+
+/// The grid and harmonic settings of `request` on `problem`, checked.
+fn analyze_grid(
+    problem: &Problem,
+    request: &AnalyzeSettings,
+) -> Result<(AnalyzeGrid, HarmonicSettings)> {
     let (f_min_hz, f_max_hz) = (
         request
             .f_min_hz
@@ -444,6 +470,26 @@ pub fn analyze_tables(problem: &Problem, request: &AnalyzeSettings) -> Result<An
             ),
         ));
     }
+    Ok((
+        AnalyzeGrid {
+            grid,
+            f_min_hz,
+            f_max_hz,
+        },
+        settings,
+    ))
+}
+
+fn analyze_tables_on(
+    problem: &Problem,
+    request: &AnalyzeSettings,
+    AnalyzeGrid {
+        grid,
+        f_min_hz,
+        f_max_hz,
+    }: AnalyzeGrid,
+    settings: HarmonicSettings,
+) -> Result<AnalyzeTables> {
     let report = design_with(problem, Scope::Loops, &NoProgress)?;
     let shape = problem.linear_shape();
     let mut loops = vec![NamedLoop {
@@ -549,14 +595,19 @@ impl HosidfRequest<'static> {
 /// # Errors
 /// As [`run_hosidf`], but no output.
 pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
-    let el = match request.element {
-        ElementKind::Fore => ResetElement::fore(request.fr_hz, request.gamma)?,
-        ElementKind::Clegg => ResetElement::clegg(),
-        ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
+    // Every value of the request is one of the job's arguments.
+    let checked = || -> Result<_> {
+        let el = match request.element {
+            ElementKind::Fore => ResetElement::fore(request.fr_hz, request.gamma)?,
+            ElementKind::Clegg => ResetElement::clegg(),
+            ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
+        };
+        let harmonics = limits::count("harmonics", request.harmonics, 1, limits::MAX_HARMONICS)?;
+        let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
+        table_size(request.points, harmonics, "harmonics")?;
+        Ok((el, harmonics, grid))
     };
-    let harmonics = limits::count("harmonics", request.harmonics, 1, limits::MAX_HARMONICS)?;
-    let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
-    table_size(request.points, harmonics, "harmonics")?;
+    let (el, harmonics, grid) = checked().map_err(Error::as_argument)?;
     let mut re = vec![Vec::new(); harmonics];
     let mut im = vec![Vec::new(); harmonics];
     for &w in &grid.omega {
@@ -578,18 +629,6 @@ pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
     Ok(out)
 }
 
-/// `resetshape hysteresis fit`: the fit report (and the model saved to `out_model`).
-///
-/// # Errors
-/// Those of [`fit_command`].
-pub fn run_hysteresis_fit(
-    loops_csv: &Path,
-    model: ModelKind,
-    out_model: Option<&Path>,
-) -> Result<serde_json::Value> {
-    fit_command(loops_csv, model, out_model)
-}
-
 /// `resetshape hysteresis fit` with its outputs (`plays`: play operators of a PI fit,
 /// default 20, at most [`resetshape::limits::MAX_PLAYS`]): the model file `out_model` and the report
 /// to `json` (`-`: standard output) are written together or not at all; returns the
@@ -608,11 +647,12 @@ pub fn run_hysteresis_fit_to(
     if let Some(n) = plays {
         if model != ModelKind::Pi {
             return Err(resetshape::error::invalid(
-                "plays",
+                "--plays",
                 "sets the play operators of a Prandtl–Ishlinskii fit (--model pi)",
             ));
         }
-        resetshape::limits::count("plays", n, 1, resetshape::limits::MAX_PLAYS)?;
+        resetshape::limits::count("plays", n, 1, resetshape::limits::MAX_PLAYS)
+            .map_err(Error::as_argument)?;
         settings.pi.n_thresholds = n;
     }
     let mut set = OutputSet::new();
@@ -632,6 +672,7 @@ pub fn run_hysteresis_gain(
     compensated: bool,
 ) -> Result<serde_json::Value> {
     gain_command(model_json, amplitudes_v, offset_v, compensated)
+        .map_err(|e| e.argument_if(&["amplitudes_v", "offset_v", "compensated"]))
 }
 
 /// `resetshape hysteresis steps`: the CgLp loop designed from `config` (the built-in
@@ -656,7 +697,8 @@ pub fn run_hysteresis_steps(
         &stage,
         compensated,
         travels_v,
-    )?;
+    )
+    .map_err(|e| e.argument_if(&["travels_v", "compensated"]))?;
     to_value(&steps)
 }
 

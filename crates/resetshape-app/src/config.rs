@@ -831,6 +831,16 @@ impl Config {
         Self::from_toml(&text, &path.display().to_string())
     }
 
+    /// [`Config::problem`] with a refused key's line in `text` (the TOML this
+    /// configuration was read from, named `origin`) attached to the error
+    /// (`simulation.fs_hz` (c.toml line 31)).
+    ///
+    /// # Errors
+    /// As [`Config::problem`].
+    pub fn problem_located(&self, base_dir: &Path, text: &str, origin: &str) -> Result<Problem> {
+        self.problem(base_dir).map_err(|e| located(e, text, origin))
+    }
+
     /// The files this configuration reads (FRF data, reference tables, hysteresis loops),
     /// relative paths resolved against `base_dir`: outputs may not replace them.
     pub fn input_files(&self, base_dir: &Path) -> Vec<PathBuf> {
@@ -1107,4 +1117,58 @@ impl BlockSpec {
             }
         })
     }
+}
+
+/// `e` with its field's line in the TOML `text` (named `origin`), when the field is a key
+/// written there.
+pub fn located(e: Error, text: &str, origin: &str) -> Error {
+    match e {
+        Error::InvalidParameter { field, reason }
+            if field.origin() == resetshape::error::Origin::Key =>
+        {
+            let field = match line_of(text, &field) {
+                Some(line) => field.at(origin, line),
+                None => field,
+            };
+            Error::InvalidParameter { field, reason }
+        }
+        other => other,
+    }
+}
+
+/// The 1-based line of the key `path` in the TOML `text` (of a list entry, the entry's),
+/// or `None` when the path is not written there (a default, a derived value).
+pub fn line_of(text: &str, path: &resetshape::error::FieldPath) -> Option<usize> {
+    use resetshape::error::Segment;
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(text).ok()?;
+    let mut start = None;
+    let mut value: Option<&DeValue<'_>> = None;
+    let root = doc.get_ref();
+    for segment in path.segments() {
+        match segment {
+            Segment::Key(k) => {
+                let table = match value {
+                    None => root,
+                    Some(DeValue::Table(t)) => t,
+                    Some(_) => return None,
+                };
+                let (key, v) = table
+                    .iter()
+                    .find(|(key, _)| key.get_ref().as_ref() == k.as_str())?;
+                start = Some(key.span().start);
+                value = Some(v.get_ref());
+            }
+            Segment::Index(i) => {
+                let Some(DeValue::Array(items)) = value else {
+                    return None;
+                };
+                let v = items.get(*i)?;
+                start = Some(v.span().start);
+                value = Some(v.get_ref());
+            }
+        }
+    }
+    let start = start?;
+    Some(text.get(..start)?.matches('\n').count() + 1)
 }

@@ -325,6 +325,18 @@ fn verified_controllers(
 
 /// Checks the settings; errors name the field (`travels_v[i]`, `sine_hz`, `kappa_points`).
 pub fn check_settings(s: &VerifySettings) -> Result<()> {
+    // The travels and the sine frequency are the job's arguments (flags, keywords).
+    check_arguments(s).map_err(Error::as_argument)?;
+    resetshape::limits::count(
+        "kappa_points",
+        s.kappa_points,
+        2,
+        resetshape::limits::MAX_KAPPA_POINTS,
+    )?;
+    Ok(())
+}
+
+fn check_arguments(s: &VerifySettings) -> Result<()> {
     resetshape::limits::count(
         "travels_v",
         s.travels_v.len(),
@@ -345,12 +357,6 @@ pub fn check_settings(s: &VerifySettings) -> Result<()> {
             ),
         ));
     }
-    resetshape::limits::count(
-        "kappa_points",
-        s.kappa_points,
-        2,
-        resetshape::limits::MAX_KAPPA_POINTS,
-    )?;
     Ok(())
 }
 

@@ -623,7 +623,7 @@ mod tests {
         assert!(sore.harmonics(w, 0).unwrap().is_empty());
         assert!(matches!(
             sore.hosidf(w, 0),
-            Err(Error::InvalidParameter { ref field, .. }) if field == "n"
+            Err(Error::InvalidParameter { ref field, .. }) if field.is("n")
         ));
         assert!(sore.sidf(-1.0).is_err());
     }

@@ -365,11 +365,8 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn field_of(e: &Error) -> &str {
-        match e {
-            Error::InvalidParameter { field, .. } => field,
-            _ => "",
-        }
+    fn field_of(e: &Error) -> String {
+        e.field().map(|f| f.key()).unwrap_or_default()
     }
 
     #[test]

@@ -36,7 +36,7 @@ use super::reference::Reference;
 use super::sampled::{simulate_sampled, InputOperator, SampledOptions};
 use super::trajectory::Outcome;
 use crate::closed_loop::reset_loop::ResetLoop;
-use crate::error::{finite, invalid, Error, Result};
+use crate::error::{finite, Error, Result};
 use crate::hysteresis::equivalent_gain::{equivalent_gain, Compensation};
 use crate::hysteresis::model::{check_amplitudes, FittedModel};
 use crate::hysteresis::prandtl_ishlinskii::PiModel;
@@ -284,12 +284,7 @@ pub fn travel_range_steps(
     opts: &TravelRangeOptions,
 ) -> Result<Vec<TravelRangeStep>> {
     // The same checks as amplitudes, named by the user's list.
-    check_amplitudes(travels_v).map_err(|e| match e {
-        Error::InvalidParameter { field, reason } => {
-            invalid(field.replace("amplitudes_v", "travels_v"), reason)
-        }
-        other => other,
-    })?;
+    check_amplitudes(travels_v).map_err(|e| e.renamed("amplitudes_v", "travels_v"))?;
     let norm: Vec<f64> = opts.normalise_amplitudes_v.clone().unwrap_or_else(|| {
         let half_min = travels_v.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
         std::iter::once(1e-3 * half_min)
