@@ -57,10 +57,52 @@ fn default_report_renders_in_headless_chromium() {
     let bpp = info.line_size / info.width as usize;
     let px = &buf[..info.buffer_size()];
     let differing = px.chunks(bpp).filter(|p| p != &&px[..bpp]).count();
+    // What the browser shows, measured by its layout: a copy of the page with a probe
+    // script that, for every figure, counts its curves and the curves drawn with some
+    // length on screen, and its texts laid out with a non-empty box.
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    let probe = dir.join("probe.html");
+    let script = r#"<script>
+const rows = [];
+for (const svg of document.querySelectorAll("svg")) {
+  const fig = svg.closest("[id^=fig-]");
+  const paths = [...svg.querySelectorAll("path.series")];
+  const drawn = paths.filter(p => p.getBBox().width > 0 && p.getTotalLength() > 10).length;
+  const texts = [...svg.querySelectorAll("text")].filter(t => {
+    const b = t.getBBox(); return b.width > 0 && b.height > 0; }).length;
+  rows.push([fig ? fig.id : "?", paths.length, drawn, texts].join(" "));
+}
+const out = document.createElement("pre");
+out.id = "probe";
+out.textContent = rows.join("\n");
+document.body.appendChild(out);
+</script>"#;
+    std::fs::write(&probe, html.replace("</body>", &format!("{script}</body>"))).unwrap();
+    let dom = common::dump_dom(browser, &probe);
+    let start = dom.find(r#"<pre id="probe">"#).expect("the probe ran") + 16;
+    let rows: Vec<Vec<String>> = dom[start..start + dom[start..].find("</pre>").unwrap()]
+        .lines()
+        .map(|l| l.split(' ').map(str::to_string).collect())
+        .collect();
+    let figures = html.matches(r#"id="fig-"#).count();
     assert!(
-        differing > 50_000,
-        "page looks blank: {differing} pixels differ"
+        rows.len() >= figures && figures >= 7,
+        "{figures} figures, probe {rows:?}"
     );
+    for r in &rows {
+        let n = |i: usize| r[i].parse::<usize>().unwrap();
+        assert!(n(1) > 0, "figure {} has no curve", r[0]);
+        assert_eq!(
+            n(2),
+            n(1),
+            "figure {}: {} of {} curves drawn",
+            r[0],
+            n(2),
+            n(1)
+        );
+        // A title, an x label, a y label and tick labels at the least.
+        assert!(n(3) >= 4, "figure {}: {} visible texts", r[0], n(3));
+    }
     let keep = option_env!("CARGO_TARGET_TMPDIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target"))

@@ -828,9 +828,41 @@ proptest! {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("x.csv");
         std::fs::write(&p, &text).unwrap();
-        let _ = resetshape::lti::frf::Frf::from_csv(&p);
-        let _ = resetshape::simulation::Reference::table_from_csv_str(&text, "x.csv");
-        let _ = resetshape::hysteresis::parse_loops(&text, "x.csv");
+        // Each reader gives data that keeps its invariants (finite, times and frequencies
+        // strictly increasing) or an error that names the file.
+        let names_file = |e: &resetshape::Error| e.to_string().contains("x.csv");
+        match resetshape::lti::frf::Frf::from_csv(&p) {
+            Ok(frf) => {
+                let w: Vec<f64> = frf.omega().collect();
+                prop_assert!(!w.is_empty() && w.iter().all(|x| x.is_finite() && *x > 0.0));
+                prop_assert!(w.windows(2).all(|p| p[0] < p[1]), "{w:?}");
+                for &x in &w {
+                    let h = frf.response(x);
+                    prop_assert!(h.re.is_finite() && h.im.is_finite(), "{h} at {x}");
+                }
+            }
+            Err(e) => prop_assert!(names_file(&e), "{e}"),
+        }
+        match resetshape::simulation::Reference::table_from_csv_str(&text, "x.csv") {
+            Ok(resetshape::simulation::Reference::Table { t_s, r }) => {
+                prop_assert!(!t_s.is_empty() && t_s.len() == r.len());
+                prop_assert!(t_s.iter().chain(&r).all(|x| x.is_finite()));
+                prop_assert!(t_s.windows(2).all(|p| p[0] < p[1]), "{t_s:?}");
+            }
+            Ok(other) => prop_assert!(false, "a table file read as {other:?}"),
+            Err(e) => prop_assert!(names_file(&e), "{e}"),
+        }
+        match resetshape::hysteresis::parse_loops(&text, "x.csv") {
+            Ok(loops) => {
+                prop_assert!(!loops.is_empty());
+                for l in &loops {
+                    prop_assert!(l.t_s.len() == l.u_v.len() && l.t_s.len() == l.y_um.len());
+                    prop_assert!(l.t_s.iter().chain(&l.u_v).chain(&l.y_um).all(|x| x.is_finite()));
+                    prop_assert!(l.t_s.windows(2).all(|p| p[0] < p[1]), "{:?}", l.t_s);
+                }
+            }
+            Err(e) => prop_assert!(names_file(&e), "{e}"),
+        }
     }
 
     /// Model JSON: the fitted-model format with wild parameter values.

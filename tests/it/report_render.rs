@@ -65,8 +65,59 @@ fn report_renders_in_headless_chromium() {
     let bpp = info.line_size / info.width as usize;
     let first = &px[..bpp];
     let differing = px.chunks(bpp).filter(|p| p != &first).count();
-    // A blank page has every pixel equal; the plot has lines, text and fills.
-    assert!(differing > 10_000, "only {differing} non-background pixels");
+    // What the browser shows, measured by the browser itself: the figure's SVG in a probe
+    // page whose script asks Chromium's layout for the box of every curve and text.
+    let fig = p621_bode();
+    let svg = std::fs::read_to_string(dir.join("bode-open-loop.svg")).unwrap();
+    let probe = tmp.path().join("probe.html");
+    std::fs::write(
+        &probe,
+        format!(
+            r#"<!doctype html><html><body>{svg}<script>
+const rows = [];
+for (const p of document.querySelectorAll("path.series")) {{
+  const b = p.getBBox();
+  rows.push("series " + (b.width > 0 ? 1 : 0) + " " + p.getTotalLength().toFixed(0));
+}}
+for (const t of document.querySelectorAll("text")) {{
+  const b = t.getBBox();
+  rows.push("text " + (b.width > 0 && b.height > 0 ? 1 : 0) + " " + t.textContent);
+}}
+const out = document.createElement("pre");
+out.id = "probe";
+out.textContent = rows.join("\n");
+document.body.appendChild(out);
+</script></body></html>"#
+        ),
+    )
+    .unwrap();
+    let dom = common::dump_dom(browser, &probe);
+    let start = dom.find(r#"<pre id="probe">"#).expect("the probe ran") + 16;
+    let rows: Vec<&str> = dom[start..dom[start..].find("</pre>").unwrap() + start]
+        .lines()
+        .collect();
+    // One drawn path per curve of the figure, each of some length on the screen.
+    let curves: usize = fig.panels.iter().map(|p| p.series.len()).sum();
+    let drawn: Vec<&&str> = rows.iter().filter(|r| r.starts_with("series 1 ")).collect();
+    assert_eq!(drawn.len(), curves, "{rows:?}");
+    for r in &drawn {
+        let length: f64 = r.rsplit(' ').next().unwrap().parse().unwrap();
+        assert!(length > 50.0, "a curve of {length} px: {r}");
+    }
+    // The axis labels, the title and every legend entry are laid out as visible text.
+    let shown = |label: &str| rows.iter().any(|r| *r == format!("text 1 {label}"));
+    assert!(
+        shown(&fig.x_label),
+        "x label {:?} not shown: {rows:?}",
+        fig.x_label
+    );
+    assert!(shown(&fig.title), "title {:?} not shown", fig.title);
+    for p in &fig.panels {
+        assert!(shown(&p.y_label), "y label {:?} not shown", p.y_label);
+        for s in &p.series {
+            assert!(shown(&s.label), "legend entry {:?} not shown", s.label);
+        }
+    }
     let keep = target_dir().join("report-screenshot.png");
     std::fs::create_dir_all(keep.parent().unwrap()).unwrap();
     std::fs::copy(&shot, &keep).unwrap();

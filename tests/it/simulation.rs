@@ -502,7 +502,16 @@ fn ill_posed_loop_is_rejected() {
         StateSpace::gain(1.0),
         StateSpace::gain(1.0),
     );
-    assert!(r.is_err());
+    let e = r.unwrap_err().to_string();
+    assert!(e.contains("ill-posed feedback: 1 + D = 0"), "{e}");
+    // The same blocks with D = −0.5 are well posed.
+    assert!(ResetLoop::new(
+        StateSpace::gain(-0.5),
+        None,
+        StateSpace::gain(1.0),
+        StateSpace::gain(1.0),
+    )
+    .is_ok());
 }
 
 // ---- harmonics vs the linear frequency response --------------------------------------
@@ -572,6 +581,12 @@ fn multisine_and_operator_hook_run() {
     let b = simulate_sampled(&lp, &r, &o, Some(&mut op)).unwrap();
     assert_eq!(a, b);
     assert_eq!(op.0, a.t_s.len());
+    // The reference is the sum of the components, r(t) = Σ Aᵢ sin(2π fᵢ t + φᵢ), at every
+    // output instant (closed form).
+    for (t, r) in a.t_s.iter().zip(&a.r) {
+        let want = (2.0 * PI * 50.0 * t).sin() + 0.2 * (2.0 * PI * 310.0 * t + PI / 4.0).sin();
+        assert!((r - want).abs() < 1e-12, "r({t}) = {r}, closed form {want}");
+    }
 }
 
 #[test]

@@ -115,9 +115,14 @@ fn paper_cglp_all_verdicts_over_kappa() {
     // (1e-10 relative between κ values); the tie rule (POLE_TIE_REL) reports the least κ.
     assert_eq!(wp.kappa, 1.0, "{wp:?}");
     assert_eq!(s.h_beta_kappas, vec![1.0, ks[10], KAPPA_MAX]);
-    assert!(s.h_beta_feasible.is_some() && s.theta_n_certified.is_some());
+    // The paper's CgLp is certified by both forms of the H_β condition: the LMI's solution
+    // is a certificate checked apart from the solver (its matrices' eigenvalues, in
+    // stability::h_beta), and θ_N agrees with it where both run (KYP lemma, checked below).
+    assert_eq!(s.h_beta_feasible, Some(true));
+    assert_eq!(s.theta_n_certified, Some(true));
     for k in &s.per_kappa {
-        assert!(k.theta_n_certified.is_some() && k.base_linear_method == BaseLinearMethod::Poles);
+        assert_eq!(k.theta_n_certified, Some(true), "κ = {}", k.kappa);
+        assert_eq!(k.base_linear_method, BaseLinearMethod::Poles);
         if let Some(h) = k.h_beta_feasible {
             assert_eq!(Some(h), k.theta_n_certified, "κ = {}", k.kappa);
         }

@@ -7,6 +7,7 @@ use resetshape::progress::NoProgress;
 use resetshape_app::config::{Config, SimulationSpec};
 use resetshape_app::design::design;
 use resetshape_app::time_response::{compare, Case};
+use std::f64::consts::PI;
 use std::path::Path;
 
 fn run(spec: SimulationSpec) -> Vec<Case> {
@@ -100,10 +101,58 @@ fn shaping_filter_of_the_config_reaches_the_simulation() {
     };
     let r = design(&shaped, &NoProgress).unwrap();
     let with = compare(&shaped, &r, &spec).unwrap().cases;
-    let without = run(spec);
+    let without = run(spec.clone());
     let os = |cases: &[Case], ctrl: &str| pick(cases, ctrl, 1.0, "step").overshoot_pct.unwrap();
-    assert!((os(&with, "cglp") - os(&without, "cglp")).abs() > 0.1);
     assert_eq!(os(&with, "robust_linear"), os(&without, "robust_linear"));
+    // The simulated CgLp loop carries the configured filter in its trigger: its response
+    // is the closed form C_s(jω) = (jω/ωz + 1)/(jω/ωp + 1), and the job's step overshoot is
+    // that of this loop simulated directly, not that of the same loop without the filter.
+    use num_complex::Complex64;
+    use resetshape::closed_loop::reset_loop::ResetLoop;
+    use resetshape::simulation::{simulate_exact, ExactOptions, Metrics, Reference};
+    let ctrl = resetshape_app::time_response::controllers(&shaped, &r)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "cglp")
+        .unwrap();
+    let lp = ResetLoop::from_chains(ctrl.kp, &ctrl.chain, &shaped.plant).unwrap();
+    let cs = lp
+        .trigger
+        .as_ref()
+        .expect("the shaping filter is the loop's trigger");
+    let (wz, wp) = (2.0 * PI * 1000.0, 2.0 * PI * 3000.0);
+    for f in [10.0, 300.0, 1000.0, 3000.0, 3e4] {
+        let jw = Complex64::new(0.0, 2.0 * PI * f);
+        let want = (jw / wz + 1.0) / (jw / wp + 1.0);
+        let got = cs.response(2.0 * PI * f).unwrap();
+        assert!(
+            (got - want).norm() < 1e-9 * want.norm(),
+            "C_s at {f} Hz: {got} vs {want}"
+        );
+    }
+    let step = Reference::Step { amplitude: 1.0 };
+    let options = ExactOptions::new(spec.duration_s, spec.dt_s);
+    let direct = |lp: &ResetLoop| {
+        let tr = simulate_exact(lp, &step, &options).unwrap();
+        Metrics::of(&tr, &step, None)
+            .unwrap()
+            .overshoot_pct
+            .unwrap()
+    };
+    let shaped_os = direct(&lp);
+    let unshaped_os = direct(&ResetLoop {
+        trigger: None,
+        ..lp.clone()
+    });
+    let job_os = os(&with, "cglp");
+    assert!(
+        (job_os - shaped_os).abs() < 1e-9 * shaped_os,
+        "job {job_os} % vs direct {shaped_os} %"
+    );
+    assert!(
+        (job_os - unshaped_os).abs() > 100.0 * (job_os - shaped_os).abs().max(1e-12),
+        "the filter must change the step: {job_os} % vs {unshaped_os} % without it"
+    );
     let d = pick(&with, "cglp", 1.0, "sine").df_check.unwrap();
     assert!(d.first_harmonic_rel_dev.abs() < 0.01, "{d:?}");
     // This filter (the paper's CgLp with a 1000/3000 Hz lead in its trigger) has more

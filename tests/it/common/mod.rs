@@ -112,3 +112,26 @@ pub fn truth_bouc_wen() -> resetshape::hysteresis::BoucWenModel {
     )
     .unwrap()
 }
+
+/// The DOM of `page` after Chromium has laid it out and run its scripts
+/// (`--dump-dom`, with a virtual-time budget so that the scripts finish).
+pub fn dump_dom(browser: &str, page: &std::path::Path) -> String {
+    let profile = page.with_extension("profile");
+    let out = Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--virtual-time-budget=5000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("chromium runs");
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
