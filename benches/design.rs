@@ -127,9 +127,8 @@ fn bench_report(c: &mut Criterion) {
     g.bench_function("design_report_p621", |b| {
         b.iter(|| {
             let r = resetshape_app::design::design(&p, &NoProgress).unwrap();
-            let t = resetshape_app::design::tuned_for_comparison(&p, &r, &NoProgress);
-            let rep =
-                resetshape_app::report::design_report::build(&cfg, &p, &r, t.as_ref()).unwrap();
+            let (t, _) = resetshape_app::design::tuned_for_comparison(&p, &r, &NoProgress).unwrap();
+            let rep = resetshape_app::report::design_report::build(&cfg, &p, &r, Some(&t)).unwrap();
             resetshape_app::report::html::write_report(&rep, &dir.path().join("rep")).unwrap()
         })
     });

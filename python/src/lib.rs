@@ -29,7 +29,7 @@ use resetshape_app::commands::{
     ExportedLoop, HosidfRequest, SimulateRequest,
 };
 use resetshape_app::config::CglpRequest;
-use resetshape_app::design::{design_with, tuned_for_comparison, Scope};
+use resetshape_app::design::{attach_tuned_for_comparison, design_with, Scope};
 
 // ---------------------------------------------------------------------------------------
 // Errors, panics, the GIL
@@ -339,7 +339,7 @@ fn design(
         let (_, problem, _) = commands::load_from(&source(toml, origin, base_dir))?;
         let mut report = resetshape_app::design::design(&problem, p)?;
         if tuned_comparison && matches!(problem.cglp, Some(CglpRequest::Fixed { .. })) {
-            report.cglp_tuned_for_comparison = tuned_for_comparison(&problem, &report, p);
+            attach_tuned_for_comparison(&problem, &mut report, p);
         }
         Ok((
             json_text(&report)?,

@@ -5,10 +5,11 @@
 use proptest::prelude::*;
 use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
 use resetshape::hysteresis::{
-    equivalent_gain, fit_bouc_wen, fit_pi, load_loops, parse_loops, BoucWenFitOptions,
-    Compensation, Hysteresis, PiFitOptions, PiModel, SignalUnit,
+    equivalent_gain, fit_bouc_wen, fit_pi, parse_loops, BoucWenFitOptions, Compensation,
+    Hysteresis, PiFitOptions, PiModel, SignalUnit,
 };
 use resetshape::Error;
+use resetshape_app::files::load_loops;
 
 /// Noise standard deviation used by the generating example (µm).
 const NOISE_UM: f64 = 0.05;

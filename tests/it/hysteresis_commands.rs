@@ -8,9 +8,27 @@ use std::path::{Path, PathBuf};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::hysteresis::equivalent_gain::first_harmonic;
 use resetshape::hysteresis::uncertainty::loading_curve;
+use resetshape_app::files::load_loops;
+
+/// κ from the loops in `path` (the configuration's `from = "hysteresis"`).
+fn kappa_from_hysteresis(
+    path: &Path,
+    ranges_v: &[f64],
+    offset_v: f64,
+    compensated: bool,
+    model: ModelKind,
+) -> resetshape::Result<resetshape::hysteresis::KappaFromHysteresis> {
+    resetshape::hysteresis::kappa_from_loops(
+        &load_loops(path)?,
+        ranges_v,
+        offset_v,
+        compensated,
+        model,
+    )
+}
 use resetshape::hysteresis::{
-    equivalent_gain, fit_pi, kappa_from_hysteresis, load_loops, pi_with_kappa_max, Compensation,
-    FitSettings, FittedModel, Hysteresis, InverseCompensator, ModelKind, PiFitOptions, PiModel,
+    equivalent_gain, fit_pi, pi_with_kappa_max, Compensation, FitSettings, FittedModel, Hysteresis,
+    InverseCompensator, ModelKind, PiFitOptions, PiModel,
 };
 use resetshape::lti::statespace::StateSpace;
 use resetshape::progress::NoProgress;

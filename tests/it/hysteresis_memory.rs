@@ -14,13 +14,14 @@ use resetshape::hysteresis::slopes::{
     bouc_wen_slope_bounds, pi_slope_bounds, sampled_slope_bounds,
 };
 use resetshape::hysteresis::{
-    fit_pi, load_loops, model_slope_bounds, pi_with_kappa_max, FittedModel, Hysteresis,
-    PiFitOptions, PiModel, SignalUnit,
+    fit_pi, model_slope_bounds, pi_with_kappa_max, FittedModel, Hysteresis, PiFitOptions, PiModel,
+    SignalUnit,
 };
 use resetshape::progress::NoProgress;
 use resetshape::simulation::{travel_range_steps, TravelRangeOptions};
 use resetshape_app::config::{Config, Problem};
 use resetshape_app::design::{design_with, Scope};
+use resetshape_app::files::load_loops;
 use resetshape_app::hysteresis_steps::cglp_loop_split;
 use resetshape_app::verify::{verify, VerifySettings};
 

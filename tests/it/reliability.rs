@@ -831,7 +831,7 @@ proptest! {
         // Each reader gives data that keeps its invariants (finite, times and frequencies
         // strictly increasing) or an error that names the file.
         let names_file = |e: &resetshape::Error| e.to_string().contains("x.csv");
-        match resetshape::lti::frf::Frf::from_csv(&p) {
+        match resetshape_app::files::load_frf(&p) {
             Ok(frf) => {
                 let w: Vec<f64> = frf.omega().collect();
                 prop_assert!(!w.is_empty() && w.iter().all(|x| x.is_finite() && *x > 0.0));

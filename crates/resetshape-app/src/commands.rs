@@ -68,10 +68,7 @@ pub fn load_from(source: &ConfigSource<'_>) -> Result<(Config, Problem, OutputSe
             None,
         ),
         ConfigSource::File(p) => {
-            read = std::fs::read_to_string(p).map_err(|source| Error::Io {
-                path: p.display().to_string(),
-                source,
-            })?;
+            read = crate::files::read_text(p)?;
             let base = p.parent().map(Path::to_path_buf).unwrap_or_default();
             (read.as_str(), "", base, Some(p))
         }
@@ -182,7 +179,7 @@ pub fn run_design(
     };
     if request.report_dir.is_some() && compare {
         on_stage("tuning a CgLp for comparison");
-        report.cglp_tuned_for_comparison = tuned_for_comparison(&problem, &report, progress);
+        crate::design::attach_tuned_for_comparison(&problem, &mut report, progress);
     }
     let report_index = match request.report_dir {
         Some(dir) => {
@@ -995,12 +992,14 @@ pub fn exported_design(
                 "the configuration has no [cglp] section; use --controller robust-linear",
             )),
         },
-        ExportedLoop::CglpTuned => match tuned_for_comparison(problem, &report, progress) {
-            Some(c) => cglp_design("cglp_tuned", &c),
-            None => Err(Error::Design(
-                "the CgLp tuning found no design for this problem".into(),
-            )),
-        },
+        ExportedLoop::CglpTuned => {
+            let (c, _) = tuned_for_comparison(problem, &report, progress).map_err(|e| {
+                Error::Design(format!(
+                    "the CgLp tuning found no design for this problem: {e}"
+                ))
+            })?;
+            cglp_design("cglp_tuned", &c)
+        }
     }
 }
 

@@ -9,12 +9,12 @@ use std::path::{Path, PathBuf};
 
 use resetshape::closed_loop::block::{Block, Chain};
 use resetshape::design::cglp::Cglp;
+use resetshape::design::objective::{PAPER_FF_MAX_HZ, PAPER_GAMMA_MIN, PAPER_NU};
 use resetshape::design::proposition1::{self, Analysis, Requirements};
 use resetshape::design::tuning::{Method, Objective, TuningSettings};
 use resetshape::error::{finite, invalid, positive, Error, Result};
 use resetshape::lti::elements;
 use resetshape::lti::frequency::{hz, rad_s};
-use resetshape::lti::frf::Frf;
 use resetshape::lti::transfer_function::TransferFunction;
 
 /// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
@@ -281,7 +281,9 @@ impl SimulationSpec {
                             })
                             .collect(),
                     },
-                    ReferenceSpec::Csv { path } => Reference::table_from_csv(base_dir.join(path))?,
+                    ReferenceSpec::Csv { path } => {
+                        crate::files::load_reference_table(base_dir.join(path))?
+                    }
                 };
                 r.validate()
                     .map_err(|e| e.within(&format!("simulation.references[{i}]")))?;
@@ -532,9 +534,9 @@ impl CglpSpec {
                     only(n, g, "optimize")?;
                 }
                 let mut t = TuningSettings::new(
-                    self.gamma_min.unwrap_or(0.3),
-                    self.nu.unwrap_or(1.0 / 13.0),
-                    self.ff_max_hz.unwrap_or(7000.0),
+                    self.gamma_min.unwrap_or(PAPER_GAMMA_MIN),
+                    self.nu.unwrap_or(PAPER_NU),
+                    self.ff_max_hz.unwrap_or(PAPER_FF_MAX_HZ),
                     self.ff_min_hz,
                     self.method.unwrap_or(Method::Exact),
                     self.objective.unwrap_or(Objective::FcNominal),
@@ -632,8 +634,9 @@ impl UncertaintySpec {
                 })?;
                 let offset = self.offset_v.unwrap_or(0.0);
                 finite(&field("offset_v"), offset)?;
-                let h = resetshape::hysteresis::kappa_from_hysteresis(
-                    &base_dir.join(csv),
+                let loops = crate::files::load_loops(base_dir.join(csv))?;
+                let h = resetshape::hysteresis::kappa_from_loops(
+                    &loops,
                     ranges,
                     offset,
                     self.compensated.unwrap_or(true),
@@ -824,10 +827,7 @@ impl Config {
     }
 
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = crate::files::read_text(path)?;
         Self::from_toml(&text, &path.display().to_string())
     }
 
@@ -1098,7 +1098,7 @@ impl BlockSpec {
             }
             BlockSpec::Frf(f) => {
                 let path = base_dir.join(&f.csv);
-                vec![Block::Measured(Frf::from_csv(&path)?)]
+                vec![Block::Measured(crate::files::load_frf(&path)?)]
             }
             BlockSpec::Pi2(p) => vec![rational("C_PI", elements::pi2(p.fi_hz, p.fi2_hz))?],
             BlockSpec::Pi(p) => vec![rational("PI", elements::pi(p.fi_hz))?],

@@ -8,6 +8,7 @@
 //!   over `(γ̃, f̃r)`, and at the CgLp's `(γ, fr)`;
 //! - `nonrobust_linear`: the linear loop with `KP` set so that `fc(1)` equals the CgLp's.
 
+use resetshape::design::objective::{PAPER_FF_MAX_HZ, PAPER_GAMMA_MIN, PAPER_NU};
 use resetshape::progress::Progress;
 use serde::Serialize;
 
@@ -389,21 +390,24 @@ pub fn design_with(
 
 /// The tool's own CgLp for `problem`, tuned by the exact method with the paper's settings
 /// (γm 0.3, ν 1/13, 𝒻M 7 kHz): shown in the report beside a fixed (configured) CgLp.
-/// `None` when no feasible CgLp exists.
+///
+/// # Errors
+/// The tuning's: no feasible CgLp exists (the error says which constraint), or a step of
+/// its analysis failed. The describing-function summary and the stability verdicts that
+/// cannot be computed are left out with their reason in `omitted`, as for the other designs.
 pub fn tuned_for_comparison(
     problem: &Problem,
     report: &DesignReport,
     progress: &dyn Progress,
-) -> Option<Assessed<CglpDesign>> {
+) -> Result<(Assessed<CglpDesign>, Vec<Omitted>)> {
     let settings = TuningSettings::new(
-        0.3,
-        1.0 / 13.0,
-        7000.0,
+        PAPER_GAMMA_MIN,
+        PAPER_NU,
+        PAPER_FF_MAX_HZ,
         None,
         Method::Exact,
         Objective::FcNominal,
-    )
-    .ok()?;
+    )?;
     let l = &report.linear.sweep;
     let t = tune(
         &problem.linear_shape(),
@@ -412,16 +416,52 @@ pub fn tuned_for_comparison(
         &settings,
         (l.fc_hz.nominal, l.fc_hz.worst),
         progress,
-    )
-    .ok()?;
+    )?;
+    let mut omitted = Vec::new();
     let mut d = CglpDesign::from_tuned(t);
-    d.sidf = sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz).ok();
-    let chain = d.params.chain().ok()?.then(&problem.linear);
-    let stability = stability_of(problem, &chain, d.sweep.kp).ok();
-    Some(Assessed {
-        design: d,
-        stability,
-    })
+    d.sidf = match sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            omitted.push(Omitted::new("cglp_tuned_for_comparison.sidf", e));
+            None
+        }
+    };
+    let chain = d.params.chain()?.then(&problem.linear);
+    let stability = match stability_of(problem, &chain, d.sweep.kp) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            omitted.push(Omitted::new("cglp_tuned_for_comparison.stability", e));
+            None
+        }
+    };
+    Ok((
+        Assessed {
+            design: d,
+            stability,
+        },
+        omitted,
+    ))
+}
+
+/// [`tuned_for_comparison`] into `report`: the design, or its absence with the reason in
+/// `report.omitted` (`cglp_tuned_for_comparison`).
+pub fn attach_tuned_for_comparison(
+    problem: &Problem,
+    report: &mut DesignReport,
+    progress: &dyn Progress,
+) {
+    match tuned_for_comparison(problem, report, progress) {
+        Ok((d, mut omitted)) => {
+            report.cglp_tuned_for_comparison = Some(d);
+            report.omitted.append(&mut omitted);
+        }
+        Err(e) => {
+            report.cglp_tuned_for_comparison = None;
+            report
+                .omitted
+                .push(Omitted::new("cglp_tuned_for_comparison", e));
+        }
+    }
 }
 
 /// Points of the κ grid of the stability verdicts (H_β runs at 3 of them).

@@ -6,21 +6,13 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
+pub use crate::files::load_model;
 use crate::output::OutputSet;
 use resetshape::error::{invalid, Error, Result};
 use resetshape::hysteresis::equivalent_gain::{equivalent_gain, Compensation};
 use resetshape::hysteresis::model::{check_amplitudes, CompensatedPi};
 use resetshape::hysteresis::slopes::{model_slope_bounds, sampled_slope_bounds, SlopeBounds};
 use resetshape::hysteresis::{fit_model_with, FitSettings, FittedModel, ModelKind};
-
-/// Reads a saved model file ([`FittedModel::from_json`]); errors name the file.
-pub fn load_model(path: &Path) -> Result<FittedModel> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
-    FittedModel::from_json(&text, &path.display().to_string())
-}
 
 /// `hysteresis fit`: fits `model` to the loops in `loops_csv` (format:
 /// [`loops`](super::loops)) and, if `out_model` is given, saves the fitted model there
@@ -61,7 +53,7 @@ pub fn fit_command_into(
     set: &mut OutputSet,
 ) -> Result<Value> {
     set.input(loops_csv);
-    let loops = resetshape::hysteresis::load_loops(loops_csv)?;
+    let loops = crate::files::load_loops(loops_csv)?;
     let (fitted, report) = fit_model_with(&loops, model, settings)?;
     if let Some(path) = out_model {
         let text = serde_json::to_string_pretty(&fitted)

@@ -13,6 +13,7 @@
 //! - [`report`]: the HTML report with its figures;
 //! - [`choice`]: the named choices of the commands (element, format, model family, …), listed once;
 //! - [`commands`]: one function per command (load, run, write the files);
+//! - [`files`]: every input file read in one place (regular files only, bounded in size);
 //! - [`hysteresis_fit`]: the `hysteresis fit` / `hysteresis gain` jobs and the saved model file;
 //! - [`output`]: the single writer of a run's outputs (files, folders, standard output);
 //! - [`text`]: what the commands print.
@@ -22,6 +23,7 @@ pub mod commands;
 pub mod config;
 pub mod curves;
 pub mod design;
+pub mod files;
 pub mod hysteresis_fit;
 pub mod hysteresis_steps;
 pub mod output;

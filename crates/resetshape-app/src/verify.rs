@@ -312,7 +312,9 @@ fn verified_controllers(
         .collect();
     let fixed = matches!(problem.cglp, Some(crate::config::CglpRequest::Fixed { .. }));
     if with_tuned && fixed && report.cglp.is_some() {
-        if let Some(t) = tuned_for_comparison(problem, report, progress) {
+        // Without a tuned CgLp (none is feasible) the verification runs the other loops;
+        // the design JSON of the same problem says why.
+        if let Ok((t, _)) = tuned_for_comparison(problem, report, progress) {
             v.push(Controller {
                 name: "cglp_tuned",
                 chain: t.params.chain()?.then(&problem.linear),

@@ -195,6 +195,11 @@ pub fn count(field: &str, n: usize, lo: usize, hi: usize) -> Result<usize> {
     }
 }
 
+/// Largest input file resetshape reads (a configuration, an FRF, a reference table, loops,
+/// a model): 64 MiB, about 1.5 million FRF rows. Larger files, and anything that is not a
+/// regular file (a FIFO would block, `/dev/zero` never ends), are refused before reading.
+pub const MAX_INPUT_FILE_BYTES: u64 = 64 << 20;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -168,7 +168,7 @@ pub fn build(
         figures.push(pseudo_sensitivity_figure(cc, req, &grid, &settings)?);
         figures.extend(hosidf_figure(cc, &grid)?);
     }
-    figures.extend(hysteresis_figures(cfg, problem)?);
+    figures.extend(hysteresis_figures(problem)?);
     figures.push(robustness_figure(&designs, req));
     let td = time_domain(problem, r, tuned, &designs)?;
     t2.rows.extend(td.overshoot_row);
@@ -658,18 +658,12 @@ fn robustness_figure(designs: &[Design<'_>], req: &Requirements) -> Figure {
 
 /// The hysteresis figures (docs/method.md §8), when κ̄ came from measured loops: the loops
 /// with the fitted model, and the equivalent gain per travel range.
-fn hysteresis_figures(cfg: &Config, problem: &Problem) -> Result<Vec<Figure>> {
+fn hysteresis_figures(problem: &Problem) -> Result<Vec<Figure>> {
     let mut figures = Vec::new();
-    if let (Some(h), Some(csv)) = (&problem.hysteresis, cfg.uncertainty.loops_csv.as_ref()) {
-        use resetshape::hysteresis::fit_model;
-        use resetshape::hysteresis::load_loops;
-        let loops = load_loops(problem.base_dir.join(csv))?;
-        let (mut model, _) = fit_model(
-            &loops,
-            cfg.uncertainty
-                .model
-                .unwrap_or(resetshape::hysteresis::ModelKind::Pi),
-        )?;
+    if let Some(h) = &problem.hysteresis {
+        // The loops and the model the configuration's κ interval was measured with.
+        let loops = &h.loops;
+        let mut model = h.fitted.clone();
         let mut lp = Panel::new("displacement y (µm)", Quantity::Generic);
         for (i, l) in loops.iter().enumerate() {
             let op = model.operator_mut();

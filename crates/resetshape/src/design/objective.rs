@@ -35,6 +35,15 @@ pub enum Objective {
     FcMean,
 }
 
+/// The paper's tuning constraints (Section 4.3): the least reset factor γm = 0.3, the
+/// least ratio ν = 1/13 of fr to ff, and the largest ff 𝒻M = 7 kHz — the defaults of
+/// `[cglp] mode = "optimize"` and the settings of the tool's own tuned CgLp.
+pub const PAPER_GAMMA_MIN: f64 = 0.3;
+/// See [`PAPER_GAMMA_MIN`].
+pub const PAPER_NU: f64 = 1.0 / 13.0;
+/// See [`PAPER_GAMMA_MIN`].
+pub const PAPER_FF_MAX_HZ: f64 = 7000.0;
+
 /// The settings of eq. (18) and of the search.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TuningSettings {

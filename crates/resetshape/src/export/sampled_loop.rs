@@ -251,14 +251,23 @@ pub fn lowest_fs(
         },
         ..options
     };
-    let ok =
-        |fs: f64| -> bool { sampled_loop(lp, at(fs), pm_tolerance_deg).is_ok_and(|s| s.robust) };
+    // A rate keeps the band when its sampled loop is robust. A rate too low for the
+    // cross-overs (the check's own refusal) or whose sampled loop has no design (no
+    // cross-over, no band: `Error::Design`) loses it; any other failure is an error of
+    // its own and is returned, not taken for a lost band.
+    let ok = |fs: f64| -> Result<bool> {
+        match sampled_loop(lp, at(fs), pm_tolerance_deg) {
+            Ok(s) => Ok(s.robust),
+            Err(Error::InvalidParameter { .. } | Error::Design(_)) => Ok(false),
+            Err(e) => Err(e),
+        }
+    };
     if !sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?.robust {
         return Ok(None);
     }
     // Halve until the band is lost, then bisect in ln fs.
     let (mut good, mut bad) = (FS_SEARCH_MAX_HZ, FS_SEARCH_MAX_HZ / 2.0);
-    while ok(bad) {
+    while ok(bad)? {
         good = bad;
         bad /= 2.0;
         if bad < 1.0 {
@@ -267,7 +276,7 @@ pub fn lowest_fs(
     }
     while good / bad > 1.005 {
         let mid = (good * bad).sqrt();
-        if ok(mid) {
+        if ok(mid)? {
             good = mid;
         } else {
             bad = mid;

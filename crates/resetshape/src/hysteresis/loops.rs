@@ -9,8 +9,6 @@
 //! their time strictly increasing; time may restart when the range changes. Blank lines are
 //! ignored; every value must be a finite number. Plain comma-separated values (no quoting).
 
-use std::path::Path;
-
 use crate::error::{Error, Result};
 
 /// One measured loop (one travel range): equally long sample vectors.
@@ -42,17 +40,6 @@ pub(crate) fn span(x: &[f64]) -> f64 {
     let max = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let min = x.iter().cloned().fold(f64::INFINITY, f64::min);
     max - min
-}
-
-/// Reads loops from a CSV file (format in the module documentation).
-/// Errors: [`Error::Io`] if unreadable, [`Error::Data`] naming the line otherwise.
-pub fn load_loops(path: impl AsRef<Path>) -> Result<Vec<MeasuredLoop>> {
-    let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
-    parse_loops(&text, &path.display().to_string())
 }
 
 /// Parses loops from CSV text; `path` only labels the errors.

@@ -44,11 +44,9 @@ pub use identification::{
     fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, LoopFit, PiFitOptions,
 };
 pub use inverse::InverseCompensator;
-pub use loops::{load_loops, parse_loops, travel_range_input, MeasuredLoop};
+pub use loops::{parse_loops, travel_range_input, MeasuredLoop};
 pub use model::{fit_model, fit_model_with, FitSettings, FittedModel, ModelKind};
 pub use operator::{Hysteresis, SignalUnit};
 pub use prandtl_ishlinskii::PiModel;
 pub use slopes::{model_slope_bounds, pi_slope_bounds, sampled_slope_bounds, SlopeBounds};
-pub use uncertainty::{
-    kappa_from_hysteresis, kappa_from_loops, pi_with_kappa_max, KappaFromHysteresis,
-};
+pub use uncertainty::{kappa_from_loops, pi_with_kappa_max, KappaFromHysteresis};

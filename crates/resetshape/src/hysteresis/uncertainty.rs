@@ -11,18 +11,17 @@
 
 use num_complex::Complex64;
 use serde::Serialize;
-use std::path::Path;
 
 use super::equivalent_gain::{equivalent_gain, first_harmonic, Compensation};
 use super::identification::{fit_pi, FitReport, PiFitOptions};
 use super::inverse::InverseCompensator;
-use super::loops::{load_loops, MeasuredLoop};
+use super::loops::MeasuredLoop;
 use super::model::{check_amplitudes, fit_model, FittedModel, ModelKind};
 use super::operator::Hysteresis;
 use super::prandtl_ishlinskii::PiModel;
 use crate::error::{finite, invalid, Error, Result};
 
-/// Result of [`kappa_from_hysteresis`]. Per-range vectors are in the order of `ranges_v`.
+/// Result of [`kappa_from_loops`]. Per-range vectors are in the order of `ranges_v`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct KappaFromHysteresis {
     /// Family of the fitted model (`prandtl_ishlinskii`, `bouc_wen`).
@@ -54,9 +53,16 @@ pub struct KappaFromHysteresis {
     pub small_signal_kappa: Option<f64>,
     /// Quality of the fit(s) used.
     pub fit: FitReport,
+    /// The fitted model of the configured family (the one `fit` reports on), for a report
+    /// that shows it against the loops without fitting again.
+    #[serde(skip)]
+    pub fitted: FittedModel,
+    /// The loops the interval was measured on.
+    #[serde(skip)]
+    pub loops: Vec<MeasuredLoop>,
 }
 
-/// κ interval from measured loops `loops_csv` over the travel ranges `ranges_v` (V,
+/// κ interval from measured loops `loops` over the travel ranges `ranges_v` (V,
 /// peak-to-peak, as a config gives them: at least two, finite, > 0, none larger than the
 /// largest input span in the data — beyond it the fitted model would extrapolate), with
 /// sine inputs `offset_v + (range/2) sin θ` (`offset_v` finite; immaterial for a PI model,
@@ -77,18 +83,6 @@ pub struct KappaFromHysteresis {
 ///   stands for the stage, a PI fit's inverse compensates it
 ///   ([`Compensation::InversePi`]), driven at the command amplitudes that move the stage
 ///   input over each range (as above); `fit` then reports the Bouc–Wen fit.
-pub fn kappa_from_hysteresis(
-    loops_csv: &Path,
-    ranges_v: &[f64],
-    offset_v: f64,
-    compensated: bool,
-    model: ModelKind,
-) -> Result<KappaFromHysteresis> {
-    let loops = load_loops(loops_csv)?;
-    kappa_from_loops(&loops, ranges_v, offset_v, compensated, model)
-}
-
-/// [`kappa_from_hysteresis`] on loops already read.
 pub fn kappa_from_loops(
     loops: &[MeasuredLoop],
     ranges_v: &[f64],
@@ -138,7 +132,7 @@ pub fn kappa_from_loops(
     let a_min = amplitudes.iter().cloned().fold(f64::INFINITY, f64::min);
     let mut small_signal_gain = None;
     let mut command_amplitudes = None;
-    let (gains, fit, method) = match (compensated, model) {
+    let (gains, fit, method, fitted) = match (compensated, model) {
         (false, _) => {
             let (mut fitted, fit) = fit_model(loops, model)?;
             let g = equivalent_gain(
@@ -151,7 +145,12 @@ pub fn kappa_from_loops(
                 let small = equivalent_gain(pi, &[1e-3 * a_min], offset_v, Compensation::None)?;
                 small_signal_gain = Some(small.gain_um_per_v[0]);
             }
-            (g.gain_um_per_v, fit, "equivalent gain of the fitted model")
+            (
+                g.gain_um_per_v,
+                fit,
+                "equivalent gain of the fitted model",
+                fitted,
+            )
         }
         (true, ModelKind::Pi) => {
             let (pi, fit) = fit_pi(loops, &PiFitOptions::default())?;
@@ -193,12 +192,13 @@ pub fn kappa_from_loops(
                 gains,
                 fit,
                 "PI inverse on the measured loops: g_n * |N_measured| / |N_model| per range",
+                FittedModel::Pi(pi),
             )
         }
         (true, ModelKind::BoucWen) => {
             let (pi, _) = fit_pi(loops, &PiFitOptions::default())?;
-            let (mut bw, fit) = fit_model(loops, ModelKind::BoucWen)?;
-            let FittedModel::BoucWen(bw) = &mut bw else {
+            let (fitted, fit) = fit_model(loops, ModelKind::BoucWen)?;
+            let FittedModel::BoucWen(mut bw) = fitted.clone() else {
                 unreachable!("fit_model(BoucWen) returns a Bouc-Wen model")
             };
             let mut own = pi.clone();
@@ -223,6 +223,7 @@ pub fn kappa_from_loops(
                 gains,
                 fit,
                 "PI-fit inverse in front of the Bouc-Wen fit (model against model)",
+                fitted,
             )
         }
     };
@@ -247,6 +248,8 @@ pub fn kappa_from_loops(
         command_amplitudes_v: command_amplitudes,
         gains_um_per_v: gains,
         fit,
+        fitted,
+        loops: loops.to_vec(),
     })
 }
 

@@ -6,7 +6,6 @@
 
 use num_complex::Complex64;
 use std::f64::consts::PI;
-use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::lti::frequency::rad_s;
@@ -78,10 +77,11 @@ impl Frf {
         })
     }
 
-    /// Reads a CSV with a header naming the columns `f_hz,re,im` (any order, extra
-    /// columns rejected), one sample per row.
-    pub fn from_csv(path: &Path) -> Result<Self> {
-        let p = path.display().to_string();
+    /// Parses CSV text with a header naming the columns `f_hz,re,im` (any order, extra
+    /// columns rejected), one sample per row; `name` (the file) names the data and its
+    /// errors.
+    pub fn from_csv_str(text: &str, name: &str) -> Result<Self> {
+        let p = name.to_string();
         let data_err = |reason: String| Error::Data {
             path: p.clone(),
             reason,
@@ -89,8 +89,7 @@ impl Frf {
         let mut rdr = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
-            .from_path(path)
-            .map_err(|e| data_err(e.to_string()))?;
+            .from_reader(text.as_bytes());
         let headers = rdr.headers().map_err(|e| data_err(e.to_string()))?.clone();
         let col = |name: &str| headers.iter().position(|h| h == name);
         let (Some(cf), Some(cr), Some(ci)) = (col("f_hz"), col("re"), col("im")) else {

@@ -2,8 +2,6 @@
 //! realisation as the output of an autonomous linear generator `ż = A_g z, r = c_g z`
 //! with state re-initialisations at given knots (piecewise-linear tables).
 
-use std::path::Path;
-
 use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Serialize;
 
@@ -173,21 +171,10 @@ impl Reference {
         }
     }
 
-    /// Reads a table reference from a CSV file with two columns, time (s) and reference;
-    /// an optional header line and `#` comments are skipped.
-    /// Errors name the file and the line: empty file, unparsable or non-finite value,
-    /// time not strictly increasing.
-    pub fn table_from_csv(path: impl AsRef<Path>) -> Result<Reference> {
-        let path = path.as_ref();
-        let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: label.clone(),
-            source,
-        })?;
-        Self::table_from_csv_str(&text, &label)
-    }
-
-    /// As [`Reference::table_from_csv`], from CSV text; `label` names the source in errors.
+    /// A table reference from CSV text with two columns, time (s) and reference; an
+    /// optional header line and `#` comments are skipped; `label` names the source in
+    /// errors, which name the line too: empty table, unparsable or non-finite value, time
+    /// not strictly increasing.
     pub fn table_from_csv_str(text: &str, label: &str) -> Result<Reference> {
         let data_err = |reason: String| Error::Data {
             path: label.to_string(),
@@ -328,23 +315,6 @@ mod tests {
         let ok = Reference::table_from_csv_str("time_s, r_um\n0, 0\n1e-3, 2\n", "x.csv").unwrap();
         assert_eq!(ok.value(0.5e-3), 1.0);
         assert_eq!(ok.value(1.0), 2.0);
-    }
-
-    #[test]
-    fn csv_from_path() {
-        // Reference: a file written here; a missing file is an I/O error naming the path.
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("r.csv");
-        std::fs::write(&p, "# demo\n0,0\n0.001,1\n").unwrap();
-        assert_eq!(
-            Reference::table_from_csv(&p).unwrap(),
-            Reference::Table {
-                t_s: vec![0.0, 0.001],
-                r: vec![0.0, 1.0]
-            }
-        );
-        let e = Reference::table_from_csv(dir.path().join("none.csv")).unwrap_err();
-        assert!(e.to_string().contains("none.csv"), "{e}");
     }
 
     #[test]
