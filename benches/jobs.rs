@@ -33,14 +33,8 @@ fn bench_design_optimize(c: &mut Criterion) {
             run_analyze(&AnalyzeRequest {
                 config: None,
                 csv_dir: &csv,
-                settings: AnalyzeSettings {
-                    f_min_hz: None,
-                    f_max_hz: None,
-                    points: 1000,
-                    harmonics: 21,
-                    samples_per_period: 256,
-                    exact: false,
-                },
+                settings: AnalyzeSettings::DEFAULT,
+                text: Default::default(),
             })
             .unwrap()
         })

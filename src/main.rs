@@ -20,7 +20,7 @@ use resetshape_app::commands::{
     ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest, VerifyRequest,
 };
 use resetshape_app::hysteresis_steps::DEFAULT_TRAVELS_V;
-use resetshape_app::text::{export_text, simulate_text};
+use resetshape_app::output::Text;
 
 /// The command line's parser of a named choice: the names come from the application's
 /// list ([`Choice`]), so `--help` and the error list them as every other shell does.
@@ -433,21 +433,17 @@ fn run(command: Command) -> Result<()> {
             json,
             csv,
             fs_hz,
-        } => {
-            let cmp = commands::run_simulate_with_progress(
-                &SimulateRequest {
-                    config: config.as_deref(),
-                    json: json.as_deref(),
-                    csv_dir: csv.as_deref(),
-                    fs_hz,
-                },
-                &Bar::cases(),
-            )?;
-            if json.as_deref() != Some("-") {
-                out(&simulate_text(&cmp))?;
-            }
-            Ok(())
-        }
+        } => commands::run_simulate_with_progress(
+            &SimulateRequest {
+                config: config.as_deref(),
+                json: json.as_deref(),
+                csv_dir: csv.as_deref(),
+                fs_hz,
+                text: Text::Printed,
+            },
+            &Bar::cases(),
+        )
+        .map(drop),
         Command::Export {
             config,
             fs_hz,
@@ -461,25 +457,24 @@ fn run(command: Command) -> Result<()> {
             reset_band,
             pm_tolerance_deg,
             quiet,
-        } => {
-            let outcome = commands::run_export(
-                &ExportRequest {
-                    config: config.as_deref(),
-                    out_dir: &out_dir,
-                    fs_hz,
-                    discretisation: discretization,
-                    prewarp_hz,
-                    controller,
-                    formats: format.unwrap_or_else(|| ExportRequest::DEFAULT_FORMATS.to_vec()),
-                    precision,
-                    prefix: &prefix,
-                    reset_band,
-                    pm_tolerance_deg,
-                },
-                &Bar::new(quiet),
-            )?;
-            out(&export_text(&outcome))
-        }
+        } => commands::run_export(
+            &ExportRequest {
+                config: config.as_deref(),
+                out_dir: &out_dir,
+                fs_hz,
+                discretisation: discretization,
+                prewarp_hz,
+                controller,
+                formats: format.unwrap_or_else(|| ExportRequest::DEFAULT_FORMATS.to_vec()),
+                precision,
+                prefix: &prefix,
+                reset_band,
+                pm_tolerance_deg,
+                text: Text::Printed,
+            },
+            &Bar::new(quiet),
+        )
+        .map(drop),
         Command::Hosidf {
             fr_hz,
             gamma,
@@ -510,21 +505,20 @@ fn run(command: Command) -> Result<()> {
             harmonics,
             samples_per_period,
             exact,
-        } => {
-            let summary = commands::run_analyze(&AnalyzeRequest {
-                config: config.as_deref(),
-                csv_dir: &csv,
-                settings: AnalyzeSettings {
-                    f_min_hz,
-                    f_max_hz,
-                    points,
-                    harmonics,
-                    samples_per_period,
-                    exact,
-                },
-            })?;
-            out(&format!("{summary}\n"))
-        }
+        } => commands::run_analyze(&AnalyzeRequest {
+            config: config.as_deref(),
+            csv_dir: &csv,
+            settings: AnalyzeSettings {
+                f_min_hz,
+                f_max_hz,
+                points,
+                harmonics,
+                samples_per_period,
+                exact,
+            },
+            text: Text::Printed,
+        })
+        .map(drop),
         Command::Verify {
             config,
             hysteresis,
@@ -535,28 +529,24 @@ fn run(command: Command) -> Result<()> {
             no_recommend,
             json,
             report,
-        } => {
-            let (_, text) = commands::run_verify(
-                &VerifyRequest {
-                    config: config.as_deref(),
-                    model: &hysteresis,
-                    travels_v,
-                    compensated,
-                    compensator: compensator.as_deref(),
-                    sine_hz,
-                    no_recommend,
-                    json: json.as_deref(),
-                    report_dir: report.as_deref(),
-                },
-                &Bar::cases(),
-            )?;
-            match text {
-                Some(t) => out(&t),
-                None => Ok(()),
-            }
-        }
+        } => commands::run_verify(
+            &VerifyRequest {
+                config: config.as_deref(),
+                model: &hysteresis,
+                travels_v,
+                compensated,
+                compensator: compensator.as_deref(),
+                sine_hz,
+                no_recommend,
+                json: json.as_deref(),
+                report_dir: report.as_deref(),
+                text: Text::Printed,
+            },
+            &Bar::cases(),
+        )
+        .map(drop),
         Command::Hysteresis { command } => {
-            let text = match command {
+            match command {
                 HysteresisCommand::Fit {
                     loops,
                     model,
@@ -569,6 +559,7 @@ fn run(command: Command) -> Result<()> {
                     plays,
                     out.as_deref(),
                     json.as_deref(),
+                    Text::Printed,
                 )?,
                 HysteresisCommand::Steps {
                     model,
@@ -586,7 +577,7 @@ fn run(command: Command) -> Result<()> {
                     )?;
                     let mut inputs = vec![model.as_path()];
                     inputs.extend(config.as_deref());
-                    commands::emit_json_for(&value, json.as_deref(), &inputs)?
+                    commands::emit_json_for(&value, json.as_deref(), &inputs, Text::Printed)?
                 }
                 HysteresisCommand::Gain {
                     model,
@@ -601,12 +592,10 @@ fn run(command: Command) -> Result<()> {
                         offset_v,
                         compensated,
                     )?;
-                    commands::emit_json_for(&value, json.as_deref(), &[model.as_path()])?
+                    let inputs = [model.as_path()];
+                    commands::emit_json_for(&value, json.as_deref(), &inputs, Text::Printed)?
                 }
             };
-            if let Some(text) = text {
-                out(&format!("{text}\n"))?;
-            }
             Ok(())
         }
     }

@@ -30,6 +30,7 @@ use resetshape_app::commands::{
 };
 use resetshape_app::config::CglpRequest;
 use resetshape_app::design::{attach_tuned_for_comparison, design_with, Scope};
+use resetshape_app::output::Text;
 
 // ---------------------------------------------------------------------------------------
 // Errors, panics, the GIL
@@ -378,6 +379,7 @@ fn simulate<'py>(
             json: None,
             csv_dir: None,
             fs_hz,
+            text: Text::Returned,
         };
         commands::run_simulate_from(&request, &source(toml, origin, base_dir))
     })?;
@@ -530,6 +532,7 @@ fn export(
             prefix,
             reset_band,
             pm_tolerance_deg,
+            text: Text::Returned,
         };
         let o = commands::run_export_from(&request, &source(toml, origin, base_dir), p)?;
         Ok((
@@ -562,6 +565,7 @@ fn hysteresis_fit(
             None,
             out_model.map(Path::new),
             None,
+            Text::Returned,
         )?;
         Ok(text.unwrap_or_default())
     })
@@ -635,6 +639,7 @@ fn verify(
             no_recommend: !recommend,
             json: None,
             report_dir: None,
+            text: Text::Returned,
         };
         let (v, _) =
             commands::run_verify_from(&request, &source(toml, origin, base_dir), &NoProgress)?;

@@ -639,6 +639,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             prefix: "rs",
             reset_band: 0.0,
             pm_tolerance_deg: 0.0,
+            text: Default::default(),
         },
         &NoProgress,
     )
@@ -659,6 +660,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
         json: None,
         csv_dir: Some(&csv),
         fs_hz: Some(FS),
+        text: Default::default(),
     })
     .unwrap();
     // The plant, ZOH-discretised, as C arrays.
@@ -708,6 +710,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             prefix: "rs",
             reset_band: 0.0,
             pm_tolerance_deg: 0.0,
+            text: Default::default(),
         },
         &NoProgress,
     )
@@ -783,6 +786,7 @@ fn export_rejects_bad_options_and_writes_nothing() {
         prefix: "rs",
         reset_band: 0.0,
         pm_tolerance_deg: 0.0,
+        text: Default::default(),
     };
     let cases: Vec<(ExportRequest<'_>, &str)> = vec![
         (

@@ -240,11 +240,30 @@ fn eigenvalues_of_an_integrator_chain_are_exact() {
 fn class3_full_stdout_is_an_error_and_a_closed_pipe_ends_quietly() {
     let dir = tempfile::tempdir().unwrap();
     if Path::new("/dev/full").exists() {
+        let loops = crate::common::data("p621_synthetic_loops.csv");
+        let truth = crate::common::data("p621_synthetic_pi_true.json");
+        let (loops, truth) = (loops.to_str().unwrap(), truth.to_str().unwrap());
         for args in [
             &["example", "p621"][..],
             &["design", "--quiet", "--json", "-"],
             // The default run also writes the report: a failed stdout must not leave it.
             &["design", "--quiet"],
+            // Every command that writes files and prints: the text is written first, so a
+            // full standard output leaves none of the files (issue 32).
+            &["simulate", "--csv", "traces"],
+            &["export", "--fs-hz", "50000", "--out", "ex", "--quiet"],
+            &["analyze", "--csv", "curves"],
+            &["hysteresis", "fit", loops, "--out", "m.json"],
+            &[
+                "verify",
+                "--hysteresis",
+                truth,
+                "--travels-v",
+                "1",
+                "--no-recommend",
+                "--report",
+                "rep",
+            ],
         ] {
             let full = std::fs::OpenOptions::new()
                 .write(true)

@@ -10,7 +10,7 @@ use crate::config::{CglpRequest, Config, Problem, P621_SHAPED_TOML, P621_TOML, P
 use crate::curves::{closed_loop_csv, exact_closed_loop_csv, hosidf_csv, open_loop_csv, NamedLoop};
 use crate::design::{design, design_with, tuned_for_comparison, DesignReport, Scope};
 use crate::hysteresis_fit::{gain_command, load_model};
-use crate::output::OutputSet;
+use crate::output::{OutputSet, Text};
 use crate::time_response::{compare_with, trace_csv, Comparison};
 use resetshape::closed_loop::pseudo_sensitivity::HarmonicSettings;
 use resetshape::error::{invalid, Error, Result};
@@ -226,6 +226,8 @@ pub struct SimulateRequest<'a> {
     pub csv_dir: Option<&'a Path>,
     /// Overrides `[simulation] fs_hz` (sampled digital controller).
     pub fs_hz: Option<f64>,
+    /// The comparison's table for a person (unless the JSON goes to standard output).
+    pub text: Text,
 }
 
 /// `resetshape simulate`: the time-domain comparison of the designed loops.
@@ -306,6 +308,9 @@ pub fn run_simulate_from_with(
     if let Some(dest) = request.json {
         set.text("--json", dest, &to_json_pretty(&cmp)?)?;
     }
+    if request.text == Text::Printed && request.json != Some("-") {
+        set.print(&crate::text::simulate_text(&cmp));
+    }
     set.commit()?;
     Ok(cmp)
 }
@@ -332,6 +337,8 @@ pub struct AnalyzeRequest<'a> {
     pub csv_dir: &'a Path,
     /// The grid and harmonic settings (the flags).
     pub settings: AnalyzeSettings,
+    /// The one-line summary for a person.
+    pub text: Text,
 }
 
 /// The grid and harmonic settings of `resetshape analyze` (its flags).
@@ -393,8 +400,7 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     for (name, text) in &tables.files {
         set.dir_file(&d, name, text.as_bytes())?;
     }
-    set.commit()?;
-    Ok(format!(
+    let summary = format!(
         "wrote {} files to {} ({} points, {:.0}–{:.0} Hz, κ = 1 and {}, harmonics up to {}, {} samples per period)",
         tables.files.len(),
         dir.display(),
@@ -404,7 +410,12 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
         problem.requirements.kappa_max,
         request.settings.harmonics,
         request.settings.samples_per_period
-    ))
+    );
+    if request.text == Text::Printed {
+        set.print(&format!("{summary}\n"));
+    }
+    set.commit()?;
+    Ok(summary)
 }
 
 /// The tables `resetshape analyze` writes for `problem`, without writing them.
@@ -639,6 +650,7 @@ pub fn run_hysteresis_fit_to(
     plays: Option<usize>,
     out_model: Option<&Path>,
     json: Option<&str>,
+    text: Text,
 ) -> Result<Option<String>> {
     let mut settings = resetshape::hysteresis::FitSettings::default();
     if let Some(n) = plays {
@@ -655,7 +667,7 @@ pub fn run_hysteresis_fit_to(
     let mut set = OutputSet::new();
     let v =
         crate::hysteresis_fit::fit_command_into(loops_csv, model, &settings, out_model, &mut set)?;
-    emit_json_into(&v, json, set)
+    emit_json_into(&v, json, set, text)
 }
 
 /// `resetshape hysteresis gain`: equivalent gains per amplitude and κ̄.
@@ -719,6 +731,8 @@ pub struct VerifyRequest<'a> {
     pub json: Option<&'a str>,
     /// Folder of the HTML report (overshoot over travel against the band, the cases).
     pub report_dir: Option<&'a Path>,
+    /// The verification's table for a person (unless the JSON goes to standard output).
+    pub text: Text,
 }
 
 /// `resetshape verify`: every designed loop of `config` with the stage `model` in the
@@ -796,6 +810,9 @@ pub fn run_verify_from(
         crate::report::html::stage_report(&rep, &mut set, dir, crate::report::html::Png::Write)?;
     }
     let text = (request.json != Some("-")).then(|| verify_text(&v));
+    if let (Some(t), Text::Printed) = (&text, request.text) {
+        set.print(t);
+    }
     set.commit()?;
     Ok((v, text))
 }
@@ -809,28 +826,33 @@ pub fn emit_json_for(
     value: &serde_json::Value,
     dest: Option<&str>,
     inputs: &[&Path],
+    text: Text,
 ) -> Result<Option<String>> {
     let mut set = OutputSet::new();
     for p in inputs {
         set.input(p);
     }
-    emit_json_into(value, dest, set)
+    emit_json_into(value, dest, set, text)
 }
 
 fn emit_json_into(
     value: &serde_json::Value,
     dest: Option<&str>,
     mut set: OutputSet,
+    text: Text,
 ) -> Result<Option<String>> {
-    let text = to_json_pretty(value)?;
+    let json = to_json_pretty(value)?;
     match dest {
         Some(d) => {
-            set.text("--json", d, &text)?;
+            set.text("--json", d, &json)?;
             set.commit().map(|()| None)
         }
         None => {
+            if text == Text::Printed {
+                set.print(&format!("{json}\n"));
+            }
             set.commit()?;
-            Ok(Some(text))
+            Ok(Some(json))
         }
     }
 }
@@ -900,6 +922,8 @@ pub struct ExportRequest<'a> {
     pub reset_band: f64,
     /// Tolerance (deg) on the PM band in the sampled-loop check.
     pub pm_tolerance_deg: f64,
+    /// The summary for a person (files written, sampled margins).
+    pub text: Text,
 }
 
 impl ExportRequest<'_> {
@@ -1154,10 +1178,13 @@ pub fn run_export_from(
     for (name, text) in &files {
         set.dir_file(&d, name, text.as_bytes())?;
     }
-    set.commit()?;
-    let written: Vec<PathBuf> = files.iter().map(|(name, _)| dir.join(name)).collect();
-    Ok(ExportOutcome {
-        files: written,
+    let outcome = ExportOutcome {
+        files: files.iter().map(|(name, _)| dir.join(name)).collect(),
         ..outcome
-    })
+    };
+    if request.text == Text::Printed {
+        set.print(&crate::text::export_text(&outcome));
+    }
+    set.commit()?;
+    Ok(outcome)
 }

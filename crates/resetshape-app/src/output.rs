@@ -23,6 +23,18 @@ use std::path::{Path, PathBuf};
 
 use resetshape::error::{invalid, Error, Result};
 
+/// Where a job's text for a person (tables, summaries) goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Text {
+    /// Returned to the caller only (Python, tests): nothing goes to standard output.
+    #[default]
+    Returned,
+    /// Also staged in the run's [`OutputSet`]: written to standard output first at commit,
+    /// so that a failed write (a full disk, a closed pipe) leaves none of the run's files
+    /// (the command line).
+    Printed,
+}
+
 /// Name of the marker file that identifies a folder written by resetshape; it lists the
 /// files resetshape wrote there, one per line after its first line.
 pub const MARKER: &str = ".resetshape-report";
