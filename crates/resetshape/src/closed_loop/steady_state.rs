@@ -159,10 +159,15 @@ pub fn periodic_steady_state(
     omega: f64,
     settings: &HarmonicSettings,
 ) -> Result<PeriodicSteadyState> {
-    match solve(lp, omega, settings, false)? {
-        Solved::State(s) => Ok(*s),
-        Solved::Margin(_) => unreachable!("margin_only is false"),
+    let orbit = Orbit::new(lp, omega, settings)?;
+    if !orbit.linear && orbit.more_than_two_resets() {
+        return Err(numerics(format!(
+            "at {:.6} Hz the reset input changes sign inside a half period: the steady \
+             state has more than two resets per period (outside this method)",
+            hz(omega)
+        )));
     }
+    orbit.steady_state(settings)
 }
 
 /// How far the two-resets steady state of `lp` at `omega` is from more resets: the least
@@ -175,237 +180,320 @@ pub fn periodic_steady_state(
 ///
 /// Errors: as [`periodic_steady_state`] except the sign change, and a linear loop.
 pub fn two_reset_margin(lp: &ResetLoop, omega: f64, settings: &HarmonicSettings) -> Result<f64> {
-    match solve(lp, omega, settings, true)? {
-        Solved::Margin(m) => Ok(m),
-        Solved::State(_) => Err(numerics("a linear loop has no resets".into())),
+    let orbit = Orbit::new(lp, omega, settings)?;
+    if orbit.linear {
+        return Err(numerics("a linear loop has no resets".into()));
     }
+    Ok(orbit.margin())
 }
 
-enum Solved {
-    State(Box<PeriodicSteadyState>),
-    Margin(f64),
-}
-
-fn solve(
-    lp: &ResetLoop,
+/// The two-reset periodic orbit of a loop under `r = sin ωt` (module doc), in balanced
+/// coordinates: the forced response, the reset phase `θ0`, the free part `z0` at the
+/// reset and its samples over the half period `[t0, t0 + h]`, where
+/// `x(τ) = x_p(θ0 + ωτ) + e^{Aτ} z0`. Both the steady state and the two-resets margin are
+/// read from it.
+struct Orbit {
     omega: f64,
-    settings: &HarmonicSettings,
-    margin_only: bool,
-) -> Result<Solved> {
-    positive("omega", omega)?;
-    let cl = lp.closed_loop()?;
-    let n = cl.a.nrows();
-    if eigenvalues(&cl.a)?
-        .iter()
-        .any(|l| l.re >= 0.0 || !l.re.is_finite())
-    {
-        return Err(numerics(
-            "the base-linear closed loop is not Hurwitz: no periodic steady state is \
-             guaranteed (check stability first)"
-                .into(),
-        ));
-    }
-    // Balanced coordinates: x = diag(s) x̃.
-    let s = balance(&cl.a);
-    let a = DMatrix::from_fn(n, n, |i, j| cl.a[(i, j)] * s[j] / s[i]);
-    let b = DVector::from_fn(n, |i, _| cl.b[i] / s[i]);
-    let mut jump = DMatrix::<f64>::identity(n, n);
-    let rs = cl.reset_states.clone();
-    for i in 0..rs.len() {
-        for j in 0..rs.len() {
-            jump[(rs.start + i, rs.start + j)] =
-                cl.a_rho[(i, j)] * s[rs.start + j] / s[rs.start + i];
-        }
-    }
-    let (sig_e, sig_v, sig_y) = (
-        Signal::of(&cl.e, &s),
-        Signal::of(cl.trigger_signal(), &s),
-        Signal::of(&cl.y, &s),
-    );
-    let h = PI / omega;
-    let phi = (&a * h).exp();
-    let eye = DMatrix::<f64>::identity(n, n);
-    let x_forced = resolvent_solve(
-        &a,
-        omega,
-        &b.map(|x| Complex64::new(x, 0.0)),
-        "forced response",
-    )?;
-    let x_re = x_forced.map(|z| z.re);
-    let x_im = x_forced.map(|z| z.im);
-    // x_p(θ) = Im(X e^{jθ}) = X_im cos θ + X_re sin θ.
-    let xp = |theta: f64| &x_im * theta.cos() + &x_re * theta.sin();
+    linear: bool,
+    multiplier: f64,
+    a: DMatrix<f64>,
+    phi: DMatrix<f64>,
+    /// The balancing scale: `x = diag(s) x̃`.
+    s: DVector<f64>,
+    x_forced: DVector<Complex64>,
+    x_re: DVector<f64>,
+    x_im: DVector<f64>,
+    theta0: f64,
+    z0: DVector<f64>,
+    /// `e^{Aτ} z0` at `τ = i·dtau`, `i = 0..=half`.
+    zs: Vec<DVector<f64>>,
+    half: usize,
+    dtau: f64,
+    h: f64,
+    sig_e: Signal,
+    sig_v: Signal,
+    sig_y: Signal,
+}
 
-    let linear = lp.reset.is_none() || rs.is_empty();
-    let (theta0, z0, multiplier) = if linear {
-        let rho = eigenvalues(&phi)?
+impl Orbit {
+    fn new(lp: &ResetLoop, omega: f64, settings: &HarmonicSettings) -> Result<Self> {
+        positive("omega", omega)?;
+        let cl = lp.closed_loop()?;
+        let n = cl.a.nrows();
+        if eigenvalues(&cl.a)?
             .iter()
-            .fold(0.0_f64, |m, l| m.max(l.norm()));
-        (0.0, DVector::zeros(n), rho)
-    } else {
-        let m = &eye + &jump * &phi;
-        let rhs = &jump * (&eye + &phi);
-        let k = m.lu().solve(&rhs).ok_or_else(|| {
-            numerics(format!(
-                "I + JΦ is singular at {:.6} Hz: no two-reset periodic solution",
-                hz(omega)
-            ))
-        })?;
-        let pre = &eye + &phi - &phi * &k;
-        let p = &sig_v.c * &pre;
-        let alpha = (&p * &x_im)[0];
-        let beta = (&p * &x_re)[0] + sig_v.d;
-        if alpha == 0.0 && beta == 0.0 {
+            .any(|l| l.re >= 0.0 || !l.re.is_finite())
+        {
             return Err(numerics(
-                "the reset input has no first harmonic: the reset instants are undefined".into(),
+                "the base-linear closed loop is not Hurwitz: no periodic steady state is \
+                 guaranteed (check stability first)"
+                    .into(),
             ));
         }
-        let mut theta0 = (-alpha).atan2(beta).rem_euclid(PI);
-        if theta0 >= PI {
-            theta0 -= PI;
+        // Balanced coordinates: x = diag(s) x̃.
+        let s = balance(&cl.a);
+        let a = DMatrix::from_fn(n, n, |i, j| cl.a[(i, j)] * s[j] / s[i]);
+        let b = DVector::from_fn(n, |i, _| cl.b[i] / s[i]);
+        let mut jump = DMatrix::<f64>::identity(n, n);
+        let rs = cl.reset_states.clone();
+        for i in 0..rs.len() {
+            for j in 0..rs.len() {
+                jump[(rs.start + i, rs.start + j)] =
+                    cl.a_rho[(i, j)] * s[rs.start + j] / s[rs.start + i];
+            }
         }
-        let x0 = &k * xp(theta0);
-        // Stability of the orbit: half-period map δx(t0⁺) ↦ δx(t0 + h⁺) = S Φ δx with
-        // the saltation matrix S = J − (J f⁻ − f⁺) c_v / v̇⁻ of the reset at t0 + h
-        // (the reset instant moves with the perturbation).
-        let x_minus = -(&pre * xp(theta0));
-        let r = -theta0.sin();
-        let r_dot = -omega * theta0.cos();
-        let f_minus = &a * &x_minus + &b * r;
-        let f_plus = &a * (&jump * &x_minus) + &b * r;
-        let v_dot = (&sig_v.c * &f_minus)[0] + sig_v.d * r_dot;
-        let v_scale = (alpha * alpha + beta * beta).sqrt() * omega;
-        if v_dot.abs() <= 1e-9 * v_scale {
+        let (sig_e, sig_v, sig_y) = (
+            Signal::of(&cl.e, &s),
+            Signal::of(cl.trigger_signal(), &s),
+            Signal::of(&cl.y, &s),
+        );
+        let h = PI / omega;
+        let phi = (&a * h).exp();
+        let eye = DMatrix::<f64>::identity(n, n);
+        let x_forced = resolvent_solve(
+            &a,
+            omega,
+            &b.map(|x| Complex64::new(x, 0.0)),
+            "forced response",
+        )?;
+        let x_re = x_forced.map(|z| z.re);
+        let x_im = x_forced.map(|z| z.im);
+        // x_p(θ) = Im(X e^{jθ}) = X_im cos θ + X_re sin θ.
+        let xp = |theta: f64| &x_im * theta.cos() + &x_re * theta.sin();
+
+        let linear = lp.reset.is_none() || rs.is_empty();
+        let (theta0, z0, multiplier) = if linear {
+            let rho = eigenvalues(&phi)?
+                .iter()
+                .fold(0.0_f64, |m, l| m.max(l.norm()));
+            (0.0, DVector::zeros(n), rho)
+        } else {
+            let m = &eye + &jump * &phi;
+            let rhs = &jump * (&eye + &phi);
+            let k = m.lu().solve(&rhs).ok_or_else(|| {
+                numerics(format!(
+                    "I + JΦ is singular at {:.6} Hz: no two-reset periodic solution",
+                    hz(omega)
+                ))
+            })?;
+            let pre = &eye + &phi - &phi * &k;
+            let p = &sig_v.c * &pre;
+            let alpha = (&p * &x_im)[0];
+            let beta = (&p * &x_re)[0] + sig_v.d;
+            if alpha == 0.0 && beta == 0.0 {
+                return Err(numerics(
+                    "the reset input has no first harmonic: the reset instants are undefined"
+                        .into(),
+                ));
+            }
+            let mut theta0 = (-alpha).atan2(beta).rem_euclid(PI);
+            if theta0 >= PI {
+                theta0 -= PI;
+            }
+            let x0 = &k * xp(theta0);
+            // Stability of the orbit: half-period map δx(t0⁺) ↦ δx(t0 + h⁺) = S Φ δx with
+            // the saltation matrix S = J − (J f⁻ − f⁺) c_v / v̇⁻ of the reset at t0 + h
+            // (the reset instant moves with the perturbation).
+            let x_minus = -(&pre * xp(theta0));
+            let r = -theta0.sin();
+            let r_dot = -omega * theta0.cos();
+            let f_minus = &a * &x_minus + &b * r;
+            let f_plus = &a * (&jump * &x_minus) + &b * r;
+            let v_dot = (&sig_v.c * &f_minus)[0] + sig_v.d * r_dot;
+            let v_scale = (alpha * alpha + beta * beta).sqrt() * omega;
+            if v_dot.abs() <= 1e-9 * v_scale {
+                return Err(numerics(format!(
+                    "at {:.6} Hz the reset input only touches zero at the reset instant \
+                     (tangential crossing)",
+                    hz(omega)
+                )));
+            }
+            let salt = &jump - (&jump * &f_minus - &f_plus) * &sig_v.c / v_dot;
+            let rho = eigenvalues(&(&salt * &phi))?
+                .iter()
+                .fold(0.0_f64, |m, l| m.max(l.norm()));
+            (theta0, x0 - xp(theta0), rho)
+        };
+        if multiplier >= 1.0 || multiplier.is_nan() {
             return Err(numerics(format!(
-                "at {:.6} Hz the reset input only touches zero at the reset instant \
-                 (tangential crossing)",
+                "at {:.6} Hz the two-reset periodic solution is not attracting (largest \
+                 half-period multiplier {multiplier:.6}): the loop does not settle on it",
                 hz(omega)
             )));
         }
-        let salt = &jump - (&jump * &f_minus - &f_plus) * &sig_v.c / v_dot;
-        let rho = eigenvalues(&(&salt * &phi))?
-            .iter()
-            .fold(0.0_f64, |m, l| m.max(l.norm()));
-        (theta0, x0 - xp(theta0), rho)
-    };
-    if multiplier >= 1.0 || multiplier.is_nan() {
-        return Err(numerics(format!(
-            "at {:.6} Hz the two-reset periodic solution is not attracting (largest \
-             half-period multiplier {multiplier:.6}): the loop does not settle on it",
-            hz(omega)
-        )));
+
+        // Trajectory on the half period [t0, t0 + h]: x(τ) = x_p(θ0 + ωτ) + e^{Aτ} z0.
+        let half = (settings.samples_per_period / 2).max(8);
+        let dtau = h / half as f64;
+        let step = (&a * dtau).exp();
+        let mut zs = Vec::with_capacity(half + 1);
+        let mut z = z0.clone();
+        for _ in 0..=half {
+            zs.push(z.clone());
+            z = &step * z;
+        }
+        Ok(Self {
+            omega,
+            linear,
+            multiplier,
+            a,
+            phi,
+            s,
+            x_forced,
+            x_re,
+            x_im,
+            theta0,
+            z0,
+            zs,
+            half,
+            dtau,
+            h,
+            sig_e,
+            sig_v,
+            sig_y,
+        })
     }
 
-    // Trajectory on the half period [t0, t0 + h]: x(τ) = x_p(θ0 + ωτ) + e^{Aτ} z0.
-    let half = (settings.samples_per_period / 2).max(8);
-    let dtau = h / half as f64;
-    let step = (&a * dtau).exp();
-    let mut zs = Vec::with_capacity(half + 1);
-    let mut z = z0.clone();
-    for _ in 0..=half {
-        zs.push(z.clone());
-        z = &step * z;
+    /// The forced response `x_p(θ) = Im(X e^{jθ}) = X_im cos θ + X_re sin θ`.
+    fn xp(&self, theta: f64) -> DVector<f64> {
+        &self.x_im * theta.cos() + &self.x_re * theta.sin()
     }
-    let value = |sig: &Signal, tau: f64, zt: &DVector<f64>| -> f64 {
-        let th = theta0 + omega * tau;
-        (&sig.c * (xp(th) + zt))[0] + sig.d * th.sin()
-    };
-    if !linear {
-        // Consistency: v keeps one sign strictly inside the half period.
-        let vs: Vec<f64> = (1..half)
-            .map(|i| value(&sig_v, i as f64 * dtau, &zs[i]))
-            .collect();
+
+    /// `sig` at `τ` after the reset, with the free part `zt = e^{Aτ} z0`.
+    fn value(&self, sig: &Signal, tau: f64, zt: &DVector<f64>) -> f64 {
+        let th = self.theta0 + self.omega * tau;
+        (&sig.c * (self.xp(th) + zt))[0] + sig.d * th.sin()
+    }
+
+    /// The trigger signal at the samples strictly inside the half period.
+    fn trigger_samples(&self) -> Vec<f64> {
+        (1..self.half)
+            .map(|i| self.value(&self.sig_v, i as f64 * self.dtau, &self.zs[i]))
+            .collect()
+    }
+
+    /// Whether the trigger changes sign inside a half period (beyond 1e-9 of its largest
+    /// sample): the orbit is then not a two-resets one.
+    fn more_than_two_resets(&self) -> bool {
+        let vs = self.trigger_samples();
         let vmax = vs.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
         let tol = 1e-9 * vmax;
         let pos = vs.iter().any(|&x| x > tol);
         let neg = vs.iter().any(|&x| x < -tol);
-        if margin_only {
-            let big = vs
-                .iter()
-                .copied()
-                .fold(0.0_f64, |m, x| if x.abs() > m.abs() { x } else { m });
-            let sigma = big.signum();
-            let m = vs
-                .iter()
-                .fold(f64::INFINITY, |m, &x| m.min(sigma * x / vmax));
-            return Ok(Solved::Margin(m));
-        }
-        if pos && neg {
-            return Err(numerics(format!(
-                "at {:.6} Hz the reset input changes sign inside a half period: the steady \
-                 state has more than two resets per period (outside this method)",
-                hz(omega)
-            )));
-        }
+        pos && neg
     }
-    let exact_at = |sig: &Signal, tau: f64| -> f64 {
-        let zt = (&a * tau).exp() * &z0;
-        value(sig, tau, &zt)
-    };
-    let peak = |sig: &Signal| -> f64 {
-        let vals: Vec<f64> = (0..=half)
-            .map(|i| value(sig, i as f64 * dtau, &zs[i]).abs())
-            .collect();
-        let mut best = vals.iter().fold(0.0_f64, |m, &x| m.max(x));
-        // Local maxima within 20 % of the best sample, refined by golden section.
-        let mut cands: Vec<usize> = (0..=half)
-            .filter(|&i| {
-                let l = if i == 0 {
-                    f64::NEG_INFINITY
-                } else {
-                    vals[i - 1]
-                };
-                let r = if i == half {
-                    f64::NEG_INFINITY
-                } else {
-                    vals[i + 1]
-                };
-                vals[i] >= l && vals[i] >= r && vals[i] >= 0.8 * best
-            })
-            .collect();
-        cands.truncate(6);
-        for i in cands {
-            let (lo, hi) = (
-                (i as f64 - 1.0).max(0.0) * dtau,
-                (i as f64 + 1.0).min(half as f64) * dtau,
-            );
-            let f = |t: f64| exact_at(sig, t).abs();
-            best = best.max(golden_max_to(&f, lo, hi, PEAK_TOL).1);
-        }
-        best
-    };
-    let harmonics = |sig: &Signal| -> Result<Vec<Complex64>> {
-        let base = (&sig.c.map(|x| Complex64::new(x, 0.0)) * &x_forced)[0] + sig.d;
-        let w = ((&eye + &phi) * &z0).map(|x| Complex64::new(x, 0.0));
-        let mut out = Vec::new();
-        let mut nh = 1;
-        while nh <= settings.max_harmonic {
-            let nw = nh as f64 * omega;
-            let sol = resolvent_solve(&a, nw, &w, "harmonic")?;
-            let cz = (&sig.c.map(|x| Complex64::new(x, 0.0)) * sol)[0];
-            let delta = Complex64::new(0.0, 2.0 / h)
-                * Complex64::from_polar(1.0, -(nh as f64) * theta0)
-                * cz;
-            out.push(if nh == 1 { base + delta } else { delta });
-            nh += 2;
-        }
-        Ok(out)
-    };
-    let e_odd = harmonics(&sig_e)?;
-    let y_odd = harmonics(&sig_y)?;
-    let e_peak = peak(&sig_e);
-    let y_peak = peak(&sig_y);
-    let x0 = (z0 + xp(theta0)).component_mul(&s);
-    Ok(Solved::State(Box::new(PeriodicSteadyState {
-        omega,
-        reset_phase: (!linear).then_some(theta0),
-        x0,
-        e_odd,
-        y_odd,
-        e_peak,
-        y_peak,
-        multiplier,
-    })))
+
+    /// The two-resets margin of [`two_reset_margin`].
+    fn margin(&self) -> f64 {
+        let vs = self.trigger_samples();
+        let vmax = vs.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        let big = vs
+            .iter()
+            .copied()
+            .fold(0.0_f64, |m, x| if x.abs() > m.abs() { x } else { m });
+        let sigma = big.signum();
+        vs.iter()
+            .fold(f64::INFINITY, |m, &x| m.min(sigma * x / vmax))
+    }
+
+    /// The steady state's harmonics and peaks (module doc).
+    fn steady_state(self, settings: &HarmonicSettings) -> Result<PeriodicSteadyState> {
+        let Orbit {
+            omega,
+            linear,
+            multiplier,
+            a,
+            phi,
+            s,
+            x_forced,
+            x_re,
+            x_im,
+            theta0,
+            z0,
+            zs,
+            half,
+            dtau,
+            h,
+            sig_e,
+            sig_v: _,
+            sig_y,
+        } = self;
+        let n = a.nrows();
+        let eye = DMatrix::<f64>::identity(n, n);
+        let xp = |theta: f64| &x_im * theta.cos() + &x_re * theta.sin();
+        let value = |sig: &Signal, tau: f64, zt: &DVector<f64>| -> f64 {
+            let th = theta0 + omega * tau;
+            (&sig.c * (xp(th) + zt))[0] + sig.d * th.sin()
+        };
+        let exact_at = |sig: &Signal, tau: f64| -> f64 {
+            let zt = (&a * tau).exp() * &z0;
+            value(sig, tau, &zt)
+        };
+        let peak = |sig: &Signal| -> f64 {
+            let vals: Vec<f64> = (0..=half)
+                .map(|i| value(sig, i as f64 * dtau, &zs[i]).abs())
+                .collect();
+            let mut best = vals.iter().fold(0.0_f64, |m, &x| m.max(x));
+            // Local maxima within 20 % of the best sample, refined by golden section.
+            let mut cands: Vec<usize> = (0..=half)
+                .filter(|&i| {
+                    let l = if i == 0 {
+                        f64::NEG_INFINITY
+                    } else {
+                        vals[i - 1]
+                    };
+                    let r = if i == half {
+                        f64::NEG_INFINITY
+                    } else {
+                        vals[i + 1]
+                    };
+                    vals[i] >= l && vals[i] >= r && vals[i] >= 0.8 * best
+                })
+                .collect();
+            cands.truncate(6);
+            for i in cands {
+                let (lo, hi) = (
+                    (i as f64 - 1.0).max(0.0) * dtau,
+                    (i as f64 + 1.0).min(half as f64) * dtau,
+                );
+                let f = |t: f64| exact_at(sig, t).abs();
+                best = best.max(golden_max_to(&f, lo, hi, PEAK_TOL).1);
+            }
+            best
+        };
+        let harmonics = |sig: &Signal| -> Result<Vec<Complex64>> {
+            let base = (&sig.c.map(|x| Complex64::new(x, 0.0)) * &x_forced)[0] + sig.d;
+            let w = ((&eye + &phi) * &z0).map(|x| Complex64::new(x, 0.0));
+            let mut out = Vec::new();
+            let mut nh = 1;
+            while nh <= settings.max_harmonic {
+                let nw = nh as f64 * omega;
+                let sol = resolvent_solve(&a, nw, &w, "harmonic")?;
+                let cz = (&sig.c.map(|x| Complex64::new(x, 0.0)) * sol)[0];
+                let delta = Complex64::new(0.0, 2.0 / h)
+                    * Complex64::from_polar(1.0, -(nh as f64) * theta0)
+                    * cz;
+                out.push(if nh == 1 { base + delta } else { delta });
+                nh += 2;
+            }
+            Ok(out)
+        };
+        let e_odd = harmonics(&sig_e)?;
+        let y_odd = harmonics(&sig_y)?;
+        let e_peak = peak(&sig_e);
+        let y_peak = peak(&sig_y);
+        let x0 = (z0 + xp(theta0)).component_mul(&s);
+        Ok(PeriodicSteadyState {
+            omega,
+            reset_phase: (!linear).then_some(theta0),
+            x0,
+            e_odd,
+            y_odd,
+            e_peak,
+            y_peak,
+            multiplier,
+        })
+    }
 }
 
 /// [`periodic_steady_state`] as a [`ClosedLoopPoint`], so that callers can switch from the
