@@ -25,6 +25,10 @@ from ._records import Record, wrap
 #: as the CgLp tuning advances; ``stage`` names the current stage ("grid search", …).
 ProgressCallback = Callable[[str, int, int], Any]
 
+#: The defaults of the jobs' arguments, read from the Rust requests the command line
+#: reads them from (one place for each default).
+_DEFAULTS: Dict[str, Dict[str, Any]] = json.loads(_rs.defaults())
+
 
 def _problem(problem: Optional[Problem]) -> Problem:
     if problem is None:
@@ -400,10 +404,10 @@ def analyze(
     *,
     f_min_hz: Optional[float] = None,
     f_max_hz: Optional[float] = None,
-    points: int = 1000,
-    harmonics: int = 21,
-    samples_per_period: int = 256,
-    exact: bool = False,
+    points: int = _DEFAULTS["analyze"]["points"],
+    harmonics: int = _DEFAULTS["analyze"]["harmonics"],
+    samples_per_period: int = _DEFAULTS["analyze"]["samples_per_period"],
+    exact: bool = _DEFAULTS["analyze"]["exact"],
 ) -> Analysis:
     """``resetshape analyze``: open loops, 𝒮1/𝒮∞/𝒯1/𝒯∞ at κ = 1 and κ̄, and the CgLp's
     HOSIDF on a log grid of ``points`` frequencies from ``f_min_hz`` to ``f_max_hz`` (Hz;
@@ -450,15 +454,15 @@ class Hosidf(Record):
 
 
 def hosidf(
-    fr_hz: float = 324.0,
-    gamma: float = 0.3,
+    fr_hz: float = _DEFAULTS["hosidf"]["fr_hz"],
+    gamma: float = _DEFAULTS["hosidf"]["gamma"],
     *,
-    element: str = "fore",
-    zeta: float = 0.7,
-    harmonics: int = 7,
-    f_min_hz: float = 1.0,
-    f_max_hz: float = 10000.0,
-    points: int = 200,
+    element: str = _DEFAULTS["hosidf"]["element"],
+    zeta: float = _DEFAULTS["hosidf"]["zeta"],
+    harmonics: int = _DEFAULTS["hosidf"]["harmonics"],
+    f_min_hz: float = _DEFAULTS["hosidf"]["f_min_hz"],
+    f_max_hz: float = _DEFAULTS["hosidf"]["f_max_hz"],
+    points: int = _DEFAULTS["hosidf"]["points"],
 ) -> Hosidf:
     """``resetshape hosidf``: the SIDF/HOSIDF of a reset element (``"fore"``/``"gfore"``
     with corner ``fr_hz`` and reset factor ``gamma``, ``"clegg"``, or ``"sore"`` with damping
@@ -595,14 +599,14 @@ def export(
     out_dir: PathLike,
     fs_hz: float,
     *,
-    controller: str = "cglp",
-    formats: Sequence[str] = ("c", "rust", "json"),
-    precision: str = "f64",
-    prefix: str = "resetshape",
+    controller: str = _DEFAULTS["export"]["controller"],
+    formats: Sequence[str] = tuple(_DEFAULTS["export"]["formats"]),
+    precision: str = _DEFAULTS["export"]["precision"],
+    prefix: str = _DEFAULTS["export"]["prefix"],
     discretization: Optional[str] = None,
     prewarp_hz: Optional[float] = None,
-    reset_band: float = 0.0,
-    pm_tolerance_deg: float = 0.0,
+    reset_band: float = _DEFAULTS["export"]["reset_band"],
+    pm_tolerance_deg: float = _DEFAULTS["export"]["pm_tolerance_deg"],
     progress: Optional[ProgressCallback] = None,
 ) -> Export:
     """``resetshape export``: the designed controller (``"cglp"``, ``"robust_linear"``

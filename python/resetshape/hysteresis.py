@@ -18,7 +18,7 @@ import os
 from typing import List, Optional, Sequence
 
 from . import _resetshape as _rs
-from ._jobs import _problem
+from ._jobs import _DEFAULTS, _problem
 from ._problem import PathLike, Problem
 from ._records import Record
 
@@ -53,7 +53,7 @@ def gain(
 def steps(
     model_json: PathLike,
     problem: Optional[Problem] = None,
-    travels_v: Sequence[float] = (0.5, 1.0, 2.0, 5.0, 10.0),
+    travels_v: Sequence[float] = tuple(_DEFAULTS["hysteresis_steps"]["travels_v"]),
     compensated: bool = False,
 ) -> List[Record]:
     """``resetshape hysteresis steps MODEL [CONFIG]``: the CgLp loop designed from

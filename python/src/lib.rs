@@ -655,8 +655,48 @@ fn _panic_for_tests(py: Python<'_>) -> PyResult<()> {
     })
 }
 
+/// The defaults of the jobs' arguments, as JSON text: the constants of the requests the
+/// command line reads too, so that a Python default and a flag's default are one value.
+#[pyfunction]
+fn defaults() -> String {
+    use resetshape_app::hysteresis_steps::DEFAULT_TRAVELS_V;
+    use resetshape_app::verify::DEFAULT_TRAVELS_V as VERIFY_TRAVELS_V;
+    let h = HosidfRequest::DEFAULT;
+    let a = AnalyzeSettings::DEFAULT;
+    serde_json::json!({
+        "hosidf": {
+            "element": h.element.name(),
+            "fr_hz": h.fr_hz,
+            "gamma": h.gamma,
+            "zeta": h.zeta,
+            "harmonics": h.harmonics,
+            "f_min_hz": h.f_min_hz,
+            "f_max_hz": h.f_max_hz,
+            "points": h.points,
+        },
+        "analyze": {
+            "points": a.points,
+            "harmonics": a.harmonics,
+            "samples_per_period": a.samples_per_period,
+            "exact": a.exact,
+        },
+        "export": {
+            "controller": ExportRequest::DEFAULT_CONTROLLER.name().replace('-', "_"),
+            "formats": ExportRequest::DEFAULT_FORMATS.iter().map(|f| f.name()).collect::<Vec<_>>(),
+            "precision": ExportRequest::DEFAULT_PRECISION.name(),
+            "prefix": ExportRequest::DEFAULT_PREFIX,
+            "reset_band": ExportRequest::DEFAULT_RESET_BAND,
+            "pm_tolerance_deg": ExportRequest::DEFAULT_PM_TOLERANCE_DEG,
+        },
+        "hysteresis_steps": { "travels_v": DEFAULT_TRAVELS_V },
+        "verify": { "travels_v": VERIFY_TRAVELS_V },
+    })
+    .to_string()
+}
+
 #[pymodule]
 fn _resetshape(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(defaults, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(example_toml, m)?)?;
     m.add_function(wrap_pyfunction!(validate, m)?)?;
