@@ -9,7 +9,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::design::cglp::Cglp;
 use resetshape::design::proposition1::proposition1;
-use resetshape::design::tuning::{tune, Method, TuningSettings};
+use resetshape::design::tuning::tune;
 use resetshape::lti::frequency::FrequencyGrid;
 use resetshape::progress::NoProgress;
 use resetshape::reset::hosidf::Workspace;
@@ -36,7 +36,7 @@ fn bench_pseudo_sensitivity(c: &mut Criterion) {
     c.bench_function("pseudo_sensitivity_2500f_21h", |b| {
         let mut ws = Workspace::default();
         b.iter(|| {
-            grid.omega
+            grid.omega()
                 .iter()
                 .map(|&w| {
                     closed_loop(&chain, 0.1645, w, &settings, &mut ws)
@@ -74,10 +74,7 @@ fn bench_tuning(c: &mut Criterion) {
             .unwrap()
         })
     });
-    let paper = TuningSettings {
-        method: Method::Paper,
-        ..settings
-    };
+    let paper = settings.paper_method();
     g.bench_function("cglp_paper_method_tuning_p621", |b| {
         b.iter(|| {
             tune(

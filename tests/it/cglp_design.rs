@@ -150,7 +150,7 @@ fn tuner_is_not_beaten_by_brute_force_on_another_stage() {
                 let Ok(d) = proposition1(&chain, req, &an) else {
                     continue;
                 };
-                if d.sweep.robust && d.kappa_bound >= req.kappa_max {
+                if d.sweep.robust && d.kappa_bound >= req.kappa_max() {
                     brute_best = brute_best.max(d.sweep.fc_hz.nominal);
                 }
             }
@@ -181,7 +181,7 @@ fn pseudo_sensitivity_stays_near_the_sidf_sensitivity_below_fm() {
     let settings = HarmonicSettings::default();
     let mut ws = Workspace::default();
     let mut worst = (0.0f64, 0.0, 0.0);
-    for kappa in [1.0, p.requirements.kappa_max] {
+    for kappa in [1.0, p.requirements.kappa_max()] {
         for i in 0..300 {
             let f = 1.0 * 747.0f64.powf(i as f64 / 299.0);
             let pt = closed_loop(&chain, kp * kappa, rad_s(f), &settings, &mut ws).unwrap();
@@ -253,7 +253,7 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
     let r = design(&p, &NoProgress).unwrap();
     let spec = SimulationSpec {
         duration_s: 0.06,
-        kappas: Some(vec![p.requirements.kappa_max]),
+        kappas: Some(vec![p.requirements.kappa_max()]),
         references: Some(vec![ReferenceSpec::Sine {
             amplitude: 1.0,
             f_hz: 194.0,
@@ -267,7 +267,7 @@ fn the_largest_sinf_s1_gap_is_real_in_the_time_domain() {
     let kp = r.cglp.as_ref().unwrap().sweep.kp;
     let pt = closed_loop(
         &chain,
-        kp * p.requirements.kappa_max,
+        kp * p.requirements.kappa_max(),
         rad_s(194.0),
         &HarmonicSettings::default(),
         &mut Workspace::default(),

@@ -59,7 +59,7 @@ fn rows() -> Vec<Row> {
     let base = ResetLoop::from_chains(kp, &controller, &p.plant).unwrap();
     let settings = HarmonicSettings::new(21, 1024).unwrap();
     let mut cases = Vec::new();
-    for kappa in [1.0, p.requirements.kappa_max] {
+    for kappa in [1.0, p.requirements.kappa_max()] {
         for f in FREQS_HZ {
             cases.push((kappa, f));
         }
@@ -266,7 +266,7 @@ fn p621_loop() -> (
         .unwrap()
         .sweep
         .kp;
-    (controller, p.plant.clone(), kp, p.requirements.kappa_max)
+    (controller, p.plant.clone(), kp, p.requirements.kappa_max())
 }
 
 #[test]

@@ -56,7 +56,7 @@ fn meta(precision: Precision) -> Meta {
 /// the computational delay and the E712 saturation, and a sine with Tustin pre-warped at
 /// 1 kHz, and a step with a shaping filter C_s (lead 1 kHz / 3 kHz) in the reset trigger.
 fn cases(problem: &resetshape_app::config::Problem, sys: &ResetLoop) -> Vec<Case> {
-    let kbar = problem.requirements.kappa_max;
+    let kbar = problem.requirements.kappa_max();
     let shaped = sys
         .with_trigger(
             resetshape::lti::elements::lead(1000.0, 3000.0)
@@ -888,7 +888,7 @@ fn sampled_loop_margins_match_python_control() {
         analysis: &problem.analysis,
         fc_hz: d.sweep.fc_hz,
     };
-    let kbar = problem.requirements.kappa_max;
+    let kbar = problem.requirements.kappa_max();
     for (fs, disc, delay) in [
         (20_000.0, Discretisation::Tustin { prewarp_hz: None }, false),
         (

@@ -49,14 +49,14 @@ fn noisy_frf_tuning_reaches_the_exhaustive_optimum() {
     )
     .unwrap();
     let (n_g, n_f, n_r) = (8, 80, 60);
-    let nu = settings.nu;
+    let nu = settings.nu();
     let pts: Vec<(f64, f64, f64)> = (0..n_g)
         .flat_map(|i| (0..n_f).flat_map(move |j| (0..n_r).map(move |k| (i, j, k))))
         .map(|(i, j, k)| {
             let gamma =
-                settings.gamma_min + (1.0 - settings.gamma_min) * i as f64 / (n_g - 1) as f64;
-            let ff = settings.ff_min_hz
-                * (settings.ff_max_hz / settings.ff_min_hz).powf(j as f64 / (n_f - 1) as f64)
+                settings.gamma_min() + (1.0 - settings.gamma_min()) * i as f64 / (n_g - 1) as f64;
+            let ff = settings.ff_min_hz()
+                * (settings.ff_max_hz() / settings.ff_min_hz()).powf(j as f64 / (n_f - 1) as f64)
                 * (1.0 - 1e-9);
             let fr = nu * ff * (1.0 / nu).powf(k as f64 / (n_r - 1) as f64) * (1.0 + 1e-9);
             (gamma, fr, ff)
@@ -70,12 +70,12 @@ fn noisy_frf_tuning_reaches_the_exhaustive_optimum() {
     // Polish the 40 best grid points by compass search from the grid step down to 1e-4 of
     // it, in the tuner's coordinates (γ, ln ff, ln(fr/(ν ff))).
     let step = [
-        (1.0 - settings.gamma_min) / (n_g - 1) as f64,
-        (settings.ff_max_hz / settings.ff_min_hz).ln() / (n_f - 1) as f64,
+        (1.0 - settings.gamma_min()) / (n_g - 1) as f64,
+        (settings.ff_max_hz() / settings.ff_min_hz()).ln() / (n_f - 1) as f64,
         (1.0 / nu).ln() / (n_r - 1) as f64,
     ];
-    let lo = [settings.gamma_min, settings.ff_min_hz.ln(), 1e-9];
-    let hi = [1.0, settings.ff_max_hz.ln() - 1e-9, (1.0 / nu).ln()];
+    let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
+    let hi = [1.0, settings.ff_max_hz().ln() - 1e-9, (1.0 / nu).ln()];
     let f = |x: &[f64; 3]| {
         let ff = x[1].exp();
         search.objective(x[0], nu * ff * x[2].exp(), ff)

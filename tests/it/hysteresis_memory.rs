@@ -279,7 +279,7 @@ fn verify_reproduces_the_hysteretic_step_simulation_and_the_fixed_kappa_band() {
         .unwrap()
         .promised_overshoot_pct
         .unwrap();
-    for k in [1.0, problem.requirements.kappa_max] {
+    for k in [1.0, problem.requirements.kappa_max()] {
         let t = resetshape::simulation::simulate_sampled(&lp.with_plant_gain(k), &r, &opts, None)
             .unwrap();
         let os = resetshape::simulation::Metrics::of(&t, &r, None)
@@ -315,7 +315,7 @@ fn verify_with_a_linear_stage_keeps_the_promise() {
     let v = verify(&problem, &report, &stage, &settings, &NoProgress).unwrap();
     assert!(v.all_within_promise, "{:#?}", v.cases);
     let r = v.recommended.unwrap();
-    assert_eq!(r.kappa_max, problem.requirements.kappa_max);
+    assert_eq!(r.kappa_max, problem.requirements.kappa_max());
     assert!(r.within_promise && r.designs_tried == 0);
     for i in &v.intervals {
         assert!(

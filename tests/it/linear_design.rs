@@ -72,7 +72,7 @@ fn mean_bandwidth_matches_gauss_legendre_quadrature() {
     // Reference: 5-point Gauss–Legendre on [1, κ̄] with fc(κ) from bisection.
     let p = p621();
     let d = proposition1(&p.linear_shape(), &p.requirements, &p.analysis).unwrap();
-    let k = p.requirements.kappa_max;
+    let k = p.requirements.kappa_max();
     let nodes = [
         (0.0, 128.0 / 225.0),
         (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),

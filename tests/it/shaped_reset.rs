@@ -421,7 +421,7 @@ fn the_tuned_shaped_cglp_keeps_its_constraints_in_simulation() {
     let controller = c.params.chain().unwrap().then(&p.linear);
     let lp = ResetLoop::from_chains(c.sweep.kp, &controller, &p.plant).unwrap();
     assert!(lp.trigger.is_some());
-    for kappa in [1.0, p.requirements.kappa_max] {
+    for kappa in [1.0, p.requirements.kappa_max()] {
         let lk = lp.with_plant_gain(kappa);
         for f in [100.0, 150.0, 220.0, fc1] {
             let periods = 6;
@@ -437,7 +437,7 @@ fn the_tuned_shaped_cglp_keeps_its_constraints_in_simulation() {
             );
         }
     }
-    for kappa in [1.0, 1.3, p.requirements.kappa_max] {
+    for kappa in [1.0, 1.3, p.requirements.kappa_max()] {
         let step = Reference::Step { amplitude: 1.0 };
         let tr = simulate_exact(
             &lp.with_plant_gain(kappa),

@@ -199,7 +199,7 @@ fn closed_form_nonlinearity(kp: f64) -> ClosedFormNonlinearity {
         sigma2_max_f_hz: f64::NAN,
         reset_shift_max_deg: 0.0,
     };
-    for &w in grid().omega.iter().filter(|&&w| w / TAU < fc1_hz) {
+    for &w in grid().omega().iter().filter(|&&w| w / TAU < fc1_hz) {
         let s1 = 1.0 / (1.0 + l1(w));
         let mut s_odd = vec![s1];
         for n in (3..=21).step_by(2) {
@@ -418,9 +418,8 @@ fn sigma2_predicts_departure_from_first_harmonic() {
     let c = cglp_controller(&p);
     let chain = c.then(&p.plant);
     let fs = [10.0, 200.0];
-    let g = FrequencyGrid {
-        omega: fs.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect(),
-    };
+    let g = FrequencyGrid::from_rad_s(fs.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect())
+        .unwrap();
     // σ₂ over harmonics 3…9, as analysed in the simulation (at 10 Hz the harmonics grow
     // with n up to the bandwidth, so the truncation must be the same on both sides).
     let pts = nonlinearity(&chain, KP_CGLP, &g, &HarmonicSettings::new(9, 256).unwrap()).unwrap();

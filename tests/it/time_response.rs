@@ -182,7 +182,7 @@ fn resets_per_period_agree_with_the_exact_periodic_steady_state() {
         .problem(Path::new("."))
         .unwrap();
     let r = design(&p, &NoProgress).unwrap();
-    let kmax = p.requirements.kappa_max;
+    let kmax = p.requirements.kappa_max();
     let spec = SimulationSpec {
         kappas: Some(vec![1.0, kmax]),
         ..SimulationSpec::default()

@@ -174,7 +174,7 @@ pub fn run_design(
     // tool's own (unshaped) tuned CgLp.
     let compare = match &problem.cglp {
         Some(CglpRequest::Fixed { .. }) => true,
-        Some(CglpRequest::Optimize(s)) => s.shaping.is_some(),
+        Some(CglpRequest::Optimize(s)) => s.shaping().is_some(),
         None => false,
     };
     if request.report_dir.is_some() && compare {
@@ -407,7 +407,7 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
         request.settings.points,
         tables.f_min_hz,
         tables.f_max_hz,
-        problem.requirements.kappa_max,
+        problem.requirements.kappa_max(),
         request.settings.harmonics,
         request.settings.samples_per_period
     );
@@ -524,7 +524,7 @@ fn analyze_tables_on(
             kp: n.kp,
         });
     }
-    let kappas = [1.0, problem.requirements.kappa_max];
+    let kappas = [1.0, problem.requirements.kappa_max()];
     files.push(("open_loop.csv", open_loop_csv(&loops, &kappas, &grid)?));
     let (sens, pseudo) = closed_loop_csv(&loops, &kappas, &grid, &settings)?;
     if request.exact {
@@ -618,7 +618,7 @@ pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
     let (el, harmonics, grid) = checked().map_err(Error::as_argument)?;
     let mut re = vec![Vec::new(); harmonics];
     let mut im = vec![Vec::new(); harmonics];
-    for &w in &grid.omega {
+    for &w in grid.omega() {
         for (i, h) in el.harmonics(w, harmonics)?.iter().enumerate() {
             re[i].push(h.re);
             im[i].push(h.im);
@@ -1167,8 +1167,8 @@ pub fn run_export_from(
         },
         continuous_pm_deg: (d.sweep.pm_deg_min_over_kappa, d.sweep.pm_deg_max_over_kappa),
         pm_band_deg: (
-            problem.requirements.pm_min_deg,
-            problem.requirements.pm_max_deg,
+            problem.requirements.pm_min_deg(),
+            problem.requirements.pm_max_deg(),
         ),
     };
     files.push(("sampled_loop.json", to_json_pretty(&outcome)?));

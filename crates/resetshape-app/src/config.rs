@@ -231,7 +231,7 @@ impl SimulationSpec {
     pub fn kappas(&self, problem: &Problem) -> Vec<f64> {
         self.kappas
             .clone()
-            .unwrap_or_else(|| vec![1.0, 1.3, problem.requirements.kappa_max])
+            .unwrap_or_else(|| vec![1.0, 1.3, problem.requirements.kappa_max()])
     }
 
     pub fn references(
@@ -436,6 +436,7 @@ impl CglpSpec {
             self.resets_f_min_hz.unwrap_or(analysis_f_min_hz),
         )
         .map(Some)
+        .map_err(|e| e.key_within("cglp"))
     }
 
     /// [`Self::request_with`] with the default analysis range's lower end.
@@ -540,9 +541,14 @@ impl CglpSpec {
                     self.ff_min_hz,
                     self.method.unwrap_or(Method::Exact),
                     self.objective.unwrap_or(Objective::FcNominal),
-                )?;
+                )
+                .map_err(|e| e.key_within("cglp"))?;
                 match (self.max_h3_to_h1_db, self.nonlinearity_below_hz) {
-                    (Some(db), below) => t = t.with_nonlinearity_limit(db, below)?,
+                    (Some(db), below) => {
+                        t = t
+                            .with_nonlinearity_limit(db, below)
+                            .map_err(|e| e.key_within("cglp"))?
+                    }
                     (None, Some(_)) => {
                         return Err(invalid(
                             "cglp.nonlinearity_below_hz",
@@ -551,13 +557,8 @@ impl CglpSpec {
                     }
                     (None, None) => {}
                 }
-                t.shaping = self.shaping_search(t.ff_max_hz, analysis_f_min_hz)?;
-                if t.shaping.is_some() && t.method != Method::Exact {
-                    return Err(invalid(
-                        "cglp.shaping",
-                        "is tuned by the exact method only (method = \"exact\")",
-                    ));
-                }
+                let shaping = self.shaping_search(t.ff_max_hz(), analysis_f_min_hz)?;
+                let t = t.with_shaping(shaping).map_err(|e| e.key_within("cglp"))?;
                 Ok(CglpRequest::Optimize(t))
             }
         }
@@ -929,11 +930,16 @@ impl Config {
             ));
         }
         let (kappa_max, hysteresis) = self.uncertainty.resolve(base_dir)?;
+        // κ̄ is a key of [uncertainty], the phase band of [requirements].
         let requirements = Requirements::new(
             kappa_max,
             self.requirements.pm_min_deg,
             self.requirements.pm_max_deg,
-        )?;
+        )
+        .map_err(|e| match e.field().map(|f| f.is("kappa_max")) {
+            Some(true) => e.key_within("uncertainty"),
+            _ => e.key_within("requirements"),
+        })?;
         let a = &self.analysis;
         // Measured blocks are not extrapolated: by default the grid is the range their data
         // share (the intersection), else the defaults of Proposition 1.
@@ -963,8 +969,9 @@ impl Config {
             a.f_max_hz.unwrap_or(f_hi),
             a.points,
             a.kappa_points,
-        )?;
-        let f_lo_analysis = hz(analysis.grid.omega[0]);
+        )
+        .map_err(|e| e.key_within("analysis"))?;
+        let f_lo_analysis = hz(analysis.grid.omega()[0]);
         let cglp = self
             .cglp
             .as_ref()

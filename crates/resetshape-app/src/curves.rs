@@ -31,12 +31,12 @@ pub fn open_loop_csv(loops: &[NamedLoop], kappas: &[f64], grid: &FrequencyGrid) 
     for l in loops {
         let resp = resetshape::closed_loop::margins::SampledResponse::new(&l.chain, grid)?;
         for &k in kappas {
-            for i in 0..grid.omega.len() {
-                let m = l.chain.response(grid.omega[i]).norm() * l.kp * k;
+            for i in 0..grid.omega().len() {
+                let m = l.chain.response(grid.omega()[i]).norm() * l.kp * k;
                 s.row(&[
                     l.name.to_string(),
                     k.to_string(),
-                    e10(hz(grid.omega[i])),
+                    e10(hz(grid.omega()[i])),
                     e10(db(m)),
                     e10(resp.phase[i].to_degrees()),
                 ])?;
@@ -77,7 +77,7 @@ pub fn closed_loop_csv(
     let mut ws = Workspace::default();
     for l in loops {
         for &k in kappas {
-            for &w in &grid.omega {
+            for &w in grid.omega() {
                 let p = closed_loop(&l.chain, l.kp * k, w, settings, &mut ws)?;
                 sens.row(&[
                     l.name.to_string(),
@@ -113,7 +113,7 @@ pub fn hosidf_csv(
     max_harmonic: usize,
 ) -> Result<String> {
     let mut s = CsvText::new(&["f_hz", "n", "re", "im", "mag_db", "phase_deg"])?;
-    for &w in &grid.omega {
+    for &w in grid.omega() {
         let h = element.harmonics(w, max_harmonic)?;
         for (i, v) in h.iter().enumerate().step_by(2) {
             let zero = v.norm() == 0.0;
@@ -157,7 +157,7 @@ pub fn exact_closed_loop_csv(
     {
         for &k in kappas {
             let rows: Vec<[String; 7]> = grid
-                .omega
+                .omega()
                 .par_iter()
                 .map(|&w| {
                     match resetshape::closed_loop::steady_state::closed_loop_exact_chain(

@@ -98,7 +98,7 @@ pub fn sidf_summary(
     let chain = cglp.chain()?;
     let mut best = (f64::NEG_INFINITY, 0.0);
     let (mut gmin, mut gmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &w in &grid.omega {
+    for &w in grid.omega() {
         let v = chain.response(w);
         let lead = v.arg().to_degrees();
         if lead > best.0 {
@@ -321,15 +321,11 @@ pub fn design_with(
             (Some(d), None)
         }
         Some(CglpRequest::Optimize(settings)) => {
-            let main = tune(&shape, req, an, settings, linear_fc, progress)?;
-            let paper = if full && settings.method == Method::Exact {
+            let main = tune(&shape, req, an, settings, linear_fc, progress)
+                .map_err(|e| e.key_within("cglp"))?;
+            let paper = if full && settings.method() == Method::Exact {
                 // The paper's method has no trigger filter.
-                let ps = TuningSettings {
-                    method: Method::Paper,
-                    objective: Objective::FcNominal,
-                    shaping: None,
-                    ..*settings
-                };
+                let ps = settings.paper_method();
                 match tune(&shape, req, an, &ps, linear_fc, progress) {
                     Ok(t) => Some(CglpDesign::from_tuned(t)),
                     Err(e) => {
@@ -348,7 +344,7 @@ pub fn design_with(
         c.sidf = Some(sidf_summary(&c.params, &an.grid, c.sweep.fc_hz)?);
     }
     let gamma_min = match &problem.cglp {
-        Some(CglpRequest::Optimize(s)) => s.gamma_min,
+        Some(CglpRequest::Optimize(s)) => s.gamma_min(),
         _ => 0.3,
     };
     let best = full
@@ -521,13 +517,13 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
 /// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
 /// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid.
 fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<StabilitySummary> {
-    let w = &problem.analysis.grid.omega;
+    let w = &problem.analysis.grid.omega();
     let grid = resetshape::lti::frequency::FrequencyGrid::log_hz(
         resetshape::lti::frequency::hz(w[0]),
         resetshape::lti::frequency::hz(w[w.len() - 1]),
         800,
     )?;
-    let kmax = problem.requirements.kappa_max;
+    let kmax = problem.requirements.kappa_max();
     let n = STABILITY_KAPPA_POINTS;
     let kappas: Vec<f64> = (0..n)
         .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)

@@ -394,7 +394,7 @@ pub fn verify(
         compensator: compensator.as_ref(),
         norm: normalisation(&settings.travels_v),
     };
-    let kappa_max = problem.requirements.kappa_max;
+    let kappa_max = problem.requirements.kappa_max();
     progress.start((ctrls.len() * settings.travels_v.len() * 2) as u64);
     progress.stage("verifying");
     let mut cases = Vec::new();
@@ -606,8 +606,8 @@ fn judge(
     let mut p = problem.clone();
     p.requirements = Requirements::new(
         kappa_max,
-        problem.requirements.pm_min_deg,
-        problem.requirements.pm_max_deg,
+        problem.requirements.pm_min_deg(),
+        problem.requirements.pm_max_deg(),
     )?;
     let report = design_with(&p, Scope::Loops, &resetshape::progress::NoProgress)?;
     let c = verified_controllers(&p, &report, false, &resetshape::progress::NoProgress)?
@@ -621,7 +621,9 @@ fn judge(
         return Err(Error::Design(format!(
             "the {} design for κ̄ = {kappa_max:.4} leaves the phase-margin band [{}, {}]° \
              somewhere in [1, κ̄]: no robust design",
-            c.name, problem.requirements.pm_min_deg, problem.requirements.pm_max_deg
+            c.name,
+            problem.requirements.pm_min_deg(),
+            problem.requirements.pm_max_deg()
         )));
     }
     let cases = verify_controller(
@@ -683,7 +685,7 @@ fn recommend(
     cases: &[VerifyCase],
     progress: &dyn Progress,
 ) -> Result<Recommended> {
-    let k0 = problem.requirements.kappa_max;
+    let k0 = problem.requirements.kappa_max();
     let name = if report.cglp.is_some() {
         "cglp"
     } else {

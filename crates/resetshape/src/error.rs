@@ -281,6 +281,20 @@ impl Error {
         }
     }
 
+    /// The field of an [`Error::InvalidParameter`] prefixed with the key path `prefix`
+    /// (`gamma_min` → `cglp.gamma_min`); every other error unchanged (unlike
+    /// [`Error::within`], a model's name is not touched). For the application, which knows
+    /// the section a method's input came from.
+    pub fn key_within(self, prefix: &str) -> Error {
+        match self {
+            Error::InvalidParameter { field, reason } => Error::InvalidParameter {
+                field: field.within(prefix),
+                reason,
+            },
+            other => other,
+        }
+    }
+
     /// The same error with its field's first key `from` renamed `to`.
     pub fn renamed(self, from: &str, to: &str) -> Error {
         match self {

@@ -242,7 +242,7 @@ fn loop_curves(
             None => shape.clone(),
         };
         let mut at = Vec::new();
-        for kappa in [1.0, req.kappa_max] {
+        for kappa in [1.0, req.kappa_max()] {
             let mut k = KappaCurves {
                 kappa,
                 l1: Vec::new(),
@@ -251,7 +251,7 @@ fn loop_curves(
                 sinf: Vec::new(),
                 tinf: Vec::new(),
             };
-            for &w in &grid.omega {
+            for &w in grid.omega() {
                 let p = closed_loop(&chain, d.sweep.kp * kappa, w, settings, &mut ws)?;
                 k.l1.push(db(p.l1.norm()));
                 k.s1.push(db(p.s1.norm()));
@@ -316,7 +316,7 @@ fn sensitivity_figure(curves: &[LoopCurves], req: &Requirements, grid: &Frequenc
             );
         }
         let band = |curve: fn(&KappaCurves) -> &Vec<f64>| Band {
-            label: format!("{name}: κ ∈ [1, {}]", req.kappa_max),
+            label: format!("{name}: κ ∈ [1, {}]", req.kappa_max()),
             x: f.clone(),
             y_lo: curve(&c.at[0]).clone(),
             y_hi: curve(&c.at[1]).clone(),
@@ -365,11 +365,11 @@ fn pseudo_sensitivity_figure(
     let mut ratio_panel = Panel::new("relative to |S1| (dB)", Quantity::Decibel);
     let chain = &cc.chain;
     let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
-    for (i, kappa) in [1.0, req.kappa_max].into_iter().enumerate() {
+    for (i, kappa) in [1.0, req.kappa_max()].into_iter().enumerate() {
         let style = kappa_style(i);
         let k = cc.kp * kappa;
         let pts: Vec<(f64, f64, f64)> = coarse
-            .omega
+            .omega()
             .par_iter()
             .map(|&w| {
                 let approx = closed_loop(chain, k, w, settings, &mut Workspace::default()).ok();
@@ -446,7 +446,7 @@ fn hosidf_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Result<Option<Figure>
     let mut tp = Panel::new("CgLp |T| (dB)", Quantity::Decibel);
     for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
         let mut v = Vec::new();
-        for &w in &grid.omega {
+        for &w in grid.omega() {
             let h = match chain.reset_trigger() {
                 Some(cs) => resetshape::reset::shaped::hosidf_with_trigger(
                     reset,
@@ -514,15 +514,15 @@ fn table1(cfg: &Config, problem: &Problem) -> Table {
         ]);
     }
     t1.rows
-        .push(vec!["κ̄".into(), format!("{}", req.kappa_max), "".into()]);
+        .push(vec!["κ̄".into(), format!("{}", req.kappa_max()), "".into()]);
     t1.rows.push(vec![
         "φm".into(),
-        format!("{}", req.pm_min_deg),
+        format!("{}", req.pm_min_deg()),
         "deg".into(),
     ]);
     t1.rows.push(vec![
         "φM".into(),
-        format!("{}", req.pm_max_deg),
+        format!("{}", req.pm_max_deg()),
         "deg".into(),
     ]);
     t1
@@ -633,8 +633,8 @@ fn table2(designs: &[Design<'_>]) -> Table {
 fn robustness_figure(designs: &[Design<'_>], req: &Requirements) -> Figure {
     let mut pm = Panel::new("phase margin (deg)", Quantity::Degree);
     pm.hlines = vec![
-        RefLine::new("φm", req.pm_min_deg, LineStyle::Dotted, 7),
-        RefLine::new("φM", req.pm_max_deg, LineStyle::Dotted, 7),
+        RefLine::new("φm", req.pm_min_deg(), LineStyle::Dotted, 7),
+        RefLine::new("φM", req.pm_max_deg(), LineStyle::Dotted, 7),
     ];
     let mut fc = Panel::new("cross-over fc (Hz)", Quantity::Generic);
     for (i, d) in designs.iter().enumerate() {

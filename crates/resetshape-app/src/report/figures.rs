@@ -36,11 +36,11 @@ pub fn bode_open_loop_figure(
         .collect();
     let db_worst: Vec<f64> = db_nominal
         .iter()
-        .map(|d| d + 20.0 * req.kappa_max.log10())
+        .map(|d| d + 20.0 * req.kappa_max().log10())
         .collect();
     let phase_deg: Vec<f64> = resp.phase.iter().map(|p| p.to_degrees()).collect();
-    let (lo_line, hi_line) = (-180.0 + req.pm_min_deg, -180.0 + req.pm_max_deg);
-    let kb = req.kappa_max;
+    let (lo_line, hi_line) = (-180.0 + req.pm_min_deg(), -180.0 + req.pm_max_deg());
+    let kb = req.kappa_max();
 
     let mut mag = Panel::new("magnitude (dB)", Quantity::Decibel);
     mag.series = vec![

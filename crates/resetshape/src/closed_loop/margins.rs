@@ -49,7 +49,7 @@ impl SampledResponse {
     /// Evaluates `chain` on `grid`. Fails outside measured data ranges or where the
     /// response is not finite and non-zero (a pole or zero on the imaginary axis).
     pub fn new(chain: &Chain, grid: &FrequencyGrid) -> Result<Self> {
-        let w = &grid.omega;
+        let w = &grid.omega();
         chain.check_range(w[0], w[w.len() - 1])?;
         let value = w
             .iter()
@@ -61,7 +61,7 @@ impl SampledResponse {
     /// As [`Self::new`] with the chain's values on the grid already computed (a tuner
     /// multiplies cached samples of the fixed blocks by those of the tuned ones).
     pub fn from_values(chain: &Chain, grid: &FrequencyGrid, value: Vec<Complex64>) -> Result<Self> {
-        let w = &grid.omega;
+        let w = &grid.omega();
         if let Some(i) = value
             .iter()
             .position(|v| !(v.norm().is_finite() && v.norm() > 0.0))
@@ -103,7 +103,7 @@ impl SampledResponse {
         let ln_mag: Vec<f64> = value.iter().map(|v| v.norm().ln()).collect();
         let runs = monotone_runs(&ln_mag);
         Ok(Self {
-            omega: w.clone(),
+            omega: w.to_vec(),
             ln_mag,
             phase,
             runs,
@@ -117,7 +117,7 @@ impl SampledResponse {
     /// # Errors
     /// A length mismatch or a value that is not finite.
     pub fn from_log_polar(grid: &FrequencyGrid, ln_mag: Vec<f64>, phase: Vec<f64>) -> Result<Self> {
-        let n = grid.omega.len();
+        let n = grid.omega().len();
         if ln_mag.len() != n || phase.len() != n {
             return Err(Error::Numerics(format!(
                 "sampled response: {} magnitudes and {} phases for {n} frequencies",
@@ -128,12 +128,12 @@ impl SampledResponse {
         if let Some(i) = (0..n).find(|&i| !(ln_mag[i].is_finite() && phase[i].is_finite())) {
             return Err(Error::Numerics(format!(
                 "loop response is not finite at {:.6} Hz",
-                hz(grid.omega[i])
+                hz(grid.omega()[i])
             )));
         }
         let runs = monotone_runs(&ln_mag);
         Ok(Self {
-            omega: grid.omega.clone(),
+            omega: grid.omega().to_vec(),
             ln_mag,
             phase,
             runs,
@@ -409,7 +409,7 @@ mod tests {
         use crate::reset::ResetElement;
         use nalgebra::{DMatrix, DVector, RowDVector};
         let grid = FrequencyGrid::log_hz(10.0, 1000.0, 21).unwrap();
-        let w0 = grid.omega[10];
+        let w0 = grid.omega()[10];
         let el = ResetElement::new(
             "oscillator",
             DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w0 * w0, 0.0]),

@@ -47,19 +47,19 @@ pub const PAPER_FF_MAX_HZ: f64 = 7000.0;
 /// The settings of eq. (18) and of the search.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TuningSettings {
-    pub gamma_min: f64,
-    pub nu: f64,
-    pub ff_max_hz: f64,
+    gamma_min: f64,
+    nu: f64,
+    ff_max_hz: f64,
     /// Lower end of the ff search range (Hz); default `ff_max_hz / 100`.
-    pub ff_min_hz: f64,
-    pub method: Method,
-    pub objective: Objective,
+    ff_min_hz: f64,
+    method: Method,
+    objective: Objective,
     /// Optional limit on the nonlinearity (see [`NonlinearityLimit`]).
-    pub nonlinearity: Option<NonlinearityLimit>,
+    nonlinearity: Option<NonlinearityLimit>,
     /// Tune a shaping filter in the reset trigger too, under the constraints of
     /// [`super::shaped_tuning`] (exact method only).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub shaping: Option<ShapingSearch>,
+    shaping: Option<ShapingSearch>,
 }
 
 /// Keeps the SIDF-based design valid: the third harmonic of the open loop stays below the
@@ -100,15 +100,67 @@ pub fn max_h3_to_h1_db(chain: &Chain, omega: &[f64], omega_max: f64) -> Result<f
 }
 
 impl TuningSettings {
+    pub fn gamma_min(&self) -> f64 {
+        self.gamma_min
+    }
+    pub fn nu(&self) -> f64 {
+        self.nu
+    }
+    pub fn ff_max_hz(&self) -> f64 {
+        self.ff_max_hz
+    }
+    /// Lower end of the ff search range (Hz).
+    pub fn ff_min_hz(&self) -> f64 {
+        self.ff_min_hz
+    }
+    pub fn method(&self) -> Method {
+        self.method
+    }
+    pub fn objective(&self) -> Objective {
+        self.objective
+    }
+    pub fn nonlinearity(&self) -> Option<NonlinearityLimit> {
+        self.nonlinearity
+    }
+    pub fn shaping(&self) -> Option<ShapingSearch> {
+        self.shaping
+    }
+
+    /// The same settings with a shaping filter tuned in the reset trigger (`None`: none).
+    ///
+    /// # Errors
+    /// A shaping filter with the paper's method: it is tuned by the exact method only.
+    pub fn with_shaping(mut self, shaping: Option<ShapingSearch>) -> Result<Self> {
+        if shaping.is_some() && self.method != Method::Exact {
+            return Err(invalid(
+                "shaping",
+                "is tuned by the exact method only (method = \"exact\")",
+            ));
+        }
+        self.shaping = shaping;
+        Ok(self)
+    }
+
+    /// The same constraints tuned by the paper's method (eq. 18, objective fc(1), no
+    /// trigger filter), for the comparison beside an exact tuning.
+    pub fn paper_method(&self) -> Self {
+        Self {
+            method: Method::Paper,
+            objective: Objective::FcNominal,
+            shaping: None,
+            ..*self
+        }
+    }
+
     /// Adds a nonlinearity limit (validated: a finite dB value, a positive frequency).
     pub fn with_nonlinearity_limit(
         mut self,
         max_h3_to_h1_db: f64,
         below_hz: Option<f64>,
     ) -> Result<Self> {
-        crate::error::finite("cglp.max_h3_to_h1_db", max_h3_to_h1_db)?;
+        crate::error::finite("max_h3_to_h1_db", max_h3_to_h1_db)?;
         if let Some(f) = below_hz {
-            crate::limits::frequency_hz("cglp.nonlinearity_below_hz", f)?;
+            crate::limits::frequency_hz("nonlinearity_below_hz", f)?;
         }
         self.nonlinearity = Some(NonlinearityLimit {
             max_h3_to_h1_db,
@@ -127,25 +179,25 @@ impl TuningSettings {
     ) -> Result<Self> {
         if !(gamma_min.is_finite() && (-1.0..1.0).contains(&gamma_min)) {
             return Err(invalid(
-                "cglp.gamma_min",
+                "gamma_min",
                 format!("must lie in [-1, 1), got {gamma_min}"),
             ));
         }
         if !(nu.is_finite() && nu > 0.0 && nu < 1.0) {
-            return Err(invalid("cglp.nu", format!("must lie in (0, 1), got {nu}")));
+            return Err(invalid("nu", format!("must lie in (0, 1), got {nu}")));
         }
-        crate::limits::frequency_hz("cglp.ff_max_hz", ff_max_hz)?;
+        crate::limits::frequency_hz("ff_max_hz", ff_max_hz)?;
         let ff_min_hz = ff_min_hz.unwrap_or(ff_max_hz / 100.0);
-        crate::limits::frequency_hz("cglp.ff_min_hz", ff_min_hz)?;
+        crate::limits::frequency_hz("ff_min_hz", ff_min_hz)?;
         if ff_min_hz >= ff_max_hz {
             return Err(invalid(
-                "cglp.ff_min_hz",
+                "ff_min_hz",
                 format!("must be below ff_max_hz = {ff_max_hz}, got {ff_min_hz}"),
             ));
         }
         if method == Method::Paper && objective != Objective::FcNominal {
             return Err(invalid(
-                "cglp.objective",
+                "objective",
                 "the paper's method maximises fc(1) only; use method = \"exact\" for the mean",
             ));
         }
@@ -176,20 +228,20 @@ pub struct ShapingSearch {
 }
 
 impl ShapingSearch {
-    /// Validated; errors name the `[cglp]` field.
+    /// Validated; errors name the argument (the configuration prefixes its section).
     pub fn new(f_min_hz: f64, f_max_hz: f64, ratio_max: f64, resets_f_min_hz: f64) -> Result<Self> {
-        crate::limits::frequency_hz("cglp.shaping_f_min_hz", f_min_hz)?;
-        crate::limits::frequency_hz("cglp.shaping_f_max_hz", f_max_hz)?;
-        crate::limits::frequency_hz("cglp.resets_f_min_hz", resets_f_min_hz)?;
+        crate::limits::frequency_hz("shaping_f_min_hz", f_min_hz)?;
+        crate::limits::frequency_hz("shaping_f_max_hz", f_max_hz)?;
+        crate::limits::frequency_hz("resets_f_min_hz", resets_f_min_hz)?;
         if f_min_hz >= f_max_hz {
             return Err(invalid(
-                "cglp.shaping_f_min_hz",
+                "shaping_f_min_hz",
                 format!("must be below shaping_f_max_hz = {f_max_hz}, got {f_min_hz}"),
             ));
         }
         if !(ratio_max.is_finite() && ratio_max > 1.0 && ratio_max <= MAX_SHAPING_RATIO) {
             return Err(invalid(
-                "cglp.shaping_ratio_max",
+                "shaping_ratio_max",
                 format!("must lie in (1, {MAX_SHAPING_RATIO}], got {ratio_max}"),
             ));
         }
@@ -249,17 +301,16 @@ impl<'a> Search<'a> {
         linear_fc: (f64, f64),
         search_points: usize,
     ) -> Result<Self> {
-        let w = &analysis.grid.omega;
-        let mut grid =
-            FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?;
+        let w = &analysis.grid.omega();
         // Measured data bends at its own frequencies, a resonance within its width: the
         // search grid holds both, whatever its density.
-        grid.omega
-            .extend(linear_shape.measured_omega(w[0], w[w.len() - 1]));
-        grid.omega
-            .extend(linear_shape.resonance_omega(w[0], w[w.len() - 1]));
-        grid.omega.sort_by(f64::total_cmp);
-        grid.omega.dedup();
+        let grid = FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?
+            .with_points(
+                linear_shape
+                    .measured_omega(w[0], w[w.len() - 1])
+                    .into_iter()
+                    .chain(linear_shape.resonance_omega(w[0], w[w.len() - 1])),
+            );
         let coarse = Analysis {
             grid,
             kappa_points: SEARCH_KAPPA_POINTS,
@@ -279,7 +330,7 @@ impl<'a> Search<'a> {
 
     /// The search's frequency grid (rad/s).
     pub(crate) fn coarse_omega(&self) -> &[f64] {
-        &self.coarse.grid.omega
+        self.coarse.grid.omega()
     }
 
     /// The objective (Hz) of the CgLp `(γ, fr, ff)` as the search sees it, `None` when it
@@ -308,7 +359,7 @@ impl<'a> Search<'a> {
     /// `chain` is the candidate's loop, the CgLp's blocks followed by `C·P`'s.
     pub(crate) fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
         let cglp = &chain.blocks[..chain.blocks.len() - self.linear_shape.blocks.len()];
-        let w = &self.coarse.grid.omega;
+        let w = &self.coarse.grid.omega();
         let mut ln_mag = Vec::with_capacity(w.len());
         let mut phase = Vec::with_capacity(w.len());
         for (i, &w) in w.iter().enumerate() {
@@ -395,10 +446,10 @@ impl<'a> Search<'a> {
         resp: &SampledResponse,
     ) -> Option<(f64, KappaCrossovers)> {
         let b = band(chain, resp, self.req).ok()?;
-        if b.kappa_bound < self.req.kappa_max {
+        if b.kappa_bound < self.req.kappa_max() {
             return None;
         }
-        let k = kappa_crossovers(chain, resp, b.kp, self.req.kappa_max).ok()??;
+        let k = kappa_crossovers(chain, resp, b.kp, self.req.kappa_max()).ok()??;
         Some((b.kp, k))
     }
 
@@ -408,7 +459,7 @@ impl<'a> Search<'a> {
             return Some(());
         };
         let w_max = rad_s(lim.below_hz.unwrap_or(default_below_hz));
-        let worst = max_h3_to_h1_db(chain, &self.coarse.grid.omega, w_max).ok()?;
+        let worst = max_h3_to_h1_db(chain, self.coarse.grid.omega(), w_max).ok()?;
         (worst <= lim.max_h3_to_h1_db).then_some(())
     }
 }
@@ -426,8 +477,8 @@ pub(crate) fn paper_omega_c1_rad_s(
     beta: f64,
 ) -> Option<f64> {
     let (lo, hi) = (
-        -PI + req.pm_min_deg.to_radians(),
-        -PI + req.pm_max_deg.to_radians(),
+        -PI + req.pm_min_deg().to_radians(),
+        -PI + req.pm_max_deg().to_radians(),
     );
     let w_top = resp.omega[resp.omega.len() - 1] / beta;
     let f = resp.phase_in_band(chain, lo, hi).ok()?;

@@ -22,36 +22,35 @@ use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::numerics::extremum::brent_max;
 use crate::numerics::quadrature::simpson;
 
-/// Robustness requirements: `κ ∈ [1, κ̄]`, phase margin in `[φm, φM]` (degrees).
+/// Robustness requirements: `κ ∈ [1, κ̄]`, phase margin in `[φm, φM]` (degrees). Only
+/// [`Requirements::new`] builds them, so every one holds `1 ≤ κ̄ ≤ MAX_KAPPA` and
+/// `0 < φm < φM < 180°`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Requirements {
-    pub kappa_max: f64,
-    pub pm_min_deg: f64,
-    pub pm_max_deg: f64,
+    kappa_max: f64,
+    pm_min_deg: f64,
+    pm_max_deg: f64,
 }
 
 impl Requirements {
     pub fn new(kappa_max: f64, pm_min_deg: f64, pm_max_deg: f64) -> Result<Self> {
         if !(kappa_max.is_finite() && (1.0..=crate::limits::MAX_KAPPA).contains(&kappa_max)) {
             return Err(invalid(
-                "uncertainty.kappa_max",
+                "kappa_max",
                 format!(
                     "must be a finite number in [1, {}] (κ ∈ [1, κ̄]), got {kappa_max}",
                     crate::limits::MAX_KAPPA
                 ),
             ));
         }
-        for (f, v) in [
-            ("requirements.pm_min_deg", pm_min_deg),
-            ("requirements.pm_max_deg", pm_max_deg),
-        ] {
+        for (f, v) in [("pm_min_deg", pm_min_deg), ("pm_max_deg", pm_max_deg)] {
             if !(v.is_finite() && v > 0.0 && v < 180.0) {
                 return Err(invalid(f, format!("must lie in (0, 180) degrees, got {v}")));
             }
         }
         if pm_min_deg >= pm_max_deg {
             return Err(invalid(
-                "requirements.pm_max_deg",
+                "pm_max_deg",
                 format!(
                     "must exceed pm_min_deg = {pm_min_deg}, got {pm_max_deg} (bounds reversed?)"
                 ),
@@ -62,6 +61,21 @@ impl Requirements {
             pm_min_deg,
             pm_max_deg,
         })
+    }
+
+    /// κ̄: the plant gain varies over `[1, κ̄]`.
+    pub fn kappa_max(&self) -> f64 {
+        self.kappa_max
+    }
+
+    /// φm (degrees).
+    pub fn pm_min_deg(&self) -> f64 {
+        self.pm_min_deg
+    }
+
+    /// φM (degrees).
+    pub fn pm_max_deg(&self) -> f64 {
+        self.pm_max_deg
     }
 
     pub fn pm_ok(&self, pm_deg: f64, tol_deg: f64) -> bool {
@@ -95,17 +109,16 @@ impl Default for Analysis {
 
 impl Analysis {
     pub fn new(f_min_hz: f64, f_max_hz: f64, points: usize, kappa_points: usize) -> Result<Self> {
-        let grid =
-            FrequencyGrid::log_hz(f_min_hz, f_max_hz, points).map_err(|e| e.within("analysis"))?;
+        let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, points)?;
         crate::limits::count(
-            "analysis.kappa_points",
+            "kappa_points",
             kappa_points,
             3,
             crate::limits::MAX_KAPPA_POINTS,
         )?;
         if kappa_points < 3 || kappa_points.is_multiple_of(2) {
             return Err(invalid(
-                "analysis.kappa_points",
+                "kappa_points",
                 format!("must be odd and >= 3 (Simpson's rule), got {kappa_points}"),
             ));
         }
@@ -114,12 +127,12 @@ impl Analysis {
 
     /// The lowest frequency of the grid (Hz).
     pub fn f_min_hz(&self) -> f64 {
-        crate::lti::frequency::hz(self.grid.omega[0])
+        crate::lti::frequency::hz(self.grid.omega()[0])
     }
 
     /// The highest frequency of the grid (Hz).
     pub fn f_max_hz(&self) -> f64 {
-        crate::lti::frequency::hz(self.grid.omega[self.grid.omega.len() - 1])
+        crate::lti::frequency::hz(self.grid.omega()[self.grid.omega().len() - 1])
     }
 
     /// `n` equally spaced κ values on `[1, κ̄]`.

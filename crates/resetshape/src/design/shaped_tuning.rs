@@ -141,7 +141,7 @@ impl Checks<'_> {
     fn kp_fc1(&self, chain: &Chain) -> Option<(f64, f64)> {
         let resp = self.ctx.sampled(chain)?;
         let b = band(chain, &resp, self.req).ok()?;
-        let k = kappa_interval(chain, &resp, b.kp, self.req.kappa_max).ok()??;
+        let k = kappa_interval(chain, &resp, b.kp, self.req.kappa_max()).ok()??;
         Some((b.kp, hz(k.omega_c.0)))
     }
 
@@ -156,8 +156,8 @@ impl Checks<'_> {
     /// the middle and κ̄.
     fn lmi(&self, cglp: &Cglp, kp: f64) -> std::result::Result<(), String> {
         let lp = self.model(cglp, kp)?;
-        let mid = 0.5 * (1.0 + self.req.kappa_max);
-        for kappa in [1.0, mid, self.req.kappa_max] {
+        let mid = 0.5 * (1.0 + self.req.kappa_max());
+        for kappa in [1.0, mid, self.req.kappa_max()] {
             let m = lp.with_plant_gain(kappa);
             let r = h_beta_triggered(
                 &m.pre,
@@ -196,14 +196,14 @@ impl Checks<'_> {
         let lp = self.model(cglp, kp)?;
         let lo = self.shaping.resets_f_min_hz.min(fc1_hz);
         let grid = FrequencyGrid::log_hz(lo, fc1_hz, points).map_err(|e| e.to_string())?;
-        let w = &grid.omega;
+        let w = &grid.omega();
         let settings = HarmonicSettings::default();
         let fail = |kappa: f64, w: f64, why: String| {
             self.last_failure.store(w.to_bits(), Relaxed);
             format!("κ = {kappa:.4}, {:.2} Hz: {why}", hz(w))
         };
         let hint = f64::from_bits(self.last_failure.load(Relaxed));
-        for kappa in [self.req.kappa_max, 1.0] {
+        for kappa in [self.req.kappa_max(), 1.0] {
             let lk = lp.with_plant_gain(kappa);
             let margin = |w: f64| two_reset_margin(&lk, w, &settings);
             // The grid frequency nearest the last failure first: neighbouring candidates
@@ -224,7 +224,7 @@ impl Checks<'_> {
                 }
             }
             let mut m = Vec::with_capacity(w.len());
-            for &wi in w {
+            for &wi in w.iter() {
                 match margin(wi) {
                     Ok(v) if v > 0.0 => m.push(v),
                     Ok(_) => return Err(fail(kappa, wi, "more than two resets per period".into())),
@@ -264,7 +264,7 @@ impl Checks<'_> {
         let n = SEARCH_KAPPA_POINTS;
         let mut margin = f64::INFINITY;
         for i in 0..n {
-            let kappa = 1.0 + (self.req.kappa_max - 1.0) * i as f64 / (n - 1) as f64;
+            let kappa = 1.0 + (self.req.kappa_max() - 1.0) * i as f64 / (n - 1) as f64;
             let a = lp
                 .with_plant_gain(kappa)
                 .closed_loop()
@@ -313,7 +313,7 @@ pub(crate) fn tune_shaped(
 ) -> Result<ShapedOptimum> {
     if linear_shape.realize().is_err() {
         return Err(invalid(
-            "cglp.shaping",
+            "shaping",
             "the shaped tuning checks two resets per period on the exact periodic steady \
              state, which needs a state-space model of every block (not a measured FRF)",
         ));
@@ -321,16 +321,16 @@ pub(crate) fn tune_shaped(
     let eps = 1e-9;
     let space = SearchSpace::<5>::from_box(
         [
-            settings.gamma_min,
-            settings.ff_min_hz.ln(),
+            settings.gamma_min(),
+            settings.ff_min_hz().ln(),
             eps,
             shaping.f_min_hz.ln(),
             0.0,
         ],
         [
             1.0,
-            settings.ff_max_hz.ln() - eps,
-            (1.0 / settings.nu).ln(),
+            settings.ff_max_hz().ln() - eps,
+            (1.0 / settings.nu()).ln(),
             shaping.f_max_hz.ln(),
             shaping.ratio_max.ln(),
         ],
@@ -459,7 +459,7 @@ fn final_constraints(
     let (kp, fc1) = checks
         .kp_fc1(chain)
         .ok_or_else(|| Error::Design("the shaped optimum fails its own phase band".into()))?;
-    let cert = checks.certificate(cglp, kp, &analysis.grid.omega);
+    let cert = checks.certificate(cglp, kp, analysis.grid.omega());
     let margin = cert.as_ref().ok().copied();
     let certificate = ConstraintCheck::from(cert.map(|_| ()));
     let lmi = ConstraintCheck::from(checks.lmi(cglp, kp));

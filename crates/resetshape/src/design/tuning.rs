@@ -29,7 +29,7 @@ use crate::closed_loop::block::Chain;
 use crate::closed_loop::margins::SampledResponse;
 use crate::design::cglp::Cglp;
 use crate::design::proposition1::{proposition1, sweep_kappa, Analysis, KappaSweep, Requirements};
-use crate::error::{invalid, Error, Result};
+use crate::error::{Error, Result};
 use crate::lti::frequency::rad_s;
 use crate::progress::Progress;
 
@@ -102,13 +102,8 @@ pub fn tune_with_search_points(
         linear_fc,
         search_points,
     )?;
-    if let Some(shaping) = settings.shaping {
-        if settings.method != Method::Exact {
-            return Err(invalid(
-                "cglp.shaping",
-                "a shaping filter is tuned by the exact method only (method = \"exact\")",
-            ));
-        }
+    // A shaping filter comes with the exact method (TuningSettings::with_shaping).
+    if let Some(shaping) = settings.shaping() {
         let o = tune_shaped(
             &ctx,
             linear_shape,
@@ -126,8 +121,8 @@ pub fn tune_with_search_points(
         return Ok(Tuned {
             cglp: o.cglp,
             sweep,
-            method: settings.method,
-            objective: settings.objective,
+            method: settings.method(),
+            objective: settings.objective(),
             active_constraints: active,
             evaluations: o.evaluations,
             search: o.search,
@@ -155,14 +150,14 @@ pub fn tune_with_search_points(
         .expect("at least one start");
     let (cglp, chain) = ctx.chain(&xbest).expect("the optimum is a valid CgLp");
     progress.stage("final analysis");
-    let (sweep, beta) = match settings.method {
+    let (sweep, beta) = match settings.method() {
         Method::Exact => (proposition1(&chain, req, analysis)?.sweep, None),
         Method::Paper => {
             let resp = SampledResponse::new(&chain, &analysis.grid)?;
             let wc1 = paper_omega_c1_rad_s(&chain, &resp, req, ctx.beta).ok_or_else(|| {
                 Error::Design("the paper's phase constraint fails on the full grid".into())
             })?;
-            let kp = 1.0 / (req.kappa_max * chain.response(ctx.beta * wc1).norm());
+            let kp = 1.0 / (req.kappa_max() * chain.response(ctx.beta * wc1).norm());
             (
                 sweep_kappa(&chain, &resp, kp, req, analysis)?,
                 Some(ctx.beta),
@@ -174,8 +169,8 @@ pub fn tune_with_search_points(
     Ok(Tuned {
         cglp,
         sweep,
-        method: settings.method,
-        objective: settings.objective,
+        method: settings.method(),
+        objective: settings.objective(),
         active_constraints: active,
         evaluations,
         search,
@@ -187,8 +182,12 @@ pub fn tune_with_search_points(
 /// The unshaped search box over `(γ, ln ff, ln(fr/(ν ff)))` and its grid.
 fn unshaped_space(settings: &TuningSettings) -> SearchSpace<3> {
     let eps = 1e-9;
-    let lo = [settings.gamma_min, settings.ff_min_hz.ln(), eps];
-    let hi = [1.0, settings.ff_max_hz.ln() - eps, (1.0 / settings.nu).ln()];
+    let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), eps];
+    let hi = [
+        1.0,
+        settings.ff_max_hz().ln() - eps,
+        (1.0 / settings.nu()).ln(),
+    ];
     SearchSpace::from_box(lo, hi, [6usize, 16, 12])
 }
 
@@ -227,24 +226,24 @@ fn active_constraints(
 ) -> Result<Vec<String>> {
     let mut active = Vec::new();
     let near = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b.abs().max(1e-3);
-    if near(cglp.gamma(), settings.gamma_min) {
+    if near(cglp.gamma(), settings.gamma_min()) {
         active.push("gamma >= gamma_min".to_string());
     }
-    if near(cglp.fr_hz(), settings.nu * cglp.ff_hz()) {
+    if near(cglp.fr_hz(), settings.nu() * cglp.ff_hz()) {
         active.push("fr > nu*ff".to_string());
     }
-    if near(cglp.ff_hz(), settings.ff_max_hz) {
+    if near(cglp.ff_hz(), settings.ff_max_hz()) {
         active.push("ff < ff_max_hz".to_string());
     }
-    if near(sweep.pm_deg_max_over_kappa, req.pm_max_deg) {
+    if near(sweep.pm_deg_max_over_kappa, req.pm_max_deg()) {
         active.push("pm <= pm_max_deg".to_string());
     }
-    if near(sweep.pm_deg_min_over_kappa, req.pm_min_deg) {
+    if near(sweep.pm_deg_min_over_kappa, req.pm_min_deg()) {
         active.push("pm >= pm_min_deg".to_string());
     }
-    if let Some(lim) = settings.nonlinearity {
+    if let Some(lim) = settings.nonlinearity() {
         let w_max = rad_s(lim.below_hz.unwrap_or(sweep.fc_hz.worst));
-        let worst = max_h3_to_h1_db(chain, &analysis.grid.omega, w_max)?;
+        let worst = max_h3_to_h1_db(chain, analysis.grid.omega(), w_max)?;
         if (worst - lim.max_h3_to_h1_db).abs() < 0.05 {
             active.push("h3/h1 <= max_h3_to_h1_db".to_string());
         }

@@ -155,7 +155,7 @@ pub fn sampled_loop(
     let points = ((f_top / f_lo).log10() * per_decade).ceil().max(2.0) as usize;
     let grid = FrequencyGrid::log_hz(f_lo, f_top, points)?;
     let values: Vec<Complex64> = grid
-        .omega
+        .omega()
         .iter()
         .map(|&w| factor.ratios(lp.system, w).map(|(c, p)| c * p))
         .collect::<Result<_>>()?;
@@ -192,7 +192,7 @@ pub fn sampled_loop(
     let outside: Vec<f64> = sweep
         .points
         .iter()
-        .filter(|p| p.pm_deg < req.pm_min_deg - tol || p.pm_deg > req.pm_max_deg + tol)
+        .filter(|p| p.pm_deg < req.pm_min_deg() - tol || p.pm_deg > req.pm_max_deg() + tol)
         .map(|p| p.kappa)
         .collect();
     let robust = outside.is_empty();
@@ -200,8 +200,8 @@ pub fn sampled_loop(
         format!(
             "at fs = {fs} Hz the sampled loop leaves the phase-margin band [{}, {}]° (tolerance {pm_tolerance_deg}°) \
              for {} of {} κ values (κ = {:.4} … {:.4}); PM over κ {:.2}–{:.2}°",
-            req.pm_min_deg,
-            req.pm_max_deg,
+            req.pm_min_deg(),
+            req.pm_max_deg(),
             outside.len(),
             sweep.points.len(),
             outside[0],

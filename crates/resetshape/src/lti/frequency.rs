@@ -14,10 +14,13 @@ pub fn rad_s(f_hz: f64) -> f64 {
     2.0 * PI * f_hz
 }
 
-/// A log-spaced frequency grid `f_min·(f_max/f_min)^(i/(n−1))`, stored in rad/s.
+/// A frequency grid in rad/s: finite, positive, strictly increasing, at least one point.
+/// Built log-spaced ([`FrequencyGrid::log_hz`]), from given frequencies
+/// ([`FrequencyGrid::from_rad_s`]), or with points added ([`FrequencyGrid::with_points`]);
+/// the points are read through [`FrequencyGrid::omega`], so no grid breaks the invariant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrequencyGrid {
-    pub omega: Vec<f64>,
+    omega: Vec<f64>,
 }
 
 impl FrequencyGrid {
@@ -36,6 +39,46 @@ impl FrequencyGrid {
             .map(|i| rad_s(f_min_hz * (r * i as f64 / (points - 1) as f64).exp()))
             .collect();
         Ok(Self { omega })
+    }
+
+    /// The grid of the frequencies `omega` (rad/s) as given.
+    ///
+    /// # Errors
+    /// An empty list, or one not finite, positive and strictly increasing.
+    pub fn from_rad_s(omega: Vec<f64>) -> Result<Self> {
+        if omega.is_empty() {
+            return Err(invalid("omega", "needs at least one frequency"));
+        }
+        for (i, w) in omega.iter().enumerate() {
+            if !(w.is_finite() && *w > 0.0) {
+                return Err(invalid(
+                    format!("omega[{i}]"),
+                    format!("must be a finite frequency > 0 rad/s, got {w}"),
+                ));
+            }
+            if i > 0 && *w <= omega[i - 1] {
+                return Err(invalid(
+                    format!("omega[{i}]"),
+                    format!("must exceed the one before it ({}), got {w}", omega[i - 1]),
+                ));
+            }
+        }
+        Ok(Self { omega })
+    }
+
+    /// The grid with the points `extra` (rad/s) added, sorted, duplicates once; extra
+    /// points that are not finite and positive are left out.
+    pub fn with_points(mut self, extra: impl IntoIterator<Item = f64>) -> Self {
+        self.omega
+            .extend(extra.into_iter().filter(|w| w.is_finite() && *w > 0.0));
+        self.omega.sort_by(f64::total_cmp);
+        self.omega.dedup();
+        self
+    }
+
+    /// The grid's frequencies (rad/s), increasing.
+    pub fn omega(&self) -> &[f64] {
+        &self.omega
     }
 
     pub fn f_hz(&self) -> Vec<f64> {

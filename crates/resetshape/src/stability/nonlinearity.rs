@@ -144,7 +144,7 @@ pub fn nonlinearity(
 ) -> Result<Vec<NonlinearityPoint>> {
     let mut ws = Workspace::default();
     let split = chain.split_at_reset()?;
-    grid.omega
+    grid.omega()
         .iter()
         .map(|&w| {
             let p = closed_loop(chain, k, w, settings, &mut ws)?;

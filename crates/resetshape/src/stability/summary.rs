@@ -163,7 +163,7 @@ pub fn stability_summary(
     for (i, &k) in kappas.iter().enumerate() {
         positive(&format!("kappas[{i}]"), k)?;
     }
-    let w = &f_grid.omega;
+    let w = &f_grid.omega();
     let loop_chain = controller.then(plant);
     loop_chain.check_range(w[0], w[w.len() - 1])?;
     let split = controller.split_at_reset()?;
@@ -509,7 +509,7 @@ fn distortion_below(loop_chain: &Chain, kp: f64, w: &[f64], fc_hz: f64) -> Resul
     let pts = nonlinearity(
         loop_chain,
         kp,
-        &FrequencyGrid { omega: below },
+        &FrequencyGrid::from_rad_s(below)?,
         &HarmonicSettings::default(),
     )?;
     let best = pts
