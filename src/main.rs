@@ -19,7 +19,6 @@ use resetshape_app::commands::{
     self, AnalyzeRequest, AnalyzeSettings, DesignRequest, ElementKind, Example, ExportFormat,
     ExportRequest, ExportedLoop, HosidfRequest, SimulateRequest, VerifyRequest,
 };
-use resetshape_app::hysteresis_steps::DEFAULT_TRAVELS_V;
 use resetshape_app::output::Text;
 
 /// The command line's parser of a named choice: the names come from the application's
@@ -465,7 +464,7 @@ fn run(command: Command) -> Result<()> {
                 discretisation: discretization,
                 prewarp_hz,
                 controller,
-                formats: format.unwrap_or_else(|| ExportRequest::DEFAULT_FORMATS.to_vec()),
+                formats: format,
                 precision,
                 prefix: &prefix,
                 reset_band,
@@ -568,11 +567,10 @@ fn run(command: Command) -> Result<()> {
                     compensated,
                     json,
                 } => {
-                    let travels_v = travels_v.unwrap_or_else(|| DEFAULT_TRAVELS_V.to_vec());
                     let value = commands::run_hysteresis_steps(
                         &model,
                         config.as_deref(),
-                        &travels_v,
+                        travels_v.as_deref(),
                         compensated,
                     )?;
                     let mut inputs = vec![model.as_path()];

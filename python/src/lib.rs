@@ -527,7 +527,7 @@ fn export(
             discretisation,
             prewarp_hz,
             controller,
-            formats,
+            formats: Some(formats),
             precision,
             prefix,
             reset_band,

@@ -634,7 +634,11 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             discretisation: None,
             prewarp_hz: None,
             controller: ExportedLoop::Cglp,
-            formats: vec![ExportFormat::C, ExportFormat::Rust, ExportFormat::Json],
+            formats: Some(vec![
+                ExportFormat::C,
+                ExportFormat::Rust,
+                ExportFormat::Json,
+            ]),
             precision: Precision::F64,
             prefix: "rs",
             reset_band: 0.0,
@@ -705,7 +709,7 @@ fn exported_c_in_a_zoh_loop_tracks_simulate() {
             discretisation: None,
             prewarp_hz: None,
             controller: ExportedLoop::Cglp,
-            formats: vec![ExportFormat::C],
+            formats: Some(vec![ExportFormat::C]),
             precision: Precision::F32,
             prefix: "rs",
             reset_band: 0.0,
@@ -781,7 +785,7 @@ fn export_rejects_bad_options_and_writes_nothing() {
         discretisation: None,
         prewarp_hz: None,
         controller: ExportedLoop::Cglp,
-        formats: vec![ExportFormat::C],
+        formats: Some(vec![ExportFormat::C]),
         precision: Precision::F64,
         prefix: "rs",
         reset_band: 0.0,
@@ -810,6 +814,15 @@ fn export_rejects_bad_options_and_writes_nothing() {
                 ..base.clone()
             },
             "--fs-hz",
+        ),
+        // Fewer than 10 samples per period of fc(κ̄) ≈ 441 Hz: the rule `simulate` applies
+        // (limits::sampling_rate), named with the minimum.
+        (
+            ExportRequest {
+                fs_hz: 2000.0,
+                ..base.clone()
+            },
+            "`--fs-hz`: 2000 Hz is too low for the designed loops: their highest cross-over is 441.3 Hz",
         ),
         (
             ExportRequest {
@@ -842,7 +855,7 @@ fn export_rejects_bad_options_and_writes_nothing() {
         ),
         (
             ExportRequest {
-                formats: vec![],
+                formats: Some(vec![]),
                 ..base.clone()
             },
             "--format",

@@ -276,7 +276,7 @@ pub fn run_simulate_from_with(
     source: &ConfigSource<'_>,
     progress: &dyn Progress,
 ) -> Result<Comparison> {
-    let (_, mut problem, mut set) = load_from(source)?;
+    let (_, problem, mut set) = load_from(source)?;
     // With `--fs-hz`, errors about the sampling rate name the flag.
     let flag = |e: Error| match e {
         Error::InvalidParameter { field, reason }
@@ -286,15 +286,20 @@ pub fn run_simulate_from_with(
         }
         other => other,
     };
-    if let Some(fs) = request.fs_hz {
-        problem.simulation.fs_hz = Some(fs);
-        problem
-            .simulation
-            .validate(&problem.base_dir)
-            .map_err(flag)?;
-    }
+    // `--fs-hz` overrides the configuration's rate for this run (the problem is unchanged).
+    let spec = match request.fs_hz {
+        Some(fs) => {
+            let spec = crate::config::SimulationSpec {
+                fs_hz: Some(fs),
+                ..problem.simulation.clone()
+            };
+            spec.validate(&problem.base_dir).map_err(flag)?;
+            spec
+        }
+        None => problem.simulation.clone(),
+    };
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
-    let cmp = compare_with(&problem, &report, &problem.simulation, progress).map_err(flag)?;
+    let cmp = compare_with(&problem, &report, &spec, progress).map_err(flag)?;
     if let Some(dir) = request.csv_dir {
         let d = set.dir(dir, "csv")?;
         for c in &cmp.cases {
@@ -694,9 +699,10 @@ pub fn run_hysteresis_gain(
 pub fn run_hysteresis_steps(
     model_json: &Path,
     config: Option<&Path>,
-    travels_v: &[f64],
+    travels_v: Option<&[f64]>,
     compensated: bool,
 ) -> Result<serde_json::Value> {
+    let travels_v = travels_v.unwrap_or(&crate::hysteresis_steps::DEFAULT_TRAVELS_V);
     let stage = load_model(model_json)?;
     let (_, problem) = load(config)?;
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
@@ -915,7 +921,8 @@ pub struct ExportRequest<'a> {
     /// Overrides `[simulation] prewarp_hz` (Tustin only).
     pub prewarp_hz: Option<f64>,
     pub controller: ExportedLoop,
-    pub formats: Vec<ExportFormat>,
+    /// The files to write; `None`: [`ExportRequest::DEFAULT_FORMATS`].
+    pub formats: Option<Vec<ExportFormat>>,
     pub precision: resetshape::export::Precision,
     pub prefix: &'a str,
     /// δ of the reset rule (default 0).
@@ -1065,7 +1072,11 @@ pub fn run_export_from(
             ),
         ));
     }
-    if request.formats.is_empty() {
+    let formats = request
+        .formats
+        .clone()
+        .unwrap_or_else(|| ExportRequest::DEFAULT_FORMATS.to_vec());
+    if formats.is_empty() {
         return Err(invalid("--format", "give at least one of c, rust, json"));
     }
     resetshape::error::non_negative("--reset-band", request.reset_band)?;
@@ -1101,6 +1112,12 @@ pub fn run_export_from(
         reset_band: request.reset_band,
     };
     let d = exported_design(&problem, request.controller, progress)?;
+    // The sampling-rate rule simulate applies too (limits::sampling_rate).
+    limits::sampling_rate(
+        "--fs-hz",
+        fs,
+        d.sweep.fc_hz.nominal.max(d.sweep.fc_hz.worst),
+    )?;
     let system = resetshape::closed_loop::reset_loop::ResetLoop::from_chains(
         d.kp,
         &d.chain,
@@ -1129,7 +1146,7 @@ pub fn run_export_from(
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     let mut files: Vec<(&str, String)> = Vec::new();
-    for f in &request.formats {
+    for f in &formats {
         match f {
             ExportFormat::C => {
                 let (h, src) = c::render(&ctrl, &meta);

@@ -13,7 +13,6 @@ use resetshape::closed_loop::block::Chain;
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::error::{Error, Result};
-use resetshape::limits::MIN_SAMPLES_PER_CROSSOVER;
 use resetshape::lti::frequency::rad_s;
 use resetshape::progress::{NoProgress, Progress};
 use resetshape::reset::hosidf::Workspace;
@@ -267,17 +266,7 @@ pub fn compare_with(
         if let Some(n) = &report.nonrobust_linear {
             fc_max = fc_max.max(n.fc_hz.nominal).max(n.fc_hz.worst);
         }
-        let fs_min = MIN_SAMPLES_PER_CROSSOVER * fc_max;
-        if fs.is_nan() || fs < fs_min {
-            return Err(resetshape::error::invalid(
-                "simulation.fs_hz",
-                format!(
-                    "{fs} Hz is too low for the designed loops: their highest cross-over is \
-                     {fc_max:.1} Hz, and the sampled controller needs at least \
-                     {MIN_SAMPLES_PER_CROSSOVER} samples per cross-over period, fs_hz >= {fs_min:.0} Hz"
-                ),
-            ));
-        }
+        resetshape::limits::sampling_rate("simulation.fs_hz", fs, fc_max)?;
     }
     compare_controllers_with(problem, &controllers(problem, report)?, spec, progress)
 }

@@ -48,11 +48,42 @@ pub const MAX_EXACT_POINTS: usize = 1_000;
 /// within a few digits of `double`, and `float` becomes meaningless.
 pub const MAX_SAMPLING_RATE_HZ: f64 = 1e7;
 
-/// Smallest ratio of the sampling rate to the highest cross-over frequency of the designed
-/// loops that `simulate` accepts: below about ten samples per cross-over period the
-/// sampled controller's delay (half a sample of Tustin/ZOH, ≥ 18° of phase at the
-/// cross-over) invalidates the comparison.
+/// Smallest ratio of the sampling rate to the highest cross-over frequency of the loops
+/// a sampled controller runs (`simulate --fs-hz`, `export --fs-hz` alike): below about ten
+/// samples per cross-over period the sampled controller's delay (half a sample of
+/// Tustin/ZOH, ≥ 18° of phase at the cross-over) takes the phase margin the design
+/// promised.
 pub const MIN_SAMPLES_PER_CROSSOVER: f64 = 10.0;
+
+/// The one sampling-rate rule: `fs_hz` finite, in `(0, MAX_SAMPLING_RATE_HZ]`, and at least
+/// [`MIN_SAMPLES_PER_CROSSOVER`] samples per period of the highest cross-over `fc_max_hz`
+/// of the loops it samples; errors name `field`.
+///
+/// # Errors
+/// A rate outside those bounds, with the minimum it needs.
+pub fn sampling_rate(field: &str, fs_hz: f64, fc_max_hz: f64) -> Result<f64> {
+    if !(fs_hz.is_finite() && fs_hz > 0.0 && fs_hz <= MAX_SAMPLING_RATE_HZ) {
+        return Err(invalid(
+            field,
+            format!(
+                "must be a finite rate in (0, {MAX_SAMPLING_RATE_HZ:e}] Hz, got {}",
+                short(fs_hz)
+            ),
+        ));
+    }
+    let fs_min = MIN_SAMPLES_PER_CROSSOVER * fc_max_hz;
+    if fs_hz < fs_min {
+        return Err(invalid(
+            field,
+            format!(
+                "{fs_hz} Hz is too low for the designed loops: their highest cross-over is \
+                 {fc_max_hz:.1} Hz, and the sampled controller needs at least \
+                 {MIN_SAMPLES_PER_CROSSOVER} samples per cross-over period, fs_hz >= {fs_min:.0} Hz"
+            ),
+        ));
+    }
+    Ok(fs_hz)
+}
 
 /// Largest number of output samples of one simulated case (`duration_s / dt_s`).
 pub const MAX_SAMPLES_PER_CASE: f64 = 2e6;

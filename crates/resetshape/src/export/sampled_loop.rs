@@ -255,7 +255,12 @@ pub fn lowest_fs(
     // cross-overs (the check's own refusal) or whose sampled loop has no design (no
     // cross-over, no band: `Error::Design`) loses it; any other failure is an error of
     // its own and is returned, not taken for a lost band.
+    // Below the sampling-rate rule's minimum no export is written: the band counts as lost.
+    let fs_min = crate::limits::MIN_SAMPLES_PER_CROSSOVER * lp.fc_hz.nominal.max(lp.fc_hz.worst);
     let ok = |fs: f64| -> Result<bool> {
+        if fs < fs_min {
+            return Ok(false);
+        }
         match sampled_loop(lp, at(fs), pm_tolerance_deg) {
             Ok(s) => Ok(s.robust),
             Err(Error::InvalidParameter { .. } | Error::Design(_)) => Ok(false),
