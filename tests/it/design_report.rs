@@ -263,3 +263,54 @@ fn frf_plant_report_skips_the_time_domain_with_a_note() {
         .unwrap()
         .contains("no state-space model"));
 }
+
+/// Issue 25: a report whose exact steady state does not exist at some frequencies (the
+/// paper's CgLp with a 1000/3000 Hz lead in its trigger has more than two resets per
+/// period at 9.6–170 Hz, README "Shaped reset trigger") wrote `NaN` into
+/// `pseudo-sensitivity.csv`. Now a missing sample is an empty field, no CSV of the report
+/// holds NaN or an infinity, and the page says where the exact curve is left out and why.
+#[test]
+fn a_report_with_gaps_writes_no_nan_and_says_why() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = resetshape_app::config::P621_TOML.replacen(
+        "gamma = 0.3",
+        "gamma = 0.3\nshaping_f_zero_hz = 1000.0\nshaping_f_pole_hz = 3000.0",
+        1,
+    );
+    std::fs::write(tmp.path().join("s.toml"), text).unwrap();
+    let out = resetshape_in(
+        tmp.path(),
+        &["design", "s.toml", "--quiet", "--report", "r"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = tmp.path().join("r");
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "csv") {
+            let csv = std::fs::read_to_string(&p).unwrap();
+            for cell in csv.lines().flat_map(|l| l.split(',')) {
+                let c = cell.trim().to_ascii_lowercase();
+                assert!(
+                    !matches!(c.as_str(), "nan" | "inf" | "-inf" | "infinity"),
+                    "{} holds {cell}",
+                    p.display()
+                );
+            }
+        }
+    }
+    let csv = std::fs::read_to_string(dir.join("pseudo-sensitivity.csv")).unwrap();
+    assert!(
+        csv.lines().any(|l| l.ends_with(',')),
+        "the gaps are empty fields"
+    );
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert!(
+        html.contains("is left out at"),
+        "the page says where the exact curve is missing"
+    );
+    assert!(html.contains("more than two resets per period"), "and why");
+}

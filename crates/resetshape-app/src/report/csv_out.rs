@@ -5,7 +5,9 @@
 //! panel empty). Long format was chosen over one column per curve because curves of one
 //! panel need not share an x grid. Numbers are written with Rust's shortest round-trip
 //! formatting (`{}` on `f64`), so parsing a cell with `str::parse::<f64>` gives back the
-//! exact value; non-finite samples appear as `NaN`, `inf`, `-inf`.
+//! exact value. A sample that does not exist (a gap in the curve: a NaN or an infinity
+//! in the figure's data) is an empty `y` field, as in the `analyze` tables: no CSV holds
+//! `NaN` or `inf`.
 
 use crate::report::figure::Figure;
 use resetshape::error::{Error, Result};
@@ -13,7 +15,11 @@ use resetshape::error::{Error, Result};
 pub const HEADER: [&str; 5] = ["panel", "kind", "label", "x", "y"];
 
 fn num(v: f64) -> String {
-    format!("{v}")
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
 }
 
 /// A CSV table written with the `csv` crate (quoting where a field needs it).
@@ -116,8 +122,15 @@ mod tests {
         assert_eq!(r.headers().unwrap(), HEADER.as_slice());
         let rows: Vec<csv::StringRecord> = r.records().map(|r| r.unwrap()).collect();
         assert_eq!(rows.len(), 3 * tricky.len() + 2);
-        let parse = |s: &str| s.parse::<f64>().unwrap();
-        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        // An empty field is a sample that does not exist (NaN and infinities alike).
+        let parse = |s: &str| {
+            if s.is_empty() {
+                f64::NAN
+            } else {
+                s.parse::<f64>().unwrap()
+            }
+        };
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && !b.is_finite());
         let expect: Vec<(&str, &Vec<f64>)> = vec![
             ("series", &f.panels[0].series[0].y),
             ("band_lower", &f.panels[0].bands[0].y_lo),

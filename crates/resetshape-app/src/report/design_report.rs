@@ -164,8 +164,11 @@ pub fn build(
         bode_open_loop_figure(&shape, &r.linear, req, &grid)?,
         sensitivity_figure(&curves, req, &grid),
     ];
+    let mut gaps = Vec::new();
     if let Some(cc) = curves.iter().find(|c| c.role == Role::Cglp) {
-        figures.push(pseudo_sensitivity_figure(cc, req, &grid, &settings)?);
+        figures.push(pseudo_sensitivity_figure(
+            cc, req, &grid, &settings, &mut gaps,
+        )?);
         figures.extend(hosidf_figure(cc, &grid)?);
     }
     figures.extend(hysteresis_figures(problem)?);
@@ -181,6 +184,7 @@ pub fn build(
             .to_string(),
     ];
     notes.extend(td.note);
+    notes.extend(gaps);
     if let Some(c) = &r.complex_order {
         notes.push(format!(
             "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
@@ -345,6 +349,7 @@ fn pseudo_sensitivity_figure(
     req: &Requirements,
     grid: &FrequencyGrid,
     settings: &HarmonicSettings,
+    notes: &mut Vec<String>,
 ) -> Result<Figure> {
     use rayon::prelude::*;
     let f = grid.f_hz();
@@ -368,24 +373,40 @@ fn pseudo_sensitivity_figure(
     for (i, kappa) in [1.0, req.kappa_max()].into_iter().enumerate() {
         let style = kappa_style(i);
         let k = cc.kp * kappa;
-        let pts: Vec<(f64, f64, f64)> = coarse
+        // Where the exact two-resets steady state (or the HOSIDF point) does not exist the
+        // curve has a gap; the report says where and why.
+        let solved: Vec<Result<(f64, f64, f64)>> = coarse
             .omega()
             .par_iter()
             .map(|&w| {
-                let approx = closed_loop(chain, k, w, settings, &mut Workspace::default()).ok();
-                let exact = resetshape::closed_loop::steady_state::closed_loop_exact_chain(
+                let a = closed_loop(chain, k, w, settings, &mut Workspace::default())?;
+                let e = resetshape::closed_loop::steady_state::closed_loop_exact_chain(
                     chain, k, w, settings,
-                )
-                .ok();
-                match (approx, exact) {
-                    (Some(a), Some(e)) => (
-                        db(e.sinf_abs),
-                        db(a.sinf_abs / a.s1.norm()),
-                        db(e.sinf_abs / a.s1.norm()),
-                    ),
-                    _ => (f64::NAN, f64::NAN, f64::NAN),
-                }
+                )?;
+                Ok((
+                    db(e.sinf_abs),
+                    db(a.sinf_abs / a.s1.norm()),
+                    db(e.sinf_abs / a.s1.norm()),
+                ))
             })
+            .collect();
+        let missing: Vec<(f64, String)> = coarse
+            .f_hz()
+            .into_iter()
+            .zip(&solved)
+            .filter_map(|(f, r)| r.as_ref().err().map(|e| (f, e.to_string())))
+            .collect();
+        if let (Some((f_lo, why)), Some((f_hi, _))) = (missing.first(), missing.last()) {
+            notes.push(format!(
+                "The exact peak error of the CgLp at κ = {kappa} is left out at {} of {} \
+                 frequencies between {f_lo:.1} and {f_hi:.1} Hz: {why}",
+                missing.len(),
+                solved.len()
+            ));
+        }
+        let pts: Vec<(f64, f64, f64)> = solved
+            .into_iter()
+            .map(|r| r.unwrap_or((f64::NAN, f64::NAN, f64::NAN)))
             .collect();
         let fc = coarse.f_hz();
         p_panel.series.push(
