@@ -29,7 +29,7 @@ fn papers_cglp_with_papers_gain_reproduces_table2() {
     // Table 2 was computed with the printed α = 1.21, so the check uses that α.
     let c = Cglp::new(324.0, 4206.0, 0.3, Some(1.21)).unwrap();
     let chain = c.chain().unwrap().then(&p.linear_shape());
-    let resp = SampledResponse::new(&chain, &p.analysis.grid).unwrap();
+    let resp = SampledResponse::new(&chain, p.analysis.grid()).unwrap();
     let s = sweep_kappa(&chain, &resp, 0.1645, &p.requirements, &p.analysis).unwrap();
     // docs/method.md §6: 269.2 / 441.7 Hz, PM 69.3° / 60.0° (paper: 269 / 441, 69 / 60).
     // Tolerances: half a unit of the last printed digit (0.05 Hz / 0.05°).

@@ -971,7 +971,7 @@ impl Config {
             a.kappa_points,
         )
         .map_err(|e| e.key_within("analysis"))?;
-        let f_lo_analysis = hz(analysis.grid.omega()[0]);
+        let f_lo_analysis = hz(analysis.grid().omega()[0]);
         let cglp = self
             .cglp
             .as_ref()

@@ -297,7 +297,7 @@ pub fn design_with(
             let chain = cglp.chain()?.then(&shape);
             let (sweep, kp_from) = match kp {
                 Some(k) => {
-                    let resp = SampledResponse::new(&chain, &an.grid)?;
+                    let resp = SampledResponse::new(&chain, an.grid())?;
                     (sweep_kappa(&chain, &resp, *k, req, an)?, KpFrom::Config)
                 }
                 None => (
@@ -341,7 +341,7 @@ pub fn design_with(
     };
     let (mut cglp, mut cglp_paper_method) = (cglp, cglp_paper_method);
     for c in [&mut cglp, &mut cglp_paper_method].into_iter().flatten() {
-        c.sidf = Some(sidf_summary(&c.params, &an.grid, c.sweep.fc_hz)?);
+        c.sidf = Some(sidf_summary(&c.params, an.grid(), c.sweep.fc_hz)?);
     }
     let gamma_min = match &problem.cglp {
         Some(CglpRequest::Optimize(s)) => s.gamma_min(),
@@ -363,7 +363,7 @@ pub fn design_with(
     let nonrobust_linear = match &cglp {
         Some(c) => {
             let kp = 1.0 / shape.response(rad_s(c.sweep.fc_hz.nominal)).norm();
-            let resp = SampledResponse::new(&shape, &an.grid)?;
+            let resp = SampledResponse::new(&shape, an.grid())?;
             Some(sweep_kappa(&shape, &resp, kp, req, an)?)
         }
         None => None,
@@ -415,7 +415,7 @@ pub fn tuned_for_comparison(
     )?;
     let mut omitted = Vec::new();
     let mut d = CglpDesign::from_tuned(t);
-    d.sidf = match sidf_summary(&d.params, &problem.analysis.grid, d.sweep.fc_hz) {
+    d.sidf = match sidf_summary(&d.params, problem.analysis.grid(), d.sweep.fc_hz) {
         Ok(s) => Some(s),
         Err(e) => {
             omitted.push(Omitted::new("cglp_tuned_for_comparison.sidf", e));
@@ -517,7 +517,7 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
 /// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
 /// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid.
 fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<StabilitySummary> {
-    let w = &problem.analysis.grid.omega();
+    let w = &problem.analysis.grid().omega();
     let grid = resetshape::lti::frequency::FrequencyGrid::log_hz(
         resetshape::lti::frequency::hz(w[0]),
         resetshape::lti::frequency::hz(w[w.len() - 1]),

@@ -6,6 +6,9 @@
 //! - [`csv_out`]: the numbers behind a figure, re-readable exactly;
 //! - [`html`]: [`Report`](html::Report) → `index.html` + one SVG/PNG/CSV per figure;
 //! - [`figures`]: the design figures built from the library's results (Bode of the loop);
+//! - [`design_report`]: the whole `design` report — Table 1 and 2, the time-domain table
+//!   and every figure (it still evaluates the loop curves and runs the time-domain
+//!   comparison it shows);
 //! - [`verify_figure`]: the `verify --report` figure (overshoot over travel against the band).
 
 pub mod csv_out;

@@ -301,7 +301,7 @@ impl<'a> Search<'a> {
         linear_fc: (f64, f64),
         search_points: usize,
     ) -> Result<Self> {
-        let w = &analysis.grid.omega();
+        let w = &analysis.grid().omega();
         // Measured data bends at its own frequencies, a resonance within its width: the
         // search grid holds both, whatever its density.
         let grid = FrequencyGrid::log_hz(hz(w[0]), hz(w[w.len() - 1]), search_points.min(w.len()))?
@@ -311,12 +311,9 @@ impl<'a> Search<'a> {
                     .into_iter()
                     .chain(linear_shape.resonance_omega(w[0], w[w.len() - 1])),
             );
-        let coarse = Analysis {
-            grid,
-            kappa_points: SEARCH_KAPPA_POINTS,
-        };
+        let coarse = Analysis::on_grid(grid, SEARCH_KAPPA_POINTS)?;
         linear_shape.check_range(w[0], w[w.len() - 1])?;
-        let linear = SampledResponse::new(linear_shape, &coarse.grid)?;
+        let linear = SampledResponse::new(linear_shape, coarse.grid())?;
         Ok(Self {
             linear_shape,
             req,
@@ -330,7 +327,7 @@ impl<'a> Search<'a> {
 
     /// The search's frequency grid (rad/s).
     pub(crate) fn coarse_omega(&self) -> &[f64] {
-        self.coarse.grid.omega()
+        self.coarse.grid().omega()
     }
 
     /// The objective (Hz) of the CgLp `(γ, fr, ff)` as the search sees it, `None` when it
@@ -359,7 +356,7 @@ impl<'a> Search<'a> {
     /// `chain` is the candidate's loop, the CgLp's blocks followed by `C·P`'s.
     pub(crate) fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
         let cglp = &chain.blocks[..chain.blocks.len() - self.linear_shape.blocks.len()];
-        let w = &self.coarse.grid.omega();
+        let w = &self.coarse.grid().omega();
         let mut ln_mag = Vec::with_capacity(w.len());
         let mut phase = Vec::with_capacity(w.len());
         for (i, &w) in w.iter().enumerate() {
@@ -371,7 +368,7 @@ impl<'a> Search<'a> {
             ln_mag.push(0.5 * c.norm_sqr().ln() + self.linear_ln_mag[i]);
             phase.push(c.arg() + self.linear_phase[i]);
         }
-        SampledResponse::from_log_polar(&self.coarse.grid, ln_mag, phase).ok()
+        SampledResponse::from_log_polar(self.coarse.grid(), ln_mag, phase).ok()
     }
 
     /// Objective value (Hz) or `None` when infeasible.
@@ -459,7 +456,7 @@ impl<'a> Search<'a> {
             return Some(());
         };
         let w_max = rad_s(lim.below_hz.unwrap_or(default_below_hz));
-        let worst = max_h3_to_h1_db(chain, self.coarse.grid.omega(), w_max).ok()?;
+        let worst = max_h3_to_h1_db(chain, self.coarse.grid().omega(), w_max).ok()?;
         (worst <= lim.max_h3_to_h1_db).then_some(())
     }
 }

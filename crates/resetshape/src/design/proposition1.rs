@@ -83,12 +83,13 @@ impl Requirements {
     }
 }
 
-/// Numerical settings shared by every frequency-domain analysis.
+/// Numerical settings shared by every frequency-domain analysis: a frequency grid and the
+/// points of the κ grid on `[1, κ̄]` (odd, at least 3, for Simpson's rule). Built by
+/// [`Analysis::new`] (the user's settings, bounded by `limits`) or [`Analysis::on_grid`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Analysis {
-    pub grid: FrequencyGrid,
-    /// Points of the κ grid on `[1, κ̄]` (odd, for Simpson's rule).
-    pub kappa_points: usize,
+    grid: FrequencyGrid,
+    kappa_points: usize,
 }
 
 /// Defaults: 20 000 log-spaced points from 1 Hz to 100 kHz, 201 κ points.
@@ -116,6 +117,14 @@ impl Analysis {
             3,
             crate::limits::MAX_KAPPA_POINTS,
         )?;
+        Self::on_grid(grid, kappa_points)
+    }
+
+    /// The analysis on `grid` with `kappa_points` κ points.
+    ///
+    /// # Errors
+    /// `kappa_points` even or below 3.
+    pub fn on_grid(grid: FrequencyGrid, kappa_points: usize) -> Result<Self> {
         if kappa_points < 3 || kappa_points.is_multiple_of(2) {
             return Err(invalid(
                 "kappa_points",
@@ -123,6 +132,16 @@ impl Analysis {
             ));
         }
         Ok(Self { grid, kappa_points })
+    }
+
+    /// The frequency grid.
+    pub fn grid(&self) -> &FrequencyGrid {
+        &self.grid
+    }
+
+    /// Points of the κ grid on `[1, κ̄]`.
+    pub fn kappa_points(&self) -> usize {
+        self.kappa_points
     }
 
     /// The lowest frequency of the grid (Hz).
@@ -698,10 +717,7 @@ mod tests {
         let grid = FrequencyGrid::log_hz(1.0, 1e5, 300).unwrap();
         let resp = SampledResponse::new(&shape, &grid).unwrap();
         let req = Requirements::new(8.0, 30.0, 70.0).unwrap();
-        let an = Analysis {
-            grid,
-            kappa_points: 2001,
-        };
+        let an = Analysis::on_grid(grid, 2001).unwrap();
         let s = sweep_kappa(&shape, &resp, kp, &req, &an).unwrap();
         let k = kappa_interval(&shape, &resp, kp, 8.0).unwrap().unwrap();
         assert_eq!(k.pieces, 1);

@@ -459,7 +459,7 @@ fn final_constraints(
     let (kp, fc1) = checks
         .kp_fc1(chain)
         .ok_or_else(|| Error::Design("the shaped optimum fails its own phase band".into()))?;
-    let cert = checks.certificate(cglp, kp, analysis.grid.omega());
+    let cert = checks.certificate(cglp, kp, analysis.grid().omega());
     let margin = cert.as_ref().ok().copied();
     let certificate = ConstraintCheck::from(cert.map(|_| ()));
     let lmi = ConstraintCheck::from(checks.lmi(cglp, kp));

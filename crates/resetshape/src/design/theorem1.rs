@@ -55,7 +55,7 @@ pub fn theorem1_best(
     analysis: &Analysis,
     gamma_min: f64,
 ) -> Result<ComplexOrderBound> {
-    let w = &analysis.grid.omega();
+    let w = &analysis.grid().omega();
     let (f0, f1) = (hz(w[0]), hz(w[w.len() - 1]));
     let coarse = Analysis::new(f0, f1, 1200.min(w.len()), 21)?;
     let score = |x: &[f64; 2]| -> Option<f64> {

@@ -153,7 +153,7 @@ pub fn tune_with_search_points(
     let (sweep, beta) = match settings.method() {
         Method::Exact => (proposition1(&chain, req, analysis)?.sweep, None),
         Method::Paper => {
-            let resp = SampledResponse::new(&chain, &analysis.grid)?;
+            let resp = SampledResponse::new(&chain, analysis.grid())?;
             let wc1 = paper_omega_c1_rad_s(&chain, &resp, req, ctx.beta).ok_or_else(|| {
                 Error::Design("the paper's phase constraint fails on the full grid".into())
             })?;
@@ -243,7 +243,7 @@ fn active_constraints(
     }
     if let Some(lim) = settings.nonlinearity() {
         let w_max = rad_s(lim.below_hz.unwrap_or(sweep.fc_hz.worst));
-        let worst = max_h3_to_h1_db(chain, analysis.grid.omega(), w_max)?;
+        let worst = max_h3_to_h1_db(chain, analysis.grid().omega(), w_max)?;
         if (worst - lim.max_h3_to_h1_db).abs() < 0.05 {
             active.push("h3/h1 <= max_h3_to_h1_db".to_string());
         }

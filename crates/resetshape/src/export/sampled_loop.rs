@@ -137,7 +137,7 @@ pub fn sampled_loop(
 ) -> Result<SampledLoop> {
     let factor = Factor::new(lp.system, options)?;
     let fs = options.fs_hz;
-    let grid_f = lp.analysis.grid.f_hz();
+    let grid_f = lp.analysis.grid().f_hz();
     let (f_lo, f_hi) = (grid_f[0], grid_f[grid_f.len() - 1]);
     let f_top = f_hi.min(NYQUIST_FRACTION * fs);
     if f_top <= f_lo || f_top <= lp.fc_hz.worst.max(lp.fc_hz.nominal) {
@@ -161,11 +161,8 @@ pub fn sampled_loop(
         .collect::<Result<_>>()?;
     let frf = Frf::new("sampling", &grid.f_hz(), &values)?;
     let shape = lp.shape.with(Block::Measured(frf));
-    let analysis = Analysis {
-        grid,
-        kappa_points: lp.analysis.kappa_points,
-    };
-    let resp = SampledResponse::new(&shape, &analysis.grid)?;
+    let analysis = Analysis::on_grid(grid, lp.analysis.kappa_points())?;
+    let resp = SampledResponse::new(&shape, analysis.grid())?;
     let sweep = sweep_kappa(&shape, &resp, lp.kp, lp.requirements, &analysis)?;
 
     let mut phase_loss = Vec::new();
