@@ -566,33 +566,28 @@ fn run(command: Command) -> Result<()> {
                     travels_v,
                     compensated,
                     json,
-                } => {
-                    let value = commands::run_hysteresis_steps(
-                        &model,
-                        config.as_deref(),
-                        travels_v.as_deref(),
-                        compensated,
-                    )?;
-                    let mut inputs = vec![model.as_path()];
-                    inputs.extend(config.as_deref());
-                    commands::emit_json_for(&value, json.as_deref(), &inputs, Text::Printed)?
-                }
+                } => commands::run_hysteresis_steps(
+                    &model,
+                    config.as_deref(),
+                    travels_v.as_deref(),
+                    compensated,
+                    json.as_deref(),
+                    Text::Printed,
+                )?,
                 HysteresisCommand::Gain {
                     model,
                     amplitudes_v,
                     offset_v,
                     compensated,
                     json,
-                } => {
-                    let value = commands::run_hysteresis_gain(
-                        &model,
-                        &amplitudes_v,
-                        offset_v,
-                        compensated,
-                    )?;
-                    let inputs = [model.as_path()];
-                    commands::emit_json_for(&value, json.as_deref(), &inputs, Text::Printed)?
-                }
+                } => commands::run_hysteresis_gain_to(
+                    &model,
+                    &amplitudes_v,
+                    offset_v,
+                    compensated,
+                    json.as_deref(),
+                    Text::Printed,
+                )?,
             };
             Ok(())
         }

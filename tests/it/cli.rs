@@ -857,3 +857,116 @@ fn the_same_bad_value_is_named_as_a_key_with_its_line_and_as_a_flag() {
         "{err}"
     );
 }
+
+/// Issue 32: `hysteresis steps MODEL CONFIG --json LOOPS` where LOOPS is the loop file the
+/// configuration names overwrote that input and exited 0. The job now declares every file
+/// it reads (the model, the configuration and the files it names), so the run is refused
+/// and the loops keep their bytes.
+#[test]
+fn hysteresis_steps_never_replaces_a_file_its_configuration_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("cfg")).unwrap();
+    std::fs::create_dir(d.join("data")).unwrap();
+    let loops = d.join("data/p621_synthetic_loops.csv");
+    std::fs::copy(crate::common::data("p621_synthetic_loops.csv"), &loops).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::copy(
+        root.join("configs/p621_hysteresis.toml"),
+        d.join("cfg/h.toml"),
+    )
+    .unwrap();
+    let before = std::fs::read(&loops).unwrap();
+    let out = resetshape(
+        &[
+            "hysteresis",
+            "fit",
+            loops.to_str().unwrap(),
+            "--out",
+            "m.json",
+        ],
+        d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for json in [loops.to_str().unwrap(), "cfg/h.toml", "m.json"] {
+        let out = resetshape(
+            &[
+                "hysteresis",
+                "steps",
+                "m.json",
+                "cfg/h.toml",
+                "--travels-v",
+                "1",
+                "--json",
+                json,
+            ],
+            d,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{json}: {err}");
+        assert!(err.contains("is an input of this run"), "{json}: {err}");
+    }
+    assert_eq!(
+        std::fs::read(&loops).unwrap(),
+        before,
+        "the loops were replaced"
+    );
+}
+
+/// Issue 32: a failed run removed its staged outputs but left the folders it had created
+/// for them (`design --report a/b/c/rep --json nodir/x.json` left `a/b/c`).
+#[test]
+fn a_failed_run_leaves_no_folder_it_created() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("c.toml"), resetshape_app::config::P621_TOML).unwrap();
+    for args in [
+        &[
+            "design",
+            "c.toml",
+            "--quiet",
+            "--report",
+            "a/b/c/rep",
+            "--json",
+            "nodir/x.json",
+        ][..],
+        &[
+            "simulate",
+            "c.toml",
+            "--csv",
+            "a/b/tr",
+            "--json",
+            "nodir/x.json",
+        ],
+    ] {
+        let out = resetshape(args, d);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("nodir"), "{err}");
+        let left: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(left, vec!["c.toml".to_string()], "{args:?} left {left:?}");
+    }
+    // A folder that existed before the run stays, even when the run fails.
+    std::fs::create_dir(d.join("keep")).unwrap();
+    let out = resetshape(
+        &[
+            "simulate",
+            "c.toml",
+            "--csv",
+            "keep/tr",
+            "--json",
+            "nodir/x.json",
+        ],
+        d,
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(d.join("keep").is_dir());
+    assert_eq!(std::fs::read_dir(d.join("keep")).unwrap().count(), 0);
+}

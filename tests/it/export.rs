@@ -860,6 +860,22 @@ fn export_rejects_bad_options_and_writes_nothing() {
             },
             "--format",
         ),
+        // A format twice is refused as a duplicate (issue 32: `json,json` was accepted and
+        // `c,c` blamed an output path).
+        (
+            ExportRequest {
+                formats: Some(vec![ExportFormat::Json, ExportFormat::Json]),
+                ..base.clone()
+            },
+            "`--format`: `json` is listed twice",
+        ),
+        (
+            ExportRequest {
+                formats: Some(vec![ExportFormat::C, ExportFormat::Rust, ExportFormat::C]),
+                ..base.clone()
+            },
+            "`--format`: `c` is listed twice",
+        ),
     ];
     for (req, field) in cases {
         let err = run_export(&req, &NoProgress).unwrap_err().to_string();

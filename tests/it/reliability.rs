@@ -473,6 +473,16 @@ fn class4_no_csv_field_holds_infinity_or_nan() {
 
 #[test]
 fn class5_errors_name_the_users_key() {
+    // A κ listed twice is a duplicate of the list, not a clash of two trace files
+    // (issue 32: `simulate --csv` blamed an output path).
+    config_refused(
+        &format!(
+            "{}\n",
+            p621_with(|s| s.replacen("kappas = [1.0, 1.3, 1.6165]", "kappas = [1.0, 1.3, 1.0]", 1))
+        ),
+        "simulate",
+        &["simulation.kappas[2]", "listed twice (also kappas[0])"],
+    );
     config_refused(
         &p621_with(|s| s.replace("ke = 10.0 ", "ke = \"10\" ")),
         "design",

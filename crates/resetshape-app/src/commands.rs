@@ -675,6 +675,25 @@ pub fn run_hysteresis_fit_to(
     emit_json_into(&v, json, set, text)
 }
 
+/// [`run_hysteresis_gain`] with its output: the JSON to `json` (`-`: standard output),
+/// else the text; the model is declared an input.
+///
+/// # Errors
+/// Those of [`run_hysteresis_gain`] and the output's.
+pub fn run_hysteresis_gain_to(
+    model_json: &Path,
+    amplitudes_v: &[f64],
+    offset_v: f64,
+    compensated: bool,
+    json: Option<&str>,
+    text: Text,
+) -> Result<Option<String>> {
+    let value = run_hysteresis_gain(model_json, amplitudes_v, offset_v, compensated)?;
+    let mut set = OutputSet::new();
+    set.input(model_json);
+    emit_json_into(&value, json, set, text)
+}
+
 /// `resetshape hysteresis gain`: equivalent gains per amplitude and κ̄.
 ///
 /// # Errors
@@ -691,20 +710,26 @@ pub fn run_hysteresis_gain(
 
 /// `resetshape hysteresis steps`: the CgLp loop designed from `config` (the built-in
 /// P-621 one when `None`) with the stage `model_json` at the actuator, stepped over
-/// `travels_v`.
+/// `travels_v` (`None`: [`crate::hysteresis_steps::DEFAULT_TRAVELS_V`]); the JSON goes to
+/// `json` (`-`: standard output), else it is the text. Every file the run reads — the
+/// model, the configuration and the files it names — is declared an input, so the JSON
+/// may replace none of them.
 ///
 /// # Errors
-/// Those of [`load`], [`design`], [`FittedModel::load`] and
-/// [`crate::hysteresis_steps::hysteresis_steps`].
+/// Those of [`load`], [`design`], [`load_model`] and
+/// [`crate::hysteresis_steps::hysteresis_steps`], and the output's.
 pub fn run_hysteresis_steps(
     model_json: &Path,
     config: Option<&Path>,
     travels_v: Option<&[f64]>,
     compensated: bool,
-) -> Result<serde_json::Value> {
+    json: Option<&str>,
+    text: Text,
+) -> Result<Option<String>> {
     let travels_v = travels_v.unwrap_or(&crate::hysteresis_steps::DEFAULT_TRAVELS_V);
+    let (_, problem, mut set) = load_with_inputs(config)?;
+    set.input(model_json);
     let stage = load_model(model_json)?;
-    let (_, problem) = load(config)?;
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let steps = crate::hysteresis_steps::hysteresis_steps(
         &problem,
@@ -714,7 +739,7 @@ pub fn run_hysteresis_steps(
         travels_v,
     )
     .map_err(|e| e.argument_if(&["travels_v", "compensated"]))?;
-    to_value(&steps)
+    emit_json_into(&to_value(&steps)?, json, set, text)
 }
 
 /// What `resetshape verify` asks for.
@@ -823,24 +848,8 @@ pub fn run_verify_from(
     Ok((v, text))
 }
 
-/// Writes a JSON value pretty-printed to `dest`, or returns its text for the terminal;
-/// `dest` may not be any of `inputs` (the files the command read).
-///
-/// # Errors
-/// The output.
-pub fn emit_json_for(
-    value: &serde_json::Value,
-    dest: Option<&str>,
-    inputs: &[&Path],
-    text: Text,
-) -> Result<Option<String>> {
-    let mut set = OutputSet::new();
-    for p in inputs {
-        set.input(p);
-    }
-    emit_json_into(value, dest, set, text)
-}
-
+/// Writes a JSON value pretty-printed to `dest` (committing `set`, whose inputs it may not
+/// replace), or returns its text for the terminal (printed too with [`Text::Printed`]).
 fn emit_json_into(
     value: &serde_json::Value,
     dest: Option<&str>,
@@ -1078,6 +1087,14 @@ pub fn run_export_from(
         .unwrap_or_else(|| ExportRequest::DEFAULT_FORMATS.to_vec());
     if formats.is_empty() {
         return Err(invalid("--format", "give at least one of c, rust, json"));
+    }
+    for (i, f) in formats.iter().enumerate() {
+        if formats[..i].contains(f) {
+            return Err(invalid(
+                "--format",
+                format!("`{}` is listed twice", crate::choice::Choice::name(*f)),
+            ));
+        }
     }
     resetshape::error::non_negative("--reset-band", request.reset_band)?;
     resetshape::error::non_negative("--pm-tolerance-deg", request.pm_tolerance_deg)?;

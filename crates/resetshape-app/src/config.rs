@@ -173,6 +173,15 @@ impl SimulationSpec {
                         ),
                     ));
                 }
+                if let Some(j) = k[..i].iter().position(|&y| y == x) {
+                    return Err(invalid(
+                        field,
+                        format!(
+                            "{} is listed twice (also kappas[{j}])",
+                            resetshape::error::short(x)
+                        ),
+                    ));
+                }
             }
         }
         if let Some(r) = &self.references {

@@ -92,6 +92,9 @@ pub struct OutputSet {
     dirs: Vec<StagedDir>,
     stdout: Vec<String>,
     counter: usize,
+    /// Folders this set created for its outputs (deepest first): removed again, when
+    /// empty, if the run fails.
+    created: Vec<PathBuf>,
 }
 
 impl OutputSet {
@@ -249,7 +252,13 @@ impl OutputSet {
             }
         }
         let parent = parent_of(dest);
+        let mut missing: Vec<PathBuf> = parent
+            .ancestors()
+            .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+            .map(Path::to_path_buf)
+            .collect();
         std::fs::create_dir_all(&parent).map_err(io_err(&parent))?;
+        self.created.append(&mut missing);
         let tmp = self.temp_name(dest, "tmpdir")?;
         std::fs::create_dir(&tmp).map_err(io_err(&tmp))?;
         self.dirs.push(StagedDir {
@@ -322,6 +331,8 @@ impl OutputSet {
                 return Err(io_err(dest)(e));
             }
         }
+        // The folders now hold the outputs: they stay.
+        self.created.clear();
         Ok(())
     }
 }
@@ -334,6 +345,10 @@ impl Drop for OutputSet {
         }
         for d in &self.dirs {
             let _ = std::fs::remove_dir_all(&d.tmp);
+        }
+        // Deepest first; a folder something else was put into meanwhile stays.
+        for dir in &self.created {
+            let _ = std::fs::remove_dir(dir);
         }
     }
 }
