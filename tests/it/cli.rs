@@ -970,3 +970,77 @@ fn a_failed_run_leaves_no_folder_it_created() {
     assert!(d.join("keep").is_dir());
     assert_eq!(std::fs::read_dir(d.join("keep")).unwrap().count(), 0);
 }
+
+/// Issue 32: the report folder's marker was believed as written, so a marker that listed a
+/// file the user put there got that file deleted by the next run. Now a file counts as
+/// resetshape's only if the marker records the hash of what it wrote and the file still
+/// holds it: a user's file is kept even when the marker names it, and a file resetshape
+/// would write again but that was changed since is not replaced (the run is refused).
+#[test]
+fn a_report_folder_keeps_what_resetshape_did_not_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("c.toml"), resetshape_app::config::P621_TOML).unwrap();
+    let run = || resetshape(&["design", "c.toml", "--quiet", "--report", "r"], d);
+    let out = run();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A marker that names a user's file (as an old or a forged marker would).
+    std::fs::write(d.join("r/notes.txt"), "mine").unwrap();
+    let marker = d.join("r/.resetshape-report");
+    let mut m = std::fs::read_to_string(&marker).unwrap();
+    // As an older marker lists it (a bare name, no hash), and as a forged one would.
+    m.push_str("notes.txt\nsensitivity.csv\t0123456789abcdef\n");
+    std::fs::write(&marker, m).unwrap();
+    let out = run();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("r/notes.txt")).unwrap(),
+        "mine"
+    );
+    // A file of the report that the user changed is not replaced.
+    let index = d.join("r/index.html");
+    std::fs::write(&index, "my edits").unwrap();
+    let out = run();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("index.html") && err.contains("not a file resetshape wrote"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&index).unwrap(), "my edits");
+    // A folder written by an earlier version (its marker lists bare names): its files are
+    // replaced by the files of the same name, and a listed file no longer written is kept.
+    std::fs::remove_file(&index).unwrap();
+    let listed: Vec<String> = std::fs::read_dir(d.join("r"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n != ".resetshape-report")
+        .collect();
+    std::fs::write(
+        &marker,
+        format!(
+            "written by resetshape (files it may replace follow)\n{}\n",
+            listed.join("\n")
+        ),
+    )
+    .unwrap();
+    let out = run();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(d.join("r/notes.txt")).unwrap(),
+        "mine"
+    );
+    assert!(std::fs::read_to_string(&index).unwrap().contains("<html"));
+}

@@ -11,10 +11,12 @@
 //!   nor the same path twice in one run;
 //! - a folder (`--report`, `--csv`) is written into a fresh temporary folder beside it.
 //!   A new folder is renamed into place; an existing one must be empty or carry the
-//!   [`MARKER`] file of an earlier resetshape run, and then only the files resetshape
-//!   writes are replaced (the ones listed in the marker are removed when the new run no
-//!   longer writes them); files the user added are kept. A non-empty folder without the
-//!   marker is refused;
+//!   [`MARKER`] file of an earlier resetshape run. The marker lists each file resetshape
+//!   wrote with the hash of its bytes, and only a listed file that still holds those bytes
+//!   is believed to be resetshape's: it is replaced, or removed when the new run no longer
+//!   writes it. Any other file is the user's: kept, and never replaced (a run that would
+//!   write a file of that name is refused). A non-empty folder without the marker is
+//!   refused;
 //! - `-` is standard output, written first at commit: if it fails (a full disk), nothing
 //!   is put in place.
 
@@ -39,7 +41,17 @@ pub enum Text {
 /// files resetshape wrote there, one per line after its first line.
 pub const MARKER: &str = ".resetshape-report";
 
-const MARKER_HEADER: &str = "written by resetshape (files it may replace follow)";
+const MARKER_HEADER: &str =
+    "written by resetshape (files it may replace follow, each with the hash of what it wrote)";
+
+/// FNV-1a (64 bit) of `bytes`: how resetshape recognises a file of its own in a folder it
+/// wrote before. Not a cryptographic hash: it tells a file resetshape wrote from one
+/// somebody else put or changed there, which is all the marker is for.
+fn content_hash(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     move |source| Error::Io {
@@ -79,8 +91,14 @@ fn same_file(a: &Path, b: &Path) -> bool {
 struct StagedDir {
     tmp: PathBuf,
     dest: PathBuf,
-    /// Files written into `tmp` (names relative to the folder).
-    files: Vec<String>,
+    /// Files written into `tmp` (names relative to the folder) with the hash of their bytes.
+    files: Vec<(String, u64)>,
+    /// The files of an existing `dest` that resetshape wrote and nobody changed since
+    /// ([`own_files`]): the only ones it may remove, and may replace.
+    own: Vec<String>,
+    /// The files an older marker (without hashes) lists: they may be replaced by a file of
+    /// the same name, never removed.
+    legacy: Vec<String>,
 }
 
 /// Every output of one run, committed together ([`OutputSet::commit`]) or not at all.
@@ -265,6 +283,8 @@ impl OutputSet {
             tmp: tmp.clone(),
             dest: dest.to_path_buf(),
             files: Vec::new(),
+            own: own_files(dest),
+            legacy: legacy_files(dest),
         });
         Ok(DirHandle {
             index: self.dirs.len() - 1,
@@ -284,13 +304,25 @@ impl OutputSet {
                 format!("`{name}` is not a plain file name"),
             ));
         }
-        if staged.files.iter().any(|f| f == name) {
+        if staged.files.iter().any(|(f, _)| f == name) {
             return Err(invalid(
                 "output path",
                 format!("`{name}` is written twice into `{}`", staged.dest.display()),
             ));
         }
-        staged.files.push(name.to_string());
+        let dest = staged.dest.join(name);
+        let replaceable = staged.own.iter().chain(&staged.legacy).any(|f| f == name);
+        if std::fs::symlink_metadata(&dest).is_ok() && !replaceable {
+            return Err(invalid(
+                "output path",
+                format!(
+                    "`{}` is not a file resetshape wrote there (or it was changed since); \
+                     refusing to replace it — move it, or choose a new directory",
+                    dest.display()
+                ),
+            ));
+        }
+        staged.files.push((name.to_string(), content_hash(bytes)));
         let p = staged.tmp.join(name);
         write_synced(&p, bytes).map_err(io_err(&staged.dest.join(name)))
     }
@@ -373,26 +405,50 @@ fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     f.sync_all()
 }
 
-fn marker_text(files: &[String]) -> String {
+fn marker_text(files: &[(String, u64)]) -> String {
     let mut s = format!("{MARKER_HEADER}\n");
-    for f in files {
-        s.push_str(f);
-        s.push('\n');
+    for (f, h) in files {
+        s.push_str(&format!("{f}\t{h:016x}\n"));
     }
     s
 }
 
-/// The files an earlier run listed in the marker of `dir` (none for an old-style marker).
-fn listed_files(dir: &Path) -> Vec<String> {
-    std::fs::read_to_string(dir.join(MARKER))
-        .map(|t| {
-            t.lines()
-                .skip(1)
-                .filter(|l| !l.is_empty() && !l.contains(['/', '\\']) && *l != "..")
-                .map(str::to_string)
-                .collect()
+/// The files an older marker of `dir` lists (its header is not [`MARKER_HEADER`]: bare
+/// names, no hashes).
+fn legacy_files(dir: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(dir.join(MARKER)) else {
+        return Vec::new();
+    };
+    if text.lines().next() == Some(MARKER_HEADER) {
+        return Vec::new();
+    }
+    text.lines()
+        .skip(1)
+        .filter(|l| !l.is_empty() && !l.contains(['/', '\\', '\t']) && *l != ".." && *l != MARKER)
+        .map(str::to_string)
+        .collect()
+}
+
+/// The files an earlier run listed in the marker of `dir` that still hold what it wrote
+/// (their bytes hash to the recorded value): resetshape's own, which it may replace or
+/// remove. A listed file without a hash (an older marker), with another content, or not
+/// there is not believed to be resetshape's.
+fn own_files(dir: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(dir.join(MARKER)) else {
+        return Vec::new();
+    };
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let (name, hash) = l.split_once('\t')?;
+            let hash = u64::from_str_radix(hash, 16).ok()?;
+            if name.is_empty() || name.contains(['/', '\\']) || name == ".." || name == MARKER {
+                return None;
+            }
+            let bytes = std::fs::read(dir.join(name)).ok()?;
+            (content_hash(&bytes) == hash).then(|| name.to_string())
         })
-        .unwrap_or_default()
+        .collect()
 }
 
 fn commit_dir(d: &StagedDir) -> Result<()> {
@@ -401,13 +457,14 @@ fn commit_dir(d: &StagedDir) -> Result<()> {
     if std::fs::symlink_metadata(&d.dest).is_err() {
         return std::fs::rename(&d.tmp, &d.dest).map_err(io_err(&d.dest));
     }
-    // An existing folder of ours: replace our files one by one, keep the user's.
-    for name in listed_files(&d.dest) {
-        if !d.files.contains(&name) {
-            let _ = std::fs::remove_file(d.dest.join(&name));
+    // An existing folder of ours: replace our own files one by one (each was checked when
+    // staged, OutputSet::dir_file), remove those no longer written, keep the user's.
+    for name in &d.own {
+        if !d.files.iter().any(|(f, _)| f == name) {
+            let _ = std::fs::remove_file(d.dest.join(name));
         }
     }
-    for name in d.files.iter().map(String::as_str).chain([MARKER]) {
+    for name in d.files.iter().map(|(f, _)| f.as_str()).chain([MARKER]) {
         let dest = d.dest.join(name);
         if let Ok(m) = std::fs::symlink_metadata(&dest) {
             if !m.file_type().is_file() {
