@@ -982,6 +982,19 @@ fn a_report_folder_keeps_what_resetshape_did_not_write() {
     let d = dir.path();
     std::fs::write(d.join("c.toml"), resetshape_app::config::P621_TOML).unwrap();
     let run = || resetshape(&["design", "c.toml", "--quiet", "--report", "r"], d);
+    // A run that succeeds and leaves the user's notes as they were.
+    let succeeds_keeping_notes = || {
+        let out = run();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            std::fs::read_to_string(d.join("r/notes.txt")).unwrap(),
+            "mine"
+        );
+    };
     let out = run();
     assert!(
         out.status.success(),
@@ -995,16 +1008,7 @@ fn a_report_folder_keeps_what_resetshape_did_not_write() {
     // As an older marker lists it (a bare name, no hash), and as a forged one would.
     m.push_str("notes.txt\nsensitivity.csv\t0123456789abcdef\n");
     std::fs::write(&marker, m).unwrap();
-    let out = run();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(
-        std::fs::read_to_string(d.join("r/notes.txt")).unwrap(),
-        "mine"
-    );
+    succeeds_keeping_notes();
     // A file of the report that the user changed is not replaced.
     let index = d.join("r/index.html");
     std::fs::write(&index, "my edits").unwrap();
@@ -1032,15 +1036,6 @@ fn a_report_folder_keeps_what_resetshape_did_not_write() {
         ),
     )
     .unwrap();
-    let out = run();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(
-        std::fs::read_to_string(d.join("r/notes.txt")).unwrap(),
-        "mine"
-    );
+    succeeds_keeping_notes();
     assert!(std::fs::read_to_string(&index).unwrap().contains("<html"));
 }

@@ -65,21 +65,26 @@ pub fn chromium() -> &'static str {
         .expect("chromium is not installed (apt-get install -y chromium)")
 }
 
+/// Headless Chromium with a profile of its own at `profile`, nothing fetched or synced.
+fn headless(browser: &str, profile: &std::path::Path) -> Command {
+    let mut c = Command::new(browser);
+    c.args([
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+    ])
+    .arg(format!("--user-data-dir={}", profile.display()));
+    c
+}
+
 /// Screenshot of `page` (an HTML file) by headless Chromium into `png`.
 pub fn screenshot(browser: &str, page: &std::path::Path, png: &std::path::Path, size: (u32, u32)) {
-    let profile = png.with_extension("profile");
-    let out = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            "--hide-scrollbars",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
+    let out = headless(browser, &png.with_extension("profile"))
+        .arg("--hide-scrollbars")
         .arg(format!("--screenshot={}", png.display()))
         .arg(format!("--window-size={},{}", size.0, size.1))
         .arg(format!("file://{}", page.display()))
@@ -116,20 +121,8 @@ pub fn truth_bouc_wen() -> resetshape::hysteresis::BoucWenModel {
 /// The DOM of `page` after Chromium has laid it out and run its scripts
 /// (`--dump-dom`, with a virtual-time budget so that the scripts finish).
 pub fn dump_dom(browser: &str, page: &std::path::Path) -> String {
-    let profile = page.with_extension("profile");
-    let out = Command::new(browser)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
-            "--virtual-time-budget=5000",
-            "--dump-dom",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
+    let out = headless(browser, &page.with_extension("profile"))
+        .args(["--virtual-time-budget=5000", "--dump-dom"])
         .arg(format!("file://{}", page.display()))
         .output()
         .expect("chromium runs");

@@ -397,36 +397,15 @@ impl Orbit {
     }
 
     /// The steady state's harmonics and peaks (module doc).
-    fn steady_state(self, settings: &HarmonicSettings) -> Result<PeriodicSteadyState> {
-        let Orbit {
-            omega,
-            linear,
-            multiplier,
-            a,
-            phi,
-            s,
-            x_forced,
-            x_re,
-            x_im,
-            theta0,
-            z0,
-            zs,
-            half,
-            dtau,
-            h,
-            sig_e,
-            sig_v: _,
-            sig_y,
-        } = self;
+    fn steady_state(&self, settings: &HarmonicSettings) -> Result<PeriodicSteadyState> {
+        let (a, phi, z0, zs, x_forced) = (&self.a, &self.phi, &self.z0, &self.zs, &self.x_forced);
+        let (omega, theta0, half, dtau, h) =
+            (self.omega, self.theta0, self.half, self.dtau, self.h);
         let n = a.nrows();
         let eye = DMatrix::<f64>::identity(n, n);
-        let xp = |theta: f64| &x_im * theta.cos() + &x_re * theta.sin();
-        let value = |sig: &Signal, tau: f64, zt: &DVector<f64>| -> f64 {
-            let th = theta0 + omega * tau;
-            (&sig.c * (xp(th) + zt))[0] + sig.d * th.sin()
-        };
+        let value = |sig: &Signal, tau: f64, zt: &DVector<f64>| self.value(sig, tau, zt);
         let exact_at = |sig: &Signal, tau: f64| -> f64 {
-            let zt = (&a * tau).exp() * &z0;
+            let zt = (a * tau).exp() * z0;
             value(sig, tau, &zt)
         };
         let peak = |sig: &Signal| -> f64 {
@@ -462,13 +441,13 @@ impl Orbit {
             best
         };
         let harmonics = |sig: &Signal| -> Result<Vec<Complex64>> {
-            let base = (&sig.c.map(|x| Complex64::new(x, 0.0)) * &x_forced)[0] + sig.d;
-            let w = ((&eye + &phi) * &z0).map(|x| Complex64::new(x, 0.0));
+            let base = (&sig.c.map(|x| Complex64::new(x, 0.0)) * x_forced)[0] + sig.d;
+            let w = ((&eye + phi) * z0).map(|x| Complex64::new(x, 0.0));
             let mut out = Vec::new();
             let mut nh = 1;
             while nh <= settings.max_harmonic {
                 let nw = nh as f64 * omega;
-                let sol = resolvent_solve(&a, nw, &w, "harmonic")?;
+                let sol = resolvent_solve(a, nw, &w, "harmonic")?;
                 let cz = (&sig.c.map(|x| Complex64::new(x, 0.0)) * sol)[0];
                 let delta = Complex64::new(0.0, 2.0 / h)
                     * Complex64::from_polar(1.0, -(nh as f64) * theta0)
@@ -478,20 +457,20 @@ impl Orbit {
             }
             Ok(out)
         };
-        let e_odd = harmonics(&sig_e)?;
-        let y_odd = harmonics(&sig_y)?;
-        let e_peak = peak(&sig_e);
-        let y_peak = peak(&sig_y);
-        let x0 = (z0 + xp(theta0)).component_mul(&s);
+        let e_odd = harmonics(&self.sig_e)?;
+        let y_odd = harmonics(&self.sig_y)?;
+        let e_peak = peak(&self.sig_e);
+        let y_peak = peak(&self.sig_y);
+        let x0 = (z0 + self.xp(theta0)).component_mul(&self.s);
         Ok(PeriodicSteadyState {
             omega,
-            reset_phase: (!linear).then_some(theta0),
+            reset_phase: (!self.linear).then_some(theta0),
             x0,
             e_odd,
             y_odd,
             e_peak,
             y_peak,
-            multiplier,
+            multiplier: self.multiplier,
         })
     }
 }
