@@ -322,7 +322,7 @@ fn simulate_json_lists_the_three_controllers() {
     );
     rejects(
         &p621_with(|s| s.replace("f_hz = 100.0", "f_hz = 0.0")),
-        "simulation.references[1].reference.f_hz",
+        "simulation.references[1].f_hz",
     );
 }
 

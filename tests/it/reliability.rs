@@ -396,7 +396,19 @@ fn class4_no_json_output_holds_null() {
     );
     let loops = root.join("data/p621_synthetic_loops.csv");
     let loops = loops.to_str().unwrap();
+    // The compensated hysteresis config (issue 32: `"small_signal_kappa": null`).
+    let compensated = d.join("compensated.toml");
+    std::fs::write(
+        &compensated,
+        std::fs::read_to_string(&hyst)
+            .unwrap()
+            .replace("compensated = false", "compensated = true")
+            .replace("../data/", &format!("{}/data/", root.display())),
+    )
+    .unwrap();
+    let compensated = compensated.to_str().unwrap().to_string();
     let runs: Vec<Vec<&str>> = vec![
+        vec!["design", &compensated, "--quiet", "--json", "-"],
         vec!["design", "--quiet", "--json", "-"],
         vec!["design", &tuned, "--quiet", "--json", "-"],
         vec!["design", &shaped, "--quiet", "--json", "-"],
@@ -413,13 +425,28 @@ fn class4_no_json_output_holds_null() {
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_no_null(&v, "", &args.join(" "));
     }
-    let out = run_in(d, &["export", "--fs-hz", "20000", "--out", "ctrl"]);
-    assert_eq!(out.status.code(), Some(0));
-    for f in ["controller.json", "sampled_loop.json"] {
-        let v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(d.join("ctrl").join(f)).unwrap())
-                .unwrap();
-        assert_no_null(&v, "", f);
+    // A tolerance that makes the sampled loop robust (issue 32: `"warning": null`) and
+    // one that does not.
+    for (dir, tol) in [("ctrl", "0"), ("ctrl10", "10")] {
+        let out = run_in(
+            d,
+            &[
+                "export",
+                "--fs-hz",
+                "20000",
+                "--pm-tolerance-deg",
+                tol,
+                "--out",
+                dir,
+            ],
+        );
+        assert_eq!(out.status.code(), Some(0));
+        for f in ["controller.json", "sampled_loop.json"] {
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(d.join(dir).join(f)).unwrap())
+                    .unwrap();
+            assert_no_null(&v, "", f);
+        }
     }
 }
 
@@ -1142,4 +1169,288 @@ fn class7_a_divergence_is_confirmed_by_the_closed_loop_poles() {
         }
     }
     assert_eq!(checked, 3, "one step case per κ");
+}
+
+/// Issue 32, "errors that name the wrong thing": each reproducer of the issue names the
+/// key or flag the user wrote. References: the keys and flags of the reproducers.
+#[test]
+fn class5_issue32_errors_name_what_the_user_wrote() {
+    // A key deleted from a tagged table is named, not its neighbour.
+    config_refused(
+        &p621_with(|s| s.replace("fe_hz = 935.0", "")),
+        "design",
+        &["`plant.fe_hz`", "missing field"],
+    );
+    // A bad value in a table that also holds an unknown key: the bad key is named.
+    config_refused(
+        &p621_with(|s| s.replacen("fi_hz = 300.0", "foo = 1\nfi_hz = true", 1)),
+        "design",
+        &["`linear[0].fi_hz`", "invalid type"],
+    );
+    // Travels are checked as travels (V), not as the amplitudes derived from them.
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let model = crate::common::data("p621_synthetic_pi_true.json");
+    let model = model.to_str().unwrap();
+    for t in ["1e-9", "1e12"] {
+        refused(
+            d,
+            &["hysteresis", "steps", model, "--travels-v", t],
+            &["`--travels-v[0]`", "[2e-9, 1e6] V", t],
+        );
+        refused(
+            d,
+            &["verify", "--hysteresis", model, "--travels-v", t],
+            &["`--travels-v[0]`", "[2e-9, 1e6] V", t],
+        );
+    }
+    assert!(files_in(d).is_empty());
+}
+
+/// The P-621 noisy-FRF configuration with its data file rewritten by `edit` (each data
+/// line `f_hz,re,im` as numbers), both in `dir`; returns the configuration's path.
+fn noisy_frf_with(dir: &Path, name: &str, edit: impl Fn(&str) -> String) -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = std::fs::read_to_string(root.join("data/p621_frf_noisy.csv")).unwrap();
+    std::fs::write(dir.join(format!("{name}.csv")), edit(&data)).unwrap();
+    let cfg = std::fs::read_to_string(root.join("configs/p621_frf_noisy.toml"))
+        .unwrap()
+        .replace("../data/p621_frf_noisy.csv", &format!("{name}.csv"));
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, cfg).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+/// Issue 32, "every value a user gives is bounded at the edge where it enters": the
+/// reproducers of the issue each end in an error naming the user's key, flag or file and
+/// its value printed compactly, and leave no file. References: the bounds of `limits.rs`
+/// (README, "Limits"); for the line-ending cases, the design of the same data with `\n`
+/// line endings (it must be identical).
+#[test]
+fn class4_issue32_values_are_bounded_where_they_enter() {
+    let block = |b: &str| p621_with_linear(b);
+    for k in ["1e-308", "1e13", "0"] {
+        config_refused(
+            &block(&format!("[[linear]]\nkind = \"gain\"\nk = {k}\n")),
+            "design",
+            &["`linear[2].k`", "1e-12 <= |k| <= 1e12", k],
+        );
+    }
+    config_refused(
+        &block("[[linear]]\nkind = \"tf\"\nnum = [1e300, 1]\nden = [1, 1]\n"),
+        "design",
+        &["`linear[2].num`", "over- or underflow"],
+    );
+    config_refused(
+        &block("[[linear]]\nkind = \"tf\"\nnum = [1]\nden = [1e-300, 1, 1]\n"),
+        "design",
+        &["`linear[2].den`", "pole"],
+    );
+    config_refused(
+        &block(&"[[linear]]\nkind = \"gain\"\nk = 1.0\n".repeat(20)),
+        "design",
+        &["`linear`", "at most 16"],
+    );
+    config_refused(
+        &p621_with(|s| s.replace("fr_hz = 324.0", "fr_hz = 324.0\nalpha = 1e308")),
+        "design",
+        &["`cglp.alpha`", "1e308 · 324 Hz"],
+    );
+    let components = "{ amplitude = 1.0, f_hz = 10.0 },".repeat(40);
+    config_refused(
+        &p621_with(|s| {
+            s.replacen(
+                "[[simulation.references]]",
+                &format!(
+                    "[[simulation.references]]\nkind = \"multi_sine\"\ncomponents = [{components}]\n\n[[simulation.references]]"
+                ),
+                1,
+            )
+        }),
+        "simulate",
+        &["simulation.references[0].components", "at most 32"],
+    );
+
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    for (flag, value, needle) in [
+        ("--reset-band", "1e39", "[0, 1e12]"),
+        ("--pm-tolerance-deg", "1e308", "[0, 90]"),
+        ("--prewarp-hz", "1e-300", "[1e-6, 1e9] Hz"),
+        ("--fs-hz", "1e-300", "fs_hz >= 4413 Hz"),
+    ] {
+        let mut args = vec!["export", "--out", "ctrl", "--precision", "f32"];
+        if flag != "--fs-hz" {
+            args.extend(["--fs-hz", "20000"]);
+        }
+        args.extend([flag, value]);
+        refused(d, &args, &[&format!("`{flag}`"), value, needle]);
+    }
+
+    // Data files: a frequency above 1 GHz is the file's, at its line (comments counted);
+    // a plant whose magnitude is 1e-150 needs a KP beyond the gain bounds.
+    let cfg = noisy_frf_with(d, "high", |t| {
+        let mut lines: Vec<String> = t.lines().map(String::from).collect();
+        lines[9] = "2e9,1e-3,1e-3".into();
+        lines.join("\n")
+    });
+    refused(
+        d,
+        &["design", &cfg],
+        &["high.csv: line 10", "2e9", "[1e-6, 1e9] Hz"],
+    );
+    let scaled = |t: &str, factor: f64| -> String {
+        t.lines()
+            .map(|l| match l.split(',').collect::<Vec<_>>().as_slice() {
+                [f, re, im] if f.parse::<f64>().is_ok() => format!(
+                    "{f},{},{}",
+                    re.parse::<f64>().unwrap() * factor,
+                    im.parse::<f64>().unwrap() * factor
+                ),
+                _ => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let cfg = noisy_frf_with(d, "tiny", |t| scaled(t, 1e-150));
+    refused(
+        d,
+        &["design", &cfg],
+        &["KP = ", "e149", "gain bounds [1e-12, 1e12]", "units"],
+    );
+    // Line endings: CR only, CRLF, and lines of spaces design the same loop as `\n`.
+    let plain = noisy_frf_with(d, "plain", |t| t.to_string());
+    let reference = run_in(d, &["design", &plain, "--quiet", "--json", "-"]);
+    assert_eq!(reference.status.code(), Some(0));
+    let strip = |o: &Output| String::from_utf8_lossy(&o.stdout).replace("plain.csv", "X");
+    for (name, edit) in [
+        (
+            "cr",
+            (|t: &str| t.replace('\n', "\r")) as fn(&str) -> String,
+        ),
+        ("crlf", |t: &str| t.replace('\n', "\r\n")),
+        ("spaces", |t: &str| {
+            t.replace("\n0.", "\n   \n0.").replace("\n1", "\n \t \n1")
+        }),
+    ] {
+        let cfg = noisy_frf_with(d, name, edit);
+        let out = run_in(d, &["design", &cfg, "--quiet", "--json", "-"]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let same = String::from_utf8_lossy(&out.stdout).replace(&format!("{name}.csv"), "X")
+            == strip(&reference);
+        assert!(
+            same,
+            "{name}: the design differs from that of the `\\n` file"
+        );
+    }
+    assert!(!d.join("ctrl").exists());
+
+    // Model files are bounded like configurations.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let pi: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("data/p621_synthetic_pi_true.json")).unwrap(),
+    )
+    .unwrap();
+    let params = if pi.get("parameters").is_some() {
+        pi["parameters"].clone()
+    } else {
+        pi.clone()
+    };
+    let write_model = |name: &str, family: &str, p: &serde_json::Value| -> String {
+        let path = d.join(name);
+        let v = serde_json::json!({"family": family, "parameters": p});
+        std::fs::write(&path, v.to_string()).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let mut p = params.clone();
+    p["output_offset"] = serde_json::json!(1e300);
+    let m = write_model("offset.json", "prandtl_ishlinskii", &p);
+    refused(
+        d,
+        &["hysteresis", "gain", &m, "--amplitudes-v", "1,2"],
+        &["prandtl_ishlinskii.output_offset", "1e300"],
+    );
+    let mut p = params.clone();
+    let n = 100_000;
+    p["thresholds"] = serde_json::json!((1..=n).map(|i| i as f64 * 1e-4).collect::<Vec<_>>());
+    p["weights"] = serde_json::json!(vec![1e-6; n]);
+    let m = write_model("plays.json", "prandtl_ishlinskii", &p);
+    refused(
+        d,
+        &["hysteresis", "gain", &m, "--amplitudes-v", "1,2"],
+        &["prandtl_ishlinskii.thresholds", "at most 1000"],
+    );
+    let bw = serde_json::json!({
+        "linear_gain": 14.0, "hysteretic_gain": 9.3, "beta": 1e300, "gamma": 0.2,
+        "exponent": 1.0, "input_offset": 0.0, "output_offset": 0.0,
+        "input_unit": "V", "output_unit": "um"
+    });
+    let m = write_model("bw.json", "bouc_wen", &bw);
+    refused(
+        d,
+        &["hysteresis", "gain", &m, "--amplitudes-v", "1,2"],
+        &["bouc_wen.beta", "1e300"],
+    );
+    let mut zero = bw.clone();
+    for k in ["linear_gain", "hysteretic_gain", "beta", "gamma"] {
+        zero[k] = serde_json::json!(0.0);
+    }
+    let m = write_model("zero.json", "bouc_wen", &zero);
+    refused(
+        d,
+        &["verify", "--hysteresis", &m],
+        &["bouc_wen.linear_gain", "no gain"],
+    );
+
+    // Loop files: values beyond the bounds, and loops that do not move.
+    let loops = std::fs::read_to_string(root.join("data/p621_synthetic_loops.csv")).unwrap();
+    let scale_loops = |factor: f64| -> String {
+        loops
+            .lines()
+            .map(|l| match l.split(',').collect::<Vec<_>>().as_slice() {
+                [t, u, y, r] if t.parse::<f64>().is_ok() => format!(
+                    "{t},{},{},{r}",
+                    u.parse::<f64>().unwrap() * factor,
+                    y.parse::<f64>().unwrap() * factor
+                ),
+                _ => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    std::fs::write(d.join("big.csv"), scale_loops(1e150)).unwrap();
+    refused(
+        d,
+        &["hysteresis", "fit", "big.csv"],
+        &[
+            "big.csv: line 2: column `y_um`",
+            "1.579e149",
+            "beyond the bound 1e12",
+        ],
+    );
+    std::fs::write(d.join("small.csv"), scale_loops(1e-150)).unwrap();
+    refused(
+        d,
+        &["hysteresis", "fit", "small.csv"],
+        &["small.csv: range", "a loop must move"],
+    );
+    let flat: String = loops
+        .lines()
+        .map(|l| match l.split(',').collect::<Vec<_>>().as_slice() {
+            [t, u, _, r] if t.parse::<f64>().is_ok() => format!("{t},{u},1.5,{r}"),
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(d.join("flat.csv"), flat).unwrap();
+    refused(
+        d,
+        &["hysteresis", "fit", "flat.csv", "--model", "bouc-wen"],
+        &["flat.csv: range", "`y_um`", "a loop must move"],
+    );
 }

@@ -1096,8 +1096,17 @@ pub fn run_export_from(
             ));
         }
     }
-    resetshape::error::non_negative("--reset-band", request.reset_band)?;
-    resetshape::error::non_negative("--pm-tolerance-deg", request.pm_tolerance_deg)?;
+    limits::reset_band("--reset-band", request.reset_band)?;
+    if !(0.0..=limits::MAX_PM_TOLERANCE_DEG).contains(&request.pm_tolerance_deg) {
+        return Err(invalid(
+            "--pm-tolerance-deg",
+            format!(
+                "must be a tolerance in [0, {}] deg, got {}",
+                limits::MAX_PM_TOLERANCE_DEG,
+                resetshape::error::short(request.pm_tolerance_deg)
+            ),
+        ));
+    }
     Meta::validate_prefix(request.prefix, "--prefix")?;
     let (_, problem, mut set) = load_from(source)?;
     let spec = &problem.simulation;

@@ -12,7 +12,7 @@ use resetshape::design::cglp::Cglp;
 use resetshape::design::objective::{PAPER_FF_MAX_HZ, PAPER_GAMMA_MIN, PAPER_NU};
 use resetshape::design::proposition1::{self, Analysis, Requirements};
 use resetshape::design::tuning::{Method, Objective, TuningSettings};
-use resetshape::error::{finite, invalid, positive, Error, Result};
+use resetshape::error::{finite, invalid, positive, short, Error, Result};
 use resetshape::lti::elements;
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::transfer_function::TransferFunction;
@@ -502,18 +502,32 @@ impl CglpSpec {
                 .map_err(|e| e.within("cglp"))?;
                 // The CgLp is FORE + lead: the lead's zero α·fr must lie below its pole ff,
                 // otherwise it is a lag and the phase the CgLp exists for is lost.
+                // The key blamed is `alpha` when the user gave it, else `ff_hz`.
                 if cglp.ff_hz() <= cglp.alpha() * cglp.fr_hz() {
-                    return Err(invalid(
-                        "cglp.ff_hz",
-                        format!(
-                            "must exceed the lead's zero α·fr_hz = {:.4} · {} = {:.1} Hz (the \
-                             CgLp's lead would be a lag), got {}",
-                            cglp.alpha(),
-                            cglp.fr_hz(),
-                            cglp.alpha() * cglp.fr_hz(),
-                            cglp.ff_hz()
+                    let zero = format!(
+                        "the lead's zero α·fr_hz = {:.4} · {} = {} Hz",
+                        cglp.alpha(),
+                        short(cglp.fr_hz()),
+                        short(cglp.alpha() * cglp.fr_hz()),
+                    );
+                    return Err(match self.alpha {
+                        Some(a) => invalid(
+                            "cglp.alpha",
+                            format!(
+                                "puts {zero} at or above ff_hz = {} Hz (the CgLp's lead would \
+                                 be a lag), got {}",
+                                short(cglp.ff_hz()),
+                                short(a)
+                            ),
                         ),
-                    ));
+                        None => invalid(
+                            "cglp.ff_hz",
+                            format!(
+                                "must exceed {zero} (the CgLp's lead would be a lag), got {}",
+                                short(cglp.ff_hz())
+                            ),
+                        ),
+                    });
                 }
                 if let Some(k) = self.kp {
                     resetshape::limits::gain("cglp.kp", k)?;
@@ -875,6 +889,19 @@ impl Config {
         v
     }
 
+    /// The block spec a key names (`plant`, `linear[i]`).
+    fn block_spec(&self, key: &str) -> Option<&BlockSpec> {
+        if key == "plant" {
+            return Some(&self.plant);
+        }
+        let i: usize = key
+            .strip_prefix("linear[")?
+            .strip_suffix(']')?
+            .parse()
+            .ok()?;
+        self.linear.get(i)
+    }
+
     pub fn p621() -> Self {
         Self::from_toml(P621_TOML, "built-in p621").expect("the built-in config parses")
     }
@@ -904,6 +931,8 @@ impl Config {
             }
         }
         let mut linear = Vec::new();
+        // The key of each block (`plant`, `linear[i]`), for the errors found later.
+        let mut keys: Vec<String> = vec!["plant".into(); plant.blocks.len()];
         for (i, spec) in self.linear.iter().enumerate() {
             let at = format!("linear[{i}]");
             let blocks = spec.blocks(base_dir).map_err(|e| e.within(&at))?;
@@ -911,6 +940,7 @@ impl Config {
                 if let Block::Rational { tf, .. } = b {
                     reject_unstable(tf, &at)?;
                 }
+                keys.push(at.clone());
             }
             linear.extend(blocks);
         }
@@ -938,6 +968,12 @@ impl Config {
                 ),
             ));
         }
+        resetshape::limits::count(
+            "linear",
+            self.linear.len(),
+            0,
+            resetshape::limits::MAX_LINEAR_BLOCKS,
+        )?;
         let (kappa_max, hysteresis) = self.uncertainty.resolve(base_dir)?;
         // κ̄ is a key of [uncertainty], the phase band of [requirements].
         let requirements = Requirements::new(
@@ -980,6 +1016,34 @@ impl Config {
             a.kappa_points,
         )
         .map_err(|e| e.key_within("analysis"))?;
+        // Every rational block is finite and non-zero on the analysis grid: coefficients
+        // that over- or underflow there are the user's `num`/`den`, not a numerics failure.
+        for (b, key) in plant.blocks.iter().chain(&linear).zip(&keys) {
+            if let Block::Rational { tf, .. } = b {
+                if let Some(&w) = analysis.grid().omega().iter().find(|&&w| {
+                    let r = tf.response(w);
+                    !(r.re.is_finite() && r.im.is_finite() && r.norm() > 0.0)
+                }) {
+                    let field = match self.block_spec(key) {
+                        Some(BlockSpec::Tf(_)) => format!("{key}.num"),
+                        _ => key.clone(),
+                    };
+                    return Err(invalid(
+                        field,
+                        format!(
+                            "the block `{}` evaluates to {} {} {}j at {} Hz of the analysis \
+                             grid (its coefficients over- or underflow there): scale them, \
+                             e.g. write the frequencies in krad/s",
+                            b.name(),
+                            short(tf.response(w).re),
+                            if tf.response(w).im < 0.0 { '-' } else { '+' },
+                            short(tf.response(w).im.abs()),
+                            short(hz(w))
+                        ),
+                    ));
+                }
+            }
+        }
         let f_lo_analysis = hz(analysis.grid().omega()[0]);
         let cglp = self
             .cglp
@@ -1010,26 +1074,40 @@ impl Config {
 
 /// The tables read through a `kind` tag (`[plant]`, `[[linear]]`,
 /// `[[simulation.references]]`) are buffered by serde before their fields are read, so
-/// the TOML parser's message for a wrong type inside them points at the table's header.
-/// This finds the key: the table is re-read with one key left out at a time, and the key
-/// whose absence changes the error (to "missing field" or to success) is the one at fault.
+/// the TOML parser's message for an error inside them points at the table's header.
+/// This finds the key:
+/// - a missing or an unknown field is the key serde names (`missing field `fe_hz``);
+/// - otherwise (a wrong type or value) the table is re-read with one key left out at a
+///   time, and the key whose absence makes that error go away is the one at fault (its
+///   absence gives success, a missing-field error for that key, or another error).
+///
 /// `None` when the error is elsewhere.
 fn tagged_table_error(text: &str) -> Option<String> {
     use serde::de::DeserializeOwned;
+    fn named_field<'a>(err: &'a str, what: &str) -> Option<&'a str> {
+        let rest = &err[err.find(what)? + what.len()..];
+        let rest = rest.strip_prefix('`')?;
+        Some(&rest[..rest.find('`')?])
+    }
     fn culprit<T: DeserializeOwned>(at: &str, table: &toml::Table) -> Option<String> {
         let err = toml::Value::Table(table.clone())
             .try_into::<T>()
             .err()?
             .to_string();
         let err = err.trim_end();
+        for what in ["missing field ", "unknown field "] {
+            if let Some(key) = named_field(err, what) {
+                return Some(format!("`{at}.{key}`: {err}"));
+            }
+        }
         for key in table.keys().filter(|k| k.as_str() != "kind") {
             let mut rest = table.clone();
             rest.remove(key);
-            let changed = match toml::Value::Table(rest).try_into::<T>() {
+            let gone = match toml::Value::Table(rest).try_into::<T>() {
                 Ok(_) => true,
-                Err(e) => e.to_string().contains(&format!("missing field `{key}`")),
+                Err(e) => e.to_string().trim_end() != err,
             };
-            if changed {
+            if gone {
                 return Some(format!("`{at}.{key}`: {err}"));
             }
         }
@@ -1107,10 +1185,29 @@ impl BlockSpec {
                     }
                 }
                 let name = t.name.clone().unwrap_or_else(|| "tf".into());
-                vec![rational(
-                    &name,
-                    TransferFunction::new(&name, &t.num, &t.den),
-                )?]
+                let tf = TransferFunction::new(&name, &t.num, &t.den)?;
+                // Poles and zeros are frequencies like any other (below 2π·1 GHz): a
+                // pole at 1e300 rad/s is a leading coefficient of 1e-300, not a stage.
+                let w_max = rad_s(resetshape::limits::MAX_FREQUENCY_HZ);
+                for (f, roots, what) in [("den", tf.poles(), "pole"), ("num", tf.zeros(), "zero")] {
+                    if let Some(r) = roots.iter().find(|r| r.norm().is_nan() || r.norm() > w_max) {
+                        return Err(invalid(
+                            f,
+                            format!(
+                                "gives a {what} {}, above 2π·{:e} Hz: the leading \
+                                 coefficient is too small for the others (or write the \
+                                 frequencies in krad/s)",
+                                if r.norm().is_finite() {
+                                    format!("at |s| = {} rad/s", short(r.norm()))
+                                } else {
+                                    "that is not finite".to_string()
+                                },
+                                resetshape::limits::MAX_FREQUENCY_HZ
+                            ),
+                        ));
+                    }
+                }
+                vec![Block::rational(&name, tf)]
             }
             BlockSpec::Frf(f) => {
                 let path = base_dir.join(&f.csv);
@@ -1125,9 +1222,21 @@ impl BlockSpec {
             BlockSpec::Lead(l) => vec![rational("lead", elements::lead(l.f_zero_hz, l.f_pole_hz))?],
             BlockSpec::Lowpass(l) => vec![rational("lowpass", elements::lowpass(l.f_hz, l.zeta))?],
             BlockSpec::Gain(g) => {
-                finite("k", g.k)?;
-                if g.k == 0.0 {
-                    return Err(invalid("k", "must be non-zero"));
+                // Either sign (a sign inversion is a gain block too); the magnitude is
+                // bounded like every gain.
+                if !(g.k.is_finite()
+                    && (resetshape::limits::MIN_GAIN..=resetshape::limits::MAX_GAIN)
+                        .contains(&g.k.abs()))
+                {
+                    return Err(invalid(
+                        "k",
+                        format!(
+                            "must be a gain with {:e} <= |k| <= {:e}, got {}",
+                            resetshape::limits::MIN_GAIN,
+                            resetshape::limits::MAX_GAIN,
+                            short(g.k)
+                        ),
+                    ));
                 }
                 vec![rational("gain", TransferFunction::gain("gain", g.k))?]
             }

@@ -339,16 +339,11 @@ pub fn check_settings(s: &VerifySettings) -> Result<()> {
 }
 
 fn check_arguments(s: &VerifySettings) -> Result<()> {
-    resetshape::limits::count(
+    resetshape::limits::travels_v(
         "travels_v",
-        s.travels_v.len(),
-        1,
+        &s.travels_v,
         resetshape::limits::MAX_VERIFY_TRAVELS,
     )?;
-    for (i, &t) in s.travels_v.iter().enumerate() {
-        let f = format!("travels_v[{i}]");
-        resetshape::limits::nonzero_amplitude(&f, resetshape::error::positive(&f, t)?)?;
-    }
     resetshape::limits::frequency_hz("sine_hz", s.sine_hz)?;
     if s.sine_hz >= 0.5 * s.sampled.fs_hz {
         return Err(invalid(
@@ -461,17 +456,24 @@ fn verify_controller(
             block: "plant".into(),
             reason: "no finite DC gain (pole at s = 0): the travels have no position".into(),
         })?;
-    let jobs: Vec<(f64, bool)> = s
+    let jobs: Vec<(usize, f64, bool)> = s
         .travels_v
         .iter()
-        .flat_map(|&t| [(t, true), (t, false)])
-        .filter(|&(_, is_step)| is_step || with_sine)
+        .enumerate()
+        .flat_map(|(i, &t)| [(i, t, true), (i, t, false)])
+        .filter(|&(_, _, is_step)| is_step || with_sine)
         .collect();
     jobs.par_iter()
-        .map(|&(travel, is_step)| {
+        .map(|&(i, travel, is_step)| {
             let mut act = stage.actuator(pe.as_ref(), s.sampled.fs_hz)?;
             Hysteresis::reset(&mut act);
-            let h = act.step(travel);
+            let h = resetshape::limits::reference_of_travel(
+                &format!("travels_v[{i}]"),
+                travel,
+                dc * act.step(travel),
+            )
+            .map_err(Error::as_argument)?
+                / dc;
             InputOperator::reset(&mut act);
             let (r, kind) = if is_step {
                 (Reference::Step { amplitude: dc * h }, "step")

@@ -319,7 +319,11 @@ pub fn invalid(field: impl Into<FieldPath>, reason: impl Into<String>) -> Error 
 /// 309 digits).
 pub fn short(x: f64) -> String {
     if x != 0.0 && x.is_finite() && !(1e-4..1e7).contains(&x.abs()) {
-        format!("{x:e}")
+        // Five significant digits, trailing zeros dropped: 1.2965e149, 1e308.
+        let s = format!("{x:.4e}");
+        let (mantissa, exponent) = s.split_once('e').expect("`e` format has an exponent");
+        let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+        format!("{mantissa}e{exponent}")
     } else {
         format!("{x}")
     }

@@ -82,6 +82,7 @@
 
 // Layers, bottom to top; a module imports only from layers below it (ARCHITECTURE.md).
 pub mod closed_loop;
+pub mod data_text;
 pub mod design;
 pub mod error;
 pub mod export;

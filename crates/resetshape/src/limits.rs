@@ -76,9 +76,10 @@ pub fn sampling_rate(field: &str, fs_hz: f64, fc_max_hz: f64) -> Result<f64> {
         return Err(invalid(
             field,
             format!(
-                "{fs_hz} Hz is too low for the designed loops: their highest cross-over is \
+                "{} Hz is too low for the designed loops: their highest cross-over is \
                  {fc_max_hz:.1} Hz, and the sampled controller needs at least \
-                 {MIN_SAMPLES_PER_CROSSOVER} samples per cross-over period, fs_hz >= {fs_min:.0} Hz"
+                 {MIN_SAMPLES_PER_CROSSOVER} samples per cross-over period, fs_hz >= {fs_min:.0} Hz",
+                short(fs_hz)
             ),
         ));
     }
@@ -112,6 +113,10 @@ pub const MAX_CONTROLLER_STEPS: f64 = 2e6;
 /// the state-space realisation, its poles and the stability LMI grow with its square
 /// and cube.
 pub const MAX_LOOP_ORDER: usize = 40;
+
+/// Largest number of `[[linear]]` blocks: gain blocks add no order, so the loop-order
+/// bound alone does not bound their evaluation cost.
+pub const MAX_LINEAR_BLOCKS: usize = 16;
 
 /// Largest damping ratio (`zeta_m`, `zeta_num`, `zeta_den`, `zeta`): an over-damped
 /// pair with ζ splits into poles ω/(2ζ) and 2ζω, a stiffness ratio of 4ζ².
@@ -163,6 +168,86 @@ pub fn nonzero_amplitude(field: &str, a: f64) -> Result<f64> {
     }
 }
 
+/// Smallest travel of a hysteresis step or verification (`--travels-v`, V): the
+/// small-signal normalisation amplitude, 10⁻³ of the smallest half travel, stays at or
+/// above [`MIN_AMPLITUDE`].
+pub const MIN_TRAVEL_V: f64 = 2e3 * MIN_AMPLITUDE;
+
+/// Largest travel (V): a thousand times the 1 kV of the largest piezo stages.
+pub const MAX_TRAVEL_V: f64 = 1e6;
+
+/// The travels `travels_v` (V): at least one, at most `max_count`, each finite and in
+/// `[MIN_TRAVEL_V, MAX_TRAVEL_V]`; errors name `field` (`field[i]` for one travel).
+///
+/// # Errors
+/// A travel list outside those bounds.
+pub fn travels_v(field: &str, travels_v: &[f64], max_count: usize) -> Result<()> {
+    count(field, travels_v.len(), 1, max_count)?;
+    for (i, &t) in travels_v.iter().enumerate() {
+        if !(t.is_finite() && (MIN_TRAVEL_V..=MAX_TRAVEL_V).contains(&t)) {
+            return Err(invalid(
+                format!("{field}[{i}]"),
+                format!(
+                    "must be a travel in [{MIN_TRAVEL_V:e}, {MAX_TRAVEL_V:e}] V, got {}",
+                    short(t)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The reference amplitude `a` (µm) a travel (`field`, `travel_v` V) reaches, when it is
+/// within [`MIN_AMPLITUDE`] ≤ |a| ≤ [`MAX_AMPLITUDE`]; else an error naming the travel.
+///
+/// # Errors
+/// A reference outside those bounds (the stage's gain at that travel is too large or too
+/// small for it).
+pub fn reference_of_travel(field: &str, travel_v: f64, a: f64) -> Result<f64> {
+    if a.is_finite() && (MIN_AMPLITUDE..=MAX_AMPLITUDE).contains(&a.abs()) {
+        Ok(a)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "the travel {} V reaches a position of {} µm through the stage and the plant, \
+                 outside the amplitude bounds [{MIN_AMPLITUDE:e}, {MAX_AMPLITUDE:e}] µm",
+                short(travel_v),
+                short(a)
+            ),
+        ))
+    }
+}
+
+/// `band`, the reset band of a sampled controller (`--reset-band`, in the unit of the
+/// reset trigger signal), when finite and in `[0, MAX_AMPLITUDE]`: it is compared with
+/// that signal, an amplitude, and stays a finite `float` in an `f32` export.
+///
+/// # Errors
+/// A band outside those bounds, naming `field`.
+pub fn reset_band(field: &str, band: f64) -> Result<f64> {
+    if band.is_finite() && (0.0..=MAX_AMPLITUDE).contains(&band) {
+        Ok(band)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "must be a band in [0, {MAX_AMPLITUDE:e}] (an amplitude of the reset \
+                 trigger signal), got {}",
+                short(band)
+            ),
+        ))
+    }
+}
+
+/// Largest tolerance on the phase-margin band of the sampled-loop check
+/// (`--pm-tolerance-deg`): 90°, beyond which every margin passes.
+pub const MAX_PM_TOLERANCE_DEG: f64 = 90.0;
+
+/// Largest number of components of a `multi_sine` reference: each is evaluated at every
+/// sample (and at every located reset) of the simulation.
+pub const MAX_MULTISINE_COMPONENTS: usize = 32;
+
 /// `f` (Hz) when finite and in `[MIN_FREQUENCY_HZ, MAX_FREQUENCY_HZ]`, else an error
 /// naming `field`.
 pub fn frequency_hz(field: &str, f: f64) -> Result<f64> {
@@ -191,6 +276,28 @@ pub fn gain(field: &str, k: f64) -> Result<f64> {
                 short(k)
             ),
         ))
+    }
+}
+
+/// `kp`, a gain a design produced (`KP` of a robust design or a tuned CgLp), when it lies
+/// in the same bounds as a gain the user gives ([`MIN_GAIN`] … [`MAX_GAIN`]); else a design
+/// error with the reason: the loop needs that gain to cross over, so the plant's
+/// magnitude there (`plant_magnitude`, `|Ĉ P|` at the upper band edge) is far from any
+/// stage's, most often a unit slip.
+///
+/// # Errors
+/// A gain outside those bounds.
+pub fn designed_gain(kp: f64, plant_magnitude: f64) -> Result<f64> {
+    if kp.is_finite() && (MIN_GAIN..=MAX_GAIN).contains(&kp) {
+        Ok(kp)
+    } else {
+        Err(crate::error::Error::Design(format!(
+            "the loop needs KP = {} to cross over, outside the gain bounds [{MIN_GAIN:e}, \
+             {MAX_GAIN:e}]: the loop shape's magnitude at the cross-over is {}; check the \
+             plant's units",
+            short(kp),
+            short(plant_magnitude)
+        )))
     }
 }
 

@@ -8,7 +8,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use crate::closed_loop::block::{Block, Chain};
-use crate::error::{invalid, reset_factor, Result};
+use crate::error::{invalid, reset_factor, short, Result};
 use crate::lti::elements;
 use crate::reset::hosidf::cglp_alpha;
 use crate::reset::ResetElement;
@@ -71,7 +71,20 @@ impl Cglp {
                 if !(a.is_finite() && a >= 1.0) {
                     return Err(invalid(
                         "alpha",
-                        format!("must be a finite number >= 1, got {a}"),
+                        format!("must be a finite number >= 1, got {}", short(a)),
+                    ));
+                }
+                // The lead's zero α·fr is a frequency like any other.
+                if a * fr_hz > crate::limits::MAX_FREQUENCY_HZ {
+                    return Err(invalid(
+                        "alpha",
+                        format!(
+                            "puts the lead's zero α·fr_hz = {} · {} Hz above {:e} Hz, got {}",
+                            short(a),
+                            short(fr_hz),
+                            crate::limits::MAX_FREQUENCY_HZ,
+                            short(a)
+                        ),
                     ));
                 }
                 a

@@ -649,6 +649,7 @@ pub fn proposition1_sampled(
             req.kappa_max
         ));
     }
+    let kp = crate::limits::designed_gain(kp, shape.response(wbu).norm())?;
     let sweep = sweep_kappa(shape, resp, kp, req, analysis)?;
     Ok(RobustDesign {
         f_b_hz: hz(wb),

@@ -157,7 +157,8 @@ pub fn tune_with_search_points(
             let wc1 = paper_omega_c1_rad_s(&chain, &resp, req, ctx.beta).ok_or_else(|| {
                 Error::Design("the paper's phase constraint fails on the full grid".into())
             })?;
-            let kp = 1.0 / (req.kappa_max() * chain.response(ctx.beta * wc1).norm());
+            let mag = chain.response(ctx.beta * wc1).norm();
+            let kp = crate::limits::designed_gain(1.0 / (req.kappa_max() * mag), mag)?;
             (
                 sweep_kappa(&chain, &resp, kp, req, analysis)?,
                 Some(ctx.beta),

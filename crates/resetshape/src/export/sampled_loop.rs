@@ -21,7 +21,7 @@ use crate::closed_loop::block::{Block, Chain};
 use crate::closed_loop::margins::SampledResponse;
 use crate::closed_loop::reset_loop::ResetLoop;
 use crate::design::proposition1::{sweep_kappa, Analysis, Ends, Requirements, PM_TOL_DEG};
-use crate::error::{Error, Result};
+use crate::error::{short, Error, Result};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
 use crate::lti::frf::Frf;
 use crate::simulation::discrete::{
@@ -77,7 +77,8 @@ pub struct SampledLoop {
     pub robust: bool,
     /// The κ whose sampled-loop PM leaves the band.
     pub kappas_outside_band: Vec<f64>,
-    /// The warning to print when `robust` is false.
+    /// The warning to print when `robust` is false (absent from the JSON when it is true).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub warning: Option<String>,
 }
 
@@ -195,8 +196,9 @@ pub fn sampled_loop(
     let robust = outside.is_empty();
     let warning = (!robust).then(|| {
         format!(
-            "at fs = {fs} Hz the sampled loop leaves the phase-margin band [{}, {}]° (tolerance {pm_tolerance_deg}°) \
+            "at fs = {} Hz the sampled loop leaves the phase-margin band [{}, {}]° (tolerance {pm_tolerance_deg}°) \
              for {} of {} κ values (κ = {:.4} … {:.4}); PM over κ {:.2}–{:.2}°",
+            short(fs),
             req.pm_min_deg(),
             req.pm_max_deg(),
             outside.len(),

@@ -113,6 +113,7 @@ impl BoucWenModel {
                 ),
             ));
         }
+        check_magnitudes(&params)?;
         let u_previous = params.input_offset;
         Ok(Self {
             params,
@@ -204,6 +205,64 @@ impl BoucWenModel {
             MAX_SUBSTEPS
         }
     }
+}
+
+/// Largest stiffness `λ = n·(|β| + |γ|)·z_ult^{n−1}` of a Bouc–Wen model (1/V): the
+/// transition after a reversal is `1/λ` wide in the input, at least 0.1 mV here. The RK4
+/// substeps grow with `λ·|du|`, so this bounds the work of every input increment.
+pub const MAX_STIFFNESS_PER_V: f64 = 1e4;
+
+/// The magnitudes of `p` within the bounds of [`crate::limits`]: the gains `a`, `A` at
+/// most [`crate::limits::MAX_GAIN`] and not both zero (a zero model has no gain to
+/// normalise by), the offsets within a travel and an amplitude, and the stiffness within
+/// [`MAX_STIFFNESS_PER_V`].
+fn check_magnitudes(p: &BoucWenParameters) -> Result<()> {
+    use crate::error::short;
+    use crate::limits::{MAX_AMPLITUDE, MAX_GAIN, MAX_TRAVEL_V, MIN_GAIN};
+    for (name, x, max) in [
+        ("linear_gain", p.linear_gain, MAX_GAIN),
+        ("hysteretic_gain", p.hysteretic_gain, MAX_GAIN),
+        ("input_offset", p.input_offset, MAX_TRAVEL_V),
+        ("output_offset", p.output_offset, MAX_AMPLITUDE),
+    ] {
+        if x.abs() > max {
+            return Err(invalid(
+                format!("bouc_wen.{name}"),
+                format!("must be at most {max:e} in magnitude, got {}", short(x)),
+            ));
+        }
+    }
+    if p.linear_gain.abs().max(p.hysteretic_gain.abs()) < MIN_GAIN {
+        return Err(invalid(
+            "bouc_wen.linear_gain",
+            format!(
+                "the model has no gain: |linear_gain| and |hysteretic_gain| are both below \
+                 {MIN_GAIN:e}"
+            ),
+        ));
+    }
+    let bg = p.beta + p.gamma;
+    let z_ult = if bg > 0.0 && p.hysteretic_gain > 0.0 {
+        (p.hysteretic_gain / bg).powf(1.0 / p.exponent)
+    } else {
+        // Unbounded z (not a class I/II model): the stiffness at a unit state.
+        1.0
+    };
+    let lambda = p.exponent * (p.beta.abs() + p.gamma.abs()) * z_ult.powf(p.exponent - 1.0);
+    if lambda.is_nan() || lambda > MAX_STIFFNESS_PER_V {
+        return Err(invalid(
+            "bouc_wen.beta",
+            format!(
+                "with gamma and the exponent gives a stiffness n·(|β|+|γ|)·z^(n−1) = {} /V, \
+                 above {MAX_STIFFNESS_PER_V:e} /V (a transition narrower than 0.1 mV), got \
+                 beta = {}, gamma = {}",
+                short(lambda),
+                short(p.beta),
+                short(p.gamma)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 impl Hysteresis for BoucWenModel {

@@ -48,6 +48,7 @@ pub fn parse_loops(text: &str, path: &str) -> Result<Vec<MeasuredLoop>> {
         path: path.to_string(),
         reason,
     };
+    let text = crate::data_text::normalised(text);
     let mut lines = text
         .lines()
         .enumerate()
@@ -70,8 +71,9 @@ pub fn parse_loops(text: &str, path: &str) -> Result<Vec<MeasuredLoop>> {
         ["t_s", "u_v", "y_um", "range"] => true,
         _ => {
             return Err(data_err(format!(
-                "line {header_line}: header must be `t_s,u_v,y_um` or `t_s,u_v,y_um,range`, got `{header}`"
-            )))
+            "line {header_line}: header must be `t_s,u_v,y_um` or `t_s,u_v,y_um,range`, got `{}`",
+            crate::data_text::clip(header)
+        )))
         }
     };
     let n_columns = names.len();
@@ -99,6 +101,19 @@ pub fn parse_loops(text: &str, path: &str) -> Result<Vec<MeasuredLoop>> {
                 return Err(data_err(format!(
                     "line {line}: column `{}`: value `{}` is not finite",
                     names[k], fields[k]
+                )));
+            }
+            // Bounded like a configuration's values: a travel (V), an amplitude (µm).
+            let bound = match k {
+                1 => crate::limits::MAX_TRAVEL_V,
+                2 => crate::limits::MAX_AMPLITUDE,
+                _ => f64::MAX,
+            };
+            if parsed.abs() > bound {
+                return Err(data_err(format!(
+                    "line {line}: column `{}`: {} is beyond the bound {bound:e} in magnitude",
+                    names[k],
+                    crate::error::short(parsed)
                 )));
             }
             *value = parsed;
@@ -145,6 +160,29 @@ pub fn parse_loops(text: &str, path: &str) -> Result<Vec<MeasuredLoop>> {
         return Err(data_err(format!(
             "line {header_line}: header only, no data rows"
         )));
+    }
+    // A loop moves: its input spans at least the smallest travel and its output the
+    // smallest amplitude (a constant output has no hysteresis, and no relative errors).
+    for l in &loops {
+        let span = |v: &[f64]| {
+            v.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                - v.iter().cloned().fold(f64::INFINITY, f64::min)
+        };
+        for (column, values, min) in [
+            ("u_v", &l.u_v, crate::limits::MIN_TRAVEL_V),
+            ("y_um", &l.y_um, crate::limits::MIN_AMPLITUDE),
+        ] {
+            let s = span(values);
+            if s.is_nan() || s < min {
+                return Err(data_err(format!(
+                    "range `{}`: column `{column}` spans {} over {} samples (constant to \
+                     within {min:e}): a loop must move",
+                    crate::data_text::clip(&l.range),
+                    crate::error::short(s),
+                    values.len()
+                )));
+            }
+        }
     }
     Ok(loops)
 }

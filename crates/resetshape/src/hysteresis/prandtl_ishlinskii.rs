@@ -56,9 +56,80 @@ pub struct PiParameters {
     pub output_unit: SignalUnit,
 }
 
+/// The sizes and magnitudes of `p` within the bounds of [`crate::limits`], as a
+/// configuration's: at most [`crate::limits::MAX_PLAYS`] plays, thresholds at most a
+/// travel ([`crate::limits::MAX_TRAVEL_V`]), every weight and the total slope
+/// `w0 + Σ wi` at most [`crate::limits::MAX_GAIN`] in magnitude and the total not below
+/// [`crate::limits::MIN_GAIN`] (a model with no gain), the offsets within a travel and an
+/// amplitude.
+fn check_magnitudes(p: &PiParameters) -> Result<()> {
+    use crate::error::short;
+    use crate::limits::{MAX_AMPLITUDE, MAX_GAIN, MAX_PLAYS, MAX_TRAVEL_V, MIN_GAIN};
+    let field = "prandtl_ishlinskii";
+    crate::limits::count(
+        &format!("{field}.thresholds"),
+        p.thresholds.len(),
+        0,
+        MAX_PLAYS,
+    )?;
+    if let Some((i, r)) = p
+        .thresholds
+        .iter()
+        .enumerate()
+        .find(|(_, r)| **r > MAX_TRAVEL_V)
+    {
+        return Err(invalid(
+            format!("{field}.thresholds[{i}]"),
+            format!("must be at most {MAX_TRAVEL_V:e} V, got {}", short(*r)),
+        ));
+    }
+    let named = std::iter::once(("linear_weight".to_string(), p.linear_weight)).chain(
+        p.weights
+            .iter()
+            .enumerate()
+            .map(|(i, w)| (format!("weights[{i}]"), *w)),
+    );
+    for (name, w) in named {
+        if w.abs() > MAX_GAIN {
+            return Err(invalid(
+                format!("{field}.{name}"),
+                format!(
+                    "must be at most {MAX_GAIN:e} in magnitude, got {}",
+                    short(w)
+                ),
+            ));
+        }
+    }
+    let total = p.linear_weight + p.weights.iter().sum::<f64>();
+    if !(MIN_GAIN..=MAX_GAIN).contains(&total.abs()) {
+        return Err(invalid(
+            format!("{field}.linear_weight"),
+            format!(
+                "the model's largest slope w0 + Σ wi = {} must lie in [{MIN_GAIN:e}, \
+                 {MAX_GAIN:e}] in magnitude",
+                short(total)
+            ),
+        ));
+    }
+    for (name, x, max) in [
+        ("input_offset", p.input_offset, MAX_TRAVEL_V),
+        ("output_offset", p.output_offset, MAX_AMPLITUDE),
+    ] {
+        if x.abs() > max {
+            return Err(invalid(
+                format!("{field}.{name}"),
+                format!("must be at most {max:e} in magnitude, got {}", short(x)),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl TryFrom<PiParameters> for PiModel {
     type Error = Error;
+    /// A model read from a file is bounded like a configuration ([`check_magnitudes`]).
     fn try_from(p: PiParameters) -> Result<Self> {
+        check_magnitudes(&p)?;
         PiModel::new(p)
     }
 }
@@ -156,12 +227,15 @@ impl PiModel {
     pub fn inverse(&self) -> Result<PiModel> {
         let p = &self.params;
         let slopes = self.loading_slopes();
-        if let Some(i) = slopes.iter().position(|&s| s.is_nan() || s <= 0.0) {
+        // The inverse's slopes are the reciprocals: each loading slope at least MIN_GAIN
+        // keeps them within MAX_GAIN, and the inverse finite.
+        let min = crate::limits::MIN_GAIN;
+        if let Some(i) = slopes.iter().position(|&s| s.is_nan() || s < min) {
             return Err(Error::Model {
                 block: "prandtl_ishlinskii".into(),
                 reason: format!(
-                    "not invertible: initial loading slope w0 + ... + w{i} = {:.6e} must be > 0 \
-                     (w0 = {:.6e})",
+                    "not invertible: the initial loading slope w0 + ... + w{i} = {:.6e} must be \
+                     at least {min:e} (w0 = {:.6e}), so that the inverse's slope stays finite",
                     slopes[i], p.linear_weight
                 ),
             });

@@ -49,7 +49,9 @@ pub struct KappaFromHysteresis {
     /// Uncompensated PI only: the fitted model's gain for small motions (amplitude 10⁻³ of
     /// the smallest half-range) over `nominal_gain_um_per_v`. Below 1 (a PI model's
     /// small-signal gain is its linear weight) it warns that settling around a set-point
-    /// runs below the interval's κ = 1.
+    /// runs below the interval's κ = 1. Absent from the JSON otherwise (compensated or
+    /// Bouc–Wen).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub small_signal_kappa: Option<f64>,
     /// Quality of the fit(s) used.
     pub fit: FitReport,

@@ -86,6 +86,7 @@ impl Frf {
             path: p.clone(),
             reason,
         };
+        let text = crate::data_text::normalised(text);
         let mut rdr = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
@@ -95,7 +96,7 @@ impl Frf {
         let (Some(cf), Some(cr), Some(ci)) = (col("f_hz"), col("re"), col("im")) else {
             return Err(data_err(format!(
                 "header must name the columns f_hz,re,im; found `{}`",
-                headers.iter().collect::<Vec<_>>().join(",")
+                crate::data_text::clip(&headers.iter().collect::<Vec<_>>().join(","))
             )));
         };
         if headers.len() != 3 {
@@ -106,13 +107,17 @@ impl Frf {
         }
         let (mut f, mut v) = (Vec::new(), Vec::new());
         for (i, rec) in rdr.records().enumerate() {
-            let line = i + 2;
-            let rec = rec.map_err(|e| data_err(format!("line {line}: {e}")))?;
+            let rec = rec.map_err(|e| data_err(format!("record {}: {e}", i + 1)))?;
+            // The line of the user's file (comment lines counted).
+            let line = rec.position().map_or(i as u64 + 2, |p| p.line());
             let num = |c: usize, what: &str| -> Result<f64> {
                 let s = rec.get(c).unwrap_or("");
-                let x: f64 = s
-                    .parse()
-                    .map_err(|_| data_err(format!("line {line}: {what} `{s}` is not a number")))?;
+                let x: f64 = s.parse().map_err(|_| {
+                    data_err(format!(
+                        "line {line}: {what} `{}` is not a number",
+                        crate::data_text::clip(s)
+                    ))
+                })?;
                 if x.is_finite() {
                     Ok(x)
                 } else {
@@ -121,7 +126,17 @@ impl Frf {
                     )))
                 }
             };
-            f.push(num(cf, "f_hz")?);
+            let f_hz = num(cf, "f_hz")?;
+            if !(crate::limits::MIN_FREQUENCY_HZ..=crate::limits::MAX_FREQUENCY_HZ).contains(&f_hz)
+            {
+                return Err(data_err(format!(
+                    "line {line}: f_hz must be a frequency in [{:e}, {:e}] Hz, got {}",
+                    crate::limits::MIN_FREQUENCY_HZ,
+                    crate::limits::MAX_FREQUENCY_HZ,
+                    crate::error::short(f_hz)
+                )));
+            }
+            f.push(f_hz);
             v.push(Complex64::new(num(cr, "re")?, num(ci, "im")?));
         }
         if f.is_empty() {

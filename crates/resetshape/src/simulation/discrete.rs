@@ -20,7 +20,7 @@
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 
-use crate::error::{invalid, non_negative, positive, Error, Result};
+use crate::error::{invalid, positive, Error, Result};
 use crate::lti::frequency::rad_s;
 use crate::lti::statespace::StateSpace;
 use crate::lti::transfer_function::TransferFunction;
@@ -58,7 +58,7 @@ impl Discretisation {
             prewarp_hz: Some(fp),
         } = *self
         {
-            positive(field, fp)?;
+            crate::limits::frequency_hz(field, fp)?;
             if fp >= fs_hz / 2.0 {
                 return Err(invalid(
                     field,
@@ -268,7 +268,7 @@ impl DiscreteController {
                 ));
             }
         }
-        non_negative("reset_band", options.reset_band)?;
+        crate::limits::reset_band("reset_band", options.reset_band)?;
         let t = 1.0 / options.fs_hz;
         let disc = options.discretisation;
         let f = &system.factors;

@@ -362,7 +362,7 @@ pub fn simulate_exact(
     reference: &Reference,
     opts: &ExactOptions,
 ) -> Result<Trajectory> {
-    reference.validate()?;
+    reference.validate().map_err(|e| e.within("reference"))?;
     positive("t_end_s", opts.t_end_s)?;
     positive("dt_s", opts.dt_s)?;
     positive("divergence_factor", opts.divergence_factor)?;

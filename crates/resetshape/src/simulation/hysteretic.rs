@@ -283,8 +283,7 @@ pub fn travel_range_steps(
     travels_v: &[f64],
     opts: &TravelRangeOptions,
 ) -> Result<Vec<TravelRangeStep>> {
-    // The same checks as amplitudes, named by the user's list.
-    check_amplitudes(travels_v).map_err(|e| e.renamed("amplitudes_v", "travels_v"))?;
+    crate::limits::travels_v("travels_v", travels_v, crate::limits::MAX_AMPLITUDE_LIST)?;
     let norm: Vec<f64> = opts.normalise_amplitudes_v.clone().unwrap_or_else(|| {
         let half_min = travels_v.iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
         std::iter::once(1e-3 * half_min)
@@ -323,11 +322,13 @@ pub fn travel_range_steps(
             .iter()
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
-        for &travel in travels_v {
+        for (i, &travel) in travels_v.iter().enumerate() {
             Hysteresis::reset(&mut act);
             let h = act.step(travel);
             InputOperator::reset(&mut act);
-            let reference = Reference::Step { amplitude: dc * h };
+            let amplitude =
+                crate::limits::reference_of_travel(&format!("travels_v[{i}]"), travel, dc * h)?;
+            let reference = Reference::Step { amplitude };
             let traj = simulate_sampled(lp, &reference, &opts.sampled, Some(&mut act))?;
             if let Outcome::Unstable { t_s } = traj.outcome {
                 return Err(Error::Numerics(format!(

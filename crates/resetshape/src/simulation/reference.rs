@@ -41,30 +41,31 @@ pub struct Generator {
 }
 
 impl Reference {
-    /// Checks every field (finite amplitudes, positive frequencies, a valid table).
+    /// Checks every field (finite amplitudes, positive frequencies, a valid table); errors
+    /// name the field relative to the reference (`amplitude`, `components[2].f_hz`).
     pub fn validate(&self) -> Result<()> {
         match self {
             Reference::Step { amplitude } => {
-                crate::limits::amplitude("reference.amplitude", *amplitude)?;
+                crate::limits::amplitude("amplitude", *amplitude)?;
             }
             Reference::Sine { amplitude, f_hz } => {
-                crate::limits::amplitude("reference.amplitude", *amplitude)?;
-                crate::limits::frequency_hz("reference.f_hz", *f_hz)?;
+                crate::limits::amplitude("amplitude", *amplitude)?;
+                crate::limits::frequency_hz("f_hz", *f_hz)?;
             }
             Reference::MultiSine { components } => {
                 if components.is_empty() {
-                    return Err(invalid("reference.components", "needs at least one sine"));
+                    return Err(invalid("components", "needs at least one sine"));
                 }
+                crate::limits::count(
+                    "components",
+                    components.len(),
+                    1,
+                    crate::limits::MAX_MULTISINE_COMPONENTS,
+                )?;
                 for (i, c) in components.iter().enumerate() {
-                    crate::limits::amplitude(
-                        &format!("reference.components[{i}].amplitude"),
-                        c.amplitude,
-                    )?;
-                    crate::limits::frequency_hz(
-                        &format!("reference.components[{i}].f_hz"),
-                        c.f_hz,
-                    )?;
-                    finite(&format!("reference.components[{i}].phase_deg"), c.phase_deg)?;
+                    crate::limits::amplitude(&format!("components[{i}].amplitude"), c.amplitude)?;
+                    crate::limits::frequency_hz(&format!("components[{i}].f_hz"), c.f_hz)?;
+                    finite(&format!("components[{i}].phase_deg"), c.phase_deg)?;
                 }
             }
             Reference::Table { t_s, r } => check_table(t_s, r, "reference")?,
@@ -180,6 +181,7 @@ impl Reference {
             path: label.to_string(),
             reason,
         };
+        let text = crate::data_text::normalised(text);
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)

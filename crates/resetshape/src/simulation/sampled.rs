@@ -98,7 +98,7 @@ pub fn simulate_sampled(
     mut operator: Option<&mut dyn InputOperator>,
 ) -> Result<Trajectory> {
     system.validate()?;
-    reference.validate()?;
+    reference.validate().map_err(|e| e.within("reference"))?;
     positive("fs_hz", opts.fs_hz)?;
     positive("t_end_s", opts.t_end_s)?;
     positive("divergence_factor", opts.divergence_factor)?;
