@@ -333,6 +333,11 @@ pub fn count(field: &str, n: usize, lo: usize, hi: usize) -> Result<usize> {
     }
 }
 
+/// Largest number of samples of a measured FRF: every analysis of a loop with a measured
+/// block evaluates on its samples (the design's time grows linearly with them, about
+/// 0.2 ms per sample on a 2-core machine). An analyser writes a few thousand.
+pub const MAX_FRF_SAMPLES: usize = 20_000;
+
 /// Largest input file resetshape reads (a configuration, an FRF, a reference table, loops,
 /// a model): 64 MiB, about 1.5 million FRF rows. Larger files, and anything that is not a
 /// regular file (a FIFO would block, `/dev/zero` never ends), are refused before reading.

@@ -126,6 +126,13 @@ impl Frf {
                     )))
                 }
             };
+            if f.len() == crate::limits::MAX_FRF_SAMPLES {
+                return Err(data_err(format!(
+                    "line {line}: more than {} samples; the design's work grows with them \
+                     (README, \"Limits\"): resample the FRF",
+                    crate::limits::MAX_FRF_SAMPLES
+                )));
+            }
             let f_hz = num(cf, "f_hz")?;
             if !(crate::limits::MIN_FREQUENCY_HZ..=crate::limits::MAX_FREQUENCY_HZ).contains(&f_hz)
             {
