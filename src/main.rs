@@ -253,7 +253,8 @@ enum HysteresisCommand {
         /// Prandtl–Ishlinskii (invertible) or Bouc–Wen.
         #[arg(long, value_parser = choice::<ModelKind>(), default_value = ModelKind::Pi.name())]
         model: ModelKind,
-        /// Play operators of the PI fit (default 20; finer plays resolve smaller motions).
+        /// Play operators of the PI fit (default: chosen from the data, thresholds at most
+        /// 1/16 of the smallest loop amplitude apart; finer plays resolve smaller motions).
         #[arg(long, value_name = "N")]
         plays: Option<usize>,
         /// Write the fitted model as JSON (for `hysteresis gain`).

@@ -378,10 +378,7 @@ fn malformed_inputs_give_clear_errors() {
 
     // fitting options are validated, and a rejected fit leaves the model file intact
     let settings = FitSettings {
-        pi: PiFitOptions {
-            n_thresholds: 0,
-            max_threshold_v: None,
-        },
+        pi: PiFitOptions::with_plays(0),
         ..FitSettings::default()
     };
     let e = msg(fit_command_with(
@@ -453,8 +450,8 @@ fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
     let travels = [0.5, 1.0, 2.0, 5.0, 10.0];
     let loops = load_loops(data("p621_synthetic_loops.csv")).unwrap();
     let truth = truth_pi();
-    // (a) the stage, with the default PI fit (20 plays on 0.25 V) as compensator
-    let (fit20, _) = fit_pi(&loops, &PiFitOptions::default()).unwrap();
+    // (a) the stage, with a 20-play PI fit (0.25 V, the former default) as compensator
+    let (fit20, _) = fit_pi(&loops, &PiFitOptions::with_plays(20)).unwrap();
     let default = travel_range_steps(
         &mech,
         Some(&pe),
@@ -465,10 +462,7 @@ fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
     )
     .unwrap();
     // (b) a fine PI fit (80 plays on 0.0625 V, the truth's smallest threshold) compensating
-    let fine_opts = PiFitOptions {
-        n_thresholds: 80,
-        max_threshold_v: None,
-    };
+    let fine_opts = PiFitOptions::with_plays(80);
     let (fit80, _) = fit_pi(&loops, &fine_opts).unwrap();
     let fine: Vec<_> = travel_range_steps(
         &mech,
@@ -496,10 +490,10 @@ fn cglp_with_hysteretic_stage_at_small_and_full_travel() {
         &opts,
     )
     .unwrap();
-    // (d) the Bouc–Wen stage (the other family) behind the default PI inverse fitted to its
+    // (d) the Bouc–Wen stage (the other family) behind a 20-play PI inverse fitted to its
     //     loops (a fine fit there gives w0 = 0, not invertible)
     let bw_loops = load_loops(data("p621_synthetic_bouc_wen.csv")).unwrap();
-    let (bw_fit, _) = fit_pi(&bw_loops, &PiFitOptions::default()).unwrap();
+    let (bw_fit, _) = fit_pi(&bw_loops, &PiFitOptions::with_plays(20)).unwrap();
     let bw: Vec<_> = travel_range_steps(
         &mech,
         Some(&pe),

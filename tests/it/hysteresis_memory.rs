@@ -196,25 +196,30 @@ fn bouc_wen_n1_slope_bounds_match_the_closed_form_at_the_loop_peak() {
 #[test]
 fn fitted_pi_slopes_against_the_generating_operator() {
     // Reference: the generating PI model of data/p621_synthetic_loops.csv (ground truth).
-    // The fit on its 0.25 V threshold grid reproduces the loading curve (the largest slope
-    // of the full-range loop, the loop's steepest part, within 1 %) but cannot resolve the
-    // truth's plays below its first threshold: it lumps them into a larger w0, so its least
-    // slope is too high and its slope κ̄ too low. The test records both facts; README
-    // "Which κ interval" states the consequence (verify with the fitted model is optimistic).
+    // A 20-play fit (0.25 V grid, the former default) reproduces the loading curve (the
+    // largest slope of the full-range loop, the loop's steepest part, within 1 %) but cannot
+    // resolve the truth's plays below its first threshold: it lumps them into a larger w0,
+    // so its least slope is too high and its slope κ̄ too low. The default fit (160 plays on
+    // 0.03125 V, chosen to resolve the 0.5 V loop) gets both within 3 % (the acceptance
+    // tolerance of tests/it/hysteresis_resolution.rs). README "Which κ interval".
     let loops = load_loops(data("p621_synthetic_loops.csv")).unwrap();
-    let (fit, _) = fit_pi(&loops, &PiFitOptions::default()).unwrap();
+    let (fit, _) = fit_pi(&loops, &PiFitOptions::with_plays(20)).unwrap();
+    let (default, _) = fit_pi(&loops, &PiFitOptions::default()).unwrap();
     let amps = [0.5, 1.25, 2.5, 3.75, 5.0];
     let t = model_slope_bounds(&mut FittedModel::Pi(truth_pi()), &amps, 0.0).unwrap();
     let f = model_slope_bounds(&mut FittedModel::Pi(fit.clone()), &amps, 0.0).unwrap();
-    println!(
-        "slope κ̄: truth {:.4}, fit {:.4}; least slope truth {:.4}, fit {:.4} µm/V; largest at 5 V truth {:.4}, fit {:.4}",
-        t.kappa_max_slope,
-        f.kappa_max_slope,
-        t.slope_min_um_per_v[0],
-        f.slope_min_um_per_v[0],
-        t.slope_max_um_per_v[4],
-        f.slope_max_um_per_v[4]
-    );
+    let d = model_slope_bounds(&mut FittedModel::Pi(default.clone()), &amps, 0.0).unwrap();
+    for (name, b) in [("20-play fit", &f), ("default fit", &d)] {
+        println!(
+            "slope κ̄: truth {:.4}, {name} {:.4}; least slope truth {:.4}, fit {:.4} µm/V; largest at 5 V truth {:.4}, fit {:.4}",
+            t.kappa_max_slope,
+            b.kappa_max_slope,
+            t.slope_min_um_per_v[0],
+            b.slope_min_um_per_v[0],
+            t.slope_max_um_per_v[4],
+            b.slope_max_um_per_v[4]
+        );
+    }
     assert!(rel(f.slope_max_um_per_v[4], t.slope_max_um_per_v[4]) < 0.01);
     assert_eq!(
         t.slope_min_um_per_v[0],
@@ -222,6 +227,8 @@ fn fitted_pi_slopes_against_the_generating_operator() {
     );
     assert!(f.slope_min_um_per_v[0] > t.slope_min_um_per_v[0]);
     assert!(f.kappa_max_slope < t.kappa_max_slope);
+    assert!(rel(d.slope_min_um_per_v[0], t.slope_min_um_per_v[0]) <= 0.03);
+    assert!(rel(d.kappa_max_slope, t.kappa_max_slope) <= 0.03);
 }
 
 fn p621() -> Problem {
@@ -340,25 +347,11 @@ fn acceptance_on_the_synthetic_p621_data() {
     let problem = p621();
     let report = design_with(&problem, Scope::Loops, &NoProgress).unwrap();
     let loops = load_loops(data("p621_synthetic_loops.csv")).unwrap();
-    let (fit80, _) = fit_pi(
-        &loops,
-        &PiFitOptions {
-            n_thresholds: 80,
-            max_threshold_v: None,
-        },
-    )
-    .unwrap();
+    let (fit80, _) = fit_pi(&loops, &PiFitOptions::with_plays(80)).unwrap();
     let travels = vec![0.5, 1.0, 2.0, 5.0, 7.5, 10.0];
     // the fitted operator checked as the stage: a fit on a finer grid (160 plays on
     // 0.03125 V, at the noise level), independent of the 80-play compensator
-    let (fit160, _) = fit_pi(
-        &loops,
-        &PiFitOptions {
-            n_thresholds: 160,
-            max_threshold_v: None,
-        },
-    )
-    .unwrap();
+    let (fit160, _) = fit_pi(&loops, &PiFitOptions::with_plays(160)).unwrap();
     let settings = VerifySettings {
         travels_v: travels.clone(),
         compensator: Some(fit80),
@@ -387,7 +380,7 @@ fn acceptance_on_the_synthetic_p621_data() {
             }
         }
     }
-    let (fit20, _) = fit_pi(&loops, &PiFitOptions::default()).unwrap();
+    let (fit20, _) = fit_pi(&loops, &PiFitOptions::with_plays(20)).unwrap();
     let mut amps = vec![1e-3 * 0.25];
     amps.extend(travels.iter().map(|t| t / 2.0));
     for (name, model) in [("truth", truth_pi()), ("fit", fit20)] {

@@ -12,6 +12,7 @@ mod hosidf_time_domain;
 mod hysteresis;
 mod hysteresis_commands;
 mod hysteresis_memory;
+mod hysteresis_resolution;
 mod linear_design;
 mod python_reference;
 mod reliability;

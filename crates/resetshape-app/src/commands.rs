@@ -643,7 +643,9 @@ pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
 }
 
 /// `resetshape hysteresis fit` with its outputs (`plays`: play operators of a PI fit,
-/// default 20, at most [`resetshape::limits::MAX_PLAYS`]): the model file `out_model` and the report
+/// default chosen from the data ([`resetshape::hysteresis::PiFitOptions`]), at most
+/// [`resetshape::limits::MAX_PLAYS`] and the work bound
+/// [`resetshape::limits::pi_fit_work`]): the model file `out_model` and the report
 /// to `json` (`-`: standard output) are written together or not at all; returns the
 /// report's text when it is for the terminal (no `json`).
 ///
@@ -667,11 +669,21 @@ pub fn run_hysteresis_fit_to(
         }
         resetshape::limits::count("plays", n, 1, resetshape::limits::MAX_PLAYS)
             .map_err(Error::as_argument)?;
-        settings.pi.n_thresholds = n;
+        settings.pi.n_thresholds = Some(n);
     }
     let mut set = OutputSet::new();
     let v =
-        crate::hysteresis_fit::fit_command_into(loops_csv, model, &settings, out_model, &mut set)?;
+        crate::hysteresis_fit::fit_command_into(loops_csv, model, &settings, out_model, &mut set)
+            .map_err(|e| {
+            if e.field().is_some_and(|f| f.is("n_thresholds")) {
+                e.renamed("n_thresholds", "plays").as_argument()
+            } else {
+                e
+            }
+        })?;
+    if text == Text::Printed {
+        crate::hysteresis_fit::print_notes(&v);
+    }
     emit_json_into(&v, json, set, text)
 }
 
@@ -689,6 +701,9 @@ pub fn run_hysteresis_gain_to(
     text: Text,
 ) -> Result<Option<String>> {
     let value = run_hysteresis_gain(model_json, amplitudes_v, offset_v, compensated)?;
+    if text == Text::Printed {
+        crate::hysteresis_fit::print_notes(&value);
+    }
     let mut set = OutputSet::new();
     set.input(model_json);
     emit_json_into(&value, json, set, text)

@@ -20,14 +20,17 @@ use resetshape::hysteresis::{fit_model_with, FitSettings, FittedModel, ModelKind
 ///
 /// Returns `{"model", "parameters", "rms_error_um", "max_error_um", "loops": [{range,
 /// samples, peak_to_peak_um, rms_error_um, max_error_um, rms_error_pct, max_error_pct}],
-/// "out_model"}` (errors are model − measured, µm; see [`FitReport`]).
+/// "play_grid" (PI only: {plays, threshold_spacing_v, max_threshold_v, resolution_v,
+/// smallest_loop_amplitude_v, chosen, reason}), "warnings": [..], "out_model"}` (errors are
+/// model − measured, µm; see [`FitReport`](resetshape::hysteresis::FitReport)).
 pub fn fit_command(loops_csv: &Path, model: ModelKind, out_model: Option<&Path>) -> Result<Value> {
     fit_command_with(loops_csv, model, &FitSettings::default(), out_model)
 }
 
-/// [`fit_command`] with fitting options, e.g. more PI thresholds: a compensator needs
-/// plays as fine as the smallest motions it must linearise (with the default 20 plays on
-/// the synthetic data, the CgLp overshoots 20 % at 0.5 V travel; with 80, 10 %).
+/// [`fit_command`] with fitting options, e.g. an explicit number of PI plays: a
+/// compensator needs plays as fine as the smallest motions it must linearise (with 20
+/// plays on the synthetic data, the CgLp overshoots 20 % at 0.5 V travel; with 80, the
+/// automatic choice there, 10 %).
 pub fn fit_command_with(
     loops_csv: &Path,
     model: ModelKind,
@@ -77,11 +80,13 @@ pub fn fit_command_into(
 ///
 /// Returns `{"model", "amplitudes_v", "gain_um_per_v", "phase_lag_deg", "kappa_max",
 /// "compensated", "nominal_gain_um_per_v", "slope_min_um_per_v", "slope_max_um_per_v",
-/// "kappa_max_slope"}` (gain in the model's output unit per V; `kappa_max` = max/min
+/// "kappa_max_slope", "resolution_v" (PI only), "warnings"}` (gain in the model's output unit per V; `kappa_max` = max/min
 /// gain, see [`EquivalentGain`](super::EquivalentGain); the slopes are the least and
 /// largest `dy/du` along the loop of each amplitude and `kappa_max_slope` = largest slope
 /// / least slope over all amplitudes, see [`super::slopes`]; with `compensated` they are
-/// those of the chain, by difference quotients).
+/// those of the chain, by difference quotients). `warnings` (never null) names the
+/// amplitudes below a PI model's resolution ([`PiModel::resolution_v`](resetshape::hysteresis::PiModel::resolution_v)), where its slopes
+/// and gains are not resolved.
 pub fn gain_command(
     model_json: &Path,
     amplitudes_v: &[f64],
@@ -124,5 +129,30 @@ pub fn gain_command(
     v["slope_min_um_per_v"] = json!(slopes.slope_min_um_per_v);
     v["slope_max_um_per_v"] = json!(slopes.slope_max_um_per_v);
     v["kappa_max_slope"] = json!(slopes.kappa_max_slope);
+    let mut warnings = Vec::new();
+    if let FittedModel::Pi(m) = &model {
+        v["resolution_v"] = json!(m.resolution_v());
+        warnings.extend(m.resolution_warning(amplitudes_v, "amplitudes"));
+    }
+    v["warnings"] = json!(warnings);
     Ok(v)
+}
+
+/// Prints to standard error what a fit or gain report `v` tells the user beside its JSON:
+/// a PI fit's threshold grid (`play_grid`) and every entry of `warnings`.
+pub fn print_notes(v: &Value) {
+    if let Some(g) = v.get("play_grid") {
+        eprintln!(
+            "PI fit: {} plays, thresholds {:.4} V apart up to {:.4} V, resolving amplitudes from \
+             {:.4} V ({})",
+            g["plays"],
+            g["threshold_spacing_v"].as_f64().unwrap_or(0.0),
+            g["max_threshold_v"].as_f64().unwrap_or(0.0),
+            g["resolution_v"].as_f64().unwrap_or(0.0),
+            g["reason"].as_str().unwrap_or("")
+        );
+    }
+    for w in v["warnings"].as_array().into_iter().flatten() {
+        eprintln!("warning: {}", w.as_str().unwrap_or(""));
+    }
 }

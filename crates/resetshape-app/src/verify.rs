@@ -197,8 +197,26 @@ pub struct Verification {
     pub all_within_promise: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recommended: Option<Recommended>,
+    /// Half travels below the resolution of a Prandtl–Ishlinskii stage model or compensator
+    /// ([`PiModel::resolution_v`]): the model is not resolved at those motions, so the
+    /// verdicts there say little about the real stage. Empty when none.
+    pub warnings: Vec<String>,
     #[serde(skip_serializing_if = "Undefined::is_empty")]
     pub undefined: Undefined,
+}
+
+/// The warnings of [`Verification::warnings`]: half travels below the resolution of the
+/// PI stage model and of the PI compensator.
+fn resolution_warnings(model: &FittedModel, settings: &VerifySettings) -> Vec<String> {
+    let half: Vec<f64> = settings.travels_v.iter().map(|t| t / 2.0).collect();
+    let mut warnings = Vec::new();
+    if let FittedModel::Pi(m) = model {
+        warnings.extend(m.resolution_warning(&half, "stage model: the half travels (--travels-v)"));
+    }
+    if let Some(c) = &settings.compensator {
+        warnings.extend(c.resolution_warning(&half, "compensator: the half travels (--travels-v)"));
+    }
+    warnings
 }
 
 /// Fixed-κ bands of one loop (unit amplitude).
@@ -426,6 +444,7 @@ pub fn verify(
         cases,
         all_within_promise,
         recommended,
+        warnings: resolution_warnings(model, settings),
         undefined,
     })
 }
@@ -849,6 +868,9 @@ pub fn verify_text(v: &Verification) -> String {
             "some loops leave what the κ interval promised (NO above)"
         }
     );
+    for w in &v.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
     if let Some(r) = &v.recommended {
         let d = |j: &JudgedDesign| {
             format!(

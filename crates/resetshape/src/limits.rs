@@ -98,6 +98,48 @@ pub const MAX_AMPLITUDE_LIST: usize = 64;
 /// Play operators of a fitted Prandtl–Ishlinskii model (`hysteresis fit --plays`).
 pub const MAX_PLAYS: usize = 1000;
 
+/// Largest number of plays the PI fit chooses by itself (when `--plays` is not given):
+/// enough for a 20:1 ratio of the largest to the smallest loop amplitude at
+/// `FIT_CELLS` = 16 gaps per smallest amplitude, about 2 s on the synthetic data (160
+/// plays there, 0.6 s).
+pub const MAX_AUTO_PLAYS: usize = 320;
+
+/// Largest `samples × plays` of a PI fit (the regressor matrix, 8 bytes an entry, held
+/// about twice during its QR factorisation): 20 million, ≈ 320 MB.
+pub const MAX_PI_FIT_ENTRIES: f64 = 2e7;
+
+/// Largest `samples × plays²` of a PI fit (the flops of its QR factorisation): 5·10⁹,
+/// `--plays 1000` on the 4 005 samples of `data/p621_synthetic_loops.csv` (12 s measured)
+/// or 158 plays on 200 000 samples. (`--plays 1000` on 200 000 samples took 85 s and 3 GB.)
+pub const MAX_PI_FIT_WORK: f64 = 5e9;
+
+/// The largest number of plays a PI fit of `samples` samples may use within
+/// [`MAX_PLAYS`], [`MAX_PI_FIT_ENTRIES`] and [`MAX_PI_FIT_WORK`] (at least 1).
+pub fn max_pi_fit_plays(samples: usize) -> usize {
+    let s = samples.max(1) as f64;
+    let by_entries = MAX_PI_FIT_ENTRIES / s;
+    let by_work = (MAX_PI_FIT_WORK / s).sqrt();
+    (by_entries.min(by_work).floor() as usize).clamp(1, MAX_PLAYS)
+}
+
+/// `plays` when a PI fit of `samples` samples with that many plays stays within
+/// [`max_pi_fit_plays`], else an error naming `field` with the bound and the work.
+pub fn pi_fit_work(field: &str, samples: usize, plays: usize) -> Result<usize> {
+    let most = max_pi_fit_plays(samples);
+    if plays <= most {
+        Ok(plays)
+    } else {
+        Err(invalid(
+            field,
+            format!(
+                "{plays} plays on {samples} samples is too much work: a fit may use at most \
+                 {MAX_PI_FIT_ENTRIES:e} samples × plays and {MAX_PI_FIT_WORK:e} samples × plays² \
+                 (memory and time), i.e. at most {most} plays on these loops"
+            ),
+        ))
+    }
+}
+
 /// Largest number of travels of `verify --travels-v`: each travel is simulated for every
 /// controller with two references, and again for every design of the κ̄ search.
 pub const MAX_VERIFY_TRAVELS: usize = 16;

@@ -1,7 +1,8 @@
 //! Fitting hysteresis models to measured loops (docs/method.md §8).
 //!
-//! - [`fit_pi`]: Prandtl–Ishlinskii weights on a fixed, equally spaced threshold grid by
-//!   non-negative least squares (Lawson & Hanson, *Solving Least Squares Problems*, 1974,
+//! - [`fit_pi`]: Prandtl–Ishlinskii weights on an equally spaced threshold grid, its
+//!   number of plays chosen from the data ([`PiFitOptions`], "How many plays" in
+//!   docs/method.md §8) unless given, by non-negative least squares (Lawson & Hanson, *Solving Least Squares Problems*, 1974,
 //!   ch. 23, algorithm NNLS) with a free output offset. Non-negative weights make the
 //!   model invertible whenever the linear weight is > 0 (Kuhnen 2003).
 //! - [`fit_bouc_wen`]: Bouc–Wen parameters by nonlinear least squares (Levenberg–Marquardt
@@ -19,26 +20,84 @@ use serde::Serialize;
 use super::bouc_wen::{BoucWenModel, BoucWenParameters};
 use super::loops::MeasuredLoop;
 use super::operator::{Hysteresis, SignalUnit};
-use super::prandtl_ishlinskii::{play, PiModel, PiParameters};
+use super::prandtl_ishlinskii::{play, PiModel, PiParameters, RESOLUTION_CELLS};
 use crate::error::{invalid, Error, Result};
 
 /// Options of [`fit_pi`].
-#[derive(Debug, Clone, PartialEq)]
+///
+/// # How many plays (`n_thresholds = None`, the default)
+/// The largest slope along the loop of amplitude `A` is `w0` plus the weights of the plays
+/// with `r_i < A` ([`super::slopes`]), so a fit resolves `A` only when its thresholds are
+/// fine near and below it. The automatic choice spaces the thresholds `h = R/N` at most
+/// `A_min / FIT_CELLS` apart, `A_min` the smallest amplitude to resolve: the smallest loop
+/// amplitude in the data (half the input span of its smallest loop) and
+/// `resolve_amplitude_v` when given. `N = ⌈FIT_CELLS · R / A_min⌉`, at least
+/// [`MIN_AUTO_PLAYS`], at most [`crate::limits::MAX_AUTO_PLAYS`], the work bound
+/// [`crate::limits::max_pi_fit_plays`] and fewer unknowns than samples; when a cap stops
+/// it short, the report says so in its `warnings`. The fit's residual is reported, not used
+/// to stop: on the synthetic data it reaches the noise at 80 plays (RMS 0.0570 µm with 20,
+/// 0.0501 with 80, 0.0500 with 160), where the resolution rule also stops, but on a
+/// noise-free stage it keeps falling, and on a noisy one it can stop falling before the
+/// small amplitudes' slopes are resolved.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct PiFitOptions {
-    /// Number `N` of play operators (besides the linear term). Default 20.
-    pub n_thresholds: usize,
+    /// Number `N` of play operators (besides the linear term); `None`: chosen from the data
+    /// (above).
+    pub n_thresholds: Option<usize>,
     /// Largest threshold `R` (V); thresholds are `r_i = i·R/N`, `i = 1..N`. Default: half
     /// the largest input span of any loop, beyond which a play only moves on first loading.
     pub max_threshold_v: Option<f64>,
+    /// The smallest amplitude (V) the model will be asked about, when known (e.g. the
+    /// half travel ranges of `[uncertainty]`): the automatic choice resolves it as well as
+    /// the smallest loop amplitude. Ignored with an explicit `n_thresholds`.
+    pub resolve_amplitude_v: Option<f64>,
 }
 
-impl Default for PiFitOptions {
-    fn default() -> Self {
+impl PiFitOptions {
+    /// Exactly `n` plays (no automatic choice).
+    pub fn with_plays(n: usize) -> Self {
         Self {
-            n_thresholds: 20,
-            max_threshold_v: None,
+            n_thresholds: Some(n),
+            ..Self::default()
         }
     }
+}
+
+/// Fewest plays of the automatic choice (the former fixed default).
+pub const MIN_AUTO_PLAYS: usize = 20;
+
+/// Threshold gaps per smallest amplitude of the automatic choice: twice
+/// [`RESOLUTION_CELLS`], so the fit's resolution ([`PiModel::resolution_v`]) is half the
+/// smallest amplitude it must resolve. The margin is for plays of the stage that sit just
+/// below an amplitude: the fit splits such a play between the grid points around it, and
+/// the share above the amplitude drops out of that loop's largest slope. Measured on the
+/// generated stages of tests/it/hysteresis_resolution.rs: with 8 gaps the worst slope
+/// bound was 5.7 % off (a play 0.24 V below the 7.5 V asked about, gaps 0.625 V).
+pub const FIT_CELLS: f64 = 2.0 * RESOLUTION_CELLS;
+
+/// The threshold grid a PI fit used, and why ([`PiFitOptions`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlayGrid {
+    /// Number of plays (all of them).
+    pub plays: usize,
+    /// Of those, the automatic fit's plays above `R`, `R/8` apart, which move only on the
+    /// first loading from rest ([`fit_pi`]); 0 with an explicit number of plays.
+    pub first_loading_plays: usize,
+    /// `h = R/N` (V) of the `N` plays up to `R`.
+    pub threshold_spacing_v: f64,
+    /// The largest threshold `R` (V).
+    pub max_threshold_v: f64,
+    /// The smallest amplitude the grid resolves (V; [`PiModel::resolution_v`]).
+    pub resolution_v: f64,
+    /// Half the input span of the smallest loop in the data (V).
+    pub smallest_loop_amplitude_v: f64,
+    /// The amplitude asked about that the choice had to resolve too (V), when given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolve_amplitude_v: Option<f64>,
+    /// `automatic` or `explicit`.
+    pub chosen: String,
+    /// Why this many plays.
+    pub reason: String,
 }
 
 /// Options of [`fit_bouc_wen`].
@@ -86,6 +145,12 @@ pub struct FitReport {
     pub rms_error_um: f64,
     /// Largest absolute error over all loops (µm).
     pub max_error_um: f64,
+    /// Prandtl–Ishlinskii only: the threshold grid and why.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub play_grid: Option<PlayGrid>,
+    /// What the user should know about the fit (e.g. a grid too coarse for the smallest
+    /// loop); empty when nothing.
+    pub warnings: Vec<String>,
 }
 
 /// Evaluates `model` on every loop (reset before each). Reference for the errors: the
@@ -129,6 +194,8 @@ pub fn fit_report(
         loops: per_loop,
         rms_error_um: (all_sq / all_n.max(1) as f64).sqrt(),
         max_error_um: all_max,
+        play_grid: None,
+        warnings: Vec::new(),
     }
 }
 
@@ -153,24 +220,210 @@ fn check_loops(loops: &[MeasuredLoop], unknowns: usize) -> Result<(f64, f64)> {
     Ok((loops[0].u_v[0], half_span))
 }
 
-/// Fits a Prandtl–Ishlinskii model (V → µm) to the loops: thresholds `r_i = i·R/N`,
-/// weights `w0 … wN ≥ 0` by NNLS, output offset free (eliminated by centring the
-/// regressors). Returns the model and its [`FitReport`]. Errors on empty or constant data
-/// and when the fit gives `w0 = 0` (a model that cannot be inverted).
+/// Half the input span of the smallest loop that moves (V); `None` if none does.
+fn smallest_loop_amplitude(loops: &[MeasuredLoop]) -> Option<f64> {
+    loops
+        .iter()
+        .map(|l| l.input_span_v() / 2.0)
+        .filter(|a| a.is_finite() && *a > 0.0)
+        .min_by(f64::total_cmp)
+}
+
+/// The number of plays of a fit of `rows` samples with largest threshold `r_max`, and why,
+/// with the warnings it gives ([`PiFitOptions`]).
+fn choose_plays(
+    loops: &[MeasuredLoop],
+    options: &PiFitOptions,
+    rows: usize,
+    r_max: f64,
+) -> Result<(usize, String, Vec<String>)> {
+    let a_data = smallest_loop_amplitude(loops).unwrap_or(r_max);
+    let mut warnings = Vec::new();
+    if let Some(n) = options.n_thresholds {
+        if n == 0 {
+            return Err(invalid("n_thresholds", "must be >= 1"));
+        }
+        crate::limits::count("n_thresholds", n, 1, crate::limits::MAX_PLAYS)?;
+        crate::limits::pi_fit_work("n_thresholds", rows, n)?;
+        let resolution = RESOLUTION_CELLS * r_max / n as f64;
+        if resolution > a_data * (1.0 + 1e-9) {
+            let needed = (FIT_CELLS * r_max / a_data).ceil();
+            warnings.push(format!(
+                "{n} plays ({:.4} V apart) resolve amplitudes from {resolution:.4} V, above the \
+                 smallest loop amplitude in the data ({a_data:.4} V): slopes and gains below \
+                 {resolution:.4} V are not resolved; about {needed} plays would resolve it \
+                 (or leave the number of plays to the fit)",
+                r_max / n as f64
+            ));
+        }
+        return Ok((n, format!("explicit: {n} plays as asked"), warnings));
+    }
+    if let Some(a) = options.resolve_amplitude_v {
+        crate::error::positive("resolve_amplitude_v", a)?;
+    }
+    let a_min = options
+        .resolve_amplitude_v
+        .map_or(a_data, |a| a.min(a_data));
+    let what = if a_min < a_data {
+        format!("the smallest amplitude asked about, {a_min:.4} V")
+    } else {
+        format!("the smallest loop amplitude in the data, {a_data:.4} V")
+    };
+    let wanted = (FIT_CELLS * r_max / a_min).ceil();
+    let caps = [
+        (
+            crate::limits::MAX_AUTO_PLAYS,
+            "the automatic choice's limit MAX_AUTO_PLAYS",
+        ),
+        (
+            crate::limits::max_pi_fit_plays(rows),
+            "the work bound on samples × plays (MAX_PI_FIT_ENTRIES, MAX_PI_FIT_WORK)",
+        ),
+        (rows.saturating_sub(3).max(1), "the number of samples"),
+    ];
+    let (cap, why_cap) = caps
+        .iter()
+        .min_by_key(|c| c.0)
+        .copied()
+        .unwrap_or((crate::limits::MAX_AUTO_PLAYS, ""));
+    let lowest = MIN_AUTO_PLAYS.min(cap);
+    let n = if wanted.is_finite() && wanted <= cap as f64 {
+        (wanted as usize).max(lowest)
+    } else {
+        cap
+    };
+    let spacing = r_max / n as f64;
+    let reason = if (n as f64) < wanted {
+        let resolution = RESOLUTION_CELLS * spacing;
+        warnings.push(format!(
+            "resolving {what} needs about {wanted} plays, capped at {n} by {why_cap}: the fit \
+             resolves amplitudes from {resolution:.4} V only; give --plays to choose, or fit \
+             fewer samples"
+        ));
+        format!(
+            "automatic: {n} plays {spacing:.4} V apart, capped by {why_cap} (resolving {what} \
+             needs {wanted})"
+        )
+    } else if n as f64 > wanted {
+        format!(
+            "automatic: {n} plays {spacing:.4} V apart, the fewest the fit uses \
+             (MIN_AUTO_PLAYS); spacing at most 1/{FIT_CELLS} of {what} needs only {wanted}"
+        )
+    } else {
+        format!("automatic: {n} plays {spacing:.4} V apart, at most 1/{FIT_CELLS} of {what}")
+    };
+    Ok((n, reason, warnings))
+}
+
+/// Fits a Prandtl–Ishlinskii model (V → µm) to the loops: thresholds `r_i = i·R/N` (`N`
+/// given or chosen from the data, [`PiFitOptions`]), weights `w0 … wN ≥ 0` by NNLS, output
+/// offset free (eliminated by centring the regressors). Returns the model and its
+/// [`FitReport`] (with its [`PlayGrid`]). Errors on empty or constant data, on an explicit
+/// `N` outside `1 ..= MAX_PLAYS` or beyond the work bound ([`crate::limits::pi_fit_work`],
+/// naming `n_thresholds`), and when the fit gives `w0 = 0` (a model that cannot be
+/// inverted).
 pub fn fit_pi(loops: &[MeasuredLoop], options: &PiFitOptions) -> Result<(PiModel, FitReport)> {
-    let n = options.n_thresholds;
-    if n == 0 {
+    if options.n_thresholds == Some(0) {
         return Err(invalid("n_thresholds", "must be >= 1"));
     }
-    let (input_offset, half_span) = check_loops(loops, n + 2)?;
+    let (input_offset, half_span) = check_loops(loops, 3)?;
     let r_max = match options.max_threshold_v {
         Some(r) => crate::error::positive("max_threshold_v", r)?,
         None => half_span,
     };
-    let thresholds: Vec<f64> = (1..=n).map(|i| i as f64 * r_max / n as f64).collect();
+    let rows: usize = loops.iter().map(|l| l.u_v.len()).sum();
+    let tail = if options.n_thresholds.is_none() && options.max_threshold_v.is_none() {
+        first_loading_thresholds(loops, input_offset, r_max)
+    } else {
+        Vec::new()
+    };
+    let (wanted, mut reason, mut warnings) = choose_plays(loops, options, rows, r_max)?;
+    // the first-loading plays count towards the work bound
+    let wanted = wanted.min(
+        crate::limits::max_pi_fit_plays(rows)
+            .saturating_sub(tail.len())
+            .max(1),
+    );
+    let mut n = wanted;
+    let mut model = loop {
+        check_loops(loops, n + tail.len() + 2)?;
+        let mut thresholds: Vec<f64> = (1..=n).map(|i| i as f64 * r_max / n as f64).collect();
+        thresholds.extend(&tail);
+        match fit_pi_on_grid(loops, thresholds, input_offset, rows) {
+            Ok(m) => break m,
+            // the automatic choice falls back to coarser grids (halving, down to
+            // MIN_AUTO_PLAYS) when a fine one gives w0 = 0 (e.g. on Bouc–Wen loops)
+            Err(Error::Numerics(e))
+                if options.n_thresholds.is_none() && n > MIN_AUTO_PLAYS && e.contains("w0 = 0") =>
+            {
+                n = (n / 2).max(MIN_AUTO_PLAYS);
+            }
+            Err(e) => return Err(e),
+        }
+    };
+    if n < wanted {
+        let resolution = RESOLUTION_CELLS * r_max / n as f64;
+        warnings.push(format!(
+            "the fit with {wanted} plays gave linear weight w0 = 0 (no inverse), so it uses \
+             {n} plays: it resolves amplitudes from {resolution:.4} V only"
+        ));
+        reason = format!("{reason}; fell back to {n} plays (w0 = 0 with finer grids)");
+    }
+    let mut report = fit_report("prandtl_ishlinskii", n + tail.len() + 2, &mut model, loops);
+    report.play_grid = Some(PlayGrid {
+        plays: n + tail.len(),
+        first_loading_plays: tail.len(),
+        threshold_spacing_v: r_max / n as f64,
+        max_threshold_v: r_max,
+        resolution_v: model.resolution_v(),
+        smallest_loop_amplitude_v: smallest_loop_amplitude(loops).unwrap_or(half_span),
+        resolve_amplitude_v: options
+            .n_thresholds
+            .is_none()
+            .then_some(options.resolve_amplitude_v)
+            .flatten(),
+        chosen: if options.n_thresholds.is_some() {
+            "explicit"
+        } else {
+            "automatic"
+        }
+        .to_string(),
+        reason,
+    });
+    report.warnings = warnings;
+    Ok((model, report))
+}
+
+/// Thresholds of the automatic fit above `r_max` (half the largest input span): plays
+/// there move only on the first loading from rest (up to the largest excursion
+/// `max |u − u_off|`), and without them the fit bends `w0` and the small plays to imitate
+/// that loading (measured on a stage with plays up to 60 V and loops up to 100 V: `w0`
+/// 7 % low). `r_max + k·r_max/RESOLUTION_CELLS` below the largest excursion.
+fn first_loading_thresholds(loops: &[MeasuredLoop], input_offset: f64, r_max: f64) -> Vec<f64> {
+    let excursion = loops
+        .iter()
+        .flat_map(|l| l.u_v.iter())
+        .map(|u| (u - input_offset).abs())
+        .fold(0.0_f64, f64::max);
+    let step = r_max / RESOLUTION_CELLS;
+    (1..)
+        .map(|k| r_max + k as f64 * step)
+        .take_while(|r| *r < excursion * (1.0 - 1e-9))
+        .take(4 * RESOLUTION_CELLS as usize)
+        .collect()
+}
+
+/// The NNLS fit on the thresholds `thresholds` ([`fit_pi`]); errors (`Numerics`, naming
+/// `w0 = 0`) when the linear weight comes out 0.
+fn fit_pi_on_grid(
+    loops: &[MeasuredLoop],
+    thresholds: Vec<f64>,
+    input_offset: f64,
+    rows: usize,
+) -> Result<PiModel> {
+    let n = thresholds.len();
 
     // Regressors: column 0 = v (linear term), column i = F_{r_i}[v]; one row per sample.
-    let rows: usize = loops.iter().map(|l| l.u_v.len()).sum();
     let mut phi = DMatrix::<f64>::zeros(rows, n + 1);
     let mut y = DVector::<f64>::zeros(rows);
     let mut row = 0;
@@ -203,7 +456,7 @@ pub fn fit_pi(loops: &[MeasuredLoop], options: &PiFitOptions) -> Result<(PiModel
                 .into(),
         ));
     }
-    let mut model = PiModel::new(PiParameters {
+    PiModel::new(PiParameters {
         thresholds,
         weights: w.iter().skip(1).cloned().collect(),
         linear_weight: w[0],
@@ -211,9 +464,7 @@ pub fn fit_pi(loops: &[MeasuredLoop], options: &PiFitOptions) -> Result<(PiModel
         output_offset,
         input_unit: SignalUnit::Volt,
         output_unit: SignalUnit::Micrometre,
-    })?;
-    let report = fit_report("prandtl_ishlinskii", n + 2, &mut model, loops);
-    Ok((model, report))
+    })
 }
 
 /// Non-negative least squares `min ‖A x − b‖₂` subject to `x ≥ 0`, by the active-set

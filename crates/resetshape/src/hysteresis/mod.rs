@@ -41,7 +41,7 @@ pub mod uncertainty;
 pub use bouc_wen::BoucWenModel;
 pub use equivalent_gain::{equivalent_gain, Compensation, EquivalentGain};
 pub use identification::{
-    fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, LoopFit, PiFitOptions,
+    fit_bouc_wen, fit_pi, BoucWenFitOptions, FitReport, LoopFit, PiFitOptions, PlayGrid,
 };
 pub use inverse::InverseCompensator;
 pub use loops::{parse_loops, travel_range_input, MeasuredLoop};

@@ -18,6 +18,12 @@ use serde::{Deserialize, Serialize};
 use super::operator::{Hysteresis, SignalUnit};
 use crate::error::{invalid, Error, Result};
 
+/// Threshold gaps per amplitude that resolve it ([`PiModel::resolution_v`]): an amplitude
+/// `A` is resolved when the gap between the thresholds around it is at most
+/// `A / RESOLUTION_CELLS` (docs/method.md §8, "How many plays"). The automatic PI fit
+/// spaces its thresholds so ([`super::identification::fit_pi`]).
+pub const RESOLUTION_CELLS: f64 = 8.0;
+
 /// Play (backlash) operator update of half-width `r` (input unit): the output follows the
 /// input once it is more than `r` away and stays put otherwise.
 #[inline]
@@ -126,6 +132,48 @@ impl PiModel {
     /// Current play-operator states `F_{r_i}` (input unit, relative to `input_offset`).
     pub fn play_states(&self) -> &[f64] {
         &self.state
+    }
+
+    /// The smallest amplitude the thresholds resolve (input unit): every amplitude `A` at
+    /// or above it lies in a gap between neighbouring thresholds (`r_0 = 0`) no wider than
+    /// `A / RESOLUTION_CELLS`, or above the last threshold. The largest slope along the
+    /// loop of amplitude `A` is `w0` plus the weights of the plays with `r_i < A`
+    /// ([`super::slopes`]), so below this amplitude that sum jumps by a whole gap's plays
+    /// over a stretch of amplitudes comparable to `A` itself: the model does not resolve
+    /// it. `0` for a model without plays (a linear map resolves every amplitude).
+    pub fn resolution_v(&self) -> f64 {
+        let mut lower = 0.0;
+        let mut resolution: f64 = 0.0;
+        for &r in &self.params.thresholds {
+            let gap = r - lower;
+            // amplitudes A in [lower, r) are unresolved while A < RESOLUTION_CELLS·gap
+            let limit = RESOLUTION_CELLS * gap;
+            if lower < limit {
+                resolution = resolution.max(limit.min(r));
+            }
+            lower = r;
+        }
+        resolution
+    }
+
+    /// A warning when amplitudes in `amplitudes_v` (input unit) lie below
+    /// [`Self::resolution_v`]: `what` names them (e.g. `--amplitudes-v`).
+    pub fn resolution_warning(&self, amplitudes_v: &[f64], what: &str) -> Option<String> {
+        let resolution = self.resolution_v();
+        let below: Vec<String> = amplitudes_v
+            .iter()
+            .filter(|a| a.abs() < resolution)
+            .map(|a| format!("{a}"))
+            .collect();
+        if below.is_empty() {
+            return None;
+        }
+        Some(format!(
+            "{what} {} V lie below the Prandtl-Ishlinskii model's resolution {resolution:.4} V              ({} plays, the smallest amplitude whose threshold gap is at most 1/{} of it):              slopes and gains there are not resolved; refit with finer plays (`hysteresis fit              --plays N`, or loops of that amplitude in the data)",
+            below.join(", "),
+            self.params.thresholds.len(),
+            RESOLUTION_CELLS
+        ))
     }
 
     /// Slope of the initial loading curve on the segment `[r_i, r_{i+1})`, i.e. the partial

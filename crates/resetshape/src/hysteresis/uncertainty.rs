@@ -16,7 +16,7 @@ use super::equivalent_gain::{equivalent_gain, first_harmonic, Compensation};
 use super::identification::{fit_pi, FitReport, PiFitOptions};
 use super::inverse::InverseCompensator;
 use super::loops::MeasuredLoop;
-use super::model::{check_amplitudes, fit_model, FittedModel, ModelKind};
+use super::model::{check_amplitudes, fit_model_with, FitSettings, FittedModel, ModelKind};
 use super::operator::Hysteresis;
 use super::prandtl_ishlinskii::PiModel;
 use crate::error::{finite, invalid, Error, Result};
@@ -130,11 +130,20 @@ pub fn kappa_from_loops(
     let amplitudes: Vec<f64> = ranges_v.iter().map(|r| r / 2.0).collect();
 
     let a_min = amplitudes.iter().cloned().fold(f64::INFINITY, f64::min);
+    // the PI fit resolves the smallest half range asked about as well as the data's loops
+    let pi_options = PiFitOptions {
+        resolve_amplitude_v: Some(a_min),
+        ..PiFitOptions::default()
+    };
+    let settings = FitSettings {
+        pi: pi_options.clone(),
+        ..FitSettings::default()
+    };
     let mut small_signal_gain = None;
     let mut command_amplitudes = None;
     let (gains, fit, method, fitted) = match (compensated, model) {
         (false, _) => {
-            let (mut fitted, fit) = fit_model(loops, model)?;
+            let (mut fitted, fit) = fit_model_with(loops, model, &settings)?;
             let g = equivalent_gain(
                 fitted.operator_mut(),
                 &amplitudes,
@@ -153,7 +162,7 @@ pub fn kappa_from_loops(
             )
         }
         (true, ModelKind::Pi) => {
-            let (pi, fit) = fit_pi(loops, &PiFitOptions::default())?;
+            let (pi, fit) = fit_pi(loops, &pi_options)?;
             let mut own = pi.clone();
             own.reset();
             let g_n = first_harmonic(&mut |u| own.step(u), a_min, offset_v)?.norm();
@@ -196,8 +205,8 @@ pub fn kappa_from_loops(
             )
         }
         (true, ModelKind::BoucWen) => {
-            let (pi, _) = fit_pi(loops, &PiFitOptions::default())?;
-            let (fitted, fit) = fit_model(loops, ModelKind::BoucWen)?;
+            let (pi, _) = fit_pi(loops, &pi_options)?;
+            let (fitted, fit) = fit_model_with(loops, ModelKind::BoucWen, &settings)?;
             let FittedModel::BoucWen(mut bw) = fitted.clone() else {
                 unreachable!("fit_model(BoucWen) returns a Bouc-Wen model")
             };
