@@ -229,6 +229,23 @@ fn fitted_pi_slopes_against_the_generating_operator() {
     assert!(f.kappa_max_slope < t.kappa_max_slope);
     assert!(rel(d.slope_min_um_per_v[0], t.slope_min_um_per_v[0]) <= 0.03);
     assert!(rel(d.kappa_max_slope, t.kappa_max_slope) <= 0.03);
+    // verify's first-harmonic interval with a small-signal amplitude is g(5 V) / w0 for a
+    // PI model (below its first threshold only w0 acts): the default fit's within 3 % of
+    // the truth's (README "Which κ interval": 5.8059 against 5.9104)
+    let fh = |m: &PiModel| {
+        let mut m = m.clone();
+        let g = resetshape::hysteresis::equivalent_gain(
+            &mut m,
+            &[5.0],
+            0.0,
+            resetshape::hysteresis::Compensation::None,
+        )
+        .unwrap();
+        g.gain_um_per_v[0] / m.parameters().linear_weight
+    };
+    let (fh_fit, fh_truth) = (fh(&default), fh(&truth_pi()));
+    println!("first harmonic incl. small signal: truth {fh_truth:.4}, default fit {fh_fit:.4}");
+    assert!(rel(fh_fit, fh_truth) <= 0.03);
 }
 
 fn p621() -> Problem {

@@ -162,14 +162,18 @@ impl PiModel {
         let resolution = self.resolution_v();
         let below: Vec<String> = amplitudes_v
             .iter()
-            .filter(|a| a.abs() < resolution)
+            // (a relative 1e-9 for the rounding of thresholds i·R/N)
+            .filter(|a| a.abs() < resolution * (1.0 - 1e-9))
             .map(|a| format!("{a}"))
             .collect();
         if below.is_empty() {
             return None;
         }
         Some(format!(
-            "{what} {} V lie below the Prandtl-Ishlinskii model's resolution {resolution:.4} V              ({} plays, the smallest amplitude whose threshold gap is at most 1/{} of it):              slopes and gains there are not resolved; refit with finer plays (`hysteresis fit              --plays N`, or loops of that amplitude in the data)",
+            "{what} {} V lie below the Prandtl-Ishlinskii model's resolution {resolution:.4} V \
+             ({} plays, the smallest amplitude whose threshold gap is at most 1/{} of it): \
+             slopes and gains there are not resolved; refit with finer plays (`hysteresis fit \
+             --plays N`, or loops of that amplitude in the data)",
             below.join(", "),
             self.params.thresholds.len(),
             RESOLUTION_CELLS
