@@ -188,12 +188,6 @@ fn deviations(fit: &PiModel, s: &Stage, h: f64) -> (f64, f64, f64) {
         let (lo, hi) = closed_form(p, a);
         hi_max = hi_max.max(hi);
         lo_min = lo_min.min(lo);
-        if std::env::var("PI_DEBUG").is_ok() {
-            println!(
-                "  A {a}: min {:.4} vs {lo:.4}, max {:.4} vs {hi:.4}",
-                b.slope_min_um_per_v[i], b.slope_max_um_per_v[i]
-            );
-        }
         let straddle = straddling_weight(p, a, h);
         for (got, want, allowance) in [
             (b.slope_min_um_per_v[i], lo, 0.0),

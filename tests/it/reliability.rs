@@ -1454,3 +1454,81 @@ fn class4_issue32_values_are_bounded_where_they_enter() {
         &["flat.csv: range", "`y_um`", "a loop must move"],
     );
 }
+
+/// Issue 25, "verdicts with their deciding digits": on the noisy FRF (both verdicts
+/// occur), every "NO" names the requirement, κ, frequency and amount, its numbers agree
+/// with the JSON's `worst_violation`, and no "yes" stands beside a line that reads as a
+/// failure. Reference: the JSON of the same run (the margins at every κ point) and the
+/// requirement band [60°, 71°] of the configuration.
+#[test]
+fn verdicts_show_the_digits_that_decide_them() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cfg = root.join("configs/p621_frf_noisy.toml");
+    let cfg = cfg.to_str().unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let text = run_in(tmp.path(), &["design", cfg]);
+    let text = String::from_utf8_lossy(&text.stdout).to_string();
+    let json = run_in(tmp.path(), &["design", cfg, "--quiet", "--json", "-"]);
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let verdicts: Vec<&str> = text
+        .lines()
+        .filter(|l| l.contains("robust over the κ grid"))
+        .collect();
+    let sweeps: Vec<&serde_json::Value> = ["linear", "cglp", "cglp_paper_method"]
+        .iter()
+        .filter_map(|k| v.get(*k))
+        .map(|d| {
+            if d.get("sweep").is_some() {
+                &d["sweep"]
+            } else {
+                d
+            }
+        })
+        .collect();
+    assert_eq!(verdicts.len(), sweeps.len() + 1, "{text}"); // + the tuned-for-comparison CgLp
+    let mut noes = 0;
+    for (line, s) in verdicts.iter().zip(&sweeps) {
+        let robust = s["robust"].as_bool().unwrap();
+        if robust {
+            assert!(
+                line.contains("yes (every PM within the band to 1e-6°"),
+                "{line}"
+            );
+            assert!(s.get("worst_violation").is_none());
+            let (lo, hi) = (
+                s["pm_deg_min_over_kappa"].as_f64().unwrap(),
+                s["pm_deg_max_over_kappa"].as_f64().unwrap(),
+            );
+            assert!(
+                lo >= 60.0 - 1e-6 && hi <= 71.0 + 1e-6,
+                "{line}: {lo} .. {hi}"
+            );
+        } else {
+            noes += 1;
+            let w = &s["worst_violation"];
+            let pm = w["pm_deg"].as_f64().unwrap();
+            let bound = w["bound_deg"].as_f64().unwrap();
+            assert!(
+                (pm - bound).abs() > 1e-6
+                    && (w["by_deg"].as_f64().unwrap() - (pm - bound).abs()).abs() < 1e-12
+            );
+            assert!(
+                line.contains("NO: PM ") && line.contains(" at κ = ") && line.contains(" Hz) is "),
+                "{line}"
+            );
+            assert!(
+                line.contains(&format!("{:.4}", w["kappa"].as_f64().unwrap())),
+                "{line}"
+            );
+            let side = if pm < bound {
+                "below φm = 60°"
+            } else {
+                "above φM = 71°"
+            };
+            assert!(line.contains(side), "{line}");
+        }
+    }
+    assert!(noes >= 1, "the noisy FRF has a non-robust design: {text}");
+    // Assumption 1 is a note beside a robust verdict, never a warning.
+    assert!(!text.contains("warning: Assumption 1"), "{text}");
+}

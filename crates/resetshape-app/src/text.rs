@@ -5,7 +5,7 @@ use std::fmt::Write;
 
 use crate::design::DesignReport;
 use crate::time_response::Comparison;
-use resetshape::design::proposition1::KappaSweep;
+use resetshape::design::proposition1::{pm_text, KappaSweep, PM_TOL_DEG};
 use resetshape::stability::summary::StabilitySummary;
 
 /// `writeln!` into a `String` (which cannot fail).
@@ -38,6 +38,33 @@ fn stability_line(o: &mut String, s: &Option<StabilitySummary>) {
             .map(|v| format!(", σ₂ ≤ {v:.2} % below fc(1)"))
             .unwrap_or_default()
     );
+}
+
+/// `min .. max` of the PM over κ, the end that breaks the band (if one does) with the
+/// digits that show it ([`pm_text`]).
+fn pm_range(s: &KappaSweep) -> String {
+    let end = |pm: f64, requirement: &str| match &s.worst_violation {
+        Some(v) if v.requirement == requirement => pm_text(pm, v.bound_deg),
+        _ => format!("{pm:.2}"),
+    };
+    format!(
+        "{:>9} .. {}",
+        end(s.pm_deg_min_over_kappa, "pm_min_deg"),
+        end(s.pm_deg_max_over_kappa, "pm_max_deg")
+    )
+}
+
+/// The robustness verdict with what decides it: the tolerance when robust, the worst
+/// violation (requirement, κ, frequency, amount) when not.
+fn verdict(s: &KappaSweep) -> String {
+    match (&s.worst_violation, s.robust) {
+        (_, true) => format!(
+            "yes (every PM within the band to {PM_TOL_DEG:e}° at {} κ points)",
+            s.points.len()
+        ),
+        (Some(v), false) => format!("NO: {}", v.text()),
+        (None, false) => "NO".into(),
+    }
 }
 
 /// The text `resetshape design` prints: Table 2 of the paper for this problem, with the
@@ -80,9 +107,8 @@ pub fn design_text(r: &DesignReport) -> String {
     );
     out!(
         o,
-        "  PM over κ ∈ [1, κ̄]         {:9.2} .. {:.2} deg ({} κ points)",
-        l.sweep.pm_deg_min_over_kappa,
-        l.sweep.pm_deg_max_over_kappa,
+        "  PM over κ ∈ [1, κ̄]         {} deg ({} κ points)",
+        pm_range(&l.sweep),
         l.sweep.points.len()
     );
     out!(
@@ -90,17 +116,23 @@ pub fn design_text(r: &DesignReport) -> String {
         "  mean bandwidth f̄c          {:9.2} Hz  (mean of fc over κ, not eq. 4's ratio)",
         l.sweep.fc_mean_hz
     );
-    out!(
-        o,
-        "  robust over the κ grid     {}",
-        if l.sweep.robust { "yes" } else { "NO" }
-    );
+    out!(o, "  robust over the κ grid     {}", verdict(&l.sweep));
     stability_line(&mut o, &l.stability);
     if let Some(m) = &l.sweep.multiple_crossovers {
         out!(o, "  warning: {}", m.warning);
     }
+    // Assumption 1 is the paper's sufficient condition on the phase band, not the
+    // verdict: the κ grid above decides robustness, and says so beside these notes.
     for v in &l.assumption1.violations {
-        out!(o, "  warning: Assumption 1: {v}");
+        out!(
+            o,
+            "  note: Assumption 1 (sufficient, not necessary) does not hold: {v}{}",
+            if l.sweep.robust {
+                "; the cross-overs over the κ grid still meet the band (robust above)"
+            } else {
+                ""
+            }
+        );
     }
     let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
     let print_sweep =
@@ -121,23 +153,14 @@ pub fn design_text(r: &DesignReport) -> String {
                 s.pm_deg.nominal,
                 s.pm_deg.worst
             );
-            out!(
-                o,
-                "  PM over κ ∈ [1, κ̄]         {:9.2} .. {:.2} deg",
-                s.pm_deg_min_over_kappa,
-                s.pm_deg_max_over_kappa
-            );
+            out!(o, "  PM over κ ∈ [1, κ̄]         {} deg", pm_range(s));
             out!(
                 o,
                 "  mean bandwidth f̄c          {:9.2} Hz   ({:+.1} % vs linear)",
                 s.fc_mean_hz,
                 pct(s.fc_mean_hz, l.sweep.fc_mean_hz)
             );
-            out!(
-                o,
-                "  robust over the κ grid     {}",
-                if s.robust { "yes" } else { "NO" }
-            );
+            out!(o, "  robust over the κ grid     {}", verdict(s));
             stability_line(o, stability);
             if let Some(m) = &s.multiple_crossovers {
                 out!(o, "  warning: {}", m.warning);

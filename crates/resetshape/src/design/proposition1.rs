@@ -195,14 +195,66 @@ pub struct KappaSweep {
     /// `1/(κ̄−1) ∫₁^κ̄ fc(κ) dκ` (Hz) — the mean over the interval, not eq. (4)'s
     /// division by `fc(κ̄)−fc(1)`, which is not a frequency (docs/method.md §2). Composite Simpson.
     pub fc_mean_hz: f64,
-    /// Every PM over κ within the requirements (0.01° tolerance for the refined edges).
+    /// Every PM over κ within the requirements, to [`PM_TOL_DEG`].
     pub robust: bool,
+    /// When not `robust`: the κ point whose PM lies farthest outside the band, and by how
+    /// much (absent when robust).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_violation: Option<PmViolation>,
     /// Present only when |L| crosses 1 more than once at some κ (a noisy FRF, a
     /// resonance): every cross-over at both ends with its own margin, and which decides.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub multiple_crossovers: Option<MultipleCrossovers>,
     #[serde(skip)]
     pub points: Vec<KappaPoint>,
+}
+
+/// A phase margin outside the required band at one κ ([`KappaSweep::worst_violation`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PmViolation {
+    pub kappa: f64,
+    /// The cross-over where the margin is taken (Hz).
+    pub f_hz: f64,
+    pub pm_deg: f64,
+    /// `pm_min_deg` or `pm_max_deg`: the requirement the margin breaks.
+    pub requirement: String,
+    pub bound_deg: f64,
+    /// How far outside the bound the margin lies (deg, > [`PM_TOL_DEG`]).
+    pub by_deg: f64,
+}
+
+impl PmViolation {
+    /// The violation in words, with the digits that decide it: "PM 59.9999987° at κ =
+    /// 1.6165 (441.32 Hz) is below φm = 60° by 1.3e-6° (tolerance 1e-6°)".
+    pub fn text(&self) -> String {
+        let below = self.requirement == "pm_min_deg";
+        format!(
+            "PM {}° at κ = {:.4} ({:.2} Hz) is {} {} = {}° by {}° (tolerance {PM_TOL_DEG:e}°)",
+            pm_text(self.pm_deg, self.bound_deg),
+            self.kappa,
+            self.f_hz,
+            if below { "below" } else { "above" },
+            if below { "φm" } else { "φM" },
+            self.bound_deg,
+            if self.by_deg >= 0.01 {
+                format!("{:.2}", self.by_deg)
+            } else {
+                format!("{:.1e}", self.by_deg)
+            },
+        )
+    }
+}
+
+/// A phase margin (deg) printed with the digits that tell it from `bound_deg`: two
+/// decimals, or seven (a tenth of [`PM_TOL_DEG`]) when it lies outside the bound's
+/// tolerance but would print as the bound with two.
+pub fn pm_text(pm_deg: f64, bound_deg: f64) -> String {
+    let off = (pm_deg - bound_deg).abs();
+    if off > PM_TOL_DEG && off < 0.005 {
+        format!("{pm_deg:.7}")
+    } else {
+        format!("{pm_deg:.2}")
+    }
 }
 
 /// Every cross-over of a loop that crosses |L| = 1 several times, with its own phase
@@ -224,6 +276,30 @@ pub struct MultipleCrossovers {
 /// Phase margins in this tolerance (degrees) of a bound count as meeting it: the bounds
 /// are reached exactly by construction at the band edges, up to root-finding error.
 pub const PM_TOL_DEG: f64 = 1e-6;
+
+/// The κ point of `points` whose PM lies farthest outside `req`'s band (beyond
+/// [`PM_TOL_DEG`]), if any.
+fn worst_violation(points: &[KappaPoint], req: &Requirements) -> Option<PmViolation> {
+    points
+        .iter()
+        .filter(|p| !req.pm_ok(p.pm_deg, PM_TOL_DEG))
+        .map(|p| {
+            let (requirement, bound) = if p.pm_deg < req.pm_min_deg {
+                ("pm_min_deg", req.pm_min_deg)
+            } else {
+                ("pm_max_deg", req.pm_max_deg)
+            };
+            PmViolation {
+                kappa: p.kappa,
+                f_hz: p.pm_at_hz,
+                pm_deg: p.pm_deg,
+                requirement: requirement.to_string(),
+                bound_deg: bound,
+                by_deg: (p.pm_deg - bound).abs(),
+            }
+        })
+        .max_by(|a, b| a.by_deg.total_cmp(&b.by_deg))
+}
 
 /// Sweeps `KP·κ·L̂` over the κ grid of `analysis`.
 pub fn sweep_kappa(
@@ -325,6 +401,7 @@ pub fn sweep_kappa(
         fc_mean_hz,
         multiple_crossovers,
         robust: points.iter().all(|p| req.pm_ok(p.pm_deg, PM_TOL_DEG)),
+        worst_violation: worst_violation(&points, req),
         points,
     })
 }
@@ -668,6 +745,29 @@ pub fn proposition1_sampled(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_margin_beside_its_verdict_shows_the_digits_that_decide_it() {
+        // The issue's case: 59.9999987° fails φm = 60° (tolerance 1e-6°) and must not
+        // print as 60.00; a margin within the tolerance prints as the bound.
+        assert_eq!(pm_text(59.999_998_7, 60.0), "59.9999987");
+        assert_eq!(pm_text(59.999_999_5, 60.0), "60.00");
+        assert_eq!(pm_text(70.74, 71.0), "70.74");
+        assert_eq!(pm_text(71.000_02, 71.0), "71.0000200");
+        let v = PmViolation {
+            kappa: 1.6165,
+            f_hz: 441.3153,
+            pm_deg: 59.999_998_7,
+            requirement: "pm_min_deg".into(),
+            bound_deg: 60.0,
+            by_deg: 1.3e-6,
+        };
+        assert_eq!(
+            v.text(),
+            "PM 59.9999987° at κ = 1.6165 (441.32 Hz) is below φm = 60° by 1.3e-6° \
+             (tolerance 1e-6°)"
+        );
+    }
+
     use super::*;
     use crate::closed_loop::block::Block;
     use crate::lti::transfer_function::TransferFunction;
