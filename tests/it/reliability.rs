@@ -1383,7 +1383,7 @@ fn class4_issue32_values_are_bounded_where_they_enter() {
     refused(
         d,
         &["hysteresis", "gain", &m, "--amplitudes-v", "1,2"],
-        &["prandtl_ishlinskii.thresholds", "at most 1000"],
+        &["prandtl_ishlinskii.thresholds", "at most 400"],
     );
     let bw = serde_json::json!({
         "linear_gain": 14.0, "hysteretic_gain": 9.3, "beta": 1e300, "gamma": 0.2,
@@ -1531,4 +1531,68 @@ fn verdicts_show_the_digits_that_decide_them() {
     assert!(noes >= 1, "the noisy FRF has a non-robust design: {text}");
     // Assumption 1 is a note beside a robust verdict, never a warning.
     assert!(!text.contains("warning: Assumption 1"), "{text}");
+}
+
+/// Issue 25, "sizes bounded by the work they cause": an FRF of more samples, a loop file of
+/// more samples and a PI model of more plays than the README's limits are refused before
+/// any work, naming the file's line or the model's key. Reference: `MAX_FRF_SAMPLES`,
+/// `MAX_LOOP_SAMPLES`, `MAX_PLAYS` (README, "Limits").
+#[test]
+fn class1_issue25_sizes_are_bounded_by_their_work() {
+    use resetshape::limits::{MAX_FRF_SAMPLES, MAX_LOOP_SAMPLES, MAX_PLAYS};
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let n = MAX_FRF_SAMPLES + 1;
+    let rows: String = (0..n)
+        .map(|k| {
+            let f = 1.0 * (1e4f64).powf(k as f64 / (n - 1) as f64);
+            format!("{f:.9e},{},{}\n", 1.0 / f, -1.0 / f)
+        })
+        .collect();
+    let cfg = noisy_frf_with(d, "long", |_| format!("f_hz,re,im\n{rows}"));
+    refused(
+        d,
+        &["design", &cfg],
+        &[
+            &format!("long.csv: line {}", n + 1),
+            &format!("more than {MAX_FRF_SAMPLES} samples"),
+        ],
+    );
+    let rows: String = (0..=MAX_LOOP_SAMPLES)
+        .map(|k| {
+            format!(
+                "{k},{},{}\n",
+                (k % 100) as f64 * 0.1,
+                (k % 100) as f64 * 0.3
+            )
+        })
+        .collect();
+    std::fs::write(d.join("long_loops.csv"), format!("t_s,u_v,y_um\n{rows}")).unwrap();
+    refused(
+        d,
+        &["hysteresis", "fit", "long_loops.csv"],
+        &[
+            &format!("long_loops.csv: line {}", MAX_LOOP_SAMPLES + 2),
+            &format!("more than {MAX_LOOP_SAMPLES} samples"),
+        ],
+    );
+    let plays = MAX_PLAYS + 1;
+    let model = serde_json::json!({
+        "family": "prandtl_ishlinskii",
+        "parameters": {
+            "thresholds": (1..=plays).map(|i| i as f64 * 0.01).collect::<Vec<_>>(),
+            "weights": vec![0.01; plays],
+            "linear_weight": 2.0, "input_offset": 0.0, "output_offset": 0.0,
+            "input_unit": "V", "output_unit": "um"
+        }
+    });
+    std::fs::write(d.join("m.json"), model.to_string()).unwrap();
+    refused(
+        d,
+        &["verify", "--hysteresis", "m.json"],
+        &[
+            "prandtl_ishlinskii.thresholds",
+            &format!("at most {MAX_PLAYS}"),
+        ],
+    );
 }

@@ -96,8 +96,11 @@ pub const MAX_SAMPLES_PER_RUN: f64 = 1e7;
 /// Largest number of amplitudes, travels or travel ranges of one hysteresis command
 /// (`--amplitudes-v`, `--travels-v`, `[uncertainty] ranges_v`).
 pub const MAX_AMPLITUDE_LIST: usize = 64;
-/// Play operators of a fitted Prandtl–Ishlinskii model (`hysteresis fit --plays`).
-pub const MAX_PLAYS: usize = 1000;
+/// Play operators of a Prandtl–Ishlinskii model: of a fit (`hysteresis fit --plays`) and
+/// of a model file `verify`, `hysteresis gain` and `steps` read. Every simulated step
+/// updates every play: `verify` with 1 000 plays took 17–21 s, with 400 about 4 s (2-core
+/// machine, unloaded).
+pub const MAX_PLAYS: usize = 400;
 
 /// Largest number of plays the PI fit chooses by itself (when `--plays` is not given):
 /// enough for a 20:1 ratio of the largest to the smallest loop amplitude at
@@ -110,8 +113,8 @@ pub const MAX_AUTO_PLAYS: usize = 320;
 pub const MAX_PI_FIT_ENTRIES: f64 = 2e7;
 
 /// Largest `samples × plays²` of a PI fit (the flops of its QR factorisation): 5·10⁹,
-/// `--plays 1000` on the 4 005 samples of `data/p621_synthetic_loops.csv` (12 s measured)
-/// or 158 plays on 200 000 samples. (`--plays 1000` on 200 000 samples took 85 s and 3 GB.)
+/// e.g. 158 plays on 200 000 samples (`--plays 1000` on the 4 005 samples of
+/// `data/p621_synthetic_loops.csv` took 12 s). (`--plays 1000` on 200 000 samples took 85 s and 3 GB.)
 pub const MAX_PI_FIT_WORK: f64 = 5e9;
 
 /// The largest number of plays a PI fit of `samples` samples may use within
@@ -379,6 +382,11 @@ pub fn count(field: &str, n: usize, lo: usize, hi: usize) -> Result<usize> {
 /// block evaluates on its samples (the design's time grows linearly with them, about
 /// 0.2 ms per sample on a 2-core machine). An analyser writes a few thousand.
 pub const MAX_FRF_SAMPLES: usize = 20_000;
+
+/// Largest number of samples of a loop file (all loops together): a Bouc–Wen fit
+/// simulates every sample for each residual of up to 200 Levenberg–Marquardt iterations
+/// from 3 starts (200 000 samples: 7–41 s); 50 000 is twelve times the 4 005 of `data/`.
+pub const MAX_LOOP_SAMPLES: usize = 50_000;
 
 /// Largest input file resetshape reads (a configuration, an FRF, a reference table, loops,
 /// a model): 64 MiB, about 1.5 million FRF rows. Larger files, and anything that is not a

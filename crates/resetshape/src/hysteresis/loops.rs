@@ -80,7 +80,16 @@ pub fn parse_loops(text: &str, path: &str) -> Result<Vec<MeasuredLoop>> {
 
     let mut loops: Vec<MeasuredLoop> = Vec::new();
     let mut previous_t_line = 0usize;
+    let mut samples = 0usize;
     for (line, row) in lines {
+        samples += 1;
+        if samples > crate::limits::MAX_LOOP_SAMPLES {
+            return Err(data_err(format!(
+                "line {line}: more than {} samples; a fit's work grows with them (README, \
+                 \"Limits\"): decimate the loops",
+                crate::limits::MAX_LOOP_SAMPLES
+            )));
+        }
         let fields: Vec<&str> = row.split(',').map(str::trim).collect();
         if fields.len() != n_columns {
             return Err(data_err(format!(
