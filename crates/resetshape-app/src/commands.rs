@@ -887,9 +887,47 @@ fn emit_json_into(
     }
 }
 
+/// The JSON text of `value`; refused when a field would be `null`: serde writes a NaN or
+/// an infinity as `null`, and no output holds one where a number belongs (an absent
+/// value is left out, and said so under `undefined`).
 fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> Result<String> {
-    serde_json::to_string_pretty(value)
+    let v = serde_json::to_value(value)
+        .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))?;
+    if let Some(at) = first_null(&v, "") {
+        return Err(Error::Numerics(format!(
+            "the result `{at}` is not a finite number (it would be written as null); \
+             nothing was written"
+        )));
+    }
+    serde_json::to_string_pretty(&v)
         .map_err(|e| Error::Numerics(format!("cannot serialise the results as JSON: {e}")))
+}
+
+/// The path (`a.b[2]`) of the first `null` in `v`, if any.
+fn first_null(v: &serde_json::Value, at: &str) -> Option<String> {
+    use serde_json::Value;
+    match v {
+        Value::Null => Some(if at.is_empty() {
+            "(root)".into()
+        } else {
+            at.into()
+        }),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| first_null(x, &format!("{at}[{i}]"))),
+        Value::Object(o) => o.iter().find_map(|(k, x)| {
+            first_null(
+                x,
+                &if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                },
+            )
+        }),
+        _ => None,
+    }
 }
 
 fn to_value<T: Serialize>(value: &T) -> Result<serde_json::Value> {
