@@ -100,23 +100,23 @@ enum Command {
     /// Describing functions (SIDF/HOSIDF) of a reset element on a log grid, as JSON.
     Hosidf {
         /// Corner frequency of the element (Hz); not used by `clegg`.
-        #[arg(long, default_value_t = HosidfRequest::DEFAULT.fr_hz, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.fr_hz, allow_hyphen_values = true)]
         fr_hz: f64,
         /// Reset factor γ ∈ [−1, 1].
-        #[arg(long, default_value_t = HosidfRequest::DEFAULT.gamma, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.gamma, allow_hyphen_values = true)]
         gamma: f64,
         /// The reset element (gfore = fore).
         #[arg(long, value_parser = choice::<ElementKind>(), default_value = HosidfRequest::DEFAULT.element.name())]
         element: ElementKind,
         /// Damping of the SORE.
-        #[arg(long, default_value_t = HosidfRequest::DEFAULT.zeta, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.zeta, allow_hyphen_values = true)]
         zeta: f64,
         /// Highest harmonic (odd ones are listed; even ones are zero).
         #[arg(long, default_value_t = HosidfRequest::DEFAULT.harmonics)]
         harmonics: usize,
-        #[arg(long, default_value_t = HosidfRequest::DEFAULT.f_min_hz, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.f_min_hz, allow_hyphen_values = true)]
         f_min_hz: f64,
-        #[arg(long, default_value_t = HosidfRequest::DEFAULT.f_max_hz, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = HosidfRequest::DEFAULT.f_max_hz, allow_hyphen_values = true)]
         f_max_hz: f64,
         #[arg(long, default_value_t = HosidfRequest::DEFAULT.points)]
         points: usize,
@@ -193,10 +193,10 @@ enum Command {
         #[arg(long, default_value = ExportRequest::DEFAULT_PREFIX)]
         prefix: String,
         /// Reset band δ ≥ 0 (units of the reset input): reset only when the trigger leaves ±δ.
-        #[arg(long, default_value_t = ExportRequest::DEFAULT_RESET_BAND, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = ExportRequest::DEFAULT_RESET_BAND, allow_hyphen_values = true)]
         reset_band: f64,
         /// Tolerance (deg) on the phase-margin band in the sampled-loop check.
-        #[arg(long, default_value_t = ExportRequest::DEFAULT_PM_TOLERANCE_DEG, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = ExportRequest::DEFAULT_PM_TOLERANCE_DEG, allow_hyphen_values = true)]
         pm_tolerance_deg: f64,
         /// No progress bar (tuning with --controller cglp-tuned).
         #[arg(long)]
@@ -212,7 +212,7 @@ enum Command {
         #[arg(long, value_name = "MODEL.json")]
         hysteresis: PathBuf,
         /// Travels at the stage input (V), comma separated (default 0.5,1,2,5,7.5,10).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         travels_v: Option<Vec<f64>>,
         /// With a PI inverse in front of the stage (of --compensator, else of MODEL).
         #[arg(long)]
@@ -271,7 +271,7 @@ enum HysteresisCommand {
         /// TOML configuration with a `[cglp]` section.
         config: Option<PathBuf>,
         /// Step sizes at the hysteresis input (V), comma separated (default 0.5,1,2,5,10).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         travels_v: Option<Vec<f64>>,
         /// Also with the model's PI inverse as compensator in front.
         #[arg(long)]
@@ -287,10 +287,10 @@ enum HysteresisCommand {
             long,
             value_delimiter = ',',
             required = true,
-            allow_negative_numbers = true
+            allow_hyphen_values = true
         )]
         amplitudes_v: Vec<f64>,
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         offset_v: f64,
         /// With the model's own inverse in front (what an inverse compensator leaves).
         #[arg(long)]

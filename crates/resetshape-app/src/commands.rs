@@ -610,6 +610,11 @@ impl HosidfRequest<'static> {
 pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
     // Every value of the request is one of the job's arguments.
     let checked = || -> Result<_> {
+        // Every flag is checked whether or not the element uses it (a bad value is
+        // refused, not silently ignored).
+        limits::frequency_hz("fr_hz", request.fr_hz)?;
+        resetshape::error::reset_factor("gamma", request.gamma)?;
+        limits::damping("zeta", request.zeta, true)?;
         let el = match request.element {
             ElementKind::Fore => ResetElement::fore(request.fr_hz, request.gamma)?,
             ElementKind::Clegg => ResetElement::clegg(),

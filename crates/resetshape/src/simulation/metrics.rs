@@ -13,14 +13,17 @@ use super::{Outcome, Trajectory};
 /// Metrics of one run. Step metrics (rise, overshoot, settling) are only given for a
 /// [`Reference::Step`] and are relative to the step amplitude (the final value of a loop
 /// with integral action); they are `None` when undefined (level never reached, not
-/// settled by the end). Times in seconds, `iae` in (unit·s), `ise` in (unit²·s).
+/// settled by the end), and then absent from the JSON. Times in seconds, `iae` in (unit·s), `ise` in (unit²·s).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Metrics {
     /// 10 % → 90 % rise time.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rise_time_s: Option<f64>,
     /// `(max y − A)/|A| · 100` (can be negative for an overdamped response).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub overshoot_pct: Option<f64>,
     /// Last exit from the ±2 % band around `A`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub settling_time_s: Option<f64>,
     /// `∫|e| dt` over the window.
     pub iae: f64,
