@@ -7,6 +7,7 @@ mod closed_loop_validation;
 mod common;
 mod design_report;
 mod export;
+mod fuzz;
 mod global_search;
 mod hosidf_time_domain;
 mod hysteresis;
