@@ -513,6 +513,21 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     ));
     v.push(with_config(
         c,
+        "K27b \"warning\": null in sampled_loop.json with --pm-tolerance-deg 65",
+        &[
+            "export",
+            "cfg/c.toml",
+            "--fs-hz",
+            "20000",
+            "--out",
+            "ctrl",
+            "--pm-tolerance-deg",
+            "65",
+        ],
+        p621.clone(),
+    ));
+    v.push(with_config(
+        c,
         "K28 NaN in pseudo-sensitivity.csv of the report (configs/p621_tuned.toml unmutated)",
         &["design", "cfg/c.toml", "--report", "rep", "--quiet"],
         config(c, "p621_tuned"),
@@ -706,6 +721,63 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         )
         .with(Entry::file("plain", "a regular file\n", Role::User)),
         &["--csv", "plain/out"],
+    ));
+    v.push(names(
+        with_config(
+            c,
+            "F12 hysteresis gain --offset-v 1e12 --compensated: a slope message naming no flag",
+            &[
+                "hysteresis",
+                "gain",
+                "model/pi.json",
+                "--amplitudes-v",
+                "1,5",
+                "--json",
+                "out.json",
+                "--offset-v=1e12",
+                "--compensated",
+            ],
+            p621.clone(),
+        ),
+        &["--offset-v"],
+    ));
+    let mut pi: serde_json::Value = serde_json::from_str(&c.models[0].1).unwrap();
+    pi["bogus_key"] = serde_json::json!(1.0);
+    v.push(names(
+        model_case(
+            "F13 an unknown key in a model file accepted",
+            &[
+                "hysteresis",
+                "gain",
+                "model/m.json",
+                "--amplitudes-v",
+                "1",
+                "--json",
+                "out.json",
+            ],
+            pi,
+        )
+        .refuse("an unknown key (configurations refuse them)"),
+        &["bogus_key"],
+    ));
+    let mut pi = serde_json::from_str::<serde_json::Value>(&c.models[0].1).unwrap();
+    pi["parameters"]["weights"][3] = serde_json::json!(1e300);
+    v.push(names(
+        model_case(
+            "F8b a PI weight of 1e300 accepted",
+            &[
+                "hysteresis",
+                "gain",
+                "model/m.json",
+                "--amplitudes-v",
+                "1",
+                "--json",
+                "out.json",
+            ],
+            pi,
+        )
+        .refuse("a weight beyond 1e12"),
+        &["weights"],
     ));
     let mut f11 = Case::new(
         "known",

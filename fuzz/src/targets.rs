@@ -236,6 +236,18 @@ fn toml_get<'a>(v: &'a mut toml::Value, p: &[Seg]) -> Option<&'a mut toml::Value
     Some(cur)
 }
 
+fn toml_ref<'a>(v: &'a toml::Value, p: &[Seg]) -> Option<&'a toml::Value> {
+    let mut cur = v;
+    for seg in p {
+        cur = match (seg, cur) {
+            (Seg::Key(k), toml::Value::Table(t)) => t.get(k)?,
+            (Seg::Idx(i), toml::Value::Array(a)) => a.get(*i)?,
+            _ => return None,
+        };
+    }
+    Some(cur)
+}
+
 fn toml_remove(v: &mut toml::Value, p: &[Seg]) {
     let (last, parent) = p.split_last().unwrap();
     if let Some(par) = toml_get(v, parent) {
@@ -420,7 +432,7 @@ fn mutate_toml(v: &mut toml::Value, rng: &mut Rng) -> Mutation {
             // Huge or empty lists: repeat an array's first element.
             let arrays: Vec<&Vec<Seg>> = paths
                 .iter()
-                .filter(|q| matches!(toml_get(&mut v.clone(), q), Some(toml::Value::Array(_))))
+                .filter(|q| matches!(toml_ref(v, q), Some(toml::Value::Array(_))))
                 .collect();
             if arrays.is_empty() {
                 return ("no list to grow".into(), None, None);
@@ -856,13 +868,10 @@ pub fn flags_case(c: &Corpus, rng: &mut Rng) -> Case {
             if rng.below(8) == 0 {
                 args.push(s.to_string());
                 labels.push(format!("{s} twice"));
-                // the parser refuses the switch, naming it
-                naming = Some(Naming {
-                    names: vec![s.to_string()],
-                    parent: None,
-                    only_when: None,
-                    leaf: None,
-                });
+                // the parser refuses the switch (or a bad value first), naming it
+                let mut n = naming.take().unwrap_or_default();
+                n.names.push(s.to_string());
+                naming = Some(n);
             }
         }
     }
@@ -910,6 +919,15 @@ fn json_paths(v: &serde_json::Value, here: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>
         }
         _ => {}
     }
+}
+
+fn json_pointer(p: &[Seg]) -> String {
+    p.iter()
+        .map(|s| match s {
+            Seg::Key(k) => format!("/{}", k.replace('~', "~0").replace('/', "~1")),
+            Seg::Idx(i) => format!("/{i}"),
+        })
+        .collect()
 }
 
 fn json_get<'a>(v: &'a mut serde_json::Value, p: &[Seg]) -> Option<&'a mut serde_json::Value> {
@@ -1086,7 +1104,7 @@ pub fn model_case(c: &Corpus, rng: &mut Rng, base: usize, cmd: usize, mutate: bo
                             );
                             arrays.retain(|q| {
                                 matches!(
-                                    json_get(&mut v.clone(), q),
+                                    v.pointer(&json_pointer(q)),
                                     Some(serde_json::Value::Array(_))
                                 )
                             });
