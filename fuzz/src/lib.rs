@@ -38,6 +38,7 @@ pub struct Report {
 
 /// Runs `target` from case `first` on, until `max_inputs` cases or `budget` have passed
 /// (whichever comes first; every case is bounded by the runner's timeout).
+#[allow(clippy::too_many_arguments)] // each is one knob of a run, named at the call
 pub fn fuzz(
     r: &Runner,
     c: &Corpus,

@@ -360,10 +360,8 @@ fn naming_for(p: &[Seg]) -> Naming {
         names.push(path_string(&p[..p.len() - 1]));
     }
     let parent = (p.len() > 1).then(|| path_string(&p[..p.len() - 1]));
-    let leaf = match p.last() {
-        Some(Seg::Key(k)) => Some(k.clone()),
-        _ => None,
-    };
+    // the key as the user's line shows it (a list element: the list's key)
+    let leaf = Some(leaf_key(p)).filter(|k| !k.is_empty());
     Naming {
         names,
         parent,

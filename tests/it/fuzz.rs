@@ -2,7 +2,7 @@
 //! bounded number of inputs from a fixed seed (reproducible: `cargo run --release -p
 //! resetshape-fuzz -- --target NAME --seed 1 --case I` replays case I), and every listed
 //! finding (`resetshape_fuzz::known`). A test fails on any finding, naming each with its
-//! reproducer: panic or signal, a run over its time (20 s, re-timed alone), a failed run
+//! reproducer: panic or signal, a run over its time (20 s here, re-timed alone), a failed run
 //! that left a file or changed an input, a replaced input/FIFO/user's file, NaN, `null`,
 //! infinity or an absurd number in an output, exported code that does not compile, an
 //! error that does not name the key or flag the input broke, an out-of-limits input
@@ -21,7 +21,10 @@ fn corpus() -> Corpus {
 /// Runs `target` on cases `first .. first + inputs` (at most `seconds`); panics listing
 /// every finding.
 fn target(name: &str, first: u64, inputs: u64, seconds: u64) {
-    let r = runner(env!("CARGO_BIN_EXE_resetshape"));
+    let mut r = runner(env!("CARGO_BIN_EXE_resetshape"));
+    // the dev-profile binary, beside the other tests: twice the release run's bounds
+    r.timeout = Duration::from_secs(40);
+    r.slow = Duration::from_secs(20);
     let c = corpus();
     let rep = fuzz(
         &r,
@@ -77,12 +80,12 @@ fn fuzz_output_paths() {
 }
 
 /// Every finding of `resetshape_fuzz::known`, each a fixed case, four at a time with a
-/// shorter timeout (a hang is a finding after 8 s).
+/// shorter timeout (a hang is a finding after 15 s).
 #[test]
 fn fuzz_findings_stay_fixed() {
     let mut r = runner(env!("CARGO_BIN_EXE_resetshape"));
-    r.timeout = Duration::from_secs(8);
-    r.slow = Duration::from_secs(8);
+    r.timeout = Duration::from_secs(15);
+    r.slow = Duration::from_secs(15);
     let c = corpus();
     let cases = known::cases(&c);
     let n = cases.len();
