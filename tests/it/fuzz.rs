@@ -18,9 +18,9 @@ fn corpus() -> Corpus {
     Corpus::load(&repo_root(), env!("CARGO_BIN_EXE_resetshape").as_ref())
 }
 
-/// Runs `target` on cases `first .. first + inputs` (at most `seconds`); panics listing
-/// every finding.
-fn target(name: &str, first: u64, inputs: u64, seconds: u64) {
+/// Runs `target` on cases `first .. first + inputs` (at most `seconds`); returns every
+/// finding with its reproducer.
+fn target(name: &str, first: u64, inputs: u64, seconds: u64) -> String {
     let mut r = runner(env!("CARGO_BIN_EXE_resetshape"));
     // the dev-profile binary, beside the other tests: twice the release run's bounds
     r.timeout = Duration::from_secs(40);
@@ -36,47 +36,56 @@ fn target(name: &str, first: u64, inputs: u64, seconds: u64) {
         Duration::from_secs(seconds),
         |_, _, _| {},
     );
-    let found: String = rep.hits.iter().map(|h| describe(name, SEED, h)).collect();
     eprintln!(
         "fuzz target {name}: {} inputs in {:.1} s, {} with findings",
         rep.tried,
         rep.elapsed.as_secs_f64(),
         rep.hits.len()
     );
-    assert!(
-        rep.hits.is_empty(),
+    if rep.hits.is_empty() {
+        return String::new();
+    }
+    let found: String = rep.hits.iter().map(|h| describe(name, SEED, h)).collect();
+    format!(
         "fuzz target {name}: {} of {} inputs found something:\n{found}",
         rep.hits.len(),
         rep.tried
-    );
+    )
+}
+
+fn nothing_found(found: &[String]) {
+    let all = found.concat();
+    assert!(all.is_empty(), "{all}");
 }
 
 #[test]
 fn fuzz_configuration_files() {
     // cases 0..48 are the eight configurations unmutated through the six commands
-    target("config", 0, 48, 40);
-    target("config", 10_000, 40, 30);
+    nothing_found(&[
+        target("config", 0, 48, 40),
+        target("config", 10_000, 40, 30),
+    ]);
 }
 
 #[test]
 fn fuzz_command_line_flags() {
-    target("flags", 0, 80, 30);
+    nothing_found(&[target("flags", 0, 80, 30)]);
 }
 
 #[test]
 fn fuzz_model_files() {
-    target("model", 0, 50, 30);
+    nothing_found(&[target("model", 0, 50, 30)]);
 }
 
 #[test]
 fn fuzz_data_files() {
-    target("data", 0, 80, 30);
+    nothing_found(&[target("data", 0, 80, 30)]);
 }
 
 #[test]
 fn fuzz_output_paths() {
     // every (command, kind of path) once: 13 × 13
-    target("output", 0, 169, 60);
+    nothing_found(&[target("output", 0, 169, 60)]);
 }
 
 /// Every finding of `resetshape_fuzz::known`, each a fixed case, four at a time with a
