@@ -301,7 +301,7 @@ pub fn run_simulate_from_with(
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
     let cmp = compare_with(&problem, &report, &spec, progress).map_err(flag)?;
     if let Some(dir) = request.csv_dir {
-        let d = set.dir(dir, "csv")?;
+        let d = set.dir(dir, "--csv")?;
         for c in &cmp.cases {
             set.dir_file(
                 &d,
@@ -401,7 +401,7 @@ pub fn run_analyze(request: &AnalyzeRequest<'_>) -> Result<String> {
     let (_, problem, mut set) = load_with_inputs(request.config)?;
     let tables = analyze_tables(&problem, &request.settings)?;
     let dir = request.csv_dir;
-    let d = set.dir(dir, "csv")?;
+    let d = set.dir(dir, "--csv")?;
     for (name, text) in &tables.files {
         set.dir_file(&d, name, text.as_bytes())?;
     }
@@ -454,16 +454,57 @@ fn analyze_grid(
             .f_max_hz
             .unwrap_or_else(|| problem.analysis.f_max_hz()),
     );
+    // An end the user gave is blamed when it lies beyond the other, default end.
+    if f_max_hz <= f_min_hz && request.f_min_hz.is_some() != request.f_max_hz.is_some() {
+        let (field, end, other) = if request.f_min_hz.is_some() {
+            ("f_min_hz", "below the upper end", f_max_hz)
+        } else {
+            ("f_max_hz", "above the lower end", f_min_hz)
+        };
+        return Err(resetshape::error::invalid(
+            field,
+            format!(
+                "must lie {end} {} Hz of the configuration's analysis range (give both ends \
+                 to choose another range), got {}",
+                resetshape::error::short(other),
+                resetshape::error::short(if request.f_min_hz.is_some() {
+                    f_min_hz
+                } else {
+                    f_max_hz
+                })
+            ),
+        ));
+    }
     let grid = FrequencyGrid::log_hz(f_min_hz, f_max_hz, request.points)?;
     let settings = HarmonicSettings::new(request.harmonics, request.samples_per_period)?;
-    table_size(request.points, request.harmonics, "harmonics")?;
+    // A product over its limit is blamed on the factor the user raised most above its
+    // default.
+    let d = AnalyzeSettings::DEFAULT;
+    let raised = |factors: &[(&'static str, usize, usize)]| -> &'static str {
+        factors
+            .iter()
+            .max_by(|a, b| (a.1 as f64 / a.2 as f64).total_cmp(&(b.1 as f64 / b.2 as f64)))
+            .map_or("points", |f| f.0)
+    };
+    let points = ("points", request.points, d.points);
+    let harmonics = ("harmonics", request.harmonics, d.harmonics);
+    let samples = (
+        "samples_per_period",
+        request.samples_per_period,
+        d.samples_per_period,
+    );
+    table_size(
+        request.points,
+        request.harmonics,
+        raised(&[points, harmonics]),
+    )?;
     let work = request
         .points
         .saturating_mul(request.harmonics)
         .saturating_mul(request.samples_per_period);
     if work > limits::MAX_SAMPLED_TABLE_WORK {
         return Err(resetshape::error::invalid(
-            "samples_per_period",
+            raised(&[points, harmonics, samples]),
             format!(
                 "points × harmonics × samples per period = {} × {} × {} exceeds the limit {:e}",
                 request.points,
@@ -948,7 +989,7 @@ fn table_size(points: usize, per_point: usize, field: &str) -> Result<()> {
         _ => Err(resetshape::error::invalid(
             field,
             format!(
-                "points × {field} = {points} × {per_point} exceeds the limit of {} table entries",
+                "points × harmonics = {points} × {per_point} exceeds the limit of {} table entries",
                 limits::MAX_TABLE_ENTRIES
             ),
         )),
@@ -1275,7 +1316,7 @@ pub fn run_export_from(
     files.push(("sampled_loop.json", to_json_pretty(&outcome)?));
     // Every file of the export appears together or not at all (`output::OutputSet`).
     let dir = request.out_dir;
-    let d = set.dir(dir, "out")?;
+    let d = set.dir(dir, "--out")?;
     for (name, text) in &files {
         set.dir_file(&d, name, text.as_bytes())?;
     }

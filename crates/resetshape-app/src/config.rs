@@ -1095,6 +1095,10 @@ fn tagged_table_error(text: &str) -> Option<String> {
             .err()?
             .to_string();
         let err = err.trim_end();
+        // The tag itself: a wrong type or an unknown name of `kind`.
+        if err.contains("variant") {
+            return Some(format!("`{at}.kind`: {err}"));
+        }
         for what in ["missing field ", "unknown field "] {
             if let Some(key) = named_field(err, what) {
                 return Some(format!("`{at}.{key}`: {err}"));

@@ -94,7 +94,16 @@ pub fn gain_command(
     compensated: bool,
 ) -> Result<Value> {
     check_amplitudes(amplitudes_v)?;
-    resetshape::limits::amplitude("offset_v", offset_v)?;
+    if offset_v.is_nan() || offset_v.abs() > resetshape::limits::MAX_TRAVEL_V {
+        return Err(invalid(
+            "offset_v",
+            format!(
+                "must be an input offset within ±{:e} V, got {}",
+                resetshape::limits::MAX_TRAVEL_V,
+                resetshape::error::short(offset_v)
+            ),
+        ));
+    }
     let mut model = load_model(model_json)?;
     let family = model.kind().family();
     let g = match (&mut model, compensated) {

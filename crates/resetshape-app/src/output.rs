@@ -60,6 +60,40 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
     }
 }
 
+/// The folder `dest` goes in: its nearest existing ancestor is a folder (not a file, as
+/// in `plain/out` where `plain` is a file), and it exists unless `create` (folders are
+/// created for a folder output, not for a file).
+fn check_parent(field: &str, dest: &Path, create: bool) -> Result<()> {
+    let parent = parent_of(dest);
+    let Some(existing) = parent
+        .ancestors()
+        .find(|a| a.as_os_str().is_empty() || a.exists())
+    else {
+        return Ok(());
+    };
+    if !existing.as_os_str().is_empty() && !existing.is_dir() {
+        return Err(invalid(
+            field,
+            format!(
+                "`{}` cannot be written: `{}` is a file, not a folder",
+                dest.display(),
+                existing.display()
+            ),
+        ));
+    }
+    if !create && existing != parent.as_path() {
+        return Err(invalid(
+            field,
+            format!(
+                "`{}` cannot be written: the folder `{}` does not exist",
+                dest.display(),
+                parent.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn parent_of(path: &Path) -> PathBuf {
     match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -145,6 +179,7 @@ impl OutputSet {
     /// Refuses a destination that is an input, already an output of this run, or an
     /// existing non-regular file.
     fn check_file_destination(&self, field: &str, dest: &Path) -> Result<()> {
+        check_parent(field, dest, false)?;
         let shown = dest.display();
         if let Some(i) = self
             .inputs
@@ -269,6 +304,7 @@ impl OutputSet {
                 ));
             }
         }
+        check_parent(field, dest, true)?;
         let parent = parent_of(dest);
         let mut missing: Vec<PathBuf> = parent
             .ancestors()

@@ -325,7 +325,9 @@ pub fn short(x: f64) -> String {
         let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
         format!("{mantissa}e{exponent}")
     } else {
-        format!("{x}")
+        // Ten significant digits: 100000.00000000001 prints as 100000.
+        let rounded: f64 = format!("{x:.9e}").parse().unwrap_or(x);
+        format!("{rounded}")
     }
 }
 

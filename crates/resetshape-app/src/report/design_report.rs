@@ -15,9 +15,20 @@ use resetshape::error::Result;
 use resetshape::lti::frequency::FrequencyGrid;
 use resetshape::reset::hosidf::Workspace;
 
-/// Frequency grid of the report's figures: 600 points, 1 Hz … 10 kHz.
-pub fn plot_grid() -> FrequencyGrid {
-    FrequencyGrid::log_hz(1.0, 1e4, 600).expect("valid grid")
+/// The band of the report's figures: 1 Hz … 10 kHz, within the problem's analysis range
+/// (a measured FRF's own range: data is not extrapolated).
+pub fn plot_band_hz(problem: &Problem) -> (f64, f64) {
+    let (lo, hi) = (problem.analysis.f_min_hz(), problem.analysis.f_max_hz());
+    (lo.max(1.0), hi.min(1e4))
+}
+
+/// Frequency grid of the report's figures: `points` over [`plot_band_hz`].
+///
+/// # Errors
+/// A band that leaves no grid (an analysis range outside 1 Hz … 10 kHz).
+pub fn plot_grid(problem: &Problem, points: usize) -> Result<FrequencyGrid> {
+    let (lo, hi) = plot_band_hz(problem);
+    FrequencyGrid::log_hz(lo, hi, points)
 }
 
 fn f2(x: f64) -> String {
@@ -154,7 +165,7 @@ pub fn build(
 ) -> Result<Report> {
     let req = &problem.requirements;
     let shape = problem.linear_shape();
-    let grid = plot_grid();
+    let grid = plot_grid(problem, 600)?;
     let designs = designs(r, tuned);
     let mut t2 = table2(&designs);
     let settings = HarmonicSettings::default();
@@ -166,8 +177,9 @@ pub fn build(
     ];
     let mut gaps = Vec::new();
     if let Some(cc) = curves.iter().find(|c| c.role == Role::Cglp) {
+        let coarse = plot_grid(problem, 60)?;
         figures.push(pseudo_sensitivity_figure(
-            cc, req, &grid, &settings, &mut gaps,
+            cc, req, &grid, &coarse, &settings, &mut gaps,
         )?);
         figures.extend(hosidf_figure(cc, &grid)?);
     }
@@ -348,6 +360,7 @@ fn pseudo_sensitivity_figure(
     cc: &LoopCurves,
     req: &Requirements,
     grid: &FrequencyGrid,
+    coarse: &FrequencyGrid,
     settings: &HarmonicSettings,
     notes: &mut Vec<String>,
 ) -> Result<Figure> {
@@ -369,7 +382,6 @@ fn pseudo_sensitivity_figure(
     }
     let mut ratio_panel = Panel::new("relative to |S1| (dB)", Quantity::Decibel);
     let chain = &cc.chain;
-    let coarse = FrequencyGrid::log_hz(1.0, 1e4, 60)?;
     for (i, kappa) in [1.0, req.kappa_max()].into_iter().enumerate() {
         let style = kappa_style(i);
         let k = cc.kp * kappa;

@@ -183,7 +183,7 @@ pub fn write_report(report: &Report, dir: &Path) -> Result<PathBuf> {
 /// As [`write_report`].
 pub fn stage_report(report: &Report, set: &mut OutputSet, dir: &Path, png: Png) -> Result<PathBuf> {
     validate(report)?;
-    let d = set.dir(dir, "report")?;
+    let d = set.dir(dir, "--report")?;
     // Each figure's SVG, PNG and CSV are independent: rendered in parallel (the PNG
     // rasterisation, when asked for, is most of a report's time), staged in the report's
     // order.

@@ -71,24 +71,45 @@ impl FittedModel {
     /// Errors: [`Error::Data`] if the JSON is malformed, has an unknown `family` or invalid
     /// parameters.
     pub fn from_json(text: &str, source: &str) -> Result<FittedModel> {
-        serde_json::from_str(text)
-            .or_else(|e| {
-                // A bare parameter object (as the generating models in data/ are saved).
-                serde_json::from_str::<PiModel>(text)
-                    .map(FittedModel::Pi)
-                    .or_else(|_| {
-                        serde_json::from_str::<BoucWenModel>(text).map(FittedModel::BoucWen)
-                    })
-                    .map_err(|_| e)
-            })
-            .map_err(|e| Error::Data {
-                path: source.to_string(),
-                reason: format!(
-                    "not a hysteresis model (expected {{\"family\": \"prandtl_ishlinskii\" | \
-                     \"bouc_wen\", \"parameters\": {{...}}}}, or the bare parameters of \
-                     either family): {e}"
-                ),
-            })
+        let data_err = |reason: String| Error::Data {
+            path: source.to_string(),
+            reason,
+        };
+        let expected = "expected {\"family\": \"prandtl_ishlinskii\" | \"bouc_wen\", \
+                        \"parameters\": {...}}, or the bare parameters of either family";
+        let value: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| data_err(format!("not a hysteresis model ({expected}): {e}")))?;
+        let Some(object) = value.as_object() else {
+            return Err(data_err(format!("not a hysteresis model ({expected})")));
+        };
+        // The wrapped form: only `family` and `parameters`, like a configuration's tables.
+        if object.contains_key("family") {
+            if let Some(k) = object
+                .keys()
+                .find(|k| !["family", "parameters"].contains(&k.as_str()))
+            {
+                return Err(data_err(format!(
+                    "unknown key `{}` beside `family` and `parameters`",
+                    crate::data_text::clip(k)
+                )));
+            }
+            let family = object["family"].as_str().unwrap_or("");
+            return serde_json::from_value::<FittedModel>(value.clone())
+                .map_err(|e| data_err(format!("{family} model: {e}")));
+        }
+        // The bare parameters of one family, told apart by a key only it has; its own
+        // error names the key at fault.
+        if object.contains_key("thresholds") {
+            serde_json::from_value::<PiModel>(value.clone())
+                .map(FittedModel::Pi)
+                .map_err(|e| data_err(format!("prandtl_ishlinskii parameters: {e}")))
+        } else if object.contains_key("hysteretic_gain") || object.contains_key("beta") {
+            serde_json::from_value::<BoucWenModel>(value.clone())
+                .map(FittedModel::BoucWen)
+                .map_err(|e| data_err(format!("bouc_wen parameters: {e}")))
+        } else {
+            Err(data_err(format!("not a hysteresis model ({expected})")))
+        }
     }
 }
 
