@@ -136,7 +136,8 @@ fn class1_every_size_has_a_bound_and_a_clear_error() {
     refused(
         d,
         &["analyze", "--csv", "out", "--points", "100000"],
-        &["`--samples-per-period`", "exceeds the limit"],
+        // the flag the user raised, not a default factor (fuzz finding F4b)
+        &["`--points`", "exceeds the limit"],
     );
     refused(
         d,

@@ -93,24 +93,38 @@ impl FittedModel {
                     crate::data_text::clip(k)
                 )));
             }
-            let family = object["family"].as_str().unwrap_or("");
-            return serde_json::from_value::<FittedModel>(value.clone())
+            let family = object["family"].as_str().unwrap_or("").to_string();
+            return keyed::<FittedModel>(value)
                 .map_err(|e| data_err(format!("{family} model: {e}")));
         }
         // The bare parameters of one family, told apart by a key only it has; its own
         // error names the key at fault.
         if object.contains_key("thresholds") {
-            serde_json::from_value::<PiModel>(value.clone())
+            keyed::<PiModel>(value)
                 .map(FittedModel::Pi)
                 .map_err(|e| data_err(format!("prandtl_ishlinskii parameters: {e}")))
         } else if object.contains_key("hysteretic_gain") || object.contains_key("beta") {
-            serde_json::from_value::<BoucWenModel>(value.clone())
+            keyed::<BoucWenModel>(value)
                 .map(FittedModel::BoucWen)
                 .map_err(|e| data_err(format!("bouc_wen parameters: {e}")))
         } else {
             Err(data_err(format!("not a hysteresis model ({expected})")))
         }
     }
+}
+
+/// `value` read as a `T`; an error names the key at fault (`thresholds[23]: invalid type`).
+fn keyed<T: serde::de::DeserializeOwned>(
+    value: serde_json::Value,
+) -> std::result::Result<T, String> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        if path == "." || path.is_empty() {
+            e.inner().to_string()
+        } else {
+            format!("`{path}`: {}", e.inner())
+        }
+    })
 }
 
 /// Options of both fitting routines (only the one of the chosen family is used).
