@@ -337,6 +337,15 @@ impl<'a> Search<'a> {
         self.score(&[gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()])
     }
 
+    /// An upper bound of [`Self::objective`] for the CgLp `(γ, fr, ff)`: equal to it
+    /// whenever that is feasible, and without the phase-margin check over κ when that check
+    /// does not change the objective (the exact method with `𝒻c(1)`), so an exhaustive
+    /// search can rank candidates before the costly check; `None` when no bound is known.
+    pub fn objective_upper_bound(&self, gamma: f64, fr_hz: f64, ff_hz: f64) -> Option<f64> {
+        let nu = self.settings.nu;
+        self.objective_bound(&[gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()])
+    }
+
     pub(crate) fn chain(&self, x: &[f64]) -> Option<(Cglp, Chain)> {
         let (gamma, fr, ff) = params(x, self.settings.nu);
         let mut c = Cglp::new(fr, ff, gamma, None).ok()?;

@@ -1,0 +1,396 @@
+//! Families of SYNTHETIC measured FRFs and the exhaustive reference the tuner is judged
+//! against (docs/method.md §6, tests/reference/README.md). Shared by the test
+//! `search_family`, the example `search_family` (the full family) and the bench `design`
+//! (included with `#[path]`).
+//!
+//! A member is a plant, a number of points `N`, a noise level `σ` and a draw index: the
+//! exact plant response at `N` log-spaced frequencies over the problem's analysis band,
+//! each sample multiplied by `1 + σ·(n₁ + j n₂)/√2` with `n₁, n₂` independent standard
+//! normal deviates (complex noise of RMS `σ` relative to `|P|`, as
+//! `examples/synthetic_frf.rs` makes `data/p621_frf_noisy.csv`). The deviates come from a
+//! SplitMix64 stream seeded by `(plant, N, σ, draw)`: every member is reproducible.
+//!
+//! Plants:
+//! - P-621: the plant, controller and requirements of `configs/p621_frf_noisy.toml`
+//!   (5 Hz–8 kHz, κ̄ 1.6165, PM 60–71°), exact response that of `configs/p621.toml`;
+//! - a voice-coil stage, [`VOICE_COIL_TOML`]: a 0.2 kg mass on a soft flexure (8 Hz,
+//!   ζ 0.1, 10 N/A), its first flexible mode at 2.5 kHz (ζ 0.02) and a 5 kHz current-
+//!   amplifier lag; PI² (30 Hz, 10 Hz), a lead 40 Hz–2 kHz, a notch on the mode;
+//!   κ̄ 1.5 (a force constant that varies by 50 %), PM 40–50°, the paper's CgLp
+//!   constraints; 2 Hz–8 kHz.
+//!
+//! The reference: the box of the tuner, `(γ, ln ff, ln(fr/(ν ff)))`, on a dense
+//! [`REFERENCE_GRID`] full-factorial grid, every point judged by the tuner's own search
+//! objective ([`Search::objective`]; ranked by its upper bound
+//! [`Search::objective_upper_bound`] and checked in that order, which finds the same best
+//! points), the [`REFERENCE_POLISHED`] best mutually distinct feasible points polished by
+//! a compass search from the dense step down to 1e-4 of it.
+#![allow(dead_code)]
+
+use num_complex::Complex64;
+use rayon::prelude::*;
+use resetshape::closed_loop::block::{Block, Chain};
+use resetshape::design::objective::{Search, SEARCH_POINTS};
+use resetshape::design::proposition1::proposition1;
+use resetshape::design::tuning::{tune, Tuned, TuningSettings};
+use resetshape::lti::frequency::{hz, rad_s};
+use resetshape::lti::frf::Frf;
+use resetshape::numerics::pattern_search::compass;
+use resetshape::progress::NoProgress;
+use resetshape_app::config::{CglpRequest, Config, Problem};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// The voice-coil stage (see the module comment). `P(s) = Kf ωf² ωa /
+/// ((m s² + c s + k)(s² + 2ζf ωf s + ωf²)(s + ωa))`, coefficients highest power first.
+pub const VOICE_COIL_TOML: &str = r#"
+[plant]
+kind = "tf"
+name = "voice-coil stage"
+num = [77515691700749.55]
+den = [0.2, 6410.859632621476, 53360797.86715818, 1550865815193.96, 15720112892885.797, 3917051965251602.0]
+
+[uncertainty]
+kappa_max = 1.5
+
+[requirements]
+pm_min_deg = 40.0
+pm_max_deg = 50.0
+
+[analysis]
+f_min_hz = 2.0
+f_max_hz = 8000.0
+
+[[linear]]
+kind = "pi2"
+fi_hz = 30.0
+fi2_hz = 10.0
+
+[[linear]]
+kind = "lead"
+f_zero_hz = 40.0
+f_pole_hz = 2000.0
+
+[[linear]]
+kind = "notch"
+f_hz = 2500.0
+zeta_num = 0.02
+zeta_den = 0.7
+
+[cglp]
+mode = "optimize"
+method = "exact"
+objective = "fc_nominal"
+gamma_min = 0.3
+nu = 0.076923076923
+ff_max_hz = 7000.0
+"#;
+
+/// The family's sizes and noise levels (RMS relative complex noise).
+pub const POINTS: [usize; 4] = [400, 800, 1500, 3000];
+pub const NOISE: [f64; 3] = [0.005, 0.01, 0.02];
+
+/// Points per dimension `(γ, ln ff, ln(fr/(ν ff)))` of the reference grid.
+pub const REFERENCE_GRID: [usize; 3] = [8, 80, 60];
+/// Best distinct reference grid points polished by the compass search.
+pub const REFERENCE_POLISHED: usize = 40;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Plant {
+    P621,
+    VoiceCoil,
+}
+
+impl Plant {
+    pub const ALL: [Plant; 2] = [Plant::P621, Plant::VoiceCoil];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Plant::P621 => "P-621",
+            Plant::VoiceCoil => "voice coil",
+        }
+    }
+
+    /// The problem with the exact plant.
+    pub fn exact(self) -> Problem {
+        // The repository's root: this package's folder, or its parent for the benches.
+        let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let root_dir = if manifest.join("configs").is_dir() {
+            manifest.to_path_buf()
+        } else {
+            manifest.join("..")
+        };
+        let root = root_dir.as_path();
+        match self {
+            Plant::P621 => Config::from_file(&root.join("configs/p621_frf_noisy.toml"))
+                .unwrap()
+                .problem(&root.join("configs"))
+                .map(|mut p| {
+                    p.plant = Config::p621().problem(root).unwrap().plant;
+                    p
+                })
+                .unwrap(),
+            Plant::VoiceCoil => Config::from_toml(VOICE_COIL_TOML, "voice coil")
+                .unwrap()
+                .problem(root)
+                .unwrap(),
+        }
+    }
+}
+
+/// One member of a family.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Member {
+    pub plant: Plant,
+    pub points: usize,
+    pub noise: f64,
+    pub draw: u64,
+}
+
+/// SplitMix64 (Steele, Lea & Flood, OOPSLA 2014) and the Marsaglia polar method.
+struct Rng(u64);
+
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal_pair(&mut self) -> (f64, f64) {
+        loop {
+            let (u, v) = (2.0 * self.next_f64() - 1.0, 2.0 * self.next_f64() - 1.0);
+            let s = u * u + v * v;
+            if s > 0.0 && s < 1.0 {
+                let k = (-2.0 * s.ln() / s).sqrt();
+                return (u * k, v * k);
+            }
+        }
+    }
+}
+
+impl Member {
+    fn seed(&self) -> u64 {
+        let plant = match self.plant {
+            Plant::P621 => 1u64,
+            Plant::VoiceCoil => 2,
+        };
+        let noise_ppm = (self.noise * 1e6).round() as u64;
+        0x5eed_fa31_0000_0000
+            ^ (plant << 56)
+            ^ ((self.points as u64) << 36)
+            ^ (noise_ppm << 16)
+            ^ self.draw
+    }
+
+    /// The member's problem: the exact problem with its plant replaced by the noisy FRF
+    /// over the analysis band.
+    pub fn problem(&self) -> Problem {
+        let mut p = self.plant.exact();
+        let w = p.analysis.grid().omega();
+        let (lo, hi) = (hz(w[0]), hz(w[w.len() - 1]));
+        let mut rng = Rng(self.seed());
+        let n = self.points;
+        let f: Vec<f64> = (0..n)
+            .map(|i| match i {
+                0 => lo,
+                _ if i == n - 1 => hi,
+                _ => lo * (hi / lo).powf(i as f64 / (n - 1) as f64),
+            })
+            .collect();
+        let s = self.noise / 2f64.sqrt();
+        let values: Vec<Complex64> = f
+            .iter()
+            .map(|&f| {
+                let (n1, n2) = rng.normal_pair();
+                p.plant.response(rad_s(f)) * Complex64::new(1.0 + s * n1, s * n2)
+            })
+            .collect();
+        let frf = Frf::new("synthetic family member", &f, &values).unwrap();
+        p.plant = Chain::new(vec![Block::Measured(frf)]);
+        p
+    }
+}
+
+/// The family: `draws` draws of every size and noise level for `plants`.
+pub fn family(plants: &[Plant], points: &[usize], noise: &[f64], draws: u64) -> Vec<Member> {
+    let mut v = Vec::new();
+    for &plant in plants {
+        for &points in points {
+            for &noise in noise {
+                for draw in 0..draws {
+                    v.push(Member {
+                        plant,
+                        points,
+                        noise,
+                        draw,
+                    });
+                }
+            }
+        }
+    }
+    v
+}
+
+/// What the tuner needs of a problem: its settings and the linear design's cross-overs.
+pub fn setup(p: &Problem) -> (Chain, TuningSettings, (f64, f64)) {
+    let Some(CglpRequest::Optimize(settings)) = p.cglp else {
+        panic!("the family's problems tune the CgLp")
+    };
+    let shape = p.linear_shape();
+    let lin = proposition1(&shape, &p.requirements, &p.analysis).unwrap();
+    (
+        shape,
+        settings,
+        (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst),
+    )
+}
+
+/// The tuner on `p` and its wall time.
+pub fn tuned(p: &Problem) -> (Tuned, Duration) {
+    let (shape, settings, fc) = setup(p);
+    let t0 = Instant::now();
+    let t = tune(
+        &shape,
+        &p.requirements,
+        &p.analysis,
+        &settings,
+        fc,
+        &NoProgress,
+    )
+    .unwrap();
+    (t, t0.elapsed())
+}
+
+/// The exhaustive reference on `p`: the best search objective (Hz) and its `(γ, fr, ff)`.
+pub fn reference(p: &Problem) -> (f64, (f64, f64, f64)) {
+    let (shape, settings, fc) = setup(p);
+    let search = Search::new(
+        &shape,
+        &p.requirements,
+        &p.analysis,
+        &settings,
+        fc,
+        SEARCH_POINTS,
+    )
+    .unwrap();
+    let nu = settings.nu();
+    let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
+    let hi = [1.0, settings.ff_max_hz().ln() - 1e-9, (1.0 / nu).ln()];
+    let n = REFERENCE_GRID;
+    let step: [f64; 3] = std::array::from_fn(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
+    let pts: Vec<[f64; 3]> = (0..n[0])
+        .flat_map(|i| (0..n[1]).flat_map(move |j| (0..n[2]).map(move |k| [i, j, k])))
+        .map(|ijk| std::array::from_fn(|d| lo[d] + step[d] * ijk[d] as f64))
+        .collect();
+    let params = |x: &[f64; 3]| {
+        let ff = x[1].exp();
+        (x[0], nu * ff * x[2].exp(), ff)
+    };
+    let f = |x: &[f64; 3]| {
+        let (g, fr, ff) = params(x);
+        search.objective(g, fr, ff)
+    };
+    let mut ranked: Vec<([f64; 3], f64)> = pts
+        .par_iter()
+        .filter_map(|x| {
+            let (g, fr, ff) = params(x);
+            search.objective_upper_bound(g, fr, ff).map(|b| (*x, b))
+        })
+        .collect();
+    ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    // Rank order, in parallel batches: the REFERENCE_POLISHED best feasible points more
+    // than 1.5 dense steps apart in some coordinate.
+    let far = |a: &[f64; 3], b: &[f64; 3]| (0..3).any(|d| (a[d] - b[d]).abs() > 1.5 * step[d]);
+    let mut best: Vec<([f64; 3], f64)> = Vec::new();
+    for chunk in ranked.chunks(64) {
+        let todo: Vec<&([f64; 3], f64)> = chunk
+            .iter()
+            .filter(|c| best.iter().all(|b| far(&c.0, &b.0)))
+            .collect();
+        let scored: Vec<Option<f64>> = todo.par_iter().map(|c| f(&c.0)).collect();
+        for (c, s) in todo.into_iter().zip(scored) {
+            if let Some(s) = s {
+                if best.len() < REFERENCE_POLISHED && best.iter().all(|b| far(&c.0, &b.0)) {
+                    best.push((c.0, s));
+                }
+            }
+        }
+        if best.len() == REFERENCE_POLISHED {
+            break;
+        }
+    }
+    assert!(!best.is_empty(), "no feasible point on the reference grid");
+    let polished: Vec<([f64; 3], f64)> = best
+        .par_iter()
+        .map(|&(x0, s)| {
+            let mut evals = 0;
+            compass(&f, x0, s, lo, hi, step, 1e-4, &mut evals)
+        })
+        .collect();
+    let (x, v) = polished
+        .into_iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    (v, params(&x))
+}
+
+/// The tuner's optimum judged by the reference's judge (the search objective), Hz.
+pub fn tuned_objective(p: &Problem, t: &Tuned) -> f64 {
+    let (shape, settings, fc) = setup(p);
+    let search = Search::new(
+        &shape,
+        &p.requirements,
+        &p.analysis,
+        &settings,
+        fc,
+        SEARCH_POINTS,
+    )
+    .unwrap();
+    search
+        .objective(t.cglp.gamma(), t.cglp.fr_hz(), t.cglp.ff_hz())
+        .unwrap_or(f64::NAN)
+}
+
+/// One member measured: the tuner's objective, the reference, the gap `100·(ref −
+/// tuner)/ref` (%, negative when the tuner is better) and the tuner's time.
+#[derive(Debug, Clone, Copy)]
+pub struct Measured {
+    pub member: Member,
+    pub tuner_hz: f64,
+    pub reference_hz: f64,
+    pub gap_pct: f64,
+    /// `(γ, fr, ff)` of the tuner and of the reference.
+    pub tuner_at: (f64, f64, f64),
+    pub reference_at: (f64, f64, f64),
+    pub robust: bool,
+    pub time: Duration,
+}
+
+pub fn measure(m: &Member) -> Measured {
+    measure_with(m, |p| reference(p))
+}
+
+/// [`measure`] with the reference given by `reference` (e.g. read from an earlier run).
+pub fn measure_with(
+    m: &Member,
+    reference: impl FnOnce(&Problem) -> (f64, (f64, f64, f64)),
+) -> Measured {
+    let p = m.problem();
+    let (t, time) = tuned(&p);
+    let tuner_hz = tuned_objective(&p, &t);
+    let (reference_hz, reference_at) = reference(&p);
+    Measured {
+        member: *m,
+        tuner_hz,
+        reference_hz,
+        gap_pct: 100.0 * (reference_hz - tuner_hz) / reference_hz,
+        tuner_at: (t.cglp.gamma(), t.cglp.fr_hz(), t.cglp.ff_hz()),
+        reference_at,
+        robust: t.sweep.robust,
+        time,
+    }
+}
