@@ -3,7 +3,12 @@
 //! - pseudo-sensitivity of the paper's CgLp loop on 2 500 frequencies, 21 harmonics
 //!   (target < 100 ms);
 //! - the full exact CgLp tuning (target < 1 s on 2 cores);
-//! - the whole default design report (target < 2 s).
+//! - the whole default design report (target < 2 s);
+//! - the exact tuning on a few members of the noisy-FRF families (tests/it/frf_family.rs;
+//!   the whole family with its gaps: `cargo run --release --example search_family`).
+
+#[path = "../tests/it/frf_family.rs"]
+mod frf_family;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
@@ -113,6 +118,49 @@ fn bench_tuning(c: &mut Criterion) {
     g.finish();
 }
 
+/// The exact tuner on members of the noisy-FRF families (P-621 and the voice-coil stage,
+/// draws where the multi-start alone stopped short of the exhaustive optimum and one
+/// where it did not).
+fn bench_family(c: &mut Criterion) {
+    use frf_family::{setup, Member, Plant};
+    let mut g = c.benchmark_group("family");
+    g.sample_size(10);
+    for (plant, points, noise, draw) in [
+        (Plant::P621, 800, 0.01, 0),
+        (Plant::P621, 800, 0.02, 0),
+        (Plant::P621, 1500, 0.02, 0),
+        (Plant::VoiceCoil, 800, 0.01, 1),
+    ] {
+        let p = Member {
+            plant,
+            points,
+            noise,
+            draw,
+        }
+        .problem();
+        let (shape, settings, fc) = setup(&p);
+        let name = format!(
+            "exact_tuning_{}_{points}pts_{}pct_draw{draw}",
+            plant.name().replace(['-', ' '], ""),
+            100.0 * noise
+        );
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                tune(
+                    &shape,
+                    &p.requirements,
+                    &p.analysis,
+                    &settings,
+                    fc,
+                    &NoProgress,
+                )
+                .unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
 /// The whole default `resetshape design`: designs, the comparison tuning, stability,
 /// simulations, figures and the written report (issue target: under 2 s).
 fn bench_report(c: &mut Criterion) {
@@ -137,6 +185,7 @@ criterion_group!(
     bench_proposition1,
     bench_pseudo_sensitivity,
     bench_tuning,
+    bench_family,
     bench_report
 );
 criterion_main!(benches);

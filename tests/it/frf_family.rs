@@ -371,7 +371,7 @@ pub struct Measured {
 }
 
 pub fn measure(m: &Member) -> Measured {
-    measure_with(m, |p| reference(p))
+    measure_with(m, reference)
 }
 
 /// [`measure`] with the reference given by `reference` (e.g. read from an earlier run).

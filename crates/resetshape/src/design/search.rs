@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::numerics::pattern_search::compass_against;
+use crate::numerics::pattern_search::{compass_against, improves};
 use crate::progress::Progress;
 
 /// Compass searches from the best distinct grid points (the multi-start of the global search).
@@ -99,6 +99,7 @@ pub(crate) fn checked_distinct_starts<const N: usize>(
     ranked: &[([f64; N], f64)],
     step: &[f64; N],
     max_checks: usize,
+    count: usize,
     check: impl Fn(&[f64; N]) -> bool + Sync,
 ) -> (Vec<([f64; N], f64)>, usize) {
     let far = |s: &[f64; N], t: &[f64; N]| (0..N).any(|d| (s[d] - t[d]).abs() > 1.5 * step[d]);
@@ -107,7 +108,7 @@ pub(crate) fn checked_distinct_starts<const N: usize>(
     let (mut next, mut checked) = (0, 0);
     // Every pass checks at least one candidate or ends the scan: at most
     // `ranked.len()` passes.
-    while starts.len() < SEARCH_STARTS && checked < max_checks && next < ranked.len() {
+    while starts.len() < count && checked < max_checks && next < ranked.len() {
         let mut pending = Vec::with_capacity(batch);
         while pending.len() < batch && checked + pending.len() < max_checks && next < ranked.len() {
             let s = ranked[next];
@@ -119,7 +120,7 @@ pub(crate) fn checked_distinct_starts<const N: usize>(
         checked += pending.len();
         let ok: Vec<bool> = pending.par_iter().map(|s| check(&s.0)).collect();
         for (s, ok) in pending.into_iter().zip(ok) {
-            if ok && starts.len() < SEARCH_STARTS && starts.iter().all(|t| far(&s.0, &t.0)) {
+            if ok && starts.len() < count && starts.iter().all(|t| far(&s.0, &t.0)) {
                 starts.push(s);
             }
         }
@@ -194,6 +195,75 @@ pub(crate) fn refine_starts<const N: usize>(
         .iter()
         .map(|r| steps_per_start.min(r.1 as u64))
         .sum();
-    progress.advance(SEARCH_STARTS as u64 * steps_per_start - counted);
+    progress.advance((SEARCH_STARTS as u64 * steps_per_start).saturating_sub(counted));
     refined
+}
+
+/// The second stage of the global search: the best point found so far, `best`, is
+/// challenged by a finer local grid around it — `fine` points per grid step, `radius` grid
+/// steps on either side in every dimension (clamped to the box, duplicates dropped). The
+/// local candidates are ranked by `bound` (an upper bound of the objective, cheap) and
+/// only those whose bound beats `best` are checked, best first, by `f(x, best)`; the first
+/// that passes is the best point of the local grid, and a compass search from it (from the
+/// fine step) climbs its basin. Rounds repeat around the new best until a round improves
+/// nothing or `rounds` have run. Returns the best point and the evaluations made.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn densify<const N: usize>(
+    f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
+    bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
+    best: ([f64; N], f64),
+    space: &SearchSpace<N>,
+    fine: usize,
+    radius: usize,
+    rounds: usize,
+) -> (([f64; N], f64), usize) {
+    let (mut best, mut evals) = (best, 0);
+    let fine_step: [f64; N] = std::array::from_fn(|d| space.step[d] / fine as f64);
+    let half = (fine * radius) as i64;
+    let per_dim = (2 * half + 1) as usize;
+    for _ in 0..rounds {
+        let total = per_dim.pow(N as u32);
+        let mut local: Vec<[f64; N]> = (0..total)
+            .map(|mut k| {
+                std::array::from_fn(|d| {
+                    let i = (k % per_dim) as i64 - half;
+                    k /= per_dim;
+                    (best.0[d] + i as f64 * fine_step[d]).clamp(space.lo[d], space.hi[d])
+                })
+            })
+            .collect();
+        local.sort_by(|a, b| a.partial_cmp(b).expect("finite points"));
+        local.dedup();
+        evals += local.len();
+        let current = best.1;
+        let mut ranked: Vec<([f64; N], f64)> = local
+            .par_iter()
+            .filter_map(|x| bound(x).filter(|&b| improves(b, current)).map(|b| (*x, b)))
+            .collect();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+        let batch = 2 * rayon::current_num_threads().max(1);
+        let mut found = None;
+        for chunk in ranked.chunks(batch) {
+            evals += chunk.len();
+            let ok: Vec<Option<f64>> = chunk.par_iter().map(|c| f(&c.0, current)).collect();
+            if let Some((c, v)) = chunk.iter().zip(ok).find_map(|(c, v)| v.map(|v| (c.0, v))) {
+                found = Some((c, v));
+                break;
+            }
+        }
+        let Some((x0, f0)) = found else { break };
+        let mut n = 0;
+        best = compass_against(
+            f,
+            x0,
+            f0,
+            space.lo,
+            space.hi,
+            fine_step,
+            1e-4 * fine as f64,
+            &mut n,
+        );
+        evals += n;
+    }
+    (best, evals)
 }

@@ -353,9 +353,10 @@ pub(crate) fn tune_shaped(
     progress.stage("constraints of the best grid points");
     // The best distinct grid points that meet every constraint: candidates in the order of
     // their objective, checked in parallel batches, taken in that order.
-    let (starts, checked) = checked_distinct_starts(&scored, &space.step, MAX_START_CHECKS, |x| {
-        checks.all(x, RESETS_POINTS).is_ok()
-    });
+    let (starts, checked) =
+        checked_distinct_starts(&scored, &space.step, MAX_START_CHECKS, SEARCH_STARTS, |x| {
+            checks.all(x, RESETS_POINTS).is_ok()
+        });
     // (At most MAX_START_CHECKS checks: the stage's share of the progress.)
     progress.advance(MAX_START_CHECKS as u64);
     if starts.is_empty() {

@@ -11,7 +11,13 @@
 //!    basin; the distinct optima and the gap between the best two are reported), halving
 //!    the step down to a tolerance; a poll point whose objective cannot improve skips the
 //!    phase-margin check (`Search::score_against`);
-//! 3. the winner is re-evaluated on the full analysis grid and κ grid.
+//! 3. with the exact method and the objective `𝒻c(1)`, a local densification around the
+//!    best optimum (`search::densify`): a grid four times
+//!    finer over one grid step on either side, ranked by the objective bound, its best
+//!    feasible point climbed by a compass search, re-centred until a round improves
+//!    nothing — on a noisy measured FRF the multi-start stops in one of many shallow
+//!    optima, and this walks to the better ones nearby;
+//! 4. the winner is re-evaluated on the full analysis grid and κ grid.
 //!
 //! Every step is deterministic: the result depends on no random seed.
 //!
@@ -38,7 +44,9 @@ pub use super::objective::{
     max_h3_to_h1_db, Method, NonlinearityLimit, Objective, ShapingSearch, TuningSettings,
     MAX_SHAPING_RATIO, SEARCH_KAPPA_POINTS, SEARCH_POINTS,
 };
-use super::search::{checked_distinct_starts, distinct_starts, rank, refine_starts, SearchSpace};
+use super::search::{
+    checked_distinct_starts, densify, distinct_starts, rank, refine_starts, SearchSpace,
+};
 pub use super::search::{SearchReport, SEARCH_STARTS};
 use super::shaped_tuning::{tune_shaped, ShapedConstraints};
 
@@ -141,13 +149,32 @@ pub fn tune_with_search_points(
     progress.stage("local refinement");
     let f = |x: &[f64; 3], current: f64| ctx.score_against(x, current);
     let refined = refine_starts(&f, &starts, &space, REFINE_STEPS, progress);
-    let evaluations = candidates.len() + refined.iter().map(|r| r.1).sum::<usize>();
+    let mut evaluations = candidates.len() + refined.iter().map(|r| r.1).sum::<usize>();
     let search = SearchReport::new(&refined, &space.step, starts.len());
-    let ((xbest, _), _) = refined
+    let (best, _) = refined
         .iter()
         .copied()
         .max_by(|a, b| a.0 .1.total_cmp(&b.0 .1))
         .expect("at least one start");
+    // Only where the local grid can be ranked before the costly check (the exact method
+    // with the objective fc(1)); the other objectives keep the multi-start's optimum.
+    let xbest = if ctx.bound_is_partial() {
+        progress.stage("local densification");
+        let bound = |x: &[f64; 3]| ctx.objective_bound(x);
+        let ((x, _), n) = densify(
+            &f,
+            &bound,
+            best,
+            &space,
+            DENSIFY_FINE,
+            DENSIFY_RADIUS,
+            DENSIFY_ROUNDS,
+        );
+        evaluations += n;
+        x
+    } else {
+        best.0
+    };
     let (cglp, chain) = ctx.chain(&xbest).expect("the optimum is a valid CgLp");
     progress.stage("final analysis");
     let (sweep, beta) = match settings.method() {
@@ -179,6 +206,15 @@ pub fn tune_with_search_points(
     })
 }
 
+/// The second stage (docs/method.md §6, `search::densify`): a local grid of `DENSIFY_FINE`
+/// points per grid step, `DENSIFY_RADIUS` grid steps on either side of the best optimum,
+/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times. On a noisy measured
+/// FRF the multi-start stops in one of many shallow optima; the local grid sees the
+/// better ones nearby, and the rounds walk to them (tests/it/search_family.rs).
+const DENSIFY_FINE: usize = 4;
+const DENSIFY_RADIUS: usize = 1;
+const DENSIFY_ROUNDS: usize = 10;
+
 /// The unshaped search box over `(γ, ln ff, ln(fr/(ν ff)))` and its grid.
 fn unshaped_space(settings: &TuningSettings) -> SearchSpace<3> {
     let eps = 1e-9;
@@ -207,8 +243,9 @@ fn grid_starts(
         return Ok(distinct_starts(&scored, step, SEARCH_STARTS));
     }
     let ranked = rank(candidates, progress, |x| ctx.objective_bound(x));
-    let (starts, _) =
-        checked_distinct_starts(&ranked, step, ranked.len(), |x| ctx.score(x).is_some());
+    let (starts, _) = checked_distinct_starts(&ranked, step, ranked.len(), SEARCH_STARTS, |x| {
+        ctx.score(x).is_some()
+    });
     if starts.is_empty() {
         return Err(no_feasible_grid_point());
     }
