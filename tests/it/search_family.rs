@@ -4,9 +4,9 @@
 //! where the multi-start alone stopped 3.4 to 9.3 % short of the exhaustive optimum and
 //! the local densification (docs/method.md §6) reaches it, and one typical draw per plant.
 //! The full family is the example `search_family`; it does NOT pass the 0.1 % bound
-//! everywhere yet: at 2 % noise with 1 500 or 3 000 points (and some 1 % draws of the
-//! voice coil) the best basin can lie several grid steps from every start, out of the
-//! densification's reach (docs/method.md §6 gives the measured gaps).
+//! everywhere yet: mostly at 2 % noise with 1 500 or 3 000 points, but also on some draws
+//! at 400–800 points, the best basin can lie several grid steps from every start, out of
+//! the densification's reach (docs/method.md §6 gives the measured gaps).
 //!
 //! Reference: the exhaustive search of [`super::frf_family::reference`] (a dense
 //! 8×80×60 grid of the tuner's box judged by the tuner's own objective, the 40 best
