@@ -1190,17 +1190,23 @@ impl BlockSpec {
                 }
                 let name = t.name.clone().unwrap_or_else(|| "tf".into());
                 let tf = TransferFunction::new(&name, &t.num, &t.den)?;
-                // Poles and zeros are frequencies like any other (below 2π·1 GHz): a
-                // pole at 1e300 rad/s is a leading coefficient of 1e-300, not a stage.
+                // Poles are frequencies like any other (below 2π·1 GHz): a pole at 1e300
+                // rad/s is a leading coefficient of 1e-300, not a stage. A far zero is
+                // harmless (a state-space model converted to `num` leaves one where its
+                // leading coefficient is round-off); only a zero that cannot be computed
+                // is refused.
                 let w_max = rad_s(resetshape::limits::MAX_FREQUENCY_HZ);
-                for (f, roots, what) in [("den", tf.poles(), "pole"), ("num", tf.zeros(), "zero")] {
-                    if let Some(r) = roots.iter().find(|r| r.norm().is_nan() || r.norm() > w_max) {
+                for (f, roots, what, bound) in [
+                    ("den", tf.poles(), "pole", w_max),
+                    ("num", tf.zeros(), "zero", f64::MAX),
+                ] {
+                    if let Some(r) = roots.iter().find(|r| r.norm().is_nan() || r.norm() > bound) {
                         return Err(invalid(
                             f,
                             format!(
-                                "gives a {what} {}, above 2π·{:e} Hz: the leading \
-                                 coefficient is too small for the others (or write the \
-                                 frequencies in krad/s)",
+                                "gives a {what} {}: the leading coefficient is too small \
+                                 for the others (poles must lie below 2π·{:e} Hz; or write \
+                                 the frequencies in krad/s)",
                                 if r.norm().is_finite() {
                                     format!("at |s| = {} rad/s", short(r.norm()))
                                 } else {
