@@ -751,6 +751,8 @@ pub fn flags_case(c: &Corpus, rng: &mut Rng) -> Case {
     let mut labels = Vec::new();
     let mut naming = None;
     let mut refuse = None;
+    // Every flag this case gives (a parse error may name any of them).
+    let mut given: Vec<String> = Vec::new();
     let n_flags = if spec.flags.is_empty() {
         0
     } else {
@@ -810,6 +812,7 @@ pub fn flags_case(c: &Corpus, rng: &mut Rng) -> Case {
                 args.push(value.clone());
             }
         };
+        given.push(flag.to_string());
         // Replace the flag where the base gives it, else append it (or give it twice).
         if let Some(i) = args.iter().position(|a| a == flag) {
             if rng.below(6) == 0 {
@@ -866,9 +869,11 @@ pub fn flags_case(c: &Corpus, rng: &mut Rng) -> Case {
             if rng.below(8) == 0 {
                 args.push(s.to_string());
                 labels.push(format!("{s} twice"));
-                // the parser refuses the switch (or a bad value first), naming it
+                // the parser refuses the switch, or first a bad value of any flag given:
+                // it names one of them
                 let mut n = naming.take().unwrap_or_default();
                 n.names.push(s.to_string());
+                n.names.extend(given.iter().cloned());
                 naming = Some(n);
             }
         }

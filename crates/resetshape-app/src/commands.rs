@@ -662,6 +662,22 @@ pub fn hosidf_value(request: &HosidfRequest<'_>) -> Result<serde_json::Value> {
             ElementKind::Sore => ResetElement::sore(request.fr_hz, request.zeta, request.gamma)?,
         };
         let harmonics = limits::count("harmonics", request.harmonics, 1, limits::MAX_HARMONICS)?;
+        // The end the user moved is blamed when it passes the other, default end.
+        let d = HosidfRequest::DEFAULT;
+        if request.f_max_hz <= request.f_min_hz
+            && request.f_min_hz != d.f_min_hz
+            && request.f_max_hz == d.f_max_hz
+        {
+            return Err(resetshape::error::invalid(
+                "f_min_hz",
+                format!(
+                    "must lie below the upper end {} Hz (the default; give --f-max-hz too), \
+                     got {}",
+                    resetshape::error::short(d.f_max_hz),
+                    resetshape::error::short(request.f_min_hz)
+                ),
+            ));
+        }
         let grid = FrequencyGrid::log_hz(request.f_min_hz, request.f_max_hz, request.points)?;
         table_size(request.points, harmonics, "harmonics")?;
         Ok((el, harmonics, grid))

@@ -845,8 +845,15 @@ impl Config {
         }
         toml::from_str(text).map_err(|e| Error::Config {
             path: origin.to_string(),
-            message: tagged_table_error(text)
-                .unwrap_or_else(|| e.to_string().trim_end().to_string()),
+            message: tagged_table_error(text).unwrap_or_else(|| {
+                let m = e.to_string().trim_end().to_string();
+                // The key whose value the parser's span points into, named like every
+                // other error (`cglp.objective`: …), before the parser's own text.
+                match e.span().and_then(|s| key_at(text, s.start)) {
+                    Some(key) => format!("`{key}`: {m}"),
+                    None => m,
+                }
+            }),
         })
     }
 
@@ -1096,8 +1103,16 @@ fn tagged_table_error(text: &str) -> Option<String> {
             .to_string();
         let err = err.trim_end();
         // The tag itself: a wrong type or an unknown name of `kind`.
-        if err.contains("variant") {
-            return Some(format!("`{at}.kind`: {err}"));
+        if err.contains("variant") && table.contains_key("kind") {
+            let mut rest = table.clone();
+            rest.remove("kind");
+            let tag_at_fault = match toml::Value::Table(rest).try_into::<T>() {
+                Ok(_) => true,
+                Err(e) => e.to_string().trim_end() != err,
+            };
+            if tag_at_fault {
+                return Some(format!("`{at}.kind`: {err}"));
+            }
         }
         for what in ["missing field ", "unknown field "] {
             if let Some(key) = named_field(err, what) {
@@ -1118,6 +1133,12 @@ fn tagged_table_error(text: &str) -> Option<String> {
         Some(format!("`{at}`: {err}"))
     }
     let root: toml::Table = toml::from_str(text).ok()?;
+    // `[cglp]` is read whole too (its choices are enums): the same search finds the key.
+    if let Some(toml::Value::Table(t)) = root.get("cglp") {
+        if let Some(m) = culprit::<CglpSpec>("cglp", t) {
+            return Some(m);
+        }
+    }
     if let Some(toml::Value::Table(t)) = root.get("plant") {
         if let Some(m) = culprit::<BlockSpec>("plant", t) {
             return Some(m);
@@ -1273,6 +1294,39 @@ pub fn located(e: Error, text: &str, origin: &str) -> Error {
 
 /// The 1-based line of the key `path` in the TOML `text` (of a list entry, the entry's),
 /// or `None` when the path is not written there (a default, a derived value).
+/// The key path (`cglp.objective`, `linear[1].f_hz`) of the innermost value of `text` whose
+/// span holds the byte `offset`; `None` outside every value or when `text` does not parse.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    // A child's own span may cover only its header (a `[table]`), so every child is
+    // searched, and a value is taken when nothing inside it holds the offset.
+    fn child(x: &toml::Spanned<DeValue<'_>>, path: String, offset: usize) -> Option<String> {
+        walk(x.get_ref(), &path, offset).or_else(|| x.span().contains(&offset).then_some(path))
+    }
+    fn walk(v: &DeValue<'_>, at: &str, offset: usize) -> Option<String> {
+        match v {
+            DeValue::Table(t) => t.iter().find_map(|(k, x)| {
+                let name = k.get_ref().as_ref();
+                let path = if at.is_empty() {
+                    name.to_string()
+                } else {
+                    format!("{at}.{name}")
+                };
+                child(x, path, offset)
+            }),
+            DeValue::Array(items) => items
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| child(x, format!("{at}[{i}]"), offset)),
+            _ => None,
+        }
+    }
+    let doc = DeTable::parse(text).ok()?;
+    let root = doc.get_ref();
+    root.iter()
+        .find_map(|(k, x)| child(x, k.get_ref().as_ref().to_string(), offset))
+}
+
 pub fn line_of(text: &str, path: &resetshape::error::FieldPath) -> Option<usize> {
     use resetshape::error::Segment;
     use toml::de::{DeTable, DeValue};
