@@ -12,7 +12,8 @@
 //!    the step down to a tolerance; a poll point whose objective cannot improve skips the
 //!    phase-margin check (`Search::score_against`);
 //! 3. with the exact method and the objective `𝒻c(1)`, a local densification around the
-//!    best optimum (`search::densify`): a grid four times
+//!    best optimum and then the second-best distinct one, against the best value found
+//!    (`search::densify`): a grid four times
 //!    finer over one grid step on either side, ranked by the objective bound, its best
 //!    feasible point climbed by a compass search, re-centred until a round improves
 //!    nothing — on a noisy measured FRF the multi-start stops in one of many shallow
@@ -161,17 +162,29 @@ pub fn tune_with_search_points(
     let xbest = if ctx.bound_is_partial() {
         progress.stage("local densification");
         let bound = |x: &[f64; 3]| ctx.objective_bound(x);
-        let ((x, _), n) = densify(
-            &f,
-            &bound,
-            best,
-            &space,
-            DENSIFY_FINE,
-            DENSIFY_RADIUS,
-            DENSIFY_ROUNDS,
-        );
-        evaluations += n;
-        x
+        // The best optimum and the next distinct one, each challenged against the best
+        // value found so far: a local grid point that beats it moves the best there.
+        let mut best = best;
+        for (k, c) in distinct_optima(&refined, &space.step)
+            .into_iter()
+            .take(DENSIFY_CENTRES)
+            .enumerate()
+        {
+            let ((x, v), n) = densify(
+                &f,
+                &bound,
+                (c, best.1),
+                &space,
+                DENSIFY_FINE,
+                DENSIFY_RADIUS,
+                DENSIFY_ROUNDS,
+            );
+            evaluations += n;
+            if k == 0 || v > best.1 {
+                best = (x, v);
+            }
+        }
+        best.0
     } else {
         best.0
     };
@@ -215,6 +228,26 @@ pub fn tune_with_search_points(
 const DENSIFY_FINE: usize = 4;
 const DENSIFY_RADIUS: usize = 1;
 const DENSIFY_ROUNDS: usize = 10;
+/// Distinct optima of the multi-start densified around, best first (a third one found
+/// nothing more on the family of tests/it/search_family.rs and cost 15 % more).
+const DENSIFY_CENTRES: usize = 2;
+
+/// The distinct optima of the multi-start, best first: an optimum within half a grid step
+/// of a better one in every coordinate is the same basin (as [`SearchReport`] counts them).
+fn distinct_optima(refined: &[(([f64; 3], f64), usize)], step: &[f64; 3]) -> Vec<[f64; 3]> {
+    let mut ends: Vec<([f64; 3], f64)> = refined.iter().map(|r| r.0).collect();
+    ends.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    let mut out: Vec<[f64; 3]> = Vec::new();
+    for e in ends {
+        if !out
+            .iter()
+            .any(|b| (0..3).all(|d| (e.0[d] - b[d]).abs() <= 0.5 * step[d]))
+        {
+            out.push(e.0);
+        }
+    }
+    out
+}
 
 /// The unshaped search box over `(γ, ln ff, ln(fr/(ν ff)))` and its grid.
 fn unshaped_space(settings: &TuningSettings) -> SearchSpace<3> {
