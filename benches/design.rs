@@ -18,7 +18,7 @@ use resetshape::design::tuning::tune;
 use resetshape::lti::frequency::FrequencyGrid;
 use resetshape::progress::NoProgress;
 use resetshape::reset::hosidf::Workspace;
-use resetshape_app::config::{CglpRequest, Config, P621_TUNED_TOML};
+use resetshape_app::config::{Config, P621_TUNED_TOML};
 use std::path::Path;
 
 fn bench_proposition1(c: &mut Criterion) {
@@ -58,26 +58,11 @@ fn bench_tuning(c: &mut Criterion) {
         .unwrap()
         .problem(Path::new("."))
         .unwrap();
-    let Some(CglpRequest::Optimize(settings)) = p.cglp else {
-        unreachable!()
-    };
-    let shape = p.linear_shape();
-    let lin = proposition1(&shape, &p.requirements, &p.analysis).unwrap();
-    let fc = (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst);
+    let (shape, settings, fc) = frf_family::setup(&p);
     let mut g = c.benchmark_group("tuning");
     g.sample_size(10);
     g.bench_function("cglp_exact_tuning_p621", |b| {
-        b.iter(|| {
-            tune(
-                &shape,
-                &p.requirements,
-                &p.analysis,
-                &settings,
-                fc,
-                &NoProgress,
-            )
-            .unwrap()
-        })
+        b.iter(|| frf_family::tune_with(&p, &shape, &settings, fc))
     });
     let paper = settings.paper_method();
     g.bench_function("cglp_paper_method_tuning_p621", |b| {
@@ -145,17 +130,7 @@ fn bench_family(c: &mut Criterion) {
             100.0 * noise
         );
         g.bench_function(name, |b| {
-            b.iter(|| {
-                tune(
-                    &shape,
-                    &p.requirements,
-                    &p.analysis,
-                    &settings,
-                    fc,
-                    &NoProgress,
-                )
-                .unwrap()
-            })
+            b.iter(|| frf_family::tune_with(&p, &shape, &settings, fc))
         });
     }
     g.finish();

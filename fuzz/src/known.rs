@@ -4,7 +4,30 @@
 //! `docs/fuzzing.md` lists them with what was observed and what is expected.
 
 use crate::run::{Case, Entry, Naming, Role};
-use crate::targets::Corpus;
+use crate::targets::{Corpus, VERIFY_1V};
+
+/// The words of `line` as arguments (no argument of these cases holds a space).
+fn args(line: &str) -> Vec<&str> {
+    line.split_whitespace().collect()
+}
+
+/// `hysteresis gain` of the case's model at 1 V, JSON to a file.
+const GAIN_1V: [&str; 7] = [
+    "hysteresis",
+    "gain",
+    "model/m.json",
+    "--amplitudes-v",
+    "1",
+    "--json",
+    "out.json",
+];
+
+/// `export` of the case's configuration at 20 kHz into `ctrl`, then `extra`.
+fn export_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec!["export", "cfg/c.toml", "--fs-hz", "20000", "--out", "ctrl"];
+    v.extend_from_slice(extra);
+    v
+}
 
 fn config(c: &Corpus, name: &str) -> String {
     c.configs
@@ -129,15 +152,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "K3 hysteresis steps --travels-v 1e-9 blames amplitudes_v[0]",
-            &[
-                "hysteresis",
-                "steps",
-                "model/pi.json",
-                "--travels-v",
-                "1e-9",
-                "--json",
-                "out.json",
-            ],
+            &args("hysteresis steps model/pi.json --travels-v 1e-9 --json out.json"),
             p621.clone(),
         ),
         &["--travels-v"],
@@ -146,17 +161,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "K4 verify --travels-v 1e12 blames reference.amplitude",
-            &[
-                "verify",
-                "cfg/c.toml",
-                "--hysteresis",
-                "model/pi.json",
-                "--travels-v",
-                "1e12",
-                "--no-recommend",
-                "--json",
-                "out.json",
-            ],
+            &args("verify cfg/c.toml --hysteresis model/pi.json --travels-v 1e12 --no-recommend --json out.json"),
             p621.clone(),
         ),
         &["--travels-v"],
@@ -227,15 +232,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         Case::new(
             "known",
             "K9 Bouc–Wen fit of a constant output: null *_error_pct",
-            &[
-                "hysteresis",
-                "fit",
-                "loops.csv",
-                "--model",
-                "bouc-wen",
-                "--json",
-                "out.json",
-            ],
+            &args("hysteresis fit loops.csv --model bouc-wen --json out.json"),
         )
         .with(Entry::file(
             "loops.csv",
@@ -252,18 +249,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(with_config(
         c,
         "K11 export --precision f32 --reset-band 1e39 writes inff",
-        &[
-            "export",
-            "cfg/c.toml",
-            "--fs-hz",
-            "20000",
-            "--out",
-            "ctrl",
-            "--precision",
-            "f32",
-            "--reset-band",
-            "1e39",
-        ],
+        &export_args(&["--precision", "f32", "--reset-band", "1e39"]),
         p621.clone(),
     ));
     for k in ["1e-308", "1e13"] {
@@ -285,20 +271,8 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     let mut m = serde_json::from_str::<serde_json::Value>(&c.models[0].1).unwrap();
     m["parameters"]["output_offset"] = serde_json::json!(1e300);
     v.push(names(
-        model_case(
-            "K13 model output_offset 1e300 accepted",
-            &[
-                "hysteresis",
-                "gain",
-                "model/m.json",
-                "--amplitudes-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
-            m,
-        )
-        .refuse("output_offset 1e300"),
+        model_case("K13 model output_offset 1e300 accepted", &GAIN_1V, m)
+            .refuse("output_offset 1e300"),
         &["output_offset"],
     ));
     v.push(
@@ -318,16 +292,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "K15 export --pm-tolerance-deg 1e308 accepted",
-            &[
-                "export",
-                "cfg/c.toml",
-                "--fs-hz",
-                "20000",
-                "--out",
-                "ctrl",
-                "--pm-tolerance-deg",
-                "1e308",
-            ],
+            &export_args(&["--pm-tolerance-deg", "1e308"]),
             p621.clone(),
         )
         .refuse("a tolerance of 1e308 degrees"),
@@ -337,16 +302,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "K16 export --prewarp-hz 1e-300 not refused by its flag",
-            &[
-                "export",
-                "cfg/c.toml",
-                "--fs-hz",
-                "20000",
-                "--out",
-                "ctrl",
-                "--prewarp-hz",
-                "1e-300",
-            ],
+            &export_args(&["--prewarp-hz", "1e-300"]),
             p621.clone(),
         )
         .refuse("a frequency below 1e-6 Hz"),
@@ -410,15 +366,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(
         model_case(
             "K21 a PI model of 100 000 plays not bounded",
-            &[
-                "hysteresis",
-                "steps",
-                "model/m.json",
-                "--travels-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
+            &args("hysteresis steps model/m.json --travels-v 1 --json out.json"),
             pi,
         )
         .refuse("100 000 plays (fit allows 1 000)"),
@@ -426,21 +374,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     let mut bw = bw_true(c);
     bw["beta"] = serde_json::json!(1e300);
     v.push(
-        model_case(
-            "K22 Bouc–Wen beta = 1e300 not bounded",
-            &[
-                "verify",
-                "--hysteresis",
-                "model/m.json",
-                "--travels-v",
-                "1",
-                "--no-recommend",
-                "--json",
-                "out.json",
-            ],
-            bw,
-        )
-        .refuse("beta 1e300"),
+        model_case("K22 Bouc–Wen beta = 1e300 not bounded", &VERIFY_1V, bw).refuse("beta 1e300"),
     );
     let mut rows = String::from("f_hz,re,im\n");
     for i in 0..3_000_000u64 {
@@ -481,16 +415,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "K26 export --reset-band 1e308 accepted",
-            &[
-                "export",
-                "cfg/c.toml",
-                "--fs-hz",
-                "20000",
-                "--out",
-                "ctrl",
-                "--reset-band",
-                "1e308",
-            ],
+            &export_args(&["--reset-band", "1e308"]),
             p621.clone(),
         )
         .refuse("a reset band of 1e308"),
@@ -499,31 +424,13 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(with_config(
         c,
         "K27 \"warning\": null in sampled_loop.json with --pm-tolerance-deg 2",
-        &[
-            "export",
-            "cfg/c.toml",
-            "--fs-hz",
-            "20000",
-            "--out",
-            "ctrl",
-            "--pm-tolerance-deg",
-            "2",
-        ],
+        &export_args(&["--pm-tolerance-deg", "2"]),
         p621.clone(),
     ));
     v.push(with_config(
         c,
         "K27b \"warning\": null in sampled_loop.json with --pm-tolerance-deg 65",
-        &[
-            "export",
-            "cfg/c.toml",
-            "--fs-hz",
-            "20000",
-            "--out",
-            "ctrl",
-            "--pm-tolerance-deg",
-            "65",
-        ],
+        &export_args(&["--pm-tolerance-deg", "65"]),
         p621.clone(),
     ));
     v.push(with_config(
@@ -549,15 +456,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(with_config(
         c,
         "F2 hysteresis steps writes settling_time_s: null (fitted PI model, unmutated)",
-        &[
-            "hysteresis",
-            "steps",
-            "model/pi.json",
-            "--travels-v",
-            "1",
-            "--json",
-            "out.json",
-        ],
+        &args("hysteresis steps model/pi.json --travels-v 1 --json out.json"),
         p621.clone(),
     ));
     v.push(
@@ -576,14 +475,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "F4a analyze --f-min-hz 1e7 blames --f-max-hz (not given)",
-            &[
-                "analyze",
-                "cfg/c.toml",
-                "--csv",
-                "curves",
-                "--f-min-hz",
-                "1e7",
-            ],
+            &args("analyze cfg/c.toml --csv curves --f-min-hz 1e7"),
             p621.clone(),
         ),
         &["--f-min-hz"],
@@ -591,14 +483,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     let mut f4b = with_config(
         c,
         "F4b analyze --points 100000 blames --samples-per-period (not given)",
-        &[
-            "analyze",
-            "cfg/c.toml",
-            "--csv",
-            "curves",
-            "--points",
-            "100000",
-        ],
+        &args("analyze cfg/c.toml --csv curves --points 100000"),
         p621.clone(),
     );
     f4b.naming = Some(Naming {
@@ -614,15 +499,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(names(
         model_case(
             "F5a a bare Bouc–Wen model without beta: `missing field family`",
-            &[
-                "hysteresis",
-                "gain",
-                "model/m.json",
-                "--amplitudes-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
+            &GAIN_1V,
             bw,
         ),
         &["beta"],
@@ -632,15 +509,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(names(
         model_case(
             "F5b a bare Bouc–Wen model with exponent -1: `missing field family`",
-            &[
-                "hysteresis",
-                "gain",
-                "model/m.json",
-                "--amplitudes-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
+            &GAIN_1V,
             bw,
         ),
         &["exponent"],
@@ -649,9 +518,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         Case::new(
             "known",
             "F6 hosidf --zeta NaN accepted (FORE element)",
-            &[
-                "hosidf", "--zeta", "NaN", "--points", "5", "--json", "out.json",
-            ],
+            &args("hosidf --zeta NaN --points 5 --json out.json"),
         )
         .refuse("a NaN damping"),
         &["--zeta"],
@@ -659,64 +526,28 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     v.push(with_config(
         c,
         "F7 hysteresis steps --travels-v 1e9 writes ise 1.2e16",
-        &[
-            "hysteresis",
-            "steps",
-            "model/pi.json",
-            "--travels-v",
-            "1e9",
-            "--json",
-            "out.json",
-        ],
+        &args("hysteresis steps model/pi.json --travels-v 1e9 --json out.json"),
         p621.clone(),
     ));
     let mut bw = bw_true(c);
     bw["hysteretic_gain"] = serde_json::json!(-8.7e17);
     v.push(names(
-        model_case(
-            "F8 Bouc–Wen hysteretic_gain -8.7e17 accepted",
-            &[
-                "hysteresis",
-                "gain",
-                "model/m.json",
-                "--amplitudes-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
-            bw,
-        )
-        .refuse("a gain beyond 1e12"),
+        model_case("F8 Bouc–Wen hysteretic_gain -8.7e17 accepted", &GAIN_1V, bw)
+            .refuse("a gain beyond 1e12"),
         &["hysteretic_gain"],
     ));
     let mut bw: serde_json::Value = serde_json::from_str(&c.models[1].1).unwrap();
     bw["parameters"]["gamma"] = serde_json::json!(1e7);
     v.push(model_case(
         "F9 verify with a Bouc–Wen gamma = 1e7 runs past the timeout",
-        &[
-            "verify",
-            "--hysteresis",
-            "model/m.json",
-            "--travels-v",
-            "1",
-            "--no-recommend",
-            "--json",
-            "out.json",
-        ],
+        &VERIFY_1V,
         bw,
     ));
     v.push(names(
         with_config(
             c,
             "F10 --csv under a regular file: `plain: File exists`",
-            &[
-                "analyze",
-                "cfg/c.toml",
-                "--points",
-                "100",
-                "--csv",
-                "plain/out",
-            ],
+            &args("analyze cfg/c.toml --points 100 --csv plain/out"),
             p621.clone(),
         )
         .with(Entry::file("plain", "a regular file\n", Role::User)),
@@ -726,17 +557,7 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         with_config(
             c,
             "F12 hysteresis gain --offset-v 1e12 --compensated: a slope message naming no flag",
-            &[
-                "hysteresis",
-                "gain",
-                "model/pi.json",
-                "--amplitudes-v",
-                "1,5",
-                "--json",
-                "out.json",
-                "--offset-v=1e12",
-                "--compensated",
-            ],
+            &args("hysteresis gain model/pi.json --amplitudes-v 1,5 --json out.json --offset-v=1e12 --compensated"),
             p621.clone(),
         ),
         &["--offset-v"],
@@ -744,39 +565,15 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     let mut pi: serde_json::Value = serde_json::from_str(&c.models[0].1).unwrap();
     pi["bogus_key"] = serde_json::json!(1.0);
     v.push(names(
-        model_case(
-            "F13 an unknown key in a model file accepted",
-            &[
-                "hysteresis",
-                "gain",
-                "model/m.json",
-                "--amplitudes-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
-            pi,
-        )
-        .refuse("an unknown key (configurations refuse them)"),
+        model_case("F13 an unknown key in a model file accepted", &GAIN_1V, pi)
+            .refuse("an unknown key (configurations refuse them)"),
         &["bogus_key"],
     ));
     let mut pi = serde_json::from_str::<serde_json::Value>(&c.models[0].1).unwrap();
     pi["parameters"]["weights"][3] = serde_json::json!(1e300);
     v.push(names(
-        model_case(
-            "F8b a PI weight of 1e300 accepted",
-            &[
-                "hysteresis",
-                "gain",
-                "model/m.json",
-                "--amplitudes-v",
-                "1",
-                "--json",
-                "out.json",
-            ],
-            pi,
-        )
-        .refuse("a weight beyond 1e12"),
+        model_case("F8b a PI weight of 1e300 accepted", &GAIN_1V, pi)
+            .refuse("a weight beyond 1e12"),
         &["weights"],
     ));
     let mut f11 = Case::new(

@@ -202,25 +202,49 @@ fn leaf_key(p: &[Seg]) -> String {
         .unwrap_or_default()
 }
 
-fn toml_paths(v: &toml::Value, here: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>>) {
-    match v {
-        toml::Value::Table(t) => {
-            for (k, x) in t {
-                here.push(Seg::Key(k.clone()));
-                out.push(here.clone());
-                toml_paths(x, here, out);
-                here.pop();
-            }
+/// A document whose paths the mutators walk: TOML and JSON alike.
+trait Tree {
+    /// Each child with its segment (a key or an index), in order.
+    fn children(&self) -> Vec<(Seg, &Self)>;
+}
+
+impl Tree for toml::Value {
+    fn children(&self) -> Vec<(Seg, &Self)> {
+        match self {
+            toml::Value::Table(t) => t.iter().map(|(k, x)| (Seg::Key(k.clone()), x)).collect(),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (Seg::Idx(i), x))
+                .collect(),
+            _ => Vec::new(),
         }
-        toml::Value::Array(a) => {
-            for (i, x) in a.iter().enumerate() {
-                here.push(Seg::Idx(i));
-                out.push(here.clone());
-                toml_paths(x, here, out);
-                here.pop();
+    }
+}
+
+impl Tree for serde_json::Value {
+    fn children(&self) -> Vec<(Seg, &Self)> {
+        match self {
+            serde_json::Value::Object(o) => {
+                o.iter().map(|(k, x)| (Seg::Key(k.clone()), x)).collect()
             }
+            serde_json::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (Seg::Idx(i), x))
+                .collect(),
+            _ => Vec::new(),
         }
-        _ => {}
+    }
+}
+
+/// Every path below `v` (prefixed by `here`), parents before their children.
+fn tree_paths<T: Tree>(v: &T, here: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>>) {
+    for (seg, x) in v.children() {
+        here.push(seg);
+        out.push(here.clone());
+        tree_paths(x, here, out);
+        here.pop();
     }
 }
 
@@ -372,7 +396,7 @@ fn naming_for(p: &[Seg]) -> Naming {
 
 fn mutate_toml(v: &mut toml::Value, rng: &mut Rng) -> Mutation {
     let mut paths = Vec::new();
-    toml_paths(v, &mut Vec::new(), &mut paths);
+    tree_paths(v, &mut Vec::new(), &mut paths);
     let p = paths[rng.below(paths.len())].clone();
     let ps = path_string(&p);
     let key = leaf_key(&p);
@@ -902,28 +926,6 @@ pub fn flags_case(c: &Corpus, rng: &mut Rng) -> Case {
 
 // ---------------------------------------------------------------- model files
 
-fn json_paths(v: &serde_json::Value, here: &mut Vec<Seg>, out: &mut Vec<Vec<Seg>>) {
-    match v {
-        serde_json::Value::Object(o) => {
-            for (k, x) in o {
-                here.push(Seg::Key(k.clone()));
-                out.push(here.clone());
-                json_paths(x, here, out);
-                here.pop();
-            }
-        }
-        serde_json::Value::Array(a) => {
-            for (i, x) in a.iter().enumerate() {
-                here.push(Seg::Idx(i));
-                out.push(here.clone());
-                json_paths(x, here, out);
-                here.pop();
-            }
-        }
-        _ => {}
-    }
-}
-
 fn json_pointer(p: &[Seg]) -> String {
     p.iter()
         .map(|s| match s {
@@ -944,6 +946,18 @@ fn json_get<'a>(v: &'a mut serde_json::Value, p: &[Seg]) -> Option<&'a mut serde
     Some(cur)
 }
 
+/// `verify` with the case's model at a 1 V travel, no κ̄ search.
+pub(crate) const VERIFY_1V: [&str; 8] = [
+    "verify",
+    "--hysteresis",
+    "model/m.json",
+    "--travels-v",
+    "1",
+    "--no-recommend",
+    "--json",
+    "out.json",
+];
+
 const MODEL_COMMANDS: [&[&str]; 4] = [
     &[
         "hysteresis",
@@ -963,16 +977,7 @@ const MODEL_COMMANDS: [&[&str]; 4] = [
         "--json",
         "out.json",
     ],
-    &[
-        "verify",
-        "--hysteresis",
-        "model/m.json",
-        "--travels-v",
-        "1",
-        "--no-recommend",
-        "--json",
-        "out.json",
-    ],
+    &VERIFY_1V,
     &[
         "hysteresis",
         "gain",
@@ -999,7 +1004,7 @@ pub fn model_case(c: &Corpus, rng: &mut Rng, base: usize, cmd: usize, mutate: bo
     let mut refuse = None;
     if mutate {
         let mut paths = Vec::new();
-        json_paths(&v, &mut Vec::new(), &mut paths);
+        tree_paths(&v, &mut Vec::new(), &mut paths);
         let p = paths[rng.below(paths.len())].clone();
         let ps = path_string(&p);
         let key = leaf_key(&p);
@@ -1100,7 +1105,7 @@ pub fn model_case(c: &Corpus, rng: &mut Rng, base: usize, cmd: usize, mutate: bo
                         }
                         _ => {
                             let mut arrays = Vec::new();
-                            json_paths(
+                            tree_paths(
                                 &serde_json::Value::Object(o.clone()),
                                 &mut Vec::new(),
                                 &mut arrays,
@@ -1732,39 +1737,14 @@ pub fn generate(c: &Corpus, target: &str, seed: u64, i: u64) -> Case {
     let mut rng = Rng::new(seed ^ fnv(target)).split(i);
     match target {
         "config" => {
-            let n = (c.configs.len() * CONFIG_COMMANDS.len()) as u64;
-            // the first cases are the unmutated bases, every command once
-            let (base, cmd, mutate) = if i < n {
-                (
-                    (i as usize) / CONFIG_COMMANDS.len(),
-                    (i as usize) % CONFIG_COMMANDS.len(),
-                    false,
-                )
-            } else {
-                (
-                    rng.below(c.configs.len()),
-                    rng.below(CONFIG_COMMANDS.len()),
-                    true,
-                )
-            };
+            let (base, cmd, mutate) =
+                base_and_command(&mut rng, i, c.configs.len(), CONFIG_COMMANDS.len());
             config_case(c, &mut rng, base, cmd, mutate)
         }
         "flags" => flags_case(c, &mut rng),
         "model" => {
-            let n = (c.models.len() * MODEL_COMMANDS.len()) as u64;
-            let (base, cmd, mutate) = if i < n {
-                (
-                    (i as usize) / MODEL_COMMANDS.len(),
-                    (i as usize) % MODEL_COMMANDS.len(),
-                    false,
-                )
-            } else {
-                (
-                    rng.below(c.models.len()),
-                    rng.below(MODEL_COMMANDS.len()),
-                    true,
-                )
-            };
+            let (base, cmd, mutate) =
+                base_and_command(&mut rng, i, c.models.len(), MODEL_COMMANDS.len());
             model_case(c, &mut rng, base, cmd, mutate)
         }
         "data" => {
@@ -1787,6 +1767,17 @@ pub fn generate(c: &Corpus, target: &str, seed: u64, i: u64) -> Case {
             )
         }
         _ => panic!("unknown target {target} (one of {TARGETS:?})"),
+    }
+}
+
+/// Case `i` of a target over `bases × commands`: the first `bases · commands` cases are
+/// every base unmutated with every command once; later ones a random base and command,
+/// mutated. Returns `(base, command, mutate)`.
+fn base_and_command(rng: &mut Rng, i: u64, bases: usize, commands: usize) -> (usize, usize, bool) {
+    if i < (bases * commands) as u64 {
+        ((i as usize) / commands, (i as usize) % commands, false)
+    } else {
+        (rng.below(bases), rng.below(commands), true)
     }
 }
 

@@ -147,30 +147,9 @@ pub struct Member {
     pub draw: u64,
 }
 
-/// SplitMix64 (Steele, Lea & Flood, OOPSLA 2014) and the Marsaglia polar method.
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal_pair(&mut self) -> (f64, f64) {
-        loop {
-            let (u, v) = (2.0 * self.next_f64() - 1.0, 2.0 * self.next_f64() - 1.0);
-            let s = u * u + v * v;
-            if s > 0.0 && s < 1.0 {
-                let k = (-2.0 * s.ln() / s).sqrt();
-                return (u * k, v * k);
-            }
-        }
-    }
-}
+#[path = "splitmix.rs"]
+mod splitmix;
+use splitmix::Rng;
 
 impl Member {
     fn seed(&self) -> u64 {
@@ -249,110 +228,115 @@ pub fn setup(p: &Problem) -> (Chain, TuningSettings, (f64, f64)) {
     )
 }
 
-/// The tuner on `p` and its wall time.
-pub fn tuned(p: &Problem) -> (Tuned, Duration) {
+/// `f` given the tuner's own search context on `p` (its objective judges the reference)
+/// and the tuning settings.
+fn with_search<R>(p: &Problem, f: impl FnOnce(&Search<'_>, &TuningSettings) -> R) -> R {
     let (shape, settings, fc) = setup(p);
-    let t0 = Instant::now();
-    let t = tune(
+    let search = Search::new(
         &shape,
         &p.requirements,
         &p.analysis,
         &settings,
         fc,
-        &NoProgress,
+        SEARCH_POINTS,
     )
     .unwrap();
+    f(&search, &settings)
+}
+
+/// The tuner on `p` with the linear shape, settings and cross-overs of [`setup`].
+pub fn tune_with(p: &Problem, shape: &Chain, settings: &TuningSettings, fc: (f64, f64)) -> Tuned {
+    tune(
+        shape,
+        &p.requirements,
+        &p.analysis,
+        settings,
+        fc,
+        &NoProgress,
+    )
+    .unwrap()
+}
+
+/// The tuner on `p` and its wall time.
+pub fn tuned(p: &Problem) -> (Tuned, Duration) {
+    let (shape, settings, fc) = setup(p);
+    let t0 = Instant::now();
+    let t = tune_with(p, &shape, &settings, fc);
     (t, t0.elapsed())
 }
 
 /// The exhaustive reference on `p`: the best search objective (Hz) and its `(γ, fr, ff)`.
 pub fn reference(p: &Problem) -> (f64, (f64, f64, f64)) {
-    let (shape, settings, fc) = setup(p);
-    let search = Search::new(
-        &shape,
-        &p.requirements,
-        &p.analysis,
-        &settings,
-        fc,
-        SEARCH_POINTS,
-    )
-    .unwrap();
-    let nu = settings.nu();
-    let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
-    let hi = [1.0, settings.ff_max_hz().ln() - 1e-9, (1.0 / nu).ln()];
-    let n = REFERENCE_GRID;
-    let step: [f64; 3] = std::array::from_fn(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
-    let pts: Vec<[f64; 3]> = (0..n[0])
-        .flat_map(|i| (0..n[1]).flat_map(move |j| (0..n[2]).map(move |k| [i, j, k])))
-        .map(|ijk| std::array::from_fn(|d| lo[d] + step[d] * ijk[d] as f64))
-        .collect();
-    let params = |x: &[f64; 3]| {
-        let ff = x[1].exp();
-        (x[0], nu * ff * x[2].exp(), ff)
-    };
-    let f = |x: &[f64; 3]| {
-        let (g, fr, ff) = params(x);
-        search.objective(g, fr, ff)
-    };
-    let mut ranked: Vec<([f64; 3], f64)> = pts
-        .par_iter()
-        .filter_map(|x| {
-            let (g, fr, ff) = params(x);
-            search.objective_upper_bound(g, fr, ff).map(|b| (*x, b))
-        })
-        .collect();
-    ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
-    // Rank order, in parallel batches: the REFERENCE_POLISHED best feasible points more
-    // than 1.5 dense steps apart in some coordinate.
-    let far = |a: &[f64; 3], b: &[f64; 3]| (0..3).any(|d| (a[d] - b[d]).abs() > 1.5 * step[d]);
-    let mut best: Vec<([f64; 3], f64)> = Vec::new();
-    for chunk in ranked.chunks(64) {
-        let todo: Vec<&([f64; 3], f64)> = chunk
-            .iter()
-            .filter(|c| best.iter().all(|b| far(&c.0, &b.0)))
+    with_search(p, |search, settings| {
+        let nu = settings.nu();
+        let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
+        let hi = [1.0, settings.ff_max_hz().ln() - 1e-9, (1.0 / nu).ln()];
+        let n = REFERENCE_GRID;
+        let step: [f64; 3] = std::array::from_fn(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
+        let pts: Vec<[f64; 3]> = (0..n[0])
+            .flat_map(|i| (0..n[1]).flat_map(move |j| (0..n[2]).map(move |k| [i, j, k])))
+            .map(|ijk| std::array::from_fn(|d| lo[d] + step[d] * ijk[d] as f64))
             .collect();
-        let scored: Vec<Option<f64>> = todo.par_iter().map(|c| f(&c.0)).collect();
-        for (c, s) in todo.into_iter().zip(scored) {
-            if let Some(s) = s {
-                if best.len() < REFERENCE_POLISHED && best.iter().all(|b| far(&c.0, &b.0)) {
-                    best.push((c.0, s));
+        let params = |x: &[f64; 3]| {
+            let ff = x[1].exp();
+            (x[0], nu * ff * x[2].exp(), ff)
+        };
+        let f = |x: &[f64; 3]| {
+            let (g, fr, ff) = params(x);
+            search.objective(g, fr, ff)
+        };
+        let mut ranked: Vec<([f64; 3], f64)> = pts
+            .par_iter()
+            .filter_map(|x| {
+                let (g, fr, ff) = params(x);
+                search.objective_upper_bound(g, fr, ff).map(|b| (*x, b))
+            })
+            .collect();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+        // Rank order, in parallel batches: the REFERENCE_POLISHED best feasible points more
+        // than 1.5 dense steps apart in some coordinate.
+        let far = |a: &[f64; 3], b: &[f64; 3]| (0..3).any(|d| (a[d] - b[d]).abs() > 1.5 * step[d]);
+        let mut best: Vec<([f64; 3], f64)> = Vec::new();
+        for chunk in ranked.chunks(64) {
+            let todo: Vec<&([f64; 3], f64)> = chunk
+                .iter()
+                .filter(|c| best.iter().all(|b| far(&c.0, &b.0)))
+                .collect();
+            let scored: Vec<Option<f64>> = todo.par_iter().map(|c| f(&c.0)).collect();
+            for (c, s) in todo.into_iter().zip(scored) {
+                if let Some(s) = s {
+                    if best.len() < REFERENCE_POLISHED && best.iter().all(|b| far(&c.0, &b.0)) {
+                        best.push((c.0, s));
+                    }
                 }
             }
+            if best.len() == REFERENCE_POLISHED {
+                break;
+            }
         }
-        if best.len() == REFERENCE_POLISHED {
-            break;
-        }
-    }
-    assert!(!best.is_empty(), "no feasible point on the reference grid");
-    let polished: Vec<([f64; 3], f64)> = best
-        .par_iter()
-        .map(|&(x0, s)| {
-            let mut evals = 0;
-            compass(&f, x0, s, lo, hi, step, 1e-4, &mut evals)
-        })
-        .collect();
-    let (x, v) = polished
-        .into_iter()
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap();
-    (v, params(&x))
+        assert!(!best.is_empty(), "no feasible point on the reference grid");
+        let polished: Vec<([f64; 3], f64)> = best
+            .par_iter()
+            .map(|&(x0, s)| {
+                let mut evals = 0;
+                compass(&f, x0, s, lo, hi, step, 1e-4, &mut evals)
+            })
+            .collect();
+        let (x, v) = polished
+            .into_iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        (v, params(&x))
+    })
 }
 
 /// The tuner's optimum judged by the reference's judge (the search objective), Hz.
 pub fn tuned_objective(p: &Problem, t: &Tuned) -> f64 {
-    let (shape, settings, fc) = setup(p);
-    let search = Search::new(
-        &shape,
-        &p.requirements,
-        &p.analysis,
-        &settings,
-        fc,
-        SEARCH_POINTS,
-    )
-    .unwrap();
-    search
-        .objective(t.cglp.gamma(), t.cglp.fr_hz(), t.cglp.ff_hz())
-        .unwrap_or(f64::NAN)
+    with_search(p, |search, _| {
+        search
+            .objective(t.cglp.gamma(), t.cglp.fr_hz(), t.cglp.ff_hz())
+            .unwrap_or(f64::NAN)
+    })
 }
 
 /// One member measured: the tuner's objective, the reference, the gap `100·(ref −

@@ -12,7 +12,6 @@ use rayon::prelude::*;
 use resetshape::design::cglp::Cglp;
 use resetshape::design::objective::{Search, SEARCH_POINTS};
 use resetshape::design::proposition1::proposition1;
-use resetshape::design::tuning::tune;
 use resetshape::numerics::pattern_search::compass;
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{CglpRequest, Config};
@@ -26,18 +25,8 @@ fn noisy_frf_tuning_reaches_the_exhaustive_optimum() {
     let Some(CglpRequest::Optimize(settings)) = p.cglp else {
         panic!("the config tunes the CgLp")
     };
-    let shape = p.linear_shape();
-    let lin = proposition1(&shape, &p.requirements, &p.analysis).unwrap();
-    let fc = (lin.sweep.fc_hz.nominal, lin.sweep.fc_hz.worst);
-    let t = tune(
-        &shape,
-        &p.requirements,
-        &p.analysis,
-        &settings,
-        fc,
-        &NoProgress,
-    )
-    .unwrap();
+    let (shape, _, fc) = crate::frf_family::setup(&p);
+    let t = crate::frf_family::tune_with(&p, &shape, &settings, fc);
     assert!(t.sweep.robust);
     let search = Search::new(
         &shape,

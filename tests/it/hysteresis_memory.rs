@@ -9,13 +9,11 @@ use std::path::Path;
 use std::process::Command;
 
 use resetshape::hysteresis::bouc_wen::BoucWenModel;
-use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
 use resetshape::hysteresis::slopes::{
     bouc_wen_slope_bounds, pi_slope_bounds, sampled_slope_bounds,
 };
 use resetshape::hysteresis::{
     fit_pi, model_slope_bounds, pi_with_kappa_max, FittedModel, Hysteresis, PiFitOptions, PiModel,
-    SignalUnit,
 };
 use resetshape::progress::NoProgress;
 use resetshape::simulation::{travel_range_steps, TravelRangeOptions};
@@ -25,20 +23,7 @@ use resetshape_app::files::load_loops;
 use resetshape_app::hysteresis_steps::cglp_loop_split;
 use resetshape_app::verify::{verify, VerifySettings};
 
-use crate::common::{data, truth_bouc_wen, truth_pi};
-
-fn pi(thresholds: Vec<f64>, weights: Vec<f64>, w0: f64) -> PiModel {
-    PiModel::new(PiParameters {
-        thresholds,
-        weights,
-        linear_weight: w0,
-        input_offset: 0.0,
-        output_offset: 0.0,
-        input_unit: SignalUnit::Volt,
-        output_unit: SignalUnit::Micrometre,
-    })
-    .unwrap()
-}
+use crate::common::{data, pi, truth_bouc_wen, truth_pi};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()

@@ -9,28 +9,14 @@ use std::process::Command;
 use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
 use resetshape::hysteresis::{
     fit_pi, model_slope_bounds, FittedModel, Hysteresis, MeasuredLoop, PiFitOptions, PiModel,
-    SignalUnit,
 };
 
-use crate::common::{data, truth_pi};
+use crate::common::{data, pi, truth_pi};
 use resetshape_app::files::load_loops;
 
 /// Acceptance tolerance of the issue: slope bounds and `kappa_max_slope` of the default
 /// fit within 3 % of the generating model's.
 const SLOPE_TOLERANCE: f64 = 0.03;
-
-fn pi(thresholds: Vec<f64>, weights: Vec<f64>, w0: f64) -> PiModel {
-    PiModel::new(PiParameters {
-        thresholds,
-        weights,
-        linear_weight: w0,
-        input_offset: 0.0,
-        output_offset: 0.0,
-        input_unit: SignalUnit::Volt,
-        output_unit: SignalUnit::Micrometre,
-    })
-    .unwrap()
-}
 
 /// The loops of `ranges_v` as data/README.md makes them: `u = (range/2)(1 − cos 2πk/400)`,
 /// two periods from rest at 0 V, simulated exactly with the generating model, plus

@@ -249,10 +249,8 @@ pub fn travels_v(field: &str, travels_v: &[f64], max_count: usize) -> Result<()>
 /// A reference outside those bounds (the stage's gain at that travel is too large or too
 /// small for it).
 pub fn reference_of_travel(field: &str, travel_v: f64, a: f64) -> Result<f64> {
-    if a.is_finite() && (MIN_AMPLITUDE..=MAX_AMPLITUDE).contains(&a.abs()) {
-        Ok(a)
-    } else {
-        Err(invalid(
+    nonzero_amplitude(field, a).map_err(|_| {
+        invalid(
             field,
             format!(
                 "the travel {} V reaches a position of {} µm through the stage and the plant, \
@@ -260,8 +258,8 @@ pub fn reference_of_travel(field: &str, travel_v: f64, a: f64) -> Result<f64> {
                 short(travel_v),
                 short(a)
             ),
-        ))
-    }
+        )
+    })
 }
 
 /// `band`, the reset band of a sampled controller (`--reset-band`, in the unit of the

@@ -128,3 +128,19 @@ pub fn dump_dom(browser: &str, page: &std::path::Path) -> String {
         .expect("chromium runs");
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
+
+/// A PI model (V → µm, no offsets) with `thresholds`, `weights` and linear weight `w0`.
+pub fn pi(thresholds: Vec<f64>, weights: Vec<f64>, w0: f64) -> resetshape::hysteresis::PiModel {
+    use resetshape::hysteresis::prandtl_ishlinskii::PiParameters;
+    use resetshape::hysteresis::SignalUnit;
+    resetshape::hysteresis::PiModel::new(PiParameters {
+        thresholds,
+        weights,
+        linear_weight: w0,
+        input_offset: 0.0,
+        output_offset: 0.0,
+        input_unit: SignalUnit::Volt,
+        output_unit: SignalUnit::Micrometre,
+    })
+    .unwrap()
+}
