@@ -27,11 +27,13 @@
 //! - [`text`]: what the commands print;
 //! - [`hint_text`]: what `design` prints about a proposed controller and its hints.
 
+pub mod block_spec;
 pub mod choice;
 pub mod commands;
 pub mod config;
 pub mod config_reference;
 pub mod curves;
+pub mod defaults;
 pub mod design;
 pub mod df_text;
 pub mod files;

@@ -15,7 +15,7 @@ use resetshape::error::{finite, invalid, Result};
 use resetshape::lti::transfer_function::TransferFunction;
 use resetshape::reset::ResetElement;
 
-use crate::config::BlockSpec;
+use crate::block_spec::BlockSpec;
 
 /// A PCI-PID on a delayed mass (`resetshape example mass-pci`).
 pub const MASS_PCI_TOML: &str = include_str!("../../../configs/mass_pci.toml");
@@ -330,7 +330,7 @@ impl ResetSpec {
             let blocks = spec.blocks(base_dir).map_err(|e| e.within(&at))?;
             for b in &blocks {
                 match b {
-                    Block::Rational { tf, .. } => crate::config::reject_unstable(tf, &at)?,
+                    Block::Rational { tf, .. } => crate::block_spec::reject_unstable(tf, &at)?,
                     Block::Delay(_) => {}
                     _ => {
                         return Err(invalid(

@@ -8,8 +8,8 @@ use num_complex::Complex64;
 use std::f64::consts::PI;
 
 use crate::error::{Error, Result};
+use crate::lti::fitted_model::FittedModel;
 use crate::lti::frequency::rad_s;
-use crate::lti::vector_fit::FittedModel;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frf {

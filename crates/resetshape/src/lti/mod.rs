@@ -5,6 +5,7 @@
 pub mod complex_order;
 pub mod delay;
 pub mod elements;
+pub mod fitted_model;
 pub mod frequency;
 pub mod frf;
 pub mod frf_delay;

@@ -25,8 +25,9 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use num_complex::Complex64;
 
 use crate::error::{invalid, Error, Result};
+use crate::lti::fitted_model::{rational, real_form};
+pub use crate::lti::fitted_model::{FittedModel, PoleResidue};
 use crate::lti::frf::Frf;
-use crate::lti::statespace::StateSpace;
 
 /// Pole relocations per order (the 1999 paper converges in 3–5 on clean data; noisy data
 /// settles to a pole set that moves less than [`RELOCATION_TOLERANCE`] within a few more).
@@ -79,106 +80,10 @@ impl Default for FitOptions {
     }
 }
 
-/// One pole of the fit and its residue: a real pole, or the upper member of a conjugate
-/// pair (which stands for both).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PoleResidue {
-    /// rad/s.
-    pub pole: Complex64,
-    pub residue: Complex64,
-}
-
-/// The fitted model and its error against the data.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FittedModel {
-    terms: Vec<PoleResidue>,
-    delay_s: f64,
-    /// Weighted RMS of `|G_fit − G|/|G|` over the samples (%).
-    rms_error_pct: f64,
-    /// The measured frequencies (Hz) and `|G_fit − G|/|G|` there (%).
-    error_f_hz: Vec<f64>,
-    error_pct: Vec<f64>,
-}
-
-impl FittedModel {
-    /// Number of poles (a conjugate pair counts two).
-    pub fn order(&self) -> usize {
-        self.terms
-            .iter()
-            .map(|t| if t.pole.im == 0.0 { 1 } else { 2 })
-            .sum()
-    }
-
-    /// The poles and residues (real poles, and one member with `im > 0` per pair).
-    pub fn terms(&self) -> &[PoleResidue] {
-        &self.terms
-    }
-
-    /// Every pole (rad/s), conjugates included, ascending in modulus.
-    pub fn poles(&self) -> Vec<Complex64> {
-        let mut p: Vec<Complex64> = self
-            .terms
-            .iter()
-            .flat_map(|t| {
-                if t.pole.im == 0.0 {
-                    vec![t.pole]
-                } else {
-                    vec![t.pole, t.pole.conj()]
-                }
-            })
-            .collect();
-        p.sort_by(|a, b| a.norm().total_cmp(&b.norm()).then(a.im.total_cmp(&b.im)));
-        p
-    }
-
-    /// The input delay of the model (s).
-    pub fn delay_s(&self) -> f64 {
-        self.delay_s
-    }
-
-    /// Weighted RMS relative error over the samples (%).
-    pub fn rms_error_pct(&self) -> f64 {
-        self.rms_error_pct
-    }
-
-    /// The relative error `|G_fit − G|/|G|` (%) at each measured frequency (Hz).
-    pub fn error_over_frequency(&self) -> (&[f64], &[f64]) {
-        (&self.error_f_hz, &self.error_pct)
-    }
-
-    /// Response of the rational part (no delay) at `omega` (rad/s).
-    pub fn rational_response(&self, omega: f64) -> Complex64 {
-        rational(&self.terms, Complex64::new(0.0, omega))
-    }
-
-    /// Response of the model, delay included, at `omega` (rad/s).
-    pub fn response(&self, omega: f64) -> Complex64 {
-        self.rational_response(omega) * Complex64::from_polar(1.0, -omega * self.delay_s)
-    }
-
-    /// `|G_fit − G|/|G|` (%) at `omega` (rad/s), `G` the FRF's (interpolated) response.
-    pub fn error_pct_at(&self, frf: &Frf, omega: f64) -> f64 {
-        let g = frf.response(omega);
-        100.0 * (self.response(omega) - g).norm() / g.norm()
-    }
-
-    /// The rational part in real modal form: one state per real pole, a 2×2 block
-    /// `[[σ, ω], [−ω, σ]]` with input `[2, 0]ᵀ` and output `[Re c, Im c]` per pair
-    /// (Gustavsen 1999, eq. A.4); `D = 0`. The delay is not part of it ([`Self::delay_s`]).
-    pub fn state_space(&self) -> Result<StateSpace> {
-        let (a, b, c) = real_form(&self.terms.iter().map(|t| t.pole).collect::<Vec<_>>());
-        let c = RowDVector::from_iterator(
-            c.len(),
-            self.terms.iter().flat_map(|t| {
-                if t.pole.im == 0.0 {
-                    vec![t.residue.re]
-                } else {
-                    vec![t.residue.re, t.residue.im]
-                }
-            }),
-        );
-        StateSpace::new(a, b, c, 0.0)
-    }
+/// `|G_fit − G|/|G|` (%) at `omega` (rad/s), `G` the FRF's (interpolated) response.
+pub fn error_pct_at(model: &FittedModel, frf: &Frf, omega: f64) -> f64 {
+    let g = frf.response(omega);
+    100.0 * (model.response(omega) - g).norm() / g.norm()
 }
 
 /// What a method that needed a state space used for a measured block: its fitted model
@@ -250,7 +155,7 @@ impl ModelUse {
                 .map(|(at, fc_hz, w)| ErrorAt {
                     at: at.to_string(),
                     fc_hz,
-                    error_pct: model.error_pct_at(frf, w),
+                    error_pct: error_pct_at(model, frf, w),
                 })
                 .collect(),
             error_over_frequency: curve.then(|| ErrorCurve {
@@ -259,19 +164,6 @@ impl ModelUse {
             }),
         }
     }
-}
-
-fn rational(terms: &[PoleResidue], s: Complex64) -> Complex64 {
-    terms
-        .iter()
-        .map(|t| {
-            if t.pole.im == 0.0 {
-                t.residue / (s - t.pole)
-            } else {
-                t.residue / (s - t.pole) + t.residue.conj() / (s - t.pole.conj())
-            }
-        })
-        .sum()
 }
 
 /// The real basis of one pole (Gustavsen 1999, eq. 9): `1/(s − p)` for a real pole; for a
@@ -290,29 +182,6 @@ fn basis(poles: &[Complex64], s: Complex64) -> Vec<Complex64> {
         }
     }
     out
-}
-
-/// `(A, b, c-length)` of the real modal form of [`FittedModel::state_space`] (c zero).
-fn real_form(poles: &[Complex64]) -> (DMatrix<f64>, DVector<f64>, DVector<f64>) {
-    let n: usize = poles.iter().map(|p| if p.im == 0.0 { 1 } else { 2 }).sum();
-    let mut a = DMatrix::zeros(n, n);
-    let mut b = DVector::zeros(n);
-    let mut i = 0;
-    for p in poles {
-        if p.im == 0.0 {
-            a[(i, i)] = p.re;
-            b[i] = 1.0;
-            i += 1;
-        } else {
-            a[(i, i)] = p.re;
-            a[(i, i + 1)] = p.im;
-            a[(i + 1, i)] = -p.im;
-            a[(i + 1, i + 1)] = p.re;
-            b[i] = 2.0;
-            i += 2;
-        }
-    }
-    (a, b, DVector::zeros(n))
 }
 
 /// The samples of a fit: scaled `s = jω/ω0`, the delay-free response, the row weights
@@ -781,7 +650,7 @@ mod tests {
         assert_eq!(m.order(), 1);
         assert!((m.poles()[0].re + 100.0).abs() < 1e-6);
         // At a measured frequency (between samples the FRF is an interpolation).
-        assert!(m.error_pct_at(&frf, 2.0 * PI * f[50]) < 1e-6);
+        assert!(error_pct_at(&m, &frf, 2.0 * PI * f[50]) < 1e-6);
     }
 
     #[test]
