@@ -9,7 +9,7 @@
 //! - `nonrobust_linear`: the linear loop with `KP` set so that `fc(1)` equals the CgLp's;
 //! - `proposal`: without `[[linear]]` blocks, the starting controller proposed for the
 //!   plant (docs/method.md §3.1), which every design above uses;
-//! - `hints`: for a linear or CgLp design that is not robust, the requirement that binds
+//! - `hints`: for a linear, CgLp or `[reset]` design that is not robust, the requirement that binds
 //!   and the parameters that move it the right way (docs/method.md §3.2).
 
 use resetshape::design::objective::{PAPER_FF_MAX_HZ, PAPER_GAMMA_MIN, PAPER_NU};
@@ -703,7 +703,8 @@ fn root_key(chain: &Chain, k: &RootKnob) -> String {
 
 /// The hints of every design of `report` that is not robust ([`hint`]): the linear
 /// design's parameters are the root frequencies of its blocks (Proposition 1 sets KP
-/// again); a CgLp's are those and γ, fr, ff, and KP when the configuration gives it.
+/// again); a CgLp's are those and γ, fr, ff, and KP when the configuration gives it; a
+/// `[reset]` loop's are those and the section's numbers ([`reset_hints`]).
 fn hints(problem: &Problem, report: &DesignReport) -> Vec<Hint> {
     let (req, an) = (&problem.requirements, &problem.analysis);
     let lin = &problem.linear;
@@ -785,7 +786,71 @@ fn hints(problem: &Problem, report: &DesignReport) -> Vec<Hint> {
         };
         out.extend(hint("cglp", &c.sweep, req, &knobs, &eval));
     }
+    if let (Some(d), Some(request)) = (&report.reset, &problem.reset) {
+        out.extend(reset_hints(problem, d, &request.spec, &linear_knobs, &roots));
+    }
     out
+}
+
+/// The hints of a `[reset]` design that is not robust: the linear blocks' roots, the
+/// section's numbers by their keys ([`crate::reset_config::ResetSpec::numbers`]:
+/// `reset.gamma`, `reset.fr_hz`, `reset.pre[0].k`, …) and `reset.kp` when the
+/// configuration gives it.
+fn reset_hints(
+    problem: &Problem,
+    d: &ResetDesign,
+    spec: &crate::reset_config::ResetSpec,
+    linear_knobs: &[Knob],
+    roots: &[RootKnob],
+) -> Option<Hint> {
+    let (req, an) = (&problem.requirements, &problem.analysis);
+    let lin = &problem.linear;
+    let n_roots = linear_knobs.len();
+    let numbers = spec.numbers();
+    let mut knobs = linear_knobs.to_vec();
+    for (key, value) in &numbers {
+        knobs.push(Knob {
+            parameter: key.clone(),
+            value: *value,
+            unit: if key.ends_with("_hz") { "Hz" } else { "" },
+            step: if key == "reset.gamma" {
+                Step::Absolute {
+                    step: resetshape::design::hint::GAMMA_STEP,
+                    min: -1.0 + resetshape::design::hint::GAMMA_STEP,
+                    max: 1.0,
+                }
+            } else {
+                Step::Relative
+            },
+        });
+    }
+    let fixed_kp = (d.kp_from == KpFrom::Config).then_some(d.sweep.kp);
+    if let Some(kp) = fixed_kp {
+        knobs.push(Knob {
+            parameter: "reset.kp".into(),
+            value: kp,
+            unit: "",
+            step: Step::Relative,
+        });
+    }
+    let eval = |i: usize, v: f64| -> Result<KappaSweep> {
+        let (mut linear, mut moved, mut kp) = (lin.clone(), spec.clone(), fixed_kp);
+        match i.checked_sub(n_roots) {
+            None => linear = roots[i].moved(lin, v)?,
+            Some(j) if j < numbers.len() => moved = spec.with_number(&numbers[j].0, v)?,
+            Some(_) => kp = Some(v),
+        }
+        let controller = moved.request(&problem.base_dir)?.controller;
+        let chain = controller.chain().then(&linear).then(&problem.plant);
+        match kp {
+            Some(k) => {
+                let resp = SampledResponse::new(&chain, an.grid())?;
+                sweep_kappa(&chain, &resp, k, req, an)
+            }
+            None => Ok(proposition1(&chain, req, an)?.sweep),
+        }
+    };
+    hint("reset", &d.sweep, req, &knobs, &eval)
 }
 
 /// The tool's own CgLp for `problem`, tuned by the exact method with the paper's settings

@@ -16,7 +16,7 @@ use resetshape::error::{Error, Result};
 use toml_edit::{DocumentMut, Item, Table, Value};
 
 use crate::config::{CglpRequest, Problem};
-use crate::design::{CglpDesign, DesignReport};
+use crate::design::{CglpDesign, DesignReport, ResetDesign};
 
 /// The configuration `text` (read from `origin`, relative paths against `base_dir`) with
 /// the design `report` of its `problem` fixed, to be saved in the folder `dest_dir`.
@@ -42,9 +42,10 @@ pub fn fixed_config(
     if let Some(proposal) = &problem.proposal {
         write_proposal(&mut doc, proposal)?;
     }
-    match report.cglp.as_ref() {
-        Some(d) => fix_cglp(&mut doc, origin, problem, d),
-        None => {
+    match (report.cglp.as_ref(), report.reset.as_ref()) {
+        (Some(d), _) => fix_cglp(&mut doc, origin, problem, d),
+        (None, Some(r)) => fix_reset(&mut doc, origin, problem, r)?,
+        (None, None) => {
             let note = format!(
                 "# Saved by `resetshape design --save-config` from {origin}: no [cglp], nothing \
                  tuned\n# (the linear design's KP is Proposition 1's, recomputed by every command).\n"
@@ -262,6 +263,40 @@ fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesi
             doc.insert("cglp", Item::Table(t));
         }
     }
+}
+
+/// The `[reset]` loop's KP written into `[reset] kp` (the rest of the section as the user
+/// wrote it), with a comment block saying where it came from. With a given `kp` the design
+/// sweeps κ at it, as Proposition 1 ends, so the saved file gives the same numbers.
+fn fix_reset(doc: &mut DocumentMut, origin: &str, problem: &Problem, r: &ResetDesign) -> Result<()> {
+    let w = &r.sweep;
+    let note = format!(
+        "# Saved by `resetshape design --save-config` from {origin}: the [reset] loop's KP\n\
+         # (from {}) fixed in `[reset] kp`, so that every command on this file uses it (the value \
+         to the last bit).\n\
+         # Its result: fc(1) {:.2} Hz, fc(κ̄) {:.2} Hz, PM over κ ∈ [1, {}] {:.2} .. {:.2} deg, \
+         KP {:.5}\n",
+        r.kp_from,
+        w.fc_hz.nominal,
+        w.fc_hz.worst,
+        problem.requirements.kappa_max(),
+        w.pm_deg_min_over_kappa,
+        w.pm_deg_max_over_kappa,
+        w.kp,
+    );
+    let section = doc
+        .get_mut("reset")
+        .and_then(Item::as_table_like_mut)
+        .ok_or_else(|| Error::Config {
+            path: origin.to_string(),
+            message: "the [reset] section is missing from the file it was designed from".into(),
+        })?;
+    let mut kp = Value::from(w.kp);
+    kp.decor_mut()
+        .set_suffix("  # loop gain, fixed by --save-config");
+    section.insert("kp", Item::Value(kp));
+    prepend(doc, &note);
+    Ok(())
 }
 
 /// The TOML name of a choice (`exact`, `fc_nominal`).

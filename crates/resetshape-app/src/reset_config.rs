@@ -160,6 +160,78 @@ impl ResetSpec {
         })
     }
 
+    /// The numbers of the section a design hint may step, by their key as the user writes
+    /// it: the element's `reset.gamma`, `reset.fr_hz`, `reset.zeta`, and every number of the
+    /// `pre`, `trigger` and `parallel` blocks (`reset.pre[0].k`), delays left out. The
+    /// matrices of a `state_space` element are not stepped.
+    pub fn numbers(&self) -> Vec<(String, f64)> {
+        let mut out: Vec<(String, f64)> = [
+            ("gamma", self.gamma),
+            ("fr_hz", self.fr_hz),
+            ("zeta", self.zeta),
+        ]
+        .into_iter()
+        .filter_map(|(key, v)| v.map(|v| (format!("reset.{key}"), v)))
+        .collect();
+        for (list, specs) in self.lists() {
+            for (i, spec) in specs.iter().enumerate() {
+                let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(spec) else {
+                    continue;
+                };
+                for (field, x) in fields {
+                    if let Some(v) = x.as_f64().filter(|_| x.is_f64() && field != "delay_s") {
+                        out.push((format!("reset.{list}[{i}].{field}"), v));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The section with the number at `key` (one of [`Self::numbers`]) set to `value`.
+    ///
+    /// # Errors
+    /// [`resetshape::error::Error::Config`]-like errors naming `key` when it is not one of
+    /// the section's numbers.
+    pub fn with_number(&self, key: &str, value: f64) -> Result<ResetSpec> {
+        let unknown = || invalid(key, "is not a number of [reset] a hint can step");
+        let mut s = self.clone();
+        let rest = key.strip_prefix("reset.").ok_or_else(unknown)?;
+        match rest {
+            "gamma" => s.gamma = Some(value),
+            "fr_hz" => s.fr_hz = Some(value),
+            "zeta" => s.zeta = Some(value),
+            _ => {
+                let (list, rest) = rest.split_once('[').ok_or_else(unknown)?;
+                let (index, field) = rest.split_once("].").ok_or_else(unknown)?;
+                let i: usize = index.parse().map_err(|_| unknown())?;
+                let specs = match list {
+                    "pre" => &mut s.pre,
+                    "trigger" => &mut s.trigger,
+                    "parallel" => &mut s.parallel,
+                    _ => return Err(unknown()),
+                };
+                let spec = specs.get_mut(i).ok_or_else(unknown)?;
+                let mut fields = serde_json::to_value(&*spec).map_err(|_| unknown())?;
+                match fields.get_mut(field) {
+                    Some(x) if x.is_f64() => *x = serde_json::Value::from(value),
+                    _ => return Err(unknown()),
+                }
+                *spec = serde_json::from_value(fields).map_err(|e| invalid(key, e.to_string()))?;
+            }
+        }
+        Ok(s)
+    }
+
+    /// The block lists by their key.
+    fn lists(&self) -> [(&'static str, &[BlockSpec]); 3] {
+        [
+            ("pre", &self.pre),
+            ("trigger", &self.trigger),
+            ("parallel", &self.parallel),
+        ]
+    }
+
     /// The number of states the reset part adds to the loop (for the loop-order limit).
     pub fn order(request: &ResetRequest) -> usize {
         let c = &request.controller;

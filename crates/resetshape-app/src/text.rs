@@ -383,7 +383,13 @@ pub fn design_text(r: &DesignReport) -> String {
         out!(o);
         print_sweep(
             &mut o,
-            "Non-robust linear (KP puts fc(1) at the CgLp's)",
+            &format!(
+                "Non-robust linear (KP puts fc(1) at the {}'s)",
+                match (&r.cglp, &r.reset) {
+                    (None, Some(_)) => "reset loop",
+                    _ => "CgLp",
+                }
+            ),
             n,
             &n.stability,
         );
@@ -472,6 +478,28 @@ fn implementation_text(o: &mut String, t: &crate::target::ImplementationReport) 
 
 /// The general reset loop in one line: the element with its parameters and the blocks
 /// around it (`C_pre`, `C_s`, `C_par` by kind).
+/// The reset element of a `[reset]` loop as titles and captions name it: `Clegg`, `SORE`,
+/// `FORE`, `GFORE`, or `reset controller` for one given by its matrices.
+pub fn reset_element_name(kind: crate::reset_config::ResetElementKind) -> &'static str {
+    use crate::reset_config::ResetElementKind as K;
+    match kind {
+        K::Fore => "FORE",
+        K::Gfore => "GFORE",
+        K::Clegg => "Clegg",
+        K::Sore => "SORE",
+        K::StateSpace => "reset controller",
+    }
+}
+
+/// The reset loop of `r` as text names it: `CgLp` for `[cglp]`, the element of a
+/// `[reset]` loop ([`reset_element_name`]).
+pub fn reset_loop_name(r: &DesignReport) -> &'static str {
+    match (&r.cglp, &r.reset) {
+        (None, Some(d)) => reset_element_name(d.params.element),
+        _ => "CgLp",
+    }
+}
+
 pub fn reset_loop_text(p: &crate::reset_config::ResetSpec) -> String {
     let mut parts = vec![format!("element {}", p.element.as_str())];
     for (k, v) in [("fr", p.fr_hz), ("ζ", p.zeta), ("γ", p.gamma)] {
@@ -600,10 +628,15 @@ pub fn simulate_text(cmp: &Comparison) -> String {
          DF check lines"
     );
     if cmp.designed_for_target {
+        let reset = if cmp.cases.iter().any(|c| c.controller == "reset") {
+            "reset loop"
+        } else {
+            "CgLp"
+        };
         out!(
             o,
-            "KP of the robust linear loop and the CgLp designed for this target ([implementation]): \
-             Proposition 1 on the sampled loop"
+            "KP of the robust linear loop and the {reset} designed for this target \
+             ([implementation]): Proposition 1 on the sampled loop"
         );
     }
     if let Some(f) = cmp.default_prewarp_hz {
@@ -877,11 +910,15 @@ pub fn hysteresis_gain_text(v: &serde_json::Value) -> String {
 
 /// What `resetshape hysteresis steps` prints: one line per travel and compensation, the
 /// step metrics (`–` where undefined, with the reasons below) and κ̄ of the stage chain.
-pub fn hysteresis_steps_text(steps: &[crate::hysteresis_steps::HysteresisStep]) -> String {
+/// `loop_name`: the stepped loop as [`reset_loop_name`] names it.
+pub fn hysteresis_steps_text(
+    steps: &[crate::hysteresis_steps::HysteresisStep],
+    loop_name: &str,
+) -> String {
     let mut o = String::new();
     out!(
         o,
-        "Step responses of the CgLp loop with the hysteretic stage (travel at the stage input)"
+        "Step responses of the {loop_name} loop with the hysteretic stage (travel at the stage input)"
     );
     out!(
         o,

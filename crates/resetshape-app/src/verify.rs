@@ -22,12 +22,21 @@
 //! `1 + IAE_REL_TOLERANCE`.
 //!
 //! # The recommended κ̄
-//! The judged loop is the configured CgLp (the robust linear loop without `[cglp]`). If
+//! The judged loop is the configured reset loop — the CgLp of `[cglp]` or the general
+//! loop of `[reset]` — and the robust linear loop without either. If
 //! its verified worst step overshoot over the travels breaks the promise, the problem is
 //! redesigned with `κ̄' = κ̄·1.25^i` (at most [`MAX_GROWTH_STEPS`] steps, until the design
 //! keeps its own promise or no design exists), then bisected between the last failing
 //! and the first passing κ̄' ([`BISECTION_STEPS`] halvings): the smallest κ̄' found whose
 //! design, verified the same way over the same travels, stays within its band.
+//!
+//! # Which loops
+//! Robust linear, the configured reset loop (`cglp` or `reset`), and beside a fixed
+//! `[cglp]` the tool's tuned CgLp (`cglp_tuned`). The tuning is the CgLp's (a FORE and its
+//! lead): a `[reset]` loop is verified as configured, and `undefined.cglp_tuned` says so.
+//! The stage sits between the amplifier and the mechanics and the step goes to the
+//! position a travel reaches, `P(0)·travel`: the plant needs a finite DC gain (a mass,
+//! with its pole at s = 0, has none and is refused before anything runs).
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -37,7 +46,7 @@ use crate::design::{design_with, tuned_for_comparison, DesignReport, Scope};
 use crate::hysteresis_steps::split_at_stage;
 use crate::time_response::{controllers, Controller};
 use resetshape::closed_loop::reset_loop::ResetLoop;
-use resetshape::design::proposition1::Requirements;
+use resetshape::design::proposition1::{KappaSweep, Requirements};
 use resetshape::error::{invalid, Error, Result};
 use resetshape::hysteresis::equivalent_gain::{equivalent_gain, Compensation};
 use resetshape::hysteresis::slopes::{sampled_slope_bounds, SlopeBounds};
@@ -328,8 +337,56 @@ impl Stage<'_> {
     }
 }
 
-/// The controllers verified: robust linear, the configured CgLp, and (beside a fixed
-/// CgLp) the tool's tuned CgLp.
+/// The judged loop of `report` (module doc): its controller's name (as [`controllers`]
+/// names it) and its κ sweep.
+fn judged_loop(report: &DesignReport) -> (&'static str, &KappaSweep) {
+    match (&report.cglp, &report.reset) {
+        (Some(c), _) => ("cglp", &c.sweep),
+        (None, Some(r)) => ("reset", &r.sweep),
+        (None, None) => ("robust_linear", &report.linear.sweep),
+    }
+}
+
+/// Why `cglp_tuned` is not verified for `problem`, when that is because of the
+/// configuration (a `[reset]` loop: the tuning is the CgLp's).
+fn tuned_not_verified(problem: &Problem) -> Option<&'static str> {
+    problem.reset.is_some().then_some(
+        "the tuning is the CgLp's (a FORE and its lead, [cglp]): the [reset] loop is \
+         verified as configured, without a tuned loop beside it",
+    )
+}
+
+/// The DC gain of `problem`'s plant (µm/V), which maps a travel to a position. A delay is
+/// 1 at DC, so the delay-free blocks give it.
+///
+/// # Errors
+/// [`Error::Model`] naming the plant when it has no finite, nonzero DC gain.
+fn plant_dc_gain(problem: &Problem) -> Result<f64> {
+    use resetshape::closed_loop::block::{Block, Chain};
+    let delay_free: Vec<Block> = problem
+        .plant
+        .blocks
+        .iter()
+        .filter(|b| !matches!(b, Block::Delay(_)))
+        .cloned()
+        .collect();
+    Chain::new(delay_free)
+        .realize()?
+        .response(0.0)
+        .map(|r| r.re)
+        .filter(|g| g.is_finite() && *g != 0.0)
+        .ok_or_else(|| Error::Model {
+            block: "plant".into(),
+            reason: "no finite DC gain (pole at s = 0): the travels have no position. \
+                     `verify` steps to the position a travel reaches at the stage input, \
+                     P(0)·travel, as on a piezo stage; a mass (kind = \"mass\") or any \
+                     plant with an integrator cannot be verified this way"
+                .into(),
+        })
+}
+
+/// The controllers verified: robust linear, the configured reset loop (`cglp` or
+/// `reset`), and (beside a fixed CgLp) the tool's tuned CgLp.
 fn verified_controllers(
     problem: &Problem,
     report: &DesignReport,
@@ -402,6 +459,7 @@ pub fn verify(
     progress: &dyn Progress,
 ) -> Result<Verification> {
     check_settings(settings)?;
+    plant_dc_gain(problem)?;
     let ctrls = verified_controllers(problem, report, true, progress)?;
     let compensator = settings
         .compensator
@@ -432,6 +490,9 @@ pub fn verify(
     progress.finish();
 
     let mut undefined = Undefined::default();
+    if let Some(why) = tuned_not_verified(problem) {
+        undefined.note("cglp_tuned", why);
+    }
     let intervals = intervals(&stage, &cases, &mut undefined)?;
     let all_within_promise = cases.iter().all(|c| c.within_promise);
     let recommended = if settings.recommend {
@@ -479,16 +540,7 @@ fn verify_controller(
     let full = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
     let b = bands(&full, kappa_max, s, c.name)?;
     let (lp, pe) = split_at_stage(problem, full)?;
-    let dc = problem
-        .plant
-        .realize()?
-        .response(0.0)
-        .map(|r| r.re)
-        .filter(|g| g.is_finite() && *g != 0.0)
-        .ok_or_else(|| Error::Model {
-            block: "plant".into(),
-            reason: "no finite DC gain (pole at s = 0): the travels have no position".into(),
-        })?;
+    let dc = plant_dc_gain(problem)?;
     let jobs: Vec<(usize, f64, bool)> = s
         .travels_v
         .iter()
@@ -645,13 +697,11 @@ fn judge(
         problem.requirements.pm_max_deg(),
     )?;
     let report = design_with(&p, Scope::Loops, &resetshape::progress::NoProgress)?;
+    let (name, sweep) = judged_loop(&report);
     let c = verified_controllers(&p, &report, false, &resetshape::progress::NoProgress)?
-        .pop()
+        .into_iter()
+        .find(|c| c.name == name)
         .ok_or_else(|| Error::Design("no controller to judge".into()))?;
-    let sweep = match &report.cglp {
-        Some(g) => &g.sweep,
-        None => &report.linear.sweep,
-    };
     if !sweep.robust {
         return Err(Error::Design(format!(
             "the {} design for κ̄ = {kappa_max:.4} leaves the phase-margin band [{}, {}]° \
@@ -725,15 +775,7 @@ fn recommend(
     progress: &dyn Progress,
 ) -> Result<Recommended> {
     let k0 = problem.requirements.kappa_max();
-    let name = if report.cglp.is_some() {
-        "cglp"
-    } else {
-        "robust_linear"
-    };
-    let sweep = match &report.cglp {
-        Some(g) => &g.sweep,
-        None => &report.linear.sweep,
-    };
+    let (name, sweep) = judged_loop(report);
     let paper = judged(name, k0, sweep.fc_hz.nominal, sweep.fc_hz.worst, cases)?;
     let done = |design: JudgedDesign, how: String, search: Vec<SearchStep>, paper: JudgedDesign| {
         // The bracket's lower end: the largest broken κ̄' below a design that keeps it.
@@ -917,6 +959,9 @@ pub fn verify_text(v: &Verification) -> String {
     );
     for w in &v.warnings {
         let _ = writeln!(s, "warning: {w}");
+    }
+    if let Some(why) = v.undefined.reason("cglp_tuned") {
+        let _ = writeln!(s, "not verified: cglp_tuned: {why}");
     }
     if let Some(r) = &v.recommended {
         let d = |j: &JudgedDesign| {

@@ -273,7 +273,20 @@ pub fn build(
     ];
     notes.extend(td.note);
     notes.extend(gaps);
-    if let Some(c) = &r.complex_order {
+    if let (Some(c), None, Some(d)) = (&r.complex_order, &r.cglp, &r.reset) {
+        notes.push(format!(
+            "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
+             (γ̃ = {:.3}, f̃r = {:.1} Hz) allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz. It shapes \
+             only the phase, so it is not an upper bound for the {} loop of [reset], whose \
+             resets change the gain too.",
+            c.best.gamma,
+            c.best.fr_hz,
+            c.best.fc_hz.nominal,
+            c.best.fc_hz.worst,
+            c.best.fc_mean_hz,
+            crate::text::reset_element_name(d.params.element)
+        ));
+    } else if let Some(c) = &r.complex_order {
         notes.push(format!(
             "Theorem 1: the best robust ideal complex-order element found with γ̃ ≥ 0.3 \
              (γ̃ = {:.3}, f̃r = {:.1} Hz) allows fc = {:.1} / {:.1} Hz, mean {:.1} Hz. Without \
@@ -361,7 +374,10 @@ pub fn frequency_figures(
         bode_open_loop_figure(&shape, &r.linear, req, &grid)?,
         sensitivity_figure(&curves, req, &grid),
     ];
-    if let Some(cc) = curves.iter().find(|c| c.role == Role::Cglp) {
+    if let Some(cc) = curves
+        .iter()
+        .find(|c| matches!(c.role, Role::Cglp | Role::Reset))
+    {
         figures.push(hosidf_sensitivity_figure(cc, &grid));
     }
     figures.push(robustness_figure(&designs, req));
@@ -372,7 +388,7 @@ pub fn frequency_figures(
 /// steady state, which [`build`]'s pseudo-sensitivity figure adds), at κ = 1 and κ̄.
 fn hosidf_sensitivity_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Figure {
     let f = grid.f_hz();
-    let mut panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
+    let mut panel = Panel::new(format!("{} |S| (dB)", cc.name), Quantity::Decibel);
     for (i, k) in cc.at.iter().enumerate() {
         let style = kappa_style(i);
         panel.series.push(
@@ -390,7 +406,10 @@ fn hosidf_sensitivity_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Figure {
     }
     let mut fig = Figure::new(
         "s1-sinf",
-        "CgLp: SIDF sensitivity |S1| and pseudo-sensitivity |S∞| (HOSIDF, 21 harmonics)",
+        format!(
+            "{}: SIDF sensitivity |S1| and pseudo-sensitivity |S∞| (HOSIDF, 21 harmonics)",
+            cc.name
+        ),
         "frequency (Hz)",
         true,
     );
@@ -432,6 +451,9 @@ struct KappaCurves {
 /// The curves of one loop at κ = 1 and κ̄, computed once for every figure.
 struct LoopCurves {
     role: Role,
+    /// The loop's reset part as titles name it: `CgLp`, or a `[reset]` loop's element
+    /// (`Clegg`, `SORE`, …, [`crate::text::reset_element_name`]).
+    name: &'static str,
     chain: Chain,
     kp: f64,
     at: [KappaCurves; 2],
@@ -486,6 +508,10 @@ fn loop_curves(
             .map_err(|_| resetshape::error::Error::Numerics("two κ values expected".into()))?;
         out.push(LoopCurves {
             role: d.role,
+            name: match d.reset {
+                Some(r) => crate::text::reset_element_name(r.params.element),
+                None => "CgLp",
+            },
             chain,
             kp: d.sweep.kp,
             at,
@@ -582,7 +608,7 @@ fn pseudo_sensitivity_figure(
 ) -> Result<Figure> {
     use rayon::prelude::*;
     let f = grid.f_hz();
-    let mut p_panel = Panel::new("CgLp |S| (dB)", Quantity::Decibel);
+    let mut p_panel = Panel::new(format!("{} |S| (dB)", cc.name), Quantity::Decibel);
     // |S∞| lies on |S1| where the higher harmonics are small: |S1| wide underneath,
     // |S∞| narrow on top, the exact peaks as markers on the coarse grid.
     for (i, k) in cc.at.iter().enumerate() {
@@ -631,8 +657,9 @@ fn pseudo_sensitivity_figure(
             .collect();
         if let (Some((f_lo, why)), Some((f_hi, _))) = (missing.first(), missing.last()) {
             notes.push(format!(
-                "The exact peak error of the CgLp at κ = {kappa} is left out at {} of {} \
+                "The exact peak error of the {} at κ = {kappa} is left out at {} of {} \
                  frequencies between {f_lo:.1} and {f_hi:.1} Hz: {why}",
+                cc.name,
                 missing.len(),
                 solved.len()
             ));
@@ -690,8 +717,8 @@ fn pseudo_sensitivity_figure(
     let mut ps = Figure::new(
         "pseudo-sensitivity",
         format!(
-            "CgLp: |S∞| ({} harmonics), SIDF |S1|, exact peak error",
-            settings.max_harmonic
+            "{}: |S∞| ({} harmonics), SIDF |S1|, exact peak error",
+            cc.name, settings.max_harmonic
         ),
         "frequency (Hz)",
         true,
@@ -710,7 +737,7 @@ fn hosidf_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Result<Option<Figure>
         return Ok(None);
     };
     let mut ln_panel = Panel::new("|𝓛n| (dB), κ = 1".replace('𝓛', "L"), Quantity::Decibel);
-    let mut tp = Panel::new("CgLp |T| (dB)", Quantity::Decibel);
+    let mut tp = Panel::new(format!("{} |T| (dB)", cc.name), Quantity::Decibel);
     for (k, n) in [1usize, 3, 5, 7].iter().enumerate() {
         let mut v = Vec::new();
         for &w in grid.omega() {
@@ -750,7 +777,10 @@ fn hosidf_figure(cc: &LoopCurves, grid: &FrequencyGrid) -> Result<Option<Figure>
     }
     let mut fig = Figure::new(
         "hosidf",
-        "CgLp HOSIDF: open-loop harmonics and complementary pseudo-sensitivity",
+        format!(
+            "{} HOSIDF: open-loop harmonics and complementary pseudo-sensitivity",
+            cc.name
+        ),
         "frequency (Hz)",
         true,
     );

@@ -120,7 +120,7 @@ pub fn verify_report(v: &Verification) -> Result<Report> {
     )];
     if let Some(r) = &v.recommended {
         paragraphs.push(format!(
-            "Recommended κ̄ = {:.4} ({}): CgLp fc(1) {:.1} Hz against {:.1} Hz with the \
+            "Recommended κ̄ = {:.4} ({}): {} fc(1) {:.1} Hz against {:.1} Hz with the \
              configured interval; worst step overshoot {:.2} % against the promised {:.2} … \
              {:.2} %. {}",
             r.kappa_max,
@@ -128,6 +128,11 @@ pub fn verify_report(v: &Verification) -> Result<Report> {
                 "holds"
             } else {
                 "does not hold"
+            },
+            match r.design.controller.as_str() {
+                "reset" => "reset loop",
+                "robust_linear" => "robust linear",
+                _ => "CgLp",
             },
             r.design.fc_hz_at_kappa_1,
             r.paper.fc_hz_at_kappa_1,
