@@ -31,6 +31,7 @@ mod linear_design;
 mod periodic_orbit;
 mod python_reference;
 mod reliability;
+mod reset_commands;
 mod report_render;
 mod search_family;
 mod serve;
