@@ -79,7 +79,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Robust linear design (Proposition 1) and, when configured, the CgLp design.
+    /// Robust linear design (Proposition 1) and, when configured, the CgLp (`[cglp]`) or
+    /// general reset loop (`[reset]`) design.
     /// Without CONFIG: the built-in P-621 configuration of the paper.
     Design {
         /// TOML configuration (see `resetshape example p621`).
@@ -98,7 +99,8 @@ enum Command {
         #[arg(long)]
         png: bool,
         /// Write the design as a fixed configuration to FILE: the tuned CgLp's parameters
-        /// filled in (`mode = "fixed"`), the rest of the configuration kept.
+        /// filled in (`mode = "fixed"`), or the `[reset]` loop's KP as `[reset] kp`, the rest
+        /// of the configuration kept.
         #[arg(long, value_name = "FILE")]
         save_config: Option<PathBuf>,
     },
@@ -148,12 +150,12 @@ enum Command {
         /// Time samples per period for the maximum of 𝒮∞.
         #[arg(long, default_value_t = AnalyzeSettings::DEFAULT.samples_per_period)]
         samples_per_period: usize,
-        /// Also write `exact_closed_loop.csv`: the CgLp loop's exact periodic steady state
+        /// Also write `exact_closed_loop.csv`: the reset loop's exact periodic steady state
         /// (two resets per period) at every frequency — slower (a few ms per point).
         #[arg(long)]
         exact: bool,
     },
-    /// Time-domain comparison (docs/method.md §7): robust linear, CgLp and non-robust linear loops
+    /// Time-domain comparison (docs/method.md §7): robust linear, reset (CgLp or `[reset]`) and non-robust linear loops
     /// over κ and the references of `[simulation]` (default: unit step and 100 Hz sine,
     /// κ ∈ {1, 1.3, κ̄}, exact event-located simulation).
     Simulate {
@@ -198,8 +200,8 @@ enum Command {
         /// pair, ζ < 0.3, if it has one).
         #[arg(long)]
         prewarp_hz: Option<f64>,
-        /// Which designed loop: cglp (the configured CgLp), robust-linear (Proposition 1)
-        /// or cglp-tuned (the tool's own tuned CgLp).
+        /// Which designed loop: cglp (the configured CgLp, or the `[reset]` loop),
+        /// robust-linear (Proposition 1), cglp-tuned (the tool's own tuned CgLp) or reset.
         #[arg(long, value_parser = choice::<ExportedLoop>(), default_value = ExportRequest::DEFAULT_CONTROLLER.name())]
         controller: ExportedLoop,
         /// Files to write (comma-separated; default: c, rust, json; cmsis on request).
@@ -229,7 +231,7 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Every designed loop (robust linear, CgLp, tuned CgLp) run with the hysteretic stage
+    /// Every designed loop (robust linear, the CgLp or `[reset]` loop, tuned CgLp) run with the hysteretic stage
     /// MODEL in the loop over travels, against what the design's κ interval promised, and
     /// the smallest κ̄ whose design keeps its promise (docs/method.md §8).
     Verify {
@@ -306,7 +308,7 @@ enum HysteresisCommand {
         #[arg(long, value_name = "PATH|-")]
         json: Option<String>,
     },
-    /// Step responses of the CgLp loop designed from CONFIG (default: the built-in P-621
+    /// Step responses of the reset loop (CgLp or `[reset]`) designed from CONFIG (default: the built-in P-621
     /// configuration) with the hysteretic stage MODEL at the actuator, for several travels
     /// (the paper's "references with different amplitudes"); prints a table (the runs as
     /// JSON with --json).

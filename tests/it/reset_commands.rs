@@ -285,3 +285,46 @@ fn reset_report_names_the_element_not_cglp() {
         assert!(html.contains(title), "{title}");
     }
 }
+
+#[test]
+fn reset_serve_sessions_open_the_four_examples() {
+    // Reference: the design JSON of the same file (the page's numbers are those of
+    // `design`), and the configuration's own keys (the page's fields name them).
+    use resetshape_app::serve::designer::{Session, Stage};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for name in ["mass-pci", "mass-clegg", "p621-sore", "mass-shaped-ci"] {
+        let file = d.join(example(name, d));
+        let session = Session::new(Some(&file)).unwrap();
+        let text = session.start_text(&resetshape::progress::NoProgress).unwrap();
+        let update = session
+            .update(&text, Stage::Fast, &|| false, &resetshape::progress::NoProgress)
+            .unwrap()
+            .expect("not stale");
+        let paths: Vec<&str> = update.fields.iter().map(|f| f.path.as_str()).collect();
+        assert!(paths.contains(&"reset.gamma"), "{name}: {paths:?}");
+        assert!(paths.iter().all(|p| !p.starts_with("cglp")), "{name}: {paths:?}");
+        let titles: Vec<&str> = update.figures.iter().map(|f| f.title.as_str()).collect();
+        assert!(
+            titles.iter().all(|t| !t.contains("CgLp")),
+            "{name}: {titles:?}"
+        );
+        assert!(
+            titles.iter().any(|t| t.contains("pseudo-sensitivity |S∞|")),
+            "{name}: the reset loop's |S∞| figure: {titles:?}"
+        );
+        let saved = session
+            .fixed(&text, &resetshape::progress::NoProgress)
+            .unwrap();
+        let table: toml::Value = toml::from_str(&saved).unwrap();
+        let design: serde_json::Value = serde_json::from_slice(
+            &ok(&["design", file.to_str().unwrap(), "--quiet", "--json", "-"], d).stdout,
+        )
+        .unwrap();
+        assert_eq!(
+            table["reset"]["kp"].as_float(),
+            design["reset"]["kp"].as_f64(),
+            "{name}: Save writes the designed KP"
+        );
+    }
+}
