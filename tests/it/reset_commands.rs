@@ -96,7 +96,10 @@ fn save_config_round_trip(name: &str) {
         "sidf",
     ] {
         assert!(!first["reset"][key].is_null(), "{name}: reset.{key}");
-        assert_eq!(again["reset"][key], first["reset"][key], "{name}: reset.{key}");
+        assert_eq!(
+            again["reset"][key], first["reset"][key],
+            "{name}: reset.{key}"
+        );
     }
     assert_eq!(again["linear"], first["linear"], "{name}: linear");
     assert_eq!(
@@ -159,7 +162,10 @@ fn reset_verify_runs_and_judges_the_reset_loop_of_p621_sore() {
     let text = String::from_utf8_lossy(&o.stdout);
     let v = json(&d.join("v.json"));
     let cases = v["cases"].as_array().unwrap();
-    let reset: Vec<_> = cases.iter().filter(|c| c["controller"] == "reset").collect();
+    let reset: Vec<_> = cases
+        .iter()
+        .filter(|c| c["controller"] == "reset")
+        .collect();
     assert_eq!(reset.len(), 2, "a step and a sine of the reset loop: {v}");
     assert!(reset.iter().all(|c| c["resets"].as_u64().unwrap() > 0));
     assert!(cases.iter().all(|c| c["controller"] != "cglp_tuned"));
@@ -171,10 +177,9 @@ fn reset_verify_runs_and_judges_the_reset_loop_of_p621_sore() {
     // The judged loop is the reset loop, with its own design's fc.
     let judged = &v["recommended"]["paper"];
     assert_eq!(judged["controller"], "reset", "{v}");
-    let design: serde_json::Value = serde_json::from_slice(
-        &ok(&["design", &file, "--quiet", "--json", "-"], d).stdout,
-    )
-    .unwrap();
+    let design: serde_json::Value =
+        serde_json::from_slice(&ok(&["design", &file, "--quiet", "--json", "-"], d).stdout)
+            .unwrap();
     assert_eq!(
         judged["fc_hz_at_kappa_1"], design["reset"]["fc_hz"]["nominal"],
         "{judged}"
@@ -195,10 +200,7 @@ fn reset_verify_refuses_a_mass_with_the_reason() {
         std::fs::read(data("p621_synthetic_pi_true.json")).unwrap(),
     )
     .unwrap();
-    let o = resetshape(
-        &["verify", &file, "--hysteresis", "pi.json", "--quiet"],
-        d,
-    );
+    let o = resetshape(&["verify", &file, "--hysteresis", "pi.json", "--quiet"], d);
     assert_eq!(o.status.code(), Some(1));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -215,15 +217,12 @@ fn reset_hints_step_the_reset_keys_and_their_improvement_is_real() {
     // by hand to the remedy's value (the configuration path, not the hint's own edit).
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let text = resetshape_app::reset_config::MASS_PCI_TOML.replace(
-        "pm_max_deg = 50.0",
-        "pm_max_deg = 36.0",
-    );
+    let text = resetshape_app::reset_config::MASS_PCI_TOML
+        .replace("pm_max_deg = 50.0", "pm_max_deg = 36.0");
     std::fs::write(d.join("narrow.toml"), &text).unwrap();
-    let v: serde_json::Value = serde_json::from_slice(
-        &ok(&["design", "narrow.toml", "--quiet", "--json", "-"], d).stdout,
-    )
-    .unwrap();
+    let v: serde_json::Value =
+        serde_json::from_slice(&ok(&["design", "narrow.toml", "--quiet", "--json", "-"], d).stdout)
+            .unwrap();
     let hints = v["hints"].as_array().unwrap();
     assert!(hints.iter().all(|h| h["design"] != "cglp"));
     let h = hints
@@ -250,18 +249,17 @@ fn reset_hints_step_the_reset_keys_and_their_improvement_is_real() {
     let edited = text.replace("k = 0.0127324", &format!("k = {to:?}"));
     assert_ne!(edited, text);
     std::fs::write(d.join("moved.toml"), &edited).unwrap();
-    let moved: serde_json::Value = serde_json::from_slice(
-        &ok(&["design", "moved.toml", "--quiet", "--json", "-"], d).stdout,
-    )
-    .unwrap();
+    let moved: serde_json::Value =
+        serde_json::from_slice(&ok(&["design", "moved.toml", "--quiet", "--json", "-"], d).stdout)
+            .unwrap();
     let shrink = deficit(&v) - deficit(&moved);
     let claimed = m["improvement_deg"].as_f64().unwrap();
     assert!(
         (shrink - claimed).abs() <= 1e-9,
         "the redesign shrinks the violation by {shrink}°, the hint says {claimed}°"
     );
-    let out = String::from_utf8_lossy(&ok(&["design", "narrow.toml", "--quiet"], d).stdout)
-        .to_string();
+    let out =
+        String::from_utf8_lossy(&ok(&["design", "narrow.toml", "--quiet"], d).stdout).to_string();
     assert!(out.contains("reset.parallel[0].k"), "{out}");
     assert!(out.contains("at the reset loop's"), "{out}");
     assert!(!out.contains("CgLp"), "{out}");
@@ -296,14 +294,24 @@ fn reset_serve_sessions_open_the_four_examples() {
     for name in ["mass-pci", "mass-clegg", "p621-sore", "mass-shaped-ci"] {
         let file = d.join(example(name, d));
         let session = Session::new(Some(&file)).unwrap();
-        let text = session.start_text(&resetshape::progress::NoProgress).unwrap();
+        let text = session
+            .start_text(&resetshape::progress::NoProgress)
+            .unwrap();
         let update = session
-            .update(&text, Stage::Fast, &|| false, &resetshape::progress::NoProgress)
+            .update(
+                &text,
+                Stage::Fast,
+                &|| false,
+                &resetshape::progress::NoProgress,
+            )
             .unwrap()
             .expect("not stale");
         let paths: Vec<&str> = update.fields.iter().map(|f| f.path.as_str()).collect();
         assert!(paths.contains(&"reset.gamma"), "{name}: {paths:?}");
-        assert!(paths.iter().all(|p| !p.starts_with("cglp")), "{name}: {paths:?}");
+        assert!(
+            paths.iter().all(|p| !p.starts_with("cglp")),
+            "{name}: {paths:?}"
+        );
         let titles: Vec<&str> = update.figures.iter().map(|f| f.title.as_str()).collect();
         assert!(
             titles.iter().all(|t| !t.contains("CgLp")),
@@ -318,7 +326,11 @@ fn reset_serve_sessions_open_the_four_examples() {
             .unwrap();
         let table: toml::Value = toml::from_str(&saved).unwrap();
         let design: serde_json::Value = serde_json::from_slice(
-            &ok(&["design", file.to_str().unwrap(), "--quiet", "--json", "-"], d).stdout,
+            &ok(
+                &["design", file.to_str().unwrap(), "--quiet", "--json", "-"],
+                d,
+            )
+            .stdout,
         )
         .unwrap();
         assert_eq!(

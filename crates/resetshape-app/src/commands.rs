@@ -987,8 +987,7 @@ pub fn run_hysteresis_steps(
         travels_v,
     )
     .map_err(|e| e.argument_if(&["travels_v", "compensated"]))?;
-    let summary =
-        crate::text::hysteresis_steps_text(&steps, crate::text::reset_loop_name(&report));
+    let summary = crate::text::hysteresis_steps_text(&steps, crate::text::reset_loop_name(&report));
     let summary = emit_report(&to_value(&steps)?, json, set, summary, text)?;
     Ok((steps, summary))
 }

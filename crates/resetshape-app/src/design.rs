@@ -787,7 +787,13 @@ fn hints(problem: &Problem, report: &DesignReport) -> Vec<Hint> {
         out.extend(hint("cglp", &c.sweep, req, &knobs, &eval));
     }
     if let (Some(d), Some(request)) = (&report.reset, &problem.reset) {
-        out.extend(reset_hints(problem, d, &request.spec, &linear_knobs, &roots));
+        out.extend(reset_hints(
+            problem,
+            d,
+            &request.spec,
+            &linear_knobs,
+            &roots,
+        ));
     }
     out
 }

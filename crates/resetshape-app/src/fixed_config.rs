@@ -268,7 +268,12 @@ fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesi
 /// The `[reset]` loop's KP written into `[reset] kp` (the rest of the section as the user
 /// wrote it), with a comment block saying where it came from. With a given `kp` the design
 /// sweeps κ at it, as Proposition 1 ends, so the saved file gives the same numbers.
-fn fix_reset(doc: &mut DocumentMut, origin: &str, problem: &Problem, r: &ResetDesign) -> Result<()> {
+fn fix_reset(
+    doc: &mut DocumentMut,
+    origin: &str,
+    problem: &Problem,
+    r: &ResetDesign,
+) -> Result<()> {
     let w = &r.sweep;
     let note = format!(
         "# Saved by `resetshape design --save-config` from {origin}: the [reset] loop's KP\n\
