@@ -10,6 +10,7 @@ mod commands_consistency;
 mod common;
 mod config_reference;
 mod delay;
+mod delayed_exact;
 mod design_hints;
 mod design_report;
 mod df_tuning;

@@ -164,7 +164,7 @@ fn delay_keys() -> Vec<KeyDoc> {
             }
             key((t.table, t.kind), "delay_s", "s", Some("none".into()),
                 format!("[0, {MAX_DELAY_S}] s, and the loop's total at most {MAX_DELAY_S} s"),
-                "time delay e^(−s·delay_s) after the block: exact in the frequency domain and in the sampled simulation; the exact simulation, the exact steady state and the H_β LMI refuse a delayed loop (θ_N still certifies)",
+                "time delay e^(−s·delay_s) after the block: exact in the frequency domain and in both simulations (sampled and exact); the exact steady state and the H_β LMI refuse a delayed loop (θ_N still certifies)",
                 "2e-4")
         })
         .collect()

@@ -43,9 +43,10 @@ pub struct ResetLoop {
     /// `delay_s` ([`Chain::delay_s`]). The blocks are time-invariant, so a delay anywhere in
     /// the loop acts on `r → e, y` as this one does (the recorded `v`, `u` are the
     /// controller's, before it). 0 from [`ResetLoop::new`]. The sampled simulator and the
-    /// sampled-loop check take it exactly ([`crate::lti::delay::DelayedZoh`]); the
-    /// closed-loop flow [`ResetLoop::closed_loop`] — so the exact simulator, the exact
-    /// periodic steady state and the pole test — refuses a delayed loop.
+    /// sampled-loop check take it exactly ([`crate::lti::delay::DelayedZoh`]), the exact
+    /// simulator by the delayed input's history ([`crate::simulation::delayed`]); the
+    /// closed-loop flow [`ResetLoop::closed_loop`] — so the exact periodic steady state and
+    /// the pole test — refuses a delayed loop.
     pub plant_delay_s: f64,
 }
 
@@ -213,10 +214,10 @@ impl ResetLoop {
                 block: "delay".into(),
                 reason: format!(
                     "the loop has a time delay of {} s (`delay_s`): its closed loop has no \
-                     finite state, so the exact (event-located) simulation, the exact periodic \
-                     steady state and the closed-loop poles do not apply; the sampled \
-                     simulation (`[simulation] fs_hz`, or `simulate --fs-hz`) and the \
-                     frequency-domain analyses take the delay exactly",
+                     finite state, so the exact periodic steady state and the closed-loop poles \
+                     do not apply; the simulations (exact, and sampled with `[simulation] \
+                     fs_hz` or `simulate --fs-hz`) and the frequency-domain analyses take \
+                     the delay exactly",
                     self.plant_delay_s
                 ),
             });

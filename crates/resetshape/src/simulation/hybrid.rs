@@ -42,6 +42,17 @@ use crate::numerics::root_finding::newton_in_bracket;
 use super::reference::Reference;
 use super::{dot, matvec, sgn, Outcome, ResetLoop, Trajectory};
 
+/// The crossing instants are refined to this width (s) by [`newton_in_bracket`].
+pub(super) const CROSSING_TOLERANCE_S: f64 = 1e-14;
+/// Iteration bound of the crossing refinement (each iteration at least halves the bracket
+/// when Newton's step leaves it, so 200 covers any bracket of a finite horizon).
+pub(super) const CROSSING_MAX_ITERATIONS: usize = 200;
+/// The default internal step is `MAX_STEP_TIMES_RHO/ρ(A_aug)`.
+pub(super) const MAX_STEP_TIMES_RHO: f64 = 0.2;
+/// Two step lengths equal to this fraction of the internal step share one cached
+/// exponential (they differ by the round-off of the times that bound them).
+pub(super) const STEP_MATCH_RELATIVE: f64 = 1e-9;
+
 /// Options of [`simulate_exact`]. Times in seconds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExactOptions {
@@ -80,53 +91,64 @@ impl ExactOptions {
 }
 
 /// The augmented, balanced flow and the rows of its signals.
-struct Flow {
-    a: DMatrix<f64>,
+pub(super) struct Flow {
+    pub(super) a: DMatrix<f64>,
     /// `X_physical = diag(scale) · X`.
-    scale: DVector<f64>,
+    pub(super) scale: DVector<f64>,
     /// The reset-trigger signal (`v`, or `C_s·v` with a trigger filter).
-    v: RowDVector<f64>,
+    pub(super) v: RowDVector<f64>,
     /// The reset input `v`, recorded.
-    v_rec: RowDVector<f64>,
-    v_dot: RowDVector<f64>,
-    v_ddot: RowDVector<f64>,
-    r: RowDVector<f64>,
-    e: RowDVector<f64>,
-    u: RowDVector<f64>,
-    y: RowDVector<f64>,
-    reset: std::ops::Range<usize>,
-    jump: DMatrix<f64>,
-    gen_start: usize,
+    pub(super) v_rec: RowDVector<f64>,
+    pub(super) v_dot: RowDVector<f64>,
+    pub(super) v_ddot: RowDVector<f64>,
+    pub(super) r: RowDVector<f64>,
+    pub(super) e: RowDVector<f64>,
+    pub(super) u: RowDVector<f64>,
+    pub(super) y: RowDVector<f64>,
+    pub(super) reset: std::ops::Range<usize>,
+    pub(super) jump: DMatrix<f64>,
+    pub(super) gen_start: usize,
 }
 
 impl Flow {
-    fn exp(&self, tau: f64) -> DMatrix<f64> {
+    pub(super) fn exp(&self, tau: f64) -> DMatrix<f64> {
         (&self.a * tau).exp()
     }
 }
 
+/// A reset applied by [`Run::flow_for`]: its instant (s) and the state just before and
+/// just after the jump.
+pub(super) struct ResetEvent {
+    pub(super) t_s: f64,
+    pub(super) before: DVector<f64>,
+    pub(super) after: DVector<f64>,
+}
+
 /// Mutable state of one run.
-struct Run<'a> {
-    flow: &'a Flow,
-    x: DVector<f64>,
+pub(super) struct Run<'a> {
+    pub(super) flow: &'a Flow,
+    pub(super) x: DVector<f64>,
     /// Sign of the last non-zero `v` (0 while `v` has been exactly 0 so far).
-    sign_prev: i8,
-    dwell: f64,
+    pub(super) sign_prev: i8,
+    pub(super) dwell: f64,
     /// `|v|` at or below this counts as zero.
-    band: f64,
+    pub(super) band: f64,
     /// No crossing test before this absolute time (s).
-    dwell_until: f64,
-    max_resets: usize,
-    resets: Vec<f64>,
+    pub(super) dwell_until: f64,
+    pub(super) max_resets: usize,
+    pub(super) resets: Vec<f64>,
     /// Scratch state (avoids an allocation per step).
-    buf: DVector<f64>,
+    pub(super) buf: DVector<f64>,
     /// `(v, v̇)` at `x` when known.
-    v_now: Option<(f64, f64)>,
+    pub(super) v_now: Option<(f64, f64)>,
+    /// When `Some`, every reset is also recorded here with the states around its jump
+    /// (the delayed simulation keeps the controller output's history from them).
+    pub(super) events: Option<Vec<ResetEvent>>,
 }
 
 impl Run<'_> {
     /// The side of zero `v` is on: 0 inside the zero band `|v| ≤ band`.
-    fn side(&self, v: f64) -> i8 {
+    pub(super) fn side(&self, v: f64) -> i8 {
         if v.abs() <= self.band {
             0
         } else {
@@ -159,8 +181,8 @@ impl Run<'_> {
             },
             (lo, f_lo),
             (hi, f_hi),
-            1e-14,
-            200,
+            CROSSING_TOLERANCE_S,
+            CROSSING_MAX_ITERATIONS,
         )
     }
 
@@ -217,7 +239,12 @@ impl Run<'_> {
 
     /// Flows for `len` seconds from absolute time `t0`, applying every reset on the way.
     /// `phi_t` is `exp(A·len)ᵀ` when cached.
-    fn flow_for(&mut self, t0: f64, len: f64, phi_t: Option<&DMatrix<f64>>) -> Result<()> {
+    pub(super) fn flow_for(
+        &mut self,
+        t0: f64,
+        len: f64,
+        phi_t: Option<&DMatrix<f64>>,
+    ) -> Result<()> {
         let f = self.flow;
         let mut tau = 0.0;
         let mut first = true;
@@ -270,12 +297,20 @@ impl Run<'_> {
                         self.x.clone()
                     };
                     let r = f.reset.clone();
+                    let before = self.events.as_ref().map(|_| xc.clone());
                     let xr = &f.jump * xc.rows(r.start, r.len());
                     xc.rows_mut(r.start, r.len()).copy_from(&xr);
                     let t_reset = t0 + tau + tc;
                     // A linear loop (no reset states) has crossings but no resets.
                     if !r.is_empty() {
                         self.resets.push(t_reset);
+                        if let (Some(events), Some(before)) = (self.events.as_mut(), before) {
+                            events.push(ResetEvent {
+                                t_s: t_reset,
+                                before,
+                                after: xc.clone(),
+                            });
+                        }
                     }
                     if self.resets.len() > self.max_resets {
                         return Err(Error::Numerics(format!(
@@ -353,6 +388,9 @@ pub fn simulate_exact(
         Some(b) => crate::error::non_negative("zero_band", b)?,
         None => 1e-12 * reference.scale(),
     };
+    if system.plant_delay_s > 0.0 {
+        return super::delayed::simulate_delayed(system, reference, opts, dwell, band);
+    }
     let cl = system.closed_loop()?;
     let g = reference.generator();
     let (n, nz) = (cl.a.nrows(), g.a.nrows());
@@ -373,22 +411,14 @@ pub fn simulate_exact(
     let mut r = RowDVector::zeros(nn);
     r.columns_mut(n, nz).copy_from(&g.c);
 
-    let scale = crate::lti::statespace::balance(&a);
-    for i in 0..nn {
-        for j in 0..nn {
-            a[(i, j)] *= scale[j] / scale[i];
-        }
-    }
-    for row in [&mut v, &mut trig, &mut e, &mut u, &mut y, &mut r] {
-        row.component_mul_assign(&scale.transpose());
-    }
     let rs = cl.reset_states.clone();
     let mut jump = cl.a_rho.clone();
-    for i in 0..rs.len() {
-        for j in 0..rs.len() {
-            jump[(i, j)] *= scale[rs.start + j] / scale[rs.start + i];
-        }
-    }
+    let scale = balance_flow(
+        &mut a,
+        &mut [&mut v, &mut trig, &mut e, &mut u, &mut y, &mut r],
+        &rs,
+        &mut jump,
+    );
     let v_dot = &trig * &a;
     let v_ddot = &v_dot * &a;
     let flow = Flow {
@@ -411,9 +441,11 @@ pub fn simulate_exact(
     let rho = crate::numerics::eigen::eigenvalues(&flow.a)?
         .iter()
         .fold(0.0_f64, |m, l| m.max(l.norm()));
-    let h_max = opts
-        .max_step_s
-        .unwrap_or(if rho > 0.0 { 0.2 / rho } else { opts.dt_s });
+    let h_max = opts.max_step_s.unwrap_or(if rho > 0.0 {
+        MAX_STEP_TIMES_RHO / rho
+    } else {
+        opts.dt_s
+    });
     let m_f = (opts.dt_s / h_max).ceil().max(1.0);
     if m_f.is_nan() || m_f * n_out as f64 > crate::limits::MAX_FLOW_SUBSTEPS {
         return Err(Error::Numerics(format!(
@@ -446,6 +478,7 @@ pub fn simulate_exact(
         resets: Vec::new(),
         buf: DVector::zeros(nn),
         v_now: None,
+        events: None,
     };
     // Starting exactly at v = 0, the side v is heading to counts as its sign.
     run.sign_prev = match run.side(dot(&flow.v, &run.x)) {
@@ -485,11 +518,11 @@ pub fn simulate_exact(
     'outer: for k in 1..=n_out {
         for s in 0..m {
             let t_next = ((k - 1) * m + s + 1) as f64 * h;
-            while knot < knots.len() && knots[knot].0 <= t_next + 1e-9 * h {
+            while knot < knots.len() && knots[knot].0 <= t_next + STEP_MATCH_RELATIVE * h {
                 let tk = knots[knot].0.max(t);
                 if tk > t {
                     let len = tk - t;
-                    let cached = (len - h).abs() <= 1e-9 * h;
+                    let cached = (len - h).abs() <= STEP_MATCH_RELATIVE * h;
                     run.flow_for(t, len, cached.then_some(&phi_h_t))?;
                     t = tk;
                 }
@@ -499,7 +532,7 @@ pub fn simulate_exact(
             }
             if t_next > t {
                 let len = t_next - t;
-                let cached = (len - h).abs() <= 1e-9 * h;
+                let cached = (len - h).abs() <= STEP_MATCH_RELATIVE * h;
                 run.flow_for(t, len, cached.then_some(&phi_h_t))?;
             }
             t = t_next;
@@ -513,6 +546,34 @@ pub fn simulate_exact(
     }
     traj.reset_times_s = run.resets;
     Ok(traj)
+}
+
+/// Balances the flow `a` in place by a diagonal power-of-two similarity
+/// `a ← D⁻¹ a D` ([`crate::lti::statespace::balance`]), with its output `rows` (`row ← row·D`)
+/// and the reset map `jump` on the states `reset` (`D_R⁻¹ jump D_R`); returns `D`
+/// (`X_physical = D · X`).
+pub(super) fn balance_flow(
+    a: &mut DMatrix<f64>,
+    rows: &mut [&mut RowDVector<f64>],
+    reset: &std::ops::Range<usize>,
+    jump: &mut DMatrix<f64>,
+) -> DVector<f64> {
+    let nn = a.nrows();
+    let scale = crate::lti::statespace::balance(a);
+    for i in 0..nn {
+        for j in 0..nn {
+            a[(i, j)] *= scale[j] / scale[i];
+        }
+    }
+    for row in rows.iter_mut() {
+        row.component_mul_assign(&scale.transpose());
+    }
+    for i in 0..reset.len() {
+        for j in 0..reset.len() {
+            jump[(i, j)] *= scale[reset.start + j] / scale[reset.start + i];
+        }
+    }
+    scale
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@
 //! [`mod@harmonics`] the steady-state Fourier analysis (for comparison with SIDF/HOSIDF),
 //! [`mod@sweep`] runs many independent cases in parallel.
 
+pub mod delayed;
 pub mod discrete;
 pub mod harmonics;
 pub mod hybrid;
