@@ -63,8 +63,8 @@ fn rk4_with_delay_line(
         d
     };
     let u_of = |x: &DVector<f64>| {
-        let e = r - (&plant.c * &x.rows(nc, np))[0];
-        (&controller.c * &x.rows(0, nc))[0] + controller.d * e
+        let e = r - (&plant.c * x.rows(nc, np))[0];
+        (&controller.c * x.rows(0, nc))[0] + controller.d * e
     };
     let mut x = DVector::zeros(nc + np);
     let mut line = vec![u_of(&x)];
@@ -88,7 +88,7 @@ fn rk4_with_delay_line(
         x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
         line.push(u_of(&x));
         if (k + 1) % every == 0 {
-            out.push((&plant.c * &x.rows(nc, np))[0]);
+            out.push((&plant.c * x.rows(nc, np))[0]);
         }
     }
     out
@@ -202,10 +202,15 @@ fn the_delayed_examples_simulated_exactly_are_the_limit_of_the_sampled_simulatio
                     simulate_sampled(&lp, &sine, &SampledOptions::new(fs, t_end), None).unwrap();
                 let every = (fs * 1e-5).round() as usize;
                 let y: Vec<f64> = s.y.iter().step_by(every).copied().collect();
-                worst_difference(&exact.y, &y[..exact.y.len()])
+                (
+                    worst_difference(&exact.y, &y[..exact.y.len()]),
+                    resets_per_period(&s, f_hz, t_end, periods),
+                )
             };
-            let (d1, d2) = (diff(1e5), diff(1e6));
+            let ((d1, _), (d2, per_sampled)) = (diff(1e5), diff(1e6));
             let per = resets_per_period(&exact, f_hz, t_end, periods);
+            // The 1 MHz controller resets at the sample after each crossing: as often.
+            assert_eq!(per, per_sampled);
             eprintln!(
                 "{name} {f_hz} Hz: resets/period {per}, |Δy| vs sampled 100 kHz {d1:.3e}, \
                  1 MHz {d2:.3e} (ratio {:.2}), exact run {took:.3} s",
