@@ -428,9 +428,10 @@ fn mass_zpk_and_ss_plants_equal_their_transfer_functions() {
     }
 }
 
-/// What cannot take a delay says so, naming the key: the exact simulation, and the H_β
-/// LMI of the stability summary ("n/a: delay — see θ_N"); bad values of the new keys
-/// are errors naming them.
+/// What cannot take a delay says so, naming the key: the closed-loop flow (so the exact
+/// periodic steady state and the poles), and the H_β LMI of the stability summary ("n/a:
+/// delay — see θ_N"); the exact simulation takes it (`simulation::delayed`, checked in
+/// `delayed_exact`); bad values of the new keys are errors naming them.
 #[test]
 fn a_delay_is_refused_where_it_cannot_be_taken_and_bad_keys_are_named() {
     use resetshape::simulation::hybrid::{simulate_exact, ExactOptions};
@@ -439,14 +440,18 @@ fn a_delay_is_refused_where_it_cannot_be_taken_and_bad_keys_are_named() {
             + "[cglp]\nmode = \"fixed\"\nfr_hz = 60.0\nff_hz = 2000.0\ngamma = 0.3\n"),
     );
     let lp = ResetLoop::from_chains(1e5, &p.linear, &p.plant).unwrap();
-    let err = simulate_exact(
+    let err = lp.closed_loop().unwrap_err().to_string();
+    assert!(
+        err.contains("delay_s") && err.contains("exact periodic steady state"),
+        "{err}"
+    );
+    let run = simulate_exact(
         &lp,
         &Reference::Step { amplitude: 1.0 },
         &ExactOptions::new(0.01, 1e-5),
     )
-    .unwrap_err()
-    .to_string();
-    assert!(err.contains("delay_s") && err.contains("exact"), "{err}");
+    .unwrap();
+    assert_eq!(run.y.len(), 1001);
     let report = resetshape_app::design::design(&p, &resetshape::progress::NoProgress).unwrap();
     let json = serde_json::to_string(&report).unwrap();
     assert!(
