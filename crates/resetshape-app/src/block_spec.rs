@@ -144,9 +144,11 @@ pub enum FitOrderName {
 }
 
 impl FrfSpec {
-    /// The fit options of the data ([`resetshape::lti::vector_fit::FitOptions`]).
-    pub fn fit_options(&self) -> resetshape::lti::vector_fit::FitOptions {
-        use resetshape::lti::vector_fit::{FitOptions, FitOrder};
+    /// The fit options of the data ([`resetshape::lti::vector_fit::FitOptions`]), weighted
+    /// by the data's `coherence` γ² when the file has a coherence column
+    /// ([`resetshape::lti::vector_fit::coherence_weights`]).
+    pub fn fit_options(&self, coherence: Option<&[f64]>) -> resetshape::lti::vector_fit::FitOptions {
+        use resetshape::lti::vector_fit::{coherence_weights, FitOptions, FitOrder};
         let defaults = FitOptions::default();
         FitOptions {
             order: match self.fit_order {
@@ -154,7 +156,7 @@ impl FrfSpec {
                 Some(FitOrderSpec::Fixed(n)) => FitOrder::Fixed(n as usize),
             },
             delay_s: self.fit_delay_s.unwrap_or(defaults.delay_s),
-            weights: defaults.weights,
+            weights: coherence.map(coherence_weights).or(defaults.weights),
         }
     }
 }
@@ -235,7 +237,11 @@ impl FrfSetSpec {
                     delay_estimate: resetshape::lti::frf_delay::estimate_delay(&got.frf),
                     delay_split_s: None,
                 });
-                members.push((label, got.frf));
+                members.push(SetMember {
+                    name: label,
+                    frf: got.frf,
+                    coherence: got.coherence,
+                });
             }
         }
         if members.len() > resetshape::limits::MAX_LINEAR_BLOCKS {
@@ -250,10 +256,35 @@ impl FrfSetSpec {
         }
         Ok((members, measured))
     }
+
+    /// `member`'s data with the model fitted to it (automatic order, no delay: the fit
+    /// options of a `kind = "frf"` file without `fit_order`/`fit_delay_s`), weighted by its
+    /// coherence.
+    ///
+    /// # Errors
+    /// Those of [`resetshape::lti::vector_fit::fit`].
+    pub fn fitted(&self, member: SetMember) -> Result<resetshape::lti::frf::Frf> {
+        let one = FrfSpec {
+            path: PathBuf::new(),
+            columns: None,
+            decimal: None,
+            min_coherence: None,
+            delay_s: None,
+            fit_order: None,
+            fit_delay_s: None,
+        };
+        one.fitted(member.frf, member.coherence.as_deref())
+    }
 }
 
-/// A member of a set: its name (the file's, with the `set` label) and its FRF.
-pub type SetMember = (String, resetshape::lti::frf::Frf);
+/// A member of a set as read: its name (the file's, with the `set` label), its FRF and
+/// the coherence of each sample (`None` without a coherence column).
+#[derive(Debug, Clone)]
+pub struct SetMember {
+    pub name: String,
+    pub frf: resetshape::lti::frf::Frf,
+    pub coherence: Option<Vec<f64>>,
+}
 
 /// A member's name: its file name without the folder.
 fn short_name(p: &Path) -> String {
@@ -339,8 +370,9 @@ impl FrfSpec {
 
     /// The FRF of the file (`base_dir` resolves a relative path) with what was read: the
     /// blocks (the data, and with `delay_s = "estimate"` the data with the estimated delay
-    /// removed followed by that delay) and the summary for `block` (`plant`, `linear[i]`).
-    pub fn import(&self, base_dir: &Path, block: &str) -> Result<(Vec<Block>, MeasuredInput)> {
+    /// removed followed by that delay), the summary for `block` (`plant`, `linear[i]`) and
+    /// the coherence of each sample when the file has a coherence column.
+    pub fn import(&self, base_dir: &Path, block: &str) -> Result<ImportedBlocks> {
         use resetshape::lti::frf_delay::estimate_delay;
         let options = self.import_options()?;
         let path = base_dir.join(&self.path);
@@ -385,9 +417,9 @@ impl FrfSpec {
             _ => blocks.push(Block::Measured(got.frf.clone())),
         }
         let s = &got.summary;
-        Ok((
+        Ok(ImportedBlocks {
             blocks,
-            MeasuredInput {
+            measured: MeasuredInput {
                 block: block.to_string(),
                 path: name,
                 summary: s.line(),
@@ -399,8 +431,33 @@ impl FrfSpec {
                 delay_estimate: estimate,
                 delay_split_s,
             },
-        ))
+            coherence: got.coherence.clone(),
+        })
     }
+
+    /// The data of `frf` with the model fitted to it by these keys' options, weighted by
+    /// `coherence` (the fit's `order`/`delay_s` errors renamed to `fit_order`/`fit_delay_s`).
+    ///
+    /// # Errors
+    /// Those of [`resetshape::lti::vector_fit::fit`].
+    pub fn fitted(
+        &self,
+        frf: resetshape::lti::frf::Frf,
+        coherence: Option<&[f64]>,
+    ) -> Result<resetshape::lti::frf::Frf> {
+        let model = resetshape::lti::vector_fit::fit(&frf, &self.fit_options(coherence))
+            .map_err(|e| e.renamed("order", "fit_order").renamed("delay_s", "fit_delay_s"))?;
+        Ok(frf.with_model(model))
+    }
+}
+
+/// What [`FrfSpec::import`] read: the blocks, the summary, the coherence of each sample.
+#[derive(Debug, Clone)]
+pub struct ImportedBlocks {
+    pub blocks: Vec<Block>,
+    pub measured: MeasuredInput,
+    /// γ² of each sample (`None` without a coherence column).
+    pub coherence: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -720,27 +777,22 @@ impl BlockSpec {
                 vec![Block::rational(&name, tf)]
             }
             BlockSpec::Frf(f) => {
-                let options = f.fit_options();
-                f.import(base_dir, "")?
-                    .0
+                let got = f.import(base_dir, "")?;
+                let coherence = got.coherence.as_deref();
+                got.blocks
                     .into_iter()
                     .map(|b| match b {
-                        Block::Measured(frf) => {
-                            let model =
-                                resetshape::lti::vector_fit::fit(&frf, &options).map_err(|e| {
-                                    e.renamed("order", "fit_order")
-                                        .renamed("delay_s", "fit_delay_s")
-                                })?;
-                            Ok(Block::Measured(frf.with_model(model)))
-                        }
+                        Block::Measured(frf) => Ok(Block::Measured(f.fitted(frf, coherence)?)),
                         other => Ok(other),
                     })
                     .collect::<Result<Vec<_>>>()?
             }
-            // The first member stands for the set where one plant is needed.
+            // The first member, with its fitted model, stands for the set where one plant
+            // is needed (the set's methods run over every member: `Problem::plant_set`).
             BlockSpec::FrfSet(f) => {
                 let (mut members, _) = f.import(base_dir)?;
-                vec![Block::Measured(members.swap_remove(0).1)]
+                let first = members.swap_remove(0);
+                vec![Block::Measured(f.fitted(first)?)]
             }
             BlockSpec::Mass(m) => vec![rational(
                 "mass",

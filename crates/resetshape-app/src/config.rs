@@ -1147,15 +1147,19 @@ impl Config {
         for (key, spec) in keyed {
             match spec {
                 BlockSpec::Frf(f) => {
-                    imports.push(f.import(base_dir, &key).map_err(|e| e.within(&key))?.1);
+                    imports.push(f.import(base_dir, &key).map_err(|e| e.within(&key))?.measured);
                 }
                 BlockSpec::FrfSet(f) if key == "plant" => {
                     let (members, read) = f.import(base_dir).map_err(|e| e.within(&key))?;
                     imports.extend(read);
                     plant_set = members
                         .into_iter()
-                        .map(|(name, frf)| (name, Chain::new(vec![Block::Measured(frf)])))
-                        .collect();
+                        .map(|m| {
+                            let name = m.name.clone();
+                            let frf = f.fitted(m).map_err(|e| e.within(&key))?;
+                            Ok((name, Chain::new(vec![Block::Measured(frf)])))
+                        })
+                        .collect::<Result<Vec<_>>>()?;
                 }
                 BlockSpec::FrfSet(_) => {
                     return Err(invalid(

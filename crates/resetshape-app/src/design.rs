@@ -327,6 +327,62 @@ pub struct DesignReport {
     /// first member (κ-scaled as the paper's model).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frf_set: Option<resetshape::design::frf_set::SetDesign>,
+    /// `kind = "frf_set"`: the other methods over every member (each member one plant
+    /// instance, κ-scaled by `[1, κ̄]` in addition): the CgLp loop, each member's fitted
+    /// model, the stability verdicts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frf_set_methods: Option<SetMethods>,
+}
+
+/// The methods of a design over the members of a set (`kind = "frf_set"`, issue 30): the
+/// report's `cglp` and stability sections are the first member's; these hold every member's.
+#[derive(Debug, Clone, Serialize)]
+pub struct SetMethods {
+    /// The `cglp` section's filter (configured, or tuned on the first member) over every
+    /// member × κ: the SIDF loops `KP·κ·C_CgLp·C·P_m` at the least of the members' eq. (8)
+    /// gains (or at the configured KP, or the paper method's KP), and the member that binds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp: Option<resetshape::design::frf_set::SetDesign>,
+    /// Each member, in set order: its fitted model and stability verdicts.
+    pub members: Vec<MemberMethods>,
+    /// Every member's base-linear loops (linear at `frf_set.kp`, CgLp at `cglp.kp`) stable
+    /// at every κ and, for the CgLp, H_β certified (LMI or θ_N) at every κ; `None` without
+    /// the stability verdicts (scope without them, or one could not be computed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stable_for_every_member: Option<bool>,
+    /// The first member (by index, 0-based) whose verdict fails, when one does.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unstable_member: Option<usize>,
+}
+
+/// One member of a set under the methods that need a state space.
+#[derive(Debug, Clone, Serialize)]
+pub struct MemberMethods {
+    pub name: String,
+    /// The model fitted to the member (vector fitting, weighted by the coherence when the
+    /// file has it) with its error at the member's cross-overs.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<ModelUse>,
+    /// The robust linear loop at the set's KP on this member.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub linear_stability: Option<StabilitySummary>,
+    /// The CgLp at the set's CgLp KP on this member.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp_stability: Option<StabilitySummary>,
+}
+
+impl MemberMethods {
+    /// The member's verdicts (see [`SetMethods::stable_for_every_member`]); `None` when
+    /// one is missing.
+    fn stable(&self, with_cglp: bool) -> Option<bool> {
+        let lin = self.linear_stability.as_ref()?.base_linear_stable;
+        if !with_cglp {
+            return Some(lin);
+        }
+        let c = self.cglp_stability.as_ref()?;
+        let certified = c.h_beta_feasible == Some(true) || c.theta_n_certified == Some(true);
+        Some(lin && c.base_linear_stable && certified)
+    }
 }
 
 /// The model fitted to `plant`'s first measured block, when it has one, with its error
@@ -558,6 +614,72 @@ pub fn design_with(
             &problem.analysis,
         )?)
     };
+    let frf_set_cglp = match (&frf_set, &cglp) {
+        (Some(_), Some(c)) => {
+            let controller = c.params.chain()?.then(&problem.linear);
+            let shapes: Vec<(String, Chain)> = problem
+                .plant_set
+                .iter()
+                .map(|(name, plant)| (name.clone(), controller.then(plant)))
+                .collect();
+            // KP as the single-plant design chose it: Proposition 1 (the SIDF rule, the
+            // exact tuner) becomes Proposition 1 over the set; a configured KP or the
+            // paper method's own KP rule is kept and checked on every member.
+            let own_rule = c.kp_from == KpFrom::Config || c.method == Some(Method::Paper);
+            let set = if own_rule {
+                resetshape::design::frf_set::set_at_gain(
+                    &shapes,
+                    c.sweep.kp,
+                    &problem.requirements,
+                    &problem.analysis,
+                )
+            } else {
+                resetshape::design::frf_set::proposition1_over_set(
+                    &shapes,
+                    &problem.requirements,
+                    &problem.analysis,
+                )
+            };
+            match set {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    omitted.push(Omitted::new("frf_set_methods.cglp", e));
+                    None
+                }
+            }
+        }
+        _ => None,
+    };
+    let frf_set_methods = frf_set.as_ref().map(|set| {
+        let members = problem
+            .plant_set
+            .iter()
+            .zip(&set.members)
+            .enumerate()
+            .map(|(i, ((name, plant), m))| {
+                let mut at = vec![
+                    ("linear fc(1)", m.sweep.fc_hz.nominal),
+                    ("linear fc(κ̄)", m.sweep.fc_hz.worst),
+                ];
+                if let Some(c) = &frf_set_cglp {
+                    at.push(("cglp fc(1)", c.members[i].sweep.fc_hz.nominal));
+                    at.push(("cglp fc(κ̄)", c.members[i].sweep.fc_hz.worst));
+                }
+                MemberMethods {
+                    name: name.clone(),
+                    model: plant_model_use(plant, &at, false),
+                    linear_stability: None,
+                    cglp_stability: None,
+                }
+            })
+            .collect();
+        SetMethods {
+            cglp: frf_set_cglp,
+            members,
+            stable_for_every_member: None,
+            unstable_member: None,
+        }
+    });
     let mut report = DesignReport {
         linear: Assessed::unassessed(linear),
         cglp: cglp.map(Assessed::unassessed),
@@ -574,6 +696,7 @@ pub fn design_with(
         plant_model: None,
         frf_import: problem.measured.clone(),
         frf_set,
+        frf_set_methods,
     };
     let mut crossovers = vec![
         ("linear fc(1)", report.linear.sweep.fc_hz.nominal),
@@ -986,12 +1109,71 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
     if let Some(r) = report.reset.as_mut() {
         r.stability = verdicts.next().flatten();
     }
+    attach_set_stability(problem, report);
     Ok(())
+}
+
+/// The stability verdicts of the set's loops on every member ([`SetMethods`]): the robust
+/// linear loop at the set's KP and the CgLp at the set's CgLp KP, each on the member's
+/// fitted model over κ ∈ [1, κ̄]. A verdict that cannot be computed is left out (named in
+/// `omitted`).
+fn attach_set_stability(problem: &Problem, report: &mut DesignReport) {
+    use rayon::prelude::*;
+    let (Some(set), Some(methods)) = (&report.frf_set, report.frf_set_methods.as_mut()) else {
+        return;
+    };
+    let lin = &problem.linear;
+    let cglp = match (&report.cglp, &methods.cglp) {
+        (Some(c), Some(s)) => c.params.chain().ok().map(|ch| (ch.then(lin), s.kp)),
+        _ => None,
+    };
+    // (member, loop name, controller, KP)
+    let mut jobs: Vec<(usize, &str, Chain, f64)> = Vec::new();
+    for i in 0..problem.plant_set.len() {
+        jobs.push((i, "linear", lin.clone(), set.kp));
+        if let Some((ch, kp)) = &cglp {
+            jobs.push((i, "cglp", ch.clone(), *kp));
+        }
+    }
+    let results = jobs
+        .par_iter()
+        .map(|(i, _, ch, kp)| stability_on(problem, &problem.plant_set[*i].1, ch, *kp))
+        .collect::<Vec<_>>();
+    for ((i, name, ..), r) in jobs.iter().zip(results) {
+        let m = &mut methods.members[*i];
+        match r {
+            Ok(v) if *name == "linear" => m.linear_stability = Some(v),
+            Ok(v) => m.cglp_stability = Some(v),
+            Err(e) => report.omitted.push(Omitted::new(
+                &format!("frf_set_methods.members[{i}].{name}_stability"),
+                e,
+            )),
+        }
+    }
+    let verdicts: Vec<Option<bool>> = methods
+        .members
+        .iter()
+        .map(|m| m.stable(cglp.is_some()))
+        .collect();
+    if verdicts.iter().all(Option::is_some) {
+        methods.stable_for_every_member = Some(verdicts.iter().all(|v| *v == Some(true)));
+        methods.unstable_member = verdicts.iter().position(|v| *v == Some(false));
+    }
 }
 
 /// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
 /// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid.
 fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<StabilitySummary> {
+    stability_on(problem, &problem.plant, controller, kp)
+}
+
+/// [`stability_of`] on `plant` (a member of a set) instead of the problem's plant.
+fn stability_on(
+    problem: &Problem,
+    plant: &Chain,
+    controller: &Chain,
+    kp: f64,
+) -> Result<StabilitySummary> {
     let w = &problem.analysis.grid().omega();
     let grid = resetshape::lti::frequency::FrequencyGrid::log_hz(
         resetshape::lti::frequency::hz(w[0]),
@@ -1004,7 +1186,7 @@ fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<Stabil
         .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
         .collect();
     resetshape::stability::summary::stability_summary(
-        &problem.plant,
+        plant,
         controller,
         kp,
         &kappas,

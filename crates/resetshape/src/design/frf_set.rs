@@ -47,7 +47,7 @@ pub struct MemberDesign {
 /// Proposition 1 over the set.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SetDesign {
-    /// `min_m KP*_m`.
+    /// `min_m KP*_m` ([`proposition1_over_set`]) or the given gain ([`set_at_gain`]).
     pub kp: f64,
     /// Index (0-based) and name of the member whose `KP*` is the minimum.
     pub binding_member: usize,
@@ -66,6 +66,30 @@ pub struct SetDesign {
 /// cross-over at the set's gain.
 pub fn proposition1_over_set(
     members: &[(String, Chain)],
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<SetDesign> {
+    over_set(members, None, req, analysis)
+}
+
+/// The set at a given gain `kp` (a configured `KP`) instead of `min_m KP*_m`: every
+/// member × κ swept at `kp`; the binding member is still the one of least `KP*_m` (the
+/// first whose cross-over reaches its band's upper edge as the gain grows).
+///
+/// # Errors
+/// As [`proposition1_over_set`].
+pub fn set_at_gain(
+    members: &[(String, Chain)],
+    kp: f64,
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<SetDesign> {
+    over_set(members, Some(kp), req, analysis)
+}
+
+fn over_set(
+    members: &[(String, Chain)],
+    given_kp: Option<f64>,
     req: &Requirements,
     analysis: &Analysis,
 ) -> Result<SetDesign> {
@@ -88,12 +112,13 @@ pub fn proposition1_over_set(
         let b = band(shape, &resp, req).map_err(|e| named(name, e))?;
         sampled.push((resp, b));
     }
-    let (binding, kp) = sampled
+    let (binding, kp_least) = sampled
         .iter()
         .enumerate()
         .map(|(i, (_, b))| (i, b.kp))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .expect("members is non-empty");
+    let kp = given_kp.unwrap_or(kp_least);
     let w_lo = grid[0];
     let gains: Vec<f64> = members
         .iter()

@@ -242,6 +242,9 @@ pub struct ImportSummary {
 pub struct ImportedFrf {
     pub frf: Frf,
     pub summary: ImportSummary,
+    /// The coherence γ² of each sample of `frf` (in its order), when the file has a
+    /// coherence column; the fit's weights ([`crate::lti::vector_fit::coherence_weights`]).
+    pub coherence: Option<Vec<f64>>,
 }
 
 const COMMENT_MARKS: [char; 4] = ['#', '!', '*', '%'];
@@ -386,6 +389,8 @@ struct Member {
     label: Option<String>,
     f_hz: Vec<f64>,
     values: Vec<Complex64>,
+    /// The coherence of each kept row (empty without a coherence column).
+    coherence: Vec<f64>,
     /// Frequency and line of the member's last row (kept or dropped).
     last: Option<(f64, usize)>,
     dropped: usize,
@@ -613,6 +618,7 @@ pub fn import(text: &str, name: &str, options: &ImportOptions) -> Result<Vec<Imp
                     label: label.clone(),
                     f_hz: Vec::new(),
                     values: Vec::new(),
+                    coherence: Vec::new(),
                     last: None,
                     dropped: 0,
                 });
@@ -654,6 +660,7 @@ pub fn import(text: &str, name: &str, options: &ImportOptions) -> Result<Vec<Imp
         kept += 1;
         member.f_hz.push(f_hz);
         member.values.push(value);
+        member.coherence.extend(coherence);
     }
     members
         .into_iter()
@@ -697,6 +704,7 @@ pub fn import(text: &str, name: &str, options: &ImportOptions) -> Result<Vec<Imp
                     min_coherence: options.min_coherence,
                 },
                 frf,
+                coherence: (!m.coherence.is_empty()).then_some(m.coherence),
             })
         })
         .collect()

@@ -66,7 +66,7 @@ pub struct FitOptions {
     /// Input delay contained in the data (s, ≥ 0); 0 for none.
     pub delay_s: f64,
     /// Weight of each sample (≥ 0, one per sample of the FRF, e.g. `γ²/(1 − γ²)` from the
-    /// coherence γ²); `None`: all equal.
+    /// coherence γ², [`coherence_weights`]); `None`: all equal.
     pub weights: Option<Vec<f64>>,
 }
 
@@ -78,6 +78,38 @@ impl Default for FitOptions {
             weights: None,
         }
     }
+}
+
+/// Coherence above this counts as this in [`coherence_weights`]: a printed coherence of
+/// 1.0000 would otherwise weigh infinitely. 1 − 10⁻⁴ caps a sample's weight at ≈ 10⁴, the
+/// weight of a sample whose relative error is 100 times smaller than at γ² = 0.5.
+pub const MAX_WEIGHTED_COHERENCE: f64 = 1.0 - 1e-4;
+
+/// The fit's weights from the magnitude-squared coherence `γ²` of each sample (what an
+/// analyser prints in its coherence column, in [0, 1]): `w = γ²/(1 − γ²)`, `γ²` capped at
+/// [`MAX_WEIGHTED_COHERENCE`].
+///
+/// Why this form: for an H1 estimate `Ĝ = Ŝ_yu/Ŝ_uu` averaged over `n_d` blocks, the
+/// variance of `Ĝ` relative to `|G|²` is `(1 − γ²)/(2 n_d γ²)` (Bendat & Piersol, *Random
+/// Data*, 4th ed., eq. 9.90, the normalised random error of the gain estimate). The fit's
+/// rows are already relative (`1/|G|`, module doc), so `γ²/(1 − γ²)` is the inverse of that
+/// variance up to the common factor `2 n_d`: the Gauss–Markov (inverse-variance) weight. A
+/// sample with `γ² = 0` weighs nothing.
+///
+/// # Example
+/// ```
+/// let w = resetshape::lti::vector_fit::coherence_weights(&[0.5, 0.9, 0.0, 1.0]);
+/// assert!((w[0] - 1.0).abs() < 1e-12 && (w[1] - 9.0).abs() < 1e-9 && w[2] == 0.0);
+/// assert!((w[3] - 9999.0).abs() < 1e-6); // capped, finite
+/// ```
+pub fn coherence_weights(gamma2: &[f64]) -> Vec<f64> {
+    gamma2
+        .iter()
+        .map(|&g| {
+            let g = g.clamp(0.0, MAX_WEIGHTED_COHERENCE);
+            g / (1.0 - g)
+        })
+        .collect()
 }
 
 /// `|G_fit − G|/|G|` (%) at `omega` (rad/s), `G` the FRF's (interpolated) response.
