@@ -603,3 +603,147 @@ fn frf_set_design_member_margins_against_python_control() {
     assert_eq!(kp_star[b], least);
     assert_eq!(kp, least);
 }
+
+#[test]
+fn coherence_weighted_fit_is_closer_to_the_true_plant() {
+    // Reference: the P-621 plant of eq. (1) (written out above), sampled at 300 points
+    // 5 Hz–5 kHz with complex relative noise whose standard deviation follows the H1
+    // estimate's, 0.02·sqrt((1 − γ²)/γ²) (Bendat & Piersol eq. 9.90): γ² = 0.995 on most
+    // points, 0.2 on every third, so those carry 15 times the noise. The file is read by
+    // the importer (its coherence column), weighted by `coherence_weights`, fitted with the
+    // plant's own order 3, and both fits are compared with the true plant on the samples.
+    use resetshape::lti::vector_fit::{coherence_weights, fit, FitOptions, FitOrder};
+    let f = log_grid(5.0, 5000.0, 300);
+    let mut rng = Rng(30);
+    let mut text = String::from("f_hz,re,im,coherence\n");
+    for (k, &fk) in f.iter().enumerate() {
+        let gamma2: f64 = if k % 3 == 0 { 0.2 } else { 0.995 };
+        let sigma = 0.02 * ((1.0 - gamma2) / gamma2).sqrt();
+        let (a, b) = rng.normal_pair();
+        let g = p621(Complex64::new(0.0, 2.0 * PI * fk));
+        let y = g * (Complex64::new(1.0, 0.0) + Complex64::new(a, b) * (sigma / 2f64.sqrt()));
+        text.push_str(&format!("{fk:.9},{:.12e},{:.12e},{gamma2}\n", y.re, y.im));
+    }
+    let got = import_one(&text, "noisy.csv", &ImportOptions::default()).unwrap();
+    let coherence = got.coherence.as_deref().expect("the file has a coherence column");
+    assert_eq!(coherence.len(), f.len());
+    let fixed = |weights| FitOptions {
+        order: FitOrder::Fixed(3),
+        weights,
+        ..FitOptions::default()
+    };
+    let unweighted = fit(&got.frf, &fixed(None)).unwrap();
+    let weighted = fit(&got.frf, &fixed(Some(coherence_weights(coherence)))).unwrap();
+    // The app's `kind = "frf"` path passes the same weights.
+    let spec = resetshape_app::config::FrfSpec::default();
+    assert_eq!(
+        spec.fit_options(Some(coherence)).weights,
+        Some(coherence_weights(coherence))
+    );
+    let rms_to_truth = |m: &resetshape::lti::vector_fit::FittedModel| {
+        let e2: f64 = f
+            .iter()
+            .map(|&fk| {
+                let s = Complex64::new(0.0, 2.0 * PI * fk);
+                let g = p621(s);
+                ((m.response(s.im) - g).norm() / g.norm()).powi(2)
+            })
+            .sum();
+        100.0 * (e2 / f.len() as f64).sqrt()
+    };
+    let (e_w, e_u) = (rms_to_truth(&weighted), rms_to_truth(&unweighted));
+    eprintln!("RMS error to the true plant: weighted {e_w:.4} %, unweighted {e_u:.4} %");
+    // Weighting by inverse variance must at least halve the error to the truth.
+    assert!(e_w < 0.5 * e_u, "weighted {e_w} % vs unweighted {e_u} %");
+}
+
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn frf_set_cglp_member_margins_against_python_control() {
+    // Reference: tests/reference/frf_set_cglp_margins.py — python-control's `margin` of
+    // each member's SIDF loop KP·𝒞1·C·P_m at the set's CgLp KP (𝒞1 the closed form of
+    // eq. 16, C written out, P_m the member's samples), and each member's eq. (8) gain
+    // KP*_m from its own band edge (linear interpolation of the samples in ln ω), whose
+    // least names the binding member. Tolerances: 0.3° in PM and 0.5 % in fc as in
+    // `frf_set_design_member_margins_against_python_control` (interpolation of the samples
+    // near the cross-over), 0.5 % in KP*.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = resetshape(
+        &["design", "configs/p621_frf_set.toml", "--json", "-"],
+        root,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let set = &v["frf_set_methods"]["cglp"];
+    let kp = set["kp"].as_f64().unwrap();
+    let members: Vec<serde_json::Value> = [
+        "p621_set_1_0.5V.csv",
+        "p621_set_2_1.25V.frd",
+        "p621_set_3_2.5V.txt",
+        "p621_set_4_3.75V.csv",
+        "p621_set_5_5V.frd",
+    ]
+    .iter()
+    .map(|f| {
+        let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
+        let frf = read(&text, f, &ImportOptions::default());
+        let w: Vec<f64> = frf.omega().collect();
+        let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
+        serde_json::json!({
+            "omega": w,
+            "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
+            "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
+        })
+    })
+    .collect();
+    let input = serde_json::json!({
+        "kp": kp,
+        "pm_min_deg": 48.0,
+        "kappa_max": 1.0,
+        "pi2": {"fi_hz": 300.0, "fi2_hz": 40.0},
+        "notch": {"f_hz": 747.0, "zeta_num": 0.0089, "zeta_den": 1.0},
+        "cglp": {"fr_hz": 324.0, "ff_hz": 4206.0, "gamma": 0.3},
+        "members": members,
+    });
+    let reference = crate::common::run_reference("frf_set_cglp_margins.py", &input);
+    let ours = set["members"].as_array().unwrap();
+    assert_eq!(ours.len(), 5);
+    for (i, m) in ours.iter().enumerate() {
+        let r = &reference["results"][i];
+        let (pm, pm_ref) = (
+            m["sweep"]["pm_deg"]["nominal"].as_f64().unwrap(),
+            r["pm_deg"].as_f64().unwrap(),
+        );
+        let (fc, fc_ref) = (
+            m["sweep"]["fc_hz"]["nominal"].as_f64().unwrap(),
+            r["wcp_hz"].as_f64().unwrap(),
+        );
+        let (ks, ks_ref) = (
+            m["kp_star"].as_f64().unwrap(),
+            r["kp_star"].as_f64().unwrap(),
+        );
+        eprintln!(
+            "member {}: PM {pm:.3} vs {pm_ref:.3} deg, fc {fc:.3} vs {fc_ref:.3} Hz, KP* {ks:.5} vs {ks_ref:.5}",
+            i + 1
+        );
+        assert!((pm - pm_ref).abs() < 0.3, "member {}: PM {pm} vs {pm_ref}", i + 1);
+        assert!((ks - ks_ref).abs() < 5e-3 * ks_ref, "member {}: KP* {ks} vs {ks_ref}", i + 1);
+        // fc is the highest cross-over; python-control's wcp is the one of least margin,
+        // the same cross-over unless the member crosses more than once.
+        if m["sweep"].get("multiple_crossovers").is_none() {
+            assert!((fc - fc_ref).abs() < 5e-3 * fc_ref, "member {}: fc {fc} vs {fc_ref}", i + 1);
+        }
+    }
+    let b = set["binding_member"].as_u64().unwrap();
+    assert_eq!(b, reference["binding"].as_u64().unwrap());
+    // The set's CgLp verdict is every member's (κ̄ = 1: the set carries the variation).
+    let all = ours.iter().all(|m| m["sweep"]["robust"].as_bool().unwrap());
+    assert_eq!(set["robust"].as_bool().unwrap(), all);
+}
