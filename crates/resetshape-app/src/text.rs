@@ -107,10 +107,15 @@ fn verdict(s: &KappaSweep) -> String {
 /// Proposition 1 over a set of measured plants: the gain, the binding member, each
 /// member's band and margins over κ.
 pub fn frf_set_text(set: &resetshape::design::frf_set::SetDesign) -> String {
+    set_design_text("Robust linear design", set)
+}
+
+/// [`frf_set_text`] under `title` (the linear loop, the CgLp).
+fn set_design_text(title: &str, set: &resetshape::design::frf_set::SetDesign) -> String {
     let mut o = String::new();
     out!(
         o,
-        "Robust linear design over the set of {} measured plants",
+        "{title} over the set of {} measured plants",
         set.members.len()
     );
     out!(
@@ -148,6 +153,57 @@ pub fn frf_set_text(set: &resetshape::design::frf_set::SetDesign) -> String {
     o
 }
 
+/// The other methods over the set's members: the CgLp over the set, each member's fitted
+/// model and stability verdicts, the verdict over every member.
+pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
+    let mut o = String::new();
+    if let Some(c) = &m.cglp {
+        o.push_str(&set_design_text("CgLp (SIDF)", c));
+    }
+    let yn = |b: Option<bool>| match b {
+        Some(true) => "yes",
+        Some(false) => "NO",
+        None => "n/a",
+    };
+    for (i, x) in m.members.iter().enumerate() {
+        let model = match &x.model {
+            Some(f) => format!(
+                "model order {}, RMS error {:.2} % (max {:.2} %)",
+                f.order, f.rms_error_pct, f.max_error_pct
+            ),
+            None => "no model".into(),
+        };
+        let lin = x.linear_stability.as_ref().map(|s| s.base_linear_stable);
+        let cglp = x.cglp_stability.as_ref().map(|s| {
+            s.base_linear_stable
+                && (s.h_beta_feasible == Some(true) || s.theta_n_certified == Some(true))
+        });
+        out!(
+            o,
+            "  member {} {:<28} {model}; linear base-linear stable {}, CgLp stable (H_β) {}",
+            i + 1,
+            x.name,
+            yn(lin),
+            yn(cglp)
+        );
+    }
+    out!(
+        o,
+        "  stable for every member × κ  {}",
+        match (m.stable_for_every_member, m.unstable_member) {
+            (Some(true), _) => "yes".to_string(),
+            (Some(false), Some(i)) => format!("NO (member {} first)", i + 1),
+            (Some(false), None) => "NO".to_string(),
+            (None, _) => "not evaluated".to_string(),
+        }
+    );
+    out!(
+        o,
+        "  the tuners and the sections below are the design on the first member"
+    );
+    o
+}
+
 pub fn design_text(r: &DesignReport) -> String {
     let mut o = String::new();
     if !r.frf_import.is_empty() {
@@ -160,6 +216,10 @@ pub fn design_text(r: &DesignReport) -> String {
     }
     if let Some(set) = &r.frf_set {
         o.push_str(&frf_set_text(set));
+        out!(o);
+    }
+    if let Some(m) = &r.frf_set_methods {
+        o.push_str(&frf_set_methods_text(m));
         out!(o);
     }
     if let Some(h) = &r.uncertainty_from_hysteresis {
