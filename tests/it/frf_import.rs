@@ -625,7 +625,10 @@ fn coherence_weighted_fit_is_closer_to_the_true_plant() {
         text.push_str(&format!("{fk:.9},{:.12e},{:.12e},{gamma2}\n", y.re, y.im));
     }
     let got = import_one(&text, "noisy.csv", &ImportOptions::default()).unwrap();
-    let coherence = got.coherence.as_deref().expect("the file has a coherence column");
+    let coherence = got
+        .coherence
+        .as_deref()
+        .expect("the file has a coherence column");
     assert_eq!(coherence.len(), f.len());
     let fixed = |weights| FitOptions {
         order: FitOrder::Fixed(3),
@@ -733,12 +736,24 @@ fn frf_set_cglp_member_margins_against_python_control() {
             "member {}: PM {pm:.3} vs {pm_ref:.3} deg, fc {fc:.3} vs {fc_ref:.3} Hz, KP* {ks:.5} vs {ks_ref:.5}",
             i + 1
         );
-        assert!((pm - pm_ref).abs() < 0.3, "member {}: PM {pm} vs {pm_ref}", i + 1);
-        assert!((ks - ks_ref).abs() < 5e-3 * ks_ref, "member {}: KP* {ks} vs {ks_ref}", i + 1);
+        assert!(
+            (pm - pm_ref).abs() < 0.3,
+            "member {}: PM {pm} vs {pm_ref}",
+            i + 1
+        );
+        assert!(
+            (ks - ks_ref).abs() < 5e-3 * ks_ref,
+            "member {}: KP* {ks} vs {ks_ref}",
+            i + 1
+        );
         // fc is the highest cross-over; python-control's wcp is the one of least margin,
         // the same cross-over unless the member crosses more than once.
         if m["sweep"].get("multiple_crossovers").is_none() {
-            assert!((fc - fc_ref).abs() < 5e-3 * fc_ref, "member {}: fc {fc} vs {fc_ref}", i + 1);
+            assert!(
+                (fc - fc_ref).abs() < 5e-3 * fc_ref,
+                "member {}: fc {fc} vs {fc_ref}",
+                i + 1
+            );
         }
     }
     let b = set["binding_member"].as_u64().unwrap();
@@ -746,4 +761,75 @@ fn frf_set_cglp_member_margins_against_python_control() {
     // The set's CgLp verdict is every member's (κ̄ = 1: the set carries the variation).
     let all = ours.iter().all(|m| m["sweep"]["robust"].as_bool().unwrap());
     assert_eq!(set["robust"].as_bool().unwrap(), all);
+    // Every member has its own fitted model, named after its file, and its own verdicts;
+    // the set's certificate is the conjunction of the members'.
+    let methods = v["frf_set_methods"]["members"].as_array().unwrap();
+    let mut every = true;
+    for (m, f) in methods.iter().zip([
+        "p621_set_1",
+        "p621_set_2",
+        "p621_set_3",
+        "p621_set_4",
+        "p621_set_5",
+    ]) {
+        assert!(m["name"].as_str().unwrap().starts_with(f), "{m}");
+        assert!(m["model"]["block"].as_str().unwrap().contains(f), "{m}");
+        assert!(m["model"]["rms_error_pct"].as_f64().unwrap().is_finite());
+        let lin = m["linear_stability"]["base_linear_stable"]
+            .as_bool()
+            .unwrap();
+        let c = &m["cglp_stability"];
+        let cert = c["h_beta_feasible"].as_bool() == Some(true)
+            || c["theta_n_certified"].as_bool() == Some(true);
+        every &= lin && c["base_linear_stable"].as_bool().unwrap() && cert;
+    }
+    assert_eq!(
+        v["frf_set_methods"]["certified_for_every_member"].as_bool(),
+        Some(every)
+    );
+}
+
+#[test]
+fn set_tuner_over_a_duplicated_member_is_the_single_plant_tuner() {
+    // Reference: the single-plant exact tuner (`kind = "frf"`, the code path without
+    // members) on the same file. A set whose two members are that file scores every
+    // candidate over both (`Search::with_members`); with identical members the set's KP
+    // is the member's KP* and every check is the single plant's, so the optimum must be
+    // the same point of the search (to 1e-12 relative).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let data = root.join("data/p621_set_1_0.5V.csv");
+    let dir = tempfile::tempdir().unwrap();
+    let rest = "[uncertainty]\nkappa_max = 1.0\n[requirements]\npm_min_deg = 48.0\n\
+                pm_max_deg = 61.0\n[[linear]]\nkind = \"pi2\"\nfi_hz = 300.0\nfi2_hz = 40.0\n\
+                [[linear]]\nkind = \"notch\"\nf_hz = 747.0\nzeta_num = 0.0089\nzeta_den = 1.0\n\
+                [cglp]\nmode = \"optimize\"\n";
+    let d = data.display();
+    let configs = [
+        (
+            "one.toml",
+            format!("[plant]\nkind = \"frf\"\npath = \"{d}\"\n{rest}"),
+        ),
+        (
+            "set.toml",
+            format!("[plant]\nkind = \"frf_set\"\npaths = [\"{d}\", \"{d}\"]\n{rest}"),
+        ),
+    ];
+    let mut got = Vec::new();
+    for (name, text) in &configs {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = resetshape(&["design", path.to_str().unwrap(), "--json", "-"], root);
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let c = &v["cglp"];
+        got.push(["gamma", "fr_hz", "ff_hz", "kp"].map(|k| c[k].as_f64().unwrap()));
+    }
+    eprintln!("single {:?}, set of two {:?}", got[0], got[1]);
+    for (a, b) in got[0].iter().zip(&got[1]) {
+        assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} vs {b}");
+    }
 }

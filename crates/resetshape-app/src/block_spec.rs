@@ -147,7 +147,10 @@ impl FrfSpec {
     /// The fit options of the data ([`resetshape::lti::vector_fit::FitOptions`]), weighted
     /// by the data's `coherence` γ² when the file has a coherence column
     /// ([`resetshape::lti::vector_fit::coherence_weights`]).
-    pub fn fit_options(&self, coherence: Option<&[f64]>) -> resetshape::lti::vector_fit::FitOptions {
+    pub fn fit_options(
+        &self,
+        coherence: Option<&[f64]>,
+    ) -> resetshape::lti::vector_fit::FitOptions {
         use resetshape::lti::vector_fit::{coherence_weights, FitOptions, FitOrder};
         let defaults = FitOptions::default();
         FitOptions {
@@ -445,8 +448,11 @@ impl FrfSpec {
         frf: resetshape::lti::frf::Frf,
         coherence: Option<&[f64]>,
     ) -> Result<resetshape::lti::frf::Frf> {
-        let model = resetshape::lti::vector_fit::fit(&frf, &self.fit_options(coherence))
-            .map_err(|e| e.renamed("order", "fit_order").renamed("delay_s", "fit_delay_s"))?;
+        let model =
+            resetshape::lti::vector_fit::fit(&frf, &self.fit_options(coherence)).map_err(|e| {
+                e.renamed("order", "fit_order")
+                    .renamed("delay_s", "fit_delay_s")
+            })?;
         Ok(frf.with_model(model))
     }
 }

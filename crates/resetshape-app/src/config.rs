@@ -1147,7 +1147,11 @@ impl Config {
         for (key, spec) in keyed {
             match spec {
                 BlockSpec::Frf(f) => {
-                    imports.push(f.import(base_dir, &key).map_err(|e| e.within(&key))?.measured);
+                    imports.push(
+                        f.import(base_dir, &key)
+                            .map_err(|e| e.within(&key))?
+                            .measured,
+                    );
                 }
                 BlockSpec::FrfSet(f) if key == "plant" => {
                     let (members, read) = f.import(base_dir).map_err(|e| e.within(&key))?;

@@ -31,7 +31,9 @@ use resetshape::design::proposal::{propose, Proposal, ProposedBlock};
 use resetshape::design::proposition1::{proposition1, sweep_kappa, Ends, KappaSweep, RobustDesign};
 use resetshape::design::proposition1::{Analysis, Requirements};
 use resetshape::design::theorem1::{theorem1_at, theorem1_best, ComplexOrderBound};
-use resetshape::design::tuning::{tune, Method, Objective, Tuned, TuningSettings};
+use resetshape::design::tuning::{
+    tune, tune_over_members, Method, Objective, Tuned, TuningSettings,
+};
 use resetshape::error::Result;
 use resetshape::lti::frequency::rad_s;
 
@@ -338,7 +340,7 @@ pub struct DesignReport {
 /// report's `cglp` and stability sections are the first member's; these hold every member's.
 #[derive(Debug, Clone, Serialize)]
 pub struct SetMethods {
-    /// The `cglp` section's filter (configured, or tuned on the first member) over every
+    /// The `cglp` section's filter (configured, or tuned over the members) over every
     /// member × κ: the SIDF loops `KP·κ·C_CgLp·C·P_m` at the least of the members' eq. (8)
     /// gains (or at the configured KP, or the paper method's KP), and the member that binds.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -347,12 +349,13 @@ pub struct SetMethods {
     pub members: Vec<MemberMethods>,
     /// Every member's base-linear loops (linear at `frf_set.kp`, CgLp at `cglp.kp`) stable
     /// at every κ and, for the CgLp, H_β certified (LMI or θ_N) at every κ; `None` without
-    /// the stability verdicts (scope without them, or one could not be computed).
+    /// the stability verdicts (scope without them, or one could not be computed). A
+    /// `false` is a missing certificate, not a proof of instability.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub stable_for_every_member: Option<bool>,
-    /// The first member (by index, 0-based) whose verdict fails, when one does.
+    pub certified_for_every_member: Option<bool>,
+    /// The first member (by index, 0-based) without the certificate, when one lacks it.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub unstable_member: Option<usize>,
+    pub first_uncertified_member: Option<usize>,
 }
 
 /// One member of a set under the methods that need a state space.
@@ -372,9 +375,9 @@ pub struct MemberMethods {
 }
 
 impl MemberMethods {
-    /// The member's verdicts (see [`SetMethods::stable_for_every_member`]); `None` when
+    /// The member's verdicts (see [`SetMethods::certified_for_every_member`]); `None` when
     /// one is missing.
-    fn stable(&self, with_cglp: bool) -> Option<bool> {
+    fn certified(&self, with_cglp: bool) -> Option<bool> {
         let lin = self.linear_stability.as_ref()?.base_linear_stable;
         if !with_cglp {
             return Some(lin);
@@ -499,8 +502,19 @@ pub fn design_with(
             (Some(d), None)
         }
         Some(CglpRequest::Optimize(settings)) => {
-            let main = tune(&shape, req, an, settings, linear_fc, progress)
-                .map_err(|e| e.key_within("cglp"))?;
+            // A set: the exact search scores every member (the first is `shape`).
+            let others: Vec<Chain> = problem
+                .plant_set
+                .iter()
+                .skip(1)
+                .map(|(_, p)| problem.linear.then(p))
+                .collect();
+            let main = if others.is_empty() {
+                tune(&shape, req, an, settings, linear_fc, progress)
+            } else {
+                tune_over_members(&shape, &others, req, an, settings, linear_fc, progress)
+            }
+            .map_err(|e| e.key_within("cglp"))?;
             let paper = if full && settings.method() == Method::Exact {
                 // The paper's method has no trigger filter.
                 let ps = settings.paper_method();
@@ -676,8 +690,8 @@ pub fn design_with(
         SetMethods {
             cglp: frf_set_cglp,
             members,
-            stable_for_every_member: None,
-            unstable_member: None,
+            certified_for_every_member: None,
+            first_uncertified_member: None,
         }
     });
     let mut report = DesignReport {
@@ -1153,11 +1167,11 @@ fn attach_set_stability(problem: &Problem, report: &mut DesignReport) {
     let verdicts: Vec<Option<bool>> = methods
         .members
         .iter()
-        .map(|m| m.stable(cglp.is_some()))
+        .map(|m| m.certified(cglp.is_some()))
         .collect();
     if verdicts.iter().all(Option::is_some) {
-        methods.stable_for_every_member = Some(verdicts.iter().all(|v| *v == Some(true)));
-        methods.unstable_member = verdicts.iter().position(|v| *v == Some(false));
+        methods.certified_for_every_member = Some(verdicts.iter().all(|v| *v == Some(true)));
+        methods.first_uncertified_member = verdicts.iter().position(|v| *v == Some(false));
     }
 }
 
@@ -1185,11 +1199,5 @@ fn stability_on(
     let kappas: Vec<f64> = (0..n)
         .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
         .collect();
-    resetshape::stability::summary::stability_summary(
-        plant,
-        controller,
-        kp,
-        &kappas,
-        &grid,
-    )
+    resetshape::stability::summary::stability_summary(plant, controller, kp, &kappas, &grid)
 }

@@ -180,7 +180,7 @@ pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
         });
         out!(
             o,
-            "  member {} {:<28} {model}; linear base-linear stable {}, CgLp stable (H_β) {}",
+            "  member {} {:<28} {model}; linear base-linear stable {}, CgLp H_β certified {}",
             i + 1,
             x.name,
             yn(lin),
@@ -189,8 +189,8 @@ pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
     }
     out!(
         o,
-        "  stable for every member × κ  {}",
-        match (m.stable_for_every_member, m.unstable_member) {
+        "  certified stable for every member × κ  {}",
+        match (m.certified_for_every_member, m.first_uncertified_member) {
             (Some(true), _) => "yes".to_string(),
             (Some(false), Some(i)) => format!("NO (member {} first)", i + 1),
             (Some(false), None) => "NO".to_string(),
@@ -199,7 +199,7 @@ pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
     );
     out!(
         o,
-        "  the tuners and the sections below are the design on the first member"
+        "  the sections below are the design on the first member (the exact tuner scores every member)"
     );
     o
 }

@@ -311,6 +311,17 @@ pub struct Search<'a> {
     linear_phase: Vec<f64>,
     settings: TuningSettings,
     pub(crate) beta: f64,
+    /// The other plant instances of a set (`C·P_m`, m ≥ 2; `linear_shape` is the first),
+    /// each with `ln|C·P_m|` and its unwrapped phase on the coarse grid
+    /// ([`Self::with_members`]); empty for one plant.
+    members: Vec<SampledLinear>,
+}
+
+/// A member's linear loop shape `C·P_m` sampled on the search's coarse grid.
+struct SampledLinear {
+    shape: Chain,
+    ln_mag: Vec<f64>,
+    phase: Vec<f64>,
 }
 
 /// Maps the search box point `x = (γ, ln ff, ln(fr/(ν ff)))` to CgLp parameters.
@@ -365,7 +376,32 @@ impl<'a> Search<'a> {
             linear_phase: linear.phase,
             settings: *settings,
             beta: linear_fc.1 / linear_fc.0,
+            members: Vec::new(),
         })
+    }
+
+    /// The search over a set of plant instances: `members` are the other members' linear
+    /// shapes `C·P_m` (the first is the `linear_shape` of [`Self::new`]). The exact
+    /// method's candidate then takes `KP = min_m KP*_m` (Proposition 1 over the set,
+    /// [`crate::design::frf_set`]), must keep every member × κ in the phase-margin band,
+    /// and scores the least objective over the members (`𝒻c(1)`: the slowest member's
+    /// cross-over at κ = 1, which for κ-scaled copies of one plant is `fc(1)` itself). The
+    /// paper's method keeps its own rule on the first member.
+    ///
+    /// # Errors
+    /// A member's response cannot be evaluated on the search grid.
+    pub fn with_members(mut self, members: &[Chain]) -> Result<Self> {
+        let w = self.coarse.grid().omega();
+        for m in members {
+            m.check_range(w[0], w[w.len() - 1])?;
+            let r = SampledResponse::new(m, self.coarse.grid())?;
+            self.members.push(SampledLinear {
+                shape: m.clone(),
+                ln_mag: r.ln_mag,
+                phase: r.phase,
+            });
+        }
+        Ok(self)
     }
 
     /// The search's frequency grid (rad/s).
@@ -408,6 +444,17 @@ impl<'a> Search<'a> {
     /// `chain` is the candidate's loop, the CgLp's blocks followed by `C·P`'s.
     pub(crate) fn sampled(&self, chain: &Chain) -> Option<SampledResponse> {
         let cglp = &chain.blocks[..chain.blocks.len() - self.linear_shape.blocks.len()];
+        self.sampled_with(cglp, &self.linear_ln_mag, &self.linear_phase)
+    }
+
+    /// The CgLp `cglp` (its blocks) in front of a linear part sampled as
+    /// `(linear_ln_mag, linear_phase)` on the coarse grid.
+    fn sampled_with(
+        &self,
+        cglp: &[Block],
+        linear_ln_mag: &[f64],
+        linear_phase: &[f64],
+    ) -> Option<SampledResponse> {
         let w = &self.coarse.grid().omega();
         let mut ln_mag = Vec::with_capacity(w.len());
         let mut phase = Vec::with_capacity(w.len());
@@ -417,8 +464,8 @@ impl<'a> Search<'a> {
                 .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
                     acc * b.response(w)
                 });
-            ln_mag.push(0.5 * c.norm_sqr().ln() + self.linear_ln_mag[i]);
-            phase.push(c.arg() + self.linear_phase[i]);
+            ln_mag.push(0.5 * c.norm_sqr().ln() + linear_ln_mag[i]);
+            phase.push(c.arg() + linear_phase[i]);
         }
         SampledResponse::from_log_polar(self.coarse.grid(), ln_mag, phase).ok()
     }
@@ -455,6 +502,10 @@ impl<'a> Search<'a> {
         let (_, chain) = self.chain(x)?;
         let resp = self.sampled(&chain)?;
         let value = match self.settings.method {
+            Method::Exact if !self.members.is_empty() => {
+                let v = self.set_score(&chain, resp, beat)?;
+                return improves(v, beat).then_some(v);
+            }
             Method::Exact => {
                 let (kp, k) = self.exact_crossovers(&chain, &resp)?;
                 let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
@@ -485,6 +536,67 @@ impl<'a> Search<'a> {
             }
         };
         improves(value, beat).then_some(value)
+    }
+
+    /// The exact method's objective over the set ([`Self::with_members`]) of the candidate
+    /// `chain` (the first member's loop, sampled as `resp`): `None` when a member fails
+    /// eq. (7) or the band, or when the objective does not improve on `beat` (checked
+    /// before the margins over κ when [`Self::bound_is_partial`]).
+    fn set_score(&self, chain: &Chain, resp: SampledResponse, beat: f64) -> Option<f64> {
+        let n_cglp = chain.blocks.len() - self.linear_shape.blocks.len();
+        let cglp = &chain.blocks[..n_cglp];
+        let mut loops = vec![(chain.clone(), resp)];
+        for m in &self.members {
+            let mut c = Chain::new(cglp.to_vec());
+            c.blocks.extend(m.shape.blocks.iter().cloned());
+            let r = self.sampled_with(cglp, &m.ln_mag, &m.phase)?;
+            loops.push((c, r));
+        }
+        let kappa_max = self.req.kappa_max();
+        let mut kp = f64::INFINITY;
+        for (c, r) in &loops {
+            let b = band(c, r, self.req).ok()?;
+            if b.kappa_bound < kappa_max {
+                return None;
+            }
+            kp = kp.min(b.kp);
+        }
+        let mut crossings = Vec::with_capacity(loops.len());
+        for (c, r) in &loops {
+            crossings.push(kappa_crossovers(c, r, kp, kappa_max).ok()??);
+        }
+        let fc1 = crossings
+            .iter()
+            .map(|k| hz(k.omega_c.0))
+            .fold(f64::INFINITY, f64::min);
+        if self.bound_is_partial() && !improves(fc1, beat) {
+            return None;
+        }
+        for ((c, r), k) in loops.iter().zip(&crossings) {
+            let m = k.interval(c, r)?;
+            if !(self.req.pm_ok(m.pm_deg_min, PM_TOL_DEG)
+                && self.req.pm_ok(m.pm_deg_max, PM_TOL_DEG))
+            {
+                return None;
+            }
+        }
+        let objective = match self.settings.objective {
+            Objective::FcNominal => fc1,
+            Objective::FcMean => {
+                let mut least = f64::INFINITY;
+                for (c, r) in &loops {
+                    let s = sweep_kappa(c, r, kp, self.req, &self.coarse).ok()?;
+                    least = least.min(s.fc_mean_hz);
+                }
+                least
+            }
+        };
+        let fc_worst = crossings
+            .iter()
+            .map(|k| hz(k.omega_c.1))
+            .fold(0.0, f64::max);
+        self.nonlinearity_ok(chain, fc_worst)?;
+        Some(objective)
     }
 
     /// Steps 1–2 of Proposition 1 on the candidate's loop and its cross-overs at `κ = 1`

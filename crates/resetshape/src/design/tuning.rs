@@ -116,6 +116,59 @@ pub fn tune_with_search_points(
     search_points: usize,
     progress: &dyn Progress,
 ) -> Result<Tuned> {
+    tune_over(
+        linear_shape,
+        &[],
+        req,
+        analysis,
+        settings,
+        linear_fc,
+        search_points,
+        progress,
+    )
+}
+
+/// [`tune`] over a set of plant instances (`kind = "frf_set"`, issue 30): `linear_shape`
+/// is the first member's `C·P_1`, `members` the others' `C·P_m`. The exact method's
+/// search scores each candidate over every member × κ ([`Search::with_members`]); the
+/// shaped tuner, the smoothed global stage, the accuracy bounds, the paper's method and
+/// the final analysis (the returned `sweep`) stay on the first member: the set's own KP
+/// and margins are Proposition 1 over the set ([`crate::design::frf_set`]).
+///
+/// # Errors
+/// As [`tune`], and a member that cannot be evaluated on the search grid.
+pub fn tune_over_members(
+    linear_shape: &Chain,
+    members: &[Chain],
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    linear_fc: (f64, f64),
+    progress: &dyn Progress,
+) -> Result<Tuned> {
+    tune_over(
+        linear_shape,
+        members,
+        req,
+        analysis,
+        settings,
+        linear_fc,
+        SEARCH_POINTS,
+        progress,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn tune_over(
+    linear_shape: &Chain,
+    members: &[Chain],
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    linear_fc: (f64, f64),
+    search_points: usize,
+    progress: &dyn Progress,
+) -> Result<Tuned> {
     let ctx = Search::new(
         linear_shape,
         req,
@@ -123,7 +176,8 @@ pub fn tune_with_search_points(
         settings,
         linear_fc,
         search_points,
-    )?;
+    )?
+    .with_members(members)?;
     // A shaping filter comes with the exact method (TuningSettings::with_shaping).
     if let Some(shaping) = settings.shaping() {
         let o = tune_shaped(
