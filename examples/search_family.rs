@@ -2,7 +2,9 @@
 //! (P-621, a voice-coil stage), size (400, 800, 1 500, 3 000 points) and noise level
 //! (0.5, 1, 2 % RMS), `DRAWS` draws (default 20); the exact tuner against the exhaustive
 //! reference on each. Prints one line per member and, per family, the worst gap and the
-//! mean time per design. The CI test `search_family` runs a cost-reduced family.
+//! mean time per design. The CI test `search_family` runs a cost-reduced family. The
+//! members run draw by draw (draw 0 of every family, then draw 1, …), one line each as it
+//! ends, so a run stopped early covers every family alike.
 //!
 //! Run: `cargo run --release --example search_family [DRAWS] [p621|voice-coil] [POINTS]
 //! [NOISE_PCT]`
@@ -11,9 +13,12 @@
 #[path = "../tests/it/frf_family.rs"]
 mod frf_family;
 
-use frf_family::{family, measure_with, reference, Measured, Plant, NOISE, POINTS};
+use frf_family::{
+    measure_with, reference_report, Measured, Member, Plant, NOISE, POINTS, REFERENCE_GRID,
+};
 use std::collections::HashMap;
 use std::io::Write as _;
+use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -48,57 +53,86 @@ fn main() {
         None => NOISE.to_vec(),
         Some(a) => vec![a.parse::<f64>().expect("NOISE: a percentage") / 100.0],
     };
+    // Draws outermost: a run stopped early has covered every family equally.
+    let mut results: Vec<Measured> = Vec::new();
+    for draw in 0..draws {
+        for &plant in &plants {
+            for &points in &points_list {
+                for &noise in &noise_list {
+                    let m = Member {
+                        plant,
+                        points,
+                        noise,
+                        draw,
+                    };
+                    let key = format!("{} {} {} {}", plant.name(), points, noise, m.draw);
+                    let mut how = String::from("cached");
+                    let r = measure_with(&m, |p| match cache.get(&key) {
+                        Some(&r) => r,
+                        None => {
+                            let t0 = Instant::now();
+                            let rep = reference_report(p, REFERENCE_GRID);
+                            how = format!(
+                                "grid {:.4} Hz, {} checked, {} polished, {} unpolished, {:.1} s",
+                                rep.grid_best_hz,
+                                rep.checked,
+                                rep.polished,
+                                rep.unpolished,
+                                t0.elapsed().as_secs_f64()
+                            );
+                            let r = rep.best;
+                            cache.insert(key.clone(), r);
+                            if let Some(path) = &cache_path {
+                                let mut f = std::fs::OpenOptions::new()
+                                    .create(true)
+                                    .append(true)
+                                    .open(path)
+                                    .expect("open the reference cache");
+                                writeln!(f, "{key}|{}|{}|{}|{}", r.0, r.1 .0, r.1 .1, r.1 .2)
+                                    .expect("write the reference cache");
+                            }
+                            r
+                        }
+                    });
+                    println!(
+                        "{:10} {:5} pts {:4.1} % draw {:2}: tuner {:9.4} Hz, reference {:9.4} Hz, gap {:+.4} %, robust {}, {:.1} ms, at {:.4?} vs {:.4?}; reference: {how}",
+                        plant.name(),
+                        points,
+                        100.0 * noise,
+                        m.draw,
+                        r.tuner_hz,
+                        r.reference_hz,
+                        r.gap_pct,
+                        r.robust,
+                        1e3 * r.time.as_secs_f64(),
+                        r.tuner_at,
+                        r.reference_at
+                    );
+                    results.push(r);
+                }
+            }
+        }
+    }
     let mut summary = Vec::new();
     for &plant in &plants {
         for &points in &points_list {
             for &noise in &noise_list {
-                let members = family(&[plant], &[points], &[noise], draws);
-                let results: Vec<Measured> = members
+                let cell: Vec<&Measured> = results
                     .iter()
-                    .map(|m| {
-                        let key = format!("{} {} {} {}", plant.name(), points, noise, m.draw);
-                        let r = measure_with(m, |p| match cache.get(&key) {
-                            Some(&r) => r,
-                            None => {
-                                let r = reference(p);
-                                cache.insert(key.clone(), r);
-                                if let Some(path) = &cache_path {
-                                    let mut f = std::fs::OpenOptions::new()
-                                        .create(true)
-                                        .append(true)
-                                        .open(path)
-                                        .expect("open the reference cache");
-                                    writeln!(f, "{key}|{}|{}|{}|{}", r.0, r.1 .0, r.1 .1, r.1 .2)
-                                        .expect("write the reference cache");
-                                }
-                                r
-                            }
-                        });
-                        println!(
-                            "{:10} {:5} pts {:4.1} % draw {:2}: tuner {:9.4} Hz, reference {:9.4} Hz, gap {:+.4} %, robust {}, {:.1} ms, at {:.3?} vs {:.3?}",
-                            plant.name(),
-                            points,
-                            100.0 * noise,
-                            m.draw,
-                            r.tuner_hz,
-                            r.reference_hz,
-                            r.gap_pct,
-                            r.robust,
-                            1e3 * r.time.as_secs_f64(),
-                            r.tuner_at,
-                            r.reference_at
-                        );
-                        r
+                    .filter(|r| {
+                        r.member.plant == plant
+                            && r.member.points == points
+                            && r.member.noise == noise
                     })
                     .collect();
-                let worst = results
+                let worst = cell
                     .iter()
                     .map(|r| r.gap_pct)
                     .fold(f64::NEG_INFINITY, f64::max);
-                let mean_ms = 1e3 * results.iter().map(|r| r.time.as_secs_f64()).sum::<f64>()
-                    / results.len() as f64;
-                let failed = results.iter().filter(|r| r.gap_pct > 0.1).count();
-                summary.push((plant, points, noise, results.len(), worst, failed, mean_ms));
+                let mean_ms = 1e3 * cell.iter().map(|r| r.time.as_secs_f64()).sum::<f64>()
+                    / cell.len() as f64;
+                let failed = cell.iter().filter(|r| r.gap_pct > 0.1).count();
+                summary.push((plant, points, noise, cell.len(), worst, failed, mean_ms));
             }
         }
     }

@@ -20,11 +20,17 @@
 //!   constraints; 2 Hz–8 kHz.
 //!
 //! The reference: the box of the tuner, `(γ, ln ff, ln(fr/(ν ff)))`, on a dense
-//! [`REFERENCE_GRID`] full-factorial grid, every point judged by the tuner's own search
-//! objective ([`Search::objective`]; ranked by its upper bound
-//! [`Search::objective_upper_bound`] and checked in that order, which finds the same best
-//! points), the [`REFERENCE_POLISHED`] best mutually distinct feasible points polished by
-//! a compass search from the dense step down to 1e-4 of it.
+//! full-factorial grid ([`REFERENCE_GRID`]; the CI test's [`REFERENCE_GRID_CI`]), every
+//! point judged by the tuner's own search objective ([`Search::objective`]): the points
+//! ranked by its upper bound [`Search::objective_upper_bound`] and checked in full in
+//! that order until the bound falls [`REFERENCE_WINDOW`] below the best feasible value,
+//! so every feasible grid point within that window of the grid's best is known exactly
+//! (the bound is the value wherever the point is feasible); each of them that no
+//! feasible grid neighbour beats (a local maximum of the grid) is polished by a compass
+//! search from the grid step down to 1e-4 of it, polling the coordinates and the
+//! fixed-fr diagonal (the feasible ridges of a noisy FRF run diagonally). Exhaustive at
+//! the grid's resolution: a better basin is missed only when none of its grid points is
+//! feasible within the window.
 #![allow(dead_code)]
 
 use num_complex::Complex64;
@@ -35,9 +41,10 @@ use resetshape::design::proposition1::proposition1;
 use resetshape::design::tuning::{tune, Tuned, TuningSettings};
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::frf::Frf;
-use resetshape::numerics::pattern_search::compass;
+use resetshape::numerics::pattern_search::compass_along;
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{CglpRequest, Config, Problem};
+use std::collections::HashMap;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -90,10 +97,19 @@ ff_max_hz = 7000.0
 pub const POINTS: [usize; 4] = [400, 800, 1500, 3000];
 pub const NOISE: [f64; 3] = [0.005, 0.01, 0.02];
 
-/// Points per dimension `(γ, ln ff, ln(fr/(ν ff)))` of the reference grid.
-pub const REFERENCE_GRID: [usize; 3] = [8, 80, 60];
-/// Best distinct reference grid points polished by the compass search.
-pub const REFERENCE_POLISHED: usize = 40;
+/// Points per dimension `(γ, ln ff, ln(fr/(ν ff)))` of the reference grid: steps of 0.07
+/// in γ, 3.9 % in ff and 2.9 % in fr/(ν ff) on the family's boxes (ff over two decades,
+/// fr/(ν ff) up to 1/ν = 13): the reference's resolution.
+pub const REFERENCE_GRID: [usize; 3] = [11, 121, 91];
+/// The coarser grid of the CI test (its time): steps of 0.1 in γ, 6 % in ff and 4.4 % in
+/// fr/(ν ff).
+pub const REFERENCE_GRID_CI: [usize; 3] = [8, 80, 60];
+/// The polish window (relative to the best grid value): every feasible grid local maximum
+/// within it is climbed.
+pub const REFERENCE_WINDOW: f64 = 0.03;
+/// At most this many grid local maxima are polished, the best first (a bound on the
+/// time; [`ReferenceReport::unpolished`] says when it was reached).
+pub const REFERENCE_MAX_POLISHED: usize = 400;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Plant {
@@ -267,66 +283,128 @@ pub fn tuned(p: &Problem) -> (Tuned, Duration) {
 
 /// The exhaustive reference on `p`: the best search objective (Hz) and its `(γ, fr, ff)`.
 pub fn reference(p: &Problem) -> (f64, (f64, f64, f64)) {
+    reference_report(p, REFERENCE_GRID).best
+}
+
+/// What the reference did: its best point and how exhaustive it was.
+#[derive(Debug, Clone, Copy)]
+pub struct ReferenceReport {
+    /// The best search objective (Hz) and its `(γ, fr, ff)`.
+    pub best: (f64, (f64, f64, f64)),
+    /// The best value on the grid itself (Hz), before the polish.
+    pub grid_best_hz: f64,
+    /// Grid points checked in full (their bound reached the polish window).
+    pub checked: usize,
+    /// Local maxima of the grid polished (at most [`REFERENCE_MAX_POLISHED`]).
+    pub polished: usize,
+    /// Local maxima in the window left unpolished because of the cap (0: none).
+    pub unpolished: usize,
+}
+
+/// The exhaustive reference on `p` (see the module comment): every point of the
+/// [`REFERENCE_GRID`] ranked by the objective's upper bound
+/// ([`Search::objective_upper_bound`]) and checked in full in that order until the bound
+/// falls below [`REFERENCE_WINDOW`] of the best feasible value found, so that every
+/// feasible grid point within the window is known; every one of them that no feasible
+/// grid neighbour (26 of them) beats is climbed by a compass search from the grid step
+/// down to 1e-4 of it.
+pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
     with_search(p, |search, settings| {
         let nu = settings.nu();
         let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
         let hi = [1.0, settings.ff_max_hz().ln() - 1e-9, (1.0 / nu).ln()];
-        let n = REFERENCE_GRID;
+        let n = grid;
         let step: [f64; 3] = std::array::from_fn(|d| (hi[d] - lo[d]) / (n[d] - 1) as f64);
-        let pts: Vec<[f64; 3]> = (0..n[0])
+        let at = |ijk: [usize; 3]| -> [f64; 3] {
+            std::array::from_fn(|d| lo[d] + step[d] * ijk[d] as f64)
+        };
+        let cells: Vec<[usize; 3]> = (0..n[0])
             .flat_map(|i| (0..n[1]).flat_map(move |j| (0..n[2]).map(move |k| [i, j, k])))
-            .map(|ijk| std::array::from_fn(|d| lo[d] + step[d] * ijk[d] as f64))
             .collect();
         let params = |x: &[f64; 3]| {
             let ff = x[1].exp();
             (x[0], nu * ff * x[2].exp(), ff)
         };
-        let f = |x: &[f64; 3]| {
+        // The polish also moves ff at a fixed fr (the diagonal of the last two
+        // coordinates): the feasible set of a noisy FRF is made of thin ridges that run
+        // diagonally there (docs/search_family.md).
+        let fixed_fr = [[0.0, step[1], -step[1]]];
+        let f = |x: &[f64; 3], beat: f64| {
+            // The bound first: the check over κ only where the value could beat `beat`.
             let (g, fr, ff) = params(x);
-            search.objective(g, fr, ff)
+            if search.objective_upper_bound(g, fr, ff)? <= beat {
+                return None;
+            }
+            search.objective(g, fr, ff).filter(|&v| v > beat)
         };
-        let mut ranked: Vec<([f64; 3], f64)> = pts
+        let mut ranked: Vec<([usize; 3], f64)> = cells
             .par_iter()
-            .filter_map(|x| {
-                let (g, fr, ff) = params(x);
-                search.objective_upper_bound(g, fr, ff).map(|b| (*x, b))
+            .filter_map(|&c| {
+                let (g, fr, ff) = params(&at(c));
+                search.objective_upper_bound(g, fr, ff).map(|b| (c, b))
             })
             .collect();
-        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
-        // Rank order, in parallel batches: the REFERENCE_POLISHED best feasible points more
-        // than 1.5 dense steps apart in some coordinate.
-        let far = |a: &[f64; 3], b: &[f64; 3]| (0..3).any(|d| (a[d] - b[d]).abs() > 1.5 * step[d]);
-        let mut best: Vec<([f64; 3], f64)> = Vec::new();
-        for chunk in ranked.chunks(64) {
-            let todo: Vec<&([f64; 3], f64)> = chunk
-                .iter()
-                .filter(|c| best.iter().all(|b| far(&c.0, &b.0)))
-                .collect();
-            let scored: Vec<Option<f64>> = todo.par_iter().map(|c| f(&c.0)).collect();
-            for (c, s) in todo.into_iter().zip(scored) {
-                if let Some(s) = s {
-                    if best.len() < REFERENCE_POLISHED && best.iter().all(|b| far(&c.0, &b.0)) {
-                        best.push((c.0, s));
-                    }
-                }
-            }
-            if best.len() == REFERENCE_POLISHED {
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        // Rank order, in parallel batches, until no later bound reaches the window.
+        let mut feasible: HashMap<[usize; 3], f64> = HashMap::new();
+        let mut best = f64::NEG_INFINITY;
+        let mut checked = 0;
+        for chunk in ranked.chunks(256) {
+            if chunk[0].1 < best * (1.0 - REFERENCE_WINDOW) {
                 break;
             }
+            checked += chunk.len();
+            let scored: Vec<Option<f64>> = chunk
+                .par_iter()
+                .map(|c| f(&at(c.0), f64::NEG_INFINITY))
+                .collect();
+            for (c, s) in chunk.iter().zip(scored) {
+                if let Some(s) = s {
+                    best = best.max(s);
+                    feasible.insert(c.0, s);
+                }
+            }
         }
-        assert!(!best.is_empty(), "no feasible point on the reference grid");
-        let polished: Vec<([f64; 3], f64)> = best
+        assert!(best.is_finite(), "no feasible point on the reference grid");
+        let floor = best * (1.0 - REFERENCE_WINDOW);
+        let beaten = |c: &[usize; 3], v: f64| {
+            (0..27).any(|m| {
+                let nb: [i64; 3] = std::array::from_fn(|d| {
+                    c[d] as i64 + [(m % 3) as i64, (m / 3 % 3) as i64, (m / 9) as i64][d] - 1
+                });
+                nb != c.map(|x| x as i64)
+                    && nb.iter().zip(n).all(|(&x, n)| x >= 0 && (x as usize) < n)
+                    && feasible
+                        .get(&nb.map(|x| x as usize))
+                        .is_some_and(|&w| (w, nb.map(|x| x as usize)) > (v, *c))
+            })
+        };
+        let mut maxima: Vec<([usize; 3], f64)> = feasible
+            .iter()
+            .filter(|(c, &v)| v >= floor && !beaten(c, v))
+            .map(|(c, &v)| (*c, v))
+            .collect();
+        maxima.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        let unpolished = maxima.len().saturating_sub(REFERENCE_MAX_POLISHED);
+        maxima.truncate(REFERENCE_MAX_POLISHED);
+        let polished: Vec<([f64; 3], f64)> = maxima
             .par_iter()
-            .map(|&(x0, s)| {
+            .map(|&(c, v)| {
                 let mut evals = 0;
-                compass(&f, x0, s, lo, hi, step, 1e-4, &mut evals)
+                compass_along(&f, at(c), v, lo, hi, step, &fixed_fr, 1e-4, &mut evals)
             })
             .collect();
         let (x, v) = polished
             .into_iter()
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();
-        (v, params(&x))
+        ReferenceReport {
+            best: (v, params(&x)),
+            grid_best_hz: best,
+            checked,
+            polished: maxima.len(),
+            unpolished,
+        }
     })
 }
 

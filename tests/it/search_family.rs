@@ -5,20 +5,17 @@
 //! densification alone stopped 0.14 to 14.8 % short of the exhaustive optimum and the
 //! smoothed-objective stage (docs/method.md §6) reaches it, plus members the densification
 //! fixed before, and one typical draw per plant. The full family is the example
-//! `search_family`; it does NOT pass the 0.1 % bound everywhere yet: of the first three
-//! draws of the 24 families one member is still 4.2 % short (the voice coil at 3 000
-//! points, 1 % noise, draw 1: its best basin is smaller than the densification's fine
-//! step), and members at 3 000 points cost too much here (docs/method.md §6 gives the
-//! measured gaps).
+//! `search_family` (docs/search_family.md gives the measured gaps); members at 3 000
+//! points cost too much here.
 //!
-//! Reference: the exhaustive search of [`super::frf_family::reference`] (a dense
-//! 8×80×60 grid of the tuner's box judged by the tuner's own objective, the 40 best
-//! distinct points polished by a compass search). The bound: the tuner within
-//! [`GAP_PCT`] of it on every member, and the reference never beaten by more than
-//! [`REFERENCE_SLACK_PCT`] (else it would be too coarse to judge; on these members it is
-//! not, on a few others it is: docs/method.md §6).
+//! Reference: the exhaustive search of [`super::frf_family::reference_report`] on the
+//! coarser CI grid (8×80×60 of the tuner's box judged by the tuner's own objective, every
+//! grid local maximum within 3 % of the grid's best polished by a compass search). The
+//! issue's bound: the tuner within [`GAP_PCT`] of it on every member, and the reference
+//! never beaten by more than [`REFERENCE_SLACK_PCT`] (else it would be too coarse to
+//! judge).
 
-use super::frf_family::{measure, Member, Plant};
+use super::frf_family::{measure_with, reference_report, Member, Plant, REFERENCE_GRID_CI};
 
 /// The bound on the tuner's shortfall (%).
 const GAP_PCT: f64 = 0.1;
@@ -46,7 +43,7 @@ fn tuner_reaches_the_exhaustive_optimum_on_noisy_frf_families() {
     let mut worst = f64::NEG_INFINITY;
     let mut failures = Vec::new();
     for m in &members {
-        let r = measure(m);
+        let r = measure_with(m, |p| reference_report(p, REFERENCE_GRID_CI).best);
         eprintln!(
             "{} {} pts {:.1} % draw {}: tuner {:.4} Hz, reference {:.4} Hz, gap {:+.4} %, {:.0} ms",
             m.plant.name(),

@@ -34,16 +34,41 @@ pub fn compass_against<const N: usize>(
     min_step_fraction: f64,
     evals: &mut usize,
 ) -> ([f64; N], f64) {
+    compass_along(f, x0, f0, lo, hi, step0, &[], min_step_fraction, evals)
+}
+
+/// [`compass_against`] polling, after the coordinate directions, also along `± extra[k]`
+/// (absolute vectors at the initial step, scaled with it): a pattern search on a
+/// positive spanning set larger than the coordinate one (Kolda, Lewis & Torczon 2003,
+/// §3.4), which can follow a feasible ridge that runs diagonally in the coordinates.
+#[allow(clippy::too_many_arguments)]
+pub fn compass_along<const N: usize>(
+    f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
+    x0: [f64; N],
+    f0: f64,
+    lo: [f64; N],
+    hi: [f64; N],
+    step0: [f64; N],
+    extra: &[[f64; N]],
+    min_step_fraction: f64,
+    evals: &mut usize,
+) -> ([f64; N], f64) {
     let (mut x, mut fx) = (x0, f0);
     let mut scale = 1.0;
+    let axes = (0..N).map(|d| {
+        let mut e = [0.0; N];
+        e[d] = step0[d];
+        e
+    });
+    let directions: Vec<[f64; N]> = axes.chain(extra.iter().copied()).collect();
     while scale > min_step_fraction {
         let mut improved = false;
-        for d in 0..N {
+        for dir in &directions {
             // The point the last move came from: its value is known not to improve.
             let mut came_from = None;
             for sign in [1.0, -1.0] {
-                let mut y = x;
-                y[d] = (y[d] + sign * scale * step0[d]).clamp(lo[d], hi[d]);
+                let y: [f64; N] =
+                    std::array::from_fn(|d| (x[d] + sign * scale * dir[d]).clamp(lo[d], hi[d]));
                 if y == x || Some(y) == came_from {
                     continue;
                 }
@@ -91,5 +116,32 @@ mod tests {
             &mut n,
         );
         assert!((x[0] - 1.0).abs() < 1e-9 && x[1].abs() < 1e-9 && (v + 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn follows_a_diagonal_ridge_only_with_the_diagonal_direction() {
+        // A feasible ridge |x − (1 − y)| ≤ 0.01 rising with x on [0,1]²: its maximum, in
+        // closed form, is x = 1, y = 0 (value 1). From (0.2, 0.8) a coordinate step of
+        // 0.25 leaves the ridge at once, and so does every smaller one but those within
+        // 0.01; along (1, −1) the search walks to the end.
+        let f = |x: &[f64; 2], _: f64| ((x[0] + x[1] - 1.0).abs() <= 0.01).then_some(x[0]);
+        let run = |extra: &[[f64; 2]]| {
+            let mut n = 0;
+            super::compass_along(
+                &f,
+                [0.2, 0.8],
+                0.2,
+                [0.0; 2],
+                [1.0; 2],
+                [0.25; 2],
+                extra,
+                1e-6,
+                &mut n,
+            )
+        };
+        let (_, axes_only) = run(&[]);
+        let (x, v) = run(&[[0.25, -0.25]]);
+        assert!(axes_only < 0.22, "the coordinate search walked {axes_only}");
+        assert!((v - 1.0).abs() < 1e-9 && x[1].abs() < 1e-9, "{x:?} {v}");
     }
 }
