@@ -25,9 +25,8 @@
 //! ranked by its upper bound [`Search::objective_upper_bound`] and checked in full in
 //! that order until the bound falls [`REFERENCE_WINDOW`] below the best feasible value,
 //! so every feasible grid point within that window of the grid's best is known exactly
-//! (the bound is the value wherever the point is feasible); each of them that no
-//! feasible grid neighbour beats (a local maximum of the grid) is polished by a compass
-//! search from the grid step down to 1e-4 of it, polling the coordinates and the
+//! (the bound is the value wherever the point is feasible); each of them is polished by
+//! a compass search from the grid step down to 1e-4 of it, polling the coordinates and the
 //! fixed-fr diagonal (the feasible ridges of a noisy FRF run diagonally). Exhaustive at
 //! the grid's resolution: a better basin is missed only when none of its grid points is
 //! feasible within the window.
@@ -104,10 +103,10 @@ pub const REFERENCE_GRID: [usize; 3] = [11, 121, 91];
 /// The coarser grid of the CI test (its time): steps of 0.1 in γ, 6 % in ff and 4.4 % in
 /// fr/(ν ff).
 pub const REFERENCE_GRID_CI: [usize; 3] = [8, 80, 60];
-/// The polish window (relative to the best grid value): every feasible grid local maximum
-/// within it is climbed.
+/// The polish window (relative to the best grid value): every feasible grid point within
+/// it is climbed.
 pub const REFERENCE_WINDOW: f64 = 0.03;
-/// At most this many grid local maxima are polished, the best first (a bound on the
+/// At most this many feasible grid points are polished, the best first (a bound on the
 /// time; [`ReferenceReport::unpolished`] says when it was reached).
 pub const REFERENCE_MAX_POLISHED: usize = 400;
 
@@ -295,9 +294,9 @@ pub struct ReferenceReport {
     pub grid_best_hz: f64,
     /// Grid points checked in full (their bound reached the polish window).
     pub checked: usize,
-    /// Local maxima of the grid polished (at most [`REFERENCE_MAX_POLISHED`]).
+    /// Feasible grid points polished (at most [`REFERENCE_MAX_POLISHED`]).
     pub polished: usize,
-    /// Local maxima in the window left unpolished because of the cap (0: none).
+    /// Feasible grid points in the window left unpolished because of the cap (0: none).
     pub unpolished: usize,
 }
 
@@ -367,21 +366,11 @@ pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
         }
         assert!(best.is_finite(), "no feasible point on the reference grid");
         let floor = best * (1.0 - REFERENCE_WINDOW);
-        let beaten = |c: &[usize; 3], v: f64| {
-            (0..27).any(|m| {
-                let nb: [i64; 3] = std::array::from_fn(|d| {
-                    c[d] as i64 + [(m % 3) as i64, (m / 3 % 3) as i64, (m / 9) as i64][d] - 1
-                });
-                nb != c.map(|x| x as i64)
-                    && nb.iter().zip(n).all(|(&x, n)| x >= 0 && (x as usize) < n)
-                    && feasible
-                        .get(&nb.map(|x| x as usize))
-                        .is_some_and(|&w| (w, nb.map(|x| x as usize)) > (v, *c))
-            })
-        };
+        // Every feasible grid point in the window, best first: on a noisy FRF a grid point
+        // beaten by its neighbour may still lie on another ridge.
         let mut maxima: Vec<([usize; 3], f64)> = feasible
             .iter()
-            .filter(|(c, &v)| v >= floor && !beaten(c, v))
+            .filter(|(_, &v)| v >= floor)
             .map(|(c, &v)| (*c, v))
             .collect();
         maxima.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
