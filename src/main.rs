@@ -193,9 +193,9 @@ enum Command {
         /// spelled --discretization.
         #[arg(long, alias = "discretization", value_parser = choice::<DiscretisationKind>())]
         discretisation: Option<DiscretisationKind>,
-        /// Tustin pre-warping frequency (Hz, below fs/2; default `prewarp_hz` of
-        /// `[implementation]` or `[simulation]`, else the controller's most lightly damped
-        /// pair, ζ < 0.3, if it has one).
+        /// Tustin pre-warping frequency (Hz, below fs/2; 0: plain Tustin, no pre-warping;
+        /// default `prewarp_hz` of `[implementation]` or `[simulation]`, else the
+        /// controller's most lightly damped pair, ζ < 0.3, if it has one).
         #[arg(long)]
         prewarp_hz: Option<f64>,
         /// Which designed loop: cglp (the configured CgLp), robust-linear (Proposition 1)

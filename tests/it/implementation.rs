@@ -306,3 +306,158 @@ fn export_refuses_an_unsafe_controller_unless_allowed() {
         std::fs::remove_dir_all(&out).unwrap();
     }
 }
+
+/// The exported CgLp of the default (continuous) design, realised with `kp`: the
+/// controller blocks and the plant for the Python references.
+fn cglp_loop_json(p: &Problem, kp: f64) -> (serde_json::Value, serde_json::Value) {
+    let report = design(p, &NoProgress).unwrap();
+    let chain = report
+        .cglp
+        .as_ref()
+        .unwrap()
+        .params
+        .chain()
+        .unwrap()
+        .then(&p.linear);
+    let sys = ResetLoop::from_chains(kp, &chain, &p.plant).unwrap();
+    (
+        serde_json::json!([
+            ss_json(&sys.pre),
+            ss_json(&sys.reset_base()),
+            ss_json(&sys.post)
+        ]),
+        ss_json(&sys.plant),
+    )
+}
+
+/// Item 3, the stability test: `export --fs-hz 2000` and `--discretization zoh` at 20 kHz
+/// of the default design are refused as unstable, with the reason (a pole of the discrete
+/// base-linear closed loop outside the unit circle), and at 20 kHz Tustin as "band lost"
+/// (stable at every κ, PM 55.9° at κ̄). Reference: python-control's discrete closed loop
+/// (`tests/reference/sampled_poles.py`: the controller blocks sampled by
+/// `control.sample_system`, the plant by scipy's ZOH, `control.feedback`, `control.poles`)
+/// at κ = 1, the grid's middle and κ̄: the same verdict and the largest pole modulus to
+/// 1e-6 (eigenvalues of a 12-state matrix whose resonant pair is nearly cancelled by the
+/// notch; both agree to about 1e-10 elsewhere).
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn export_refuses_unstable_and_band_lost_loops_by_their_poles() {
+    let p = problem(P621_TOML);
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ctrl");
+    let cases = [
+        (
+            Some(resetshape_app::choice::DiscretisationKind::Zoh),
+            20_000.0,
+            false,
+        ),
+        (None, 2000.0, false),
+        (None, 20_000.0, true),
+    ];
+    for (disc, fs, stable) in cases {
+        let req = |allow| ExportRequest {
+            discretisation: disc,
+            ..request(&out, Some(fs), allow)
+        };
+        let e = export(P621_TOML, &req(false)).unwrap_err().to_string();
+        eprintln!("{fs} Hz {disc:?}: {e}");
+        assert!(e.contains("not safe to export"), "{e}");
+        if stable {
+            assert!(e.contains("band lost:") && !e.contains("unstable"), "{e}");
+        } else {
+            assert!(
+                e.contains("unstable: the sampled loop at")
+                    && e.contains("outside the unit circle"),
+                "{e}"
+            );
+        }
+        assert!(!out.exists());
+        let o = export(P621_TOML, &req(true)).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+        let st = &o.sampled_loop.stability;
+        assert_eq!(st.stable, stable);
+        let n = st.points.len();
+        let picked = [&st.points[0], &st.points[n / 2], &st.points[n - 1]];
+        let (controller, plant) = cglp_loop_json(&p, o.sampled_loop_kp);
+        let input = serde_json::json!({
+            "controller": controller,
+            "plant": plant,
+            "fs_hz": fs,
+            "method": if disc.is_some() { "zoh" } else { "tustin" },
+            "prewarp_hz": o.default_prewarp_hz,
+            "delay": p.simulation.computational_delay(),
+            "kappas": picked.iter().map(|q| q.kappa).collect::<Vec<_>>(),
+        });
+        let r = run_reference("sampled_poles.py", &input);
+        for (q, rr) in picked.iter().zip(r["results"].as_array().unwrap()) {
+            let rho = rr["pole_modulus_max"].as_f64().unwrap();
+            eprintln!(
+                "  κ {:.4}: max |z| {:.9} vs python-control {rho:.9}",
+                q.kappa, q.pole_modulus_max
+            );
+            assert_eq!(q.stable, rr["stable"].as_bool().unwrap());
+            assert!((q.pole_modulus_max - rho).abs() < 1e-6, "{q:?} vs {rho}");
+        }
+    }
+}
+
+/// Item 2: `prewarp_hz = 0` (and `--prewarp-hz 0`) is plain Tustin, and the output says
+/// so. Reference: python-control's plain Tustin loop (`sampled_margins.py` with no
+/// pre-warping) for the robust linear loop at 20 kHz: fc(1), fc(κ̄) and the least PM to
+/// the tolerances of `target_design_matches_python_control_discrete_loop`.
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn prewarp_zero_is_plain_tustin() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ctrl");
+    let req = ExportRequest {
+        prewarp_hz: Some(0.0),
+        controller: ExportedLoop::RobustLinear,
+        ..request(&out, Some(20_000.0), true)
+    };
+    let o = export(P621_TOML, &req).unwrap();
+    assert!(o.plain_tustin && o.default_prewarp_hz.is_none());
+    let text = resetshape_app::text::export_text(&o);
+    assert!(text.contains("plain Tustin: no pre-warping"), "{text}");
+    let p = problem(P621_TOML);
+    let sys = ResetLoop::from_chains(o.sampled_loop_kp, &p.linear, &p.plant).unwrap();
+    let input = serde_json::json!({
+        "controller": [ss_json(&sys.pre), ss_json(&sys.reset_base()), ss_json(&sys.post)],
+        "plant": ss_json(&sys.plant),
+        "fs_hz": 20_000.0,
+        "method": "tustin",
+        "prewarp_hz": null,
+        "delay": p.simulation.computational_delay(),
+        "kappas": [1.0, p.requirements.kappa_max()],
+        "f_min_hz": 1.0,
+        "f_max_hz": 9000.0,
+        "points": 20000,
+    });
+    let r = run_reference("sampled_margins.py", &input);
+    let s = &o.sampled_loop;
+    for (i, (fc, pm)) in [
+        (s.fc_hz.nominal, s.pm_deg.nominal),
+        (s.fc_hz.worst, s.pm_deg.worst),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let (fc_ref, pm_ref) = crate::common::sweep_fc_and_least_pm(&r["results"][i]);
+        eprintln!("κ index {i}: fc {fc:.6} vs {fc_ref:.6} Hz, PM {pm:.6} vs {pm_ref:.6}°");
+        assert!((fc - fc_ref).abs() < 1e-5 * fc_ref, "fc {fc} vs {fc_ref}");
+        assert!((pm - pm_ref).abs() < 5e-3, "PM {pm} vs {pm_ref}");
+    }
+    // In [implementation]: accepted, and design says plain Tustin.
+    let text = P621_TARGET_TOML.replace("# prewarp_hz = 747.0 ", "prewarp_hz = 0.0 #");
+    assert_ne!(text, P621_TARGET_TOML);
+    let report = design(&problem(&text), &NoProgress).unwrap();
+    let t = report.implementation.as_ref().unwrap();
+    assert_eq!(t.linear.prewarp_hz, Some(0.0));
+    assert!(!t.linear.prewarp_default);
+}

@@ -1301,6 +1301,9 @@ pub struct ExportOutcome {
     /// Tustin was pre-warped at the controller's most lightly damped pair by default (Hz).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub default_prewarp_hz: Option<f64>,
+    /// Plain Tustin, no pre-warping (`prewarp_hz = 0`, `--prewarp-hz 0`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub plain_tustin: bool,
     /// Written with `--allow-outside-band` although the export is unsafe: why.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unsafe_reason: Option<String>,
@@ -1708,6 +1711,7 @@ pub fn run_export_from(
             Discretisation::Tustin { prewarp_hz } if prewarp_defaulted => prewarp_hz,
             _ => None,
         },
+        plain_tustin: options.discretisation.is_plain_tustin(),
         unsafe_reason,
     };
     files.push(("sampled_loop.json".to_string(), to_json_pretty(&outcome)?));

@@ -20,6 +20,7 @@ use resetshape::design::tuning::{Method, Objective, TuningSettings};
 use resetshape::error::{finite, invalid, positive, short, Error, Result};
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::transfer_function::TransferFunction;
+use resetshape::simulation::discrete::NO_PREWARP_HZ;
 
 /// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
 pub const P621_TOML: &str = include_str!("../../../configs/p621.toml");
@@ -121,8 +122,9 @@ pub struct ImplementationSpec {
         skip_serializing_if = "Option::is_none"
     )]
     pub discretisation: Option<String>,
-    /// Tustin's pre-warping frequency (Hz); absent: the controller's most lightly damped
-    /// pair ([`resetshape::simulation::prewarp::lightly_damped_hz`]), if any.
+    /// Tustin's pre-warping frequency (Hz); 0: plain Tustin, no pre-warping
+    /// ([`NO_PREWARP_HZ`]); absent: the controller's most lightly damped pair
+    /// ([`resetshape::simulation::prewarp::lightly_damped_hz`]), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prewarp_hz: Option<f64>,
     /// Clip the command to the E712 range −3 … 13.5 V.
@@ -178,7 +180,7 @@ impl ImplementationSpec {
                 ),
             ));
         }
-        if let Some(p) = self.prewarp_hz {
+        if let Some(p) = self.prewarp_hz.filter(|&p| p != NO_PREWARP_HZ) {
             resetshape::limits::frequency_hz("implementation.prewarp_hz", p)?;
             resetshape::simulation::discrete::Discretisation::Tustin {
                 prewarp_hz: Some(p),
@@ -358,7 +360,7 @@ impl SimulationSpec {
                 ));
             }
         }
-        if let Some(p) = self.prewarp_hz {
+        if let Some(p) = self.prewarp_hz.filter(|&p| p != NO_PREWARP_HZ) {
             resetshape::limits::frequency_hz("simulation.prewarp_hz", p)?;
         }
         self.discretisation()?;

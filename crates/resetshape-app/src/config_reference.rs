@@ -22,6 +22,7 @@ use resetshape::limits::{
 };
 
 use crate::config::defaults;
+use resetshape::simulation::discrete::NO_PREWARP_HZ;
 
 /// One key of the configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -415,7 +416,7 @@ pub fn keys() -> Vec<KeyDoc> {
             format!("(0, {MAX_SAMPLING_RATE_HZ:e}]; fs_hz·duration_s ≤ {MAX_CONTROLLER_STEPS:e}; at least 10 samples per period of the highest cross-over"),
             "run the sampled digital controller at this rate", "50000.0"),
         key((s, None), "discretisation", "–", Some("\"tustin\"".into()), "\"tustin\" or \"zoh\"".into(), "discretisation of the sampled controller", "\"zoh\""),
-        key((s, None), "prewarp_hz", "Hz", Some(prewarp_default()), freq(), "Tustin pre-warping frequency", "747.0"),
+        key((s, None), "prewarp_hz", "Hz", Some(prewarp_default()), format!("{}, or {NO_PREWARP_HZ}", freq()), "Tustin pre-warping frequency; 0: plain Tustin, no pre-warping (as `--prewarp-hz 0`)", "747.0"),
         key((s, None), "computational_delay", "–", Some(format!("{}", defaults::COMPUTATIONAL_DELAY)), "true or false".into(), "one sample of delay in the sampled controller", "true"),
         key((s, None), "saturation_e712", "–", Some(format!("{}", defaults::SATURATION_E712)), "true or false".into(), "clip the actuator command to the E712's −3 … 13.5 V", "true"),
     ]);
@@ -428,7 +429,7 @@ pub fn keys() -> Vec<KeyDoc> {
         key((i, None), "computational_delay", "–", Some(format!("{}", defaults::COMPUTATIONAL_DELAY)), format!("true or false{not_both}"),
             "one sample of computational delay on the target (the command is written at the next tick)", "true"),
         key((i, None), "discretisation", "–", Some("\"tustin\"".into()), format!("\"tustin\" or \"zoh\"{not_both}"), "discretisation of the target's controller", "\"tustin\""),
-        key((i, None), "prewarp_hz", "Hz", Some(prewarp_default()), format!("{}{not_both}", freq()), "Tustin pre-warping frequency", "747.0"),
+        key((i, None), "prewarp_hz", "Hz", Some(prewarp_default()), format!("{}, or {NO_PREWARP_HZ}{not_both}", freq()), "Tustin pre-warping frequency; 0: plain Tustin, no pre-warping (as `--prewarp-hz 0`)", "747.0"),
         key((i, None), "saturation_e712", "–", Some(format!("{}", defaults::SATURATION_E712)), format!("true or false{not_both}"), "clip the command to the E712's −3 … 13.5 V", "true"),
     ]);
     let refs = "simulation.references";

@@ -468,6 +468,9 @@ fn implementation_text(o: &mut String, t: &crate::target::ImplementationReport) 
     if let Some(f) = prewarp {
         out!(o, "  {}", default_prewarp_text(f));
     }
+    if t.linear.prewarp_hz == Some(resetshape::simulation::discrete::NO_PREWARP_HZ) {
+        out!(o, "  {}", PLAIN_TUSTIN_TEXT);
+    }
 }
 
 /// The general reset loop in one line: the element with its parameters and the blocks
@@ -609,6 +612,9 @@ pub fn simulate_text(cmp: &Comparison) -> String {
     if let Some(f) = cmp.default_prewarp_hz {
         out!(o, "{}", default_prewarp_text(f));
     }
+    if cmp.plain_tustin {
+        out!(o, "{PLAIN_TUSTIN_TEXT}");
+    }
     for k in &cmp.kappas_outside {
         out!(o, "warning: {}", kappa_outside_text(k));
     }
@@ -694,6 +700,9 @@ pub fn export_text(o: &crate::commands::ExportOutcome) -> String {
     }
     if let Some(f) = o.default_prewarp_hz {
         out!(s, "  {}", default_prewarp_text(f));
+    }
+    if o.plain_tustin {
+        out!(s, "  {PLAIN_TUSTIN_TEXT}");
     }
     for p in &c.phase_loss {
         out!(
@@ -971,10 +980,14 @@ pub fn export_refusal(
     )
 }
 
-/// The line that says Tustin was pre-warped by default, at `f_hz`.
+/// Tustin without pre-warping, as the user asked (`prewarp_hz = 0`).
+pub const PLAIN_TUSTIN_TEXT: &str =
+    "plain Tustin: no pre-warping (prewarp_hz = 0 / --prewarp-hz 0); a notch moves off its frequency";
+
+/// The line that says Tustin was pre-warped by default, at `f_hz`; `0` turns it off.
 pub fn default_prewarp_text(f_hz: f64) -> String {
     format!(
-        "Tustin pre-warped at {f_hz:.1} Hz, the controller's most lightly damped pair (ζ < {}), by default; --prewarp-hz or prewarp_hz sets another",
+        "Tustin pre-warped at {f_hz:.1} Hz, the controller's most lightly damped pair (ζ < {}), by default; --prewarp-hz or prewarp_hz sets another (0: plain Tustin)",
         resetshape::simulation::prewarp::PREWARP_DAMPING
     )
 }

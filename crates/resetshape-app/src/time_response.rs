@@ -230,6 +230,9 @@ pub struct Comparison {
     /// Tustin was pre-warped by default at a controller's most lightly damped pair (Hz).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub default_prewarp_hz: Option<f64>,
+    /// The sampled controllers are plain Tustin (`prewarp_hz = 0`: no pre-warping).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub plain_tustin: bool,
     /// A measured plant: the fitted model simulated in its place.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plant_model: Option<resetshape::lti::vector_fit::ModelUse>,
@@ -556,6 +559,8 @@ pub fn compare_controllers_with(
             }),
             None => None,
         },
+        plain_tustin: spec.fs_hz.is_some()
+            && spec.discretisation().is_ok_and(|d| d.is_plain_tustin()),
         plant_model: None,
     })
 }

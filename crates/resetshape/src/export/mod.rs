@@ -497,6 +497,9 @@ pub fn discretisation_text(d: Discretisation) -> String {
     match d {
         Discretisation::Zoh => "zoh (zero-order hold on each block input)".into(),
         Discretisation::Tustin { prewarp_hz: None } => "tustin (bilinear)".into(),
+        d if d.is_plain_tustin() => {
+            "tustin (bilinear), plain: no prewarping (prewarp_hz = 0)".into()
+        }
         Discretisation::Tustin {
             prewarp_hz: Some(f),
         } => format!("tustin (bilinear) prewarped at {f} Hz"),

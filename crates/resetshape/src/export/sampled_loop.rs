@@ -34,6 +34,7 @@ use crate::lti::frf::Frf;
 use crate::simulation::discrete::{
     ControllerOptions, DiscreteBlock, DiscreteController, Discretisation,
 };
+use crate::stability::sampled_base_linear::{sampled_base_linear_poles, SampledStability};
 
 /// The designed loop whose sampling is checked.
 #[derive(Debug, Clone, Copy)]
@@ -90,6 +91,9 @@ pub struct SampledLoop {
     /// The warning to print when `robust` is false (absent from the JSON when it is true).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub warning: Option<String>,
+    /// The closed-loop stability of the sampled loop over the κ grid: the poles of its
+    /// discrete base-linear closed loop ([`sampled_base_linear_poles`]).
+    pub stability: SampledStability,
 }
 
 /// Fraction of Nyquist up to which the sampled loop is analysed.
@@ -309,6 +313,8 @@ pub fn sampled_loop(
             loop_phase_loss_deg: -(c * p).arg().to_degrees(),
         });
     }
+    let kappas: Vec<f64> = sweep.points.iter().map(|p| p.kappa).collect();
+    let stability = sampled_base_linear_poles(&factor.ctrl, lp.system, &kappas)?;
     let tol = pm_tolerance_deg.max(PM_TOL_DEG);
     let req = lp.requirements;
     let outside: Vec<f64> = sweep
@@ -350,22 +356,42 @@ pub fn sampled_loop(
             sweep.worst_violation.clone()
         },
         warning,
+        stability,
     })
 }
 
 /// Why a controller with this sampled loop is not safe to export, or `None`: the rule
 /// `export` refuses by (issue 29 item 3), in one place. Unsafe are a rate that breaks the
 /// sampling-rate rule ([`crate::limits::sampling_rate`], the rule `simulate` refuses low
-/// rates by; `rate_rule` is its message), and a sampled loop whose phase margin leaves the
-/// band at some κ (`sampled.robust` false), worse when it is negative: the sampled loop is
-/// then unstable at that κ (Nyquist: the open loop's only unstable poles are the
-/// integrators', on the unit circle, which the margin's sign accounts for).
+/// rates by; `rate_rule` is its message), an unstable sampled loop (a pole of the discrete
+/// base-linear closed loop on or outside the unit circle at some κ,
+/// [`sampled_base_linear_poles`]; docs/method.md §9), and a stable sampled loop whose
+/// phase margin leaves the band at some κ (`sampled.robust` false: the band is lost).
 pub fn unsafe_reason(
     sampled: &SampledLoop,
     requirements: &Requirements,
     rate_rule: Option<String>,
 ) -> Option<String> {
     let mut why: Vec<String> = rate_rule.into_iter().collect();
+    let st = &sampled.stability;
+    if !st.stable {
+        let worst = st
+            .points
+            .iter()
+            .max_by(|a, b| a.pole_modulus_max.total_cmp(&b.pole_modulus_max))
+            .expect("an unstable κ");
+        why.push(format!(
+            "unstable: the sampled loop at {} Hz is unstable at {} of its κ values \
+             (κ = {:.4} … {:.4}): its discrete base-linear closed loop has a pole of modulus \
+             {:.4} outside the unit circle at κ = {:.4}",
+            short(sampled.fs_hz),
+            st.unstable_kappas.len(),
+            st.unstable_kappas[0],
+            st.unstable_kappas[st.unstable_kappas.len() - 1],
+            worst.pole_modulus_max,
+            worst.kappa
+        ));
+    }
     if !sampled.robust {
         let band = format!(
             "[{}, {}]°",
@@ -400,13 +426,11 @@ pub fn unsafe_reason(
                     sampled.pm_deg_max_over_kappa
                 ),
             };
-        why.push(lost);
-        if sampled.pm_deg_min_over_kappa < 0.0 {
-            why.push(format!(
-                "its phase margin is negative ({:.2}° at worst): the sampled loop is unstable",
-                sampled.pm_deg_min_over_kappa
-            ));
-        }
+        why.push(if st.stable {
+            format!("band lost: {lost} (the sampled loop is stable at every κ)")
+        } else {
+            lost
+        });
     }
     (!why.is_empty()).then(|| why.join("; "))
 }
@@ -448,12 +472,13 @@ pub fn lowest_fs(
             return Ok(false);
         }
         match sampled_loop(lp, at(fs), pm_tolerance_deg) {
-            Ok(s) => Ok(s.robust),
+            Ok(s) => Ok(s.robust && s.stability.stable),
             Err(Error::InvalidParameter { .. } | Error::Design(_)) => Ok(false),
             Err(e) => Err(e),
         }
     };
-    if !sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?.robust {
+    let top = sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?;
+    if !(top.robust && top.stability.stable) {
         return Ok(None);
     }
     lowest_rate(ok).map(Some)

@@ -84,12 +84,28 @@ pub enum Discretisation {
     Tustin { prewarp_hz: Option<f64> },
 }
 
+/// `prewarp_hz` of plain Tustin: pre-warping at 0 Hz is the limit `T' → T` of
+/// [`Discretisation::tustin_step`], no pre-warping at all; it also keeps the default
+/// pre-warping ([`crate::simulation::prewarp::with_default_prewarp`]) off.
+pub const NO_PREWARP_HZ: f64 = 0.0;
+
 impl Discretisation {
+    /// Tustin with `prewarp_hz = 0` ([`NO_PREWARP_HZ`]): the user's opt-out of pre-warping.
+    pub fn is_plain_tustin(&self) -> bool {
+        *self
+            == Discretisation::Tustin {
+                prewarp_hz: Some(NO_PREWARP_HZ),
+            }
+    }
+
     /// The effective Tustin step `T'` for a sampling period `t` (`None` for ZOH).
     pub fn tustin_step(&self, t: f64) -> Option<f64> {
         match *self {
             Discretisation::Zoh => None,
             Discretisation::Tustin { prewarp_hz: None } => Some(t),
+            Discretisation::Tustin {
+                prewarp_hz: Some(fp),
+            } if fp == NO_PREWARP_HZ => Some(t),
             Discretisation::Tustin {
                 prewarp_hz: Some(fp),
             } => {
@@ -105,6 +121,9 @@ impl Discretisation {
             prewarp_hz: Some(fp),
         } = *self
         {
+            if fp == NO_PREWARP_HZ {
+                return Ok(());
+            }
             crate::limits::frequency_hz(field, fp)?;
             if fp >= fs_hz / 2.0 {
                 return Err(invalid(

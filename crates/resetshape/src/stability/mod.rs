@@ -11,6 +11,8 @@
 //!   test) for first-order reset elements — works on measured FRF plants.
 //! * [`nonlinearity`]: σ₂ (higher-harmonic share of the closed-loop error) and the
 //!   reset-instant shift of the HOSIDF closed loop, over frequency.
+//! * [`sampled_base_linear`]: the poles of the sampled base-linear closed loop over κ (the
+//!   stability test of `export`).
 //! * [`summary`]: all verdicts of one controller over the κ grid ([`stability_summary`]).
 
 pub mod base_linear;
@@ -18,6 +20,7 @@ pub mod frequency_domain;
 pub mod h_beta;
 pub mod nonlinearity;
 pub mod nyquist;
+pub mod sampled_base_linear;
 pub mod summary;
 
 pub use base_linear::{
