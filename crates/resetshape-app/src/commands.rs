@@ -1516,11 +1516,19 @@ pub fn run_export_from(
             "applies to Tustin only, not to zoh",
         ));
     }
-    let d = exported_design(&problem, request.controller, progress)?;
+    let mut d = exported_design(&problem, request.controller, progress)?;
     let (mut options, prewarp_defaulted) =
         crate::target::controller_options(spec, flagged, &d.chain, fs)?;
     options.reset_band = request.reset_band;
     options.discretisation.validate(fs, "--prewarp-hz")?;
+    // With [implementation], a tuned CgLp is tuned again on the loop this target runs
+    // (its continuous design stays in `d.sweep`, `d.kp`).
+    if request.controller == ExportedLoop::Cglp {
+        if let Some(c) = crate::target::cglp_tuned_for_target(&problem, options, progress)? {
+            d.chain = c.chain()?.then(&problem.linear);
+            d.cglp = Some(c);
+        }
+    }
     // With [implementation], KP is designed for the loop this target runs.
     let target = if problem.for_target {
         Some(

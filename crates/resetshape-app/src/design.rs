@@ -585,7 +585,7 @@ pub fn design_with(
     }
     report.plant_model = plant_model_use(&problem.plant, &crossovers, full);
     if full {
-        report.implementation = implementation_for(problem, &report)?;
+        report.implementation = implementation_for(problem, &report, progress)?;
         attach_stability(problem, &mut report)?;
         report.hints = hints(problem, &report);
     }
@@ -600,6 +600,7 @@ pub fn design_with(
 pub fn implementation_for(
     problem: &Problem,
     report: &DesignReport,
+    progress: &dyn Progress,
 ) -> Result<Option<crate::target::ImplementationReport>> {
     let cglp = match &report.cglp {
         Some(c) => Some((
@@ -621,6 +622,7 @@ pub fn implementation_for(
         report.linear.sweep.kp,
         cglp.as_ref().map(|(c, kp, fixed)| (c, *kp, *fixed)),
         reset.as_ref().map(|(c, kp, fixed)| (c, *kp, *fixed)),
+        progress,
     )
 }
 

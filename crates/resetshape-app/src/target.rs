@@ -9,11 +9,13 @@ use resetshape::closed_loop::block::Chain;
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::design::proposition1::{sweep_kappa, KappaSweep};
 use resetshape::error::Result;
-use resetshape::export::sampled_loop::{design_for_target, target_shape};
+use resetshape::design::cglp::Cglp;
+use resetshape::export::sampled_loop::{design_for_target, target_shape, tune_for_target};
+use resetshape::progress::Progress;
 use resetshape::simulation::discrete::{ControllerOptions, Discretisation, Saturation};
 use resetshape::simulation::prewarp::with_default_prewarp;
 
-use crate::config::{Problem, SimulationSpec};
+use crate::config::{CglpRequest, Problem, SimulationSpec};
 
 /// The sampled controller's options for `controller` at `fs_hz` from `spec`
 /// (`[simulation]`, filled in from `[implementation]`), with `discretisation` when a flag
@@ -60,6 +62,40 @@ pub struct TargetLoop {
     /// KP, cross-overs and phase margins over κ of the sampled loop.
     #[serde(flatten)]
     pub sweep: KappaSweep,
+    /// A tuned CgLp (`[cglp] mode = "optimize"`) re-tuned on this sampled loop
+    /// ([`resetshape::export::sampled_loop::tune_for_target`]): its parameters (the KP and
+    /// margins above are its own); absent for a fixed CgLp or a linear loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tuned_for_target: Option<Cglp>,
+}
+
+/// With `[implementation]` and a tuned CgLp (`[cglp] mode = "optimize"`): the CgLp tuned
+/// on the loop the target of `options` runs (`None` otherwise).
+///
+/// # Errors
+/// Those of [`tune_for_target`] (no feasible CgLp on the sampled loop), under `cglp`.
+pub fn cglp_tuned_for_target(
+    problem: &Problem,
+    options: ControllerOptions,
+    progress: &dyn Progress,
+) -> Result<Option<Cglp>> {
+    let Some(CglpRequest::Optimize(settings)) = &problem.cglp else {
+        return Ok(None);
+    };
+    if !problem.for_target {
+        return Ok(None);
+    }
+    let t = tune_for_target(
+        &problem.linear,
+        &problem.plant,
+        &problem.requirements,
+        &problem.analysis,
+        settings,
+        options,
+        progress,
+    )
+    .map_err(|e| e.key_within("cglp"))?;
+    Ok(Some(t.tuned.cglp))
 }
 
 /// `controller` (without KP) designed for the target of `options`: KP by Proposition 1 on
@@ -107,6 +143,7 @@ pub fn loop_for_target(
         },
         prewarp_default,
         sweep,
+        tuned_for_target: None,
     })
 }
 
@@ -128,7 +165,8 @@ pub struct ImplementationReport {
 
 /// The `implementation` of `design` for a problem with `[implementation]`: the robust
 /// linear loop, the CgLp and the `[reset]` loop (KP of the configuration kept, otherwise Proposition 1 on the
-/// sampled loop; a tuned CgLp keeps its tuned parameters and gets its KP for the target).
+/// sampled loop; a tuned CgLp is tuned again on the sampled loop,
+/// [`cglp_tuned_for_target`]).
 ///
 /// # Errors
 /// As [`loop_for_target`].
@@ -137,11 +175,19 @@ pub fn implementation_report(
     linear_kp: f64,
     cglp: Option<(&Chain, f64, Option<f64>)>,
     reset: Option<(&Chain, f64, Option<f64>)>,
+    progress: &dyn Progress,
 ) -> Result<Option<ImplementationReport>> {
     let spec = &problem.simulation;
     let Some(fs) = spec.fs_hz.filter(|_| problem.for_target) else {
         return Ok(None);
     };
+    // A tuned CgLp is tuned again, on the sampled loop.
+    let (o, _) = controller_options(spec, None, &problem.linear, fs)?;
+    let retuned = cglp_tuned_for_target(problem, o, progress)?;
+    let retuned_chain = retuned
+        .as_ref()
+        .map(|c| -> Result<Chain> { Ok(c.chain()?.then(&problem.linear)) })
+        .transpose()?;
     let one = |chain: &Chain, kp: f64, fixed: Option<f64>| -> Result<TargetLoop> {
         let (o, defaulted) = controller_options(spec, None, chain, fs)?;
         loop_for_target(problem, chain, kp, fixed, o, defaulted)
@@ -155,7 +201,13 @@ pub fn implementation_report(
         computational_delay: spec.computational_delay(),
         saturation_e712: spec.saturation_e712(),
         linear: one(&problem.linear, linear_kp, None)?,
-        cglp: cglp.map(|(c, kp, fixed)| one(c, kp, fixed)).transpose()?,
+        cglp: cglp
+            .map(|(c, kp, fixed)| -> Result<TargetLoop> {
+                let mut l = one(retuned_chain.as_ref().unwrap_or(c), kp, fixed)?;
+                l.tuned_for_target = retuned;
+                Ok(l)
+            })
+            .transpose()?,
         reset: reset.map(|(c, kp, fixed)| one(c, kp, fixed)).transpose()?,
     }))
 }

@@ -37,7 +37,7 @@
 
 use serde::Serialize;
 
-use crate::closed_loop::block::Chain;
+use crate::closed_loop::block::{Block, Chain};
 use crate::closed_loop::margins::SampledResponse;
 use crate::design::cglp::Cglp;
 use crate::design::proposition1::{proposition1, sweep_kappa, Analysis, KappaSweep, Requirements};
@@ -116,8 +116,65 @@ pub fn tune_with_search_points(
     search_points: usize,
     progress: &dyn Progress,
 ) -> Result<Tuned> {
-    let ctx = Search::new(
+    tune_on(
         linear_shape,
+        None,
+        req,
+        analysis,
+        settings,
+        linear_fc,
+        search_points,
+        progress,
+    )
+}
+
+/// [`tune`] on the loop a target runs: the phase-margin band, the objective and KP on
+/// `C·P·F` with `sampling` the blocks of `F` of the sampled loop
+/// ([`crate::export::sampled_loop::tune_for_target`], which builds it); the certificates
+/// of a shaped CgLp and the accuracy bounds, which need a state-space model, stay on the
+/// continuous `linear_shape` (`C·P`). `linear_fc` are the cross-overs of the linear design
+/// on the same sampled loop.
+pub fn tune_sampled(
+    linear_shape: &Chain,
+    sampling: &[Block],
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    linear_fc: (f64, f64),
+    progress: &dyn Progress,
+) -> Result<Tuned> {
+    tune_on(
+        linear_shape,
+        Some(sampling),
+        req,
+        analysis,
+        settings,
+        linear_fc,
+        SEARCH_POINTS,
+        progress,
+    )
+}
+
+/// The tuner of the module doc on `linear_shape` times `sampling` (if any, module doc of
+/// [`tune_sampled`]).
+#[allow(clippy::too_many_arguments)]
+fn tune_on(
+    linear_shape: &Chain,
+    sampling: Option<&[Block]>,
+    req: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    linear_fc: (f64, f64),
+    search_points: usize,
+    progress: &dyn Progress,
+) -> Result<Tuned> {
+    let with_sampling = |c: Chain| match sampling {
+        Some(blocks) => blocks.iter().fold(c, |c, b| c.with(b.clone())),
+        None => c,
+    };
+    let search_shape = with_sampling(linear_shape.clone());
+    let ctx = Search::new(
+        &search_shape,
         req,
         analysis,
         settings,
@@ -189,6 +246,7 @@ pub fn tune_with_search_points(
         // A global stage for measured data, whose noise makes the edge of the feasible set
         // jagged (docs/method.md §6); a model's landscape keeps the multi-start's.
         if let Some(smooth) = smoothed_chain(linear_shape, SMOOTHING_HALF_WIDTH_LN) {
+            let smooth = with_sampling(smooth);
             progress.stage("smoothed search");
             let sctx = Search::new(&smooth, req, analysis, settings, linear_fc, search_points)?;
             if let Some((x, n)) = smoothed_optimum(&sctx, &candidates, &space) {

@@ -23,6 +23,10 @@ use serde::Serialize;
 use crate::closed_loop::block::{Block, Chain};
 use crate::closed_loop::margins::SampledResponse;
 use crate::closed_loop::reset_loop::ResetLoop;
+use crate::design::cglp::Cglp;
+use crate::design::objective::{TuningSettings, SEARCH_POINTS};
+use crate::design::tuning::{tune_sampled, Tuned};
+use crate::progress::Progress;
 use crate::design::proposition1::{
     proposition1_sampled, sweep_kappa, Analysis, Ends, PmViolation, Requirements, RobustDesign,
     PM_TOL_DEG,
@@ -545,4 +549,85 @@ pub fn lowest_fs_for_target(
         return Ok(None);
     }
     lowest_rate(ok).map(Some)
+}
+
+/// The CgLp tuned for the target: the tuner's result on the sampled loop and the one-step
+/// correction it took.
+#[derive(Debug, Clone)]
+pub struct TargetTuning {
+    pub tuned: Tuned,
+    /// The first pass's CgLp (tuned with the sampling factor of the linear blocks only).
+    pub first_pass: Cglp,
+}
+
+/// The tuners (`[cglp] mode = "optimize"`, exact or paper method, shaped or not) on the
+/// loop the target of `options` runs (issue 29 item 1): the constraints, the objective and
+/// KP on `C·P·F` ([`crate::design::tuning::tune_sampled`]), with `F` of the module header
+/// sampled on the tuner's own frequency grid (the analysis grid cut at
+/// [`NYQUIST_FRACTION`]`·fs`). `F` depends on the CgLp's blocks too (their Tustin or ZOH
+/// form), so it is taken in two passes: the first with `F` of the linear blocks
+/// `linear` (the CgLp's own blocks continuous), the second with `F` of the first pass's
+/// CgLp and `linear`; the KP and margins the target then has come from
+/// [`design_for_target`] on the result (exact `F`, full grid).
+///
+/// # Errors
+/// Those of [`target_shape`] and of the tuner (no feasible CgLp on the sampled loop).
+pub fn tune_for_target(
+    linear: &Chain,
+    plant: &Chain,
+    requirements: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    options: ControllerOptions,
+    progress: &dyn Progress,
+) -> Result<TargetTuning> {
+    let shape = linear.then(plant);
+    let linear_system = ResetLoop::from_chains(1.0, linear, plant)?;
+    let linear_design = design_for_target(&shape, &linear_system, requirements, analysis, options)?;
+    let fc = linear_design.sweep.fc_hz;
+    let cut = target_shape(&shape, &linear_system, analysis, options)?.analysis;
+    let w = cut.grid().omega();
+    let (w0, w1) = (w[0], w[w.len() - 1]);
+    // The tuner's search grid (design::objective::Search): F is known where it looks.
+    let grid = FrequencyGrid::log_hz(hz(w0), hz(w1), SEARCH_POINTS.min(w.len()))?
+        .with_points(shape.resonance_omega(w0, w1));
+    // F = e^{−jωτ}·G with τ = (d + ½)T, the computational delay's d samples and the
+    // hold's half sample: G, nearly flat, is interpolated between the grid's points with
+    // an error far below the delay's (about 0.01° at fc(κ̄) for F itself at 20 kHz).
+    let t = 1.0 / options.fs_hz;
+    let tau = (f64::from(u8::from(options.computational_delay)) + 0.5) * t;
+    let sampling = |controller: &Chain| -> Result<Vec<Block>> {
+        let system = ResetLoop::from_chains(1.0, controller, plant)?;
+        let factor = Factor::new(&system, options)?;
+        let values: Vec<Complex64> = grid
+            .omega()
+            .iter()
+            .map(|&w| {
+                factor
+                    .ratios(&system, w)
+                    .map(|(c, p)| c * p * Complex64::from_polar(1.0, w * tau))
+            })
+            .collect::<Result<_>>()?;
+        Ok(vec![
+            Block::Delay(TimeDelay::new("delay_s", tau)?),
+            Block::Measured(Frf::new("sampling", &grid.f_hz(), &values)?),
+        ])
+    };
+    let tune = |f: &[Block]| {
+        tune_sampled(
+            &shape,
+            f,
+            requirements,
+            &cut,
+            settings,
+            (fc.nominal, fc.worst),
+            progress,
+        )
+    };
+    let first = tune(&sampling(linear)?)?;
+    let tuned = tune(&sampling(&first.cglp.chain()?.then(linear))?)?;
+    Ok(TargetTuning {
+        tuned,
+        first_pass: first.cglp,
+    })
 }
