@@ -16,7 +16,7 @@ use resetshape_app::commands::{
     run_export_from, run_simulate_from, ConfigSource, ExportFormat, ExportOutcome, ExportRequest,
     ExportedLoop, SimulateRequest,
 };
-use resetshape_app::config::{Config, Problem, P621_TARGET_TOML, P621_TOML};
+use resetshape_app::config::{Config, Problem, P621_TARGET_TOML, P621_TOML, P621_TUNED_TOML};
 use resetshape_app::design::design;
 
 use crate::common::run_reference;
@@ -460,4 +460,63 @@ fn prewarp_zero_is_plain_tustin() {
     let t = report.implementation.as_ref().unwrap();
     assert_eq!(t.linear.prewarp_hz, Some(0.0));
     assert!(!t.linear.prewarp_default);
+}
+
+/// Item 1 for the tuners: `[cglp] mode = "optimize"` with `[implementation]` (20 kHz, one
+/// sample of delay) is tuned on the sampled loop, so the tuned CgLp's sampled PM band is
+/// inside 60–71° at every κ, where the continuous tuning sampled at 20 kHz leaves it
+/// (55.9–68.4°, the issue) and so does its KP alone redesigned for the target. References:
+/// the export's sampled-loop check of the exported controller (`F` rebuilt exactly on the
+/// full analysis grid from the controller realised with the exported KP; the tuner saw
+/// `F` interpolated on its own 100-point grid, as a delay `(d + ½)T` times a flat factor)
+/// to 1e-3° against the band (the tuner's constraint is active on both ends), and the
+/// poles of the exported loop (`stability`, checked against python-control in
+/// `export_refuses_unstable_and_band_lost_loops_by_their_poles`).
+#[test]
+fn tuned_cglp_is_tuned_on_the_sampled_loop() {
+    let text = format!(
+        "{P621_TUNED_TOML}\n[implementation]\nfs_hz = 20000.0\ncomputational_delay = true\n"
+    );
+    let report = design(&problem(&text), &NoProgress).unwrap();
+    let continuous = report.cglp.as_ref().unwrap();
+    let t = report.implementation.as_ref().unwrap();
+    let c = t.cglp.as_ref().unwrap();
+    let tuned = c.tuned_for_target.expect("re-tuned for the target");
+    eprintln!(
+        "continuous: γ {} fr {:.3} ff {:.3} KP {:.6} fc {:.2}/{:.2}; target: γ {} fr {:.3} ff {:.3} KP {:.6} fc {:.2}/{:.2}, PM {:.4}–{:.4}°",
+        continuous.params.gamma(), continuous.params.fr_hz(), continuous.params.ff_hz(),
+        continuous.sweep.kp, continuous.sweep.fc_hz.nominal, continuous.sweep.fc_hz.worst,
+        tuned.gamma(), tuned.fr_hz(), tuned.ff_hz(), c.sweep.kp,
+        c.sweep.fc_hz.nominal, c.sweep.fc_hz.worst,
+        c.sweep.pm_deg_min_over_kappa, c.sweep.pm_deg_max_over_kappa
+    );
+    assert!(c.sweep.pm_deg_min_over_kappa >= 60.0 - 1e-3);
+    assert!(c.sweep.pm_deg_max_over_kappa <= 71.0 + 1e-3);
+    assert!((tuned.fr_hz() - continuous.params.fr_hz()).abs() > 1.0);
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ctrl");
+    let o = export(&text, &request(&out, None, false)).unwrap();
+    let s = &o.sampled_loop;
+    eprintln!(
+        "export: KP {:.6}, sampled PM {:.4}–{:.4}°, fc {:.3}/{:.3} Hz, max |z| {:.6}",
+        o.sampled_loop_kp,
+        s.pm_deg_min_over_kappa,
+        s.pm_deg_max_over_kappa,
+        s.fc_hz.nominal,
+        s.fc_hz.worst,
+        s.stability.pole_modulus_max
+    );
+    assert!(s.robust && s.stability.stable && o.unsafe_reason.is_none());
+    assert!(
+        o.description.contains(&format!("{:.4} Hz", tuned.fr_hz())),
+        "{}",
+        o.description
+    );
+    assert!((o.sampled_loop_kp - c.sweep.kp).abs() < 1e-9 * c.sweep.kp);
+    // The continuous tuning, sampled at 20 kHz with its continuous KP, leaves the band.
+    let cont = format!("{P621_TUNED_TOML}\n[simulation]\ncomputational_delay = true\n");
+    let e = export(&cont, &request(&out, Some(20_000.0), false))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("band lost:"), "{e}");
 }

@@ -7,9 +7,9 @@ use serde::Serialize;
 
 use resetshape::closed_loop::block::Chain;
 use resetshape::closed_loop::reset_loop::ResetLoop;
+use resetshape::design::cglp::Cglp;
 use resetshape::design::proposition1::{sweep_kappa, KappaSweep};
 use resetshape::error::Result;
-use resetshape::design::cglp::Cglp;
 use resetshape::export::sampled_loop::{design_for_target, target_shape, tune_for_target};
 use resetshape::progress::Progress;
 use resetshape::simulation::discrete::{ControllerOptions, Discretisation, Saturation};

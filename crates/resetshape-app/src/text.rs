@@ -461,6 +461,16 @@ fn implementation_text(o: &mut String, t: &crate::target::ImplementationReport) 
             l.sweep.pm_deg_max_over_kappa,
             verdict(&l.sweep)
         );
+        if let Some(c) = &l.tuned_for_target {
+            out!(
+                o,
+                "  {:<14} tuned on the sampled loop: γ {}, fr {:.4} Hz, ff {:.4} Hz (the continuous tuning is above)",
+                "",
+                c.gamma(),
+                c.fr_hz(),
+                c.ff_hz()
+            );
+        }
         if l.prewarp_default {
             prewarp = l.prewarp_hz;
         }

@@ -371,7 +371,7 @@ pub fn compare_with(
     if let (true, Some(fs)) = (problem.for_target, spec.fs_hz) {
         // With [implementation], the sampled controllers are designed for the loop they
         // run: KP by Proposition 1 on it (the non-robust linear loop and a configured CgLp
-        // KP keep theirs).
+        // KP keep theirs), a tuned CgLp tuned again on it.
         let fixed = report
             .cglp
             .as_ref()
@@ -381,6 +381,11 @@ pub fn compare_with(
                 continue;
             }
             let (o, defaulted) = crate::target::controller_options(spec, None, &c.chain, fs)?;
+            if c.name == "cglp" {
+                if let Some(t) = crate::target::cglp_tuned_for_target(problem, o, progress)? {
+                    c.chain = t.chain()?.then(&problem.linear);
+                }
+            }
             c.kp = crate::target::loop_for_target(problem, &c.chain, c.kp, None, o, defaulted)?
                 .sweep
                 .kp;

@@ -25,16 +25,16 @@ use crate::closed_loop::margins::SampledResponse;
 use crate::closed_loop::reset_loop::ResetLoop;
 use crate::design::cglp::Cglp;
 use crate::design::objective::{TuningSettings, SEARCH_POINTS};
-use crate::design::tuning::{tune_sampled, Tuned};
-use crate::progress::Progress;
 use crate::design::proposition1::{
     proposition1_sampled, sweep_kappa, Analysis, Ends, PmViolation, Requirements, RobustDesign,
     PM_TOL_DEG,
 };
+use crate::design::tuning::{tune_sampled, Tuned};
 use crate::error::{short, Error, Result};
 use crate::lti::delay::{DelayedZoh, TimeDelay};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
 use crate::lti::frf::Frf;
+use crate::progress::Progress;
 use crate::simulation::discrete::{
     ControllerOptions, DiscreteBlock, DiscreteController, Discretisation,
 };
@@ -443,12 +443,13 @@ pub fn unsafe_reason(
 pub const FS_SEARCH_MAX_HZ: f64 = 1e6;
 
 /// The lowest sampling rate (Hz, to 0.5 %) at which the sampled loop keeps the band
-/// (with `pm_tolerance_deg`), searched from [`FS_SEARCH_MAX_HZ`] down; `None` when even
-/// that rate does not keep it (a design at the edge of its band loses it to any sampling).
+/// (with `pm_tolerance_deg`) and is stable, searched from `options.fs_hz`
+/// ([`lowest_rate`]); `None` when even [`FS_SEARCH_MAX_HZ`] does not keep it (a design at the edge of its band loses it to any sampling).
 /// The other options (discretisation, delay) are those of `options`.
 ///
 /// # Errors
-/// Those of [`sampled_loop`] at [`FS_SEARCH_MAX_HZ`].
+/// A failure of [`sampled_loop`] other than a rate too low for it or a loop without a
+/// design.
 pub fn lowest_fs(
     lp: &DesignedLoop<'_>,
     options: ControllerOptions,
@@ -481,23 +482,44 @@ pub fn lowest_fs(
             Err(e) => Err(e),
         }
     };
-    let top = sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?;
-    if !(top.robust && top.stability.stable) {
-        return Ok(None);
-    }
-    lowest_rate(ok).map(Some)
+    lowest_rate(ok, options.fs_hz)
 }
 
-/// The lowest rate (Hz, to 0.5 %) below [`FS_SEARCH_MAX_HZ`], where `ok` holds, given that
-/// it holds there: halved until it fails, then bisected in ln fs (bounded: at most
-/// about 20 halvings and 8 bisections).
-fn lowest_rate(ok: impl Fn(f64) -> Result<bool>) -> Result<f64> {
-    let (mut good, mut bad) = (FS_SEARCH_MAX_HZ, FS_SEARCH_MAX_HZ / 2.0);
-    while ok(bad)? {
-        good = bad;
-        bad /= 2.0;
-        if bad < 1.0 {
-            return Ok(good);
+/// The lowest rate (Hz, to 0.5 %) up to [`FS_SEARCH_MAX_HZ`] where `ok` holds, searched
+/// from `start` (the requested rate): halved while it holds, else (when it holds at
+/// [`FS_SEARCH_MAX_HZ`], otherwise `None`) doubled until it holds, then bisected in ln fs.
+/// Bounded: at most `log2(FS_SEARCH_MAX_HZ / start) + 1` doublings or about 20 halvings,
+/// and 8 bisections;
+/// a refused export (the requested rate fails) starts next to the answer instead of
+/// decades above it (for the default design refused at 2 kHz, the band held from 4.1 kHz:
+/// 1 + 8 halvings + 8 bisections from [`FS_SEARCH_MAX_HZ`], 1 + 1 + 2 doublings + 8
+/// bisections from 2 kHz). `ok` is taken to be monotonic in fs.
+fn lowest_rate(ok: impl Fn(f64) -> Result<bool>, start: f64) -> Result<Option<f64>> {
+    let start = start.clamp(1.0, FS_SEARCH_MAX_HZ);
+    let (mut good, mut bad);
+    if ok(start)? {
+        good = start;
+        bad = start / 2.0;
+        while ok(bad)? {
+            good = bad;
+            bad /= 2.0;
+            if bad < 1.0 {
+                return Ok(Some(good));
+            }
+        }
+    } else {
+        // One look at the top first: a band lost everywhere costs two evaluations.
+        if start >= FS_SEARCH_MAX_HZ || !ok(FS_SEARCH_MAX_HZ)? {
+            return Ok(None);
+        }
+        bad = start;
+        loop {
+            let next = (bad * 2.0).min(FS_SEARCH_MAX_HZ);
+            if ok(next)? {
+                good = next;
+                break;
+            }
+            bad = next;
         }
     }
     while good / bad > 1.005 {
@@ -508,13 +530,14 @@ fn lowest_rate(ok: impl Fn(f64) -> Result<bool>) -> Result<f64> {
             bad = mid;
         }
     }
-    Ok(good)
+    Ok(Some(good))
 }
 
 /// The lowest sampling rate (Hz, to 0.5 %) at which the design for the target
 /// ([`design_for_target`], KP redone at each rate) keeps the band, with the sampling-rate
-/// rule's minimum ([`crate::limits::MIN_SAMPLES_PER_CROSSOVER`]) on its cross-overs;
-/// `None` when even [`FS_SEARCH_MAX_HZ`] does not. The other options are `options`'.
+/// rule's minimum ([`crate::limits::MIN_SAMPLES_PER_CROSSOVER`]) on its cross-overs,
+/// searched from `options.fs_hz` ([`lowest_rate`]); `None` when even
+/// [`FS_SEARCH_MAX_HZ`] does not. The other options are `options`'.
 ///
 /// # Errors
 /// A failure other than a lost band (no phase band, a rate too low for the grid).
@@ -545,10 +568,7 @@ pub fn lowest_fs_for_target(
             Err(e) => Err(e),
         }
     };
-    if !ok(FS_SEARCH_MAX_HZ)? {
-        return Ok(None);
-    }
-    lowest_rate(ok).map(Some)
+    lowest_rate(ok, options.fs_hz)
 }
 
 /// The CgLp tuned for the target: the tuner's result on the sampled loop and the one-step
