@@ -337,8 +337,8 @@ fn cglp_loop_json(p: &Problem, kp: f64) -> (serde_json::Value, serde_json::Value
 /// (`tests/reference/sampled_poles.py`: the controller blocks sampled by
 /// `control.sample_system`, the plant by scipy's ZOH, `control.feedback`, `control.poles`)
 /// at κ = 1, the grid's middle and κ̄: the same verdict and the largest pole modulus to
-/// 1e-6 (eigenvalues of a 12-state matrix whose resonant pair is nearly cancelled by the
-/// notch; both agree to about 1e-10 elsewhere).
+/// 1e-6 (eigenvalues of a loop whose resonant pair the notch nearly cancels; measured:
+/// equal to the 9 decimals printed).
 #[test]
 #[cfg_attr(
     not(resetshape_python),
