@@ -1301,6 +1301,9 @@ pub struct ExportOutcome {
     /// Tustin was pre-warped at the controller's most lightly damped pair by default (Hz).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub default_prewarp_hz: Option<f64>,
+    /// Plain Tustin, no pre-warping (`prewarp_hz = 0`, `--prewarp-hz 0`).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub plain_tustin: bool,
     /// Written with `--allow-outside-band` although the export is unsafe: why.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unsafe_reason: Option<String>,
@@ -1513,11 +1516,19 @@ pub fn run_export_from(
             "applies to Tustin only, not to zoh",
         ));
     }
-    let d = exported_design(&problem, request.controller, progress)?;
+    let mut d = exported_design(&problem, request.controller, progress)?;
     let (mut options, prewarp_defaulted) =
         crate::target::controller_options(spec, flagged, &d.chain, fs)?;
     options.reset_band = request.reset_band;
     options.discretisation.validate(fs, "--prewarp-hz")?;
+    // With [implementation], a tuned CgLp is tuned again on the loop this target runs
+    // (its continuous design stays in `d.sweep`, `d.kp`).
+    if request.controller == ExportedLoop::Cglp {
+        if let Some(c) = crate::target::cglp_tuned_for_target(&problem, options, progress)? {
+            d.chain = c.chain()?.then(&problem.linear);
+            d.cglp = Some(c);
+        }
+    }
     // With [implementation], KP is designed for the loop this target runs.
     let target = if problem.for_target {
         Some(
@@ -1708,6 +1719,7 @@ pub fn run_export_from(
             Discretisation::Tustin { prewarp_hz } if prewarp_defaulted => prewarp_hz,
             _ => None,
         },
+        plain_tustin: options.discretisation.is_plain_tustin(),
         unsafe_reason,
     };
     files.push(("sampled_loop.json".to_string(), to_json_pretty(&outcome)?));

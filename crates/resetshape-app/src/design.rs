@@ -722,7 +722,7 @@ pub fn design_with(
     }
     report.plant_model = plant_model_use(&problem.plant, &crossovers, full);
     if full {
-        report.implementation = implementation_for(problem, &report)?;
+        report.implementation = implementation_for(problem, &report, progress)?;
         attach_stability(problem, &mut report)?;
         report.hints = hints(problem, &report);
     }
@@ -737,6 +737,7 @@ pub fn design_with(
 pub fn implementation_for(
     problem: &Problem,
     report: &DesignReport,
+    progress: &dyn Progress,
 ) -> Result<Option<crate::target::ImplementationReport>> {
     let cglp = match &report.cglp {
         Some(c) => Some((
@@ -758,6 +759,7 @@ pub fn implementation_for(
         report.linear.sweep.kp,
         cglp.as_ref().map(|(c, kp, fixed)| (c, *kp, *fixed)),
         reset.as_ref().map(|(c, kp, fixed)| (c, *kp, *fixed)),
+        progress,
     )
 }
 

@@ -230,6 +230,9 @@ pub struct Comparison {
     /// Tustin was pre-warped by default at a controller's most lightly damped pair (Hz).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub default_prewarp_hz: Option<f64>,
+    /// The sampled controllers are plain Tustin (`prewarp_hz = 0`: no pre-warping).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub plain_tustin: bool,
     /// A measured plant: the fitted model simulated in its place.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plant_model: Option<resetshape::lti::vector_fit::ModelUse>,
@@ -368,7 +371,7 @@ pub fn compare_with(
     if let (true, Some(fs)) = (problem.for_target, spec.fs_hz) {
         // With [implementation], the sampled controllers are designed for the loop they
         // run: KP by Proposition 1 on it (the non-robust linear loop and a configured CgLp
-        // KP keep theirs).
+        // KP keep theirs), a tuned CgLp tuned again on it.
         let fixed = report
             .cglp
             .as_ref()
@@ -378,6 +381,11 @@ pub fn compare_with(
                 continue;
             }
             let (o, defaulted) = crate::target::controller_options(spec, None, &c.chain, fs)?;
+            if c.name == "cglp" {
+                if let Some(t) = crate::target::cglp_tuned_for_target(problem, o, progress)? {
+                    c.chain = t.chain()?.then(&problem.linear);
+                }
+            }
             c.kp = crate::target::loop_for_target(problem, &c.chain, c.kp, None, o, defaulted)?
                 .sweep
                 .kp;
@@ -556,6 +564,8 @@ pub fn compare_controllers_with(
             }),
             None => None,
         },
+        plain_tustin: spec.fs_hz.is_some()
+            && spec.discretisation().is_ok_and(|d| d.is_plain_tustin()),
         plant_model: None,
     })
 }

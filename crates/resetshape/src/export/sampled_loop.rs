@@ -23,17 +23,22 @@ use serde::Serialize;
 use crate::closed_loop::block::{Block, Chain};
 use crate::closed_loop::margins::SampledResponse;
 use crate::closed_loop::reset_loop::ResetLoop;
+use crate::design::cglp::Cglp;
+use crate::design::objective::{TuningSettings, SEARCH_POINTS};
 use crate::design::proposition1::{
     proposition1_sampled, sweep_kappa, Analysis, Ends, PmViolation, Requirements, RobustDesign,
     PM_TOL_DEG,
 };
+use crate::design::tuning::{tune_sampled, Tuned};
 use crate::error::{short, Error, Result};
 use crate::lti::delay::{DelayedZoh, TimeDelay};
 use crate::lti::frequency::{hz, rad_s, FrequencyGrid};
 use crate::lti::frf::Frf;
+use crate::progress::Progress;
 use crate::simulation::discrete::{
     ControllerOptions, DiscreteBlock, DiscreteController, Discretisation,
 };
+use crate::stability::sampled_base_linear::{sampled_base_linear_poles, SampledStability};
 
 /// The designed loop whose sampling is checked.
 #[derive(Debug, Clone, Copy)]
@@ -90,6 +95,9 @@ pub struct SampledLoop {
     /// The warning to print when `robust` is false (absent from the JSON when it is true).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub warning: Option<String>,
+    /// The closed-loop stability of the sampled loop over the κ grid: the poles of its
+    /// discrete base-linear closed loop ([`sampled_base_linear_poles`]).
+    pub stability: SampledStability,
 }
 
 /// Fraction of Nyquist up to which the sampled loop is analysed.
@@ -309,6 +317,8 @@ pub fn sampled_loop(
             loop_phase_loss_deg: -(c * p).arg().to_degrees(),
         });
     }
+    let kappas: Vec<f64> = sweep.points.iter().map(|p| p.kappa).collect();
+    let stability = sampled_base_linear_poles(&factor.ctrl, lp.system, &kappas)?;
     let tol = pm_tolerance_deg.max(PM_TOL_DEG);
     let req = lp.requirements;
     let outside: Vec<f64> = sweep
@@ -350,22 +360,42 @@ pub fn sampled_loop(
             sweep.worst_violation.clone()
         },
         warning,
+        stability,
     })
 }
 
 /// Why a controller with this sampled loop is not safe to export, or `None`: the rule
 /// `export` refuses by (issue 29 item 3), in one place. Unsafe are a rate that breaks the
 /// sampling-rate rule ([`crate::limits::sampling_rate`], the rule `simulate` refuses low
-/// rates by; `rate_rule` is its message), and a sampled loop whose phase margin leaves the
-/// band at some κ (`sampled.robust` false), worse when it is negative: the sampled loop is
-/// then unstable at that κ (Nyquist: the open loop's only unstable poles are the
-/// integrators', on the unit circle, which the margin's sign accounts for).
+/// rates by; `rate_rule` is its message), an unstable sampled loop (a pole of the discrete
+/// base-linear closed loop on or outside the unit circle at some κ,
+/// [`sampled_base_linear_poles`]; docs/method.md §9), and a stable sampled loop whose
+/// phase margin leaves the band at some κ (`sampled.robust` false: the band is lost).
 pub fn unsafe_reason(
     sampled: &SampledLoop,
     requirements: &Requirements,
     rate_rule: Option<String>,
 ) -> Option<String> {
     let mut why: Vec<String> = rate_rule.into_iter().collect();
+    let st = &sampled.stability;
+    if !st.stable {
+        let worst = st
+            .points
+            .iter()
+            .max_by(|a, b| a.pole_modulus_max.total_cmp(&b.pole_modulus_max))
+            .expect("an unstable κ");
+        why.push(format!(
+            "unstable: the sampled loop at {} Hz is unstable at {} of its κ values \
+             (κ = {:.4} … {:.4}): its discrete base-linear closed loop has a pole of modulus \
+             {:.4} outside the unit circle at κ = {:.4}",
+            short(sampled.fs_hz),
+            st.unstable_kappas.len(),
+            st.unstable_kappas[0],
+            st.unstable_kappas[st.unstable_kappas.len() - 1],
+            worst.pole_modulus_max,
+            worst.kappa
+        ));
+    }
     if !sampled.robust {
         let band = format!(
             "[{}, {}]°",
@@ -400,13 +430,11 @@ pub fn unsafe_reason(
                     sampled.pm_deg_max_over_kappa
                 ),
             };
-        why.push(lost);
-        if sampled.pm_deg_min_over_kappa < 0.0 {
-            why.push(format!(
-                "its phase margin is negative ({:.2}° at worst): the sampled loop is unstable",
-                sampled.pm_deg_min_over_kappa
-            ));
-        }
+        why.push(if st.stable {
+            format!("band lost: {lost} (the sampled loop is stable at every κ)")
+        } else {
+            lost
+        });
     }
     (!why.is_empty()).then(|| why.join("; "))
 }
@@ -415,12 +443,13 @@ pub fn unsafe_reason(
 pub const FS_SEARCH_MAX_HZ: f64 = 1e6;
 
 /// The lowest sampling rate (Hz, to 0.5 %) at which the sampled loop keeps the band
-/// (with `pm_tolerance_deg`), searched from [`FS_SEARCH_MAX_HZ`] down; `None` when even
-/// that rate does not keep it (a design at the edge of its band loses it to any sampling).
+/// (with `pm_tolerance_deg`) and is stable, searched from `options.fs_hz`
+/// ([`lowest_rate`]); `None` when even [`FS_SEARCH_MAX_HZ`] does not keep it (a design at the edge of its band loses it to any sampling).
 /// The other options (discretisation, delay) are those of `options`.
 ///
 /// # Errors
-/// Those of [`sampled_loop`] at [`FS_SEARCH_MAX_HZ`].
+/// A failure of [`sampled_loop`] other than a rate too low for it or a loop without a
+/// design.
 pub fn lowest_fs(
     lp: &DesignedLoop<'_>,
     options: ControllerOptions,
@@ -448,27 +477,49 @@ pub fn lowest_fs(
             return Ok(false);
         }
         match sampled_loop(lp, at(fs), pm_tolerance_deg) {
-            Ok(s) => Ok(s.robust),
+            Ok(s) => Ok(s.robust && s.stability.stable),
             Err(Error::InvalidParameter { .. } | Error::Design(_)) => Ok(false),
             Err(e) => Err(e),
         }
     };
-    if !sampled_loop(lp, at(FS_SEARCH_MAX_HZ), pm_tolerance_deg)?.robust {
-        return Ok(None);
-    }
-    lowest_rate(ok).map(Some)
+    lowest_rate(ok, options.fs_hz)
 }
 
-/// The lowest rate (Hz, to 0.5 %) below [`FS_SEARCH_MAX_HZ`], where `ok` holds, given that
-/// it holds there: halved until it fails, then bisected in ln fs (bounded: at most
-/// about 20 halvings and 8 bisections).
-fn lowest_rate(ok: impl Fn(f64) -> Result<bool>) -> Result<f64> {
-    let (mut good, mut bad) = (FS_SEARCH_MAX_HZ, FS_SEARCH_MAX_HZ / 2.0);
-    while ok(bad)? {
-        good = bad;
-        bad /= 2.0;
-        if bad < 1.0 {
-            return Ok(good);
+/// The lowest rate (Hz, to 0.5 %) up to [`FS_SEARCH_MAX_HZ`] where `ok` holds, searched
+/// from `start` (the requested rate): halved while it holds, else (when it holds at
+/// [`FS_SEARCH_MAX_HZ`], otherwise `None`) doubled until it holds, then bisected in ln fs.
+/// Bounded: at most `log2(FS_SEARCH_MAX_HZ / start) + 1` doublings or about 20 halvings,
+/// and 8 bisections;
+/// a refused export (the requested rate fails) starts next to the answer instead of
+/// decades above it (for the default design refused at 2 kHz, the band held from 4.1 kHz:
+/// 1 + 8 halvings + 8 bisections from [`FS_SEARCH_MAX_HZ`], 1 + 1 + 2 doublings + 8
+/// bisections from 2 kHz). `ok` is taken to be monotonic in fs.
+fn lowest_rate(ok: impl Fn(f64) -> Result<bool>, start: f64) -> Result<Option<f64>> {
+    let start = start.clamp(1.0, FS_SEARCH_MAX_HZ);
+    let (mut good, mut bad);
+    if ok(start)? {
+        good = start;
+        bad = start / 2.0;
+        while ok(bad)? {
+            good = bad;
+            bad /= 2.0;
+            if bad < 1.0 {
+                return Ok(Some(good));
+            }
+        }
+    } else {
+        // One look at the top first: a band lost everywhere costs two evaluations.
+        if start >= FS_SEARCH_MAX_HZ || !ok(FS_SEARCH_MAX_HZ)? {
+            return Ok(None);
+        }
+        bad = start;
+        loop {
+            let next = (bad * 2.0).min(FS_SEARCH_MAX_HZ);
+            if ok(next)? {
+                good = next;
+                break;
+            }
+            bad = next;
         }
     }
     while good / bad > 1.005 {
@@ -479,13 +530,14 @@ fn lowest_rate(ok: impl Fn(f64) -> Result<bool>) -> Result<f64> {
             bad = mid;
         }
     }
-    Ok(good)
+    Ok(Some(good))
 }
 
 /// The lowest sampling rate (Hz, to 0.5 %) at which the design for the target
 /// ([`design_for_target`], KP redone at each rate) keeps the band, with the sampling-rate
-/// rule's minimum ([`crate::limits::MIN_SAMPLES_PER_CROSSOVER`]) on its cross-overs;
-/// `None` when even [`FS_SEARCH_MAX_HZ`] does not. The other options are `options`'.
+/// rule's minimum ([`crate::limits::MIN_SAMPLES_PER_CROSSOVER`]) on its cross-overs,
+/// searched from `options.fs_hz` ([`lowest_rate`]); `None` when even
+/// [`FS_SEARCH_MAX_HZ`] does not. The other options are `options`'.
 ///
 /// # Errors
 /// A failure other than a lost band (no phase band, a rate too low for the grid).
@@ -516,8 +568,86 @@ pub fn lowest_fs_for_target(
             Err(e) => Err(e),
         }
     };
-    if !ok(FS_SEARCH_MAX_HZ)? {
-        return Ok(None);
-    }
-    lowest_rate(ok).map(Some)
+    lowest_rate(ok, options.fs_hz)
+}
+
+/// The CgLp tuned for the target: the tuner's result on the sampled loop and the one-step
+/// correction it took.
+#[derive(Debug, Clone)]
+pub struct TargetTuning {
+    pub tuned: Tuned,
+    /// The first pass's CgLp (tuned with the sampling factor of the linear blocks only).
+    pub first_pass: Cglp,
+}
+
+/// The tuners (`[cglp] mode = "optimize"`, exact or paper method, shaped or not) on the
+/// loop the target of `options` runs (issue 29 item 1): the constraints, the objective and
+/// KP on `C·P·F` ([`crate::design::tuning::tune_sampled`]), with `F` of the module header
+/// sampled on the tuner's own frequency grid (the analysis grid cut at
+/// [`NYQUIST_FRACTION`]`·fs`). `F` depends on the CgLp's blocks too (their Tustin or ZOH
+/// form), so it is taken in two passes: the first with `F` of the linear blocks
+/// `linear` (the CgLp's own blocks continuous), the second with `F` of the first pass's
+/// CgLp and `linear`; the KP and margins the target then has come from
+/// [`design_for_target`] on the result (exact `F`, full grid).
+///
+/// # Errors
+/// Those of [`target_shape`] and of the tuner (no feasible CgLp on the sampled loop).
+pub fn tune_for_target(
+    linear: &Chain,
+    plant: &Chain,
+    requirements: &Requirements,
+    analysis: &Analysis,
+    settings: &TuningSettings,
+    options: ControllerOptions,
+    progress: &dyn Progress,
+) -> Result<TargetTuning> {
+    let shape = linear.then(plant);
+    let linear_system = ResetLoop::from_chains(1.0, linear, plant)?;
+    let linear_design = design_for_target(&shape, &linear_system, requirements, analysis, options)?;
+    let fc = linear_design.sweep.fc_hz;
+    let cut = target_shape(&shape, &linear_system, analysis, options)?.analysis;
+    let w = cut.grid().omega();
+    let (w0, w1) = (w[0], w[w.len() - 1]);
+    // The tuner's search grid (design::objective::Search): F is known where it looks.
+    let grid = FrequencyGrid::log_hz(hz(w0), hz(w1), SEARCH_POINTS.min(w.len()))?
+        .with_points(shape.resonance_omega(w0, w1));
+    // F = e^{−jωτ}·G with τ = (d + ½)T, the computational delay's d samples and the
+    // hold's half sample: G, nearly flat, is interpolated between the grid's points with
+    // an error far below the delay's (about 0.01° at fc(κ̄) for F itself at 20 kHz).
+    let t = 1.0 / options.fs_hz;
+    let tau = (f64::from(u8::from(options.computational_delay)) + 0.5) * t;
+    let sampling = |controller: &Chain| -> Result<Vec<Block>> {
+        let system = ResetLoop::from_chains(1.0, controller, plant)?;
+        let factor = Factor::new(&system, options)?;
+        let values: Vec<Complex64> = grid
+            .omega()
+            .iter()
+            .map(|&w| {
+                factor
+                    .ratios(&system, w)
+                    .map(|(c, p)| c * p * Complex64::from_polar(1.0, w * tau))
+            })
+            .collect::<Result<_>>()?;
+        Ok(vec![
+            Block::Delay(TimeDelay::new("delay_s", tau)?),
+            Block::Measured(Frf::new("sampling", &grid.f_hz(), &values)?),
+        ])
+    };
+    let tune = |f: &[Block]| {
+        tune_sampled(
+            &shape,
+            f,
+            requirements,
+            &cut,
+            settings,
+            (fc.nominal, fc.worst),
+            progress,
+        )
+    };
+    let first = tune(&sampling(linear)?)?;
+    let tuned = tune(&sampling(&first.cglp.chain()?.then(linear))?)?;
+    Ok(TargetTuning {
+        tuned,
+        first_pass: first.cglp,
+    })
 }
