@@ -1205,7 +1205,8 @@ impl Config {
             if let Block::Rational { tf, .. } = b {
                 if let Some(&w) = analysis.grid().omega().iter().find(|&&w| {
                     let r = tf.response(w);
-                    !(r.re.is_finite() && r.im.is_finite() && r.norm() > 0.0)
+                    // |r| > 0 without the hypot: this runs on every point of the grid.
+                    !(r.re.is_finite() && r.im.is_finite() && (r.re != 0.0 || r.im != 0.0))
                 }) {
                     let field = match self.block_spec(key) {
                         Some(BlockSpec::Tf(_)) => format!("{key}.num"),

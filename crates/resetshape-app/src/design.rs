@@ -28,7 +28,9 @@ use resetshape::closed_loop::margins::SampledResponse;
 use resetshape::design::cglp::Cglp;
 use resetshape::design::hint::{hint, root_knobs, Hint, Knob, RootKind, RootKnob, Step};
 use resetshape::design::proposal::{propose, Proposal, ProposedBlock};
-use resetshape::design::proposition1::{proposition1, sweep_kappa, Ends, KappaSweep, RobustDesign};
+use resetshape::design::proposition1::{
+    proposition1, proposition1_sampled, sweep_kappa, Ends, KappaSweep, RobustDesign,
+};
 use resetshape::design::proposition1::{Analysis, Requirements};
 use resetshape::design::theorem1::{theorem1_at, theorem1_best, ComplexOrderBound};
 use resetshape::design::tuning::{tune, Method, Objective, Tuned, TuningSettings};
@@ -112,11 +114,27 @@ pub fn sidf_summary(
     grid: &resetshape::lti::frequency::FrequencyGrid,
     fc_hz: Ends,
 ) -> Result<SidfSummary> {
+    let values: Vec<_> = {
+        let chain = cglp.chain()?;
+        grid.omega().iter().map(|&w| chain.response(w)).collect()
+    };
+    sidf_summary_sampled(cglp, grid, &values, fc_hz)
+}
+
+/// [`sidf_summary`] from the CgLp's response already sampled on `grid` (`values`).
+///
+/// # Errors
+/// The CgLp's chain cannot be built.
+pub fn sidf_summary_sampled(
+    cglp: &Cglp,
+    grid: &resetshape::lti::frequency::FrequencyGrid,
+    values: &[num_complex::Complex64],
+    fc_hz: Ends,
+) -> Result<SidfSummary> {
     let chain = cglp.chain()?;
     let mut best = (f64::NEG_INFINITY, 0.0);
     let (mut gmin, mut gmax) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &w in grid.omega() {
-        let v = chain.response(w);
+    for (&w, &v) in grid.omega().iter().zip(values) {
         let lead = v.arg().to_degrees();
         if lead > best.0 {
             best = (lead, resetshape::lti::frequency::hz(w));
@@ -409,19 +427,31 @@ pub fn design_with(
     let req = &problem.requirements;
     let an = &problem.analysis;
     let mut omitted = Vec::new();
-    let linear = proposition1(&shape, req, an)?;
+    // The linear shape sampled once: Proposition 1, the fixed CgLp's loop (the CgLp's
+    // SIDF samples times these) and the non-robust linear loop (the same shape) use it.
+    let shape_values = SampledResponse::values(&shape, an.grid())?;
+    let shape_resp = SampledResponse::from_values(&shape, an.grid(), shape_values.clone())?;
+    let linear = proposition1_sampled(&shape, &shape_resp, req, an)?;
     let linear_fc = (linear.sweep.fc_hz.nominal, linear.sweep.fc_hz.worst);
+    // The fixed CgLp's SIDF on the grid, kept for its summary.
+    let mut cglp_values = None;
     let (cglp, cglp_paper_method) = match &problem.cglp {
         None => (None, None),
         Some(CglpRequest::Fixed { cglp, kp }) => {
-            let chain = cglp.chain()?.then(&shape);
+            let alone = cglp.chain()?;
+            let values = SampledResponse::values(&alone, an.grid())?;
+            let chain = alone.then(&shape);
+            let product = values
+                .iter()
+                .zip(&shape_values)
+                .map(|(c, s)| c * s)
+                .collect();
+            let resp = SampledResponse::from_values(&chain, an.grid(), product)?;
+            cglp_values = Some(values);
             let (sweep, kp_from) = match kp {
-                Some(k) => {
-                    let resp = SampledResponse::new(&chain, an.grid())?;
-                    (sweep_kappa(&chain, &resp, *k, req, an)?, KpFrom::Config)
-                }
+                Some(k) => (sweep_kappa(&chain, &resp, *k, req, an)?, KpFrom::Config),
                 None => (
-                    proposition1(&chain, req, an)?.sweep,
+                    proposition1_sampled(&chain, &resp, req, an)?.sweep,
                     KpFrom::Proposition1Sidf,
                 ),
             };
@@ -499,7 +529,13 @@ pub fn design_with(
         }
     }
     let (mut cglp, mut cglp_paper_method) = (cglp, cglp_paper_method);
-    for c in [&mut cglp, &mut cglp_paper_method].into_iter().flatten() {
+    if let Some(c) = cglp.as_mut() {
+        c.sidf = Some(match &cglp_values {
+            Some(values) => sidf_summary_sampled(&c.params, an.grid(), values, c.sweep.fc_hz)?,
+            None => sidf_summary(&c.params, an.grid(), c.sweep.fc_hz)?,
+        });
+    }
+    if let Some(c) = cglp_paper_method.as_mut() {
         c.sidf = Some(sidf_summary(&c.params, an.grid(), c.sweep.fc_hz)?);
     }
     if full {
@@ -539,8 +575,7 @@ pub fn design_with(
     let nonrobust_linear = match reset_fc {
         Some(fc) => {
             let kp = 1.0 / shape.response(rad_s(fc)).norm();
-            let resp = SampledResponse::new(&shape, an.grid())?;
-            Some(sweep_kappa(&shape, &resp, kp, req, an)?)
+            Some(sweep_kappa(&shape, &shape_resp, kp, req, an)?)
         }
         None => None,
     };

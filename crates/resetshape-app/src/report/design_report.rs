@@ -11,7 +11,9 @@ use crate::report::figure::{
 use crate::report::figures::bode_open_loop_figure;
 use crate::report::html::{Report, Section, Table};
 use resetshape::closed_loop::block::{Block, Chain};
-use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use resetshape::closed_loop::pseudo_sensitivity::{
+    closed_loop, closed_loop_at_gains, HarmonicSettings,
+};
 use resetshape::design::proposition1::{Ends, KappaSweep, Requirements};
 use resetshape::error::Result;
 use resetshape::lti::frequency::FrequencyGrid;
@@ -453,8 +455,20 @@ fn loop_curves(
             (None, Some(r)) => r.controller.chain().then(shape),
             (None, None) => shape.clone(),
         };
+        let kappas = [1.0, req.kappa_max()];
+        let gains = kappas.map(|kappa| d.sweep.kp * kappa);
+        // Each frequency on its own (a workspace per thread), both κ at once (κ is a
+        // gain: the chain and the reset element are evaluated once per frequency): the
+        // same numbers as a serial loop per κ, in less time.
+        let points = grid
+            .omega()
+            .par_iter()
+            .map_init(Workspace::default, |ws, &w| {
+                closed_loop_at_gains(&chain, &gains, w, settings, ws)
+            })
+            .collect::<Result<Vec<_>>>()?;
         let mut at = Vec::new();
-        for kappa in [1.0, req.kappa_max()] {
+        for (i, kappa) in kappas.into_iter().enumerate() {
             let mut k = KappaCurves {
                 kappa,
                 l1: Vec::new(),
@@ -463,16 +477,7 @@ fn loop_curves(
                 sinf: Vec::new(),
                 tinf: Vec::new(),
             };
-            // Each frequency on its own (a workspace per thread): the same numbers as a
-            // serial loop, in less time.
-            let points = grid
-                .omega()
-                .par_iter()
-                .map_init(Workspace::default, |ws, &w| {
-                    closed_loop(&chain, d.sweep.kp * kappa, w, settings, ws)
-                })
-                .collect::<Result<Vec<_>>>()?;
-            for p in points {
+            for p in points.iter().map(|at_w| &at_w[i]) {
                 k.l1.push(db(p.l1.norm()));
                 k.s1.push(db(p.s1.norm()));
                 k.t1.push(db(p.t1.norm()));

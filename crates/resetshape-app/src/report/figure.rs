@@ -580,9 +580,31 @@ fn runs(xa: &XAxis, ya: &YAxis, x: &[f64], y: &[f64]) -> Vec<Vec<(f64, f64)>> {
 }
 
 fn path_d(pts: &[(f64, f64)], d: &mut String) {
-    for (i, (x, y)) in pts.iter().enumerate() {
-        let _ = write!(d, "{}{x:.2},{y:.2}", if i == 0 { "M" } else { "L" });
+    for (i, &(x, y)) in pts.iter().enumerate() {
+        d.push(if i == 0 { 'M' } else { 'L' });
+        push_fixed2(d, x);
+        d.push(',');
+        push_fixed2(d, y);
     }
+}
+
+/// `x` as `format!("{x:.2}")` writes it, faster: the path data of every curve is most of
+/// an SVG's text (the designer renders four figures on every change). The integer
+/// rounding is used only where it is certainly the same as the formatter's correctly
+/// rounded decimal (not within 1e-6 of a tie, magnitude in [0.01, 1e7)); anything else
+/// goes through the formatter.
+fn push_fixed2(d: &mut String, x: f64) {
+    let a = x.abs() * 100.0;
+    let rounded = a.round();
+    if !(1.0..1e9).contains(&a) || ((a - a.trunc()) - 0.5).abs() < 1e-6 {
+        let _ = write!(d, "{x:.2}");
+        return;
+    }
+    let n = rounded as u64;
+    if x < 0.0 {
+        d.push('-');
+    }
+    let _ = write!(d, "{}.{:02}", n / 100, n % 100);
 }
 
 enum Swatch {
@@ -962,6 +984,50 @@ pub fn render_png(fig: &Figure, path: &Path) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
+    use super::push_fixed2;
+
+    #[test]
+    fn fixed_two_decimals_are_the_formatters() {
+        // Reference: the standard formatter's `{:.2}` (correctly rounded), on pixel-like
+        // values, ties, tiny and huge values, negatives and non-finite ones.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.005,
+            0.015,
+            0.125,
+            -0.125,
+            2.675,
+            1.005,
+            -0.001,
+            0.01,
+            99.995,
+            1e12,
+            -3e15,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e-300,
+        ];
+        for _ in 0..200_000 {
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            values.push((u - 0.3) * 2000.0);
+            values.push(((next() % 200_000) as f64 - 50_000.0) / 100.0 + 0.005);
+        }
+        for x in values {
+            let mut d = String::new();
+            push_fixed2(&mut d, x);
+            assert_eq!(d, format!("{x:.2}"), "{x:e}");
+        }
+    }
+
     use super::*;
 
     fn labels(t: &[Tick]) -> Vec<&str> {

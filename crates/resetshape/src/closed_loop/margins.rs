@@ -62,28 +62,34 @@ impl SampledResponse {
     /// Evaluates `chain` on `grid`. Fails outside measured data ranges or where the
     /// response is not finite and non-zero (a pole or zero on the imaginary axis).
     pub fn new(chain: &Chain, grid: &FrequencyGrid) -> Result<Self> {
+        Self::from_values(chain, grid, Self::values(chain, grid)?)
+    }
+
+    /// `chain`'s response on `grid`, as [`Self::new`] evaluates it (a caller that
+    /// multiplies chains keeps the factors' samples: [`Self::from_values`]).
+    ///
+    /// # Errors
+    /// As [`Self::new`]: outside measured data ranges, a block that fails to evaluate.
+    pub fn values(chain: &Chain, grid: &FrequencyGrid) -> Result<Vec<Complex64>> {
         let w = &grid.omega();
         chain.check_range(w[0], w[w.len() - 1])?;
         // The frequencies in parallel (the designer redraws on every change); the first
         // failing one in grid order is reported, as by a serial loop.
         use rayon::prelude::*;
-        let value = w
-            .par_iter()
+        w.par_iter()
             .map(|&w| chain.try_response(w))
             .collect::<Vec<Result<Complex64>>>()
             .into_iter()
-            .collect::<Result<Vec<Complex64>>>()?;
-        Self::from_values(chain, grid, value)
+            .collect()
     }
 
     /// As [`Self::new`] with the chain's values on the grid already computed (a tuner
     /// multiplies cached samples of the fixed blocks by those of the tuned ones).
     pub fn from_values(chain: &Chain, grid: &FrequencyGrid, value: Vec<Complex64>) -> Result<Self> {
         let w = &grid.omega();
-        if let Some(i) = value
-            .iter()
-            .position(|v| !(v.norm().is_finite() && v.norm() > 0.0))
-        {
+        // Each |L| once (a hypot per point: this runs on every grid of every design).
+        let norm: Vec<f64> = value.iter().map(|v| v.norm()).collect();
+        if let Some(i) = norm.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
             let ok = |v: Complex64| v.norm().is_finite() && v.norm() > 0.0;
             let culprit =
                 chain
@@ -119,7 +125,7 @@ impl SampledResponse {
             phase.push(p - w * tau);
             prev = p;
         }
-        let ln_mag: Vec<f64> = value.iter().map(|v| v.norm().ln()).collect();
+        let ln_mag: Vec<f64> = norm.iter().map(|m| m.ln()).collect();
         let runs = monotone_runs(&ln_mag);
         Ok(Self {
             omega: w.to_vec(),

@@ -88,26 +88,102 @@ pub struct ClosedLoopPoint {
 /// `max_t |Σ c_i sin(n_i θ) terms|` with `c_i` complex amplitudes of odd harmonics:
 /// the signal is `Im Σ c_i e^{j n_i θ}`.
 pub(crate) fn peak_of_odd_harmonics(c: &[Complex64], samples: usize) -> f64 {
-    let eval = |theta: f64| -> f64 {
-        let w = Complex64::from_polar(1.0, theta);
-        let w2 = w * w;
-        let mut z = w;
-        let mut acc = Complex64::new(0.0, 0.0);
-        for ci in c {
-            acc += ci * z;
-            z *= w2;
+    peak_on(c, &UnitSamples::new(samples, c.len()))
+}
+
+/// The powers `e^{jnθ}` (odd n) at the time samples `θ = i·2π/samples` that
+/// [`peak_of_odd_harmonics`] looks at: they depend on neither the frequency nor the
+/// gain, so a sweep computes them once ([`unit_samples`]), by the same recurrence as one
+/// peak at a time, so the same values.
+struct UnitSamples {
+    samples: usize,
+    /// Odd harmonics per sample (`n = 1, 3, …, 2·odd − 1`).
+    odd: usize,
+    /// `e^{jnθ_i}` row by row for the samples of `[0, π)` (every other one of them with
+    /// an even count): odd harmonics give `v(θ + π) = −v(θ)`, so |v| repeats every half
+    /// period.
+    powers: Vec<Complex64>,
+}
+
+impl UnitSamples {
+    fn new(samples: usize, odd: usize) -> Self {
+        let h = 2.0 * PI / samples as f64;
+        let half = if samples.is_multiple_of(2) {
+            samples / 2
+        } else {
+            samples
+        };
+        let mut powers = Vec::with_capacity(half * odd);
+        for i in 0..half {
+            let w = Complex64::from_polar(1.0, i as f64 * h);
+            let w2 = w * w;
+            let mut z = w;
+            for _ in 0..odd {
+                powers.push(z);
+                z *= w2;
+            }
         }
-        acc.im
-    };
-    // Odd harmonics: v(θ + π) = −v(θ), so |v| repeats every half period and the samples of
-    // [0, π) (every other one of them with an even count) carry the whole maximum.
-    let h = 2.0 * PI / samples as f64;
-    let half = if samples.is_multiple_of(2) {
-        samples / 2
-    } else {
-        samples
-    };
-    let vals: Vec<f64> = (0..half).map(|i| eval(i as f64 * h).abs()).collect();
+        Self {
+            samples,
+            odd,
+            powers,
+        }
+    }
+}
+
+thread_local! {
+    /// The last [`UnitSamples`] of this thread: the same for every frequency of a sweep.
+    static UNIT_SAMPLES: std::cell::RefCell<Option<std::rc::Rc<UnitSamples>>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// [`UnitSamples::new`] for `samples` and at least `odd` harmonics, built once per thread
+/// and sweep (rows longer than `odd` serve it: a peak reads the first `c.len()` of a row).
+fn unit_samples(samples: usize, odd: usize) -> std::rc::Rc<UnitSamples> {
+    UNIT_SAMPLES.with(|cell| {
+        let mut cached = cell.borrow_mut();
+        match cached.as_ref() {
+            Some(t) if t.samples == samples && t.odd >= odd => t.clone(),
+            _ => {
+                let t = std::rc::Rc::new(UnitSamples::new(samples, odd));
+                *cached = Some(t.clone());
+                t
+            }
+        }
+    })
+}
+
+/// `Im Σ c_i z_i`: the signal of odd harmonics `c` from the powers `z_i = e^{j(2i+1)θ}`.
+/// Only the imaginary part is accumulated: it is the same sum, in the same order, as the
+/// imaginary part of the complex one.
+fn odd_signal(c: &[Complex64], z: impl Iterator<Item = Complex64>) -> f64 {
+    let mut im = 0.0;
+    for (ci, z) in c.iter().zip(z) {
+        im += ci.re * z.im + ci.im * z.re;
+    }
+    im
+}
+
+/// The powers `e^{j(2i+1)θ}` at any `θ`, by the recurrence of [`UnitSamples::new`].
+fn odd_powers(theta: f64) -> impl Iterator<Item = Complex64> {
+    let w = Complex64::from_polar(1.0, theta);
+    let w2 = w * w;
+    std::iter::successors(Some(w), move |z| Some(z * w2))
+}
+
+fn peak_on(c: &[Complex64], t: &UnitSamples) -> f64 {
+    assert!(
+        c.len() <= t.odd,
+        "the samples hold fewer harmonics than asked for"
+    );
+    let eval = |theta: f64| odd_signal(c, odd_powers(theta));
+    let h = 2.0 * PI / t.samples as f64;
+    let vals: Vec<f64> = t
+        .powers
+        .chunks_exact(t.odd)
+        .map(|row| odd_signal(c, row.iter().copied()).abs())
+        .collect();
+    let half = vals.len();
     let (imax, &vmax) = vals
         .iter()
         .enumerate()
@@ -140,90 +216,65 @@ pub fn closed_loop(
     settings: &HarmonicSettings,
     ws: &mut Workspace,
 ) -> Result<ClosedLoopPoint> {
-    if let Some(cs) = chain.reset_trigger() {
-        return closed_loop_shaped(chain, k, omega, settings, cs);
+    let mut points = closed_loop_at_gains(chain, &[k], omega, settings, ws)?;
+    Ok(points.remove(0))
+}
+
+/// [`closed_loop`] at each loop gain of `gains` (`KP·κ` for several κ), at `omega`
+/// (rad/s). κ is a gain: the chain's responses at `ω` and `nω` and the reset element's
+/// harmonics `Hn(ω)` do not depend on it, so they are evaluated once and only the
+/// closed loop (`𝒮1`, `S_bl(jnω)`, `𝒯n`, the peaks) per gain — the same operations
+/// as [`closed_loop`] at each gain, so the same numbers, at about a gain's share of
+/// the cost.
+///
+/// # Errors
+/// As [`closed_loop`].
+pub fn closed_loop_at_gains(
+    chain: &Chain,
+    gains: &[f64],
+    omega: f64,
+    settings: &HarmonicSettings,
+    ws: &mut Workspace,
+) -> Result<Vec<ClosedLoopPoint>> {
+    match chain.reset_trigger() {
+        Some(cs) => shaped_at_gains(chain, gains, omega, settings, cs),
+        None => plain_at_gains(chain, gains, omega, settings, ws),
     }
-    let l1 = chain.response(omega) * k;
+}
+
+fn plain_at_gains(
+    chain: &Chain,
+    gains: &[f64],
+    omega: f64,
+    settings: &HarmonicSettings,
+    ws: &mut Workspace,
+) -> Result<Vec<ClosedLoopPoint>> {
+    let l = chain.response(omega);
     let Some((pre, reset, post)) = chain.split_at_reset()? else {
-        let (s1, t1) = first_harmonic(l1, omega)?;
-        return Ok(ClosedLoopPoint {
-            omega,
-            l1,
-            s1,
-            t1,
-            s_odd: vec![s1],
-            sinf_abs: s1.norm(),
-            tinf_abs: t1.norm(),
-            harmonics_used: 1,
-        });
+        return gains
+            .iter()
+            .map(|&k| {
+                let l1 = l * k;
+                let (s1, t1) = first_harmonic(l1, omega)?;
+                Ok(ClosedLoopPoint {
+                    omega,
+                    l1,
+                    s1,
+                    t1,
+                    s_odd: vec![s1],
+                    sinf_abs: s1.norm(),
+                    tinf_abs: t1.norm(),
+                    harmonics_used: 1,
+                })
+            })
+            .collect();
     };
     let at = reset.hosidf_at(omega)?;
     let n_top = top_harmonic(chain, omega, settings);
-    from_first_harmonic(chain, &pre, &post, k, omega, l1, n_top, settings, |n| {
+    let free = GainFree::new(chain, &pre, &post, omega, l, n_top, settings, |n| {
         at.harmonic_with(n, ws)
-    })
-}
-
-/// `(𝒮1, 𝒯1)` from `𝓛1`; an error when `𝓛1` is not finite.
-fn first_harmonic(l1: Complex64, omega: f64) -> Result<(Complex64, Complex64)> {
-    if !(l1.re.is_finite() && l1.im.is_finite()) {
-        return Err(Error::Numerics(format!(
-            "open loop not finite at {:.6} Hz",
-            hz(omega)
-        )));
-    }
-    let s1 = 1.0 / (1.0 + l1);
-    Ok((s1, l1 * s1))
-}
-
-/// The highest odd harmonic used at `omega`: at most `settings.max_harmonic`, and `nω`
-/// inside the chain's frequency range (measured data ends somewhere).
-fn top_harmonic(chain: &Chain, omega: f64, settings: &HarmonicSettings) -> usize {
-    let (_, omega_max) = chain.omega_range();
-    let mut n_top = 1;
-    while n_top + 2 <= settings.max_harmonic && (n_top + 2) as f64 * omega <= omega_max {
-        n_top += 2;
-    }
-    n_top
-}
-
-/// 𝒮n, 𝒯n (odd n = 3 … `n_top`) and the pseudo-sensitivities from `𝓛1` and the reset
-/// element's harmonics `hn(n)`, by the formula of the module doc; shared by
-/// [`closed_loop`] and [`closed_loop_shaped`].
-#[allow(clippy::too_many_arguments)]
-fn from_first_harmonic(
-    chain: &Chain,
-    pre: &Chain,
-    post: &Chain,
-    k: f64,
-    omega: f64,
-    l1: Complex64,
-    n_top: usize,
-    settings: &HarmonicSettings,
-    mut hn: impl FnMut(usize) -> Result<Complex64>,
-) -> Result<ClosedLoopPoint> {
-    let (s1, t1) = first_harmonic(l1, omega)?;
-    let v = pre.response(omega) * s1;
-    let (v_abs, v_unit) = (v.norm(), v / v.norm());
-    let mut s_odd = vec![s1];
-    let mut t_odd = vec![t1];
-    for n in (3..=n_top).step_by(2) {
-        let wn = n as f64 * omega;
-        let s_bl = 1.0 / (1.0 + k * chain.base_linear_response(wn));
-        let tn = s_bl * k * post.response(wn) * hn(n)? * v_abs * v_unit.powi(n as i32);
-        s_odd.push(-tn);
-        t_odd.push(tn);
-    }
-    Ok(ClosedLoopPoint {
-        omega,
-        l1,
-        s1,
-        t1,
-        sinf_abs: peak_of_odd_harmonics(&s_odd, settings.samples_per_period),
-        tinf_abs: peak_of_odd_harmonics(&t_odd, settings.samples_per_period),
-        s_odd,
-        harmonics_used: n_top,
-    })
+    })?;
+    gains.iter().map(|&k| free.closed_loop(l * k, k)).collect()
 }
 
 /// [`closed_loop`] with a shaping filter `trigger` = `C_s` in the reset-trigger path: the
@@ -250,8 +301,19 @@ pub fn closed_loop_shaped(
     settings: &HarmonicSettings,
     trigger: &TransferFunction,
 ) -> Result<ClosedLoopPoint> {
+    let mut points = shaped_at_gains(chain, &[k], omega, settings, trigger)?;
+    Ok(points.remove(0))
+}
+
+fn shaped_at_gains(
+    chain: &Chain,
+    gains: &[f64],
+    omega: f64,
+    settings: &HarmonicSettings,
+    trigger: &TransferFunction,
+) -> Result<Vec<ClosedLoopPoint>> {
     let Some((pre, reset, post)) = chain.split_at_reset()? else {
-        return closed_loop(chain, k, omega, settings, &mut Workspace::default());
+        return plain_at_gains(chain, gains, omega, settings, &mut Workspace::default());
     };
     let cs = trigger.response(omega);
     if !(cs.re.is_finite() && cs.im.is_finite()) || cs.norm() == 0.0 {
@@ -262,10 +324,103 @@ pub fn closed_loop_shaped(
     }
     let n_top = top_harmonic(chain, omega, settings);
     let h = hosidf_with_trigger(reset, omega, cs.arg(), n_top)?;
-    let l1 = pre.response(omega) * h[0] * post.response(omega) * k;
-    from_first_harmonic(chain, &pre, &post, k, omega, l1, n_top, settings, |n| {
+    let l = pre.response(omega) * h[0] * post.response(omega);
+    let free = GainFree::new(chain, &pre, &post, omega, l, n_top, settings, |n| {
         Ok(h[n - 1])
-    })
+    })?;
+    gains.iter().map(|&k| free.closed_loop(l * k, k)).collect()
+}
+
+/// What one frequency's closed loop needs that does not depend on the loop gain: the
+/// responses at the odd harmonics and the reset element's harmonics (module doc).
+struct GainFree {
+    omega: f64,
+    n_top: usize,
+    /// `pre(jω)`.
+    pre: Complex64,
+    /// For n = 3, 5, … `n_top`: the base-linear loop at `jnω` (without the gain),
+    /// `post(jnω)` and `Hn(ω)`.
+    harmonics: Vec<[Complex64; 3]>,
+    samples: std::rc::Rc<UnitSamples>,
+}
+
+impl GainFree {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        chain: &Chain,
+        pre: &Chain,
+        post: &Chain,
+        omega: f64,
+        l: Complex64,
+        n_top: usize,
+        settings: &HarmonicSettings,
+        mut hn: impl FnMut(usize) -> Result<Complex64>,
+    ) -> Result<Self> {
+        // An open loop that is not finite fails before any harmonic is evaluated.
+        first_harmonic(l, omega)?;
+        let mut harmonics = Vec::new();
+        for n in (3..=n_top).step_by(2) {
+            let wn = n as f64 * omega;
+            harmonics.push([chain.base_linear_response(wn), post.response(wn), hn(n)?]);
+        }
+        Ok(Self {
+            omega,
+            n_top,
+            pre: pre.response(omega),
+            harmonics,
+            samples: unit_samples(settings.samples_per_period, n_top.div_ceil(2)),
+        })
+    }
+
+    /// 𝒮n, 𝒯n (odd n = 3 … `n_top`) and the pseudo-sensitivities from `𝓛1` at the loop
+    /// gain `k`, by the formula of the module doc.
+    fn closed_loop(&self, l1: Complex64, k: f64) -> Result<ClosedLoopPoint> {
+        let omega = self.omega;
+        let (s1, t1) = first_harmonic(l1, omega)?;
+        let v = self.pre * s1;
+        let (v_abs, v_unit) = (v.norm(), v / v.norm());
+        let mut s_odd = vec![s1];
+        let mut t_odd = vec![t1];
+        for (i, &[bl, post, h]) in self.harmonics.iter().enumerate() {
+            let n = 2 * i + 3;
+            let s_bl = 1.0 / (1.0 + k * bl);
+            let tn = s_bl * k * post * h * v_abs * v_unit.powi(n as i32);
+            s_odd.push(-tn);
+            t_odd.push(tn);
+        }
+        Ok(ClosedLoopPoint {
+            omega,
+            l1,
+            s1,
+            t1,
+            sinf_abs: peak_on(&s_odd, &self.samples),
+            tinf_abs: peak_on(&t_odd, &self.samples),
+            s_odd,
+            harmonics_used: self.n_top,
+        })
+    }
+}
+/// `(𝒮1, 𝒯1)` from `𝓛1`; an error when `𝓛1` is not finite.
+fn first_harmonic(l1: Complex64, omega: f64) -> Result<(Complex64, Complex64)> {
+    if !(l1.re.is_finite() && l1.im.is_finite()) {
+        return Err(Error::Numerics(format!(
+            "open loop not finite at {:.6} Hz",
+            hz(omega)
+        )));
+    }
+    let s1 = 1.0 / (1.0 + l1);
+    Ok((s1, l1 * s1))
+}
+
+/// The highest odd harmonic used at `omega`: at most `settings.max_harmonic`, and `nω`
+/// inside the chain's frequency range (measured data ends somewhere).
+fn top_harmonic(chain: &Chain, omega: f64, settings: &HarmonicSettings) -> usize {
+    let (_, omega_max) = chain.omega_range();
+    let mut n_top = 1;
+    while n_top + 2 <= settings.max_harmonic && (n_top + 2) as f64 * omega <= omega_max {
+        n_top += 2;
+    }
+    n_top
 }
 
 #[cfg(test)]
@@ -304,6 +459,48 @@ mod tests {
             Block::Reset(ResetElement::fore(100.0, 0.3).unwrap()),
             Block::rational("post", tf(&[4000.0], &[1.0, 50.0, 0.0])),
         ])
+    }
+
+    #[test]
+    fn several_gains_at_once_equal_the_gain_inside_the_chain() {
+        // Reference: the loop gain k as a block of the chain (after the reset element)
+        // and `closed_loop` at gain 1: k then enters every response, not the gain argument.
+        use crate::closed_loop::block::Block;
+        let chain = shaped_test_chain();
+        let settings = HarmonicSettings::default();
+        let gains = [0.7, 2.0, 3.1];
+        for f in [5.0, 40.0, 200.0] {
+            let omega = 2.0 * PI * f;
+            let at =
+                closed_loop_at_gains(&chain, &gains, omega, &settings, &mut Workspace::default())
+                    .unwrap();
+            assert_eq!(at.len(), gains.len());
+            for (&k, a) in gains.iter().zip(&at) {
+                let mut blocks = chain.blocks.clone();
+                blocks.push(Block::rational(
+                    "k",
+                    TransferFunction::gain("k", k).unwrap(),
+                ));
+                let b = closed_loop(
+                    &Chain::new(blocks),
+                    1.0,
+                    omega,
+                    &settings,
+                    &mut Workspace::default(),
+                )
+                .unwrap();
+                assert_eq!(a.harmonics_used, b.harmonics_used);
+                assert!(
+                    (a.l1 - b.l1).norm() < 1e-12 * b.l1.norm(),
+                    "{f} Hz, k = {k}"
+                );
+                for (x, y) in a.s_odd.iter().zip(&b.s_odd) {
+                    assert!((x - y).norm() < 1e-12, "{f} Hz, k = {k}: {x} vs {y}");
+                }
+                assert!((a.sinf_abs - b.sinf_abs).abs() < 1e-12, "{f} Hz, k = {k}");
+                assert!((a.tinf_abs - b.tinf_abs).abs() < 1e-12, "{f} Hz, k = {k}");
+            }
+        }
     }
 
     #[test]
