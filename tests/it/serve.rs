@@ -358,6 +358,76 @@ fn serve_reads_no_file_the_user_did_not_name_or_upload() {
     assert!(uploaded.contains("kind = \"frf\""), "{uploaded}");
 }
 
+#[test]
+fn serve_load_reads_every_format_of_the_importer() {
+    let s = Served::start(None);
+    let toml = s.start_toml();
+    // Reference: the data rows of each file counted here, independently of the importer
+    // (lines that are neither blank, a comment, nor the header naming the columns).
+    let rows = |text: &str| {
+        text.lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with(['#', '!', '*', '%']))
+            .filter(|l| l.starts_with(|c: char| c.is_ascii_digit()))
+            .count()
+    };
+    // A headerless .frd (read by its convention), a MATLAB table in rad/s with tabs and a
+    // coherence column, a Keysight-style CSV in dB and degrees.
+    for name in [
+        "p621_set_2_1.25V.frd",
+        "p621_set_3_2.5V.txt",
+        "p621_set_1_0.5V.csv",
+    ] {
+        let content = std::fs::read_to_string(crate::common::data(name)).unwrap();
+        let (status, reply) = s.post(
+            "/api/upload",
+            &serde_json::json!({"name": name, "content": content, "toml": toml}),
+        );
+        assert_eq!(status, 200, "{name}: {reply}");
+        let uploaded = reply["toml"].as_str().unwrap();
+        assert!(uploaded.contains("kind = \"frf\""), "{uploaded}");
+        let read = reply["read"][0].as_str().unwrap();
+        let points = format!("read {} points", rows(&content));
+        assert!(read.contains(&points), "{name}: {read} (expected {points})");
+    }
+    // Two members in one file (a `set` column) become a set.
+    let member = |label: &str, name: &str| {
+        std::fs::read_to_string(crate::common::data(name))
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with(|c: char| c.is_ascii_digit()))
+            .map(|l| format!("{label}, {l}"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let set = format!(
+        "set, f_hz, mag_db, phase_deg, coherence\n{}\n{}\n",
+        member("low", "p621_set_1_0.5V.csv"),
+        member("high", "p621_set_4_3.75V.csv")
+    );
+    let (status, reply) = s.post(
+        "/api/upload",
+        &serde_json::json!({"name": "two.csv", "content": set, "toml": toml}),
+    );
+    assert_eq!(status, 200, "{reply}");
+    assert!(reply["toml"]
+        .as_str()
+        .unwrap()
+        .contains("kind = \"frf_set\""));
+    assert_eq!(reply["read"].as_array().unwrap().len(), 2, "{reply}");
+    // A file the importer refuses is named with its line, and nothing changes.
+    let (status, reply) = s.post(
+        "/api/upload",
+        &serde_json::json!({"name": "bad.csv", "content": "f_hz, re, im\n10, 1, x\n", "toml": toml}),
+    );
+    assert_eq!(status, 422, "{reply}");
+    let message = reply["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("bad.csv") && message.contains("line 2"),
+        "{message}"
+    );
+}
+
 /// The numbers of `resetshape design`'s text: the CgLp's `fc at κ = 1 / κ̄` line's first
 /// number and its `PM over κ` range, as printed.
 fn printed_cglp(text: &str) -> (String, String) {

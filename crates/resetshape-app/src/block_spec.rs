@@ -286,7 +286,7 @@ pub struct MeasuredInput {
 
 impl FrfSpec {
     /// The importer's options from the keys (`columns`, `decimal`, `min_coherence`).
-    fn import_options(&self) -> Result<resetshape::lti::frf_import::ImportOptions> {
+    pub(crate) fn import_options(&self) -> Result<resetshape::lti::frf_import::ImportOptions> {
         use resetshape::lti::frf_import::{Column, DecimalMark, ImportOptions};
         let columns = match &self.columns {
             None => None,

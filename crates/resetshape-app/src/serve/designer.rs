@@ -18,6 +18,7 @@ use std::time::Instant;
 use serde::Serialize;
 use toml_edit::{DocumentMut, Item, Table, Value};
 
+use crate::block_spec::FrfSpec;
 use crate::commands::{ConfigSource, ExportRequest, ExportedLoop};
 use crate::config::{Config, Problem, P621_TOML};
 use crate::config_reference::{keys, KeyDoc};
@@ -159,8 +160,8 @@ impl Session {
     /// # Errors
     /// The configuration cannot be read or does not validate (as every command).
     pub fn new(config: Option<&Path>) -> Result<Self> {
-        let (text, origin, base_dir) = match config {
-            Some(p) => (
+        match config {
+            Some(p) => Self::from_text(
                 crate::files::read_text(p)?,
                 p.display().to_string(),
                 match p.parent() {
@@ -168,8 +169,16 @@ impl Session {
                     _ => PathBuf::from("."),
                 },
             ),
-            None => (P621_TOML.to_string(), "built-in p621".into(), ".".into()),
-        };
+            None => Self::from_text(P621_TOML.to_string(), "built-in p621".into(), ".".into()),
+        }
+    }
+
+    /// The session of a configuration given as text (Python's `resetshape.serve`):
+    /// `origin` names it in messages, its relative paths resolve against `base_dir`.
+    ///
+    /// # Errors
+    /// The configuration does not validate (as every command).
+    pub fn from_text(text: String, origin: String, base_dir: PathBuf) -> Result<Self> {
         let cfg = Config::from_toml(&text, &origin)?;
         cfg.problem_located(&base_dir, &text, &origin)?;
         let allowed = cfg
@@ -402,22 +411,56 @@ impl Session {
     }
 
     /// Load: an uploaded file. A TOML file replaces the configuration (its relative paths
-    /// resolve against the CONFIG's folder); any other file is taken as an FRF table
-    /// (`f_hz,re,im`) and becomes the plant of `text`, `[plant] kind = "frf"`.
+    /// resolve against the CONFIG's folder); any other file is a measured FRF, read by the
+    /// importer ([`resetshape::lti::frf_import::import`]: every format `[plant] kind =
+    /// "frf"` reads — any column order, Hz or rad/s, re/im or magnitude and phase, a
+    /// coherence column, `.frd` files, a decimal comma with the plant's `decimal`), and
+    /// becomes the plant of `text`: `kind = "frf"`, or `kind = "frf_set"` for a file whose
+    /// `set` column holds several members. The current plant's `columns`, `decimal` and
+    /// `min_coherence` apply when it is an FRF (so a headerless file is read once its
+    /// `columns` are set). Returns the new text and the importer's summary lines.
     ///
     /// # Errors
-    /// An upload that is not a configuration, or a plant that does not load.
-    pub fn upload(&self, name: &str, content: &str, text: &str) -> Result<String> {
+    /// An upload that is not a configuration, or a file the importer refuses (its message
+    /// names the line).
+    pub fn upload(&self, name: &str, content: &str, text: &str) -> Result<(String, Vec<String>)> {
         if name.ends_with(".toml") {
             self.load(content)?;
-            return Ok(content.to_string());
+            return Ok((content.to_string(), Vec::new()));
         }
+        let mut doc = parse(text, &self.origin)?;
+        let previous = doc.get("plant").and_then(Item::as_table).filter(|t| {
+            matches!(
+                t.get("kind").and_then(Item::as_str),
+                Some("frf" | "frf_set")
+            )
+        });
+        // The importer's keys the plant keeps, checked as an FRF block's.
+        let mut kept = Table::new();
+        for key in ["columns", "decimal", "min_coherence"] {
+            if let Some(item) = previous.and_then(|t| t.get(key)) {
+                kept.insert(key, item.clone());
+            }
+        }
+        let mut spec = kept.clone();
+        spec.insert("path", toml_edit::value(name));
+        let spec: FrfSpec = toml::from_str(&spec.to_string()).map_err(|e| Error::Config {
+            path: self.origin.clone(),
+            message: format!("`plant`: {}", e.message()),
+        })?;
+        let options = spec.import_options().map_err(|e| e.within("plant"))?;
+        // The importer's verdict before the configuration is touched; a file of several
+        // members (a `set` column) is a set, each member one plant instance.
+        let members = resetshape::lti::frf_import::import(content, name, &options)?.len();
         let n = self.next_upload()?;
         std::fs::create_dir_all(&self.upload_dir).map_err(|source| Error::Io {
             path: self.upload_dir.display().to_string(),
             source,
         })?;
-        let path = self.upload_dir.join(format!("upload-{n}.csv"));
+        // The extension is kept: the importer reads a `.frd` file by its convention.
+        let path = self
+            .upload_dir
+            .join(format!("upload-{n}.{}", upload_extension(name)));
         std::fs::write(&path, content).map_err(|source| Error::Io {
             path: path.display().to_string(),
             source,
@@ -426,14 +469,29 @@ impl Session {
             .lock()
             .map_err(|_| poisoned())?
             .push(canonical(&path));
-        let mut doc = parse(text, &self.origin)?;
         let mut plant = Table::new();
         plant.insert("kind", toml_edit::value("frf"));
-        plant.insert("csv", toml_edit::value(path.display().to_string()));
+        let path_text = path.display().to_string();
+        if members > 1 {
+            plant.insert("kind", toml_edit::value("frf_set"));
+            let mut paths = toml_edit::Array::new();
+            paths.push(path_text);
+            plant.insert("paths", toml_edit::value(paths));
+        } else {
+            plant.insert("path", toml_edit::value(path_text));
+        }
+        for (key, item) in kept.iter() {
+            plant.insert(key, item.clone());
+        }
         doc.insert("plant", Item::Table(plant));
         let edited = doc.to_string();
-        self.load(&edited)?;
-        Ok(edited)
+        let (_, problem) = self.load(&edited)?;
+        let summaries = problem
+            .measured
+            .iter()
+            .map(|m| format!("{}: {}", name, m.summary))
+            .collect();
+        Ok((edited, summaries))
     }
 
     fn next_upload(&self) -> Result<usize> {
@@ -460,6 +518,19 @@ fn poisoned() -> Error {
 
 fn canonical(p: &Path) -> PathBuf {
     p.canonicalize().unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// The extension of an uploaded file's name (`stage.frd` → `frd`), `csv` when it has none
+/// the file system would take as it is (1–8 ASCII letters and digits).
+fn upload_extension(name: &str) -> String {
+    match name.rsplit_once('.') {
+        Some((_, ext))
+            if (1..=8).contains(&ext.len()) && ext.bytes().all(|b| b.is_ascii_alphanumeric()) =>
+        {
+            ext.to_ascii_lowercase()
+        }
+        _ => "csv".to_string(),
+    }
 }
 
 /// Lower-case hexadecimal of `bytes`.

@@ -20,7 +20,7 @@ pub mod text;
 
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Duration;
 
@@ -113,6 +113,21 @@ struct State {
     connections: AtomicUsize,
     /// Evaluations of the tuning running now (for `/api/progress`).
     tuning: Count,
+    /// Set by [`Stop::stop`]: [`Server::run`] returns at the next connection.
+    stopped: AtomicBool,
+}
+
+/// Ends a running [`Server`] from another thread (Python's `shutdown()`).
+#[derive(Clone)]
+pub struct Stop(Arc<State>);
+
+impl Stop {
+    /// Makes [`Server::run`] return: it sets the flag, then connects once to wake the
+    /// accept loop. Jobs running finish on their own threads.
+    pub fn stop(&self) {
+        self.0.stopped.store(true, Ordering::SeqCst);
+        let _ = TcpStream::connect((std::net::Ipv4Addr::LOCALHOST, self.0.port));
+    }
 }
 
 /// A bound designer server: [`Server::url`] is what `resetshape serve` prints,
@@ -129,11 +144,21 @@ impl Server {
     /// # Errors
     /// The configuration's errors; the port cannot be bound; no randomness.
     pub fn bind(request: &ServeRequest<'_>) -> Result<Self> {
-        let session = Session::new(request.config)?;
-        let listener = TcpListener::bind(SocketAddr::from(([127, 0, 0, 1], request.port)))
-            .map_err(|source| Error::Io {
-                path: format!("127.0.0.1:{}", request.port),
-                source,
+        Self::bind_session(Session::new(request.config)?, request.port)
+    }
+
+    /// [`Server::bind`] for a session already made ([`Session::from_text`]: a
+    /// configuration given as text, as Python's `resetshape.serve` gives it).
+    ///
+    /// # Errors
+    /// The port cannot be bound; no randomness.
+    pub fn bind_session(session: Session, port: u16) -> Result<Self> {
+        let listener =
+            TcpListener::bind(SocketAddr::from(([127, 0, 0, 1], port))).map_err(|source| {
+                Error::Io {
+                    path: format!("127.0.0.1:{port}"),
+                    source,
+                }
             })?;
         let port = listener
             .local_addr()
@@ -159,6 +184,7 @@ impl Server {
                 latest: AtomicU64::new(0),
                 connections: AtomicUsize::new(0),
                 tuning: Count::default(),
+                stopped: AtomicBool::new(false),
             }),
         })
     }
@@ -175,12 +201,21 @@ impl Server {
         self.state.port
     }
 
-    /// Serves requests, each connection on its own thread, until the process ends.
+    /// A handle that ends [`Server::run`].
+    pub fn stop_handle(&self) -> Stop {
+        Stop(Arc::clone(&self.state))
+    }
+
+    /// Serves requests, each connection on its own thread, until the process ends or
+    /// [`Stop::stop`] is called.
     ///
     /// # Errors
     /// Only when the listener itself fails.
     pub fn run(self) -> Result<()> {
         for stream in self.listener.incoming() {
+            if self.state.stopped.load(Ordering::SeqCst) {
+                break;
+            }
             let Ok(stream) = stream else { continue };
             let state = Arc::clone(&self.state);
             if state.connections.fetch_add(1, Ordering::SeqCst) >= MAX_CONNECTIONS {
@@ -457,9 +492,10 @@ fn upload(state: &State, body: &[u8]) -> JobResult {
     let name = str_of(&v, "name")?;
     let content = str_of(&v, "content")?;
     let text = str_of(&v, "toml")?;
-    let new_text = state.session.upload(name, content, text)?;
+    let (new_text, read) = state.session.upload(name, content, text)?;
     Ok(json!({
         "toml": new_text,
+        "read": read,
         "fields": designer::fields(&new_text, &state.session.origin)?,
     }))
 }

@@ -290,7 +290,10 @@ $("load").addEventListener("change", () => withButtons("loading…", async () =>
   const file = $("load").files[0];
   if (!file) return;
   const content = await file.text();
-  await replaceConfig(await api("/api/upload", { name: file.name, content, toml: state.toml }));
+  const r = await api("/api/upload", { name: file.name, content, toml: state.toml });
+  await replaceConfig(r);
+  // What the importer read (points, range, columns), as `design` prints it.
+  if (r.read.length) setStatus(r.read.join("; "));
 }));
 
 $("pin").addEventListener("click", pin);
