@@ -17,6 +17,7 @@ function runs the same code as the matching CLI command and returns what it writ
 - :func:`simulate` → :class:`Simulation` (``resetshape simulate``);
 - :func:`hosidf` → :class:`Hosidf` (``resetshape hosidf``);
 - :func:`export` → :class:`Export` (``resetshape export``);
+- :func:`serve` → :class:`Designer` (``resetshape serve``: the designer in the browser);
 - :mod:`resetshape.hysteresis` — ``fit``, ``gain``, ``steps``.
 
 Units are in the names: ``*_hz`` Hz, ``omega_rad_s`` rad/s, ``*_deg`` degrees, ``*_s``
@@ -45,6 +46,7 @@ from ._jobs import (
 from ._convert import frf_file
 from ._problem import Problem
 from ._records import Record
+from ._serve import Designer, serve
 from ._resetshape import __version__
 
 __all__ = [
@@ -52,6 +54,7 @@ __all__ = [
     "Case",
     "CglpController",
     "Design",
+    "Designer",
     "Export",
     "HarmonicsTable",
     "Hosidf",
@@ -67,5 +70,6 @@ __all__ = [
     "frf_file",
     "hosidf",
     "hysteresis",
+    "serve",
     "simulate",
 ]

@@ -700,6 +700,90 @@ fn defaults() -> String {
     .to_string()
 }
 
+// ---------------------------------------------------------------------------------------
+// The designer
+
+/// A running `resetshape serve` (the same server, on a thread of this process):
+/// `url` is the line the command prints; `shutdown()` stops it and frees the port.
+#[pyclass(module = "resetshape._resetshape")]
+struct Designer {
+    #[pyo3(get)]
+    url: String,
+    stop: resetshape_app::serve::Stop,
+    thread: Mutex<Option<std::thread::JoinHandle<resetshape::Result<()>>>>,
+}
+
+#[pymethods]
+impl Designer {
+    /// Stops the server (the jobs running finish first); a second call does nothing.
+    fn shutdown(&self, py: Python<'_>) -> PyResult<()> {
+        let handle = self.thread.lock().ok().and_then(|mut t| t.take());
+        if let Some(h) = handle {
+            self.stop.stop();
+            return match py.allow_threads(|| h.join()) {
+                Ok(r) => r.map_err(|e| to_py(py, e)),
+                Err(p) => Err(PyRuntimeError::new_err(format!(
+                    "resetshape: internal error (a bug; please report it): {}",
+                    panic_message(p.as_ref())
+                ))),
+            };
+        }
+        Ok(())
+    }
+
+    /// Whether the server still runs.
+    #[getter]
+    fn running(&self) -> bool {
+        self.thread
+            .lock()
+            .map(|t| t.as_ref().is_some_and(|h| !h.is_finished()))
+            .unwrap_or(false)
+    }
+}
+
+impl Drop for Designer {
+    fn drop(&mut self) {
+        if let Ok(mut t) = self.thread.lock() {
+            if let Some(h) = t.take() {
+                self.stop.stop();
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+/// `resetshape serve`: the designer on the configuration `toml`, on 127.0.0.1:`port`
+/// (0: a free one), served by a thread of this process until `shutdown()`.
+#[pyfunction]
+#[pyo3(signature = (toml, origin, base_dir, port=0))]
+fn serve(
+    py: Python<'_>,
+    toml: &str,
+    origin: &str,
+    base_dir: &str,
+    port: u16,
+) -> PyResult<Designer> {
+    let server = run(py, || {
+        let session = resetshape_app::serve::designer::Session::from_text(
+            toml.to_string(),
+            origin.to_string(),
+            base_dir.into(),
+        )?;
+        resetshape_app::serve::Server::bind_session(session, port)
+    })?;
+    let url = server.url();
+    let stop = server.stop_handle();
+    let thread = std::thread::Builder::new()
+        .name("resetshape-serve".into())
+        .spawn(move || server.run())
+        .map_err(|e| PyOSError::new_err(format!("resetshape: cannot start the server: {e}")))?;
+    Ok(Designer {
+        url,
+        stop,
+        thread: Mutex::new(Some(thread)),
+    })
+}
+
 #[pymodule]
 fn _resetshape(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(defaults, m)?)?;
@@ -719,6 +803,8 @@ fn _resetshape(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hysteresis_gain, m)?)?;
     m.add_function(wrap_pyfunction!(hysteresis_steps, m)?)?;
     m.add_function(wrap_pyfunction!(verify, m)?)?;
+    m.add_function(wrap_pyfunction!(serve, m)?)?;
+    m.add_class::<Designer>()?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())
 }
