@@ -536,6 +536,42 @@ pub(crate) fn smoothed_chain(chain: &Chain, half_width_ln: f64) -> Option<Chain>
     any.then(|| Chain::new(blocks))
 }
 
+/// `chain` with every measured block that carries a fitted model
+/// ([`crate::lti::frf::Frf::with_model`]) replaced by that model sampled at the measured
+/// frequencies (the model kept with it, so the block still realises as before); `None` when
+/// no block has a fit. The shaped tuner's search runs on it (issue 30; docs/method.md §6):
+/// the noise of the data makes spurious favourable points, the fit has none, and the
+/// methods that need a state space use the same model anyway.
+pub(crate) fn fitted_chain(chain: &Chain) -> Option<Chain> {
+    let mut any = false;
+    let blocks = chain
+        .blocks
+        .iter()
+        .map(|b| match b {
+            Block::Measured(frf) => match frf.model().and_then(|m| sampled_fit(frf, m)) {
+                Some(fitted) => {
+                    any = true;
+                    Block::Measured(fitted)
+                }
+                None => b.clone(),
+            },
+            other => other.clone(),
+        })
+        .collect();
+    any.then(|| Chain::new(blocks))
+}
+
+/// The fitted model `model` of `frf` at its measured frequencies, the model attached
+/// (`None` if refused, which a stable fit's finite samples never are).
+fn sampled_fit(frf: &Frf, model: &crate::lti::fitted_model::FittedModel) -> Option<Frf> {
+    let omega: Vec<f64> = frf.omega().collect();
+    let values: Vec<num_complex::Complex64> = omega.iter().map(|&w| model.response(w)).collect();
+    let f_hz: Vec<f64> = omega.iter().map(|&w| hz(w)).collect();
+    Frf::new(&frf.name, &f_hz, &values)
+        .ok()
+        .map(|f| f.with_model(model.clone()))
+}
+
 /// The moving average of [`smoothed_chain`] of one FRF (`None` if the result is refused,
 /// which finite averages of valid samples never are).
 fn smoothed_frf(frf: &Frf, half_width_ln: f64) -> Option<Frf> {
@@ -562,7 +598,11 @@ fn smoothed_frf(frf: &Frf, half_width_ln: f64) -> Option<Frf> {
         })
         .collect();
     let f_hz: Vec<f64> = omega.iter().map(|&w| hz(w)).collect();
-    Frf::new(&frf.name, &f_hz, &values).ok()
+    let smooth = Frf::new(&frf.name, &f_hz, &values).ok()?;
+    Some(match frf.model() {
+        Some(m) => smooth.with_model(m.clone()),
+        None => smooth,
+    })
 }
 
 /// The paper's eq. (18) for fixed `(γ, fr, ff)`: the largest `𝓌c(1)` with the SIDF phase

@@ -47,7 +47,7 @@ use crate::progress::{NoProgress, Progress};
 
 use super::accuracy::{AccuracyConstraints, Gate};
 use super::objective::{
-    grid_search, no_feasible_grid_point, paper_omega_c1_rad_s, smoothed_chain, Search,
+    fitted_chain, grid_search, no_feasible_grid_point, paper_omega_c1_rad_s, smoothed_chain, Search,
 };
 pub use super::objective::{
     max_h3_to_h1_db, Method, NonlinearityLimit, Objective, ShapingSearch, TuningSettings,
@@ -126,17 +126,33 @@ pub fn tune_with_search_points(
     )?;
     // A shaping filter comes with the exact method (TuningSettings::with_shaping).
     if let Some(shaping) = settings.shaping() {
-        let o = tune_shaped(
-            &ctx,
-            linear_shape,
-            req,
-            analysis,
-            settings,
-            shaping,
-            progress,
-        )?;
+        // On measured data the search, KP and the checks that need a model run on the
+        // fitted model; the margins and cross-overs are those of the data at that KP
+        // (docs/method.md §6.1, "On measured data").
+        let fitted = fitted_chain(linear_shape);
+        let fitted_ctx = match &fitted {
+            Some(f) => Some(Search::new(
+                f,
+                req,
+                analysis,
+                settings,
+                linear_fc,
+                search_points,
+            )?),
+            None => None,
+        };
+        let (sctx, shape) = match (&fitted_ctx, &fitted) {
+            (Some(c), Some(f)) => (c, f),
+            _ => (&ctx, linear_shape),
+        };
+        let o = tune_shaped(sctx, shape, req, analysis, settings, shaping, progress)?;
         progress.stage("final analysis");
-        let sweep = proposition1(&o.chain, req, analysis)?.sweep;
+        let mut sweep = proposition1(&o.chain, req, analysis)?.sweep;
+        if fitted.is_some() {
+            let on_data = o.cglp.chain()?.then(linear_shape);
+            let resp = SampledResponse::new(&on_data, analysis.grid())?;
+            sweep = sweep_kappa(&on_data, &resp, sweep.kp, req, analysis)?;
+        }
         let mut active = active_constraints(&o.cglp, &o.chain, &sweep, req, settings, analysis)?;
         active.extend(o.constraints.active.iter().cloned());
         progress.finish();
