@@ -34,6 +34,7 @@ mod reliability;
 mod report_render;
 mod search_family;
 mod serve;
+mod shaped_fit;
 mod shaped_reset;
 mod simulation;
 mod stability_summary;
