@@ -48,6 +48,10 @@ fn shaped_fc1(p: &Problem) -> (f64, f64, f64) {
     let r = resetshape_app::design::design(p, &NoProgress).unwrap();
     let s = t.elapsed().as_secs_f64();
     let c = r.cglp.as_ref().unwrap();
+    eprintln!(
+        "  PM over κ {:.3}–{:.3}°, robust {}",
+        c.sweep.pm_deg_min_over_kappa, c.sweep.pm_deg_max_over_kappa, c.sweep.robust
+    );
     (c.sweep.fc_hz.nominal, c.params.gamma(), s)
 }
 

@@ -218,9 +218,9 @@ fn shaped_fc1_hz(toml: &str) -> (f64, resetshape_app::design::DesignReport) {
 #[test]
 fn shaped_tuner_through_the_fit_of_the_noisy_frf() {
     // Reference: the shaped tuner on the rational P-621 model (configs/p621_shaped.toml).
-    // Through the fit (its state space as the plant) it must reach fc(1) within 1 %. On the
-    // FRF itself (frequency domain on the noisy data, the two-resets check on the fit) the
-    // result is reported: the noise moves the phase band, not only the fit.
+    // Through the fit (its state space as the plant) it must reach fc(1) within 1 %, and so
+    // on the FRF itself (its search and KP on the fit, the margins on the data; more draws
+    // in tests/it/shaped_fit.rs).
     let (fc_model, _) = shaped_fc1_hz(&shaped_with_plant(
         "[plant]\nkind = \"piezo\"\nke = 10.0\nfe_hz = 935.0\nkm = 0.4986\nfm_hz = 747.0\nzeta_m = 0.0089\n",
     ));
@@ -263,6 +263,7 @@ fn shaped_tuner_through_the_fit_of_the_noisy_frf() {
         rel(fc_frf)
     );
     assert!(rel(fc_fit).abs() < 1.0, "{}", rel(fc_fit));
+    assert!(rel(fc_frf).abs() < 1.0, "{}", rel(fc_frf));
     // The FRF design says it used the fit, with its error at the CgLp's cross-over.
     let m = r
         .plant_model
