@@ -36,6 +36,7 @@ mod report_render;
 mod reset_commands;
 mod search_family;
 mod serve;
+mod shaped_fit;
 mod shaped_reset;
 mod simulation;
 mod stability_summary;
