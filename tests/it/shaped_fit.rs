@@ -70,9 +70,20 @@ fn shaped_tuner_on_noisy_frfs_reaches_its_model_result() {
     );
     let (f0, g0, s0) = shaped_fc1(&model);
     eprintln!("model: fc(1) {f0:.3} Hz, gamma {g0:.4}, {s0:.1} s");
-    let mut members = vec![("data/p621_frf_noisy.csv".to_string(), shaped_on_data())];
+    // CI runs the two draws that were the worst of the full run (800 points draw 0,
+    // +0.433 %; 1500 points draw 1, +0.693 %: docs/method.md §6.1); the noisy FRF of data/
+    // is the vector_fit test's. RESETSHAPE_SHAPED_FIT_ALL=1 runs the FRF and all six draws
+    // (about 8 min).
+    let all = std::env::var_os("RESETSHAPE_SHAPED_FIT_ALL").is_some();
+    let mut members = Vec::new();
+    if all {
+        members.push(("data/p621_frf_noisy.csv".to_string(), shaped_on_data()));
+    }
     for points in [800, 1500] {
         for draw in 0..3 {
+            if !all && (points, draw) != (800, 0) && (points, draw) != (1500, 1) {
+                continue;
+            }
             let m = Member {
                 plant: Plant::P621,
                 points,
