@@ -520,3 +520,30 @@ fn tuned_cglp_is_tuned_on_the_sampled_loop() {
         .to_string();
     assert!(e.contains("band lost:"), "{e}");
 }
+
+#[test]
+fn a_fixed_mode_on_the_unit_circle_is_reported_not_called_unstable() {
+    // Closed form: mass-clegg's Clegg integrator and its parallel PI's integrator both
+    // integrate v, so their difference is constant in the base-linear loop: one pole at
+    // z = 1 at every κ that no feedback moves. It is reported (marginal_fixed_modes = 1) and
+    // the verdict is on the other poles; the export is not refused for it.
+    let text = resetshape_app::reset_config::MASS_CLEGG_TOML;
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("ctrl");
+    let o = export(text, &request(&out, None, false)).unwrap();
+    let st = &o.sampled_loop.stability;
+    assert!(st.stable && st.unstable_kappas.is_empty());
+    for p in &st.points {
+        assert_eq!(p.marginal_fixed_modes, 1, "κ = {}", p.kappa);
+        assert!(p.pole_modulus_max < 1.0, "κ = {}", p.kappa);
+    }
+    // The P-621 CgLp has no such mode.
+    let out2 = tmp.path().join("ctrl2");
+    let o = export(P621_TOML, &request(&out2, Some(20_000.0), true)).unwrap();
+    assert!(o
+        .sampled_loop
+        .stability
+        .points
+        .iter()
+        .all(|p| p.marginal_fixed_modes == 0));
+}

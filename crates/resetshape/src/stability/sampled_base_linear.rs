@@ -143,11 +143,26 @@ impl Discrete {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SampledPoles {
     pub kappa: f64,
-    /// The largest pole modulus `max |z_i|` of the closed loop.
+    /// The largest pole modulus `max |z_i|` of the closed loop, without its marginal
+    /// fixed modes.
     pub pole_modulus_max: f64,
-    /// Every pole inside the unit circle.
+    /// Poles on the unit circle (to [`FIXED_MODE_TOL`]) that the feedback does not move
+    /// (the same pole at `FIXED_MODE_GAIN_RATIO·κ`): states the loop neither drives nor
+    /// sees, e.g. the difference of two integrators of the same signal (a Clegg
+    /// integrator and a parallel PI's integrator, both of `v`), which stays constant in
+    /// the base-linear loop and is moved only by the resets. They are reported, not
+    /// counted as unstable.
+    pub marginal_fixed_modes: usize,
+    /// Every other pole inside the unit circle.
     pub stable: bool,
 }
+
+/// Tolerance of a marginal fixed mode ([`SampledPoles::marginal_fixed_modes`]): its
+/// distance from the unit circle, and from the same pole at a second gain.
+pub const FIXED_MODE_TOL: f64 = 1e-8;
+
+/// The second gain, relative to κ, at which a fixed mode is looked for.
+pub const FIXED_MODE_GAIN_RATIO: f64 = 1.5;
 
 /// The poles of the sampled base-linear closed loop over κ.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -225,13 +240,26 @@ pub fn sampled_base_linear_poles(
                     "the sampled loop at κ = {kappa} is ill-posed (1 + κ·D = 0)"
                 ))
             })?;
-            let rho = eigenvalues(&a)?
+            let poles = eigenvalues(&a)?;
+            // The fixed modes: poles the feedback does not move (at a second gain they
+            // are still there), i.e. states the loop neither drives nor sees.
+            let other = lp
+                .closed_by(FIXED_MODE_GAIN_RATIO * kappa)
+                .map_or_else(|| Ok(Vec::new()), |a2| eigenvalues(&a2))?;
+            let fixed_on_circle = |z: &num_complex::Complex64| {
+                (z.norm() - 1.0).abs() <= FIXED_MODE_TOL
+                    && other.iter().any(|w| (w - z).norm() <= FIXED_MODE_TOL)
+            };
+            let marginal_fixed_modes = poles.iter().filter(|z| fixed_on_circle(z)).count();
+            let rho = poles
                 .iter()
+                .filter(|z| !fixed_on_circle(z))
                 .map(|z| z.norm())
                 .fold(0.0, f64::max);
             Ok(SampledPoles {
                 kappa,
                 pole_modulus_max: rho,
+                marginal_fixed_modes,
                 stable: rho < 1.0,
             })
         })
