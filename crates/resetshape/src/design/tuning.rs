@@ -222,8 +222,11 @@ fn tune_on(
         // On measured data the search, KP and the checks that need a model run on the
         // fitted model; the margins and cross-overs are those of the data at that KP
         // (docs/method.md §6.1, "On measured data").
+        // With a target, the fit's search runs on the fitted loop times the same sampling
+        // blocks as the data's; the certificates on the continuous fitted loop.
         let fitted = fitted_chain(linear_shape);
-        let fitted_ctx = match &fitted {
+        let fitted_search = fitted.clone().map(with_sampling);
+        let fitted_ctx = match &fitted_search {
             Some(f) => Some(Search::new(
                 f,
                 req,
@@ -242,7 +245,7 @@ fn tune_on(
         progress.stage("final analysis");
         let mut sweep = proposition1(&o.chain, req, analysis)?.sweep;
         if fitted.is_some() {
-            let on_data = o.cglp.chain()?.then(linear_shape);
+            let on_data = o.cglp.chain()?.then(&search_shape);
             let resp = SampledResponse::new(&on_data, analysis.grid())?;
             sweep = sweep_kappa(&on_data, &resp, sweep.kp, req, analysis)?;
         }
