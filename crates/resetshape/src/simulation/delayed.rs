@@ -11,7 +11,7 @@
 //! generator, plant and `q` are one autonomous linear flow `Ẋ = A X`, propagated exactly
 //! by `exp(A h)` and searched for resets exactly as the undelayed flow of
 //! [`super::hybrid`] (same bracketing, same Newton refinement to
-//! [`super::hybrid::CROSSING_TOLERANCE_S`], same zero band and dwell rule); at each step
+//! [`super::event_flow::CROSSING_TOLERANCE_S`], same zero band and dwell rule); at each step
 //! boundary `q` is set from the history.
 //!
 //! The history. `u` is recorded as piecewise quintic Hermite polynomials matching `u`,
@@ -35,7 +35,7 @@
 //! steps each; the images of the grid split each step in two) plus `HERMITE_DATA·2` per
 //! reset or knot; each step flows as [`super::hybrid`]'s does (its resets bounded by
 //! `max_resets`, each crossing refined in at most
-//! [`super::hybrid::CROSSING_MAX_ITERATIONS`] iterations).
+//! [`super::event_flow::CROSSING_MAX_ITERATIONS`] iterations).
 
 use std::collections::VecDeque;
 
@@ -43,7 +43,7 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 
 use crate::error::{Error, Result};
 
-use super::hybrid::{
+use super::event_flow::{
     balance_flow, ExactOptions, Flow, ResetEvent, Run, MAX_STEP_TIMES_RHO, STEP_MATCH_RELATIVE,
 };
 use super::reference::Reference;

@@ -26,6 +26,7 @@
 
 pub mod delayed;
 pub mod discrete;
+pub mod event_flow;
 pub mod harmonics;
 pub mod hybrid;
 pub mod hysteretic;
