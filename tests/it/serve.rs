@@ -264,10 +264,24 @@ fn serve_bounds_connections_and_abandons_a_stale_update() {
     let idle: Vec<TcpStream> = (0..16)
         .map(|_| TcpStream::connect(("127.0.0.1", s.port)).unwrap())
         .collect();
-    std::thread::sleep(Duration::from_millis(300));
-    let t = Instant::now();
-    assert_eq!(s.get("/", &s.host()), 503);
-    assert!(t.elapsed() < Duration::from_secs(2));
+    // The server counts a connection when it accepts it: on a loaded machine that can
+    // lag the connects, so poll (a request while a slot is free is answered 401 and frees
+    // it again) until the bound answers, for at most 5 s.
+    let started = Instant::now();
+    let status = loop {
+        std::thread::sleep(Duration::from_millis(300));
+        let t = Instant::now();
+        let status = s.get("/", &s.host());
+        eprintln!("status {status} after {:?}", started.elapsed());
+        if status == 503 {
+            assert!(t.elapsed() < Duration::from_secs(2), "503 at once");
+            break status;
+        }
+        if started.elapsed() > Duration::from_secs(5) {
+            break status;
+        }
+    };
+    assert_eq!(status, 503);
     drop(idle);
     std::thread::sleep(Duration::from_millis(300));
     assert_eq!(s.get(&format!("/?token={}", s.token), &s.host()), 200);
