@@ -44,7 +44,7 @@ use nalgebra::{DMatrix, DVector, RowDVector};
 use crate::error::{Error, Result};
 
 use super::event_flow::{
-    balance_flow, ExactOptions, Flow, ResetEvent, Run, MAX_STEP_TIMES_RHO, STEP_MATCH_RELATIVE,
+    ExactOptions, Flow, FlowRows, ResetEvent, Run, MAX_STEP_TIMES_RHO, STEP_MATCH_RELATIVE,
 };
 use super::reference::Reference;
 use super::{dot, matvec, sgn, Outcome, ResetLoop, Trajectory};
@@ -221,35 +221,21 @@ pub(super) fn simulate_delayed(
 
     let n1 = system.pre.order();
     let rs = n1..n1 + system.reset.as_ref().map_or(0, |r| r.a_r().nrows());
-    let mut jump = system
+    let jump = system
         .reset
         .as_ref()
         .map_or(DMatrix::zeros(0, 0), |r| r.a_rho().clone());
-    let scale = balance_flow(
-        &mut a,
-        &mut [&mut v, &mut trig, &mut e, &mut u, &mut y, &mut r],
-        &rs,
-        &mut jump,
-    );
-    let v_dot = &trig * &a;
-    let v_ddot = &v_dot * &a;
-    let u_dot = &u * &a;
-    let u_ddot = &u_dot * &a;
-    let flow = Flow {
-        a,
-        scale,
-        v: trig,
-        v_rec: v,
-        v_dot,
-        v_ddot,
-        r,
+    let rows = FlowRows {
+        v,
+        trigger: trig,
         e,
         u,
         y,
-        reset: rs,
-        jump,
-        gen_start: oz,
+        r,
     };
+    let flow = Flow::balanced(a, rows, rs, jump, oz);
+    let u_dot = &flow.u * &flow.a;
+    let u_ddot = &u_dot * &flow.a;
     let data = |x: &DVector<f64>| [dot(&flow.u, x), dot(&u_dot, x), dot(&u_ddot, x)];
 
     let n_out = (opts.t_end_s / opts.dt_s).round().max(1.0) as usize;

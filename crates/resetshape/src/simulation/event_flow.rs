@@ -77,7 +77,60 @@ pub(super) struct Flow {
     pub(super) gen_start: usize,
 }
 
+/// The output rows of a flow before balancing ([`Flow::balanced`]): the recorded reset
+/// input `v`, the trigger signal, `e`, `u`, `y` and the reference `r`.
+pub(super) struct FlowRows {
+    pub(super) v: RowDVector<f64>,
+    pub(super) trigger: RowDVector<f64>,
+    pub(super) e: RowDVector<f64>,
+    pub(super) u: RowDVector<f64>,
+    pub(super) y: RowDVector<f64>,
+    pub(super) r: RowDVector<f64>,
+}
+
 impl Flow {
+    /// The flow `a` with its output `rows`, balanced ([`balance_flow`]), with the reset map
+    /// `jump` on the states `reset` and the reference generator's states from `gen_start`.
+    pub(super) fn balanced(
+        mut a: DMatrix<f64>,
+        rows: FlowRows,
+        reset: std::ops::Range<usize>,
+        mut jump: DMatrix<f64>,
+        gen_start: usize,
+    ) -> Self {
+        let FlowRows {
+            mut v,
+            mut trigger,
+            mut e,
+            mut u,
+            mut y,
+            mut r,
+        } = rows;
+        let scale = balance_flow(
+            &mut a,
+            &mut [&mut v, &mut trigger, &mut e, &mut u, &mut y, &mut r],
+            &reset,
+            &mut jump,
+        );
+        let v_dot = &trigger * &a;
+        let v_ddot = &v_dot * &a;
+        Flow {
+            a,
+            scale,
+            v: trigger,
+            v_rec: v,
+            v_dot,
+            v_ddot,
+            r,
+            e,
+            u,
+            y,
+            reset,
+            jump,
+            gen_start,
+        }
+    }
+
     pub(super) fn exp(&self, tau: f64) -> DMatrix<f64> {
         (&self.a * tau).exp()
     }

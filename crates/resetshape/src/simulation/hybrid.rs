@@ -42,7 +42,7 @@ use super::reference::Reference;
 use super::{dot, matvec, sgn, Outcome, ResetLoop, Trajectory};
 
 pub use super::event_flow::ExactOptions;
-use super::event_flow::{balance_flow, Flow, Run, MAX_STEP_TIMES_RHO, STEP_MATCH_RELATIVE};
+use super::event_flow::{Flow, FlowRows, Run, MAX_STEP_TIMES_RHO, STEP_MATCH_RELATIVE};
 
 /// Exact hybrid simulation of `system` driven by `reference` from a zero initial state,
 /// recorded at `k · dt_s`, `k = 0 … round(t_end_s/dt_s)` (see the module doc for the
@@ -119,37 +119,18 @@ pub fn simulate_exact(
         row.columns_mut(n, nz).copy_from(&(&g.c * m.d));
         row
     };
-    let (mut v, mut e, mut u, mut y) = (aug(&cl.v), aug(&cl.e), aug(&cl.u), aug(&cl.y));
-    // Zero crossings are located on the trigger signal (`v` without a trigger filter).
-    let mut trig = aug(cl.trigger_signal());
     let mut r = RowDVector::zeros(nn);
     r.columns_mut(n, nz).copy_from(&g.c);
-
-    let rs = cl.reset_states.clone();
-    let mut jump = cl.a_rho.clone();
-    let scale = balance_flow(
-        &mut a,
-        &mut [&mut v, &mut trig, &mut e, &mut u, &mut y, &mut r],
-        &rs,
-        &mut jump,
-    );
-    let v_dot = &trig * &a;
-    let v_ddot = &v_dot * &a;
-    let flow = Flow {
-        a,
-        scale,
-        v: trig,
-        v_rec: v,
-        v_dot,
-        v_ddot,
+    // Zero crossings are located on the trigger signal (`v` without a trigger filter).
+    let rows = FlowRows {
+        v: aug(&cl.v),
+        trigger: aug(cl.trigger_signal()),
+        e: aug(&cl.e),
+        u: aug(&cl.u),
+        y: aug(&cl.y),
         r,
-        e,
-        u,
-        y,
-        reset: rs,
-        jump,
-        gen_start: n,
     };
+    let flow = Flow::balanced(a, rows, cl.reset_states.clone(), cl.a_rho.clone(), n);
 
     let n_out = (opts.t_end_s / opts.dt_s).round().max(1.0) as usize;
     let rho = crate::numerics::eigen::eigenvalues(&flow.a)?
