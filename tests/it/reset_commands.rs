@@ -340,3 +340,93 @@ fn reset_serve_sessions_open_the_four_examples() {
         );
     }
 }
+
+#[test]
+fn reset_verify_reports_a_diverged_loop_as_a_broken_case_p621_sore_uncompensated() {
+    // Uncompensated, the stage's incremental gain reaches κ̄ = 7.69 (its slope interval)
+    // while the robust linear loop was designed for [1, 1.6165]: its steps diverge. That is
+    // a case breaking its promise, with the time it diverged, not an error that hides the
+    // other cases. Reference for the divergence being the loop's and not the simulator's:
+    // the same loop at the fixed gain of the stage's slope interval, whose base-linear
+    // closed-loop poles (simulate's divergence check, an eigenvalue computation apart from
+    // the hysteretic run) have one in the right half-plane.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let file = example("p621-sore", d);
+    let model = data("p621_synthetic_pi_true.json");
+    let o = ok(
+        &[
+            "verify",
+            &file,
+            "--hysteresis",
+            model.to_str().unwrap(),
+            "--travels-v",
+            "1,10",
+            "--no-recommend",
+            "--quiet",
+            "--json",
+            "v.json",
+        ],
+        d,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    let v = json(&d.join("v.json"));
+    assert!(!serde_json::to_string(&v).unwrap().contains("null"), "{v}");
+    let diverged: Vec<_> = v["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["outcome"].get("Unstable").is_some())
+        .collect();
+    assert!(!diverged.is_empty(), "{v}");
+    for c in &diverged {
+        assert_eq!(c["within_promise"], false, "{c}");
+        let t = c["outcome"]["Unstable"]["t_s"].as_f64().unwrap();
+        assert!(t > 0.0 && t < 0.02, "{c}");
+        for f in ["iae", "stage_amplitude_v"] {
+            assert!(c.get(f).is_none(), "{c}");
+            assert!(
+                c["undefined"][f].as_str().unwrap().contains("diverged"),
+                "{c}"
+            );
+        }
+    }
+    assert!(diverged.iter().any(|c| c["controller"] == "robust_linear"));
+    assert!(text.contains("NO: diverged at t = "), "{text}");
+    assert_eq!(v["all_within_promise"], false);
+    // Every amplitude the "seen" intervals use is one a completed run produced.
+    for i in v["intervals"].as_array().unwrap() {
+        for a in i["amplitudes_v"].as_array().unwrap() {
+            assert!(a.as_f64().unwrap() < 1e3, "{i}");
+        }
+    }
+    let slope = v["intervals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["method"] == "slope")
+        .unwrap()["kappa_max"]
+        .as_f64()
+        .unwrap();
+    let k = format!("{slope:.4}");
+    ok(
+        &[
+            "simulate", &file, "--kappas", &k, "--quiet", "--json", "s.json",
+        ],
+        d,
+    );
+    let s = json(&d.join("s.json"));
+    let lin = s["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["controller"] == "robust_linear")
+        .unwrap();
+    assert_eq!(lin["divergence"]["confirmed"], true, "{lin}");
+    assert!(
+        lin["divergence"]["base_linear_max_re_rad_s"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+}

@@ -121,13 +121,22 @@ pub struct VerifyCase {
     /// `[min, max]` of the fixed-κ overshoot over `[1, κ̄]` (step cases).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub promised_overshoot_pct: Option<[f64; 2]>,
-    pub iae: f64,
+    /// Absent when the loop diverged (`outcome`; `undefined` says when).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iae: Option<f64>,
     /// `[min, max]` of the fixed-κ IAE over `[1, κ̄]` at this amplitude.
     pub promised_iae: [f64; 2],
+    /// Resets over the run (up to the divergence, when it diverged).
     pub resets: usize,
     pub promised_resets: [usize; 2],
+    /// How the run ended, as `simulate` reports it: a diverged run (the stage's gain beyond
+    /// what the loop tolerates) is a case that breaks its promise, not an error.
+    pub outcome: Outcome,
     /// Half the peak-to-peak input the stage saw (V): the range seen by the loop.
-    pub stage_amplitude_v: f64,
+    /// Absent when the loop diverged (the range up to the divergence says nothing of the
+    /// stage's use).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage_amplitude_v: Option<f64>,
     /// Whether the case keeps the promise (module doc).
     pub within_promise: bool,
     #[serde(skip_serializing_if = "Undefined::is_empty")]
@@ -152,12 +161,28 @@ pub struct JudgedDesign {
     /// Cross-over at κ = 1 and at κ̄ (Hz).
     pub fc_hz_at_kappa_1: f64,
     pub fc_hz_at_kappa_max: f64,
-    /// Worst verified step overshoot over the travels (%).
-    pub worst_overshoot_pct: f64,
-    /// The travel (V) of that worst step.
+    /// Worst verified step overshoot over the travels whose loop did not diverge (%);
+    /// absent when every step diverged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_overshoot_pct: Option<f64>,
+    /// The travel (V) of the worst step: the smallest travel whose loop diverged, if any
+    /// did, else that of the largest overshoot.
     pub worst_travel_v: f64,
+    /// The smallest travel (V) whose step diverged; absent when none did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diverged_at_travel_v: Option<f64>,
     pub promised_overshoot_pct: [f64; 2],
     pub within_promise: bool,
+}
+
+impl JudgedDesign {
+    /// The worst step in words: its overshoot, or that the loop diverged.
+    pub fn worst_step(&self) -> String {
+        match (self.diverged_at_travel_v, self.worst_overshoot_pct) {
+            (Some(_), _) | (None, None) => "the step diverges".into(),
+            (None, Some(os)) => format!("worst step OS {os:.2} %"),
+        }
+    }
 }
 
 /// The recommended interval and its design.
@@ -260,6 +285,8 @@ fn span_usize(v: impl Iterator<Item = usize>) -> [usize; 2] {
     v.fold([usize::MAX, 0], |[a, b], x| [a.min(x), b.max(x)])
 }
 
+/// A fixed-κ run of the promised band: the design promised a stable loop there, so a
+/// divergence is an error naming the run.
 fn run(
     lp: &ResetLoop,
     r: &Reference,
@@ -267,13 +294,38 @@ fn run(
     op: Option<&mut dyn InputOperator>,
     what: &str,
 ) -> Result<Metrics> {
-    let t = simulate_sampled(lp, r, o, op)?;
-    if let Outcome::Unstable { t_s } = t.outcome {
-        return Err(Error::Numerics(format!(
+    match run_case(lp, r, o, op)? {
+        CaseRun::Completed(m) => Ok(m),
+        CaseRun::Diverged { t_s, .. } => Err(Error::Numerics(format!(
             "{what}: the loop diverged at t = {t_s} s"
-        )));
+        ))),
     }
-    Metrics::of(&t, r, None)
+}
+
+/// How one run with the stage ended.
+enum CaseRun {
+    Completed(Metrics),
+    /// The loop diverged at `t_s` after `resets` resets.
+    Diverged {
+        t_s: f64,
+        resets: usize,
+    },
+}
+
+fn run_case(
+    lp: &ResetLoop,
+    r: &Reference,
+    o: &SampledOptions,
+    op: Option<&mut dyn InputOperator>,
+) -> Result<CaseRun> {
+    let t = simulate_sampled(lp, r, o, op)?;
+    match t.outcome {
+        Outcome::Unstable { t_s } => Ok(CaseRun::Diverged {
+            t_s,
+            resets: t.reset_times_s.len(),
+        }),
+        Outcome::Completed => Ok(CaseRun::Completed(Metrics::of(&t, r, None)?)),
+    }
 }
 
 fn bands(full: &ResetLoop, kappa_max: f64, s: &VerifySettings, name: &str) -> Result<Bands> {
@@ -571,8 +623,7 @@ fn verify_controller(
                     "sine",
                 )
             };
-            let what = format!("{} with the stage, travel {travel} V, {kind}", c.name);
-            let m = run(&lp, &r, &s.sampled, Some(&mut act), &what)?;
+            let run = run_case(&lp, &r, &s.sampled, Some(&mut act))?;
             let amp = match r {
                 Reference::Step { amplitude } | Reference::Sine { amplitude, .. } => {
                     amplitude.abs()
@@ -581,8 +632,31 @@ fn verify_controller(
             };
             let stage_amplitude_v = act.input_range_v().map_or(0.0, |(lo, hi)| 0.5 * (hi - lo));
             let mut undefined = Undefined::default();
-            let (overshoot_pct, promised, within) = if is_step {
-                match m.overshoot_pct {
+            let (m, outcome, resets) = match run {
+                CaseRun::Completed(m) => (Some(m.clone()), Outcome::Completed, m.resets),
+                CaseRun::Diverged { t_s, resets } => {
+                    let why = format!(
+                        "the loop diverged at t = {t_s:.6} s: the stage's gain leaves what this \
+                         loop tolerates"
+                    );
+                    undefined.note("iae", &why);
+                    undefined.note("stage_amplitude_v", &why);
+                    if is_step {
+                        undefined.note("overshoot_pct", &why);
+                    }
+                    (None, Outcome::Unstable { t_s }, resets)
+                }
+            };
+            let (overshoot_pct, promised, within) = match (&m, is_step) {
+                (None, true) => (None, Some(b.overshoot), false),
+                (None, false) => {
+                    undefined.note(
+                        "promised_overshoot_pct",
+                        "a sine reference has no step response",
+                    );
+                    (None, None, false)
+                }
+                (Some(m), true) => match m.overshoot_pct {
                     Some(os) => (
                         Some(os),
                         Some(b.overshoot),
@@ -592,16 +666,17 @@ fn verify_controller(
                         undefined.note("overshoot_pct", "the step response has no finite peak");
                         (None, Some(b.overshoot), false)
                     }
+                },
+                (Some(m), false) => {
+                    for f in ["overshoot_pct", "promised_overshoot_pct"] {
+                        undefined.note(f, "a sine reference has no step response");
+                    }
+                    (
+                        None,
+                        None,
+                        m.iae <= b.sine_iae[1] * amp * (1.0 + IAE_REL_TOLERANCE),
+                    )
                 }
-            } else {
-                for f in ["overshoot_pct", "promised_overshoot_pct"] {
-                    undefined.note(f, "a sine reference has no step response");
-                }
-                (
-                    None,
-                    None,
-                    m.iae <= b.sine_iae[1] * amp * (1.0 + IAE_REL_TOLERANCE),
-                )
             };
             let (iae_band, resets_band) = if is_step {
                 (b.step_iae, b.step_resets)
@@ -616,11 +691,12 @@ fn verify_controller(
                 amplitude_um: amp,
                 overshoot_pct,
                 promised_overshoot_pct: promised,
-                iae: m.iae,
+                iae: m.map(|m| m.iae),
                 promised_iae: [iae_band[0] * amp, iae_band[1] * amp],
-                resets: m.resets,
+                resets,
                 promised_resets: resets_band,
-                stage_amplitude_v,
+                outcome,
+                stage_amplitude_v: (outcome == Outcome::Completed).then_some(stage_amplitude_v),
                 within_promise: within,
                 undefined,
             })
@@ -659,7 +735,7 @@ fn intervals(
     });
     let mut seen: Vec<f64> = cases
         .iter()
-        .map(|c| c.stage_amplitude_v)
+        .filter_map(|c| c.stage_amplitude_v)
         .filter(|a| *a > 0.0)
         .collect();
     seen.sort_by(f64::total_cmp);
@@ -740,16 +816,22 @@ fn judged(
         .iter()
         .filter(|x| x.controller == name && x.reference == "step")
         .collect();
-    let (worst_travel_v, worst) = steps
+    let diverged_at_travel_v = steps
         .iter()
+        .filter(|x| matches!(x.outcome, Outcome::Unstable { .. }))
+        .map(|x| x.travel_v)
+        .min_by(f64::total_cmp);
+    let worst = steps
+        .iter()
+        .filter(|x| x.outcome == Outcome::Completed)
         .map(|x| x.overshoot_pct.map(|os| (x.travel_v, os)))
         .collect::<Option<Vec<(f64, f64)>>>()
         .ok_or_else(|| Error::Numerics(format!("{name}: a step response has no overshoot")))?
         .into_iter()
-        .fold(
-            (f64::NAN, f64::NEG_INFINITY),
-            |w, x| if x.1 > w.1 { x } else { w },
-        );
+        .max_by(|a, b| a.1.total_cmp(&b.1));
+    let worst_travel_v = diverged_at_travel_v
+        .or(worst.map(|w| w.0))
+        .ok_or_else(|| Error::Design("no step case to judge".into()))?;
     let promised = steps
         .first()
         .and_then(|x| x.promised_overshoot_pct)
@@ -759,8 +841,9 @@ fn judged(
         controller: name.to_string(),
         fc_hz_at_kappa_1: fc1,
         fc_hz_at_kappa_max: fck,
-        worst_overshoot_pct: worst,
+        worst_overshoot_pct: worst.map(|w| w.1),
         worst_travel_v,
+        diverged_at_travel_v,
         promised_overshoot_pct: promised,
         within_promise: steps.iter().all(|x| x.within_promise),
     })
@@ -933,19 +1016,24 @@ pub fn verify_text(v: &Verification) -> String {
         let pos = c
             .promised_overshoot_pct
             .map_or("-".to_string(), |[a, b]| format!("{a:.2} .. {b:.2}"));
+        let iae = c.iae.map_or("diverged".to_string(), |x| format!("{x:.3e}"));
         let _ = writeln!(
             s,
-            "{:<15} {:>8.2}  {:<5} {:>6}  {:>15}  {:>10.3e}  {:.3e} .. {:.3e}  {:>6}  {}",
+            "{:<15} {:>8.2}  {:<5} {:>6}  {:>15}  {:>10}  {:.3e} .. {:.3e}  {:>6}  {}",
             c.controller,
             c.travel_v,
             c.reference,
             os,
             pos,
-            c.iae,
+            iae,
             c.promised_iae[0],
             c.promised_iae[1],
             c.resets,
-            if c.within_promise { "yes" } else { "NO" }
+            match c.outcome {
+                Outcome::Unstable { t_s } => format!("NO: diverged at t = {:.2} ms", 1e3 * t_s),
+                Outcome::Completed if c.within_promise => "yes".into(),
+                Outcome::Completed => "NO".into(),
+            }
         );
     }
     let _ = writeln!(
@@ -966,11 +1054,11 @@ pub fn verify_text(v: &Verification) -> String {
     if let Some(r) = &v.recommended {
         let d = |j: &JudgedDesign| {
             format!(
-                "κ̄ {:.4}: {} fc(1) {:.1} Hz, worst step OS {:.2} % at {} V against promised {:.2} .. {:.2} % ({})",
+                "κ̄ {:.4}: {} fc(1) {:.1} Hz, {} at {} V against promised {:.2} .. {:.2} % ({})",
                 j.kappa_max,
                 j.controller,
                 j.fc_hz_at_kappa_1,
-                j.worst_overshoot_pct,
+                j.worst_step(),
                 j.worst_travel_v,
                 j.promised_overshoot_pct[0],
                 j.promised_overshoot_pct[1],
@@ -1003,11 +1091,11 @@ fn recommendation_text(r: &Recommended) -> String {
     match (r.within_promise, &r.broken_below) {
         (true, Some(b)) => format!(
             "smallest κ̄ whose design keeps its promise: {:.4} (at {:.4} the promise breaks at \
-             {} V: worst step OS {:.2} % against at most {:.2} %)",
+             {} V: {} against at most {:.2} %)",
             r.kappa_max,
             b.kappa_max,
             b.worst_travel_v,
-            b.worst_overshoot_pct,
+            b.worst_step(),
             b.promised_overshoot_pct[1]
         ),
         (true, None) => format!(
@@ -1015,11 +1103,11 @@ fn recommendation_text(r: &Recommended) -> String {
             r.kappa_max
         ),
         (false, _) => format!(
-            "no κ̄ up to {:.4} keeps its promise (there its design breaks it at {} V: worst \
-             step OS {:.2} % against at most {:.2} %)",
+            "no κ̄ up to {:.4} keeps its promise (there its design breaks it at {} V: {} \
+             against at most {:.2} %)",
             r.kappa_max,
             r.design.worst_travel_v,
-            r.design.worst_overshoot_pct,
+            r.design.worst_step(),
             r.design.promised_overshoot_pct[1]
         ),
     }
@@ -1035,8 +1123,9 @@ mod tests {
             controller: "cglp".into(),
             fc_hz_at_kappa_1: 250.0,
             fc_hz_at_kappa_max: 400.0,
-            worst_overshoot_pct: worst,
+            worst_overshoot_pct: Some(worst),
             worst_travel_v: at,
+            diverged_at_travel_v: None,
             promised_overshoot_pct: [8.0, 13.0],
             within_promise,
         }

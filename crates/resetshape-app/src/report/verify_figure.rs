@@ -97,7 +97,7 @@ pub fn verify_report(v: &Verification) -> Result<Report> {
             c.overshoot_pct.map_or("–".into(), |x| format!("{x:.2}")),
             c.promised_overshoot_pct
                 .map_or("–".into(), |[a, b]| format!("{a:.2} … {b:.2}")),
-            format!("{:.3e}", c.iae),
+            c.iae.map_or("diverged".into(), |x| format!("{x:.3e}")),
             format!("{:.3e} … {:.3e}", c.promised_iae[0], c.promised_iae[1]),
             c.resets.to_string(),
             if c.within_promise { "yes" } else { "NO" }.into(),
@@ -121,7 +121,7 @@ pub fn verify_report(v: &Verification) -> Result<Report> {
     if let Some(r) = &v.recommended {
         paragraphs.push(format!(
             "Recommended κ̄ = {:.4} ({}): {} fc(1) {:.1} Hz against {:.1} Hz with the \
-             configured interval; worst step overshoot {:.2} % against the promised {:.2} … \
+             configured interval; {} against the promised {:.2} … \
              {:.2} %. {}",
             r.kappa_max,
             if r.within_promise {
@@ -136,7 +136,7 @@ pub fn verify_report(v: &Verification) -> Result<Report> {
             },
             r.design.fc_hz_at_kappa_1,
             r.paper.fc_hz_at_kappa_1,
-            r.design.worst_overshoot_pct,
+            r.design.worst_step(),
             r.design.promised_overshoot_pct[0],
             r.design.promised_overshoot_pct[1],
             r.how
