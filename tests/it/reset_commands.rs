@@ -69,6 +69,8 @@ fn save_config_round_trip(name: &str) {
         saved.contains(&format!("kp = {kp:?}")),
         "[reset] kp written to the last bit:\n{saved}"
     );
+    // The source's comment on the absent key does not stay beside the written one.
+    assert!(!saved.contains("kp omitted"), "{saved}");
     let table: toml::Value = toml::from_str(&saved).unwrap();
     assert_eq!(table["reset"]["kp"].as_float(), Some(kp), "{saved}");
     assert!(table.get("cglp").is_none(), "{saved}");

@@ -300,8 +300,47 @@ fn fix_reset(
     kp.decor_mut()
         .set_suffix("  # loop gain, fixed by --save-config");
     section.insert("kp", Item::Value(kp));
+    // A comment of the source saying why `kp` is absent (`# kp omitted: …`) sits in the
+    // leading decor of the next table under [reset]; the key now exists, so it goes.
+    for (_, item) in section.iter_mut() {
+        let tables: Vec<&mut Table> = match item {
+            Item::Table(t) => vec![t],
+            Item::ArrayOfTables(a) => a.iter_mut().collect(),
+            _ => Vec::new(),
+        };
+        for t in tables {
+            drop_comment_lines_about(t, "kp");
+        }
+    }
     prepend(doc, &note);
     Ok(())
+}
+
+/// Removes from `t`'s leading decor the comment lines that begin with `# key` followed by
+/// a space or a colon.
+fn drop_comment_lines_about(t: &mut Table, key: &str) {
+    let Some(prefix) = t
+        .decor()
+        .prefix()
+        .and_then(|p| p.as_str())
+        .map(str::to_string)
+    else {
+        return;
+    };
+    let about = |line: &str| {
+        line.trim_start()
+            .strip_prefix('#')
+            .map(str::trim_start)
+            .and_then(|rest| rest.strip_prefix(key))
+            .is_some_and(|rest| rest.starts_with([' ', ':']))
+    };
+    let kept: String = prefix
+        .split_inclusive('\n')
+        .filter(|line| !about(line))
+        .collect();
+    if kept != prefix {
+        t.decor_mut().set_prefix(kept);
+    }
 }
 
 /// The TOML name of a choice (`exact`, `fc_nominal`).
