@@ -786,3 +786,51 @@ fn config_save_config_refuses_the_input_and_keeps_paths() {
         read("b.json")["cglp"]["fc_hz"]
     );
 }
+
+#[test]
+fn config_save_config_with_a_target_leaves_kp_to_it_and_the_saved_file_exports_the_same() {
+    // Reference: the source configuration's own design and export. A `kp` written into
+    // `[cglp]` would also be the target's, whose sampled loop (20 kHz, one sample of delay)
+    // needs Proposition 1 of its own: with it, the saved p621-target lost its band (export
+    // refused it, PM 47.93° at κ̄). The saved file must design and export as its source.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let target = root().join("configs/p621_target.toml");
+    let target = target.to_str().unwrap();
+    stdout(&resetshape(
+        &[
+            "design",
+            target,
+            "--quiet",
+            "--save-config",
+            "t_fixed.toml",
+            "--json",
+            "source.json",
+        ],
+        d,
+    ));
+    let saved = std::fs::read_to_string(d.join("t_fixed.toml")).unwrap();
+    let table: toml::Value = toml::from_str(&saved).unwrap();
+    assert!(table["cglp"].get("kp").is_none(), "{saved}");
+    assert!(saved.contains("kp is not written"), "{saved}");
+    let again: serde_json::Value = serde_json::from_str(&stdout(&resetshape(
+        &["design", "t_fixed.toml", "--json", "-"],
+        d,
+    )))
+    .unwrap();
+    let source: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("source.json")).unwrap()).unwrap();
+    for key in ["cglp", "linear", "implementation"] {
+        assert_eq!(again[key], source[key], "{key}");
+    }
+    for (config, out) in [(target, "a"), ("t_fixed.toml", "b")] {
+        stdout(&resetshape(&["export", config, "--out", out, "--quiet"], d));
+    }
+    let read = |p: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join(p)).unwrap()).unwrap()
+    };
+    let (a, b) = (read("a/sampled_loop.json"), read("b/sampled_loop.json"));
+    for key in ["kp", "pm_band_deg", "sampled_loop"] {
+        assert_eq!(a[key], b[key], "sampled_loop.json {key}");
+    }
+}

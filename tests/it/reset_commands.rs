@@ -45,7 +45,10 @@ fn example(name: &str, dir: &Path) -> String {
 }
 
 /// `design --save-config` on `name`, then `design` on the saved file: the same `[reset]`
-/// numbers, with `kp_from = config`.
+/// numbers. Without `[implementation]` the KP is written to the last bit (`kp_from =
+/// config` on the saved file); with it, `kp` is not written (a given `kp` would also be the
+/// target's, whose sampled loop needs Proposition 1 of its own), and `export` of the saved
+/// file must keep the source's sampled-loop band.
 fn save_config_round_trip(name: &str) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -63,16 +66,27 @@ fn save_config_round_trip(name: &str) {
         d,
     );
     let saved = std::fs::read_to_string(d.join("saved.toml")).unwrap();
+    let source: toml::Value =
+        toml::from_str(&std::fs::read_to_string(d.join(&file)).unwrap()).unwrap();
+    let for_target = source.get("implementation").is_some();
     let first = json(&d.join("first.json"));
     let kp = first["reset"]["kp"].as_f64().unwrap();
-    assert!(
-        saved.contains(&format!("kp = {kp:?}")),
-        "[reset] kp written to the last bit:\n{saved}"
-    );
-    // The source's comment on the absent key does not stay beside the written one.
-    assert!(!saved.contains("kp omitted"), "{saved}");
+    // The source's comment on the absent key does not stay beside a written one.
     let table: toml::Value = toml::from_str(&saved).unwrap();
-    assert_eq!(table["reset"]["kp"].as_float(), Some(kp), "{saved}");
+    if for_target {
+        assert!(table["reset"].get("kp").is_none(), "{saved}");
+        assert!(
+            saved.contains("kp is not written: with [implementation]"),
+            "{saved}"
+        );
+    } else {
+        assert!(
+            saved.contains(&format!("kp = {kp:?}")),
+            "[reset] kp written to the last bit:\n{saved}"
+        );
+        assert!(!saved.contains("kp omitted"), "{saved}");
+        assert_eq!(table["reset"]["kp"].as_float(), Some(kp), "{saved}");
+    }
     assert!(table.get("cglp").is_none(), "{saved}");
     // Proposition 1's defining property (eq. 8): its KP puts the least PM over κ at φm.
     let pm_min = saved_pm_min(&saved);
@@ -109,7 +123,23 @@ fn save_config_round_trip(name: &str) {
         "{name}: nonrobust_linear"
     );
     assert_eq!(first["reset"]["kp_from"], "proposition1_sidf");
-    assert_eq!(again["reset"]["kp_from"], "config");
+    if !for_target {
+        assert_eq!(again["reset"]["kp_from"], "config");
+        return;
+    }
+    assert_eq!(again["reset"]["kp_from"], "proposition1_sidf");
+    assert_eq!(again["implementation"], first["implementation"], "{name}");
+    // The saved file exports (the source does), with the source's sampled-loop band.
+    for (config, out) in [(file.as_str(), "source"), ("saved.toml", "saved")] {
+        ok(&["export", config, "--out", out, "--quiet"], d);
+    }
+    let (a, b) = (
+        json(&d.join("source/sampled_loop.json")),
+        json(&d.join("saved/sampled_loop.json")),
+    );
+    for key in ["kp", "pm_band_deg", "sampled_loop"] {
+        assert_eq!(a[key], b[key], "{name}: sampled_loop.json {key}");
+    }
 }
 
 fn saved_pm_min(toml_text: &str) -> f64 {
@@ -118,7 +148,8 @@ fn saved_pm_min(toml_text: &str) -> f64 {
 }
 
 #[test]
-fn reset_save_config_writes_kp_and_the_saved_file_designs_the_same_mass_pci() {
+fn reset_save_config_of_mass_pci_leaves_kp_to_its_target_and_the_saved_file_designs_and_exports_the_same(
+) {
     save_config_round_trip("mass-pci");
 }
 

@@ -214,6 +214,9 @@ fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesi
         lines.push("#   active constraints:".into());
         lines.extend(a.iter().map(|c| format!("#     {c}")));
     }
+    if problem.for_target {
+        lines.push(KP_FOR_TARGET_NOTE.into());
+    }
     let comment = format!("\n{}\n", lines.join("\n"));
 
     let mut t = Table::new();
@@ -229,7 +232,9 @@ fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesi
     put("ff_hz", c.ff_hz().into(), "lead pole (Hz)");
     put("gamma", c.gamma().into(), "reset factor");
     put("alpha", c.alpha().into(), "the lead's zero at alpha·fr_hz");
-    put("kp", w.kp.into(), "loop gain");
+    if !problem.for_target {
+        put("kp", w.kp.into(), "loop gain");
+    }
     if let Some(s) = c.shaping() {
         put(
             "shaping_f_zero_hz",
@@ -265,6 +270,12 @@ fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesi
     }
 }
 
+/// Why a configuration with `[implementation]` is saved without `kp`: a given `kp` would
+/// also be the target's, and the target's loop (sampled, with its delay) needs its own.
+const KP_FOR_TARGET_NOTE: &str = "# kp is not written: with [implementation], Proposition 1 takes \
+     KP on the target's sampled loop\n# (and on the SIDF loop for the continuous design); every \
+     command recomputes both, to the same values.";
+
 /// The `[reset]` loop's KP written into `[reset] kp` (the rest of the section as the user
 /// wrote it), with a comment block saying where it came from. With a given `kp` the design
 /// sweeps κ at it, as Proposition 1 ends, so the saved file gives the same numbers.
@@ -275,19 +286,30 @@ fn fix_reset(
     r: &ResetDesign,
 ) -> Result<()> {
     let w = &r.sweep;
-    let note = format!(
-        "# Saved by `resetshape design --save-config` from {origin}: the [reset] loop's KP\n\
-         # (from {}) fixed in `[reset] kp`, so that every command on this file uses it (the value \
-         to the last bit).\n\
-         # Its result: fc(1) {:.2} Hz, fc(κ̄) {:.2} Hz, PM over κ ∈ [1, {}] {:.2} .. {:.2} deg, \
-         KP {:.5}\n",
-        r.kp_from,
+    let result = format!(
+        "# Its result: fc(1) {:.2} Hz, fc(κ̄) {:.2} Hz, PM over κ ∈ [1, {}] {:.2} .. {:.2} deg, \
+         KP {:.5} (from {})\n",
         w.fc_hz.nominal,
         w.fc_hz.worst,
         problem.requirements.kappa_max(),
         w.pm_deg_min_over_kappa,
         w.pm_deg_max_over_kappa,
         w.kp,
+        r.kp_from,
+    );
+    if problem.for_target {
+        // Nothing to fix: KP is Proposition 1's on both loops.
+        let note = format!(
+            "# Saved by `resetshape design --save-config` from {origin}: the [reset] loop as \
+             configured.\n{result}{KP_FOR_TARGET_NOTE}\n"
+        );
+        prepend(doc, &note);
+        return Ok(());
+    }
+    let note = format!(
+        "# Saved by `resetshape design --save-config` from {origin}: the [reset] loop's KP\n\
+         # fixed in `[reset] kp`, so that every command on this file uses it (the value \
+         to the last bit).\n{result}"
     );
     let section = doc
         .get_mut("reset")
