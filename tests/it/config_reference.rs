@@ -834,3 +834,37 @@ fn config_save_config_with_a_target_leaves_kp_to_it_and_the_saved_file_exports_t
         assert_eq!(a[key], b[key], "sampled_loop.json {key}");
     }
 }
+
+#[test]
+fn config_save_config_of_a_tuned_cglp_for_a_target_says_the_target_tuning_is_not_kept() {
+    // A tuned CgLp with [implementation] is tuned again on the sampled loop; the fixed file
+    // keeps the continuous tuning only, and its comment says so with the target's values
+    // (reference: the design's JSON, implementation.cglp.tuned_for_target).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut text = std::fs::read_to_string(root().join("configs/p621_tuned.toml")).unwrap();
+    text.push_str("\n[implementation]\nfs_hz = 20000.0\ncomputational_delay = true\n");
+    std::fs::write(d.join("tt.toml"), text).unwrap();
+    stdout(&resetshape(
+        &[
+            "design",
+            "tt.toml",
+            "--quiet",
+            "--save-config",
+            "tt_fixed.toml",
+            "--json",
+            "tt.json",
+        ],
+        d,
+    ));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("tt.json")).unwrap()).unwrap();
+    let t = &v["implementation"]["cglp"]["tuned_for_target"];
+    let saved = std::fs::read_to_string(d.join("tt_fixed.toml")).unwrap();
+    let line = format!(
+        "# Not kept: the tuning again on the target's sampled loop (fr {:.1} Hz, ff {:.1} Hz",
+        t["fr_hz"].as_f64().unwrap(),
+        t["ff_hz"].as_f64().unwrap()
+    );
+    assert!(saved.contains(&line), "{line}\n{saved}");
+}

@@ -43,7 +43,14 @@ pub fn fixed_config(
         write_proposal(&mut doc, proposal)?;
     }
     match (report.cglp.as_ref(), report.reset.as_ref()) {
-        (Some(d), _) => fix_cglp(&mut doc, origin, problem, d),
+        (Some(d), _) => {
+            let for_target = report
+                .implementation
+                .as_ref()
+                .and_then(|i| i.cglp.as_ref())
+                .and_then(|c| c.tuned_for_target.as_ref());
+            fix_cglp(&mut doc, origin, problem, d, for_target)
+        }
         (None, Some(r)) => fix_reset(&mut doc, origin, problem, r)?,
         (None, None) => {
             let note = format!(
@@ -141,7 +148,13 @@ fn last_position(item: &Item) -> Option<isize> {
     }
 }
 
-fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesign) {
+fn fix_cglp(
+    doc: &mut DocumentMut,
+    origin: &str,
+    problem: &Problem,
+    d: &CglpDesign,
+    tuned_for_target: Option<&resetshape::design::cglp::Cglp>,
+) {
     let c = &d.params;
     let kappa_max = problem.requirements.kappa_max();
     let mut lines = vec![
@@ -216,6 +229,16 @@ fn fix_cglp(doc: &mut DocumentMut, origin: &str, problem: &Problem, d: &CglpDesi
     }
     if problem.for_target {
         lines.push(KP_FOR_TARGET_NOTE.into());
+    }
+    if let Some(t) = tuned_for_target {
+        lines.push(format!(
+            "# Not kept: the tuning again on the target's sampled loop (fr {:.1} Hz, ff {:.1} Hz, \
+             γ {:.3}):\n#   this file's target runs the CgLp below; keep mode = \"optimize\" to \
+             tune for the target.",
+            t.fr_hz(),
+            t.ff_hz(),
+            t.gamma()
+        ));
     }
     let comment = format!("\n{}\n", lines.join("\n"));
 
