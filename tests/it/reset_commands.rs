@@ -221,7 +221,7 @@ fn reset_verify_runs_and_judges_the_reset_loop_of_p621_sore() {
 }
 
 #[test]
-fn reset_verify_refuses_a_mass_with_the_reason() {
+fn reset_verify_and_hysteresis_steps_refuse_a_mass_with_the_reason() {
     // A mass has its pole at s = 0: a travel at the stage input has no position. Refused
     // before anything runs, naming the plant and the reason, not a state-space error of
     // the delay.
@@ -233,14 +233,19 @@ fn reset_verify_refuses_a_mass_with_the_reason() {
         std::fs::read(data("p621_synthetic_pi_true.json")).unwrap(),
     )
     .unwrap();
-    let o = resetshape(&["verify", &file, "--hysteresis", "pi.json", "--quiet"], d);
-    assert_eq!(o.status.code(), Some(1));
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        e.contains("plant") && e.contains("no finite DC gain") && e.contains("mass"),
-        "{e}"
-    );
-    assert!(!e.contains("panicked"), "{e}");
+    for args in [
+        vec!["verify", &file, "--hysteresis", "pi.json", "--quiet"],
+        vec!["hysteresis", "steps", "pi.json", &file],
+    ] {
+        let o = resetshape(&args, d);
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("plant") && e.contains("no finite DC gain") && e.contains("mass"),
+            "{args:?}: {e}"
+        );
+        assert!(!e.contains("panicked"), "{e}");
+    }
 }
 
 #[test]

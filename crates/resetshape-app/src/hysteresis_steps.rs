@@ -128,6 +128,7 @@ pub fn hysteresis_steps(
             })
         }
     };
+    plant_dc_gain(problem)?;
     let (lp, amplifier) = cglp_loop_split(problem, report)?;
     travel_range_steps(
         &lp,
@@ -138,4 +139,33 @@ pub fn hysteresis_steps(
         &TravelRangeOptions::default(),
     )
     .map(|runs| runs.into_iter().map(HysteresisStep::of).collect())
+}
+
+/// The DC gain of `problem`'s plant (µm/V), which maps a travel to a position. A delay is
+/// 1 at DC, so the delay-free blocks give it.
+///
+/// # Errors
+/// [`Error::Model`] naming the plant when it has no finite, nonzero DC gain.
+pub fn plant_dc_gain(problem: &Problem) -> Result<f64> {
+    use resetshape::closed_loop::block::{Block, Chain};
+    let delay_free: Vec<Block> = problem
+        .plant
+        .blocks
+        .iter()
+        .filter(|b| !matches!(b, Block::Delay(_)))
+        .cloned()
+        .collect();
+    Chain::new(delay_free)
+        .realize()?
+        .response(0.0)
+        .map(|r| r.re)
+        .filter(|g| g.is_finite() && *g != 0.0)
+        .ok_or_else(|| Error::Model {
+            block: "plant".into(),
+            reason: "no finite DC gain (pole at s = 0): the travels have no position. \
+                     `verify` and `hysteresis steps` step to the position a travel reaches at \
+                     the stage input, P(0)·travel, as on a piezo stage; a mass (kind = \
+                     \"mass\") or any plant with an integrator cannot be run this way"
+                .into(),
+        })
 }

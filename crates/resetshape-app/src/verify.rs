@@ -43,7 +43,7 @@ use serde::Serialize;
 
 use crate::config::Problem;
 use crate::design::{design_with, tuned_for_comparison, DesignReport, Scope};
-use crate::hysteresis_steps::split_at_stage;
+use crate::hysteresis_steps::{plant_dc_gain, split_at_stage};
 use crate::time_response::{controllers, Controller};
 use resetshape::closed_loop::reset_loop::ResetLoop;
 use resetshape::design::proposition1::{KappaSweep, Requirements};
@@ -406,35 +406,6 @@ fn tuned_not_verified(problem: &Problem) -> Option<&'static str> {
         "the tuning is the CgLp's (a FORE and its lead, [cglp]): the [reset] loop is \
          verified as configured, without a tuned loop beside it",
     )
-}
-
-/// The DC gain of `problem`'s plant (µm/V), which maps a travel to a position. A delay is
-/// 1 at DC, so the delay-free blocks give it.
-///
-/// # Errors
-/// [`Error::Model`] naming the plant when it has no finite, nonzero DC gain.
-fn plant_dc_gain(problem: &Problem) -> Result<f64> {
-    use resetshape::closed_loop::block::{Block, Chain};
-    let delay_free: Vec<Block> = problem
-        .plant
-        .blocks
-        .iter()
-        .filter(|b| !matches!(b, Block::Delay(_)))
-        .cloned()
-        .collect();
-    Chain::new(delay_free)
-        .realize()?
-        .response(0.0)
-        .map(|r| r.re)
-        .filter(|g| g.is_finite() && *g != 0.0)
-        .ok_or_else(|| Error::Model {
-            block: "plant".into(),
-            reason: "no finite DC gain (pole at s = 0): the travels have no position. \
-                     `verify` steps to the position a travel reaches at the stage input, \
-                     P(0)·travel, as on a piezo stage; a mass (kind = \"mass\") or any \
-                     plant with an integrator cannot be verified this way"
-                .into(),
-        })
 }
 
 /// The controllers verified: robust linear, the configured reset loop (`cglp` or
