@@ -4,7 +4,7 @@
 
 use crate::report::csv_out::CsvText;
 use resetshape::closed_loop::block::Chain;
-use resetshape::closed_loop::pseudo_sensitivity::{closed_loop, HarmonicSettings};
+use resetshape::closed_loop::pseudo_sensitivity::{closed_loop_at_gains, HarmonicSettings};
 use resetshape::error::Result;
 use resetshape::lti::frequency::{hz, FrequencyGrid};
 use resetshape::reset::hosidf::Workspace;
@@ -76,9 +76,17 @@ pub fn closed_loop_csv(
     ])?;
     let mut ws = Workspace::default();
     for l in loops {
-        for &k in kappas {
-            for &w in grid.omega() {
-                let p = closed_loop(&l.chain, l.kp * k, w, settings, &mut ws)?;
+        // Every κ at once per frequency (the chain's and the element's responses once),
+        // written κ by κ.
+        let gains: Vec<f64> = kappas.iter().map(|k| l.kp * k).collect();
+        let points = grid
+            .omega()
+            .iter()
+            .map(|&w| closed_loop_at_gains(&l.chain, &gains, w, settings, &mut ws))
+            .collect::<Result<Vec<_>>>()?;
+        for (i, &k) in kappas.iter().enumerate() {
+            for (&w, at) in grid.omega().iter().zip(&points) {
+                let p = &at[i];
                 sens.row(&[
                     l.name.to_string(),
                     k.to_string(),
