@@ -3,6 +3,7 @@
 
 use super::frf_family::{Member, Plant};
 use resetshape::closed_loop::block::{Block, Chain};
+use resetshape::design::tuning::KpOnDataReport;
 use resetshape::lti::vector_fit::{fit, FitOptions};
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{Config, Problem, P621_SHAPED_TOML};
@@ -52,6 +53,14 @@ fn shaped_fc1(p: &Problem) -> (f64, f64, f64) {
         "  PM over κ {:.3}–{:.3}°, robust {}",
         c.sweep.pm_deg_min_over_kappa, c.sweep.pm_deg_max_over_kappa, c.sweep.robust
     );
+    if let Some(f) = &c.shape_from_fit {
+        eprintln!("  {}", resetshape_app::text::shape_from_fit_text(f));
+        // KP on the data: the design shown keeps the data's band wherever the data
+        // admit a KP near the fit's.
+        if f.kp != KpOnDataReport::NotRobustOnData {
+            assert!(c.sweep.robust, "{:?}", c.sweep.worst_violation);
+        }
+    }
     (c.sweep.fc_hz.nominal, c.params.gamma(), s)
 }
 

@@ -94,6 +94,25 @@ pub struct CglpDesign {
     /// How well the describing functions predict this loop ([`cglp_df_prediction`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub df_prediction: Option<DfPrediction>,
+    /// A shaped CgLp tuned on measured data: its shape came from the fitted model, its
+    /// margins from the data, its KP as [`ShapeFromFit`] says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shape_from_fit: Option<ShapeFromFit>,
+}
+
+/// Which parts of a shaped CgLp tuned on measured data came from the fitted model
+/// (docs/method.md §6.1, "On measured data"): the shape `(γ, fr, ff, C_s)` was searched on
+/// the model; KP is the fit's where the data's κ sweep keeps the band at it (`kp_from =
+/// "fit"`), else the nearest KP where it does (`"data"`), else the fit's, not robust on the
+/// data (`"not_robust_on_data"`); the margins are always the data's.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShapeFromFit {
+    pub fit_order: usize,
+    pub fit_rms_error_pct: f64,
+    /// The fit's relative error at the CgLp's cross-overs.
+    pub error_at_fc: Vec<resetshape::lti::vector_fit::ErrorAt>,
+    #[serde(flatten)]
+    pub kp: resetshape::design::tuning::KpOnDataReport,
 }
 
 /// The CgLp's SIDF `𝒞1 = R1·C_L` over the analysis grid: how much phase it leads and how
@@ -176,7 +195,28 @@ impl CglpDesign {
             accuracy: t.accuracy,
             sidf: None,
             df_prediction: None,
+            shape_from_fit: None,
         }
+    }
+
+    /// [`Self::from_tuned`] with, for a shaped CgLp searched on the fitted model of
+    /// `plant`'s measured data, which parts came from the fit ([`ShapeFromFit`]).
+    fn from_tuned_on(t: Tuned, plant: &Chain) -> Self {
+        let kp = t.kp_on_data.clone();
+        let mut d = Self::from_tuned(t);
+        d.shape_from_fit = kp.and_then(|kp| {
+            let at = [
+                ("cglp fc(1)", d.sweep.fc_hz.nominal),
+                ("cglp fc(κ̄)", d.sweep.fc_hz.worst),
+            ];
+            plant_model_use(plant, &at, false).map(|m| ShapeFromFit {
+                fit_order: m.order,
+                fit_rms_error_pct: m.rms_error_pct,
+                error_at_fc: m.error_at_fc,
+                kp,
+            })
+        });
+        d
     }
 
     /// The loop chain `CgLp · C · P`.
@@ -528,6 +568,7 @@ pub fn design_with(
                 accuracy: None,
                 sidf: None,
                 df_prediction: None,
+                shape_from_fit: None,
             };
             (Some(d), None)
         }
@@ -558,7 +599,7 @@ pub fn design_with(
             } else {
                 None
             };
-            (Some(CglpDesign::from_tuned(main)), paper)
+            (Some(CglpDesign::from_tuned_on(main, &problem.plant)), paper)
         }
     };
     let mut reset = match &problem.reset {

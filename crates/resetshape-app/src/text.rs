@@ -363,6 +363,9 @@ pub fn design_text(r: &DesignReport) -> String {
                     f.f_pole_hz
                 );
             }
+            if let Some(f) = &c.shape_from_fit {
+                out!(o, "  from the fitted model      {}", shape_from_fit_text(f));
+            }
             if let Some(k) = &c.constraints {
                 out!(o, "  certified                  {}", certificate_text(k));
             }
@@ -1097,6 +1100,35 @@ pub fn default_prewarp_text(f_hz: f64) -> String {
         "Tustin pre-warped at {f_hz:.1} Hz, the controller's most lightly damped pair (ζ < {}), by default; --prewarp-hz or prewarp_hz sets another (0: plain Tustin)",
         resetshape::simulation::prewarp::PREWARP_DAMPING
     )
+}
+
+/// Which parts of a shaped CgLp on measured data came from the fitted model: `shape searched
+/// on the fitted model (order 6, error 0.31 % at cglp fc(1) 282.1 Hz, …); KP and margins on
+/// the data`.
+pub fn shape_from_fit_text(f: &crate::design::ShapeFromFit) -> String {
+    use resetshape::design::tuning::KpOnDataReport;
+    let at: Vec<String> = f
+        .error_at_fc
+        .iter()
+        .map(|e| format!("{:.2} % at {} {:.1} Hz", e.error_pct, e.at, e.fc_hz))
+        .collect();
+    let fit = if at.is_empty() {
+        format!("order {}", f.fit_order)
+    } else {
+        format!("order {}, error {}", f.fit_order, at.join(", "))
+    };
+    match &f.kp {
+        KpOnDataReport::Fit => format!(
+            "shape and KP from the fitted model ({fit}); margins on the data, which keep the band at that KP"
+        ),
+        KpOnDataReport::Data { kp_fit, change_pct } => format!(
+            "shape searched on the fitted model ({fit}); KP and margins on the data (the fit's KP {kp_fit:.5} leaves the data's band: KP {change_pct:+.3} %, the nearest the data admit)"
+        ),
+        KpOnDataReport::NotRobustOnData => format!(
+            "shape and KP from the fitted model ({fit}); margins on the data: not robust on the data (no KP within ±{:.0} % of the fit's keeps the data's band)",
+            100.0 * resetshape::design::tuning::KP_SCAN_RANGE
+        ),
+    }
 }
 
 /// One line saying that a method used the model fitted to a measured plant, and how well

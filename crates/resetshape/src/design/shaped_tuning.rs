@@ -146,6 +146,10 @@ struct Checks<'a> {
     shaping: ShapingSearch,
     /// The accuracy bounds' checks, when given.
     gate: Option<Gate<'a>>,
+    /// On measured data: `(kp, fc(1) Hz)` of a CgLp by Proposition 1 on the *data*
+    /// (`None` where the data's admissible KP interval at that CgLp is empty). The
+    /// constraints of the optima are checked at that KP, the one the design reports.
+    kp_on_data: Option<&'a KpOnData<'a>>,
     /// The frequency (rad/s, as bits) where the last two-resets check failed: the grid
     /// frequency nearest it is checked first next time, since neighbouring candidates fail
     /// at the same place. Only the order of the checks depends on it, never the verdict.
@@ -308,6 +312,10 @@ impl Checks<'_> {
     }
 }
 
+/// `(kp, fc(1) Hz)` of a CgLp by Proposition 1 on the measured data, `None` where the
+/// data's admissible KP interval at that CgLp is empty ([`tune_shaped`]).
+pub(crate) type KpOnData<'a> = dyn Fn(&Cglp) -> Option<(f64, f64)> + Sync + 'a;
+
 /// The shaped result of [`tune_shaped`]: the point, its evaluations and search report.
 pub(crate) struct ShapedOptimum {
     pub(crate) cglp: Cglp,
@@ -321,6 +329,8 @@ pub(crate) struct ShapedOptimum {
 
 /// The search of the module doc. `linear_shape` is `C·P` (realisable: the two-resets check
 /// simulates the loop's exact steady state); `ctx` is the unshaped tuner's cached search.
+/// `kp_on_data` (measured data searched on its fitted model): the KP at which the optima's
+/// constraints are checked, where it exists; the search's own KP otherwise.
 ///
 /// # Errors
 /// A plant without a state-space model (measured FRF), or no grid point that meets every
@@ -332,6 +342,7 @@ pub(crate) fn tune_shaped(
     analysis: &Analysis,
     settings: &TuningSettings,
     shaping: ShapingSearch,
+    kp_on_data: Option<&KpOnData<'_>>,
     progress: &dyn Progress,
 ) -> Result<ShapedOptimum> {
     if linear_shape.realize().is_err() || linear_shape.realised_delay_s() > 0.0 {
@@ -367,6 +378,7 @@ pub(crate) fn tune_shaped(
         req,
         shaping,
         gate,
+        kp_on_data,
         last_failure: std::sync::atomic::AtomicU64::new(0),
     };
     let candidates = space.grid();
@@ -494,8 +506,9 @@ fn final_constraints(
     x: &[f64],
     analysis: &Analysis,
 ) -> Result<(ShapedConstraints, Option<AccuracyConstraints>)> {
-    let (kp, fc1) = checks
-        .kp_fc1(chain)
+    let on_data = checks.kp_on_data.and_then(|f| f(cglp));
+    let (kp, fc1) = on_data
+        .or_else(|| checks.kp_fc1(chain))
         .ok_or_else(|| Error::Design("the shaped optimum fails its own phase band".into()))?;
     let cert = checks.certificate(cglp, kp, analysis.grid().omega());
     let margin = cert.as_ref().ok().copied();

@@ -57,7 +57,7 @@ use super::search::{
     checked_distinct_starts, densify, distinct_starts, rank, refine_starts, SearchSpace,
 };
 pub use super::search::{SearchReport, SEARCH_STARTS};
-use super::shaped_tuning::{tune_shaped, ShapedConstraints};
+use super::shaped_tuning::{tune_shaped, KpOnData, ShapedConstraints};
 use crate::numerics::pattern_search::{compass_against, improves};
 
 /// A tuned CgLp.
@@ -82,6 +82,10 @@ pub struct Tuned {
     /// ([`super::accuracy`]); `None` without those bounds.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accuracy: Option<AccuracyConstraints>,
+    /// A shaped CgLp searched on the fitted model of measured data: where its KP came
+    /// from (the margins are always the data's); `None` otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kp_on_data: Option<KpOnDataReport>,
 }
 
 /// Tunes a CgLp in front of `linear_shape` (`C·P`). `linear_fc` are the linear design's
@@ -241,13 +245,38 @@ fn tune_on(
             (Some(c), Some(f)) => (c, f),
             _ => (&ctx, linear_shape),
         };
-        let o = tune_shaped(sctx, shape, req, analysis, settings, shaping, progress)?;
+        // KP on the data (issue 30): the fit's KP where the data's κ sweep at it keeps
+        // the band, else the nearest KP where it does; the optima's constraints are
+        // checked at it, and it is the KP the design reports.
+        let fit_search_shape = fitted_search.as_ref().unwrap_or(shape);
+        let on_data = |cglp: &Cglp| -> Result<(KappaSweep, KpOnDataReport)> {
+            let c = cglp.chain()?;
+            let fit_kp = proposition1(&c.then(fit_search_shape), req, analysis)?
+                .sweep
+                .kp;
+            kp_on_data(&c.then(&search_shape), fit_kp, req, analysis)
+        };
+        let kp_on = |cglp: &Cglp| match on_data(cglp) {
+            Ok((s, r)) if r != KpOnDataReport::NotRobustOnData => Some((s.kp, s.fc_hz.nominal)),
+            _ => None,
+        };
+        let o = tune_shaped(
+            sctx,
+            shape,
+            req,
+            analysis,
+            settings,
+            shaping,
+            fitted.is_some().then_some(&kp_on as &KpOnData<'_>),
+            progress,
+        )?;
         progress.stage("final analysis");
         let mut sweep = proposition1(&o.chain, req, analysis)?.sweep;
+        let mut shape_from_fit = None;
         if fitted.is_some() {
-            let on_data = o.cglp.chain()?.then(&search_shape);
-            let resp = SampledResponse::new(&on_data, analysis.grid())?;
-            sweep = sweep_kappa(&on_data, &resp, sweep.kp, req, analysis)?;
+            let (s, r) = on_data(&o.cglp)?;
+            sweep = s;
+            shape_from_fit = Some(r);
         }
         let mut active = active_constraints(&o.cglp, &o.chain, &sweep, req, settings, analysis)?;
         active.extend(o.constraints.active.iter().cloned());
@@ -263,6 +292,7 @@ fn tune_on(
             beta: None,
             shaped_constraints: Some(o.constraints),
             accuracy: o.accuracy,
+            kp_on_data: shape_from_fit,
         });
     }
     let space = unshaped_space(settings);
@@ -382,7 +412,81 @@ fn tune_on(
         beta,
         shaped_constraints: None,
         accuracy,
+        kp_on_data: None,
     })
+}
+
+/// Where a shaped CgLp searched on the fitted model of measured data takes its KP
+/// (docs/method.md §6.1, "On measured data"; JSON `kp_from`). The margins shown are always
+/// the data's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kp_from", rename_all = "snake_case")]
+pub enum KpOnDataReport {
+    /// The fit's KP (Proposition 1 on the fitted loop); the data's κ sweep at it keeps the
+    /// band.
+    Fit,
+    /// The data's κ sweep leaves the band at the fit's KP `kp_fit`: KP is the nearest
+    /// (in ratio) at which it keeps the band, `change_pct` from `kp_fit`.
+    Data { kp_fit: f64, change_pct: f64 },
+    /// No KP within ±[`KP_SCAN_RANGE`] of the fit's keeps the data's sweep in the band:
+    /// the fit's KP, not robust on the data.
+    NotRobustOnData,
+}
+
+/// How far from the fit's KP [`kp_on_data`] looks for a KP the data admit (relative), and
+/// its step: 0.05 % steps to ±10 %, each edge then bisected to 1e-9.
+pub const KP_SCAN_RANGE: f64 = 0.10;
+const KP_SCAN_STEP: f64 = 5e-4;
+
+/// The KP of the data's loop `on_data` for a shaped CgLp searched on the fitted model:
+/// the fit's `fit_kp` when the data's κ sweep at it keeps the band, else the nearest KP
+/// (stepping outwards in both directions, the edge of the admissible interval bisected)
+/// where it does, else `fit_kp` ([`KpOnDataReport`]). Proposition 1 on the data itself is
+/// not used: its band edge is the noisy phase's, and its KP left the band on a noisy
+/// P-621 FRF (docs/method.md §6.1).
+///
+/// # Errors
+/// The data's loop cannot be evaluated on the analysis grid.
+fn kp_on_data(
+    on_data: &Chain,
+    fit_kp: f64,
+    req: &Requirements,
+    analysis: &Analysis,
+) -> Result<(KappaSweep, KpOnDataReport)> {
+    let resp = SampledResponse::new(on_data, analysis.grid())?;
+    let at = |kp: f64| sweep_kappa(on_data, &resp, kp, req, analysis);
+    let at_fit = at(fit_kp)?;
+    if at_fit.robust {
+        return Ok((at_fit, KpOnDataReport::Fit));
+    }
+    let steps = (KP_SCAN_RANGE / KP_SCAN_STEP).round() as usize;
+    for k in 1..=steps {
+        for sign in [-1.0, 1.0] {
+            let ratio = |k: f64| 1.0 + sign * k * KP_SCAN_STEP;
+            if !at(fit_kp * ratio(k as f64))?.robust {
+                continue;
+            }
+            // Bisect between the last step outside the band and this one.
+            let (mut out, mut inside) = ((k - 1) as f64, k as f64);
+            while inside - out > 1e-9 / KP_SCAN_STEP {
+                let mid = 0.5 * (out + inside);
+                if at(fit_kp * ratio(mid))?.robust {
+                    inside = mid;
+                } else {
+                    out = mid;
+                }
+            }
+            let kp = fit_kp * ratio(inside);
+            return Ok((
+                at(kp)?,
+                KpOnDataReport::Data {
+                    kp_fit: fit_kp,
+                    change_pct: 100.0 * (kp / fit_kp - 1.0),
+                },
+            ));
+        }
+    }
+    Ok((at_fit, KpOnDataReport::NotRobustOnData))
 }
 
 /// The second stage (docs/method.md §6, `search::densify`): a local grid of `DENSIFY_FINE`
