@@ -84,6 +84,9 @@ fn every_block() -> Vec<BlockSpec> {
             columns: Some(vec!["f_hz".into(), "re".into(), "im".into()]),
             decimal: Some(".".into()),
             min_coherence: Some(0.5),
+            delay_s: Some(FrfDelay::Seconds(1e-4)),
+            fit_order: Some(FitOrderSpec::Fixed(6)),
+            fit_delay_s: Some(1e-4),
         }),
         BlockSpec::Mass(MassSpec {
             m: 0.5,

@@ -19,6 +19,7 @@ mod export;
 mod export_dropin;
 mod frf_family;
 mod frf_import;
+mod frf_set_options;
 mod fuzz;
 mod general_loop;
 mod global_search;

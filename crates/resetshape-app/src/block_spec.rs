@@ -184,7 +184,8 @@ pub enum EstimateWord {
 
 /// `[plant] kind = "frf_set"`: several measured FRFs, each one plant instance (one per
 /// drive amplitude, say); each file is read as a `kind = "frf"` file with the same
-/// options, and a file with a `set` column gives one member per label.
+/// options (every key of [`FrfSpec`] but `path`, applied to every member), and a file with
+/// a `set` column gives one member per label.
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrfSetSpec {
@@ -196,23 +197,37 @@ pub struct FrfSetSpec {
     pub decimal: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_coherence: Option<f64>,
+    /// As `delay_s` of [`FrfSpec`], for every member (`"estimate"`: each member's own).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_s: Option<FrfDelay>,
+    /// As `fit_order` of [`FrfSpec`], for every member's fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_order: Option<FitOrderSpec>,
+    /// As `fit_delay_s` of [`FrfSpec`], for every member's fit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit_delay_s: Option<f64>,
 }
 
 impl FrfSetSpec {
+    /// The `kind = "frf"` keys every member is read with (`path` left empty).
+    fn member_spec(&self) -> FrfSpec {
+        FrfSpec {
+            path: PathBuf::new(),
+            columns: self.columns.clone(),
+            decimal: self.decimal.clone(),
+            min_coherence: self.min_coherence,
+            delay_s: self.delay_s,
+            fit_order: self.fit_order,
+            fit_delay_s: self.fit_delay_s,
+        }
+    }
+
     /// The members `(name, FRF)` in file order and what was read from each file.
     pub fn import(&self, base_dir: &Path) -> Result<(Vec<SetMember>, Vec<MeasuredInput>)> {
         if self.paths.is_empty() {
             return Err(invalid("paths", "must list at least one file"));
         }
-        let one = FrfSpec {
-            path: PathBuf::new(),
-            columns: self.columns.clone(),
-            decimal: self.decimal.clone(),
-            min_coherence: self.min_coherence,
-            delay_s: None,
-            fit_order: None,
-            fit_delay_s: None,
-        };
+        let one = self.member_spec();
         let options = one.import_options()?;
         let (mut members, mut measured) = (Vec::new(), Vec::new());
         for (i, p) in self.paths.iter().enumerate() {
@@ -228,6 +243,10 @@ impl FrfSetSpec {
                     Some(m) => format!("{} [set {m}]", short_name(p)),
                     None => short_name(p),
                 };
+                let estimate = resetshape::lti::frf_delay::estimate_delay(&got.frf);
+                let (frf, split_s) = one
+                    .split_delay(got.frf, estimate.as_ref(), &name)
+                    .map_err(|e| e.within(&at))?;
                 measured.push(MeasuredInput {
                     block: format!("plant member {}", members.len() + 1),
                     path: name.clone(),
@@ -237,13 +256,14 @@ impl FrfSetSpec {
                     f_max_hz: s.f_max_hz,
                     columns: s.columns.iter().map(|c| c.name()).collect(),
                     dropped_low_coherence: s.dropped_low_coherence,
-                    delay_estimate: resetshape::lti::frf_delay::estimate_delay(&got.frf),
-                    delay_split_s: None,
+                    delay_estimate: estimate,
+                    delay_split_s: split_s,
                 });
                 members.push(SetMember {
                     name: label,
-                    frf: got.frf,
+                    frf,
                     coherence: got.coherence,
+                    delay_split_s: split_s,
                 });
             }
         }
@@ -260,23 +280,40 @@ impl FrfSetSpec {
         Ok((members, measured))
     }
 
-    /// `member`'s data with the model fitted to it (automatic order, no delay: the fit
-    /// options of a `kind = "frf"` file without `fit_order`/`fit_delay_s`), weighted by its
-    /// coherence.
+    /// `member`'s blocks: its data with the model fitted to it by the set's fit options
+    /// (`fit_order`, `fit_delay_s`), weighted by its coherence, then the delay split off
+    /// its data (`delay_s = "estimate"`), if any. A `delay_s` in seconds is not among
+    /// them: [`BlockSpec::blocks`] and [`Self::member_chain`] add it.
     ///
     /// # Errors
     /// Those of [`resetshape::lti::vector_fit::fit`].
-    pub fn fitted(&self, member: SetMember) -> Result<resetshape::lti::frf::Frf> {
-        let one = FrfSpec {
-            path: PathBuf::new(),
-            columns: None,
-            decimal: None,
-            min_coherence: None,
-            delay_s: None,
-            fit_order: None,
-            fit_delay_s: None,
-        };
-        one.fitted(member.frf, member.coherence.as_deref())
+    pub fn fitted(&self, member: SetMember) -> Result<Vec<Block>> {
+        let frf = self
+            .member_spec()
+            .fitted(member.frf, member.coherence.as_deref())?;
+        let mut blocks = vec![Block::Measured(frf)];
+        if let Some(tau) = member.delay_split_s.filter(|&t| t > 0.0) {
+            blocks.push(Block::Delay(
+                resetshape::lti::delay::TimeDelay::new("delay_s", tau)
+                    .map_err(|e| e.within("delay_s"))?,
+            ));
+        }
+        Ok(blocks)
+    }
+
+    /// `member` as one plant instance: [`Self::fitted`] followed by a `delay_s` in seconds.
+    ///
+    /// # Errors
+    /// As [`Self::fitted`], and a `delay_s` out of range.
+    pub fn member_chain(&self, member: SetMember) -> Result<resetshape::closed_loop::block::Chain> {
+        let mut blocks = self.fitted(member)?;
+        if let Some(FrfDelay::Seconds(tau)) = self.delay_s {
+            let delay = resetshape::lti::delay::TimeDelay::new("delay_s", tau)?;
+            if tau > 0.0 {
+                blocks.push(Block::Delay(delay));
+            }
+        }
+        Ok(resetshape::closed_loop::block::Chain::new(blocks))
     }
 }
 
@@ -287,6 +324,8 @@ pub struct SetMember {
     pub name: String,
     pub frf: resetshape::lti::frf::Frf,
     pub coherence: Option<Vec<f64>>,
+    /// The delay split off the data (`delay_s = "estimate"`), s.
+    pub delay_split_s: Option<f64>,
 }
 
 /// A member's name: its file name without the folder.
@@ -383,41 +422,13 @@ impl FrfSpec {
         let text = crate::files::read_text(&path)?;
         let got = resetshape::lti::frf_import::import_one(&text, &name, &options)?;
         let estimate = estimate_delay(&got.frf);
-        let mut blocks = Vec::new();
-        let mut delay_split_s = None;
-        match self.delay_s {
-            Some(FrfDelay::Estimate(_)) => {
-                let e = estimate.ok_or_else(|| {
-                    invalid(
-                        "delay_s",
-                        format!(
-                            "is \"estimate\" but the data have fewer than {} samples to \
-                             read a delay off: give delay_s in seconds",
-                            resetshape::lti::frf_delay::MIN_WINDOW_SAMPLES
-                        ),
-                    )
-                })?;
-                // A slightly negative fit on delay-free data is no delay.
-                let tau = e.delay_s.max(0.0);
-                let omega: Vec<f64> = got.frf.omega().collect();
-                let f_hz: Vec<f64> = omega.iter().map(|&w| hz(w)).collect();
-                let values: Vec<num_complex::Complex64> = omega
-                    .iter()
-                    .map(|&w| {
-                        got.frf.response(w) * num_complex::Complex64::from_polar(1.0, w * tau)
-                    })
-                    .collect();
-                blocks.push(Block::Measured(resetshape::lti::frf::Frf::new(
-                    &name, &f_hz, &values,
-                )?));
-                let delay = resetshape::lti::delay::TimeDelay::new("delay_s", tau)
-                    .map_err(|e| e.within("delay_s"))?;
-                if tau > 0.0 {
-                    blocks.push(Block::Delay(delay));
-                }
-                delay_split_s = Some(tau);
-            }
-            _ => blocks.push(Block::Measured(got.frf.clone())),
+        let (frf, delay_split_s) = self.split_delay(got.frf.clone(), estimate.as_ref(), &name)?;
+        let mut blocks = vec![Block::Measured(frf)];
+        if let Some(tau) = delay_split_s.filter(|&t| t > 0.0) {
+            blocks.push(Block::Delay(
+                resetshape::lti::delay::TimeDelay::new("delay_s", tau)
+                    .map_err(|e| e.within("delay_s"))?,
+            ));
         }
         let s = &got.summary;
         Ok(ImportedBlocks {
@@ -436,6 +447,43 @@ impl FrfSpec {
             },
             coherence: got.coherence.clone(),
         })
+    }
+
+    /// With `delay_s = "estimate"`: the data with the estimated delay `τ` (from
+    /// `estimate`, of the data `frf` named `name`) removed, and `τ`; otherwise `frf` as it
+    /// is and `None`.
+    ///
+    /// # Errors
+    /// `"estimate"` on data too short to read a delay off.
+    fn split_delay(
+        &self,
+        frf: resetshape::lti::frf::Frf,
+        estimate: Option<&resetshape::lti::frf_delay::DelayEstimate>,
+        name: &str,
+    ) -> Result<(resetshape::lti::frf::Frf, Option<f64>)> {
+        let Some(FrfDelay::Estimate(_)) = self.delay_s else {
+            return Ok((frf, None));
+        };
+        let e = estimate.ok_or_else(|| {
+            invalid(
+                "delay_s",
+                format!(
+                    "is \"estimate\" but the data have fewer than {} samples to read a \
+                     delay off: give delay_s in seconds",
+                    resetshape::lti::frf_delay::MIN_WINDOW_SAMPLES
+                ),
+            )
+        })?;
+        // A slightly negative fit on delay-free data is no delay.
+        let tau = e.delay_s.max(0.0);
+        let omega: Vec<f64> = frf.omega().collect();
+        let f_hz: Vec<f64> = omega.iter().map(|&w| hz(w)).collect();
+        let values: Vec<num_complex::Complex64> = omega
+            .iter()
+            .map(|&w| frf.response(w) * num_complex::Complex64::from_polar(1.0, w * tau))
+            .collect();
+        let split = resetshape::lti::frf::Frf::new(name, &f_hz, &values)?;
+        Ok((split, Some(tau)))
     }
 
     /// The data of `frf` with the model fitted to it by these keys' options, weighted by
@@ -710,7 +758,10 @@ impl BlockSpec {
                 // Split off the data by `FrfSpec::import`.
                 _ => None,
             },
-            BlockSpec::FrfSet(_) => None,
+            BlockSpec::FrfSet(s) => match s.delay_s {
+                Some(FrfDelay::Seconds(x)) => Some(x),
+                _ => None,
+            },
             BlockSpec::Mass(s) => s.delay_s,
             BlockSpec::Zpk(s) => s.delay_s,
             BlockSpec::Ss(s) => s.delay_s,
@@ -797,8 +848,7 @@ impl BlockSpec {
             // is needed (the set's methods run over every member: `Problem::plant_set`).
             BlockSpec::FrfSet(f) => {
                 let (mut members, _) = f.import(base_dir)?;
-                let first = members.swap_remove(0);
-                vec![Block::Measured(f.fitted(first)?)]
+                f.fitted(members.swap_remove(0))?
             }
             BlockSpec::Mass(m) => vec![rational(
                 "mass",

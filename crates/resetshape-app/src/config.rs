@@ -1162,8 +1162,8 @@ impl Config {
                         .into_iter()
                         .map(|m| {
                             let name = m.name.clone();
-                            let frf = f.fitted(m).map_err(|e| e.within(&key))?;
-                            Ok((name, Chain::new(vec![Block::Measured(frf)])))
+                            let chain = f.member_chain(m).map_err(|e| e.within(&key))?;
+                            Ok((name, chain))
                         })
                         .collect::<Result<Vec<_>>>()?;
                 }

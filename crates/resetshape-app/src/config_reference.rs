@@ -188,6 +188,17 @@ pub fn keys() -> Vec<KeyDoc> {
             "the decimal mark of the files' numbers", "\",\""),
         key(set, "min_coherence", "–", Some("none (every row kept)".into()), "[0, 1]; needs a coherence column".into(),
             "rows whose coherence is below it are dropped (and counted)", "0.8"),
+        key(set, "delay_s", "s", Some("none".into()),
+            format!("[0, {MAX_DELAY_S}] s, or \"estimate\"; the loop's total at most {MAX_DELAY_S} s"),
+            "as `delay_s` of kind frf, for every member: a delay after each member, or (\"estimate\") each member's own delay read off its high-frequency phase and split off its data",
+            "\"estimate\""),
+        key(set, "fit_order", "–", Some("\"auto\"".into()),
+            format!("as `fit_order` of kind frf (\"auto\" or 1 ..= {MAX_LOOP_ORDER})"),
+            "poles of the model fitted to every member (each member its own fit, weighted by its coherence)",
+            "8"),
+        key(set, "fit_delay_s", "s", Some("0".into()), "finite, ≥ 0".into(),
+            "as `fit_delay_s` of kind frf: the input delay contained in every member's data, a separate term of each fit",
+            "1e-4"),
     ]);
     let u = "uncertainty";
     v.extend([
