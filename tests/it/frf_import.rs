@@ -833,3 +833,98 @@ fn set_tuner_over_a_duplicated_member_is_the_single_plant_tuner() {
         assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} vs {b}");
     }
 }
+
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn set_tuner_without_a_feasible_cglp_reports_the_rest_and_the_reason() {
+    // configs/p621_frf_set.toml with the exact tuner on: no CgLp keeps the 5 V member in
+    // the band, so the design reports the robust linear design and the set's sections
+    // without a CgLp, exits 0 as a fixed design that is not robust does, and names the
+    // member, the κ and the margin that fail for the CgLp tuned on member 1 alone.
+    // Reference: python-control's `margin` of each member's SIDF loop at that CgLp and
+    // the set's KP (tests/reference/frf_set_cglp_margins.py): the worst member is the one
+    // whose margin leaves [φm, φM] by the most, and its margin agrees within 0.3° (the
+    // interpolation of the samples near the cross-over, as in
+    // frf_set_cglp_member_margins_against_python_control).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let set = std::fs::read_to_string(root.join("configs/p621_frf_set.toml")).unwrap();
+    let cut = set.find("[cglp]").unwrap();
+    let text = format!(
+        "{}[cglp]\nmode = \"optimize\"\n",
+        set[..cut].replace("../data/", &format!("{}/data/", root.display()))
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("set_tuned.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = resetshape(&["design", path.to_str().unwrap(), "--json", "-"], root);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v.get("cglp").is_none(), "no tuned CgLp");
+    assert!(v["linear"]["kp"].as_f64().unwrap() > 0.0);
+    assert!(v["frf_set"]["kp"].as_f64().unwrap() > 0.0);
+    let f = &v["cglp_tuning_failure"];
+    assert!(f["reason"].as_str().unwrap().contains("no CgLp"), "{f}");
+    let c = &f["first_member_cglp"];
+    let kp = f["over_set"]["kp"].as_f64().unwrap();
+    let members: Vec<serde_json::Value> = [
+        "p621_set_1_0.5V.csv",
+        "p621_set_2_1.25V.frd",
+        "p621_set_3_2.5V.txt",
+        "p621_set_4_3.75V.csv",
+        "p621_set_5_5V.frd",
+    ]
+    .iter()
+    .map(|f| {
+        let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
+        let frf = read(&text, f, &ImportOptions::default());
+        let w: Vec<f64> = frf.omega().collect();
+        let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
+        serde_json::json!({
+            "omega": w,
+            "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
+            "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
+        })
+    })
+    .collect();
+    let input = serde_json::json!({
+        "kp": kp,
+        "pm_min_deg": 48.0,
+        "kappa_max": 1.0,
+        "pi2": {"fi_hz": 300.0, "fi2_hz": 40.0},
+        "notch": {"f_hz": 747.0, "zeta_num": 0.0089, "zeta_den": 1.0},
+        "cglp": {"fr_hz": c["fr_hz"], "ff_hz": c["ff_hz"], "gamma": c["gamma"]},
+        "members": members,
+    });
+    let reference = crate::common::run_reference("frf_set_cglp_margins.py", &input);
+    let pm_ref: Vec<f64> = reference["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["pm_deg"].as_f64().unwrap())
+        .collect();
+    eprintln!("reference PM per member {pm_ref:?}");
+    // The member that leaves the band [φm, φM] = [48°, 61°] by the most.
+    let outside = |pm: f64| (48.0 - pm).max(pm - 61.0);
+    let worst = (0..pm_ref.len())
+        .max_by(|&a, &b| outside(pm_ref[a]).total_cmp(&outside(pm_ref[b])))
+        .unwrap();
+    assert!(outside(pm_ref[worst]) > 0.0, "the reference finds a member outside the band");
+    assert_eq!(f["worst_member"].as_u64().unwrap() as usize, worst);
+    let viol = &f["worst_violation"];
+    assert_eq!(viol["kappa"].as_f64().unwrap(), 1.0);
+    let pm = viol["pm_deg"].as_f64().unwrap();
+    assert!((pm - pm_ref[worst]).abs() < 0.3, "{pm} vs {}", pm_ref[worst]);
+    assert!((viol["by_deg"].as_f64().unwrap() - outside(pm)).abs() < 1e-9);
+    // The text says the same.
+    let out = resetshape(&["design", path.to_str().unwrap()], root);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("CgLp tuning over the set: no feasible CgLp"), "{text}");
+    assert!(text.contains(&format!("worst member               member {}", worst + 1)), "{text}");
+}

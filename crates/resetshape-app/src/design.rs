@@ -36,7 +36,7 @@ use resetshape::design::theorem1::{theorem1_at, theorem1_best, ComplexOrderBound
 use resetshape::design::tuning::{
     tune, tune_over_members, Method, Objective, Tuned, TuningSettings,
 };
-use resetshape::error::Result;
+use resetshape::error::{Error, Result};
 use resetshape::lti::frequency::rad_s;
 
 /// How a CgLp's gain `𝒦P` was chosen (JSON: `config`, `proposition1_sidf`, `tuning`).
@@ -392,6 +392,11 @@ pub struct DesignReport {
     /// model, the stability verdicts.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frf_set_methods: Option<SetMethods>,
+    /// `[cglp] mode = "optimize"` over a set that no CgLp of the search satisfies: the
+    /// tuner's reason and where the CgLp tuned on the first member alone fails over the
+    /// set (the report then has no `cglp`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp_tuning_failure: Option<SetTuningFailure>,
 }
 
 /// The methods of a design over the members of a set (`kind = "frf_set"`, issue 30): the
@@ -453,6 +458,86 @@ pub fn plant_model_use(plant: &Chain, crossovers: &[(&str, f64)], curve: bool) -
         .fitted_models()
         .next()
         .map(|(frf, m)| ModelUse::new(frf, m, crossovers, curve))
+}
+
+/// Why the tuner over a set found no CgLp ([`DesignReport::cglp_tuning_failure`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct SetTuningFailure {
+    /// The tuner's error.
+    pub reason: String,
+    /// The CgLp the same tuner finds on the first member alone, at its own KP rule
+    /// (Proposition 1 over the set), absent when that tuning fails too.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_member_cglp: Option<Cglp>,
+    /// That CgLp over the set: every member × κ at the least of the members' gains.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub over_set: Option<resetshape::design::frf_set::SetDesign>,
+    /// The member (0-based) whose margin misses the band by the most there, its name and
+    /// the violation (κ, cross-over, margin, by how much).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_member: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_member_name: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_violation: Option<resetshape::design::proposition1::PmViolation>,
+    /// Why the diagnosis is missing (the first member's tuning or the set's analysis
+    /// failed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diagnosis_error: Option<String>,
+}
+
+impl SetTuningFailure {
+    /// The tuner's `reason`, and where the CgLp tuned on the first member (`shape`,
+    /// `C·P_1`) alone leaves the set's band: that member's optimum is what the set's
+    /// search would have reached without the other members.
+    fn diagnose(
+        problem: &Problem,
+        shape: &Chain,
+        settings: &TuningSettings,
+        linear_fc: (f64, f64),
+        reason: String,
+        progress: &dyn Progress,
+    ) -> Self {
+        let mut f = Self {
+            reason,
+            first_member_cglp: None,
+            over_set: None,
+            worst_member: None,
+            worst_member_name: None,
+            worst_violation: None,
+            diagnosis_error: None,
+        };
+        let (req, an) = (&problem.requirements, &problem.analysis);
+        let over = tune(shape, req, an, settings, linear_fc, progress).and_then(|t| {
+            let controller = t.cglp.chain()?.then(&problem.linear);
+            let shapes: Vec<(String, Chain)> = problem
+                .plant_set
+                .iter()
+                .map(|(name, plant)| (name.clone(), controller.then(plant)))
+                .collect();
+            let set = resetshape::design::frf_set::proposition1_over_set(&shapes, req, an)?;
+            Ok((t.cglp, set))
+        });
+        match over {
+            Ok((cglp, set)) => {
+                let worst = set
+                    .members
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, m)| Some((i, m.sweep.worst_violation.as_ref()?)))
+                    .max_by(|a, b| a.1.by_deg.total_cmp(&b.1.by_deg));
+                if let Some((i, v)) = worst {
+                    f.worst_member = Some(i);
+                    f.worst_member_name = Some(set.members[i].name.clone());
+                    f.worst_violation = Some(v.clone());
+                }
+                f.first_member_cglp = Some(cglp);
+                f.over_set = Some(set);
+            }
+            Err(e) => f.diagnosis_error = Some(e.to_string()),
+        }
+        f
+    }
 }
 
 /// A result left out of a [`DesignReport`], and why.
@@ -583,7 +668,23 @@ pub fn design_with(
             let main = if others.is_empty() {
                 tune(&shape, req, an, settings, linear_fc, progress)
             } else {
-                tune_over_members(&shape, &others, req, an, settings, linear_fc, progress)
+                match tune_over_members(&shape, &others, req, an, settings, linear_fc, progress)
+                {
+                    // A set the tuner cannot satisfy: the rest of the design is reported
+                    // with the tuner's reason, as a fixed design that is not robust is
+                    // (exit status 0, the verdict in the output).
+                    Err(Error::Design(reason)) => {
+                        let failure = SetTuningFailure::diagnose(
+                            problem, &shape, settings, linear_fc, reason, progress,
+                        );
+                        let mut without = problem.clone();
+                        without.cglp = None;
+                        let mut report = design_with(&without, scope, progress)?;
+                        report.cglp_tuning_failure = Some(failure);
+                        return Ok(report);
+                    }
+                    other => other,
+                }
             }
             .map_err(|e| e.key_within("cglp"))?;
             let paper = if full && settings.method() == Method::Exact {
@@ -787,6 +888,7 @@ pub fn design_with(
         frf_import: problem.measured.clone(),
         frf_set,
         frf_set_methods,
+        cglp_tuning_failure: None,
     };
     let mut crossovers = vec![
         ("linear fc(1)", report.linear.sweep.fc_hz.nominal),

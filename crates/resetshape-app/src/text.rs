@@ -153,6 +153,42 @@ fn set_design_text(title: &str, set: &resetshape::design::frf_set::SetDesign) ->
     o
 }
 
+/// Why the tuner over a set found no CgLp: its reason, and where the CgLp tuned on the
+/// first member alone leaves the set's band (which member, which κ, by how much).
+pub fn set_tuning_failure_text(f: &crate::design::SetTuningFailure) -> String {
+    let mut o = String::new();
+    out!(o, "CgLp tuning over the set: no feasible CgLp (the CgLp sections are left out)");
+    out!(o, "  tuner                      {}", f.reason);
+    if let Some(c) = &f.first_member_cglp {
+        out!(
+            o,
+            "  tuned on member 1 alone    fr {:.1} Hz, ff {:.1} Hz, γ {:.3}",
+            c.fr_hz(),
+            c.ff_hz(),
+            c.gamma()
+        );
+    }
+    if let Some(set) = &f.over_set {
+        out!(
+            o,
+            "  that CgLp over the set     KP {:.5} (binding: member {}, {}), robust over every member × κ {}",
+            set.kp,
+            set.binding_member + 1,
+            set.binding_name,
+            if set.robust { "yes" } else { "no" }
+        );
+    }
+    if let (Some(i), Some(name), Some(v)) =
+        (f.worst_member, &f.worst_member_name, &f.worst_violation)
+    {
+        out!(o, "  worst member               member {} ({name}): {}", i + 1, v.text());
+    }
+    if let Some(e) = &f.diagnosis_error {
+        out!(o, "  diagnosis                  not available: {e}");
+    }
+    o
+}
+
 /// The other methods over the set's members: the CgLp over the set, each member's fitted
 /// model and stability verdicts, the verdict over every member.
 pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
@@ -220,6 +256,10 @@ pub fn design_text(r: &DesignReport) -> String {
     }
     if let Some(m) = &r.frf_set_methods {
         o.push_str(&frf_set_methods_text(m));
+        out!(o);
+    }
+    if let Some(f) = &r.cglp_tuning_failure {
+        o.push_str(&set_tuning_failure_text(f));
         out!(o);
     }
     if let Some(h) = &r.uncertainty_from_hysteresis {
