@@ -175,6 +175,10 @@ enum Command {
         /// separated (dimensionless, > 0; default 1, 1.3, κ̄).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         kappas: Option<Vec<f64>>,
+        /// Override `[simulation] member`: on a set of measured plants, the member (1-based)
+        /// whose fitted model is simulated (default: the member that binds the set).
+        #[arg(long, value_name = "N")]
+        member: Option<usize>,
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
@@ -496,6 +500,7 @@ fn run(command: Command) -> Result<()> {
             fs_hz,
             duration_s,
             kappas,
+            member,
             quiet,
         } => commands::run_simulate_with_progress(
             &SimulateRequest {
@@ -505,6 +510,7 @@ fn run(command: Command) -> Result<()> {
                 fs_hz,
                 duration_s,
                 kappas,
+                member,
                 text: Text::Printed,
             },
             &Bar::cases(quiet),

@@ -279,6 +279,7 @@ fn maximal_configs() -> Vec<Config> {
                 prewarp_hz: Some(100.0),
                 computational_delay: Some(true),
                 saturation_e712: Some(true),
+                member: Some(2),
             }),
             implementation: Some(resetshape_app::config::ImplementationSpec {
                 fs_hz: 2e4,

@@ -116,3 +116,80 @@ fn frf_set_fit_error_per_member_at_the_default_and_higher_orders() {
         eprintln!("{line}");
     }
 }
+
+fn resetshape(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap()
+}
+
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn simulate_on_a_set_runs_the_binding_member_at_the_sets_gain() {
+    // Reference: python-control's step response of the robust linear loop KP·C·P_fit at the
+    // set's KP, P_fit the binding member's fitted model (pole-residue form, from the
+    // library), C written out (tests/reference/frf_set_member_step.py). Tolerance 0.01
+    // percentage points of overshoot: both sample the response at the same 1 µs steps.
+    let p = Config::from_toml(SET_TOML, "p621-frf-set")
+        .unwrap()
+        .problem(&root().join("configs"))
+        .unwrap();
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "simulate",
+            "configs/p621_frf_set.toml",
+            "--json",
+            "-",
+            "--kappas",
+            "1",
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        let out = resetshape(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let design = {
+        let out = resetshape(&["design", "configs/p621_frf_set.toml", "--json", "-"]);
+        assert!(out.status.success());
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let kp = design["frf_set"]["kp"].as_f64().unwrap();
+    let binding = design["frf_set"]["binding_member"].as_u64().unwrap() as usize;
+    for (extra, index) in [(vec![], binding), (vec!["--member", "1"], 0)] {
+        let v = json(&extra);
+        assert_eq!(v["member"]["member"].as_u64().unwrap() as usize, index + 1);
+        assert_eq!(v["member"]["binding"].as_bool().unwrap(), index == binding);
+        let case = v["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["controller"] == "robust_linear" && c["reference"] == "step 1")
+            .expect("the robust linear step");
+        let ours = case["overshoot_pct"].as_f64().unwrap();
+        let (_, model) = p.plant_set[index].1.fitted_models().next().unwrap();
+        let input = serde_json::json!({
+            "kp": kp,
+            "pi2": {"fi_hz": 300.0, "fi2_hz": 40.0},
+            "notch": {"f_hz": 747.0, "zeta_num": 0.0089, "zeta_den": 1.0},
+            "poles": model.terms().iter().map(|t| [t.pole.re, t.pole.im]).collect::<Vec<_>>(),
+            "residues": model.terms().iter().map(|t| [t.residue.re, t.residue.im]).collect::<Vec<_>>(),
+            "duration_s": p.simulation.duration_s,
+            "dt_s": p.simulation.dt_s,
+        });
+        let reference = crate::common::run_reference("frf_set_member_step.py", &input);
+        let r = reference["overshoot_pct"].as_f64().unwrap();
+        eprintln!("member {}: overshoot {ours:.4} % vs python-control {r:.4} %", index + 1);
+        assert!((ours - r).abs() < 0.01, "member {}: {ours} vs {r}", index + 1);
+    }
+    // A member out of range is refused by the flag's name.
+    let out = resetshape(&["simulate", "configs/p621_frf_set.toml", "--member", "9", "--quiet"]);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("--member") && e.contains("1 to 5"), "{e}");
+}

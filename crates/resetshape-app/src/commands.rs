@@ -336,6 +336,9 @@ pub struct SimulateRequest<'a> {
     pub duration_s: Option<f64>,
     /// Overrides `[simulation] kappas`: the plant-gain factors κ simulated.
     pub kappas: Option<Vec<f64>>,
+    /// Overrides `[simulation] member`: the member of a set of measured plants simulated
+    /// (1-based).
+    pub member: Option<usize>,
     /// The comparison's table for a person (unless the JSON goes to standard output).
     pub text: Text,
 }
@@ -395,6 +398,11 @@ pub fn run_simulate_from_with(
             if request.fs_hz.is_some() && field.is("simulation.fs_hz") =>
         {
             invalid("--fs-hz", reason)
+        }
+        Error::InvalidParameter { field, reason }
+            if request.member.is_some() && field.is("simulation.member") =>
+        {
+            invalid("--member", reason)
         }
         Error::InvalidParameter { field, reason } if field.is("simulation.duration_s") => {
             match (request.duration_s, &request.kappas) {
@@ -464,6 +472,9 @@ fn simulation_overrides(
     if let Some(k) = &request.kappas {
         spec.kappas = Some(k.clone());
         check(&spec, "kappas", "--kappas")?;
+    }
+    if let Some(m) = request.member {
+        spec.member = Some(m);
     }
     Ok(spec)
 }

@@ -100,6 +100,10 @@ pub struct SimulationSpec {
     /// [`defaults::SATURATION_E712`] ([`SimulationSpec::saturation_e712`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub saturation_e712: Option<bool>,
+    /// A set of measured plants: the member simulated (1-based); absent: the member that
+    /// binds the set's robust linear design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub member: Option<usize>,
 }
 
 /// The `[implementation]` section: the target the design is for (issue 29 item 1). With it,
@@ -224,6 +228,7 @@ impl Default for SimulationSpec {
             prewarp_hz: None,
             computational_delay: None,
             saturation_e712: None,
+            member: None,
         }
     }
 }

@@ -430,6 +430,7 @@ pub fn keys() -> Vec<KeyDoc> {
         key((s, None), "prewarp_hz", "Hz", Some(prewarp_default()), format!("{}, or {NO_PREWARP_HZ}", freq()), "Tustin pre-warping frequency; 0: plain Tustin, no pre-warping (as `--prewarp-hz 0`)", "747.0"),
         key((s, None), "computational_delay", "–", Some(format!("{}", defaults::COMPUTATIONAL_DELAY)), "true or false".into(), "one sample of delay in the sampled controller", "true"),
         key((s, None), "saturation_e712", "–", Some(format!("{}", defaults::SATURATION_E712)), "true or false".into(), "clip the actuator command to the E712's −3 … 13.5 V", "true"),
+        key((s, None), "member", "–", Some("the member that binds the set's robust linear design".into()), "1 … the number of members; only with `[plant] kind = \"frf_set\"`".into(), "on a set of measured plants, the member whose fitted model is simulated, at the set's gains (`--member` overrides it)", "5"),
     ]);
     let i = "implementation";
     let not_both = "; not also in [simulation]";

@@ -680,6 +680,20 @@ fn certificate_text(k: &resetshape::design::shaped_tuning::ShapedConstraints) ->
 /// the describing-function check of each sine case.
 pub fn simulate_text(cmp: &Comparison) -> String {
     let mut o = String::new();
+    if let Some(m) = &cmp.member {
+        out!(
+            o,
+            "plant: member {} of {} ({}){}, its fitted model at the set's gains; another member: --member N or [simulation] member",
+            m.member,
+            m.members,
+            m.name,
+            match (m.binding, m.chosen) {
+                (true, false) => ", the member that binds the set (the default)",
+                (true, true) => ", the member that binds the set",
+                (false, _) => "",
+            }
+        );
+    }
     if let Some(m) = &cmp.plant_model {
         out!(o, "{}", plant_model_line(m));
     }

@@ -236,6 +236,24 @@ pub struct Comparison {
     /// A measured plant: the fitted model simulated in its place.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plant_model: Option<resetshape::lti::vector_fit::ModelUse>,
+    /// A set of measured plants (`kind = "frf_set"`): the member simulated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub member: Option<SimulatedMember>,
+}
+
+/// The member of a set that `simulate` runs ([`compare_with`]): its fitted model is the
+/// plant, at the set's gains (the robust linear loop at the set's KP, the CgLp at the
+/// set's CgLp KP; the non-robust linear loop and a `[reset]` loop keep theirs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimulatedMember {
+    /// 1-based, as `[simulation] member` and `--member` count.
+    pub member: usize,
+    pub name: String,
+    pub members: usize,
+    /// The member binds the set's robust linear design (the default).
+    pub binding: bool,
+    /// Chosen by `[simulation] member` or `--member` (else the binding member).
+    pub chosen: bool,
 }
 
 fn label(r: &Reference) -> String {
@@ -391,8 +409,84 @@ pub fn compare_with(
                 .kp;
         }
     }
+    if !problem.plant_set.is_empty() && !problem.for_target {
+        return compare_set_member(problem, report, ctrls, spec, progress);
+    }
+    if let Some(m) = spec.member {
+        return Err(resetshape::error::invalid(
+            "simulation.member",
+            format!(
+                "is {m}, but {}",
+                if problem.plant_set.is_empty() {
+                    "the plant is not a set of measured plants (`kind = \"frf_set\"`)"
+                } else {
+                    "a set with [implementation] is simulated on its first member"
+                }
+            ),
+        ));
+    }
     let mut cmp = compare_controllers_with(problem, &ctrls, spec, progress)?;
     cmp.plant_model = report.plant_model.clone();
+    Ok(cmp)
+}
+
+/// [`compare_with`] on a set of measured plants: one member's fitted model is the plant
+/// (`[simulation] member`, 1-based; absent: the member that binds the set's robust linear
+/// design), at the set's gains ([`SimulatedMember`]). One member, not all: every member
+/// multiplies the run's cases, and the binding member is the one nearest the band's edge.
+fn compare_set_member(
+    problem: &Problem,
+    report: &DesignReport,
+    mut ctrls: Vec<Controller>,
+    spec: &SimulationSpec,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
+    let n = problem.plant_set.len();
+    let binding = report.frf_set.as_ref().map(|s| s.binding_member);
+    let index = match spec.member {
+        Some(m) if (1..=n).contains(&m) => m - 1,
+        Some(m) => {
+            return Err(resetshape::error::invalid(
+                "simulation.member",
+                format!("is {m}, but the set has members 1 to {n}"),
+            ))
+        }
+        None => binding.unwrap_or(0),
+    };
+    for c in &mut ctrls {
+        match c.name {
+            "robust_linear" => {
+                if let Some(s) = &report.frf_set {
+                    c.kp = s.kp;
+                }
+            }
+            "cglp" => {
+                if let Some(s) = report.frf_set_methods.as_ref().and_then(|m| m.cglp.as_ref()) {
+                    c.kp = s.kp;
+                }
+            }
+            _ => {}
+        }
+    }
+    let (name, plant) = &problem.plant_set[index];
+    let mut member_problem = problem.clone();
+    member_problem.plant = plant.clone();
+    let mut cmp = compare_controllers_with(&member_problem, &ctrls, spec, progress)?;
+    let mut at = vec![("linear fc(1)", report.linear.sweep.fc_hz.nominal)];
+    if let Some(s) = &report.frf_set {
+        at = vec![
+            ("linear fc(1)", s.members[index].sweep.fc_hz.nominal),
+            ("linear fc(κ̄)", s.members[index].sweep.fc_hz.worst),
+        ];
+    }
+    cmp.plant_model = crate::design::plant_model_use(plant, &at, false);
+    cmp.member = Some(SimulatedMember {
+        member: index + 1,
+        name: name.clone(),
+        members: n,
+        binding: binding == Some(index),
+        chosen: spec.member.is_some(),
+    });
     Ok(cmp)
 }
 
@@ -564,6 +658,7 @@ pub fn compare_controllers_with(
             }),
             None => None,
         },
+        member: None,
         plain_tustin: spec.fs_hz.is_some()
             && spec.discretisation().is_ok_and(|d| d.is_plain_tustin()),
         plant_model: None,
