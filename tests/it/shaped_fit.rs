@@ -79,10 +79,10 @@ fn shaped_tuner_on_noisy_frfs_reaches_its_model_result() {
     );
     let (f0, g0, s0) = shaped_fc1(&model);
     eprintln!("model: fc(1) {f0:.3} Hz, gamma {g0:.4}, {s0:.1} s");
-    // CI runs the two draws that were the worst of the full run (800 points draw 0,
-    // +0.433 %; 1500 points draw 1, +0.693 %: docs/method.md §6.1); the noisy FRF of data/
-    // is the vector_fit test's. RESETSHAPE_SHAPED_FIT_ALL=1 runs the FRF and all six draws
-    // (about 8 min).
+    // CI runs two draws: 800 points draw 0 (+0.362 %, the one whose KP the data move,
+    // −0.164 %) and 1500 points draw 1 (+0.693 %, the worst of the full run: docs/method.md
+    // §6.1); the noisy FRF of data/ is the vector_fit test's. RESETSHAPE_SHAPED_FIT_ALL=1
+    // runs the FRF and all six draws (about 3 min).
     let all = std::env::var_os("RESETSHAPE_SHAPED_FIT_ALL").is_some();
     let mut members = Vec::new();
     if all {
