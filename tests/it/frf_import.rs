@@ -915,16 +915,29 @@ fn set_tuner_without_a_feasible_cglp_reports_the_rest_and_the_reason() {
     let worst = (0..pm_ref.len())
         .max_by(|&a, &b| outside(pm_ref[a]).total_cmp(&outside(pm_ref[b])))
         .unwrap();
-    assert!(outside(pm_ref[worst]) > 0.0, "the reference finds a member outside the band");
+    assert!(
+        outside(pm_ref[worst]) > 0.0,
+        "the reference finds a member outside the band"
+    );
     assert_eq!(f["worst_member"].as_u64().unwrap() as usize, worst);
     let viol = &f["worst_violation"];
     assert_eq!(viol["kappa"].as_f64().unwrap(), 1.0);
     let pm = viol["pm_deg"].as_f64().unwrap();
-    assert!((pm - pm_ref[worst]).abs() < 0.3, "{pm} vs {}", pm_ref[worst]);
+    assert!(
+        (pm - pm_ref[worst]).abs() < 0.3,
+        "{pm} vs {}",
+        pm_ref[worst]
+    );
     assert!((viol["by_deg"].as_f64().unwrap() - outside(pm)).abs() < 1e-9);
     // The text says the same.
     let out = resetshape(&["design", path.to_str().unwrap()], root);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("CgLp tuning over the set: no feasible CgLp"), "{text}");
-    assert!(text.contains(&format!("worst member               member {}", worst + 1)), "{text}");
+    assert!(
+        text.contains("CgLp tuning over the set: no feasible CgLp"),
+        "{text}"
+    );
+    assert!(
+        text.contains(&format!("worst member               member {}", worst + 1)),
+        "{text}"
+    );
 }

@@ -102,7 +102,10 @@ fn frf_set_fit_error_per_member_at_the_default_and_higher_orders() {
         let (_, model) = chain.fitted_models().next().unwrap();
         let auto = direct_fit(i, FitOrder::Auto);
         assert_eq!(model.order(), auto.order(), "{name}");
-        assert!((model.rms_error_pct() - auto.rms_error_pct()).abs() < 1e-12, "{name}");
+        assert!(
+            (model.rms_error_pct() - auto.rms_error_pct()).abs() < 1e-12,
+            "{name}"
+        );
         let mut line = format!(
             "{name}: auto (order {}) {:.2} %;",
             auto.order(),
@@ -151,7 +154,11 @@ fn simulate_on_a_set_runs_the_binding_member_at_the_sets_gain() {
         ];
         args.extend_from_slice(extra);
         let out = resetshape(&args);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         serde_json::from_slice(&out.stdout).unwrap()
     };
     let design = {
@@ -184,11 +191,24 @@ fn simulate_on_a_set_runs_the_binding_member_at_the_sets_gain() {
         });
         let reference = crate::common::run_reference("frf_set_member_step.py", &input);
         let r = reference["overshoot_pct"].as_f64().unwrap();
-        eprintln!("member {}: overshoot {ours:.4} % vs python-control {r:.4} %", index + 1);
-        assert!((ours - r).abs() < 0.01, "member {}: {ours} vs {r}", index + 1);
+        eprintln!(
+            "member {}: overshoot {ours:.4} % vs python-control {r:.4} %",
+            index + 1
+        );
+        assert!(
+            (ours - r).abs() < 0.01,
+            "member {}: {ours} vs {r}",
+            index + 1
+        );
     }
     // A member out of range is refused by the flag's name.
-    let out = resetshape(&["simulate", "configs/p621_frf_set.toml", "--member", "9", "--quiet"]);
+    let out = resetshape(&[
+        "simulate",
+        "configs/p621_frf_set.toml",
+        "--member",
+        "9",
+        "--quiet",
+    ]);
     assert!(!out.status.success());
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("--member") && e.contains("1 to 5"), "{e}");

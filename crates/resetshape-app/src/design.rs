@@ -668,8 +668,7 @@ pub fn design_with(
             let main = if others.is_empty() {
                 tune(&shape, req, an, settings, linear_fc, progress)
             } else {
-                match tune_over_members(&shape, &others, req, an, settings, linear_fc, progress)
-                {
+                match tune_over_members(&shape, &others, req, an, settings, linear_fc, progress) {
                     // A set the tuner cannot satisfy: the rest of the design is reported
                     // with the tuner's reason, as a fixed design that is not robust is
                     // (exit status 0, the verdict in the output).

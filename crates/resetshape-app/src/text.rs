@@ -157,7 +157,10 @@ fn set_design_text(title: &str, set: &resetshape::design::frf_set::SetDesign) ->
 /// first member alone leaves the set's band (which member, which κ, by how much).
 pub fn set_tuning_failure_text(f: &crate::design::SetTuningFailure) -> String {
     let mut o = String::new();
-    out!(o, "CgLp tuning over the set: no feasible CgLp (the CgLp sections are left out)");
+    out!(
+        o,
+        "CgLp tuning over the set: no feasible CgLp (the CgLp sections are left out)"
+    );
     out!(o, "  tuner                      {}", f.reason);
     if let Some(c) = &f.first_member_cglp {
         out!(
@@ -181,7 +184,12 @@ pub fn set_tuning_failure_text(f: &crate::design::SetTuningFailure) -> String {
     if let (Some(i), Some(name), Some(v)) =
         (f.worst_member, &f.worst_member_name, &f.worst_violation)
     {
-        out!(o, "  worst member               member {} ({name}): {}", i + 1, v.text());
+        out!(
+            o,
+            "  worst member               member {} ({name}): {}",
+            i + 1,
+            v.text()
+        );
     }
     if let Some(e) = &f.diagnosis_error {
         out!(o, "  diagnosis                  not available: {e}");

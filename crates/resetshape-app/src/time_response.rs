@@ -461,7 +461,11 @@ fn compare_set_member(
                 }
             }
             "cglp" => {
-                if let Some(s) = report.frf_set_methods.as_ref().and_then(|m| m.cglp.as_ref()) {
+                if let Some(s) = report
+                    .frf_set_methods
+                    .as_ref()
+                    .and_then(|m| m.cglp.as_ref())
+                {
                     c.kp = s.kp;
                 }
             }

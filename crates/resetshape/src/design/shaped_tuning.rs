@@ -335,6 +335,7 @@ pub(crate) struct ShapedOptimum {
 /// # Errors
 /// A plant without a state-space model (measured FRF), or no grid point that meets every
 /// constraint.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn tune_shaped(
     ctx: &Search<'_>,
     linear_shape: &Chain,
