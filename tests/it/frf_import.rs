@@ -941,3 +941,105 @@ fn set_tuner_without_a_feasible_cglp_reports_the_rest_and_the_reason() {
         "{text}"
     );
 }
+
+#[test]
+#[cfg_attr(
+    not(resetshape_python),
+    ignore = "needs the reference Python (numpy, scipy, python-control): set RESETSHAPE_PYTHON or create .venv as .ci/run does"
+)]
+fn export_on_a_set_checks_every_member_and_names_the_binding_one() {
+    // Reference: python-control's `margin` of each member's loop KP·C·P_m at the exported
+    // KP (tests/reference/frf_set_margins.py, P_m the member's samples). At fs = 1 MHz the
+    // sampled loop loses at most ω_c·(T/2 + T) = 0.24° at fc ≤ 440 Hz (the hold and one
+    // sample of computational delay), on top of the 0.3° of the continuous comparison
+    // (frf_set_design_member_margins_against_python_control): tolerance 0.55°. The binding
+    // member is the one whose margin is nearest (or farthest outside) the band's edge.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("out");
+    let args = |allow: bool| {
+        let mut a = vec![
+            "export".to_string(),
+            "configs/p621_frf_set.toml".into(),
+            "--fs-hz".into(),
+            "1e6".into(),
+            "--controller".into(),
+            "robust-linear".into(),
+            "--out".into(),
+            out_dir.display().to_string(),
+        ];
+        if allow {
+            a.push("--allow-outside-band".into());
+        }
+        a
+    };
+    let refused = resetshape(
+        &args(false).iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        root,
+    );
+    assert!(!refused.status.success());
+    let e = String::from_utf8_lossy(&refused.stderr);
+    assert!(e.contains("member 5 of the set"), "{e}");
+    let out = resetshape(
+        &args(true).iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        root,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("sampled_loop.json")).unwrap())
+            .unwrap();
+    let kp = v["kp"].as_f64().unwrap();
+    let members: Vec<serde_json::Value> = [
+        "p621_set_1_0.5V.csv",
+        "p621_set_2_1.25V.frd",
+        "p621_set_3_2.5V.txt",
+        "p621_set_4_3.75V.csv",
+        "p621_set_5_5V.frd",
+    ]
+    .iter()
+    .map(|f| {
+        let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
+        let frf = read(&text, f, &ImportOptions::default());
+        let w: Vec<f64> = frf.omega().collect();
+        let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
+        serde_json::json!({
+            "omega": w,
+            "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
+            "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
+        })
+    })
+    .collect();
+    let input = serde_json::json!({
+        "kp": kp,
+        "pi2": {"fi_hz": 300.0, "fi2_hz": 40.0},
+        "notch": {"f_hz": 747.0, "zeta_num": 0.0089, "zeta_den": 1.0},
+        "members": members,
+    });
+    let reference = crate::common::run_reference("frf_set_margins.py", &input);
+    let ours = v["members"].as_array().unwrap();
+    assert_eq!(ours.len(), 5);
+    let mut pm_ref = Vec::new();
+    for (i, m) in ours.iter().enumerate() {
+        let pm = m["pm_deg"]["nominal"].as_f64().unwrap();
+        let r = reference["results"][i]["pm_deg"].as_f64().unwrap();
+        eprintln!(
+            "member {}: sampled PM {pm:.3} vs python-control {r:.3} deg",
+            i + 1
+        );
+        assert!((pm - r).abs() < 0.55, "member {}: {pm} vs {r}", i + 1);
+        pm_ref.push(r);
+    }
+    let margin = |pm: f64| (pm - 48.0).min(61.0 - pm);
+    let least = (0..5)
+        .min_by(|&a, &b| margin(pm_ref[a]).total_cmp(&margin(pm_ref[b])))
+        .unwrap();
+    assert_eq!(v["binding_member"].as_u64().unwrap() as usize, least);
+    assert!(v["unsafe_reason"]
+        .as_str()
+        .unwrap()
+        .contains(&format!("member {}", least + 1)));
+}

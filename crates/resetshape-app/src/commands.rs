@@ -1318,6 +1318,26 @@ pub struct ExportOutcome {
     /// Written with `--allow-outside-band` although the export is unsafe: why.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unsafe_reason: Option<String>,
+    /// A set of measured plants: the sampled loop of every member (its fitted model behind
+    /// the hold); `sampled_loop` is the binding member's, the one nearest (or farthest
+    /// outside) the band's edge.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub members: Vec<MemberSampledLoop>,
+    /// Index (0-based) of the binding member.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub binding_member: Option<usize>,
+}
+
+/// One member's sampled loop in [`ExportOutcome::members`].
+#[derive(Debug, Clone, Serialize)]
+pub struct MemberSampledLoop {
+    pub name: String,
+    pub pm_deg: resetshape::design::proposition1::Ends,
+    pub pm_deg_min_over_kappa: f64,
+    pub pm_deg_max_over_kappa: f64,
+    /// Every PM within the band (with the tolerance) and the discrete loop stable.
+    pub robust: bool,
+    pub stable: bool,
 }
 
 /// The loop `export` writes out: name, description, controller chain, KP, continuous sweep.
@@ -1381,7 +1401,7 @@ pub fn exported_design(
                 reset: None,
             }))
         };
-    match which {
+    let d = match which {
         ExportedLoop::RobustLinear => Ok(with_description(ExportedDesign {
             name: "robust_linear",
             description: String::new(),
@@ -1421,7 +1441,31 @@ pub fn exported_design(
             })?;
             cglp_design("cglp_tuned", &c)
         }
+    }?;
+    Ok(at_set_gain(problem, &report, d))
+}
+
+/// On a set of measured plants (without `[implementation]`): the robust linear loop and the
+/// CgLp at the set's gain (`frf_set.kp`, `frf_set_methods.cglp.kp`), with the binding
+/// member's continuous sweep, as `simulate` runs them; every other design as it is.
+fn at_set_gain(problem: &Problem, report: &DesignReport, mut d: ExportedDesign) -> ExportedDesign {
+    if problem.plant_set.is_empty() || problem.for_target {
+        return d;
     }
+    let set = match d.name {
+        "robust_linear" => report.frf_set.as_ref(),
+        "cglp" => report
+            .frf_set_methods
+            .as_ref()
+            .and_then(|m| m.cglp.as_ref()),
+        _ => None,
+    };
+    if let Some(s) = set {
+        d.kp = s.kp;
+        d.sweep = s.members[s.binding_member].sweep.clone();
+        d.description = d.describe(d.kp);
+    }
+    d
 }
 
 /// `resetshape export`: the designed controller discretised at `fs_hz`, written as C,
@@ -1600,6 +1644,57 @@ pub fn run_export_from(
         }
         Err(e) => return Err(rate_rule.err().unwrap_or(e)),
     };
+    // A set: the same controller on every member; the binding member's check is the one
+    // reported (and refused).
+    let mut members = Vec::new();
+    let mut binding = None;
+    let mut check = check;
+    let mut binding_loop = None;
+    if !problem.plant_set.is_empty() && !problem.for_target {
+        let req = &problem.requirements;
+        let margin = |c: &resetshape::export::sampled_loop::SampledLoop| {
+            if c.stability.stable {
+                (c.pm_deg_min_over_kappa - req.pm_min_deg())
+                    .min(req.pm_max_deg() - c.pm_deg_max_over_kappa)
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        let mut checks = Vec::new();
+        for (name, plant) in &problem.plant_set {
+            let sys =
+                resetshape::closed_loop::reset_loop::ResetLoop::from_chains(kp, &d.chain, plant)?;
+            let sh = d.chain.then(plant);
+            let c = sampled_loop(
+                &DesignedLoop {
+                    shape: &sh,
+                    kp,
+                    system: &sys,
+                    requirements: req,
+                    analysis: &problem.analysis,
+                    fc_hz,
+                },
+                options,
+                request.pm_tolerance_deg,
+            )?;
+            members.push(MemberSampledLoop {
+                name: name.clone(),
+                pm_deg: c.pm_deg,
+                pm_deg_min_over_kappa: c.pm_deg_min_over_kappa,
+                pm_deg_max_over_kappa: c.pm_deg_max_over_kappa,
+                robust: c.robust && c.stability.stable,
+                stable: c.stability.stable,
+            });
+            checks.push((c, sh, sys));
+        }
+        let b = (0..checks.len())
+            .min_by(|&i, &j| margin(&checks[i].0).total_cmp(&margin(&checks[j].0)))
+            .expect("a set has members");
+        let (c, sh, sys) = checks.swap_remove(b);
+        check = c;
+        binding = Some(b);
+        binding_loop = Some((sh, sys));
+    }
     // Designed for the target, the lowest rate redesigns KP at each rate; the continuous
     // design keeps its KP.
     let lowest_for_target = || {
@@ -1611,16 +1706,32 @@ pub fn run_export_from(
             options,
         )
     };
-    let lowest = if problem.for_target {
-        lowest_for_target()?
-    } else {
-        lowest_fs(&lp, options, request.pm_tolerance_deg)?
+    let lowest = match (&binding_loop, problem.for_target) {
+        (_, true) => lowest_for_target()?,
+        (Some((sh, sys)), false) => lowest_fs(
+            &DesignedLoop {
+                shape: sh,
+                system: sys,
+                ..lp
+            },
+            options,
+            request.pm_tolerance_deg,
+        )?,
+        (None, false) => lowest_fs(&lp, options, request.pm_tolerance_deg)?,
     };
     let unsafe_reason = resetshape::export::sampled_loop::unsafe_reason(
         &check,
         &problem.requirements,
         rate_rule.err().map(|e| e.to_string()),
-    );
+    )
+    .map(|why| match binding {
+        Some(b) => format!(
+            "member {} of the set ({}), the binding one: {why}",
+            b + 1,
+            problem.plant_set[b].0
+        ),
+        None => why,
+    });
     if let Some(why) = &unsafe_reason {
         if !request.allow_outside_band {
             let target_lowest = if problem.for_target {
@@ -1691,7 +1802,7 @@ pub fn run_export_from(
     files.dedup_by(|a, b| a.0 == b.0);
     let outcome = ExportOutcome {
         plant_model: crate::design::plant_model_use(
-            &problem.plant,
+            binding.map_or(&problem.plant, |b| &problem.plant_set[b].1),
             &[
                 ("fc(1)", d.sweep.fc_hz.nominal),
                 ("fc(κ̄)", d.sweep.fc_hz.worst),
@@ -1732,6 +1843,8 @@ pub fn run_export_from(
         },
         plain_tustin: options.discretisation.is_plain_tustin(),
         unsafe_reason,
+        members,
+        binding_member: binding,
     };
     files.push(("sampled_loop.json".to_string(), to_json_pretty(&outcome)?));
     // Every file of the export appears together or not at all (`output::OutputSet`).

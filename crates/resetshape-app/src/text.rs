@@ -872,6 +872,31 @@ pub fn export_text(o: &crate::commands::ExportOutcome) -> String {
     if o.plain_tustin {
         out!(s, "  {PLAIN_TUSTIN_TEXT}");
     }
+    if let Some(b) = o.binding_member {
+        out!(
+            s,
+            "  on every member of the set at the set's KP {:.6}; the lines below are member {}'s, the binding one",
+            o.sampled_loop_kp,
+            b + 1
+        );
+        for (i, m) in o.members.iter().enumerate() {
+            out!(
+                s,
+                "    member {} {:<28} PM {:.2} … {:.2} deg over κ, {}",
+                i + 1,
+                m.name,
+                m.pm_deg_min_over_kappa,
+                m.pm_deg_max_over_kappa,
+                if !m.stable {
+                    "UNSTABLE"
+                } else if m.robust {
+                    "inside the band"
+                } else {
+                    "outside the band"
+                }
+            );
+        }
+    }
     for p in &c.phase_loss {
         out!(
             s,
