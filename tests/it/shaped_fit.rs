@@ -115,3 +115,34 @@ fn shaped_tuner_on_noisy_frfs_reaches_its_model_result() {
     eprintln!("worst |gap| {worst:.3} % over {} members", members.len());
     assert!(worst <= GAP_PCT, "worst gap {worst:.3} % > {GAP_PCT} %");
 }
+
+#[test]
+fn shaped_tuner_over_a_duplicated_member_is_the_single_plant_shaped_tuner() {
+    // Reference: the single-plant shaped tuner (`kind = "frf"`, no members) on the noisy
+    // FRF of data/. A set of that file twice scores every candidate over both members'
+    // fitted loops (`Search::with_members`); with identical members the set's KP is the
+    // member's KP* and every check the single plant's, so the optimum must be the same
+    // point (to 1e-12 relative).
+    let one = shaped_on_data();
+    let two = shaped_on(
+        "[plant]\nkind = \"frf_set\"\npaths = [\"data/p621_frf_noisy.csv\", \"data/p621_frf_noisy.csv\"]\n",
+    );
+    assert_eq!(two.plant_set.len(), 2);
+    let got: Vec<[f64; 4]> = [one, two]
+        .iter()
+        .map(|p| {
+            let r = resetshape_app::design::design(p, &NoProgress).unwrap();
+            let c = r.cglp.unwrap();
+            [
+                c.params.gamma(),
+                c.params.fr_hz(),
+                c.params.ff_hz(),
+                c.sweep.kp,
+            ]
+        })
+        .collect();
+    eprintln!("single {:?}, set of two {:?}", got[0], got[1]);
+    for (a, b) in got[0].iter().zip(&got[1]) {
+        assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} vs {b}");
+    }
+}

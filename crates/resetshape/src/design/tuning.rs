@@ -135,10 +135,12 @@ pub fn tune_with_search_points(
 
 /// [`tune`] over a set of plant instances (`kind = "frf_set"`, issue 30): `linear_shape`
 /// is the first member's `C·P_1`, `members` the others' `C·P_m`. The exact method's
-/// search scores each candidate over every member × κ ([`Search::with_members`]); the
-/// shaped tuner, the smoothed global stage, the accuracy bounds, the paper's method and
-/// the final analysis (the returned `sweep`) stay on the first member: the set's own KP
-/// and margins are Proposition 1 over the set ([`crate::design::frf_set`]).
+/// search scores each candidate over every member × κ ([`Search::with_members`]), and so
+/// does the shaped tuner's search on the members' fitted loops; the shaped tuner's model
+/// checks (two resets, certificate, LMI) and its KP on the data, the smoothed global stage,
+/// the accuracy bounds, the paper's method and the final analysis (the returned `sweep`)
+/// stay on the first member: the set's own KP and margins are Proposition 1 over the set
+/// ([`crate::design::frf_set`]).
 ///
 /// # Errors
 /// As [`tune`], and a member that cannot be evaluated on the search grid.
@@ -211,7 +213,7 @@ fn tune_on(
         None => c,
     };
     let search_shape = with_sampling(linear_shape.clone());
-    let members: Vec<Chain> = members.iter().cloned().map(with_sampling).collect();
+    let member_shapes: Vec<Chain> = members.iter().cloned().map(with_sampling).collect();
     let ctx = Search::new(
         &search_shape,
         req,
@@ -220,7 +222,7 @@ fn tune_on(
         linear_fc,
         search_points,
     )?
-    .with_members(&members)?;
+    .with_members(&member_shapes)?;
     // A shaping filter comes with the exact method (TuningSettings::with_shaping).
     if let Some(shaping) = settings.shaping() {
         // On measured data the search, KP and the checks that need a model run on the
@@ -230,15 +232,22 @@ fn tune_on(
         // blocks as the data's; the certificates on the continuous fitted loop.
         let fitted = fitted_chain(linear_shape);
         let fitted_search = fitted.clone().map(with_sampling);
+        // A set: the fit's search scores every member's fitted loop, as the exact tuner
+        // scores every member's data (`Search::with_members`).
         let fitted_ctx = match &fitted_search {
-            Some(f) => Some(Search::new(
-                f,
-                req,
-                analysis,
-                settings,
-                linear_fc,
-                search_points,
-            )?),
+            Some(f) => {
+                let fitted_members: Vec<Chain> = members
+                    .iter()
+                    .map(|m| fitted_chain(m).map(with_sampling))
+                    .collect::<Option<_>>()
+                    .ok_or_else(|| {
+                        Error::Design("a member of the set has no fitted model".into())
+                    })?;
+                Some(
+                    Search::new(f, req, analysis, settings, linear_fc, search_points)?
+                        .with_members(&fitted_members)?,
+                )
+            }
             None => None,
         };
         let (sctx, shape) = match (&fitted_ctx, &fitted) {
