@@ -3,6 +3,7 @@
 
 use super::frf_family::{Member, Plant};
 use resetshape::closed_loop::block::{Block, Chain};
+use resetshape::design::tuning::KpOnDataReport;
 use resetshape::lti::vector_fit::{fit, FitOptions};
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{Config, Problem, P621_SHAPED_TOML};
@@ -52,6 +53,14 @@ fn shaped_fc1(p: &Problem) -> (f64, f64, f64) {
         "  PM over κ {:.3}–{:.3}°, robust {}",
         c.sweep.pm_deg_min_over_kappa, c.sweep.pm_deg_max_over_kappa, c.sweep.robust
     );
+    if let Some(f) = &c.shape_from_fit {
+        eprintln!("  {}", resetshape_app::text::shape_from_fit_text(f));
+        // KP on the data: the design shown keeps the data's band wherever the data
+        // admit a KP near the fit's.
+        if f.kp != KpOnDataReport::NotRobustOnData {
+            assert!(c.sweep.robust, "{:?}", c.sweep.worst_violation);
+        }
+    }
     (c.sweep.fc_hz.nominal, c.params.gamma(), s)
 }
 
@@ -70,10 +79,10 @@ fn shaped_tuner_on_noisy_frfs_reaches_its_model_result() {
     );
     let (f0, g0, s0) = shaped_fc1(&model);
     eprintln!("model: fc(1) {f0:.3} Hz, gamma {g0:.4}, {s0:.1} s");
-    // CI runs the two draws that were the worst of the full run (800 points draw 0,
-    // +0.433 %; 1500 points draw 1, +0.693 %: docs/method.md §6.1); the noisy FRF of data/
-    // is the vector_fit test's. RESETSHAPE_SHAPED_FIT_ALL=1 runs the FRF and all six draws
-    // (about 8 min).
+    // CI runs two draws: 800 points draw 0 (+0.362 %, the one whose KP the data move,
+    // −0.164 %) and 1500 points draw 1 (+0.693 %, the worst of the full run: docs/method.md
+    // §6.1); the noisy FRF of data/ is the vector_fit test's. RESETSHAPE_SHAPED_FIT_ALL=1
+    // runs the FRF and all six draws (about 3 min).
     let all = std::env::var_os("RESETSHAPE_SHAPED_FIT_ALL").is_some();
     let mut members = Vec::new();
     if all {
@@ -105,4 +114,35 @@ fn shaped_tuner_on_noisy_frfs_reaches_its_model_result() {
     }
     eprintln!("worst |gap| {worst:.3} % over {} members", members.len());
     assert!(worst <= GAP_PCT, "worst gap {worst:.3} % > {GAP_PCT} %");
+}
+
+#[test]
+fn shaped_tuner_over_a_duplicated_member_is_the_single_plant_shaped_tuner() {
+    // Reference: the single-plant shaped tuner (`kind = "frf"`, no members) on the noisy
+    // FRF of data/. A set of that file twice scores every candidate over both members'
+    // fitted loops (`Search::with_members`); with identical members the set's KP is the
+    // member's KP* and every check the single plant's, so the optimum must be the same
+    // point (to 1e-12 relative).
+    let one = shaped_on_data();
+    let two = shaped_on(
+        "[plant]\nkind = \"frf_set\"\npaths = [\"data/p621_frf_noisy.csv\", \"data/p621_frf_noisy.csv\"]\n",
+    );
+    assert_eq!(two.plant_set.len(), 2);
+    let got: Vec<[f64; 4]> = [one, two]
+        .iter()
+        .map(|p| {
+            let r = resetshape_app::design::design(p, &NoProgress).unwrap();
+            let c = r.cglp.unwrap();
+            [
+                c.params.gamma(),
+                c.params.fr_hz(),
+                c.params.ff_hz(),
+                c.sweep.kp,
+            ]
+        })
+        .collect();
+    eprintln!("single {:?}, set of two {:?}", got[0], got[1]);
+    for (a, b) in got[0].iter().zip(&got[1]) {
+        assert!((a - b).abs() <= 1e-12 * a.abs(), "{a} vs {b}");
+    }
 }

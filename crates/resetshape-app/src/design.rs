@@ -36,7 +36,7 @@ use resetshape::design::theorem1::{theorem1_at, theorem1_best, ComplexOrderBound
 use resetshape::design::tuning::{
     tune, tune_over_members, Method, Objective, Tuned, TuningSettings,
 };
-use resetshape::error::Result;
+use resetshape::error::{Error, Result};
 use resetshape::lti::frequency::rad_s;
 
 /// How a CgLp's gain `𝒦P` was chosen (JSON: `config`, `proposition1_sidf`, `tuning`).
@@ -94,6 +94,25 @@ pub struct CglpDesign {
     /// How well the describing functions predict this loop ([`cglp_df_prediction`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub df_prediction: Option<DfPrediction>,
+    /// A shaped CgLp tuned on measured data: its shape came from the fitted model, its
+    /// margins from the data, its KP as [`ShapeFromFit`] says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shape_from_fit: Option<ShapeFromFit>,
+}
+
+/// Which parts of a shaped CgLp tuned on measured data came from the fitted model
+/// (docs/method.md §6.1, "On measured data"): the shape `(γ, fr, ff, C_s)` was searched on
+/// the model; KP is the fit's where the data's κ sweep keeps the band at it (`kp_from =
+/// "fit"`), else the nearest KP where it does (`"data"`), else the fit's, not robust on the
+/// data (`"not_robust_on_data"`); the margins are always the data's.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShapeFromFit {
+    pub fit_order: usize,
+    pub fit_rms_error_pct: f64,
+    /// The fit's relative error at the CgLp's cross-overs.
+    pub error_at_fc: Vec<resetshape::lti::vector_fit::ErrorAt>,
+    #[serde(flatten)]
+    pub kp: resetshape::design::tuning::KpOnDataReport,
 }
 
 /// The CgLp's SIDF `𝒞1 = R1·C_L` over the analysis grid: how much phase it leads and how
@@ -176,7 +195,28 @@ impl CglpDesign {
             accuracy: t.accuracy,
             sidf: None,
             df_prediction: None,
+            shape_from_fit: None,
         }
+    }
+
+    /// [`Self::from_tuned`] with, for a shaped CgLp searched on the fitted model of
+    /// `plant`'s measured data, which parts came from the fit ([`ShapeFromFit`]).
+    fn from_tuned_on(t: Tuned, plant: &Chain) -> Self {
+        let kp = t.kp_on_data.clone();
+        let mut d = Self::from_tuned(t);
+        d.shape_from_fit = kp.and_then(|kp| {
+            let at = [
+                ("cglp fc(1)", d.sweep.fc_hz.nominal),
+                ("cglp fc(κ̄)", d.sweep.fc_hz.worst),
+            ];
+            plant_model_use(plant, &at, false).map(|m| ShapeFromFit {
+                fit_order: m.order,
+                fit_rms_error_pct: m.rms_error_pct,
+                error_at_fc: m.error_at_fc,
+                kp,
+            })
+        });
+        d
     }
 
     /// The loop chain `CgLp · C · P`.
@@ -352,6 +392,11 @@ pub struct DesignReport {
     /// model, the stability verdicts.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frf_set_methods: Option<SetMethods>,
+    /// `[cglp] mode = "optimize"` over a set that no CgLp of the search satisfies: the
+    /// tuner's reason and where the CgLp tuned on the first member alone fails over the
+    /// set (the report then has no `cglp`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cglp_tuning_failure: Option<SetTuningFailure>,
 }
 
 /// The methods of a design over the members of a set (`kind = "frf_set"`, issue 30): the
@@ -413,6 +458,86 @@ pub fn plant_model_use(plant: &Chain, crossovers: &[(&str, f64)], curve: bool) -
         .fitted_models()
         .next()
         .map(|(frf, m)| ModelUse::new(frf, m, crossovers, curve))
+}
+
+/// Why the tuner over a set found no CgLp ([`DesignReport::cglp_tuning_failure`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct SetTuningFailure {
+    /// The tuner's error.
+    pub reason: String,
+    /// The CgLp the same tuner finds on the first member alone, at its own KP rule
+    /// (Proposition 1 over the set), absent when that tuning fails too.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_member_cglp: Option<Cglp>,
+    /// That CgLp over the set: every member × κ at the least of the members' gains.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub over_set: Option<resetshape::design::frf_set::SetDesign>,
+    /// The member (0-based) whose margin misses the band by the most there, its name and
+    /// the violation (κ, cross-over, margin, by how much).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_member: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_member_name: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_violation: Option<resetshape::design::proposition1::PmViolation>,
+    /// Why the diagnosis is missing (the first member's tuning or the set's analysis
+    /// failed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diagnosis_error: Option<String>,
+}
+
+impl SetTuningFailure {
+    /// The tuner's `reason`, and where the CgLp tuned on the first member (`shape`,
+    /// `C·P_1`) alone leaves the set's band: that member's optimum is what the set's
+    /// search would have reached without the other members.
+    fn diagnose(
+        problem: &Problem,
+        shape: &Chain,
+        settings: &TuningSettings,
+        linear_fc: (f64, f64),
+        reason: String,
+        progress: &dyn Progress,
+    ) -> Self {
+        let mut f = Self {
+            reason,
+            first_member_cglp: None,
+            over_set: None,
+            worst_member: None,
+            worst_member_name: None,
+            worst_violation: None,
+            diagnosis_error: None,
+        };
+        let (req, an) = (&problem.requirements, &problem.analysis);
+        let over = tune(shape, req, an, settings, linear_fc, progress).and_then(|t| {
+            let controller = t.cglp.chain()?.then(&problem.linear);
+            let shapes: Vec<(String, Chain)> = problem
+                .plant_set
+                .iter()
+                .map(|(name, plant)| (name.clone(), controller.then(plant)))
+                .collect();
+            let set = resetshape::design::frf_set::proposition1_over_set(&shapes, req, an)?;
+            Ok((t.cglp, set))
+        });
+        match over {
+            Ok((cglp, set)) => {
+                let worst = set
+                    .members
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, m)| Some((i, m.sweep.worst_violation.as_ref()?)))
+                    .max_by(|a, b| a.1.by_deg.total_cmp(&b.1.by_deg));
+                if let Some((i, v)) = worst {
+                    f.worst_member = Some(i);
+                    f.worst_member_name = Some(set.members[i].name.clone());
+                    f.worst_violation = Some(v.clone());
+                }
+                f.first_member_cglp = Some(cglp);
+                f.over_set = Some(set);
+            }
+            Err(e) => f.diagnosis_error = Some(e.to_string()),
+        }
+        f
+    }
 }
 
 /// A result left out of a [`DesignReport`], and why.
@@ -528,6 +653,7 @@ pub fn design_with(
                 accuracy: None,
                 sidf: None,
                 df_prediction: None,
+                shape_from_fit: None,
             };
             (Some(d), None)
         }
@@ -542,7 +668,22 @@ pub fn design_with(
             let main = if others.is_empty() {
                 tune(&shape, req, an, settings, linear_fc, progress)
             } else {
-                tune_over_members(&shape, &others, req, an, settings, linear_fc, progress)
+                match tune_over_members(&shape, &others, req, an, settings, linear_fc, progress) {
+                    // A set the tuner cannot satisfy: the rest of the design is reported
+                    // with the tuner's reason, as a fixed design that is not robust is
+                    // (exit status 0, the verdict in the output).
+                    Err(Error::Design(reason)) => {
+                        let failure = SetTuningFailure::diagnose(
+                            problem, &shape, settings, linear_fc, reason, progress,
+                        );
+                        let mut without = problem.clone();
+                        without.cglp = None;
+                        let mut report = design_with(&without, scope, progress)?;
+                        report.cglp_tuning_failure = Some(failure);
+                        return Ok(report);
+                    }
+                    other => other,
+                }
             }
             .map_err(|e| e.key_within("cglp"))?;
             let paper = if full && settings.method() == Method::Exact {
@@ -558,7 +699,7 @@ pub fn design_with(
             } else {
                 None
             };
-            (Some(CglpDesign::from_tuned(main)), paper)
+            (Some(CglpDesign::from_tuned_on(main, &problem.plant)), paper)
         }
     };
     let mut reset = match &problem.reset {
@@ -746,6 +887,7 @@ pub fn design_with(
         frf_import: problem.measured.clone(),
         frf_set,
         frf_set_methods,
+        cglp_tuning_failure: None,
     };
     let mut crossovers = vec![
         ("linear fc(1)", report.linear.sweep.fc_hz.nominal),

@@ -153,6 +153,50 @@ fn set_design_text(title: &str, set: &resetshape::design::frf_set::SetDesign) ->
     o
 }
 
+/// Why the tuner over a set found no CgLp: its reason, and where the CgLp tuned on the
+/// first member alone leaves the set's band (which member, which κ, by how much).
+pub fn set_tuning_failure_text(f: &crate::design::SetTuningFailure) -> String {
+    let mut o = String::new();
+    out!(
+        o,
+        "CgLp tuning over the set: no feasible CgLp (the CgLp sections are left out)"
+    );
+    out!(o, "  tuner                      {}", f.reason);
+    if let Some(c) = &f.first_member_cglp {
+        out!(
+            o,
+            "  tuned on member 1 alone    fr {:.1} Hz, ff {:.1} Hz, γ {:.3}",
+            c.fr_hz(),
+            c.ff_hz(),
+            c.gamma()
+        );
+    }
+    if let Some(set) = &f.over_set {
+        out!(
+            o,
+            "  that CgLp over the set     KP {:.5} (binding: member {}, {}), robust over every member × κ {}",
+            set.kp,
+            set.binding_member + 1,
+            set.binding_name,
+            if set.robust { "yes" } else { "no" }
+        );
+    }
+    if let (Some(i), Some(name), Some(v)) =
+        (f.worst_member, &f.worst_member_name, &f.worst_violation)
+    {
+        out!(
+            o,
+            "  worst member               member {} ({name}): {}",
+            i + 1,
+            v.text()
+        );
+    }
+    if let Some(e) = &f.diagnosis_error {
+        out!(o, "  diagnosis                  not available: {e}");
+    }
+    o
+}
+
 /// The other methods over the set's members: the CgLp over the set, each member's fitted
 /// model and stability verdicts, the verdict over every member.
 pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
@@ -199,7 +243,7 @@ pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
     );
     out!(
         o,
-        "  the sections below are the design on the first member (the exact tuner scores every member)"
+        "  the sections below are the design on the first member (the exact and the shaped tuner score every member; simulate and export run the set, verify the first member)"
     );
     o
 }
@@ -220,6 +264,10 @@ pub fn design_text(r: &DesignReport) -> String {
     }
     if let Some(m) = &r.frf_set_methods {
         o.push_str(&frf_set_methods_text(m));
+        out!(o);
+    }
+    if let Some(f) = &r.cglp_tuning_failure {
+        o.push_str(&set_tuning_failure_text(f));
         out!(o);
     }
     if let Some(h) = &r.uncertainty_from_hysteresis {
@@ -362,6 +410,9 @@ pub fn design_text(r: &DesignReport) -> String {
                     f.f_zero_hz,
                     f.f_pole_hz
                 );
+            }
+            if let Some(f) = &c.shape_from_fit {
+                out!(o, "  from the fitted model      {}", shape_from_fit_text(f));
             }
             if let Some(k) = &c.constraints {
                 out!(o, "  certified                  {}", certificate_text(k));
@@ -637,6 +688,20 @@ fn certificate_text(k: &resetshape::design::shaped_tuning::ShapedConstraints) ->
 /// the describing-function check of each sine case.
 pub fn simulate_text(cmp: &Comparison) -> String {
     let mut o = String::new();
+    if let Some(m) = &cmp.member {
+        out!(
+            o,
+            "plant: member {} of {} ({}){}, its fitted model at the set's gains; another member: --member N or [simulation] member",
+            m.member,
+            m.members,
+            m.name,
+            match (m.binding, m.chosen) {
+                (true, false) => ", the member that binds the set (the default)",
+                (true, true) => ", the member that binds the set",
+                (false, _) => "",
+            }
+        );
+    }
     if let Some(m) = &cmp.plant_model {
         out!(o, "{}", plant_model_line(m));
     }
@@ -806,6 +871,31 @@ pub fn export_text(o: &crate::commands::ExportOutcome) -> String {
     }
     if o.plain_tustin {
         out!(s, "  {PLAIN_TUSTIN_TEXT}");
+    }
+    if let Some(b) = o.binding_member {
+        out!(
+            s,
+            "  on every member of the set at the set's KP {:.6}; the lines below are member {}'s, the binding one",
+            o.sampled_loop_kp,
+            b + 1
+        );
+        for (i, m) in o.members.iter().enumerate() {
+            out!(
+                s,
+                "    member {} {:<28} PM {:.2} … {:.2} deg over κ, {}",
+                i + 1,
+                m.name,
+                m.pm_deg_min_over_kappa,
+                m.pm_deg_max_over_kappa,
+                if !m.stable {
+                    "UNSTABLE"
+                } else if m.robust {
+                    "inside the band"
+                } else {
+                    "outside the band"
+                }
+            );
+        }
     }
     for p in &c.phase_loss {
         out!(
@@ -1097,6 +1187,35 @@ pub fn default_prewarp_text(f_hz: f64) -> String {
         "Tustin pre-warped at {f_hz:.1} Hz, the controller's most lightly damped pair (ζ < {}), by default; --prewarp-hz or prewarp_hz sets another (0: plain Tustin)",
         resetshape::simulation::prewarp::PREWARP_DAMPING
     )
+}
+
+/// Which parts of a shaped CgLp on measured data came from the fitted model: `shape searched
+/// on the fitted model (order 6, error 0.31 % at cglp fc(1) 282.1 Hz, …); KP and margins on
+/// the data`.
+pub fn shape_from_fit_text(f: &crate::design::ShapeFromFit) -> String {
+    use resetshape::design::tuning::KpOnDataReport;
+    let at: Vec<String> = f
+        .error_at_fc
+        .iter()
+        .map(|e| format!("{:.2} % at {} {:.1} Hz", e.error_pct, e.at, e.fc_hz))
+        .collect();
+    let fit = if at.is_empty() {
+        format!("order {}", f.fit_order)
+    } else {
+        format!("order {}, error {}", f.fit_order, at.join(", "))
+    };
+    match &f.kp {
+        KpOnDataReport::Fit => format!(
+            "shape and KP from the fitted model ({fit}); margins on the data, which keep the band at that KP"
+        ),
+        KpOnDataReport::Data { kp_fit, change_pct } => format!(
+            "shape searched on the fitted model ({fit}); KP and margins on the data (the fit's KP {kp_fit:.5} leaves the data's band: KP {change_pct:+.3} %, the nearest the data admit)"
+        ),
+        KpOnDataReport::NotRobustOnData => format!(
+            "shape and KP from the fitted model ({fit}); margins on the data: not robust on the data (no KP within ±{:.0} % of the fit's keeps the data's band)",
+            100.0 * resetshape::design::tuning::KP_SCAN_RANGE
+        ),
+    }
 }
 
 /// One line saying that a method used the model fitted to a measured plant, and how well
