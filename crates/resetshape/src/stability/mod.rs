@@ -34,9 +34,12 @@ pub use h_beta::{
     h_beta, h_beta_response, h_beta_triggered, reset_form_lmi, HBetaMethod, HBetaOptions,
     HBetaReport,
 };
-pub use nonlinearity::{nonlinearity, sigma2_pct, NonlinearityPoint};
+pub use nonlinearity::{nonlinearity, nonlinearity_with, sigma2_pct, NonlinearityPoint};
 pub use nyquist::{nyquist_stable, NyquistReport};
-pub use summary::{stability_summary, KappaStability, PoleAt, StabilitySummary};
+pub use summary::{
+    stability_summary, stability_summary_with, KappaStability, PoleAt, StabilityChecks,
+    StabilitySummary,
+};
 
 #[cfg(test)]
 pub(crate) mod testutil {

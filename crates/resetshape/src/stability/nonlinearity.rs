@@ -142,13 +142,31 @@ pub fn nonlinearity(
     grid: &FrequencyGrid,
     settings: &HarmonicSettings,
 ) -> Result<Vec<NonlinearityPoint>> {
-    let mut ws = Workspace::default();
+    nonlinearity_with(chain, k, grid, settings, true)
+}
+
+/// [`nonlinearity`], with the reset shift and the crossings per period only when
+/// `reset_shift` (else `reset_shift_deg` is `None` and `crossings_per_period` 0). The
+/// frequencies are evaluated in parallel, each on its own (a workspace per thread): the
+/// same numbers as one after the other.
+///
+/// # Errors
+/// As [`nonlinearity`].
+pub fn nonlinearity_with(
+    chain: &Chain,
+    k: f64,
+    grid: &FrequencyGrid,
+    settings: &HarmonicSettings,
+    reset_shift: bool,
+) -> Result<Vec<NonlinearityPoint>> {
+    use rayon::prelude::*;
     let split = chain.split_at_reset()?;
     grid.omega()
-        .iter()
-        .map(|&w| {
-            let p = closed_loop(chain, k, w, settings, &mut ws)?;
+        .par_iter()
+        .map_init(Workspace::default, |ws, &w| {
+            let p = closed_loop(chain, k, w, settings, ws)?;
             let (shift, crossings) = match &split {
+                Some(_) if !reset_shift => (None, 0),
                 Some((pre, _, _)) => {
                     let v: Vec<Complex64> = p
                         .s_odd

@@ -38,7 +38,7 @@ use crate::lti::frequency::{hz, FrequencyGrid};
 use super::base_linear::hurwitz_report;
 use super::frequency_domain::theta_n_triggered;
 use super::h_beta::{h_beta_triggered, HBetaOptions};
-use super::nonlinearity::nonlinearity;
+use super::nonlinearity::nonlinearity_with;
 use super::nyquist::nyquist_stable;
 
 /// A closed-loop pole (rad/s) and the κ at which it occurs.
@@ -147,6 +147,24 @@ fn integrators_from_slope(omega: &[f64], l: &[Complex64]) -> usize {
     (-sxy / sxx).round().max(0.0) as usize
 }
 
+/// Which of the summary's tests to run: the base-linear test, θ_N and `σ₂` always run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StabilityChecks {
+    /// The H_β LMI at three κ (an SDP each; `h_beta_feasible` is `None` without it).
+    pub lmi: bool,
+    /// The reset-instant shift below fc(1) (`reset_shift_max_deg`; a zero-crossing scan
+    /// of the rebuilt trigger signal at each frequency).
+    pub reset_shift: bool,
+}
+
+impl StabilityChecks {
+    /// Every test ([`stability_summary`]).
+    pub const ALL: Self = Self {
+        lmi: true,
+        reset_shift: true,
+    };
+}
+
 /// Stability summary of `controller` with gain `kp` on `plant` (at κ = 1) over `kappas`
 /// (module doc). `f_grid` is used for the Nyquist and θ_N tests and for `σ₂`; it must lie
 /// inside the frequency range of measured data. Errors: empty or non-positive κ grid,
@@ -158,6 +176,23 @@ pub fn stability_summary(
     kp: f64,
     kappas: &[f64],
     f_grid: &FrequencyGrid,
+) -> Result<StabilitySummary> {
+    stability_summary_with(plant, controller, kp, kappas, f_grid, StabilityChecks::ALL)
+}
+
+/// [`stability_summary`] running the tests `checks` selects; a test left out leaves its
+/// quantities `None` with the reason "not evaluated (…)". The tests that run give the
+/// numbers [`stability_summary`] gives.
+///
+/// # Errors
+/// As [`stability_summary`].
+pub fn stability_summary_with(
+    plant: &Chain,
+    controller: &Chain,
+    kp: f64,
+    kappas: &[f64],
+    f_grid: &FrequencyGrid,
+    checks: StabilityChecks,
 ) -> Result<StabilitySummary> {
     positive("kp", kp)?;
     if kappas.is_empty() {
@@ -214,7 +249,7 @@ pub fn stability_summary(
                 worst = Some(p);
             }
         }
-        let (h_ok, h_status) = if lmi_idx.contains(&i) {
+        let (h_ok, h_status) = if checks.lmi && lmi_idx.contains(&i) {
             h_beta_at(model.as_ref(), kappa)
         } else {
             (None, None)
@@ -276,7 +311,7 @@ pub fn stability_summary(
         .first()
         .map(|c| hz(c.omega));
     let distortion = match (&split, fc1) {
-        (Some(_), Some(fc)) => distortion_below(&loop_chain, kp, w, fc)?,
+        (Some(_), Some(fc)) => distortion_below(&loop_chain, kp, w, fc, checks.reset_shift)?,
         _ => Distortion::default(),
     };
     let why = Why {
@@ -287,6 +322,7 @@ pub fn stability_summary(
         unstable_trigger: !trigger_stable,
         reset_order: split.as_ref().map_or(0, |(_, r, _)| r.order()),
         lmi_kappas: lmi_idx.iter().map(|&i| kappas[i]).collect(),
+        checks,
     };
     for k in &mut per_kappa {
         why.explain_kappa(k);
@@ -318,6 +354,7 @@ struct Why {
     unstable_trigger: bool,
     reset_order: usize,
     lmi_kappas: Vec<f64>,
+    checks: StabilityChecks,
 }
 
 /// Why the H_β LMI is not solved for a loop with a time delay.
@@ -412,7 +449,10 @@ impl Why {
         if s.h_beta_feasible.is_none() {
             u.note(
                 "h_beta_feasible",
-                h.unwrap_or_else(|| "not evaluated".into()),
+                h.unwrap_or_else(|| match self.checks.lmi {
+                    true => "not evaluated".into(),
+                    false => "not evaluated (the LMI was not asked for)".into(),
+                }),
             );
         }
         if s.theta_n_certified.is_none() {
@@ -434,11 +474,18 @@ impl Why {
         for (f, defined) in [
             ("sigma2_max_pct", s.sigma2_max_pct.is_some()),
             ("sigma2_max_f_hz", s.sigma2_max_f_hz.is_some()),
-            ("reset_shift_max_deg", s.reset_shift_max_deg.is_some()),
         ] {
             if !defined {
                 u.note(f, distortion.clone());
             }
+        }
+        if s.reset_shift_max_deg.is_none() {
+            let why = if !self.checks.reset_shift && s.sigma2_max_pct.is_some() {
+                "not evaluated (the reset shift was not asked for)".to_string()
+            } else {
+                distortion
+            };
+            u.note("reset_shift_max_deg", why);
         }
     }
 }
@@ -531,16 +578,23 @@ struct Distortion {
     reset_shift_max_deg: Option<f64>,
 }
 
-fn distortion_below(loop_chain: &Chain, kp: f64, w: &[f64], fc_hz: f64) -> Result<Distortion> {
+fn distortion_below(
+    loop_chain: &Chain,
+    kp: f64,
+    w: &[f64],
+    fc_hz: f64,
+    reset_shift: bool,
+) -> Result<Distortion> {
     let below: Vec<f64> = w.iter().copied().filter(|&w| hz(w) < fc_hz).collect();
     if below.is_empty() {
         return Ok(Distortion::default());
     }
-    let pts = nonlinearity(
+    let pts = nonlinearity_with(
         loop_chain,
         kp,
         &FrequencyGrid::from_rad_s(below)?,
         &HarmonicSettings::default(),
+        reset_shift,
     )?;
     let best = pts
         .iter()
