@@ -38,6 +38,7 @@ use resetshape::design::tuning::{
 };
 use resetshape::error::Result;
 use resetshape::lti::frequency::rad_s;
+use resetshape::stability::summary::StabilityChecks;
 
 /// How a CgLp's gain `𝒦P` was chosen (JSON: `config`, `proposition1_sidf`, `tuning`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -470,6 +471,12 @@ pub enum Scope {
     /// Theorem 1, no paper-method comparison — what `simulate`, `analyze`, `export` and
     /// `hysteresis steps` use. The loops are the same as with [`Scope::Full`].
     Loops,
+    /// The loops and their stability verdicts over κ: what the designer's page shows on
+    /// every change. `stability` of every loop as [`Scope::Full`] computes it except the
+    /// tests [`VERDICTS_CHECKS`] leaves out (the H_β LMI, the reset shift); no DF
+    /// prediction (the exact periodic orbit), Theorem 1, paper-method comparison,
+    /// implementation or hints.
+    Verdicts,
 }
 
 /// [`design`] limited to `scope`.
@@ -482,6 +489,7 @@ pub fn design_with(
     progress: &dyn Progress,
 ) -> Result<DesignReport> {
     let full = scope == Scope::Full;
+    let verdicts = scope != Scope::Loops;
     let shape = problem.linear_shape();
     let req = &problem.requirements;
     let an = &problem.analysis;
@@ -758,7 +766,13 @@ pub fn design_with(
     report.plant_model = plant_model_use(&problem.plant, &crossovers, full);
     if full {
         report.implementation = implementation_for(problem, &report, progress)?;
-        attach_stability(problem, &mut report)?;
+    }
+    if full {
+        attach_stability(problem, &mut report, StabilityChecks::ALL)?;
+    } else if verdicts {
+        assess(problem, &mut report)?;
+    }
+    if full {
         report.hints = hints(problem, &report);
     }
     Ok(report)
@@ -1076,7 +1090,13 @@ pub fn tuned_for_comparison(
         Err(e) => omitted.push(Omitted::new("cglp_tuned_for_comparison.df_prediction", e)),
     }
     let chain = d.params.chain()?.then(&problem.linear);
-    let stability = match stability_of(problem, &chain, d.sweep.kp) {
+    let stability = match stability_on(
+        problem,
+        &problem.plant,
+        &chain,
+        d.sweep.kp,
+        StabilityChecks::ALL,
+    ) {
         Ok(s) => Some(s),
         Err(e) => {
             omitted.push(Omitted::new("cglp_tuned_for_comparison.stability", e));
@@ -1177,13 +1197,35 @@ pub fn reset_df_prediction(
 /// Points of the κ grid of the stability verdicts (H_β runs at 3 of them).
 pub const STABILITY_KAPPA_POINTS: usize = 21;
 
+/// The stability tests of [`Scope::Verdicts`]: base-linear stability, θ_N and σ₂ — not the
+/// H_β LMI (three SDPs) nor the reset shift, which the page's list does not hold and which
+/// [`Scope::Full`] (the page's report on request) computes.
+pub const VERDICTS_CHECKS: StabilityChecks = StabilityChecks {
+    lmi: false,
+    reset_shift: false,
+};
+
+/// The stability verdicts [`Scope::Verdicts`] adds to a report of [`Scope::Loops`]:
+/// `design_with(p, Verdicts)` is `design_with(p, Loops)` then `assess(p, &mut report)`
+/// (the designer runs the two halves beside its time responses).
+///
+/// # Errors
+/// As [`design`]; a verdict that cannot be computed is left out (named in `omitted`).
+pub fn assess(problem: &Problem, report: &mut DesignReport) -> Result<()> {
+    attach_stability(problem, report, VERDICTS_CHECKS)
+}
+
 /// Fills `stability` of every designed loop: base-linear poles (or Nyquist for FRF
 /// plants), the H_β LMI, the frequency-domain H_β (θ_N) test, σ₂ and the reset-timing
 /// shift ([`resetshape::stability::summary::stability_summary`]) over 21 κ values and
 /// 800 frequencies from the analysis grid's lower end to its upper end. A test that cannot
 /// run leaves `stability` empty, with the reason in `omitted`, rather than failing the
 /// design.
-fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> {
+fn attach_stability(
+    problem: &Problem,
+    report: &mut DesignReport,
+    checks: StabilityChecks,
+) -> Result<()> {
     use rayon::prelude::*;
     let lin = &problem.linear;
     // The loops in a fixed order: linear, non-robust linear, CgLp, CgLp (paper's method).
@@ -1204,7 +1246,7 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
     }
     let results = loops
         .par_iter()
-        .map(|(_, chain, kp)| stability_of(problem, chain, *kp))
+        .map(|(_, chain, kp)| stability_on(problem, &problem.plant, chain, *kp, checks))
         .collect::<Vec<_>>();
     let mut verdicts = Vec::with_capacity(results.len());
     for ((name, ..), result) in loops.iter().zip(results) {
@@ -1231,7 +1273,7 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
     if let Some(r) = report.reset.as_mut() {
         r.stability = verdicts.next().flatten();
     }
-    attach_set_stability(problem, report);
+    attach_set_stability(problem, report, checks);
     Ok(())
 }
 
@@ -1239,7 +1281,7 @@ fn attach_stability(problem: &Problem, report: &mut DesignReport) -> Result<()> 
 /// linear loop at the set's KP and the CgLp at the set's CgLp KP, each on the member's
 /// fitted model over κ ∈ [1, κ̄]. A verdict that cannot be computed is left out (named in
 /// `omitted`).
-fn attach_set_stability(problem: &Problem, report: &mut DesignReport) {
+fn attach_set_stability(problem: &Problem, report: &mut DesignReport, checks: StabilityChecks) {
     use rayon::prelude::*;
     let (Some(set), Some(methods)) = (&report.frf_set, report.frf_set_methods.as_mut()) else {
         return;
@@ -1259,7 +1301,7 @@ fn attach_set_stability(problem: &Problem, report: &mut DesignReport) {
     }
     let results = jobs
         .par_iter()
-        .map(|(i, _, ch, kp)| stability_on(problem, &problem.plant_set[*i].1, ch, *kp))
+        .map(|(i, _, ch, kp)| stability_on(problem, &problem.plant_set[*i].1, ch, *kp, checks))
         .collect::<Vec<_>>();
     for ((i, name, ..), r) in jobs.iter().zip(results) {
         let m = &mut methods.members[*i];
@@ -1283,18 +1325,15 @@ fn attach_set_stability(problem: &Problem, report: &mut DesignReport) {
     }
 }
 
-/// Stability verdicts of `controller` (with gain `kp`) on the problem's plant over
-/// [`STABILITY_KAPPA_POINTS`] κ values and 800 frequencies spanning the analysis grid.
-fn stability_of(problem: &Problem, controller: &Chain, kp: f64) -> Result<StabilitySummary> {
-    stability_on(problem, &problem.plant, controller, kp)
-}
-
-/// [`stability_of`] on `plant` (a member of a set) instead of the problem's plant.
+/// Stability verdicts (the tests of `checks`) of `controller` with gain `kp` on `plant`
+/// (the problem's, or a member of a set) over [`STABILITY_KAPPA_POINTS`] κ values and 800
+/// frequencies spanning the analysis grid.
 fn stability_on(
     problem: &Problem,
     plant: &Chain,
     controller: &Chain,
     kp: f64,
+    checks: StabilityChecks,
 ) -> Result<StabilitySummary> {
     let w = &problem.analysis.grid().omega();
     let grid = resetshape::lti::frequency::FrequencyGrid::log_hz(
@@ -1307,5 +1346,7 @@ fn stability_on(
     let kappas: Vec<f64> = (0..n)
         .map(|i| 1.0 + (kmax - 1.0) * i as f64 / (n - 1) as f64)
         .collect();
-    resetshape::stability::summary::stability_summary(plant, controller, kp, &kappas, &grid)
+    resetshape::stability::summary::stability_summary_with(
+        plant, controller, kp, &kappas, &grid, checks,
+    )
 }

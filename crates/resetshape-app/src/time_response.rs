@@ -412,6 +412,35 @@ pub fn compare_controllers_with(
     spec: &SimulationSpec,
     progress: &dyn Progress,
 ) -> Result<Comparison> {
+    let cases = Cases {
+        kappas: spec.kappas(problem),
+        df_check: true,
+    };
+    compare_controllers_at(problem, ctrls, spec, &cases, progress)
+}
+
+/// Which cases [`compare_controllers_at`] runs: the plant gains, and whether each sine
+/// case is checked against the describing functions (the exact periodic orbit,
+/// [`DfCheck`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cases {
+    pub kappas: Vec<f64>,
+    pub df_check: bool,
+}
+
+/// [`compare_controllers_with`] at the plant gains of `cases` (instead of the spec's)
+/// with or without the DF check. A case's trajectory and metrics are those
+/// [`compare_controllers`] computes at the same κ: the same simulation of the same spec.
+///
+/// # Errors
+/// As [`compare_controllers`].
+pub fn compare_controllers_at(
+    problem: &Problem,
+    ctrls: &[Controller],
+    spec: &SimulationSpec,
+    cases: &Cases,
+    progress: &dyn Progress,
+) -> Result<Comparison> {
     if spec.saturation_e712() && spec.fs_hz.is_none() {
         // The exact simulation runs the continuous controller: a clamp there would be a
         // different controller from the one `export` writes; refuse rather than ignore it.
@@ -423,18 +452,18 @@ pub fn compare_controllers_with(
         ));
     }
     let refs = spec.references(problem)?;
-    let kappas = spec.kappas(problem);
+    let kappas = &cases.kappas;
     // Every case's traces stay in memory until the outputs are written: bound their sum.
     let per_case =
         (spec.duration_s / spec.dt_s).max(spec.fs_hz.map_or(0.0, |fs| fs * spec.duration_s));
-    let cases = (ctrls.len() * kappas.len() * refs.len()) as f64;
-    if cases * per_case > resetshape::limits::MAX_SAMPLES_PER_RUN {
+    let n_cases = (ctrls.len() * kappas.len() * refs.len()) as f64;
+    if n_cases * per_case > resetshape::limits::MAX_SAMPLES_PER_RUN {
         return Err(resetshape::error::invalid(
             "simulation.duration_s",
             format!(
-                "{cases} cases × {per_case:.3e} samples = {:.3e} samples, more than the limit {:e} \
+                "{n_cases} cases × {per_case:.3e} samples = {:.3e} samples, more than the limit {:e} \
                  of one run; shorten duration_s, enlarge dt_s, or list fewer kappas or references",
-                cases * per_case,
+                n_cases * per_case,
                 resetshape::limits::MAX_SAMPLES_PER_RUN
             ),
         ));
@@ -443,7 +472,7 @@ pub fn compare_controllers_with(
     for c in ctrls {
         // A shaping filter C_s in the chain's reset block becomes the simulated trigger.
         let sys = ResetLoop::from_chains(c.kp, &c.chain, &problem.plant)?;
-        for &k in &kappas {
+        for &k in kappas {
             for r in &refs {
                 jobs.push((c, sys.with_plant_gain(k), k, r));
             }
@@ -473,7 +502,9 @@ pub fn compare_controllers_with(
             let why_not = metrics.as_ref().err().map(|e| e.to_string());
             let m: Option<Metrics> = metrics.ok();
             let df = match r {
-                Reference::Sine { amplitude, f_hz } if traj.outcome == Outcome::Completed => {
+                Reference::Sine { amplitude, f_hz }
+                    if cases.df_check && traj.outcome == Outcome::Completed =>
+                {
                     df_check(
                         c,
                         problem,

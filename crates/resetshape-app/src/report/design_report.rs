@@ -366,6 +366,16 @@ pub fn frequency_figures(
     r: &DesignReport,
     points: usize,
 ) -> Result<Vec<Figure>> {
+    Ok(frequency_figures_and_curves(cfg, problem, r, points)?.0)
+}
+
+/// [`frequency_figures`] and the loop curves they were drawn from.
+fn frequency_figures_and_curves(
+    cfg: &Config,
+    problem: &Problem,
+    r: &DesignReport,
+    points: usize,
+) -> Result<(Vec<Figure>, Vec<LoopCurves>)> {
     let req = &problem.requirements;
     let shape = problem.linear_shape();
     let grid = plot_grid(problem, &cfg.analysis, points)?;
@@ -383,7 +393,42 @@ pub fn frequency_figures(
         figures.push(hosidf_sensitivity_figure(cc, &grid));
     }
     figures.push(robustness_figure(&designs, req));
-    Ok(figures)
+    Ok((figures, curves))
+}
+
+/// What the designer's page draws on every change ([`page_figures`]).
+pub struct PageFigures {
+    pub figures: Vec<Figure>,
+    /// The smallest two-resets margin of the configured reset loop (CgLp or `[reset]`)
+    /// over the report's coarse grid at κ = 1 and κ̄: positive, two resets per period at
+    /// every frequency of the resets-per-period figure. `None` without a reset loop or
+    /// without any orbit.
+    pub two_resets_margin_min: Option<f64>,
+}
+
+/// The designer's frequency-domain figures (`resetshape serve`): [`frequency_figures`] at
+/// `points` frequencies and the report's resets-per-period figure on its coarse grid (the
+/// page adds the step and sine responses, [`time_response_figures`]).
+///
+/// # Errors
+/// As [`build`].
+pub fn page_figures(
+    cfg: &Config,
+    problem: &Problem,
+    r: &DesignReport,
+    points: usize,
+) -> Result<PageFigures> {
+    let req = &problem.requirements;
+    let coarse = plot_grid(problem, &cfg.analysis, 60)?;
+    let settings = HarmonicSettings::default();
+    let (mut figures, curves) = frequency_figures_and_curves(cfg, problem, r, points)?;
+    let resets = resets_per_period_figure(&curves, req, &coarse, &settings);
+    let two_resets_margin_min = resets.margin_min;
+    figures.extend(resets.figure);
+    Ok(PageFigures {
+        figures,
+        two_resets_margin_min,
+    })
 }
 
 /// The configured CgLp's |𝒮1| and |𝒮∞| from the describing functions alone (no exact
@@ -1122,15 +1167,6 @@ fn time_domain(
             };
             let opt =
                 |x: Option<f64>, k: f64| x.map_or("–".to_string(), |v| format!("{:.3}", v * k));
-            let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
-            let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
-            let color_of = |name: &str| {
-                Role::ALL
-                    .into_iter()
-                    .find(|r| r.controller() == name)
-                    .map_or(Role::NonrobustLinear.color(), Role::color)
-            };
-            let kappas = problem.simulation.kappas(problem);
             for c in &cmp.cases {
                 td.rows.push(vec![
                     c.controller.to_string(),
@@ -1141,67 +1177,92 @@ fn time_domain(
                     c.iae.map_or("–".into(), |v| format!("{v:.3e}")),
                     c.resets.to_string(),
                 ]);
-                let style = match kappas.iter().position(|&k| (k - c.kappa).abs() < 1e-12) {
-                    Some(0) => LineStyle::Solid,
-                    Some(i) if i + 1 == kappas.len() => LineStyle::Dashed,
-                    _ => LineStyle::Dotted,
-                };
-                let tr = &c.trajectory;
-                let stride = (tr.t_s.len() / 800).max(1);
-                let t_ms: Vec<f64> = tr.t_s.iter().step_by(stride).map(|t| t * 1e3).collect();
-                let label = format!(
-                    "{}, κ = {} (IAE {})",
-                    c.controller,
-                    c.kappa,
-                    c.iae.map_or("–".into(), |v| format!("{v:.2e}"))
-                );
-                if c.reference.starts_with("step") {
-                    // The first 10 ms hold the transient; the CSV keeps what is plotted.
-                    let n = tr.t_s.partition_point(|&t| t <= 0.01);
-                    let stride = (n / 800).max(1);
-                    let t_ms: Vec<f64> = tr.t_s[..n]
-                        .iter()
-                        .step_by(stride)
-                        .map(|t| t * 1e3)
-                        .collect();
-                    let y: Vec<f64> = tr.y[..n].iter().step_by(stride).copied().collect();
-                    step_panel.series.push(
-                        Series::new(label, t_ms, y)
-                            .style(style)
-                            .color(color_of(c.controller)),
-                    );
-                } else if c.reference.starts_with("sine") {
-                    let e: Vec<f64> = tr.e.iter().step_by(stride).copied().collect();
-                    sine_panel.series.push(
-                        Series::new(label, t_ms, e)
-                            .style(style)
-                            .color(color_of(c.controller)),
-                    );
-                }
             }
-            for (id, title, panel) in [
-                (
-                    "step-response",
-                    "Step responses over κ (solid κ = 1, dashed κ̄)",
-                    step_panel,
-                ),
-                (
-                    "sine-error",
-                    "Tracking error for the sine reference over κ",
-                    sine_panel,
-                ),
-            ] {
-                if !panel.series.is_empty() {
-                    let mut fig = Figure::new(id, title, "time (ms)", false);
-                    fig.panels = vec![panel];
-                    out.figures.push(fig);
-                }
-            }
-
+            out.figures = time_response_figures(&cmp);
             out.table = Some(td);
         }
     }
     Ok(out)
+}
+
+/// The step responses and the sine's tracking error of every case of `cmp` (solid κ = 1,
+/// dashed κ̄, dotted between): the report's time-domain figures, and the designer's.
+pub fn time_response_figures(cmp: &crate::time_response::Comparison) -> Vec<Figure> {
+    let mut figures = Vec::new();
+    let mut step_panel = Panel::new("output y (µm)", Quantity::Generic);
+    let mut sine_panel = Panel::new("error e (µm)", Quantity::Generic);
+    let color_of = |name: &str| {
+        Role::ALL
+            .into_iter()
+            .find(|r| r.controller() == name)
+            .map_or(Role::NonrobustLinear.color(), Role::color)
+    };
+    // The simulated κ in order (the spec's for the report, [1, κ̄] for the designer).
+    let mut kappas: Vec<f64> = Vec::new();
+    for c in &cmp.cases {
+        if !kappas.contains(&c.kappa) {
+            kappas.push(c.kappa);
+        }
+    }
+    for c in &cmp.cases {
+        let style = match kappas.iter().position(|&k| (k - c.kappa).abs() < 1e-12) {
+            Some(0) => LineStyle::Solid,
+            Some(i) if i + 1 == kappas.len() => LineStyle::Dashed,
+            _ => LineStyle::Dotted,
+        };
+        let tr = &c.trajectory;
+        let stride = (tr.t_s.len() / 800).max(1);
+        let t_ms: Vec<f64> = tr.t_s.iter().step_by(stride).map(|t| t * 1e3).collect();
+        let label = format!(
+            "{}, κ = {} (IAE {})",
+            c.controller,
+            c.kappa,
+            c.iae.map_or("–".into(), |v| format!("{v:.2e}"))
+        );
+        if c.reference.starts_with("step") {
+            // The first 10 ms hold the transient; the CSV keeps what is plotted.
+            let n = tr.t_s.partition_point(|&t| t <= 0.01);
+            let stride = (n / 800).max(1);
+            let t_ms: Vec<f64> = tr.t_s[..n]
+                .iter()
+                .step_by(stride)
+                .map(|t| t * 1e3)
+                .collect();
+            let y: Vec<f64> = tr.y[..n].iter().step_by(stride).copied().collect();
+            step_panel.series.push(
+                Series::new(label, t_ms, y)
+                    .style(style)
+                    .color(color_of(c.controller)),
+            );
+        } else if c.reference.starts_with("sine") {
+            let e: Vec<f64> = tr.e.iter().step_by(stride).copied().collect();
+            sine_panel.series.push(
+                Series::new(label, t_ms, e)
+                    .style(style)
+                    .color(color_of(c.controller)),
+            );
+        }
+    }
+    for (id, title, panel) in [
+        (
+            "step-response",
+            "Step responses over κ (solid κ = 1, dashed κ̄)",
+            step_panel,
+        ),
+        (
+            "sine-error",
+            "Tracking error for the sine reference over κ",
+            sine_panel,
+        ),
+    ] {
+        if !panel.series.is_empty() {
+            let mut fig = Figure::new(id, title, "time (ms)", false);
+            fig.panels = vec![panel];
+            figures.push(fig);
+        }
+    }
+
+    figures
 }
 
 /// The quantities behind the stability verdicts over κ (the design JSON's
@@ -1380,6 +1441,8 @@ struct ResetsPerPeriod {
     figure: Option<Figure>,
     /// Why a CgLp has no curve (a measured plant has no state-space model).
     note: Vec<String>,
+    /// The smallest finite margin of the configured reset loop (CgLp or `[reset]`).
+    margin_min: Option<f64>,
 }
 
 /// Resets per period over frequency: the exact periodic steady state's two-resets margin
@@ -1399,6 +1462,7 @@ fn resets_per_period_figure(
     let mut out = ResetsPerPeriod {
         figure: None,
         note: Vec::new(),
+        margin_min: None,
     };
     let mut panel = Panel::new("two-resets margin", Quantity::Generic);
     panel.hlines = vec![RefLine::new(
@@ -1433,6 +1497,14 @@ fn resets_per_period_figure(
                 .collect();
             if m.iter().all(|v| !v.is_finite()) {
                 continue;
+            }
+            if matches!(c.role, Role::Cglp | Role::Reset) {
+                let low = m
+                    .iter()
+                    .copied()
+                    .filter(|v| v.is_finite())
+                    .fold(f64::INFINITY, f64::min);
+                out.margin_min = Some(out.margin_min.map_or(low, |m: f64| m.min(low)));
             }
             panel.series.push(
                 Series::new(
