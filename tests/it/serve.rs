@@ -539,6 +539,175 @@ fn serve_update_shows_the_digits_design_prints() {
         .contains("must lie in [-1, 1]"));
 }
 
+/// `resetshape design`'s stability line of the CgLp section: (base-linear stable,
+/// frequency-domain H_β (θ_N), σ₂ %, H_β LMI) as printed.
+fn printed_cglp_verdicts(text: &str) -> (String, String, String, String) {
+    let cglp = &text[text.find("\nCgLp").expect("a CgLp section")..];
+    let line = cglp
+        .lines()
+        .find(|l| l.trim_start().starts_with("stability over κ"))
+        .unwrap();
+    let after = |key: &str| {
+        let at = line
+            .find(key)
+            .unwrap_or_else(|| panic!("no `{key}` in {line}"))
+            + key.len();
+        line[at..]
+            .trim_start()
+            .split([',', ' '])
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    (
+        after("base-linear stable"),
+        after("(θ_N)"),
+        after("σ₂ ≤"),
+        after("H_β LMI"),
+    )
+}
+
+/// What `resetshape simulate --quiet` prints for `config`.
+fn simulate_text(config: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(["simulate", "--quiet"])
+        .arg(config)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// What `resetshape design --quiet` prints for `config`.
+fn design_text(config: &Path) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(["design", "--quiet"])
+        .arg(config)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// `resetshape simulate`'s table row of `controller` at `kappa` for the reference whose
+/// label starts with `reference`: (OS %, resets) as printed.
+fn simulate_printed(
+    text: &str,
+    controller: &str,
+    kappa: &str,
+    reference: &str,
+) -> (String, String) {
+    let row = text
+        .lines()
+        .find(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w.len() > 3 && w[0] == controller && w[1] == kappa && w[2].starts_with(reference)
+        })
+        .unwrap_or_else(|| panic!("no row {controller} {kappa} {reference} in\n{text}"));
+    let w: Vec<&str> = row.split_whitespace().collect();
+    // controller, κ, reference (one or more words), OS %, rise, settle, IAE, resets
+    let n = w.len();
+    (w[n - 5].to_string(), w[n - 1].to_string())
+}
+
+/// The page stage (what the page runs after every change) on the edited P-621 loop.
+/// References: `resetshape design`'s printed fc(1), PM band and stability line (the full
+/// scope, which also solves the LMI the page leaves to the report), and `resetshape
+/// simulate`'s table (the exact simulation of every controller at 1, 1.3 and κ̄)
+/// for the CgLp's step overshoot and resets at κ = 1 and κ̄.
+#[test]
+fn serve_page_stage_shows_what_design_and_simulate_print() {
+    let s = Served::start(None);
+    let toml = s.start_toml();
+    let (status, u) = s.post(
+        "/api/update",
+        &serde_json::json!({"toml": toml, "edits": [["cglp.gamma", "0.4"], ["cglp.fr_hz", "350"]],
+                            "generation": 1, "stage": "page"}),
+    );
+    assert_eq!(status, 200, "{u}");
+    assert_eq!(u["stage"], "page");
+    let number = |id: &str| {
+        u["numbers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|n| n["id"] == id)
+            .unwrap_or_else(|| panic!("no number {id} in {}", u["numbers"]))["value"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("edited.toml");
+    std::fs::write(&cfg, p621_with("0.4", "350")).unwrap();
+    let design = design_text(&cfg);
+    let (fc1, band) = printed_cglp(&design);
+    assert_eq!(number("cglp.fc1_hz"), fc1);
+    assert_eq!(number("cglp.pm_band_deg"), band);
+    let (base, theta, sigma2, _) = printed_cglp_verdicts(&design);
+    assert_eq!(number("cglp.base_linear"), base);
+    assert_eq!(number("cglp.theta_n"), theta);
+    assert_eq!(number("cglp.sigma2_pct"), sigma2);
+    assert_eq!(
+        number("cglp.h_beta_lmi"),
+        resetshape_app::serve::text::LMI_ON_REQUEST
+    );
+
+    let simulated = simulate_text(&cfg);
+    // κ̄ = 1.6165 (`[uncertainty] kappa_max` of the P-621 configuration), as simulate prints it.
+    for (kappa, at) in [("1.0000", "1"), ("1.6165", "_kmax")] {
+        let (os, resets) = simulate_printed(&simulated, "cglp", kappa, "step");
+        assert_eq!(
+            number(&format!("cglp.step_overshoot{at}_pct")),
+            os,
+            "κ = {kappa}"
+        );
+        assert_eq!(
+            number(&format!("cglp.step_resets{at}")),
+            resets,
+            "κ = {kappa}"
+        );
+        let (_, resets) = simulate_printed(&simulated, "cglp", kappa, "sine");
+        assert_eq!(
+            number(&format!("cglp.sine_resets{at}")),
+            resets,
+            "κ = {kappa}"
+        );
+    }
+    // The two-resets verdict is the sign of the smallest margin shown beside it.
+    let margin: f64 = number("cglp.two_resets_margin").parse().unwrap();
+    assert_eq!(
+        number("cglp.two_resets"),
+        if margin > 0.0 { "yes" } else { "NO" }
+    );
+    let ids: Vec<&str> = u["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        ids,
+        [
+            "bode-open-loop",
+            "sensitivity",
+            "s1-sinf",
+            "robustness",
+            "resets-per-period",
+            "step-response",
+            "sine-error"
+        ]
+    );
+}
+
 /// SplitMix64 (Steele, Lea & Flood, OOPSLA 2014): the fuzz test's seeded draws.
 struct Rng(u64);
 
@@ -756,7 +925,8 @@ fn serve_page_in_headless_chromium_matches_design() {
     let dir = tempfile::tempdir().unwrap();
     let edited = dir.path().join("edited.toml");
     std::fs::write(&edited, p621_with("0.4", "350")).unwrap();
-    let (fc1, band) = design_printed(&edited);
+    let design = design_text(&edited);
+    let (fc1, band) = printed_cglp(&design);
     assert_eq!(dom_text(&mut b, "n:cglp.fc1_hz"), fc1);
     assert_eq!(dom_text(&mut b, "n:cglp.pm_band_deg"), band);
     assert_eq!(
@@ -764,6 +934,9 @@ fn serve_page_in_headless_chromium_matches_design() {
         start_fc,
         "the reference stays"
     );
+    // A time-response number: the CgLp's exact step overshoot at κ = 1, as simulate prints it.
+    let (os, _) = simulate_printed(&simulate_text(&edited), "cglp", "1.0000", "step");
+    assert_eq!(dom_text(&mut b, "n:cglp.step_overshoot1_pct"), os);
 
     // Input event to redrawn figures (performance.now(), the 100 ms debounce included).
     let timings = b.eval("JSON.stringify(window.resetshape.timings)").unwrap();
@@ -782,7 +955,7 @@ fn serve_page_in_headless_chromium_matches_design() {
         )
         .unwrap();
     let figures = figures.as_array().unwrap();
-    assert!(figures.len() >= 8, "{figures:?}");
+    assert!(figures.len() >= 7, "{figures:?}");
     for f in figures {
         assert!(f[1].as_u64().unwrap() >= 1, "no curve in {f}");
         assert!(!f[2].as_str().unwrap().is_empty(), "no x label in {f}");
@@ -802,6 +975,28 @@ fn serve_page_in_headless_chromium_matches_design() {
         dir.path().join("serve.png")
     };
     std::fs::write(&dest, &png_bytes).unwrap();
+
+    // On request: the report's stage (the DF prediction, the H_β LMI, every figure).
+    b.eval("document.getElementById('report').click()");
+    b.wait_for(
+        "document.body.dataset.report === String(window.resetshape.generation)",
+        long,
+    );
+    let (.., lmi) = printed_cglp_verdicts(&design);
+    assert_eq!(dom_text(&mut b, "n:cglp.h_beta_lmi"), lmi);
+    assert_eq!(
+        dom_text(&mut b, "n:cglp.step_overshoot1_pct"),
+        os,
+        "the page's numbers stay"
+    );
+    let report_figures = b
+        .eval("document.querySelectorAll('#figures figure').length")
+        .unwrap();
+    assert!(
+        report_figures.as_u64().unwrap() > figures.len() as u64,
+        "the report adds figures: {report_figures} after {}",
+        figures.len()
+    );
 
     // Tune: the tuner's optimum, as `design` prints it for the tuned example.
     b.eval("document.getElementById('tune').click()");

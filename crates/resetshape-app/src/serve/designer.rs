@@ -22,13 +22,16 @@ use crate::block_spec::FrfSpec;
 use crate::commands::{ConfigSource, ExportRequest, ExportedLoop};
 use crate::config::{Config, Problem, P621_TOML};
 use crate::config_reference::{keys, KeyDoc};
-use crate::design::{design, design_with, Scope};
+use crate::design::{assess, design, design_with, DesignReport, Scope, VERDICTS_CHECKS};
 use crate::output::Text;
-use crate::report::design_report::{build, frequency_figures, ConfigEcho};
+use crate::report::design_report::{
+    build, frequency_figures, page_figures, time_response_figures, ConfigEcho,
+};
 use crate::report::figure::{render_svg, Figure};
-use crate::serve::text::{key_numbers, KeyNumber};
+use crate::serve::text::{key_numbers, two_resets_numbers, KeyNumber};
+use crate::time_response::{compare_controllers_at, Cases, Comparison, Controller};
 use resetshape::error::{invalid, Error, Result, Segment};
-use resetshape::progress::Progress;
+use resetshape::progress::{NoProgress, Progress};
 
 /// Frequencies of the figures of the fast stage (the report draws 600).
 pub const FAST_FIGURE_POINTS: usize = 300;
@@ -122,19 +125,41 @@ pub struct Update {
     /// What `resetshape design` prints for this configuration (full stage only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub text: Option<String>,
-    /// Time of the stage's parts, ms.
+    /// Time of the stage's parts one after the other, ms (their sum is the stage's).
     pub timing_ms: Vec<(String, f64)>,
+    /// [`Stage::Page`]: the parts of its `verdicts ‖ time responses ‖ figures` step, ms,
+    /// which run side by side (their sum exceeds that step's time).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub parallel_ms: Vec<(String, f64)>,
 }
 
 /// Which part of the update job to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
     /// The loops (as `simulate` and `export` design them), the key numbers and the
-    /// frequency-domain figures: the ≤ 50 ms part.
+    /// frequency-domain figures.
     Fast,
-    /// Everything `design --report` computes: stability verdicts, the DF prediction,
-    /// Theorem 1, the exact time responses, every figure and table of the report.
+    /// What the page shows after every change (issue 31's list): [`Stage::Fast`], the
+    /// stability verdicts ([`Scope::Verdicts`]), the two-resets margin of the
+    /// resets-per-period figure, and the exact step and sine responses of the reset loop
+    /// at κ = 1 and κ̄ ([`page_kappas`]) with their overshoot and resets — the ≤ 50 ms
+    /// update.
+    Page,
+    /// On request: everything `design --report` computes (the DF prediction — the exact
+    /// steady state's peak error —, Theorem 1, every controller simulated, every figure
+    /// and table of the report) and what `resetshape design` prints.
     Full,
+}
+
+impl Stage {
+    /// The stage's name in the page's requests (`fast`, `page`, `full`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Fast => "fast",
+            Stage::Page => "page",
+            Stage::Full => "full",
+        }
+    }
 }
 
 fn ms(since: Instant) -> f64 {
@@ -142,8 +167,9 @@ fn ms(since: Instant) -> f64 {
 }
 
 fn drawn(figures: &[Figure]) -> Result<Vec<DrawnFigure>> {
+    use rayon::prelude::*;
     figures
-        .iter()
+        .par_iter()
         .map(|f| {
             Ok(DrawnFigure {
                 id: f.id.clone(),
@@ -152,6 +178,111 @@ fn drawn(figures: &[Figure]) -> Result<Vec<DrawnFigure>> {
             })
         })
         .collect()
+}
+
+/// The κ of the page's time responses: 1 and κ̄ (the issue's "at κ = 1 and κ̄").
+pub fn page_kappas(problem: &Problem) -> Vec<f64> {
+    vec![1.0, problem.requirements.kappa_max()]
+}
+
+/// The exact step and sine responses of the page: the reset loop of `report` (the CgLp,
+/// else the `[reset]` loop) at [`page_kappas`], each reference of `[simulation]`, at its
+/// `duration_s` and `dt_s`, so that overshoot and resets are those `resetshape simulate`
+/// prints for that loop and κ. No DF check (the exact periodic orbit is the report's).
+/// `None` without a reset loop or with a plant that cannot be simulated (measured data).
+///
+/// # Errors
+/// As [`crate::time_response::compare_controllers`].
+pub fn page_time_responses(problem: &Problem, report: &DesignReport) -> Result<Option<Comparison>> {
+    let ctrls: Vec<Controller> = crate::time_response::controllers(problem, report)?
+        .into_iter()
+        .filter(|c| matches!(c.name, "cglp" | "reset"))
+        .collect();
+    if ctrls.is_empty() {
+        return Ok(None);
+    }
+    let cases = Cases {
+        kappas: page_kappas(problem),
+        df_check: false,
+    };
+    match compare_controllers_at(problem, &ctrls, &problem.simulation, &cases, &NoProgress) {
+        Ok(c) => Ok(Some(c)),
+        // A plant without a state-space model (measured data) has no time responses.
+        Err(Error::Model { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// What [`Stage::Page`] adds after the loops.
+struct PageParts {
+    numbers: Vec<KeyNumber>,
+    figures: Vec<DrawnFigure>,
+    timing: Vec<(String, f64)>,
+    parallel: Vec<(String, f64)>,
+}
+
+/// [`Stage::Page`] after the loops (`report`, of [`Scope::Loops`]), three jobs side by
+/// side: the verdicts ([`assess`], which completes `report` to [`Scope::Verdicts`]), the
+/// exact time responses, and the frequency-domain figures; then the key numbers and SVG.
+fn page(
+    cfg: &Config,
+    problem: &Problem,
+    report: DesignReport,
+    stale: &dyn Fn() -> bool,
+) -> Result<Option<PageParts>> {
+    let t = Instant::now();
+    let ((verdicts, figures), times) = rayon::join(
+        || {
+            rayon::join(
+                || {
+                    timed(|| {
+                        let mut assessed = report.clone();
+                        assess(problem, &mut assessed)?;
+                        Ok(assessed)
+                    })
+                },
+                || timed(|| page_figures(cfg, problem, &report, FAST_FIGURE_POINTS)),
+            )
+        },
+        || timed(|| page_time_responses(problem, &report)),
+    );
+    let mut timing = vec![("verdicts ‖ time responses ‖ figures".to_string(), ms(t))];
+    let (assessed, verdicts_ms) = verdicts?;
+    let (figs, figures_ms) = figures?;
+    let (times, times_ms) = times?;
+    let parallel = vec![
+        ("verdicts".to_string(), verdicts_ms),
+        ("figures".to_string(), figures_ms),
+        ("time responses".to_string(), times_ms),
+    ];
+    if stale() {
+        return Ok(None);
+    }
+    let t = Instant::now();
+    let mut numbers = key_numbers(&assessed, times.as_ref(), VERDICTS_CHECKS.lmi);
+    numbers.extend(two_resets_numbers(&assessed, figs.two_resets_margin_min));
+    let mut figures = figs.figures;
+    figures.extend(
+        times
+            .as_ref()
+            .map(time_response_figures)
+            .into_iter()
+            .flatten(),
+    );
+    let figures = drawn(&figures)?;
+    timing.push(("svg".into(), ms(t)));
+    Ok(Some(PageParts {
+        numbers,
+        figures,
+        timing,
+        parallel,
+    }))
+}
+
+/// `f`'s result and its time (ms).
+fn timed<T>(f: impl FnOnce() -> Result<T>) -> Result<(T, f64)> {
+    let t = Instant::now();
+    f().map(|v| (v, ms(t)))
 }
 
 impl Session {
@@ -300,17 +431,33 @@ impl Session {
         }
         let t = Instant::now();
         let report = match stage {
-            Stage::Fast => design_with(&problem, Scope::Loops, progress)?,
+            Stage::Fast | Stage::Page => design_with(&problem, Scope::Loops, progress)?,
             Stage::Full => design(&problem, progress)?,
         };
         timing.push(("design".into(), ms(t)));
         if stale() {
             return Ok(None);
         }
+        if stage == Stage::Page {
+            let Some(page) = page(&cfg, &problem, report, stale)? else {
+                return Ok(None);
+            };
+            timing.extend(page.timing);
+            return Ok(Some(Update {
+                toml: text.to_string(),
+                fields,
+                numbers: page.numbers,
+                figures: page.figures,
+                tables: Vec::new(),
+                text: None,
+                timing_ms: timing,
+                parallel_ms: page.parallel,
+            }));
+        }
         let t = Instant::now();
-        let numbers = key_numbers(&report);
+        let numbers = key_numbers(&report, None, true);
         let (figures, tables, printed) = match stage {
-            Stage::Fast => (
+            Stage::Fast | Stage::Page => (
                 frequency_figures(&cfg, &problem, &report, FAST_FIGURE_POINTS)?,
                 Vec::new(),
                 None,
@@ -354,6 +501,7 @@ impl Session {
             tables,
             text: printed,
             timing_ms: timing,
+            parallel_ms: Vec::new(),
         }))
     }
 

@@ -2,9 +2,11 @@
 //!
 //! A local web server, one more client of the command line's jobs ([`designer`]): the page
 //! edits the configuration, and on every change the server runs the design job and
-//! returns the key numbers and the report's figures as SVG — first the fast stage (the
-//! loops and the frequency-domain figures), then the full one (stability verdicts, the DF
-//! prediction, exact time responses), which a newer change abandons.
+//! returns the key numbers and the report's figures as SVG: the page stage (the loops,
+//! their stability verdicts, the exact step and sine responses of the reset loop at κ = 1
+//! and κ̄, the frequency-domain figures) after every change, and the full one (the DF
+//! prediction — the exact steady state's peak error —, the whole report, what `design`
+//! prints) when the user asks for it. A newer change abandons either.
 //!
 //! Security (the rules of the issue): the server binds 127.0.0.1 only; every request must
 //! carry the random 128-bit token printed in the URL (query `token=` or the header
@@ -423,6 +425,7 @@ fn update(state: &State, body: &[u8]) -> JobResult {
         .ok_or_else(|| Reply::Malformed("`generation` (a counter) is required".into()))?;
     let stage = match str_of(&v, "stage")? {
         "fast" => Stage::Fast,
+        "page" => Stage::Page,
         "full" => Stage::Full,
         other => return Err(Reply::Malformed(format!("unknown stage `{other}`"))),
     };
@@ -437,7 +440,7 @@ fn update(state: &State, body: &[u8]) -> JobResult {
         Some(u) => {
             let mut j = crate::commands::checked_json(&u)?;
             j["generation"] = json!(generation);
-            j["stage"] = json!(if stage == Stage::Fast { "fast" } else { "full" });
+            j["stage"] = json!(stage.name());
             j
         }
     })

@@ -134,8 +134,14 @@ function drawTable() {
   }
 }
 
-function drawFigures(figures) {
+// `replace`: the figures of the page stage are the whole set (a report's figures of an
+// older design go); the report's are added to them.
+function drawFigures(figures, replace) {
   const box = $("figures");
+  if (replace) {
+    const ids = new Set(figures.map((f) => "fig-" + f.id));
+    [...box.children].forEach((fig) => { if (!ids.has(fig.id)) fig.remove(); });
+  }
   for (const f of figures) {
     let fig = document.getElementById("fig-" + f.id);
     if (!fig) {
@@ -176,11 +182,21 @@ function accept(result, sentEdits) {
   state.toml = result.toml;
   for (const [p, v] of sentEdits) if (state.edits.get(p) === v) state.edits.delete(p);
   refreshFields(result.fields);
-  drawNumbers(result.numbers);
-  drawFigures(result.figures);
   if (result.stage === "full") {
+    // The report's numbers (the H_β LMI) replace the page's of the same id; the page's
+    // time-response numbers stay.
+    const byId = new Map(result.numbers.map((n) => [n.id, n]));
+    const merged = state.numbers.map((n) => byId.get(n.id) || n);
+    for (const n of result.numbers) if (!state.numbers.some((m) => m.id === n.id)) merged.push(n);
+    drawNumbers(merged);
+    drawFigures(result.figures, false);
     drawTables(result.tables);
     $("printed").textContent = result.text || "";
+  } else {
+    drawNumbers(result.numbers);
+    drawFigures(result.figures, true);
+    drawTables([]);
+    $("printed").textContent = "";
   }
 }
 
@@ -192,36 +208,54 @@ function schedule() {
 
 const serverMs = (r) => r.timing_ms.reduce((a, [, t]) => a + t, 0);
 
+// After every change: the page stage (issue 31's list: loops, verdicts, exact time
+// responses, figures) in one request.
 async function runUpdate() {
   const generation = ++state.generation;
   const inputAt = state.inputAt;
   const edits = [...state.edits];
   document.body.dataset.done = "";
+  document.body.dataset.report = "";
   setStatus("computing…");
   try {
     const sentAt = performance.now();
-    const fast = await api("/api/update", { toml: state.toml, edits, generation, stage: "fast" });
-    if (fast.stale || generation !== state.generation) return;
+    const page = await api("/api/update", { toml: state.toml, edits, generation, stage: "page" });
+    if (page.stale || generation !== state.generation) return;
     showError(null);
-    accept(fast, edits);
+    accept(page, edits);
+    if (!state.reference) pin();
     requestAnimationFrame(() => {
       const now = performance.now();
       state.timings.push({ inputToRedrawMs: inputAt === null ? null : now - inputAt,
-                           requestToRedrawMs: now - sentAt, serverMs: serverMs(fast) });
-      document.body.dataset.fast = String(generation);
+                           requestToRedrawMs: now - sentAt, serverMs: serverMs(page) });
+      document.body.dataset.done = String(generation);
     });
-    setStatus(`drawn (server ${serverMs(fast).toFixed(0)} ms); verdicts and time responses…`);
-    const full = await api("/api/update", { toml: state.toml, edits: [], generation, stage: "full" });
-    if (full.stale || generation !== state.generation) return;
-    accept(full, []);
-    if (!state.reference) pin();
-    setStatus(`up to date (fast ${serverMs(fast).toFixed(0)} ms, full ${serverMs(full).toFixed(0)} ms)`);
-    document.body.dataset.done = String(generation);
+    setStatus(`up to date (server ${serverMs(page).toFixed(0)} ms)`);
   } catch (e) {
     if (generation !== state.generation) return;
     showError(e);
     setStatus("error");
     document.body.dataset.done = String(generation);
+  }
+}
+
+// On request: the DF prediction (the exact steady state's peak error), the H_β LMI and
+// the whole report for the shown design; a change made meanwhile abandons it.
+async function runReport() {
+  const generation = state.generation;
+  document.body.dataset.report = "";
+  setStatus("DF prediction and report…");
+  try {
+    const full = await api("/api/update", { toml: state.toml, edits: [], generation, stage: "full" });
+    if (full.stale || generation !== state.generation) return;
+    accept(full, []);
+    setStatus(`report up to date (server ${serverMs(full).toFixed(0)} ms)`);
+    document.body.dataset.report = String(generation);
+  } catch (e) {
+    if (generation !== state.generation) return;
+    showError(e);
+    setStatus("error");
+    document.body.dataset.report = "error";
   }
 }
 
@@ -297,6 +331,7 @@ $("load").addEventListener("change", () => withButtons("loading…", async () =>
 }));
 
 $("pin").addEventListener("click", pin);
+$("report").addEventListener("click", runReport);
 
 (async () => {
   try {
