@@ -222,7 +222,8 @@ pub fn key_numbers(
     }
     sweep_numbers(&mut o, "linear", "robust linear", &r.linear.sweep);
     if let Some(s) = &r.linear.stability {
-        stability_numbers(&mut o, "linear", "robust linear", s, lmi_solved);
+        // A linear loop has no reset element: its LMI is never solved ("n/a" either way).
+        stability_numbers(&mut o, "linear", "robust linear", s, true);
     }
     o
 }
