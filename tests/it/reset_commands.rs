@@ -371,11 +371,24 @@ fn reset_serve_sessions_open_the_four_examples() {
             .stdout,
         )
         .unwrap();
-        assert_eq!(
-            table["reset"]["kp"].as_float(),
-            design["reset"]["kp"].as_f64(),
-            "{name}: Save writes the designed KP"
-        );
+        let source: toml::Value = toml::from_str(&text).unwrap();
+        if source.get("implementation").is_some() {
+            // With a target, KP is Proposition 1's on each loop (`--save-config`'s rule):
+            // not written, and the saved file designs the same KP.
+            assert!(table["reset"].get("kp").is_none(), "{name}: {saved}");
+            std::fs::write(d.join("saved.toml"), &saved).unwrap();
+            let again: serde_json::Value = serde_json::from_slice(
+                &ok(&["design", "saved.toml", "--quiet", "--json", "-"], d).stdout,
+            )
+            .unwrap();
+            assert_eq!(again["reset"]["kp"], design["reset"]["kp"], "{name}");
+        } else {
+            assert_eq!(
+                table["reset"]["kp"].as_float(),
+                design["reset"]["kp"].as_f64(),
+                "{name}: Save writes the designed KP"
+            );
+        }
     }
 }
 

@@ -260,26 +260,27 @@ fn serve_bounds_connections_and_abandons_a_stale_update() {
     let mut s = Served::start(None);
     let toml = s.start_toml();
     // Connections that send nothing hold their slot until the read timeout; beyond the
-    // bound the server answers 503 at once.
-    let idle: Vec<TcpStream> = (0..16)
-        .map(|_| TcpStream::connect(("127.0.0.1", s.port)).unwrap())
-        .collect();
-    // The server counts a connection when it accepts it: on a loaded machine that can
-    // lag the connects, so poll (a request while a slot is free is answered 401 and frees
-    // it again) until the bound answers, for at most 5 s.
-    let started = Instant::now();
+    // bound the server answers 503 at once. The previous request's thread frees its slot
+    // just after its reply ends (it shuts the socket down first), so an idle connection
+    // made in between can itself be refused and hold nothing: when a request is still
+    // admitted (401) with MAX_CONNECTIONS idle ones open, one more is opened, at most 8
+    // more in all — a server without the bound never answers 503 and fails.
+    let bound = resetshape_app::serve::MAX_CONNECTIONS;
+    let connect = || TcpStream::connect(("127.0.0.1", s.port)).unwrap();
+    let mut idle: Vec<TcpStream> = (0..bound).map(|_| connect()).collect();
     let status = loop {
         std::thread::sleep(Duration::from_millis(300));
         let t = Instant::now();
         let status = s.get("/", &s.host());
-        eprintln!("status {status} after {:?}", started.elapsed());
+        eprintln!("status {status} with {} idle connections", idle.len());
         if status == 503 {
             assert!(t.elapsed() < Duration::from_secs(2), "503 at once");
             break status;
         }
-        if started.elapsed() > Duration::from_secs(5) {
+        if idle.len() == bound + 8 {
             break status;
         }
+        idle.push(connect());
     };
     assert_eq!(status, 503);
     drop(idle);
