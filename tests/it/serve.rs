@@ -141,7 +141,9 @@ fn serve_answers_only_its_token_and_the_loopback_host() {
     let tok = &s.token;
     assert_eq!(s.get("/", &host), 401, "no token");
     assert_eq!(s.get("/?token=0123", &host), 403, "wrong token");
-    let wrong = format!("{}0", &tok[..31]);
+    // The last digit changed (to 1 when it is 0: a fixed "0" equals the token 1 time in 16).
+    let last = if tok.ends_with('0') { '1' } else { '0' };
+    let wrong = format!("{}{last}", &tok[..31]);
     assert_eq!(
         s.get(&format!("/?token={wrong}"), &host),
         403,
