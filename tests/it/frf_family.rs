@@ -30,6 +30,13 @@
 //! fixed-fr diagonal (the feasible ridges of a noisy FRF run diagonally). Exhaustive at
 //! the grid's resolution: a better basin is missed only when none of its grid points is
 //! feasible within the window.
+//!
+//! Known limit (issue 25, open): the compass polish does not follow a diagonal ridge to
+//! its end. A polish by rotating orthogonal bases (branch `ridge`, not merged) finds
+//! better optima on two members this reference reports as met: voice coil, 1 500 points,
+//! 2 %, draw 0 — 468.19 Hz against the 460.92 Hz the tuner and this reference reach
+//! (the tuner 1.55 % short; a CI member), and voice coil, 1 500 points, 1 %, draw 0 —
+//! 492.50 Hz against 485.29 Hz. docs/search_family.md says so beside its table.
 #![allow(dead_code)]
 
 use num_complex::Complex64;
