@@ -259,6 +259,10 @@ enum Command {
         /// Do not search the recommended κ̄.
         #[arg(long)]
         no_recommend: bool,
+        /// On a set of measured plants, the one member (1-based) verified (default: every
+        /// member).
+        #[arg(long)]
+        member: Option<usize>,
         #[arg(long, value_name = "PATH|-")]
         json: Option<String>,
         /// Write the HTML report (overshoot over travel against the band) into DIR.
@@ -603,6 +607,7 @@ fn run(command: Command) -> Result<()> {
             compensator,
             sine_hz,
             no_recommend,
+            member,
             json,
             report,
             quiet,
@@ -615,6 +620,7 @@ fn run(command: Command) -> Result<()> {
                 compensator: compensator.as_deref(),
                 sine_hz,
                 no_recommend,
+                member,
                 json: json.as_deref(),
                 report_dir: report.as_deref(),
                 text: Text::Printed,

@@ -643,6 +643,7 @@ fn verify(
             compensator: compensator.map(Path::new),
             sine_hz,
             no_recommend: !recommend,
+            member: None,
             json: None,
             report_dir: None,
             text: Text::Returned,

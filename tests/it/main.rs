@@ -43,3 +43,4 @@ mod simulation;
 mod stability_summary;
 mod time_response;
 mod vector_fit;
+mod verify_set;

@@ -1019,6 +1019,8 @@ pub struct VerifyRequest<'a> {
     pub sine_hz: Option<f64>,
     /// Skip the search of the recommended κ̄.
     pub no_recommend: bool,
+    /// A set of measured plants: the one member (1-based) verified; `None`: every member.
+    pub member: Option<usize>,
     /// JSON destination (`-`: standard output).
     pub json: Option<&'a str>,
     /// Folder of the HTML report (overshoot over travel against the band, the cases).
@@ -1080,6 +1082,7 @@ pub fn run_verify_from(
     let mut settings = VerifySettings {
         compensator,
         recommend: !request.no_recommend,
+        member: request.member,
         ..VerifySettings::default()
     };
     if let Some(t) = &request.travels_v {

@@ -453,25 +453,7 @@ fn compare_set_member(
         }
         None => binding.unwrap_or(0),
     };
-    for c in &mut ctrls {
-        match c.name {
-            "robust_linear" => {
-                if let Some(s) = &report.frf_set {
-                    c.kp = s.kp;
-                }
-            }
-            "cglp" => {
-                if let Some(s) = report
-                    .frf_set_methods
-                    .as_ref()
-                    .and_then(|m| m.cglp.as_ref())
-                {
-                    c.kp = s.kp;
-                }
-            }
-            _ => {}
-        }
-    }
+    at_set_gains(report, &mut ctrls);
     let (name, plant) = &problem.plant_set[index];
     let mut member_problem = problem.clone();
     member_problem.plant = plant.clone();
@@ -492,6 +474,32 @@ fn compare_set_member(
         chosen: spec.member.is_some(),
     });
     Ok(cmp)
+}
+
+/// The controllers of a set of measured plants at the set's gains, as `simulate` and
+/// `verify` run them on a member: the robust linear loop at `frf_set.kp`, the CgLp at
+/// `frf_set_methods.cglp.kp` (the gains that hold the band over every member); the other
+/// loops as they are.
+pub(crate) fn at_set_gains(report: &DesignReport, ctrls: &mut [Controller]) {
+    for c in ctrls {
+        match c.name {
+            "robust_linear" => {
+                if let Some(s) = &report.frf_set {
+                    c.kp = s.kp;
+                }
+            }
+            "cglp" => {
+                if let Some(s) = report
+                    .frf_set_methods
+                    .as_ref()
+                    .and_then(|m| m.cglp.as_ref())
+                {
+                    c.kp = s.kp;
+                }
+            }
+            _ => {}
+        }
+    }
 }
 
 /// Runs every controller × κ × reference case of `spec`, in parallel (rayon).

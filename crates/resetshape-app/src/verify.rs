@@ -91,6 +91,9 @@ pub struct VerifySettings {
     pub recommend: bool,
     /// The sampled simulation (default: 1 MHz Tustin, 20 ms).
     pub sampled: SampledOptions,
+    /// A set of measured plants: the one member (1-based, as `simulate --member`) verified;
+    /// `None`: every member.
+    pub member: Option<usize>,
 }
 
 impl Default for VerifySettings {
@@ -102,6 +105,7 @@ impl Default for VerifySettings {
             kappa_points: 9,
             recommend: true,
             sampled: SampledOptions::new(1e6, 20e-3),
+            member: None,
         }
     }
 }
@@ -109,6 +113,9 @@ impl Default for VerifySettings {
 /// One hysteretic case.
 #[derive(Debug, Clone, Serialize)]
 pub struct VerifyCase {
+    /// A set of measured plants: the member (1-based) whose fitted model is the plant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub member: Option<usize>,
     pub controller: String,
     /// Travel at the stage input (V).
     pub travel_v: f64,
@@ -141,6 +148,20 @@ pub struct VerifyCase {
     pub within_promise: bool,
     #[serde(skip_serializing_if = "Undefined::is_empty")]
     pub undefined: Undefined,
+}
+
+/// The case that breaks its promise by the most: a diverged step (the smallest travel)
+/// (the smallest travel) before any other, else the step whose overshoot exceeds its
+/// promised maximum (plus [`OVERSHOOT_TOLERANCE_PCT`]) by the most, or comes nearest it.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorstCase {
+    /// A set of measured plants: the member (1-based).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub member: Option<usize>,
+    pub controller: String,
+    pub travel_v: f64,
+    pub reference: String,
+    pub within_promise: bool,
 }
 
 /// A κ interval obtained one way.
@@ -239,6 +260,12 @@ pub struct Verification {
     pub cases: Vec<VerifyCase>,
     /// Every case keeps its promise.
     pub all_within_promise: bool,
+    /// The case nearest breaking its promise, or breaking it by the most ([`WorstCase`]).
+    pub worst_case: WorstCase,
+    /// A set of measured plants: the members verified (1-based; every member unless
+    /// `--member`), each one plant instance.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub members: Vec<usize>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recommended: Option<Recommended>,
     /// Half travels below the resolution of a Prandtl–Ishlinskii stage model or compensator
@@ -247,9 +274,14 @@ pub struct Verification {
     pub warnings: Vec<String>,
     #[serde(skip_serializing_if = "Undefined::is_empty")]
     pub undefined: Undefined,
-    /// A measured plant: the fitted model simulated in its place.
+    /// A measured plant: the fitted model simulated in its place (absent on a set:
+    /// `member_models`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plant_model: Option<resetshape::lti::vector_fit::ModelUse>,
+    /// A set of measured plants: the fitted model of each member verified (`members`), in
+    /// that order, its error at the member's linear cross-overs.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub member_models: Vec<resetshape::lti::vector_fit::ModelUse>,
 }
 
 /// The warnings of [`Verification::warnings`]: half travels below the resolution of the
@@ -482,8 +514,42 @@ pub fn verify(
     progress: &dyn Progress,
 ) -> Result<Verification> {
     check_settings(settings)?;
-    plant_dc_gain(problem)?;
-    let ctrls = verified_controllers(problem, report, true, progress)?;
+    let members = verified_members(problem, settings.member)?;
+    let mut ctrls = verified_controllers(problem, report, true, progress)?;
+    if !members.is_empty() {
+        crate::time_response::at_set_gains(report, &mut ctrls);
+    }
+    // Every member one plant instance (its fitted model), or the plant itself.
+    let plants: Vec<(Option<usize>, Problem)> = if members.is_empty() {
+        vec![(None, problem.clone())]
+    } else {
+        members
+            .iter()
+            .map(|&m| {
+                let mut p = problem.clone();
+                p.plant = problem.plant_set[m - 1].1.clone();
+                (Some(m), p)
+            })
+            .collect()
+    };
+    for (_, p) in &plants {
+        plant_dc_gain(p)?;
+    }
+    let runs = plants.len() * settings.travels_v.len() * 2 * ctrls.len();
+    if runs > resetshape::limits::MAX_VERIFY_RUNS {
+        return Err(invalid(
+            "member",
+            format!(
+                "{} members × {} travels × 2 references × {} controllers = {runs} runs with \
+                 the stage, more than the {} one verification runs: verify one member",
+                plants.len(),
+                settings.travels_v.len(),
+                ctrls.len(),
+                resetshape::limits::MAX_VERIFY_RUNS
+            ),
+        )
+        .as_argument());
+    }
     let compensator = settings
         .compensator
         .as_ref()
@@ -502,13 +568,26 @@ pub fn verify(
         norm: normalisation(&settings.travels_v),
     };
     let kappa_max = problem.requirements.kappa_max();
-    progress.start((ctrls.len() * settings.travels_v.len() * 2) as u64);
-    progress.stage("verifying");
+    progress.start(runs as u64);
+    progress.stage(&if members.is_empty() {
+        format!("verifying ({runs} runs)")
+    } else {
+        format!(
+            "verifying {} members × {} travels × 2 references × {} controllers ({runs} runs)",
+            plants.len(),
+            settings.travels_v.len(),
+            ctrls.len()
+        )
+    });
     let mut cases = Vec::new();
-    for c in &ctrls {
-        cases.extend(verify_controller(
-            problem, c, kappa_max, &stage, settings, true, progress,
-        )?);
+    for (member, p) in &plants {
+        for c in &ctrls {
+            let mut v = verify_controller(p, c, kappa_max, &stage, settings, true, progress)?;
+            for case in &mut v {
+                case.member = *member;
+            }
+            cases.extend(v);
+        }
     }
     progress.finish();
 
@@ -518,7 +597,16 @@ pub fn verify(
     }
     let intervals = intervals(&stage, &cases, &mut undefined)?;
     let all_within_promise = cases.iter().all(|c| c.within_promise);
-    let recommended = if settings.recommend {
+    let worst_case = worst_case(&cases)?;
+    let recommended = if !members.is_empty() {
+        undefined.note(
+            "recommended",
+            "not searched on a set of measured plants: the search redesigns the loops at \
+             every κ̄' tried and verifies each design on every member; the set's own design \
+             already carries the members' variation (κ̄ scales every member in addition)",
+        );
+        None
+    } else if settings.recommend {
         Some(recommend(
             problem, report, &stage, settings, &cases, progress,
         )?)
@@ -535,10 +623,80 @@ pub fn verify(
         sine_hz: settings.sine_hz,
         cases,
         all_within_promise,
+        worst_case,
         recommended,
         warnings: resolution_warnings(model, settings),
         undefined,
-        plant_model: report.plant_model.clone(),
+        plant_model: members
+            .is_empty()
+            .then(|| report.plant_model.clone())
+            .flatten(),
+        member_models: plants
+            .iter()
+            .filter_map(|(m, p)| {
+                let at = report.frf_set.as_ref().zip(*m).map(|(s, m)| {
+                    let fc = &s.members[m - 1].sweep.fc_hz;
+                    vec![("linear fc(1)", fc.nominal), ("linear fc(κ̄)", fc.worst)]
+                })?;
+                crate::design::plant_model_use(&p.plant, &at, false)
+            })
+            .collect(),
+        members,
+    })
+}
+
+/// The members of a set verified (1-based): `member` alone, or every one; empty when the
+/// plant is not a set. A member out of range, or a member on a plant that is not a set,
+/// is refused by the argument's name.
+fn verified_members(problem: &Problem, member: Option<usize>) -> Result<Vec<usize>> {
+    let n = problem.plant_set.len();
+    match member {
+        None => Ok((1..=n).collect()),
+        Some(m) if n == 0 => Err(invalid(
+            "member",
+            format!("is {m}, but the plant is not a set of measured plants (`kind = \"frf_set\"`)"),
+        )
+        .as_argument()),
+        Some(m) if (1..=n).contains(&m) => Ok(vec![m]),
+        Some(m) => Err(invalid(
+            "member",
+            format!("is {m}, but the set has members 1 to {n}"),
+        )
+        .as_argument()),
+    }
+}
+
+/// The case of [`WorstCase`]: by how much each case passes (negative) or breaks
+/// (positive) its promise, a diverged step the worst of all.
+fn worst_case(cases: &[VerifyCase]) -> Result<WorstCase> {
+    // (diverged, how bad): a diverged case outranks every finite excess, the smallest
+    // travel first; then a step's overshoot over its promised maximum.
+    let badness = |c: &VerifyCase| -> (bool, f64) {
+        match (&c.outcome, c.overshoot_pct, c.promised_overshoot_pct) {
+            (Outcome::Unstable { .. }, ..) => (true, -c.travel_v),
+            (_, Some(os), Some([_, hi])) => (false, os - hi - OVERSHOOT_TOLERANCE_PCT),
+            _ => (false, f64::NEG_INFINITY),
+        }
+    };
+    let worse = |a: (bool, f64), b: (bool, f64)| a.0 > b.0 || (a.0 == b.0 && a.1 > b.1);
+    let c = cases
+        .iter()
+        .filter(|c| c.reference == "step" || !matches!(c.outcome, Outcome::Completed))
+        // the first of equally bad cases (member, controller, travel order)
+        .reduce(|best, c| {
+            if worse(badness(c), badness(best)) {
+                c
+            } else {
+                best
+            }
+        })
+        .ok_or_else(|| Error::Design("no case to verify".into()))?;
+    Ok(WorstCase {
+        member: c.member,
+        controller: c.controller.clone(),
+        travel_v: c.travel_v,
+        reference: c.reference.clone(),
+        within_promise: c.within_promise,
     })
 }
 
@@ -656,6 +814,7 @@ fn verify_controller(
             };
             progress.advance(1);
             Ok(VerifyCase {
+                member: None,
                 controller: c.name.to_string(),
                 travel_v: travel,
                 reference: kind.to_string(),
@@ -958,7 +1117,7 @@ fn recommend(
 pub fn verify_text(v: &Verification) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    if let Some(m) = &v.plant_model {
+    for m in v.plant_model.iter().chain(&v.member_models) {
         let _ = writeln!(s, "{}", crate::text::plant_model_line(m));
     }
     let _ = writeln!(
@@ -976,9 +1135,17 @@ pub fn verify_text(v: &Verification) -> String {
     for i in &v.intervals {
         let _ = writeln!(s, "  {:<22} κ̄ = {:.4}", i.method, i.kappa_max);
     }
+    if !v.members.is_empty() {
+        let _ = writeln!(
+            s,
+            "a set of measured plants: members {:?} verified, each its fitted model at the set's gains",
+            v.members
+        );
+    }
     let _ = writeln!(
         s,
-        "controller      travel V  ref    OS %    promised OS %     IAE        promised IAE           resets  within"
+        "{}controller      travel V  ref    OS %    promised OS %     IAE        promised IAE           resets  within",
+        if v.members.is_empty() { "" } else { "member  " }
     );
     for c in &v.cases {
         let os = c
@@ -990,7 +1157,8 @@ pub fn verify_text(v: &Verification) -> String {
         let iae = c.iae.map_or("diverged".to_string(), |x| format!("{x:.3e}"));
         let _ = writeln!(
             s,
-            "{:<15} {:>8.2}  {:<5} {:>6}  {:>15}  {:>10}  {:.3e} .. {:.3e}  {:>6}  {}",
+            "{}{:<15} {:>8.2}  {:<5} {:>6}  {:>15}  {:>10}  {:.3e} .. {:.3e}  {:>6}  {}",
+            c.member.map_or(String::new(), |m| format!("{m:>6}  ")),
             c.controller,
             c.travel_v,
             c.reference,
@@ -1016,8 +1184,27 @@ pub fn verify_text(v: &Verification) -> String {
             "some loops leave what the κ interval promised (NO above)"
         }
     );
+    let w = &v.worst_case;
+    if !v.members.is_empty() {
+        let _ = writeln!(
+            s,
+            "worst case: {}{} {} at {} V ({})",
+            w.member.map_or(String::new(), |m| format!("member {m}, ")),
+            w.controller,
+            w.reference,
+            w.travel_v,
+            if w.within_promise {
+                "keeps its promise"
+            } else {
+                "breaks its promise"
+            }
+        );
+    }
     for w in &v.warnings {
         let _ = writeln!(s, "warning: {w}");
+    }
+    if let (true, Some(why)) = (!v.members.is_empty(), v.undefined.reason("recommended")) {
+        let _ = writeln!(s, "κ̄ recommendation: {why}");
     }
     if let Some(why) = v.undefined.reason("cglp_tuned") {
         let _ = writeln!(s, "not verified: cglp_tuned: {why}");

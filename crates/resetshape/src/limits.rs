@@ -148,6 +148,11 @@ pub fn pi_fit_work(field: &str, samples: usize, plays: usize) -> Result<usize> {
 /// controller with two references, and again for every design of the κ̄ search.
 pub const MAX_VERIFY_TRAVELS: usize = 16;
 
+/// Largest number of hysteretic runs of one `verify` (members × travels × 2 references ×
+/// controllers; the fixed-κ bands add `kappa_points` × 2 per member and controller): ten
+/// members at the most travels of a single plant. `--member` runs one.
+pub const MAX_VERIFY_RUNS: usize = 10 * MAX_VERIFY_TRAVELS * 2 * 3;
+
 /// Largest number of κ values or references of `[simulation]`.
 pub const MAX_SIMULATION_LIST: usize = 64;
 
