@@ -243,7 +243,7 @@ pub fn frf_set_methods_text(m: &crate::design::SetMethods) -> String {
     );
     out!(
         o,
-        "  the sections below are the design on the first member (the exact and the shaped tuner score every member; simulate and export run the set, verify the first member)"
+        "  the sections below are the design on the first member (the exact and the shaped tuner score every member; simulate, export and verify run the set)"
     );
     o
 }

@@ -678,7 +678,7 @@ fn worst_case(cases: &[VerifyCase]) -> Result<WorstCase> {
             _ => (false, f64::NEG_INFINITY),
         }
     };
-    let worse = |a: (bool, f64), b: (bool, f64)| a.0 > b.0 || (a.0 == b.0 && a.1 > b.1);
+    let worse = |a: (bool, f64), b: (bool, f64)| (a.0 && !b.0) || (a.0 == b.0 && a.1 > b.1);
     let c = cases
         .iter()
         .filter(|c| c.reference == "step" || !matches!(c.outcome, Outcome::Completed))
