@@ -1304,6 +1304,54 @@ mod tests {
         }
     }
 
+    fn case(member: usize, travel_v: f64, os: Option<f64>, diverged: bool) -> VerifyCase {
+        VerifyCase {
+            member: Some(member),
+            controller: "cglp".into(),
+            travel_v,
+            reference: "step".into(),
+            amplitude_um: 1.0,
+            overshoot_pct: os,
+            promised_overshoot_pct: Some([8.0, 13.0]),
+            iae: os.map(|_| 1.0),
+            promised_iae: [1.0, 1.0],
+            resets: 0,
+            promised_resets: [0, 0],
+            outcome: if diverged {
+                Outcome::Unstable { t_s: 1e-3 }
+            } else {
+                Outcome::Completed
+            },
+            stage_amplitude_v: None,
+            within_promise: !diverged && os.is_some_and(|x| x <= 13.05),
+            undefined: Undefined::default(),
+        }
+    }
+
+    #[test]
+    fn the_worst_case_is_a_diverged_run_at_the_smallest_travel_else_the_largest_excess() {
+        // Closed form of the ordering: divergence before any overshoot, the smallest
+        // travel among diverged runs (however close the travels), else the largest
+        // overshoot over the promised maximum; ties keep the first case.
+        let cases = [
+            case(1, 1.0, Some(20.0), false),
+            case(2, 5.0, None, true),
+            case(3, 0.5, None, true),
+            case(4, 0.5, None, true),
+        ];
+        let w = worst_case(&cases).unwrap();
+        assert_eq!((w.member, w.travel_v), (Some(3), 0.5));
+        let cases = [
+            case(1, 1.0, Some(12.0), false),
+            case(2, 2.0, Some(14.0), false),
+        ];
+        let w = worst_case(&cases).unwrap();
+        assert_eq!(
+            (w.member, w.travel_v, w.within_promise),
+            (Some(2), 2.0, false)
+        );
+    }
+
     #[test]
     fn the_recommendation_reads_as_a_result() {
         // The bracket found by the search: the smallest κ̄ that keeps the promise, the
