@@ -59,6 +59,24 @@ fn log_grid(f_lo: f64, f_hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Each set member as read by the importer, `{omega, re, im}` for the Python references.
+fn set_members_json(root: &Path) -> Vec<serde_json::Value> {
+    crate::common::P621_SET_FILES
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
+            let frf = read(&text, f, &ImportOptions::default());
+            let w: Vec<f64> = frf.omega().collect();
+            let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
+            serde_json::json!({
+                "omega": w,
+                "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
+                "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
+            })
+        })
+        .collect()
+}
+
 fn read(text: &str, name: &str, options: &ImportOptions) -> Frf {
     import_one(text, name, options)
         .unwrap_or_else(|e| panic!("{name}: {e}"))
@@ -546,28 +564,7 @@ fn frf_set_design_member_margins_against_python_control() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let set = &v["frf_set"];
     let kp = set["kp"].as_f64().unwrap();
-    let files = [
-        "p621_set_1_0.5V.csv",
-        "p621_set_2_1.25V.frd",
-        "p621_set_3_2.5V.txt",
-        "p621_set_4_3.75V.csv",
-        "p621_set_5_5V.frd",
-    ];
-    let members: Vec<serde_json::Value> = files
-        .iter()
-        .map(|f| {
-            let path = root.join("data").join(f);
-            let text = std::fs::read_to_string(&path).unwrap();
-            let frf = read(&text, f, &ImportOptions::default());
-            let w: Vec<f64> = frf.omega().collect();
-            let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
-            serde_json::json!({
-                "omega": w,
-                "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
-                "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
-            })
-        })
-        .collect();
+    let members = set_members_json(root);
     let input = serde_json::json!({
         "kp": kp,
         "pi2": {"fi_hz": 300.0, "fi2_hz": 40.0},
@@ -686,26 +683,7 @@ fn frf_set_cglp_member_margins_against_python_control() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let set = &v["frf_set_methods"]["cglp"];
     let kp = set["kp"].as_f64().unwrap();
-    let members: Vec<serde_json::Value> = [
-        "p621_set_1_0.5V.csv",
-        "p621_set_2_1.25V.frd",
-        "p621_set_3_2.5V.txt",
-        "p621_set_4_3.75V.csv",
-        "p621_set_5_5V.frd",
-    ]
-    .iter()
-    .map(|f| {
-        let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
-        let frf = read(&text, f, &ImportOptions::default());
-        let w: Vec<f64> = frf.omega().collect();
-        let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
-        serde_json::json!({
-            "omega": w,
-            "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
-            "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
-        })
-    })
-    .collect();
+    let members = set_members_json(root);
     let input = serde_json::json!({
         "kp": kp,
         "pm_min_deg": 48.0,
@@ -873,26 +851,7 @@ fn set_tuner_without_a_feasible_cglp_reports_the_rest_and_the_reason() {
     assert!(f["reason"].as_str().unwrap().contains("no CgLp"), "{f}");
     let c = &f["first_member_cglp"];
     let kp = f["over_set"]["kp"].as_f64().unwrap();
-    let members: Vec<serde_json::Value> = [
-        "p621_set_1_0.5V.csv",
-        "p621_set_2_1.25V.frd",
-        "p621_set_3_2.5V.txt",
-        "p621_set_4_3.75V.csv",
-        "p621_set_5_5V.frd",
-    ]
-    .iter()
-    .map(|f| {
-        let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
-        let frf = read(&text, f, &ImportOptions::default());
-        let w: Vec<f64> = frf.omega().collect();
-        let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
-        serde_json::json!({
-            "omega": w,
-            "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
-            "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
-        })
-    })
-    .collect();
+    let members = set_members_json(root);
     let input = serde_json::json!({
         "kp": kp,
         "pm_min_deg": 48.0,
@@ -993,26 +952,7 @@ fn export_on_a_set_checks_every_member_and_names_the_binding_one() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("sampled_loop.json")).unwrap())
             .unwrap();
     let kp = v["kp"].as_f64().unwrap();
-    let members: Vec<serde_json::Value> = [
-        "p621_set_1_0.5V.csv",
-        "p621_set_2_1.25V.frd",
-        "p621_set_3_2.5V.txt",
-        "p621_set_4_3.75V.csv",
-        "p621_set_5_5V.frd",
-    ]
-    .iter()
-    .map(|f| {
-        let text = std::fs::read_to_string(root.join("data").join(f)).unwrap();
-        let frf = read(&text, f, &ImportOptions::default());
-        let w: Vec<f64> = frf.omega().collect();
-        let g: Vec<Complex64> = w.iter().map(|&w| frf.response(w)).collect();
-        serde_json::json!({
-            "omega": w,
-            "re": g.iter().map(|x| x.re).collect::<Vec<_>>(),
-            "im": g.iter().map(|x| x.im).collect::<Vec<_>>(),
-        })
-    })
-    .collect();
+    let members = set_members_json(root);
     let input = serde_json::json!({
         "kp": kp,
         "pi2": {"fi_hz": 300.0, "fi2_hz": 40.0},

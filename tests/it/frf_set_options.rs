@@ -9,13 +9,7 @@ use std::path::Path;
 
 const SET_TOML: &str = include_str!("../../configs/p621_frf_set.toml");
 
-const FILES: [&str; 5] = [
-    "p621_set_1_0.5V.csv",
-    "p621_set_2_1.25V.frd",
-    "p621_set_3_2.5V.txt",
-    "p621_set_4_3.75V.csv",
-    "p621_set_5_5V.frd",
-];
+use crate::common::P621_SET_FILES as FILES;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -120,13 +114,7 @@ fn frf_set_fit_error_per_member_at_the_default_and_higher_orders() {
     }
 }
 
-fn resetshape(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_resetshape"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .unwrap()
-}
+use crate::common::resetshape_in_repository as resetshape;
 
 #[test]
 #[cfg_attr(

@@ -570,34 +570,29 @@ fn printed_cglp_verdicts(text: &str) -> (String, String, String, String) {
     )
 }
 
-/// What `resetshape simulate --quiet` prints for `config`.
-fn simulate_text(config: &Path) -> String {
+/// What `resetshape COMMAND --quiet CONFIG` prints (it must succeed).
+fn printed(command: &str, config: &Path) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
-        .args(["simulate", "--quiet"])
+        .args([command, "--quiet"])
         .arg(config)
         .output()
         .unwrap();
     assert!(
         out.status.success(),
-        "{}",
+        "{command}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8_lossy(&out.stdout).to_string()
 }
 
+/// What `resetshape simulate --quiet` prints for `config`.
+fn simulate_text(config: &Path) -> String {
+    printed("simulate", config)
+}
+
 /// What `resetshape design --quiet` prints for `config`.
 fn design_text(config: &Path) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_resetshape"))
-        .args(["design", "--quiet"])
-        .arg(config)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).to_string()
+    printed("design", config)
 }
 
 /// `resetshape simulate`'s table row of `controller` at `kappa` for the reference whose

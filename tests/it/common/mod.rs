@@ -161,3 +161,21 @@ pub fn sweep_fc_and_least_pm(res: &serde_json::Value) -> (f64, f64) {
         .expect("a decreasing cross-over");
     (fc, pms.iter().copied().fold(f64::INFINITY, f64::min))
 }
+
+/// The members of `configs/p621_frf_set.toml` (files in `data/`), in its order.
+pub const P621_SET_FILES: [&str; 5] = [
+    "p621_set_1_0.5V.csv",
+    "p621_set_2_1.25V.frd",
+    "p621_set_3_2.5V.txt",
+    "p621_set_4_3.75V.csv",
+    "p621_set_5_5V.frd",
+];
+
+/// `resetshape ARGS` run in the repository's root (relative paths as in its docs).
+pub fn resetshape_in_repository(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_resetshape"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
