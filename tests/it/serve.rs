@@ -492,16 +492,24 @@ fn p621_with(gamma: &str, fr_hz: &str) -> String {
     edited
 }
 
-#[test]
-fn serve_update_shows_the_digits_design_prints() {
+/// A server on the built-in problem and its answer to one update of `stage` with
+/// γ = 0.4 and fr = 350 Hz (the edit the tests compare with `design` of the same file).
+fn edited_update(stage: &str) -> (Served, serde_json::Value) {
     let s = Served::start(None);
     let toml = s.start_toml();
     let (status, u) = s.post(
         "/api/update",
         &serde_json::json!({"toml": toml, "edits": [["cglp.gamma", "0.4"], ["cglp.fr_hz", "350"]],
-                            "generation": 1, "stage": "fast"}),
+                            "generation": 1, "stage": stage}),
     );
     assert_eq!(status, 200, "{u}");
+    (s, u)
+}
+
+#[test]
+fn serve_update_shows_the_digits_design_prints() {
+    let (s, u) = edited_update("fast");
+    let toml = s.start_toml();
     let number = |id: &str| {
         u["numbers"]
             .as_array()
@@ -623,14 +631,7 @@ fn simulate_printed(
 /// for the CgLp's step overshoot and resets at κ = 1 and κ̄.
 #[test]
 fn serve_page_stage_shows_what_design_and_simulate_print() {
-    let s = Served::start(None);
-    let toml = s.start_toml();
-    let (status, u) = s.post(
-        "/api/update",
-        &serde_json::json!({"toml": toml, "edits": [["cglp.gamma", "0.4"], ["cglp.fr_hz", "350"]],
-                            "generation": 1, "stage": "page"}),
-    );
-    assert_eq!(status, 200, "{u}");
+    let (_server, u) = edited_update("page");
     assert_eq!(u["stage"], "page");
     let number = |id: &str| {
         u["numbers"]
