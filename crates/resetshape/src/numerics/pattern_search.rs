@@ -90,6 +90,180 @@ pub fn compass_along<const N: usize>(
     (x, fx)
 }
 
+/// The local search a tuner climbs its candidates with: the coordinate compass search
+/// ([`compass_against`]) alone, or followed by the rotating-basis polish
+/// ([`rotating_against`]), which can follow a feasible ridge in any direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LocalSearch {
+    Compass,
+    Rotating(RotatingPoll),
+}
+
+impl LocalSearch {
+    /// Climbs `f` from `(x0, f0)` in `[lo, hi]`, from `step0` down to `min_step_fraction`
+    /// of it; `evals` counts the evaluations.
+    #[allow(clippy::too_many_arguments)]
+    pub fn climb<const N: usize>(
+        &self,
+        f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
+        x0: [f64; N],
+        f0: f64,
+        lo: [f64; N],
+        hi: [f64; N],
+        step0: [f64; N],
+        min_step_fraction: f64,
+        evals: &mut usize,
+    ) -> ([f64; N], f64) {
+        let c = compass_against(f, x0, f0, lo, hi, step0, min_step_fraction, evals);
+        match self {
+            LocalSearch::Compass => c,
+            LocalSearch::Rotating(poll) => {
+                rotating_against(f, c.0, c.1, lo, hi, step0, poll, evals)
+            }
+        }
+    }
+}
+
+/// The bounds of [`rotating_against`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotatingPoll {
+    /// The polish stops when the step has shrunk to this fraction of the initial step.
+    pub min_step_fraction: f64,
+    /// Orthogonal bases polled at one step before the step is halved.
+    pub bases_per_step: usize,
+    /// At most this many evaluations (the iteration bound).
+    pub max_evaluations: usize,
+    /// After a successful poll, the step along its direction is doubled while it improves,
+    /// at most this many times (a Hooke–Jeeves pattern move).
+    pub max_extensions: usize,
+}
+
+/// The polish the exact tuner applies after each compass search: bases from the grid step
+/// down to 1/64 of it (the ridges of a noisy FRF's feasible set are 0.02–0.04 wide in
+/// ln(fr/(ν ff)), about 1/10 of the grid step there), four bases per step.
+pub const RIDGE_POLL: RotatingPoll = RotatingPoll {
+    min_step_fraction: 1.0 / 64.0,
+    bases_per_step: 4,
+    max_evaluations: 400,
+    max_extensions: 6,
+};
+
+/// A pattern search on rotating orthogonal bases (OrthoMADS: Abramson, Audet, Dennis &
+/// Le Digabel, SIAM J. Optim. 20 (2009), §3), to follow a feasible ridge whose direction
+/// is none of the coordinates'. In the coordinates scaled by `step0`, each poll tries `±h·b`
+/// for the columns `b` of the Householder matrix `I − 2 v vᵀ/(vᵀv)` of the next direction
+/// `v` of a Halton sequence (bases 2, 3, 5, …), so over the polls the directions fill the
+/// sphere; the first improvement is taken, and the step along it doubled while it
+/// improves (a Hooke–Jeeves pattern move: Hooke & Jeeves, J. ACM 8 (1961)), and the next
+/// poll begins with that direction. After [`RotatingPoll::bases_per_step`] bases without an
+/// improvement the step `h` halves, down to [`RotatingPoll::min_step_fraction`]; at most
+/// [`RotatingPoll::max_evaluations`] evaluations. `f(y, current)` as in
+/// [`compass_against`]; the result is never worse than `(x0, f0)`.
+#[allow(clippy::too_many_arguments)]
+pub fn rotating_against<const N: usize>(
+    f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
+    x0: [f64; N],
+    f0: f64,
+    lo: [f64; N],
+    hi: [f64; N],
+    step0: [f64; N],
+    poll: &RotatingPoll,
+    evals: &mut usize,
+) -> ([f64; N], f64) {
+    let (mut x, mut fx) = (x0, f0);
+    let start = *evals;
+    let mut scale = 1.0;
+    let mut halton = 1usize;
+    let mut last: Option<[f64; N]> = None;
+    let at = |x: &[f64; N], dir: &[f64; N], h: f64| -> [f64; N] {
+        std::array::from_fn(|d| (x[d] + h * dir[d] * step0[d]).clamp(lo[d], hi[d]))
+    };
+    'steps: while scale > poll.min_step_fraction {
+        let mut failed = 0;
+        while failed < poll.bases_per_step {
+            let basis = householder_basis::<N>(halton_direction(halton));
+            halton += 1;
+            let directions = last.into_iter().chain(
+                basis
+                    .iter()
+                    .flat_map(|b| [*b, std::array::from_fn(|d| -b[d])]),
+            );
+            let mut moved = None;
+            for dir in directions {
+                if *evals - start >= poll.max_evaluations {
+                    break 'steps;
+                }
+                let y = at(&x, &dir, scale);
+                if y == x {
+                    continue;
+                }
+                *evals += 1;
+                if let Some(fy) = f(&y, fx).filter(|&fy| improves(fy, fx)) {
+                    moved = Some((dir, y, fy));
+                    break;
+                }
+            }
+            let Some((dir, y, fy)) = moved else {
+                failed += 1;
+                last = None;
+                continue;
+            };
+            (x, fx) = (y, fy);
+            let mut h = scale;
+            for _ in 0..poll.max_extensions {
+                if *evals - start >= poll.max_evaluations {
+                    break 'steps;
+                }
+                h *= 2.0;
+                let z = at(&x, &dir, h);
+                if z == x {
+                    break;
+                }
+                *evals += 1;
+                match f(&z, fx).filter(|&fz| improves(fz, fx)) {
+                    Some(fz) => (x, fx) = (z, fz),
+                    None => break,
+                }
+            }
+            last = Some(dir);
+            failed = 0;
+        }
+        scale *= 0.5;
+    }
+    (x, fx)
+}
+
+/// The `k`-th point of the Halton sequence in `[-1, 1]^N` (radical inverses in the first
+/// `N` primes), never the origin for `k ≥ 1`.
+fn halton_direction<const N: usize>(k: usize) -> [f64; N] {
+    const PRIMES: [usize; 8] = [2, 3, 5, 7, 11, 13, 17, 19];
+    std::array::from_fn(|d| {
+        let (b, mut i, mut r, mut w) = (PRIMES[d % PRIMES.len()], k, 0.0, 1.0);
+        while i > 0 {
+            w /= b as f64;
+            r += w * (i % b) as f64;
+            i /= b;
+        }
+        2.0 * r - 1.0
+    })
+}
+
+/// The columns of the Householder matrix `I − 2 v vᵀ/(vᵀv)`: an orthonormal basis whose
+/// first column is `∓v/|v|` (the identity for `v = 0`).
+fn householder_basis<const N: usize>(v: [f64; N]) -> [[f64; N]; N] {
+    let vv: f64 = v.iter().map(|a| a * a).sum();
+    std::array::from_fn(|j| {
+        std::array::from_fn(|i| {
+            let id = if i == j { 1.0 } else { 0.0 };
+            if vv > 0.0 {
+                id - 2.0 * v[i] * v[j] / vv
+            } else {
+                id
+            }
+        })
+    })
+}
+
 /// Relative improvement a move must make to be accepted.
 pub const IMPROVEMENT: f64 = 1e-12;
 
@@ -116,6 +290,44 @@ mod tests {
             &mut n,
         );
         assert!((x[0] - 1.0).abs() < 1e-9 && x[1].abs() < 1e-9 && (v + 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_rotating_polish_follows_a_ridge_of_any_slope() {
+        // A feasible ridge |y − 0.37 x − 0.1| ≤ 0.004 on [0,1]², the objective x rising
+        // along it: its maximum, in closed form, is x = 1 (y = 0.47). From (0.2, 0.174)
+        // the coordinate compass search stays where it is (every coordinate step of the
+        // grid leaves the ridge, and the smaller ones cannot climb along it); the rotating
+        // polish walks to within 1 % of the end.
+        let f = |x: &[f64; 2], _: f64| ((x[1] - 0.37 * x[0] - 0.1).abs() <= 0.004).then_some(x[0]);
+        let x0 = [0.2, 0.174];
+        let run = |search: super::LocalSearch| {
+            let mut n = 0;
+            let r = search.climb(&f, x0, 0.2, [0.0; 2], [1.0; 2], [0.25; 2], 1e-4, &mut n);
+            (r, n)
+        };
+        let ((_, compass), _) = run(super::LocalSearch::Compass);
+        let ((x, v), n) = run(super::LocalSearch::Rotating(super::RIDGE_POLL));
+        assert!(compass < 0.25, "the compass search walked to {compass}");
+        assert!(
+            v > 0.99 && f(&x, 0.0).is_some(),
+            "{x:?} {v} after {n} evaluations"
+        );
+    }
+
+    #[test]
+    fn householder_bases_are_orthonormal() {
+        // Reference: H = I − 2vvᵀ/(vᵀv) is orthogonal (HᵀH = I) for every v ≠ 0.
+        for k in 1..50 {
+            let b = super::householder_basis::<3>(super::halton_direction(k));
+            for i in 0..3 {
+                for j in 0..3 {
+                    let dot: f64 = (0..3).map(|d| b[i][d] * b[j][d]).sum();
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    assert!((dot - want).abs() < 1e-12, "k {k}: {i}·{j} = {dot}");
+                }
+            }
+        }
     }
 
     #[test]
