@@ -40,11 +40,12 @@ use resetshape::design::proposition1::proposition1;
 use resetshape::design::tuning::{tune, Tuned, TuningSettings};
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::frf::Frf;
-use resetshape::numerics::pattern_search::compass_along;
+use resetshape::numerics::pattern_search::improves;
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{CglpRequest, Config, Problem};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// The voice-coil stage (see the module comment). `P(s) = Kf ωf² ωa /
@@ -376,12 +377,14 @@ pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
         maxima.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let unpolished = maxima.len().saturating_sub(REFERENCE_MAX_POLISHED);
         maxima.truncate(REFERENCE_MAX_POLISHED);
+        // The polishes share their visited states: a compass search's path from a state
+        // (point and step, at the start of a sweep) does not depend on how it got there,
+        // so a polish that reaches a state another polish has reached stops there — the
+        // other's end is that path's end. The maximum over the polishes is unchanged.
+        let visited = Mutex::new(HashSet::new());
         let polished: Vec<([f64; 3], f64)> = maxima
             .par_iter()
-            .map(|&(c, v)| {
-                let mut evals = 0;
-                compass_along(&f, at(c), v, lo, hi, step, &fixed_fr, 1e-4, &mut evals)
-            })
+            .map(|&(c, v)| compass_shared(&f, at(c), v, lo, hi, step, &fixed_fr, &visited))
             .collect();
         let (x, v) = polished
             .into_iter()
@@ -395,6 +398,69 @@ pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
             unpolished,
         }
     })
+}
+
+/// Smallest step of the reference's polish, as a fraction of the grid step.
+const POLISH_MIN_STEP: f64 = 1e-4;
+
+/// The compass search of [`resetshape::numerics::pattern_search::compass_along`] (the coordinates, then `extra`, each ±, from
+/// `step` down to [`POLISH_MIN_STEP`] of it; the same polls in the same order), except
+/// that it stops at the start of a sweep whose state — the point, rounded to 1e-9 of the
+/// step, and the step — is already in `visited` (another polish has been there and goes
+/// on from it), and records every other such state.
+#[allow(clippy::too_many_arguments)]
+fn compass_shared(
+    f: &(dyn Fn(&[f64; 3], f64) -> Option<f64> + Sync),
+    x0: [f64; 3],
+    f0: f64,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    step: [f64; 3],
+    extra: &[[f64; 3]],
+    visited: &Mutex<HashSet<([i64; 3], u32)>>,
+) -> ([f64; 3], f64) {
+    let (mut x, mut fx) = (x0, f0);
+    let axes = (0..3).map(|d| {
+        let mut e = [0.0; 3];
+        e[d] = step[d];
+        e
+    });
+    let directions: Vec<[f64; 3]> = axes.chain(extra.iter().copied()).collect();
+    let mut halvings = 0u32;
+    let mut scale = 1.0;
+    while scale > POLISH_MIN_STEP {
+        let key = (
+            std::array::from_fn(|d| ((x[d] - lo[d]) / step[d] * 1e9).round() as i64),
+            halvings,
+        );
+        if !visited.lock().unwrap().insert(key) {
+            break;
+        }
+        let mut improved = false;
+        for dir in &directions {
+            let mut came_from = None;
+            for sign in [1.0, -1.0] {
+                let y: [f64; 3] =
+                    std::array::from_fn(|d| (x[d] + sign * scale * dir[d]).clamp(lo[d], hi[d]));
+                if y == x || Some(y) == came_from {
+                    continue;
+                }
+                if let Some(fy) = f(&y, fx) {
+                    if improves(fy, fx) {
+                        came_from = Some(x);
+                        x = y;
+                        fx = fy;
+                        improved = true;
+                    }
+                }
+            }
+        }
+        if !improved {
+            scale *= 0.5;
+            halvings += 1;
+        }
+    }
+    (x, fx)
 }
 
 /// The tuner's optimum judged by the reference's judge (the search objective), Hz.

@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::numerics::pattern_search::{improves, LocalSearch};
+use crate::numerics::pattern_search::{compass_against, improves, rotating_against, RotatingPoll};
 use crate::progress::Progress;
 
 /// Compass searches from the best distinct grid points (the multi-start of the global search).
@@ -170,8 +170,8 @@ impl SearchReport {
     }
 }
 
-/// The multi-start refinement both tuners share: a local search `search` (a compass
-/// search to 1e-4 of the grid step, [`LocalSearch::climb`]) from every start, in parallel, on the
+/// The multi-start refinement both tuners share: a compass search
+/// ([`compass_against`], to 1e-4 of the grid step) from every start, in parallel, on the
 /// objective `f(x, current)` (`None`: infeasible). Progress: `steps_per_start` per start
 /// (its evaluations, capped; the unused rest is counted when all have ended). Returns each
 /// start's optimum and the evaluations it took.
@@ -179,7 +179,6 @@ pub(crate) fn refine_starts<const N: usize>(
     f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
     starts: &[([f64; N], f64)],
     space: &SearchSpace<N>,
-    search: &LocalSearch,
     steps_per_start: u64,
     progress: &dyn Progress,
 ) -> Vec<(([f64; N], f64), usize)> {
@@ -187,7 +186,7 @@ pub(crate) fn refine_starts<const N: usize>(
         .par_iter()
         .map(|(x0, f0)| {
             let mut n = 0;
-            let r = search.climb(f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
+            let r = compass_against(f, *x0, *f0, space.lo, space.hi, space.step, 1e-4, &mut n);
             progress.advance(steps_per_start.min(n as u64));
             (r, n)
         })
@@ -205,16 +204,19 @@ pub(crate) fn refine_starts<const N: usize>(
 /// steps on either side in every dimension (clamped to the box, duplicates dropped). The
 /// local candidates are ranked by `bound` (an upper bound of the objective, cheap) and
 /// only those whose bound beats `best` are checked, best first, by `f(x, best)`; the first
-/// that passes is the best point of the local grid, and the local search `search` from it
-/// (from the fine step) climbs its basin. Rounds repeat around the new best until a round improves
-/// nothing or `rounds` have run. Returns the best point and the evaluations made.
+/// that passes is the best point of the local grid, and a compass search from it (from the
+/// fine step) climbs its basin. Rounds repeat around the new best until a round improves
+/// nothing or `rounds` have run. With `polish`, a round that improves nothing is followed
+/// by the rotating-basis polish of the best point ([`rotating_against`], from the grid
+/// step), which follows a feasible ridge the coordinate steps leave; if it moves, the
+/// rounds go on from there. Returns the best point and the evaluations made.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn densify<const N: usize>(
     f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
     bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
     best: ([f64; N], f64),
     space: &SearchSpace<N>,
-    search: &LocalSearch,
+    polish: Option<&RotatingPoll>,
     fine: usize,
     radius: usize,
     rounds: usize,
@@ -253,9 +255,21 @@ pub(crate) fn densify<const N: usize>(
                 break;
             }
         }
-        let Some((x0, f0)) = found else { break };
+        let Some((x0, f0)) = found else {
+            let Some(poll) = polish else { break };
+            let mut n = 0;
+            let polished = rotating_against(
+                f, best.0, best.1, space.lo, space.hi, space.step, poll, &mut n,
+            );
+            evals += n;
+            if !improves(polished.1, best.1) {
+                break;
+            }
+            best = polished;
+            continue;
+        };
         let mut n = 0;
-        best = search.climb(
+        best = compass_against(
             f,
             x0,
             f0,

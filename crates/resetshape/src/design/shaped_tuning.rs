@@ -38,7 +38,7 @@ use crate::error::{invalid, Error, Result};
 use crate::lti::frequency::{hz, FrequencyGrid};
 use crate::numerics::eigen::eigenvalues;
 use crate::numerics::extremum::golden_max;
-use crate::numerics::pattern_search::{improves, LocalSearch};
+use crate::numerics::pattern_search::improves;
 use crate::progress::Progress;
 use crate::stability::frequency_domain::theta_n_triggered;
 use crate::stability::h_beta::{h_beta_triggered, HBetaOptions};
@@ -408,14 +408,7 @@ pub(crate) fn tune_shaped(
         }
         Some(v)
     };
-    let refined = refine_starts(
-        &f,
-        &starts,
-        &space,
-        &LocalSearch::Compass,
-        REFINE_STEPS,
-        progress,
-    );
+    let refined = refine_starts(&f, &starts, &space, REFINE_STEPS, progress);
     let evaluations = candidates.len() + checked + refined.iter().map(|r| r.1).sum::<usize>();
     let search = SearchReport::new(&refined, &space.step, starts.len());
     // The distinct optima best first; the result is the best one whose dense checks (and

@@ -58,7 +58,7 @@ use super::search::{
 };
 pub use super::search::{SearchReport, SEARCH_STARTS};
 use super::shaped_tuning::{tune_shaped, ShapedConstraints};
-use crate::numerics::pattern_search::{improves, LocalSearch, RIDGE_POLL};
+use crate::numerics::pattern_search::{compass_against, improves, RIDGE_POLL};
 
 /// A tuned CgLp.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -289,7 +289,7 @@ fn tune_on(
         let v = ctx.score_against(x, current)?;
         (!improves(v, current) || quick(x)).then_some(v)
     };
-    let refined = refine_starts(&f, &starts, &space, &CLIMB, REFINE_STEPS, progress);
+    let refined = refine_starts(&f, &starts, &space, REFINE_STEPS, progress);
     let mut evaluations = candidates.len() + refined.iter().map(|r| r.1).sum::<usize>();
     let search = SearchReport::new(&refined, &space.step, starts.len());
     let ends: Vec<([f64; 3], f64)> = refined.iter().map(|r| r.0).collect();
@@ -326,7 +326,7 @@ fn tune_on(
                 &bound,
                 (c.0, if k == 0 { c.1 } else { best.1 }),
                 &space,
-                &CLIMB,
+                Some(&RIDGE_POLL),
                 DENSIFY_FINE,
                 DENSIFY_RADIUS,
                 DENSIFY_ROUNDS,
@@ -386,16 +386,12 @@ fn tune_on(
     })
 }
 
-/// How the unshaped tuner climbs every candidate (the multi-start's starts, the smoothed
-/// optimum, each densification round): a compass search, then the rotating-basis polish
-/// ([`crate::numerics::pattern_search::rotating_against`]), which follows the thin
-/// diagonal ridges of a noisy FRF's feasible set that a coordinate step leaves
-/// (docs/search_family.md).
-const CLIMB: LocalSearch = LocalSearch::Rotating(RIDGE_POLL);
-
 /// The second stage (docs/method.md §6, `search::densify`): a local grid of `DENSIFY_FINE`
 /// points per grid step, `DENSIFY_RADIUS` grid steps on either side of the best optimum,
-/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times. On a noisy measured
+/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times; where a round finds
+/// nothing, the rotating-basis polish [`RIDGE_POLL`] tries to follow a feasible ridge that
+/// the coordinate steps leave (the thin diagonal ridges of a noisy FRF's feasible set,
+/// docs/search_family.md) and the rounds go on from where it ends. On a noisy measured
 /// FRF the multi-start stops in one of many shallow optima; the local grid sees the
 /// better ones nearby, and the rounds walk to them (tests/it/search_family.rs).
 const DENSIFY_FINE: usize = 4;
@@ -443,7 +439,7 @@ fn smoothed_optimum(
     let &(x0, f0) = starts.first()?;
     let f = |x: &[f64; 3], current: f64| ctx.score_against(x, current);
     let mut n = 0;
-    let (x, _) = CLIMB.climb(&f, x0, f0, space.lo, space.hi, space.step, 1e-4, &mut n);
+    let (x, _) = compass_against(&f, x0, f0, space.lo, space.hi, space.step, 1e-4, &mut n);
     Some((x, candidates.len() + checks + n))
 }
 

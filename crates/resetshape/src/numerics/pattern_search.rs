@@ -90,40 +90,6 @@ pub fn compass_along<const N: usize>(
     (x, fx)
 }
 
-/// The local search a tuner climbs its candidates with: the coordinate compass search
-/// ([`compass_against`]) alone, or followed by the rotating-basis polish
-/// ([`rotating_against`]), which can follow a feasible ridge in any direction.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum LocalSearch {
-    Compass,
-    Rotating(RotatingPoll),
-}
-
-impl LocalSearch {
-    /// Climbs `f` from `(x0, f0)` in `[lo, hi]`, from `step0` down to `min_step_fraction`
-    /// of it; `evals` counts the evaluations.
-    #[allow(clippy::too_many_arguments)]
-    pub fn climb<const N: usize>(
-        &self,
-        f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
-        x0: [f64; N],
-        f0: f64,
-        lo: [f64; N],
-        hi: [f64; N],
-        step0: [f64; N],
-        min_step_fraction: f64,
-        evals: &mut usize,
-    ) -> ([f64; N], f64) {
-        let c = compass_against(f, x0, f0, lo, hi, step0, min_step_fraction, evals);
-        match self {
-            LocalSearch::Compass => c,
-            LocalSearch::Rotating(poll) => {
-                rotating_against(f, c.0, c.1, lo, hi, step0, poll, evals)
-            }
-        }
-    }
-}
-
 /// The bounds of [`rotating_against`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotatingPoll {
@@ -138,7 +104,7 @@ pub struct RotatingPoll {
     pub max_extensions: usize,
 }
 
-/// The polish the exact tuner applies after each compass search: bases from the grid step
+/// The polish of the exact tuner's densification (`design::search::densify`): bases from the grid step
 /// down to 1/64 of it (the ridges of a noisy FRF's feasible set are 0.02–0.04 wide in
 /// ln(fr/(ν ff)), about 1/10 of the grid step there), four bases per step.
 pub const RIDGE_POLL: RotatingPoll = RotatingPoll {
@@ -301,13 +267,11 @@ mod tests {
         // polish walks to within 1 % of the end.
         let f = |x: &[f64; 2], _: f64| ((x[1] - 0.37 * x[0] - 0.1).abs() <= 0.004).then_some(x[0]);
         let x0 = [0.2, 0.174];
-        let run = |search: super::LocalSearch| {
-            let mut n = 0;
-            let r = search.climb(&f, x0, 0.2, [0.0; 2], [1.0; 2], [0.25; 2], 1e-4, &mut n);
-            (r, n)
-        };
-        let ((_, compass), _) = run(super::LocalSearch::Compass);
-        let ((x, v), n) = run(super::LocalSearch::Rotating(super::RIDGE_POLL));
+        let (lo, hi, step) = ([0.0; 2], [1.0; 2], [0.25; 2]);
+        let mut n = 0;
+        let (xc, compass) = super::compass_against(&f, x0, 0.2, lo, hi, step, 1e-4, &mut n);
+        let poll = &super::RIDGE_POLL;
+        let (x, v) = super::rotating_against(&f, xc, compass, lo, hi, step, poll, &mut n);
         assert!(compass < 0.25, "the compass search walked to {compass}");
         assert!(
             v > 0.99 && f(&x, 0.0).is_some(),
