@@ -8,13 +8,16 @@
 //!
 //! Run: `cargo run --release --example search_family [DRAWS] [p621|voice-coil] [POINTS]
 //! [NOISE_PCT]`
-//! (`SEARCH_FAMILY_REFERENCES=FILE` keeps the exhaustive references between runs).
+//! (`SEARCH_FAMILY_REFERENCES=FILE` keeps the exhaustive references between runs;
+//! `SEARCH_FAMILY_CHECK_SHARING=1` also computes each new reference with unshared
+//! polishes, `frf_family::PolishPaths::Separate`, and prints both).
 
 #[path = "../tests/it/frf_family.rs"]
 mod frf_family;
 
 use frf_family::{
-    measure_with, reference_report, Measured, Member, Plant, NOISE, POINTS, REFERENCE_GRID,
+    measure_with, reference_report, reference_report_with, Measured, Member, Plant, PolishPaths,
+    NOISE, POINTS, REFERENCE_GRID,
 };
 use std::collections::HashMap;
 use std::io::Write as _;
@@ -53,6 +56,9 @@ fn main() {
         None => NOISE.to_vec(),
         Some(a) => vec![a.parse::<f64>().expect("NOISE: a percentage") / 100.0],
     };
+    // SEARCH_FAMILY_CHECK_SHARING=1: each reference computed is also computed with the
+    // polishes unshared (PolishPaths::Separate), and both values and times are printed.
+    let check_sharing = std::env::var_os("SEARCH_FAMILY_CHECK_SHARING").is_some();
     // Draws outermost: a run stopped early has covered every family equally.
     let mut results: Vec<Measured> = Vec::new();
     for draw in 0..draws {
@@ -80,6 +86,19 @@ fn main() {
                                 rep.unpolished,
                                 t0.elapsed().as_secs_f64()
                             );
+                            if check_sharing {
+                                // The earlier reference (every polish to its end) on the
+                                // same member: sharing the paths must change no value.
+                                let t1 = Instant::now();
+                                let old =
+                                    reference_report_with(p, REFERENCE_GRID, PolishPaths::Separate);
+                                how += &format!(
+                                    "; unshared polish {:.10} Hz ({:+.2e} %), {:.1} s",
+                                    old.best.0,
+                                    100.0 * (rep.best.0 - old.best.0) / old.best.0,
+                                    t1.elapsed().as_secs_f64()
+                                );
+                            }
                             let r = rep.best;
                             cache.insert(key.clone(), r);
                             if let Some(path) = &cache_path {

@@ -27,9 +27,16 @@
 //! so every feasible grid point within that window of the grid's best is known exactly
 //! (the bound is the value wherever the point is feasible); each of them is polished by
 //! a compass search from the grid step down to 1e-4 of it, polling the coordinates and the
-//! fixed-fr diagonal (the feasible ridges of a noisy FRF run diagonally). Exhaustive at
-//! the grid's resolution: a better basin is missed only when none of its grid points is
-//! feasible within the window.
+//! fixed-fr diagonal (the feasible ridges of a noisy FRF run diagonally), the polishes
+//! sharing their paths (a polish that reaches a state another has reached stops: the same
+//! ends at a fraction of the cost), and every distinct end polished on by the rotating
+//! bases of `pattern_search::rotating_against` (a ridge in none of the compass's
+//! directions). What it guarantees: every feasible grid point within the window is
+//! evaluated exactly and climbed to a local optimum of the compass search (its step
+//! 1e-4 of the grid's) that the rotating polish cannot improve; a better basin is missed
+//! only when none of its grid points is feasible within the window (a feasible island
+//! narrower than the grid step: at [`REFERENCE_GRID`] 0.07 in γ, 3.9 % in ff, 2.9 % in
+//! fr/(ν ff)) and no polish from another basin walks into it.
 #![allow(dead_code)]
 
 use num_complex::Complex64;
@@ -40,7 +47,7 @@ use resetshape::design::proposition1::proposition1;
 use resetshape::design::tuning::{tune, Tuned, TuningSettings};
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::frf::Frf;
-use resetshape::numerics::pattern_search::improves;
+use resetshape::numerics::pattern_search::{improves, rotating_against, RotatingPoll};
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{CglpRequest, Config, Problem};
 use std::collections::{HashMap, HashSet};
@@ -305,10 +312,25 @@ pub struct ReferenceReport {
 /// [`REFERENCE_GRID`] ranked by the objective's upper bound
 /// ([`Search::objective_upper_bound`]) and checked in full in that order until the bound
 /// falls below [`REFERENCE_WINDOW`] of the best feasible value found, so that every
-/// feasible grid point within the window is known; every one of them that no feasible
-/// grid neighbour (26 of them) beats is climbed by a compass search from the grid step
-/// down to 1e-4 of it.
+/// feasible grid point within the window is known; every one of them is climbed by a
+/// compass search from the grid step down to 1e-4 of it (paths shared,
+/// [`compass_shared`]), and every distinct end by the rotating-basis polish.
 pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
+    reference_report_with(p, grid, PolishPaths::Shared)
+}
+
+/// Whether the reference's polishes share their visited states ([`compass_shared`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolishPaths {
+    /// A polish stops at a state another one has reached (the reference's own way).
+    Shared,
+    /// Every polish runs to its end (the earlier reference: the check that sharing
+    /// changes no value, `examples/search_family.rs`).
+    Separate,
+}
+
+/// [`reference_report`] with the polishes' paths shared or not.
+pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) -> ReferenceReport {
     with_search(p, |search, settings| {
         let nu = settings.nu();
         let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
@@ -382,10 +404,32 @@ pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
         // so a polish that reaches a state another polish has reached stops there — the
         // other's end is that path's end. The maximum over the polishes is unchanged.
         let visited = Mutex::new(HashSet::new());
-        let polished: Vec<([f64; 3], f64)> = maxima
+        let visited = (paths == PolishPaths::Shared).then_some(&visited);
+        let polished: Vec<(([f64; 3], f64), bool)> = maxima
             .par_iter()
-            .map(|&(c, v)| compass_shared(&f, at(c), v, lo, hi, step, &fixed_fr, &visited))
+            .map(|&(c, v)| compass_shared(&f, at(c), v, lo, hi, step, &fixed_fr, visited))
             .collect();
+        // Every distinct end a compass polish reached (not stopped on another's path) is
+        // polished on by the rotating bases of the tuner's densification: a compass step
+        // leaves a thin ridge that runs in none of its directions (docs/search_family.md),
+        // and a reference whose polish cannot follow a ridge the tuner follows would count
+        // the tuner's better optimum as its own fault.
+        let mut ends: Vec<([f64; 3], f64)> = polished
+            .iter()
+            .filter(|(_, ended)| *ended)
+            .map(|(e, _)| *e)
+            .collect();
+        ends.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+        ends.dedup_by(|a, b| a.0 == b.0);
+        let ridge: Vec<([f64; 3], f64)> = ends
+            .par_iter()
+            .map(|&(x, v)| {
+                let mut evals = 0;
+                rotating_against(&f, x, v, lo, hi, step, &REFERENCE_RIDGE_POLL, &mut evals)
+            })
+            .collect();
+        let polished: Vec<([f64; 3], f64)> =
+            polished.into_iter().map(|(e, _)| e).chain(ridge).collect();
         let (x, v) = polished
             .into_iter()
             .max_by(|a, b| a.1.total_cmp(&b.1))
@@ -400,14 +444,32 @@ pub fn reference_report(p: &Problem, grid: [usize; 3]) -> ReferenceReport {
     })
 }
 
+/// The reference's rotating-basis polish of every distinct compass end: from 8 grid steps
+/// (a step that can reach the next island of a ridge broken by noise) down to 1/256 of
+/// one, 16 bases per step, at most 4 000 evaluations — more than the tuner's
+/// (`pattern_search::RIDGE_POLL`) on every count.
+pub const REFERENCE_RIDGE_POLL: RotatingPoll = RotatingPoll {
+    first_step: 8.0,
+    min_step_fraction: 1.0 / 256.0,
+    bases_per_step: 16,
+    max_evaluations: 4000,
+    max_extensions: 6,
+};
+
 /// Smallest step of the reference's polish, as a fraction of the grid step.
 const POLISH_MIN_STEP: f64 = 1e-4;
+
+/// A polish's state at the start of a sweep: its point in units of 1e-9 of the grid step
+/// from the box's corner, and the step's halvings.
+type PolishState = ([i64; 3], u32);
 
 /// The compass search of [`resetshape::numerics::pattern_search::compass_along`] (the coordinates, then `extra`, each ±, from
 /// `step` down to [`POLISH_MIN_STEP`] of it; the same polls in the same order), except
 /// that it stops at the start of a sweep whose state — the point, rounded to 1e-9 of the
 /// step, and the step — is already in `visited` (another polish has been there and goes
-/// on from it), and records every other such state.
+/// on from it), and records every other such state; with `visited` `None`, exactly
+/// [`resetshape::numerics::pattern_search::compass_along`]. Returns the point where it
+/// stopped and whether that is its own end (`false`: stopped on another's path).
 #[allow(clippy::too_many_arguments)]
 fn compass_shared(
     f: &(dyn Fn(&[f64; 3], f64) -> Option<f64> + Sync),
@@ -417,8 +479,8 @@ fn compass_shared(
     hi: [f64; 3],
     step: [f64; 3],
     extra: &[[f64; 3]],
-    visited: &Mutex<HashSet<([i64; 3], u32)>>,
-) -> ([f64; 3], f64) {
+    visited: Option<&Mutex<HashSet<PolishState>>>,
+) -> (([f64; 3], f64), bool) {
     let (mut x, mut fx) = (x0, f0);
     let axes = (0..3).map(|d| {
         let mut e = [0.0; 3];
@@ -433,8 +495,8 @@ fn compass_shared(
             std::array::from_fn(|d| ((x[d] - lo[d]) / step[d] * 1e9).round() as i64),
             halvings,
         );
-        if !visited.lock().unwrap().insert(key) {
-            break;
+        if visited.is_some_and(|v| !v.lock().unwrap().insert(key)) {
+            return ((x, fx), false);
         }
         let mut improved = false;
         for dir in &directions {
@@ -460,7 +522,7 @@ fn compass_shared(
             halvings += 1;
         }
     }
-    (x, fx)
+    ((x, fx), true)
 }
 
 /// The tuner's optimum judged by the reference's judge (the search objective), Hz.

@@ -93,7 +93,10 @@ pub fn compass_along<const N: usize>(
 /// The bounds of [`rotating_against`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotatingPoll {
-    /// The polish stops when the step has shrunk to this fraction of the initial step.
+    /// The first step, in units of the step `step0` (a step longer than the grid's can
+    /// reach the next island of a ridge broken by noise).
+    pub first_step: f64,
+    /// The polish stops when the step has shrunk to this fraction of `step0`.
     pub min_step_fraction: f64,
     /// Orthogonal bases polled at one step before the step is halved.
     pub bases_per_step: usize,
@@ -104,13 +107,15 @@ pub struct RotatingPoll {
     pub max_extensions: usize,
 }
 
-/// The polish of the exact tuner's densification (`design::search::densify`): bases from the grid step
-/// down to 1/64 of it (the ridges of a noisy FRF's feasible set are 0.02–0.04 wide in
-/// ln(fr/(ν ff)), about 1/10 of the grid step there), four bases per step.
+/// The polish of the exact tuner's densification (`design::search::densify`): bases from
+/// two grid steps down to 1/64 of one (the ridges of a noisy FRF's feasible set are
+/// 0.02–0.04 wide in ln(fr/(ν ff)), about 1/10 of the grid step there, and broken into
+/// islands), eight bases per step, at most 1 000 evaluations.
 pub const RIDGE_POLL: RotatingPoll = RotatingPoll {
+    first_step: 2.0,
     min_step_fraction: 1.0 / 64.0,
-    bases_per_step: 4,
-    max_evaluations: 400,
+    bases_per_step: 8,
+    max_evaluations: 1000,
     max_extensions: 6,
 };
 
@@ -122,7 +127,8 @@ pub const RIDGE_POLL: RotatingPoll = RotatingPoll {
 /// sphere; the first improvement is taken, and the step along it doubled while it
 /// improves (a Hooke–Jeeves pattern move: Hooke & Jeeves, J. ACM 8 (1961)), and the next
 /// poll begins with that direction. After [`RotatingPoll::bases_per_step`] bases without an
-/// improvement the step `h` halves, down to [`RotatingPoll::min_step_fraction`]; at most
+/// improvement the step `h` (from [`RotatingPoll::first_step`]) halves, down to
+/// [`RotatingPoll::min_step_fraction`]; at most
 /// [`RotatingPoll::max_evaluations`] evaluations. `f(y, current)` as in
 /// [`compass_against`]; the result is never worse than `(x0, f0)`.
 #[allow(clippy::too_many_arguments)]
@@ -138,7 +144,7 @@ pub fn rotating_against<const N: usize>(
 ) -> ([f64; N], f64) {
     let (mut x, mut fx) = (x0, f0);
     let start = *evals;
-    let mut scale = 1.0;
+    let mut scale = poll.first_step;
     let mut halton = 1usize;
     let mut last: Option<[f64; N]> = None;
     let at = |x: &[f64; N], dir: &[f64; N], h: f64| -> [f64; N] {
