@@ -10,7 +10,8 @@
 //!
 //! Reference: the exhaustive search of [`super::frf_family::reference_report`] on the
 //! coarser CI grid (8×80×60 of the tuner's box judged by the tuner's own objective, every
-//! grid local maximum within 3 % of the grid's best polished by a compass search). The
+//! feasible grid point within 3 % of the grid's best polished by a compass search, every
+//! distinct end by rotating bases from 8 grid steps). The
 //! issue's bound: the tuner within [`GAP_PCT`] of it on every member, and the reference
 //! never beaten by more than [`REFERENCE_SLACK_PCT`] (else it would be too coarse to
 //! judge).
