@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::numerics::pattern_search::{compass_against, improves};
+use crate::numerics::pattern_search::{compass_against, improves, rotating_against, RotatingPoll};
 use crate::progress::Progress;
 
 /// Compass searches from the best distinct grid points (the multi-start of the global search).
@@ -206,13 +206,17 @@ pub(crate) fn refine_starts<const N: usize>(
 /// only those whose bound beats `best` are checked, best first, by `f(x, best)`; the first
 /// that passes is the best point of the local grid, and a compass search from it (from the
 /// fine step) climbs its basin. Rounds repeat around the new best until a round improves
-/// nothing or `rounds` have run. Returns the best point and the evaluations made.
+/// nothing or `rounds` have run. With `polish`, a round that improves nothing is followed
+/// by the rotating-basis polish of the best point ([`rotating_against`], from the grid
+/// step), which follows a feasible ridge the coordinate steps leave; if it moves, the
+/// rounds go on from there. Returns the best point and the evaluations made.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn densify<const N: usize>(
     f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
     bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
     best: ([f64; N], f64),
     space: &SearchSpace<N>,
+    polish: Option<&RotatingPoll>,
     fine: usize,
     radius: usize,
     rounds: usize,
@@ -251,7 +255,19 @@ pub(crate) fn densify<const N: usize>(
                 break;
             }
         }
-        let Some((x0, f0)) = found else { break };
+        let Some((x0, f0)) = found else {
+            let Some(poll) = polish else { break };
+            let mut n = 0;
+            let polished = rotating_against(
+                f, best.0, best.1, space.lo, space.hi, space.step, poll, &mut n,
+            );
+            evals += n;
+            if !improves(polished.1, best.1) {
+                break;
+            }
+            best = polished;
+            continue;
+        };
         let mut n = 0;
         best = compass_against(
             f,

@@ -58,7 +58,7 @@ use super::search::{
 };
 pub use super::search::{SearchReport, SEARCH_STARTS};
 use super::shaped_tuning::{tune_shaped, KpOnData, ShapedConstraints};
-use crate::numerics::pattern_search::{compass_against, improves};
+use crate::numerics::pattern_search::{compass_against, improves, RIDGE_POLL};
 
 /// A tuned CgLp.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -365,6 +365,7 @@ fn tune_on(
                 &bound,
                 (c.0, if k == 0 { c.1 } else { best.1 }),
                 &space,
+                Some(&RIDGE_POLL),
                 DENSIFY_FINE,
                 DENSIFY_RADIUS,
                 DENSIFY_ROUNDS,
@@ -500,7 +501,10 @@ fn kp_on_data(
 
 /// The second stage (docs/method.md §6, `search::densify`): a local grid of `DENSIFY_FINE`
 /// points per grid step, `DENSIFY_RADIUS` grid steps on either side of the best optimum,
-/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times. On a noisy measured
+/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times; where a round finds
+/// nothing, the rotating-basis polish [`RIDGE_POLL`] tries to follow a feasible ridge that
+/// the coordinate steps leave (the thin diagonal ridges of a noisy FRF's feasible set,
+/// docs/search_family.md) and the rounds go on from where it ends. On a noisy measured
 /// FRF the multi-start stops in one of many shallow optima; the local grid sees the
 /// better ones nearby, and the rounds walk to them (tests/it/search_family.rs).
 const DENSIFY_FINE: usize = 4;
