@@ -9,6 +9,7 @@
 //! Run: `cargo run --release --example search_family [DRAWS] [p621|voice-coil] [POINTS]
 //! [NOISE_PCT]`
 //! (`SEARCH_FAMILY_REFERENCES=FILE` keeps the exhaustive references between runs;
+//! `SEARCH_FAMILY_GRID=ci` computes them on the CI test's grid;
 //! `SEARCH_FAMILY_CHECK_SHARING=1` also computes each new reference with unshared
 //! polishes, `frf_family::PolishPaths::Separate`, and prints both).
 
@@ -17,7 +18,7 @@ mod frf_family;
 
 use frf_family::{
     measure_with, reference_report, reference_report_with, Measured, Member, Plant, PolishPaths,
-    NOISE, POINTS, REFERENCE_GRID,
+    NOISE, POINTS, REFERENCE_GRID, REFERENCE_GRID_CI,
 };
 use std::collections::HashMap;
 use std::io::Write as _;
@@ -37,6 +38,13 @@ fn main() {
     // SEARCH_FAMILY_REFERENCES=FILE: the references computed by an earlier run (they do
     // not depend on the tuner's search, only on its objective); new ones are appended.
     let cache_path = std::env::var_os("SEARCH_FAMILY_REFERENCES");
+    // SEARCH_FAMILY_GRID=ci: the references on the CI test's coarser grid (its edge scan
+    // and polishes unchanged), about a tenth of the time.
+    let grid = match std::env::var("SEARCH_FAMILY_GRID").as_deref() {
+        Ok("ci") => REFERENCE_GRID_CI,
+        Ok(other) => panic!("SEARCH_FAMILY_GRID: ci or unset, not {other:?}"),
+        Err(_) => REFERENCE_GRID,
+    };
     let mut cache: HashMap<String, (f64, (f64, f64, f64))> = HashMap::new();
     if let Some(text) = cache_path
         .as_ref()
@@ -77,21 +85,23 @@ fn main() {
                         Some(&r) => r,
                         None => {
                             let t0 = Instant::now();
-                            let rep = reference_report(p, REFERENCE_GRID);
+                            let rep = reference_report(p, grid);
                             how = format!(
-                                "grid {:.4} Hz, {} checked, {} polished, {} unpolished, {:.1} s",
+                                "grid {:.4} Hz, {} checked, {} polished, {} unpolished, \
+                                 edge {} points, {} polished, {:.1} s",
                                 rep.grid_best_hz,
                                 rep.checked,
                                 rep.polished,
                                 rep.unpolished,
+                                rep.edge_points,
+                                rep.edge_polished,
                                 t0.elapsed().as_secs_f64()
                             );
                             if check_sharing {
                                 // The earlier reference (every polish to its end) on the
                                 // same member: sharing the paths must change no value.
                                 let t1 = Instant::now();
-                                let old =
-                                    reference_report_with(p, REFERENCE_GRID, PolishPaths::Separate);
+                                let old = reference_report_with(p, grid, PolishPaths::Separate);
                                 how += &format!(
                                     "; unshared polish {:.10} Hz ({:+.2e} %), {:.1} s",
                                     old.best.0,

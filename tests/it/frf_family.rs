@@ -31,12 +31,18 @@
 //! sharing their paths (a polish that reaches a state another has reached stops: the same
 //! ends at a fraction of the cost), and every distinct end polished on by the rotating
 //! bases of `pattern_search::rotating_against` (a ridge in none of the compass's
-//! directions). What it guarantees: every feasible grid point within the window is
-//! evaluated exactly and climbed to a local optimum of the compass search (its step
-//! 1e-4 of the grid's) that the rotating polish cannot improve; a better basin is missed
-//! only when none of its grid points is feasible within the window (a feasible island
-//! narrower than the grid step: at [`REFERENCE_GRID`] 0.07 in γ, 3.9 % in ff, 2.9 % in
-//! fr/(ν ff)) and no polish from another basin walks into it.
+//! directions). Beside the grid, the edge `γ = γm`, `fr = ν ff` (where most optima lie,
+//! docs/search_family.md) is scanned at [`REFERENCE_EDGE_PER_SPACING`] points per spacing
+//! of the measured data, four times the tuner's density, and every feasible local maximum
+//! along it within the window is polished the same way. What it guarantees: every
+//! feasible grid point and edge point within the window is evaluated exactly and climbed
+//! to a local optimum of the compass search (its step 1e-4 of the grid's) that the
+//! rotating polish cannot improve; a better basin is missed only when none of its grid
+//! points is feasible within the window (a feasible island narrower than the grid step:
+//! at [`REFERENCE_GRID`] 0.07 in γ, 3.9 % in ff, 2.9 % in fr/(ν ff)), it does not reach
+//! the edge at a point of the edge scan, and no polish from another basin walks into it.
+//! Measured (docs/method.md §6): such islands exist, 1.2e-3 wide in `ln ff` and 0.003 in
+//! γ on the voice coil at 1 500 points, 2 %, draw 0, where the optimum is one of them.
 #![allow(dead_code)]
 
 use num_complex::Complex64;
@@ -114,6 +120,9 @@ pub const REFERENCE_GRID_CI: [usize; 3] = [8, 80, 60];
 /// The polish window (relative to the best grid value): every feasible grid point within
 /// it is climbed.
 pub const REFERENCE_WINDOW: f64 = 0.03;
+/// Points per spacing of the measured data of the reference's scan of the edge `γ = γm`,
+/// `fr = ν ff` (in `ln ff`): four times the tuner's `EDGE_SCAN_PER_SPACING`.
+pub const REFERENCE_EDGE_PER_SPACING: f64 = 32.0;
 /// At most this many feasible grid points are polished, the best first (a bound on the
 /// time; [`ReferenceReport::unpolished`] says when it was reached).
 pub const REFERENCE_MAX_POLISHED: usize = 400;
@@ -306,6 +315,11 @@ pub struct ReferenceReport {
     pub polished: usize,
     /// Feasible grid points in the window left unpolished because of the cap (0: none).
     pub unpolished: usize,
+    /// Points of the edge scan (`γ = γm`, `fr = ν ff`, [`REFERENCE_EDGE_PER_SPACING`]
+    /// per spacing of the data) and its feasible local maxima in the window polished (at
+    /// most [`REFERENCE_MAX_POLISHED`]).
+    pub edge_points: usize,
+    pub edge_polished: usize,
 }
 
 /// The exhaustive reference on `p` (see the module comment): every point of the
@@ -399,15 +413,53 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
         maxima.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         let unpolished = maxima.len().saturating_sub(REFERENCE_MAX_POLISHED);
         maxima.truncate(REFERENCE_MAX_POLISHED);
+        // The edge γ = γm, fr = ν ff at REFERENCE_EDGE_PER_SPACING points per spacing of
+        // the data: every point whose bound reaches the window checked, every feasible
+        // local maximum along the edge in the window polished like a grid point.
+        let w = p.analysis.grid().omega();
+        let knots = p.linear_shape().measured_omega(w[0], w[w.len() - 1]);
+        let spacing = knots
+            .windows(2)
+            .map(|k| (k[1] / k[0]).ln())
+            .fold(f64::INFINITY, f64::min);
+        let edge_n = ((hi[1] - lo[1]) / (spacing / REFERENCE_EDGE_PER_SPACING)).ceil() as usize + 1;
+        let edge: Vec<[f64; 3]> = (0..edge_n)
+            .map(|i| {
+                [
+                    lo[0],
+                    lo[1] + (hi[1] - lo[1]) * i as f64 / (edge_n - 1) as f64,
+                    lo[2],
+                ]
+            })
+            .collect();
+        let on_edge: Vec<Option<f64>> = edge
+            .par_iter()
+            .map(|x| f(x, floor).filter(|&v| v >= floor))
+            .collect();
+        let above = |i: Option<usize>, v: f64| i.and_then(|i| on_edge[i]).is_some_and(|u| u > v);
+        let mut edge_maxima: Vec<([f64; 3], f64)> = (0..edge_n)
+            .filter_map(|i| {
+                let v = on_edge[i]?;
+                (!above(i.checked_sub(1), v) && !above(Some(i + 1).filter(|&j| j < edge_n), v))
+                    .then_some((edge[i], v))
+            })
+            .collect();
+        edge_maxima.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+        edge_maxima.truncate(REFERENCE_MAX_POLISHED);
+        let starts: Vec<([f64; 3], f64)> = maxima
+            .iter()
+            .map(|&(c, v)| (at(c), v))
+            .chain(edge_maxima.iter().copied())
+            .collect();
         // The polishes share their visited states: a compass search's path from a state
         // (point and step, at the start of a sweep) does not depend on how it got there,
         // so a polish that reaches a state another polish has reached stops there — the
         // other's end is that path's end. The maximum over the polishes is unchanged.
         let visited = Mutex::new(HashSet::new());
         let visited = (paths == PolishPaths::Shared).then_some(&visited);
-        let polished: Vec<(([f64; 3], f64), bool)> = maxima
+        let polished: Vec<(([f64; 3], f64), bool)> = starts
             .par_iter()
-            .map(|&(c, v)| compass_shared(&f, at(c), v, lo, hi, step, &fixed_fr, visited))
+            .map(|&(x, v)| compass_shared(&f, x, v, lo, hi, step, &fixed_fr, visited))
             .collect();
         // Every distinct end a compass polish reached (not stopped on another's path) is
         // polished on by the rotating bases of the tuner's densification: a compass step
@@ -440,14 +492,16 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
             checked,
             polished: maxima.len(),
             unpolished,
+            edge_points: edge_n,
+            edge_polished: edge_maxima.len(),
         }
     })
 }
 
 /// The reference's rotating-basis polish of every distinct compass end: from 8 grid steps
 /// (a step that can reach the next island of a ridge broken by noise) down to 1/256 of
-/// one, 16 bases per step, at most 4 000 evaluations — more than the tuner's
-/// (`pattern_search::RIDGE_POLL`) on every count.
+/// one, 16 bases per step, at most 4 000 evaluations (the tuner has no such polish:
+/// docs/method.md §6 says why).
 pub const REFERENCE_RIDGE_POLL: RotatingPoll = RotatingPoll {
     first_step: 8.0,
     min_step_fraction: 1.0 / 256.0,

@@ -3,18 +3,20 @@
 //! 2 % noise, chosen among the first three draws of every size and noise level. It is a
 //! regression test, not a random sample: the members where the multi-start with the local
 //! densification alone stopped 0.14 to 14.8 % short of the exhaustive optimum and the
-//! smoothed-objective stage (docs/method.md §6) reaches it, plus members the densification
-//! fixed before, and one typical draw per plant. The full family is the example
-//! `search_family` (docs/search_family.md gives the measured gaps); members at 3 000
-//! points cost too much here.
+//! smoothed-objective stage (docs/method.md §6) reaches it, the two whose optimum is a
+//! feasible island on the edge `γ = γm`, `fr = ν ff` that only the edge scan finds (voice
+//! coil, 1 500 points, 1 % and 2 %, draw 0: 1.6 % above the best basin of every other
+//! stage), members the densification fixed before, and one typical draw per plant. The
+//! wider family is the example `search_family` (docs/search_family.md gives the measured
+//! gaps); members at 3 000 points cost too much here.
 //!
 //! Reference: the exhaustive search of [`super::frf_family::reference_report`] on the
-//! coarser CI grid (8×80×60 of the tuner's box judged by the tuner's own objective, every
-//! feasible grid point within 3 % of the grid's best polished by a compass search, every
-//! distinct end by rotating bases from 8 grid steps). The
-//! issue's bound: the tuner within [`GAP_PCT`] of it on every member, and the reference
-//! never beaten by more than [`REFERENCE_SLACK_PCT`] (else it would be too coarse to
-//! judge).
+//! coarser CI grid (8×80×60 of the tuner's box judged by the tuner's own objective, plus
+//! the edge at 32 points per spacing of the data, every feasible grid point and edge local
+//! maximum within 3 % of the grid's best polished by a compass search, every distinct end
+//! by rotating bases from 8 grid steps). The bound: the tuner within [`GAP_PCT`]
+//! of it on every member, and the reference never beaten by more than
+//! [`REFERENCE_SLACK_PCT`] (else it would be too coarse to judge).
 
 use super::frf_family::{measure_with, reference_report, Member, Plant, REFERENCE_GRID_CI};
 

@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::numerics::pattern_search::{compass_against, improves, rotating_against, RotatingPoll};
+use crate::numerics::pattern_search::{compass_against, improves};
 use crate::progress::Progress;
 
 /// Compass searches from the best distinct grid points (the multi-start of the global search).
@@ -199,6 +199,57 @@ pub(crate) fn refine_starts<const N: usize>(
     refined
 }
 
+/// The best of `candidates` that beats `current`, found without evaluating all of them:
+/// the candidates are ranked by `bound` (an upper bound of the objective `f`, cheap),
+/// only those whose bound beats `current` are checked, best first, by `f(x, current)` (in
+/// parallel batches whose verdicts are taken in rank order), and the first that passes is
+/// the best, since every candidate ranked after it has a bound, hence a value, no higher.
+/// Returns it (`None`: no candidate beats `current`) and the evaluations made (bounds and
+/// checks).
+pub(crate) fn best_in_bound_order<const N: usize>(
+    f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
+    bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
+    candidates: &[[f64; N]],
+    current: f64,
+) -> (Option<([f64; N], f64)>, usize) {
+    let mut evals = candidates.len();
+    let mut ranked: Vec<([f64; N], f64)> = candidates
+        .par_iter()
+        .filter_map(|x| bound(x).filter(|&b| improves(b, current)).map(|b| (*x, b)))
+        .collect();
+    ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    let batch = 2 * rayon::current_num_threads().max(1);
+    for chunk in ranked.chunks(batch) {
+        evals += chunk.len();
+        let ok: Vec<Option<f64>> = chunk.par_iter().map(|c| f(&c.0, current)).collect();
+        if let Some(found) = chunk.iter().zip(ok).find_map(|(c, v)| v.map(|v| (c.0, v))) {
+            return (Some(found), evals);
+        }
+    }
+    (None, evals)
+}
+
+/// The best of `candidates` whose value `f(x, current)` beats `current`, by one
+/// evaluation of each (in parallel): with the exact method's objective `𝒻c(1)`, `f`
+/// skips the phase-margin check of a candidate whose objective cannot beat `current`
+/// ([`crate::design::objective::Search::score_against`]), so a candidate costs a bound
+/// and only those that could win a check. Ties go to the first candidate, so the result
+/// does not depend on the thread schedule. Returns it (`None`: none beats `current`) and
+/// the evaluations made.
+pub(crate) fn best_beating<const N: usize>(
+    f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
+    candidates: &[[f64; N]],
+    current: f64,
+) -> (Option<([f64; N], f64)>, usize) {
+    let best = candidates
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, x)| f(x, current).map(|v| (i, *x, v)))
+        .max_by(|a, b| a.2.total_cmp(&b.2).then(b.0.cmp(&a.0)))
+        .map(|(_, x, v)| (x, v));
+    (best, candidates.len())
+}
+
 /// The second stage of the global search: the best point found so far, `best`, is
 /// challenged by a finer local grid around it — `fine` points per grid step, `radius` grid
 /// steps on either side in every dimension (clamped to the box, duplicates dropped). The
@@ -206,17 +257,13 @@ pub(crate) fn refine_starts<const N: usize>(
 /// only those whose bound beats `best` are checked, best first, by `f(x, best)`; the first
 /// that passes is the best point of the local grid, and a compass search from it (from the
 /// fine step) climbs its basin. Rounds repeat around the new best until a round improves
-/// nothing or `rounds` have run. With `polish`, a round that improves nothing is followed
-/// by the rotating-basis polish of the best point ([`rotating_against`], from the grid
-/// step), which follows a feasible ridge the coordinate steps leave; if it moves, the
-/// rounds go on from there. Returns the best point and the evaluations made.
+/// nothing or `rounds` have run. Returns the best point and the evaluations made.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn densify<const N: usize>(
     f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
     bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
     best: ([f64; N], f64),
     space: &SearchSpace<N>,
-    polish: Option<&RotatingPoll>,
     fine: usize,
     radius: usize,
     rounds: usize,
@@ -238,36 +285,9 @@ pub(crate) fn densify<const N: usize>(
             .collect();
         local.sort_by(|a, b| a.partial_cmp(b).expect("finite points"));
         local.dedup();
-        evals += local.len();
-        let current = best.1;
-        let mut ranked: Vec<([f64; N], f64)> = local
-            .par_iter()
-            .filter_map(|x| bound(x).filter(|&b| improves(b, current)).map(|b| (*x, b)))
-            .collect();
-        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
-        let batch = 2 * rayon::current_num_threads().max(1);
-        let mut found = None;
-        for chunk in ranked.chunks(batch) {
-            evals += chunk.len();
-            let ok: Vec<Option<f64>> = chunk.par_iter().map(|c| f(&c.0, current)).collect();
-            if let Some((c, v)) = chunk.iter().zip(ok).find_map(|(c, v)| v.map(|v| (c.0, v))) {
-                found = Some((c, v));
-                break;
-            }
-        }
-        let Some((x0, f0)) = found else {
-            let Some(poll) = polish else { break };
-            let mut n = 0;
-            let polished = rotating_against(
-                f, best.0, best.1, space.lo, space.hi, space.step, poll, &mut n,
-            );
-            evals += n;
-            if !improves(polished.1, best.1) {
-                break;
-            }
-            best = polished;
-            continue;
-        };
+        let (found, n) = best_in_bound_order(f, bound, &local, best.1);
+        evals += n;
+        let Some((x0, f0)) = found else { break };
         let mut n = 0;
         best = compass_against(
             f,

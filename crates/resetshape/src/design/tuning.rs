@@ -23,7 +23,11 @@
 //!    best feasible point climbed by a compass search, re-centred until a round improves
 //!    nothing — on a noisy measured FRF the multi-start stops in one of many shallow
 //!    optima, and this walks to the better ones nearby;
-//! 5. the winner is re-evaluated on the full analysis grid and κ grid.
+//! 5. on measured data, an *edge scan*: the edge `γ = γm`, `fr = ν ff` within ±0.3 in
+//!    `ln ff` of the best point, at 16 points per spacing of the measured frequencies, each
+//!    evaluated once against the best value found, the best that beats it densified — a noisy FRF's feasible set has islands
+//!    narrower than any grid step there (docs/method.md §6, "Feasible islands");
+//! 6. the winner is re-evaluated on the full analysis grid and κ grid.
 //!
 //! Every step is deterministic: the result depends on no random seed.
 //!
@@ -54,11 +58,12 @@ pub use super::objective::{
     MAX_SHAPING_RATIO, SEARCH_KAPPA_POINTS, SEARCH_POINTS,
 };
 use super::search::{
-    checked_distinct_starts, densify, distinct_starts, rank, refine_starts, SearchSpace,
+    best_beating, checked_distinct_starts, densify, distinct_starts, rank, refine_starts,
+    SearchSpace,
 };
 pub use super::search::{SearchReport, SEARCH_STARTS};
 use super::shaped_tuning::{tune_shaped, KpOnData, ShapedConstraints};
-use crate::numerics::pattern_search::{compass_against, improves, RIDGE_POLL};
+use crate::numerics::pattern_search::{compass_against, improves};
 
 /// A tuned CgLp.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -365,7 +370,6 @@ fn tune_on(
                 &bound,
                 (c.0, if k == 0 { c.1 } else { best.1 }),
                 &space,
-                Some(&RIDGE_POLL),
                 DENSIFY_FINE,
                 DENSIFY_RADIUS,
                 DENSIFY_ROUNDS,
@@ -373,6 +377,28 @@ fn tune_on(
             evaluations += n;
             if k == 0 || v > best.1 {
                 best = (x, v);
+            }
+        }
+        // The edge where the CgLp's own constraints both bind, scanned at a fraction of the
+        // data's spacing: a feasible island of the noisy landscape there is narrower than
+        // any grid step (docs/method.md §6, "The edge scan").
+        if let Some(spacing) = measured_spacing_ln(linear_shape, analysis) {
+            progress.stage("edge scan");
+            let edge = edge_candidates(&space, spacing, best.0[1]);
+            let (found, n) = best_beating(&f, &edge, best.1);
+            evaluations += n;
+            if let Some(start) = found {
+                let (climbed, n) = densify(
+                    &f,
+                    &bound,
+                    start,
+                    &space,
+                    DENSIFY_FINE,
+                    DENSIFY_RADIUS,
+                    DENSIFY_ROUNDS,
+                );
+                evaluations += n;
+                best = climbed;
             }
         }
         best
@@ -501,10 +527,7 @@ fn kp_on_data(
 
 /// The second stage (docs/method.md §6, `search::densify`): a local grid of `DENSIFY_FINE`
 /// points per grid step, `DENSIFY_RADIUS` grid steps on either side of the best optimum,
-/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times; where a round finds
-/// nothing, the rotating-basis polish [`RIDGE_POLL`] tries to follow a feasible ridge that
-/// the coordinate steps leave (the thin diagonal ridges of a noisy FRF's feasible set,
-/// docs/search_family.md) and the rounds go on from where it ends. On a noisy measured
+/// re-centred on every improvement, at most `DENSIFY_ROUNDS` times. On a noisy measured
 /// FRF the multi-start stops in one of many shallow optima; the local grid sees the
 /// better ones nearby, and the rounds walk to them (tests/it/search_family.rs).
 const DENSIFY_FINE: usize = 4;
@@ -529,6 +552,49 @@ fn distinct_optima(ends: &[([f64; 3], f64)], step: &[f64; 3]) -> Vec<([f64; 3], 
         }
     }
     out
+}
+
+/// The edge scan (docs/method.md §6, "Feasible islands"): points per spacing of the
+/// measured data (in `ln ω`), the half-width in `ln ff` of the scanned part of the edge
+/// around the best point's ff, and at most this many points (a data set denser than
+/// `2·EDGE_SCAN_HALF_WIDTH_LN/20 000` is scanned at that step: the bound on the stage's
+/// work). Measured on the noisy-FRF families: the islands that held the optimum were
+/// 3.7e-4 to 1.4e-3 wide in `ln ff` (a fifth to a thirtieth of the data's spacing), and
+/// every optimum the scan found lay within 0.25 of the best point's `ln ff` before it.
+const EDGE_SCAN_PER_SPACING: f64 = 16.0;
+const EDGE_SCAN_HALF_WIDTH_LN: f64 = 0.3;
+const EDGE_SCAN_MAX_POINTS: usize = 20_000;
+
+/// The smallest spacing in `ln ω` of the measured frequencies of `shape`'s FRF blocks
+/// inside the analysis band; `None` without measured data (no edge scan: a model's
+/// landscape has no noise islands) or with fewer than two points in the band.
+fn measured_spacing_ln(shape: &Chain, analysis: &Analysis) -> Option<f64> {
+    let w = analysis.grid().omega();
+    let knots = shape.measured_omega(w[0], w[w.len() - 1]);
+    knots
+        .windows(2)
+        .map(|p| (p[1] / p[0]).ln())
+        .filter(|d| *d > 0.0)
+        .min_by(f64::total_cmp)
+}
+
+/// The edge scan's points: `γ = γm`, `fr = ν ff` (the two constraints of the CgLp itself,
+/// which the exact optimum meets on most measured plants: docs/search_family.md), `ln ff`
+/// within [`EDGE_SCAN_HALF_WIDTH_LN`] of `centre` (clamped to the box) at
+/// [`EDGE_SCAN_PER_SPACING`] points per `spacing_ln`, at most [`EDGE_SCAN_MAX_POINTS`]. On
+/// the edge the CgLp keeps its shape and slides in frequency, so the step in `ln ff` is
+/// the step at which the loop's cross-overs pass the measured points.
+fn edge_candidates(space: &SearchSpace<3>, spacing_ln: f64, centre: f64) -> Vec<[f64; 3]> {
+    let lo = (centre - EDGE_SCAN_HALF_WIDTH_LN).max(space.lo[1]);
+    let hi = (centre + EDGE_SCAN_HALF_WIDTH_LN).min(space.hi[1]);
+    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max((hi - lo) / (EDGE_SCAN_MAX_POINTS - 1) as f64);
+    let n = (((hi - lo) / h).ceil() as usize + 1).clamp(2, EDGE_SCAN_MAX_POINTS);
+    (0..n)
+        .map(|i| {
+            let s = lo + (hi - lo) * i as f64 / (n - 1) as f64;
+            [space.lo[0], s, space.lo[2]]
+        })
+        .collect()
 }
 
 /// Half-width in `ln ω` of the moving average of the smoothed objective

@@ -107,18 +107,6 @@ pub struct RotatingPoll {
     pub max_extensions: usize,
 }
 
-/// The polish of the exact tuner's densification (`design::search::densify`): bases from
-/// two grid steps down to 1/64 of one (the ridges of a noisy FRF's feasible set are
-/// 0.02–0.04 wide in ln(fr/(ν ff)), about 1/10 of the grid step there, and broken into
-/// islands), eight bases per step, at most 1 000 evaluations.
-pub const RIDGE_POLL: RotatingPoll = RotatingPoll {
-    first_step: 2.0,
-    min_step_fraction: 1.0 / 64.0,
-    bases_per_step: 8,
-    max_evaluations: 1000,
-    max_extensions: 6,
-};
-
 /// A pattern search on rotating orthogonal bases (OrthoMADS: Abramson, Audet, Dennis &
 /// Le Digabel, SIAM J. Optim. 20 (2009), §3), to follow a feasible ridge whose direction
 /// is none of the coordinates'. In the coordinates scaled by `step0`, each poll tries `±h·b`
@@ -276,7 +264,13 @@ mod tests {
         let (lo, hi, step) = ([0.0; 2], [1.0; 2], [0.25; 2]);
         let mut n = 0;
         let (xc, compass) = super::compass_against(&f, x0, 0.2, lo, hi, step, 1e-4, &mut n);
-        let poll = &super::RIDGE_POLL;
+        let poll = &super::RotatingPoll {
+            first_step: 2.0,
+            min_step_fraction: 1.0 / 64.0,
+            bases_per_step: 8,
+            max_evaluations: 1000,
+            max_extensions: 6,
+        };
         let (x, v) = super::rotating_against(&f, xc, compass, lo, hi, step, poll, &mut n);
         assert!(compass < 0.25, "the compass search walked to {compass}");
         assert!(
