@@ -66,3 +66,36 @@ fn tuner_reaches_the_exhaustive_optimum_on_noisy_frf_families() {
     eprintln!("worst gap {worst:+.4} % over {} members", members.len());
     assert!(failures.is_empty(), "{failures:#?}");
 }
+
+/// The design the tuner returns on a noisy FRF keeps the band on the final check
+/// (Proposition 1 on the analysis grid, the κ grid): before the final check sampled the
+/// data's own frequencies as the search does, P-621 at 800 points, 2 %, draw 0 was
+/// reported not robust, PM 58.32° at κ̄ (1.68° below φm) at 460.8 Hz, and at 1 500
+/// points, 2 %, draw 0, 58.60° — the analysis grid missed the data's wiggles that the
+/// search saw, so its band (and KP) differed from the one the search accepted. Reference:
+/// the search objective at the tuned point, which the final `fc(1)` must equal.
+#[test]
+fn tuned_designs_on_noisy_frfs_keep_the_band_on_the_final_check() {
+    use super::frf_family::{tuned, tuned_objective};
+    for (points, draw) in [(800, 0), (1500, 0)] {
+        let m = Member {
+            plant: Plant::P621,
+            points,
+            noise: 0.02,
+            draw,
+        };
+        let p = m.problem();
+        let (t, _) = tuned(&p);
+        let searched = tuned_objective(&p, &t);
+        assert!(
+            t.sweep.robust,
+            "{points} points: {:?}",
+            t.sweep.worst_violation
+        );
+        assert!(
+            (t.sweep.fc_hz.nominal - searched).abs() <= 1e-9 * searched,
+            "{points} points: final fc(1) {} against the search's {searched}",
+            t.sweep.fc_hz.nominal
+        );
+    }
+}

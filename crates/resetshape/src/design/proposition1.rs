@@ -587,13 +587,23 @@ pub struct RobustDesign {
     pub assumption1: Assumption1,
 }
 
-/// Proposition 1 for the loop shape `L̂ = shape` on `analysis.grid`.
+/// Proposition 1 for the loop shape `L̂ = shape` on `analysis.grid`, with the measured
+/// frequencies of the shape's FRF blocks added to it: measured data bends at its own
+/// points, and a grid without them can miss a wiggle of the noisy phase that makes a
+/// band edge, so that the band, KP and the verdict differ from the tuner's search, which
+/// samples them too (`objective::Search::new`; tests/it/search_family.rs).
 pub fn proposition1(
     shape: &Chain,
     req: &Requirements,
     analysis: &Analysis,
 ) -> Result<RobustDesign> {
-    let resp = SampledResponse::new(shape, &analysis.grid)?;
+    let w = analysis.grid.omega();
+    let knots = shape.measured_omega(w[0], w[w.len() - 1]);
+    let resp = if knots.is_empty() {
+        SampledResponse::new(shape, &analysis.grid)?
+    } else {
+        SampledResponse::new(shape, &analysis.grid.clone().with_points(knots))?
+    };
     proposition1_sampled(shape, &resp, req, analysis)
 }
 
