@@ -24,7 +24,7 @@
 //!    nothing — on a noisy measured FRF the multi-start stops in one of many shallow
 //!    optima, and this walks to the better ones nearby;
 //! 5. on measured data, an *edge scan*: the edge `γ = γm`, `fr = ν ff` within ±0.3 in
-//!    `ln ff` of the best point, at 16 points per spacing of the measured frequencies, each
+//!    `ln ff` of the best point and of the smoothed optimum, at 16 points per spacing of the measured frequencies, each
 //!    evaluated once against the best value found, the best that beats it densified — a noisy FRF's feasible set has islands
 //!    narrower than any grid step there (docs/method.md §6, "Feasible islands");
 //! 6. the winner is re-evaluated on the full analysis grid and κ grid.
@@ -384,7 +384,10 @@ fn tune_on(
         // any grid step (docs/method.md §6, "The edge scan").
         if let Some(spacing) = measured_spacing_ln(linear_shape, analysis) {
             progress.stage("edge scan");
-            let edge = edge_candidates(&space, spacing, best.0[1]);
+            let centres: Vec<f64> = std::iter::once(best.0[1])
+                .chain(smoothed.map(|x| x[1]))
+                .collect();
+            let edge = edge_candidates(&space, spacing, &centres);
             let (found, n) = best_beating(&f, &edge, best.1);
             evaluations += n;
             if let Some(start) = found {
@@ -555,12 +558,13 @@ fn distinct_optima(ends: &[([f64; 3], f64)], step: &[f64; 3]) -> Vec<([f64; 3], 
 }
 
 /// The edge scan (docs/method.md §6, "Feasible islands"): points per spacing of the
-/// measured data (in `ln ω`), the half-width in `ln ff` of the scanned part of the edge
-/// around the best point's ff, and at most this many points (a data set denser than
-/// `2·EDGE_SCAN_HALF_WIDTH_LN/20 000` is scanned at that step: the bound on the stage's
-/// work). Measured on the noisy-FRF families: the islands that held the optimum were
-/// 3.7e-4 to 1.4e-3 wide in `ln ff` (a fifth to a thirtieth of the data's spacing), and
-/// every optimum the scan found lay within 0.25 of the best point's `ln ff` before it.
+/// measured data (in `ln ω`), the half-width in `ln ff` of the scanned windows of the edge
+/// (around the best point's ff and the smoothed objective's optimum's), and at most about
+/// this many points in all (a data set denser than the windows' length/20 000 is scanned
+/// at that step: the bound on the stage's work). Measured on the noisy-FRF families: the
+/// islands that held the optimum were 3.7e-4 to 1.4e-3 wide in `ln ff` (a fifth to a
+/// thirtieth of the data's spacing); every optimum a whole-edge scan found lay within 0.27
+/// of one of the two centres.
 const EDGE_SCAN_PER_SPACING: f64 = 16.0;
 const EDGE_SCAN_HALF_WIDTH_LN: f64 = 0.3;
 const EDGE_SCAN_MAX_POINTS: usize = 20_000;
@@ -580,19 +584,39 @@ fn measured_spacing_ln(shape: &Chain, analysis: &Analysis) -> Option<f64> {
 
 /// The edge scan's points: `γ = γm`, `fr = ν ff` (the two constraints of the CgLp itself,
 /// which the exact optimum meets on most measured plants: docs/search_family.md), `ln ff`
-/// within [`EDGE_SCAN_HALF_WIDTH_LN`] of `centre` (clamped to the box) at
-/// [`EDGE_SCAN_PER_SPACING`] points per `spacing_ln`, at most [`EDGE_SCAN_MAX_POINTS`]. On
-/// the edge the CgLp keeps its shape and slides in frequency, so the step in `ln ff` is
-/// the step at which the loop's cross-overs pass the measured points.
-fn edge_candidates(space: &SearchSpace<3>, spacing_ln: f64, centre: f64) -> Vec<[f64; 3]> {
-    let lo = (centre - EDGE_SCAN_HALF_WIDTH_LN).max(space.lo[1]);
-    let hi = (centre + EDGE_SCAN_HALF_WIDTH_LN).min(space.hi[1]);
-    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max((hi - lo) / (EDGE_SCAN_MAX_POINTS - 1) as f64);
-    let n = (((hi - lo) / h).ceil() as usize + 1).clamp(2, EDGE_SCAN_MAX_POINTS);
-    (0..n)
-        .map(|i| {
-            let s = lo + (hi - lo) * i as f64 / (n - 1) as f64;
-            [space.lo[0], s, space.lo[2]]
+/// within [`EDGE_SCAN_HALF_WIDTH_LN`] of any of `centres` (the best point's and the
+/// smoothed objective's optimum's; clamped to the box, overlaps scanned once) at
+/// [`EDGE_SCAN_PER_SPACING`] points per `spacing_ln`, at most [`EDGE_SCAN_MAX_POINTS`] in
+/// all. On the edge the CgLp keeps its shape and slides in frequency, so the step in
+/// `ln ff` is the step at which the loop's cross-overs pass the measured points.
+fn edge_candidates(space: &SearchSpace<3>, spacing_ln: f64, centres: &[f64]) -> Vec<[f64; 3]> {
+    let mut windows: Vec<(f64, f64)> = centres
+        .iter()
+        .map(|c| {
+            (
+                (c - EDGE_SCAN_HALF_WIDTH_LN).max(space.lo[1]),
+                (c + EDGE_SCAN_HALF_WIDTH_LN).min(space.hi[1]),
+            )
+        })
+        .collect();
+    windows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut merged: Vec<(f64, f64)> = Vec::new();
+    for w in windows {
+        match merged.last_mut() {
+            Some(last) if w.0 <= last.1 => last.1 = last.1.max(w.1),
+            _ => merged.push(w),
+        }
+    }
+    let length: f64 = merged.iter().map(|w| w.1 - w.0).sum();
+    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max(length / EDGE_SCAN_MAX_POINTS as f64);
+    merged
+        .iter()
+        .flat_map(|&(lo, hi)| {
+            let n = (((hi - lo) / h).ceil() as usize + 1).max(2);
+            (0..n).map(move |i| {
+                let s = lo + (hi - lo) * i as f64 / (n - 1) as f64;
+                [space.lo[0], s, space.lo[2]]
+            })
         })
         .collect()
 }
