@@ -53,7 +53,7 @@ use resetshape::design::proposition1::proposition1;
 use resetshape::design::tuning::{tune, Tuned, TuningSettings};
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::frf::Frf;
-use resetshape::numerics::pattern_search::{improves, rotating_against, RotatingPoll};
+use resetshape::numerics::pattern_search::{compass_along_while, rotating_against, RotatingPoll};
 use resetshape::progress::NoProgress;
 use resetshape_app::config::{CglpRequest, Config, Problem};
 use std::collections::{HashMap, HashSet};
@@ -517,7 +517,7 @@ const POLISH_MIN_STEP: f64 = 1e-4;
 /// from the box's corner, and the step's halvings.
 type PolishState = ([i64; 3], u32);
 
-/// The compass search of [`resetshape::numerics::pattern_search::compass_along`] (the coordinates, then `extra`, each ±, from
+/// The compass search of [`compass_along_while`] (the coordinates, then `extra`, each ±, from
 /// `step` down to [`POLISH_MIN_STEP`] of it; the same polls in the same order), except
 /// that it stops at the start of a sweep whose state — the point, rounded to 1e-9 of the
 /// step, and the step — is already in `visited` (another polish has been there and goes
@@ -535,48 +535,26 @@ fn compass_shared(
     extra: &[[f64; 3]],
     visited: Option<&Mutex<HashSet<PolishState>>>,
 ) -> (([f64; 3], f64), bool) {
-    let (mut x, mut fx) = (x0, f0);
-    let axes = (0..3).map(|d| {
-        let mut e = [0.0; 3];
-        e[d] = step[d];
-        e
-    });
-    let directions: Vec<[f64; 3]> = axes.chain(extra.iter().copied()).collect();
-    let mut halvings = 0u32;
-    let mut scale = 1.0;
-    while scale > POLISH_MIN_STEP {
-        let key = (
+    let go_on = &mut |x: &[f64; 3], halvings: u32| {
+        let key: PolishState = (
             std::array::from_fn(|d| ((x[d] - lo[d]) / step[d] * 1e9).round() as i64),
             halvings,
         );
-        if visited.is_some_and(|v| !v.lock().unwrap().insert(key)) {
-            return ((x, fx), false);
-        }
-        let mut improved = false;
-        for dir in &directions {
-            let mut came_from = None;
-            for sign in [1.0, -1.0] {
-                let y: [f64; 3] =
-                    std::array::from_fn(|d| (x[d] + sign * scale * dir[d]).clamp(lo[d], hi[d]));
-                if y == x || Some(y) == came_from {
-                    continue;
-                }
-                if let Some(fy) = f(&y, fx) {
-                    if improves(fy, fx) {
-                        came_from = Some(x);
-                        x = y;
-                        fx = fy;
-                        improved = true;
-                    }
-                }
-            }
-        }
-        if !improved {
-            scale *= 0.5;
-            halvings += 1;
-        }
-    }
-    ((x, fx), true)
+        visited.is_none_or(|v| v.lock().unwrap().insert(key))
+    };
+    let mut evals = 0;
+    compass_along_while(
+        f,
+        x0,
+        f0,
+        lo,
+        hi,
+        step,
+        extra,
+        POLISH_MIN_STEP,
+        &mut evals,
+        go_on,
+    )
 }
 
 /// The tuner's optimum judged by the reference's judge (the search objective), Hz.

@@ -53,8 +53,42 @@ pub fn compass_along<const N: usize>(
     min_step_fraction: f64,
     evals: &mut usize,
 ) -> ([f64; N], f64) {
+    let go_on = &mut |_: &[f64; N], _: u32| true;
+    compass_along_while(
+        f,
+        x0,
+        f0,
+        lo,
+        hi,
+        step0,
+        extra,
+        min_step_fraction,
+        evals,
+        go_on,
+    )
+    .0
+}
+
+/// [`compass_along`] that asks `go_on(x, halvings)` at the start of every sweep (the
+/// current point and how often the step has halved) and stops there when it says no:
+/// searches that share their visited states can stop where another has been. Returns the
+/// point and whether the search ran to its own end.
+#[allow(clippy::too_many_arguments)]
+pub fn compass_along_while<const N: usize>(
+    f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
+    x0: [f64; N],
+    f0: f64,
+    lo: [f64; N],
+    hi: [f64; N],
+    step0: [f64; N],
+    extra: &[[f64; N]],
+    min_step_fraction: f64,
+    evals: &mut usize,
+    go_on: &mut dyn FnMut(&[f64; N], u32) -> bool,
+) -> (([f64; N], f64), bool) {
     let (mut x, mut fx) = (x0, f0);
     let mut scale = 1.0;
+    let mut halvings = 0u32;
     let axes = (0..N).map(|d| {
         let mut e = [0.0; N];
         e[d] = step0[d];
@@ -62,6 +96,9 @@ pub fn compass_along<const N: usize>(
     });
     let directions: Vec<[f64; N]> = axes.chain(extra.iter().copied()).collect();
     while scale > min_step_fraction {
+        if !go_on(&x, halvings) {
+            return ((x, fx), false);
+        }
         let mut improved = false;
         for dir in &directions {
             // The point the last move came from: its value is known not to improve.
@@ -85,9 +122,10 @@ pub fn compass_along<const N: usize>(
         }
         if !improved {
             scale *= 0.5;
+            halvings += 1;
         }
     }
-    (x, fx)
+    ((x, fx), true)
 }
 
 /// The bounds of [`rotating_against`].
