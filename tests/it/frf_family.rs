@@ -522,7 +522,7 @@ type PolishState = ([i64; 3], u32);
 /// that it stops at the start of a sweep whose state — the point, rounded to 1e-9 of the
 /// step, and the step — is already in `visited` (another polish has been there and goes
 /// on from it), and records every other such state; with `visited` `None`, exactly
-/// [`resetshape::numerics::pattern_search::compass_along`]. Returns the point where it
+/// [`compass_along_while`] to its end. Returns the point where it
 /// stopped and whether that is its own end (`false`: stopped on another's path).
 #[allow(clippy::too_many_arguments)]
 fn compass_shared(

@@ -527,12 +527,7 @@ fn serve_update_shows_the_digits_design_prints() {
     let (fc1, band) = design_printed(&cfg);
     assert_eq!(number("cglp.fc1_hz"), fc1);
     assert_eq!(number("cglp.pm_band_deg"), band);
-    let ids: Vec<&str> = u["figures"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f["id"].as_str().unwrap())
-        .collect();
+    let ids = figure_ids(&u);
     assert_eq!(
         ids,
         ["bode-open-loop", "sensitivity", "s1-sinf", "robustness"]
@@ -576,6 +571,16 @@ fn printed_cglp_verdicts(text: &str) -> (String, String, String, String) {
         after("σ₂ ≤"),
         after("H_β LMI"),
     )
+}
+
+/// The ids of an update's figures, in order.
+fn figure_ids(update: &serde_json::Value) -> Vec<&str> {
+    update["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["id"].as_str().unwrap())
+        .collect()
 }
 
 /// What `resetshape COMMAND --quiet CONFIG` prints (it must succeed).
@@ -687,12 +692,7 @@ fn serve_page_stage_shows_what_design_and_simulate_print() {
         number("cglp.two_resets"),
         if margin > 0.0 { "yes" } else { "NO" }
     );
-    let ids: Vec<&str> = u["figures"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|f| f["id"].as_str().unwrap())
-        .collect();
+    let ids = figure_ids(&u);
     assert_eq!(
         ids,
         [

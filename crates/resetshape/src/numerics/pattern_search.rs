@@ -34,25 +34,6 @@ pub fn compass_against<const N: usize>(
     min_step_fraction: f64,
     evals: &mut usize,
 ) -> ([f64; N], f64) {
-    compass_along(f, x0, f0, lo, hi, step0, &[], min_step_fraction, evals)
-}
-
-/// [`compass_against`] polling, after the coordinate directions, also along `± extra[k]`
-/// (absolute vectors at the initial step, scaled with it): a pattern search on a
-/// positive spanning set larger than the coordinate one (Kolda, Lewis & Torczon 2003,
-/// §3.4), which can follow a feasible ridge that runs diagonally in the coordinates.
-#[allow(clippy::too_many_arguments)]
-pub fn compass_along<const N: usize>(
-    f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
-    x0: [f64; N],
-    f0: f64,
-    lo: [f64; N],
-    hi: [f64; N],
-    step0: [f64; N],
-    extra: &[[f64; N]],
-    min_step_fraction: f64,
-    evals: &mut usize,
-) -> ([f64; N], f64) {
     let go_on = &mut |_: &[f64; N], _: u32| true;
     compass_along_while(
         f,
@@ -61,7 +42,7 @@ pub fn compass_along<const N: usize>(
         lo,
         hi,
         step0,
-        extra,
+        &[],
         min_step_fraction,
         evals,
         go_on,
@@ -69,10 +50,15 @@ pub fn compass_along<const N: usize>(
     .0
 }
 
-/// [`compass_along`] that asks `go_on(x, halvings)` at the start of every sweep (the
-/// current point and how often the step has halved) and stops there when it says no:
-/// searches that share their visited states can stop where another has been. Returns the
-/// point and whether the search ran to its own end.
+/// [`compass_against`] polling, after the coordinate directions, also along `± extra[k]`
+/// (absolute vectors at the initial step, scaled with it): a pattern search on a
+/// positive spanning set larger than the coordinate one (Kolda, Lewis & Torczon 2003,
+/// §3.4), which can follow a feasible ridge that runs diagonally in the coordinates.
+///
+/// At the start of every sweep it asks `go_on(x, halvings)` (the current point and how
+/// often the step has halved) and stops there when it says no: searches that share their
+/// visited states can stop where another has been. Returns the point and whether the
+/// search ran to its own end.
 #[allow(clippy::too_many_arguments)]
 pub fn compass_along_while<const N: usize>(
     f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
@@ -341,7 +327,7 @@ mod tests {
         let f = |x: &[f64; 2], _: f64| ((x[0] + x[1] - 1.0).abs() <= 0.01).then_some(x[0]);
         let run = |extra: &[[f64; 2]]| {
             let mut n = 0;
-            super::compass_along(
+            super::compass_along_while(
                 &f,
                 [0.2, 0.8],
                 0.2,
@@ -351,7 +337,9 @@ mod tests {
                 extra,
                 1e-6,
                 &mut n,
+                &mut |_, _| true,
             )
+            .0
         };
         let (_, axes_only) = run(&[]);
         let (x, v) = run(&[[0.25, -0.25]]);
