@@ -104,8 +104,8 @@ fn bench_tuning(c: &mut Criterion) {
 }
 
 /// The exact tuner on members of the noisy-FRF families (P-621 and the voice-coil stage,
-/// draws where the multi-start alone stopped short of the exhaustive optimum and one
-/// where it did not).
+/// draws where the multi-start alone stopped short of the exhaustive optimum, one where it
+/// did not, and one at 3 000 points, the family's largest size).
 fn bench_family(c: &mut Criterion) {
     use frf_family::{setup, Member, Plant};
     let mut g = c.benchmark_group("family");
@@ -115,6 +115,7 @@ fn bench_family(c: &mut Criterion) {
         (Plant::P621, 800, 0.02, 0),
         (Plant::P621, 1500, 0.02, 0),
         (Plant::VoiceCoil, 800, 0.01, 1),
+        (Plant::P621, 3000, 0.01, 0),
     ] {
         let p = Member {
             plant,

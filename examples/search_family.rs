@@ -11,14 +11,16 @@
 //! (`SEARCH_FAMILY_REFERENCES=FILE` keeps the exhaustive references between runs;
 //! `SEARCH_FAMILY_GRID=ci` computes them on the CI test's grid;
 //! `SEARCH_FAMILY_CHECK_SHARING=1` also computes each new reference with unshared
-//! polishes, `frf_family::PolishPaths::Separate`, and prints both).
+//! polishes, `frf_family::PolishPaths::Separate`, and prints both;
+//! `SEARCH_FAMILY_REFERENCES_WITHOUT_EVENTS=FILE` takes the references of an earlier run
+//! without the phase-event stage and runs that stage only, `reference_with_events`).
 
 #[path = "../tests/it/frf_family.rs"]
 mod frf_family;
 
 use frf_family::{
-    measure_with, reference_report, reference_report_with, Measured, Member, Plant, PolishPaths,
-    NOISE, POINTS, REFERENCE_GRID, REFERENCE_GRID_CI,
+    measure_with, reference_report, reference_report_with, reference_with_events, Measured, Member,
+    Plant, PolishPaths, NOISE, POINTS, REFERENCE_GRID, REFERENCE_GRID_CI,
 };
 use std::collections::HashMap;
 use std::io::Write as _;
@@ -45,17 +47,23 @@ fn main() {
         Ok(other) => panic!("SEARCH_FAMILY_GRID: ci or unset, not {other:?}"),
         Err(_) => REFERENCE_GRID,
     };
-    let mut cache: HashMap<String, (f64, (f64, f64, f64))> = HashMap::new();
-    if let Some(text) = cache_path
-        .as_ref()
-        .and_then(|p| std::fs::read_to_string(p).ok())
-    {
-        for line in text.lines() {
-            let v: Vec<&str> = line.split('|').collect();
-            let num = |i: usize| v[i].parse::<f64>().expect("a cached number");
-            cache.insert(v[0].to_string(), (num(1), (num(2), num(3), num(4))));
+    let read_cache = |path: Option<&std::ffi::OsString>| {
+        let mut cache: HashMap<String, (f64, (f64, f64, f64))> = HashMap::new();
+        if let Some(text) = path.and_then(|p| std::fs::read_to_string(p).ok()) {
+            for line in text.lines() {
+                let v: Vec<&str> = line.split('|').collect();
+                let num = |i: usize| v[i].parse::<f64>().expect("a cached number");
+                cache.insert(v[0].to_string(), (num(1), (num(2), num(3), num(4))));
+            }
         }
-    }
+        cache
+    };
+    let mut cache = read_cache(cache_path.as_ref());
+    // SEARCH_FAMILY_REFERENCES_WITHOUT_EVENTS=FILE: references of an earlier run without
+    // the phase-event stage; a member missing from SEARCH_FAMILY_REFERENCES but found
+    // there runs that stage only (frf_family::reference_with_events).
+    let without_events =
+        read_cache(std::env::var_os("SEARCH_FAMILY_REFERENCES_WITHOUT_EVENTS").as_ref());
     let points_list: Vec<usize> = match args.get(2) {
         None => POINTS.to_vec(),
         Some(a) => vec![a.parse().expect("POINTS: a count")],
@@ -83,18 +91,38 @@ fn main() {
                     let mut how = String::from("cached");
                     let r = measure_with(&m, |p| match cache.get(&key) {
                         Some(&r) => r,
+                        None if without_events.contains_key(&key) => {
+                            let t0 = Instant::now();
+                            let rep = reference_with_events(p, grid, without_events[&key]);
+                            how = format!(
+                                "earlier {:.4} Hz, {} phase events, {} polished, {:.1} s",
+                                without_events[&key].0,
+                                rep.events,
+                                rep.event_starts,
+                                t0.elapsed().as_secs_f64()
+                            );
+                            let r = rep.best;
+                            cache.insert(key.clone(), r);
+                            if let Some(path) = &cache_path {
+                                append_reference(path, &key, r);
+                            }
+                            r
+                        }
                         None => {
                             let t0 = Instant::now();
                             let rep = reference_report(p, grid);
                             how = format!(
                                 "grid {:.4} Hz, {} checked, {} polished, {} unpolished, \
-                                 edge {} points, {} polished, {:.1} s",
+                                 edge {} points, {} polished, {} phase events, {} polished, \
+                                 {:.1} s",
                                 rep.grid_best_hz,
                                 rep.checked,
                                 rep.polished,
                                 rep.unpolished,
                                 rep.edge_points,
                                 rep.edge_polished,
+                                rep.events,
+                                rep.event_starts,
                                 t0.elapsed().as_secs_f64()
                             );
                             if check_sharing {
@@ -112,13 +140,7 @@ fn main() {
                             let r = rep.best;
                             cache.insert(key.clone(), r);
                             if let Some(path) = &cache_path {
-                                let mut f = std::fs::OpenOptions::new()
-                                    .create(true)
-                                    .append(true)
-                                    .open(path)
-                                    .expect("open the reference cache");
-                                writeln!(f, "{key}|{}|{}|{}|{}", r.0, r.1 .0, r.1 .1, r.1 .2)
-                                    .expect("write the reference cache");
+                                append_reference(path, &key, r);
                             }
                             r
                         }
@@ -179,4 +201,16 @@ fn main() {
             ms
         );
     }
+}
+
+/// Appends one reference to the cache file at `path` (a later line for the same member
+/// replaces an earlier one when read).
+fn append_reference(path: &std::ffi::OsStr, key: &str, r: (f64, (f64, f64, f64))) {
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .expect("open the reference cache");
+    writeln!(f, "{key}|{}|{}|{}|{}", r.0, r.1 .0, r.1 .1, r.1 .2)
+        .expect("write the reference cache");
 }

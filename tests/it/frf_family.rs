@@ -33,8 +33,12 @@
 //! bases of `pattern_search::rotating_against` (a ridge in none of the compass's
 //! directions). Beside the grid, the edge `γ = γm`, `fr = ν ff` (where most optima lie,
 //! docs/search_family.md) is scanned at [`REFERENCE_EDGE_PER_SPACING`] points per spacing
-//! of the measured data, four times the tuner's density, and every feasible local maximum
-//! along it within the window is polished the same way. What it guarantees: every
+//! of the measured data, sixteen times the tuner's density, and every feasible local
+//! maximum along it within the window is polished the same way; so is every feasible
+//! point beside a phase event of the whole edge (where the loop's phase at a measured
+//! frequency reaches a bound of the band, [`edge_phase_events`]: computed here from the
+//! public responses, independently of the tuner's `Search::phase_events`). What it
+//! guarantees: every
 //! feasible grid point and edge point within the window is evaluated exactly and climbed
 //! to a local optimum of the compass search (its step 1e-4 of the grid's) that the
 //! rotating polish cannot improve; a better basin is missed only when none of its grid
@@ -121,7 +125,7 @@ pub const REFERENCE_GRID_CI: [usize; 3] = [8, 80, 60];
 /// it is climbed.
 pub const REFERENCE_WINDOW: f64 = 0.03;
 /// Points per spacing of the measured data of the reference's scan of the edge `γ = γm`,
-/// `fr = ν ff` (in `ln ff`): four times the tuner's `EDGE_SCAN_PER_SPACING`.
+/// `fr = ν ff` (in `ln ff`): sixteen times the tuner's `EDGE_SCAN_PER_SPACING` (2).
 pub const REFERENCE_EDGE_PER_SPACING: f64 = 32.0;
 /// At most this many feasible grid points are polished, the best first (a bound on the
 /// time; [`ReferenceReport::unpolished`] says when it was reached).
@@ -262,7 +266,7 @@ pub fn setup(p: &Problem) -> (Chain, TuningSettings, (f64, f64)) {
 
 /// `f` given the tuner's own search context on `p` (its objective judges the reference)
 /// and the tuning settings.
-fn with_search<R>(p: &Problem, f: impl FnOnce(&Search<'_>, &TuningSettings) -> R) -> R {
+pub fn with_search<R>(p: &Problem, f: impl FnOnce(&Search<'_>, &TuningSettings) -> R) -> R {
     let (shape, settings, fc) = setup(p);
     let search = Search::new(
         &shape,
@@ -320,6 +324,10 @@ pub struct ReferenceReport {
     /// most [`REFERENCE_MAX_POLISHED`]).
     pub edge_points: usize,
     pub edge_polished: usize,
+    /// Phase events on the whole edge ([`edge_phase_events`]) and the feasible points in
+    /// the window beside them (polished with the edge's local maxima).
+    pub events: usize,
+    pub event_starts: usize,
 }
 
 /// The exhaustive reference on `p` (see the module comment): every point of the
@@ -345,6 +353,32 @@ pub enum PolishPaths {
 
 /// [`reference_report`] with the polishes' paths shared or not.
 pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) -> ReferenceReport {
+    reference_stages(p, grid, paths, None)
+}
+
+/// The reference of an earlier run without the phase-event stage, `known` (its value and
+/// point), brought up to date: only that stage is run (above the window below `known`,
+/// which is at least the window below the grid's best) and its polished points replace
+/// `known` where they beat it. The polishes of the full reference share their paths, so
+/// its value is the maximum of the two stages' but for the starts between the two
+/// windows (the window below `known` is above the one below the grid's best) and the caps
+/// on polished points.
+pub fn reference_with_events(
+    p: &Problem,
+    grid: [usize; 3],
+    known: (f64, (f64, f64, f64)),
+) -> ReferenceReport {
+    reference_stages(p, grid, PolishPaths::Shared, Some(known))
+}
+
+/// [`reference_report_with`], or with `events_above` only its phase-event stage
+/// ([`reference_with_events`]).
+fn reference_stages(
+    p: &Problem,
+    grid: [usize; 3],
+    paths: PolishPaths,
+    events_above: Option<(f64, (f64, f64, f64))>,
+) -> ReferenceReport {
     with_search(p, |search, settings| {
         let nu = settings.nu();
         let lo = [settings.gamma_min(), settings.ff_min_hz().ln(), 1e-9];
@@ -373,6 +407,40 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
             }
             search.objective(g, fr, ff).filter(|&v| v > beat)
         };
+        let w = p.analysis.grid().omega();
+        let knots = p.linear_shape().measured_omega(w[0], w[w.len() - 1]);
+        let spacing = knots
+            .windows(2)
+            .map(|k| (k[1] / k[0]).ln())
+            .fold(f64::INFINITY, f64::min);
+        if let Some(known) = events_above {
+            // Only the phase-event stage, within the window below a reference known from
+            // an earlier run without it ([`reference_with_events`]).
+            let floor = known.0 * (1.0 - REFERENCE_WINDOW);
+            let (events, starts) = event_starts(p, settings, &f, (lo, hi), spacing, floor);
+            let best = match starts.is_empty() {
+                true => known,
+                false => {
+                    let (x, v) = polish(&f, &starts, (lo, hi), step, &fixed_fr, paths);
+                    if v > known.0 {
+                        (v, params(&x))
+                    } else {
+                        known
+                    }
+                }
+            };
+            return ReferenceReport {
+                best,
+                grid_best_hz: f64::NAN,
+                checked: 0,
+                polished: 0,
+                unpolished: 0,
+                edge_points: 0,
+                edge_polished: 0,
+                events,
+                event_starts: starts.len(),
+            };
+        }
         let mut ranked: Vec<([usize; 3], f64)> = cells
             .par_iter()
             .filter_map(|&c| {
@@ -416,12 +484,6 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
         // The edge γ = γm, fr = ν ff at REFERENCE_EDGE_PER_SPACING points per spacing of
         // the data: every point whose bound reaches the window checked, every feasible
         // local maximum along the edge in the window polished like a grid point.
-        let w = p.analysis.grid().omega();
-        let knots = p.linear_shape().measured_omega(w[0], w[w.len() - 1]);
-        let spacing = knots
-            .windows(2)
-            .map(|k| (k[1] / k[0]).ln())
-            .fold(f64::INFINITY, f64::min);
         let edge_n = ((hi[1] - lo[1]) / (spacing / REFERENCE_EDGE_PER_SPACING)).ceil() as usize + 1;
         let edge: Vec<[f64; 3]> = (0..edge_n)
             .map(|i| {
@@ -446,46 +508,16 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
             .collect();
         edge_maxima.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
         edge_maxima.truncate(REFERENCE_MAX_POLISHED);
+        // Both sides of every phase event of the whole edge, the feasible ones in the
+        // window (their own cap).
+        let (events, event_maxima) = event_starts(p, settings, &f, (lo, hi), spacing, floor);
         let starts: Vec<([f64; 3], f64)> = maxima
             .iter()
             .map(|&(c, v)| (at(c), v))
             .chain(edge_maxima.iter().copied())
+            .chain(event_maxima.iter().copied())
             .collect();
-        // The polishes share their visited states: a compass search's path from a state
-        // (point and step, at the start of a sweep) does not depend on how it got there,
-        // so a polish that reaches a state another polish has reached stops there — the
-        // other's end is that path's end. The maximum over the polishes is unchanged.
-        let visited = Mutex::new(HashSet::new());
-        let visited = (paths == PolishPaths::Shared).then_some(&visited);
-        let polished: Vec<(([f64; 3], f64), bool)> = starts
-            .par_iter()
-            .map(|&(x, v)| compass_shared(&f, x, v, lo, hi, step, &fixed_fr, visited))
-            .collect();
-        // Every distinct end a compass polish reached (not stopped on another's path) is
-        // polished on by the rotating bases of the tuner's densification: a compass step
-        // leaves a thin ridge that runs in none of its directions (docs/search_family.md),
-        // and a reference whose polish cannot follow a ridge the tuner follows would count
-        // the tuner's better optimum as its own fault.
-        let mut ends: Vec<([f64; 3], f64)> = polished
-            .iter()
-            .filter(|(_, ended)| *ended)
-            .map(|(e, _)| *e)
-            .collect();
-        ends.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
-        ends.dedup_by(|a, b| a.0 == b.0);
-        let ridge: Vec<([f64; 3], f64)> = ends
-            .par_iter()
-            .map(|&(x, v)| {
-                let mut evals = 0;
-                rotating_against(&f, x, v, lo, hi, step, &REFERENCE_RIDGE_POLL, &mut evals)
-            })
-            .collect();
-        let polished: Vec<([f64; 3], f64)> =
-            polished.into_iter().map(|(e, _)| e).chain(ridge).collect();
-        let (x, v) = polished
-            .into_iter()
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .unwrap();
+        let (x, v) = polish(&f, &starts, (lo, hi), step, &fixed_fr, paths);
         ReferenceReport {
             best: (v, params(&x)),
             grid_best_hz: best,
@@ -494,8 +526,168 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
             unpolished,
             edge_points: edge_n,
             edge_polished: edge_maxima.len(),
+            events,
+            event_starts: event_maxima.len(),
         }
     })
+}
+
+/// The reference's polish of `starts` (see the module comment): a compass search from
+/// each (coordinates and `extra`, from the grid `step` down to [`POLISH_MIN_STEP`] of it;
+/// paths shared or not), every distinct end polished on by the rotating bases of
+/// [`REFERENCE_RIDGE_POLL`]; the best point reached and its value.
+fn polish(
+    f: &(dyn Fn(&[f64; 3], f64) -> Option<f64> + Sync),
+    starts: &[([f64; 3], f64)],
+    (lo, hi): ([f64; 3], [f64; 3]),
+    step: [f64; 3],
+    extra: &[[f64; 3]],
+    paths: PolishPaths,
+) -> ([f64; 3], f64) {
+    // The polishes share their visited states: a compass search's path from a state
+    // (point and step, at the start of a sweep) does not depend on how it got there,
+    // so a polish that reaches a state another polish has reached stops there — the
+    // other's end is that path's end. The maximum over the polishes is unchanged.
+    let visited = Mutex::new(HashSet::new());
+    let visited = (paths == PolishPaths::Shared).then_some(&visited);
+    let polished: Vec<(([f64; 3], f64), bool)> = starts
+        .par_iter()
+        .map(|&(x, v)| compass_shared(f, x, v, lo, hi, step, extra, visited))
+        .collect();
+    // Every distinct end a compass polish reached (not stopped on another's path) is
+    // polished on by the rotating bases of the tuner's densification: a compass step
+    // leaves a thin ridge that runs in none of its directions (docs/search_family.md),
+    // and a reference whose polish cannot follow a ridge the tuner follows would count
+    // the tuner's better optimum as its own fault.
+    let mut ends: Vec<([f64; 3], f64)> = polished
+        .iter()
+        .filter(|(_, ended)| *ended)
+        .map(|(e, _)| *e)
+        .collect();
+    ends.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    ends.dedup_by(|a, b| a.0 == b.0);
+    let ridge: Vec<([f64; 3], f64)> = ends
+        .par_iter()
+        .map(|&(x, v)| {
+            let mut evals = 0;
+            rotating_against(f, x, v, lo, hi, step, &REFERENCE_RIDGE_POLL, &mut evals)
+        })
+        .collect();
+    let polished: Vec<([f64; 3], f64)> =
+        polished.into_iter().map(|(e, _)| e).chain(ridge).collect();
+    polished
+        .into_iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .expect("at least one start")
+}
+
+/// The reference's phase-event stage: both sides of every phase event of the whole edge
+/// ([`edge_phase_events`], [`REFERENCE_EVENT_OFFSET`] of the data's `spacing` away), each
+/// judged by `f` against `floor`; the number of events and the feasible points at or
+/// above `floor`, best first, at most [`REFERENCE_MAX_POLISHED`].
+fn event_starts(
+    p: &Problem,
+    settings: &TuningSettings,
+    f: &(dyn Fn(&[f64; 3], f64) -> Option<f64> + Sync),
+    (lo, hi): ([f64; 3], [f64; 3]),
+    spacing: f64,
+    floor: f64,
+) -> (usize, Vec<([f64; 3], f64)>) {
+    let offset = REFERENCE_EVENT_OFFSET * spacing;
+    let events = edge_phase_events(p, settings, (lo[1], hi[1]));
+    let points: Vec<[f64; 3]> = events
+        .iter()
+        .flat_map(|&s| [s - offset, s + offset])
+        .filter(|s| (lo[1]..=hi[1]).contains(s))
+        .map(|s| [lo[0], s, lo[2]])
+        .collect();
+    let mut feasible: Vec<([f64; 3], f64)> = points
+        .par_iter()
+        .filter_map(|x| f(x, floor).filter(|&v| v >= floor).map(|v| (*x, v)))
+        .collect();
+    feasible.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.partial_cmp(&b.0).unwrap()));
+    feasible.truncate(REFERENCE_MAX_POLISHED);
+    (events.len(), feasible)
+}
+
+/// How far beside a phase event the reference evaluates the edge, as a fraction of the
+/// data's spacing (a third of the tuner's `PHASE_EVENT_OFFSET`).
+pub const REFERENCE_EVENT_OFFSET: f64 = 3e-4;
+/// The reference's bracketing step of the phase events in `ln ff` (half the tuner's).
+const REFERENCE_EVENT_BRACKET_LN: f64 = 0.005;
+
+/// The phase events of the edge `γ = γm`, `fr = ν ff` over `ln ff ∈ range`, computed
+/// here from the public responses and independently of the tuner's
+/// `Search::phase_events`: every `ln ff` at which the loop's phase at a measured
+/// frequency equals `−180° + φm` or `−180° + φM` (modulo 360°, so no unwrapping is
+/// shared with the tuner). The data's phase is linear between its measured frequencies,
+/// so a wiggle's extremum sits at one of them, and where it reaches a bound the band
+/// splits or the margin's maximum leaves the band: the feasible set jumps there. Each
+/// measured frequency's phase difference to each bound is sampled every
+/// [`REFERENCE_EVENT_BRACKET_LN`], every sign change (not a wrap by 360°) bisected to
+/// 1e-13.
+pub fn edge_phase_events(p: &Problem, settings: &TuningSettings, range: (f64, f64)) -> Vec<f64> {
+    use resetshape::design::cglp::Cglp;
+    let w = p.analysis.grid().omega();
+    let shape = p.linear_shape();
+    let knots = shape.measured_omega(w[0], w[w.len() - 1]);
+    let linear: Vec<Complex64> = knots.iter().map(|&k| shape.response(k)).collect();
+    let (gamma, nu) = (settings.gamma_min(), settings.nu());
+    let cglp = |s: f64| {
+        let ff = s.exp();
+        Cglp::new(nu * ff * 1e-9f64.exp(), ff, gamma, None)
+            .and_then(|c| c.chain())
+            .ok()
+    };
+    let levels = [p.requirements.pm_min_deg(), p.requirements.pm_max_deg()]
+        .map(|pm| (pm - 180.0).to_radians());
+    // The phase of `l` less `level`, wrapped into (−π, π].
+    let wrapped = |l: Complex64, level: f64| (l * Complex64::from_polar(1.0, -level)).arg();
+    let n = (((range.1 - range.0) / REFERENCE_EVENT_BRACKET_LN).ceil() as usize).max(1) + 1;
+    let samples: Vec<f64> = (0..n)
+        .map(|j| range.0 + (range.1 - range.0) * j as f64 / (n - 1) as f64)
+        .collect();
+    let chains: Vec<Option<Chain>> = samples.iter().map(|&s| cglp(s)).collect();
+    let mut events: Vec<f64> = knots
+        .par_iter()
+        .zip(&linear)
+        .flat_map_iter(|(&k, &lin)| {
+            let mut found = Vec::new();
+            for level in levels {
+                let d: Vec<Option<f64>> = chains
+                    .iter()
+                    .map(|c| c.as_ref().map(|c| wrapped(c.response(k) * lin, level)))
+                    .collect();
+                for j in 0..n - 1 {
+                    let (Some(d0), Some(d1)) = (d[j], d[j + 1]) else {
+                        continue;
+                    };
+                    // A sign change through 0, not a wrap through ±π.
+                    if d0.signum() == d1.signum() || (d0 - d1).abs() > std::f64::consts::PI {
+                        continue;
+                    }
+                    let (mut a, mut b) = (samples[j], samples[j + 1]);
+                    // At most 64 halvings of a bracket of one sample step.
+                    for _ in 0..64 {
+                        if b - a <= 1e-13 {
+                            break;
+                        }
+                        let m = 0.5 * (a + b);
+                        let Some(c) = cglp(m) else { break };
+                        if wrapped(c.response(k) * lin, level).signum() == d0.signum() {
+                            a = m;
+                        } else {
+                            b = m;
+                        }
+                    }
+                    found.push(0.5 * (a + b));
+                }
+            }
+            found
+        })
+        .collect();
+    events.sort_by(f64::total_cmp);
+    events
 }
 
 /// The reference's rotating-basis polish of every distinct compass end: from 8 grid steps

@@ -1,20 +1,24 @@
 //! The tuner's global search on families of noisy measured FRFs, cost-reduced for CI: P-621
 //! and a voice-coil stage (tests/it/frf_family.rs), members up to 1 500 points at 0.5 to
-//! 2 % noise, chosen among the first three draws of every size and noise level. It is a
+//! 2 % noise, chosen among the first three draws of every size and noise level and the
+//! 20 draws of the 800-point cells. It is a
 //! regression test, not a random sample: the members where the multi-start with the local
 //! densification alone stopped 0.14 to 14.8 % short of the exhaustive optimum and the
 //! smoothed-objective stage (docs/method.md §6) reaches it, the two whose optimum is a
-//! feasible island on the edge `γ = γm`, `fr = ν ff` that only the edge scan finds (voice
-//! coil, 1 500 points, 1 % and 2 %, draw 0: 1.6 % above the best basin of every other
-//! stage), members the densification fixed before, and one typical draw per plant. The
+//! feasible island on the edge `γ = γm`, `fr = ν ff` that only the search along the edge
+//! finds (voice coil, 1 500 points, 1 % and 2 %, draw 0: 1.6 % above the best basin of
+//! every other stage), one whose island is 3.7e-4 wide in `ln ff`, opening at a phase
+//! event (P-621, 800 points, 2 %, draw 16: 0.94 % above the basin a scan at 16 points per
+//! spacing stopped in), members the densification fixed before, and one typical draw per
+//! plant. The
 //! wider family is the example `search_family` (docs/search_family.md gives the measured
 //! gaps); members at 3 000 points cost too much here.
 //!
 //! Reference: the exhaustive search of [`super::frf_family::reference_report`] on the
 //! coarser CI grid (8×80×60 of the tuner's box judged by the tuner's own objective, plus
-//! the edge at 32 points per spacing of the data, every feasible grid point and edge local
-//! maximum within 3 % of the grid's best polished by a compass search, every distinct end
-//! by rotating bases from 8 grid steps). The bound: the tuner within [`GAP_PCT`]
+//! the edge at 32 points per spacing of the data and both sides of its phase events, every
+//! feasible grid point, edge local maximum and event point within 3 % of the grid's best
+//! polished by a compass search, every distinct end by rotating bases from 8 grid steps). The bound: the tuner within [`GAP_PCT`]
 //! of it on every member, and the reference never beaten by more than
 //! [`REFERENCE_SLACK_PCT`] (else it would be too coarse to judge).
 
@@ -36,6 +40,7 @@ fn tuner_reaches_the_exhaustive_optimum_on_noisy_frf_families() {
         (Plant::VoiceCoil, 1500, 0.01, 0),
         (Plant::VoiceCoil, 1500, 0.02, 0),
         (Plant::VoiceCoil, 1500, 0.02, 1),
+        (Plant::P621, 800, 0.02, 16),
     ]
     .map(|(plant, points, noise, draw)| Member {
         plant,
@@ -97,5 +102,39 @@ fn tuned_designs_on_noisy_frfs_keep_the_band_on_the_final_check() {
             "{points} points: final fc(1) {} against the search's {searched}",
             t.sweep.fc_hz.nominal
         );
+    }
+}
+
+/// The tuner's phase events (`Search::phase_events`: the loop's unwrapped phase at each
+/// measured frequency, bracketed every 0.01 in `ln ff`, bisected to 1e-12) against the
+/// reference's own computation (`frf_family::edge_phase_events`: the phase modulo 360° from
+/// the public responses, bracketed every 0.005, bisected to 1e-13) on the edge around
+/// each member's optimum: the same events, one to one, within 1e-9 in `ln ff`. Members:
+/// P-621 at 800 points, 2 %, draw 16, whose optimum is an island 3.7e-4 wide in `ln ff`
+/// that opens at such an event, and the voice coil at 1 500 points, 2 %, draw 0.
+#[test]
+fn phase_events_agree_with_an_independent_computation() {
+    use super::frf_family::{edge_phase_events, with_search};
+    for (plant, points, draw, ff_hz) in [
+        (Plant::P621, 800, 16, 4074.81f64),
+        (Plant::VoiceCoil, 1500, 0, 6535.0),
+    ] {
+        let p = Member {
+            plant,
+            points,
+            noise: 0.02,
+            draw,
+        }
+        .problem();
+        let range = (ff_hz.ln() - 0.3, ff_hz.ln() + 0.3);
+        let tuner = with_search(&p, |search, settings| {
+            search.phase_events(settings.gamma_min(), 1e-9, &[range])
+        });
+        let reference = with_search(&p, |_, settings| edge_phase_events(&p, settings, range));
+        assert!(tuner.len() > 10, "{} events", tuner.len());
+        assert_eq!(tuner.len(), reference.len(), "{points} points");
+        for (a, b) in tuner.iter().zip(&reference) {
+            assert!((a - b).abs() <= 1e-9, "{points} points: {a} against {b}");
+        }
     }
 }

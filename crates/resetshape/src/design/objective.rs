@@ -426,16 +426,110 @@ impl<'a> Search<'a> {
     }
 
     pub(crate) fn chain(&self, x: &[f64]) -> Option<(Cglp, Chain)> {
+        let (c, mut blocks) = self.cglp_blocks(x)?;
+        blocks.extend(self.linear_shape.blocks.iter().cloned());
+        Some((c, Chain::new(blocks)))
+    }
+
+    /// The phase events of the edge (docs/method.md §6, "Phase events"): every `s = ln ff`
+    /// inside one of `windows` at which the loop with the CgLp at the search point
+    /// `[gamma, s, r]` has, at a measured frequency of the data, a phase on a bound of the
+    /// phase-margin band (`−180° + φm` or `−180° + φM`), ascending. The data's phase is
+    /// interpolated linearly between its measured frequencies, so the loop's phase has its
+    /// kinks there: a noisy wiggle's extremum sits at a measured frequency, and the
+    /// feasible set changes abruptly (a band splits, its edge and KP jump) where such an
+    /// extremum reaches a bound. The loop phase at each measured frequency is sampled every
+    /// [`PHASE_EVENT_BRACKET_LN`] in `s` (the CgLp's phase varies on the scale of its own
+    /// width, ln(1/ν) ≈ 2.6), every sign change bracketed and bisected to
+    /// [`PHASE_EVENT_TOL_LN`]; no evaluation of the objective is needed. Empty without
+    /// measured data.
+    pub fn phase_events(&self, gamma: f64, r: f64, windows: &[(f64, f64)]) -> Vec<f64> {
+        let w = self.coarse_omega();
+        let knots: Vec<(f64, f64)> = self
+            .linear_shape
+            .measured_omega(w[0], w[w.len() - 1])
+            .into_iter()
+            .filter_map(|k| {
+                let i = w.binary_search_by(|v| v.total_cmp(&k)).ok()?;
+                Some((k, self.linear_phase[i]))
+            })
+            .collect();
+        let levels = [self.req.pm_min_deg(), self.req.pm_max_deg()].map(|pm| -PI + pm.to_radians());
+        let cglp_phase = |s: f64, omega: f64| -> Option<f64> {
+            let (_, chain) = self.cglp_blocks(&[gamma, s, r])?;
+            let c = chain
+                .iter()
+                .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
+                    acc * b.response(omega)
+                });
+            Some(c.arg())
+        };
+        let mut events = Vec::new();
+        for &(lo, hi) in windows {
+            let n = (((hi - lo) / PHASE_EVENT_BRACKET_LN).ceil() as usize).max(1) + 1;
+            let samples: Vec<f64> = (0..n)
+                .map(|j| lo + (hi - lo) * j as f64 / (n - 1) as f64)
+                .collect();
+            // The CgLp's blocks at every sample, evaluated at every measured frequency.
+            let blocks: Vec<Option<Vec<Block>>> = samples
+                .iter()
+                .map(|&s| self.cglp_blocks(&[gamma, s, r]).map(|(_, b)| b))
+                .collect();
+            for &(omega, linear) in &knots {
+                let phase: Vec<Option<f64>> = blocks
+                    .iter()
+                    .map(|b| {
+                        b.as_ref().map(|b| {
+                            b.iter()
+                                .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
+                                    acc * b.response(omega)
+                                })
+                                .arg()
+                                + linear
+                        })
+                    })
+                    .collect();
+                for level in levels {
+                    for j in 0..n - 1 {
+                        let (Some(p0), Some(p1)) = (phase[j], phase[j + 1]) else {
+                            continue;
+                        };
+                        if (p0 - level).signum() == (p1 - level).signum() {
+                            continue;
+                        }
+                        let (mut a, mut b) = (samples[j], samples[j + 1]);
+                        let below_at_a = p0 < level;
+                        // Bisection: at most 64 halvings of a bracket of one sample step.
+                        for _ in 0..64 {
+                            if b - a <= PHASE_EVENT_TOL_LN {
+                                break;
+                            }
+                            let m = 0.5 * (a + b);
+                            match cglp_phase(m, omega) {
+                                Some(p) if (p + linear < level) == below_at_a => a = m,
+                                Some(_) => b = m,
+                                None => break,
+                            }
+                        }
+                        events.push(0.5 * (a + b));
+                    }
+                }
+            }
+        }
+        events.sort_by(f64::total_cmp);
+        events.dedup_by(|a, b| (*a - *b).abs() <= PHASE_EVENT_TOL_LN);
+        events
+    }
+
+    /// The CgLp of the search point `x` and its blocks alone (without `C·P`).
+    fn cglp_blocks(&self, x: &[f64]) -> Option<(Cglp, Vec<Block>)> {
         let (gamma, fr, ff) = params(x, self.settings.nu);
         let mut c = Cglp::new(fr, ff, gamma, None).ok()?;
         if let Some((fz, fp)) = shaping_of(x) {
             c = c.with_shaping(fz, fp).ok()?;
         }
-        let mut chain = c.chain().ok()?;
-        chain
-            .blocks
-            .extend(self.linear_shape.blocks.iter().cloned());
-        Some((c, chain))
+        let chain = c.chain().ok()?;
+        Some((c, chain.blocks))
     }
 
     /// The loop `cglp · C·P` on the coarse grid: the cached `ln|C·P|` and unwrapped phase
@@ -747,6 +841,11 @@ pub(crate) fn paper_omega_c1_rad_s(
     }
     best
 }
+
+/// The phase events' bracketing step in `ln ff` ([`Search::phase_events`]).
+pub const PHASE_EVENT_BRACKET_LN: f64 = 0.01;
+/// The width in `ln ff` to which a phase event is bisected.
+pub const PHASE_EVENT_TOL_LN: f64 = 1e-12;
 
 /// Coarse analysis used during the search: the problem's frequency range at
 /// `SEARCH_POINTS` log-spaced points, plus the measured frequencies of FRF blocks and nine

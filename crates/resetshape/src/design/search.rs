@@ -229,25 +229,109 @@ pub(crate) fn best_in_bound_order<const N: usize>(
     (None, evals)
 }
 
-/// The best of `candidates` whose value `f(x, current)` beats `current`, by one
-/// evaluation of each (in parallel): with the exact method's objective `𝒻c(1)`, `f`
-/// skips the phase-margin check of a candidate whose objective cannot beat `current`
-/// ([`crate::design::objective::Search::score_against`]), so a candidate costs a bound
-/// and only those that could win a check. Ties go to the first candidate, so the result
-/// does not depend on the thread schedule. Returns it (`None`: none beats `current`) and
-/// the evaluations made.
-pub(crate) fn best_beating<const N: usize>(
+/// A candidate of [`best_on_line`]: its position along the line (for ties), point, value.
+type OnLine<const N: usize> = (usize, [f64; N], f64);
+
+/// The best point of the line `line` (points in order along it: consecutive points are
+/// neighbours) whose value `f(x, current)` beats `current`, with the ends of the feasible
+/// runs refined. Every point's `bound` (an upper bound of the value, equal to it where the
+/// point is feasible) is evaluated, and `f` where the bound beats `current` (with the
+/// exact method's `𝒻c(1)`, `f` skips the phase-margin check of a point that cannot beat
+/// it: [`crate::design::objective::Search::score_against`]); then wherever such a point is infeasible beside a feasible neighbour
+/// (checked by `f(x, −∞)`), the end of the feasible run between them is bisected
+/// `bisections` times (the last feasible midpoint is a candidate): on a noisy landscape
+/// the value often peaks where a feasible run ends, and a sampled line steps over that
+/// end. Ties go to the first candidate along the line, so the result does not depend on
+/// the thread schedule. Returns it (`None`: none beats `current`) and the evaluations
+/// made (bounds, checks and bisection steps). The pairs are taken in parallel batches,
+/// the highest bound first, until a batch's bound cannot beat the best value found.
+pub(crate) fn best_on_line<const N: usize>(
     f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
-    candidates: &[[f64; N]],
+    bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
+    line: &[[f64; N]],
     current: f64,
+    bisections: usize,
 ) -> (Option<([f64; N], f64)>, usize) {
-    let best = candidates
+    let n = line.len();
+    let bounds: Vec<Option<f64>> = line
         .par_iter()
-        .enumerate()
-        .filter_map(|(i, x)| f(x, current).map(|v| (i, *x, v)))
-        .max_by(|a, b| a.2.total_cmp(&b.2).then(b.0.cmp(&a.0)))
+        .map(|x| bound(x).filter(|&b| improves(b, current)))
+        .collect();
+    let scored: Vec<Option<f64>> = line
+        .par_iter()
+        .zip(&bounds)
+        .map(|(x, b)| b.and_then(|_| f(x, current)))
+        .collect();
+    let mut evals = n + bounds.iter().filter(|b| b.is_some()).count();
+    // Ties go to the first point along the line.
+    let better = |a: &OnLine<N>, b: &OnLine<N>| a.2 > b.2 || (a.2 == b.2 && a.0 < b.0);
+    let mut best: Option<OnLine<N>> = None;
+    for (i, s) in scored.iter().enumerate() {
+        if let Some(v) = *s {
+            let c = (i, line[i], v);
+            if best.is_none_or(|b| better(&c, &b)) {
+                best = Some(c);
+            }
+        }
+    }
+    // (feasible side, infeasible side, the infeasible side's bound) for every infeasible
+    // point whose bound beats `current` and each of its neighbours, the highest bound
+    // first: the end of the run between them is worth at most about that bound (the
+    // bound is continuous between two neighbours but at a phase event, which the line
+    // holds as a pair of points).
+    let mut pairs: Vec<(usize, usize, f64)> = (0..n)
+        .filter_map(|i| Some((i, bounds[i]?)).filter(|_| scored[i].is_none()))
+        .flat_map(|(i, b)| {
+            [i.checked_sub(1), Some(i + 1).filter(|&j| j < n)].map(move |j| j.map(|j| (j, i, b)))
+        })
+        .flatten()
+        .collect();
+    pairs.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+    let batch = 2 * rayon::current_num_threads().max(1);
+    for chunk in pairs.chunks(batch) {
+        let floor = best.map_or(current, |b| b.2);
+        if !improves(chunk[0].2, floor) {
+            break;
+        }
+        let refined: Vec<(Option<OnLine<N>>, usize)> = chunk
+            .par_iter()
+            .map(|&(j, i, _)| {
+                let mut evals = 0;
+                let start = match scored[j] {
+                    Some(v) => Some(v),
+                    None => {
+                        evals += 1;
+                        f(&line[j], f64::NEG_INFINITY)
+                    }
+                };
+                let Some(v) = start else {
+                    return (None, evals);
+                };
+                let (mut a, mut va, mut b) = (line[j], v, line[i]);
+                for _ in 0..bisections {
+                    let m: [f64; N] = std::array::from_fn(|d| 0.5 * (a[d] + b[d]));
+                    evals += 1;
+                    match f(&m, f64::NEG_INFINITY) {
+                        Some(vm) => (a, va) = (m, vm),
+                        None => b = m,
+                    }
+                }
+                (Some((j.min(i), a, va)), evals)
+            })
+            .collect();
+        for (c, e) in refined {
+            evals += e;
+            if let Some(c) = c {
+                if best.is_none_or(|b| better(&c, &b)) {
+                    best = Some(c);
+                }
+            }
+        }
+    }
+    let best = best
+        .filter(|b| improves(b.2, current))
         .map(|(_, x, v)| (x, v));
-    (best, candidates.len())
+    (best, evals)
 }
 
 /// The second stage of the global search: the best point found so far, `best`, is
@@ -302,4 +386,41 @@ pub(crate) fn densify<const N: usize>(
         evals += n;
     }
     (best, evals)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reference (closed form): on the line x ∈ [0, 1] the value is `x` where feasible and
+    /// the bound is `x` everywhere; the feasible set is [0, 0.437] ∪ [0.6, 0.65], sampled
+    /// every 0.1. With the current value 0.2, the best is the end of the second run, 0.65
+    /// (between the samples 0.6 and 0.7, the best sample being 0.6); with the second run
+    /// infeasible, the end of the first, 0.437 (between 0.4 and 0.5): each found to within
+    /// 0.1/2^k after k bisections. With nothing that could beat the current value, only
+    /// the bounds are evaluated.
+    #[test]
+    fn best_on_line_bisects_the_end_of_a_feasible_run() {
+        let line: Vec<[f64; 1]> = (0..=10).map(|i| [i as f64 / 10.0]).collect();
+        for (second_run, expect) in [(true, 0.65), (false, 0.437)] {
+            let feasible = move |x: f64| x <= 0.437 || (second_run && (0.6..=0.65).contains(&x));
+            let f = move |x: &[f64; 1], beat: f64| {
+                (feasible(x[0]) && improves(x[0], beat)).then_some(x[0])
+            };
+            let bound = |x: &[f64; 1]| Some(x[0]);
+            let k = 20;
+            let (best, evals) = best_on_line(&f, &bound, &line, 0.2, k);
+            let (x, v) = best.expect("a point beats 0.2");
+            assert!(
+                (x[0] - expect).abs() <= 0.1 / f64::from(1 << k) && v == x[0],
+                "second run {second_run}: {x:?} {v}"
+            );
+            assert!(evals > line.len());
+        }
+        // Nothing above the line's bounds: bounds only.
+        let f = |x: &[f64; 1], beat: f64| (x[0] <= 0.437 && improves(x[0], beat)).then_some(x[0]);
+        let (best, evals) = best_on_line(&f, &|x: &[f64; 1]| Some(x[0]), &line, 2.0, 20);
+        assert!(best.is_none());
+        assert_eq!(evals, line.len());
+    }
 }

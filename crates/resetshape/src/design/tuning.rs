@@ -23,10 +23,13 @@
 //!    best feasible point climbed by a compass search, re-centred until a round improves
 //!    nothing — on a noisy measured FRF the multi-start stops in one of many shallow
 //!    optima, and this walks to the better ones nearby;
-//! 5. on measured data, an *edge scan*: the edge `γ = γm`, `fr = ν ff` within ±0.3 in
-//!    `ln ff` of the best point and of the smoothed optimum, at 16 points per spacing of the measured frequencies, each
-//!    evaluated once against the best value found, the best that beats it densified — a noisy FRF's feasible set has islands
-//!    narrower than any grid step there (docs/method.md §6, "Feasible islands");
+//! 5. on measured data, a *search along the edge* `γ = γm`, `fr = ν ff` within ±0.3 in
+//!    `ln ff` of the best point and of the smoothed optimum: 2 points per spacing of the
+//!    measured frequencies and both sides of every *phase event* (where the loop's phase at
+//!    a measured frequency reaches a bound of the band: a band splits there), the ends of
+//!    the feasible runs between them bisected, the best that beats the best value found
+//!    densified — a noisy FRF's feasible set has islands narrower than any grid step there
+//!    (docs/method.md §6, "Feasible islands");
 //! 6. the winner is re-evaluated on the full analysis grid and κ grid.
 //!
 //! Every step is deterministic: the result depends on no random seed.
@@ -58,7 +61,7 @@ pub use super::objective::{
     MAX_SHAPING_RATIO, SEARCH_KAPPA_POINTS, SEARCH_POINTS,
 };
 use super::search::{
-    best_beating, checked_distinct_starts, densify, distinct_starts, rank, refine_starts,
+    best_on_line, checked_distinct_starts, densify, distinct_starts, rank, refine_starts,
     SearchSpace,
 };
 pub use super::search::{SearchReport, SEARCH_STARTS};
@@ -379,16 +382,20 @@ fn tune_on(
                 best = (x, v);
             }
         }
-        // The edge where the CgLp's own constraints both bind, scanned at a fraction of the
-        // data's spacing: a feasible island of the noisy landscape there is narrower than
-        // any grid step (docs/method.md §6, "The edge scan").
+        // The edge where the CgLp's own constraints both bind, searched at its phase events
+        // and the ends of its feasible runs: a feasible island of the noisy landscape there
+        // is narrower than any grid step (docs/method.md §6, "Feasible islands").
         if let Some(spacing) = measured_spacing_ln(linear_shape, analysis) {
-            progress.stage("edge scan");
+            progress.stage("search along the edge");
             let centres: Vec<f64> = std::iter::once(best.0[1])
                 .chain(smoothed.map(|x| x[1]))
                 .collect();
-            let edge = edge_candidates(&space, spacing, &centres);
-            let (found, n) = best_beating(&f, &edge, best.1);
+            let windows = edge_windows(&space, &centres);
+            let mut edge = edge_candidates(&space, spacing, &windows);
+            edge.extend(phase_event_candidates(&ctx, &space, spacing, &windows));
+            edge.sort_by(|a, b| a[1].total_cmp(&b[1]));
+            edge.dedup();
+            let (found, n) = best_on_line(&f, &bound, &edge, best.1, EDGE_BISECTIONS);
             evaluations += n;
             if let Some(start) = found {
                 let (climbed, n) = densify(
@@ -557,20 +564,30 @@ fn distinct_optima(ends: &[([f64; 3], f64)], step: &[f64; 3]) -> Vec<([f64; 3], 
     out
 }
 
-/// The edge scan (docs/method.md §6, "Feasible islands"): points per spacing of the
+/// The search along the edge (docs/method.md §6, "Feasible islands"): points per spacing of the
 /// measured data (in `ln ω`), the half-width in `ln ff` of the scanned windows of the edge
 /// (around the best point's ff and the smoothed objective's optimum's), and at most about
 /// this many points in all (a data set denser than the windows' length/20 000 is scanned
 /// at that step: the bound on the stage's work). Measured on the noisy-FRF families: the
-/// islands that held the optimum were 3.7e-4 to 1.4e-3 wide in `ln ff` (a fifth to a
-/// thirtieth of the data's spacing); every optimum a whole-edge scan found lay within 0.27
-/// of one of the two centres.
-const EDGE_SCAN_PER_SPACING: f64 = 16.0;
+/// islands that held the optimum were 3.7e-4 to 1e-2 wide in `ln ff` (a thirtieth to a
+/// half of the data's spacing); every optimum a whole-edge scan found lay within 0.27 of
+/// one of the two centres. The scan's points are few because the islands are not found
+/// by sampling alone: the phase events ([`phase_event_candidates`]) hold the points where
+/// a band splits, and the ends of the feasible runs between the points are bisected
+/// ([`best_on_line`]). Of 1, 2, 4 and 16 points per spacing on 306 members of the
+/// families (docs/search_family.md), 2 was the least that kept every member the denser
+/// scans reach (1 left the voice coil at 1 500 points, 1 %, draw 2, 2.5 % short).
+const EDGE_SCAN_PER_SPACING: f64 = 2.0;
 const EDGE_SCAN_HALF_WIDTH_LN: f64 = 0.3;
 const EDGE_SCAN_MAX_POINTS: usize = 20_000;
+/// Bisections of the end of a feasible run along the edge ([`best_on_line`]): a step of
+/// the scan divided by 2^8 (at 2 points per spacing of 400 points over 5 Hz–8 kHz,
+/// 3.6e-5 in `ln ff`, so `𝒻c(1)` within about 4e-3 % of the end; the densification's
+/// compass search from the winner then refines to its own last step).
+const EDGE_BISECTIONS: usize = 8;
 
 /// The smallest spacing in `ln ω` of the measured frequencies of `shape`'s FRF blocks
-/// inside the analysis band; `None` without measured data (no edge scan: a model's
+/// inside the analysis band; `None` without measured data (no edge search: a model's
 /// landscape has no noise islands) or with fewer than two points in the band.
 fn measured_spacing_ln(shape: &Chain, analysis: &Analysis) -> Option<f64> {
     let w = analysis.grid().omega();
@@ -582,14 +599,10 @@ fn measured_spacing_ln(shape: &Chain, analysis: &Analysis) -> Option<f64> {
         .min_by(f64::total_cmp)
 }
 
-/// The edge scan's points: `γ = γm`, `fr = ν ff` (the two constraints of the CgLp itself,
-/// which the exact optimum meets on most measured plants: docs/search_family.md), `ln ff`
-/// within [`EDGE_SCAN_HALF_WIDTH_LN`] of any of `centres` (the best point's and the
-/// smoothed objective's optimum's; clamped to the box, overlaps scanned once) at
-/// [`EDGE_SCAN_PER_SPACING`] points per `spacing_ln`, at most [`EDGE_SCAN_MAX_POINTS`] in
-/// all. On the edge the CgLp keeps its shape and slides in frequency, so the step in
-/// `ln ff` is the step at which the loop's cross-overs pass the measured points.
-fn edge_candidates(space: &SearchSpace<3>, spacing_ln: f64, centres: &[f64]) -> Vec<[f64; 3]> {
+/// The edge scan's windows in `ln ff`: within [`EDGE_SCAN_HALF_WIDTH_LN`] of any of
+/// `centres` (the best point's and the smoothed objective's optimum's), clamped to the
+/// box, overlapping windows merged (ascending, disjoint).
+fn edge_windows(space: &SearchSpace<3>, centres: &[f64]) -> Vec<(f64, f64)> {
     let mut windows: Vec<(f64, f64)> = centres
         .iter()
         .map(|c| {
@@ -607,9 +620,23 @@ fn edge_candidates(space: &SearchSpace<3>, spacing_ln: f64, centres: &[f64]) -> 
             _ => merged.push(w),
         }
     }
-    let length: f64 = merged.iter().map(|w| w.1 - w.0).sum();
-    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max(length / EDGE_SCAN_MAX_POINTS as f64);
     merged
+}
+
+/// The edge scan's points: `γ = γm`, `fr = ν ff` (the two constraints of the CgLp itself,
+/// which the exact optimum meets on most measured plants: docs/search_family.md), `ln ff`
+/// in `windows` ([`edge_windows`]) at [`EDGE_SCAN_PER_SPACING`] points per `spacing_ln`,
+/// at most [`EDGE_SCAN_MAX_POINTS`] in all. On the edge the CgLp keeps its shape and
+/// slides in frequency, so the step in `ln ff` is the step at which the loop's cross-overs
+/// pass the measured points.
+fn edge_candidates(
+    space: &SearchSpace<3>,
+    spacing_ln: f64,
+    windows: &[(f64, f64)],
+) -> Vec<[f64; 3]> {
+    let length: f64 = windows.iter().map(|w| w.1 - w.0).sum();
+    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max(length / EDGE_SCAN_MAX_POINTS as f64);
+    windows
         .iter()
         .flat_map(|&(lo, hi)| {
             let n = (((hi - lo) / h).ceil() as usize + 1).max(2);
@@ -620,6 +647,35 @@ fn edge_candidates(space: &SearchSpace<3>, spacing_ln: f64, centres: &[f64]) -> 
         })
         .collect()
 }
+
+/// The edge's points on either side of every phase event in `windows`
+/// ([`Search::phase_events`]: an extremum of the loop's phase at a measured frequency on
+/// a bound of the band), [`PHASE_EVENT_OFFSET`] of the data's spacing away, at most
+/// [`EDGE_SCAN_MAX_POINTS`] (the events nearest the windows' start kept). A feasible
+/// island that opens where a band splits starts at such an event, however narrow it is
+/// (docs/method.md §6, "Phase events").
+fn phase_event_candidates(
+    ctx: &Search<'_>,
+    space: &SearchSpace<3>,
+    spacing_ln: f64,
+    windows: &[(f64, f64)],
+) -> Vec<[f64; 3]> {
+    let d = PHASE_EVENT_OFFSET * spacing_ln;
+    ctx.phase_events(space.lo[0], space.lo[2], windows)
+        .into_iter()
+        .flat_map(|s| [s - d, s + d])
+        .filter(|s| (space.lo[1]..=space.hi[1]).contains(s))
+        .take(EDGE_SCAN_MAX_POINTS)
+        .map(|s| [space.lo[0], s, space.lo[2]])
+        .collect()
+}
+
+/// How far from a phase event (a fraction of the data's spacing in `ln ω`) its two
+/// candidates lie: far enough that the phase extremum is clearly on one side of the
+/// bound (its phase moves by about this times the CgLp's phase slope, ≤ 1 rad per unit
+/// `ln ff`), near enough that the objective has not moved (`𝒻c(1)` changes by about this
+/// fraction of the spacing, relatively).
+const PHASE_EVENT_OFFSET: f64 = 1e-3;
 
 /// Half-width in `ln ω` of the moving average of the smoothed objective
 /// ([`smoothed_chain`]): ±6 % in frequency. Of 0.025, 0.03, 0.04, 0.06, 0.08 and 0.1 on
