@@ -20,6 +20,7 @@ pub mod hint;
 pub mod objective;
 pub mod proposal;
 pub mod proposition1;
+mod sampled_cglp;
 pub mod search;
 pub mod shaped_tuning;
 pub mod theorem1;

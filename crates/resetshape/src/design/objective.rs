@@ -18,6 +18,7 @@ use crate::numerics::pattern_search::improves;
 use crate::progress::Progress;
 use crate::reset::shaped::hosidf_with_trigger;
 
+use super::sampled_cglp::SampledCglp;
 use super::search::rank;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -309,6 +310,8 @@ pub struct Search<'a> {
     /// `ln|C·P|` and its unwrapped phase (rad) on the coarse grid.
     linear_ln_mag: Vec<f64>,
     linear_phase: Vec<f64>,
+    /// `π/ω` on the coarse grid (the CgLp's SIDF needs it at every frequency).
+    pi_over_omega: Vec<f64>,
     settings: TuningSettings,
     pub(crate) beta: f64,
     /// The other plant instances of a set (`C·P_m`, m ≥ 2; `linear_shape` is the first),
@@ -368,7 +371,9 @@ impl<'a> Search<'a> {
         let coarse = Analysis::on_grid(grid, SEARCH_KAPPA_POINTS)?;
         linear_shape.check_range(w[0], w[w.len() - 1])?;
         let linear = SampledResponse::new(linear_shape, coarse.grid())?;
+        let pi_over_omega = coarse.grid().omega().iter().map(|w| PI / w).collect();
         Ok(Self {
+            pi_over_omega,
             linear_shape,
             req,
             coarse,
@@ -552,14 +557,21 @@ impl<'a> Search<'a> {
         let w = &self.coarse.grid().omega();
         let mut ln_mag = Vec::with_capacity(w.len());
         let mut phase = Vec::with_capacity(w.len());
+        let scalars = SampledCglp::new(cglp);
         for (i, &w) in w.iter().enumerate() {
-            let c = cglp
-                .iter()
-                .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
-                    acc * b.response(w)
+            let (m, p) = scalars
+                .as_ref()
+                .and_then(|s| s.log_polar(w, self.pi_over_omega[i]))
+                .unwrap_or_else(|| {
+                    let c = cglp
+                        .iter()
+                        .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
+                            acc * b.response(w)
+                        });
+                    (0.5 * c.norm_sqr().ln(), c.arg())
                 });
-            ln_mag.push(0.5 * c.norm_sqr().ln() + linear_ln_mag[i]);
-            phase.push(c.arg() + linear_phase[i]);
+            ln_mag.push(m + linear_ln_mag[i]);
+            phase.push(p + linear_phase[i]);
         }
         SampledResponse::from_log_polar(self.coarse.grid(), ln_mag, phase).ok()
     }
@@ -595,41 +607,77 @@ impl<'a> Search<'a> {
     pub(crate) fn score_against(&self, x: &[f64], beat: f64) -> Option<f64> {
         let (_, chain) = self.chain(x)?;
         let resp = self.sampled(&chain)?;
-        let value = match self.settings.method {
+        match self.settings.method {
             Method::Exact if !self.members.is_empty() => {
                 let v = self.set_score(&chain, resp, beat)?;
-                return improves(v, beat).then_some(v);
+                improves(v, beat).then_some(v)
             }
             Method::Exact => {
                 let (kp, k) = self.exact_crossovers(&chain, &resp)?;
-                let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
-                if self.bound_is_partial() && !improves(fc1, beat) {
-                    return None;
-                }
-                let m = k.interval(&chain, &resp)?;
-                if !(self.req.pm_ok(m.pm_deg_min, PM_TOL_DEG)
-                    && self.req.pm_ok(m.pm_deg_max, PM_TOL_DEG))
-                {
-                    return None;
-                }
-                let objective = match self.settings.objective {
-                    Objective::FcNominal => fc1,
-                    Objective::FcMean => {
-                        sweep_kappa(&chain, &resp, kp, self.req, &self.coarse)
-                            .ok()?
-                            .fc_mean_hz
-                    }
-                };
-                self.nonlinearity_ok(&chain, fc_worst)?;
-                objective
+                self.exact_value(&chain, &resp, kp, &k, beat)
             }
             Method::Paper => {
                 let wc1 = paper_omega_c1_rad_s(&chain, &resp, self.req, self.beta)?;
                 self.nonlinearity_ok(&chain, hz(self.beta * wc1))?;
-                hz(wc1)
+                let v = hz(wc1);
+                improves(v, beat).then_some(v)
+            }
+        }
+    }
+
+    /// [`Self::objective_bound`] and [`Self::score_against`] of `x` together, from one
+    /// sampling of its loop where the bound is partial and the loop is one (the exact
+    /// method's `𝒻c(1)` without members): the two values the separate calls return.
+    pub(crate) fn bound_and_score_against(
+        &self,
+        x: &[f64],
+        beat: f64,
+    ) -> (Option<f64>, Option<f64>) {
+        if !self.bound_is_partial() || !self.members.is_empty() {
+            return (self.objective_bound(x), self.score_against(x, beat));
+        }
+        let Some((_, chain)) = self.chain(x) else {
+            return (None, None);
+        };
+        let Some(resp) = self.sampled(&chain) else {
+            return (None, None);
+        };
+        let Some((kp, k)) = self.exact_crossovers(&chain, &resp) else {
+            return (None, None);
+        };
+        let bound = hz(k.omega_c.0);
+        (Some(bound), self.exact_value(&chain, &resp, kp, &k, beat))
+    }
+
+    /// The exact method's objective of one loop `chain` (sampled as `resp`, KP and
+    /// cross-overs from [`Self::exact_crossovers`]) when it is feasible and [`improves`]
+    /// on `beat` (checked before the margins over κ when [`Self::bound_is_partial`]).
+    fn exact_value(
+        &self,
+        chain: &Chain,
+        resp: &SampledResponse,
+        kp: f64,
+        k: &KappaCrossovers,
+        beat: f64,
+    ) -> Option<f64> {
+        let (fc1, fc_worst) = (hz(k.omega_c.0), hz(k.omega_c.1));
+        if self.bound_is_partial() && !improves(fc1, beat) {
+            return None;
+        }
+        let m = k.interval(chain, resp)?;
+        if !(self.req.pm_ok(m.pm_deg_min, PM_TOL_DEG) && self.req.pm_ok(m.pm_deg_max, PM_TOL_DEG)) {
+            return None;
+        }
+        let objective = match self.settings.objective {
+            Objective::FcNominal => fc1,
+            Objective::FcMean => {
+                sweep_kappa(chain, resp, kp, self.req, &self.coarse)
+                    .ok()?
+                    .fc_mean_hz
             }
         };
-        improves(value, beat).then_some(value)
+        self.nonlinearity_ok(chain, fc_worst)?;
+        improves(objective, beat).then_some(objective)
     }
 
     /// The exact method's objective over the set ([`Self::with_members`]) of the candidate
@@ -725,7 +773,10 @@ impl<'a> Search<'a> {
 /// measured block (nothing to smooth). The global search's smoothed objective
 /// (docs/method.md §6): on a noisy FRF the phase noise makes the edge of the feasible set
 /// jagged; the average keeps the plant's shape over the window and divides the noise's RMS
-/// by about the square root of the samples in it.
+/// by about the square root of the samples in it. The average varies on the scale of the
+/// window, so it is kept at measured frequencies at least `half_width_ln ·`
+/// [`SMOOTHED_SPACING_FRACTION`] apart (and at both ends): a dense FRF's search on it then
+/// samples a fraction of the data's frequencies.
 pub(crate) fn smoothed_chain(chain: &Chain, half_width_ln: f64) -> Option<Chain> {
     let mut any = false;
     let blocks = chain
@@ -778,6 +829,12 @@ fn sampled_fit(frf: &Frf, model: &crate::lti::fitted_model::FittedModel) -> Opti
         .map(|f| f.with_model(model.clone()))
 }
 
+/// The least spacing in `ln ω` of the frequencies a smoothed FRF keeps, as a fraction of
+/// the window's half-width ([`smoothed_chain`]): four points per half-width. Measured on
+/// the 306 members of docs/search_family.md against keeping every frequency: 28 tuned
+/// values moved, by at most 5.0e-4 %, either way (0.5 moved 52, by at most 1.0e-3 %).
+pub(crate) const SMOOTHED_SPACING_FRACTION: f64 = 0.25;
+
 /// The moving average of [`smoothed_chain`] of one FRF (`None` if the result is refused,
 /// which finite averages of valid samples never are).
 fn smoothed_frf(frf: &Frf, half_width_ln: f64) -> Option<Frf> {
@@ -803,7 +860,16 @@ fn smoothed_frf(frf: &Frf, half_width_ln: f64) -> Option<Frf> {
             num_complex::Complex64::from_polar(((sm[b] - sm[a]) / n).exp(), (sp[b] - sp[a]) / n)
         })
         .collect();
-    let f_hz: Vec<f64> = omega.iter().map(|&w| hz(w)).collect();
+    let spacing = half_width_ln * SMOOTHED_SPACING_FRACTION;
+    let mut kept: Vec<usize> = Vec::with_capacity(u.len());
+    for i in 0..u.len() {
+        let last = kept.last().map_or(f64::NEG_INFINITY, |&k| u[k]);
+        if u[i] - last >= spacing || i + 1 == u.len() {
+            kept.push(i);
+        }
+    }
+    let f_hz: Vec<f64> = kept.iter().map(|&i| hz(omega[i])).collect();
+    let values: Vec<num_complex::Complex64> = kept.iter().map(|&i| values[i]).collect();
     let smooth = Frf::new(&frf.name, &f_hz, &values).ok()?;
     Some(match frf.model() {
         Some(m) => smooth.with_model(m.clone()),
@@ -916,5 +982,45 @@ mod tests {
             }
         }
         assert!(smoothed_chain(&Chain::new(Vec::new()), 0.1).is_none());
+    }
+
+    /// Reference (closed form): a dense FRF of `G = (jω)^(−3/2)` (3 000 log-spaced points
+    /// over three decades, spacing 0.0023 in ln ω), smoothed over ±0.06: the smoothed FRF
+    /// keeps its first and last frequencies and others at least 0.06·0.25 = 0.015 apart:
+    /// every 7th (7·0.0023 = 0.0161 ≥ 0.015 > 6·0.0023), 429 points, and the last, 430 in
+    /// all; since ln|G| and the phase are linear in ln ω it still gives `G` at every one
+    /// of the 3 000 frequencies, between its own points too.
+    #[test]
+    fn smoothing_keeps_a_dense_frf_at_the_windows_resolution() {
+        let n = 3000;
+        let f: Vec<f64> = (0..n)
+            .map(|i| 10f64.powf(1.0 + 3.0 * i as f64 / (n - 1) as f64))
+            .collect();
+        let g = |f: f64| Complex64::new(0.0, rad_s(f)).powf(-1.5);
+        let values: Vec<Complex64> = f.iter().map(|&f| g(f)).collect();
+        let chain = Chain::new(vec![Block::Measured(Frf::new("g", &f, &values).unwrap())]);
+        let half = 0.06;
+        let smooth = smoothed_chain(&chain, half).unwrap();
+        let Block::Measured(s) = &smooth.blocks[0] else {
+            panic!("a measured block")
+        };
+        let kept: Vec<f64> = s.omega().collect();
+        assert_eq!(kept.len(), 430);
+        assert!((kept[0] - rad_s(f[0])).abs() <= 1e-9 * kept[0]);
+        assert!((kept[kept.len() - 1] - rad_s(f[n - 1])).abs() <= 1e-9 * rad_s(f[n - 1]));
+        let gaps: Vec<f64> = kept.windows(2).map(|p| (p[1] / p[0]).ln()).collect();
+        let inner = &gaps[..gaps.len() - 1];
+        assert!(inner
+            .iter()
+            .all(|&d| d >= half * SMOOTHED_SPACING_FRACTION - 1e-12));
+        // The last point is kept whatever its distance; every step is below one spacing more.
+        assert!(gaps
+            .iter()
+            .all(|&d| d < half * SMOOTHED_SPACING_FRACTION + 0.0024));
+        for &fi in &f[40..n - 40] {
+            let (a, b) = (smooth.response(rad_s(fi)), g(fi));
+            assert!(((a / b).norm() - 1.0).abs() < 1e-9, "{fi} Hz: {a} vs {b}");
+            assert!((a / b).arg().abs() < 1e-9, "{fi} Hz: {a} vs {b}");
+        }
     }
 }

@@ -234,35 +234,38 @@ type OnLine<const N: usize> = (usize, [f64; N], f64);
 
 /// The best point of the line `line` (points in order along it: consecutive points are
 /// neighbours) whose value `f(x, current)` beats `current`, with the ends of the feasible
-/// runs refined. Every point's `bound` (an upper bound of the value, equal to it where the
-/// point is feasible) is evaluated, and `f` where the bound beats `current` (with the
-/// exact method's `𝒻c(1)`, `f` skips the phase-margin check of a point that cannot beat
-/// it: [`crate::design::objective::Search::score_against`]); then wherever such a point is infeasible beside a feasible neighbour
-/// (checked by `f(x, −∞)`), the end of the feasible run between them is bisected
-/// `bisections` times (the last feasible midpoint is a candidate): on a noisy landscape
-/// the value often peaks where a feasible run ends, and a sampled line steps over that
-/// end. Ties go to the first candidate along the line, so the result does not depend on
-/// the thread schedule. Returns it (`None`: none beats `current`) and the evaluations
-/// made (bounds, checks and bisection steps). The pairs are taken in parallel batches,
-/// the highest bound first, until a batch's bound cannot beat the best value found.
+/// runs refined. `both(x, current)` gives every point's bound (an upper bound of the value,
+/// equal to it where the point is feasible) and, from the same evaluation, `f(x, current)`
+/// (with the exact method's `𝒻c(1)`, `f` skips the phase-margin check of a point that
+/// cannot beat `current`: [`crate::design::objective::Search::bound_and_score_against`]);
+/// a point whose bound beats `current` and whose value is `None` is therefore infeasible.
+/// Then wherever such a point lies beside a feasible neighbour (checked by `f(x, −∞)` when
+/// the neighbour's bound did not beat `current`), the end of the feasible run between them
+/// is bisected `bisections` times (the last feasible midpoint is a candidate): on a noisy
+/// landscape the value often peaks where a feasible run ends, and a sampled line steps
+/// over that end. Ties go to the first candidate along the line, so the result does not
+/// depend on the thread schedule. Returns it (`None`: none beats `current`) and the
+/// evaluations made (one per point of the line, one per neighbour checked and per
+/// bisection step). The pairs are taken in parallel batches, the highest bound first,
+/// until a batch's bound cannot beat the best value found.
+#[allow(clippy::type_complexity)]
 pub(crate) fn best_on_line<const N: usize>(
     f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
-    bound: &(dyn Fn(&[f64; N]) -> Option<f64> + Sync),
+    both: &(dyn Fn(&[f64; N], f64) -> (Option<f64>, Option<f64>) + Sync),
     line: &[[f64; N]],
     current: f64,
     bisections: usize,
 ) -> (Option<([f64; N], f64)>, usize) {
     let n = line.len();
-    let bounds: Vec<Option<f64>> = line
+    let (bounds, scored): (Vec<Option<f64>>, Vec<Option<f64>>) = line
         .par_iter()
-        .map(|x| bound(x).filter(|&b| improves(b, current)))
-        .collect();
-    let scored: Vec<Option<f64>> = line
-        .par_iter()
-        .zip(&bounds)
-        .map(|(x, b)| b.and_then(|_| f(x, current)))
-        .collect();
-    let mut evals = n + bounds.iter().filter(|b| b.is_some()).count();
+        .map(|x| {
+            let (b, v) = both(x, current);
+            let b = b.filter(|&b| improves(b, current));
+            (b, v.filter(|_| b.is_some()))
+        })
+        .unzip();
+    let mut evals = n;
     // Ties go to the first point along the line.
     let better = |a: &OnLine<N>, b: &OnLine<N>| a.2 > b.2 || (a.2 == b.2 && a.0 < b.0);
     let mut best: Option<OnLine<N>> = None;
@@ -297,9 +300,11 @@ pub(crate) fn best_on_line<const N: usize>(
             .par_iter()
             .map(|&(j, i, _)| {
                 let mut evals = 0;
-                let start = match scored[j] {
-                    Some(v) => Some(v),
-                    None => {
+                let start = match (scored[j], bounds[j]) {
+                    (Some(v), _) => Some(v),
+                    // Its bound beats `current` and `f` found nothing: infeasible.
+                    (None, Some(_)) => None,
+                    (None, None) => {
                         evals += 1;
                         f(&line[j], f64::NEG_INFINITY)
                     }
@@ -407,9 +412,9 @@ mod tests {
             let f = move |x: &[f64; 1], beat: f64| {
                 (feasible(x[0]) && improves(x[0], beat)).then_some(x[0])
             };
-            let bound = |x: &[f64; 1]| Some(x[0]);
+            let both = |x: &[f64; 1], beat: f64| (Some(x[0]), f(x, beat));
             let k = 20;
-            let (best, evals) = best_on_line(&f, &bound, &line, 0.2, k);
+            let (best, evals) = best_on_line(&f, &both, &line, 0.2, k);
             let (x, v) = best.expect("a point beats 0.2");
             assert!(
                 (x[0] - expect).abs() <= 0.1 / f64::from(1 << k) && v == x[0],
@@ -419,7 +424,8 @@ mod tests {
         }
         // Nothing above the line's bounds: bounds only.
         let f = |x: &[f64; 1], beat: f64| (x[0] <= 0.437 && improves(x[0], beat)).then_some(x[0]);
-        let (best, evals) = best_on_line(&f, &|x: &[f64; 1]| Some(x[0]), &line, 2.0, 20);
+        let both = |x: &[f64; 1], beat: f64| (Some(x[0]), f(x, beat));
+        let (best, evals) = best_on_line(&f, &both, &line, 2.0, 20);
         assert!(best.is_none());
         assert_eq!(evals, line.len());
     }

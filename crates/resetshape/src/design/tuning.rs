@@ -395,7 +395,11 @@ fn tune_on(
             edge.extend(phase_event_candidates(&ctx, &space, spacing, &windows));
             edge.sort_by(|a, b| a[1].total_cmp(&b[1]));
             edge.dedup();
-            let (found, n) = best_on_line(&f, &bound, &edge, best.1, EDGE_BISECTIONS);
+            let both = |x: &[f64; 3], current: f64| {
+                let (b, v) = ctx.bound_and_score_against(x, current);
+                (b, v.filter(|&v| !improves(v, current) || quick(x)))
+            };
+            let (found, n) = best_on_line(&f, &both, &edge, best.1, EDGE_BISECTIONS);
             evaluations += n;
             if let Some(start) = found {
                 let (climbed, n) = densify(

@@ -111,15 +111,10 @@ impl ResetElement {
     /// or the steady state may not exist (`|ρe| ≥ 1`, `e` not finite, `ω` not positive):
     /// the general path then gives the value or the error with its reason.
     fn first_order_sidf(&self, omega: f64) -> Option<Complex64> {
-        if self.order() != 1 || !(omega.is_finite() && omega > 0.0) {
+        let [a, b, c, rho, _] = self.first_order_scalars()?;
+        if !(omega.is_finite() && omega > 0.0) {
             return None;
         }
-        let (a, b, c, rho) = (
-            self.a_r[(0, 0)],
-            self.b_r[0],
-            self.c_r[0],
-            self.a_rho[(0, 0)],
-        );
         let e = (PI * a / omega).exp();
         let lambda = omega * omega + a * a;
         if !(e.is_finite() && (rho * e).abs() < 1.0 && lambda > 0.0) {
@@ -136,6 +131,20 @@ impl ResetElement {
             -ci * (b * omega + a * theta_b),
         );
         h.is_finite().then_some(h)
+    }
+
+    /// `[A_R, B_R, C_R, A_ρ, D_R]` of a one-state element (the scalars of
+    /// [`Self::first_order_sidf`]); `None` for more states.
+    pub(crate) fn first_order_scalars(&self) -> Option<[f64; 5]> {
+        (self.order() == 1).then(|| {
+            [
+                self.a_r[(0, 0)],
+                self.b_r[0],
+                self.c_r[0],
+                self.a_rho[(0, 0)],
+                self.d_r,
+            ]
+        })
     }
 
     /// n-th harmonic describing function `Hn(ω)`, `omega` > 0 in rad/s, `n` ≥ 1:
