@@ -6,14 +6,15 @@
 //! members run draw by draw (draw 0 of every family, then draw 1, …), one line each as it
 //! ends, so a run stopped early covers every family alike.
 //!
-//! Run: `cargo run --release --example search_family [DRAWS] [p621|voice-coil] [POINTS]
+//! Run: `cargo run --release --example search_family [DRAWS] [p621|voice-coil|all] [POINTS]
 //! [NOISE_PCT]`
 //! (`SEARCH_FAMILY_REFERENCES=FILE` keeps the exhaustive references between runs;
 //! `SEARCH_FAMILY_GRID=ci` computes them on the CI test's grid;
 //! `SEARCH_FAMILY_CHECK_SHARING=1` also computes each new reference with unshared
 //! polishes, `frf_family::PolishPaths::Separate`, and prints both;
 //! `SEARCH_FAMILY_REFERENCES_WITHOUT_EVENTS=FILE` takes the references of an earlier run
-//! without the phase-event stage and runs that stage only, `reference_with_events`).
+//! without the phase-event stage and runs that stage only, `reference_with_events`;
+//! `SEARCH_FAMILY_FIRST_DRAW=K` runs draws K..DRAWS only).
 
 #[path = "../tests/it/frf_family.rs"]
 mod frf_family;
@@ -32,7 +33,7 @@ fn main() {
         .first()
         .map_or(20, |a| a.parse().expect("DRAWS: a count"));
     let plants: Vec<Plant> = match args.get(1).map(String::as_str) {
-        None => Plant::ALL.to_vec(),
+        None | Some("all") => Plant::ALL.to_vec(),
         Some("p621") => vec![Plant::P621],
         Some("voice-coil") => vec![Plant::VoiceCoil],
         Some(other) => panic!("unknown plant {other:?} (p621 or voice-coil)"),
@@ -77,7 +78,10 @@ fn main() {
     let check_sharing = std::env::var_os("SEARCH_FAMILY_CHECK_SHARING").is_some();
     // Draws outermost: a run stopped early has covered every family equally.
     let mut results: Vec<Measured> = Vec::new();
-    for draw in 0..draws {
+    // SEARCH_FAMILY_FIRST_DRAW=K: draws K..DRAWS only (to extend a family).
+    let first: u64 = std::env::var("SEARCH_FAMILY_FIRST_DRAW")
+        .map_or(0, |v| v.parse().expect("SEARCH_FAMILY_FIRST_DRAW: a count"));
+    for draw in first..draws {
         for &plant in &plants {
             for &points in &points_list {
                 for &noise in &noise_list {

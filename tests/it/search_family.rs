@@ -138,3 +138,65 @@ fn phase_events_agree_with_an_independent_computation() {
         }
     }
 }
+
+/// Reference: the separate calls. The search along the edge takes a point's bound and its
+/// check from one sampling of its loop (`Search::objective_with_bound`); on three members
+/// (both plants, 400 to 1 500 points), at 300 points of the edge around the tuner's region
+/// and 300 off it (γ up to 0.5, fr/(ν ff) up to 1.5, ff over 2–7 kHz), both values are
+/// those of `objective_upper_bound` and `objective`, to the bit, feasible or not.
+#[test]
+fn one_sampling_gives_the_bound_and_the_objective_of_the_separate_calls() {
+    use super::frf_family::with_search;
+    for (plant, points, noise, draw) in [
+        (Plant::P621, 400, 0.02, 3),
+        (Plant::VoiceCoil, 1500, 0.01, 2),
+        (Plant::P621, 800, 0.02, 16),
+    ] {
+        let p = Member {
+            plant,
+            points,
+            noise,
+            draw,
+        }
+        .problem();
+        with_search(&p, |search, settings| {
+            let (gm, nu) = (settings.gamma_min(), settings.nu());
+            let (mut feasible, mut bounded) = (0, 0);
+            for i in 0..600 {
+                let t = f64::from(i % 300) / 299.0;
+                let ff = 2000.0 * 3.5f64.powf(t);
+                let (gamma, ratio) = if i < 300 {
+                    (gm, 1.0)
+                } else {
+                    (
+                        gm + 0.2 * ((7 * i) % 11) as f64 / 10.0,
+                        1.0 + 0.5 * ((3 * i) % 7) as f64 / 6.0,
+                    )
+                };
+                let fr = ratio * nu * ff;
+                let (b, v) = search.objective_with_bound(gamma, fr, ff);
+                let (b_ref, v_ref) = (
+                    search.objective_upper_bound(gamma, fr, ff),
+                    search.objective(gamma, fr, ff),
+                );
+                assert_eq!(
+                    b.map(f64::to_bits),
+                    b_ref.map(f64::to_bits),
+                    "{points} pts γ {gamma} fr {fr} ff {ff}"
+                );
+                assert_eq!(
+                    v.map(f64::to_bits),
+                    v_ref.map(f64::to_bits),
+                    "{points} pts γ {gamma} fr {fr} ff {ff}"
+                );
+                feasible += usize::from(v.is_some());
+                bounded += usize::from(b.is_some() && v.is_none());
+            }
+            // Both kinds of point occur, so both paths are compared.
+            assert!(
+                feasible > 10 && bounded > 10,
+                "{points} pts: {feasible} feasible, {bounded} bounded only"
+            );
+        });
+    }
+}

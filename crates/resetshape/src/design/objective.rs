@@ -430,6 +430,20 @@ impl<'a> Search<'a> {
         self.objective_bound(&[gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()])
     }
 
+    /// [`Self::objective_upper_bound`] and [`Self::objective`] of the CgLp `(γ, fr, ff)`
+    /// from one sampling of its loop (`(bound, objective)`), as the search along the edge
+    /// takes them.
+    pub fn objective_with_bound(
+        &self,
+        gamma: f64,
+        fr_hz: f64,
+        ff_hz: f64,
+    ) -> (Option<f64>, Option<f64>) {
+        let nu = self.settings.nu;
+        let x = [gamma, ff_hz.ln(), (fr_hz / (nu * ff_hz)).ln()];
+        self.bound_and_score_against(&x, f64::NEG_INFINITY)
+    }
+
     pub(crate) fn chain(&self, x: &[f64]) -> Option<(Cglp, Chain)> {
         let (c, mut blocks) = self.cglp_blocks(x)?;
         blocks.extend(self.linear_shape.blocks.iter().cloned());
