@@ -200,3 +200,47 @@ fn one_sampling_gives_the_bound_and_the_objective_of_the_separate_calls() {
         });
     }
 }
+
+/// Reference: the exhaustive references of the 3 000-point members, cached in
+/// `docs/search_family_references_ci.txt` by the example `search_family` (the same
+/// `frf_family::reference_report` on `REFERENCE_GRID_CI` as the test above; 21–72 s per
+/// member, too dear to recompute here). On the six members at 2 % noise (both plants,
+/// draws 0–2) the tuner is within the 0.1 % of them: among them P-621, draw 1, whose
+/// optimum is an island on the edge 0.73 in ln ff from the tuner's best basin, next to a
+/// multi-start optimum on the edge 0.04 % below the best (4.83 % short until the edge was
+/// searched around every multi-start optimum on it as well).
+#[test]
+fn tuner_reaches_the_cached_references_at_3000_points() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs/search_family_references_ci.txt");
+    let text = std::fs::read_to_string(&path).expect("the cached references");
+    let cached = |key: &str| -> f64 {
+        let line = text
+            .lines()
+            .find(|l| l.split('|').next() == Some(key))
+            .unwrap_or_else(|| panic!("{key}: not cached"));
+        line.split('|').nth(1).unwrap().parse().unwrap()
+    };
+    let mut failures = Vec::new();
+    for plant in [Plant::P621, Plant::VoiceCoil] {
+        for draw in 0..3 {
+            let m = Member {
+                plant,
+                points: 3000,
+                noise: 0.02,
+                draw,
+            };
+            let key = format!("{} 3000 0.02 {draw}", plant.name());
+            let reference = cached(&key);
+            let r = measure_with(&m, |_| (reference, (0.0, 0.0, 0.0)));
+            eprintln!(
+                "{key}: tuner {:.4} Hz, reference {:.4} Hz, gap {:+.4} %",
+                r.tuner_hz, r.reference_hz, r.gap_pct
+            );
+            if !(r.gap_pct <= GAP_PCT && r.gap_pct >= -REFERENCE_SLACK_PCT) {
+                failures.push((key, r.tuner_hz, reference));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

@@ -387,8 +387,11 @@ fn tune_on(
         // is narrower than any grid step (docs/method.md §6, "Feasible islands").
         if let Some(spacing) = measured_spacing_ln(linear_shape, analysis) {
             progress.stage("search along the edge");
+            let on_edge =
+                |x: &[f64; 3]| x[0] - space.lo[0] <= EDGE_TOL && x[2] - space.lo[2] <= EDGE_TOL;
             let centres: Vec<f64> = std::iter::once(best.0[1])
                 .chain(smoothed.map(|x| x[1]))
+                .chain(optima.iter().filter(|o| on_edge(&o.0)).map(|o| o.0[1]))
                 .collect();
             let windows = edge_windows(&space, &centres);
             let mut edge = edge_candidates(&space, spacing, &windows);
@@ -570,7 +573,8 @@ fn distinct_optima(ends: &[([f64; 3], f64)], step: &[f64; 3]) -> Vec<([f64; 3], 
 
 /// The search along the edge (docs/method.md §6, "Feasible islands"): points per spacing of the
 /// measured data (in `ln ω`), the half-width in `ln ff` of the scanned windows of the edge
-/// (around the best point's ff and the smoothed objective's optimum's), and at most about
+/// (around the best point's ff, the smoothed objective's optimum's and every distinct
+/// multi-start optimum's that lies on the edge), and at most about
 /// this many points in all (a data set denser than the windows' length/20 000 is scanned
 /// at that step: the bound on the stage's work). Measured on the noisy-FRF families: the
 /// islands that held the optimum were 3.7e-4 to 1e-2 wide in `ln ff` (a thirtieth to a
@@ -589,6 +593,9 @@ const EDGE_SCAN_MAX_POINTS: usize = 20_000;
 /// 3.6e-5 in `ln ff`, so `𝒻c(1)` within about 4e-3 % of the end; the densification's
 /// compass search from the winner then refines to its own last step).
 const EDGE_BISECTIONS: usize = 8;
+/// How near (in `γ` and in `ln(fr/(ν ff))`) a multi-start optimum must lie to the box's
+/// lower bounds to count as on the edge (its compass search ends on the bound itself).
+const EDGE_TOL: f64 = 1e-6;
 
 /// The smallest spacing in `ln ω` of the measured frequencies of `shape`'s FRF blocks
 /// inside the analysis band; `None` without measured data (no edge search: a model's
@@ -604,7 +611,8 @@ fn measured_spacing_ln(shape: &Chain, analysis: &Analysis) -> Option<f64> {
 }
 
 /// The edge scan's windows in `ln ff`: within [`EDGE_SCAN_HALF_WIDTH_LN`] of any of
-/// `centres` (the best point's and the smoothed objective's optimum's), clamped to the
+/// `centres` (the best point's, the smoothed objective's optimum's and those of the
+/// multi-start's distinct optima on the edge), clamped to the
 /// box, overlapping windows merged (ascending, disjoint).
 fn edge_windows(space: &SearchSpace<3>, centres: &[f64]) -> Vec<(f64, f64)> {
     let mut windows: Vec<(f64, f64)> = centres
