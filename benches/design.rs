@@ -117,13 +117,7 @@ fn bench_family(c: &mut Criterion) {
         (Plant::VoiceCoil, 800, 0.01, 1),
         (Plant::P621, 3000, 0.01, 0),
     ] {
-        let p = Member {
-            plant,
-            points,
-            noise,
-            draw,
-        }
-        .problem();
+        let p = Member::of(plant, points, noise, draw).problem();
         let (shape, settings, fc) = setup(&p);
         let name = format!(
             "exact_tuning_{}_{points}pts_{}pct_draw{draw}",

@@ -188,6 +188,16 @@ pub(crate) mod splitmix;
 use splitmix::Rng;
 
 impl Member {
+    /// The member `(plant, points, noise, draw)` (noise as a fraction, 0.01 for 1 %).
+    pub fn of(plant: Plant, points: usize, noise: f64, draw: u64) -> Self {
+        Self {
+            plant,
+            points,
+            noise,
+            draw,
+        }
+    }
+
     fn seed(&self) -> u64 {
         let plant = match self.plant {
             Plant::P621 => 1u64,

@@ -152,13 +152,7 @@ fn one_sampling_gives_the_bound_and_the_objective_of_the_separate_calls() {
         (Plant::VoiceCoil, 1500, 0.01, 2),
         (Plant::P621, 800, 0.02, 16),
     ] {
-        let p = Member {
-            plant,
-            points,
-            noise,
-            draw,
-        }
-        .problem();
+        let p = Member::of(plant, points, noise, draw).problem();
         with_search(&p, |search, settings| {
             let (gm, nu) = (settings.gamma_min(), settings.nu());
             let (mut feasible, mut bounded) = (0, 0);
@@ -224,12 +218,7 @@ fn tuner_reaches_the_cached_references_at_3000_points() {
     let mut failures = Vec::new();
     for plant in [Plant::P621, Plant::VoiceCoil] {
         for draw in 0..3 {
-            let m = Member {
-                plant,
-                points: 3000,
-                noise: 0.02,
-                draw,
-            };
+            let m = Member::of(plant, 3000, 0.02, draw);
             let key = format!("{} 3000 0.02 {draw}", plant.name());
             let reference = cached(&key);
             let r = measure_with(&m, |_| (reference, (0.0, 0.0, 0.0)));
