@@ -13,7 +13,10 @@
 //! `SEARCH_FAMILY_CHECK_SHARING=1` also computes each new reference with unshared
 //! polishes, `frf_family::PolishPaths::Separate`, and prints both;
 //! `SEARCH_FAMILY_REFERENCES_WITHOUT_EVENTS=FILE` takes the references of an earlier run
-//! without the phase-event stage and runs that stage only, `reference_with_events`;
+//! without the phase-event stage and runs that stage only, `reference_with_events`, at
+//! the offsets `SEARCH_FAMILY_EVENT_OFFSETS=A,B,…` (fractions of the data's spacing; by
+//! default `frf_family::REFERENCE_EVENT_OFFSETS`: an earlier run's references are brought
+//! up to date by the offsets it did not evaluate);
 //! `SEARCH_FAMILY_FIRST_DRAW=K` runs draws K..DRAWS only).
 
 #[path = "../tests/it/frf_family.rs"]
@@ -21,7 +24,7 @@ mod frf_family;
 
 use frf_family::{
     measure_with, reference_report, reference_report_with, reference_with_events, Measured, Member,
-    Plant, PolishPaths, NOISE, POINTS, REFERENCE_GRID, REFERENCE_GRID_CI,
+    Plant, PolishPaths, NOISE, POINTS, REFERENCE_EVENT_OFFSETS, REFERENCE_GRID, REFERENCE_GRID_CI,
 };
 use std::collections::HashMap;
 use std::io::Write as _;
@@ -65,6 +68,17 @@ fn main() {
     // there runs that stage only (frf_family::reference_with_events).
     let without_events =
         read_cache(std::env::var_os("SEARCH_FAMILY_REFERENCES_WITHOUT_EVENTS").as_ref());
+    let event_offsets: Vec<f64> = match std::env::var("SEARCH_FAMILY_EVENT_OFFSETS") {
+        Ok(list) => list
+            .split(',')
+            .map(|o| {
+                o.trim()
+                    .parse()
+                    .expect("SEARCH_FAMILY_EVENT_OFFSETS: numbers")
+            })
+            .collect(),
+        Err(_) => REFERENCE_EVENT_OFFSETS.to_vec(),
+    };
     let points_list: Vec<usize> = match args.get(2) {
         None => POINTS.to_vec(),
         Some(a) => vec![a.parse().expect("POINTS: a count")],
@@ -97,7 +111,12 @@ fn main() {
                         Some(&r) => r,
                         None if without_events.contains_key(&key) => {
                             let t0 = Instant::now();
-                            let rep = reference_with_events(p, grid, without_events[&key]);
+                            let rep = reference_with_events(
+                                p,
+                                grid,
+                                without_events[&key],
+                                &event_offsets,
+                            );
                             how = format!(
                                 "earlier {:.4} Hz, {} phase events, {} polished, {:.1} s",
                                 without_events[&key].0,

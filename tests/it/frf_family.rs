@@ -373,13 +373,19 @@ pub fn reference_report_with(p: &Problem, grid: [usize; 3], paths: PolishPaths) 
 /// its value is the maximum of the two stages' but for the starts between the two
 /// windows (the window below `known` is above the one below the grid's best) and the caps
 /// on polished points.
+/// `offsets` are the stage's distances from each event ([`REFERENCE_EVENT_OFFSETS`], or
+/// those an earlier stage did not evaluate).
 pub fn reference_with_events(
     p: &Problem,
     grid: [usize; 3],
     known: (f64, (f64, f64, f64)),
+    offsets: &[f64],
 ) -> ReferenceReport {
-    reference_stages(p, grid, PolishPaths::Shared, Some(known))
+    reference_stages(p, grid, PolishPaths::Shared, Some((known, offsets)))
 }
+
+/// The earlier reference's known value and point, and the event offsets still to run.
+type EventsAbove<'a> = ((f64, (f64, f64, f64)), &'a [f64]);
 
 /// [`reference_report_with`], or with `events_above` only its phase-event stage
 /// ([`reference_with_events`]).
@@ -387,7 +393,7 @@ fn reference_stages(
     p: &Problem,
     grid: [usize; 3],
     paths: PolishPaths,
-    events_above: Option<(f64, (f64, f64, f64))>,
+    events_above: Option<EventsAbove<'_>>,
 ) -> ReferenceReport {
     with_search(p, |search, settings| {
         let nu = settings.nu();
@@ -423,11 +429,11 @@ fn reference_stages(
             .windows(2)
             .map(|k| (k[1] / k[0]).ln())
             .fold(f64::INFINITY, f64::min);
-        if let Some(known) = events_above {
+        if let Some((known, offsets)) = events_above {
             // Only the phase-event stage, within the window below a reference known from
             // an earlier run without it ([`reference_with_events`]).
             let floor = known.0 * (1.0 - REFERENCE_WINDOW);
-            let (events, starts) = event_starts(p, settings, &f, (lo, hi), spacing, floor);
+            let (events, starts) = event_starts(p, settings, &f, (lo, hi), spacing, floor, offsets);
             let best = match starts.is_empty() {
                 true => known,
                 false => {
@@ -520,7 +526,15 @@ fn reference_stages(
         edge_maxima.truncate(REFERENCE_MAX_POLISHED);
         // Both sides of every phase event of the whole edge, the feasible ones in the
         // window (their own cap).
-        let (events, event_maxima) = event_starts(p, settings, &f, (lo, hi), spacing, floor);
+        let (events, event_maxima) = event_starts(
+            p,
+            settings,
+            &f,
+            (lo, hi),
+            spacing,
+            floor,
+            &REFERENCE_EVENT_OFFSETS,
+        );
         let starts: Vec<([f64; 3], f64)> = maxima
             .iter()
             .map(|&(c, v)| (at(c), v))
@@ -592,7 +606,7 @@ fn polish(
 }
 
 /// The reference's phase-event stage: both sides of every phase event of the whole edge
-/// ([`edge_phase_events`], [`REFERENCE_EVENT_OFFSET`] of the data's `spacing` away), each
+/// ([`edge_phase_events`]), at each of `offsets` times the data's `spacing` away, each
 /// judged by `f` against `floor`; the number of events and the feasible points at or
 /// above `floor`, best first, at most [`REFERENCE_MAX_POLISHED`].
 fn event_starts(
@@ -602,12 +616,16 @@ fn event_starts(
     (lo, hi): ([f64; 3], [f64; 3]),
     spacing: f64,
     floor: f64,
+    offsets: &[f64],
 ) -> (usize, Vec<([f64; 3], f64)>) {
-    let offset = REFERENCE_EVENT_OFFSET * spacing;
     let events = edge_phase_events(p, settings, (lo[1], hi[1]));
     let points: Vec<[f64; 3]> = events
         .iter()
-        .flat_map(|&s| [s - offset, s + offset])
+        .flat_map(|&s| {
+            offsets
+                .iter()
+                .flat_map(move |o| [s - o * spacing, s + o * spacing])
+        })
         .filter(|s| (lo[1]..=hi[1]).contains(s))
         .map(|s| [lo[0], s, lo[2]])
         .collect();
@@ -620,9 +638,15 @@ fn event_starts(
     (events.len(), feasible)
 }
 
-/// How far beside a phase event the reference evaluates the edge, as a fraction of the
-/// data's spacing (a third of the tuner's `PHASE_EVENT_OFFSET`).
-pub const REFERENCE_EVENT_OFFSET: f64 = 3e-4;
+/// How far beside a phase event the reference evaluates the edge, as fractions of the
+/// data's spacing. A feasible island can begin at an event and be narrower than an
+/// offset: with 3e-4 alone (the earlier reference), it missed islands a tuner at 1e-4
+/// found (P-621 at 1 500 points, 2 %, draw 16, 6.6 % higher; at 3 000 points, 1 %, draw
+/// 5, 4.2 %), and 3e-5 and 3e-6 raised 14 references of the 400–1 500-point members, up
+/// to 13.4 % (docs/search_family.md). The tuner's `PHASE_EVENT_OFFSET` is now 1e-6, a
+/// third of the smallest: where the tuner exceeds a reference by more than the slack, the
+/// reference missed a narrower island (the family's summary says where).
+pub const REFERENCE_EVENT_OFFSETS: [f64; 3] = [3e-4, 3e-5, 3e-6];
 /// The reference's bracketing step of the phase events in `ln ff` (half the tuner's).
 const REFERENCE_EVENT_BRACKET_LN: f64 = 0.005;
 
