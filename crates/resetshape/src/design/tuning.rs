@@ -683,11 +683,17 @@ fn phase_event_candidates(
 }
 
 /// How far from a phase event (a fraction of the data's spacing in `ln ω`) its two
-/// candidates lie: far enough that the phase extremum is clearly on one side of the
-/// bound (its phase moves by about this times the CgLp's phase slope, ≤ 1 rad per unit
-/// `ln ff`), near enough that the objective has not moved (`𝒻c(1)` changes by about this
-/// fraction of the spacing, relatively).
-const PHASE_EVENT_OFFSET: f64 = 1e-3;
+/// candidates lie: far enough that the side of the event is unambiguous (the events are
+/// bisected to 1e-12 in `ln ff`, `objective::PHASE_EVENT_TOL_LN`; 1e-6 of the spacing is
+/// 2.8e-9 at 3 000 points over 2 Hz–8 kHz), near enough that a feasible island which begins
+/// at the event holds the candidate. The noisy families have such islands down to 2e-7
+/// wide in `ln ff` (P-621 at 1 500 points, 2 %, draw 8, 261.77 Hz; docs/search_family.md):
+/// at 1e-3 of the spacing the candidates stepped over the optima of P-621 at 3 000 points,
+/// 2 %, draw 4 (an island 1.6e-6 wide, 6.10 % short) and of eight members at 800–1 500
+/// points (up to 6.18 % short); 1e-6 reaches them (tests/it/search_family.rs). Across so narrow an island
+/// `𝒻c(1)` moves by about its width, relatively, so the candidate stands for it; a wider
+/// one's far end is bisected by [`best_on_line`].
+const PHASE_EVENT_OFFSET: f64 = 1e-6;
 
 /// Half-width in `ln ω` of the moving average of the smoothed objective
 /// ([`smoothed_chain`]): ±6 % in frequency. Of 0.025, 0.03, 0.04, 0.06, 0.08 and 0.1 on
