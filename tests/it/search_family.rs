@@ -9,20 +9,58 @@
 //! finds (voice coil, 1 500 points, 1 % and 2 %, draw 0: 1.6 % above the best basin of
 //! every other stage), one whose island is 3.7e-4 wide in `ln ff`, opening at a phase
 //! event (P-621, 800 points, 2 %, draw 16: 0.94 % above the basin a scan at 16 points per
-//! spacing stopped in), members the densification fixed before, and one typical draw per
-//! plant. The
+//! spacing stopped in), two whose optimum is an island narrower than 1e-3 of the data's
+//! spacing beginning at a phase event (P-621, 1 500 points, 2 %, draw 18, 273.58 Hz, and
+//! the voice coil, 800 points, 2 %, draw 8, 482.89 Hz: 5.6 and 5.1 % short while the
+//! event's candidates lay that far from it; `PHASE_EVENT_OFFSET`), members the
+//! densification fixed before, and one typical draw per plant. The
 //! wider family is the example `search_family` (docs/search_family.md gives the measured
 //! gaps); members at 3 000 points cost too much here.
 //!
 //! Reference: the exhaustive search of [`super::frf_family::reference_report`] on the
 //! coarser CI grid (8×80×60 of the tuner's box judged by the tuner's own objective, plus
-//! the edge at 32 points per spacing of the data and both sides of its phase events, every
-//! feasible grid point, edge local maximum and event point within 3 % of the grid's best
-//! polished by a compass search, every distinct end by rotating bases from 8 grid steps). The bound: the tuner within [`GAP_PCT`]
-//! of it on every member, and the reference never beaten by more than
-//! [`REFERENCE_SLACK_PCT`] (else it would be too coarse to judge).
+//! the edge at 32 points per spacing of the data and both sides of its phase events at
+//! three offsets, every feasible grid point, edge local maximum and event point within 3 %
+//! of the grid's best polished by a compass search, every distinct end by rotating bases
+//! from 8 grid steps), computed by the example `search_family` and cached in
+//! `docs/search_family_references_ci.txt` (a member costs 1–110 s; the test
+//! `cached_references_are_the_reference_of_today` recomputes two of them). The issue's
+//! bound: the tuner within [`GAP_PCT`] of it on every member, and the reference never
+//! beaten by more than [`REFERENCE_SLACK_PCT`] (else it would be too coarse to judge).
 
 use super::frf_family::{measure_with, reference_report, Member, Plant, REFERENCE_GRID_CI};
+
+/// The cached reference of a member (docs/search_family_references_ci.txt, written by
+/// the example `search_family` with `SEARCH_FAMILY_GRID=ci`): its value (Hz).
+fn cached_reference(m: &Member) -> f64 {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs/search_family_references_ci.txt");
+    let text = std::fs::read_to_string(&path).expect("the cached references");
+    let key = format!("{} {} {} {}", m.plant.name(), m.points, m.noise, m.draw);
+    let line = text
+        .lines()
+        .find(|l| l.split('|').next() == Some(key.as_str()))
+        .unwrap_or_else(|| panic!("{key}: not cached"));
+    line.split('|').nth(1).unwrap().parse().unwrap()
+}
+
+/// The cache holds today's reference: on two members (one per plant, 400 points) the
+/// reference recomputed here is the cached value to 1e-9 relative. A change of the
+/// reference's code that moves its value fails here until the cache is recomputed.
+#[test]
+fn cached_references_are_the_reference_of_today() {
+    for m in [
+        Member::of(Plant::P621, 400, 0.02, 1),
+        Member::of(Plant::VoiceCoil, 400, 0.005, 0),
+    ] {
+        let cached = cached_reference(&m);
+        let now = reference_report(&m.problem(), REFERENCE_GRID_CI).best.0;
+        assert!(
+            (now - cached).abs() <= 1e-9 * cached,
+            "{m:?}: recomputed {now} Hz, cached {cached} Hz"
+        );
+    }
+}
 
 /// The bound on the tuner's shortfall (%).
 const GAP_PCT: f64 = 0.1;
@@ -41,6 +79,8 @@ fn tuner_reaches_the_exhaustive_optimum_on_noisy_frf_families() {
         (Plant::VoiceCoil, 1500, 0.02, 0),
         (Plant::VoiceCoil, 1500, 0.02, 1),
         (Plant::P621, 800, 0.02, 16),
+        (Plant::P621, 1500, 0.02, 18),
+        (Plant::VoiceCoil, 800, 0.02, 8),
     ]
     .map(|(plant, points, noise, draw)| Member {
         plant,
@@ -51,7 +91,7 @@ fn tuner_reaches_the_exhaustive_optimum_on_noisy_frf_families() {
     let mut worst = f64::NEG_INFINITY;
     let mut failures = Vec::new();
     for m in &members {
-        let r = measure_with(m, |p| reference_report(p, REFERENCE_GRID_CI).best);
+        let r = measure_with(m, |_| (cached_reference(m), (0.0, 0.0, 0.0)));
         eprintln!(
             "{} {} pts {:.1} % draw {}: tuner {:.4} Hz, reference {:.4} Hz, gap {:+.4} %, {:.0} ms",
             m.plant.name(),
@@ -151,6 +191,8 @@ fn one_sampling_gives_the_bound_and_the_objective_of_the_separate_calls() {
         (Plant::P621, 400, 0.02, 3),
         (Plant::VoiceCoil, 1500, 0.01, 2),
         (Plant::P621, 800, 0.02, 16),
+        (Plant::P621, 1500, 0.02, 18),
+        (Plant::VoiceCoil, 800, 0.02, 8),
     ] {
         let p = Member::of(plant, points, noise, draw).problem();
         with_search(&p, |search, settings| {
@@ -197,30 +239,25 @@ fn one_sampling_gives_the_bound_and_the_objective_of_the_separate_calls() {
 
 /// Reference: the exhaustive references of the 3 000-point members, cached in
 /// `docs/search_family_references_ci.txt` by the example `search_family` (the same
-/// `frf_family::reference_report` on `REFERENCE_GRID_CI` as the test above; 21–72 s per
-/// member, too dear to recompute here). On the six members at 2 % noise (both plants,
-/// draws 0–2) the tuner is within the 0.1 % of them: among them P-621, draw 1, whose
-/// optimum is an island on the edge 0.73 in ln ff from the tuner's best basin, next to a
-/// multi-start optimum on the edge 0.04 % below the best (4.83 % short until the edge was
-/// searched around every multi-start optimum on it as well).
+/// `frf_family::reference_report` on `REFERENCE_GRID_CI` as the tests above, but with the
+/// phase events evaluated at 3e-4 of the data's spacing only, the reference's earlier
+/// definition: its two narrower offsets cost about a minute more per member at 3 000
+/// points and were not run; docs/search_family.md). On the members at 2 % noise of both plants, draws
+/// 0–2 and 4, the tuner is within the 0.1 % of them. Among them: P-621, draw 1,
+/// whose optimum is an island on the edge 0.73 in ln ff from the tuner's best basin, next
+/// to a multi-start optimum on the edge 0.04 % below the best (4.83 % short until the edge
+/// was searched around every multi-start optimum on it as well); P-621, draw 4, whose
+/// optimum is an island on the edge 1.6e-6 wide in ln ff beginning at a phase event (6.10 %
+/// short while the event's candidates lay 1e-3 of the data's spacing from it, outside the
+/// island; `PHASE_EVENT_OFFSET` in design/tuning.rs).
 #[test]
 fn tuner_reaches_the_cached_references_at_3000_points() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("docs/search_family_references_ci.txt");
-    let text = std::fs::read_to_string(&path).expect("the cached references");
-    let cached = |key: &str| -> f64 {
-        let line = text
-            .lines()
-            .find(|l| l.split('|').next() == Some(key))
-            .unwrap_or_else(|| panic!("{key}: not cached"));
-        line.split('|').nth(1).unwrap().parse().unwrap()
-    };
     let mut failures = Vec::new();
     for plant in [Plant::P621, Plant::VoiceCoil] {
-        for draw in 0..3 {
+        for draw in [0, 1, 2, 4] {
             let m = Member::of(plant, 3000, 0.02, draw);
             let key = format!("{} 3000 0.02 {draw}", plant.name());
-            let reference = cached(&key);
+            let reference = cached_reference(&m);
             let r = measure_with(&m, |_| (reference, (0.0, 0.0, 0.0)));
             eprintln!(
                 "{key}: tuner {:.4} Hz, reference {:.4} Hz, gap {:+.4} %",
