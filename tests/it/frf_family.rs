@@ -726,14 +726,15 @@ pub fn edge_phase_events(p: &Problem, settings: &TuningSettings, range: (f64, f6
 
 /// The reference's rotating-basis polish of every distinct compass end: from 8 grid steps
 /// (a step that can reach the next island of a ridge broken by noise) down to 1/256 of
-/// one, 16 bases per step, at most 4 000 evaluations (the tuner has no such polish:
-/// docs/method.md §6 says why).
+/// one, 16 bases per step, at most 4 000 evaluations (the tuner's own, `tuning::FACE_POLL`,
+/// runs once, in the plane of its best point's γ: docs/method.md §6 says why).
 pub const REFERENCE_RIDGE_POLL: RotatingPoll = RotatingPoll {
     first_step: 8.0,
     min_step_fraction: 1.0 / 256.0,
     bases_per_step: 16,
     max_evaluations: 4000,
     max_extensions: 6,
+    parallel_polls: false,
 };
 
 /// Smallest step of the reference's polish, as a fraction of the grid step.

@@ -129,6 +129,8 @@ pub struct RotatingPoll {
     /// After a successful poll, the step along its direction is doubled while it improves,
     /// at most this many times (a Hooke–Jeeves pattern move).
     pub max_extensions: usize,
+    /// Evaluate the points of each poll in parallel ([`rotating_against`]).
+    pub parallel_polls: bool,
 }
 
 /// A pattern search on rotating orthogonal bases (OrthoMADS: Abramson, Audet, Dennis &
@@ -143,13 +145,50 @@ pub struct RotatingPoll {
 /// [`RotatingPoll::min_step_fraction`]; at most
 /// [`RotatingPoll::max_evaluations`] evaluations. `f(y, current)` as in
 /// [`compass_against`]; the result is never worse than `(x0, f0)`.
+///
+/// With [`RotatingPoll::parallel_polls`] the points of each poll are evaluated in parallel
+/// (rayon), all `2N` of a basis at once: the same moves (the first improvement in the
+/// poll's order is taken), in the wall time of about `2N / threads` evaluations a poll
+/// instead of up to `2N`; every point evaluated counts towards
+/// [`RotatingPoll::max_evaluations`], so a search stopped by that bound ends earlier
+/// along the same path.
 #[allow(clippy::too_many_arguments)]
 pub fn rotating_against<const N: usize>(
-    f: &dyn Fn(&[f64; N], f64) -> Option<f64>,
+    f: &(dyn Fn(&[f64; N], f64) -> Option<f64> + Sync),
     x0: [f64; N],
     f0: f64,
     lo: [f64; N],
     hi: [f64; N],
+    step0: [f64; N],
+    poll: &RotatingPoll,
+    evals: &mut usize,
+) -> ([f64; N], f64) {
+    use rayon::prelude::*;
+    let one_by_one = |ys: &[[f64; N]], current: f64| -> Vec<Option<f64>> {
+        ys.iter().map(|y| f(y, current)).collect()
+    };
+    let all_at_once = |ys: &[[f64; N]], current: f64| -> Vec<Option<f64>> {
+        ys.par_iter().map(|y| f(y, current)).collect()
+    };
+    let (eval, chunk): (&Values<'_, N>, usize) = match poll.parallel_polls {
+        false => (&one_by_one, 1),
+        true => (&all_at_once, 2 * N),
+    };
+    rotating_in_chunks(eval, chunk, x0, f0, (lo, hi), step0, poll, evals)
+}
+
+/// The values `f(y, current)` of the points `ys`, in order: `eval(ys, current)`.
+type Values<'a, const N: usize> = dyn Fn(&[[f64; N]], f64) -> Vec<Option<f64>> + 'a;
+
+/// The search of [`rotating_against`], the points of a poll taken `chunk` at a time and
+/// evaluated by `eval` ([`Values`]).
+#[allow(clippy::too_many_arguments)]
+fn rotating_in_chunks<const N: usize>(
+    eval: &Values<'_, N>,
+    chunk: usize,
+    x0: [f64; N],
+    f0: f64,
+    (lo, hi): ([f64; N], [f64; N]),
     step0: [f64; N],
     poll: &RotatingPoll,
     evals: &mut usize,
@@ -162,27 +201,40 @@ pub fn rotating_against<const N: usize>(
     let at = |x: &[f64; N], dir: &[f64; N], h: f64| -> [f64; N] {
         std::array::from_fn(|d| (x[d] + h * dir[d] * step0[d]).clamp(lo[d], hi[d]))
     };
+    let f = |y: &[f64; N], current: f64| eval(std::slice::from_ref(y), current)[0];
     'steps: while scale > poll.min_step_fraction {
         let mut failed = 0;
         while failed < poll.bases_per_step {
             let basis = householder_basis::<N>(halton_direction(halton));
             halton += 1;
-            let directions = last.into_iter().chain(
-                basis
-                    .iter()
-                    .flat_map(|b| [*b, std::array::from_fn(|d| -b[d])]),
-            );
+            let directions: Vec<[f64; N]> = last
+                .into_iter()
+                .chain(
+                    basis
+                        .iter()
+                        .flat_map(|b| [*b, std::array::from_fn(|d| -b[d])]),
+                )
+                .collect();
             let mut moved = None;
-            for dir in directions {
-                if *evals - start >= poll.max_evaluations {
+            for dirs in directions.chunks(chunk.max(1)) {
+                let left = poll.max_evaluations.saturating_sub(*evals - start);
+                let points: Vec<([f64; N], [f64; N])> = dirs
+                    .iter()
+                    .map(|dir| (*dir, at(&x, dir, scale)))
+                    .filter(|(_, y)| *y != x)
+                    .take(left)
+                    .collect();
+                if left == 0 {
                     break 'steps;
                 }
-                let y = at(&x, &dir, scale);
-                if y == x {
-                    continue;
-                }
-                *evals += 1;
-                if let Some(fy) = f(&y, fx).filter(|&fy| improves(fy, fx)) {
+                let ys: Vec<[f64; N]> = points.iter().map(|p| p.1).collect();
+                *evals += ys.len();
+                let values = eval(&ys, fx);
+                if let Some(((dir, y), fy)) = points
+                    .into_iter()
+                    .zip(values)
+                    .find_map(|(p, v)| v.filter(|&fy| improves(fy, fx)).map(|fy| (p, fy)))
+                {
                     moved = Some((dir, y, fy));
                     break;
                 }
@@ -294,6 +346,7 @@ mod tests {
             bases_per_step: 8,
             max_evaluations: 1000,
             max_extensions: 6,
+            parallel_polls: false,
         };
         let (x, v) = super::rotating_against(&f, xc, compass, lo, hi, step, poll, &mut n);
         assert!(compass < 0.25, "the compass search walked to {compass}");
@@ -301,6 +354,38 @@ mod tests {
             v > 0.99 && f(&x, 0.0).is_some(),
             "{x:?} {v} after {n} evaluations"
         );
+    }
+
+    #[test]
+    fn the_parallel_polls_make_the_same_moves() {
+        // Reference: the sequential polish. On the ridge of the test above (and on three
+        // more slopes) the parallel polls take the same first improvement of every poll,
+        // so without the evaluation bound they end at the same point with the same value;
+        // they evaluate at least as many points (the rest of each successful poll).
+        for slope in [0.37, -0.5, 1.8, 0.0] {
+            let f = move |x: &[f64; 2], _: f64| {
+                ((x[1] - slope * x[0] - 0.3).abs() <= 0.004).then_some(x[0])
+            };
+            let x0 = [0.2, 0.3 + slope * 0.2];
+            let (lo, hi, step) = ([0.0, -2.0], [1.0, 3.0], [0.25; 2]);
+            let sequential = super::RotatingPoll {
+                first_step: 2.0,
+                min_step_fraction: 1.0 / 64.0,
+                bases_per_step: 8,
+                max_evaluations: 100_000,
+                max_extensions: 6,
+                parallel_polls: false,
+            };
+            let parallel = super::RotatingPoll {
+                parallel_polls: true,
+                ..sequential
+            };
+            let (mut n1, mut n2) = (0, 0);
+            let seq = super::rotating_against(&f, x0, 0.2, lo, hi, step, &sequential, &mut n1);
+            let par = super::rotating_against(&f, x0, 0.2, lo, hi, step, &parallel, &mut n2);
+            assert_eq!(seq, par, "slope {slope}");
+            assert!(n2 >= n1 && seq.1 > 0.2, "slope {slope}: {n1} {n2} {seq:?}");
+        }
     }
 
     #[test]
