@@ -12,7 +12,11 @@
 //! spacing stopped in), two whose optimum is an island narrower than 1e-3 of the data's
 //! spacing beginning at a phase event (P-621, 1 500 points, 2 %, draw 18, 273.58 Hz, and
 //! the voice coil, 800 points, 2 %, draw 8, 482.89 Hz: 5.6 and 5.1 % short while the
-//! event's candidates lay that far from it; `PHASE_EVENT_OFFSET`), members the
+//! event's candidates lay that far from it; `PHASE_EVENT_OFFSET`), two whose optimum is an
+//! island on the edge beyond the windows around the search's centres, where the smoothed
+//! objective beats the best value found (P-621, 1 500 points, 2 %, draw 8, 261.77 Hz, and
+//! the voice coil, 1 500 points, 2 %, draw 14, 473.81 Hz: 23.23 and 11.79 % short until
+//! the edge was also searched there; `tuning::smoothed_edge_windows`), members the
 //! densification fixed before, and one typical draw per plant. The
 //! wider family is the example `search_family` (docs/search_family.md gives the measured
 //! gaps); members at 3 000 points cost too much here.
@@ -81,6 +85,8 @@ fn tuner_reaches_the_exhaustive_optimum_on_noisy_frf_families() {
         (Plant::P621, 800, 0.02, 16),
         (Plant::P621, 1500, 0.02, 18),
         (Plant::VoiceCoil, 800, 0.02, 8),
+        (Plant::P621, 1500, 0.02, 8),
+        (Plant::VoiceCoil, 1500, 0.02, 14),
     ]
     .map(|(plant, points, noise, draw)| Member {
         plant,
@@ -240,21 +246,24 @@ fn one_sampling_gives_the_bound_and_the_objective_of_the_separate_calls() {
 /// Reference: the exhaustive references of the 3 000-point members, cached in
 /// `docs/search_family_references_ci.txt` by the example `search_family` (the same
 /// `frf_family::reference_report` on `REFERENCE_GRID_CI` as the tests above, but with the
-/// phase events evaluated at 3e-4 of the data's spacing only, the reference's earlier
-/// definition: its two narrower offsets cost about a minute more per member at 3 000
-/// points and were not run; docs/search_family.md). On the members at 2 % noise of both plants, draws
-/// 0–2 and 4, the tuner is within the 0.1 % of them. Among them: P-621, draw 1,
+/// phase events at the three offsets of `frf_family::REFERENCE_EVENT_OFFSETS`;
+/// docs/search_family.md). On the members at 2 % noise of both plants, draws 0–2, 4 and 14,
+/// the tuner is within the 0.1 % of them. Among them: P-621, draw 1,
 /// whose optimum is an island on the edge 0.73 in ln ff from the tuner's best basin, next
 /// to a multi-start optimum on the edge 0.04 % below the best (4.83 % short until the edge
 /// was searched around every multi-start optimum on it as well); P-621, draw 4, whose
 /// optimum is an island on the edge 1.6e-6 wide in ln ff beginning at a phase event (6.10 %
 /// short while the event's candidates lay 1e-3 of the data's spacing from it, outside the
-/// island; `PHASE_EVENT_OFFSET` in design/tuning.rs).
+/// island; `PHASE_EVENT_OFFSET` in design/tuning.rs); P-621, draw 14, whose optimum is an
+/// island on the edge at ff 4.79 kHz, 0.11 in ln ff beyond the windows around the search's
+/// centres, where the smoothed objective (287.7 Hz at its best on the edge) beat the best
+/// value found (228.95 Hz): 8.64 % short until the edge was searched there as well
+/// (`smoothed_edge_windows`).
 #[test]
 fn tuner_reaches_the_cached_references_at_3000_points() {
     let mut failures = Vec::new();
     for plant in [Plant::P621, Plant::VoiceCoil] {
-        for draw in [0, 1, 2, 4] {
+        for draw in [0, 1, 2, 4, 14] {
             let m = Member::of(plant, 3000, 0.02, draw);
             let key = format!("{} 3000 0.02 {draw}", plant.name());
             let reference = cached_reference(&m);

@@ -42,6 +42,7 @@
 //!   at `𝓌c(1)` and `β𝓌c(1)` in the band, `β = fc*(κ̄)/fc*(1)` from the linear design, then
 //!   `𝒦P` by eq. (19) at `𝓌c(κ̄) ≈ β𝓌c(1)`. The κ-grid margins are reported, not imposed.
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::closed_loop::block::{Block, Chain};
@@ -66,7 +67,7 @@ use super::search::{
 };
 pub use super::search::{SearchReport, SEARCH_STARTS};
 use super::shaped_tuning::{tune_shaped, KpOnData, ShapedConstraints};
-use crate::numerics::pattern_search::{compass_against, improves};
+use crate::numerics::pattern_search::{compass_against, improves, rotating_against, RotatingPoll};
 
 /// A tuned CgLp.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -347,11 +348,21 @@ fn tune_on(
         let mut smoothed = None;
         // A global stage for measured data, whose noise makes the edge of the feasible set
         // jagged (docs/method.md §6); a model's landscape keeps the multi-start's.
-        if let Some(smooth) = smoothed_chain(linear_shape, SMOOTHING_HALF_WIDTH_LN) {
-            let smooth = with_sampling(smooth);
+        let smooth = smoothed_chain(linear_shape, SMOOTHING_HALF_WIDTH_LN).map(with_sampling);
+        let sctx = match &smooth {
+            Some(s) => Some(Search::new(
+                s,
+                req,
+                analysis,
+                settings,
+                linear_fc,
+                search_points,
+            )?),
+            None => None,
+        };
+        if let Some(sctx) = &sctx {
             progress.stage("smoothed search");
-            let sctx = Search::new(&smooth, req, analysis, settings, linear_fc, search_points)?;
-            if let Some((x, n)) = smoothed_optimum(&sctx, &candidates, &space) {
+            if let Some((x, n)) = smoothed_optimum(sctx, &candidates, &space) {
                 evaluations += n;
                 smoothed = Some(x);
             }
@@ -386,6 +397,10 @@ fn tune_on(
         // and the ends of its feasible runs: a feasible island of the noisy landscape there
         // is narrower than any grid step (docs/method.md §6, "Feasible islands").
         if let Some(spacing) = measured_spacing_ln(linear_shape, analysis) {
+            progress.stage("polish on the best point's γ");
+            let (polished, n) = face_polish(&f, best, &space);
+            evaluations += n;
+            best = polished;
             progress.stage("search along the edge");
             let on_edge =
                 |x: &[f64; 3]| x[0] - space.lo[0] <= EDGE_TOL && x[2] - space.lo[2] <= EDGE_TOL;
@@ -393,7 +408,12 @@ fn tune_on(
                 .chain(smoothed.map(|x| x[1]))
                 .chain(optima.iter().filter(|o| on_edge(&o.0)).map(|o| o.0[1]))
                 .collect();
-            let windows = edge_windows(&space, &centres);
+            let mut windows = edge_windows(&space, &centres);
+            if let Some(sctx) = &sctx {
+                let (beyond, n) = smoothed_edge_windows(sctx, &space, best.1);
+                evaluations += n;
+                windows = merged_windows(windows.into_iter().chain(beyond).collect());
+            }
             let mut edge = edge_candidates(&space, spacing, &windows);
             edge.extend(phase_event_candidates(&ctx, &space, spacing, &windows));
             edge.sort_by(|a, b| a[1].total_cmp(&b[1]));
@@ -574,8 +594,9 @@ fn distinct_optima(ends: &[([f64; 3], f64)], step: &[f64; 3]) -> Vec<([f64; 3], 
 /// The search along the edge (docs/method.md §6, "Feasible islands"): points per spacing of the
 /// measured data (in `ln ω`), the half-width in `ln ff` of the scanned windows of the edge
 /// (around the best point's ff, the smoothed objective's optimum's and every distinct
-/// multi-start optimum's that lies on the edge), and at most about
-/// this many points in all (a data set denser than the windows' length/20 000 is scanned
+/// multi-start optimum's that lies on the edge; beside them the edge is searched wherever
+/// the smoothed objective beats the best value found, [`smoothed_edge_windows`]), and at
+/// most about this many points in all (a data set denser than the windows' length/20 000 is scanned
 /// at that step: the bound on the stage's work). Measured on the noisy-FRF families: the
 /// islands that held the optimum were 3.7e-4 to 1e-2 wide in `ln ff` (a thirtieth to a
 /// half of the data's spacing); every optimum a whole-edge scan found lay within 0.27 of
@@ -597,6 +618,49 @@ const EDGE_BISECTIONS: usize = 8;
 /// lower bounds to count as on the edge (its compass search ends on the bound itself).
 const EDGE_TOL: f64 = 1e-6;
 
+/// The pattern search of [`face_polish`]: rotating bases from two fine steps of the
+/// densification down to 1/256 of one, 8 bases per step, at most 400 evaluations (the
+/// iteration bound; the points of a poll are evaluated together, so all count).
+const FACE_POLL: RotatingPoll = RotatingPoll {
+    first_step: 2.0,
+    min_step_fraction: 1.0 / 256.0,
+    bases_per_step: 8,
+    max_evaluations: 400,
+    max_extensions: 6,
+    parallel_polls: true,
+};
+
+/// The best point of measured data polished in the plane of its own `γ` (`ln ff` and
+/// `ln(fr/(ν ff))`, in the densification's fine steps) by a pattern search on rotating
+/// bases, each poll's points evaluated in parallel ([`rotating_against`],
+/// [`FACE_POLL`]): the feasible set of a noisy FRF holds thin
+/// ridges that run diagonally in that plane (on P-621 at 400 points, 2 %, draw 3 a strip
+/// 0.005 wide in `ln(fr/(ν ff))` along `Δ ln(fr/(ν ff)) ≈ −Δ ln ff / 2`), which the
+/// coordinate steps of the compass search leave at once; `γ` stays, as it lies on its lower
+/// bound at almost every optimum of the families (docs/search_family.md), and a rotating
+/// direction that moved it would be cut there. Returns the point and the evaluations.
+fn face_polish(
+    f: &(dyn Fn(&[f64; 3], f64) -> Option<f64> + Sync),
+    best: ([f64; 3], f64),
+    space: &SearchSpace<3>,
+) -> (([f64; 3], f64), usize) {
+    let gamma = best.0[0];
+    let in_plane = |y: &[f64; 2], current: f64| f(&[gamma, y[0], y[1]], current);
+    let fine = |d: usize| space.step[d] / DENSIFY_FINE as f64;
+    let mut n = 0;
+    let (y, v) = rotating_against(
+        &in_plane,
+        [best.0[1], best.0[2]],
+        best.1,
+        [space.lo[1], space.lo[2]],
+        [space.hi[1], space.hi[2]],
+        [fine(1), fine(2)],
+        &FACE_POLL,
+        &mut n,
+    );
+    (([gamma, y[0], y[1]], v), n)
+}
+
 /// The smallest spacing in `ln ω` of the measured frequencies of `shape`'s FRF blocks
 /// inside the analysis band; `None` without measured data (no edge search: a model's
 /// landscape has no noise islands) or with fewer than two points in the band.
@@ -615,15 +679,69 @@ fn measured_spacing_ln(shape: &Chain, analysis: &Analysis) -> Option<f64> {
 /// multi-start's distinct optima on the edge), clamped to the
 /// box, overlapping windows merged (ascending, disjoint).
 fn edge_windows(space: &SearchSpace<3>, centres: &[f64]) -> Vec<(f64, f64)> {
-    let mut windows: Vec<(f64, f64)> = centres
-        .iter()
-        .map(|c| {
-            (
-                (c - EDGE_SCAN_HALF_WIDTH_LN).max(space.lo[1]),
-                (c + EDGE_SCAN_HALF_WIDTH_LN).min(space.hi[1]),
-            )
+    merged_windows(
+        centres
+            .iter()
+            .map(|c| {
+                (
+                    (c - EDGE_SCAN_HALF_WIDTH_LN).max(space.lo[1]),
+                    (c + EDGE_SCAN_HALF_WIDTH_LN).min(space.hi[1]),
+                )
+            })
+            .collect(),
+    )
+}
+
+/// Step in `ln ff` of the smoothed objective's profile along the edge
+/// ([`smoothed_edge_windows`]): 1 % in ff, a sixth of the smoothing's half-width, so the
+/// profile (which varies on the scale of the window) is resolved.
+const SMOOTHED_EDGE_STEP_LN: f64 = 0.01;
+
+/// The runs of the edge (`γ = γm`, `fr = ν ff`) on which the smoothed objective `sctx`
+/// beats `beat` (the best value found so far), each widened by one profile step on either
+/// side and clamped to the box: where the plant, its noise averaged out, could hold a
+/// better CgLp than the one found, the edge search also looks, however far that is from
+/// the centres of [`edge_windows`] (docs/method.md §6, "Feasible islands"). When the best
+/// point found is about as good as the smoothed objective's optimum these runs are short;
+/// when it is well below, they are long, and so is the search. Returns the windows and the
+/// evaluations of the profile.
+fn smoothed_edge_windows(
+    sctx: &Search<'_>,
+    space: &SearchSpace<3>,
+    beat: f64,
+) -> (Vec<(f64, f64)>, usize) {
+    let (lo, hi) = (space.lo[1], space.hi[1]);
+    let n = ((hi - lo) / SMOOTHED_EDGE_STEP_LN).ceil() as usize + 1;
+    let at = |i: usize| lo + (hi - lo) * i as f64 / (n - 1) as f64;
+    let beats: Vec<bool> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            sctx.score_against(&[space.lo[0], at(i), space.lo[2]], beat)
+                .is_some()
         })
         .collect();
+    let windows = true_runs(&beats)
+        .into_iter()
+        .map(|(first, last)| (at(first.saturating_sub(1)), at((last + 1).min(n - 1))))
+        .collect();
+    (windows, n)
+}
+
+/// The runs of `true` in `flags`: `(first, last)` index of each, inclusive, ascending.
+fn true_runs(flags: &[bool]) -> Vec<(usize, usize)> {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for (i, &f) in flags.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if f && run.1 + 1 == i => run.1 = i,
+            _ if f => runs.push((i, i)),
+            _ => {}
+        }
+    }
+    runs
+}
+
+/// `windows` sorted, overlapping ones merged (ascending, disjoint).
+fn merged_windows(mut windows: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     windows.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut merged: Vec<(f64, f64)> = Vec::new();
     for w in windows {
@@ -821,4 +939,33 @@ fn active_constraints(
         }
     }
     Ok(active)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reference (by hand): the runs of `true` and the merge of overlapping windows.
+    #[test]
+    fn runs_and_windows_by_hand() {
+        let t = true;
+        let f = false;
+        assert_eq!(true_runs(&[]), vec![]);
+        assert_eq!(true_runs(&[f, f]), vec![]);
+        assert_eq!(true_runs(&[t]), vec![(0, 0)]);
+        assert_eq!(
+            true_runs(&[t, t, f, t, f, f, t, t, t]),
+            vec![(0, 1), (3, 3), (6, 8)]
+        );
+        assert_eq!(
+            merged_windows(vec![
+                (3.0, 4.0),
+                (0.0, 1.0),
+                (0.5, 2.0),
+                (4.0, 5.0),
+                (6.0, 7.0)
+            ]),
+            vec![(0.0, 2.0), (3.0, 5.0), (6.0, 7.0)]
+        );
+    }
 }
