@@ -414,8 +414,11 @@ fn tune_on(
                 evaluations += n;
                 windows = merged_windows(windows.into_iter().chain(beyond).collect());
             }
-            let mut edge = edge_candidates(&space, spacing, &windows);
-            edge.extend(phase_event_candidates(&ctx, &space, spacing, &windows));
+            let max_points = edge_max_points(ctx.coarse_omega().len());
+            let mut edge = edge_candidates(&space, spacing, &windows, max_points);
+            edge.extend(phase_event_candidates(
+                &ctx, &space, spacing, &windows, max_points,
+            ));
             edge.sort_by(|a, b| a[1].total_cmp(&b[1]));
             edge.dedup();
             let both = |x: &[f64; 3], current: f64| {
@@ -609,6 +612,21 @@ fn distinct_optima(ends: &[([f64; 3], f64)], step: &[f64; 3]) -> Vec<([f64; 3], 
 const EDGE_SCAN_PER_SPACING: f64 = 2.0;
 const EDGE_SCAN_HALF_WIDTH_LN: f64 = 0.3;
 const EDGE_SCAN_MAX_POINTS: usize = 20_000;
+/// The bound on the edge stage's work, in points × frequencies of the search grid: each of
+/// the scan and the phase-event candidates has at most this divided by the grid's
+/// frequencies (and at most [`EDGE_SCAN_MAX_POINTS`]) points. Up to 4 000 frequencies (the
+/// families' 3 000 points and the analysis grid's) it leaves the 20 000; at the 20 000
+/// samples of the largest FRF (`limits::MAX_FRF_SAMPLES`) about 4 000 of each, so that
+/// the stage takes seconds there as well (P-621 at 20 000 points, 3 % noise, the edge's
+/// windows reaching far beyond the centres: the stage 17.5 s with 20 000 of each, 7.2 s
+/// with this bound, the design 23.0 s and 12.0 s, the same optimum).
+const EDGE_SCAN_MAX_WORK: usize = 80_000_000;
+
+/// The most points of each kind the edge stage takes on a search grid of `frequencies`
+/// ([`EDGE_SCAN_MAX_WORK`]).
+fn edge_max_points(frequencies: usize) -> usize {
+    (EDGE_SCAN_MAX_WORK / frequencies.max(1)).min(EDGE_SCAN_MAX_POINTS)
+}
 /// Bisections of the end of a feasible run along the edge ([`best_on_line`]): a step of
 /// the scan divided by 2^8 (at 2 points per spacing of 400 points over 5 Hz–8 kHz,
 /// 3.6e-5 in `ln ff`, so `𝒻c(1)` within about 4e-3 % of the end; the densification's
@@ -756,16 +774,17 @@ fn merged_windows(mut windows: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
 /// The edge scan's points: `γ = γm`, `fr = ν ff` (the two constraints of the CgLp itself,
 /// which the exact optimum meets on most measured plants: docs/search_family.md), `ln ff`
 /// in `windows` ([`edge_windows`]) at [`EDGE_SCAN_PER_SPACING`] points per `spacing_ln`,
-/// at most [`EDGE_SCAN_MAX_POINTS`] in all. On the edge the CgLp keeps its shape and
+/// at most `max_points` in all ([`edge_max_points`]). On the edge the CgLp keeps its shape and
 /// slides in frequency, so the step in `ln ff` is the step at which the loop's cross-overs
 /// pass the measured points.
 fn edge_candidates(
     space: &SearchSpace<3>,
     spacing_ln: f64,
     windows: &[(f64, f64)],
+    max_points: usize,
 ) -> Vec<[f64; 3]> {
     let length: f64 = windows.iter().map(|w| w.1 - w.0).sum();
-    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max(length / EDGE_SCAN_MAX_POINTS as f64);
+    let h = (spacing_ln / EDGE_SCAN_PER_SPACING).max(length / max_points.max(1) as f64);
     windows
         .iter()
         .flat_map(|&(lo, hi)| {
@@ -781,7 +800,7 @@ fn edge_candidates(
 /// The edge's points on either side of every phase event in `windows`
 /// ([`Search::phase_events`]: an extremum of the loop's phase at a measured frequency on
 /// a bound of the band), [`PHASE_EVENT_OFFSET`] of the data's spacing away, at most
-/// [`EDGE_SCAN_MAX_POINTS`] (the events nearest the windows' start kept). A feasible
+/// `max_points` ([`edge_max_points`]; the events nearest the windows' start kept). A feasible
 /// island that opens where a band splits starts at such an event, however narrow it is
 /// (docs/method.md §6, "Phase events").
 fn phase_event_candidates(
@@ -789,13 +808,14 @@ fn phase_event_candidates(
     space: &SearchSpace<3>,
     spacing_ln: f64,
     windows: &[(f64, f64)],
+    max_points: usize,
 ) -> Vec<[f64; 3]> {
     let d = PHASE_EVENT_OFFSET * spacing_ln;
     ctx.phase_events(space.lo[0], space.lo[2], windows)
         .into_iter()
         .flat_map(|s| [s - d, s + d])
         .filter(|s| (space.lo[1]..=space.hi[1]).contains(s))
-        .take(EDGE_SCAN_MAX_POINTS)
+        .take(max_points)
         .map(|s| [space.lo[0], s, space.lo[2]])
         .collect()
 }
@@ -944,6 +964,17 @@ fn active_constraints(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Reference (by hand): the edge stage's bound on its points, [`EDGE_SCAN_MAX_WORK`]
+    /// divided by the search grid's frequencies, at most [`EDGE_SCAN_MAX_POINTS`].
+    #[test]
+    fn the_edge_stage_takes_fewer_points_on_a_denser_grid() {
+        assert_eq!(edge_max_points(0), 20_000);
+        assert_eq!(edge_max_points(3_110), 20_000);
+        assert_eq!(edge_max_points(4_000), 20_000);
+        assert_eq!(edge_max_points(4_001), 19_995);
+        assert_eq!(edge_max_points(20_100), 3_980);
+    }
 
     /// Reference (by hand): the runs of `true` and the merge of overlapping windows.
     #[test]
