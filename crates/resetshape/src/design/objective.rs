@@ -18,7 +18,7 @@ use crate::numerics::pattern_search::improves;
 use crate::progress::Progress;
 use crate::reset::shaped::hosidf_with_trigger;
 
-use super::sampled_cglp::SampledCglp;
+use super::sampled_cglp::{SampledCglp, LANES};
 use super::search::rank;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -569,23 +569,35 @@ impl<'a> Search<'a> {
         linear_phase: &[f64],
     ) -> Option<SampledResponse> {
         let w = &self.coarse.grid().omega();
-        let mut ln_mag = Vec::with_capacity(w.len());
-        let mut phase = Vec::with_capacity(w.len());
-        let scalars = SampledCglp::new(cglp);
-        for (i, &w) in w.iter().enumerate() {
-            let (m, p) = scalars
-                .as_ref()
-                .and_then(|s| s.log_polar(w, self.pi_over_omega[i]))
-                .unwrap_or_else(|| {
-                    let c = cglp
-                        .iter()
-                        .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
-                            acc * b.response(w)
-                        });
-                    (0.5 * c.norm_sqr().ln(), c.arg())
-                });
-            ln_mag.push(m + linear_ln_mag[i]);
-            phase.push(p + linear_phase[i]);
+        let n = w.len();
+        let (mut ln_mag, mut phase) = (vec![0.0; n], vec![0.0; n]);
+        let mut put = |i: usize, cglp_log_polar: Option<(f64, f64)>| {
+            let (m, p) = cglp_log_polar.unwrap_or_else(|| {
+                let c = cglp
+                    .iter()
+                    .fold(num_complex::Complex64::new(1.0, 0.0), |acc, b| {
+                        acc * b.response(w[i])
+                    });
+                (0.5 * c.norm_sqr().ln(), c.arg())
+            });
+            ln_mag[i] = m + linear_ln_mag[i];
+            phase[i] = p + linear_phase[i];
+        };
+        match SampledCglp::new(cglp) {
+            // The frequencies in groups of `LANES`, the last group filled with its last one.
+            Some(scalars) => {
+                for start in (0..n).step_by(LANES) {
+                    let at = |l: usize| (start + l).min(n - 1);
+                    let lanes = scalars.log_polar(
+                        std::array::from_fn(|l| w[at(l)]),
+                        std::array::from_fn(|l| self.pi_over_omega[at(l)]),
+                    );
+                    for (l, v) in lanes.into_iter().enumerate().take(n - start) {
+                        put(start + l, v);
+                    }
+                }
+            }
+            None => (0..n).for_each(|i| put(i, None)),
         }
         SampledResponse::from_log_polar(self.coarse.grid(), ln_mag, phase).ok()
     }
@@ -963,6 +975,48 @@ pub(crate) fn no_feasible_grid_point() -> Error {
 mod tests {
     use super::*;
     use num_complex::Complex64;
+
+    /// Reference: [`SampledResponse::new`] on the candidate's whole loop (every block's
+    /// `try_response` multiplied in complex arithmetic, the phase unwrapped along the
+    /// grid). The search's sampling (the CgLp's scalars four frequencies at a time in SIMD
+    /// lanes, added to the cached `ln|C·P|` and phase) gives the same ln-magnitude and
+    /// phase to 1e-12 (neper, rad) at every frequency, on grids of 101 to 104 log-spaced
+    /// points and the plant's resonance (every padding of the last group of lanes), for
+    /// CgLps across the tuner's box.
+    #[test]
+    fn the_searchs_sampled_loop_is_the_loop() {
+        use crate::lti::transfer_function::TransferFunction;
+        let plant = Chain::new(vec![Block::rational(
+            "P",
+            TransferFunction::new("P", &[4e6], &[1.0, 80.0, 4e6]).unwrap(),
+        )]);
+        let req = Requirements::new(1.5, 30.0, 80.0).unwrap();
+        let settings =
+            TuningSettings::new(0.3, 0.1, 9000.0, None, Method::Exact, Objective::FcNominal)
+                .unwrap();
+        for points in 101..=104 {
+            let analysis = Analysis::new(1.0, 1e4, points, 21).unwrap();
+            let ctx =
+                Search::new(&plant, &req, &analysis, &settings, (100.0, 150.0), points).unwrap();
+            for x in [
+                [0.3, 3000f64.ln(), 0.0],
+                [-0.5, 200f64.ln(), 1.0],
+                [0.9, 9000f64.ln(), 2.0],
+            ] {
+                let (_, chain) = ctx.chain(&x).unwrap();
+                let fast = ctx.sampled(&chain).unwrap();
+                let reference = SampledResponse::new(&chain, ctx.coarse.grid()).unwrap();
+                let n = reference.ln_mag.len();
+                assert_eq!(fast.ln_mag.len(), n);
+                for i in 0..n {
+                    let d = (fast.ln_mag[i] - reference.ln_mag[i])
+                        .abs()
+                        .max((fast.phase[i] - reference.phase[i]).abs());
+                    assert!(d < 1e-12, "{points} points, x {x:?}, point {i}: {d:e}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn smoothing_keeps_a_power_law_and_averages_alternating_noise() {

@@ -1,10 +1,11 @@
 //! The search's CgLp on its frequency grid, in scalars: `ln|𝒞1(jω)|` and `∠𝒞1(jω)` of a
 //! one-state reset element followed by first-order rational blocks (the unshaped CgLp: a
 //! FORE and a lead), with one exponential, one logarithm, one arc tangent and one division
-//! per frequency. The tuners sample thousands of candidates at every frequency of a
-//! measured FRF (docs/method.md §6), and this is the inner loop of all of them; the value is
-//! the SIDF of Theorem 3.1 that [`crate::closed_loop::block::Block::try_response`] gives,
-//! rearranged (the unit test checks it against that path).
+//! per frequency, four frequencies at a time in SIMD lanes. The tuners sample thousands of
+//! candidates at every frequency of a measured FRF (docs/method.md §6), and this is the
+//! inner loop of all of them; the value is the SIDF of Theorem 3.1 that
+//! [`crate::closed_loop::block::Block::try_response`] gives, rearranged (the unit test
+//! checks it against that path).
 //!
 //! With `a = A_R`, `b = B_R`, `c = C_R`, `ρ = A_ρ`, `d = D_R`, `e = e^{πa/ω}`,
 //! `λ = ω² + a²`, `q = 1 + ρe` and `T = (2/π)(1 − ρ) b ω² (1 + e)`, the SIDF of
@@ -18,7 +19,12 @@
 
 use std::f64::consts::PI;
 
+use wide::f64x4;
+
 use crate::closed_loop::block::Block;
+
+/// The frequencies [`SampledCglp::log_polar`] evaluates together.
+pub(crate) const LANES: usize = 4;
 
 /// A first-order block `(n1·s + n0)/(d1·s + d0)`.
 #[derive(Debug, Clone, Copy)]
@@ -84,40 +90,58 @@ impl SampledCglp {
         })
     }
 
-    /// `(ln|𝒞1(jω)|, ∠𝒞1(jω))` (the angle in (−π, π]) at `omega` (rad/s), with
-    /// `pi_over_omega = π/ω` given (a grid's, computed once); `None` where the SIDF's
-    /// steady state may not exist (`|ρe| ≥ 1`, as [`crate::reset::ResetElement::sidf`] has
-    /// it) or a value is not finite: the general path then gives the value or the error.
-    pub(crate) fn log_polar(&self, omega: f64, pi_over_omega: f64) -> Option<(f64, f64)> {
-        if !(omega.is_finite() && omega > 0.0) {
-            return None;
-        }
-        let (a, b, c, rho) = (self.a, self.b, self.c, self.rho);
-        let e = (a * pi_over_omega).exp();
-        let w2 = omega * omega;
+    /// `(ln|𝒞1(jω)|, ∠𝒞1(jω))` (the angle in (−π, π]) at the [`LANES`] frequencies
+    /// `omega` (rad/s) together, with `pi_over_omega = π/ω` given (a grid's, computed
+    /// once): the formula of the module in [`wide::f64x4`] lanes, the logarithm, arc
+    /// tangent and exponential by `wide`'s polynomials (within about one unit in the last
+    /// place of the C library's; the unit test checks the values against the general
+    /// path). A lane is `None` where the SIDF's steady state may not exist (`|ρe| ≥ 1`, as
+    /// [`crate::reset::ResetElement::sidf`] has it) or a value is not finite (also where
+    /// `|𝒞1|²` is subnormal, which `wide`'s logarithm does not resolve): the general path
+    /// then gives the value or the error.
+    pub(crate) fn log_polar(
+        &self,
+        omega: [f64; LANES],
+        pi_over_omega: [f64; LANES],
+    ) -> [Option<(f64, f64)>; LANES] {
+        let (a, b, c, rho) = (
+            f64x4::splat(self.a),
+            f64x4::splat(self.b),
+            f64x4::splat(self.c),
+            f64x4::splat(self.rho),
+        );
+        let w = f64x4::from(omega);
+        let e = (a * f64x4::from(pi_over_omega)).exp();
+        let w2 = w * w;
         let lambda = w2 + a * a;
-        if !(e.is_finite() && (rho * e).abs() < 1.0 && lambda > 0.0) {
-            return None;
-        }
-        let q = 1.0 + rho * e;
-        let t = self.k * w2 * (1.0 + e);
+        let q = f64x4::ONE + rho * e;
+        let t = f64x4::splat(self.k) * w2 * (f64x4::ONE + e);
         let s = lambda * lambda * q;
         // s·H1 = c(Tω − abqλ) + dλ²q − j c(bωqλ + aT).
-        let mut re = c * (t * omega - a * b * q * lambda) + self.d * s;
-        let mut im = -c * (b * omega * q * lambda + a * t);
+        let mut re = c * (t * w - a * b * q * lambda) + f64x4::splat(self.d) * s;
+        let mut im = -c * (b * w * q * lambda + a * t);
         let mut scale = s;
         for f in &self.after {
             // N·conj(D) with N = n0 + j n1 ω, D = d0 + j d1 ω.
-            let (nr, ni) = (f.n0, f.n1 * omega);
-            let (dr, di) = (f.d0, f.d1 * omega);
+            let (nr, ni) = (f64x4::splat(f.n0), f64x4::splat(f.n1) * w);
+            let (dr, di) = (f64x4::splat(f.d0), f64x4::splat(f.d1) * w);
             let (pr, pi) = (nr * dr + ni * di, ni * dr - nr * di);
             (re, im) = (re * pr - im * pi, re * pi + im * pr);
             scale *= dr * dr + di * di;
         }
         let ratio = (re * re + im * im) / (scale * scale);
-        let ln_mag = 0.5 * ratio.ln();
-        let phase = im.atan2(re);
-        (ln_mag.is_finite() && phase.is_finite()).then_some((ln_mag, phase))
+        let ln_mag = (f64x4::HALF * ratio.ln()).to_array();
+        let phase = im.atan2(re).to_array();
+        let (e, lambda) = (e.to_array(), lambda.to_array());
+        std::array::from_fn(|i| {
+            let steady = omega[i].is_finite()
+                && omega[i] > 0.0
+                && e[i].is_finite()
+                && (self.rho * e[i]).abs() < 1.0
+                && lambda[i] > 0.0;
+            (steady && ln_mag[i].is_finite() && phase[i].is_finite())
+                .then_some((ln_mag[i], phase[i]))
+        })
     }
 }
 
@@ -141,17 +165,23 @@ mod tests {
                         .chain()
                         .unwrap();
                     let k = SampledCglp::new(&chain.blocks).expect("an unshaped CgLp");
-                    for i in 0..=400 {
-                        let f = 10f64.powf(-2.0 + 8.0 * f64::from(i) / 400.0);
-                        let w = 2.0 * PI * f;
-                        let r = chain
-                            .blocks
-                            .iter()
-                            .map(|b| b.try_response(w).unwrap())
-                            .product::<num_complex::Complex64>();
-                        let (lm, ph) = k.log_polar(w, PI / w).expect("a steady state");
-                        let d = (lm - r.norm().ln()).abs().max((ph - r.arg()).abs());
-                        assert!(d < 1e-12, "γ {gamma} fr {fr} ratio {ratio} f {f}: {d:e}");
+                    for i in (0..400).step_by(LANES) {
+                        let f: [f64; LANES] = std::array::from_fn(|l| {
+                            10f64.powf(-2.0 + 8.0 * (i + l) as f64 / 399.0)
+                        });
+                        let w = f.map(|f| 2.0 * PI * f);
+                        let lanes = k.log_polar(w, w.map(|w| PI / w));
+                        for l in 0..LANES {
+                            let r = chain
+                                .blocks
+                                .iter()
+                                .map(|b| b.try_response(w[l]).unwrap())
+                                .product::<num_complex::Complex64>();
+                            let (lm, ph) = lanes[l].expect("a steady state");
+                            let d = (lm - r.norm().ln()).abs().max((ph - r.arg()).abs());
+                            let f = f[l];
+                            assert!(d < 1e-12, "γ {gamma} fr {fr} ratio {ratio} f {f}: {d:e}");
+                        }
                     }
                 }
             }

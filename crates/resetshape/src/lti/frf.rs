@@ -199,6 +199,11 @@ impl Frf {
     /// Interpolated unwrapped phase (rad); clamps to the end samples outside the range.
     pub fn phase(&self, omega: f64) -> f64 {
         let (i, t) = self.locate(omega);
+        self.phase_in(i, t)
+    }
+
+    /// The phase interpolated at `t` of the segment `i` ([`Self::locate`]).
+    fn phase_in(&self, i: usize, t: f64) -> f64 {
         self.phase[i] + t * (self.phase[i + 1] - self.phase[i])
     }
 
@@ -206,7 +211,7 @@ impl Frf {
     pub fn response(&self, omega: f64) -> Complex64 {
         let (i, t) = self.locate(omega);
         let m = (self.ln_mag[i] + t * (self.ln_mag[i + 1] - self.ln_mag[i])).exp();
-        Complex64::from_polar(m, self.phase(omega))
+        Complex64::from_polar(m, self.phase_in(i, t))
     }
 }
 
