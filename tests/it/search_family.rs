@@ -185,6 +185,88 @@ fn phase_events_agree_with_an_independent_computation() {
     }
 }
 
+/// The tuner's edge candidates come from the band splits among the phase events
+/// (`Search::band_split_events`: the measured frequency an extremum of the loop's phase
+/// among its neighbours). Reference, counted from the public responses: the number of
+/// crossings of the bound by the loop's phase (unwrapped along the measured frequencies,
+/// each frequency's phase the `arg` of the CgLp's response times the data's) changes
+/// between 1e-8 before and 1e-8 after an event in `ln ff` exactly when it is a split
+/// (through a monotone stretch a crossing only moves to the next interval). Members of
+/// `phase_events_agree_with_an_independent_computation`, events within 1e-7 of another or
+/// at the first or last measured frequency left out; both kinds must occur.
+#[test]
+fn band_splits_are_the_events_where_the_bounds_crossings_change() {
+    use super::frf_family::with_search;
+    use resetshape::design::cglp::Cglp;
+    use resetshape::lti::frf::unwrap_near;
+    for (plant, points, draw, ff_hz) in [
+        (Plant::P621, 800, 16, 4074.81f64),
+        (Plant::VoiceCoil, 1500, 0, 6535.0),
+    ] {
+        let p = Member {
+            plant,
+            points,
+            noise: 0.02,
+            draw,
+        }
+        .problem();
+        let range = (ff_hz.ln() - 0.3, ff_hz.ln() + 0.3);
+        let (all, splits, gamma, nu) = with_search(&p, |search, settings| {
+            (
+                search.phase_events(settings.gamma_min(), 1e-9, &[range]),
+                search.band_split_events(settings.gamma_min(), 1e-9, &[range]),
+                settings.gamma_min(),
+                settings.nu(),
+            )
+        });
+        let w = p.analysis.grid().omega();
+        let shape = p.linear_shape();
+        let knots = shape.measured_omega(w[0], w[w.len() - 1]);
+        let linear: Vec<_> = knots.iter().map(|&k| shape.response(k)).collect();
+        let levels = [p.requirements.pm_min_deg(), p.requirements.pm_max_deg()]
+            .map(|pm| (pm - 180.0).to_radians());
+        // The crossings of each bound by the loop's phase over the measured frequencies.
+        let crossings = |s: f64| -> [usize; 2] {
+            let ff = s.exp();
+            let c = Cglp::new(nu * ff * 1e-9f64.exp(), ff, gamma, None)
+                .and_then(|c| c.chain())
+                .unwrap();
+            let mut phase = Vec::with_capacity(knots.len());
+            for (&k, &lin) in knots.iter().zip(&linear) {
+                let raw = (c.response(k) * lin).arg();
+                let prev = phase.last().copied().unwrap_or(shape.continuous_phase(k));
+                phase.push(unwrap_near(raw, prev));
+            }
+            levels.map(|level| {
+                phase
+                    .windows(2)
+                    .filter(|p| (p[0] - level).signum() != (p[1] - level).signum())
+                    .count()
+            })
+        };
+        let (mut kept, mut dropped) = (0, 0);
+        for (i, &e) in all.iter().enumerate() {
+            let near = |j: usize| all.get(j).is_some_and(|&o| (o - e).abs() < 1e-7);
+            if (i > 0 && near(i - 1)) || near(i + 1) {
+                continue;
+            }
+            let changes = crossings(e - 1e-8) != crossings(e + 1e-8);
+            let split = splits.contains(&e);
+            assert_eq!(split, changes, "{points} points: the event at ln ff = {e}");
+            if split {
+                kept += 1;
+            } else {
+                dropped += 1;
+            }
+        }
+        assert!(
+            kept > 0 && dropped > 0,
+            "{points} points: {kept} kept, {dropped} dropped"
+        );
+        eprintln!("{points} points: {kept} splits, {dropped} other events");
+    }
+}
+
 /// Reference: the separate calls. The search along the edge takes a point's bound and its
 /// check from one sampling of its loop (`Search::objective_with_bound`); on three members
 /// (both plants, 400 to 1 500 points), at 300 points of the edge around the tuner's region

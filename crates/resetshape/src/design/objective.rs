@@ -463,6 +463,22 @@ impl<'a> Search<'a> {
     /// [`PHASE_EVENT_TOL_LN`]; no evaluation of the objective is needed. Empty without
     /// measured data.
     pub fn phase_events(&self, gamma: f64, r: f64, windows: &[(f64, f64)]) -> Vec<f64> {
+        self.events(gamma, r, windows, false)
+    }
+
+    /// The [`Self::phase_events`] where a band splits or closes: those whose measured
+    /// frequency is an extremum of the loop's phase among its neighbours in the data (at
+    /// the event's `s`; the first and the last measured frequency always count). At any
+    /// other event the crossing of the bound only passes through a measured frequency: the
+    /// band's edge, KP and the cross-overs move continuously, and the feasible set does
+    /// not change abruptly.
+    pub fn band_split_events(&self, gamma: f64, r: f64, windows: &[(f64, f64)]) -> Vec<f64> {
+        self.events(gamma, r, windows, true)
+    }
+
+    /// [`Self::phase_events`], only the band splits ([`Self::band_split_events`]) when
+    /// `splits_only`.
+    fn events(&self, gamma: f64, r: f64, windows: &[(f64, f64)], splits_only: bool) -> Vec<f64> {
         let w = self.coarse_omega();
         let knots: Vec<(f64, f64)> = self
             .linear_shape
@@ -494,7 +510,7 @@ impl<'a> Search<'a> {
                 .iter()
                 .map(|&s| self.cglp_blocks(&[gamma, s, r]).map(|(_, b)| b))
                 .collect();
-            for &(omega, linear) in &knots {
+            for (ki, &(omega, linear)) in knots.iter().enumerate() {
                 let phase: Vec<Option<f64>> = blocks
                     .iter()
                     .map(|b| {
@@ -530,7 +546,21 @@ impl<'a> Search<'a> {
                                 None => break,
                             }
                         }
-                        events.push(0.5 * (a + b));
+                        let e = 0.5 * (a + b);
+                        let splits = || {
+                            let (Some(prev), Some(next)) = (ki.checked_sub(1), knots.get(ki + 1))
+                            else {
+                                return true;
+                            };
+                            let at = |&(w, lin): &(f64, f64)| cglp_phase(e, w).map(|p| p + lin);
+                            match (at(&knots[prev]), at(&knots[ki]), at(next)) {
+                                (Some(p0), Some(p1), Some(p2)) => (p1 - p0) * (p2 - p1) <= 0.0,
+                                _ => true,
+                            }
+                        };
+                        if !splits_only || splits() {
+                            events.push(e);
+                        }
                     }
                 }
             }
