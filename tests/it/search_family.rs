@@ -151,20 +151,17 @@ fn tuned_designs_on_noisy_frfs_keep_the_band_on_the_final_check() {
     }
 }
 
-/// The tuner's phase events (`Search::phase_events`: the loop's unwrapped phase at each
-/// measured frequency, bracketed every 0.01 in `ln ff`, bisected to 1e-12) against the
-/// reference's own computation (`frf_family::edge_phase_events`: the phase modulo 360° from
-/// the public responses, bracketed every 0.005, bisected to 1e-13) on the edge around
-/// each member's optimum: the same events, one to one, within 1e-9 in `ln ff`. Members:
-/// P-621 at 800 points, 2 %, draw 16, whose optimum is an island 3.7e-4 wide in `ln ff`
-/// that opens at such an event, and the voice coil at 1 500 points, 2 %, draw 0.
-#[test]
-fn phase_events_agree_with_an_independent_computation() {
-    use super::frf_family::{edge_phase_events, with_search};
-    for (plant, points, draw, ff_hz) in [
+/// The members of the phase-event tests, each with its number of points and the edge's
+/// range in `ln ff` (±0.3 around its optimum): P-621 at 800 points, 2 %, draw 16, whose
+/// optimum is an island 3.7e-4 wide in `ln ff` that opens at such an event, and the voice
+/// coil at 1 500 points, 2 %, draw 0.
+fn event_members() -> Vec<(usize, resetshape_app::config::Problem, (f64, f64))> {
+    [
         (Plant::P621, 800, 16, 4074.81f64),
         (Plant::VoiceCoil, 1500, 0, 6535.0),
-    ] {
+    ]
+    .into_iter()
+    .map(|(plant, points, draw, ff_hz)| {
         let p = Member {
             plant,
             points,
@@ -172,7 +169,21 @@ fn phase_events_agree_with_an_independent_computation() {
             draw,
         }
         .problem();
-        let range = (ff_hz.ln() - 0.3, ff_hz.ln() + 0.3);
+        (points, p, (ff_hz.ln() - 0.3, ff_hz.ln() + 0.3))
+    })
+    .collect()
+}
+
+/// The tuner's phase events (`Search::phase_events`: the loop's unwrapped phase at each
+/// measured frequency, bracketed every 0.01 in `ln ff`, bisected to 1e-12) against the
+/// reference's own computation (`frf_family::edge_phase_events`: the phase modulo 360° from
+/// the public responses, bracketed every 0.005, bisected to 1e-13) on the edge around
+/// each member's optimum: the same events, one to one, within 1e-9 in `ln ff`, on the
+/// members of [`event_members`].
+#[test]
+fn phase_events_agree_with_an_independent_computation() {
+    use super::frf_family::{edge_phase_events, with_search};
+    for (points, p, range) in event_members() {
         let tuner = with_search(&p, |search, settings| {
             search.phase_events(settings.gamma_min(), 1e-9, &[range])
         });
@@ -191,26 +202,14 @@ fn phase_events_agree_with_an_independent_computation() {
 /// crossings of the bound by the loop's phase (unwrapped along the measured frequencies,
 /// each frequency's phase the `arg` of the CgLp's response times the data's) changes
 /// between 1e-8 before and 1e-8 after an event in `ln ff` exactly when it is a split
-/// (through a monotone stretch a crossing only moves to the next interval). Members of
-/// `phase_events_agree_with_an_independent_computation`, events within 1e-7 of another or
-/// at the first or last measured frequency left out; both kinds must occur.
+/// (through a monotone stretch a crossing only moves to the next interval). On the members
+/// of [`event_members`], events within 1e-7 of another left out; both kinds must occur.
 #[test]
 fn band_splits_are_the_events_where_the_bounds_crossings_change() {
     use super::frf_family::with_search;
     use resetshape::design::cglp::Cglp;
     use resetshape::lti::frf::unwrap_near;
-    for (plant, points, draw, ff_hz) in [
-        (Plant::P621, 800, 16, 4074.81f64),
-        (Plant::VoiceCoil, 1500, 0, 6535.0),
-    ] {
-        let p = Member {
-            plant,
-            points,
-            noise: 0.02,
-            draw,
-        }
-        .problem();
-        let range = (ff_hz.ln() - 0.3, ff_hz.ln() + 0.3);
+    for (points, p, range) in event_members() {
         let (all, splits, gamma, nu) = with_search(&p, |search, settings| {
             (
                 search.phase_events(settings.gamma_min(), 1e-9, &[range]),
