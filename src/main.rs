@@ -44,9 +44,16 @@ impl<T: Choice> TypedValueParser for ChoiceParser<T> {
         T::parse("", &text).map_err(|_| {
             let mut e = clap::Error::new(ErrorKind::InvalidValue).with_cmd(cmd);
             if let Some(arg) = arg {
+                // A flag with another spelling is named in both: the user's is one of them.
+                let also: Vec<String> = arg
+                    .get_all_aliases()
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|a| format!(" (or --{a})"))
+                    .collect();
                 e.insert(
                     ContextKind::InvalidArg,
-                    ContextValue::String(arg.to_string()),
+                    ContextValue::String(format!("{arg}{}", also.concat())),
                 );
             }
             e.insert(

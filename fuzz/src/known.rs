@@ -593,5 +593,14 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
     ));
     f11.must_accept = Some(d("the repository's own FRF configuration"));
     v.push(f11);
+    v.push(names(
+        with_config(
+            c,
+            "F14 export --discretization TUSTIN refused naming only --discretisation",
+            &export_args(&["--discretization", "TUSTIN"]),
+            config(c, "p621"),
+        ),
+        &["--discretization"],
+    ));
     v
 }

@@ -350,6 +350,20 @@ fn discretisation_has_one_spelling_and_accepts_the_other() {
     assert_ne!(controller(&["--discretisation", "tustin"], "t"), british);
     let help = ok(d, &["export", "--help"]);
     assert!(help.contains("--discretisation"), "{help}");
+    // A bad value is refused naming the spelling the user wrote (fuzz `flags`, seed 17).
+    for flag in ["--discretisation", "--discretization"] {
+        let out = run_in(
+            d,
+            &["export", "--fs-hz", "20000", "--out", "x", flag, "TUSTIN"],
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{err}");
+        assert!(
+            err.contains(&format!("{flag} ")) || err.contains(&format!("{flag})")),
+            "{err}"
+        );
+        assert!(!d.join("x").exists());
+    }
 }
 
 #[test]
