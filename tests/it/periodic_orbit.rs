@@ -365,7 +365,7 @@ fn an_orbit_that_does_not_exist_is_an_error_and_an_undefined_point() {
     );
     let line = resetshape_app::df_text::df_prediction_text(&d);
     assert!(
-        line.contains("3 points without a converged orbit"),
+        line.contains("3 points without a periodic orbit, e.g. kappa="),
         "{line}"
     );
     // A bounded iteration count that is too small says so.
@@ -383,4 +383,55 @@ fn an_orbit_that_does_not_exist_is_an_error_and_an_undefined_point() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("omega"), "{e}");
+}
+
+/// A pass of the period map stops at `max_resets_per_period` resets with the reason. The
+/// paper's CgLp at 100 Hz resets twice per period: a bound of 1 stops it, the default
+/// (`ORBIT_MAX_RESETS`) does not. With the P-621's resonance overdamped (ζm = 2 instead of
+/// 0.0089, a fuzzed configuration whose design took 20 s) the loop at κ̄ and 1 Hz chatters:
+/// the exact simulator (an independent integrator) resets more than `ORBIT_MAX_RESETS`
+/// times in its first period, and the orbit is refused as chattering instead of being
+/// iterated over thousands of resets per pass.
+#[test]
+fn a_chattering_loop_is_refused_at_the_reset_bound() {
+    use resetshape::closed_loop::periodic_orbit::ORBIT_MAX_RESETS;
+    let lp = cglp_loop(P621_TOML, |k| k);
+    let w = 2.0 * PI * 100.0;
+    assert_eq!(orbit(&lp, 100.0).resets_per_period(), 2);
+    let one = OrbitSettings {
+        max_resets_per_period: 1,
+        ..OrbitSettings::default()
+    };
+    let e = periodic_orbit(&lp, w, &one).unwrap_err().to_string();
+    assert!(
+        e.contains("chatters: more than 1 resets in one period"),
+        "{e}"
+    );
+
+    let overdamped = P621_TOML.replacen("zeta_m = 0.0089 ", "zeta_m = 2.0 ", 1);
+    assert_ne!(overdamped, P621_TOML);
+    let lp = cglp_loop(&overdamped, |k| k);
+    let tr = simulate_exact(
+        &lp,
+        &Reference::Sine {
+            amplitude: 1.0,
+            f_hz: 1.0,
+        },
+        &ExactOptions::new(1.0, 1e-5),
+    )
+    .unwrap();
+    eprintln!(
+        "simulated: {} resets in the first period",
+        tr.reset_times_s.len()
+    );
+    assert!(tr.reset_times_s.len() > ORBIT_MAX_RESETS);
+    let t = std::time::Instant::now();
+    let e = periodic_orbit(&lp, 2.0 * PI, &OrbitSettings::default())
+        .unwrap_err()
+        .to_string();
+    eprintln!("{e} ({:.0} ms)", t.elapsed().as_secs_f64() * 1e3);
+    assert!(
+        e.contains(&format!("chatters: more than {ORBIT_MAX_RESETS} resets")),
+        "{e}"
+    );
 }

@@ -40,9 +40,10 @@ pub fn df_prediction_text(d: &DfPrediction) -> String {
             s.push_str(&format!("; resets per period {lo}–{hi}"));
         }
     }
-    if !d.undefined.is_empty() {
+    if let Some((at, why)) = d.undefined.iter().next() {
         s.push_str(&format!(
-            "; {} points without a converged orbit (see df_prediction.undefined)",
+            "; {} points without a periodic orbit, e.g. {at}: {why} (all in \
+             df_prediction.undefined)",
             d.undefined.len()
         ));
     }

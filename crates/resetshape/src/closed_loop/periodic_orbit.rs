@@ -59,8 +59,21 @@ pub const ORBIT_MAX_ITERATIONS: usize = 80;
 /// Default of [`OrbitSettings::min_steps_per_period`].
 pub const ORBIT_MIN_STEPS: usize = 512;
 
+/// Default of [`OrbitSettings::max_resets_per_period`]. The describing functions describe
+/// two resets per period; the loops of the repository's examples settle on 2 to 6. A pass
+/// of the period map with more resets than this chatters: its cost grows with every reset
+/// (an exponential per reset and per root-finding step; thousands per period on an
+/// overdamped plant at 1 Hz took seconds per frequency), and no describing function
+/// describes it.
+pub const ORBIT_MAX_RESETS: usize = 64;
+
 /// Largest number of steps per period: beyond it the loop is too stiff for this frequency.
-pub const ORBIT_MAX_STEPS: usize = 2_000_000;
+/// A describing-function check computes some 150 orbits of two or three passes each; at
+/// this bound a pass of a 10-state loop costs about 40 ms, so the check takes seconds. The
+/// repository's examples need at most 161 044 (`configs/p621_shaped.toml` at 1 Hz); a CgLp
+/// with its lead pole at 10 MHz needed 1.8 million at 173 Hz and the check took 12 s with
+/// the former bound of 2 million.
+pub const ORBIT_MAX_STEPS: usize = 500_000;
 
 /// Step bound `STEP_RHO/ρ(A)` (as [`crate::simulation::hybrid`]).
 const STEP_RHO: f64 = 0.2;
@@ -80,6 +93,9 @@ pub struct OrbitSettings {
     pub min_steps_per_period: usize,
     /// Harmonics `n = 1 ..= max_harmonic` of `e` are returned.
     pub max_harmonic: usize,
+    /// Resets in one pass of the period map at most: beyond it the pass stops with an
+    /// error (the loop chatters at this frequency).
+    pub max_resets_per_period: usize,
 }
 
 impl Default for OrbitSettings {
@@ -89,6 +105,7 @@ impl Default for OrbitSettings {
             tolerance: ORBIT_TOL,
             min_steps_per_period: ORBIT_MIN_STEPS,
             max_harmonic: 1,
+            max_resets_per_period: ORBIT_MAX_RESETS,
         }
     }
 }
@@ -165,6 +182,7 @@ struct Flow {
     step_exp_t: DMatrix<f64>,
     band: f64,
     dwell: f64,
+    max_resets: usize,
 }
 
 /// One reset-to-reset segment `[t0, t0 + len)` of a pass, free part `z0` after its
@@ -266,6 +284,7 @@ impl Flow {
             h,
             band: 1e-12 * amp.max(f64::MIN_POSITIVE),
             dwell: 1e-9 * period,
+            max_resets: settings.max_resets_per_period,
         })
     }
 
@@ -497,8 +516,13 @@ impl Flow {
                     on_grid = false;
                     dwell_until = tc + self.dwell;
                     t = tc;
-                    if reset_times.len() > 64 * self.steps.max(1) {
-                        return Err(numerics("Zeno resets in the period map".into()));
+                    if reset_times.len() > self.max_resets {
+                        return Err(numerics(format!(
+                            "at {:.6} Hz the loop chatters: more than {} resets in one period \
+                             of the period map (the describing functions describe two)",
+                            hz(self.omega),
+                            self.max_resets
+                        )));
                     }
                 }
             }
