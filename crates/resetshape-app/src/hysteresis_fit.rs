@@ -121,6 +121,7 @@ pub fn gain_command(
             ))
         }
     };
+    let in_file = |e: Error| e.within(&model_json.display().to_string());
     let slopes = match (&mut model, g.nominal_gain_um_per_v) {
         (FittedModel::Pi(m), Some(g_n)) if compensated => {
             let mut chain = CompensatedPi::new(m, g_n)?;
@@ -128,9 +129,9 @@ pub fn gain_command(
                 .iter()
                 .map(|&a| sampled_slope_bounds(&mut chain, a, offset_v))
                 .collect::<Result<_>>()?;
-            SlopeBounds::from_pairs(amplitudes_v, &pairs)?
+            SlopeBounds::from_pairs(amplitudes_v, &pairs).map_err(in_file)?
         }
-        (m, _) => model_slope_bounds(m, amplitudes_v, offset_v)?,
+        (m, _) => model_slope_bounds(m, amplitudes_v, offset_v).map_err(in_file)?,
     };
     let mut v = serde_json::to_value(&g)
         .map_err(|e| Error::Numerics(format!("cannot serialise the gain report: {e}")))?;

@@ -29,7 +29,8 @@ use serde::Serialize;
 use super::bouc_wen::BoucWenModel;
 use super::operator::Hysteresis;
 use super::prandtl_ishlinskii::PiModel;
-use crate::error::{Error, Result};
+use crate::error::{invalid, Error, Result};
+use crate::limits::MAX_KAPPA;
 
 /// Input samples per loop branch (half period) of the sampled bounds.
 pub const SAMPLES_PER_BRANCH: usize = 4000;
@@ -50,8 +51,15 @@ pub struct SlopeBounds {
 
 impl SlopeBounds {
     /// Gathers per-amplitude `(min, max)` pairs; errors when a least slope is not > 0
-    /// (a falling or flat branch: no positive gain interval covers it) or not finite.
+    /// (a falling or flat branch: no positive gain interval covers it) or not finite, or
+    /// when the κ they span exceeds [`MAX_KAPPA`] (a nearly flat branch).
     pub fn from_pairs(amplitudes_v: &[f64], pairs: &[(f64, f64)]) -> Result<Self> {
+        if pairs.is_empty() || pairs.len() != amplitudes_v.len() {
+            return Err(invalid(
+                "amplitudes_v",
+                "one (min, max) pair per amplitude, at least one",
+            ));
+        }
         let lo: Vec<f64> = pairs.iter().map(|p| p.0).collect();
         let hi: Vec<f64> = pairs.iter().map(|p| p.1).collect();
         if let Some(i) = lo
@@ -68,15 +76,37 @@ impl SlopeBounds {
                 ),
             });
         }
-        let s_min = lo.iter().cloned().fold(f64::INFINITY, f64::min);
-        let s_max = hi.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let (i_min, s_min) = extreme(&lo, |a, b| a < b);
+        let (i_max, s_max) = extreme(&hi, |a, b| a > b);
+        let kappa = s_max / s_min;
+        if kappa > MAX_KAPPA {
+            return Err(Error::Model {
+                block: "hysteresis".into(),
+                reason: format!(
+                    "the incremental slopes along the loops span κ = {kappa:.4e} (largest dy/du \
+                     {s_max:.4e} at {} V, least {s_min:.4e} at {} V), beyond κ's limit of \
+                     {MAX_KAPPA}: a branch of the model is nearly flat, and no robust design \
+                     covers such an interval",
+                    amplitudes_v[i_max], amplitudes_v[i_min]
+                ),
+            });
+        }
         Ok(Self {
             amplitudes_v: amplitudes_v.to_vec(),
             slope_min_um_per_v: lo,
             slope_max_um_per_v: hi,
-            kappa_max_slope: s_max / s_min,
+            kappa_max_slope: kappa,
         })
     }
+}
+
+/// The index and value of the first element of `v` that no other beats (`better(a, b)`:
+/// `a` beats `b`).
+fn extreme(v: &[f64], better: impl Fn(f64, f64) -> bool) -> (usize, f64) {
+    v.iter().enumerate().fold(
+        (0, v[0]),
+        |m, (i, &x)| if better(x, m.1) { (i, x) } else { m },
+    )
 }
 
 /// Closed-form slope bounds of a PI operator along its loop of amplitude `amplitude_v`
@@ -254,4 +284,29 @@ pub fn model_slope_bounds(
         .collect::<Result<_>>()?;
     model.operator_mut().reset();
     SlopeBounds::from_pairs(amplitudes_v, &pairs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kappa_is_the_largest_slope_over_the_least_and_bounded() {
+        // Reference: the ratio by hand (largest max 3 at 2 V, least min 0.5 at 2 V).
+        let b = SlopeBounds::from_pairs(&[1.0, 2.0], &[(1.0, 2.0), (0.5, 3.0)]).unwrap();
+        assert_eq!(b.kappa_max_slope, 6.0);
+        // At the limit of κ (limits::MAX_KAPPA) accepted, beyond it refused with the
+        // slopes and amplitudes that decided it.
+        let at = SlopeBounds::from_pairs(&[1.0], &[(1e-3, 1.0)]).unwrap();
+        assert_eq!(at.kappa_max_slope, MAX_KAPPA);
+        let e = SlopeBounds::from_pairs(&[1.0, 5.0], &[(1.0, 2.0), (1e-4, 1.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("span κ = 2.0000e4 (largest dy/du 2.0000e0 at 1 V, least 1.0000e-4 at 5 V)"),
+            "{e}"
+        );
+        assert!(SlopeBounds::from_pairs(&[], &[]).is_err());
+        assert!(SlopeBounds::from_pairs(&[1.0], &[(0.0, 1.0)]).is_err());
+    }
 }
