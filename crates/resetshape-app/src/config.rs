@@ -20,7 +20,6 @@ use resetshape::design::tuning::{Method, Objective, TuningSettings};
 use resetshape::error::{finite, invalid, positive, short, Error, Result};
 use resetshape::lti::frequency::{hz, rad_s};
 use resetshape::lti::transfer_function::TransferFunction;
-use resetshape::simulation::discrete::NO_PREWARP_HZ;
 
 /// The built-in configuration of the paper's P-621 stage (printed by `resetshape example`).
 pub const P621_TOML: &str = include_str!("../../../configs/p621.toml");
@@ -127,7 +126,7 @@ pub struct ImplementationSpec {
     )]
     pub discretisation: Option<String>,
     /// Tustin's pre-warping frequency (Hz); 0: plain Tustin, no pre-warping
-    /// ([`NO_PREWARP_HZ`]); absent: the controller's most lightly damped pair
+    /// ([`NO_PREWARP_HZ`](resetshape::simulation::discrete::NO_PREWARP_HZ)); absent: the controller's most lightly damped pair
     /// ([`resetshape::simulation::prewarp::lightly_damped_hz`]), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub prewarp_hz: Option<f64>,
@@ -184,8 +183,7 @@ impl ImplementationSpec {
                 ),
             ));
         }
-        if let Some(p) = self.prewarp_hz.filter(|&p| p != NO_PREWARP_HZ) {
-            resetshape::limits::frequency_hz("implementation.prewarp_hz", p)?;
+        if let Some(p) = self.prewarp_hz {
             resetshape::simulation::discrete::Discretisation::Tustin {
                 prewarp_hz: Some(p),
             }
@@ -365,8 +363,13 @@ impl SimulationSpec {
                 ));
             }
         }
-        if let Some(p) = self.prewarp_hz.filter(|&p| p != NO_PREWARP_HZ) {
-            resetshape::limits::frequency_hz("simulation.prewarp_hz", p)?;
+        if let Some(p) = self.prewarp_hz {
+            // The sampling rate is checked with the discretisation (it may come from a
+            // flag); here the frequency alone.
+            resetshape::simulation::discrete::Discretisation::Tustin {
+                prewarp_hz: Some(p),
+            }
+            .validate(f64::INFINITY, "simulation.prewarp_hz")?;
         }
         self.discretisation()?;
         self.references_in(base_dir)?;

@@ -121,6 +121,13 @@ impl Discretisation {
             prewarp_hz: Some(fp),
         } = *self
         {
+            if fp == NO_PREWARP_HZ && fp.is_sign_negative() {
+                // −0 compares equal to 0 but is written as -0.0: a sign the user typed.
+                return Err(invalid(
+                    field,
+                    "must be 0 (no pre-warping) or a frequency, got -0",
+                ));
+            }
             if fp == NO_PREWARP_HZ {
                 return Ok(());
             }
