@@ -59,6 +59,16 @@ fn with_config(c: &Corpus, label: &str, args: &[&str], text: String) -> Case {
         ))
 }
 
+/// `text` with its one `from` replaced by `to` (a case whose edit missed would test nothing).
+fn replaced(text: &str, from: &str, to: &str) -> String {
+    assert_eq!(
+        text.matches(from).count(),
+        1,
+        "`{from}` once in the configuration"
+    );
+    text.replace(from, to)
+}
+
 fn names(case: Case, names: &[&str]) -> Case {
     case.names(names, None)
 }
@@ -601,6 +611,40 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
             config(c, "p621"),
         ),
         &["--discretization"],
+    ));
+    let hysteresis = config(c, "p621_hysteresis");
+    v.push(with_config(
+        c,
+        "F15 design of an overdamped P-621 (zeta_m = 2) with the report: past 20 s",
+        &args("design cfg/c.toml --report rep"),
+        replaced(&hysteresis, "zeta_m = 0.0089 ", "zeta_m = 2.0 "),
+    ));
+    v.push(with_config(
+        c,
+        "F16 design with the CgLp's lead pole at 10 MHz: 11.4 s",
+        &args("design cfg/c.toml --json design.json"),
+        replaced(&hysteresis, "ff_hz = 4206.0 ", "ff_hz = 1e7 "),
+    ));
+    let mut bw = bw_true(c);
+    bw["exponent"] = serde_json::json!(2.0);
+    v.push(names(
+        model_case(
+            "F17 hysteresis gain of a Bouc–Wen model with exponent 2: kappa_max_slope 4.2e13",
+            &args("hysteresis gain model/m.json --amplitudes-v 1,5 --json out.json"),
+            bw,
+        )
+        .refuse("a κ beyond 1000 from a nearly flat branch"),
+        &["model/m.json"],
+    ));
+    v.push(names(
+        with_config(
+            c,
+            "F18 export --prewarp-hz -0e0 accepted, `prewarp_hz: -0.0` written",
+            &export_args(&["--prewarp-hz=-0e0"]),
+            config(c, "p621_target"),
+        )
+        .refuse("a negative zero"),
+        &["--prewarp-hz"],
     ));
     v
 }
