@@ -1051,3 +1051,49 @@ fn a_report_folder_keeps_what_resetshape_did_not_write() {
     succeeds_keeping_notes();
     assert!(std::fs::read_to_string(&index).unwrap().contains("<html"));
 }
+
+/// An operator error of `verify` and `hysteresis gain` names the model file the user gave.
+/// Reference: the loops of the Bouc–Wen model of `data/` with β = 1 and exponent 2 fall
+/// (dy/du < 0) along the 5 V loop of a 10 V travel; with exponent 2 alone the slopes along
+/// the 1 and 5 V loops of `hysteresis gain` span κ ≈ 4e13 (least slope ≈ 4e-13 µm/V,
+/// beyond κ's limit of 1 000).
+#[test]
+fn a_hysteresis_operator_error_names_the_model_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text =
+        std::fs::read_to_string(root.join("data/p621_synthetic_bouc_wen_true.json")).unwrap();
+    let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+    m["exponent"] = serde_json::json!(2.0);
+    std::fs::write(dir.path().join("flat.json"), m.to_string()).unwrap();
+    m["beta"] = serde_json::json!(1.0);
+    std::fs::write(dir.path().join("falling.json"), m.to_string()).unwrap();
+    let config = root.join("configs/p621.toml");
+    let runs: [(&[&str], &str); 2] = [
+        (
+            &["hysteresis", "gain", "flat.json", "--amplitudes-v", "1,5"],
+            "model `flat.json (hysteresis)`: the incremental slopes along the loops span κ = ",
+        ),
+        (
+            &[
+                "verify",
+                config.to_str().unwrap(),
+                "--hysteresis",
+                "falling.json",
+                "--travels-v",
+                "10",
+                "--no-recommend",
+            ],
+            "model `falling.json (hysteresis)`: the incremental slope along the loop of \
+             amplitude 5 V is not positive",
+        ),
+    ];
+    for (args, needle) in runs {
+        let out = resetshape(args, dir.path());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(needle),
+            "{args:?}: {err}"
+        );
+    }
+}

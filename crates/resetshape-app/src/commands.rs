@@ -1095,7 +1095,13 @@ pub fn run_verify_from(
     // the CLI names its flag).
     crate::verify::check_settings(&settings)?;
     let report = design_with(&problem, Scope::Loops, &NoProgress)?;
-    let v = verify(&problem, &report, &stage, &settings, progress)?;
+    // The stage's model is the hysteresis an operator error is about: name its file.
+    let v = verify(&problem, &report, &stage, &settings, progress).map_err(|e| match e {
+        Error::Model { ref block, .. } if block == "hysteresis" => {
+            e.within(&request.model.display().to_string())
+        }
+        e => e,
+    })?;
     if let Some(dest) = request.json {
         set.text("--json", dest, &to_json_pretty(&v)?)?;
     }
