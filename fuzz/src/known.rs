@@ -646,5 +646,26 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         .refuse("a negative zero"),
         &["--prewarp-hz"],
     ));
+    let voice_coil = config(c, "voice_coil_tf");
+    let den_line = voice_coil
+        .lines()
+        .find(|l| l.starts_with("den = ["))
+        .expect("the voice coil's den");
+    let first = den_line["den = [".len()..]
+        .split(',')
+        .next()
+        .unwrap()
+        .trim();
+    let long = format!("den = [{}]", vec![first; 20_000].join(", "));
+    v.push(names(
+        with_config(
+            c,
+            "F19 a tf plant with 20 000 den coefficients: abort allocating 3.2 GB",
+            &args("design cfg/c.toml --json out.json"),
+            replaced(&voice_coil, den_line, &long),
+        )
+        .refuse("a degree beyond the loop-order limit"),
+        &["plant.den"],
+    ));
     v
 }

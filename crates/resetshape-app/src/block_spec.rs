@@ -798,6 +798,19 @@ impl BlockSpec {
                     if c.is_empty() {
                         return Err(invalid(f, "must list at least one coefficient"));
                     }
+                    // Before the roots: their companion matrix is n×n.
+                    let most = resetshape::limits::MAX_LOOP_ORDER + 1;
+                    if c.len() > most {
+                        return Err(invalid(
+                            f,
+                            format!(
+                                "{} coefficients, more than the {most} of the loop-order \
+                                 limit {}",
+                                c.len(),
+                                resetshape::limits::MAX_LOOP_ORDER
+                            ),
+                        ));
+                    }
                     for (i, &x) in c.iter().enumerate() {
                         finite(&format!("{f}[{i}]"), x)?;
                     }
