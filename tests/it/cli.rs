@@ -1097,3 +1097,36 @@ fn a_hysteresis_operator_error_names_the_model_file() {
         );
     }
 }
+
+/// A `tf` block's `name` is a label printed in every output: a spelling of a failed
+/// number (the fuzz targets' `plant.name = "NaN"` printed `NaN` into the report), an empty
+/// name, a control character or more than `MAX_LABEL_CHARS` characters is refused naming
+/// the key; any other word is accepted as it is.
+#[test]
+fn a_tf_blocks_name_is_a_label() {
+    use resetshape_app::block_spec::MAX_LABEL_CHARS;
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/voice_coil_tf.toml"),
+    )
+    .unwrap();
+    let with = |name: &str| base.replacen("name = \"voice_coil\"", &format!("name = {name}"), 1);
+    assert_ne!(with("\"x\""), base);
+    let long = format!("\"{}\"", "x".repeat(MAX_LABEL_CHARS + 1));
+    for bad in [
+        "\"NaN\"",
+        "\"-inf\"",
+        "\" Infinity\"",
+        "\"null\"",
+        "\"\"",
+        "\"a\\tb\"",
+        &long,
+    ] {
+        rejects(&with(bad), "plant.name");
+    }
+    for good in ["\"bogus\"", "\"nanostage\"", "\"stage 2 (µm/V)\""] {
+        let p = resetshape_app::config::Config::from_toml(&with(good), "c.toml")
+            .unwrap()
+            .problem(Path::new("."));
+        assert!(p.is_ok(), "{good}: {:?}", p.err());
+    }
+}

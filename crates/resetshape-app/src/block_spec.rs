@@ -329,6 +329,36 @@ pub struct SetMember {
 }
 
 /// A member's name: its file name without the folder.
+/// Longest block label (`name` of a `tf` block), in characters.
+pub const MAX_LABEL_CHARS: usize = 64;
+
+/// A block's label, printed in every output: 1 to [`MAX_LABEL_CHARS`] characters without
+/// control characters, and not a spelling of a missing number (`NaN`, `inf`, `null`, …),
+/// which in a report or a CSV would read as a number that failed.
+fn check_label(field: &str, label: &str) -> Result<()> {
+    let n = label.chars().count();
+    if n == 0 || n > MAX_LABEL_CHARS || label.chars().any(char::is_control) {
+        return Err(invalid(
+            field,
+            format!(
+                "must be 1 to {MAX_LABEL_CHARS} characters without control characters, got \
+                 {n} characters"
+            ),
+        ));
+    }
+    let bare = label
+        .trim()
+        .trim_start_matches(['+', '-'])
+        .to_ascii_lowercase();
+    if ["nan", "inf", "infinity", "null", "none"].contains(&bare.as_str()) {
+        return Err(invalid(
+            field,
+            format!("`{label}` reads as a missing number in the outputs: give the block a word"),
+        ));
+    }
+    Ok(())
+}
+
 fn short_name(p: &Path) -> String {
     p.file_name()
         .map(|f| f.to_string_lossy().into_owned())
@@ -814,6 +844,9 @@ impl BlockSpec {
                     for (i, &x) in c.iter().enumerate() {
                         finite(&format!("{f}[{i}]"), x)?;
                     }
+                }
+                if let Some(n) = &t.name {
+                    check_label("name", n)?;
                 }
                 let name = t.name.clone().unwrap_or_else(|| defaults::TF_NAME.into());
                 let tf = TransferFunction::new(&name, &t.num, &t.den)?;

@@ -21,6 +21,7 @@ use resetshape::limits::{
     MIN_FREQUENCY_HZ, MIN_GAIN,
 };
 
+use crate::block_spec::MAX_LABEL_CHARS;
 use crate::config::defaults;
 use resetshape::simulation::discrete::NO_PREWARP_HZ;
 
@@ -103,12 +104,12 @@ fn model_blocks(table: &'static str) -> Vec<KeyDoc> {
         key((table, piezo), "fm_hz", "Hz", None, freq(), "mechanical resonance fm = ωm/2π", "747.0"),
         key((table, piezo), "zeta_m", "–", None, damping(true), "damping ratio ζm of the resonance (an undamped mode is refused)", "0.0089"),
         key((table, tf), "num", "–", None,
-            "at least one finite coefficient; the zeros must be computable".into(),
+            format!("1 to {} finite coefficients (the loop-order limit {MAX_LOOP_ORDER}); the zeros must be computable", MAX_LOOP_ORDER + 1),
             "numerator coefficients, highest power of s first; s = jω with ω in rad/s", "[1.0]"),
         key((table, tf), "den", "–", None,
-            format!("at least one finite coefficient, degree ≥ that of num (proper); every pole stable and below 2π·{MAX_FREQUENCY_HZ:e} Hz"),
+            format!("1 to {} finite coefficients, degree ≥ that of num (proper); every pole stable and below 2π·{MAX_FREQUENCY_HZ:e} Hz", MAX_LOOP_ORDER + 1),
             "denominator coefficients, highest power of s first (s in rad/s): `[1e-3, 1.0]` is 1/(s/1000 + 1), a pole at 1000 rad/s", "[1e-3, 1.0]"),
-        key((table, tf), "name", "–", Some(format!("\"{}\"", defaults::TF_NAME)), "any string".into(),
+        key((table, tf), "name", "–", Some(format!("\"{}\"", defaults::TF_NAME)), format!("1 to {MAX_LABEL_CHARS} characters, no control characters, not a spelling of NaN, inf or null"),
             "the block's name in the report and in errors", "\"stage\""),
         key((table, frf), "path", "path", None,
             format!("a regular file of at most {MAX_FRF_SAMPLES} points: comment lines (# ! * %), a header naming the columns (or `columns`), rows separated by , ; tab or spaces (docs/guide.md, \"Measured FRFs\")"),
