@@ -667,5 +667,15 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         .refuse("a degree beyond the loop-order limit"),
         &["plant.den"],
     ));
+    v.push(names(
+        with_config(
+            c,
+            "F20 a tf plant named \"NaN\" accepted: the report prints `NaN`",
+            &args("design cfg/c.toml --report rep"),
+            replaced(&voice_coil, "name = \"voice_coil\"", "name = \"NaN\""),
+        )
+        .refuse("a label that reads as a failed number"),
+        &["plant.name"],
+    ));
     v
 }

@@ -468,8 +468,12 @@ fn mutate_toml(v: &mut toml::Value, rng: &mut Rng) -> Mutation {
             let changed_type = std::mem::discriminant(&node) != std::mem::discriminant(&new)
                 && !(matches!(node, toml::Value::Array(_)) && matches!(new, toml::Value::Array(_)));
             let string_value = matches!(new, toml::Value::String(_));
-            // A string where a string belongs may be a valid name; "bogus" never is.
-            let rf = (changed_type || (string_value && matches!(node, toml::Value::String(_))))
+            // A string where a string belongs: "bogus" is a valid name (`name` of a `tf`
+            // block, a label) and no valid choice; "nan" and "NaN" are neither (a label
+            // that reads as a failed number is refused).
+            let label_ok = key == "name" && w == "\"bogus\"";
+            let rf = (changed_type
+                || (string_value && matches!(node, toml::Value::String(_)) && !label_ok))
                 .then(|| format!("{ps} = {w} (was {})", type_name(&node)));
             *toml_get(v, &p).unwrap() = new;
             (
