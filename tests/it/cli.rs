@@ -1130,3 +1130,47 @@ fn a_tf_blocks_name_is_a_label() {
         assert!(p.is_ok(), "{good}: {:?}", p.err());
     }
 }
+
+/// A file a configuration names that cannot be read is the key's error, named with the key
+/// and its line like any other bad value (the fuzz targets' `plant.path = "bogus"` gave
+/// only `cfg/bogus: No such file or directory`): a missing FRF, a loops file that is a
+/// device, a missing member of an FRF set, a missing reference table.
+#[test]
+fn a_file_a_configuration_names_is_refused_by_its_key() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let read = |name: &str| std::fs::read_to_string(root.join("configs").join(name)).unwrap();
+    let edit = |text: String, from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        text.replacen(from, to, 1)
+    };
+    let cases = [
+        (
+            edit(read("p621_frf.toml"), "path = \"../data/p621_frf_noisy.csv\"", "path = \"nope.csv\""),
+            "`plant.path` (c.toml line 15): ",
+        ),
+        (
+            edit(
+                read("p621_hysteresis.toml"),
+                "loops_csv = \"../data/p621_synthetic_loops.csv\"",
+                "loops_csv = \"/dev/zero\"",
+            ),
+            "`uncertainty.loops_csv` (c.toml line 15): /dev/zero: is not a regular file",
+        ),
+        (
+            edit(read("p621_frf_set.toml"), "\"../data/p621_set_4_3.75V.csv\"", "\"nope.csv\"")
+                .replace("../data/", &format!("{}/data/", root.display())),
+            "`plant.paths[3]` (c.toml line 18): ",
+        ),
+        (
+            edit(
+                p621_with(|t| t),
+                "[[simulation.references]]\nkind = \"step\"",
+                "[[simulation.references]]\nkind = \"csv\"\npath = \"nope.csv\"\n[[simulation.references]]\nkind = \"step\"",
+            ),
+            "`simulation.references[0].path`",
+        ),
+    ];
+    for (toml, needle) in cases {
+        rejects(&toml, needle);
+    }
+}

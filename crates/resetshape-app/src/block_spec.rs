@@ -234,7 +234,7 @@ impl FrfSetSpec {
             let path = base_dir.join(p);
             let name = path.display().to_string();
             let at = format!("paths[{i}]");
-            let text = crate::files::read_text(&path).map_err(|e| e.within(&at))?;
+            let text = crate::files::read_keyed(&path, &at)?;
             for got in resetshape::lti::frf_import::import(&text, &name, &options)
                 .map_err(|e| e.within(&at))?
             {
@@ -449,7 +449,7 @@ impl FrfSpec {
         let options = self.import_options()?;
         let path = base_dir.join(&self.path);
         let name = path.display().to_string();
-        let text = crate::files::read_text(&path)?;
+        let text = crate::files::read_keyed(&path, "path")?;
         let got = resetshape::lti::frf_import::import_one(&text, &name, &options)?;
         let estimate = estimate_delay(&got.frf);
         let (frf, delay_split_s) = self.split_delay(got.frf.clone(), estimate.as_ref(), &name)?;

@@ -476,7 +476,12 @@ impl SimulationSpec {
                             .collect(),
                     },
                     ReferenceSpec::Csv { path } => {
-                        crate::files::load_reference_table(base_dir.join(path))?
+                        let path = base_dir.join(path);
+                        let key = format!("simulation.references[{i}].path");
+                        resetshape::simulation::Reference::table_from_csv_str(
+                            &crate::files::read_keyed(&path, &key)?,
+                            &path.display().to_string(),
+                        )?
                     }
                 };
                 r.validate()
@@ -864,7 +869,11 @@ impl UncertaintySpec {
                 })?;
                 let offset = self.offset_v.unwrap_or(defaults::OFFSET_V);
                 finite(&field("offset_v"), offset)?;
-                let loops = crate::files::load_loops(base_dir.join(csv))?;
+                let path = base_dir.join(csv);
+                let loops = resetshape::hysteresis::parse_loops(
+                    &crate::files::read_keyed(&path, &field("loops_csv"))?,
+                    &path.display().to_string(),
+                )?;
                 let h = resetshape::hysteresis::kappa_from_loops(
                     &loops,
                     ranges,

@@ -6,7 +6,7 @@
 use std::io::Read;
 use std::path::Path;
 
-use resetshape::error::{Error, Result};
+use resetshape::error::{invalid, Error, Result};
 use resetshape::hysteresis::{parse_loops, FittedModel, MeasuredLoop};
 use resetshape::limits::MAX_INPUT_FILE_BYTES;
 use resetshape::lti::frf::Frf;
@@ -55,6 +55,21 @@ pub fn read_text(path: &Path) -> Result<String> {
         });
     }
     Ok(text)
+}
+
+/// [`read_text`] of a path a configuration gives under `key`: a file that cannot be
+/// opened, read or accepted is the key's error, named with the key and its line like any
+/// other (`` `plant.path` (c.toml line 22): cfg/bogus: No such file or directory ``);
+/// what is wrong inside the file its parser names with the file.
+///
+/// # Errors
+/// Those of [`read_text`], as [`Error::InvalidParameter`] of `key`.
+pub fn read_keyed(path: &Path, key: &str) -> Result<String> {
+    read_text(path).map_err(|e| match e {
+        Error::Io { path, source } => invalid(key, format!("{path}: {source}")),
+        Error::Data { path, reason } => invalid(key, format!("{path}: {reason}")),
+        e => e,
+    })
 }
 
 /// Measured hysteresis loops (`t_s,u_v,y_um[,range]` CSV, [`parse_loops`]).
