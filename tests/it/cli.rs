@@ -1174,3 +1174,48 @@ fn a_file_a_configuration_names_is_refused_by_its_key() {
         rejects(&toml, needle);
     }
 }
+
+/// A list where the configuration holds a table is refused with the key and its line:
+/// serde fills a struct from a list too (its fields in order), so `simulation = [1.0]`
+/// (a fuzzed configuration) was read as `[simulation] duration_s = 1.0`, and a `multi_sine`
+/// component `[1e-3, 10.0]` as `{amplitude = 1e-3, f_hz = 10}`. Tables and lists of
+/// tables as the examples write them still parse.
+#[test]
+fn a_list_where_a_table_belongs_is_refused() {
+    use resetshape_app::config::{Config, P621_TOML};
+    let at_top = format!(
+        "simulation = [1.0]\n{}",
+        P621_TOML.split("[simulation]").next().unwrap()
+    );
+    let e = Config::from_toml(&at_top, "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`simulation` (line 1): must be a table"), "{e}");
+    let sine = "[[simulation.references]]\nkind = \"multi_sine\"\ncomponents = [[1e-3, 10.0]]\n";
+    let nested = P621_TOML.replacen(
+        "[[simulation.references]]\nkind = \"step\"",
+        &format!("{sine}[[simulation.references]]\nkind = \"step\""),
+        1,
+    );
+    assert_ne!(nested, P621_TOML);
+    let e = Config::from_toml(&nested, "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`simulation.references[0].components[0]`") && e.contains("must be a table"),
+        "{e}"
+    );
+    let inline = nested.replacen("[[1e-3, 10.0]]", "[{ amplitude = 1e-3, f_hz = 10.0 }]", 1);
+    assert!(Config::from_toml(&inline, "c.toml").is_ok());
+    for name in [
+        "p621.toml",
+        "p621_shaped_df.toml",
+        "p621_frf_set.toml",
+        "voice_coil_tf.toml",
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs")
+            .join(name);
+        assert!(Config::from_file(&path).is_ok(), "{name}");
+    }
+}

@@ -987,7 +987,7 @@ impl Config {
                 message: "the file is empty".into(),
             });
         }
-        toml::from_str(text).map_err(|e| Error::Config {
+        let cfg: Self = toml::from_str(text).map_err(|e| Error::Config {
             path: origin.to_string(),
             message: tagged_table_error(text).unwrap_or_else(|| {
                 let m = e.to_string().trim_end().to_string();
@@ -998,7 +998,30 @@ impl Config {
                     None => m,
                 }
             }),
-        })
+        })?;
+        // serde fills a struct from a list as well as from a table (its fields in order):
+        // `simulation = [1.0]` would set the first key of [simulation]. What the user
+        // wrote as a list where the configuration holds a table is refused, found by
+        // comparing the text with the configuration it gave.
+        let written: toml::Value = toml::from_str(text).map_err(|e| Error::Config {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        if let Ok(read) = toml::Value::try_from(&cfg) {
+            let mut at = resetshape::error::FieldPath::parse("");
+            if let Some(path) = list_for_table(&written, &read, &mut at) {
+                let line = line_of(text, &path).map_or(String::new(), |l| format!(" (line {l})"));
+                return Err(Error::Config {
+                    path: origin.to_string(),
+                    message: format!(
+                        "`{}`{line}: must be a table (`[{0}]`, or `{{ key = value, … }}` inline), \
+                         got a list of values",
+                        path.key()
+                    ),
+                });
+            }
+        }
+        Ok(cfg)
     }
 
     pub fn from_file(path: &Path) -> Result<Self> {
@@ -1479,6 +1502,34 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
     let root = doc.get_ref();
     root.iter()
         .find_map(|(k, x)| child(x, k.get_ref().as_ref().to_string(), offset))
+}
+
+/// The first path where `written` (the user's TOML) holds a list and `read` (the
+/// configuration it deserialised to, serialised back) a table; `at` is the path so far.
+fn list_for_table(
+    written: &toml::Value,
+    read: &toml::Value,
+    at: &mut resetshape::error::FieldPath,
+) -> Option<resetshape::error::FieldPath> {
+    use resetshape::error::FieldPath;
+    match (written, read) {
+        (toml::Value::Array(_), toml::Value::Table(_)) => Some(at.clone()),
+        (toml::Value::Table(w), toml::Value::Table(r)) => w.iter().find_map(|(k, v)| {
+            let next = if at.key().is_empty() {
+                k.clone()
+            } else {
+                format!("{}.{k}", at.key())
+            };
+            r.get(k)
+                .and_then(|rv| list_for_table(v, rv, &mut FieldPath::parse(&next)))
+        }),
+        (toml::Value::Array(w), toml::Value::Array(r)) => {
+            w.iter().zip(r).enumerate().find_map(|(i, (v, rv))| {
+                list_for_table(v, rv, &mut FieldPath::parse(&format!("{}[{i}]", at.key())))
+            })
+        }
+        _ => None,
+    }
 }
 
 pub fn line_of(text: &str, path: &resetshape::error::FieldPath) -> Option<usize> {
