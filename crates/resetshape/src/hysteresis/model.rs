@@ -94,6 +94,18 @@ impl FittedModel {
                 )));
             }
             let family = object["family"].as_str().unwrap_or("").to_string();
+            // serde fills a struct from a list too (its fields in order): only an object
+            // names each parameter.
+            if let Some(p) = object.get("parameters").filter(|p| !p.is_object()) {
+                return Err(data_err(format!(
+                    "{family} model: `parameters` must be an object {{\"key\": value, …}}, got {}",
+                    match p {
+                        serde_json::Value::Array(_) => "a list",
+                        serde_json::Value::Null => "null",
+                        _ => "a single value",
+                    }
+                )));
+            }
             return keyed::<FittedModel>(value)
                 .map_err(|e| data_err(format!("{family} model: {e}")));
         }
