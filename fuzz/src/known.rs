@@ -691,5 +691,41 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         ),
         &["plant.path"],
     ));
+    let before_simulation = p621.split("[simulation]").next().unwrap();
+    v.push(names(
+        with_config(
+            c,
+            "F22 simulation = [1.0] accepted as [simulation] duration_s = 1.0",
+            &args("design cfg/c.toml --json design.json"),
+            format!("simulation = [1.0]\n{before_simulation}"),
+        )
+        .refuse("a list where a table belongs"),
+        &["simulation"],
+    ));
+    let bw = bw_true(c);
+    // In the order of the model's fields (a map's own order is alphabetical).
+    let values: Vec<serde_json::Value> = [
+        "linear_gain",
+        "hysteretic_gain",
+        "beta",
+        "gamma",
+        "exponent",
+        "input_offset",
+        "output_offset",
+        "input_unit",
+        "output_unit",
+    ]
+    .iter()
+    .map(|k| bw[*k].clone())
+    .collect();
+    v.push(names(
+        model_case(
+            "F23 a wrapped Bouc–Wen model whose parameters are a list, read field by field",
+            &GAIN_1V,
+            serde_json::json!({"family": "bouc_wen", "parameters": values}),
+        )
+        .refuse("a list where the parameters' object belongs"),
+        &["parameters"],
+    ));
     v
 }
