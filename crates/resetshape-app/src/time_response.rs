@@ -656,10 +656,18 @@ pub fn compare_controllers_at(
                         )
                     },
                 ),
-                iae: m.as_ref().map(|m| m.iae),
-                ise: m.as_ref().map(|m| m.ise),
-                steady_state_error: m.as_ref().map(|m| m.steady_state_error),
-                peak_abs_u: m.as_ref().map(|m| m.peak_abs_u),
+                iae: bounded(&mut undefined, "iae", m.as_ref().map(|m| m.iae)),
+                ise: bounded(&mut undefined, "ise", m.as_ref().map(|m| m.ise)),
+                steady_state_error: bounded(
+                    &mut undefined,
+                    "steady_state_error",
+                    m.as_ref().map(|m| m.steady_state_error),
+                ),
+                peak_abs_u: bounded(
+                    &mut undefined,
+                    "peak_abs_u",
+                    m.as_ref().map(|m| m.peak_abs_u),
+                ),
                 resets: traj.reset_times_s.len(),
                 df_check: df,
                 divergence: matches!(traj.outcome, Outcome::Unstable { .. })
@@ -706,6 +714,27 @@ pub fn compare_controllers_at(
             && spec.discretisation().is_ok_and(|d| d.is_plain_tustin()),
         plant_model: None,
     })
+}
+
+/// `value` when its magnitude is within [`MAX_AMPLITUDE`](resetshape::limits::MAX_AMPLITUDE),
+/// the bound of every number an output holds; beyond it `field` is undefined with the
+/// reason (an amplitude inside the input limits can make a squared metric such as the
+/// ISE exceed it: 1e9 µm gave 6.4e15 µm²·s).
+fn bounded(undefined: &mut Undefined, field: &'static str, value: Option<f64>) -> Option<f64> {
+    use resetshape::limits::MAX_AMPLITUDE;
+    match value {
+        Some(x) if x.abs() > MAX_AMPLITUDE => {
+            undefined.note(
+                field,
+                format!(
+                    "{x:.3e} is beyond the bound {MAX_AMPLITUDE:e} of an output: the loop is \
+                     linear in the reference, scale its amplitude down"
+                ),
+            );
+            None
+        }
+        v => v,
+    }
 }
 
 /// Why a step metric is undefined: no step reference, no metrics at all (`no_metrics`, the
