@@ -727,5 +727,15 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         .refuse("a list where the parameters' object belongs"),
         &["parameters"],
     ));
+    v.push(with_config(
+        c,
+        "F24 simulate with a 1e9 µm sine: ise 6.4e15 in sim.json",
+        &args("simulate cfg/c.toml --json sim.json --csv traces"),
+        replaced(
+            &config(c, "p621_target"),
+            "kind = \"sine\"\namplitude = 1.0\n",
+            "kind = \"sine\"\namplitude = 1.0000001e9\n",
+        ),
+    ));
     v
 }

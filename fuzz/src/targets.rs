@@ -161,7 +161,9 @@ fn out_of_bounds(key: &str, x: f64) -> Option<String> {
     if !x.is_finite() {
         return Some(format!("{key} = {x} is not finite"));
     }
-    if key.ends_with("_hz") {
+    if key == "prewarp_hz" && x == 0.0 && x.is_sign_positive() {
+        None // documented: plain Tustin, no pre-warping
+    } else if key.ends_with("_hz") {
         r(1e-6, 1e9, "the frequency limits")
     } else if ["ke", "km", "k", "kp"].contains(&key) {
         r(1e-12, 1e12, "the gain limits")
@@ -792,6 +794,8 @@ fn flag_out_of_bounds(flag: &str, text: &str) -> Option<String> {
     }
     let out = match flag {
         "--fs-hz" => bad(1e-300, 1e7),
+        // 0 (not −0) is documented: plain Tustin, no pre-warping.
+        "--prewarp-hz" if x == 0.0 && x.is_sign_positive() => false,
         f if f.ends_with("-hz") => bad(1e-6, 1e9),
         "--gamma" => bad(-1.0, 1.0),
         "--zeta" => bad(0.0, 1e3),
