@@ -677,20 +677,6 @@ pub fn cases(c: &Corpus) -> Vec<Case> {
         .refuse("a label that reads as a failed number"),
         &["plant.name"],
     ));
-    let noisy = config(c, "p621_frf_noisy");
-    let path_line = noisy
-        .lines()
-        .find(|l| l.starts_with("path = "))
-        .expect("the FRF's path");
-    v.push(names(
-        with_config(
-            c,
-            "F21 a missing FRF file named by its path only, not by plant.path",
-            &args("design cfg/c.toml --json design.json"),
-            replaced(&noisy, path_line, "path = \"bogus\""),
-        ),
-        &["plant.path"],
-    ));
     let before_simulation = p621.split("[simulation]").next().unwrap();
     v.push(names(
         with_config(

@@ -1131,10 +1131,10 @@ fn a_tf_blocks_name_is_a_label() {
     }
 }
 
-/// A file a configuration names that cannot be read is the key's error, named with the key
-/// and its line like any other bad value (the fuzz targets' `plant.path = "bogus"` gave
-/// only `cfg/bogus: No such file or directory`): a missing FRF, a loops file that is a
-/// device, a missing member of an FRF set, a missing reference table.
+/// A file a configuration names that is refused before reading (a device, a folder) is
+/// the key's error, named with the key and its line like any other bad value: an FRF that
+/// is a device, a loops file that is a device, a member of an FRF set that is a folder, a
+/// reference table that is a device.
 #[test]
 fn a_file_a_configuration_names_is_refused_by_its_key() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -1145,8 +1145,8 @@ fn a_file_a_configuration_names_is_refused_by_its_key() {
     };
     let cases = [
         (
-            edit(read("p621_frf.toml"), "path = \"../data/p621_frf_noisy.csv\"", "path = \"nope.csv\""),
-            "`plant.path` (c.toml line 15): ",
+            edit(read("p621_frf.toml"), "path = \"../data/p621_frf_noisy.csv\"", "path = \"/dev/null\""),
+            "`plant.path` (c.toml line 15): /dev/null: is not a regular file",
         ),
         (
             edit(
@@ -1157,17 +1157,17 @@ fn a_file_a_configuration_names_is_refused_by_its_key() {
             "`uncertainty.loops_csv` (c.toml line 15): /dev/zero: is not a regular file",
         ),
         (
-            edit(read("p621_frf_set.toml"), "\"../data/p621_set_4_3.75V.csv\"", "\"nope.csv\"")
+            edit(read("p621_frf_set.toml"), "\"../data/p621_set_4_3.75V.csv\"", "\"/tmp\"")
                 .replace("../data/", &format!("{}/data/", root.display())),
-            "`plant.paths[3]` (c.toml line 18): ",
+            "`plant.paths[3]` (c.toml line 18): /tmp: is not a regular file",
         ),
         (
             edit(
                 p621_with(|t| t),
                 "[[simulation.references]]\nkind = \"step\"",
-                "[[simulation.references]]\nkind = \"csv\"\npath = \"nope.csv\"\n[[simulation.references]]\nkind = \"step\"",
+                "[[simulation.references]]\nkind = \"csv\"\npath = \"/dev/zero\"\n[[simulation.references]]\nkind = \"step\"",
             ),
-            "`simulation.references[0].path`",
+            "`simulation.references[0].path` (c.toml line 50): /dev/zero: is not a regular file",
         ),
     ];
     for (toml, needle) in cases {

@@ -57,16 +57,17 @@ pub fn read_text(path: &Path) -> Result<String> {
     Ok(text)
 }
 
-/// [`read_text`] of a path a configuration gives under `key`: a file that cannot be
-/// opened, read or accepted is the key's error, named with the key and its line like any
-/// other (`` `plant.path` (c.toml line 22): cfg/bogus: No such file or directory ``);
-/// what is wrong inside the file its parser names with the file.
+/// [`read_text`] of a path a configuration gives under `key`: a file that is refused
+/// before reading (a device, a pipe, a folder, too large) is the key's error, named with
+/// the key and its line like any other (`` `uncertainty.loops_csv` (c.toml line 15):
+/// /dev/zero: is not a regular file ``). An I/O error stays [`Error::Io`], naming the
+/// file (the Python package raises `FileNotFoundError` for it); what is wrong inside the
+/// file its parser names with the file.
 ///
 /// # Errors
-/// Those of [`read_text`], as [`Error::InvalidParameter`] of `key`.
+/// Those of [`read_text`]; its [`Error::Data`] as [`Error::InvalidParameter`] of `key`.
 pub fn read_keyed(path: &Path, key: &str) -> Result<String> {
     read_text(path).map_err(|e| match e {
-        Error::Io { path, source } => invalid(key, format!("{path}: {source}")),
         Error::Data { path, reason } => invalid(key, format!("{path}: {reason}")),
         e => e,
     })
